@@ -1,8 +1,80 @@
 """vdesign: design, size and verify variable-displacement pumps for valveless hydraulic actuation.
 
+Python API (``import vdesign as vd``; each name is loaded on first use, so ``vdesign --help`` stays fast)::
+
+    study = vd.load_study("my.toml")               # or vd.Study.from_dict({...}, name="mine")
+    study = study.with_changes({"requirements.bore": "25 mm"})   # or requirements__bore="25 mm"
+    vd.pump_report(study)   -> PumpResult          .to_frame(): pump_summary.csv
+    vd.simulate(study)      -> SimulationResult    .to_frame(): trajectory.csv
+    vd.design(study)        -> DesignOutcome       .to_frame(): design.csv; .best_study, .verification
+    vd.check(study)         -> CheckResult         .to_frame(): check.csv
+    vd.efficiency(study)    -> EfficiencyResult    .to_frame(): efficiency.csv
+    vd.sweep(study)         -> SweepResult         .to_frame(): sweep.csv; .pareto_frame(): pareto.csv
+    vd.identify(log, ...)   -> IdentifyOutcome     .to_frame(): fit.csv; .apply(study)
+    vd.drive(study)         -> DriveResult         .to_frame(): drive.csv (shaft torque, power, motor)
+
+Result attributes are SI; ``to_frame()`` gives the CSV's columns in engineering units (:mod:`vdesign.glossary`).
+See :mod:`vdesign.api` for the signatures and the fields with their units.
+
 Layers (each calls only those above it in this list): physics (``pumps``, ``fluids``, ``hydraulics``),
 plants, control, identification, simulation and energy, design, studies and IO, CLI.
 SI units inside; engineering units only at the CSV/CLI edge (see :mod:`vdesign.glossary`).
 """
 
+from __future__ import annotations
+
+import importlib
+import sys
+import types
+from typing import Any
+
 __version__ = "0.1.0"
+
+# public name -> module that defines it (imported on first attribute access, PEP 562)
+_LAZY: dict[str, str] = {
+    "Study": "vdesign.api",
+    "load_study": "vdesign.api",
+    "pump_report": "vdesign.api",
+    "simulate": "vdesign.api",
+    "design": "vdesign.api",
+    "check": "vdesign.api",
+    "efficiency": "vdesign.api",
+    "sweep": "vdesign.api",
+    "identify": "vdesign.api",
+    "PumpResult": "vdesign.api",
+    "DesignOutcome": "vdesign.api",
+    "IdentifyOutcome": "vdesign.api",
+    "InfeasibleRequirement": "vdesign.api",
+}
+
+__all__ = ["__version__", *_LAZY]
+
+
+# API functions named like a submodule (vdesign/simulate.py, vdesign/design/ ...): importing the submodule sets
+# the package's attribute to the module, so these names are resolved on every access, not through the module
+# dictionary. ``from vdesign.simulate import run_study`` is unaffected; write that, not ``import vdesign.simulate
+# as m`` (whose ``as`` reads the package attribute, the function).
+_SHADOWED = frozenset({"simulate", "efficiency", "identify", "pump_report", "design"})
+
+
+class _Package(types.ModuleType):
+    def __getattribute__(self, name: str) -> Any:
+        if name in _SHADOWED:
+            return getattr(importlib.import_module("vdesign.api"), name)
+        return super().__getattribute__(name)
+
+
+sys.modules[__name__].__class__ = _Package
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'vdesign' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

@@ -522,6 +522,49 @@ class Study(_Section):
     source: str | None = Field(default=None, exclude=True)
     raw: dict[str, Any] = Field(default_factory=dict, exclude=True)
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], name: str | None = None, source: str | None = None) -> Study:
+        """A study from a mapping laid out as a study file (sections as dicts, quantities as ``"17 mm"``).
+
+        Validated exactly as :func:`parse_study` validates a file; see there for the parameters.
+
+        >>> Study.from_dict({"cylinder": {"bore": "25 mm"}}, name="mine").cylinder.bore
+        0.025
+        """
+        return parse_study(data, name=name, source=source)
+
+    def with_changes(self, changes: dict[str, Any] | None = None, /, **keys: Any) -> Study:
+        """A copy with dotted study keys set, validated like a study file.
+
+        Parameters
+        ----------
+        changes : dict, optional
+            ``{"requirements.bore": "25 mm", "pump.vane_count": 6}``: dotted keys as in a sweep axis, values
+            as written in a study file (a bare number is SI).
+        **keys
+            The same with ``__`` for the dot (Python names cannot hold dots): ``requirements__bore="25 mm"``.
+
+        >>> base = Study.from_dict({"cylinder": {"bore": "25 mm"}}, name="mine")
+        >>> base.with_changes({"cylinder.bore": "32 mm"}, load__mass="3 kg").cylinder.bore
+        0.032
+        >>> base.cylinder.bore  # the original is unchanged
+        0.025
+        """
+        import copy
+
+        raw = copy.deepcopy(self.raw)
+        items = list((changes or {}).items()) + [(k.replace("__", "."), v) for k, v in keys.items()]
+        for path, value in items:
+            parts = str(path).split(".")
+            node = raw
+            for depth, part in enumerate(parts[:-1]):
+                child = node.setdefault(part, {})
+                if not isinstance(child, dict):
+                    raise StudyError(f"{'.'.join(parts[: depth + 1])}: is not a table, cannot set {path}")
+                node = child
+            node[parts[-1]] = value
+        return parse_study(raw, name=self.name, source=self.source)
+
 
 # ------------------------------------------------------------------------------------------------ validation
 def _valid_keys(model: type[BaseModel]) -> list[str]:

@@ -1,0 +1,172 @@
+"""The Python API (``import vdesign as vd``): names, dotted changes, SI attributes against CSV units, examples."""
+
+from __future__ import annotations
+
+import pydoc
+import resource
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import vdesign as vd
+from vdesign.study import StudyError
+
+ROOT = Path(__file__).resolve().parent.parent
+API = ("load_study", "Study", "pump_report", "simulate", "design", "check", "efficiency", "sweep", "identify")
+
+# unit conversions written out here, not taken from vdesign: 1 in = 25.4 mm (exact), 1 cm = 10 mm
+LENGTH_MM = {"mm": 1.0, "cm": 10.0, "in": 25.4, "um": 1e-3}
+
+
+def test_help_lists_the_api() -> None:
+    text = pydoc.render_doc(vd, renderer=pydoc.plaintext)
+    for name in API:
+        assert f"vd.{name}" in text or f"{name}(" in text, name
+    assert set(API) <= set(dir(vd))
+
+
+def test_api_names_are_the_functions_even_after_the_submodules_load() -> None:
+    import vdesign.design.solve  # noqa: F401 - the submodules named like API functions
+    import vdesign.efficiency  # noqa: F401
+    import vdesign.identify  # noqa: F401
+    import vdesign.pump_report  # noqa: F401
+    import vdesign.simulate  # noqa: F401
+
+    for name in ("simulate", "efficiency", "identify", "pump_report", "design"):
+        assert callable(getattr(vd, name)), name
+    with pytest.raises(AttributeError):
+        vd.no_such_name  # noqa: B018
+
+
+def test_import_loads_nothing_heavy_and_help_is_fast() -> None:
+    heavy = "('vdesign.api', 'pandas', 'casadi', 'numpy')"
+    code = f"import sys, vdesign; print(sorted(m for m in {heavy} if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+    def best_of_three(*args: str) -> float:
+        """CPU seconds (user + system) of the child, the best of three: wall time on a shared machine is noise."""
+        times = []
+        for _ in range(3):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            subprocess.run([sys.executable, *args], capture_output=True, check=True)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            times.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+        return min(times)
+
+    # vdesign's own share of `vdesign --help` (the interpreter's start measured apart), within the brief's 0.2 s
+    assert best_of_three("-m", "vdesign", "--help") - best_of_three("-c", "pass") <= 0.2
+
+
+@settings(max_examples=12, deadline=None)
+@given(bore=st.floats(8.0, 60.0), unit=st.sampled_from(sorted(LENGTH_MM)), mass=st.floats(0.5, 50.0))
+def test_with_changes_mapping_and_keywords_agree(bore: float, unit: str, mass: float) -> None:
+    base = vd.Study.from_dict({"cylinder": {"bore": "20 mm", "rod": "0 mm"}}, name="mine")
+    text = f"{bore / LENGTH_MM[unit]!r} {unit}"
+    a = base.with_changes({"cylinder.bore": text, "load.mass": f"{mass} kg"})
+    b = base.with_changes(cylinder__bore=text, load__mass=mass)  # a bare number is SI
+    assert a.cylinder.bore == pytest.approx(bore * 1e-3, rel=1e-12)
+    assert a.cylinder.bore == b.cylinder.bore and a.load.mass == b.load.mass == pytest.approx(mass)
+    assert base.cylinder.bore == pytest.approx(0.020)  # unchanged
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"cylinder.bor": "20 mm"}, "cylinder.bor"),
+        ({"cylinder.bore": "20 kg"}, "cylinder.bore"),
+        ({"cylinder.bore.x": 1}, "cylinder.bore"),
+        ({"nosection.x": 1}, "nosection"),
+    ],
+)
+def test_with_changes_rejects_bad_keys_naming_them(changes: dict[str, object], message: str) -> None:
+    base = vd.Study.from_dict({}, name="mine")
+    with pytest.raises(StudyError, match=message.replace(".", r"\.")):
+        base.with_changes(changes)
+
+
+@settings(max_examples=6, deadline=None)
+@given(
+    radius=st.floats(16.0, 30.0),
+    gap=st.floats(1.0, 3.0),
+    rpm=st.sampled_from([900.0, 1500.0, 3000.0]),
+    vanes=st.integers(3, 9),
+)
+def test_pump_result_is_si_and_its_frame_is_the_csv(radius: float, gap: float, rpm: float, vanes: int) -> None:
+    study = vd.Study.from_dict(
+        {
+            "pump": {
+                "stator_radius": f"{radius} mm",
+                "rotor_radius": f"{radius - gap} mm",
+                "max_offset": f"{0.4 * gap} mm",
+                "vane_width": "1.5 mm",
+                "vane_count": vanes,
+                "speed": f"{rpm} rpm",
+            }
+        },
+        name="mine",
+    )
+    pump = vd.pump_report(study)
+    row = pump.to_frame().iloc[0]
+    assert pump.displacement * 1e6 == pytest.approx(row["displacement_cm3_rev"], rel=1e-12)
+    assert pump.max_flow * 6e4 == pytest.approx(row["max_flow_L_min"], rel=1e-12)
+    assert pump.mass == pytest.approx(row["mass_kg"], rel=1e-12)
+    assert pump.volumetric_efficiency * 100 == pytest.approx(row["volumetric_efficiency_pct"], rel=1e-12)
+    # ideal flow is displacement per revolution times revolutions per second (definition of displacement)
+    assert pump.max_flow == pytest.approx(pump.displacement * rpm / 60.0, rel=1e-9)
+
+
+def _run_example(name: str, out: Path) -> str:
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / name), str(out)], capture_output=True, text=True, timeout=300
+    )
+    assert result.returncode == 0, result.stderr
+    return result.stdout
+
+
+def test_example_design_then_sweep(tmp_path: Path) -> None:
+    import pandas as pd
+
+    text = _run_example("design_then_sweep.py", tmp_path)
+    assert "verified: True" in text
+    sweep = pd.read_csv(tmp_path / "sweep.csv")
+    # the swept frequencies are numbers in the unit their header names (the example wrote "2 Hz", "4 Hz")
+    assert list(sweep["requirements.frequency_Hz"]) == [2.0, 4.0]
+    assert (sweep["status"] == "ok").all()
+    design = pd.read_csv(tmp_path / "design.csv")
+    assert design["bore_mm"].iloc[0] == pytest.approx(25.0)  # the example's own 25 mm bore
+
+
+def test_example_identify_then_redesign(tmp_path: Path) -> None:
+    text = _run_example("identify_then_redesign.py", tmp_path)
+    # the example's rig has 5 MPa and 550 N s/m; a noise-free log identifies them (pem's own fit tolerance)
+    values = dict(line.split(" = ") for line in text.splitlines() if " = " in line and "(SI)" in line)
+    assert float(values["fluid.effective_bulk_modulus"].split()[0]) == pytest.approx(5e6, rel=1e-3)
+    assert float(values["load.viscous"].split()[0]) == pytest.approx(550.0, rel=1e-3)
+    assert "redesigned:" in text and "verified: True" in text
+
+
+def test_design_outcome_is_si_and_its_best_study_passes_check() -> None:
+    # the example's 25 mm oil actuator (not the thesis rig), one vane count
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        from design_then_sweep import STUDY
+    finally:
+        sys.path.pop(0)
+    study = vd.Study.from_dict(STUDY, name="slide25").with_changes({"design.vane_counts": [6, 6]})
+    out = vd.design(study, verify=False)
+    frame = out.to_frame()
+    best = frame[frame["best"]].iloc[0]
+    assert out.stator_radius * 1e3 == pytest.approx(best["stator_radius_mm"], rel=1e-12)
+    assert out.mass == pytest.approx(best["mass_kg"], rel=1e-12)
+    assert out.bore == pytest.approx(0.025) and out.vane_count == 6
+    # cross-method: the check of the written best study meets every constraint, with design.csv's margins
+    checked = vd.check(out.best_study)
+    assert checked.ok, checked.failed
+    margins = checked.to_frame().set_index("constraint")["margin_pct"]
+    for name, pct in margins.items():
+        assert pct == pytest.approx(best[f"margin_{name}_pct"], abs=1e-4), name

@@ -1,0 +1,457 @@
+"""The Python API: every CLI command as a function returning a typed result.
+
+``import vdesign as vd`` gives these names (loaded on first use, so ``vdesign --help`` stays fast). Each
+function takes a :class:`~vdesign.study.Study` (from :func:`load_study`, :meth:`Study.from_dict` or
+:meth:`Study.with_changes`) and returns a result whose attributes are SI and whose ``to_frame()`` is the table
+the CLI writes, in that CSV's engineering units (column names in :mod:`vdesign.glossary`).
+
+=====================  =======================================  ============================================
+function               returns                                  ``to_frame()`` is
+=====================  =======================================  ============================================
+:func:`load_study`     :class:`~vdesign.study.Study`            --
+:func:`pump_report`    :class:`PumpResult`                      ``pump_summary.csv``
+:func:`simulate`       :class:`~vdesign.simulate.SimulationResult`  ``trajectory.csv``
+:func:`design`         :class:`DesignOutcome`                   ``design.csv``
+:func:`check`          :class:`~vdesign.design.check.CheckResult`   ``check.csv``
+:func:`efficiency`     :class:`~vdesign.efficiency.EfficiencyResult`  ``efficiency.csv``
+:func:`sweep`          :class:`~vdesign.design.sweep.SweepResult`   ``sweep.csv`` (``pareto_frame()``: pareto.csv)
+:func:`identify`       :class:`IdentifyOutcome`                 ``fit.csv``
+=====================  =======================================  ============================================
+
+Dotted study keys: ``study.with_changes({"requirements.bore": "25 mm"})`` (a mapping, since a Python keyword
+cannot hold a dot) or ``study.with_changes(requirements__bore="25 mm")`` (``__`` for the dot); values are
+written as in a study file, a bare number is SI.
+
+Examples
+--------
+>>> import vdesign as vd
+>>> study = vd.Study.from_dict({"pump": {"stator_radius": "20 mm", "rotor_radius": "18 mm"}}, name="mine")
+>>> pump = vd.pump_report(study)
+>>> round(pump.max_flow * 6e4, 3) == round(float(pump.to_frame()["max_flow_L_min"].iloc[0]), 3)  # SI vs CSV
+True
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+from vdesign.design.solve import InfeasibleRequirement
+from vdesign.study import Study, load_study
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+    from vdesign.design.check import CheckResult
+    from vdesign.design.solve import DesignResult
+    from vdesign.design.sweep import SweepResult
+    from vdesign.design.verify import VerifyResult
+    from vdesign.efficiency import EfficiencyResult
+    from vdesign.identify.run import IdentifyResult
+    from vdesign.pump_report import PumpReport
+    from vdesign.simulate import SimulationResult
+
+__all__ = [
+    "Study",
+    "load_study",
+    "pump_report",
+    "simulate",
+    "design",
+    "check",
+    "efficiency",
+    "sweep",
+    "identify",
+    "PumpResult",
+    "DesignOutcome",
+    "IdentifyOutcome",
+    "InfeasibleRequirement",
+]
+
+
+def _si(row: Any, column: str) -> float:
+    """A CSV cell back in SI (the inverse of :func:`vdesign.glossary.to_column_unit`); NaN when absent."""
+    from vdesign.glossary import SI_FACTOR, unit_of
+
+    if column not in row:
+        return math.nan
+    suffix = unit_of(column)
+    return float(row[column]) / (SI_FACTOR[suffix] if suffix else 1.0)
+
+
+# ----------------------------------------------------------------------------------------------------- pump
+@dataclass(frozen=True)
+class PumpResult:
+    """The study's pump at its rated pressure (``vdesign pump``).
+
+    Attributes
+    ----------
+    displacement : float
+        Geometric displacement at maximum offset [m^3/rev].
+    pump_constant : float
+        ``k_p = dQ/dx`` [m^2/s] (thesis eq 3-1).
+    max_flow : float
+        Ideal flow at maximum offset [m^3/s].
+    leakage : float
+        Internal leakage per pressure difference [m^3/(s Pa)].
+    volumetric_efficiency, mechanical_efficiency : float
+        At the rated pressure and maximum offset [-] (fractions).
+    shaft_torque : float
+        At the rated pressure and maximum offset [N m].
+    ripple : float
+        Peak-to-peak flow ripple over mean flow [-].
+    stator_force : float
+        Pressure force on the stator ring at the rated pressure [N].
+    mass : float
+        Estimated pump mass [kg].
+    rated_pressure : float
+        The pressure the numbers refer to [Pa].
+    report : PumpReport
+        The tables (summary, curve, ripple) in CSV units, and the plot.
+    """
+
+    displacement: float
+    pump_constant: float
+    max_flow: float
+    leakage: float
+    volumetric_efficiency: float
+    mechanical_efficiency: float
+    shaft_torque: float
+    ripple: float
+    stator_force: float
+    mass: float
+    rated_pressure: float
+    report: PumpReport
+
+    def to_frame(self) -> pd.DataFrame:
+        """``pump_summary.csv``: one row, engineering units (``displacement_cm3_rev``, ``max_flow_L_min``, ...)."""
+        return self.report.summary.copy()
+
+
+def pump_report(study: Study) -> PumpResult:
+    """Pump summary, flow curve and ripple of the study's ``[pump]`` at ``[pump] rated_pressure``.
+
+    Parameters
+    ----------
+    study : Study
+        A pump-cylinder or valve-cylinder study (vane or piston pump).
+
+    Returns
+    -------
+    PumpResult
+        SI attributes; ``to_frame()`` is ``pump_summary.csv``.
+    """
+    from vdesign.pump_report import pump_report as _report
+
+    report = _report(study)
+    row = report.summary.iloc[0]
+    return PumpResult(
+        displacement=_si(row, "displacement_cm3_rev"),
+        pump_constant=_si(row, "pump_constant_m2_s"),
+        max_flow=_si(row, "max_flow_L_min"),
+        leakage=_si(row, "leakage_L_min_bar"),
+        volumetric_efficiency=_si(row, "volumetric_efficiency_pct"),
+        mechanical_efficiency=_si(row, "mechanical_efficiency_pct"),
+        shaft_torque=_si(row, "shaft_torque_Nm"),
+        ripple=_si(row, "ripple_pct"),
+        stator_force=_si(row, "stator_force_N"),
+        mass=_si(row, "mass_kg"),
+        rated_pressure=report.rated_pressure,
+        report=report,
+    )
+
+
+# ----------------------------------------------------------------------------------------------- simulate
+def simulate(study: Study) -> SimulationResult:
+    """Closed-loop simulation of the study's trajectory (``vdesign simulate``).
+
+    Returns
+    -------
+    SimulationResult
+        ``time`` [s], ``states`` [SI], ``offset_command`` [m], ``outputs`` and ``energy`` [SI, J] per control
+        sample; ``summary()`` the tracking and energy numbers; ``to_frame()`` is ``trajectory.csv``.
+    """
+    from vdesign.simulate import run_study
+
+    return run_study(study)
+
+
+# ------------------------------------------------------------------------------------------------- design
+@dataclass(frozen=True)
+class DesignOutcome:
+    """A sized vane pump (``vdesign design``): the best geometry, every vane count, the closed-loop check.
+
+    Attributes
+    ----------
+    vane_count : int
+        Vanes N of the best design [-].
+    stator_radius, rotor_radius, vane_width, depth, max_offset, bore : float
+        Best geometry R, r, W, L, travel x_max and cylinder bore [m].
+    mass : float
+        Estimated pump mass [kg].
+    envelope : float
+        Package volume [m^3].
+    input_energy : float
+        Shaft energy per duty cycle (loss model) [J].
+    binding : tuple of str
+        Constraints and bounds active at the optimum.
+    result : DesignResult
+        Every vane count (``rows``), sensitivities, the requirement.
+    verification : VerifyResult or None
+        The closed-loop check of the best design (None with ``verify=False``).
+    best_study : Study
+        The input study with the best pump in ``[pump]`` (as ``design_best.toml``): simulate it, check it, sweep it.
+    """
+
+    vane_count: int
+    stator_radius: float
+    rotor_radius: float
+    vane_width: float
+    depth: float
+    max_offset: float
+    bore: float
+    mass: float
+    envelope: float
+    input_energy: float
+    binding: tuple[str, ...]
+    result: DesignResult
+    verification: VerifyResult | None
+    best_study: Study
+
+    @property
+    def passed(self) -> bool:
+        """The closed-loop verification passed (False when it did not run)."""
+        return self.verification is not None and self.verification.passed
+
+    def to_frame(self) -> pd.DataFrame:
+        """``design.csv``: a row per vane count, geometry [mm], ``mass_kg``, margins [%], ``binding``."""
+        return self.result.to_frame()
+
+    def sensitivity_frame(self) -> pd.DataFrame:
+        """``sensitivity.csv``: objective change per unit of each binding limit, parameter or bound."""
+        return self.result.sensitivity_frame()
+
+
+def design(study: Study, verify: bool = True) -> DesignOutcome:
+    """Size a vane pump to the study's ``[requirements]`` (every vane count of ``[design]``), then verify it.
+
+    Parameters
+    ----------
+    study : Study
+        With a ``[requirements]`` section.
+    verify : bool
+        Run the closed-loop verification of the best design on the duty.
+
+    Returns
+    -------
+    DesignOutcome
+
+    Raises
+    ------
+    vdesign.design.InfeasibleRequirement
+        No geometry meets the requirement (the message names the most violated constraint).
+    """
+    from vdesign.design import run_design, run_verification
+    from vdesign.design.verify import best_study
+
+    result = run_design(study)
+    best = result.best
+    assert best.point is not None  # run_design raises when no vane count is accepted
+    p = best.point
+    return DesignOutcome(
+        vane_count=best.vane_count,
+        stator_radius=float(p.R),
+        rotor_radius=float(p.r),
+        vane_width=float(p.W),
+        depth=float(p.L),
+        max_offset=float(p.x_max),
+        bore=float(p.bore),
+        mass=float(best.mass),
+        envelope=float(best.envelope),
+        input_energy=float(best.input_energy),
+        binding=tuple(best.binding),
+        result=result,
+        verification=run_verification(result, study) if verify else None,
+        best_study=best_study(result, study),
+    )
+
+
+# -------------------------------------------------------------------------------------- check, efficiency
+def check(study: Study) -> CheckResult:
+    """Every requirement constraint of the study's vane ``[pump]`` (``vdesign check``).
+
+    Returns
+    -------
+    CheckResult
+        ``rows`` (value and limit in each row's display unit, ``margin`` a fraction), ``point`` [m], ``ok``,
+        ``failed``; ``to_frame()`` is ``check.csv`` (``margin_pct`` in percent).
+    """
+    from vdesign.design import run_check
+
+    return run_check(study)
+
+
+def efficiency(study: Study) -> EfficiencyResult:
+    """Pump-controlled versus valve-controlled energy at each ``[efficiency]`` frequency (``vdesign efficiency``).
+
+    Returns
+    -------
+    EfficiencyResult
+        ``points`` (energies [J], frequency [Hz], amplitude [m]); ``to_frame()`` is ``efficiency.csv``.
+    """
+    from vdesign.efficiency import run_efficiency
+
+    return run_efficiency(study)
+
+
+# -------------------------------------------------------------------------------------------------- sweep
+def sweep(
+    study: Study,
+    cases: str | Path | None = None,
+    workers: int = 1,
+    executor: Literal["serial", "local", "dask"] = "serial",
+    folder: str | Path | None = None,
+) -> SweepResult:
+    """Repeat the study over its ``[sweep]`` grid, epsilon schedule or a cases CSV (``vdesign sweep``).
+
+    Parameters
+    ----------
+    study : Study
+        With a ``[sweep]`` section (or pass ``cases``).
+    cases : path, optional
+        CSV of cases, dotted keys as headers (``requirements.bore [mm]``).
+    workers : int
+        Parallel workers (``executor="local"`` or ``"dask"``).
+    executor : {"serial", "local", "dask"}
+        Where points run.
+    folder : path, optional
+        Where the resumable journal is kept; a temporary folder (removed afterwards) when None.
+
+    Returns
+    -------
+    SweepResult
+        ``rows`` (one dict per point, CSV units), ``counts`` by status; ``to_frame()`` is ``sweep.csv`` and
+        ``pareto_frame()`` is ``pareto.csv``.
+    """
+    from vdesign.design.sweep import plan_sweep, run_sweep
+    from vdesign.executors import make_executor
+
+    plan = plan_sweep(study, cases)
+    pool = make_executor(executor, workers)
+    try:
+        with tempfile.TemporaryDirectory(prefix="vdesign-sweep-") as tmp:
+            where = Path(folder) if folder is not None else Path(tmp)
+            where.mkdir(parents=True, exist_ok=True)
+            return run_sweep(
+                plan.base,
+                plan.name,
+                plan.points,
+                pool,
+                where,
+                plan.evaluator,
+                False,
+                plan.objectives,
+                plan.senses,
+                None,
+                plan.chain,
+            )
+    finally:
+        pool.close()
+
+
+# ----------------------------------------------------------------------------------------------- identify
+@dataclass(frozen=True)
+class IdentifyOutcome:
+    """An identified plant (``vdesign identify``).
+
+    Attributes
+    ----------
+    method : str
+        ``"pem"`` or ``"subspace"``.
+    fit : dict of str to float
+        Validation FIT per output column [%] (100 is a perfect fit).
+    parameters : dict of str to float
+        pem: the identified values by dotted study key (``"fluid.effective_bulk_modulus"``) [SI]; subspace: empty.
+    order : int or None
+        subspace: the chosen model order; pem: None.
+    sample_time : float
+        Of the log [s].
+    result : IdentifyResult
+        The full result (model, residual tests, the compared signals).
+    """
+
+    method: str
+    fit: dict[str, float]
+    parameters: dict[str, float]
+    order: int | None
+    sample_time: float
+    result: IdentifyResult
+
+    def to_frame(self) -> pd.DataFrame:
+        """``fit.csv``: pem, a row per segment then per parameter; subspace, a row per candidate order."""
+        return self.result.fit_frame()
+
+    def model_toml(self) -> str:
+        """``model.toml``: pem, the identified study sections with units; subspace, the state-space matrices."""
+        return self.result.model_toml()
+
+    def apply(self, study: Study) -> Study:
+        """``study`` with the identified pem parameters set (SI numbers); subspace: use ``model.toml``.
+
+        Raises
+        ------
+        ValueError
+            For a subspace model, which is a plant of its own rather than study values.
+        """
+        if self.method != "pem":
+            raise ValueError("identify: a subspace model is a [plant] type = 'statespace' of its own (model.toml)")
+        return study.with_changes(dict(self.parameters))
+
+
+def identify(
+    data: str | Path,
+    method: Literal["pem", "subspace"] = "pem",
+    study: Study | None = None,
+    order: int | Literal["auto"] = "auto",
+    inputs: list[str] | None = None,
+    outputs: list[str] | None = None,
+) -> IdentifyOutcome:
+    """Identify a plant from a rig log CSV with a ``time_s`` column (``vdesign identify``).
+
+    Parameters
+    ----------
+    data : path
+        The log.
+    method : {"pem", "subspace"}
+        Gray-box prediction error (needs ``study``: the rig's known values and initial guesses) or black-box
+        subspace.
+    study : Study, optional
+        pem: the rig study.
+    order : int or "auto"
+        subspace: the model order.
+    inputs, outputs : list of str, optional
+        Log columns (default: the method's).
+
+    Returns
+    -------
+    IdentifyOutcome
+    """
+    from vdesign.identify import run_identify
+    from vdesign.identify.pem import PARAMETERS
+
+    result = run_identify(Path(data), method, study, order=order, inputs=inputs, outputs=outputs)
+    parameters: dict[str, float] = {}
+    if result.pem is not None:
+        for name, value in zip(result.pem.names, result.pem.values, strict=True):
+            spec = PARAMETERS[name]
+            parameters[f"{spec.section}.{spec.key}"] = float(value)
+    return IdentifyOutcome(
+        method=method,
+        fit={n: float(f) for n, f in zip(result.output_names, result.fit_pct, strict=True)},
+        parameters=parameters,
+        order=result.subspace.order if result.subspace is not None else None,
+        sample_time=float(result.log.dt),
+        result=result,
+    )
