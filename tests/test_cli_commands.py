@@ -70,7 +70,7 @@ def test_check_prototype_against_its_requirement(tmp_path: Path) -> None:
     result = _run("check", STUDIES / "prototype_design.toml", "-o", out)
     assert result.exit_code == 0, result.output
     frame = pd.read_csv(out / "check.csv")
-    assert list(frame.columns[:6]) == ["constraint", "value", "limit", "unit", "sense", "margin"]
+    assert list(frame.columns[:6]) == ["constraint", "value", "limit", "unit", "sense", "margin_pct"]
     assert frame.ok.all()
 
 

@@ -50,7 +50,7 @@ def test_table_i_meets_its_requirement(prototype):
     check = run_check(prototype)
     assert check.ok, check.failed
     frame = check.to_frame()
-    assert list(frame.columns) == ["constraint", "value", "limit", "unit", "sense", "margin", "ok"]
+    assert list(frame.columns) == ["constraint", "value", "limit", "unit", "sense", "margin_pct", "ok"]
     rows = frame.set_index("constraint")
     net = rows.loc["net_flow"]
     # 4 mm * pi/4 * 19.05^2 mm^2 * 2 pi * 5 Hz * 1.2 = 2.579 L/min (closed form)

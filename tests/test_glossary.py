@@ -120,7 +120,7 @@ def test_exact_names_win_over_patterns() -> None:
         ("energy_throttle_xy_J", "throttle_xy"),
         ("verify_peak_offset_mm", COLUMNS["peak_offset_mm"]),
         ("valve_max_error_mm", COLUMNS["max_error_mm"]),
-        ("pump.stator_radius", "stator_radius"),
+        ("pump.stator_radius_mm", "stator_radius"),
         ("CS_u0_y1_deg", "y1"),
         ("independent_flow_L_min", "flow_L_min"),
         ("output_L_min", "output"),

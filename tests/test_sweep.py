@@ -98,7 +98,8 @@ def test_cases_option_writes_one_row_per_case(study: Path, tmp_path: Path) -> No
     cases = tmp_path / "cases.csv"
     cases.write_text("pump.depth [mm],pump.vane_count\n10,4\n12,6\n14,5\n")
     frame = _sweep(study, tmp_path / "out", "--cases", str(cases))
-    assert list(frame["pump.depth"]) == ["10 mm", "12 mm", "14 mm"] and (frame["status"] == "ok").all()
+    # the cells as numbers in the header's unit (a spreadsheet reads them without parsing "10 mm")
+    assert list(frame["pump.depth_mm"]) == [10.0, 12.0, 14.0] and (frame["status"] == "ok").all()
 
 
 def test_resume_after_a_kill_equals_an_uninterrupted_run(study: Path, tmp_path: Path) -> None:
@@ -204,7 +205,7 @@ def test_epsilon_schedule_traces_a_monotone_front(tmp_path: Path) -> None:
     )
     frame = _sweep(study, tmp_path / "out")
     assert (frame["status"] == "ok").all()
-    eps = frame["requirements.max_input_energy"].str.removesuffix(" J").astype(float)
+    eps = frame["requirements.max_input_energy_J"]
     # every point meets its own energy bound (the epsilon-constraint), to the optimizer's tolerance
     assert (frame["input_energy_J"] <= eps * (1 + 1e-6)).all()
     # relaxing the bound can only keep or lower the least mass (theory of the epsilon-constraint method)

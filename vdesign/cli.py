@@ -285,7 +285,14 @@ def check(study_file: StudyArg, out: OutOpt = None) -> None:
         _table(
             f"check: {study.name}",
             [
-                {"constraint": r.constraint, "value": r.value, "limit": r.limit, "unit": r.unit, "ok": r.ok}
+                {
+                    "constraint": r.constraint,
+                    "value": r.value,
+                    "limit": r.limit,
+                    "unit": r.unit,
+                    "margin_pct": r.margin_pct,
+                    "ok": r.ok,
+                }
                 for r in frame.itertuples()
             ],
         )
@@ -343,12 +350,15 @@ def sweep(
         finally:
             pool.close()
         files = write_sweep(result, plan, folder)
-        extra = {"executor": pool.name, "workers": pool.workers, "points": len(plan.points), "resumed": result.skipped}
+        extra = {"executor": pool.name, "workers": pool.workers, "points": len(plan.points), "resumed": result.skipped,
+                 "axes": result.axes()}  # fmt: skip
         write_manifest(folder, "sweep", study, files, extra={**extra, "epsilon_anchors": plan.anchors})
         if plan.stack:
             _table("stack on one shaft", stack_frame(result).iloc[0].to_dict())
         _table(f"sweep: {study.name}", {"points": len(plan.points), **result.counts, "resumed": result.skipped})
         typer.echo(f"wrote {folder}")
+        for note in result.conflict_free() if plan.objectives else []:
+            typer.echo(f"warning: the objectives do not conflict ({note}): the front is one design", err=True)
         if result.counts.get("ok", 0) == 0:
             raise _fail("no point of the sweep succeeded (see error_message in sweep.csv)", EXIT_FAILED)
 
@@ -365,7 +375,9 @@ def _run_with_progress(job: Any, total: int, already: int = 0) -> Any:
         TextColumn("{task.fields[status]}"),
         TimeRemainingColumn(),
     )
-    with Progress(*columns, transient=False, disable=not sys.stderr.isatty()) as progress:
+    terminal = sys.stderr.isatty()
+    log = _ProgressLog(total, already)
+    with Progress(*columns, transient=False, disable=not terminal) as progress:
         task = progress.add_task("points", total=total, completed=already, status="")
 
         def on_rows(rows: list[dict[str, Any]]) -> None:
@@ -373,8 +385,35 @@ def _run_with_progress(job: Any, total: int, already: int = 0) -> Any:
                 counts[row["status"]] = counts.get(row["status"], 0) + 1
             status = " ".join(f"{k} {v}" for k, v in counts.items())
             progress.update(task, advance=len(rows), status=status)
+            if not terminal:
+                log.advance(len(rows), status)
 
         return job(on_rows)
+
+
+class _ProgressLog:
+    """Progress without a terminal (a log file, CI): one line on stderr per ``step_pct`` of the points."""
+
+    def __init__(self, total: int, already: int = 0, step_pct: float = 10.0) -> None:
+        import time
+
+        self.total, self.done, self.step = max(total, 1), already, step_pct
+        self.next = (int(100.0 * already / self.total // step_pct) + 1) * step_pct
+        self.start, self.already = time.monotonic(), already
+
+    def advance(self, n: int, status: str) -> None:
+        import time
+
+        self.done += n
+        pct = 100.0 * self.done / self.total
+        if pct + 1e-9 < self.next and self.done < self.total:
+            return
+        while self.next <= pct + 1e-9:
+            self.next += self.step
+        elapsed = time.monotonic() - self.start
+        rate = (self.done - self.already) / elapsed if elapsed > 0 else 0.0
+        eta = f", about {(self.total - self.done) / rate:.0f} s left" if rate > 0 and self.done < self.total else ""
+        typer.echo(f"points {self.done}/{self.total} ({pct:.0f} %): {status}; {elapsed:.0f} s{eta}", err=True)
 
 
 @app.command()

@@ -23,8 +23,8 @@ Examples
 'margin of design constraint net_flow'
 >>> describe("verify_rms_error_mm")
 'closed-loop verification of the chosen design: root-mean-square tracking error'
->>> describe("requirements.frequency")
-'sweep input: the value (as written in a study file, with its unit) set for key frequency of section [requirements]'
+>>> describe("requirements.frequency_Hz").split(",")[0]
+'sweep input: the value set for key frequency_Hz of section [requirements]'
 >>> describe("no_such_column")
 Traceback (most recent call last):
 ...
@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 import re
 
-__all__ = ["SI_FACTOR", "unit_of", "to_column_unit", "COLUMNS", "describe"]
+__all__ = ["SI_FACTOR", "SI_UNIT_SUFFIX", "unit_of", "to_column_unit", "COLUMNS", "describe"]
 
 # multiply an SI value by this factor to express it in the column's unit (unit_of tries the longest suffix first)
 SI_FACTOR: dict[str, float] = {
@@ -65,6 +65,43 @@ SI_FACTOR: dict[str, float] = {
     "_dB": 1.0,  # a level 20 log10 |G|, already a number in dB (not a scale of an SI value)
     "_V": 1.0,  # volt (an identified model's input, [plant] input_unit)
     "_model": 1.0,  # an identified model's own unit when the study names none (no conversion)
+    "_N_s_m": 1.0,  # N s/m (viscous damping)
+    "_N_mm": 1e-3,  # N/m -> N/mm (stiffness)
+    "_1_s": 1.0,  # 1/s (a pole, an integral gain)
+    "_1_s2": 1.0,  # 1/s^2
+    "_mm_s3": 1e3,  # m/s^3 -> mm/s^3 (an SMC gain)
+    "_mm_s2": 1e3,  # m/s^2 -> mm/s^2
+    "_Pa_s": 1.0,  # dynamic viscosity
+    "_kg_m3": 1.0,  # density
+    "_cm3_bar": 1e6 * 1e5,  # m^3/Pa -> cm^3/bar (compliance)
+}
+
+#: The column suffix a study quantity of each SI unit is written in (sweep inputs, ``vdesign.design.sweep``).
+SI_UNIT_SUFFIX: dict[str, str] = {
+    "m": "_mm",
+    "Hz": "_Hz",
+    "Pa": "_bar",
+    "kg": "_kg",
+    "N": "_N",
+    "s": "_s",
+    "J": "_J",
+    "m^3": "_cm3",
+    "m^2": "_mm2",
+    "m/s": "_m_s",
+    "rad/s": "_rpm",
+    "m^2/s": "_m2_s",
+    "m^3/s": "_L_min",
+    "m^3/(s*Pa)": "_L_min_bar",
+    "N*s/m": "_N_s_m",
+    "N/m": "_N_mm",
+    "1/s": "_1_s",
+    "1/s^2": "_1_s2",
+    "m/s^3": "_mm_s3",
+    "m/s^2": "_mm_s2",
+    "Pa*s": "_Pa_s",
+    "kg/m^3": "_kg_m3",
+    "rad": "_deg",
+    "m^3/Pa": "_cm3_bar",
 }
 
 # every column written by a command, with its meaning (units follow from the suffix); keys with <placeholders>
@@ -260,7 +297,7 @@ COLUMNS: dict[str, str] = {
     "limit": "the constraint's limit, in the unit column",
     "unit": "unit of the row's value (and limit, initial, std, ci95_low, ci95_high)",
     "sense": "'>=' or '<=': the constraint holds when value sense limit",
-    "margin": "normalised slack of the constraint (value versus limit, relative to the limit) as a fraction, >= 0 "
+    "margin_pct": "normalised slack of the constraint (value versus limit, relative to the limit) in percent, >= 0 "
     "when met",
     "ok": "True when the constraint is met",
     "name": "what the sensitivity is of: 'constraint <name>', 'bound <variable> lower/upper' or the parameter",
@@ -272,8 +309,10 @@ COLUMNS: dict[str, str] = {
     "vane_width_mm": "vane thickness W",
     "depth_mm": "axial depth of rotor and stator L",
     "bore_mm": "cylinder bore",
-    "objective": "the value of the design objective, in objective_unit",
-    "objective_unit": "unit of the objective column",
+    "objective": "name of the design objective: mass, envelope or input_energy ([design] objective)",
+    "objective_g": "the design objective mass, in grams (the unit of its sensitivities)",
+    "objective_cm3": "the design objective envelope (package volume)",
+    "objective_J": "the design objective input_energy (shaft energy per duty cycle)",
     "envelope_cm3": "volume of the pump's package box (vdesign.pumps.vane.package_envelope)",
     "input_energy_J": "shaft energy per duty cycle from the pump loss model",
     "accepted": "the solve gave a design that meets every constraint",
@@ -315,8 +354,8 @@ COLUMNS: dict[str, str] = {
     "total_mass_kg": "mass of the ok pumps together",
     "total_envelope_cm3": "package envelope of the ok pumps together",
     "mean_shaft_torque_Nm": "mean torque the common shaft supplies: mean_shaft_power_W over the shaft speed",
-    "<section>.<key>": "sweep input: the value (as written in a study file, with its unit) set for key <key> of "
-    "section [<section>]",
+    "<section>.<key>": "sweep input: the value set for key <key> of section [<section>], a number in the unit of "
+    "the column's suffix (the study key and unit are in manifest.json, runs.sweep.axes); text or a list as written",
     # fit.csv (vdesign identify): pem, a row per segment then a row per parameter
     "segment": "estimation or validation",
     "start_s": "start of the segment",

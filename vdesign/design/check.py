@@ -34,7 +34,8 @@ CHECK_TOLERANCE = 1e-6
 
 @dataclass(frozen=True)
 class CheckRow:
-    """One constraint at one geometry, in display units; ``margin`` is the normalised slack (>= 0 when met)."""
+    """One constraint at one geometry, in display units; ``margin`` is the normalised slack [-] (a fraction of the
+    limit, >= 0 when met; ``check.csv`` writes it in percent as ``margin_pct``)."""
 
     constraint: str
     value: float
@@ -100,7 +101,8 @@ class CheckResult:
         return Path(path)
 
     def to_frame(self) -> pd.DataFrame:
-        """Columns ``constraint``, ``value``, ``limit``, ``unit``, ``sense``, ``margin`` (fraction), ``ok``."""
+        """``check.csv``: ``constraint``, ``value``, ``limit``, ``unit``, ``sense``, ``margin_pct`` (percent of the
+        limit, as design.csv's ``margin_<constraint>_pct``), ``ok``."""
         import pandas as pd
 
         return pd.DataFrame(
@@ -111,12 +113,12 @@ class CheckResult:
                     "limit": r.limit,
                     "unit": r.unit,
                     "sense": r.sense,
-                    "margin": r.margin,
+                    "margin_pct": r.margin * 100.0,
                     "ok": r.ok,
                 }
                 for r in self.rows
             ],
-            columns=["constraint", "value", "limit", "unit", "sense", "margin", "ok"],
+            columns=["constraint", "value", "limit", "unit", "sense", "margin_pct", "ok"],
         )
 
 
@@ -156,7 +158,7 @@ def run_check(study: Study) -> CheckResult:
     Returns
     -------
     CheckResult
-        A row per constraint (``to_frame()`` gives ``constraint, value, limit, unit, margin, ok``).
+        A row per constraint (``to_frame()`` gives ``constraint, value, limit, unit, sense, margin_pct, ok``).
 
     Raises
     ------

@@ -169,8 +169,8 @@ class DesignResult:
             z = row.point.to_mm() if row.point is not None else np.full(len(VARIABLES), math.nan)
             for (_, column), value in zip(VARIABLES, z, strict=True):
                 rec[column] = float(value)
-            rec["objective"] = row.objective
-            rec["objective_unit"] = self.objective.unit
+            rec["objective"] = self.objective.name
+            rec[self.objective_column] = row.objective
             rec["mass_kg"] = row.mass
             rec["envelope_cm3"] = row.envelope * 1e6
             rec["input_energy_J"] = row.input_energy
@@ -186,6 +186,11 @@ class DesignResult:
         return pd.DataFrame.from_records(records)
 
     @property
+    def objective_column(self) -> str:
+        """The objective's column in ``design.csv``: ``objective_g``, ``objective_cm3`` or ``objective_J``."""
+        return "objective_" + self.objective.column.rsplit("_", 1)[1]
+
+    @property
     def solver_options(self) -> dict[str, Any]:
         """The IPOPT options every solve used (for the run manifest)."""
         return dict(IPOPT_OPTIONS)
@@ -197,7 +202,8 @@ class DesignResult:
         head: dict[str, Any] = {"vane_count": best.vane_count}
         for (_, column), value in zip(VARIABLES, best.point.to_mm(), strict=True):
             head[column] = float(value)
-        head[f"{self.objective.name} [{self.objective.unit}]"] = best.objective
+        head["objective"] = self.objective.name
+        head[self.objective_column] = best.objective
         head["mass_kg"] = best.mass
         head["binding"] = ", ".join(best.binding) or "none"
         head["accepted vane counts"] = sum(r.accepted for r in self.rows)
@@ -250,7 +256,7 @@ class DesignResult:
         )
 
     def constraint_frame(self) -> pd.DataFrame:
-        """The best row's constraints: ``constraint``, ``value``, ``limit``, ``unit``, ``margin``, ``ok``."""
+        """The best row's constraints (``check.csv``'s columns, :meth:`CheckResult.to_frame`)."""
         from vdesign.design.check import constraint_table
 
         assert self.best.point is not None

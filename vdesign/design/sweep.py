@@ -342,19 +342,63 @@ class SweepResult:
     counts: dict[str, int] = field(default_factory=dict)
 
     def to_frame(self) -> pd.DataFrame:
+        """``sweep.csv``: point, key, the inputs (numbers in the unit their column names), status, the outputs.
+
+        A study quantity set by the sweep (``requirements.frequency = "2 Hz"``) becomes the numeric column
+        ``requirements.frequency_Hz`` (see :func:`input_columns`); text and lists stay as written.
+        """
         import pandas as pd
 
         frame = pd.DataFrame(self.rows)
         if frame.empty:
             return frame
         first = ["point", "key"]
-        inputs = list(self.inputs) + sorted(c for c in frame.columns if "." in c and c not in self.inputs)
+        keys = list(self.inputs) + sorted(c for c in frame.columns if "." in c and c not in self.inputs)
+        columns = input_columns({k: frame[k].tolist() for k in keys})
+        inputs = []
+        for key in keys:
+            column, values = columns[key]
+            frame = frame.drop(columns=[key]).assign(**{column: values})
+            inputs.append(column)
         last = ["status", "error_message"]
         rest = sorted(c for c in frame.columns if c not in first + inputs + last)
         return frame[first + inputs + last + rest].sort_values("point", kind="stable").reset_index(drop=True)
 
+    def axes(self) -> dict[str, dict[str, str]]:
+        """Each input column of ``sweep.csv`` with its study key and unit (for the run manifest)."""
+        keys = list(self.inputs) + sorted({k for r in self.rows for k in r if "." in k and k not in self.inputs})
+        values = {k: [r.get(k) for r in self.rows] for k in keys}
+        return {column: {"key": key, "unit": unit} for key, (column, _, unit) in _input_columns(values).items()}
+
+    def fixed_requirements(self, frame: pd.DataFrame | None = None) -> list[str]:
+        """The ``requirements.*`` input columns a front is drawn per value of.
+
+        Designs for different requirements do not compete: a front over a grid of requirements is taken per
+        combination of the requirement columns that vary and that no objective stands for (an objective stands
+        for an input when the two determine each other, as ``duty_frequency_Hz`` does ``requirements.frequency_Hz``).
+        """
+        frame = self.to_frame() if frame is None else frame
+        if frame.empty:
+            return []
+        fixed = []
+        for column in frame.columns:
+            if not column.startswith("requirements.") or frame[column].nunique(dropna=True) < 2:
+                continue
+            stands_for = False
+            for objective in self.objectives:
+                if objective not in frame:
+                    continue
+                pairs = frame[[column, objective]].dropna().drop_duplicates()
+                if len(pairs) == pairs[column].nunique() == pairs[objective].nunique():
+                    stands_for = True
+            if not stands_for:
+                fixed.append(column)
+        return fixed
+
     def pareto_frame(self) -> pd.DataFrame:
-        """Rows with status ok that no other ok row dominates in ``objectives``."""
+        """Rows with status ok that no other ok row dominates in ``objectives`` (per :meth:`fixed_requirements`)."""
+        import pandas as pd
+
         from vdesign.design.pareto import non_dominated
 
         frame = self.to_frame()
@@ -364,8 +408,98 @@ class SweepResult:
         if missing:
             raise ValueError(f"sweep.objectives: {missing[0]!r} is not an output column of this sweep")
         ok = frame[frame["status"] == "ok"]
-        mask = non_dominated(ok[list(self.objectives)].to_numpy(dtype=float), self.senses or None)
-        return ok[mask].reset_index(drop=True)
+        groups = self.fixed_requirements(frame)
+        parts = [ok] if not groups else [g for _, g in ok.groupby(groups, sort=True, dropna=False)]
+        fronts = [g[non_dominated(g[list(self.objectives)].to_numpy(dtype=float), self.senses or None)] for g in parts]
+        fronts = [f for f in fronts if not f.empty]
+        if not fronts:
+            return ok.iloc[0:0].reset_index(drop=True)
+        return pd.concat(fronts).sort_values("point", kind="stable").reset_index(drop=True)
+
+    def conflict_free(self) -> list[str]:
+        """Fronts whose objectives do not conflict (one design is best in every objective), described."""
+        front = self.pareto_frame()
+        if front.empty:
+            return []
+        groups = self.fixed_requirements()
+        parts = [("all points", front)] if not groups else list(front.groupby(groups, sort=True))
+        out = []
+        for name, part in parts:
+            if len(part.drop_duplicates(list(self.objectives))) == 1 and len(self.objectives) > 1:
+                label = name if isinstance(name, str) else _group_label(groups, name)
+                out.append(f"{label}: point {int(part['point'].iloc[0])} is best in {' and '.join(self.objectives)}")
+        return out
+
+
+def _field_si_unit(path: str) -> str | None:
+    """The SI unit a dotted study key is parsed into (``""`` dimensionless), or None when it is no quantity."""
+    import typing
+
+    from pydantic import BaseModel
+
+    from vdesign.design.verify import _field_unit
+    from vdesign.study import Study
+
+    model: type[BaseModel] = Study
+    parts = path.split(".")
+    for depth, part in enumerate(parts):
+        fields = {info.alias or name: info for name, info in model.model_fields.items()}
+        info = fields.get(part)
+        if info is None:
+            return None
+        annotation = typing.Annotated[(info.annotation, *info.metadata)] if info.metadata else info.annotation
+        if depth == len(parts) - 1:
+            return _field_unit(annotation)
+        nested = [a for a in typing.get_args(info.annotation) or (info.annotation,) if isinstance(a, type)]
+        sections = [a for a in nested if issubclass(a, BaseModel)]
+        if not sections:
+            return None
+        model = sections[0]
+    return None
+
+
+def _input_columns(values: dict[str, list[Any]]) -> dict[str, tuple[str, list[Any], str]]:
+    """``{key: (column, values, unit)}``: each sweep input as a number in its column's unit where it is one."""
+    from vdesign.glossary import SI_FACTOR, SI_UNIT_SUFFIX
+    from vdesign.units import UnitError, to_si
+
+    out: dict[str, tuple[str, list[Any], str]] = {}
+    for key, cells in values.items():
+        unit = _field_si_unit(key)
+        quantity = [c for c in cells if c is not None and not (isinstance(c, float) and math.isnan(c))]
+        if unit is None or not all(isinstance(c, str | int | float) and not isinstance(c, bool) for c in quantity):
+            out[key] = (key, [c if isinstance(c, str | int | float) else json.dumps(c) for c in cells], "")
+            continue
+        try:
+            si = [to_si(c, unit) if c in quantity else math.nan for c in cells]
+        except UnitError:
+            out[key] = (key, cells, "")
+            continue
+        if unit == "":
+            percent = any(isinstance(c, str) and c.strip().endswith("%") for c in quantity)
+            suffix, factor, shown = ("_pct", 100.0, "%") if percent else ("", 1.0, "")
+        else:
+            suffix = SI_UNIT_SUFFIX.get(unit, "")
+            factor, shown = (SI_FACTOR[suffix], suffix[1:]) if suffix else (1.0, unit)
+        if not suffix and unit:  # a unit the glossary has no column suffix for: SI, named in the manifest
+            out[key] = (key, si, unit)
+        else:
+            out[key] = (f"{key}{suffix}", [v * factor for v in si], shown)
+    return out
+
+
+def input_columns(values: dict[str, list[Any]]) -> dict[str, tuple[str, list[Any]]]:
+    """Sweep inputs as spreadsheet columns: ``{key: (column, numbers)}``.
+
+    A quantity (``"2 Hz"``, ``"20 mm"``, a bare SI number) becomes a number in the glossary's unit for its SI
+    unit (:data:`vdesign.glossary.SI_UNIT_SUFFIX`), named ``<key><suffix>``; a dimensionless value written
+    with ``%`` becomes ``<key>_pct``; text (``design.objective``) and whole numbers stay; lists become JSON.
+
+    >>> columns = input_columns({"requirements.bore": ["20 mm", 0.025], "design.objective": ["mass", "mass"]})
+    >>> columns["requirements.bore"], columns["design.objective"]
+    (('requirements.bore_mm', [20.0, 25.0]), ('design.objective', ['mass', 'mass']))
+    """
+    return {k: (column, cells) for k, (column, cells, _) in _input_columns(values).items()}
 
 
 def run_sweep(
@@ -560,8 +694,38 @@ def write_sweep(result: SweepResult, plan: SweepPlan, folder: str | Path) -> lis
     return files
 
 
+def _group_label(groups: list[str], name: Any) -> str:
+    """``requirements.bore [mm] 20, ...`` for a group key of :meth:`SweepResult.fixed_requirements`."""
+    values = name if isinstance(name, tuple) else (name,)
+    return ", ".join(
+        f"{axis_label(g)} {v:g}" if isinstance(v, float) else f"{axis_label(g)} {v}"
+        for g, v in zip(groups, values, strict=True)
+    )
+
+
+_UNIT_LABEL = {"_pct": "%", "_Nm": "N m", "_cm3": "cm³", "_mm2": "mm²", "_cm3_rev": "cm³/rev", "_m2_s": "m²/s"}
+
+
+def axis_label(column: str) -> str:
+    """A plot label from a glossary column: ``mass_kg`` -> ``mass [kg]``, ``max_flow_L_min`` -> ``max flow [L/min]``.
+
+    >>> axis_label("mass_kg"), axis_label("max_flow_L_min"), axis_label("requirements.bore_mm"), axis_label("ok")
+    ('mass [kg]', 'max flow [L/min]', 'requirements.bore [mm]', 'ok')
+    """
+    from vdesign.glossary import unit_of
+
+    suffix = unit_of(column)
+    if not suffix:
+        return column
+    name = column[: -len(suffix)]
+    unit = _UNIT_LABEL.get(suffix, suffix[1:].replace("_", "/"))
+    return f"{name if '.' in name else name.replace('_', ' ')} [{unit}]"
+
+
 def sweep_plot(result: SweepResult, path: str | Path) -> Path:
-    """Scatter of every ok point in the two objectives, the Pareto front highlighted (``pareto.png``)."""
+    """``pareto.png``: every point in the two objectives, coloured by the first sweep input; the front(s) drawn
+    (one per fixed requirement, :meth:`SweepResult.fixed_requirements`), front points labelled with their point
+    number, infeasible and failed points marked apart (at their numbers where they have them)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -569,18 +733,43 @@ def sweep_plot(result: SweepResult, path: str | Path) -> Path:
 
     frame = result.to_frame()
     front = result.pareto_frame()
-    x, y = result.objectives
-    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    x, y = result.objectives[:2]
+    fig, ax = plt.subplots(figsize=(7, 5), constrained_layout=True)
     ok = frame[frame["status"] == "ok"] if not frame.empty else frame
+    inputs = [c for c in frame.columns if "." in c and c != x and c != y]
+    colour = next((c for c in inputs if frame[c].dtype.kind in "fi" and frame[c].nunique() > 1), None)
     if not ok.empty:
-        ax.scatter(ok[x], ok[y], s=14, color="0.6", label=f"ok points ({len(ok)})")
-    if not front.empty:
-        front = front.sort_values(x)
-        ax.plot(front[x], front[y], "o-", color="C3", label=f"Pareto front ({len(front)})")
-    failed = len(frame) - len(ok)
-    ax.set(xlabel=x, ylabel=y, title=f"Pareto front ({failed} points infeasible or failed)")
+        if colour is not None:
+            dots = ax.scatter(ok[x], ok[y], s=22, c=ok[colour], cmap="viridis", label=f"ok points ({len(ok)})")
+            fig.colorbar(dots, ax=ax, label=axis_label(colour))
+        else:
+            ax.scatter(ok[x], ok[y], s=22, color="0.5", label=f"ok points ({len(ok)})")
+    groups = result.fixed_requirements(frame)
+    parts = [("Pareto front", front)] if not groups else list(front.groupby(groups, sort=True))
+    for i, (name, part) in enumerate(parts):
+        label = name if isinstance(name, str) else "front at " + _group_label(groups, name)
+        part = part.sort_values(x)
+        ax.plot(part[x], part[y], "o-", mfc="none", ms=9, color=f"C{(i + 3) % 10}", label=f"{label} ({len(part)})")
+        for point, px, py in zip(part["point"], part[x], part[y], strict=True):
+            ax.annotate(str(point), (px, py), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    bad = frame[frame["status"] != "ok"] if not frame.empty else frame
+    for status, marker, color in (("infeasible", "x", "C3"), ("error", "X", "k")):
+        rows = bad[bad["status"] == status]
+        if rows.empty:
+            continue
+        placed = rows.dropna(subset=[c for c in (x, y) if c in rows]) if {x, y} <= set(rows) else rows.iloc[0:0]
+        if not placed.empty:
+            ax.scatter(placed[x], placed[y], marker=marker, color=color, s=40, label=f"{status} ({len(rows)})")
+        else:
+            ax.plot([], [], marker, color=color, label=f"{status} ({len(rows)}, no numbers to place)")
+    notes = result.conflict_free()
+    title = f"{len(ok)} ok of {len(frame)} points; numbers are sweep points"
+    if notes:
+        title += "\nobjectives do not conflict: " + "; ".join(notes)
+    ax.set(xlabel=axis_label(x), ylabel=axis_label(y), title=title)
+    ax.title.set_fontsize(9)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=7)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
