@@ -168,5 +168,6 @@ def test_design_outcome_is_si_and_its_best_study_passes_check() -> None:
     checked = vd.check(out.best_study)
     assert checked.ok, checked.failed
     margins = checked.to_frame().set_index("constraint")["margin_pct"]
-    for name, pct in margins.items():
+    assert {"motor_thermal", "motor_speed"} <= set(margins.index)  # check adds the drive motor's checks
+    for name, pct in margins.drop(["motor_thermal", "motor_peak", "motor_speed"], errors="ignore").items():
         assert pct == pytest.approx(best[f"margin_{name}_pct"], abs=1e-4), name

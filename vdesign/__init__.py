@@ -41,6 +41,7 @@ _LAZY: dict[str, str] = {
     "efficiency": "vdesign.api",
     "sweep": "vdesign.api",
     "identify": "vdesign.api",
+    "drive": "vdesign.api",
     "PumpResult": "vdesign.api",
     "DesignOutcome": "vdesign.api",
     "IdentifyOutcome": "vdesign.api",
@@ -54,7 +55,7 @@ __all__ = ["__version__", *_LAZY]
 # the package's attribute to the module, so these names are resolved on every access, not through the module
 # dictionary. ``from vdesign.simulate import run_study`` is unaffected; write that, not ``import vdesign.simulate
 # as m`` (whose ``as`` reads the package attribute, the function).
-_SHADOWED = frozenset({"simulate", "efficiency", "identify", "pump_report", "design"})
+_SHADOWED = frozenset({"simulate", "efficiency", "identify", "pump_report", "design", "drive"})
 
 
 class _Package(types.ModuleType):

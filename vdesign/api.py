@@ -16,6 +16,7 @@ function               returns                                  ``to_frame()`` i
 :func:`efficiency`     :class:`~vdesign.efficiency.EfficiencyResult`  ``efficiency.csv``
 :func:`sweep`          :class:`~vdesign.design.sweep.SweepResult`   ``sweep.csv`` (``pareto_frame()``: pareto.csv)
 :func:`identify`       :class:`IdentifyOutcome`                 ``fit.csv``
+:func:`drive`          :class:`~vdesign.drive.DriveResult`      ``drive.csv``
 =====================  =======================================  ============================================
 
 Dotted study keys: ``study.with_changes({"requirements.bore": "25 mm"})`` (a mapping, since a Python keyword
@@ -49,6 +50,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from vdesign.design.solve import DesignResult
     from vdesign.design.sweep import SweepResult
     from vdesign.design.verify import VerifyResult
+    from vdesign.drive import DriveResult
     from vdesign.efficiency import EfficiencyResult
     from vdesign.identify.run import IdentifyResult
     from vdesign.pump_report import PumpReport
@@ -64,6 +66,7 @@ __all__ = [
     "efficiency",
     "sweep",
     "identify",
+    "drive",
     "PumpResult",
     "DesignOutcome",
     "IdentifyOutcome",
@@ -279,7 +282,7 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
 
 
 # -------------------------------------------------------------------------------------- check, efficiency
-def check(study: Study) -> CheckResult:
+def check(study: Study, motors: str | Path | None = None) -> CheckResult:
     """Every requirement constraint of the study's vane ``[pump]`` (``vdesign check``).
 
     Returns
@@ -290,7 +293,7 @@ def check(study: Study) -> CheckResult:
     """
     from vdesign.design import run_check
 
-    return run_check(study)
+    return run_check(study, motors)
 
 
 def efficiency(study: Study) -> EfficiencyResult:
@@ -304,6 +307,27 @@ def efficiency(study: Study) -> EfficiencyResult:
     from vdesign.efficiency import run_efficiency
 
     return run_efficiency(study)
+
+
+def drive(study: Study, motors: str | Path | None = None) -> DriveResult:
+    """Shaft torque and power of the study's vane pump over the duty and at ``p_max``, and the motor for it.
+
+    Parameters
+    ----------
+    study : Study
+        With a vane ``[pump]``.
+    motors : path, optional
+        Motor catalogue CSV (:func:`vdesign.drive.load_motors`); the bundled one when None.
+
+    Returns
+    -------
+    DriveResult
+        ``torque_rms``, ``torque_peak``, ``torque_limit`` [N m], ``power_*`` [W], ``speed`` [rad/s], ``motor``;
+        ``to_frame()`` is ``drive.csv`` (written by ``vdesign check``).
+    """
+    result = check(study, motors)
+    assert result.drive is not None  # run_check always sizes the drive
+    return result.drive
 
 
 # -------------------------------------------------------------------------------------------------- sweep

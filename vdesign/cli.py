@@ -267,21 +267,32 @@ def design(study_file: StudyArg, out: OutOpt = None) -> None:
             raise _fail(f"the chosen design failed verification: {verification.failure_reason()}", EXIT_FAILED)
 
 
+MotorsOpt = Annotated[
+    Path | None,
+    typer.Option("--motors", help="Motor catalogue CSV [default: the bundled vdesign/data/motors.csv].",
+                 show_default=False),
+]  # fmt: skip
+
+
 @app.command()
-def check(study_file: StudyArg, out: OutOpt = None) -> None:
-    """Check the study's [pump] against its [requirements]: value, limit, margin and ok per constraint."""
+def check(study_file: StudyArg, out: OutOpt = None, motors: MotorsOpt = None) -> None:
+    """Check the study's [pump] against its [requirements] and size its motor: value, limit, margin, ok."""
     with _errors():
         from vdesign.design import run_check
         from vdesign.io import output_dir, write_csv, write_manifest
         from vdesign.study import load_study
 
         study = load_study(study_file)
-        result = run_check(study)
+        result = run_check(study, motors)
         folder = output_dir(out, study.name)
         frame = result.to_frame()
         write_csv(frame, folder / "check.csv")
         result.plot(folder / "check.png")
-        write_manifest(folder, "check", study, ["check.csv", "check.png"])
+        files = ["check.csv", "check.png"]
+        if result.drive is not None:
+            write_csv(result.drive.to_frame(), folder / "drive.csv")
+            files.append("drive.csv")
+        write_manifest(folder, "check", study, files, extra={"motors": str(motors) if motors else "bundled"})
         _table(
             f"check: {study.name}",
             [
@@ -296,6 +307,15 @@ def check(study_file: StudyArg, out: OutOpt = None) -> None:
                 for r in frame.itertuples()
             ],
         )
+        if result.drive is not None:
+            d = result.drive
+            row = d.to_frame().iloc[0]
+            keys = ("motor", "shaft_speed_rpm", "rms_torque_Nm", "peak_torque_Nm", "limit_torque_Nm",
+                    "mean_shaft_power_W", "limit_power_W")  # fmt: skip
+            _table("drive", {k: row[k] or "none fits" if k == "motor" else row[k] for k in keys})
+            if d.motor is not None and not d.peak_checked:
+                typer.echo(f"warning: the catalogue gives no peak torque for {d.motor.name}: the torque at p_max "
+                           f"({d.torque_limit:.3g} N m) is not checked against it", err=True)  # fmt: skip
         typer.echo(f"wrote {folder}")
         if not result.ok:
             names = ", ".join(result.failed)

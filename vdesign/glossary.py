@@ -74,6 +74,7 @@ SI_FACTOR: dict[str, float] = {
     "_Pa_s": 1.0,  # dynamic viscosity
     "_kg_m3": 1.0,  # density
     "_cm3_bar": 1e6 * 1e5,  # m^3/Pa -> cm^3/bar (compliance)
+    "_kg_cm2": 1e4,  # kg m^2 -> kg cm^2 (moment of inertia, as motor datasheets give it)
 }
 
 #: The column suffix a study quantity of each SI unit is written in (sweep inputs, ``vdesign.design.sweep``).
@@ -356,6 +357,22 @@ COLUMNS: dict[str, str] = {
     "mean_shaft_torque_Nm": "mean torque the common shaft supplies: mean_shaft_power_W over the shaft speed",
     "<section>.<key>": "sweep input: the value set for key <key> of section [<section>], a number in the unit of "
     "the column's suffix (the study key and unit are in manifest.json, runs.sweep.axes); text or a list as written",
+    # drive.csv (vdesign check; vdesign.drive): what the pump asks of its motor, and the motor chosen
+    "peak_torque_Nm": "largest |shaft torque| over one duty cycle (loss model)",
+    "rms_torque_Nm": "root-mean-square shaft torque over one duty cycle: the motor's thermal load",
+    "mean_torque_Nm": "mean shaft torque over one duty cycle",
+    "peak_power_W": "largest |shaft power| over one duty cycle",
+    "rms_power_W": "root-mean-square shaft power over one duty cycle",
+    "limit_torque_Nm": "shaft torque at full offset against the pressure limit p_max",
+    "limit_power_W": "shaft power at full offset against the pressure limit p_max",
+    "motor": "the catalogue motor chosen: the least continuous torque that meets the thermal, peak and speed checks",
+    "motor_continuous_torque_Nm": "the motor's continuous torque (rated torque, else standstill torque M0)",
+    "motor_peak_torque_Nm": "the motor's peak torque (empty when its catalogue row gives none)",
+    "motor_rated_speed_rpm": "the motor's rated speed",
+    "motor_inertia_kg_cm2": "the motor's rotor moment of inertia",
+    "motor_peak_checked": "the catalogue gives the motor's peak torque, so limit_torque_Nm was checked against it",
+    "motor_source": "the datasheet the motor's catalogue row comes from",
+    "motor_message": "why no catalogue motor carries the pump (empty when one does)",
     # fit.csv (vdesign identify): pem, a row per segment then a row per parameter
     "segment": "estimation or validation",
     "start_s": "start of the segment",

@@ -413,6 +413,9 @@ class DesignSection(_Section):
     tracking_error_limit: Q("", "positive") = 0.1  # type: ignore[valid-type]
     starts: Annotated[int, Field(ge=0, le=20)] = 3
     tolerance: Annotated[float, Field(gt=0.0, lt=0.1)] = 1e-6
+    # "catalogue": the shaft torque over the duty and at p_max must fit a motor of the catalogue (vdesign.drive)
+    motor: Literal["none", "catalogue"] = "none"
+    motors: str | None = None  # motor catalogue CSV, relative to the study file [default: the bundled one]
 
     @model_validator(mode="after")
     def _ordered(self) -> DesignSection:

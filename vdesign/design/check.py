@@ -24,6 +24,7 @@ from vdesign.design.requirements import Requirements, requirements_from_study
 if TYPE_CHECKING:
     import pandas as pd
 
+    from vdesign.drive import DriveResult
     from vdesign.study import Study
 
 __all__ = ["CheckRow", "CheckResult", "constraint_table", "run_check", "point_from_study"]
@@ -61,12 +62,16 @@ class CheckResult:
         The geometry [m].
     requirements : Requirements or None
         The requirement checked against.
+    drive : DriveResult or None
+        Shaft torque and power over the duty and at ``p_max`` [N m, W], and the motor chosen
+        (``drive.to_frame()`` is ``drive.csv``).
     """
 
     rows: tuple[CheckRow, ...]
     vane_count: int
     point: DesignPoint
     requirements: Requirements | None = None
+    drive: DriveResult | None = None
 
     @property
     def ok(self) -> bool:
@@ -147,13 +152,18 @@ def point_from_study(study: Study, req: Requirements) -> DesignPoint:
     return DesignPoint(pump.stator_radius, pump.rotor_radius, pump.vane_width, pump.depth, pump.max_offset, bore)
 
 
-def run_check(study: Study) -> CheckResult:
-    """Every requirement constraint for the study's vane pump.
+def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
+    """Every requirement constraint for the study's vane pump, and the drive motor's checks.
 
     Parameters
     ----------
     study : Study
         With ``[pump] type = "vane"``; ``[requirements]`` may be absent (defaults and fall-backs apply).
+    motors : path, optional
+        A motor catalogue CSV (:func:`vdesign.drive.load_motors`); when None, ``[design] motors`` of a study with
+        ``[design] motor = "catalogue"``, else the bundled catalogue. The smallest motor
+        that carries the pump is checked (``motor_thermal``, ``motor_peak``, ``motor_speed``); when none does,
+        the largest, which fails.
 
     Returns
     -------
@@ -167,7 +177,14 @@ def run_check(study: Study) -> CheckResult:
     """
     if study.pump.type != "vane":
         raise ValueError(f"vdesign check evaluates vane pumps; [pump] type is {study.pump.type!r}")
+    from vdesign.drive import load_motors, motor_constraints, size_drive
+
     req = requirements_from_study(study)
     point = point_from_study(study, req)
-    result = constraint_table(constraint_registry(req), point, Params.of(req), study.pump.vane_count)
-    return CheckResult(result.rows, result.vane_count, point, req)
+    params, N = Params.of(req), study.pump.vane_count
+    catalogue = load_motors(motors) if motors is not None or not req.motors else req.motors
+    drive = size_drive(point, params, N, req, catalogue)
+    motor = drive.motor or max(catalogue, key=lambda m: m.continuous_torque)
+    checks = motor_constraints(req, motor.continuous_torque, motor.peak_torque, motor.rated_speed, motor.name)
+    result = constraint_table(constraint_registry(req) + checks, point, params, N)
+    return CheckResult(result.rows, result.vane_count, point, req, drive)

@@ -70,6 +70,7 @@ __all__ = [
     "pump_internal_volume",
     "ripple_fraction",
     "cycle_input_energy",
+    "duty_shaft_power",
     "stator_gain",
     "UNIT_FACTOR",
 ]
@@ -97,6 +98,8 @@ UNIT_FACTOR: dict[str, float] = {
     "g": 1e3,
     "cm^3": 1e6,
     "J": 1.0,
+    "N m": 1.0,
+    "rpm": 60.0 / TWO_PI,
 }
 
 
@@ -415,19 +418,34 @@ def cycle_input_energy(point: DesignPoint, params: Params, N: int, req: Requirem
     (:func:`vdesign.pumps.losses.vane_tip_friction_torque`) and the seal torque act at the shaft speed.
     Energy the load returns (inertia, spring) is credited back, as a displacement-controlled pump regenerates.
     """
+    powers, dt = duty_shaft_power(point, params, N, req, samples)
+    energy = powers[0] * dt
+    for power in powers[1:]:
+        energy = energy + power * dt
+    return energy
+
+
+def duty_shaft_power(
+    point: DesignPoint, params: Params, N: int, req: Requirements, samples: int = 32
+) -> tuple[list[Any], float]:
+    """Shaft power at the midpoints of ``samples`` steps of one duty period, and the step [W, s].
+
+    The terms of :func:`cycle_input_energy` (which sums them): ``P_k = F_k v_k + C p_k^2 + omega (T_drag +
+    T_tip(p_k) + T_seal)`` with ``p_k = F_k / A``; a negative ``P_k`` is power the load returns through the pump.
+    Each entry is a number or a CasADi expression.
+    """
     force, vel, dt = _duty_forces(req, samples)
     area = piston_area(point.bore, req.rod)
     slot = req.slot_depth_ratio * point.r
     clear = params.clearances
     leak = leakage_paths(point.R, point.r, point.W, point.L, N, slot, clear, req.viscosity).total
     drag = viscous_drag(point.R, point.r, point.W, point.L, N, req.shaft_radius, clear, req.viscosity, req.speed)
-    work = float(np.sum(force * vel) * dt)
-    energy = work + req.speed * (drag.total + req.losses.seal_torque) * dt * samples
-    for f_k in force:
+    powers = []
+    for f_k, v_k in zip(force, vel, strict=True):
         p = f_k / area
         tip = vane_tip_friction_torque(p, point.R, point.r, point.W, point.L, N, slot, req.speed, req.losses)
-        energy = energy + dt * (leak * p**2 + req.speed * tip)
-    return energy
+        powers.append(float(f_k * v_k) + leak * p**2 + req.speed * (drag.total + req.losses.seal_torque + tip))
+    return powers, dt
 
 
 def stator_gain(frequency: Any, bandwidth: Any, damping: float) -> Any:
@@ -671,7 +689,12 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
             "peak-to-peak flow ripple over mean at x_max",
         ),
     )
-    return base + energy
+    drive: tuple[Constraint, ...] = ()
+    if req.motors:  # [design] motor = "catalogue": some motor of the catalogue carries the shaft torque
+        from vdesign.drive import catalogue_constraints
+
+        drive = catalogue_constraints(req, req.motors)
+    return base + energy + drive
 
 
 # ------------------------------------------------------------------------------------------------- objectives

@@ -176,6 +176,7 @@ class Requirements:
     stator_damping: float | None = None
     stator_rate_limit: float | None = None
     max_input_energy: float | None = None
+    motors: tuple[Any, ...] = ()  # [design] motor = "catalogue": the vdesign.drive.Motor rows some motor must fit
 
     @property
     def axial_clearance(self) -> float:
@@ -321,4 +322,22 @@ def requirements_from_study(study: Study) -> Requirements:
         ),
         stator_rate_limit=None if stator.rate_limit is None else float(stator.rate_limit),
         max_input_energy=None if rq.max_input_energy is None else float(rq.max_input_energy),
+        motors=_catalogue(study),
     )
+
+
+def _catalogue(study: Study) -> tuple[Any, ...]:
+    """The motor catalogue of ``[design] motor = "catalogue"`` (``[design] motors``, relative to the study)."""
+    design = study.design
+    if design is None or design.motor != "catalogue":
+        return ()
+    from pathlib import Path
+
+    from vdesign.drive import load_motors
+
+    if design.motors is None:
+        return load_motors()
+    path = Path(design.motors)
+    if not path.is_absolute() and study.source:
+        path = Path(study.source).parent / path
+    return load_motors(path)

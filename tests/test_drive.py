@@ -1,0 +1,178 @@
+"""Drive sizing: shaft torque and power over the duty and at p_max, a motor from a catalogue, the checks."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+import vdesign as vd
+from vdesign.cli import app
+from vdesign.drive import CATALOGUE, Motor, MotorError, choose_motor, load_motors
+
+ROOT = Path(__file__).resolve().parent.parent
+RPM = 2 * math.pi / 60
+
+
+def _study(radius: float, gap: float, offset: float, vanes: int, rpm: float, bar: float) -> vd.Study:
+    """A vane pump of my own on a 25 mm oil cylinder (not the thesis rig); rated pressure = p_max."""
+    return vd.Study.from_dict(
+        {
+            "pump": {"stator_radius": f"{radius} mm", "rotor_radius": f"{radius - gap} mm", "vane_width": "1.5 mm",
+                     "depth": "12 mm", "vane_count": vanes, "max_offset": f"{offset} mm", "speed": f"{rpm} rpm",
+                     "rated_pressure": f"{bar} bar"},
+            "fluid": {"preset": "iso-vg-32", "effective_bulk_modulus": "400 MPa"},
+            "cylinder": {"bore": "25 mm", "stroke": "80 mm"},
+            "load": {"mass": "6 kg", "viscous": "300 N*s/m"},
+            "requirements": {"amplitude": "3 mm", "frequency": "2 Hz", "max_pressure": f"{bar} bar"},
+        },
+        name="mine",
+    )  # fmt: skip
+
+
+@settings(max_examples=10, deadline=None)
+@given(
+    radius=st.floats(18.0, 30.0),
+    gap=st.floats(1.5, 3.0),
+    vanes=st.integers(4, 9),
+    rpm=st.sampled_from([1000.0, 1500.0, 2800.0]),
+    bar=st.floats(5.0, 60.0),
+)
+def test_torque_at_the_limit_is_the_pump_models_shaft_torque(
+    radius: float, gap: float, vanes: int, rpm: float, bar: float
+) -> None:
+    study = _study(radius, gap, 0.4 * gap, vanes, rpm, bar)
+    drive = vd.drive(study)
+    # vdesign.pumps.vane.VanePump.shaft_torque: ideal D dp / (2 pi) plus its loss torque, assembled apart
+    assert drive.torque_limit == pytest.approx(vd.pump_report(study).shaft_torque, rel=1e-9)
+    assert drive.power_limit == pytest.approx(drive.torque_limit * rpm * RPM, rel=1e-12)
+    # a peak is at least the rms, the rms at least the mean's magnitude (any sample set)
+    assert drive.torque_peak >= drive.torque_rms - 1e-12 >= abs(drive.torque_mean) - 2e-12
+    assert drive.speed == pytest.approx(rpm * RPM)
+
+
+def test_mean_power_is_the_designs_energy_per_cycle() -> None:
+    from vdesign.design.check import point_from_study
+    from vdesign.design.problem import Params, cycle_input_energy
+    from vdesign.design.requirements import requirements_from_study
+
+    study = _study(22.0, 2.0, 0.8, 6, 1500.0, 20.0)
+    req = requirements_from_study(study)
+    energy = float(cycle_input_energy(point_from_study(study, req), Params.of(req), 6, req, samples=64))
+    assert vd.drive(study).power_mean == pytest.approx(energy * req.frequency, rel=1e-9)
+
+
+motors_st = st.lists(
+    st.tuples(st.floats(0.05, 5.0), st.one_of(st.none(), st.floats(0.1, 20.0)), st.floats(500.0, 9000.0)),
+    min_size=1,
+    max_size=8,
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(rows=motors_st, rms=st.floats(0.01, 4.0), limit=st.floats(0.05, 15.0), rpm=st.floats(500.0, 9000.0))
+def test_the_chosen_motor_is_the_smallest_that_fits(
+    rows: list[tuple[float, float | None, float]], rms: float, limit: float, rpm: float
+) -> None:
+    motors = tuple(
+        Motor(f"m{i}", c, math.nan, math.nan if p is None else p, s * RPM, math.nan, "test")
+        for i, (c, p, s) in enumerate(rows)
+    )
+
+    def fits(m: Motor) -> bool:  # written out here: thermal, peak when given, speed
+        return (
+            rms <= m.continuous_torque
+            and (math.isnan(m.peak_torque) or limit <= m.peak_torque)
+            and (rpm * RPM <= m.rated_speed * (1 + 1e-9))
+        )
+
+    chosen, reason = choose_motor(motors, rms, limit, rpm * RPM)
+    good = [m for m in motors if fits(m)]
+    if not good:
+        assert chosen is None and reason.startswith("no catalogue motor fits")
+    else:
+        assert chosen is not None and fits(chosen) and reason == ""
+        assert chosen.continuous_torque == min(m.continuous_torque for m in good)
+
+
+def test_bundled_catalogue_rows_are_the_cited_table() -> None:
+    motors = {m.name: m for m in load_motors()}
+    # Beckhoff AM8000/AM8500 documentation v2.4 (2015-01-05), "Documented motors": M0, n at 230 V, J w/o brake
+    table = {
+        "AM8011-wByz": (0.20, 8000, 0.0294),
+        "AM8013-wDyz": (0.52, 8000, 0.0670),
+        "AM8031-wDyz": (1.38, 3300, None),
+    }
+    for name, (m0, rpm, inertia) in table.items():
+        m = motors[name]
+        assert m.standstill_torque == pytest.approx(m0) and m.rated_speed == pytest.approx(rpm * RPM)
+        assert math.isnan(m.inertia) if inertia is None else m.inertia == pytest.approx(inertia * 1e-4)
+    assert all(m.source for m in motors.values())
+    assert all(math.isnan(m.peak_torque) for m in motors.values())  # the cited table gives no peak: left empty
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("name,rated_speed_rpm\nX,100\n", "no column 'standstill_torque_Nm'"),
+        ("name,standstill_torque_Nm,rated_speed_rpm\nX,abc,100\n", "row 2 standstill_torque_Nm: not a number"),
+        ("name,standstill_torque_Nm,rated_speed_rpm\nX,-1,100\n", "row 2 standstill_torque_Nm: must be a positive"),
+        ("name,standstill_torque_Nm,rated_speed_rpm\nX,1,nan\n", "row 2 rated_speed_rpm: must be a positive"),
+        ("name,standstill_torque_Nm,rated_speed_rpm\n,1,100\n", "row 2 name: empty"),
+        ("name,standstill_torque_Nm,rated_speed_rpm\nX,1,100,7\n", "row 2 has 3 columns"),
+        ("name,standstill_torque_Nm,rated_speed_rpm\n", "no motors"),
+        ("name,standstill_torque_Nm,peak_torque_Nm,rated_speed_rpm\nX,1,0,100\n", "row 2 peak_torque_Nm"),
+    ],
+)
+def test_bad_catalogues_name_file_row_and_column(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "motors.csv"
+    path.write_text(text)
+    with pytest.raises(MotorError, match=message):
+        load_motors(path)
+    result = CliRunner().invoke(app, ["check", str(ROOT / "studies" / "prototype_design.toml"), "-o",
+                                      str(tmp_path / "out"), "--motors", str(path)])  # fmt: skip
+    assert result.exit_code == 2 and str(path) in result.output and "Traceback" not in result.output
+
+
+def test_a_bom_and_comment_lines_are_read(tmp_path: Path) -> None:
+    path = tmp_path / "motors.csv"
+    path.write_text("\ufeff# mine\nname,standstill_torque_Nm,rated_speed_rpm,source\nA,1.5,3000,my sheet\n")
+    assert load_motors(path)[0].name == "A"
+    assert CATALOGUE.is_file()
+
+
+def test_check_writes_the_motor_checks_and_drive_csv(tmp_path: Path) -> None:
+    cat = tmp_path / "motors.csv"
+    cat.write_text("name,standstill_torque_Nm,peak_torque_Nm,rated_speed_rpm\nsmall,0.01,0.05,3000\nok,2,8,3000\n")
+    result = CliRunner().invoke(app, ["check", str(ROOT / "studies" / "prototype_design.toml"), "-o",
+                                      str(tmp_path / "out"), "--motors", str(cat)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    check = pd.read_csv(tmp_path / "out" / "check.csv").set_index("constraint")
+    assert {"motor_thermal", "motor_peak", "motor_speed"} <= set(check.index)
+    assert check.loc["motor_thermal", "limit"] == 2.0 and check.loc["motor_peak", "limit"] == 8.0
+    drive = pd.read_csv(tmp_path / "out" / "drive.csv").iloc[0]
+    assert drive["motor"] == "ok" and bool(drive["motor_peak_checked"])
+    assert check.loc["motor_thermal", "value"] == pytest.approx(drive["rms_torque_Nm"])
+    # a catalogue no motor of which carries the pump: the largest is checked, and fails (exit 1)
+    cat.write_text("name,standstill_torque_Nm,rated_speed_rpm\ntiny,0.01,3000\n")
+    result = CliRunner().invoke(app, ["check", str(ROOT / "studies" / "prototype_design.toml"), "-o",
+                                      str(tmp_path / "out2"), "--motors", str(cat)])  # fmt: skip
+    assert result.exit_code == 1 and "motor_thermal" in result.output
+
+
+def test_design_with_the_catalogue_respects_the_largest_motor(tmp_path: Path) -> None:
+    base = vd.load_study(ROOT / "studies" / "prototype_design.toml").with_changes({"design.vane_counts": [5, 7]})
+    free = vd.design(base, verify=False)
+    free_limit = vd.drive(free.best_study).torque_limit
+    cat = tmp_path / "motors.csv"
+    peak = 0.997 * free_limit  # just below what the free design needs at p_max (the least is about 1 % lower)
+    cat.write_text(f"name,standstill_torque_Nm,peak_torque_Nm,rated_speed_rpm\nbig,1.0,{peak!r},3000\n")
+    held = vd.design(base.with_changes({"design.motor": "catalogue", "design.motors": str(cat)}), verify=False)
+    assert "margin_motor_peak_pct" in held.to_frame()
+    limit = vd.drive(held.best_study, cat).torque_limit
+    assert limit <= peak * (1 + 1e-6) < free_limit
