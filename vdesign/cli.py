@@ -478,6 +478,33 @@ def identify(
 
 
 @app.command()
+def export(
+    study_file: StudyArg,
+    out: OutOpt = None,
+    fmt: Annotated[str, typer.Option("--format", "-f", help="Drawing format: dxf.")] = "dxf",
+) -> None:
+    """Outline drawings of the study's vane pump (stator ring, rotor with slots, vane, port plate), 1:1 in mm."""
+    if fmt != "dxf":
+        raise _fail(f"--format must be dxf, got {fmt!r}")
+    with _errors():
+        from vdesign.export import part_geometry, write_dxf
+        from vdesign.io import output_dir, write_manifest
+        from vdesign.study import load_study
+
+        study = load_study(study_file)
+        geometry = part_geometry(study)  # bad geometry fails before the folder is made
+        folder = output_dir(out, study.name)
+        write_dxf(study, folder / "pump.dxf")
+        write_manifest(folder, "export", study, ["pump.dxf"], extra={"format": fmt})
+        _table(f"export: {study.name}", {
+            "stator_radius_mm": geometry.R * 1e3, "rotor_radius_mm": geometry.r * 1e3,
+            "slot_width_mm": geometry.slot_width * 1e3, "slot_depth_mm": geometry.slot_depth * 1e3,
+            "vane_count": geometry.N,
+        })  # fmt: skip
+        typer.echo(f"wrote {folder / 'pump.dxf'}")
+
+
+@app.command()
 def report(
     outdir: Annotated[Path, typer.Argument(help="An output folder of a vdesign run.", show_default=False)],
 ) -> None:

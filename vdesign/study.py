@@ -481,6 +481,23 @@ _SECTION_NAMES = (
 )
 
 
+_ISO_CLASS = r"^(?:[A-Z]{1,2}|[a-z]{1,2})(?:01|0|1[0-8]|[1-9])$"  # ISO 286-1: deviation letters and an IT grade
+
+
+class DrawingSection(_Section):
+    """``[drawing]``: the ISO 286 tolerance classes ``vdesign export`` writes on the part drawings.
+
+    Each is a class like ``"H7"`` (a hole) or ``"g6"`` (a shaft); a class left out is drawn as the nominal size
+    with no class, and the drawing says so.
+    """
+
+    bore: Annotated[str, Field(pattern=_ISO_CLASS)] | None = None  # stator ring bore 2R (a hole, e.g. H7)
+    rotor: Annotated[str, Field(pattern=_ISO_CLASS)] | None = None  # rotor diameter 2r (a shaft, e.g. g6)
+    slot: Annotated[str, Field(pattern=_ISO_CLASS)] | None = None  # vane slot width (a hole, e.g. H7)
+    vane: Annotated[str, Field(pattern=_ISO_CLASS)] | None = None  # vane thickness W (a shaft, e.g. h6)
+    depth: Annotated[str, Field(pattern=_ISO_CLASS)] | None = None  # rotor and vane depth L (e.g. h6)
+
+
 _SECTIONS: dict[str, type[_Section]] = {
     "plant": PlantSection,
     "pump": PumpSection,
@@ -497,6 +514,7 @@ _SECTIONS: dict[str, type[_Section]] = {
     "requirements": RequirementsSection,
     "design": DesignSection,
     "sweep": SweepSection,
+    "drawing": DrawingSection,
 }
 
 
@@ -522,6 +540,7 @@ class Study(_Section):
     requirements: RequirementsSection | None = None
     design: DesignSection | None = None
     sweep: SweepSection | None = None
+    drawing: DrawingSection = DrawingSection()
     source: str | None = Field(default=None, exclude=True)
     raw: dict[str, Any] = Field(default_factory=dict, exclude=True)
 

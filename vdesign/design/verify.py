@@ -163,6 +163,11 @@ def best_study(result: DesignResult, study: Study) -> Study:
         "trajectory": trajectory,
         "simulation": simulation,
     }
+    design = study.design
+    if design is not None and design.motors is not None and study.source and not Path(design.motors).is_absolute():
+        # [design] motors is relative to the study file: the written study lives elsewhere
+        motors = str((Path(study.source).parent / design.motors).resolve())
+        update["design"] = design.model_copy(update={"motors": motors})
     return study.model_copy(update=update)
 
 
