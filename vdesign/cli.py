@@ -258,6 +258,8 @@ def design(study_file: StudyArg, out: OutOpt = None) -> None:
         write_csv(verification.to_frame(), folder / "verify.csv")
         result.plot(folder / "design.png")
         files = ["design.csv", "sensitivity.csv", "design_best.toml", "verify.csv", "design.png"]
+        # the chosen pump's summary and drive, for the design sheet of vdesign report
+        files += _design_sheet_tables(result, study, folder)
         write_manifest(folder, "design", study, files, solver_options=result.solver_options)
         best = result.best
         _table(f"design: {study.name} (best of {len(result.rows)} vane counts)", result.headline())
@@ -272,6 +274,24 @@ MotorsOpt = Annotated[
     typer.Option("--motors", help="Motor catalogue CSV [default: the bundled vdesign/data/motors.csv].",
                  show_default=False),
 ]  # fmt: skip
+
+
+def _design_sheet_tables(result: Any, study: Any, folder: Path) -> list[str]:
+    """``design_pump.csv`` and ``design_drive.csv`` of the best design (its pump summary and drive sizing)."""
+    from vdesign.design import run_check
+    from vdesign.design.verify import best_study
+    from vdesign.io import write_csv
+    from vdesign.pump_report import pump_report
+
+    if result.best is None or result.best.point is None:
+        return []
+    chosen = best_study(result, study)
+    write_csv(pump_report(chosen).summary, folder / "design_pump.csv")
+    drive = run_check(chosen).drive
+    if drive is None:
+        return ["design_pump.csv"]
+    write_csv(drive.to_frame(), folder / "design_drive.csv")
+    return ["design_pump.csv", "design_drive.csv"]
 
 
 @app.command()

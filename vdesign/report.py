@@ -1,28 +1,49 @@
-"""``vdesign report OUTDIR``: one HTML page with a run's tables and plots.
+"""``vdesign report OUTDIR``: one HTML page per output folder, opening with a design sheet.
 
-The page comes from ``templates/report.html`` (a :class:`string.Template`); tables are rendered from the
-CSV files of the folder (long ones cut to their first rows, with a note) and plots are embedded as base64
-PNG, so the page is a single file that can be mailed or archived.
+The page comes from ``templates/report.html`` (a :class:`string.Template`). It opens with a one-screen card per
+design (``vdesign design``: geometry, displacement, flow, pressures, shaft torque and power over the duty, stator
+force, envelope, mass, verification with its reasons, binding constraints with their sensitivities) and per
+checked pump (``vdesign check``), then every command that wrote into the folder, the plots, and the tables: short
+ones in full in a scrolling box, long ones (more than :data:`FULL_ROWS` rows) as a per-column summary with a link
+to the CSV. Plots are embedded as base64 PNG, so the page is one file that can be mailed or archived.
+
+Only files a run's ``manifest.json`` lists are read, and only regular files inside the folder: a symbolic link,
+a FIFO, a device or a folder under a listed name is skipped with a note (never followed, never waited on), and a
+``.png`` must carry the PNG signature. The manifest may be the per-command format 2
+(``{"format": 2, "runs": {"<command>": {"command", "argv", "created_utc", "files", "study", ...}}}``) or the
+older single-run mapping (``{"command", "files", "study", ...}``).
 """
 
 from __future__ import annotations
 
 import base64
 import html
+import io
 import json
+import math
+import os
+import stat
+from dataclasses import dataclass, field
 from pathlib import Path
 from string import Template
+from typing import Any
 
 from vdesign.io import atomic_write_text
 
-__all__ = ["render_report", "ReportError"]
+__all__ = ["render_report", "ReportError", "read_manifest", "read_listed", "FULL_ROWS"]
 
-MAX_ROWS = 40
+FULL_ROWS = 60  # a table with more rows is summarised (per column) and linked, not dumped
+MAX_BYTES = 64 * 1024 * 1024  # a listed file larger than this is linked, not read
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 # tables in the order an engineer reads a run; anything else follows alphabetically
 ORDER = (
     "design.csv",
     "verify.csv",
+    "sensitivity.csv",
     "check.csv",
+    "drive.csv",
+    "design_drive.csv",
+    "design_pump.csv",
     "pump_summary.csv",
     "summary.csv",
     "efficiency.csv",
@@ -35,63 +56,384 @@ ORDER = (
 
 
 class ReportError(ValueError):
-    """The folder holds nothing to report."""
+    """The folder holds nothing to report, or its manifest cannot be read."""
+
+
+@dataclass
+class Run:
+    """One command's manifest entry."""
+
+    command: str
+    created: str
+    files: list[str]
+    study: dict[str, Any]
+    argv: list[str] = field(default_factory=list)
+    versions: dict[str, Any] = field(default_factory=dict)
+
+
+def read_manifest(folder: Path) -> list[Run]:
+    """The runs of ``folder/manifest.json`` (format 2 or the older single run), oldest first."""
+    path = folder / "manifest.json"
+    data = _read_regular(path, folder)
+    if data is None:
+        return []
+    try:
+        manifest = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ReportError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(manifest, dict):
+        raise ReportError(f"{path}: must be a JSON object, got {type(manifest).__name__}")
+    entries: list[tuple[str, Any]]
+    if "runs" in manifest:
+        runs = manifest["runs"]
+        if not isinstance(runs, dict):
+            raise ReportError(f"{path}: runs must be an object keyed by command")
+        entries = list(runs.items())
+    else:
+        entries = [(str(manifest.get("command", "?")), manifest)]
+    out = []
+    for key, entry in entries:
+        if not isinstance(entry, dict):
+            raise ReportError(f"{path}: runs.{key} must be an object")
+        files = entry.get("files", [])
+        if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+            raise ReportError(f"{path}: runs.{key}.files must be a list of file names")
+        study = entry.get("study") if isinstance(entry.get("study"), dict) else {}
+        argv = entry.get("argv") if isinstance(entry.get("argv"), list) else []
+        versions = entry.get("packages") if isinstance(entry.get("packages"), dict) else {}
+        out.append(Run(str(entry.get("command", key)), str(entry.get("created_utc", "")), files, study or {},
+                       [str(a) for a in argv or []], versions or {}))  # fmt: skip
+    return sorted(out, key=lambda r: r.created)
+
+
+def _safe_name(name: str) -> bool:
+    return bool(name) and name == Path(name).name and name not in (".", "..") and "\\" not in name and "\0" not in name
+
+
+def _read_regular(path: Path, folder: Path, limit: int = MAX_BYTES) -> bytes | None:
+    """The bytes of ``path`` when it is a regular file inside ``folder`` (no link followed, no FIFO opened).
+
+    Returns None when there is nothing there; raises :class:`OSError` subclasses only for what ``lstat`` says
+    is a regular file that then cannot be read.
+    """
+    try:
+        info = os.lstat(path)
+    except FileNotFoundError:
+        return None
+    if not stat.S_ISREG(info.st_mode):
+        raise _NotRegular(_kind(info.st_mode))
+    if path.parent.resolve() != folder.resolve():
+        raise _NotRegular("outside the folder")
+    if info.st_size > limit:
+        raise _NotRegular(f"larger than {limit // (1024 * 1024)} MB")
+    # O_NOFOLLOW: a link swapped in after the lstat is refused; O_NONBLOCK: a FIFO swapped in does not block
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0))
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise _NotRegular("not a regular file")
+        with os.fdopen(fd, "rb", closefd=False) as handle:
+            return handle.read(limit + 1)
+    finally:
+        os.close(fd)
+
+
+class _NotRegular(Exception):
+    """A listed name that is not a regular file (a link, FIFO, device, folder), or outside the folder."""
+
+
+def _kind(mode: int) -> str:
+    kinds = ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISDIR, "a folder"),
+             (stat.S_ISCHR, "a device"), (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket"))  # fmt: skip
+    for test, name in kinds:
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def read_listed(folder: Path, runs: list[Run]) -> tuple[dict[str, bytes], list[str]]:
+    """The listed files' bytes by name, and a note for each listed name that was skipped (and why)."""
+    files: dict[str, bytes] = {}
+    notes: list[str] = []
+    names = sorted({name for run in runs for name in run.files})
+    for name in names:
+        if not _safe_name(name):
+            notes.append(f"{name!r}: not a plain file name in the folder, skipped")
+            continue
+        path = folder / name
+        try:
+            data = _read_regular(path, folder)
+        except _NotRegular as exc:
+            notes.append(f"{name}: {exc}, skipped")
+            continue
+        except OSError as exc:
+            notes.append(f"{name}: cannot be read ({exc.strerror or exc}), skipped")
+            continue
+        if data is None:
+            notes.append(f"{name}: listed in the manifest but missing")
+            continue
+        if name.endswith(".png") and not data.startswith(PNG_SIGNATURE):
+            notes.append(f"{name}: not a PNG image (signature), skipped")
+            continue
+        files[name] = data
+    return files, notes
+
+
+# ------------------------------------------------------------------------------------------------ tables
+def _frame(data: bytes) -> Any:
+    import pandas as pd
+
+    return pd.read_csv(io.BytesIO(data), index_col=False)
+
+
+def _fmt(value: Any, digits: int = 4) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return "–"
+        return f"{value:.{digits}g}"
+    return html.escape(str(value))
+
+
+def _table_html(name: str, data: bytes) -> str:
+    import pandas as pd
+
+    try:
+        frame = _frame(data)
+    except (pd.errors.EmptyDataError, pd.errors.ParserError, UnicodeDecodeError) as exc:
+        return f'<p class="note">{html.escape(name)} could not be read: {html.escape(str(exc))}</p>'
+    link = f'<a href="{html.escape(name)}">{html.escape(name)}</a>'
+    if len(frame) > FULL_ROWS:
+        numeric = frame.select_dtypes("number")
+        summary = pd.DataFrame({"min": numeric.min(), "mean": numeric.mean(), "max": numeric.max()})
+        summary.index.name = "column"
+        body = summary.reset_index().to_html(index=False, float_format=lambda v: f"{v:.5g}", border=0, escape=True)
+        others = [c for c in frame.columns if c not in numeric.columns]
+        extra = f"; text columns: {html.escape(', '.join(map(str, others)))}" if others else ""
+        note = f'<p class="note">{len(frame)} rows × {len(frame.columns)} columns, summarised per column{extra}; '
+        return f'{note}the full table is {link}</p>\n<div class="scroll">{body}</div>'
+    body = frame.to_html(index=False, float_format=lambda v: f"{v:.5g}", na_rep="", border=0, escape=True)
+    return (f'<p class="note">{len(frame)} rows × {len(frame.columns)} columns ({link})</p>\n'
+            f'<div class="scroll">{body}</div>')  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------------- cards
+def _row(files: dict[str, bytes], name: str, where: Any = None) -> dict[str, Any] | None:
+    if name not in files:
+        return None
+    try:
+        frame = _frame(files[name])
+    except Exception:  # noqa: BLE001 - a table that does not parse is shown as such below, not in the card
+        return None
+    if where is not None:
+        frame = frame[where(frame)]
+    return None if frame.empty else dict(frame.iloc[0])
+
+
+def _get(row: dict[str, Any] | None, key: str) -> Any:
+    return row.get(key, math.nan) if row else math.nan
+
+
+def _dl(items: list[tuple[str, str]]) -> str:
+    return "<dl>" + "".join(f"<dt>{k}</dt><dd>{v}</dd>" for k, v in items) + "</dl>"
+
+
+def _q(value: Any, unit: str, digits: int = 4) -> str:
+    text = _fmt(value, digits)
+    return text if text == "–" else f"{text} {html.escape(unit)}"
+
+
+def _verification(verify: dict[str, Any] | None) -> tuple[str, str]:
+    """(css class, text) of the closed-loop verification: pass, or each failed item with its numbers."""
+    if verify is None:
+        return "unknown", "not run (no verify.csv)"
+    if bool(verify.get("pass")):
+        return "pass", "PASS: tracking, pressure and travel within their limits"
+    reasons = []
+    if not bool(verify.get("simulation_ok", True)):
+        reasons.append(f"simulation {html.escape(str(verify.get('status', '')))}: "
+                       f"{html.escape(str(verify.get('message', '')))}")  # fmt: skip
+    if not bool(verify.get("tracking_ok", True)):
+        reasons.append(f"rms tracking error {_fmt(verify.get('rms_error_pct'))} % &gt; "
+                       f"{_fmt(verify.get('tracking_limit_pct'))} %")  # fmt: skip
+    if not bool(verify.get("pressure_ok", True)):
+        reasons.append(f"peak pressure {_fmt(verify.get('peak_pressure_bar'))} bar &gt; "
+                       f"{_fmt(verify.get('max_pressure_bar'))} bar")  # fmt: skip
+    if not bool(verify.get("offset_ok", True)):
+        reasons.append(f"stator travel used {_fmt(verify.get('offset_used_pct'))} % &gt; 100 %")
+    return "fail", "FAIL: " + ("; ".join(reasons) or "see verify.csv")
+
+
+def _sensitivities(files: dict[str, bytes], binding: list[str]) -> str:
+    if "sensitivity.csv" not in files or not binding:
+        return ", ".join(html.escape(b) for b in binding) or "none"
+    try:
+        frame = _frame(files["sensitivity.csv"])
+    except Exception:  # noqa: BLE001 - shown as unreadable in the tables
+        return ", ".join(html.escape(b) for b in binding)
+    items = []
+    for name in binding:
+        match = frame[frame["name"].astype(str).isin([f"constraint {name}", name, f"bound {name}"])]
+        if match.empty and (">=" in name or "<=" in name):
+            var = name.split(">=")[0].split("<=")[0]
+            side = "lower" if ">=" in name else "upper"
+            match = frame[frame["name"].astype(str) == f"bound {var} {side}"]
+        if match.empty:
+            items.append(f"<li>{html.escape(name)}</li>")
+        else:
+            s = match.iloc[0]
+            items.append(f"<li>{html.escape(name)}: {_fmt(s['value'])} {html.escape(str(s['unit']))}</li>")
+    return "<ul>" + "".join(items) + "</ul>"
+
+
+def _design_card(files: dict[str, bytes], run: Run) -> str:
+    best = _row(files, "design.csv", lambda f: f["best"].astype(str).str.lower() == "true")
+    if best is None:
+        return ""
+    verify = _row(files, "verify.csv")
+    pump = _row(files, "design_pump.csv")
+    drive = _row(files, "design_drive.csv")
+    css, verdict = _verification(verify)
+    binding = [b for b in str(best.get("binding", "") or "").split(";") if b and b != "nan"]
+    geometry = [
+        ("R stator bore radius", _q(best.get("stator_radius_mm"), "mm")),
+        ("r rotor radius", _q(best.get("rotor_radius_mm"), "mm")),
+        ("W vane thickness", _q(best.get("vane_width_mm"), "mm")),
+        ("L depth", _q(best.get("depth_mm"), "mm")),
+        ("N vanes", _fmt(best.get("vane_count"))),
+        ("travel ± x<sub>max</sub>", _q(best.get("max_offset_mm"), "mm")),
+        ("cylinder bore", _q(best.get("bore_mm"), "mm")),
+    ]
+    hydraulics = [
+        ("displacement", _q(_get(pump, "displacement_cm3_rev"), "cm³/rev")),
+        ("max flow", _q(_get(pump, "max_flow_L_min"), "L/min")),
+        ("pressure limit p<sub>max</sub>", _q(_get(verify, "max_pressure_bar"), "bar")),
+        ("peak pressure in the duty", _q(_get(verify, "peak_pressure_bar"), "bar")),
+        ("stator force at p<sub>max</sub>", _q(_get(pump, "stator_force_N"), "N")),
+        ("stator actuator force", _q(_get(pump, "stator_actuator_force_N"), "N")),
+    ]
+    shaft = [
+        ("speed", _q(_get(drive, "shaft_speed_rpm"), "rpm")),
+        ("torque peak / rms (duty)", f"{_fmt(_get(drive, 'peak_torque_Nm'))} / "
+                                      f"{_q(_get(drive, 'rms_torque_Nm'), 'N m')}"),
+        ("power peak / rms (duty)", f"{_fmt(_get(drive, 'peak_power_W'))} / {_q(_get(drive, 'rms_power_W'), 'W')}"),
+        ("torque / power at p<sub>max</sub>", f"{_fmt(_get(drive, 'limit_torque_Nm'))} N m / "
+                                               f"{_q(_get(drive, 'limit_power_W'), 'W')}"),
+        ("motor", html.escape(str(_get(drive, "motor"))) if drive and str(drive.get("motor")) != "nan"
+         else html.escape(str(_get(drive, "motor_message")))),
+    ]  # fmt: skip
+    package = [
+        ("envelope", _q(best.get("envelope_cm3"), "cm³")),
+        ("package W × H × L", f"{_fmt(_get(pump, 'width_mm'))} × {_fmt(_get(pump, 'height_mm'))} × "
+                              f"{_q(_get(pump, 'length_mm'), 'mm')}"),
+        ("mass", _q(best.get("mass_kg"), "kg")),
+        ("objective", html.escape(str(best.get("objective", "")))),
+    ]  # fmt: skip
+    study = html.escape(str(run.study.get("name", "?")))
+    return f"""<section class="card" id="card-design">
+<h2>Design sheet: {study} <span class="verdict {css}">{verdict}</span></h2>
+<div class="grid">
+<div><h3>Geometry</h3>{_dl(geometry)}</div>
+<div><h3>Flow and pressure</h3>{_dl(hydraulics)}</div>
+<div><h3>Shaft and drive</h3>{_dl(shaft)}</div>
+<div><h3>Package</h3>{_dl(package)}
+<h3>Binding constraints (objective per unit)</h3>{_sensitivities(files, binding)}</div>
+</div>
+</section>"""
+
+
+def _check_card(files: dict[str, bytes], run: Run) -> str:
+    if "check.csv" not in files:
+        return ""
+    try:
+        frame = _frame(files["check.csv"])
+    except Exception:  # noqa: BLE001 - shown as unreadable in the tables
+        return ""
+    ok = frame["ok"].astype(str).str.lower() == "true"
+    failed = frame[~ok]
+    drive = _row(files, "drive.csv")
+    css = "pass" if failed.empty else "fail"
+    verdict = (f"PASS: all {len(frame)} constraints met" if failed.empty
+               else f"FAIL: {len(failed)} of {len(frame)} constraints not met")  # fmt: skip
+    tight = frame.sort_values("margin_pct").head(4) if "margin_pct" in frame else frame.head(0)
+    rows = [(html.escape(str(r.constraint)), f"{_fmt(r.value)} {html.escape(str(r.unit))} (limit {_fmt(r.limit)}, "
+             f"margin {_fmt(r.margin_pct)} %)") for r in tight.itertuples()]  # fmt: skip
+    shaft = [
+        ("torque rms / at p<sub>max</sub>", f"{_fmt(_get(drive, 'rms_torque_Nm'))} / "
+                                             f"{_q(_get(drive, 'limit_torque_Nm'), 'N m')}"),
+        ("motor", html.escape(str(_get(drive, "motor")))),
+    ]  # fmt: skip
+    study = html.escape(str(run.study.get("name", "?")))
+    return f"""<section class="card" id="card-check">
+<h2>Check: {study} <span class="verdict {css}">{verdict}</span></h2>
+<div class="grid"><div><h3>Least margins</h3>{_dl(rows)}</div><div><h3>Drive</h3>{_dl(shaft)}</div></div>
+</section>"""
+
+
+def _runs_html(runs: list[Run]) -> str:
+    items = []
+    for run in runs:
+        study = run.study
+        items.append(
+            f"<li><b>{html.escape(run.command)}</b> on study <b>{html.escape(str(study.get('name', '?')))}</b> "
+            f"({html.escape(str(study.get('source', '')))}, sha256 {html.escape(str(study.get('sha256', ''))[:12])}), "
+            f"{html.escape(run.created)}: {html.escape(', '.join(run.files))}</li>"
+        )
+    return '<ul class="runs">' + "".join(items) + "</ul>"
 
 
 def _template_path() -> Path:
     return Path(__file__).resolve().parent.parent / "templates" / "report.html"
 
 
-def _table_html(path: Path) -> str:
-    import pandas as pd
-
-    try:
-        frame = pd.read_csv(path)
-    except (pd.errors.EmptyDataError, pd.errors.ParserError) as exc:
-        return f'<p class="note">{html.escape(path.name)} could not be read: {html.escape(str(exc))}</p>'
-    note = ""
-    if len(frame) > MAX_ROWS:
-        note = f'<p class="note">first {MAX_ROWS} of {len(frame)} rows; the full table is {html.escape(path.name)}</p>'
-        frame = frame.head(MAX_ROWS)
-    table = frame.to_html(index=False, float_format=lambda v: f"{v:.5g}", na_rep="", border=0, escape=True)
-    return table + note
-
-
 def render_report(folder: str | Path) -> Path:
-    """Write ``report.html`` in ``folder`` from its CSV files, PNG plots and manifest; returns its path."""
+    """Write ``report.html`` in ``folder`` from the files its manifest lists; returns its path.
+
+    Raises
+    ------
+    ReportError
+        No such folder, a manifest that cannot be read, or nothing listed to report.
+    """
     folder = Path(folder)
     if folder.is_file():
         raise ReportError(f"{folder}: is a file; give the output folder of a run")
     if not folder.is_dir():
         raise ReportError(f"{folder}: no such output folder")
-    csvs = sorted(folder.glob("*.csv"), key=lambda p: (ORDER.index(p.name) if p.name in ORDER else len(ORDER), p.name))
-    pngs = sorted(folder.glob("*.png"))
-    if not csvs and not pngs:
-        raise ReportError(f"{folder}: no CSV tables or PNG plots to report (run a vdesign command into it first)")
-    meta = folder.name
-    manifest = folder / "manifest.json"
-    if manifest.is_file():
-        try:
-            data = json.loads(manifest.read_text())
-            study = data.get("study", {})
-            meta = (
-                f"command <b>{html.escape(str(data.get('command', '?')))}</b> on study "
-                f"<b>{html.escape(str(study.get('name', '?')))}</b> ({html.escape(str(study.get('source', '')))}), "
-                f"{html.escape(str(data.get('created_utc', '')))}; vdesign "
-                f"{html.escape(str(data.get('packages', {}).get('vdesign', '?')))}; study sha256 "
-                f"{html.escape(str(study.get('sha256', ''))[:12])}"
-            )
-        except json.JSONDecodeError:
-            meta = f"{folder.name} (manifest.json unreadable)"
+    try:
+        runs = read_manifest(folder)
+    except _NotRegular as exc:
+        raise ReportError(f"{folder / 'manifest.json'}: {exc}") from None
+    files, notes = read_listed(folder, runs)
+    tables = sorted((n for n in files if n.endswith(".csv")),
+                    key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))  # fmt: skip
+    plots = sorted(n for n in files if n.endswith(".png"))
+    if not tables and not plots:
+        raise ReportError(f"{folder}: no CSV tables or PNG plots to report (no manifest.json lists any: run a "
+                          "vdesign command into the folder first)")  # fmt: skip
+    by_command = {run.command.split()[0]: run for run in runs}
+    cards = [c for c in (
+        _design_card(files, by_command["design"]) if "design" in by_command else "",
+        _check_card(files, by_command["check"]) if "check" in by_command else "",
+    ) if c]  # fmt: skip
     parts = []
-    for png in pngs:
-        data = base64.b64encode(png.read_bytes()).decode()
+    for name in plots:
+        data = base64.b64encode(files[name]).decode()
         parts.append(
-            f'<h2>{html.escape(png.stem)}</h2>\n<img alt="{html.escape(png.name)}" src="data:image/png;base64,{data}">'
+            f'<h2>{html.escape(name)}</h2>\n<img alt="{html.escape(name)}" src="data:image/png;base64,{data}">'
         )
-    for csv in csvs:
-        parts.append(f"<h2>{html.escape(csv.name)}</h2>\n{_table_html(csv)}")
+    for name in tables:
+        parts.append(f"<h2>{html.escape(name)}</h2>\n{_table_html(name, files[name])}")
+    if notes:
+        parts.append(
+            '<h2>Skipped</h2><ul class="note">' + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>"
+        )
+    versions = next((r.versions for r in reversed(runs) if r.versions), {})
+    meta = f"{len(runs)} command(s) wrote into this folder; vdesign {html.escape(str(versions.get('vdesign', '?')))}"
     page = Template(_template_path().read_text(encoding="utf-8")).substitute(
-        title=html.escape(folder.name), meta=meta, sections="\n".join(parts)
+        title=html.escape(folder.resolve().name),
+        meta=meta,
+        cards="\n".join(cards) or '<p class="note">no design or check in this folder: no design sheet</p>',
+        runs=_runs_html(runs),
+        sections="\n".join(parts),
     )
     return atomic_write_text(folder / "report.html", page)
