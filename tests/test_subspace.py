@@ -135,3 +135,108 @@ def test_rejects_bad_input():
         identify_subspace(np.ones(3000), rng.standard_normal(3000), DT)
     with pytest.raises(ValueError, match="weighting"):
         identify_subspace(rng.standard_normal(3000), rng.standard_normal(3000), DT, weighting="pca")
+
+
+# ------------------------------------------------------------------ order choice on known output-error systems
+def _oe_system(order: int):
+    """Known SISO systems with their poles written down: 2nd order z = 0.9 e^(+-0.4j); 4th order 0.85 e^(+-0.5j)
+    and 0.7 e^(+-1.2j) in a random basis."""
+    blocks = {2: [(0.9, 0.4)], 4: [(0.85, 0.5), (0.7, 1.2)]}[order]
+    A = np.zeros((order, order))
+    for k, (r, t) in enumerate(blocks):
+        A[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = r * np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+    rng = np.random.default_rng(order)
+    T = rng.standard_normal((order, order))
+    A = T @ A @ np.linalg.inv(T)
+    B = rng.standard_normal((order, 1))
+    C = rng.standard_normal((1, order))
+    poles = np.concatenate([r * np.exp(np.array([1j, -1j]) * t) for r, t in blocks])
+    return A, B, C, poles
+
+
+def _oe_data(A, B, C, sigma_rel: float, seed: int, n_samples: int = 2500, u_mean: float = 0.0, y_bias: float = 0.0):
+    from vdesign.identify.validation import simulate
+
+    rng = np.random.default_rng(seed)
+    u = u_mean + rng.standard_normal((n_samples, 1))
+    y = simulate(A, B, C, np.zeros((1, 1)), u)
+    return u, y + y_bias + sigma_rel * np.std(y) * rng.standard_normal(y.shape)
+
+
+def _pole_error(found, true) -> float:
+    """Largest distance between the true poles and the identified ones, matched one to one (Hungarian)."""
+    from scipy.optimize import linear_sum_assignment
+
+    M = np.abs(np.subtract.outer(np.asarray(true), np.asarray(found)))
+    rows, cols = linear_sum_assignment(M)
+    return float(M[rows, cols].max())
+
+
+@pytest.mark.parametrize("order", [2, 4])
+@pytest.mark.parametrize("sigma", [0.0, 0.001, 0.01, 0.1])
+def test_auto_order_is_the_true_order_with_stable_poles(order, sigma):
+    """Issue 14 item 16: with little output noise the old rule returned n + 1 with a pole at z ~ 1 (from the
+    constant offset left by centring u and y separately); at sigma = 0.1 it underfit the 4th-order system."""
+    A, B, C, poles = _oe_system(order)
+    for seed in range(3):
+        u, y = _oe_data(A, B, C, sigma, seed)
+        res = identify_subspace(u, y, DT, max_order=6)
+        assert res.order == order, (seed, res.bic)
+        assert np.max(np.abs(res.poles)) < 1.0
+        assert _pole_error(res.poles, poles) < 0.02
+
+
+def test_offsets_are_not_a_mode():
+    """A non-zero-mean input and a 100x output bias: still the true order, and the operating point carries the
+    bias: the model's steady state reproduces the mean output (closed form G(1) u_mean + bias)."""
+    A, B, C, poles = _oe_system(2)
+    u, y = _oe_data(A, B, C, 0.01, seed=5, u_mean=2.0, y_bias=100.0)
+    res = identify_subspace(u, y, DT, max_order=6)
+    assert res.order == 2
+    assert _pole_error(res.poles, poles) < 0.005
+    dc_true = (C @ np.linalg.solve(np.eye(2) - A, B))[0, 0]
+    steady = res.y_offset[0] + res.frequency_response([0.0])[0, 0, 0].real * (2.0 - res.u_offset[0])
+    assert steady == pytest.approx(dc_true * 2.0 + 100.0, rel=2e-3)
+
+
+def test_integrating_plant_needs_the_flag():
+    """y[k+1] = y[k] + 0.1 u[k] (position from flow, a pole at exactly 1): only with integrating=True is the
+    integrator a candidate; then order 1 with its pole at 1 comes back. Without it, every order this plant
+    admits is unstable: a one-line DataError naming the flag, not a silently wrong stable model."""
+    rng = np.random.default_rng(7)
+    u = rng.standard_normal((2000, 1))
+    y = np.concatenate([[0.0], np.cumsum(0.1 * u[:-1, 0])])[:, None] + 0.001 * rng.standard_normal((2000, 1))
+    res = identify_subspace(u, y, DT, max_order=4, integrating=True)
+    assert res.order == 1
+    assert res.poles[0].real == pytest.approx(1.0, abs=2e-3)
+    with pytest.raises(DataError, match="integrating"):  # without the flag: no stable order fits, and it says so
+        identify_subspace(u, y, DT, max_order=4)
+
+
+@pytest.mark.parametrize("order", [2, 4])
+def test_order_and_poles_no_worse_than_nfoursid(order):
+    """Peer: nfoursid (PO-MOESP, Verhaegen & Verdult 2007) on the same estimation samples. Its order is read
+    off the largest gap of its singular values (what its plot_eigenvalues shows a user); ours must be at least
+    as close to the truth. At the true order our pole error is within 25 % of nfoursid's, median over seeds
+    (measured medians 1.04-1.09x at sigma 0.01-0.1: the two methods differ in weighting and horizon)."""
+    import pandas as pd
+
+    nfoursid = pytest.importorskip("nfoursid.nfoursid")
+    A, B, C, poles = _oe_system(order)
+    ratios = []
+    for seed in range(4):
+        u, y = _oe_data(A, B, C, 0.05, seed)
+        res = identify_subspace(u, y, DT, max_order=6)
+        fixed = identify_subspace(u, y, DT, order=order, max_order=6)
+        n_est = fixed.n_estimation
+        peer = nfoursid.NFourSID(
+            pd.DataFrame({"u": u[:n_est, 0], "y": y[:n_est, 0]}), output_columns=["y"], input_columns=["u"],
+            num_block_rows=10,
+        )  # fmt: skip
+        peer.subspace_identification()
+        sv = np.diag(np.asarray(peer.R32_decomposition.eigenvalues))[:7]  # nfoursid keeps them as a diagonal
+        peer_order = int(np.argmax(sv[:6] / sv[1:7])) + 1
+        assert abs(res.order - order) <= abs(peer_order - order)
+        ss, _ = peer.system_identification(rank=order)
+        ratios.append(_pole_error(fixed.poles, poles) / _pole_error(np.linalg.eigvals(ss.a), poles))
+    assert np.median(ratios) <= 1.25, ratios

@@ -211,6 +211,16 @@ def test_epsilon_schedule_traces_a_monotone_front(tmp_path: Path) -> None:
     assert (frame["mass_kg"].diff().dropna() <= 1e-9).all()
     front = pd.read_csv(tmp_path / "out" / "pareto.csv")
     assert 1 <= len(front) <= len(frame)
+    # both single-objective optima (solved here on their own) are on the front (issue 14 item 17: the lightest
+    # design used to exceed its own energy bound by the optimizer's back-off and fall off)
+    from vdesign.design import run_design
+    from vdesign.study import load_study
+
+    base = load_study(study)
+    for objective, column in (("mass", "mass_kg"), ("input_energy", "input_energy_J")):
+        anchor = run_design(base.model_copy(update={"design": base.design.model_copy(update={"objective": objective})}))
+        value = anchor.best.mass if objective == "mass" else anchor.best.input_energy
+        assert np.isclose(front[column], value, rtol=1e-5).any(), (objective, value, front[column].tolist())
     # resume after losing the last row gives the same rows (warm start taken from the journal)
     journal = tmp_path / "out" / JOURNAL
     lines = journal.read_text().splitlines()

@@ -387,6 +387,9 @@ def identify(
     order: Annotated[str, typer.Option("--order", help="Model order for subspace, or auto.")] = "auto",
     inputs: Annotated[str | None, typer.Option("--inputs", help="Input columns, comma separated.")] = None,
     outputs: Annotated[str | None, typer.Option("--outputs", help="Output columns, comma separated.")] = None,
+    integrating: Annotated[
+        bool, typer.Option("--integrating", help="subspace: the plant integrates; keep orders with poles at |z| >= 1.")
+    ] = False,
     out: OutOpt = None,
 ) -> None:
     """Identify a plant from a rig log: model.toml (a study can use it), fit.csv, measured vs model plot."""
@@ -408,6 +411,7 @@ def identify(
             order=int(order) if order.isdigit() else "auto",
             inputs=[c.strip() for c in inputs.split(",")] if inputs else None,
             outputs=[c.strip() for c in outputs.split(",")] if outputs else None,
+            integrating=integrating,
         )
         atomic_write_text(folder / "model.toml", result.model_toml())
         write_csv(result.fit_frame(), folder / "fit.csv")

@@ -333,6 +333,9 @@ COLUMNS: dict[str, str] = {
     "singular_value": "singular value of the weighted Hankel matrix at this order",
     "gap_order": "the order after the largest gap in the singular values",
     "chosen": "the order kept for model.toml",
+    "bic": "Bayesian information criterion of the order's one-step prediction errors on the validation data "
+    "(lower is better; the smallest order within 2 of the best stable order is chosen)",
+    "spectral_radius": "largest pole magnitude |z| of the order's A matrix (>= 1: a candidate only with --integrating)",
     "fit_sim_<output>_pct": "fit 100 (1 - NRMSE) of the simulated output <output> on the validation data",
     "fit_pred_<output>_pct": "fit 100 (1 - NRMSE) of the one-step prediction of output <output> on the validation data",
     "fit_<output>_pct": "fit 100 (1 - NRMSE) of the model's simulated output <output> on the segment",

@@ -175,9 +175,14 @@ def epsilon_points(base: dict[str, Any], count: int) -> tuple[list[Point], dict[
 
     The two anchors are designs of the base study: minimum mass (its cycle input energy ``E_hi``) and minimum
     input energy (``E_lo``). The schedule bounds ``requirements.max_input_energy`` at ``count`` values from
-    ``E_lo`` (relaxed by 1 ppm so the anchor stays feasible) to ``E_hi``; each point minimises mass under it.
+    ``E_lo`` to ``E_hi``; each point minimises mass under it. Both ends are relaxed by the same factor
+    ``(1 + BACKOFF) / (1 - BACKOFF)`` and a part per million more: the optimizer solves every normalised
+    constraint to ``E / eps - 1 <= -BACKOFF`` (:data:`vdesign.design.solve.BACKOFF`), so an anchor's own energy
+    as the bound would be infeasible by the back-off — the lightest design would fall off its own front.
+    With the relaxation both anchors are feasible at their end of the schedule and the front holds them.
     """
     from vdesign.design import run_design
+    from vdesign.design.solve import BACKOFF
     from vdesign.study import parse_study
 
     if count < 2:
@@ -185,7 +190,8 @@ def epsilon_points(base: dict[str, Any], count: int) -> tuple[list[Point], dict[
     raw = apply_inputs(base, [])
     lightest = run_design(parse_study(apply_inputs(raw, [("design.objective", "mass")]), name="anchor-mass"))
     frugal = run_design(parse_study(apply_inputs(raw, [("design.objective", "input_energy")]), name="anchor-energy"))
-    e_hi, e_lo = float(lightest.best.input_energy), float(frugal.best.input_energy) * (1.0 + 1e-6)
+    relax = (1.0 + BACKOFF) / (1.0 - BACKOFF) * (1.0 + 1e-6)
+    e_hi, e_lo = float(lightest.best.input_energy) * relax, float(frugal.best.input_energy) * relax
     if not e_lo < e_hi:
         raise ValueError(
             f"sweep.epsilon: the lightest pump already uses the least energy ({e_hi:.6g} J per cycle): no front"

@@ -286,6 +286,7 @@ def run_identify(
     time_column: str = "time_s",
     max_order: int = 10,
     parameters: Sequence[str] | None = None,
+    integrating: bool = False,
 ) -> IdentifyResult:
     """Identify a model from a logged experiment (the CLI's ``vdesign identify``).
 
@@ -298,7 +299,8 @@ def run_identify(
     study : Study, str or Path, optional
         pem only (required there): the rig and the initial guesses.
     order : int, str or "auto"
-        subspace only: model order, or ``"auto"`` (singular-value gap checked by validation FIT).
+        subspace only: model order, or ``"auto"`` (information criterion of the validation innovations, see
+        :func:`~vdesign.identify.subspace.identify_subspace`).
     inputs, outputs : sequence of str, optional
         Log columns. pem: one each, default ``offset_mm`` and ``position_mm``. subspace: default the first
         column after time is the input and the rest are outputs; naming one side makes the other the rest.
@@ -309,6 +311,9 @@ def run_identify(
     parameters : sequence of str, optional
         pem: names of :data:`vdesign.identify.pem.PARAMETERS` to fit (bulk modulus, pump constant and
         damping by default).
+    integrating : bool
+        subspace: the plant integrates, so orders with poles on or outside the unit circle stay candidates of
+        the automatic order choice.
 
     Returns
     -------
@@ -325,7 +330,7 @@ def run_identify(
     """
     path = str(data_path)
     if method == "subspace":
-        return _run_subspace(path, _order(order), inputs, outputs, time_column, max_order)
+        return _run_subspace(path, _order(order), inputs, outputs, time_column, max_order, integrating)
     if method == "pem":
         return _run_pem(path, study, inputs, outputs, time_column, parameters)
     raise ValueError(f"unknown identification method {method!r} (pem, subspace)")
@@ -338,12 +343,20 @@ def _run_subspace(
     outputs: Sequence[str] | None,
     time_column: str,
     max_order: int,
+    integrating: bool = False,
 ) -> IdentifyResult:
     ins, outs = _columns(_header(path), inputs, outputs, time_column)
     top = max(max_order, order) if isinstance(order, int) else max_order
     log = load_log(path, ins, outs, time_column=time_column)
     res = identify_subspace(
-        log.u, log.y, log.dt, order=order, max_order=top, input_names=log.input_names, output_names=log.output_names
+        log.u,
+        log.y,
+        log.dt,
+        order=order,
+        max_order=top,
+        integrating=integrating,
+        input_names=log.input_names,
+        output_names=log.output_names,
     )
     k0 = res.n_estimation
     u_v, y_v = log.u[k0:], log.y[k0:]

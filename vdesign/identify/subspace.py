@@ -16,15 +16,21 @@ Algorithm (one SVD serves every order):
 
 1. centre and scale each signal to unit variance (the flow and pressure of the seed differ by orders of
    magnitude; scaling keeps the weighting from favouring one output), and split off the last
-   ``validation_fraction`` of the samples for order selection;
-2. block Hankel matrices of past ``Wp = [Up; Yp]`` and future ``Uf, Yf`` data with ``i`` block rows each;
-   oblique projection ``Ob = Yf /_Uf Wp`` by least squares of ``Yf`` on ``[Wp; Uf]``;
+   ``validation_fraction`` of the samples for validation;
+2. block Hankel matrices of past ``Wp = [Up; Yp]`` and future ``Uf, Yf`` data with ``i`` block rows each,
+   every row centred on its own mean; oblique projection ``Ob = Yf /_Uf Wp`` by least squares of ``Yf`` on
+   ``[Wp; Uf]``. Centring the signals by their segment means is not enough: the model's steady state
+   ``G(1) mean(u)`` differs from ``mean(y)`` by the transient and the noise, and that constant offset is
+   perfectly predictable from the past, so CVA's scale-free weighting sees it as a mode at ``z = 1`` with
+   canonical correlation ~1 however small it is. Centring each Hankel row projects the constant out of every
+   data matrix (the same as a constant input row in ``Uf``); the offset is then estimated explicitly in step 4;
 3. SVD of the weighted projection ``W1 Ob W2`` (CVA: ``W1 = (Yf Pi_Uf^perp Yf^T)^(-1/2)``,
    ``W2 = Pi_Uf^perp``; MOESP: ``W1 = I``; N4SID: ``W1 = W2 = I``). Its singular values, reported for the
    order choice, are for CVA the canonical correlations between future outputs and past data (0..1);
 4. for order n: extended observability ``Gamma = W1^-1 U_n S_n^(1/2)``; ``C`` = first block row,
-   ``A`` from the shift invariance of ``Gamma``; ``B``, ``D`` and the initial state by linear least squares of
-   the simulated output on the data (unbiased for open-loop data whatever the noise colour);
+   ``A`` from the shift invariance of ``Gamma``; ``B``, ``D``, the initial state and a constant output offset
+   ``c`` by linear least squares of the simulated output on the data (unbiased for open-loop data whatever
+   the noise colour). ``c`` moves into ``y_offset``, so the model itself has no constant;
 5. Kalman state sequence ``X = S_n^(-1/2) U_n^T W1 Ob``; residuals ``w = x[k+1] - A x - B u``,
    ``v = y - C x - D u`` give the noise covariances ``Q, S, R``; the steady-state Kalman predictor gain
    ``K = (A P C^T + S)(C P C^T + R)^-1`` from the filter Riccati equation (scipy ``solve_discrete_are``), and
@@ -34,13 +40,23 @@ Algorithm (one SVD serves every order):
    for output-error data (``K = 0``) with slow poles it comes out small but nonzero. A prediction-error
    refinement of ``K`` with ``A, B, C, D`` fixed would remove that bias; it is not done here.
 
-Order choice (``order="auto"``): the *gap order* is the ``n`` with the largest ratio ``s_n / s_(n+1)`` of
-consecutive singular values. An order is *good* when its validation FIT, averaged over the outputs, is within
-``fit_tol_pct`` points of the best order's both for simulation (the input-to-output dynamics) and for
-one-step prediction (which also scores the noise model ``K``); if no order is good on both, the mean of
-the two FITs decides (tolerance doubled). The gap order is kept if it is good, otherwise
-the smallest good order is taken. This is the seed's procedure made mechanical: the singular values propose,
-the validation FIT decides (seed section 3, Figures 8-9).
+Order choice (``order="auto"``): Schwarz's Bayesian information criterion of the one-step prediction errors
+(the innovations) on the validation segment (on the estimation data when ``validation_fraction = 0``),
+
+    BIC(n) = N log det(Sigma_e(n)) + p(n) log N,    p(n) = n (nu + 2 ny) + ny nu [D] + ny [offset],
+
+``p(n)`` the free parameters of an innovations model of order n (``A, B, C, K`` up to a change of basis:
+n^2 + n nu + 2 n ny - n^2) plus ``D`` when estimated and the offset (Ljung, *System Identification*, 2nd ed.,
+1999, sec. 16.4; Bauer, "Order estimation for subspace methods", Automatica 37, 2001, for its consistency
+with subspace estimates). Scored out of sample, an order above the true one cannot buy a lower criterion
+by absorbing the estimation bias of a subspace (not maximum-likelihood) model, which on low-noise data it
+does in-sample. Parsimony on ties: the smallest order whose BIC is within 2 of the minimum (a
+difference below 2 is "not worth more than a bare mention", Kass & Raftery, JASA 90, 1995). An order whose
+``A`` has a pole on or outside the unit circle is not a candidate unless ``integrating=True`` (a plant that
+integrates, such as position from flow): a stable plant identified with a pole at ``|z| >= 1`` is fitting
+an offset or a drift, not its dynamics. The validation FIT per order (simulation and one-step prediction) is
+reported beside the criterion, as the evidence the seed's figures 8-9 show; the *gap order* (largest ratio
+``s_n / s_(n+1)`` of consecutive singular values) is reported too.
 """
 
 from __future__ import annotations
@@ -59,6 +75,12 @@ from vdesign.identify.validation import estimate_initial_state, fit_percent, pre
 __all__ = ["SubspaceResult", "identify_subspace", "Weighting"]
 
 Weighting = Literal["cva", "moesp", "n4sid"]
+
+# Prediction errors below 1 ppm of an output's rms (the signals are scaled to unit variance) are not resolved:
+# on noise-free data the innovations of every order >= the true one are rounding error, which must not pick
+# the order. Without the floor, BIC would rank those orders by the size of their rounding.
+_RESOLUTION = 1e-6
+_BIC_TIE = 2.0  # orders within this BIC of the best are ties, broken towards the smaller (Kass & Raftery 1995)
 
 
 @dataclass(frozen=True)
@@ -81,14 +103,21 @@ class SubspaceResult:
         ``1..max_order``; ``-inf`` where the model is unstable and the simulation diverges.
     fit_pred_pct : ndarray, shape (max_order, ny)
         Validation FIT [%] of the one-step *prediction* (same least-squares initial state).
+    bic : ndarray, shape (max_order,)
+        Bayesian information criterion of each order's innovations on the validation data [-].
+    spectral_radius : ndarray, shape (max_order,)
+        Largest pole magnitude ``max |eig(A)|`` of each order [-].
     noise_covariance : ndarray, shape (ny, ny)
         Innovations covariance ``Re = E[e e^T]`` in output units squared.
     u_offset, y_offset : ndarray
-        Means removed from the estimation data.
+        Operating point: the input mean of the estimation data, and the output mean plus the constant offset
+        estimated with the model (so that ``y - y_offset`` has no constant the model cannot produce).
     gap_order : int
         Order with the largest singular-value gap.
     weighting : str
         ``"cva"``, ``"moesp"`` or ``"n4sid"``.
+    integrating : bool
+        Whether orders with poles on or outside the unit circle were candidates.
     horizon : int
         Hankel block rows ``i`` (past = future).
     n_estimation, n_validation : int
@@ -106,11 +135,14 @@ class SubspaceResult:
     singular_values: NDArray[np.float64]
     fit_pct: NDArray[np.float64]
     fit_pred_pct: NDArray[np.float64]
+    bic: NDArray[np.float64]
+    spectral_radius: NDArray[np.float64]
     noise_covariance: NDArray[np.float64]
     u_offset: NDArray[np.float64]
     y_offset: NDArray[np.float64]
     gap_order: int
     weighting: str
+    integrating: bool
     horizon: int
     n_estimation: int
     n_validation: int
@@ -152,7 +184,7 @@ class SubspaceResult:
         """One row per candidate order: singular value, validation FITs, chosen flag.
 
         Columns: ``order``, ``singular_value``, ``fit_sim_<output>_pct``, ``fit_pred_<output>_pct``,
-        ``gap_order`` (bool), ``chosen`` (bool).
+        ``bic``, ``spectral_radius``, ``gap_order`` (bool), ``chosen`` (bool).
         """
         import pandas as pd
 
@@ -162,6 +194,8 @@ class SubspaceResult:
             data[f"fit_sim_{name}_pct"] = self.fit_pct[:, j]
         for j, name in enumerate(self.output_names):
             data[f"fit_pred_{name}_pct"] = self.fit_pred_pct[:, j]
+        data["bic"] = self.bic
+        data["spectral_radius"] = self.spectral_radius
         data["gap_order"] = orders == self.gap_order
         data["chosen"] = orders == self.order
         return pd.DataFrame(data)
@@ -225,6 +259,9 @@ def _projection(u: NDArray, y: NDArray, i: int, weighting: str) -> _Projection:
     j = u.shape[0] - 2 * i + 1
     Uh = _block_hankel(u, 2 * i, j)
     Yh = _block_hankel(y, 2 * i, j)
+    # every row on its own mean: a constant output offset would otherwise be a perfectly predictable "mode"
+    Uh -= Uh.mean(axis=1, keepdims=True)
+    Yh -= Yh.mean(axis=1, keepdims=True)
     Up, Uf = Uh[: i * nu], Uh[i * nu :]
     Yp, Yf = Yh[: i * ny], Yh[i * ny :]
     Wp = np.vstack([Up, Yp])
@@ -247,8 +284,11 @@ def _projection(u: NDArray, y: NDArray, i: int, weighting: str) -> _Projection:
     return _Projection(U=Usvd, s=s, W1=W1, W1_inv=W1_inv, Ob=Ob, horizon=i)
 
 
-def _fit_bd(A: NDArray, C: NDArray, u: NDArray, y: NDArray, feedthrough: bool) -> tuple[NDArray, NDArray] | None:
-    """Least-squares ``B``, ``D`` (and initial state) of the simulated output, given ``A`` and ``C``.
+def _fit_bd(
+    A: NDArray, C: NDArray, u: NDArray, y: NDArray, feedthrough: bool
+) -> tuple[NDArray, NDArray, NDArray] | None:
+    """Least-squares ``B``, ``D``, constant output offset ``c`` (and initial state) of the simulated output,
+    given ``A`` and ``C``.
 
     Returns None when ``A`` is so unstable that the regressors overflow.
     """
@@ -269,18 +309,30 @@ def _fit_bd(A: NDArray, C: NDArray, u: NDArray, y: NDArray, feedthrough: bool) -
         reg_d = np.einsum("km,ij->kijm", u, np.eye(ny)).reshape(N * ny, ny * nu)
         # column (i, m) of D multiplies u_m for output i; vec order (i, m) row-major
         reg = np.hstack([reg, reg_d])
+    reg = np.hstack([reg, np.tile(np.eye(ny), (N, 1))])  # the constant offset of each output
     if not np.all(np.isfinite(reg)):
         return None
     theta, *_ = np.linalg.lstsq(reg, y.reshape(-1), rcond=None)
     B = theta[:n_b].reshape(nu, n).T
-    D = theta[n_b + n :].reshape(ny, nu) if feedthrough else np.zeros((ny, nu))
-    return B, D
+    D = theta[n_b + n : n_b + n + ny * nu].reshape(ny, nu) if feedthrough else np.zeros((ny, nu))
+    return B, D, theta[-ny:]
 
 
-def _realise(
-    proj: _Projection, n: int, u: NDArray, y: NDArray, feedthrough: bool
-) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, NDArray]:
-    """Model of order n from the projection: A, B, C, D, K, Re (scaled signals)."""
+@dataclass(frozen=True)
+class _Model:
+    """One candidate order, in the scaled signals: the innovations model and its constant output offset."""
+
+    A: NDArray
+    B: NDArray
+    C: NDArray
+    D: NDArray
+    K: NDArray
+    Re: NDArray
+    offset: NDArray
+
+
+def _realise(proj: _Projection, n: int, u: NDArray, y: NDArray, feedthrough: bool) -> _Model:
+    """Model of order n from the projection (scaled signals)."""
     ny, nu = y.shape[1], u.shape[1]
     i = proj.horizon
     Un = proj.U[:, :n]
@@ -302,10 +354,11 @@ def _realise(
             D = th2.T
         else:
             D = np.zeros((ny, nu))
+        offset = np.mean(yk.T - C @ X - D @ uk.T, axis=1)
     else:
-        B, D = bd
+        B, D, offset = bd
     w = X[:, 1:] - A @ X[:, :-1] - B @ uk[:-1].T
-    v = yk[:-1].T - C @ X[:, :-1] - D @ uk[:-1].T
+    v = yk[:-1].T - offset[:, None] - C @ X[:, :-1] - D @ uk[:-1].T
     m = w.shape[1]
     Q = w @ w.T / m
     S = w @ v.T / m
@@ -319,17 +372,30 @@ def _realise(
     except (np.linalg.LinAlgError, ValueError):
         K = np.linalg.solve(R.T, S.T).T
         Re = R
-    return A, B, C, D, K, Re
+    return _Model(A, B, C, D, K, Re, offset)
 
 
-def _validation_fits(
-    model: tuple[NDArray, ...], u: NDArray, y: NDArray
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    A, B, C, D, K, _ = model
-    x0 = estimate_initial_state(A, B, C, D, u, y)
-    fit_sim = fit_percent(y, simulate(A, B, C, D, u, x0))
-    fit_pred = fit_percent(y, predict(A, B, C, D, K, u, y, x0))
+def _validation_fits(model: _Model, u: NDArray, y: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    m, y = model, y - model.offset
+    x0 = estimate_initial_state(m.A, m.B, m.C, m.D, u, y)
+    fit_sim = fit_percent(y, simulate(m.A, m.B, m.C, m.D, u, x0))
+    fit_pred = fit_percent(y, predict(m.A, m.B, m.C, m.D, m.K, u, y, x0))
     return fit_sim, fit_pred
+
+
+def _bic(model: _Model, u: NDArray, y: NDArray, feedthrough: bool) -> float:
+    """Schwarz's criterion of the one-step prediction errors on ``u, y`` (module docstring); ``inf`` when the
+    predictor diverges."""
+    m, y = model, y - model.offset
+    n, ny, nu, N = m.A.shape[0], y.shape[1], u.shape[1], y.shape[0]
+    with np.errstate(over="ignore", invalid="ignore"):
+        x0 = estimate_initial_state(m.A, m.B, m.C, m.D, u, y)
+        e = y - predict(m.A, m.B, m.C, m.D, m.K, u, y, x0)
+        sign, logdet = np.linalg.slogdet(e.T @ e / N + _RESOLUTION**2 * np.eye(ny))
+    if not np.all(np.isfinite(e)) or sign <= 0:
+        return float("inf")
+    p = n * (nu + 2 * ny) + (ny * nu if feedthrough else 0) + ny
+    return float(N * logdet + p * np.log(N))
 
 
 # ----------------------------------------------------------------------------------------------- public API
@@ -344,7 +410,7 @@ def identify_subspace(
     weighting: Weighting = "cva",
     feedthrough: bool = False,
     validation_fraction: float = 0.3,
-    fit_tol_pct: float = 1.0,
+    integrating: bool = False,
     input_names: Sequence[str] | None = None,
     output_names: Sequence[str] | None = None,
 ) -> SubspaceResult:
@@ -372,8 +438,9 @@ def identify_subspace(
     validation_fraction : float
         Trailing fraction of the samples kept out of the estimation to score the orders [-]; 0 scores on the
         estimation data (then the FIT always favours higher orders: give ``order`` explicitly).
-    fit_tol_pct : float
-        Tolerance of the order rule [FIT percentage points].
+    integrating : bool
+        The plant integrates (or is otherwise not asymptotically stable): orders with poles on or outside the
+        unit circle stay candidates of the automatic order choice. ``False`` (default) excludes them.
     input_names, output_names : sequence of str, optional
         Signal names for the result's frame.
 
@@ -448,38 +515,45 @@ def identify_subspace(
     models = {}
     fit_sim = np.full((max_order, ny), -np.inf)
     fit_pred = np.full((max_order, ny), -np.inf)
+    bic = np.full(max_order, np.inf)
+    radius = np.empty(max_order)
     for n in range(1, max_order + 1):
-        models[n] = _realise(proj, n, u_est, y_est, feedthrough)
-        fit_sim[n - 1], fit_pred[n - 1] = _validation_fits(models[n], u_val, y_val)
+        model = models[n] = _realise(proj, n, u_est, y_est, feedthrough)
+        fit_sim[n - 1], fit_pred[n - 1] = _validation_fits(model, u_val, y_val)
+        bic[n - 1] = _bic(model, u_val, y_val, feedthrough)
+        radius[n - 1] = float(np.max(np.abs(np.linalg.eigvals(model.A))))
     if order == "auto":
-        good = np.ones(max_order, dtype=bool)
-        for fits in (fit_sim, fit_pred):
-            mean_fit = np.mean(fits, axis=1)
-            good &= mean_fit >= float(np.max(mean_fit)) - fit_tol_pct
-        if not good.any():  # the two criteria disagree by more than the tolerance: use their mean
-            mean_fit = np.mean(fit_sim + fit_pred, axis=1)
-            good = mean_fit >= float(np.max(mean_fit)) - 2.0 * fit_tol_pct
-        chosen = gap_order if good[gap_order - 1] else int(np.flatnonzero(good)[0]) + 1
+        candidate = np.isfinite(bic) & (integrating | (radius < 1.0))
+        if not candidate.any():
+            raise DataError(
+                "no model order up to max_order is stable; if the plant integrates, pass integrating=True"
+                " (identify --integrating)"
+            )
+        best = float(np.min(bic[candidate]))
+        chosen = int(np.flatnonzero(candidate & (bic <= best + _BIC_TIE))[0]) + 1
     else:
         chosen = int(order)
 
-    A, Bs, Cs, Ds, Ks, Res = models[chosen]
+    m = models[chosen]
     return SubspaceResult(
-        A=A,
-        B=Bs / su[None, :],
-        C=sy[:, None] * Cs,
-        D=sy[:, None] * Ds / su[None, :],
-        K=Ks / sy[None, :],
+        A=m.A,
+        B=m.B / su[None, :],
+        C=sy[:, None] * m.C,
+        D=sy[:, None] * m.D / su[None, :],
+        K=m.K / sy[None, :],
         dt=float(dt),
         order=chosen,
         singular_values=sv.copy(),
         fit_pct=fit_sim,
         fit_pred_pct=fit_pred,
-        noise_covariance=sy[:, None] * Res * sy[None, :],
+        bic=bic,
+        spectral_radius=radius,
+        noise_covariance=sy[:, None] * m.Re * sy[None, :],
         u_offset=u_off,
-        y_offset=y_off,
+        y_offset=y_off + sy * m.offset,
         gap_order=gap_order,
         weighting=weighting,
+        integrating=bool(integrating),
         horizon=i,
         n_estimation=n_est,
         n_validation=n_val,
