@@ -1,6 +1,10 @@
-"""Hydraulic fluids: presets and the effective bulk modulus of a real circuit.
+"""Hydraulic fluids: presets, their temperature dependence, and the effective bulk modulus of a real circuit.
 
-Presets hold the liquid's own properties. A real circuit is much softer than its liquid: entrained air and
+Presets hold the liquid's own properties at a reference temperature (water 20 degC, the ISO VG oils at their
+40 degC grade point); :func:`preset` with ``temperature`` moves them to another temperature: viscosity by the
+Walther equation through the grade's 40 degC and 100 degC points for oils (ASTM D341), by Vogel's equation for
+water; density by thermal expansion (oils) or Kell's equation (water); water's vapour pressure by Antoine's
+equation. Presets hold the liquid's own properties. A real circuit is much softer than its liquid: entrained air and
 hose or seal compliance dominate. The thesis identified an effective bulk modulus of only 700 kPa on its
 water rig (thesis Table II), three orders of magnitude below water's 2.2 GPa; studies may give that value
 directly (``[fluid] effective_bulk_modulus``) or let :func:`effective_bulk_modulus` compute it.
@@ -16,9 +20,22 @@ Examples
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
-__all__ = ["Fluid", "PRESETS", "preset", "effective_bulk_modulus"]
+__all__ = [
+    "Fluid",
+    "PRESETS",
+    "REFERENCE_TEMPERATURE",
+    "preset",
+    "effective_bulk_modulus",
+    "walther_viscosity",
+    "water_density",
+    "water_viscosity",
+    "water_vapour_pressure",
+]
+
+_ZERO_CELSIUS = 273.15  # [K]
 
 
 @dataclass(frozen=True)
@@ -73,28 +90,183 @@ PRESETS: dict[str, Fluid] = {
     "iso-vg-46": Fluid("iso-vg-46", 855.0, 46e-6 * 855.0, 1.5e9, 1.0e4),
 }
 
+#: The temperature at which each preset's values above hold [K].
+REFERENCE_TEMPERATURE: dict[str, float] = {
+    "water": _ZERO_CELSIUS + 20.0,
+    "iso-vg-32": _ZERO_CELSIUS + 40.0,
+    "iso-vg-46": _ZERO_CELSIUS + 40.0,
+}
 
-def preset(name: str, **overrides: float) -> Fluid:
-    """A fluid preset, optionally with some properties overridden.
+# Kinematic viscosity of the oil grades at 100 degC [m^2/s]: ISO 3448 fixes only the 40 degC point; these are
+# typical HM oils of viscosity index ~100 (Shell Tellus S2 M 32 and 46 data sheets: 5.4 and 6.7 cSt at 100 degC).
+_NU_100C = {"iso-vg-32": 5.4e-6, "iso-vg-46": 6.7e-6}
+
+# Volumetric thermal expansion of mineral hydraulic oil [1/K]: 6-7e-4 1/K for densities 850-880 kg/m^3 (the
+# petroleum measurement tables, ASTM D1250 / ISO 91-1, give about 6.5e-4 1/K in that range at 15-100 degC).
+_OIL_EXPANSION = 6.5e-4
+
+
+def walther_viscosity(temperature: float, nu_1: float, t_1: float, nu_2: float, t_2: float) -> float:
+    """Kinematic viscosity of a petroleum oil at ``temperature`` through two known points (Walther, ASTM D341).
+
+    Parameters
+    ----------
+    temperature : float
+        Temperature [K].
+    nu_1, nu_2 : float
+        Kinematic viscosity at ``t_1`` and ``t_2`` [m^2/s].
+    t_1, t_2 : float
+        The two temperatures [K], different.
+
+    Returns
+    -------
+    float
+        Kinematic viscosity [m^2/s].
+
+    Notes
+    -----
+    ASTM D341 (Walther's equation): ``log10(log10(Z)) = A - B log10(T)`` with ``Z = nu + 0.7``, ``nu`` in cSt
+    and ``T`` in K; ``A`` and ``B`` from the two points. Valid for ``nu >= 2 cSt`` (D341 adds correction terms
+    below that) and between the cloud point and the initial boiling point of the oil; used here from -20 to
+    150 degC.
+
+    Examples
+    --------
+    The ISO VG 46 grade: 46 cSt at 40 degC and 6.7 cSt at 100 degC give ``B = 3.7226``, ``A = 9.5129`` and,
+    at 70 degC, ``10^(10^(A - B log10(343.15))) - 0.7 = 14.7`` cSt (worked by hand):
+
+    >>> round(walther_viscosity(343.15, 46e-6, 313.15, 6.7e-6, 373.15) * 1e6, 1)
+    14.7
+    """
+    if not (nu_1 > 0.0 and nu_2 > 0.0 and t_1 > 0.0 and t_2 > 0.0 and temperature > 0.0) or t_1 == t_2:
+        raise ValueError("walther_viscosity needs positive viscosities and two different positive temperatures")
+
+    def loglog(nu: float) -> float:
+        return math.log10(math.log10(nu * 1e6 + 0.7))
+
+    slope = (loglog(nu_1) - loglog(nu_2)) / (math.log10(t_2) - math.log10(t_1))
+    intercept = loglog(nu_1) + slope * math.log10(t_1)
+    return float((10.0 ** (10.0 ** (intercept - slope * math.log10(temperature))) - 0.7) * 1e-6)
+
+
+def water_density(temperature: float) -> float:
+    """Density of air-free water at 1 atm [kg/m^3] (Kell, J. Chem. Eng. Data 20, 1975, eq 16; 0-150 degC).
+
+    Parameters
+    ----------
+    temperature : float
+        Temperature [K].
+
+    Examples
+    --------
+    >>> round(water_density(293.15), 2)  # CRC Handbook: 998.21 kg/m^3 at 20 degC
+    998.2
+    """
+    t = temperature - _ZERO_CELSIUS
+    numerator = (
+        999.83952 + 16.945176 * t - 7.9870401e-3 * t**2 - 46.170461e-6 * t**3 + 105.56302e-9 * t**4
+    ) - 280.54253e-12 * t**5
+    return float(numerator / (1.0 + 16.879850e-3 * t))
+
+
+def water_viscosity(temperature: float) -> float:
+    """Dynamic viscosity of water [Pa s] by Vogel's equation ``mu = A 10^(B / (T - C))``.
+
+    Parameters
+    ----------
+    temperature : float
+        Temperature [K].
+
+    Notes
+    -----
+    ``A = 2.414e-5 Pa s``, ``B = 247.8 K``, ``C = 140 K`` (the common fit of the IAPWS data, within 2.5 % from
+    0 to 370 degC; e.g. Al-Shemmeri, *Engineering Fluid Mechanics*, 2012, eq 1.6).
+
+    Examples
+    --------
+    >>> round(water_viscosity(293.15) * 1e3, 3)  # CRC Handbook: 1.002 mPa s at 20 degC
+    1.002
+    """
+    return float(2.414e-5 * 10.0 ** (247.8 / (temperature - 140.0)))
+
+
+def water_vapour_pressure(temperature: float) -> float:
+    """Vapour pressure of water [Pa] by Antoine's equation (1-100 degC).
+
+    Parameters
+    ----------
+    temperature : float
+        Temperature [K].
+
+    Notes
+    -----
+    ``log10(p / mmHg) = 8.07131 - 1730.63 / (233.426 + t)`` with ``t`` in degC (Antoine coefficients for water,
+    1-100 degC, as tabulated by Dean, *Lange's Handbook of Chemistry*, 15th ed., Table 5.8); 1 mmHg = 133.322 Pa.
+
+    Examples
+    --------
+    >>> round(water_vapour_pressure(373.15) / 1e3, 1)  # boils at 1 atm
+    101.3
+    """
+    t = temperature - _ZERO_CELSIUS
+    return float(133.322 * 10.0 ** (8.07131 - 1730.63 / (233.426 + t)))
+
+
+def _at_temperature(name: str, temperature: float) -> Fluid:
+    """The preset moved from its reference temperature to ``temperature`` [K]."""
+    base, t_ref = PRESETS[name], REFERENCE_TEMPERATURE[name]
+    if name == "water":
+        if not _ZERO_CELSIUS + 1.0 <= temperature <= _ZERO_CELSIUS + 100.0:
+            raise ValueError(
+                f"water properties are modelled from 1 to 100 degC, got {temperature - _ZERO_CELSIUS:g} degC"
+            )
+        # each property scaled by its model's ratio, so that the cited 20 degC values are kept exactly there
+        return replace(
+            base,
+            density=base.density * water_density(temperature) / water_density(t_ref),
+            viscosity=base.viscosity * water_viscosity(temperature) / water_viscosity(t_ref),
+            vapour_pressure=base.vapour_pressure * water_vapour_pressure(temperature) / water_vapour_pressure(t_ref),
+        )
+    if not _ZERO_CELSIUS - 20.0 <= temperature <= _ZERO_CELSIUS + 150.0:
+        raise ValueError(f"oil properties are modelled from -20 to 150 degC, got {temperature - _ZERO_CELSIUS:g} degC")
+    density = base.density * (1.0 - _OIL_EXPANSION * (temperature - t_ref))
+    nu = walther_viscosity(temperature, base.kinematic_viscosity, t_ref, _NU_100C[name], _ZERO_CELSIUS + 100.0)
+    return replace(base, density=density, viscosity=nu * density)
+
+
+def preset(name: str, temperature: float | None = None, **overrides: float) -> Fluid:
+    """A fluid preset, optionally at another temperature and with some properties overridden.
 
     Parameters
     ----------
     name : str
         One of ``PRESETS`` (``water``, ``iso-vg-32``, ``iso-vg-46``).
+    temperature : float, optional
+        Working temperature [K]; ``None`` keeps the preset's reference temperature
+        (:data:`REFERENCE_TEMPERATURE`). Density, viscosity and (water) vapour pressure follow it; the bulk
+        modulus is held at the preset's value.
     **overrides : float
-        Any of ``density``, ``viscosity``, ``bulk_modulus``, ``vapour_pressure`` in SI.
+        Any of ``density``, ``viscosity``, ``bulk_modulus``, ``vapour_pressure`` in SI; an override wins over
+        the temperature model.
 
     Raises
     ------
     ValueError
-        For an unknown preset or property.
+        For an unknown preset or property, or a temperature outside the models' range.
+
+    Examples
+    --------
+    ISO VG 46 at 80 degC (Walther through its 40 and 100 degC points, worked by hand: 10.95 cSt):
+
+    >>> round(preset("iso-vg-46", temperature=273.15 + 80.0).kinematic_viscosity * 1e6, 1)
+    11.0
     """
     if name not in PRESETS:
         raise ValueError(f"unknown fluid preset {name!r} (presets are {', '.join(PRESETS)})")
     unknown = set(overrides) - {"density", "viscosity", "bulk_modulus", "vapour_pressure"}
     if unknown:
         raise ValueError(f"unknown fluid property {sorted(unknown)[0]!r}")
-    base = PRESETS[name]
+    base = PRESETS[name] if temperature is None else _at_temperature(name, float(temperature))
     return replace(
         base,
         density=overrides.get("density", base.density),

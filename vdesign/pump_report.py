@@ -21,7 +21,7 @@ __all__ = ["PumpReport", "build_fluid", "build_pump", "pump_report"]
 
 
 def build_fluid(study: Study) -> Fluid:
-    """The study's liquid: the ``[fluid]`` preset with its overrides."""
+    """The study's liquid: the ``[fluid]`` preset at its ``temperature``, with its overrides."""
     from vdesign.fluids import preset
     from vdesign.study import StudyError
 
@@ -32,9 +32,15 @@ def build_fluid(study: Study) -> Fluid:
         if getattr(section, k) is not None
     }
     try:
-        return preset(section.preset, **overrides)
+        fluid = preset(section.preset, **overrides)
     except ValueError as exc:
         raise StudyError(f"fluid.preset: {exc}") from None
+    if section.temperature is None:
+        return fluid
+    try:
+        return preset(section.preset, temperature=section.temperature, **overrides)
+    except ValueError as exc:
+        raise StudyError(f"fluid.temperature: {exc}") from None
 
 
 def build_pump(study: Study) -> Pump:

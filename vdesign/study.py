@@ -158,6 +158,8 @@ class FluidSection(_Section):
     """``[fluid]``: a preset of :mod:`vdesign.fluids` with optional overrides."""
 
     preset: str = "water"
+    # working temperature; None keeps the preset's reference (water 20 degC, ISO VG oils 40 degC)
+    temperature: Q("K", "positive") | None = None  # type: ignore[valid-type]
     density: Q("kg/m^3", "positive") | None = None  # type: ignore[valid-type]
     viscosity: Q("Pa*s", "positive") | None = None  # type: ignore[valid-type]
     bulk_modulus: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
