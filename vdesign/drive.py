@@ -119,6 +119,8 @@ def load_motors(path: str | Path | None = None) -> tuple[Motor, ...]:
         Missing file or column, a cell that is not a positive number, no rows.
     """
     path = Path(path) if path is not None else CATALOGUE
+    if path.is_dir():
+        raise MotorError(f"{path}: is a folder, not a motor catalogue CSV")
     if not path.is_file():
         raise MotorError(f"{path}: no such motor catalogue")
     try:

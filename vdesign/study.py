@@ -483,7 +483,18 @@ _SECTION_NAMES = (
 )
 
 
-_ISO_CLASS = r"^(?:[A-Z]{1,2}|[a-z]{1,2})(?:01|0|1[0-8]|[1-9])$"  # ISO 286-1: deviation letters and an IT grade
+_ISO_CLASS_RE = r"(?:[A-Z]{1,2}|[a-z]{1,2})(?:01|0|1[0-8]|[1-9])"  # ISO 286-1: deviation letters, an IT grade
+
+
+def _iso_class(value: Any) -> str:
+    import re
+
+    if not isinstance(value, str) or re.fullmatch(_ISO_CLASS_RE, value) is None:
+        raise ValueError(f'must be an ISO 286 tolerance class such as "H7" (hole) or "g6" (shaft), got {value!r}')
+    return value
+
+
+_ISO_CLASS = Annotated[str, BeforeValidator(_iso_class)]
 
 
 class DrawingSection(_Section):
@@ -493,11 +504,11 @@ class DrawingSection(_Section):
     with no class, and the drawing says so.
     """
 
-    bore: Annotated[str, Field(pattern=_ISO_CLASS)] | None = None  # stator ring bore 2R (a hole, e.g. H7)
-    rotor: Annotated[str, Field(pattern=_ISO_CLASS)] | None = None  # rotor diameter 2r (a shaft, e.g. g6)
-    slot: Annotated[str, Field(pattern=_ISO_CLASS)] | None = None  # vane slot width (a hole, e.g. H7)
-    vane: Annotated[str, Field(pattern=_ISO_CLASS)] | None = None  # vane thickness W (a shaft, e.g. h6)
-    depth: Annotated[str, Field(pattern=_ISO_CLASS)] | None = None  # rotor and vane depth L (e.g. h6)
+    bore: _ISO_CLASS | None = None  # stator ring bore 2R (a hole, e.g. H7)
+    rotor: _ISO_CLASS | None = None  # rotor diameter 2r (a shaft, e.g. g6)
+    slot: _ISO_CLASS | None = None  # vane slot width (a hole, e.g. H7)
+    vane: _ISO_CLASS | None = None  # vane thickness W (a shaft, e.g. h6)
+    depth: _ISO_CLASS | None = None  # rotor and vane depth L (e.g. h6)
 
 
 _SECTIONS: dict[str, type[_Section]] = {
