@@ -108,10 +108,12 @@ def test_long_tables_are_summarised_and_linked(tmp_path: Path) -> None:
 def test_every_command_of_the_folder_is_named(tmp_path: Path) -> None:
     (tmp_path / "pump_summary.csv").write_text("mass_kg\n1.2\n")
     (tmp_path / "check.csv").write_text("constraint,value,limit,unit,sense,margin_pct,ok\nhub,8,7,mm,>=,14.3,True\n")
-    _manifest(tmp_path, {"pump": ["pump_summary.csv"], "check": ["check.csv"]})
+    (tmp_path / "pump.dxf").write_text("0\nEOF\n")
+    _manifest(tmp_path, {"pump": ["pump_summary.csv"], "check": ["check.csv"], "export": ["pump.dxf"]})
     _run("report", tmp_path)
     page = (tmp_path / "report.html").read_text()
     assert "<b>pump</b>" in page and "<b>check</b>" in page and 'id="card-check"' in page
+    assert "<b>export</b>" in page and '<a href="pump.dxf">' in page  # a drawing is linked, not shown
     # the older single-run manifest is read too
     _manifest(tmp_path, {"pump": ["pump_summary.csv"]}, fmt=1)
     _run("report", tmp_path)

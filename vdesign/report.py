@@ -286,6 +286,17 @@ def _sensitivities(files: dict[str, bytes], binding: list[str]) -> str:
     return "<ul>" + "".join(items) + "</ul>"
 
 
+def _motor(drive: dict[str, Any] | None) -> str:
+    """The chosen motor, or why none fits, and whether its peak torque was checked."""
+    if drive is None:
+        return "–"
+    name = str(drive.get("motor", ""))
+    if not name or name == "nan":
+        return html.escape(str(drive.get("motor_message", "none fits")))
+    checked = str(drive.get("motor_peak_checked", "")).lower() == "true"
+    return html.escape(name) + ("" if checked else " (no peak torque in the catalogue: peak not checked)")
+
+
 def _design_card(files: dict[str, bytes], run: Run) -> str:
     best = _row(files, "design.csv", lambda f: f["best"].astype(str).str.lower() == "true")
     if best is None:
@@ -319,8 +330,7 @@ def _design_card(files: dict[str, bytes], run: Run) -> str:
         ("power peak / rms (duty)", f"{_fmt(_get(drive, 'peak_power_W'))} / {_q(_get(drive, 'rms_power_W'), 'W')}"),
         ("torque / power at p<sub>max</sub>", f"{_fmt(_get(drive, 'limit_torque_Nm'))} N m / "
                                                f"{_q(_get(drive, 'limit_power_W'), 'W')}"),
-        ("motor", html.escape(str(_get(drive, "motor"))) if drive and str(drive.get("motor")) != "nan"
-         else html.escape(str(_get(drive, "motor_message")))),
+        ("motor", _motor(drive)),
     ]  # fmt: skip
     package = [
         ("envelope", _q(best.get("envelope_cm3"), "cm³")),
@@ -361,7 +371,7 @@ def _check_card(files: dict[str, bytes], run: Run) -> str:
     shaft = [
         ("torque rms / at p<sub>max</sub>", f"{_fmt(_get(drive, 'rms_torque_Nm'))} / "
                                              f"{_q(_get(drive, 'limit_torque_Nm'), 'N m')}"),
-        ("motor", html.escape(str(_get(drive, "motor")))),
+        ("motor", _motor(drive)),
     ]  # fmt: skip
     study = html.escape(str(run.study.get("name", "?")))
     return f"""<section class="card" id="card-check">
@@ -407,7 +417,8 @@ def render_report(folder: str | Path) -> Path:
     tables = sorted((n for n in files if n.endswith(".csv")),
                     key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))  # fmt: skip
     plots = sorted(n for n in files if n.endswith(".png"))
-    if not tables and not plots:
+    others = sorted(n for n in files if n not in tables and n not in plots)
+    if not tables and not plots and not others:
         raise ReportError(f"{folder}: no CSV tables or PNG plots to report (no manifest.json lists any: run a "
                           "vdesign command into the folder first)")  # fmt: skip
     by_command = {run.command.split()[0]: run for run in runs}
@@ -423,6 +434,9 @@ def render_report(folder: str | Path) -> Path:
         )
     for name in tables:
         parts.append(f"<h2>{html.escape(name)}</h2>\n{_table_html(name, files[name])}")
+    if others:  # drawings, studies, models: linked, not shown
+        links = ", ".join(f'<a href="{html.escape(n)}">{html.escape(n)}</a>' for n in others)
+        parts.append(f"<h2>Other files</h2><p>{links}</p>")
     if notes:
         parts.append(
             '<h2>Skipped</h2><ul class="note">' + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>"
