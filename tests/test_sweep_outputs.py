@@ -175,3 +175,20 @@ def test_sweep_csv_reads_into_pandas_as_numbers(tmp_path: Path) -> None:
         "pump.depth_mm": {"key": "pump.depth", "unit": "mm"},
         "pump.speed_rpm": {"key": "pump.speed", "unit": "rpm"},
     }
+
+
+def test_an_epsilon_bound_is_not_a_fixed_requirement() -> None:
+    # an epsilon schedule: the bound on input energy varies point to point, and the same design can meet two bounds
+    designs = [(1.00, 2.0), (1.00, 2.0), (1.10, 1.8), (1.25, 1.7)]  # (mass_kg, input_energy_J)
+    rows = [
+        {"point": i, "key": f"k{i}", "requirements.max_input_energy": f"{2.1 - 0.1 * i} J", "status": "ok",
+         "error_message": "", "mass_kg": m, "input_energy_J": e}
+        for i, (m, e) in enumerate(designs)
+    ]  # fmt: skip
+    result = SweepResult(rows, ("requirements.max_input_energy",), ("mass_kg", "input_energy_J"))
+    assert result.fixed_requirements() == []
+    # one front over the whole schedule: every design above is non-dominated (written out: mass up, energy down)
+    assert sorted(result.pareto_frame()["point"]) == [0, 1, 2, 3]
+    rows.append({**rows[0], "point": 4, "key": "k4", "mass_kg": 1.3, "input_energy_J": 1.9})  # dominated by 2
+    result = SweepResult(rows, ("requirements.max_input_energy",), ("mass_kg", "input_energy_J"))
+    assert 4 not in set(result.pareto_frame()["point"])

@@ -41,6 +41,8 @@ __all__ = [
 ]
 
 JOURNAL = "sweep_journal.jsonl"
+#: Requirement keys that bound an objective (the epsilon-constraint schedule): one front over all their values.
+OBJECTIVE_BOUNDS = ("requirements.max_input_energy",)
 
 
 @dataclass(frozen=True)
@@ -390,6 +392,8 @@ class SweepResult:
         for column in frame.columns:
             if not column.startswith("requirements.") or frame[column].nunique(dropna=True) < 2:
                 continue
+            if any(column.startswith(bound) for bound in OBJECTIVE_BOUNDS):
+                continue  # a bound on an objective traces the front, it is not a requirement of the duty
             stands_for = False
             for objective in self.objectives:
                 if objective not in frame:
