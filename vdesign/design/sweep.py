@@ -705,12 +705,19 @@ def write_sweep(result: SweepResult, plan: SweepPlan, folder: str | Path) -> lis
 
 
 def _group_label(groups: list[str], name: Any) -> str:
-    """``requirements.bore [mm] 20, ...`` for a group key of :meth:`SweepResult.fixed_requirements`."""
+    """``requirements.bore = 20 mm, ...`` for a group key of :meth:`SweepResult.fixed_requirements`.
+
+    >>> _group_label(["requirements.bore_mm", "requirements.mass_kg"], (20.0, 3.0))
+    'requirements.bore = 20 mm, requirements.mass = 3 kg'
+    """
     values = name if isinstance(name, tuple) else (name,)
-    return ", ".join(
-        f"{axis_label(g)} {v:g}" if isinstance(v, float) else f"{axis_label(g)} {v}"
-        for g, v in zip(groups, values, strict=True)
-    )
+    parts = []
+    for column, value in zip(groups, values, strict=True):
+        label = axis_label(column)  # "requirements.bore [mm]" -> "requirements.bore = 20 mm"
+        key, _, unit = label.partition(" [")
+        number = f"{value:g}" if isinstance(value, float) else str(value)
+        parts.append(f"{key} = {number} {unit.rstrip(']')}".rstrip())
+    return ", ".join(parts)
 
 
 _UNIT_LABEL = {"_pct": "%", "_Nm": "N m", "_cm3": "cm³", "_mm2": "mm²", "_cm3_rev": "cm³/rev", "_m2_s": "m²/s"}
