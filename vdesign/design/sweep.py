@@ -340,7 +340,23 @@ def _append_journal(path: Path, rows: Iterable[dict[str, Any]]) -> None:
 # ---------------------------------------------------------------------------------------------- the sweep
 @dataclass
 class SweepResult:
-    """All rows of a sweep (sorted by point) and the non-dominated subset for the chosen objectives."""
+    """All rows of a sweep (sorted by point) and the non-dominated subset for the chosen objectives.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One per point: ``point``, ``key``, the inputs as written in the study (``"2 Hz"``), ``status``,
+        ``error_message`` and the evaluator's outputs in their CSV units (``mass_kg``, ``input_energy_J``, ...).
+        :meth:`to_frame` turns the inputs into numbers in the unit their column names.
+    inputs : tuple of str
+        The swept study keys, in schedule order.
+    objectives, senses : tuple of str
+        Output columns of the front and ``min``/``max`` for each.
+    skipped : int
+        Points taken from the journal (``--resume``).
+    counts : dict of str to int
+        Points by status (``ok``, ``infeasible``, ``error``).
+    """
 
     rows: list[dict[str, Any]]
     inputs: tuple[str, ...] = ()
