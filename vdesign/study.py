@@ -23,17 +23,38 @@ import difflib
 import hashlib
 import json
 import tomllib
+import types
+import typing
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
-from vdesign.units import UnitError, to_si
+from vdesign.units import UnitError, digit_count, to_si
 
 if TYPE_CHECKING:
     from pydantic_core import ErrorDetails
 
-__all__ = ["Study", "StudyError", "load_study", "parse_study", "read_study_data", "study_hash"]
+__all__ = [
+    "MAX_EXTENDS",
+    "MAX_NESTING",
+    "Study",
+    "StudyError",
+    "load_study",
+    "parse_study",
+    "read_study_data",
+    "read_text_file",
+    "study_hash",
+]
 
 
 class StudyError(ValueError):
@@ -74,8 +95,68 @@ def Q(unit: str, sign: str = "any") -> Any:  # noqa: N802 - reads as a type in a
     return Annotated[float, *checks]
 
 
+def _kind(annotation: Any) -> Any:
+    """What a field holds, for :func:`_strict_number`: ``int``, ``float``, ``(list, kind)``, ``(tuple, kinds)``."""
+    origin = typing.get_origin(annotation)
+    if origin is Annotated:
+        return _kind(typing.get_args(annotation)[0])
+    if origin in (typing.Union, types.UnionType):
+        kinds = [_kind(a) for a in typing.get_args(annotation) if a is not type(None)]
+        return kinds[0] if len(kinds) == 1 else None
+    if annotation is bool:
+        return None
+    if annotation in (int, float):
+        return annotation
+    if origin is list:
+        return (list, _kind(typing.get_args(annotation)[0]))
+    if origin is tuple:
+        return (tuple, [_kind(a) for a in typing.get_args(annotation) if a is not Ellipsis])
+    return None
+
+
+#: Largest whole number a count, seed or index may be (a 64-bit signed integer: numpy seeds and array sizes).
+_MAX_INT = 2**63 - 1
+
+
+def _strict_number(value: Any, kind: Any, where: str = "") -> None:
+    """Refuse what pydantic's lax mode would coerce silently: ``true`` as 1, ``2.0`` or ``"2"`` as a count.
+
+    A whole number is meant where the schema says ``int`` (counts, seeds, indices): anything else is an error.
+    A boolean is never a number. Integers beyond 64 bits are out of range (a 300-digit seed is a typo, not a seed).
+    """
+    at = f"{where}: " if where else ""  # an item of a list: "[2]: ", joined to the key by _format_error
+    if value is None or kind is None:
+        return
+    if isinstance(kind, tuple):
+        container, inner = kind
+        if isinstance(value, list | tuple):
+            for i, item in enumerate(value):
+                item_kind = inner if container is list else (inner[i] if i < len(inner) else None)
+                _strict_number(item, item_kind, f"{where}[{i}]")
+        return
+    if isinstance(value, bool):
+        raise ValueError(
+            f"{at}must be a {'whole number' if kind is int else 'number'}, got a boolean ({str(value).lower()})"
+        )
+    if kind is int:
+        if not isinstance(value, int):
+            raise ValueError(f"{at}must be a whole number, got {value!r}")
+        if abs(value) > _MAX_INT:
+            raise ValueError(f"{at}a whole number of {digit_count(value)} digits is out of range")
+    elif kind is float and isinstance(value, int) and abs(value) > 1e308:
+        raise ValueError(f"{at}a number of {digit_count(value)} digits is out of range")
+
+
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_coercion(cls, value: Any, info: ValidationInfo) -> Any:
+        field = cls.model_fields.get(info.field_name or "")
+        if field is not None:
+            _strict_number(value, _kind(field.annotation))
+        return value
 
 
 # --------------------------------------------------------------------------------------------------- sections
@@ -126,7 +207,6 @@ class PumpSection(_Section):
     depth: Q("m", "positive") = 0.016  # type: ignore[valid-type]
     vane_count: int = 4
     max_offset: Q("m", "positive") = 0.0007  # type: ignore[valid-type]
-    hub_radius: Q("m", "positive") | None = None  # type: ignore[valid-type]
     # clearances; None takes the documented defaults of vdesign.pumps.losses.Clearances
     axial_clearance: Q("m", "positive") | None = None  # type: ignore[valid-type]
     tip_clearance: Q("m", "positive") | None = None  # type: ignore[valid-type]
@@ -271,7 +351,7 @@ class TrajectorySection(_Section):
     offset: Q("m") = 0.0  # type: ignore[valid-type]
     start: Q("s", ">=0") = 0.0  # type: ignore[valid-type]
     bandwidth: Q("Hz", "positive") = 2.0  # type: ignore[valid-type]
-    seed: int = 0
+    seed: Annotated[int, Field(ge=0)] = 0
     file: str | None = None
     column: str | None = None
     time_column: str = "time_s"
@@ -292,7 +372,7 @@ class SimulationSection(_Section):
     rtol: Annotated[float, Field(gt=0.0, lt=1.0)] = 1e-6
     atol: Annotated[float, Field(gt=0.0, lt=1.0)] = 1e-8
     integrator: Literal["cvodes", "idas", "rk"] = "rk"  # measured: rk 160x real time, cvodes 27x (bench_simulate)
-    seed: int = 0
+    seed: Annotated[int, Field(ge=0)] = 0
     substeps: Annotated[int, Field(ge=1)] = 2
     metrics_start: Q("s", ">=0") = 0.0  # type: ignore[valid-type]
 
@@ -300,7 +380,7 @@ class SimulationSection(_Section):
 class EfficiencySection(_Section):
     """``[efficiency]``: the frequency sweep of ``vdesign efficiency`` (thesis Fig 5-3)."""
 
-    frequencies: list[Q("Hz", "positive")] = [0.5, 1.0, 1.5, 2.0]  # type: ignore[valid-type]
+    frequencies: Annotated[list[Q("Hz", "positive")], Field(min_length=1)] = [0.5, 1.0, 1.5, 2.0]  # type: ignore[valid-type]
     cycles: Annotated[int, Field(ge=1)] = 3
     supply_pressure: Q("Pa", "positive") | None = None  # type: ignore[valid-type]  # gauge, as [supply] pressure
     supply_pump_efficiency: Annotated[float, Field(gt=0.0, le=1.0)] = 0.85
@@ -543,6 +623,13 @@ def _model_at(path: tuple[Any, ...]) -> type[BaseModel] | None:
     return model
 
 
+#: Keys that studies used to accept and no model read: an unknown key now, with what to write instead.
+_RETIRED = {
+    "pump.hub_radius": "the rotor hub under the vane slots follows from requirements.shaft_radius, "
+    "requirements.slot_depth_ratio and requirements.min_hub_wall",
+}
+
+
 def _format_error(error: ErrorDetails) -> str:
     loc = tuple(p for p in error["loc"] if not (isinstance(p, str) and p.startswith("function-")))
     dotted = ".".join(str(p) for p in loc) or "study"
@@ -560,12 +647,17 @@ def _format_error(error: ErrorDetails) -> str:
                 hint = f" (did you mean '{close[0]}'?)"
             elif parent is Study:
                 hint = f" (sections are {', '.join(sorted(_SECTIONS))})"
+        if dotted in _RETIRED:
+            hint = f" ({_RETIRED[dotted]})"
         return f"{dotted}: unknown key{hint}"
     message = str(error["msg"])
     for prefix in ("Value error, ", "Assertion failed, "):
         message = message.removeprefix(prefix)
     if kind == "literal_error":
         message = f"must be one of {error.get('ctx', {}).get('expected', '')}, got {error.get('input')!r}"
+    message = message.strip() or f"invalid value {error.get('input')!r} ({kind})"
+    if message.startswith("["):  # an item of a list field: "plant.A[0][1]: ..."
+        return f"{dotted}{message}"
     return f"{dotted}: {message}"
 
 
@@ -599,6 +691,10 @@ def parse_study(data: dict[str, Any], name: str | None = None, source: str | Non
         One line naming the dotted path of the first problem.
     """
     _check_misplaced(data)
+    for key in data:
+        field = Study.model_fields.get(key)
+        if field is not None and field.exclude:  # source, raw: set by the loader, never by a file
+            raise StudyError(f"{key}: unknown key (an internal field of a study, not a study-file key)")
     payload = dict(data)
     if name is not None and "name" not in payload:
         payload["name"] = name
@@ -609,17 +705,70 @@ def parse_study(data: dict[str, Any], name: str | None = None, source: str | Non
     return study.model_copy(update={"source": source, "raw": data})
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
+#: Deepest nesting of tables and arrays a study may have. The schema's deepest value is a matrix in a section
+#: (``[plant] A = [[...]]``, depth 3) or a sweep range (``[sweep] axes = {key = {start = ...}}``, depth 3); 16
+#: leaves room for any honest file and keeps recursive readers (tomllib, the merge of ``extends``) bounded.
+MAX_NESTING = 16
+#: Longest ``extends`` chain followed (a study extends a base that extends another ...); 32 is far beyond any
+#: honest layering of studies and keeps a generated chain from exhausting the stack.
+MAX_EXTENDS = 32
+
+
+def _depth(value: Any) -> int:
+    """Nesting depth of tables and arrays (0 for a scalar), computed without recursion."""
+    deepest, stack = 0, [(value, 0)]
+    while stack:
+        node, level = stack.pop()
+        if isinstance(node, dict | list):
+            level += 1
+            deepest = max(deepest, level)
+            if level <= MAX_NESTING:
+                stack.extend((child, level) for child in (node.values() if isinstance(node, dict) else node))
+    return deepest
+
+
+def read_text_file(path: Path, what: str) -> str:
+    """The UTF-8 text of ``path`` (a leading byte-order mark removed), or a one-line error naming the file.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+    what : str
+        What the file should be (``"study file"``, ``"log"``), for the messages.
+
+    Raises
+    ------
+    StudyError
+        For a folder, a missing or unreadable file, or one that is not UTF-8 text (NUL bytes, invalid UTF-8).
+    """
     if path.is_dir():
-        raise StudyError(f"{path}: is a folder, not a study file")
+        raise StudyError(f"{path}: is a folder, not a {what}")
     if not path.is_file():
-        raise StudyError(f"{path}: no such study file")
+        raise StudyError(f"{path}: no such {what}" if not path.exists() else f"{path}: not a regular file")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise StudyError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
+    if b"\x00" in raw:
+        raise StudyError(f"{path}: not a text file (it holds NUL bytes)")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise StudyError(f"{path}: not a text file (not UTF-8 at byte {exc.start})") from None
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    text = read_text_file(path, "study file")
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise StudyError(f"{path}: not valid TOML ({exc})") from None
-    except UnicodeDecodeError:
-        raise StudyError(f"{path}: not a text file") from None
+    except RecursionError:
+        raise StudyError(f"{path}: tables or arrays nested too deep (at most {MAX_NESTING} levels)") from None
+    if _depth(data) > MAX_NESTING:
+        raise StudyError(f"{path}: tables or arrays nested too deep (at most {MAX_NESTING} levels)")
+    return data
 
 
 def _merge(base: dict[str, Any], child: dict[str, Any]) -> dict[str, Any]:
@@ -649,6 +798,9 @@ def read_study_data(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict[str,
     base_path = (path.parent / parent).resolve()
     if base_path in _seen or base_path == path.resolve():
         raise StudyError(f"{path.name}: extends: {parent} extends itself (a cycle)")
+    if len(_seen) + 1 >= MAX_EXTENDS:
+        first = _seen[0] if _seen else path
+        raise StudyError(f"{first.name}: extends: a chain of more than {MAX_EXTENDS} study files (at {path.name})")
     base = read_study_data(base_path, (*_seen, path.resolve()))
     for own in ("name", "description", "notes"):
         base.pop(own, None)

@@ -70,14 +70,22 @@ def _axis_values(path: str, spec: Any) -> list[Any]:
         if not {"start", "stop", "count"} <= set(spec):
             raise ValueError(f"sweep.axes.{path}: a range needs start, stop and count")
         count = spec["count"]
-        if not isinstance(count, int) or count < 1:
-            raise ValueError(f"sweep.axes.{path}.count: must be a whole number >= 1")
-        from vdesign.units import UnitError, registry
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+            raise ValueError(f"sweep.axes.{path}.count: must be a whole number >= 1, got {count!r}")
+        from vdesign.units import UnitError, quantity, registry
 
         ureg = registry()
+        ends = {}
+        for end in ("start", "stop"):
+            value = spec[end]
+            if isinstance(value, bool) or not isinstance(value, str | int | float):
+                raise UnitError(f"sweep.axes.{path}.{end}: expected a number or a quantity, got {value!r}")
+            try:  # strings through the one safe parser (look-alike minus signs, bounded work)
+                ends[end] = ureg.Quantity(quantity(value)) if isinstance(value, str) else ureg.Quantity(float(value))
+            except (UnitError, OverflowError) as exc:
+                raise UnitError(f"sweep.axes.{path}.{end}: {exc}") from None
+        start, stop = ends["start"], ends["stop"]
         try:
-            start = ureg.Quantity(spec["start"]) if isinstance(spec["start"], str) else ureg.Quantity(spec["start"])
-            stop = ureg.Quantity(spec["stop"]) if isinstance(spec["stop"], str) else ureg.Quantity(spec["stop"])
             stop_m = stop.to(start.units).magnitude
         except Exception as exc:  # pint raises many types
             raise UnitError(f"sweep.axes.{path}: cannot use start/stop ({exc})") from None
