@@ -46,6 +46,10 @@ from vdesign.trajectory import Trajectory
 
 __all__ = [
     "setup_from_study",
+    "check_sampling",
+    "reference_frequency",
+    "MIN_SAMPLES_PER_PERIOD",
+    "MIN_WINDOW_SAMPLES",
     "plant_from_study",
     "pump_plant_from_study",
     "valve_plant_from_study",
@@ -433,6 +437,85 @@ def _check_reach(study: Study, plant: Plant, params: Any, traj: Trajectory) -> N
             )
 
 
+#: Fewest control samples per period of the fastest reference component. The controller holds its output over a
+#: sample (zero-order hold), a delay of half a sample: a phase lag of ``180 deg * f / f_s`` at frequency ``f``
+#: (Franklin, Powell & Workman, *Digital Control of Dynamic Systems*, sec. 6.3: the ZOH as a delay of T/2). At
+#: 20 samples per period the lag is 9 deg, the most a loop tuned in continuous time tolerates without a redesign
+#: (the same book's rule of thumb: sample 20 to 40 times the closed-loop bandwidth). Below it a run's tracking
+#: numbers are those of the sampling, not of the pump: a 1 kHz sine at a 1 kHz rate samples the reference at its own
+#: period and "tracks" it perfectly.
+MIN_SAMPLES_PER_PERIOD = 20
+#: Fewest control samples in the metrics window (``metrics_start`` to ``duration``): the rms and peak errors of
+#: fewer samples than one period of the fastest reference the rate may carry (:data:`MIN_SAMPLES_PER_PERIOD`) are
+#: no statistics of a run (``control_rate = "1e-3 Hz"`` would report one sample as "ok").
+MIN_WINDOW_SAMPLES = MIN_SAMPLES_PER_PERIOD
+
+
+def check_sampling(
+    frequency: float | None,
+    control_rate: float,
+    frequency_key: str,
+    duration: float | None = None,
+    metrics_start: float = 0.0,
+    rate_key: str = "simulation.control_rate",
+) -> None:
+    """Refuse a reference the controller cannot sample, and a metrics window of too few samples.
+
+    Parameters
+    ----------
+    frequency : float or None
+        Fastest component of the reference [Hz] (a sine's frequency, a random reference's bandwidth); None for
+        a reference without one (a step, a recorded file).
+    control_rate : float
+        Controller sample rate [Hz].
+    frequency_key : str
+        The dotted key that set ``frequency``, for the message.
+    duration, metrics_start : float, optional
+        Run length and start of the metrics window [s]; None skips the window check.
+    rate_key : str, optional
+        The dotted key of the rate.
+
+    Raises
+    ------
+    StudyError
+        When ``frequency >= control_rate / MIN_SAMPLES_PER_PERIOD`` (module constants explain the limits) or the
+        window holds fewer than :data:`MIN_WINDOW_SAMPLES` samples.
+
+    Examples
+    --------
+    >>> check_sampling(50.0, 1000.0, "trajectory.frequency")
+    Traceback (most recent call last):
+    ...
+    vdesign.study.StudyError: trajectory.frequency: 50 Hz needs at least 20 control samples per period (a zero-order-hold lag of at most 9 deg): simulation.control_rate must be above 1000 Hz, it is 1000 Hz
+    """
+    if frequency is not None and frequency * MIN_SAMPLES_PER_PERIOD >= control_rate:
+        lag = 180.0 / MIN_SAMPLES_PER_PERIOD
+        raise _fail(
+            frequency_key,
+            f"{frequency:g} Hz needs at least {MIN_SAMPLES_PER_PERIOD} control samples per period (a zero-order-hold "
+            f"lag of at most {lag:g} deg): {rate_key} must be above {frequency * MIN_SAMPLES_PER_PERIOD:g} Hz, "
+            f"it is {control_rate:g} Hz",
+        )
+    if duration is not None:
+        samples = (duration - metrics_start) * control_rate
+        if samples < MIN_WINDOW_SAMPLES:
+            raise _fail(
+                rate_key,
+                f"{control_rate:g} Hz gives {samples:.3g} control samples from simulation.metrics_start to the end "
+                f"of trajectory.duration; the tracking metrics need at least {MIN_WINDOW_SAMPLES}",
+            )
+
+
+def reference_frequency(study: Study) -> tuple[float | None, str]:
+    """The fastest component of the study's reference [Hz] and the key that sets it (None for step and csv)."""
+    kind = study.trajectory.type
+    if kind == "sine":
+        return float(study.trajectory.frequency), "trajectory.frequency"
+    if kind == "random":
+        return float(study.trajectory.bandwidth), "trajectory.bandwidth"
+    return None, "trajectory.type"
+
+
 def setup_from_study(study: Study) -> SimulationSetup:
     """Plant, parameters, controller and trajectory of a study, checked.
 
@@ -444,12 +527,14 @@ def setup_from_study(study: Study) -> SimulationSetup:
     sim = study.simulation
     if not sim.control_rate > 0:
         raise _fail("simulation.control_rate", "must be positive")
+    if sim.metrics_start >= study.trajectory.duration:
+        raise _fail("simulation.metrics_start", "must be before the end of the trajectory (trajectory.duration)")
+    frequency, key = reference_frequency(study)
+    check_sampling(frequency, sim.control_rate, key, study.trajectory.duration, sim.metrics_start)
     plant, params = plant_from_study(study)
     controller = controller_from_study(study, plant, params)
     traj = trajectory_from_study(study)
     _check_reach(study, plant, params, traj)
-    if sim.metrics_start >= traj.duration:
-        raise _fail("simulation.metrics_start", "must be before the end of the trajectory (trajectory.duration)")
     return SimulationSetup(
         plant=plant,
         params=params,

@@ -258,11 +258,19 @@ def run_efficiency(study: Any) -> EfficiencyResult:
     """
     import numpy as np
 
-    from vdesign.assemble import controller_from_study, duty_cycle, setup_from_study, valve_plant_from_study
+    from vdesign.assemble import (
+        check_sampling,
+        controller_from_study,
+        duty_cycle,
+        setup_from_study,
+        valve_plant_from_study,
+    )
     from vdesign.plants.valve_cylinder import check_drive
     from vdesign.simulate import simulate
 
     limit_pct = 100.0 * study.design.tracking_error_limit if study.design is not None else TRACKING_LIMIT_PCT
+    for i, f in enumerate(study.efficiency.frequencies):  # before any run: every frequency the rate can sample
+        check_sampling(f, study.simulation.control_rate, f"efficiency.frequencies[{i}]")
     pairs = [efficiency_studies(study, f) for f in study.efficiency.frequencies]
     duties = [duty_cycle(valve_study) for _, valve_study in pairs]
     union = (

@@ -15,9 +15,10 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from vdesign.fluids import Fluid
     from vdesign.pumps import Pump
+    from vdesign.pumps.vane import VaneGeometry
     from vdesign.study import Study
 
-__all__ = ["PumpReport", "build_fluid", "build_pump", "pump_report"]
+__all__ = ["PumpReport", "build_fluid", "build_pump", "pump_report", "vane_geometry"]
 
 
 def build_fluid(study: Study) -> Fluid:
@@ -37,10 +38,60 @@ def build_fluid(study: Study) -> Fluid:
         raise StudyError(f"fluid.preset: {exc}") from None
 
 
+def vane_geometry(study: Study) -> VaneGeometry:
+    """The study's vane-pump geometry, validated: the one geometry check of every command.
+
+    ``vdesign pump``, ``simulate``, ``efficiency`` (through :func:`build_pump`), ``check``, design verification
+    (the best design as a study) and ``sweep`` with ``evaluate = "pump"`` all build the geometry here, so a
+    geometry that one command refuses every command refuses, with the same message. The rules are
+    :meth:`vdesign.pumps.vane.VaneGeometry.validate` (whole vane count >= 2, positive finite sizes,
+    rotor inside the stator, offset within ``R - r``, vanes fit, hub under the slots, vanes guided), with the
+    shaft radius and slot proportions of ``[requirements]`` (their defaults when the study has none).
+
+    Raises
+    ------
+    StudyError
+        ``pump: <rule>`` for a geometry that cannot exist.
+    """
+    from vdesign.pumps.vane import GeometryError, VaneGeometry
+    from vdesign.study import RequirementsSection, StudyError
+
+    p = study.pump
+    rq = study.requirements if study.requirements is not None else RequirementsSection()
+    try:
+        return VaneGeometry(
+            stator_radius=p.stator_radius,
+            rotor_radius=p.rotor_radius,
+            vane_width=p.vane_width,
+            depth=p.depth,
+            vane_count=p.vane_count,
+            max_offset=p.max_offset,
+            shaft_radius=rq.shaft_radius,
+            slot_depth_ratio=rq.slot_depth_ratio,
+            max_slot_fraction=rq.max_slot_fraction,
+        )
+    except GeometryError as exc:
+        raise StudyError(f"{_geometry_key(str(exc))}: {exc}") from None
+
+
+def _geometry_key(message: str) -> str:
+    """The dotted key a :class:`GeometryError` message is about (its first word names the dimension)."""
+    from vdesign.study import PumpSection, RequirementsSection
+
+    word = message.split()[0] if message.split() else ""
+    if word in PumpSection.model_fields:
+        return f"pump.{word}"
+    if word in RequirementsSection.model_fields:
+        return f"requirements.{word}"
+    if word.isdigit():  # "<N> vanes of <W> m do not fit the rotor"
+        return "pump.vane_count"
+    return "pump"
+
+
 def build_pump(study: Study) -> Pump:
     """The study's pump; a geometry that cannot exist is a one-line error naming the ``[pump]`` key."""
     from vdesign.pumps.losses import Clearances
-    from vdesign.pumps.vane import GeometryError, VaneGeometry, VanePump
+    from vdesign.pumps.vane import GeometryError, VanePump
     from vdesign.study import StudyError
 
     p = study.pump
@@ -68,14 +119,7 @@ def build_pump(study: Study) -> Pump:
             tip=p.tip_clearance if p.tip_clearance is not None else defaults.tip,
             side=p.side_clearance if p.side_clearance is not None else defaults.side,
         )
-        geometry = VaneGeometry(
-            stator_radius=p.stator_radius,
-            rotor_radius=p.rotor_radius,
-            vane_width=p.vane_width,
-            depth=p.depth,
-            vane_count=p.vane_count,
-            max_offset=p.max_offset,
-        )
+        geometry = vane_geometry(study)
         return VanePump(
             geometry, speed=p.speed, viscosity=fluid.viscosity, density=fluid.density, clearances=clearances
         )

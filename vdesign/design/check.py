@@ -162,9 +162,14 @@ def run_check(study: Study) -> CheckResult:
     ------
     ValueError
         For a non-vane pump.
+    vdesign.study.StudyError
+        For a geometry that cannot exist (:func:`vdesign.pump_report.vane_geometry`, as ``vdesign pump``).
     """
+    from vdesign.pump_report import vane_geometry
+
     if study.pump.type != "vane":
         raise ValueError(f"vdesign check evaluates vane pumps; [pump] type is {study.pump.type!r}")
+    vane_geometry(study)  # the geometry check every command shares: what `pump` refuses, `check` refuses
     req = requirements_from_study(study)
     point = point_from_study(study, req)
     result = constraint_table(constraint_registry(req), point, Params.of(req), study.pump.vane_count)

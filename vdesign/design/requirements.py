@@ -225,9 +225,11 @@ def requirements_from_study(study: Study) -> Requirements:
     ------
     ValueError
         When the duty or the cylinder is not physical (bandwidth below the duty frequency, rod not smaller
-        than the bore).
+        than the bore, a duty beyond the half stroke, a duty the control rate cannot sample); a
+        :class:`vdesign.study.StudyError` naming the key the user wrote where one is to blame.
     """
-    from vdesign.study import RequirementsSection
+    from vdesign.assemble import check_sampling
+    from vdesign.study import RequirementsSection, StudyError
 
     rq = study.requirements if study.requirements is not None else RequirementsSection()
     cyl, load, pump, stator, traj, fl = (
@@ -245,8 +247,30 @@ def requirements_from_study(study: Study) -> Requirements:
         bore_bounds = (bore, bore)
     rod = float(_first(rq.rod, cyl.rod))
     if rod >= bore_bounds[0]:
-        raise ValueError(f"requirements.rod ({rod * 1e3:g} mm) must be smaller than the bore")
+        # name the keys the user wrote: a rod or bore in [requirements] overrides the [cylinder] one
+        rod_key = "requirements.rod" if rq.rod is not None else "cylinder.rod"
+        bore_key = (
+            "requirements.bore_range"
+            if rq.bore_range is not None
+            else ("requirements.bore" if rq.bore is not None else "cylinder.bore")
+        )
+        raise StudyError(
+            f"{rod_key}: the rod ({rod * 1e3:g} mm) must be smaller than the bore ({bore_key}, "
+            f"{bore_bounds[0] * 1e3:g} mm)"
+        )
     stroke = float(_first(rq.stroke, cyl.stroke))
+    # the duty a sin(2 pi f t) about the trajectory's offset must stay inside the stroke (a requirement no pump
+    # can meet otherwise, found here before any optimisation; the verification runs the centred duty)
+    amplitude = float(_first(rq.amplitude, abs(traj.amplitude)))
+    offset = 0.0 if rq.amplitude is not None else abs(float(traj.offset))
+    if amplitude + offset >= stroke / 2.0:
+        amp_key = "requirements.amplitude" if rq.amplitude is not None else "trajectory.amplitude"
+        stroke_key = "requirements.stroke" if rq.stroke is not None else "cylinder.stroke"
+        reach = f"{amplitude * 1e3:g} mm" + (f" about the {offset * 1e3:g} mm trajectory.offset" if offset else "")
+        raise StudyError(
+            f"{amp_key}: the duty reaches {reach}, not inside the {stroke / 2.0 * 1e3:g} mm half stroke "
+            f"({stroke_key} {stroke * 1e3:g} mm): no pump can meet it"
+        )
     if rq.dead_volume is not None:
         dead = float(rq.dead_volume)
     elif cyl.volume_a0 is not None and cyl.volume_b0 is not None:
@@ -255,6 +279,12 @@ def requirements_from_study(study: Study) -> Requirements:
     else:
         dead = 0.5 * (cyl.dead_volume_a + cyl.dead_volume_b)
     frequency = float(_first(rq.frequency, traj.frequency))
+    # the design is verified in closed loop on this duty at the study's control rate: sample it, before any work
+    check_sampling(
+        frequency,
+        study.simulation.control_rate,
+        "requirements.frequency" if rq.frequency is not None else "trajectory.frequency",
+    )
     bandwidth = float(_first(rq.bandwidth, frequency))
     if bandwidth < frequency:
         raise ValueError(f"requirements.bandwidth ({bandwidth:g} Hz) is below the duty frequency ({frequency:g} Hz)")
@@ -291,7 +321,7 @@ def requirements_from_study(study: Study) -> Requirements:
         viscous=float(_first(rq.viscous, load.viscous)),
         coulomb=float(_first(rq.coulomb, load.coulomb)),
         spring=float(_first(rq.spring, load.spring)),
-        amplitude=float(_first(rq.amplitude, abs(traj.amplitude))),
+        amplitude=amplitude,
         frequency=frequency,
         speed=float(_first(rq.speed, pump.speed)),
         max_pressure=float(rq.max_pressure),
