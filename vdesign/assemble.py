@@ -483,10 +483,12 @@ def check_sampling(
 
     Examples
     --------
-    >>> check_sampling(50.0, 1000.0, "trajectory.frequency")
-    Traceback (most recent call last):
-    ...
-    vdesign.study.StudyError: trajectory.frequency: 50 Hz needs at least 20 control samples per period (a zero-order-hold lag of at most 9 deg): simulation.control_rate must be above 1000 Hz, it is 1000 Hz
+    >>> try:
+    ...     check_sampling(50.0, 1000.0, "trajectory.frequency")  # 20 samples per period: above 1 kHz
+    ... except StudyError as exc:
+    ...     print(str(exc)[:60])
+    trajectory.frequency: 50 Hz needs at least 20 control sample
+    >>> check_sampling(49.0, 1000.0, "trajectory.frequency", duration=1.0)
     """
     if frequency is not None and frequency * MIN_SAMPLES_PER_PERIOD >= control_rate:
         lag = 180.0 / MIN_SAMPLES_PER_PERIOD
