@@ -126,9 +126,9 @@ def test_bad_data_one_line(tmp_path: Path) -> None:
         (tmp_path / "nan.csv", {}, "'flow_L_min' is NaN or empty at row 17"),
         (tmp_path / "const.csv", {}, "constant"),
         (tmp_path / "short.csv", {}, "too few"),
-        (ragged, {}, "malformed"),
+        (ragged, {}, "ragged.csv: line 3 has 4 fields, the header has 3"),
         (good, {"inputs": ["valve_mV"]}, "not in the log"),
-        (tmp_path / "missing.csv", {}, "not found"),
+        (tmp_path / "missing.csv", {}, "missing.csv: no such log"),
         (_write(tmp_path / "one.csv", "time_s,u\n0,1\n0.01,2\n"), {}, "need an input and an output"),
     ]
     for path, kwargs, text in cases:

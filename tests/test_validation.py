@@ -123,7 +123,7 @@ def test_load_log_reads_arrays(tmp_path):
         ("time_s,u_V,flow,p_bar", ["u_V"], ["q_L_min"], r"column\(s\) \['q_L_min'\] not in the log"),
         ("time_s,u_V,q_L_min,p_bar", ["u_V"], ["u_V"], "named twice"),
         ("time_s,u_V,q_L_min,p_bar", [], ["q_L_min"], "at least one input"),
-        ("time_s,u_V,q_L_min,q_L_min", ["u_V"], ["q_L_min"], "duplicate columns"),
+        ("time_s,u_V,q_L_min,q_L_min", ["u_V"], ["q_L_min"], "'q_L_min' appears twice in the header"),
         ("t,u_V,q_L_min,p_bar", ["u_V"], ["q_L_min"], r"\['time_s'\] not in the log"),
     ],
 )
@@ -184,10 +184,10 @@ def test_non_uniform_and_non_increasing_time(tmp_path):
 
 def test_ragged_missing_and_empty_files(tmp_path):
     lines = _good_log().splitlines()
-    lines[5] += ",9.9"  # a row with an extra field
-    with pytest.raises(DataError, match="malformed"):
+    lines[5] += ",9.9"  # a row with an extra field: line 6 of the file (header, then rows 0..)
+    with pytest.raises(DataError, match="line 6 has 5 fields, the header has 4"):
         load_log(_write(tmp_path, "\n".join(lines) + "\n"), ["u_V"], ["q_L_min"])
-    with pytest.raises(DataError, match="not found"):
+    with pytest.raises(DataError, match="no such log"):
         load_log(tmp_path / "missing.csv", ["u_V"], ["q_L_min"])
     with pytest.raises(DataError, match="empty"):
         load_log(_write(tmp_path, ""), ["u_V"], ["q_L_min"])

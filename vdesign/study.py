@@ -26,7 +26,7 @@ import tomllib
 import types
 import typing
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import IO, TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -42,6 +42,7 @@ from pydantic import (
 from vdesign.units import UnitError, digit_count, to_si
 
 if TYPE_CHECKING:
+    import pandas as pd
     from pydantic_core import ErrorDetails
 
 __all__ = [
@@ -51,6 +52,7 @@ __all__ = [
     "StudyError",
     "load_study",
     "parse_study",
+    "read_csv_frame",
     "read_study_data",
     "read_text_file",
     "study_hash",
@@ -756,6 +758,82 @@ def read_text_file(path: Path, what: str) -> str:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise StudyError(f"{path}: not a text file (not UTF-8 at byte {exc.start})") from None
+
+
+def read_csv_frame(source: str | Path | IO[str], what: str) -> pd.DataFrame:
+    """A CSV table as text cells, every row checked against the header: the one CSV reader of input files.
+
+    Cases files (``--cases``), identification logs and trajectory files are read here. Each data line must have
+    exactly as many fields as the header: pandas would take a surplus first field as the row index and shift
+    every value one column (``1,2,3`` under ``a,b`` reads as ``a=2, b=3``), or fill a missing one with NaN. Blank
+    lines are skipped; a UTF-8 byte-order mark is removed; quoted fields follow :mod:`csv`'s dialect.
+
+    Parameters
+    ----------
+    source : str, Path or text file object
+        The file (or an open text stream).
+    what : str
+        What the file is (``"cases file"``, ``"log"``), for the messages.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One ``str`` column per header field (names stripped), in file order; no index column.
+
+    Raises
+    ------
+    StudyError
+        For a file that cannot be read as text (:func:`read_text_file`), an empty file, a repeated or empty
+        column name, or a line whose field count differs from the header's (naming the file and the line).
+
+    Examples
+    --------
+    >>> import io
+    >>> read_csv_frame(io.StringIO("a,b\\n1,2\\n"), "table").to_dict("list")
+    {'a': ['1'], 'b': ['2']}
+    >>> try:
+    ...     read_csv_frame(io.StringIO("a,b\\n1,2,3\\n"), "table")
+    ... except StudyError as exc:
+    ...     print(exc)
+    table: line 2 has 3 fields, the header has 2 (a surplus or missing comma)
+    """
+    import csv
+    import io
+
+    import pandas as pd
+
+    if isinstance(source, str | Path):
+        name = str(source)
+        text = read_text_file(Path(source), what)
+    else:
+        name = what
+        text = source.read().removeprefix("\ufeff")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header: list[str] | None = None
+    rows: list[list[str]] = []
+    try:
+        for fields in reader:
+            if not fields or all(not f.strip() for f in fields) and len(fields) <= 1:
+                continue  # a blank line
+            if header is None:
+                header = [f.strip() for f in fields]
+                continue
+            if len(fields) != len(header):
+                raise StudyError(
+                    f"{name}: line {reader.line_num} has {len(fields)} fields, the header has {len(header)} "
+                    "(a surplus or missing comma)"
+                )
+            rows.append(fields)
+    except csv.Error as exc:
+        raise StudyError(f"{name}: not a readable CSV at line {reader.line_num} ({exc})") from None
+    if header is None:
+        raise StudyError(f"{name}: empty (no header line)")
+    for i, column in enumerate(header):
+        if not column:
+            raise StudyError(f"{name}: column {i + 1} of the header has no name")
+        if column in header[:i]:
+            raise StudyError(f"{name}: column {column!r} appears twice in the header")
+    return pd.DataFrame(rows, columns=header, dtype=str)
 
 
 def _read_toml(path: Path) -> dict[str, Any]:

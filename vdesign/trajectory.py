@@ -116,12 +116,17 @@ def _random_components(traj: Trajectory) -> tuple[np.ndarray, np.ndarray, float]
 def _read_csv(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     import pandas as pd
 
+    from vdesign.study import StudyError, read_csv_frame
     from vdesign.units import UnitError, to_si
 
     path = Path(traj.file or "")
     if not path.is_file():
         raise TrajectoryError(f"trajectory.file: no such file {str(path)!r}")
-    frame = pd.read_csv(path)
+    try:
+        frame = read_csv_frame(path, "trajectory file")
+    except StudyError as exc:
+        raise TrajectoryError(f"trajectory.file: {exc}") from None
+    frame = frame.apply(lambda column: pd.to_numeric(column.str.strip(), errors="coerce"))
     for key, name in (("trajectory.column", traj.column), ("trajectory.time_column", traj.time_column)):
         if name not in frame.columns:
             raise TrajectoryError(f"{key}: no column {name!r} in {path.name} (columns: {', '.join(frame.columns)})")

@@ -118,15 +118,10 @@ def grid_points(base: dict[str, Any], axes: dict[str, Any]) -> list[Point]:
 
 def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
     """One point per row of a cases CSV whose headers are dotted keys, units in brackets: ``key [Hz]``."""
-    import pandas as pd
+    from vdesign.study import read_csv_frame
 
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"{path}: no such cases file")
-    try:
-        frame = pd.read_csv(path, dtype=str, keep_default_na=False)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not a readable CSV ({exc})") from None
+    frame = read_csv_frame(path, "cases file")  # every row as many fields as the header, named by line
     if frame.empty:
         raise ValueError(f"{path}: no cases (the file has a header but no rows)")
     columns = []
@@ -140,6 +135,7 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
             raise ValueError(f"{path}: column {header!r} is not a dotted study key like 'requirements.frequency [Hz]'")
         columns.append((header, text, unit))
     points = []
+    seen: dict[str, int] = {}
     for index, row in frame.iterrows():
         inputs = []
         for header, key, unit in columns:
@@ -148,7 +144,12 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
                 raise ValueError(f"{path}: row {int(index) + 2} has no value for {header!r}")
             inputs.append((key, _cell_value(cell, unit)))
         inputs_t = tuple(inputs)
-        points.append(Point(int(index), inputs_t, _point_key(base, inputs_t)))
+        # a repeated row is a point of its own (its own number and journal entry): the n-th repeat's key is
+        # salted with n, so the keys of rows that are not repeats stay those of their inputs (resume still works)
+        key = _point_key(base, inputs_t)
+        repeat = seen.get(key, 0)
+        seen[key] = repeat + 1
+        points.append(Point(int(index), inputs_t, key if repeat == 0 else _point_key(base, [*inputs_t, ("#", repeat)])))
     return points
 
 

@@ -255,20 +255,12 @@ def load_log(
         if name in seen:
             raise DataError(f"column {name!r} is named twice (time, inputs and outputs must differ)")
         seen.add(name)
-    try:
-        frame = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
-    except FileNotFoundError as exc:
-        raise DataError(f"log file not found: {path}") from exc
-    except pd.errors.EmptyDataError as exc:
-        raise DataError(f"log file {path} is empty") from exc
-    except pd.errors.ParserError as exc:
-        raise DataError(f"log file {path} is malformed: {str(exc).strip()}") from exc
-    frame.columns = [str(c).strip() for c in frame.columns]
-    names = set(frame.columns)
-    # pandas renames a repeated header 'x' to 'x.1', 'x.2', ...
-    dup = sorted({c.rsplit(".", 1)[0] for c in names if "." in c and c.rsplit(".", 1)[1].isdigit()} & names)
-    if dup:
-        raise DataError(f"the log has duplicate columns {dup}")
+    from vdesign.study import StudyError, read_csv_frame
+
+    try:  # a folder, a binary file, a BOM, a row with a surplus or missing field: one reader for every input CSV
+        frame = read_csv_frame(path if isinstance(path, str | Path) else path, "log")
+    except StudyError as exc:
+        raise DataError(str(exc)) from None
     missing = [name for name in wanted if name not in frame.columns]
     if missing:
         raise DataError(f"column(s) {missing} not in the log; it has {list(frame.columns)}")

@@ -223,17 +223,13 @@ class IdentifyResult:
 
 
 def _header(path: str | Path) -> list[str]:
-    import pandas as pd
+    from vdesign.study import StudyError, read_csv_frame
 
-    try:
-        frame = pd.read_csv(path, nrows=0, skipinitialspace=True)
-    except FileNotFoundError as exc:
-        raise DataError(f"log file not found: {path}") from exc
-    except pd.errors.EmptyDataError as exc:
-        raise DataError(f"log file {path} is empty") from exc
-    except pd.errors.ParserError as exc:
-        raise DataError(f"log file {path} is malformed: {str(exc).strip()}") from exc
-    return [str(c).strip() for c in frame.columns]
+    try:  # the one input-CSV reader: a folder, binary file or ragged row is a one-line error naming the file
+        frame = read_csv_frame(Path(path), "log")
+    except StudyError as exc:
+        raise DataError(str(exc)) from None
+    return list(frame.columns)
 
 
 def _columns(
