@@ -64,16 +64,21 @@ def render_report(folder: str | Path) -> Path:
         raise ReportError(f"{folder}: is a file; give the output folder of a run")
     if not folder.is_dir():
         raise ReportError(f"{folder}: no such output folder")
-    csvs = sorted(folder.glob("*.csv"), key=lambda p: (ORDER.index(p.name) if p.name in ORDER else len(ORDER), p.name))
-    pngs = sorted(folder.glob("*.png"))
+    csvs = sorted(
+        (p for p in folder.glob("*.csv") if p.is_file()),
+        key=lambda p: (ORDER.index(p.name) if p.name in ORDER else len(ORDER), p.name),
+    )
+    pngs = sorted(p for p in folder.glob("*.png") if p.is_file())
     if not csvs and not pngs:
         raise ReportError(f"{folder}: no CSV tables or PNG plots to report (run a vdesign command into it first)")
     meta = folder.name
     manifest = folder / "manifest.json"
     if manifest.is_file():
         try:
-            data = json.loads(manifest.read_text())
-            study = data.get("study", {})
+            data = json.loads(manifest.read_bytes().decode("utf-8"))
+            study = data.get("study", {}) if isinstance(data, dict) else None
+            if not isinstance(study, dict) or not isinstance(data.get("packages", {}), dict):
+                raise ReportError(f"{manifest}: not a vdesign manifest (a JSON object with study and packages)")
             meta = (
                 f"command <b>{html.escape(str(data.get('command', '?')))}</b> on study "
                 f"<b>{html.escape(str(study.get('name', '?')))}</b> ({html.escape(str(study.get('source', '')))}), "
@@ -81,7 +86,7 @@ def render_report(folder: str | Path) -> Path:
                 f"{html.escape(str(data.get('packages', {}).get('vdesign', '?')))}; study sha256 "
                 f"{html.escape(str(study.get('sha256', ''))[:12])}"
             )
-        except json.JSONDecodeError:
+        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):
             meta = f"{folder.name} (manifest.json unreadable)"
     parts = []
     for png in pngs:

@@ -233,6 +233,11 @@ def _evaluate_design(study: Any, warm_start: Any = None) -> dict[str, Any]:
     from vdesign.design import run_design, run_verification
 
     result = run_design(study, warm_start)
+    return _design_outputs(result, run_verification(result, study))
+
+
+def _design_outputs(result: Any, verification: Any) -> dict[str, Any]:
+    """The sweep row of a design point from its design and verification results."""
     best = result.best
     row = {k: v for k, v in result.to_frame().iloc[[r.vane_count for r in result.rows].index(best.vane_count)].items()}
     outputs: dict[str, Any] = {k: row[k] for k in row if k not in ("best", "accepted", "start", "iterations")}
@@ -244,7 +249,6 @@ def _evaluate_design(study: Any, warm_start: Any = None) -> dict[str, Any]:
     # the loss model's shaft energy per duty cycle over the period: the mean power the shaft must supply
     outputs["mean_shaft_power_W"] = outputs["input_energy_J"] * req.frequency
     outputs["shaft_speed_rpm"] = req.speed * 60.0 / (2.0 * math.pi)
-    verification = run_verification(result, study)
     for key, value in verification.to_frame().iloc[0].items():
         outputs[f"verify_{key}"] = value
     outputs["verify_reason"] = verification.failure_reason() if not verification.passed else ""
@@ -252,6 +256,94 @@ def _evaluate_design(study: Any, warm_start: Any = None) -> dict[str, Any]:
 
 
 EVALUATORS: dict[str, Callable[[Any], dict[str, Any]]] = {"pump": _evaluate_pump, "design": _evaluate_design}
+
+
+def output_columns(evaluator: str, study: Any) -> tuple[str, ...]:
+    """The output columns a sweep point of ``study`` produces, without solving anything.
+
+    Derived from the evaluator itself, not from a second list: the pump evaluator's row is a
+    :class:`vdesign.pumps.vane.PumpSummary` frame (built here from a placeholder summary); the design
+    evaluator's row builder (:func:`_design_outputs`) runs on a placeholder design and verification of the
+    study's requirement (its constraint registry gives the ``margin_*`` columns).
+
+    Parameters
+    ----------
+    evaluator : str
+        A key of :data:`EVALUATORS`.
+    study : Study
+        One point's validated study.
+
+    Returns
+    -------
+    tuple of str
+    """
+    if evaluator == "pump":
+        from dataclasses import fields
+
+        from vdesign.pumps.vane import PumpSummary
+
+        placeholder = PumpSummary(**{f.name: math.nan for f in fields(PumpSummary)})
+        return tuple(str(c) for c in placeholder.to_frame().columns)
+    from vdesign.design.problem import constraint_registry, objective_for
+    from vdesign.design.requirements import requirements_from_study
+    from vdesign.design.solve import DesignResult, DesignRow
+    from vdesign.design.verify import VerifyResult
+    from vdesign.study import DesignSection
+
+    req = requirements_from_study(study)
+    design = study.design if study.design is not None else DesignSection()
+    nan = math.nan
+    row = DesignRow(design.vane_counts[0], None, nan, "placeholder", "", False, "", 0, 0.0)
+    result = DesignResult((row,), row, objective_for(design.objective, req), req, constraint_registry(req), (), 0, 0)
+    verification = VerifyResult("placeholder", "", nan, nan, nan, nan, nan, 1.0, nan, nan, nan, nan)
+    return tuple(_design_outputs(result, verification))
+
+
+#: Points tried for the output columns of a sweep before it runs (a few may be invalid on purpose).
+CHECK_POINTS = 50
+
+
+def check_objectives(objectives: Sequence[str], evaluator: str, studies: Iterable[Any], inputs: Sequence[str]) -> None:
+    """Refuse, before any point runs, a ``sweep.objectives`` name that no row of this sweep will hold.
+
+    Parameters
+    ----------
+    objectives : sequence of str
+        ``sweep.objectives``.
+    evaluator : str
+        ``sweep.evaluate``.
+    studies : iterable of callables
+        Builders of point studies, tried in order until one gives the columns (a point may be invalid on
+        purpose: it becomes an error row, the sweep goes on); when none does, the check is left to the end.
+    inputs : sequence of str
+        The swept keys (columns of every row too).
+
+    Raises
+    ------
+    StudyError
+        Naming the objective, the closest producible column and where the full list is.
+    """
+    import difflib
+
+    from vdesign.study import StudyError
+
+    if not objectives:
+        return
+    produced: tuple[str, ...] | None = None
+    for build in studies:
+        try:
+            produced = output_columns(evaluator, build())
+            break
+        except ValueError:  # this point is invalid (its row will say why): try the next
+            continue
+    if produced is None:
+        return
+    columns = [*produced, *inputs]
+    for i, name in enumerate(objectives):
+        if name not in columns:
+            close = difflib.get_close_matches(name, columns, n=1, cutoff=0.6)
+            hint = f"did you mean {close[0]!r}?" if close else "columns: " + ", ".join(columns)
+            raise StudyError(f"sweep.objectives[{i}]: {name!r} is not a column of this sweep ({hint})")
 
 
 def _infeasible_types() -> tuple[type[BaseException], ...]:
@@ -313,14 +405,24 @@ def read_journal(path: str | Path) -> dict[str, dict[str, Any]]:
     path = Path(path)
     if not path.is_file():
         return rows
-    with path.open(encoding="utf-8") as handle:
-        for line in handle:
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if isinstance(row, dict) and "key" in row:
-                rows.setdefault(row["key"], row)
+    hint = "remove it, or run without --resume"
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text file (not a sweep journal; {hint})") from None
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except (json.JSONDecodeError, RecursionError):
+            continue  # a line cut short by a kill (rows are written whole, each on its own line)
+        # a complete JSON value that is not a row is no kill artefact: another file, or an edited journal
+        if not isinstance(row, dict):
+            raise ValueError(f"{path}: line {number} is not a sweep row (a JSON object expected; {hint})")
+        if not isinstance(row.get("key"), str) or row.get("status") not in ("ok", "infeasible", "error"):
+            raise ValueError(f"{path}: line {number} is not a sweep row (no key or status; {hint})")
+        rows.setdefault(row["key"], row)
     return rows
 
 
@@ -516,10 +618,13 @@ def plan_sweep(study: Any, cases: str | Path | None = None) -> SweepPlan:
     cases_path = Path(cases) if cases is not None else (folder / spec.cases if spec and spec.cases else None)
     chain = spec is not None and spec.epsilon is not None and cases_path is None
     anchors: dict[str, float] = {}
+    evaluator = spec.evaluate if spec else "design"
     if chain:
         assert spec is not None and spec.epsilon is not None  # what chain means
         if spec.axes:
             raise StudyError("sweep: epsilon and axes exclude each other (one schedule per sweep)")
+        # the anchors are two designs: the objectives are checked before them
+        check_objectives(spec.objectives, evaluator, [lambda: parse_study(apply_inputs(base, []), name=study.name)], ())
         points, anchors = epsilon_points(base, spec.epsilon)
     elif cases_path is not None:
         points = case_points(base, cases_path)
@@ -529,13 +634,18 @@ def plan_sweep(study: Any, cases: str | Path | None = None) -> SweepPlan:
         raise StudyError("sweep: the sweep has no points (give sweep.axes, sweep.epsilon or a cases file)")
     parse_study(apply_inputs(base, points[0].inputs), name=study.name)
     objectives = tuple(spec.objectives) if spec else ()
+    if not chain:
+        builders = [
+            lambda p=p: parse_study(apply_inputs(base, p.inputs), name=study.name) for p in points[:CHECK_POINTS]
+        ]
+        check_objectives(objectives, evaluator, builders, [path for path, _ in points[0].inputs])
     if chain and not objectives:
         objectives = ("mass_kg", "input_energy_J")
     return SweepPlan(
         base=base,
         name=study.name,
         points=tuple(points),
-        evaluator=spec.evaluate if spec else "design",
+        evaluator=evaluator,
         chain=chain,
         objectives=objectives,
         senses=tuple(spec.senses) if spec else (),
