@@ -55,6 +55,8 @@ def _errors() -> Iterator[None]:
         raise
     except (StudyError, UnitError, OutputError) as exc:
         raise _fail(str(exc)) from None
+    except UnicodeDecodeError as exc:  # a reader that has no file name to give: still one line, no codec dump
+        raise _fail(f"an input file is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except ValueError as exc:  # GeometryError, DataError and other validated input problems
         raise _fail(str(exc)) from None
     except KeyboardInterrupt:
@@ -303,15 +305,21 @@ def sweep(
     scheduler: Annotated[
         str | None, typer.Option("--scheduler", help="Dask scheduler address (tcp://host:port).", show_default=False)
     ] = None,
-    executor: Annotated[str, typer.Option("--executor", help="local (process pool), dask (LocalCluster), serial.")] = (
-        "local"
-    ),
+    executor: Annotated[
+        str | None,
+        typer.Option(
+            "--executor",
+            help="local (process pool; the default), dask (LocalCluster, or the --scheduler), serial.",
+            show_default=False,
+        ),
+    ] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Skip points already in the journal.")] = False,
     cases: Annotated[
         Path | None, typer.Option("--cases", help="CSV of cases: one row per case, dotted keys as headers.")
     ] = None,
 ) -> None:
     """Repeat the study over the [sweep] grid (or a cases CSV); write every point and the Pareto front."""
+    executor = _sweep_executor(executor, workers, scheduler)
     with _errors():
         from vdesign.design.sweep import finished_points, plan_sweep, run_sweep, stack_frame, write_sweep
         from vdesign.executors import make_executor
@@ -353,6 +361,44 @@ def sweep(
             raise _fail("no point of the sweep succeeded (see error_message in sweep.csv)", EXIT_FAILED)
 
 
+#: Dask address schemes a scheduler listens on (distributed.comm registers these).
+_SCHEMES = ("tcp", "tls", "ucx", "inproc")
+
+
+def _scheduler_address(text: str) -> str:
+    """``--scheduler`` checked at once: ``[scheme://]host:port`` with a port in 1..65535, else exit 2."""
+    from urllib.parse import urlsplit
+
+    given = text.strip()
+    url = given if "://" in given else f"tcp://{given}"
+    try:
+        parts = urlsplit(url)
+        port = parts.port
+    except ValueError as exc:  # a port that is not a number or is above 65535
+        raise _fail(f"--scheduler {text!r}: {exc} (expected tcp://host:port, port 1..65535)") from None
+    if parts.scheme not in _SCHEMES:
+        raise _fail(f"--scheduler {text!r}: unknown scheme {parts.scheme!r} (one of {', '.join(_SCHEMES)})")
+    if parts.scheme != "inproc" and (not parts.hostname or port is None or port == 0):
+        raise _fail(f"--scheduler {text!r}: expected host:port with a port in 1..65535 (e.g. tcp://127.0.0.1:8786)")
+    if parts.path not in ("", "/") or parts.query or parts.fragment or parts.username is not None:
+        raise _fail(f"--scheduler {text!r}: expected only scheme://host:port")
+    return url
+
+
+def _sweep_executor(executor: str | None, workers: int, scheduler: str | None) -> str:
+    """The executor the sweep flags ask for, checked before any work: conflicting flags are an error."""
+    if executor is not None and executor not in ("local", "dask", "serial"):
+        raise _fail(f"--executor must be local, dask or serial, got {executor!r}")
+    if workers < 1:
+        raise _fail(f"--workers must be at least 1, got {workers}")
+    if scheduler is None:
+        return executor or "local"
+    if executor in ("local", "serial"):
+        raise _fail(f"--scheduler runs the sweep on a Dask cluster: it contradicts --executor {executor}")
+    _scheduler_address(scheduler)
+    return "dask"
+
+
 def _run_with_progress(job: Any, total: int, already: int = 0) -> Any:
     """Run ``job(on_rows)`` under a rich progress bar counting ok / infeasible / error rows, with an ETA."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
@@ -392,8 +438,8 @@ def identify(
     """Identify a plant from a rig log: model.toml (a study can use it), fit.csv, measured vs model plot."""
     if method not in ("pem", "subspace"):
         raise _fail(f"--method must be pem or subspace, got {method!r}")
-    if order != "auto" and not order.isdigit():
-        raise _fail(f"--order must be a whole number or auto, got {order!r}")
+    if order != "auto" and not (order.isascii() and order.isdigit() and len(order) <= 9 and int(order) >= 1):
+        raise _fail(f"--order must be a whole number >= 1 or auto, got {order!r}")
     with _errors():
         from vdesign.identify import run_identify
         from vdesign.io import atomic_write_text, output_dir, write_csv, write_manifest
