@@ -130,7 +130,7 @@ def test_a_boolean_is_never_a_number(key: str, flag: bool) -> None:
         ({"pump": {"depth": "17 mm.to('m')"}}, r"^pump\.depth: .*APOSTROPHE"),
         ({"pump": {"depth": "17 mm / 0"}}, r"^pump\.depth: .*divides by zero"),
         ({"pump": {"depth": "2**1000000 m"}}, r"^pump\.depth: .*out of range"),
-        ({"load": {"mass": 10**400}}, r"^load\.mass: a number of 401 digits is out of range"),
+        ({"load": {"mass": 10**400}}, r"^load\.mass: a whole number of 401 digits is out of range"),
     ],
 )
 def test_every_message_names_the_dotted_key(data: dict, message: str) -> None:

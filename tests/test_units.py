@@ -158,10 +158,16 @@ def test_division_by_zero(text: str) -> None:
         to_si(text, "m")
 
 
-@given(n=st.integers(min_value=10**309, max_value=10**1000) | st.integers(max_value=-(10**309), min_value=-(10**1000)))
-def test_huge_bare_integers_are_out_of_range(n: int) -> None:
+@given(n=st.integers(min_value=2**63, max_value=10**1000) | st.integers(max_value=-(2**63) - 1, min_value=-(10**1000)))
+def test_integers_beyond_64_bits_are_out_of_range(n: int) -> None:
+    """The TOML spec's 64-bit integers: a 300-digit bare number is an error, not 1e300."""
     with pytest.raises(UnitError, match=f"{len(str(abs(n)))} digits is out of range"):
         to_si(n, "m")
+
+
+@given(n=st.integers(min_value=-(2**63), max_value=2**63 - 1))
+def test_64_bit_integers_are_numbers(n: int) -> None:
+    assert to_si(n, "m") == float(n)
 
 
 @given(n=st.integers(min_value=-(10**400), max_value=10**400))

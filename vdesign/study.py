@@ -116,7 +116,8 @@ def _kind(annotation: Any) -> Any:
     return None
 
 
-#: Largest whole number a count, seed or index may be (a 64-bit signed integer: numpy seeds and array sizes).
+#: Largest whole number a study may hold: TOML integers are 64-bit signed (toml.io spec: "if an integer cannot be
+#: represented losslessly, an error must be thrown"; tomllib reads any length).
 _MAX_INT = 2**63 - 1
 
 
@@ -124,7 +125,7 @@ def _strict_number(value: Any, kind: Any, where: str = "") -> None:
     """Refuse what pydantic's lax mode would coerce silently: ``true`` as 1, ``2.0`` or ``"2"`` as a count.
 
     A whole number is meant where the schema says ``int`` (counts, seeds, indices): anything else is an error.
-    A boolean is never a number. Integers beyond 64 bits are out of range (a 300-digit seed is a typo, not a seed).
+    A boolean is never a number. Integers beyond 64 bits are out of range, as the TOML spec says.
     """
     at = f"{where}: " if where else ""  # an item of a list: "[2]: ", joined to the key by _format_error
     if value is None or kind is None:
@@ -140,13 +141,12 @@ def _strict_number(value: Any, kind: Any, where: str = "") -> None:
         raise ValueError(
             f"{at}must be a {'whole number' if kind is int else 'number'}, got a boolean ({str(value).lower()})"
         )
-    if kind is int:
-        if not isinstance(value, int):
-            raise ValueError(f"{at}must be a whole number, got {value!r}")
-        if abs(value) > _MAX_INT:
-            raise ValueError(f"{at}a whole number of {digit_count(value)} digits is out of range")
-    elif kind is float and isinstance(value, int) and abs(value) > 1e308:
-        raise ValueError(f"{at}a number of {digit_count(value)} digits is out of range")
+    if kind is int and not isinstance(value, int):
+        raise ValueError(f"{at}must be a whole number, got {value!r}")
+    if isinstance(value, int) and not -_MAX_INT - 1 <= value <= _MAX_INT:
+        raise ValueError(
+            f"{at}a whole number of {digit_count(value)} digits is out of range (TOML integers are 64-bit)"
+        )
 
 
 class _Section(BaseModel):

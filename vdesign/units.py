@@ -272,11 +272,11 @@ def to_si(value: Any, unit: str) -> float:
     """
     if isinstance(value, bool):
         raise UnitError(f"expected {format_unit_hint(unit)}, got a boolean")
+    if isinstance(value, int) and not -(2**63) <= value < 2**63:
+        # the TOML spec: integers are 64-bit, "if an integer cannot be represented losslessly, an error must be thrown"
+        raise UnitError(f"a whole number of {digit_count(value)} digits is out of range (TOML integers are 64-bit)")
     if isinstance(value, (int, float)):
-        try:
-            result = float(value)
-        except OverflowError:
-            raise UnitError(f"a number of {digit_count(int(value))} digits is out of range") from None
+        result = float(value)
     elif isinstance(value, str):
         result = _parse_string(value, unit)
     else:
