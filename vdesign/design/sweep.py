@@ -71,7 +71,8 @@ def _axis_values(path: str, spec: Any) -> list[Any]:
             raise ValueError(f"sweep.axes.{path}: a range needs start, stop and count")
         count = spec["count"]
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-            raise ValueError(f"sweep.axes.{path}.count: must be a whole number >= 1, got {count!r}")
+            shown = str(count).lower() if isinstance(count, bool) else repr(count)
+            raise ValueError(f"sweep.axes.{path}.count: must be a whole number >= 1, got {shown}")
         from vdesign.units import UnitError, quantity, registry
 
         ureg = registry()
