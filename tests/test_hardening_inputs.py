@@ -79,6 +79,28 @@ def test_a_dash_on_a_positive_key_is_refused_not_flipped(key: str) -> None:
         parse_study({section: {name: f"\u221217 {unit}"}})
 
 
+@given(
+    dash=st.sampled_from(DASHES),
+    value=st.floats(min_value=0.001, max_value=5.0, allow_nan=False),
+    key=st.sampled_from(["controller.u_min", "controller.u_max", "valve.damping"]),
+)
+def test_plain_numbers_written_as_text_take_the_same_parser(dash: str, value: float, key: str) -> None:
+    """A plain (unitless) number given as a string: a dash is a minus there too, never pydantic's own parse."""
+    section, name = key.split(".")
+    extra = {"type": "lqg", "w_i": 1.0, "r": 1.0} if section == "controller" else {}
+    text = f"{dash}{value!r}"
+    if key == "valve.damping":
+        with pytest.raises(StudyError, match=f"^{key}: .*greater than 0"):
+            parse_study({section: {name: text}})
+    else:
+        assert getattr(getattr(parse_study({section: {name: text, **extra}}), section), name) == -value
+
+
+@given(pct=st.floats(min_value=0.0, max_value=99.0, allow_nan=False))
+def test_a_percentage_is_a_fraction(pct: float) -> None:
+    assert parse_study({"fluid": {"air_fraction": f"{pct!r} %"}}).fluid.air_fraction == pytest.approx(pct / 100.0)
+
+
 # --------------------------------------------------------------------------- 14/15. strict ints, no booleans
 INT_KEYS = [
     ("pump", "vane_count"),
@@ -119,7 +141,15 @@ def test_a_boolean_is_never_a_number(key: str, flag: bool) -> None:
     ("data", "message"),
     [
         ({"design": {"vane_counts": [2, True]}}, r"^design\.vane_counts\[1\]: must be a whole number"),
-        ({"efficiency": {"frequencies": ["1 Hz", True]}}, r"^efficiency\.frequencies\[1\]: must be a number"),
+        (
+            {"efficiency": {"frequencies": ["1 Hz", True]}},
+            r"^efficiency\.frequencies\[1\]: expected a frequency.*boolean",
+        ),
+        (
+            {"efficiency": {"frequencies": ["1 Hz", "\u22122 Hz"]}},
+            r"^efficiency\.frequencies\[1\]: must be positive, got -2",
+        ),
+        ({"design": {"depth": ["4 mm", "\u221240 mm"]}}, r"^design\.depth\[1\]: must be positive, got -0\.04"),
         ({"efficiency": {"frequencies": []}}, r"^efficiency\.frequencies: .*at least 1"),
         ({"simulation": {"seed": -1}}, r"^simulation\.seed: .*greater than or equal to 0"),
         ({"trajectory": {"seed": -5}}, r"^trajectory\.seed: .*greater than or equal to 0"),
@@ -405,6 +435,15 @@ def test_cases_accept_a_bom_and_number_duplicate_rows(tmp_path: Path) -> None:
     assert [p.index for p in points] == [0, 1, 2, 3]
     assert len({p.key for p in points}) == 4
     assert dict(points[0].inputs) == {"pump.depth": "10 mm", "pump.vane_count": 4}
+
+
+@given(values=st.lists(st.integers(2, 5), min_size=1, max_size=8))
+def test_repeated_grid_values_are_points_of_their_own(values: list[int]) -> None:
+    from vdesign.design.sweep import grid_points
+
+    points = grid_points({}, {"pump.vane_count": values})
+    assert [p.index for p in points] == list(range(len(values)))
+    assert len({p.key for p in points}) == len(values)
 
 
 def test_duplicate_cases_rows_each_get_their_point(tmp_path: Path) -> None:

@@ -97,11 +97,16 @@ def Q(unit: str, sign: str = "any") -> Any:  # noqa: N802 - reads as a type in a
     return Annotated[float, *checks]
 
 
+_QUANTITY = "quantity"  # a Q() field: its own validator parses strings with units (vdesign.units.to_si)
+
+
 def _kind(annotation: Any) -> Any:
-    """What a field holds, for :func:`_strict_number`: ``int``, ``float``, ``(list, kind)``, ``(tuple, kinds)``."""
+    """What a field holds, for :func:`_strict_number`: ``int``, ``float``, ``"quantity"``, ``(list, kind)``,
+    ``(tuple, kinds)``, or None for anything else."""
     origin = typing.get_origin(annotation)
     if origin is Annotated:
-        return _kind(typing.get_args(annotation)[0])
+        inner, *metadata = typing.get_args(annotation)
+        return _QUANTITY if any(isinstance(m, BeforeValidator) for m in metadata) else _kind(inner)
     if origin in (typing.Union, types.UnionType):
         kinds = [_kind(a) for a in typing.get_args(annotation) if a is not type(None)]
         return kinds[0] if len(kinds) == 1 else None
@@ -121,22 +126,31 @@ def _kind(annotation: Any) -> Any:
 _MAX_INT = 2**63 - 1
 
 
-def _strict_number(value: Any, kind: Any, where: str = "") -> None:
+def _strict_number(value: Any, kind: Any, where: str = "") -> Any:
     """Refuse what pydantic's lax mode would coerce silently: ``true`` as 1, ``2.0`` or ``"2"`` as a count.
 
     A whole number is meant where the schema says ``int`` (counts, seeds, indices): anything else is an error.
-    A boolean is never a number. Integers beyond 64 bits are out of range, as the TOML spec says.
+    A boolean is never a number. Integers beyond 64 bits are out of range, as the TOML spec says. A string
+    where a plain number is meant goes through the one quantity parser as a dimensionless number
+    (:func:`vdesign.units.to_si`: ``"\u22120.5"`` is -0.5, ``"15 %"`` is 0.15), never pydantic's own. Returns the
+    value to validate.
     """
     at = f"{where}: " if where else ""  # an item of a list: "[2]: ", joined to the key by _format_error
     if value is None or kind is None:
-        return
+        return value
     if isinstance(kind, tuple):
         container, inner = kind
         if isinstance(value, list | tuple):
-            for i, item in enumerate(value):
-                item_kind = inner if container is list else (inner[i] if i < len(inner) else None)
-                _strict_number(item, item_kind, f"{where}[{i}]")
-        return
+            items = [
+                _strict_number(
+                    item, inner if container is list else (inner[i] if i < len(inner) else None), f"{where}[{i}]"
+                )
+                for i, item in enumerate(value)
+            ]
+            return type(value)(items)
+        return value
+    if kind == _QUANTITY:
+        return value  # to_si refuses booleans and integers beyond 64 bits itself
     if isinstance(value, bool):
         raise ValueError(
             f"{at}must be a {'whole number' if kind is int else 'number'}, got a boolean ({str(value).lower()})"
@@ -147,6 +161,12 @@ def _strict_number(value: Any, kind: Any, where: str = "") -> None:
         raise ValueError(
             f"{at}a whole number of {digit_count(value)} digits is out of range (TOML integers are 64-bit)"
         )
+    if kind is float and isinstance(value, str):
+        try:
+            return to_si(value, "")
+        except UnitError as exc:
+            raise ValueError(f"{at}{exc}") from None
+    return value
 
 
 class _Section(BaseModel):
@@ -156,9 +176,10 @@ class _Section(BaseModel):
     @classmethod
     def _no_coercion(cls, value: Any, info: ValidationInfo) -> Any:
         field = cls.model_fields.get(info.field_name or "")
-        if field is not None:
-            _strict_number(value, _kind(field.annotation))
-        return value
+        if field is None:
+            return value
+        quantity = any(isinstance(m, BeforeValidator) for m in field.metadata)
+        return _strict_number(value, _QUANTITY if quantity else _kind(field.annotation))
 
 
 # --------------------------------------------------------------------------------------------------- sections
@@ -634,7 +655,7 @@ _RETIRED = {
 
 def _format_error(error: ErrorDetails) -> str:
     loc = tuple(p for p in error["loc"] if not (isinstance(p, str) and p.startswith("function-")))
-    dotted = ".".join(str(p) for p in loc) or "study"
+    dotted = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in loc).lstrip(".") or "study"
     kind = error["type"]
     if kind == "extra_forbidden":
         key = str(loc[-1])

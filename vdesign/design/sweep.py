@@ -57,6 +57,16 @@ def _point_key(base: dict[str, Any], inputs: Sequence[tuple[str, Any]]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def _distinct_key(base: dict[str, Any], inputs: Sequence[tuple[str, Any]], seen: dict[str, int]) -> str:
+    """The point key of ``inputs``; a repeat of earlier inputs is a point of its own (its own number and journal
+    entry): the n-th repeat's key is salted with n, so points that are not repeats keep the key of their inputs
+    (and ``--resume`` finds them)."""
+    key = _point_key(base, inputs)
+    repeat = seen.get(key, 0)
+    seen[key] = repeat + 1
+    return key if repeat == 0 else _point_key(base, [*inputs, ("#", repeat)])
+
+
 def _axis_values(path: str, spec: Any) -> list[Any]:
     """An axis as a list: values as given, or ``{start, stop, count[, scale]}`` with units on start/stop."""
     if isinstance(spec, list):
@@ -111,9 +121,10 @@ def grid_points(base: dict[str, Any], axes: dict[str, Any]) -> list[Point]:
     paths = list(axes)
     values = [_axis_values(p, axes[p]) for p in paths]
     points = []
+    seen: dict[str, int] = {}
     for index, combo in enumerate(itertools.product(*values)):
         inputs = tuple(zip(paths, combo, strict=True))
-        points.append(Point(index, inputs, _point_key(base, inputs)))
+        points.append(Point(index, inputs, _distinct_key(base, inputs, seen)))
     return points
 
 
@@ -145,12 +156,7 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
                 raise ValueError(f"{path}: row {int(index) + 2} has no value for {header!r}")
             inputs.append((key, _cell_value(cell, unit)))
         inputs_t = tuple(inputs)
-        # a repeated row is a point of its own (its own number and journal entry): the n-th repeat's key is
-        # salted with n, so the keys of rows that are not repeats stay those of their inputs (resume still works)
-        key = _point_key(base, inputs_t)
-        repeat = seen.get(key, 0)
-        seen[key] = repeat + 1
-        points.append(Point(int(index), inputs_t, key if repeat == 0 else _point_key(base, [*inputs_t, ("#", repeat)])))
+        points.append(Point(int(index), inputs_t, _distinct_key(base, inputs_t, seen)))
     return points
 
 
