@@ -146,9 +146,9 @@ def _screen(text: str) -> str:
         name = unicodedata.name(bad, f"U+{ord(bad):04X}")
         raise UnitError(f"{text!r}: the character {bad!r} ({name}) has no place in a quantity")
     if _CALL.search(clean):
-        raise UnitError(f"{text!r}: a function call is not a quantity")
+        raise UnitError(f"{text!r}: a function call is not a quantity (write a product with *: 'kN*m')")
     if _ATTRIBUTE.search(clean):
-        raise UnitError(f"{text!r}: attribute access is not a quantity")
+        raise UnitError(f"{text!r}: attribute access is not a quantity (write a product with *: 'N*m')")
     return clean
 
 
