@@ -588,3 +588,16 @@ def test_output_columns_are_what_a_pump_point_writes(tmp_path: Path) -> None:
 
     study = parse_study({"pump": {"vane_count": 5, "stator_radius": "20 mm", "rotor_radius": "19 mm"}})
     assert output_columns("pump", study) == tuple(pump_report(study).summary.columns)
+
+
+@pytest.mark.parametrize(
+    "content", [b"\x89PNG\r\n\x1a\n\x00", b"\xff\xfe\xfd", ("A = " + "[" * 3000 + "]" * 3000).encode()]
+)
+def test_a_model_file_that_is_not_toml_text(tmp_path: Path, content: bytes) -> None:
+    (tmp_path / "model.toml").write_bytes(content)
+    study = _write_study(
+        tmp_path / "s.toml",
+        '[plant]\ntype = "statespace"\nmodel = "model.toml"\n[controller]\ntype = "lqg"\nw_i = 1.0\nr = 1.0\n',
+    )
+    code, out = _cli("simulate", str(study), "-o", str(tmp_path / "o"))
+    assert code == 2 and _one_error_line(out).startswith("error: plant.model: model.toml: ")

@@ -193,9 +193,13 @@ def load_model_file(path: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such model file")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(path.read_bytes().decode("utf-8-sig"))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path.name}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path.name}: not a text file") from None
+    except RecursionError:
+        raise ValueError(f"{path.name}: tables or arrays nested too deep") from None
     missing = [k for k in ("A", "B", "C", "sample_time") if k not in data]
     if missing:
         raise ValueError(f"{path.name}: the model needs {', '.join(missing)}")
