@@ -91,8 +91,8 @@ def test_with_changes_rejects_bad_keys_naming_them(changes: dict[str, object], m
 
 @settings(max_examples=6, deadline=None)
 @given(
-    radius=st.floats(16.0, 30.0),
-    gap=st.floats(1.0, 3.0),
+    radius=st.floats(20.0, 30.0),  # slot depth r/2 >= 9 mm holds twice the largest vane extension 1.4 gap
+    gap=st.floats(1.0, 2.0),
     rpm=st.sampled_from([900.0, 1500.0, 3000.0]),
     vanes=st.integers(3, 9),
 )

@@ -37,8 +37,8 @@ def _study(radius: float, gap: float, offset: float, vanes: int, rpm: float, bar
 
 @settings(max_examples=10, deadline=None)
 @given(
-    radius=st.floats(18.0, 30.0),
-    gap=st.floats(1.5, 3.0),
+    radius=st.floats(20.0, 30.0),  # slot depth r/2 >= 9 mm: twice the largest vane extension 1.4 gap (pump's rule)
+    gap=st.floats(1.0, 2.0),
     vanes=st.integers(4, 9),
     rpm=st.sampled_from([1000.0, 1500.0, 2800.0]),
     bar=st.floats(5.0, 60.0),

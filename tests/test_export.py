@@ -40,10 +40,11 @@ def _export(study: Path, out: Path) -> ezdxf.document.Drawing:
 
 @settings(max_examples=8, deadline=None)
 @given(
-    R=st.floats(17.0, 40.0),  # r >= 13 mm: the 6 mm shaft (requirements.shaft_radius) clears the half-r slots
-    gap=st.floats(0.8, 4.0),
-    W=st.floats(1.0, 4.0),
-    N=st.integers(3, 11),
+    # r >= 18 mm: the half-r slots (>= 9 mm) clear the 6 mm shaft and hold twice the vane extension 1.4 gap
+    R=st.floats(20.0, 40.0),
+    gap=st.floats(0.8, 2.0),
+    W=st.floats(1.0, 3.0),
+    N=st.integers(3, 9),
 )
 def test_measured_geometry_is_the_studys(tmp_path_factory: pytest.TempPathFactory, R: float, gap: float, W: float,
                                          N: int) -> None:  # fmt: skip

@@ -160,7 +160,7 @@ def test_only_listed_regular_files_are_read(tmp_path: Path, kind: str) -> None:
 
 def test_a_bad_manifest_is_one_line_exit_2(tmp_path: Path) -> None:
     (tmp_path / "summary.csv").write_text("a_mm\n1\n")
-    for text, message in (("[1, 2]", "must be a JSON object"), ("{not json", "not valid JSON"),
+    for text, message in (("[1, 2]", "not a vdesign manifest"), ("{not json", "not valid JSON"),
                           ('{"runs": []}', "runs must be an object"),
                           ('{"runs": {"pump": {"files": "x"}}}', "files must be a list")):  # fmt: skip
         (tmp_path / "manifest.json").write_text(text)

@@ -81,8 +81,10 @@ def read_manifest(folder: Path) -> list[Run]:
         manifest = json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ReportError(f"{path}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ReportError(f"{path}: not a vdesign manifest (nested too deep)") from None
     if not isinstance(manifest, dict):
-        raise ReportError(f"{path}: must be a JSON object, got {type(manifest).__name__}")
+        raise ReportError(f"{path}: not a vdesign manifest (a JSON object), got {type(manifest).__name__}")
     entries: list[tuple[str, Any]]
     if "runs" in manifest:
         runs = manifest["runs"]
@@ -98,9 +100,12 @@ def read_manifest(folder: Path) -> list[Run]:
         files = entry.get("files", [])
         if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
             raise ReportError(f"{path}: runs.{key}.files must be a list of file names")
-        study = entry.get("study") if isinstance(entry.get("study"), dict) else {}
-        argv = entry.get("argv") if isinstance(entry.get("argv"), list) else []
-        versions = entry.get("packages") if isinstance(entry.get("packages"), dict) else {}
+        for key_name, kind in (("study", dict), ("packages", dict), ("argv", list)):
+            if key_name in entry and not isinstance(entry[key_name], kind):
+                raise ReportError(f"{path}: not a vdesign manifest ({key} {key_name} must be a JSON {kind.__name__})")
+        study = entry.get("study", {})
+        argv = entry.get("argv", [])
+        versions = entry.get("packages", {})
         out.append(Run(str(entry.get("command", key)), str(entry.get("created_utc", "")), files, study or {},
                        [str(a) for a in argv or []], versions or {}))  # fmt: skip
     return sorted(out, key=lambda r: r.created)
@@ -139,6 +144,14 @@ def _read_regular(path: Path, folder: Path, limit: int = MAX_BYTES) -> bytes | N
 
 class _NotRegular(Exception):
     """A listed name that is not a regular file (a link, FIFO, device, folder), or outside the folder."""
+
+
+def _regular(path: Path) -> bool:
+    """A regular file itself (a link to one is not)."""
+    try:
+        return stat.S_ISREG(os.lstat(path).st_mode)
+    except OSError:
+        return False
 
 
 def _kind(mode: int) -> str:
@@ -413,6 +426,10 @@ def render_report(folder: str | Path) -> Path:
         runs = read_manifest(folder)
     except _NotRegular as exc:
         raise ReportError(f"{folder / 'manifest.json'}: {exc}") from None
+    if not runs and not (folder / "manifest.json").exists():
+        # no manifest (a folder written by hand or by an older vdesign): its regular tables and plots, said so
+        names = sorted(p.name for p in folder.iterdir() if p.suffix in (".csv", ".png") and _regular(p))
+        runs = [Run("(no manifest.json: every table and plot in the folder)", "", names, {})]
     files, notes = read_listed(folder, runs)
     tables = sorted((n for n in files if n.endswith(".csv")),
                     key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))  # fmt: skip

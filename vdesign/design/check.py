@@ -174,9 +174,14 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     ------
     ValueError
         For a non-vane pump.
+    vdesign.study.StudyError
+        For a geometry that cannot exist (:func:`vdesign.pump_report.vane_geometry`, as ``vdesign pump``).
     """
+    from vdesign.pump_report import vane_geometry
+
     if study.pump.type != "vane":
         raise ValueError(f"vdesign check evaluates vane pumps; [pump] type is {study.pump.type!r}")
+    vane_geometry(study)  # the geometry check every command shares: what `pump` refuses, `check` refuses
     from vdesign.drive import load_motors, motor_constraints, size_drive
 
     req = requirements_from_study(study)
