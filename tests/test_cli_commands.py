@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import tomllib
 from pathlib import Path
 
@@ -11,6 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from vdesign.cli import app
+from vdesign.io import read_manifest
 
 runner = CliRunner()
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
@@ -37,8 +37,9 @@ def test_simulate_writes_trajectory_summary_and_plot(tmp_path: Path) -> None:
     assert summary.status[0] == "ok" and summary.rms_error_pct[0] < 1.0
     assert abs(summary.balance_residual_pct[0]) < 1.0 and summary.efficiency_pct[0] <= 100.0
     assert (out / "tracking.png").is_file()
-    manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["command"] == "simulate" and len(manifest["study"]["sha256"]) == 64
+    entry = read_manifest(out)["runs"]["simulate"]
+    assert entry["command"] == "simulate" and len(entry["study"]["sha256"]) == 64
+    assert entry["files"] == ["summary.csv", "tracking.png", "trajectory.csv"]
 
 
 def test_simulate_is_deterministic_to_the_byte(tmp_path: Path) -> None:

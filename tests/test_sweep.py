@@ -17,6 +17,7 @@ from typer.testing import CliRunner
 from vdesign.cli import app
 from vdesign.design.sweep import JOURNAL, case_points, grid_points, read_journal, run_sweep
 from vdesign.executors import DaskExecutor, ProcessExecutor, SerialExecutor, batches
+from vdesign.io import read_manifest
 
 runner = CliRunner()
 
@@ -132,8 +133,7 @@ def test_resume_runs_nothing_when_all_points_are_journaled(study: Path, tmp_path
     _sweep(study, tmp_path / "out")
     result = runner.invoke(app, ["sweep", str(study), "-o", str(tmp_path / "out"), "--resume"])
     assert result.exit_code == 0 and "resumed" in result.output
-    manifest = (tmp_path / "out" / "manifest.json").read_text()
-    assert '"resumed": 16' in manifest
+    assert read_manifest(tmp_path / "out")["runs"]["sweep"]["resumed"] == 16
 
 
 def test_local_pool_and_dask_give_the_same_rows(study: Path, tmp_path: Path) -> None:

@@ -8,8 +8,10 @@ input. Heavy libraries are imported inside the commands so that ``vdesign --help
 from __future__ import annotations
 
 import os
-import shutil
+import re
+import signal
 import sys
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -42,23 +44,51 @@ def _fail(message: str, code: int = EXIT_INPUT) -> typer.Exit:
     return typer.Exit(code)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that a terminated run cleans up as an interrupted one does."""
+
+
+def _raise_terminated(signum: int, frame: Any) -> None:
+    raise Terminated()
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """While a command runs, SIGTERM stops it as Ctrl-C does: pools shut down, staged files are dropped."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
+
+
 @contextmanager
 def _errors() -> Iterator[None]:
     """Turn the library's input errors into one line and a non-zero exit; never a traceback."""
-    from vdesign.io import OutputError
+    from vdesign.io import _WRITE_ERRNOS, OutputError
     from vdesign.study import StudyError
     from vdesign.units import UnitError
 
     try:
-        yield
+        with _sigterm_as_interrupt():
+            yield
     except typer.Exit:
         raise
     except (StudyError, UnitError, OutputError) as exc:
         raise _fail(str(exc)) from None
     except ValueError as exc:  # GeometryError, DataError and other validated input problems
         raise _fail(str(exc)) from None
+    except Terminated:
+        raise _fail("terminated (SIGTERM)", 128 + signal.SIGTERM) from None
     except KeyboardInterrupt:
         raise _fail("interrupted", 130) from None
+    except OSError as exc:  # the file system refused (full disk, permissions) outside an output run
+        if exc.errno not in _WRITE_ERRNOS or os.environ.get("VDESIGN_DEBUG"):
+            raise
+        raise _fail(f"{exc.filename or 'a file'}: {exc.strerror}") from None
     except Exception as exc:  # noqa: BLE001 - the contract: one line, no traceback
         if os.environ.get("VDESIGN_DEBUG"):
             raise
@@ -99,7 +129,13 @@ def _templates_dir() -> Path:
 
 
 def _template_names() -> list[str]:
-    return sorted(p.stem for p in _templates_dir().glob("*.toml"))
+    return sorted(p.stem for p in _templates_dir().glob("*.toml") if p.is_file())
+
+
+def _commit(run: Any, **entry: Any) -> None:
+    """Land a run's files and manifest entry in its folder; say what stale files went."""
+    for note in run.commit(**entry):
+        typer.echo(f"note: {note}", err=True)
 
 
 # --------------------------------------------------------------------------------------------------- commands
@@ -110,14 +146,24 @@ def init(
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
 ) -> None:
     """Write a commented study file from a template."""
-    source = _templates_dir() / f"{template}.toml"
-    if not source.is_file():
-        raise _fail(f"unknown template {template!r} (templates: {', '.join(_template_names())})")
-    if path.exists() and not force:
-        raise _fail(f"{path} exists (use --force to overwrite)")
+    # a template is a name in templates/, never a path: nothing outside that folder can be copied
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}", template) or template not in _template_names():
+        raise _fail(f"unknown template {template[:80]!r} (templates, by name: {', '.join(_template_names())})")
+    if path.is_dir():
+        raise _fail(f"{path} is a folder: give the path of the study file to write")
+    if path.exists() or path.is_symlink():
+        if not force:
+            raise _fail(f"{path} exists (use --force to overwrite)")
+        if path.exists() and not path.is_file():
+            raise _fail(f"{path} is not a regular file (a device or pipe): init writes only a study file")
     with _errors():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(source, path)
+        from vdesign.io import atomic_write_bytes, make_folder
+
+        blocker = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
+        if blocker is not None:
+            raise _fail(f"cannot write {path}: {blocker} is a file")
+        make_folder(path.parent, "folder")
+        atomic_write_bytes(path, (_templates_dir() / f"{template}.toml").read_bytes())
     typer.echo(f"wrote {path} from template {template!r}")
 
 
@@ -125,64 +171,59 @@ def init(
 def pump(study_file: StudyArg, out: OutOpt = None) -> None:
     """Pump characteristics: summary, flow curve versus stator offset, flow ripple."""
     with _errors():
-        from vdesign.io import output_dir, write_csv, write_manifest
+        from vdesign.io import open_run, write_csv
         from vdesign.pump_report import pump_report
         from vdesign.study import load_study
 
         study = load_study(study_file)
         report = pump_report(study)
-        folder = output_dir(out, study.name)
-        files = {
-            "pump_summary.csv": report.summary,
-            "pump_curve.csv": report.curve,
-            "pump_ripple.csv": report.ripple,
-        }
-        for name, frame in files.items():
-            write_csv(frame, folder / name)
-        report.plot(folder / "pump_curve.png")
-        write_manifest(folder, "pump", study, [*files, "pump_curve.png"])
+        with open_run(out, study.name, "pump", study) as run:
+            files = {
+                "pump_summary.csv": report.summary,
+                "pump_curve.csv": report.curve,
+                "pump_ripple.csv": report.ripple,
+            }
+            for name, frame in files.items():
+                write_csv(frame, run.file(name))
+            report.plot(run.file("pump_curve.png"))
+            _commit(run)
         _table(f"pump: {study.name}", report.headline())
-        typer.echo(f"wrote {folder}")
+        typer.echo(f"wrote {run.folder}")
 
 
 @app.command()
 def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
     """Closed-loop simulation on the study's trajectory: a row per control sample, tracking summary, plot."""
     with _errors():
-        from vdesign.io import output_dir, write_csv, write_manifest
+        from vdesign.io import open_run, write_csv
         from vdesign.simulate import plot_tracking, run_study
         from vdesign.study import load_study
 
         study = load_study(study_file)
-        folder = output_dir(out, study.name)
-        result = run_study(study)
-        summary = result.summary()
-        write_csv(result.to_frame(), folder / "trajectory.csv")
-        # wall time varies run to run: it goes to the manifest, so equal studies give equal CSV bytes
-        write_csv(summary.to_frame().drop(columns=["wall_time_s"]), folder / "summary.csv")
-        plot_tracking(result, folder / "tracking.png")
-        files = ["trajectory.csv", "summary.csv", "tracking.png"]
-        if study.controller.type == "lqg":
-            from vdesign.assemble import lqg_loop_report
+        with open_run(out, study.name, "simulate", study) as run:
+            result = run_study(study)
+            summary = result.summary()
+            write_csv(result.to_frame(), run.file("trajectory.csv"))
+            # wall time varies run to run: it goes to the manifest, so equal studies give equal CSV bytes
+            write_csv(summary.to_frame().drop(columns=["wall_time_s"]), run.file("summary.csv"))
+            plot_tracking(result, run.file("tracking.png"))
+            if study.controller.type == "lqg":
+                from vdesign.assemble import lqg_loop_report
 
-            loop, plot_loop = lqg_loop_report(study)
-            write_csv(loop, folder / "loop.csv")
-            plot_loop(folder / "bode.png")
-            files += ["loop.csv", "bode.png"]
-        write_manifest(
-            folder,
-            "simulate",
-            study,
-            files,
-            solver_options={
-                "integrator": study.simulation.integrator,
-                "control_rate_Hz": study.simulation.control_rate,
-            },
-            seed=study.trajectory.seed,
-            extra={"wall_time_s": summary.wall_time_s},
-        )
+                loop, plot_loop = lqg_loop_report(study)
+                write_csv(loop, run.file("loop.csv"))
+                plot_loop(run.file("bode.png"))
+            _commit(
+                run,
+                solver_options={
+                    "integrator": study.simulation.integrator,
+                    "control_rate_Hz": study.simulation.control_rate,
+                },
+                seed=study.trajectory.seed,
+                extra={"wall_time_s": summary.wall_time_s},
+            )
         _table(f"simulate: {study.name}", summary.to_frame().iloc[0].to_dict())
-        typer.echo(f"wrote {folder}")
+        typer.echo(f"wrote {run.folder}")
         for warning in _simulation_warnings(summary):
             typer.echo(f"warning: {warning}", err=True)
         if not result.ok:
@@ -210,22 +251,22 @@ def efficiency(study_file: StudyArg, out: OutOpt = None) -> None:
     """Pump-controlled versus valve-controlled energy per frequency of [efficiency] (thesis Fig 5-3)."""
     with _errors():
         from vdesign.efficiency import run_efficiency
-        from vdesign.io import output_dir, write_csv, write_manifest
+        from vdesign.io import open_run, write_csv
         from vdesign.study import load_study
 
         study = load_study(study_file)
-        folder = output_dir(out, study.name)
-        result = run_efficiency(study)
-        frame = result.to_frame()
-        write_csv(frame, folder / "efficiency.csv")
-        result.plot(folder / "efficiency.png")
-        write_manifest(folder, "efficiency", study, ["efficiency.csv", "efficiency.png"])
+        with open_run(out, study.name, "efficiency", study) as run:
+            result = run_efficiency(study)
+            frame = result.to_frame()
+            write_csv(frame, run.file("efficiency.csv"))
+            result.plot(run.file("efficiency.png"))
+            _commit(run)
         columns = ("frequency_Hz", "pump_efficiency_pct", "valve_efficiency_pct", "pump_energy_in_J",
                    "valve_energy_in_J", "work_out_J", "pump_status", "valve_status")  # fmt: skip
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )
-        typer.echo(f"wrote {folder}")
+        typer.echo(f"wrote {run.folder}")
         if not result.ok:
             failed = [
                 f"{r.frequency_Hz:g} Hz {system}: {getattr(r, f'{system}_message') or getattr(r, f'{system}_status')}"
@@ -242,27 +283,27 @@ def design(study_file: StudyArg, out: OutOpt = None) -> None:
     with _errors():
         from vdesign.design import run_design, run_verification, write_best_study
         from vdesign.design.solve import InfeasibleRequirement
-        from vdesign.io import output_dir, write_csv, write_manifest
+        from vdesign.io import open_run, write_csv
         from vdesign.study import load_study
 
         study = load_study(study_file)
-        folder = output_dir(out, study.name)
-        try:
-            result = run_design(study)
-        except InfeasibleRequirement as exc:
-            raise _fail(str(exc), EXIT_FAILED) from None
-        write_csv(result.to_frame(), folder / "design.csv")
-        write_csv(result.sensitivity_frame(), folder / "sensitivity.csv")
-        write_best_study(result, study, folder / "design_best.toml")
-        verification = run_verification(result, study)
-        write_csv(verification.to_frame(), folder / "verify.csv")
-        result.plot(folder / "design.png")
-        files = ["design.csv", "sensitivity.csv", "design_best.toml", "verify.csv", "design.png"]
-        write_manifest(folder, "design", study, files, solver_options=result.solver_options)
+        with open_run(out, study.name, "design", study) as run:
+            try:
+                result = run_design(study)
+            except InfeasibleRequirement as exc:
+                raise _fail(str(exc), EXIT_FAILED) from None
+            # every file is staged: a failure below (verification, plot, full disk) leaves the folder as it was
+            write_best_study(result, study, run.file("design_best.toml"))
+            write_csv(result.to_frame(), run.file("design.csv"))
+            write_csv(result.sensitivity_frame(), run.file("sensitivity.csv"))
+            verification = run_verification(result, study)
+            write_csv(verification.to_frame(), run.file("verify.csv"))
+            result.plot(run.file("design.png"))
+            _commit(run, solver_options=result.solver_options)
         best = result.best
         _table(f"design: {study.name} (best of {len(result.rows)} vane counts)", result.headline())
         _table("verification", verification.headline())
-        typer.echo(f"wrote {folder}")
+        typer.echo(f"wrote {run.folder}")
         if best is None or not verification.passed:
             raise _fail(f"the chosen design failed verification: {verification.failure_reason()}", EXIT_FAILED)
 
@@ -272,16 +313,16 @@ def check(study_file: StudyArg, out: OutOpt = None) -> None:
     """Check the study's [pump] against its [requirements]: value, limit, margin and ok per constraint."""
     with _errors():
         from vdesign.design import run_check
-        from vdesign.io import output_dir, write_csv, write_manifest
+        from vdesign.io import open_run, write_csv
         from vdesign.study import load_study
 
         study = load_study(study_file)
         result = run_check(study)
-        folder = output_dir(out, study.name)
-        frame = result.to_frame()
-        write_csv(frame, folder / "check.csv")
-        result.plot(folder / "check.png")
-        write_manifest(folder, "check", study, ["check.csv", "check.png"])
+        with open_run(out, study.name, "check", study) as run:
+            frame = result.to_frame()
+            write_csv(frame, run.file("check.csv"))
+            result.plot(run.file("check.png"))
+            _commit(run)
         _table(
             f"check: {study.name}",
             [
@@ -289,7 +330,7 @@ def check(study_file: StudyArg, out: OutOpt = None) -> None:
                 for r in frame.itertuples()
             ],
         )
-        typer.echo(f"wrote {folder}")
+        typer.echo(f"wrote {run.folder}")
         if not result.ok:
             names = ", ".join(result.failed)
             raise _fail(f"{len(result.failed)} requirement constraint(s) fail: {names}", EXIT_FAILED)
@@ -313,38 +354,53 @@ def sweep(
 ) -> None:
     """Repeat the study over the [sweep] grid (or a cases CSV); write every point and the Pareto front."""
     with _errors():
-        from vdesign.design.sweep import finished_points, plan_sweep, run_sweep, stack_frame, write_sweep
+        from vdesign.design.sweep import (
+            JOURNAL,
+            finished_points,
+            plan_sweep,
+            run_sweep,
+            stack_frame,
+            write_sweep,
+        )
         from vdesign.executors import make_executor
-        from vdesign.io import output_dir, write_manifest
+        from vdesign.io import open_run
         from vdesign.study import load_study
 
         study = load_study(study_file)
         plan = plan_sweep(study, cases)
-        folder = output_dir(out, study.name)
-        pool = make_executor(executor, workers, scheduler)
-        try:
-            result = _run_with_progress(
-                lambda on_rows: run_sweep(
-                    plan.base,
-                    plan.name,
-                    plan.points,
-                    pool,
-                    folder,
-                    plan.evaluator,
-                    resume,
-                    plan.objectives,
-                    plan.senses,
-                    on_rows,
-                    plan.chain,
-                ),  # fmt: skip
-                total=len(plan.points),
-                already=finished_points(plan, folder, resume),
-            )
-        finally:
-            pool.close()
-        files = write_sweep(result, plan, folder)
-        extra = {"executor": pool.name, "workers": pool.workers, "points": len(plan.points), "resumed": result.skipped}
-        write_manifest(folder, "sweep", study, files, extra={**extra, "epsilon_anchors": plan.anchors})
+        # the folder is locked for the whole sweep: a second sweep into it is refused, not mixed in
+        with open_run(out, study.name, "sweep", study) as run:
+            folder = run.folder
+            journal = run.live(JOURNAL)
+            pool = make_executor(executor, workers, scheduler)
+            try:
+                result = _run_with_progress(
+                    lambda on_rows: run_sweep(
+                        plan.base,
+                        plan.name,
+                        plan.points,
+                        pool,
+                        folder,
+                        plan.evaluator,
+                        resume,
+                        plan.objectives,
+                        plan.senses,
+                        on_rows,
+                        plan.chain,
+                    ),  # fmt: skip
+                    total=len(plan.points),
+                    already=finished_points(plan, folder, resume),
+                )
+            except KeyboardInterrupt:
+                if journal.is_file():
+                    typer.echo(f"note: finished points are kept in {journal}: rerun with --resume", err=True)
+                raise
+            finally:
+                pool.close()
+            for name in write_sweep(result, plan, run.staging):
+                run.file(name)
+            extra = {"executor": pool.name, "workers": pool.workers, "points": len(plan.points)}
+            _commit(run, extra={**extra, "resumed": result.skipped, "epsilon_anchors": plan.anchors})
         if plan.stack:
             _table("stack on one shaft", stack_frame(result).iloc[0].to_dict())
         _table(f"sweep: {study.name}", {"points": len(plan.points), **result.counts, "resumed": result.skipped})
@@ -396,26 +452,25 @@ def identify(
         raise _fail(f"--order must be a whole number or auto, got {order!r}")
     with _errors():
         from vdesign.identify import run_identify
-        from vdesign.io import atomic_write_text, output_dir, write_csv, write_manifest
+        from vdesign.io import atomic_write_text, open_run, write_csv
         from vdesign.study import load_study
 
         study = load_study(study_file) if study_file is not None else None
-        folder = output_dir(out, data.stem)
-        result = run_identify(
-            data,
-            method,
-            study,
-            order=int(order) if order.isdigit() else "auto",
-            inputs=[c.strip() for c in inputs.split(",")] if inputs else None,
-            outputs=[c.strip() for c in outputs.split(",")] if outputs else None,
-        )
-        atomic_write_text(folder / "model.toml", result.model_toml())
-        write_csv(result.fit_frame(), folder / "fit.csv")
-        result.plot(folder / "fit.png")
-        write_manifest(folder, f"identify --method {method}", study, ["model.toml", "fit.csv", "fit.png"],
-                       extra={"data": str(data)})  # fmt: skip
+        with open_run(out, data.stem, f"identify --method {method}", study) as run:
+            result = run_identify(
+                data,
+                method,
+                study,
+                order=int(order) if order.isdigit() else "auto",
+                inputs=[c.strip() for c in inputs.split(",")] if inputs else None,
+                outputs=[c.strip() for c in outputs.split(",")] if outputs else None,
+            )
+            atomic_write_text(run.file("model.toml"), result.model_toml())
+            write_csv(result.fit_frame(), run.file("fit.csv"))
+            result.plot(run.file("fit.png"))
+            _commit(run, extra={"data": str(data)})
         _table(f"identify ({method}): {data.name}", result.headline())
-        typer.echo(f"wrote {folder}")
+        typer.echo(f"wrote {run.folder}")
 
 
 @app.command()

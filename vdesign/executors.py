@@ -4,11 +4,23 @@ All three give the same results for the same batches; only the order in which ba
 callers key results by their inputs and sort. Work is sent in batches (a task costs 2-5 ms of overhead on
 Dask), and a batch whose worker dies is run again: the pool is rebuilt (local) or the scheduler reassigns it
 (Dask). Nothing is returned twice for one batch.
+
+Workers never outlive the process that started them: a local pool's workers (and a LocalCluster's worker
+processes) ask the kernel for SIGKILL when their parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``) and, on any
+platform, a watchdog thread ends them when their parent pid changes. Ctrl-C (or SIGTERM, which the CLI raises
+as an interrupt) in the parent terminates the workers at once instead of waiting for their batches; finished
+batches have been handed to the caller already (a sweep has journaled them), so the run can resume.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import signal
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -16,6 +28,47 @@ from typing import Any, Protocol
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor", "batches"]
 
 BatchFn = Callable[[Sequence[Any]], list[Any]]
+
+# how often a worker's watchdog looks for its parent [s]: an orphan stops within this time where the kernel
+# cannot signal it (not Linux); a poll is one getppid() call, so 0.5 s costs nothing measurable
+PARENT_POLL_S = 0.5
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def _die_with_parent(parent: int) -> None:
+    """Make this worker process end when process ``parent`` ends (call it first thing in the worker)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before the request took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="vdesign-parent-watch", daemon=True).start()
+
+
+def worker_init(parent: int) -> None:
+    """Initializer of a local pool's workers: end with the parent; leave Ctrl-C to the parent, which stops us."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent(parent)
+
+
+def _stop_pool(pool: Any) -> None:
+    """Terminate a process pool's workers now (their batches are abandoned) and shut the pool down."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        with contextlib.suppress(OSError, ValueError):
+            process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        with contextlib.suppress(OSError, ValueError, AssertionError):
+            process.join(timeout=5.0)
 
 
 def batches(items: Sequence[Any], workers: int, per_worker: int = 4) -> list[list[Any]]:
@@ -73,9 +126,12 @@ class ProcessExecutor:
         restarts = 0
         context = multiprocessing.get_context("spawn")
         while pending:
-            pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+            pool = ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=context, initializer=worker_init, initargs=(os.getpid(),)
+            )
             futures = {pool.submit(fn, work[i]): i for i in sorted(pending)}
             broken = False
+            finished = False
             try:
                 while futures:
                     done, _ = wait(futures, return_when=FIRST_COMPLETED)
@@ -90,8 +146,12 @@ class ProcessExecutor:
                         yield index, result
                     if broken:
                         break
+                finished = True
             finally:
-                pool.shutdown(wait=not broken, cancel_futures=True)
+                if finished and not broken:
+                    pool.shutdown(wait=True)
+                else:  # a broken pool, Ctrl-C, SIGTERM, or a caller that stopped reading: end the workers now
+                    _stop_pool(pool)
             if broken:
                 restarts += 1
                 if restarts > self.max_restarts:
@@ -112,10 +172,21 @@ class DaskExecutor:
         self.workers = workers
         self._cluster = None
         if address is None:
+            # dashboard_address=None does not turn the HTTP server off: the scheduler then listens on its default
+            # port 8787 (distributed's Node.start_http_server takes ``dashboard_address or 8787``). Ask for no
+            # dashboard and an ephemeral loopback port instead, so nothing listens on 8787 or on the network.
             self._cluster = LocalCluster(
-                n_workers=workers, processes=True, threads_per_worker=1, dashboard_address=None
+                n_workers=workers,
+                processes=True,
+                threads_per_worker=1,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",
+                scheduler_kwargs={"dashboard": False},
+                worker_dashboard_address=None,
             )
             self._client = Client(self._cluster)
+            # the worker processes are the nannies' children: they too end with this process
+            self._client.run(_die_with_parent_of_nanny)
         else:
             try:
                 self._client = Client(address, timeout=10)
@@ -138,6 +209,11 @@ class DaskExecutor:
         self._client.close()
         if self._cluster is not None:
             self._cluster.close()
+
+
+def _die_with_parent_of_nanny() -> None:
+    """Run on each LocalCluster worker: end with its nanny's process (our process hosts the nannies)."""
+    _die_with_parent(os.getppid())
 
 
 def make_executor(kind: str, workers: int, scheduler: str | None = None) -> Executor:

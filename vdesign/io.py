@@ -1,20 +1,39 @@
-"""Writers at the IO edge: CSV tables, the run manifest, plots; all written atomically.
+"""Writers at the IO edge: output folders, CSV tables, the run manifest; all written atomically.
 
 A file is written to a temporary sibling and renamed into place, so a reader never sees half a file and a
-crash never leaves a truncated table behind.
+crash never leaves a truncated table behind. A command writes its files through an :class:`OutputRun`
+(:func:`open_run`): the output folder is locked for the run (a second writer is refused, naming the pid that
+holds it), files are written into a hidden staging folder and move into the output folder only when the run
+commits, together with its entry in ``manifest.json``. A run that fails (full disk, an exception, Ctrl-C,
+SIGTERM) leaves the output folder as it was.
+
+``manifest.json`` keeps one entry per command (format 2)::
+
+    {"format": 2, "runs": {"<command>": {"command", "argv", "created_utc", "python", "platform", "packages",
+                                         "files", "solver_options", "seed", "study": {"name", "source",
+                                         "sha256"}, ...extra}}}
+
+A command that runs again replaces its own entry and removes the files of its earlier run that it did not
+write again; entries of other commands stay only while their study is the same (same sha256), otherwise their
+files are stale and are removed with their entry. Only files a manifest lists are ever removed.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
 import os
 import platform
+import shutil
+import stat
 import sys
 import tempfile
 import time
-from collections.abc import Iterable
+import unicodedata
+from collections.abc import Iterable, Iterator
 from importlib import metadata
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -22,7 +41,19 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from vdesign.study import Study
 
-__all__ = ["atomic_write_text", "write_csv", "write_manifest", "output_dir", "OutputError"]
+__all__ = [
+    "atomic_write_text",
+    "write_csv",
+    "write_manifest",
+    "read_manifest",
+    "output_dir",
+    "folder_name",
+    "make_folder",
+    "atomic_write_bytes",
+    "open_run",
+    "OutputRun",
+    "OutputError",
+]
 
 _PACKAGES = (
     "vdesign",
@@ -37,47 +68,205 @@ _PACKAGES = (
     "matplotlib",
 )
 
+MANIFEST = "manifest.json"
+MANIFEST_FORMAT = 2
+LOCK = ".vdesign.lock"
+_STAGING_PREFIX = ".vdesign-run-"
+# a folder name of at most 100 UTF-8 bytes: far below the 255-byte NAME_MAX of ext4, XFS, APFS and NTFS, so
+# the output folder and anything a user appends to it stay valid on every common file system
+MAX_FOLDER_NAME_BYTES = 100
+# names Windows reserves for devices in every folder (Microsoft, "Naming Files, Paths, and Namespaces")
+_RESERVED = {"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(1, 10)), *(f"LPT{i}" for i in range(1, 10))}
+# a manifest is a few kB; anything far larger is not one (and is not read into memory)
+_MAX_MANIFEST_BYTES = 16 * 2**20
+# errors of the file system under an output path (not bugs): reported as one line naming the path, exit 2
+_WRITE_ERRNOS = {
+    errno.ENOSPC,
+    errno.EDQUOT,
+    errno.EACCES,
+    errno.EPERM,
+    errno.EROFS,
+    errno.EFBIG,
+    errno.EIO,
+    errno.ENOTDIR,
+    errno.EISDIR,
+    errno.ENAMETOOLONG,
+    errno.ELOOP,
+    errno.EEXIST,
+    errno.ENOENT,
+}
+# text cells a spreadsheet would run as a formula (OWASP, "CSV Injection"): such cells get a leading quote
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
 
 class OutputError(OSError):
-    """The output folder cannot be created or written."""
+    """The output folder cannot be created, locked or written (one line naming the path and the cause)."""
 
 
-def output_dir(out: str | Path | None, study_name: str) -> Path:
-    """The output folder (``out/<study-name>/`` by default), created if needed."""
-    path = Path(out) if out is not None else Path("out") / study_name
+def _short(text: str, limit: int = 60) -> str:
+    """``repr`` of ``text`` cut to about ``limit`` characters (names in messages can be megabytes long)."""
+    return repr(text) if len(text) <= limit else repr(text[:limit]) + f"... ({len(text)} characters)"
+
+
+def _strerror(exc: OSError) -> str:
+    return exc.strerror or type(exc).__name__
+
+
+# ------------------------------------------------------------------------------------------ folder names
+def folder_name(name: str) -> str:
+    """A safe single folder name for a study ``name``: the default output folder is ``out/<folder_name>``.
+
+    Letters and digits of any script and ``- _ . +`` are kept (NFC-normalised); every other character (path
+    separators, whitespace, control characters, newlines, ``: * ? " < > |``) becomes ``_``, a run of them one
+    ``_``; leading and trailing ``. _ - +`` go (no hidden folder, no ``..``, nothing read as an option); a
+    Windows device name gets a trailing ``_``; the result is cut to :data:`MAX_FOLDER_NAME_BYTES` bytes of
+    UTF-8. A name with nothing left is refused.
+
+    Raises
+    ------
+    OutputError
+        When no letter or digit is left (``""``, ``"."``, ``"../.."``).
+
+    Examples
+    --------
+    >>> folder_name("prototype_design")
+    'prototype_design'
+    >>> folder_name("../../etc/x"), folder_name("/abs/name"), folder_name("two\\nlines\\tpump")
+    ('etc_x', 'abs_name', 'two_lines_pump')
+    >>> folder_name("Pompe à palettes"), folder_name("NUL")
+    ('Pompe_à_palettes', 'NUL_')
+    """
+    text = unicodedata.normalize("NFC", name)
+    parts: list[str] = []
+    for c in text:
+        if (c.isalnum() and c.isprintable()) or c in "-_.+":
+            parts.append(c)
+        elif not parts or parts[-1] != "\0":
+            parts.append("\0")  # a run of replaced characters becomes one ``_``
+    kept = "".join(parts).replace("\0", "_")
+    kept = kept.encode("utf-8")[: MAX_FOLDER_NAME_BYTES - 1].decode("utf-8", errors="ignore").strip("._-+")
+    if kept.split(".")[0].upper() in _RESERVED:
+        kept += "_"
+    if not kept:
+        raise OutputError(
+            f"study name {_short(name)} gives no folder name (it has no letter or digit): "
+            "give the study a name, or an output folder with -o DIR"
+        )
+    return kept
+
+
+def make_folder(path: str | Path, what: str = "output folder") -> Path:
+    """Create ``path`` (and its parents) as a folder, or explain in one line why it cannot be one.
+
+    Raises
+    ------
+    OutputError
+        ``path`` or one of its parents is a file, or the file system refuses (permissions, read-only).
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{what} {path} exists and is not a folder")
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise OutputError(f"cannot create output folder {path}: {exc.strerror}") from None
-    if not os.access(path, os.W_OK):
-        raise OutputError(f"output folder {path} is not writable")
+        blocker = next((p for p in (path, *path.parents) if p.exists() and not p.is_dir()), None)
+        if blocker is not None:
+            raise OutputError(f"cannot create {what} {path}: {blocker} is a file") from None
+        raise OutputError(f"cannot create {what} {path}: {_strerror(exc)}") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise OutputError(f"{what} {path} is not writable (permission denied)")
     return path
 
 
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file and an atomic rename."""
+def output_dir(out: str | Path | None, study_name: str) -> Path:
+    """The output folder, created if needed: ``out`` when given, else ``out/<folder_name(study_name)>``.
+
+    The study name never becomes a path of its own (see :func:`folder_name`): whatever it holds, the default
+    folder is one level below ``out/``.
+    """
+    path = Path(out) if out is not None else Path("out") / folder_name(study_name)
+    return make_folder(path)
+
+
+# ---------------------------------------------------------------------------------------- atomic writers
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary sibling and an atomic rename; nothing is left on failure.
+
+    Raises
+    ------
+    OutputError
+        The file system refused (full disk, permissions, read-only, a folder at ``path``): names the path.
+    """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    if path.is_dir():
+        raise OutputError(f"cannot write {path}: it is a folder")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:40]}.", suffix=".tmp")
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {_strerror(exc)}") from None
     try:
         os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600 files; results are for everyone who may read
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise OutputError(f"cannot write {path}: {_strerror(exc)}") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
 
 
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` (UTF-8, newlines as given) to ``path`` atomically (see :func:`atomic_write_bytes`)."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _escape_formula(value: Any) -> Any:
+    """A text cell a spreadsheet would evaluate (``=``, ``+``, ``-``, ``@``, tab, CR first) gets a leading ``'``.
+
+    A carriage return inside text becomes a newline (the CSV writer quotes a cell holding a newline, but not one
+    holding a bare CR, which readers take for the end of a row).
+
+    >>> [_escape_formula(v) for v in ("=1+1", "-5 mm", "@SUM(A1)", "ok", "a\\r\\nb", -5.0, 3)]
+    ["'=1+1", "'-5 mm", "'@SUM(A1)", 'ok', 'a\\nb', -5.0, 3]
+    """
+    if not isinstance(value, str):
+        return value
+    text = value.replace("\r\n", "\n").replace("\r", "\n")
+    return "'" + text if value.startswith(_FORMULA_START) else text
+
+
+def _escape_text_cells(frame: pd.DataFrame) -> pd.DataFrame:
+    """``frame`` with formula-like text cells and column names escaped; numbers are left as they are."""
+    from pandas.api.types import is_object_dtype, is_string_dtype
+
+    text_columns = [c for c in frame.columns if is_object_dtype(frame[c]) or is_string_dtype(frame[c])]
+    columns = [_escape_formula(str(c)) if isinstance(c, str) else c for c in frame.columns]
+    if not text_columns and columns == list(frame.columns):
+        return frame
+    frame = frame.copy()
+    for column in text_columns:
+        frame[column] = frame[column].map(_escape_formula)
+    frame.columns = columns
+    return frame
+
+
 def write_csv(frame: pd.DataFrame, path: str | Path, float_format: str = "%.9g") -> Path:
-    """Write a table as CSV (no index, ``%.9g`` floats so equal runs give equal bytes)."""
+    """Write a table as CSV (no index, ``%.9g`` floats so equal runs give equal bytes).
+
+    Text cells that start like a spreadsheet formula are prefixed with ``'`` (OWASP's advice against CSV
+    injection); numeric cells, negative numbers included, are written as numbers.
+    """
+    frame = _escape_text_cells(frame)
     return atomic_write_text(path, frame.to_csv(index=False, float_format=float_format, lineterminator="\n"))
 
 
+# ---------------------------------------------------------------------------------------------- manifest
 def _versions(packages: Iterable[str]) -> dict[str, str]:
     versions = {}
     for name in packages:
@@ -86,6 +275,156 @@ def _versions(packages: Iterable[str]) -> dict[str, str]:
         except metadata.PackageNotFoundError:
             versions[name] = "not installed"
     return versions
+
+
+def _inside_name(name: Any) -> bool:
+    """``name`` is a relative path that stays inside its folder (no absolute path, no ``..``, no drive)."""
+    if not isinstance(name, str) or not name or "\\" in name or "\x00" in name:
+        return False
+    pure = PurePosixPath(name)
+    return not pure.is_absolute() and ".." not in pure.parts and pure.parts[0] != "." and ":" not in pure.parts[0]
+
+
+def read_manifest(folder: str | Path) -> dict[str, Any]:
+    """The manifest of ``folder`` as ``{"format": 2, "runs": {command: entry}}`` (no runs when there is none).
+
+    The earlier flat manifest (one run: ``{"command": ..., "files": ...}``) is read as that one run.
+
+    Raises
+    ------
+    OutputError
+        ``manifest.json`` is not a regular file, not UTF-8 JSON, not an object, of a newer format, or lists a
+        file outside the folder: one line naming the file and the cause.
+    """
+    path = Path(folder) / MANIFEST
+    try:
+        info = path.lstat()
+    except FileNotFoundError:
+        return {"format": MANIFEST_FORMAT, "runs": {}}
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot read: {_strerror(exc)}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise OutputError(f"{path}: not a regular file (a folder, link or device cannot be a manifest)")
+    if info.st_size > _MAX_MANIFEST_BYTES:
+        raise OutputError(f"{path}: {info.st_size} bytes is too large for a manifest")
+    try:
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot read: {_strerror(exc)}") from None
+    except UnicodeDecodeError:
+        raise OutputError(f"{path}: not UTF-8 text, so not a manifest") from None
+    except json.JSONDecodeError as exc:
+        raise OutputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise OutputError(f"{path}: nested too deeply to be a manifest") from None
+    if not isinstance(data, dict):
+        raise OutputError(f"{path}: a manifest is a JSON object, this holds a {type(data).__name__}")
+    if "runs" in data:
+        if data.get("format") != MANIFEST_FORMAT:
+            raise OutputError(f"{path}: manifest format {data.get('format')!r} is not {MANIFEST_FORMAT}")
+        runs = data["runs"]
+        if not isinstance(runs, dict):
+            raise OutputError(f"{path}: runs must be an object of one entry per command")
+    elif "command" in data:
+        runs = {str(data["command"]): data}
+    else:
+        raise OutputError(f"{path}: not a vdesign manifest (neither runs nor command)")
+    for command, entry in runs.items():
+        if not isinstance(entry, dict):
+            raise OutputError(f"{path}: runs.{command} must be an object")
+        files = entry.get("files", [])
+        if not isinstance(files, list):
+            raise OutputError(f"{path}: runs.{command}.files must be a list of file names")
+        for name in files:
+            if not _inside_name(name):
+                raise OutputError(f"{path}: runs.{command}.files lists {name!r}, which is not a file in the folder")
+        study = entry.get("study")
+        if study is not None and not isinstance(study, dict):
+            raise OutputError(f"{path}: runs.{command}.study must be an object")
+    return {"format": MANIFEST_FORMAT, "runs": runs}
+
+
+def _study_sha(entry: dict[str, Any]) -> str | None:
+    study = entry.get("study")
+    return study.get("sha256") if isinstance(study, dict) else None
+
+
+def _remove_listed(folder: Path, names: Iterable[str]) -> list[str]:
+    """Remove the listed regular files (or links) of ``folder``; returns the names removed."""
+    removed = []
+    for name in sorted(set(names)):
+        path = folder / name
+        try:
+            if path.is_symlink() or path.is_file():
+                path.unlink()
+                removed.append(name)
+        except OSError:
+            continue  # a file that cannot go stays; it is no longer listed, so no report shows it as this run's
+    return removed
+
+
+def _merge_manifest(
+    folder: Path,
+    command: str,
+    study: Study | None,
+    files: Iterable[str],
+    solver_options: dict[str, Any] | None,
+    seed: int | None,
+    extra: dict[str, Any] | None,
+) -> tuple[Path, list[str]]:
+    """Write this run's entry into the folder's manifest, drop stale runs and files; the notes to show."""
+    from vdesign.study import study_hash
+
+    written = sorted(set(files))
+    for name in written:
+        if not _inside_name(name):
+            raise ValueError(f"manifest file names are relative to the folder, got {name!r}")
+    entry: dict[str, Any] = {
+        "command": command,
+        "argv": list(sys.argv),
+        "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "packages": _versions(_PACKAGES),
+        "files": written,
+        "solver_options": solver_options or {},
+        "seed": seed,
+        "study": (
+            {"name": study.name, "source": study.source, "sha256": study_hash(study)} if study is not None else None
+        ),
+    }
+    if extra:
+        entry.update({k: v for k, v in extra.items() if k not in entry})
+    runs = read_manifest(folder)["runs"]
+    notes = []
+    earlier = runs.pop(command, None)
+    stale_own = [f for f in (earlier or {}).get("files", []) if f not in written]
+    stale_other: dict[str, list[str]] = {}
+    kept: dict[str, dict[str, Any]] = {}
+    for other, other_entry in runs.items():
+        if _study_sha(other_entry) != _study_sha(entry):
+            stale_other[other] = list(other_entry.get("files", []))
+            continue
+        # a file this run wrote is this run's now, even if another command wrote it before
+        remaining = [f for f in other_entry.get("files", []) if f not in written]
+        if remaining or not other_entry.get("files"):
+            kept[other] = {**other_entry, "files": remaining}
+    protected = set(written) | {f for e in kept.values() for f in e["files"]} | {MANIFEST, LOCK}
+    path = atomic_write_text(
+        folder / MANIFEST,
+        json.dumps({"format": MANIFEST_FORMAT, "runs": {**kept, command: entry}}, indent=2, sort_keys=True) + "\n",
+    )
+    removed = _remove_listed(folder, [f for f in stale_own if f not in protected])
+    if removed:
+        notes.append(f"removed {', '.join(removed)} of the earlier {command} run in {folder} (not written this time)")
+    for other, names in stale_other.items():
+        removed = _remove_listed(folder, [f for f in names if f not in protected])
+        notes.append(
+            f"removed the {other} run of another study from {folder}"
+            + (f" ({', '.join(removed)})" if removed else "")
+            + " so the folder holds one study's results"
+        )
+    return path, notes
 
 
 def write_manifest(
@@ -97,22 +436,234 @@ def write_manifest(
     seed: int | None = None,
     extra: dict[str, Any] | None = None,
 ) -> Path:
-    """Write ``manifest.json``: what ran, on what, with which versions, producing which files."""
-    from vdesign.study import study_hash
+    """Write this command's entry of ``manifest.json``: what ran, on what, with which versions, which files.
 
-    manifest: dict[str, Any] = {
-        "command": command,
-        "argv": sys.argv,
-        "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "packages": _versions(_PACKAGES),
-        "files": sorted(files),
-        "solver_options": solver_options or {},
-        "seed": seed,
-    }
-    if study is not None:
-        manifest["study"] = {"name": study.name, "source": study.source, "sha256": study_hash(study)}
-    if extra:
-        manifest.update(extra)
-    return atomic_write_text(Path(folder) / "manifest.json", json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+    The command's earlier entry is replaced, and the files it listed that this run did not write are removed;
+    entries of other commands on another study (a different sha256) are removed with their files. See the
+    module docstring for the schema. Prefer :func:`open_run`, which also locks and stages the folder.
+    """
+    return _merge_manifest(Path(folder), command, study, files, solver_options, seed, extra)[0]
+
+
+# ---------------------------------------------------------------------------------------------- the lock
+def _lock_fd(fd: int) -> bool:
+    """Take an exclusive lock on an open file without waiting; False when another process holds it."""
+    if sys.platform == "win32":  # pragma: no cover - exercised on Windows only
+        import msvcrt
+
+        try:
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+        except OSError:
+            return False
+        return True
+    import fcntl
+
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+class _FolderLock:
+    """An exclusive lock file in the output folder holding ``pid command since``.
+
+    The lock is an OS file lock (``flock``) on ``.vdesign.lock``, so it ends with its process, however that
+    process ends: the lock file of a killed run is stale and the next run takes it over. The pid in the file
+    only tells the user who holds the lock.
+    """
+
+    def __init__(self, folder: Path, command: str) -> None:
+        self.folder = folder
+        self.path = folder / LOCK
+        self.command = command
+        self.fd: int | None = None
+
+    def _holder(self) -> str:
+        try:
+            text = self.path.read_text(encoding="utf-8", errors="replace").split()
+        except OSError:
+            text = []
+        if not text:
+            return "another vdesign run"
+        since = f" since {text[2]}" if len(text) > 2 else ""
+        return f"vdesign pid {text[0]} ({' '.join(text[1:2])}{since})"
+
+    def acquire(self) -> None:
+        flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+        for _ in range(20):
+            try:
+                fd = os.open(self.path, flags, 0o644)
+            except OSError as exc:
+                raise OutputError(f"cannot write in output folder {self.folder}: {_strerror(exc)} ({LOCK})") from None
+            if not _lock_fd(fd):
+                os.close(fd)
+                raise OutputError(
+                    f"output folder {self.folder} is in use by {self._holder()}: wait for that run to end, "
+                    "or write to another folder with -o"
+                )
+            try:
+                same = os.path.samestat(os.fstat(fd), os.stat(self.path, follow_symlinks=False))
+            except FileNotFoundError:
+                same = False
+            if not same:  # the holder removed the file between our open and lock: lock the new one
+                os.close(fd)
+                continue
+            record = f"{os.getpid()} {self.command.split()[0]} {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n"
+            try:
+                os.ftruncate(fd, 0)
+                os.write(fd, record.encode())
+            except OSError as exc:
+                os.close(fd)
+                raise OutputError(f"cannot write in output folder {self.folder}: {_strerror(exc)}") from None
+            self.fd = fd
+            return
+        raise OutputError(f"cannot lock output folder {self.folder}: the lock file keeps changing")
+
+    def release(self) -> None:
+        if self.fd is None:
+            return
+        with contextlib.suppress(OSError):
+            if os.path.samestat(os.fstat(self.fd), os.stat(self.path, follow_symlinks=False)):
+                self.path.unlink()
+        os.close(self.fd)
+        self.fd = None
+
+
+# ----------------------------------------------------------------------------------------------- the run
+class OutputRun:
+    """One command's writes into one output folder: locked, staged, committed with its manifest entry.
+
+    Use through :func:`open_run`. :meth:`file` gives the path to write a result to (in the staging folder;
+    it moves into the output folder at :meth:`commit`); :meth:`live` gives a path in the output folder itself
+    for a file that must survive a crash as it is written (the sweep journal). Both record the name for the
+    manifest.
+    """
+
+    def __init__(self, folder: Path, command: str, study: Study | None = None) -> None:
+        self.folder = folder
+        self.command = command
+        self.study = study
+        self.staging = folder / f"{_STAGING_PREFIX}{os.getpid()}"
+        self.files: list[str] = []
+        self._staged: list[str] = []
+        self.committed = False
+        self.notes: list[str] = []
+
+    def _record(self, name: str) -> None:
+        if not _inside_name(name) or "/" in name:
+            raise ValueError(f"an output file is a plain name in the output folder, got {name!r}")
+        target = self.folder / name
+        if target.is_dir() and not target.is_symlink():
+            raise OutputError(f"cannot write {target}: it is a folder")
+        if name not in self.files:
+            self.files.append(name)
+
+    def file(self, name: str) -> Path:
+        """The path to write result ``name`` to; it lands in the output folder when the run commits."""
+        self._record(name)
+        if name not in self._staged:
+            self._staged.append(name)
+        return self.staging / name
+
+    def live(self, name: str) -> Path:
+        """The path of ``name`` in the output folder itself, written as the run goes (listed in the manifest)."""
+        self._record(name)
+        return self.folder / name
+
+    def shown(self, path: str | Path) -> str:
+        """``path`` (or a message naming it) as the user knows it: a staged file is named by where it lands."""
+        return str(path).replace(str(self.staging), str(self.folder))
+
+    def commit(
+        self,
+        solver_options: dict[str, Any] | None = None,
+        seed: int | None = None,
+        extra: dict[str, Any] | None = None,
+    ) -> list[str]:
+        """Move the staged files into the output folder and write the manifest entry; returns notes to show.
+
+        All or nothing: the files this run replaces are first moved aside (an immutable or undeletable file
+        fails here, before anything changed), then the new files move in and the manifest is written; on any
+        failure the moved files go back, so the folder holds the earlier run, complete, or this one.
+        """
+        landing = [n for n in self._staged if (self.staging / n).is_file()]
+        aside = self.staging / ".replaced"
+        moved_aside: list[str] = []
+        landed: list[str] = []
+        current = self.folder
+        try:
+            aside.mkdir()
+            for name in landing:
+                current = self.folder / name
+                if current.exists() or current.is_symlink():
+                    os.replace(current, aside / name)
+                    moved_aside.append(name)
+            for name in landing:
+                current = self.folder / name
+                os.replace(self.staging / name, current)
+                landed.append(name)
+            current = self.folder / MANIFEST
+            files = [f for f in self.files if f in landed or (f not in self._staged and (self.folder / f).exists())]
+            _, self.notes = _merge_manifest(self.folder, self.command, self.study, files, solver_options, seed, extra)
+        except OSError as exc:
+            for name in landed:
+                with contextlib.suppress(OSError):
+                    os.replace(self.folder / name, self.staging / name)
+            for name in moved_aside:
+                with contextlib.suppress(OSError):
+                    os.replace(aside / name, self.folder / name)
+            if isinstance(exc, OutputError):
+                raise
+            raise OutputError(f"cannot write {current}: {_strerror(exc)}") from None
+        self.files = sorted(files)
+        self.committed = True
+        return self.notes
+
+    def _clean_staging(self) -> None:
+        for stale in self.folder.glob(f"{_STAGING_PREFIX}*"):
+            with contextlib.suppress(OSError):
+                if stale.is_symlink() or not stale.is_dir():
+                    stale.unlink()
+                else:
+                    shutil.rmtree(stale)
+
+
+@contextlib.contextmanager
+def open_run(out: str | Path | None, study_name: str, command: str, study: Study | None = None) -> Iterator[OutputRun]:
+    """Lock the output folder of a run (see :func:`output_dir`), stage its files, clean up however it ends.
+
+    On leaving the block the staging folder is removed (after :meth:`OutputRun.commit` it is empty; without a
+    commit nothing the run staged reaches the output folder) and the lock is released. A file-system error on
+    the way (full disk, permission, read-only) becomes one :class:`OutputError` naming the output path.
+
+    Raises
+    ------
+    OutputError
+        The folder cannot be created or locked (another run holds it: the message names its pid), or its
+        manifest is unreadable.
+    """
+    folder = output_dir(out, study_name)
+    lock = _FolderLock(folder, command)
+    lock.acquire()
+    run = OutputRun(folder, command, study)
+    try:
+        read_manifest(folder)  # a folder whose manifest is not ours is refused before any work
+        run._clean_staging()  # staging folders of killed runs (we hold the lock: no live run owns them)
+        try:
+            run.staging.mkdir()
+        except OSError as exc:
+            raise OutputError(f"cannot write in output folder {folder}: {_strerror(exc)}") from None
+        try:
+            yield run
+        except OutputError as exc:
+            raise OutputError(run.shown(str(exc))) from None
+        except OSError as exc:
+            inside = exc.filename is None or os.path.abspath(exc.filename).startswith(os.path.abspath(folder))
+            if exc.errno not in _WRITE_ERRNOS or not inside:
+                raise
+            where = run.shown(exc.filename) if exc.filename else str(folder)
+            raise OutputError(f"cannot write {where}: {_strerror(exc)}") from None
+    finally:
+        run._clean_staging()
+        lock.release()

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 from pathlib import Path
 from string import Template
+from typing import Any
 
-from vdesign.io import atomic_write_text
+from vdesign.io import OutputError, atomic_write_text, read_manifest
 
 __all__ = ["render_report", "ReportError"]
 
@@ -57,6 +57,18 @@ def _table_html(path: Path) -> str:
     return table + note
 
 
+def _run_meta(entry: dict[str, Any]) -> str:
+    """One line of the page header per run of the folder's manifest."""
+    study = entry.get("study") or {}
+    return (
+        f"command <b>{html.escape(str(entry.get('command', '?')))}</b> on study "
+        f"<b>{html.escape(str(study.get('name', '?')))}</b> ({html.escape(str(study.get('source', '')))}), "
+        f"{html.escape(str(entry.get('created_utc', '')))}; vdesign "
+        f"{html.escape(str((entry.get('packages') or {}).get('vdesign', '?')))}; study sha256 "
+        f"{html.escape(str(study.get('sha256', ''))[:12])}"
+    )
+
+
 def render_report(folder: str | Path) -> Path:
     """Write ``report.html`` in ``folder`` from its CSV files, PNG plots and manifest; returns its path."""
     folder = Path(folder)
@@ -69,20 +81,12 @@ def render_report(folder: str | Path) -> Path:
     if not csvs and not pngs:
         raise ReportError(f"{folder}: no CSV tables or PNG plots to report (run a vdesign command into it first)")
     meta = folder.name
-    manifest = folder / "manifest.json"
-    if manifest.is_file():
-        try:
-            data = json.loads(manifest.read_text())
-            study = data.get("study", {})
-            meta = (
-                f"command <b>{html.escape(str(data.get('command', '?')))}</b> on study "
-                f"<b>{html.escape(str(study.get('name', '?')))}</b> ({html.escape(str(study.get('source', '')))}), "
-                f"{html.escape(str(data.get('created_utc', '')))}; vdesign "
-                f"{html.escape(str(data.get('packages', {}).get('vdesign', '?')))}; study sha256 "
-                f"{html.escape(str(study.get('sha256', ''))[:12])}"
-            )
-        except json.JSONDecodeError:
-            meta = f"{folder.name} (manifest.json unreadable)"
+    try:
+        runs = read_manifest(folder)["runs"]
+    except OutputError as exc:
+        runs, meta = {}, html.escape(str(exc))
+    if runs:
+        meta = "; ".join(_run_meta(entry) for _, entry in sorted(runs.items()))
     parts = []
     for png in pngs:
         data = base64.b64encode(png.read_bytes()).decode()

@@ -50,10 +50,15 @@ _PRETTY: dict[str, tuple[str, float]] = {
 }
 
 
+def _quantity(value: float, unit: str) -> str:
+    """The study-file text of an SI value of a field whose SI unit is ``unit`` (9 significant digits)."""
+    shown, factor = _PRETTY.get(unit, (unit, 1.0))
+    return f"{value * factor:.9g} {shown}"
+
+
 def format_quantity(value: float, unit: str) -> str:
     """A TOML string literal for an SI value of a field whose SI unit is ``unit`` (9 significant digits)."""
-    shown, factor = _PRETTY.get(unit, (unit, 1.0))
-    return f'"{value * factor:.9g} {shown}"'
+    return f'"{_quantity(value, unit)}"'
 
 
 def _field_unit(annotation: Any) -> str | None:
@@ -72,31 +77,33 @@ def _field_unit(annotation: Any) -> str | None:
     return None
 
 
-def _toml_value(value: Any, unit: str | None) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, int):
-        return str(value)
+def _toml_value(value: Any, unit: str | None) -> Any:
+    """A study field's value as the TOML writer takes it: quantities as strings with units, SI numbers bare."""
+    if isinstance(value, bool | int | str):
+        return value
     if isinstance(value, float):
-        return format_quantity(value, unit) if unit else f"{value:.9g}"
+        return _quantity(value, unit) if unit else value
     if isinstance(value, list | tuple):
-        return "[" + ", ".join(_toml_value(v, unit) for v in value) + "]"
+        return [_toml_value(v, unit) for v in value]
     if isinstance(value, dict):
-        return "{ " + ", ".join(f'"{k}" = {_toml_value(v, None)}' for k, v in value.items()) + " }"
+        return {str(k): _toml_value(v, None) for k, v in value.items()}
     raise TypeError(f"cannot write {type(value).__name__} to TOML")
 
 
-def _section_lines(name: str, section: BaseModel) -> list[str]:
-    lines = [f"[{name}]"]
+def _section_table(section: BaseModel) -> dict[str, Any]:
+    table = {}
     for key, info in type(section).model_fields.items():
         value = getattr(section, key)
         if value is None or info.exclude:
             continue
         annotation = typing.Annotated[(info.annotation, *info.metadata)] if info.metadata else info.annotation
-        lines.append(f"{info.alias or key} = {_toml_value(value, _field_unit(annotation))}")
-    return lines
+        table[info.alias or key] = _toml_value(value, _field_unit(annotation))
+    return table
+
+
+def _comment(text: str) -> str:
+    """``text`` as one TOML comment line: control characters (newlines, tabs, ...) become spaces."""
+    return "# " + "".join(c if c.isprintable() else " " for c in text)
 
 
 def best_study(result: DesignResult, study: Study) -> Study:
@@ -167,28 +174,36 @@ def best_study(result: DesignResult, study: Study) -> Study:
 
 
 def best_study_text(result: DesignResult, study: Study) -> str:
-    """``design_best.toml`` as text: a complete study, quantities as strings with units."""
+    """``design_best.toml`` as text: a complete study, quantities as strings with units.
+
+    The TOML is written by ``tomli_w``, so any text of the study (a multi-line ``notes``, a tab or a control
+    character in ``description``) is escaped as TOML requires and reads back unchanged.
+    """
+    import tomli_w
+
     from vdesign.study import _SECTIONS
 
     chosen = best_study(result, study)
     b = result.best
-    lines = [
-        f"# Written by vdesign design from {study.source or study.name}: best of vane counts "
-        f"{result.rows[0].vane_count}-{result.rows[-1].vane_count}, N = {b.vane_count}, "
-        f"{result.objective.name} = {b.objective:.6g} {result.objective.unit}",
-        f"# binding: {', '.join(b.binding) or 'none'}",
-        f"name = {_toml_value(chosen.name + '_best', None)}",
-        f"description = {_toml_value('Best design for ' + (chosen.description or chosen.name), None)}",
+    header = [
+        _comment(
+            f"Written by vdesign design from {study.source or study.name}: best of vane counts "
+            f"{result.rows[0].vane_count}-{result.rows[-1].vane_count}, N = {b.vane_count}, "
+            f"{result.objective.name} = {b.objective:.6g} {result.objective.unit}"
+        ),
+        _comment(f"binding: {', '.join(b.binding) or 'none'}"),
     ]
+    document: dict[str, Any] = {
+        "name": chosen.name + "_best",
+        "description": "Best design for " + (chosen.description or chosen.name),
+    }
     if chosen.notes:
-        lines.append(f"notes = {_toml_value(chosen.notes, None)}")
+        document["notes"] = chosen.notes
     for name in _SECTIONS:
         section = getattr(chosen, name, None)
-        if section is None:
-            continue
-        lines.append("")
-        lines.extend(_section_lines(name, section))
-    return "\n".join(lines) + "\n"
+        if section is not None:
+            document[name] = _section_table(section)
+    return "\n".join(header) + "\n" + tomli_w.dumps(document)
 
 
 def write_best_study(result: DesignResult, study: Study, path: str | Path) -> Path:
