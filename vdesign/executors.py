@@ -5,11 +5,13 @@ callers key results by their inputs and sort. Work is sent in batches (a task co
 Dask), and a batch whose worker dies is run again: the pool is rebuilt (local) or the scheduler reassigns it
 (Dask). Nothing is returned twice for one batch.
 
-Workers never outlive the process that started them: a local pool's workers (and a LocalCluster's worker
-processes) ask the kernel for SIGKILL when their parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``) and, on any
-platform, a watchdog thread ends them when their parent pid changes. Ctrl-C (or SIGTERM, which the CLI raises
-as an interrupt) in the parent terminates the workers at once instead of waiting for their batches; finished
-batches have been handed to the caller already (a sweep has journaled them), so the run can resume.
+Workers never outlive the process that started them: a local pool's workers ask the kernel for SIGKILL when
+their parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``) and, on any platform, a watchdog thread ends them when
+their parent pid changes. A LocalCluster's worker processes already end with their parent (distributed's
+``AsyncProcess`` exits the child when its parent-alive pipe closes); the tests kill both kinds. Ctrl-C (or
+SIGTERM, which the CLI raises as an interrupt) in the parent terminates the workers at once instead of waiting
+for their batches; finished batches have been handed to the caller already (a sweep has journaled them), so
+the run can resume.
 """
 
 from __future__ import annotations
@@ -185,8 +187,6 @@ class DaskExecutor:
                 worker_dashboard_address=None,
             )
             self._client = Client(self._cluster)
-            # the worker processes are the nannies' children: they too end with this process
-            self._client.run(_die_with_parent_of_nanny)
         else:
             try:
                 self._client = Client(address, timeout=10)
@@ -209,11 +209,6 @@ class DaskExecutor:
         self._client.close()
         if self._cluster is not None:
             self._cluster.close()
-
-
-def _die_with_parent_of_nanny() -> None:
-    """Run on each LocalCluster worker: end with its nanny's process (our process hosts the nannies)."""
-    _die_with_parent(os.getppid())
 
 
 def make_executor(kind: str, workers: int, scheduler: str | None = None) -> Executor:

@@ -177,7 +177,10 @@ def make_folder(path: str | Path, what: str = "output folder") -> Path:
             raise OutputError(f"cannot create {what} {path}: {blocker} is a file") from None
         raise OutputError(f"cannot create {what} {path}: {_strerror(exc)}") from None
     if not os.access(path, os.W_OK | os.X_OK):
-        raise OutputError(f"{what} {path} is not writable (permission denied)")
+        read_only = hasattr(os, "statvfs") and os.statvfs(path).f_flag & getattr(os, "ST_RDONLY", 1)
+        raise OutputError(
+            f"{what} {path} is not writable ({'read-only file system' if read_only else 'permission denied'})"
+        )
     return path
 
 
@@ -495,7 +498,8 @@ class _FolderLock:
             try:
                 fd = os.open(self.path, flags, 0o644)
             except OSError as exc:
-                raise OutputError(f"cannot write in output folder {self.folder}: {_strerror(exc)} ({LOCK})") from None
+                cause = f"{LOCK} is a symbolic link" if exc.errno == errno.ELOOP else f"{_strerror(exc)} ({LOCK})"
+                raise OutputError(f"cannot write in output folder {self.folder}: {cause}") from None
             if not _lock_fd(fd):
                 os.close(fd)
                 raise OutputError(
