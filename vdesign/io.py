@@ -147,7 +147,8 @@ def folder_name(name: str) -> str:
         elif not parts or parts[-1] != "\0":
             parts.append("\0")  # a run of replaced characters becomes one ``_``
     kept = "".join(parts).replace("\0", "_")
-    kept = kept.encode("utf-8")[: MAX_FOLDER_NAME_BYTES - 1].decode("utf-8", errors="ignore").strip("._-+")
+    kept = kept.strip("._-+").encode("utf-8")[: MAX_FOLDER_NAME_BYTES - 1].decode("utf-8", errors="ignore")
+    kept = kept.rstrip("._-+")
     if kept.split(".")[0].upper() in _RESERVED:
         kept += "_"
     if not kept:
