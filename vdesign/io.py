@@ -308,43 +308,46 @@ def read_manifest(folder: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise OutputError(f"{path}: cannot read: {_strerror(exc)}") from None
     if not stat.S_ISREG(info.st_mode):
-        raise OutputError(f"{path}: not a regular file (a folder, link or device cannot be a manifest)")
+        raise OutputError(f"{path}: not a vdesign manifest (a folder, link or device, not a regular file)")
     if info.st_size > _MAX_MANIFEST_BYTES:
-        raise OutputError(f"{path}: {info.st_size} bytes is too large for a manifest")
+        raise OutputError(f"{path}: not a vdesign manifest ({info.st_size} bytes is too large for one)")
     try:
         data = json.loads(path.read_bytes().decode("utf-8"))
     except OSError as exc:
         raise OutputError(f"{path}: cannot read: {_strerror(exc)}") from None
     except UnicodeDecodeError:
-        raise OutputError(f"{path}: not UTF-8 text, so not a manifest") from None
+        raise OutputError(f"{path}: not a vdesign manifest (not UTF-8 text)") from None
     except json.JSONDecodeError as exc:
-        raise OutputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        raise OutputError(f"{path}: not a vdesign manifest (invalid JSON: {exc.msg} at line {exc.lineno})") from None
     except RecursionError:
-        raise OutputError(f"{path}: nested too deeply to be a manifest") from None
+        raise OutputError(f"{path}: not a vdesign manifest (nested too deeply)") from None
     if not isinstance(data, dict):
-        raise OutputError(f"{path}: a manifest is a JSON object, this holds a {type(data).__name__}")
+        raise OutputError(f"{path}: not a vdesign manifest (a JSON object; this holds a {type(data).__name__})")
     if "runs" in data:
         if data.get("format") != MANIFEST_FORMAT:
-            raise OutputError(f"{path}: manifest format {data.get('format')!r} is not {MANIFEST_FORMAT}")
+            found = data.get("format")
+            raise OutputError(f"{path}: not a vdesign manifest of format {MANIFEST_FORMAT} (format {found!r})")
         runs = data["runs"]
         if not isinstance(runs, dict):
-            raise OutputError(f"{path}: runs must be an object of one entry per command")
+            raise OutputError(f"{path}: not a vdesign manifest (runs must be an object of one entry per command)")
     elif "command" in data:
         runs = {str(data["command"]): data}
     else:
         raise OutputError(f"{path}: not a vdesign manifest (neither runs nor command)")
     for command, entry in runs.items():
         if not isinstance(entry, dict):
-            raise OutputError(f"{path}: runs.{command} must be an object")
+            raise OutputError(f"{path}: not a vdesign manifest (runs.{command} must be an object)")
         files = entry.get("files", [])
         if not isinstance(files, list):
-            raise OutputError(f"{path}: runs.{command}.files must be a list of file names")
+            raise OutputError(f"{path}: not a vdesign manifest (runs.{command}.files must be a list of file names)")
         for name in files:
             if not _inside_name(name):
-                raise OutputError(f"{path}: runs.{command}.files lists {name!r}, which is not a file in the folder")
-        study = entry.get("study")
-        if study is not None and not isinstance(study, dict):
-            raise OutputError(f"{path}: runs.{command}.study must be an object")
+                raise OutputError(
+                    f"{path}: not a vdesign manifest (runs.{command}.files lists {name!r}, not a file in the folder)"
+                )
+        for key in ("study", "packages"):
+            if entry.get(key) is not None and not isinstance(entry[key], dict):
+                raise OutputError(f"{path}: not a vdesign manifest (runs.{command}.{key} must be an object)")
     return {"format": MANIFEST_FORMAT, "runs": runs}
 
 

@@ -76,15 +76,18 @@ def render_report(folder: str | Path) -> Path:
         raise ReportError(f"{folder}: is a file; give the output folder of a run")
     if not folder.is_dir():
         raise ReportError(f"{folder}: no such output folder")
-    csvs = sorted(folder.glob("*.csv"), key=lambda p: (ORDER.index(p.name) if p.name in ORDER else len(ORDER), p.name))
-    pngs = sorted(folder.glob("*.png"))
+    csvs = sorted(
+        (p for p in folder.glob("*.csv") if p.is_file()),
+        key=lambda p: (ORDER.index(p.name) if p.name in ORDER else len(ORDER), p.name),
+    )
+    pngs = sorted(p for p in folder.glob("*.png") if p.is_file())
     if not csvs and not pngs:
         raise ReportError(f"{folder}: no CSV tables or PNG plots to report (run a vdesign command into it first)")
     meta = folder.name
     try:
         runs = read_manifest(folder)["runs"]
-    except OutputError as exc:
-        runs, meta = {}, html.escape(str(exc))
+    except OutputError as exc:  # a manifest that is not ours: one line naming it, exit 2
+        raise ReportError(str(exc)) from None
     if runs:
         meta = "; ".join(_run_meta(entry) for _, entry in sorted(runs.items()))
     parts = []
