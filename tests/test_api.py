@@ -36,8 +36,12 @@ def test_api_names_are_the_functions_even_after_the_submodules_load() -> None:
     import vdesign.pump_report  # noqa: F401
     import vdesign.simulate  # noqa: F401
 
-    for name in ("simulate", "efficiency", "identify", "pump_report", "design"):
+    for name in ("simulate", "efficiency", "identify", "pump_report", "design", "drive"):
         assert callable(getattr(vd, name)), name
+    # the submodule stays a module (its functions, monkeypatching, `import ... as`): it is only made callable
+    import vdesign.design.sweep as sweep_module
+
+    assert vd.design.run_design is vdesign.design.solve.run_design and sweep_module.SweepResult is not None
     with pytest.raises(AttributeError):
         vd.no_such_name  # noqa: B018
 

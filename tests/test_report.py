@@ -147,11 +147,15 @@ def test_only_listed_regular_files_are_read(tmp_path: Path, kind: str) -> None:
     start = time.monotonic()
     proc = subprocess.run([sys.executable, "-m", "vdesign", "report", str(out)], capture_output=True, text=True,
                           timeout=60, env=dict(os.environ, PYTHONPATH=str(ROOT)))  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
     assert time.monotonic() - start < 60
+    if kind in ("dotdot", "absolute"):  # a manifest naming a file outside its folder is not ours: refused
+        assert proc.returncode == 2 and "not a file in the folder" in proc.stderr, proc.stderr
+        assert not (out / "report.html").exists()
+        return
+    assert proc.returncode == 0, proc.stderr
     page = (out / "report.html").read_text()
     assert "root:x:0" not in page and "secret_token" not in page and "rms_error_mm" in page
-    if kind in ("symlink", "fifo", "folder", "fake_png", "dotdot", "absolute"):
+    if kind in ("symlink", "fifo", "folder", "fake_png"):
         assert "Skipped" in page
     expected = {"symlink": "a symbolic link", "fifo": "a FIFO", "folder": "a folder", "fake_png": "not a PNG"}
     if kind in expected:
@@ -160,16 +164,16 @@ def test_only_listed_regular_files_are_read(tmp_path: Path, kind: str) -> None:
 
 def test_a_bad_manifest_is_one_line_exit_2(tmp_path: Path) -> None:
     (tmp_path / "summary.csv").write_text("a_mm\n1\n")
-    for text, message in (("[1, 2]", "not a vdesign manifest"), ("{not json", "not valid JSON"),
-                          ('{"runs": []}', "runs must be an object"),
-                          ('{"runs": {"pump": {"files": "x"}}}', "files must be a list")):  # fmt: skip
+    for text in ("[1, 2]", "{not json", '{"runs": []}', '{"format": 2, "runs": []}',
+                 '{"format": 2, "runs": {"pump": {"files": "x"}}}'):  # fmt: skip
         (tmp_path / "manifest.json").write_text(text)
         result = CliRunner().invoke(app, ["report", str(tmp_path)])
-        assert result.exit_code == 2 and message in result.output and "Traceback" not in result.output
+        assert result.exit_code == 2 and "not a vdesign manifest" in result.output, result.output
+        assert "Traceback" not in result.output
     (tmp_path / "manifest.json").unlink()
     os.mkfifo(tmp_path / "manifest.json")
     result = CliRunner().invoke(app, ["report", str(tmp_path)])
-    assert result.exit_code == 2 and "a FIFO" in result.output
+    assert result.exit_code == 2 and "not a regular file" in result.output
 
 
 # ------------------------------------------------------------------------------------------- the browser

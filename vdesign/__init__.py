@@ -34,34 +34,36 @@ __version__ = "0.1.0"
 _LAZY: dict[str, str] = {
     "Study": "vdesign.api",
     "load_study": "vdesign.api",
-    "pump_report": "vdesign.api",
-    "simulate": "vdesign.api",
-    "design": "vdesign.api",
     "check": "vdesign.api",
-    "efficiency": "vdesign.api",
     "sweep": "vdesign.api",
-    "identify": "vdesign.api",
-    "drive": "vdesign.api",
     "PumpResult": "vdesign.api",
     "DesignOutcome": "vdesign.api",
     "IdentifyOutcome": "vdesign.api",
     "InfeasibleRequirement": "vdesign.api",
 }
 
-__all__ = ["__version__", *_LAZY]
-
-
-# API functions named like a submodule (vdesign/simulate.py, vdesign/design/ ...): importing the submodule sets
-# the package's attribute to the module, so these names are resolved on every access, not through the module
-# dictionary. ``from vdesign.simulate import run_study`` is unaffected; write that, not ``import vdesign.simulate
-# as m`` (whose ``as`` reads the package attribute, the function).
+# API functions named like a submodule (vdesign/simulate.py, vdesign/design/ ...): ``vd.simulate`` is the
+# submodule itself, made callable, so ``vd.simulate(study)`` runs :func:`vdesign.api.simulate` while
+# ``vdesign.simulate.run_study``, ``import vdesign.design.sweep as s`` and monkeypatching keep working.
 _SHADOWED = frozenset({"simulate", "efficiency", "identify", "pump_report", "design", "drive"})
+
+__all__ = ["__version__", *_LAZY, *sorted(_SHADOWED)]
+
+
+class _CallableModule(types.ModuleType):
+    """A submodule that is also the API function of its name (see :mod:`vdesign.api`)."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:  # a pure forwarder: the API function checks its arguments
+        return getattr(importlib.import_module("vdesign.api"), self.__name__.rsplit(".", 1)[1])(*args, **kwargs)
 
 
 class _Package(types.ModuleType):
     def __getattribute__(self, name: str) -> Any:
         if name in _SHADOWED:
-            return getattr(importlib.import_module("vdesign.api"), name)
+            module = importlib.import_module(f"vdesign.{name}")
+            if type(module) is types.ModuleType:
+                module.__class__ = _CallableModule
+            return module
         return super().__getattribute__(name)
 
 
@@ -78,4 +80,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | _SHADOWED)

@@ -19,7 +19,6 @@ from __future__ import annotations
 import base64
 import html
 import io
-import json
 import math
 import os
 import stat
@@ -28,7 +27,8 @@ from pathlib import Path
 from string import Template
 from typing import Any
 
-from vdesign.io import atomic_write_text
+from vdesign.io import OutputError, atomic_write_text
+from vdesign.io import read_manifest as read_manifest_entries
 
 __all__ = ["render_report", "ReportError", "read_manifest", "read_listed", "FULL_ROWS"]
 
@@ -72,42 +72,22 @@ class Run:
 
 
 def read_manifest(folder: Path) -> list[Run]:
-    """The runs of ``folder/manifest.json`` (format 2 or the older single run), oldest first."""
-    path = folder / "manifest.json"
-    data = _read_regular(path, folder)
-    if data is None:
-        return []
+    """The runs of ``folder/manifest.json`` (format 2 or the older single run), oldest first.
+
+    Validated by :func:`vdesign.io.read_manifest` (the writer's own reader): a manifest that is not ours is one
+    :class:`ReportError` naming it.
+    """
     try:
-        manifest = json.loads(data.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ReportError(f"{path}: not valid JSON ({exc})") from None
-    except RecursionError:
-        raise ReportError(f"{path}: not a vdesign manifest (nested too deep)") from None
-    if not isinstance(manifest, dict):
-        raise ReportError(f"{path}: not a vdesign manifest (a JSON object), got {type(manifest).__name__}")
-    entries: list[tuple[str, Any]]
-    if "runs" in manifest:
-        runs = manifest["runs"]
-        if not isinstance(runs, dict):
-            raise ReportError(f"{path}: runs must be an object keyed by command")
-        entries = list(runs.items())
-    else:
-        entries = [(str(manifest.get("command", "?")), manifest)]
+        runs = read_manifest_entries(folder)["runs"]
+    except OutputError as exc:
+        raise ReportError(str(exc)) from None
     out = []
-    for key, entry in entries:
-        if not isinstance(entry, dict):
-            raise ReportError(f"{path}: runs.{key} must be an object")
-        files = entry.get("files", [])
-        if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
-            raise ReportError(f"{path}: runs.{key}.files must be a list of file names")
-        for key_name, kind in (("study", dict), ("packages", dict), ("argv", list)):
-            if key_name in entry and not isinstance(entry[key_name], kind):
-                raise ReportError(f"{path}: not a vdesign manifest ({key} {key_name} must be a JSON {kind.__name__})")
-        study = entry.get("study", {})
-        argv = entry.get("argv", [])
-        versions = entry.get("packages", {})
-        out.append(Run(str(entry.get("command", key)), str(entry.get("created_utc", "")), files, study or {},
-                       [str(a) for a in argv or []], versions or {}))  # fmt: skip
+    for key, entry in runs.items():
+        study = entry.get("study") or {}
+        argv = entry.get("argv") if isinstance(entry.get("argv"), list) else []
+        versions = entry.get("packages") or {}
+        out.append(Run(str(entry.get("command", key)), str(entry.get("created_utc", "")), list(entry.get("files", [])),
+                       study, [str(a) for a in argv], versions))  # fmt: skip
     return sorted(out, key=lambda r: r.created)
 
 
@@ -422,10 +402,7 @@ def render_report(folder: str | Path) -> Path:
         raise ReportError(f"{folder}: is a file; give the output folder of a run")
     if not folder.is_dir():
         raise ReportError(f"{folder}: no such output folder")
-    try:
-        runs = read_manifest(folder)
-    except _NotRegular as exc:
-        raise ReportError(f"{folder / 'manifest.json'}: {exc}") from None
+    runs = read_manifest(folder)
     if not runs and not (folder / "manifest.json").exists():
         # no manifest (a folder written by hand or by an older vdesign): its regular tables and plots, said so
         names = sorted(p.name for p in folder.iterdir() if p.suffix in (".csv", ".png") and _regular(p))
