@@ -26,7 +26,9 @@ Examples
 from __future__ import annotations
 
 import math
+import os
 import time as _time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -316,17 +318,97 @@ def _stiffness(plant: Plant, params: Any, x0: np.ndarray, scale: np.ndarray) -> 
     u = ca.SX.sym("u")
     ode = plant.f(0.0, z * ca.DM(scale), u, params) / ca.DM(scale)
     jac = ca.Function("plant_jacobian", [z, u], [ca.jacobian(ode, z)])
-    limit = plant.input_limit(params)
+    return _worst_eigenvalue(lambda zz, uu: jac(zz, uu), plant.input_limit(params), x0 / scale)
+
+
+def _worst_eigenvalue(jac: Any, limit: float, z0: np.ndarray) -> float:
+    """Largest |eigenvalue| of ``jac(z0, u)`` over ``u = 0`` and half the input limit [1/s]."""
     u_mid = 0.5 * limit if math.isfinite(limit) else 0.0
     worst = 0.0
     for uu in (0.0, u_mid):
-        eig = np.linalg.eigvals(np.array(jac(x0 / scale, uu)))
+        eig = np.linalg.eigvals(np.array(jac(z0, uu)))
         worst = max(worst, float(np.max(np.abs(eig))))
     return worst
 
 
-class _Loop:
-    """The compiled closed loop of one setup."""
+def _assemble_loop(
+    plant: Plant,
+    p: Any,
+    ctl: Controller,
+    scale: Any,
+    layout: tuple[int, int, int],
+    advance: Any,
+    sym: Any,
+) -> tuple[Any, Any, Any, Any, tuple[str, ...]]:
+    """One control period of the closed loop: ``(s, inp, s_next, record, output_names)`` as symbols.
+
+    ``s`` = scaled plant states, controller states, input delay line, held input; ``inp`` = reference (4) and
+    ``t_k``; ``record`` = plant states, command, outputs and the quadratures of ``advance(z, u, t_k)``.
+    """
+    import casadi as ca
+
+    n, nc, d = layout
+    ns_loop = n + nc + d + 1
+    s = sym.sym("s", ns_loop)
+    inp = sym.sym("inp", 5)  # reference (4) and t_k
+    zk = s[0:n]
+    xc = s[n : n + nc]
+    buf = s[n + nc : n + nc + d]
+    u_held = s[n + nc + d]
+    xk = zk * scale
+    t_k = inp[4]
+    meas = plant.outputs(xk, u_held, p)
+    ref = Reference(inp[0], inp[1], inp[2], inp[3])
+    xc_in = xc if nc > 0 else np.zeros(0)
+    u_cmd, xc_next = ctl.law(xc_in, t_k, meas, ref)
+    u_plant = buf[0] if d > 0 else u_cmd
+    buf_next = [buf[i] for i in range(1, d)] + [u_cmd] if d > 0 else []
+    z_next, q = advance(zk, u_plant, t_k)
+    out = plant.outputs(xk, u_plant, p)
+    output_names = tuple(out)
+    parts = [z_next]
+    if nc > 0:
+        parts.append(ca.reshape(xc_next, nc, 1) if not isinstance(xc_next, np.ndarray) else ca.DM(xc_next))
+    parts += buf_next + [u_plant]
+    s_next = ca.vertcat(*parts)
+    record = ca.vertcat(xk, u_cmd, *[out[k] for k in output_names], q)
+    return s, inp, s_next, record, output_names
+
+
+def _rk_rhs(plant: Plant, p: Any, scale: Any, n: int, extra: Any) -> tuple[Any, tuple[str, ...]]:
+    """``rhs(z, u, tau, extra) -> (dz/dt, powers)`` on scaled states, and the power names."""
+    import casadi as ca
+
+    z = ca.SX.sym("z", n)
+    u = ca.SX.sym("u")
+    tau = ca.SX.sym("tau")
+    xs = z * scale
+    powers = plant.power_terms(xs, u, p)
+    quad = ca.vertcat(*powers.values()) if powers else ca.SX.zeros(0, 1)
+    ode = plant.f(tau, xs, u, p) / scale
+    return ca.Function("rhs", [z, u, tau, extra], [ode, quad]), tuple(powers)
+
+
+class _Records:
+    """Splits a loop's records into states, command, outputs and energies (``layout``, names set by the loop)."""
+
+    layout: tuple[int, int, int]
+    output_names: tuple[str, ...]
+    power_names: tuple[str, ...]
+
+    def unpack(self, rec: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
+        n = self.layout[0]
+        states = rec[:n].T
+        cmd = rec[n]
+        k = n + 1
+        outs = {name: rec[k + i] for i, name in enumerate(self.output_names)}
+        k += len(self.output_names)
+        energy = {name: rec[k + i] for i, name in enumerate(self.power_names)}
+        return states, cmd, outs, energy
+
+
+class _Loop(_Records):
+    """The closed loop of one setup, its numbers built into the CasADi function (every integrator)."""
 
     def __init__(self, setup: SimulationSetup, n_samples: int) -> None:
         import casadi as ca
@@ -344,23 +426,16 @@ class _Loop:
             self.delay_note = f" (input delay {delay:g} s rounded to {d} control periods)"
         nc = ctl.n_states
         self.layout = (n, nc, d)
+        self.compiled = False
 
         # plant over one interval, scaled states z = x / scale, quadratures of the power terms
-        z = ca.SX.sym("z", n)
-        u = ca.SX.sym("u")
-        tk = ca.SX.sym("tk")
-        tau = ca.SX.sym("tau")
         sdm = ca.DM(scale)
-        xs = z * sdm
-        powers = plant.power_terms(xs, u, p)
-        self.power_names = tuple(powers)
-        quad = ca.vertcat(*powers.values()) if powers else ca.SX.zeros(0, 1)
-        ode = plant.f(tk + tau, xs, u, p) / sdm
         update = getattr(plant, "update", None)  # a discrete plant (vdesign.plants.statespace.DiscretePlant)
         if update is not None:
             period = float(plant.sample_time(p))  # type: ignore[attr-defined]
             if abs(period * setup.control_rate - 1.0) > 1e-9:
                 raise ValueError(f"control rate {setup.control_rate:g} Hz does not match the sample time {period:g} s")
+            self.power_names: tuple[str, ...] = ()
 
             def advance(zk: Any, uk: Any, t: Any) -> tuple[Any, Any]:
                 return update(zk * sdm, uk, p) / sdm, ca.MX.zeros(0, 1)  # exactly one sample
@@ -369,6 +444,15 @@ class _Loop:
             sym: type[ca.MX] | type[ca.SX] = ca.MX
             self.substeps = 0
         elif setup.integrator in ("cvodes", "idas"):
+            z = ca.SX.sym("z", n)
+            u = ca.SX.sym("u")
+            tk = ca.SX.sym("tk")
+            tau = ca.SX.sym("tau")
+            xs = z * sdm
+            powers = plant.power_terms(xs, u, p)
+            self.power_names = tuple(powers)
+            quad = ca.vertcat(*powers.values()) if powers else ca.SX.zeros(0, 1)
+            ode = plant.f(tk + tau, xs, u, p) / sdm
             dae: dict[str, Any] = {"x": z, "p": ca.vertcat(u, tk), "t": tau, "ode": ode}
             if powers:
                 dae["quad"] = quad
@@ -382,14 +466,12 @@ class _Loop:
             sym = ca.MX
             self.substeps = 0
         elif setup.integrator == "rk":
-            rhs = ca.Function("rhs", [z, u, tau], [ode, quad])
-            stiff = _stiffness(plant, p, self.x0, scale)
-            n_sub = max(setup.substeps, int(math.ceil(dt * stiff / 1.0)))
-            self.substeps = n_sub
+            rhs, self.power_names = _rk_rhs(plant, p, sdm, n, ca.SX.zeros(0, 1))
+            self.substeps = n_sub = rk_substeps(setup, _stiffness(plant, p, self.x0, scale))
 
             def advance(zk: Any, uk: Any, t: Any) -> tuple[Any, Any]:
                 def fun(xx: Any, uu: Any, tt: Any) -> tuple[Any, Any]:
-                    a, b = rhs(xx, uu, tt)
+                    a, b = rhs(xx, uu, tt, ca.SX.zeros(0, 1))
                     return a, b
 
                 return _rk4(fun, zk, uk, t, dt / n_sub, n_sub)
@@ -398,49 +480,293 @@ class _Loop:
         else:
             raise ValueError(f"unknown integrator {setup.integrator!r} (cvodes, idas, rk)")
 
-        # one control period of the closed loop
-        ns_loop = n + nc + d + 1
-        s = sym.sym("s", ns_loop)
-        inp = sym.sym("inp", 5)  # reference (4) and t_k
-        zk = s[0:n]
-        xc = s[n : n + nc]
-        buf = s[n + nc : n + nc + d]
-        u_held = s[n + nc + d]
-        xk = zk * ca.DM(scale)
-        t_k = inp[4]
-        meas = plant.outputs(xk, u_held, p)
-        ref = Reference(inp[0], inp[1], inp[2], inp[3])
-        xc_in = xc if nc > 0 else np.zeros(0)
-        u_cmd, xc_next = ctl.law(xc_in, t_k, meas, ref)
-        u_plant = buf[0] if d > 0 else u_cmd
-        buf_next = [buf[i] for i in range(1, d)] + [u_cmd] if d > 0 else []
-        z_next, q = advance(zk, u_plant, t_k)
-        out = plant.outputs(xk, u_plant, p)
-        self.output_names = tuple(out)
-        parts = [z_next]
-        if nc > 0:
-            parts.append(ca.reshape(xc_next, nc, 1) if not isinstance(xc_next, np.ndarray) else ca.DM(xc_next))
-        parts += buf_next + [u_plant]
-        s_next = ca.vertcat(*parts)
-        record = ca.vertcat(xk, u_cmd, *[out[k] for k in self.output_names], q)
+        s, inp, s_next, record, self.output_names = _assemble_loop(plant, p, ctl, sdm, self.layout, advance, sym)
         self.n_record = record.shape[0]
-        # s, inp and the outputs are all SX or all MX (sym), but the stubs' Function overloads take one kind and
-        # cannot follow that correlation through the MX | SX union
-        self.step = ca.Function("loop", [s, inp], [s_next, record])  # type: ignore[list-item]
-        self.chunk = n_samples
-        self.batch = self.step.mapaccum("loop_chunk", n_samples)
+        self.step = ca.Function("loop", [s, inp], [s_next, record])
+        self.chunk = min(n_samples, CHUNK)
+        self.batch = self.step.mapaccum("loop_chunk", self.chunk)
         xc0 = ctl.initial_state() if nc > 0 else np.zeros(0)
         self.s0 = np.concatenate([self.x0 / scale, xc0, np.zeros(d), [0.0]])
 
-    def unpack(self, rec: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
-        n = self.layout[0]
-        states = rec[:n].T
-        cmd = rec[n]
-        k = n + 1
-        outs = {name: rec[k + i] for i, name in enumerate(self.output_names)}
-        k += len(self.output_names)
-        energy = {name: rec[k + i] for i, name in enumerate(self.power_names)}
-        return states, cmd, outs, energy
+    def run_block(self, s: np.ndarray, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(s after the block, records)`` of ``inputs.shape[1] <= chunk`` samples from loop state ``s``."""
+        m = inputs.shape[1]
+        fun = self.batch if m == self.chunk else self.step.mapaccum("loop_tail", m)
+        s_all, rec = fun(s, inputs)
+        return np.array(s_all)[:, -1], np.array(rec).reshape(self.n_record, m)
+
+    def run_step(self, s: np.ndarray, inp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One sample: ``(next loop state, record)``."""
+        s_next, r = self.step(s, inp)
+        return np.array(s_next).reshape(-1), np.array(r).reshape(-1)
+
+
+def rk_substeps(setup: SimulationSetup, stiffness: float) -> int:
+    """RK4 sub-steps per control period: ``setup.substeps``, raised so that ``h |lambda|_max <= 1``."""
+    dt = 1.0 / setup.control_rate
+    return max(setup.substeps, int(math.ceil(dt * stiffness / 1.0)))
+
+
+# --------------------------------------------------------------------------- parametrised and compiled loop
+#: Samples per call of the compiled loop (the generated C loops over them; a tail block is padded). Calls from
+#: Python cost ~20 us each: 1000 per call ran 10 000 samples in 6.3 ms, 100 per call in 8.2 ms (measured).
+COMPILED_CHUNK = 1000
+
+#: A loop structure is compiled on a cache miss once the samples it has run in this process, this run
+#: included, reach this many (the build takes ~0.25 s, the interpreted loop ~6 us per sample, the compiled one
+#: ~0.6 us: 5000 samples is where a build starts to pay within a few runs); a cached library is used at once.
+COMPILE_SAMPLES = 5000
+
+#: Loop structures kept per process (least recently used are dropped).
+_MAX_STRUCTURES = 32
+
+
+@dataclass
+class _Structure:
+    """A closed loop whose numbers are inputs: ``step(s, inp, c)``; built once per structure and process."""
+
+    step: Any
+    n_record: int
+    output_names: tuple[str, ...]
+    power_names: tuple[str, ...]
+    blocks: dict[int, Any] = field(default_factory=dict)
+    compiled: Any = None
+    looked_up: bool = False
+    failed: bool = False
+    samples: int = 0
+
+    def block(self, m: int) -> Any:
+        """``(s, inputs[5 x m], c) -> (s after each sample, records)``, interpreted."""
+        if m not in self.blocks:
+            self.blocks[m] = _block_function(self.step, m, f"loop_block{m}")
+        return self.blocks[m]
+
+
+def _block_function(step: Any, m: int, name: str) -> Any:
+    """``m`` samples of ``step`` in one function, the parameters ``c`` broadcast to every sample."""
+    import casadi as ca
+
+    acc = step.mapaccum("acc", m)
+    s = ca.MX.sym("s", step.size1_in(0))
+    inp = ca.MX.sym("inp", step.size1_in(1), m)
+    c = ca.MX.sym("c", step.size1_in(2))
+    return ca.Function(name, [s, inp, c], acc(s, inp, ca.repmat(c, 1, m)), ["s", "inp", "c"], ["s_all", "rec"])
+
+
+_STRUCTURES: OrderedDict[Any, _Structure | None] = OrderedDict()
+_JACOBIANS: OrderedDict[Any, Any] = OrderedDict()  # (z, u, c) -> d(dz/dt)/dz of a plant structure, or None
+
+
+def _compile_mode() -> str:
+    mode = os.environ.get("VDESIGN_COMPILE", "auto").strip().lower() or "auto"
+    if mode not in ("auto", "always", "never"):
+        raise ValueError(f"VDESIGN_COMPILE must be auto, always or never, got {mode!r}")
+    return mode
+
+
+class _ParamLoop(_Records):
+    """The closed loop of one setup on a shared :class:`_Structure`: the setup's numbers go in as ``c``."""
+
+    def __init__(self, setup: SimulationSetup, structure: _Structure, values: np.ndarray, n_samples: int) -> None:
+        plant, p, ctl = setup.plant, setup.params, setup.controller
+        self.names = plant.state_names(p)
+        self.scale = np.asarray(plant.state_scale(p), dtype=float)
+        self.x0 = np.asarray(plant.initial_state(p), dtype=float)
+        self.layout = (len(self.names), ctl.n_states, 0)
+        self.delay_note = ""
+        self.structure = structure
+        self.values = values
+        self.n_record = structure.n_record
+        self.output_names = structure.output_names
+        self.power_names = structure.power_names
+        xc0 = ctl.initial_state() if ctl.n_states > 0 else np.zeros(0)
+        self.s0 = np.concatenate([self.x0 / self.scale, xc0, [0.0]])
+        mode = _compile_mode()
+        structure.samples += n_samples
+        if structure.compiled is None and mode != "never" and not structure.failed:
+            build = mode == "always" or structure.samples >= COMPILE_SAMPLES
+            if build or not structure.looked_up:  # a cache look-up once per structure, a build when it pays
+                from vdesign.codegen import compiled
+
+                structure.looked_up = True
+                fun = _block_function(structure.step, COMPILED_CHUNK, "vdesign_loop")
+                structure.compiled = compiled(fun, build=build)
+                structure.failed = build and structure.compiled is None  # no retry in this process
+        self.compiled = structure.compiled is not None
+        self.chunk = COMPILED_CHUNK if self.compiled else min(n_samples, CHUNK)
+        self._buffers: dict[int, _Buffers] = {}
+
+    def run_block(self, s: np.ndarray, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(s after the block, records)`` of ``inputs.shape[1] <= chunk`` samples from loop state ``s``."""
+        m = inputs.shape[1]
+        if self.compiled:  # the compiled block always runs COMPILED_CHUNK samples: pad with the last input
+            fun = self.structure.compiled
+            width = COMPILED_CHUNK
+        else:
+            fun = self.structure.block(m)
+            width = m
+        if width not in self._buffers:
+            self._buffers[width] = _Buffers(fun, width, self.values)
+        return self._buffers[width].run(s, inputs)
+
+    def run_step(self, s: np.ndarray, inp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One sample: ``(next loop state, record)``."""
+        s_next, r = self.structure.step(s, inp, self.values)
+        return np.array(s_next).reshape(-1), np.array(r).reshape(-1)
+
+
+class _Buffers:
+    """Calls of a block function through ``casadi.Function.buffer``: inputs and outputs in numpy arrays.
+
+    Converting a 30 x 1000 ``DM`` result to numpy costs ~1 ms, more than the compiled block takes to compute
+    it; the buffer lets the function read and write the arrays in place (column-major: a ``(width, rows)``
+    C-order array is a ``rows x width`` CasADi matrix).
+    """
+
+    def __init__(self, fun: Any, width: int, values: np.ndarray) -> None:
+        self.width = width
+        self.s = np.zeros(fun.size1_in(0))
+        self.inp = np.zeros((width, fun.size1_in(1)))
+        self.c = np.ascontiguousarray(values, dtype=float)
+        self.s_all = np.zeros((width, fun.size1_out(0)))
+        self.rec = np.zeros((width, fun.size1_out(1)))
+        self.buffer, self.trigger = fun.buffer()
+        for i, arr in enumerate((self.s, self.inp, self.c)):
+            self.buffer.set_arg(i, arr.data)
+        for i, arr in enumerate((self.s_all, self.rec)):
+            self.buffer.set_res(i, arr.data)
+
+    def run(self, s: np.ndarray, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        m = inputs.shape[1]
+        self.s[:] = s
+        self.inp[:m] = inputs.T
+        self.inp[m:] = inputs[:, -1]
+        self.trigger()
+        return self.s_all[m - 1].copy(), self.rec[:m].T.copy()
+
+
+def _parametric_loop(setup: SimulationSetup, n_samples: int) -> _ParamLoop | None:
+    """The setup's loop on a memoised parametrised structure, or ``None`` where that does not apply.
+
+    Applies to the RK integrator without an input delay or a discrete plant: the loop is then one ``SX``
+    function whose inputs carry every float of the plant parameters and the controller
+    (:func:`vdesign.codegen.parametrise`). Its structure is checked once per process against the loop with
+    the numbers built in (:class:`_Loop`) at the initial state and a perturbed one; a structure that
+    disagrees, or whose formulas need numbers (a branch on a parameter), is remembered and runs as
+    :class:`_Loop`.
+    """
+    import casadi as ca
+
+    from vdesign.codegen import NotParametric, parametrise, symbols_only
+
+    plant, p, ctl = setup.plant, setup.params, setup.controller
+    if setup.integrator != "rk" or getattr(plant, "update", None) is not None or plant.input_delay(p) != 0.0:
+        return None
+    scale = tuple(float(v) for v in plant.state_scale(p))
+    dt = 1.0 / setup.control_rate
+    try:
+        (p_s, ctl_s, scale_s, dt_s), signature, values, symbols = parametrise((p, ctl, scale, dt), ca.SX)
+    except NotParametric:
+        return None
+    n = len(scale)
+    c = ca.vertcat(*symbols) if symbols else ca.SX.zeros(0, 1)
+    base_key = (plant, signature, n, setup.substeps)
+    c_num = np.array(values, dtype=float)
+    if base_key not in _JACOBIANS:
+        try:
+            with symbols_only():
+                z = ca.SX.sym("z", n)
+                u = ca.SX.sym("u")
+                sv = ca.vertcat(*scale_s)
+                ode = plant.f(0.0, z * sv, u, p_s) / sv
+                jac = ca.Function("plant_jacobian", [z, u, c], [ca.jacobian(ode, z)])
+        except (NotParametric, RuntimeError, TypeError):
+            jac = None
+        _remember(_JACOBIANS, base_key, jac)
+    jac = _JACOBIANS[base_key]
+    if jac is None:
+        return None
+    x0 = np.asarray(plant.initial_state(p), dtype=float)
+    stiff = _worst_eigenvalue(lambda zz, uu: jac(zz, uu, c_num), plant.input_limit(p), x0 / np.array(scale))
+    n_sub = rk_substeps(setup, stiff)
+    key = (base_key, n_sub)
+    if key in _STRUCTURES:
+        _STRUCTURES.move_to_end(key)
+        structure = _STRUCTURES[key]
+    else:
+        structure = _build_structure(setup, p_s, ctl_s, scale_s, dt_s, c, n_sub, c_num)
+        _remember(_STRUCTURES, key, structure)
+    if structure is None:
+        return None
+    return _ParamLoop(setup, structure, c_num, n_samples)
+
+
+def _remember(memo: OrderedDict[Any, Any], key: Any, value: Any) -> None:
+    memo[key] = value
+    while len(memo) > _MAX_STRUCTURES:
+        memo.popitem(last=False)
+
+
+def _build_structure(
+    setup: SimulationSetup,
+    p_s: Any,
+    ctl_s: Any,
+    scale_s: tuple[Any, ...],
+    dt_s: Any,
+    c: Any,
+    n_sub: int,
+    c_num: np.ndarray,
+) -> _Structure | None:
+    """Build the parametrised loop and check it against :class:`_Loop` (``None`` when they disagree)."""
+    import casadi as ca
+
+    from vdesign.codegen import NotParametric, symbols_only
+
+    plant = setup.plant
+    n = len(scale_s)
+    layout = (n, setup.controller.n_states, 0)
+    try:
+        with symbols_only():
+            sv = ca.vertcat(*scale_s)
+            rhs, power_names = _rk_rhs(plant, p_s, sv, n, c)
+
+            def advance(zk: Any, uk: Any, t: Any) -> tuple[Any, Any]:
+                def fun(xx: Any, uu: Any, tt: Any) -> tuple[Any, Any]:
+                    a, b = rhs(xx, uu, tt, c)
+                    return a, b
+
+                return _rk4(fun, zk, uk, t, dt_s / n_sub, n_sub)
+
+            s, inp, s_next, record, output_names = _assemble_loop(plant, p_s, ctl_s, sv, layout, advance, ca.SX)
+            step = ca.Function("loop", [s, inp, c], [s_next, record], ["s", "inp", "c"], ["s_next", "rec"])
+    except (NotParametric, RuntimeError, TypeError):
+        return None
+    if step.has_free():
+        return None
+    # the same numbers through the loop with them built in: equal to rounding, or this structure is not used
+    reference = _Loop(setup, 1)
+    if reference.substeps != n_sub or reference.n_record != record.shape[0]:
+        return None
+    rng = np.random.default_rng(0)
+    s0 = reference.s0
+    for trial in range(3):
+        s_try = (
+            s0 if trial == 0 else s0 * (1.0 + 0.01 * rng.standard_normal(s0.size)) + 0.01 * rng.standard_normal(s0.size)
+        )
+        inp_try = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if trial == 0 else rng.standard_normal(5) * 1e-2
+        a = np.concatenate([np.array(v).ravel() for v in step(s_try, inp_try, c_num)])
+        b = np.concatenate([np.array(v).ravel() for v in reference.step(s_try, inp_try)])
+        # CasADi folds built-in constants ((2 x) 3 -> 6 x): the two differ by rounding, not more
+        finite = np.abs(b[np.isfinite(b)])
+        atol = 1e-12 * float(np.max(finite, initial=0.0))
+        if not np.allclose(a, b, rtol=1e-9, atol=atol, equal_nan=True):
+            return None
+    return _Structure(
+        step=step,
+        n_record=int(record.shape[0]),
+        output_names=output_names,
+        power_names=power_names,
+    )
 
 
 def simulate(setup: SimulationSetup) -> SimulationResult:
@@ -465,7 +791,7 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
     n_samples = max(1, int(round(setup.trajectory.duration * rate)))
     t = np.arange(n_samples) / rate
     ref = sample(setup.trajectory, t)
-    loop = _Loop(setup, min(n_samples, CHUNK))
+    loop = _parametric_loop(setup, n_samples) or _Loop(setup, n_samples)
     inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t])
     rec, s_last, status, message = _run_chunks(loop, inputs, t, physical_bounds(loop.names, setup.params))
     if status == "ok":
@@ -526,9 +852,9 @@ def physical_bounds(names: tuple[str, ...], params: Any) -> np.ndarray:
 
 
 def _run_chunks(
-    loop: _Loop, inputs: np.ndarray, t: np.ndarray, bounds: np.ndarray | None = None
+    loop: Any, inputs: np.ndarray, t: np.ndarray, bounds: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, str, str]:
-    """All samples, ``CHUNK`` per compiled call; stops at the first non-finite or non-physical state (outside
+    """All samples, ``loop.chunk`` per call; stops at the first non-finite or non-physical state (outside
     ``bounds``, see :func:`physical_bounds`) or integrator failure."""
     n_samples = inputs.shape[1]
     n = loop.layout[0]
@@ -536,13 +862,11 @@ def _run_chunks(
     pieces: list[np.ndarray] = []
     k0 = 0
     while k0 < n_samples:
-        k1 = min(k0 + CHUNK, n_samples)
-        fun = loop.batch if k1 - k0 == loop.chunk else loop.step.mapaccum("loop_tail", k1 - k0)
+        k1 = min(k0 + loop.chunk, n_samples)
         try:
-            s_all, rec = fun(s, inputs[:, k0:k1])
+            s_end, rec = loop.run_block(s, inputs[:, k0:k1])
         except RuntimeError:
             return _stepwise(loop, inputs, t, k0, s, pieces)
-        rec = np.array(rec).reshape(loop.n_record, k1 - k0)
         bad = ~np.isfinite(rec[:n])
         if bad.any():
             k = int(np.argmax(bad.any(axis=0)))
@@ -563,20 +887,20 @@ def _run_chunks(
                 )
                 return np.hstack(pieces), s, "diverged", msg
         pieces.append(rec)
-        s = np.array(s_all)[:, -1]
+        s = s_end
         k0 = k1
     return np.hstack(pieces), s, "ok", ""
 
 
 def _stepwise(
-    loop: _Loop, inputs: np.ndarray, t: np.ndarray, k0: int, s: np.ndarray, pieces: list[np.ndarray]
+    loop: Any, inputs: np.ndarray, t: np.ndarray, k0: int, s: np.ndarray, pieces: list[np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray, str, str]:
     """Re-run one failed chunk sample by sample to find where and in which state the integrator failed."""
     n = loop.layout[0]
     records: list[np.ndarray] = []
     for k in range(k0, inputs.shape[1]):
         try:
-            s_next, r = loop.step(s, inputs[:, k])
+            s_next, r = loop.run_step(s, inputs[:, k])
         except RuntimeError as exc:
             z = np.asarray(s[:n], dtype=float)
             j = int(np.argmax(np.where(np.isfinite(z), np.abs(z), np.inf)))
@@ -586,7 +910,6 @@ def _stepwise(
             )
             done = np.array(records).T if records else np.zeros((loop.n_record, 0))
             return np.hstack([*pieces, done]), s, "failed", msg
-        r = np.array(r).reshape(-1)
         if not np.all(np.isfinite(r[:n])):
             j = int(np.argmax(~np.isfinite(r[:n])))
             done = np.array(records).T if records else np.zeros((loop.n_record, 0))
@@ -597,7 +920,7 @@ def _stepwise(
                 f"state {loop.names[j]!r} became non-finite at t = {t[k]:.4f} s",
             )
         records.append(r)
-        s = np.array(s_next).reshape(-1)
+        s = s_next
     return np.hstack([*pieces, np.array(records).T]), s, "ok", ""
 
 

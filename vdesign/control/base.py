@@ -26,7 +26,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from vdesign.symbolic import math_for
+from vdesign.symbolic import is_symbolic, math_for
 
 __all__ = ["Controller", "Reference", "saturate", "OpenLoop"]
 
@@ -46,7 +46,7 @@ def saturate(u: Any, limit: float) -> Any:
     >>> float(saturate(2.0, 1.0))
     1.0
     """
-    if limit == float("inf"):
+    if not is_symbolic(limit) and limit == float("inf"):  # a symbolic limit (a compiled loop's input) clips
         return u
     ns = math_for(u)
     return ns.minimum(ns.maximum(u, -limit), limit)

@@ -1,0 +1,357 @@
+"""Compile a CasADi function to a shared library once, cache it, load it on later runs.
+
+:func:`compiled` generates C for a CasADi :class:`casadi.Function` (``casadi.CodeGenerator``), builds it with
+the system C compiler (``$CC``, else ``cc`` on ``PATH``) and loads it with :func:`casadi.external`. The library
+is cached under :func:`cache_dir` by a SHA-256 of the generated source, the compiler (its resolved path, size
+and modification time) and the flags, so a function of the same *structure* is compiled once per machine:
+numeric values that vary between runs must be inputs of the function, not constants in it.
+
+Builds are safe when several processes compile the same key at once: each compiles to its own temporary
+name in the cache folder and renames the result into place (``os.replace`` is atomic on one file system).
+Without a compiler, or when a build fails, :func:`compiled` returns ``None`` and warns once per process
+(:class:`CompileWarning`, one line); the caller then evaluates the function interpreted.
+
+Flags: ``-O2 -fPIC -shared``. Measured on the 10 s SMC loop (10 000 samples, 2 cores): ``-O1`` 8.8 ms,
+``-O2`` 7.7 ms, ``-O3`` 7.4 ms per run, builds 0.15, 0.25 and 0.28 s; no ``-ffast-math`` and no ``-march``
+(they reorder or fuse floating-point operations: results would differ from the interpreted path and between
+machines).
+
+Examples
+--------
+>>> import os
+>>> from pathlib import Path
+>>> os.environ.get("VDESIGN_CACHE") is None or Path(os.environ["VDESIGN_CACHE"]) == cache_dir()
+True
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shlex
+import shutil
+import subprocess
+import tempfile
+import warnings
+from pathlib import Path
+from typing import Any
+
+__all__ = ["CompileWarning", "cache_dir", "compiled", "compiler", "FLAGS", "source_key"]
+
+#: Compiler flags (module docstring: measured against -O1 and -O3).
+FLAGS = ("-O2", "-fPIC", "-shared")
+
+#: Seconds a build may take before it counts as failed.
+BUILD_TIMEOUT = 300.0
+
+_warned = False
+_compiler_id: dict[tuple[str, ...], str] = {}
+
+
+class CompileWarning(UserWarning):
+    """The compiled path is unavailable: no C compiler, or the build failed (the run continues interpreted)."""
+
+
+def cache_dir() -> Path:
+    """The cache folder: ``$VDESIGN_CACHE``, else ``$XDG_CACHE_HOME/vdesign``, else ``~/.cache/vdesign``."""
+    env = os.environ.get("VDESIGN_CACHE")
+    if env:
+        return Path(env).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
+    return base / "vdesign"
+
+
+def compiler() -> list[str] | None:
+    """The C compiler command: ``$CC`` (split like a shell word list), else ``cc`` or ``gcc`` on ``PATH``."""
+    env = os.environ.get("CC", "").strip()
+    if env:
+        return shlex.split(env)
+    for name in ("cc", "gcc"):
+        path = shutil.which(name)
+        if path:
+            return [path]
+    return None
+
+
+def _identify(command: list[str]) -> str:
+    """The compiler's identity for the cache key: resolved path, size and modification time of the binary."""
+    key = tuple(command)
+    if key not in _compiler_id:
+        exe = shutil.which(command[0]) or command[0]
+        try:
+            real = os.path.realpath(exe)
+            st = os.stat(real)
+            ident = f"{real}:{st.st_size}:{st.st_mtime_ns}"
+        except OSError:
+            ident = exe
+        _compiler_id[key] = " ".join([ident, *command[1:]])
+    return _compiler_id[key]
+
+
+def _warn_once(message: str) -> None:
+    global _warned
+    if not _warned:
+        _warned = True
+        # warn_explicit with no source line: the warning prints as one line
+        warnings.warn_explicit(message, CompileWarning, filename="vdesign", lineno=0)
+
+
+def source_key(source: str, command: list[str]) -> str:
+    """SHA-256 (hex) of the generated source, the compiler's identity and :data:`FLAGS`."""
+    import casadi as ca
+
+    digest = hashlib.sha256()
+    for part in (source, _identify(command), " ".join(FLAGS), ca.CasadiMeta.version()):
+        digest.update(part.encode())
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
+def generate(fun: Any) -> str:
+    """C source of ``fun`` and everything it calls (``casadi.CodeGenerator``, no main, no header)."""
+    import casadi as ca
+
+    gen = ca.CodeGenerator(f"{fun.name()}.c", {"with_header": False, "verbose": False})
+    gen.add(fun)
+    return str(gen.dump())
+
+
+def compiled(fun: Any, build: bool = True) -> Any | None:
+    """``fun`` as a compiled :func:`casadi.external`, from the cache or freshly built; ``None`` if unavailable.
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        The function to compile (its inputs carry every value that may change between runs).
+    build : bool
+        Compile on a cache miss; ``False`` only looks the library up.
+
+    Returns
+    -------
+    casadi.Function or None
+        The loaded library's function (same name, inputs and outputs as ``fun``), or ``None`` when it is not
+        cached and ``build`` is false, when no compiler is found, or when the build fails (then a
+        :class:`CompileWarning` is issued, once per process).
+    """
+    import casadi as ca
+
+    command = compiler()
+    if command is None:
+        if build:
+            _warn_once("no C compiler (cc, gcc or $CC) found: the closed loop runs interpreted (slower)")
+        return None
+    source = generate(fun)
+    key = source_key(source, command)
+    folder = cache_dir()
+    target = folder / f"{fun.name()}_{key[:32]}.so"
+    if not target.is_file():
+        if not build:
+            return None
+        error = _build(source, command, folder, target)
+        if error is not None:
+            _warn_once(f"compiling the closed loop failed ({error}): it runs interpreted (slower)")
+            return None
+    try:
+        return ca.external(fun.name(), str(target))
+    except RuntimeError as exc:
+        text = str(exc).strip().splitlines()
+        _warn_once(f"loading {target} failed ({text[-1] if text else 'unknown error'}): it runs interpreted (slower)")
+        return None
+
+
+def _build(source: str, command: list[str], folder: Path, target: Path) -> str | None:
+    """Compile ``source`` into ``target`` through a private temporary name; the error text, or ``None``."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(dir=folder, prefix=".build-"))
+    except OSError as exc:
+        return f"cache folder {folder}: {exc.strerror}"
+    try:
+        src = work / "loop.c"
+        lib = work / target.name
+        src.write_text(source, encoding="utf-8")
+        try:
+            proc = subprocess.run(
+                [*command, *FLAGS, str(src), "-o", str(lib)],
+                capture_output=True,
+                text=True,
+                timeout=BUILD_TIMEOUT,
+                check=False,
+            )
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            return f"{command[0]}: {exc}"
+        if proc.returncode != 0 or not lib.is_file():
+            lines = (proc.stderr or proc.stdout or "").strip().splitlines()
+            return f"{command[0]} exited with status {proc.returncode}" + (f": {lines[-1][:160]}" if lines else "")
+        os.chmod(lib, 0o755)
+        os.replace(lib, target)  # atomic: a concurrent build of the same key writes the same bytes
+        return None
+    except OSError as exc:
+        return f"cache folder {folder}: {exc.strerror}"
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+# ----------------------------------------------------------------------------------- numbers into symbols
+class NotParametric(TypeError):
+    """An object holds a value :func:`parametrise` cannot lift (an unknown type, or code that branches on it)."""
+
+
+def parametrise(obj: Any, sym: Any) -> tuple[Any, Any, list[float], list[Any]]:
+    """A copy of ``obj`` whose floats are CasADi symbols, its structure signature, the floats and the symbols.
+
+    Walks dataclasses, plain objects (their ``__dict__``), tuples, lists and dicts. A float that is finite and
+    non-zero becomes a fresh symbol of type ``sym`` (``casadi.SX``); zeros, infinities and NaN stay numbers
+    (code may test them: ``limit == inf``, a zero friction dropping a term) and go into the signature, as do
+    ints, bools, strings, ``None``, numpy arrays (by their bytes) and callables (by identity). Two objects
+    with equal signatures differ only in their lifted floats, so an expression built from the copy serves
+    both with the floats as inputs. Frozen dataclasses are copied without ``__init__`` (their validation runs
+    on numbers, not symbols); cached properties are dropped from the copy.
+
+    Parameters
+    ----------
+    obj : object
+        Parameters, controller, or a tuple of them.
+    sym : type
+        ``casadi.SX`` (or ``casadi.MX``).
+
+    Returns
+    -------
+    copy : object
+        ``obj`` with symbols in place of the lifted floats.
+    signature : hashable
+        Everything in ``obj`` but the lifted floats (the structure).
+    values : list of float
+        The lifted floats, in walk order.
+    symbols : list
+        Their symbols, same order.
+
+    Raises
+    ------
+    NotParametric
+        For an object of a type the walk does not know.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from dataclasses import dataclass
+    >>> @dataclass(frozen=True)
+    ... class P:
+    ...     a: float
+    ...     b: float
+    ...     mode: str
+    >>> copy, sig, values, symbols = parametrise(P(2.5, 0.0, "x"), ca.SX)
+    >>> values, copy.b, copy.mode, str(copy.a)
+    ([2.5], 0.0, 'x', 'c0')
+    >>> parametrise(P(7.0, 0.0, "x"), ca.SX)[1] == sig
+    True
+    """
+    values: list[float] = []
+    symbols: list[Any] = []
+    copy, signature = _walk(obj, sym, values, symbols, 0)
+    return copy, signature, values, symbols
+
+
+def _walk(obj: Any, sym: Any, values: list[float], symbols: list[Any], depth: int) -> tuple[Any, Any]:
+    import copy as _copy
+    import dataclasses
+    import math
+    import types
+
+    import numpy as np
+
+    if depth > 20:
+        raise NotParametric("object nesting deeper than 20 levels")
+    if obj is None or isinstance(obj, (bool, int, str, bytes)) and not isinstance(obj, np.floating):
+        return obj, (type(obj).__name__, obj)
+    if isinstance(obj, (float, np.floating)):
+        value = float(obj)
+        if value == 0.0 or not math.isfinite(value):
+            return obj, ("float", repr(value))
+        s = sym.sym(f"c{len(values)}")
+        values.append(value)
+        symbols.append(s)
+        return s, "float"
+    if isinstance(obj, np.ndarray):
+        return obj, ("array", obj.dtype.str, obj.shape, obj.tobytes())
+    if isinstance(obj, (types.FunctionType, types.BuiltinFunctionType, types.MethodType, type, types.ModuleType)):
+        return obj, ("object", obj)
+    if isinstance(obj, (tuple, list)):
+        pairs = [_walk(v, sym, values, symbols, depth + 1) for v in obj]
+        items = [p[0] for p in pairs]
+        sig = (type(obj), tuple(p[1] for p in pairs))
+        if isinstance(obj, list):
+            return items, sig
+        if hasattr(obj, "_fields"):  # a named tuple
+            return type(obj)(*items), sig
+        return tuple(items), sig
+    if isinstance(obj, dict):
+        keys = list(obj)
+        pairs = [_walk(obj[k], sym, values, symbols, depth + 1) for k in keys]
+        return dict(zip(keys, (p[0] for p in pairs), strict=True)), (
+            "dict",
+            tuple(zip(keys, (p[1] for p in pairs), strict=True)),
+        )
+    if dataclasses.is_dataclass(obj) and hasattr(obj, "__dict__"):
+        names = [f.name for f in dataclasses.fields(obj)]
+        new = _copy.copy(obj)
+        for extra in set(vars(new)) - set(names):  # cached properties computed from numbers
+            del vars(new)[extra]
+        sigs = []
+        for name in names:
+            value, s = _walk(getattr(obj, name), sym, values, symbols, depth + 1)
+            object.__setattr__(new, name, value)
+            sigs.append((name, s))
+        return new, (type(obj), tuple(sigs))
+    if hasattr(obj, "__dict__") and not callable(obj):
+        new = _copy.copy(obj)
+        sigs = []
+        for name, value in sorted(vars(obj).items()):
+            if name == "_state":  # a Controller's run-time state: not used by its law
+                continue
+            v, s = _walk(value, sym, values, symbols, depth + 1)
+            object.__setattr__(new, name, v)
+            sigs.append((name, s))
+        return new, (type(obj), tuple(sigs))
+    raise NotParametric(f"cannot lift the numbers out of a {type(obj).__name__}")
+
+
+class symbols_only:  # noqa: N801 - used as a context manager, reads like a statement
+    """While active, ``float()`` and ``int()`` of a non-constant CasADi SX raise :class:`NotParametric`.
+
+    CasADi turns a symbol into ``nan`` under ``float()`` (so ``math.sqrt(symbol)`` silently gives ``nan``); a
+    formula that needs a number, not a symbol, must fail loudly while :func:`parametrise`'d copies are
+    evaluated.
+    """
+
+    def __enter__(self) -> symbols_only:
+        import casadi as ca
+
+        self._saved = {name: ca.SX.__dict__.get(name) for name in ("__float__", "__int__")}
+        to_float, to_int = self._saved["__float__"], self._saved["__int__"]
+
+        def refuse(expr: Any) -> None:
+            if not expr.is_constant():
+                raise NotParametric("a formula turned a parameter into a number (float() of a symbol)")
+
+        def as_float(expr: Any) -> Any:
+            refuse(expr)
+            return to_float(expr)  # type: ignore[misc]
+
+        def as_int(expr: Any) -> Any:
+            refuse(expr)
+            return to_int(expr)  # type: ignore[misc]
+
+        ca.SX.__float__ = as_float  # type: ignore[method-assign]
+        ca.SX.__int__ = as_int  # type: ignore[method-assign]
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import casadi as ca
+
+        for name, value in self._saved.items():
+            if value is None:
+                delattr(ca.SX, name)
+            else:
+                setattr(ca.SX, name, value)
