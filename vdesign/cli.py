@@ -32,6 +32,11 @@ OutOpt = Annotated[
     typer.Option("-o", "--out", help="Output folder [default: out/<study-name>/].", show_default=False),
 ]
 
+PlotsOpt = Annotated[
+    bool,
+    typer.Option("--plots/--no-plots", help="Draw the PNG plots (--no-plots: tables and manifest only, faster)."),
+]
+
 EXIT_INPUT = 2  # bad input: study, flag, geometry, data
 EXIT_FAILED = 1  # the run completed but a requirement or check failed
 EXIT_INTERNAL = 3  # a bug: reported in one line; VDESIGN_DEBUG=1 shows the traceback
@@ -122,7 +127,7 @@ def init(
 
 
 @app.command()
-def pump(study_file: StudyArg, out: OutOpt = None) -> None:
+def pump(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
     """Pump characteristics: summary, flow curve versus stator offset, flow ripple."""
     with _errors():
         from vdesign.io import output_dir, write_csv, write_manifest
@@ -139,14 +144,15 @@ def pump(study_file: StudyArg, out: OutOpt = None) -> None:
         }
         for name, frame in files.items():
             write_csv(frame, folder / name)
-        report.plot(folder / "pump_curve.png")
-        write_manifest(folder, "pump", study, [*files, "pump_curve.png"])
+        if plots:
+            report.plot(folder / "pump_curve.png")
+        write_manifest(folder, "pump", study, [*files, *(["pump_curve.png"] if plots else [])])
         _table(f"pump: {study.name}", report.headline())
         typer.echo(f"wrote {folder}")
 
 
 @app.command()
-def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
+def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
     """Closed-loop simulation on the study's trajectory: a row per control sample, tracking summary, plot."""
     with _errors():
         from vdesign.io import output_dir, write_csv, write_manifest
@@ -157,18 +163,23 @@ def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
         folder = output_dir(out, study.name)
         result = run_study(study)
         summary = result.summary()
-        write_csv(result.to_frame(), folder / "trajectory.csv")
+        write_csv(result.columns(), folder / "trajectory.csv")  # a mapping of arrays: no pandas on this path
         # wall time varies run to run: it goes to the manifest, so equal studies give equal CSV bytes
-        write_csv(summary.to_frame().drop(columns=["wall_time_s"]), folder / "summary.csv")
-        plot_tracking(result, folder / "tracking.png")
-        files = ["trajectory.csv", "summary.csv", "tracking.png"]
+        row = summary.to_row()
+        write_csv({k: [v] for k, v in row.items() if k != "wall_time_s"}, folder / "summary.csv")
+        files = ["trajectory.csv", "summary.csv"]
+        if plots:
+            plot_tracking(result, folder / "tracking.png")
+            files.append("tracking.png")
         if study.controller.type == "lqg":
             from vdesign.assemble import lqg_loop_report
 
             loop, plot_loop = lqg_loop_report(study)
             write_csv(loop, folder / "loop.csv")
-            plot_loop(folder / "bode.png")
-            files += ["loop.csv", "bode.png"]
+            files.append("loop.csv")
+            if plots:
+                plot_loop(folder / "bode.png")
+                files.append("bode.png")
         write_manifest(
             folder,
             "simulate",
@@ -181,7 +192,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
             seed=study.trajectory.seed,
             extra={"wall_time_s": summary.wall_time_s},
         )
-        _table(f"simulate: {study.name}", summary.to_frame().iloc[0].to_dict())
+        _table(f"simulate: {study.name}", row)
         typer.echo(f"wrote {folder}")
         for warning in _simulation_warnings(summary):
             typer.echo(f"warning: {warning}", err=True)
@@ -206,7 +217,7 @@ def _simulation_warnings(summary: Any) -> list[str]:
 
 
 @app.command()
-def efficiency(study_file: StudyArg, out: OutOpt = None) -> None:
+def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
     """Pump-controlled versus valve-controlled energy per frequency of [efficiency] (thesis Fig 5-3)."""
     with _errors():
         from vdesign.efficiency import run_efficiency
@@ -218,8 +229,9 @@ def efficiency(study_file: StudyArg, out: OutOpt = None) -> None:
         result = run_efficiency(study)
         frame = result.to_frame()
         write_csv(frame, folder / "efficiency.csv")
-        result.plot(folder / "efficiency.png")
-        write_manifest(folder, "efficiency", study, ["efficiency.csv", "efficiency.png"])
+        if plots:
+            result.plot(folder / "efficiency.png")
+        write_manifest(folder, "efficiency", study, ["efficiency.csv", *(["efficiency.png"] if plots else [])])
         columns = ("frequency_Hz", "pump_efficiency_pct", "valve_efficiency_pct", "pump_energy_in_J",
                    "valve_energy_in_J", "work_out_J", "pump_status", "valve_status")  # fmt: skip
         _table(
@@ -237,7 +249,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None) -> None:
 
 
 @app.command()
-def design(study_file: StudyArg, out: OutOpt = None) -> None:
+def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
     """Size a vane pump to the study's [requirements]: a row per vane count, the best as a study, verified."""
     with _errors():
         from vdesign.design import run_design, run_verification, write_best_study
@@ -256,8 +268,10 @@ def design(study_file: StudyArg, out: OutOpt = None) -> None:
         write_best_study(result, study, folder / "design_best.toml")
         verification = run_verification(result, study)
         write_csv(verification.to_frame(), folder / "verify.csv")
-        result.plot(folder / "design.png")
-        files = ["design.csv", "sensitivity.csv", "design_best.toml", "verify.csv", "design.png"]
+        files = ["design.csv", "sensitivity.csv", "design_best.toml", "verify.csv"]
+        if plots:
+            result.plot(folder / "design.png")
+            files.append("design.png")
         write_manifest(folder, "design", study, files, solver_options=result.solver_options)
         best = result.best
         _table(f"design: {study.name} (best of {len(result.rows)} vane counts)", result.headline())
@@ -268,7 +282,7 @@ def design(study_file: StudyArg, out: OutOpt = None) -> None:
 
 
 @app.command()
-def check(study_file: StudyArg, out: OutOpt = None) -> None:
+def check(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
     """Check the study's [pump] against its [requirements]: value, limit, margin and ok per constraint."""
     with _errors():
         from vdesign.design import run_check
@@ -280,8 +294,9 @@ def check(study_file: StudyArg, out: OutOpt = None) -> None:
         folder = output_dir(out, study.name)
         frame = result.to_frame()
         write_csv(frame, folder / "check.csv")
-        result.plot(folder / "check.png")
-        write_manifest(folder, "check", study, ["check.csv", "check.png"])
+        if plots:
+            result.plot(folder / "check.png")
+        write_manifest(folder, "check", study, ["check.csv", *(["check.png"] if plots else [])])
         _table(
             f"check: {study.name}",
             [
@@ -388,6 +403,7 @@ def identify(
     inputs: Annotated[str | None, typer.Option("--inputs", help="Input columns, comma separated.")] = None,
     outputs: Annotated[str | None, typer.Option("--outputs", help="Output columns, comma separated.")] = None,
     out: OutOpt = None,
+    plots: PlotsOpt = True,
 ) -> None:
     """Identify a plant from a rig log: model.toml (a study can use it), fit.csv, measured vs model plot."""
     if method not in ("pem", "subspace"):
@@ -411,9 +427,10 @@ def identify(
         )
         atomic_write_text(folder / "model.toml", result.model_toml())
         write_csv(result.fit_frame(), folder / "fit.csv")
-        result.plot(folder / "fit.png")
-        write_manifest(folder, f"identify --method {method}", study, ["model.toml", "fit.csv", "fit.png"],
-                       extra={"data": str(data)})  # fmt: skip
+        if plots:
+            result.plot(folder / "fit.png")
+        write_manifest(folder, f"identify --method {method}", study, ["model.toml", "fit.csv",
+                       *(["fit.png"] if plots else [])], extra={"data": str(data)})  # fmt: skip
         _table(f"identify ({method}): {data.name}", result.headline())
         typer.echo(f"wrote {folder}")
 

@@ -117,17 +117,21 @@ class TrackingSummary:
     output_suffix: str = "_mm"  # column unit of the errors: "_mm", or a state-space model's output unit
     input_suffix: str = "_mm"  # column unit of the actuator: stator offset, or the model's input unit
 
-    def to_frame(self) -> Any:
-        """A one-row pandas DataFrame (error and offset columns in the run's units)."""
-        import pandas as pd
-
+    def to_row(self) -> dict[str, Any]:
+        """The summary as ``{column: value}`` (error and offset columns in the run's units)."""
         row = {k: v for k, v in self.__dict__.items() if k not in ("output_suffix", "input_suffix")}
         renames = {
             "rms_error_mm": f"rms_error{self.output_suffix}",
             "max_error_mm": f"max_error{self.output_suffix}",
             "max_offset_mm": f"max_input{self.input_suffix}" if self.input_suffix != "_mm" else "peak_offset_mm",
         }
-        return pd.DataFrame([{renames.get(k, k): v for k, v in row.items()}])
+        return {renames.get(k, k): v for k, v in row.items()}
+
+    def to_frame(self) -> Any:
+        """A one-row pandas DataFrame of :meth:`to_row`."""
+        import pandas as pd
+
+        return pd.DataFrame([self.to_row()])
 
 
 @dataclass(frozen=True)
@@ -238,13 +242,17 @@ class SimulationResult:
         )
 
     def to_frame(self) -> Any:
-        """A pandas DataFrame in engineering units (one row per sample; pressures absolute).
+        """A pandas DataFrame of :meth:`columns`."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns())
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The per-sample table in engineering units, ``{column: array}`` (pressures absolute).
 
         An identified state-space plant has no cylinder: its columns are the model's own outputs and input in the
         units ``[plant] output_unit`` and ``input_unit`` name (``reference_L_min``, ``output_L_min``, ...).
         """
-        import pandas as pd
-
         out = self.outputs
         if self.plant_name == "statespace":
             y_unit = _unit_suffix(getattr(self.params, "output_unit", ""))
@@ -260,7 +268,7 @@ class SimulationResult:
             }
             for i in range(sum(1 for k in out if k[1:].isdigit() and k.startswith("y"))):
                 cols[f"y{i}_{names[i]}" if i < len(names) else f"y{i}"] = out[f"y{i}"]
-            return pd.DataFrame(cols)
+            return cols
         cols = {
             "time_s": self.time,
             "reference_mm": self.reference.position * 1e3,
@@ -280,7 +288,7 @@ class SimulationResult:
             cols["shaft_power_W"] = shaft
         for name in self.energy:
             cols[f"energy_{name}_J"] = self.cumulative_energy(name)
-        return pd.DataFrame(cols)
+        return cols
 
 
 def _unit_suffix(unit: str) -> str:
@@ -939,12 +947,9 @@ def run_study(study: Any) -> SimulationResult:
 
 def plot_tracking(result: SimulationResult, path: Any) -> None:
     """Save a three-panel tracking plot (output and reference, error, actuator command and actual) to ``path``."""
-    import matplotlib
+    from matplotlib.figure import Figure  # not pyplot: no backend machinery (0.1 s), no global figure state
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    frame = result.to_frame()
+    frame = result.columns()
     if result.plant_name == "statespace":
         y_unit = getattr(result.params, "output_unit", "") or "model units"
         u_unit = getattr(result.params, "input_unit", "") or "model units"
@@ -959,15 +964,17 @@ def plot_tracking(result: SimulationResult, path: Any) -> None:
         columns = ("reference_mm", "position_mm", "error_mm", "offset_command_mm", "offset_mm")
         labels = ("position [mm]", "error [mm]", "stator offset [mm]", "position", "offset")
         unit = "mm"
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    axes[0].plot(frame.time_s, frame[columns[0]], "k--", label="reference")
-    axes[0].plot(frame.time_s, frame[columns[1]], label=labels[3])
+    fig = Figure(figsize=(8, 7))
+    axes = fig.subplots(3, 1, sharex=True)
+    time = frame["time_s"]
+    axes[0].plot(time, frame[columns[0]], "k--", label="reference")
+    axes[0].plot(time, frame[columns[1]], label=labels[3])
     axes[0].set_ylabel(labels[0])
     axes[0].legend(loc="upper right")
-    axes[1].plot(frame.time_s, frame[columns[2]])
+    axes[1].plot(time, frame[columns[2]])
     axes[1].set_ylabel(labels[1])
-    axes[2].plot(frame.time_s, frame[columns[3]], label="command")
-    axes[2].plot(frame.time_s, frame[columns[4]], label=labels[4])
+    axes[2].plot(time, frame[columns[3]], label="command")
+    axes[2].plot(time, frame[columns[4]], label=labels[4])
     axes[2].set_ylabel(labels[2])
     axes[2].set_xlabel("time [s]")
     axes[2].legend(loc="upper right")
@@ -975,4 +982,3 @@ def plot_tracking(result: SimulationResult, path: Any) -> None:
     fig.suptitle(f"{result.name}: {result.status}, rms error {rms:.3g} {unit}")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)

@@ -19,7 +19,6 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm
 
 from vdesign.control.base import Reference, state_vector
 from vdesign.control.pid import PID
@@ -30,6 +29,8 @@ __all__ = ["SmithPID", "zoh_double_integrator_lag"]
 def zoh_double_integrator_lag(gain: float, pole: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact ZOH discretisation ``(Ad, Bd)`` of ``x' = v, v' = -p v + K u`` (matrix exponential of the
     augmented matrix, Franklin, Powell & Workman, Digital Control, 3rd ed., sec. 4.3.3)."""
+    from scipy.linalg import expm  # imported here: scipy.linalg costs 0.3 s, most runs use no Smith predictor
+
     m = np.zeros((3, 3))
     m[0, 1] = 1.0
     m[1, 1] = -pole
