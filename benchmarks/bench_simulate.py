@@ -1,25 +1,36 @@
-"""Benchmark (run by hand): 10 s of SMC tracking at 1 kHz on the thesis prototype.
+"""Benchmark (run by hand): 10 s of SMC tracking at 1 kHz on the thesis prototype, in-process.
 
-    /tmp/venv/bin/python benchmarks/bench_simulate.py [--duration 10] [--baseline-duration 10]
+    python benchmarks/bench_simulate.py [--duration 10] [--baseline-duration 2] [--repeats 7]
 
-Prints the wall time of ``vdesign.simulate`` (compiled closed loop, RK sub-steps and CVODES), its speed
-relative to real time, and the same closed loop written the usual way: a Python loop that calls the
-controller's ``step`` and ``scipy.integrate.solve_ivp`` (LSODA, same tolerances) on the numpy plant per
-control period. Target: >= 100x real time, >= 10x faster than the baseline.
+Prints the median wall time of ``vdesign.simulate`` over ``--repeats`` runs for each path, with its peers
+measured in the same run (the machine is shared: compare the ratios):
+
+- ``compiled``: the closed loop as generated C (:mod:`vdesign.codegen`), structure memoised in the process;
+- ``compiled, first``: the same in a fresh process state (structure built, library loaded from the cache);
+- ``interpreted``: the same function evaluated by CasADi (``VDESIGN_COMPILE=never``: no compiler);
+- ``numbers built in``: the loop as it was built before (one CasADi function with the study's numbers as
+  constants, rebuilt for every run);
+- ``solve_ivp``: the closed loop written the usual way, a Python loop calling the controller's ``step`` and
+  ``scipy.integrate.solve_ivp`` (LSODA, same tolerances) on the numpy plant per control period (timed over
+  ``--baseline-duration`` and scaled to ``--duration``).
+
+Targets (issue 12): <= 10 ms, >= 1000x real time, >= 200x solve_ivp per period.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import statistics
 import time
-from dataclasses import replace
+from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
 
+import vdesign.simulate as sim
 from vdesign.assemble import setup_from_study
 from vdesign.control.base import Reference
-from vdesign.simulate import simulate
 from vdesign.study import load_study
 from vdesign.trajectory import sample
 
@@ -57,40 +68,77 @@ def baseline(setup, duration: float) -> tuple[float, np.ndarray]:
     return time.perf_counter() - start, pos
 
 
+def _built_in(setup) -> None:
+    """The former path: the loop with the numbers as constants (vdesign.simulate._Loop), built every run."""
+    n = int(round(setup.trajectory.duration * setup.control_rate))
+    t = np.arange(n) / setup.control_rate
+    ref = sample(setup.trajectory, t)
+    loop = sim._Loop(setup, n)
+    inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t])
+    sim._run_chunks(loop, inputs, t, sim.physical_bounds(loop.names, setup.params))
+
+
+def _median_time(fn, repeats: int, fresh: bool = False) -> float:
+    times = []
+    for _ in range(repeats):
+        if fresh:
+            sim._STRUCTURES = OrderedDict()
+            sim._JACOBIANS = OrderedDict()
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=10.0)
-    parser.add_argument("--baseline-duration", type=float, default=10.0)
+    parser.add_argument("--baseline-duration", type=float, default=2.0)
+    parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args()
     study = load_study(STUDY)
     study = study.model_copy(update={"trajectory": study.trajectory.model_copy(update={"duration": args.duration})})
     setup = setup_from_study(study)
-    simulate(replace(setup, trajectory=replace(setup.trajectory, duration=0.01)))  # warm imports
-    rows = []
-    for integ in ("rk", "cvodes"):
-        times = []
-        for _ in range(3):
-            t0 = time.perf_counter()
-            res = simulate(replace(setup, integrator=integ))
-            times.append(time.perf_counter() - t0)
-        rows.append((integ, min(times), res.summary().rms_error_mm))
+    load0 = os.getloadavg()[0]
+
+    os.environ["VDESIGN_COMPILE"] = "always"
+    res = sim.simulate(setup)  # builds (or finds) the library
+    compiled = _median_time(lambda: sim.simulate(setup), args.repeats)
+    first = _median_time(lambda: sim.simulate(setup), args.repeats, fresh=True)
+    os.environ["VDESIGN_COMPILE"] = "never"
+    sim._STRUCTURES = OrderedDict()
+    ref_res = sim.simulate(setup)
+    interpreted = _median_time(lambda: sim.simulate(setup), args.repeats)
+    built_in = _median_time(lambda: _built_in(setup), max(3, args.repeats // 2))
+    os.environ["VDESIGN_COMPILE"] = "auto"
     base_time, base_pos = baseline(setup, args.baseline_duration)
-    base_per_s = base_time / args.baseline_duration
+    base = base_time / args.baseline_duration * args.duration
+    load1 = os.getloadavg()[0]
+
+    n = int(args.duration * setup.control_rate)
+    diff = float(np.max(np.abs(res.position[: base_pos.size] - base_pos))) * 1e3
+    same = np.array_equal(res.states, ref_res.states)
+    print(f"SMC tracking (smc_1hz.toml), {args.duration:g} s at {setup.control_rate:g} Hz ({n} samples), median of")
+    print(f"{args.repeats} runs; load average {load0:.1f} -> {load1:.1f} on {os.cpu_count()} cores\n")
+    print(f"{'path':34s} {'wall':>9s} {'x real time':>12s} {'x solve_ivp':>12s}")
+    rows = [
+        ("compiled (structure in process)", compiled),
+        ("compiled, first in a process", first),
+        ("interpreted (no compiler)", interpreted),
+        ("numbers built in (before)", built_in),
+        ("solve_ivp/LSODA per period", base),
+    ]
+    for name, wall in rows:
+        print(f"{name:34s} {wall * 1e3:7.2f} ms {args.duration / wall:11.0f}x {base / wall:11.1f}x")
     print(
-        f"SMC tracking, {args.duration:g} s at {setup.control_rate:g} Hz "
-        f"({int(args.duration * setup.control_rate)} samples)"
+        f"\ncompiled vs interpreted: {interpreted / compiled:.1f}x faster, identical states: {same}; "
+        f"vs numbers built in: {built_in / compiled:.1f}x"
     )
-    for integ, wall, rms in rows:
-        print(
-            f"  vdesign.simulate [{integ:6s}]  {wall:7.3f} s  {args.duration / wall:7.1f}x real time  "
-            f"{base_per_s * args.duration / wall:6.1f}x faster than baseline  (rms error {rms:.4f} mm)"
-        )
-    n_b = base_pos.size
-    ref = simulate(replace(setup, trajectory=replace(setup.trajectory, duration=args.baseline_duration)))
-    diff = np.max(np.abs(ref.position[:n_b] - base_pos)) * 1e3
+    print(f"max position difference compiled vs solve_ivp: {diff:.2e} mm")
+    ok = compiled <= 0.010, args.duration / compiled >= 1000, base / compiled >= 200
     print(
-        f"  baseline solve_ivp/LSODA per period: {base_time:7.3f} s for {args.baseline_duration:g} s "
-        f"({args.baseline_duration / base_time:.2f}x real time); max position difference to rk {diff:.2e} mm"
+        f"targets: <= 10 ms {'met' if ok[0] else 'NOT met'}; >= 1000x real time {'met' if ok[1] else 'NOT met'}; "
+        f">= 200x solve_ivp {'met' if ok[2] else 'NOT met'}"
     )
 
 

@@ -334,3 +334,27 @@ def test_a_plant_that_needs_numbers_runs_with_them_built_in(fresh, monkeypatch):
     plain = sim.simulate(setup)  # sqrt(m)/sqrt(m) = 1: the same plant, through the parametrised loop
     span = np.ptp(plain.states, axis=0)
     assert np.all(np.abs(res.states - plain.states) <= 1e-9 * span)
+
+
+@needs_cc
+def test_a_cache_hit_keyed_by_a_smaller_function_does_not_build_the_big_one(fresh):
+    """key_of: the key comes from the one-sample function; on a hit the block is neither built nor generated."""
+    small = _square_function()
+    calls = []
+
+    def block() -> ca.Function:
+        calls.append(1)
+        x = ca.MX.sym("x", 3)
+        c = ca.MX.sym("c")
+        return ca.Function("vdesign_block_test", [x, c], [small(x, c) * 2.0])
+
+    block.__name__ = "vdesign_block_test"
+    first = codegen.compiled(block, key_of=small)
+    assert calls == [1]
+
+    def refuse() -> ca.Function:
+        raise AssertionError("built on a cache hit")
+
+    refuse.__name__ = "vdesign_block_test"
+    second = codegen.compiled(refuse, key_of=small)
+    assert float(first([1.0, 2.0, 3.0], 2.0)[2]) == float(second([1.0, 2.0, 3.0], 2.0)[2]) == 2.0 * (2.0 * 9.0 + 1.0)

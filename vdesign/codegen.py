@@ -117,15 +117,20 @@ def generate(fun: Any) -> str:
     return str(gen.dump())
 
 
-def compiled(fun: Any, build: bool = True) -> Any | None:
+def compiled(fun: Any, build: bool = True, key_of: Any = None) -> Any | None:
     """``fun`` as a compiled :func:`casadi.external`, from the cache or freshly built; ``None`` if unavailable.
 
     Parameters
     ----------
-    fun : casadi.Function
-        The function to compile (its inputs carry every value that may change between runs).
+    fun : casadi.Function or callable
+        The function to compile (its inputs carry every value that may change between runs), or a
+        zero-argument callable that builds it (called on a cache miss only; then ``key_of`` is required).
     build : bool
         Compile on a cache miss; ``False`` only looks the library up.
+    key_of : casadi.Function, optional
+        A smaller function that determines ``fun`` (``fun`` is built from it by a fixed recipe): the cache key
+        is taken from its source, so a hit needs neither ``fun`` nor its source. The recipe must be part of
+        ``fun``'s name (a new recipe, a new name).
 
     Returns
     -------
@@ -141,19 +146,31 @@ def compiled(fun: Any, build: bool = True) -> Any | None:
         if build:
             _warn_once("no C compiler (cc, gcc or $CC) found: the closed loop runs interpreted (slower)")
         return None
-    source = generate(fun)
-    key = source_key(source, command)
+    if key_of is None:
+        name = fun.name()
+        full = generate(fun)
+        key = source_key(full, command)
+        source: str | None = full
+    else:
+        name = fun.name() if isinstance(fun, ca.Function) else getattr(fun, "__name__", "")
+        source = None
+        key = source_key(f"{name}\0{generate(key_of)}", command)
     folder = cache_dir()
-    target = folder / f"{fun.name()}_{key[:32]}.so"
+    target = folder / f"{name}_{key[:32]}.so"
     if not target.is_file():
         if not build:
             return None
+        if source is None:
+            built = fun if isinstance(fun, ca.Function) else fun()
+            if built.name() != name:
+                raise ValueError(f"the built function is named {built.name()!r}, expected {name!r}")
+            source = generate(built)
         error = _build(source, command, folder, target)
         if error is not None:
             _warn_once(f"compiling the closed loop failed ({error}): it runs interpreted (slower)")
             return None
     try:
-        return ca.external(fun.name(), str(target))
+        return ca.external(name, str(target))
     except RuntimeError as exc:
         text = str(exc).strip().splitlines()
         _warn_once(f"loading {target} failed ({text[-1] if text else 'unknown error'}): it runs interpreted (slower)")

@@ -525,6 +525,10 @@ COMPILED_CHUNK = 1000
 #: ~0.6 us: 5000 samples is where a build starts to pay within a few runs); a cached library is used at once.
 COMPILE_SAMPLES = 5000
 
+#: Name of the compiled block: the recipe (``_block_function`` of COMPILED_CHUNK samples) is in the name, so the
+#: cache key can come from the one-sample loop's source (vdesign.codegen.compiled, ``key_of``).
+_COMPILED_NAME = f"vdesign_loop_block{COMPILED_CHUNK}_v1"
+
 #: Loop structures kept per process (least recently used are dropped).
 _MAX_STRUCTURES = 32
 
@@ -597,8 +601,12 @@ class _ParamLoop(_Records):
                 from vdesign.codegen import compiled
 
                 structure.looked_up = True
-                fun = _block_function(structure.step, COMPILED_CHUNK, "vdesign_loop")
-                structure.compiled = compiled(fun, build=build)
+
+                def block() -> Any:  # built on a cache miss only (mapaccum of 1000 takes ~0.1 s to build)
+                    return _block_function(structure.step, COMPILED_CHUNK, _COMPILED_NAME)
+
+                block.__name__ = _COMPILED_NAME
+                structure.compiled = compiled(block, build=build, key_of=structure.step)
                 structure.failed = build and structure.compiled is None  # no retry in this process
         self.compiled = structure.compiled is not None
         self.chunk = COMPILED_CHUNK if self.compiled else min(n_samples, CHUNK)
