@@ -166,3 +166,55 @@ def test_plots_flag_decides_the_png_and_the_manifest_lists_what_was_written(plot
     assert ("tracking.png" in files) is plots
     assert (tmp_path / "o" / "tracking.png").is_file() is plots
     assert {"trajectory.csv", "summary.csv"} <= set(files)
+
+
+# ------------------------------------------------------------------------------------------- unit memo
+def _run_child(code: str, cache, tmp_path) -> list[str]:
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "VDESIGN_CACHE": str(cache)}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.split()
+
+
+@settings(max_examples=5, deadline=None)
+@given(
+    values=st.lists(
+        st.tuples(
+            st.floats(1e-6, 1e6),
+            st.sampled_from(
+                [("mm", "m"), ("bar", "Pa"), ("rpm", "rad/s"), ("L/min", "m^3/s"), ("kN", "N"), ("g", "kg")]
+            ),
+        ),  # fmt: skip
+        min_size=1,
+        max_size=6,
+    )
+)
+def test_a_second_process_reads_remembered_quantities_without_pint(values, tmp_path_factory):
+    """The memo gives pint's own values (pint, run in the test, is the reference) and a second process that
+    parses the same texts does not import pint; an unparsable text is not remembered and fails each time."""
+    import pint
+
+    tmp_path = tmp_path_factory.mktemp("units")
+    cache = tmp_path / "cache"
+    texts = [(f"{v!r} {u}", si) for v, (u, si) in values]
+    code = (
+        "import sys\nfrom vdesign.units import to_si, UnitError\n"
+        f"print(*[repr(to_si(t, u)) for t, u in {texts!r}])\n"
+        "try:\n    to_si('3 furlongz', 'm')\nexcept UnitError:\n    print('refused')\n"
+        "print('pint' in sys.modules)\n"
+    )
+    first = _run_child(code, cache, tmp_path)
+    second = _run_child(code, cache, tmp_path)
+    ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
+    expected = [repr(float(ureg.Quantity(t).to(u).magnitude)) for t, u in texts]
+    assert first[:-2] == second[:-2] == expected
+    assert first[-2:] == ["refused", "True"]
+    assert second[-2:] == ["refused", "True"]  # the bad text still goes to pint
+    code_ok = code.split("try:")[0] + "print('pint' in sys.modules)\n"
+    assert _run_child(code_ok, cache, tmp_path)[-1] == "False"
+    (memo,) = cache.glob("units-*.json")
+    assert "furlongz" not in memo.read_text(encoding="utf-8")

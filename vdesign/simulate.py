@@ -565,6 +565,17 @@ def _block_function(step: Any, m: int, name: str) -> Any:
     return ca.Function(name, [s, inp, c], acc(s, inp, ca.repmat(c, 1, m)), ["s", "inp", "c"], ["s_all", "rec"])
 
 
+def _compiled_block(step: Any, build: bool) -> Any:
+    """The compiled COMPILED_CHUNK-sample block of ``step`` from the cache (or built when ``build``), or None."""
+    from vdesign.codegen import compiled
+
+    def block() -> Any:  # built on a cache miss only (a mapaccum of 1000 takes ~0.1 s to build)
+        return _block_function(step, COMPILED_CHUNK, _COMPILED_NAME)
+
+    block.__name__ = _COMPILED_NAME
+    return compiled(block, build=build, key_of=step)
+
+
 _STRUCTURES: OrderedDict[Any, _Structure | None] = OrderedDict()
 _JACOBIANS: OrderedDict[Any, Any] = OrderedDict()  # (z, u, c) -> d(dz/dt)/dz of a plant structure, or None
 
@@ -598,15 +609,8 @@ class _ParamLoop(_Records):
         if structure.compiled is None and mode != "never" and not structure.failed:
             build = mode == "always" or structure.samples >= COMPILE_SAMPLES
             if build or not structure.looked_up:  # a cache look-up once per structure, a build when it pays
-                from vdesign.codegen import compiled
-
                 structure.looked_up = True
-
-                def block() -> Any:  # built on a cache miss only (mapaccum of 1000 takes ~0.1 s to build)
-                    return _block_function(structure.step, COMPILED_CHUNK, _COMPILED_NAME)
-
-                block.__name__ = _COMPILED_NAME
-                structure.compiled = compiled(block, build=build, key_of=structure.step)
+                structure.compiled = _compiled_block(structure.step, build)
                 structure.failed = build and structure.compiled is None  # no retry in this process
         self.compiled = structure.compiled is not None
         self.chunk = COMPILED_CHUNK if self.compiled else min(n_samples, CHUNK)
@@ -759,6 +763,17 @@ def _build_structure(
         return None
     if step.has_free():
         return None
+    structure = _Structure(
+        step=step,
+        n_record=int(record.shape[0]),
+        output_names=output_names,
+        power_names=power_names,
+    )
+    if _compile_mode() != "never":
+        structure.looked_up = True
+        structure.compiled = _compiled_block(step, build=False)
+        if structure.compiled is not None:  # built, after the check below, by an earlier run
+            return structure
     # the same numbers through the loop with them built in: equal to rounding, or this structure is not used
     reference = _Loop(setup, 1)
     if reference.substeps != n_sub or reference.n_record != record.shape[0]:
@@ -777,12 +792,7 @@ def _build_structure(
         atol = 1e-12 * float(np.max(finite, initial=0.0))
         if not np.allclose(a, b, rtol=1e-9, atol=atol, equal_nan=True):
             return None
-    return _Structure(
-        step=step,
-        n_record=int(record.shape[0]),
-        output_names=output_names,
-        power_names=power_names,
-    )
+    return structure
 
 
 def simulate(setup: SimulationSetup) -> SimulationResult:

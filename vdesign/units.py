@@ -114,7 +114,9 @@ def to_si(value: Any, unit: str) -> float:
     if isinstance(value, (int, float)):
         result = float(value)
     elif isinstance(value, str):
-        result = _parse_string(value.strip(), unit)
+        from vdesign.unitcache import lookup  # seen before: no pint (vdesign.unitcache)
+
+        result = lookup(value.strip(), unit, _parse_string)
     else:
         raise UnitError(f"expected {format_unit_hint(unit)}, got {type(value).__name__}")
     if not math.isfinite(result):

@@ -1,0 +1,127 @@
+"""Benchmark (run by hand): whole ``vdesign`` processes, and the CSV writer, with peers in the same run.
+
+    python benchmarks/bench_cli.py [--repeats 5] [--baseline /path/to/other/checkout]
+
+Each command runs ``--repeats`` times as a fresh process (``python -m vdesign ...``); the median wall time
+and the median CPU time (user + system of the child, less sensitive to a shared machine's load) are printed
+with the target and, as peers, the bare interpreter start (``python -c pass``) and, with ``--baseline``, the
+same command run from another checkout (e.g. the main branch before this work, ``PYTHONPATH=<baseline>``).
+The first run of each command fills the caches (compiled loop, bytecode) and is not counted.
+
+Targets (issue 12): ``vdesign --help`` <= 0.2 s; ``vdesign simulate`` of the 10 s SMC study <= 0.5 s;
+``vdesign design studies/prototype_design.toml`` <= 1 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(argv: list[str], pythonpath: Path, repeats: int) -> tuple[float, float, int]:
+    """Median wall and CPU seconds of ``python argv`` over ``repeats`` runs (after one warm-up), exit code."""
+    env = {**os.environ, "PYTHONPATH": str(pythonpath)}
+    walls, cpus = [], []
+    code = 0
+    for i in range(repeats + 1):
+        before = os.times()
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, *argv], env=env, capture_output=True, text=True, check=False)
+        wall = time.perf_counter() - t0
+        after = os.times()
+        code = proc.returncode
+        if i > 0:
+            walls.append(wall)
+            cpus.append((after.children_user - before.children_user) + (after.children_system - before.children_system))
+    return statistics.median(walls), statistics.median(cpus), code
+
+
+def csv_times(repeats: int) -> tuple[float, float, bool]:
+    """Median seconds to turn the 10 s trajectory table into CSV text: vdesign.io.csv_text and pandas."""
+    import pandas as pd
+
+    from vdesign.assemble import setup_from_study
+    from vdesign.io import csv_text
+    from vdesign.simulate import simulate
+    from vdesign.study import load_study
+
+    study = load_study(ROOT / "studies" / "smc_1hz.toml")
+    study = study.model_copy(update={"trajectory": study.trajectory.model_copy(update={"duration": 10.0})})
+    columns = simulate(setup_from_study(study)).columns()
+    frame = pd.DataFrame(columns)
+    fast, slow = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        a = csv_text(columns)
+        t1 = time.perf_counter()
+        b = frame.to_csv(index=False, float_format="%.9g", lineterminator="\n")
+        t2 = time.perf_counter()
+        fast.append(t1 - t0)
+        slow.append(t2 - t1)
+    return statistics.median(fast), statistics.median(slow), a == b
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--baseline", type=Path, default=None, help="another checkout to run as a peer")
+    args = parser.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="vdesign-bench-"))
+    text = (ROOT / "studies" / "smc_1hz.toml").read_text(encoding="utf-8")
+    text = re.sub(r'(?m)^duration = "5 s"', 'duration = "10 s"', text).replace('name = "smc_1hz"', 'name = "smc_10s"')
+    study10 = tmp / "smc_10s.toml"
+    study10.write_text(text, encoding="utf-8")
+    design = ROOT / "studies" / "prototype_design.toml"
+    commands = [
+        ("python -c pass (interpreter start)", ["-c", "pass"], None, False),
+        ("vdesign --help", ["-m", "vdesign", "--help"], 0.2, False),
+        ("vdesign simulate (10 s) --no-plots", ["-m", "vdesign", "simulate", str(study10), "--no-plots"], 0.5, True),
+        ("vdesign simulate (10 s)", ["-m", "vdesign", "simulate", str(study10)], 0.5, True),
+        ("vdesign design --no-plots", ["-m", "vdesign", "design", str(design), "--no-plots"], 1.0, True),
+        ("vdesign design", ["-m", "vdesign", "design", str(design)], 1.0, True),
+    ]
+    load0 = os.getloadavg()[0]
+    rows = []
+    for name, argv, target, writes in commands:
+        out = ["-o", str(tmp / f"out{len(rows)}")] if writes else []
+        wall, cpu, code = run(argv + out, ROOT, args.repeats)
+        base = None
+        if args.baseline is not None and name != commands[0][0]:
+            argv_b = [a for a in argv if a != "--no-plots"]
+            out_b = ["-o", str(tmp / f"base{len(rows)}")] if writes else []
+            base = run(argv_b + out_b, args.baseline, 3)
+        rows.append((name, wall, cpu, code, target, base))
+    fast, slow, same = csv_times(args.repeats)
+    load1 = os.getloadavg()[0]
+    print(
+        f"whole processes, median of {args.repeats}; load average {load0:.1f} -> {load1:.1f} on {os.cpu_count()} cores"
+    )
+    head = f"{'command':36s} {'wall':>8s} {'cpu':>8s} {'target':>8s}"
+    print(head + (f" {'baseline wall':>14s} {'cpu':>7s} {'x faster (cpu)':>15s}" if args.baseline else ""))
+    start_cpu = rows[0][2]
+    for name, wall, cpu, code, target, base in rows:
+        tgt = f"{target:.1f} s" if target else ""
+        line = f"{name:36s} {wall:6.3f} s {cpu:6.3f} s {tgt:>8s}"
+        if base is not None:
+            line += f" {base[0]:12.3f} s {base[1]:5.3f} s {base[1] / cpu:14.1f}x"
+        if code != 0:
+            line += f"  (exit {code})"
+        print(line)
+    print(f"(interpreter start alone: {start_cpu:.3f} s cpu)")
+    print(
+        f"\nCSV text of the 10 s trajectory (10 000 rows): vdesign.io.csv_text {fast * 1e3:.0f} ms, pandas to_csv "
+        f"{slow * 1e3:.0f} ms ({slow / fast:.1f}x), same text: {same}"
+    )
+
+
+if __name__ == "__main__":
+    main()
