@@ -2,7 +2,7 @@
 
     python benchmarks/bench_simulate.py [--duration 10] [--baseline-duration 2] [--repeats 7]
 
-Prints the median wall time of ``vdesign.simulate`` over ``--repeats`` runs for each path, with its peers
+Prints the median wall and CPU time of ``vdesign.simulate`` over ``--repeats`` runs for each path, with peers
 measured in the same run (the machine is shared: compare the ratios):
 
 - ``compiled``: the closed loop as generated C (:mod:`vdesign.codegen`), structure memoised in the process;
@@ -78,16 +78,19 @@ def _built_in(setup) -> None:
     sim._run_chunks(loop, inputs, t, sim.physical_bounds(loop.names, setup.params))
 
 
-def _median_time(fn, repeats: int, fresh: bool = False) -> float:
-    times = []
+def _median_time(fn, repeats: int, fresh: bool = False) -> tuple[float, float]:
+    """Median wall and CPU (this process) seconds of ``fn()``."""
+    walls, cpus = [], []
     for _ in range(repeats):
         if fresh:
             sim._STRUCTURES = OrderedDict()
             sim._JACOBIANS = OrderedDict()
+        c0 = time.process_time()
         t0 = time.perf_counter()
         fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return statistics.median(walls), statistics.median(cpus)
 
 
 def main() -> None:
@@ -111,8 +114,10 @@ def main() -> None:
     interpreted = _median_time(lambda: sim.simulate(setup), args.repeats)
     built_in = _median_time(lambda: _built_in(setup), max(3, args.repeats // 2))
     os.environ["VDESIGN_COMPILE"] = "auto"
+    c0 = time.process_time()
     base_time, base_pos = baseline(setup, args.baseline_duration)
-    base = base_time / args.baseline_duration * args.duration
+    base_cpu = (time.process_time() - c0) / args.baseline_duration * args.duration
+    base = base_time / args.baseline_duration * args.duration, base_cpu
     load1 = os.getloadavg()[0]
 
     n = int(args.duration * setup.control_rate)
@@ -120,7 +125,7 @@ def main() -> None:
     same = np.array_equal(res.states, ref_res.states)
     print(f"SMC tracking (smc_1hz.toml), {args.duration:g} s at {setup.control_rate:g} Hz ({n} samples), median of")
     print(f"{args.repeats} runs; load average {load0:.1f} -> {load1:.1f} on {os.cpu_count()} cores\n")
-    print(f"{'path':34s} {'wall':>9s} {'x real time':>12s} {'x solve_ivp':>12s}")
+    print(f"{'path':34s} {'wall':>9s} {'cpu':>9s} {'x real time':>12s} {'x solve_ivp':>12s}  (cpu based)")
     rows = [
         ("compiled (structure in process)", compiled),
         ("compiled, first in a process", first),
@@ -128,17 +133,20 @@ def main() -> None:
         ("numbers built in (before)", built_in),
         ("solve_ivp/LSODA per period", base),
     ]
-    for name, wall in rows:
-        print(f"{name:34s} {wall * 1e3:7.2f} ms {args.duration / wall:11.0f}x {base / wall:11.1f}x")
+    for name, (wall, cpu) in rows:
+        print(
+            f"{name:34s} {wall * 1e3:6.2f} ms {cpu * 1e3:6.2f} ms {args.duration / cpu:11.0f}x {base[1] / cpu:11.1f}x"
+        )
     print(
-        f"\ncompiled vs interpreted: {interpreted / compiled:.1f}x faster, identical states: {same}; "
-        f"vs numbers built in: {built_in / compiled:.1f}x"
+        f"\ncompiled vs interpreted: {interpreted[1] / compiled[1]:.1f}x less cpu, identical states: {same}; "
+        f"vs numbers built in: {built_in[1] / compiled[1]:.1f}x"
     )
     print(f"max position difference compiled vs solve_ivp: {diff:.2e} mm")
-    ok = compiled <= 0.010, args.duration / compiled >= 1000, base / compiled >= 200
+    cpu = compiled[1]
+    ok = cpu <= 0.010, args.duration / cpu >= 1000, base[1] / cpu >= 200
     print(
-        f"targets: <= 10 ms {'met' if ok[0] else 'NOT met'}; >= 1000x real time {'met' if ok[1] else 'NOT met'}; "
-        f">= 200x solve_ivp {'met' if ok[2] else 'NOT met'}"
+        f"targets (cpu): <= 10 ms {'met' if ok[0] else 'NOT met'}; >= 1000x real time "
+        f"{'met' if ok[1] else 'NOT met'}; >= 200x solve_ivp {'met' if ok[2] else 'NOT met'}"
     )
 
 

@@ -8,6 +8,18 @@ or by a fixed-step RK4 with enough sub-steps for the plant's fastest mode (``"rk
 samples in one call from Python (no per-sample Python overhead); the controller is the same law that
 :meth:`vdesign.control.base.Controller.step` evaluates on numbers.
 
+With the RK integrator (no input delay, no discrete plant) the loop's numbers are inputs, not constants:
+:func:`vdesign.codegen.parametrise` turns every float of the plant parameters, the controller, the state
+scale and the sample time into a symbol, so one function serves every study of the same *structure* (plant
+and controller types, flags, zeros, sub-step count). That function is built once per process, checked once
+against the loop with the numbers built in, and compiled to C once per machine (:func:`vdesign.codegen.compiled`,
+cached under ``$VDESIGN_CACHE``): :data:`COMPILED_CHUNK` samples per call, 5-10x faster than CasADi's
+interpreter. A structure is compiled on a cache miss once it has run :data:`COMPILE_SAMPLES` samples in the
+process (``VDESIGN_COMPILE=always`` or ``never`` overrides); without a C compiler it runs interpreted after one
+:class:`vdesign.codegen.CompileWarning`. Compiled and interpreted runs give the same bytes. Against the former
+loop (numbers as constants, which CasADi folds: ``(2 x) 3 -> 6 x``) results differ by rounding only (smc_1hz:
+34 of 120 000 ``trajectory.csv`` cells in the 9th significant digit, and the near-zero end-stop spring energy).
+
 Plant states are scaled by :func:`state_scale` before integration (one scalar ``abstol`` for Pa and m).
 A run whose states become non-finite or non-physical (:func:`physical_bounds`: pressure above 1e9 Pa, the
 piston far through an end stop), or whose integrator fails, stops with ``status = "diverged"`` or
@@ -662,6 +674,8 @@ class _Buffers:
         self.inp[:m] = inputs.T
         self.inp[m:] = inputs[:, -1]
         self.trigger()
+        if self.buffer.ret() != 0:  # as a direct call raises: the caller re-runs the block sample by sample
+            raise RuntimeError(f"loop block evaluation failed (status {self.buffer.ret()})")
         return self.s_all[m - 1].copy(), self.rec[:m].T.copy()
 
 
