@@ -18,10 +18,9 @@ machines).
 
 Examples
 --------
->>> import os
->>> from pathlib import Path
->>> os.environ.get("VDESIGN_CACHE") is None or Path(os.environ["VDESIGN_CACHE"]) == cache_dir()
-True
+>>> key = source_key("int x;", ["cc"])  # SHA-256 of source, compiler identity, flags, CasADi version
+>>> len(key), key == source_key("int x;", ["cc"]), key == source_key("int y;", ["cc"])
+(64, True, False)
 """
 
 from __future__ import annotations

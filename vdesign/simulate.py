@@ -331,23 +331,31 @@ def _rk4(fun: Any, x: Any, u: Any, t0: Any, h: float, n: int) -> tuple[Any, Any]
 
 
 def _stiffness(plant: Plant, params: Any, x0: np.ndarray, scale: np.ndarray) -> float:
-    """Largest |eigenvalue| of the scaled Jacobian at the initial state and at mid-travel command [1/s]."""
+    """Largest |eigenvalue| of the scaled Jacobian at the probe states and at mid-travel command [1/s]."""
     import casadi as ca
 
     z = ca.SX.sym("z", len(x0))
     u = ca.SX.sym("u")
     ode = plant.f(0.0, z * ca.DM(scale), u, params) / ca.DM(scale)
     jac = ca.Function("plant_jacobian", [z, u], [ca.jacobian(ode, z)])
-    return _worst_eigenvalue(lambda zz, uu: jac(zz, uu), plant.input_limit(params), x0 / scale)
+    return _worst_eigenvalue(lambda zz, uu: jac(zz, uu), plant, params, x0, scale)
 
 
-def _worst_eigenvalue(jac: Any, limit: float, z0: np.ndarray) -> float:
-    """Largest |eigenvalue| of ``jac(z0, u)`` over ``u = 0`` and half the input limit [1/s]."""
+def _probe_states(plant: Plant, params: Any, x0: np.ndarray) -> list[np.ndarray]:
+    """States at which the plant's stiffness is probed: the initial state."""
+    return [x0]
+
+
+def _worst_eigenvalue(jac: Any, plant: Plant, params: Any, x0: np.ndarray, scale: np.ndarray) -> float:
+    """Largest |eigenvalue| of the scaled ``jac(z, u)`` over :func:`_probe_states` and ``u = 0``, half the
+    input limit [1/s] (one rule for the loop with numbers built in and the parametrised one)."""
+    limit = plant.input_limit(params)
     u_mid = 0.5 * limit if math.isfinite(limit) else 0.0
     worst = 0.0
-    for uu in (0.0, u_mid):
-        eig = np.linalg.eigvals(np.array(jac(z0, uu)))
-        worst = max(worst, float(np.max(np.abs(eig))))
+    for xp in _probe_states(plant, params, x0):
+        for uu in (0.0, u_mid):
+            eig = np.linalg.eigvals(np.array(jac(xp / scale, uu)))
+            worst = max(worst, float(np.max(np.abs(eig))))
     return worst
 
 
@@ -721,7 +729,7 @@ def _parametric_loop(setup: SimulationSetup, n_samples: int) -> _ParamLoop | Non
     if jac is None:
         return None
     x0 = np.asarray(plant.initial_state(p), dtype=float)
-    stiff = _worst_eigenvalue(lambda zz, uu: jac(zz, uu, c_num), plant.input_limit(p), x0 / np.array(scale))
+    stiff = _worst_eigenvalue(lambda zz, uu: jac(zz, uu, c_num), plant, p, x0, np.array(scale))
     n_sub = rk_substeps(setup, stiff)
     key = (base_key, n_sub)
     if key in _STRUCTURES:
