@@ -14,7 +14,8 @@ measured in the same run (the machine is shared: compare the ratios):
   ``scipy.integrate.solve_ivp`` (LSODA, same tolerances) on the numpy plant per control period (timed over
   ``--baseline-duration`` and scaled to ``--duration``).
 
-Targets (issue 12): <= 10 ms, >= 1000x real time, >= 200x solve_ivp per period.
+Targets (issue 12): <= 10 ms, >= 1000x real time (both on CPU time: the machine is shared), >= 200x
+solve_ivp per period (wall times of the same run).
 """
 
 from __future__ import annotations
@@ -125,7 +126,8 @@ def main() -> None:
     same = np.array_equal(res.states, ref_res.states)
     print(f"SMC tracking (smc_1hz.toml), {args.duration:g} s at {setup.control_rate:g} Hz ({n} samples), median of")
     print(f"{args.repeats} runs; load average {load0:.1f} -> {load1:.1f} on {os.cpu_count()} cores\n")
-    print(f"{'path':34s} {'wall':>9s} {'cpu':>9s} {'x real time':>12s} {'x solve_ivp':>12s}  (cpu based)")
+    print(f"{'path':34s} {'wall':>9s} {'cpu':>9s} {'x real time':>12s} {'x solve_ivp':>12s}")
+    print(f"{'':34s} {'':>9s} {'':>9s} {'(cpu)':>12s} {'(wall)':>12s}")
     rows = [
         ("compiled (structure in process)", compiled),
         ("compiled, first in a process", first),
@@ -135,7 +137,7 @@ def main() -> None:
     ]
     for name, (wall, cpu) in rows:
         print(
-            f"{name:34s} {wall * 1e3:6.2f} ms {cpu * 1e3:6.2f} ms {args.duration / cpu:11.0f}x {base[1] / cpu:11.1f}x"
+            f"{name:34s} {wall * 1e3:6.2f} ms {cpu * 1e3:6.2f} ms {args.duration / cpu:11.0f}x {base[0] / wall:11.1f}x"
         )
     print(
         f"\ncompiled vs interpreted: {interpreted[1] / compiled[1]:.1f}x less cpu, identical states: {same}; "
@@ -143,11 +145,12 @@ def main() -> None:
     )
     print(f"max position difference compiled vs solve_ivp: {diff:.2e} mm")
     cpu = compiled[1]
-    ok = cpu <= 0.010, args.duration / cpu >= 1000, base[1] / cpu >= 200
+    ok = cpu <= 0.010, args.duration / cpu >= 1000, base[0] / compiled[0] >= 200
     print(
-        f"targets (cpu): <= 10 ms {'met' if ok[0] else 'NOT met'}; >= 1000x real time "
-        f"{'met' if ok[1] else 'NOT met'}; >= 200x solve_ivp {'met' if ok[2] else 'NOT met'}"
+        f"targets: <= 10 ms (cpu) {'met' if ok[0] else 'NOT met'}; >= 1000x real time (cpu) "
+        f"{'met' if ok[1] else 'NOT met'}; >= 200x solve_ivp (wall, same run) {'met' if ok[2] else 'NOT met'}"
     )
+    print("(solve_ivp's CPU time exceeds its wall time: numpy's BLAS threads; the ratio uses wall times)")
 
 
 if __name__ == "__main__":
