@@ -285,7 +285,8 @@ def test_parametrise_lifts_nonzero_floats_and_keeps_the_rest(a, k, b, c, n):
     expr = copy.inner.a * copy.k + copy.inner.arr[0] / copy.inner.arr[2]
     fun = ca.Function("e", [ca.vertcat(*symbols)], [expr])
     assert float(fun(values)) == pytest.approx(a * k + b / c, rel=1e-12, abs=1e-300)
-    other = codegen.parametrise(_Outer(_Inner(2 * a, "x", (3.0, 0.0, -c)), k + 1.0 or 1.0, n, math.inf), ca.SX)[1]
+    new_k = k + 1.0 or 1.0  # any other non-zero value (a zero would change the structure)
+    other = codegen.parametrise(_Outer(_Inner(2 * a, "x", (3.0, 0.0, -c)), new_k, n, math.inf), ca.SX)[1]
     assert other == sig
     assert codegen.parametrise(_Outer(_Inner(a, "y", (b, 0.0, c)), k, n, math.inf), ca.SX)[1] != sig
     assert codegen.parametrise(_Outer(_Inner(a, "x", (b, 1.0, c)), k, n, math.inf), ca.SX)[1] != sig
