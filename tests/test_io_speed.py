@@ -1,5 +1,6 @@
-"""The fast CSV writer (vdesign.io.csv_text) writes the bytes pandas' ``to_csv`` writes (the writer it
-replaces, run in the test as the reference), on random frames of every column kind vdesign writes."""
+"""The fast CSV writer (vdesign.io.csv_text) writes the bytes the writer it replaces writes (formula-like text
+escaped, then pandas' ``to_csv``, run in the test as the reference), on random frames of every column kind
+vdesign writes; plots on request; the light import path of ``--help`` and ``simulate``; the unit memo."""
 
 from __future__ import annotations
 
@@ -9,13 +10,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vdesign.io import csv_text, write_csv
+from vdesign.io import _escape_text_cells, csv_text, write_csv
 
 SPECIAL = [float("nan"), float("inf"), float("-inf"), -0.0, 0.0, 5e-324, 1.7976931348623157e308, 1e-7, 123456789.5]
 
 
 def _reference(frame: pd.DataFrame, float_format: str = "%.9g") -> str:
-    return frame.to_csv(index=False, float_format=float_format, lineterminator="\n")
+    """The writer before this work: formula-like text escaped, then pandas' to_csv."""
+    return _escape_text_cells(frame).to_csv(index=False, float_format=float_format, lineterminator="\n")
 
 
 floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64), st.sampled_from(SPECIAL))
@@ -162,7 +164,7 @@ def test_plots_flag_decides_the_png_and_the_manifest_lists_what_was_written(plot
     flag = "--plots" if plots else "--no-plots"
     result = CliRunner().invoke(app, ["simulate", str(study), "-o", str(tmp_path / "o"), flag])
     assert result.exit_code == 0, result.output
-    files = json.loads((tmp_path / "o" / "manifest.json").read_text(encoding="utf-8"))["files"]
+    files = json.loads((tmp_path / "o" / "manifest.json").read_text(encoding="utf-8"))["runs"]["simulate"]["files"]
     assert ("tracking.png" in files) is plots
     assert (tmp_path / "o" / "tracking.png").is_file() is plots
     assert {"trajectory.csv", "summary.csv"} <= set(files)
