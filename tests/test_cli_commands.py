@@ -54,7 +54,7 @@ def test_simulate_is_deterministic_to_the_byte(tmp_path: Path) -> None:
         ("load", 'mass = "-10 kg"', "load.mass: must be positive"),
         ("simulation", 'control_rate = "0 Hz"', "simulation.control_rate: must be positive"),
         ("trajectory", 'amplitude = "80 mm"', "trajectory.amplitude"),
-        ("controller", 'type = "pid"', "controller: pid controller needs kp"),
+        ("controller", 'type = "pid"\ntuning = "given"', "controller: pid controller needs kp"),
     ],
 )
 def test_simulate_bad_input(tmp_path: Path, section: str, line: str, message: str) -> None:

@@ -85,8 +85,13 @@ def test_non_finite_state_stops_with_time_and_state():
         ({"load": {"mass": "-10 kg"}}, "load.mass"),
         ({"simulation": {"control_rate": "0 Hz"}}, "simulation.control_rate"),
         ({"trajectory": {"amplitude": "60 mm"}}, "trajectory.amplitude"),
-        ({"controller": {"type": "smc", "lambda": 19.5}}, "controller"),
-        ({"controller": {"type": "pid"}}, "controller"),
+        ({"controller": {"type": "smc", "lambda": 19.5, "tuning": "given"}}, "controller"),
+        ({"controller": {"type": "pid", "tuning": "given"}}, "controller"),
+        # no tuning rule for eq 3-3's linear plant: the gains must be written
+        (
+            {"controller": {"type": "smc"}, "plant": {"type": "linear", "gain": 540, "pole": 30, "delay": 0.01}},
+            "controller.tuning",
+        ),  # fmt: skip
         ({"cylinder": {"precharge": "1 kPa"}}, "cylinder.precharge"),
     ],
 )

@@ -51,7 +51,7 @@ def test_bad_quantities_raise_unit_error(bad: object) -> None:
         ({"pump": {"stator_radius": "17 kg"}}, "pump.stator_radius: '17 kg' is not a length"),
         ({"pump": {"depth": "16 furlongs per"}}, "pump.depth: cannot parse"),
         ({"load": {"mass": "-1 kg"}}, "load.mass: must be positive"),
-        ({"controller": {"type": "pid"}}, "controller: pid controller needs kp"),
+        ({"controller": {"type": "pid", "tuning": "given"}}, "controller: pid controller needs kp"),
         ({"controller": {"type": "pd"}}, "controller.type: must be one of"),
         ({"pump": "vane"}, "pump: must be a table"),
         ({"plant": {"type": "linear", "gain": 540}}, "plant: linear plant needs pole, delay"),
@@ -71,8 +71,9 @@ def test_defaults_are_the_thesis_prototype() -> None:
     assert (study.pump.vane_width, study.pump.depth, study.pump.vane_count) == (0.0033, 0.016, 4)
     assert study.pump.max_offset == 0.0007
     assert study.pump.speed == pytest.approx(1750 * 2 * math.pi / 60)
-    # thesis Table III: lambda 19.5 rad/s, k 2e7 mm/s^3
-    assert study.controller.lambda_ == 19.5 and study.controller.gain == pytest.approx(2e4)
+    # no thesis gains: the default controller is the SMC tuned to the study's plant (vdesign.control.tuning)
+    assert study.controller.type == "smc" and study.controller.tuning == "auto"
+    assert study.controller.lambda_ is None and study.controller.gain is None
 
 
 def test_load_study_reports_file_problems(tmp_path: Path) -> None:

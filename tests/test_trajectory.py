@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vdesign.trajectory import Trajectory, TrajectoryError, sample
 
@@ -58,3 +60,58 @@ def test_csv_column_with_filtered_derivatives(tmp_path):
     assert np.max(np.abs(ref.jerk[mid] + 0.02 * w**3 * np.cos(w * t[mid]))) < 0.05 * 0.02 * w**3
     with pytest.raises(TrajectoryError, match="trajectory.column"):
         sample(Trajectory(kind="csv", file=str(path), column="nope", duration=1.0), t)
+
+
+# ------------------------------------------------------------------------------------------ sine fade-in
+def test_septic_envelope_is_the_c3_smoothstep():
+    # the unique degree-7 polynomial with s(0) = 0, s(1) = 1 and s', s'', s''' zero at both ends, solved here
+    rows, rhs = [], []
+    for x, value in ((0.0, 0.0), (1.0, 1.0)):
+        for k in range(4):
+            rows.append([np.polynomial.Polynomial(np.eye(8)[j]).deriv(k)(x) for j in range(8)])
+            rhs.append(value if k == 0 else 0.0)
+    coef = np.linalg.solve(np.array(rows), np.array(rhs))
+    expected = np.polynomial.Polynomial(coef)
+    tau = np.linspace(0.0, 1.0, 101)
+    traj = Trajectory(kind="step", amplitude=1.0, rise_time=1.0, duration=1.0)
+    ref = sample(traj, tau)
+    for k, got in enumerate((ref.position, ref.velocity, ref.acceleration, ref.jerk)):
+        assert np.allclose(got, expected.deriv(k)(tau), atol=1e-9)
+
+
+@given(
+    amplitude=st.floats(1e-3, 0.05),
+    frequency=st.floats(0.2, 8.0),
+    periods=st.floats(0.3, 3.0),
+    start=st.floats(0.0, 0.5),
+    offset=st.floats(-0.01, 0.01),
+)
+@settings(max_examples=30, deadline=None)
+def test_faded_sine_is_c3_and_matches_numerical_derivatives(amplitude, frequency, periods, start, offset):
+    rise = periods / frequency
+    traj = Trajectory(kind="sine", amplitude=amplitude, frequency=frequency, start=start, rise_time=rise,
+                      offset=offset, duration=start + rise + 2.0 / frequency)  # fmt: skip
+    dt = 1e-4 / frequency
+    t = np.arange(0.0, traj.duration, dt)
+    ref = sample(traj, t)
+    _check_derivatives(ref, t, 2e-3)
+    # from rest: position at the offset and every derivative zero up to the start and at it
+    at_start = sample(traj, np.array([start - 1e-9, start, start + 1e-9]))
+    for series in at_start:
+        assert np.allclose(series - (offset if series is at_start.position else 0.0), 0.0, atol=1e-7 * amplitude)
+    # C3 at the end of the fade: left and right values of each derivative agree, then the plain sine
+    w = 2 * np.pi * frequency
+    edge = sample(traj, np.array([start + rise - 1e-9, start + rise + 1e-9]))
+    for k, series in enumerate(edge):
+        scale = amplitude * w**k
+        assert abs(series[1] - series[0]) < 1e-5 * scale
+    after = t >= start + rise
+    tau = t[after] - start
+    assert np.allclose(ref.position[after], offset + amplitude * np.sin(w * tau), atol=1e-12)
+    assert np.allclose(ref.jerk[after], -amplitude * w**3 * np.cos(w * tau), rtol=1e-9, atol=1e-12 * w**3)
+
+
+def test_no_rise_time_keeps_the_plain_sine():
+    t = np.linspace(0.0, 1.0, 11)
+    plain = sample(Trajectory(kind="sine", amplitude=0.01, frequency=2.0), t)
+    assert plain.velocity[0] == pytest.approx(0.01 * 2 * np.pi * 2.0)

@@ -50,6 +50,8 @@ __all__ = [
     "pump_plant_from_study",
     "valve_plant_from_study",
     "controller_from_study",
+    "auto_gains",
+    "linear_plant_from_study",
     "trajectory_from_study",
     "vane_pump",
     "pump_torque",
@@ -310,74 +312,189 @@ def _duty(study: Study, params: PumpCylinderParams, traj: Trajectory) -> tuple[n
 
 
 def controller_from_study(study: Study, plant: Plant, params: Any) -> Controller:
-    """The study's controller at ``1/control_rate``; model values default to the plant's own."""
+    """The study's controller at ``1/control_rate``; model values default to the plant's own.
+
+    With ``[controller] tuning = "auto"`` (default) the gains the study leaves out come from the linearised
+    plant (:func:`auto_gains`, rules of :mod:`vdesign.control.tuning`); gains written in the study win, key by
+    key. ``tuning = "given"`` takes every gain from the study (the schema requires them).
+    """
     ctl = study.controller
     dt = 1.0 / study.simulation.control_rate
     limit = plant.input_limit(params)
     if ctl.type == "open-loop":
         return OpenLoop(dt=dt, limit=limit)
+    if ctl.type == "lqg":
+        return lqg_controller_from_study(study, params)
+    if ctl.type not in ("pid", "smith-pid", "smc"):
+        raise _fail("controller.type", f"{ctl.type!r} is not available in vdesign.simulate")
+    written = {k: v for k, v in ctl.model_dump(by_alias=True).items() if v is not None and k in _GAIN_KEYS}
+    missing = [k for k in _TUNED[ctl.type] if k not in written]
+    gains = auto_gains(study, plant, params) if ctl.tuning == "auto" and missing else {}
+    gains |= written
     if ctl.type == "pid":
-        _require(ctl, ("kp",))
-        assert ctl.kp is not None  # _require
+        _require(ctl, ("kp",), gains)
         return PID(
-            kp=ctl.kp, ki=ctl.ki or 0.0, kd=ctl.kd or 0.0, derivative_filter=ctl.derivative_filter, dt=dt, limit=limit
-        )
-    if ctl.type == "smith-pid":
-        _require(ctl, ("kp", "model_gain", "model_pole", "model_delay"))
-        assert (  # _require
-            ctl.kp is not None
-            and ctl.model_gain is not None
-            and ctl.model_pole is not None
-            and ctl.model_delay is not None
-        )
-        return SmithPID(
-            kp=ctl.kp,
-            ki=ctl.ki or 0.0,
-            kd=ctl.kd or 0.0,
-            derivative_filter=ctl.derivative_filter,
-            model_gain=ctl.model_gain,
-            model_pole=ctl.model_pole,
-            model_delay=ctl.model_delay,
+            kp=gains["kp"],
+            ki=gains.get("ki", 0.0),
+            kd=gains.get("kd", 0.0),
+            derivative_filter=gains.get("derivative_filter"),
             dt=dt,
             limit=limit,
         )
-    if ctl.type == "smc" and isinstance(params, ValveCylinderParams):
-        _require(ctl, ("lambda_", "gain"))
+    if ctl.type == "smith-pid":
+        _require(ctl, ("kp", "model_gain", "model_pole", "model_delay"), gains)
+        return SmithPID(
+            kp=gains["kp"],
+            ki=gains.get("ki", 0.0),
+            kd=gains.get("kd", 0.0),
+            derivative_filter=gains.get("derivative_filter"),
+            model_gain=gains["model_gain"],
+            model_pole=gains["model_pole"],
+            model_delay=gains["model_delay"],
+            dt=dt,
+            limit=limit,
+        )
+    _require(ctl, ("lambda", "gain"), gains)
+    if isinstance(params, ValveCylinderParams):
         from vdesign.control.valve_flow import ValveFlowSMC
 
-        assert ctl.lambda_ is not None and ctl.gain is not None  # _require
         return ValveFlowSMC(
-            lambda_=ctl.lambda_,
-            gain=ctl.gain,
+            lambda_=gains["lambda"],
+            gain=gains["gain"],
             plant=params,
             dt=dt,
-            boundary_layer=ctl.boundary_layer,
+            boundary_layer=gains.get("boundary_layer"),
             bulk_modulus=ctl.bulk_modulus,
         )
-    if ctl.type == "smc":
-        _require(ctl, ("lambda_", "gain"))
-        if not isinstance(params, PumpCylinderParams):
-            raise _fail("controller.type", "smc needs the pump-cylinder plant (its f and b, thesis eq 4-6)")
-        assert ctl.lambda_ is not None and ctl.gain is not None  # _require
-        model = replace(
-            params,
-            bulk_modulus=ctl.bulk_modulus if ctl.bulk_modulus is not None else params.bulk_modulus,
-            pump_constant=ctl.pump_constant if ctl.pump_constant is not None else params.pump_constant,
-            leakage_coefficient=(ctl.leakage_factor if ctl.leakage_factor is not None else params.leakage_coefficient),
-            load=replace(params.load, viscous=ctl.damping if ctl.damping is not None else params.load.viscous),
-        )
-        return SlidingMode(
-            lambda_=ctl.lambda_, gain=ctl.gain, model=model, dt=dt, boundary_layer=ctl.boundary_layer, limit=limit
-        )
-    if ctl.type == "lqg":
-        return lqg_controller_from_study(study, params)
-    raise _fail("controller.type", f"{ctl.type!r} is not available in vdesign.simulate")
+    if not isinstance(params, PumpCylinderParams):
+        raise _fail("controller.type", "smc needs the pump-cylinder plant (its f and b, thesis eq 4-6)")
+    return SlidingMode(
+        lambda_=gains["lambda"],
+        gain=gains["gain"],
+        model=_smc_model(study, params),
+        dt=dt,
+        boundary_layer=gains.get("boundary_layer"),
+        limit=limit,
+    )
 
 
-def _require(ctl: Any, keys: tuple[str, ...]) -> None:
+#: ``[controller]`` keys that are gains (tuned by ``tuning = "auto"``), as :func:`controller_gains` names them.
+_GAIN_KEYS = ("kp", "ki", "kd", "derivative_filter", "model_gain", "model_pole", "model_delay", "lambda", "gain",
+              "boundary_layer")  # fmt: skip
+
+
+#: The gains ``tuning = "auto"`` derives for each controller type (a study that writes them all is not tuned).
+_TUNED = {
+    "pid": ("kp", "ki", "kd"),
+    "smith-pid": ("kp", "ki", "kd", "model_gain", "model_pole", "model_delay"),
+    "smc": ("lambda", "gain", "boundary_layer"),
+}
+
+
+def _smc_model(study: Study, params: PumpCylinderParams) -> PumpCylinderParams:
+    """The SMC's model of the pump plant: ``[controller]`` model values over the plant's own."""
+    ctl = study.controller
+    return replace(
+        params,
+        bulk_modulus=ctl.bulk_modulus if ctl.bulk_modulus is not None else params.bulk_modulus,
+        pump_constant=ctl.pump_constant if ctl.pump_constant is not None else params.pump_constant,
+        leakage_coefficient=(ctl.leakage_factor if ctl.leakage_factor is not None else params.leakage_coefficient),
+        load=replace(params.load, viscous=ctl.damping if ctl.damping is not None else params.load.viscous),
+    )
+
+
+def linear_plant_from_study(study: Study, plant: Plant, params: Any) -> Any:
+    """The :class:`vdesign.control.tuning.LinearPlant` of a pump- or valve-controlled study at mid-stroke.
+
+    The flow gain is the pump's ``k_p`` (the controller's model value when ``[controller] pump_constant``
+    gives one) or the valve's ``k_q`` at zero load (:func:`vdesign.plants.valve_cylinder.flow_gain`); the
+    actuator is the second-order stator or the valve spool; the duty peaks are those of the study's
+    trajectory at the control samples, and the error tolerance ``[design] tracking_error_limit`` (10 % without
+    ``[design]``) of its amplitude.
+    """
+    from vdesign.control.tuning import LinearPlant
+    from vdesign.plants.valve_cylinder import flow_gain
+    from vdesign.trajectory import TrajectoryError, sample
+
+    model: PumpCylinderParams | ValveCylinderParams
+    if isinstance(params, ValveCylinderParams):
+        model, k, actuator = params, flow_gain(params), (params.valve.natural_frequency, params.valve.damping)
+        leak, bulk = 0.0, params.bulk_modulus
+    elif isinstance(params, PumpCylinderParams):
+        pm = _smc_model(study, params)
+        model, k, leak, bulk = pm, pm.pump_constant, pm.leakage_coefficient, pm.bulk_modulus
+        actuator = (pm.stator.omega, pm.stator.damping) if pm.stator.has_states else (math.inf, 1.0)
+    else:
+        msg = 'auto needs a pump- or valve-cylinder plant; give the gains (tuning = "given")'
+        raise _fail("controller.tuning", msg)
+    traj = trajectory_from_study(study)
+    rate = study.simulation.control_rate
+    t = np.arange(max(2, int(round(traj.duration * rate)))) / rate
+    try:
+        ref = sample(traj, t)
+    except TrajectoryError as exc:
+        raise StudyError(str(exc)) from None
+    frequency = {"sine": traj.frequency, "random": traj.bandwidth}.get(traj.kind, 0.0)
+    fraction = study.design.tracking_error_limit if study.design is not None else 0.1
+    cyl, load = model.cylinder, model.load
+    return LinearPlant(
+        flow_gain=float(k),
+        area_a=cyl.area_a,
+        area_b=cyl.area_b,
+        volume_a=cyl.volume_a0,
+        volume_b=cyl.volume_b0,
+        bulk_modulus=bulk,
+        mass=load.mass,
+        viscous=load.viscous,
+        spring=load.spring,
+        leakage=leak,
+        actuator_bandwidth=actuator[0],
+        actuator_damping=actuator[1],
+        control_rate=rate,
+        delay=float(plant.input_delay(params)),
+        peak_velocity=float(np.max(np.abs(ref.velocity))),
+        peak_acceleration=float(np.max(np.abs(ref.acceleration))),
+        peak_jerk=float(np.max(np.abs(ref.jerk))),
+        duty_frequency=2.0 * math.pi * frequency,
+        error_tolerance=fraction * traj.nominal_amplitude,
+    )
+
+
+def auto_gains(study: Study, plant: Plant, params: Any) -> dict[str, float]:
+    """The gains of ``[controller] type`` tuned to the study's plant (:mod:`vdesign.control.tuning`), SI.
+
+    SMC: ``lambda``, ``gain``, ``boundary_layer`` (a ``lambda`` written in the study sets ``k`` and ``phi``);
+    PID: ``kp``, ``ki``, ``kd``; Smith-PID: those and the eq 3-3 model. A StudyError names
+    ``controller.tuning`` when no rule applies to the plant.
+    """
+    from vdesign.control.smc import _auto_mode
+    from vdesign.control.tuning import pid_gains, smc_gains, smith_gains
+
+    ctl = study.controller
+    lin = linear_plant_from_study(study, plant, params)
+    try:
+        if ctl.type == "smc":
+            if isinstance(params, ValveCylinderParams):
+                neglects = "actuator"  # the spool is not in the virtual pump's model (vdesign.control.valve_flow)
+            else:
+                mode = _auto_mode(_smc_model(study, params))
+                neglects = {"none": "none", "prefilter": "actuator", "quasi-static": "hydraulics"}[mode]
+            g = smc_gains(lin, neglects, lambda_=ctl.lambda_)  # type: ignore[arg-type]
+            return {"lambda": g.lambda_, "gain": g.gain, "boundary_layer": g.boundary_layer}
+        if ctl.type == "pid":
+            p = pid_gains(lin)
+            return {"kp": p.kp, "ki": p.ki, "kd": p.kd}
+        sm = smith_gains(lin)
+        return {"kp": sm.pid.kp, "ki": sm.pid.ki, "kd": sm.pid.kd, "model_gain": sm.model_gain,
+                "model_pole": sm.model_pole, "model_delay": sm.model_delay}  # fmt: skip
+    except ValueError as exc:
+        raise _fail("controller.tuning", str(exc)) from None
+
+
+def _require(ctl: Any, keys: tuple[str, ...], gains: dict[str, float]) -> None:
     for key in keys:
-        if getattr(ctl, key) is None:
-            raise _fail(f"controller.{key.rstrip('_')}", f"{ctl.type} controller needs it")
+        if gains.get(key) is None:
+            raise _fail(f"controller.{key}", f"{ctl.type} controller needs it")
 
 
 def trajectory_from_study(study: Study) -> Trajectory:

@@ -149,17 +149,23 @@ def pump(study_file: StudyArg, out: OutOpt = None) -> None:
 def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
     """Closed-loop simulation on the study's trajectory: a row per control sample, tracking summary, plot."""
     with _errors():
+        from vdesign.assemble import setup_from_study
+        from vdesign.control.tuning import gain_columns
         from vdesign.io import output_dir, write_csv, write_manifest
-        from vdesign.simulate import plot_tracking, run_study
+        from vdesign.simulate import plot_tracking
+        from vdesign.simulate import simulate as simulate_setup
         from vdesign.study import load_study
 
         study = load_study(study_file)
         folder = output_dir(out, study.name)
-        result = run_study(study)
+        setup = setup_from_study(study)
+        result = simulate_setup(setup)
         summary = result.summary()
         write_csv(result.to_frame(), folder / "trajectory.csv")
         # wall time varies run to run: it goes to the manifest, so equal studies give equal CSV bytes
-        write_csv(summary.to_frame().drop(columns=["wall_time_s"]), folder / "summary.csv")
+        frame = summary.to_frame().drop(columns=["wall_time_s"])
+        frame = frame.assign(**gain_columns(setup.controller, study.controller.tuning))
+        write_csv(frame, folder / "summary.csv")
         plot_tracking(result, folder / "tracking.png")
         files = ["trajectory.csv", "summary.csv", "tracking.png"]
         if study.controller.type == "lqg":

@@ -44,6 +44,11 @@ SI_FACTOR: dict[str, float] = {
     "_L_min_bar": 6e4 * 1e5,  # m^3/(s Pa) -> L/(min bar)
     "_L_min": 6e4,  # m^3/s -> L/min
     "_m2_s": 1.0,
+    "_rad_s": 1.0,  # rad/s (a bandwidth, the SMC's lambda)
+    "_1_s2": 1.0,  # 1/s^2 (thesis eq 3-3 model gain, position per unit command)
+    "_1_s": 1.0,  # 1/s (an integral gain, a pole)
+    "_m_s3": 1.0,  # m/s^3 (a jerk: the SMC's robustness gain k)
+    "_m_s2": 1.0,  # m/s^2 (an acceleration: the SMC's boundary layer phi)
     "_m_s": 1.0,
     "_mm_s": 1e3,
     "_mm2": 1e6,
@@ -150,6 +155,19 @@ COLUMNS: dict[str, str] = {
     "saturated_pct": "share of samples with the stator command at its limit",
     "samples": "number of samples (of the run, the log or the segment)",
     "cavitation_pct": "share of samples in the metrics window with a chamber within 0.1 bar of the vapour pressure",
+    # summary.csv: the gains the controller ran with (vdesign.control.tuning.gain_columns; design_best.toml too)
+    "tuning": "auto: the gains the study left out were tuned to the plant (vdesign.control.tuning); given: all "
+    "written in the study",
+    "lambda_rad_s": "integral SMC error-dynamics bandwidth lambda (thesis eqs 4-7..4-11)",
+    "smc_gain_m_s3": "integral SMC robustness gain k (thesis eq 4-11)",
+    "boundary_layer_m_s2": "integral SMC boundary layer phi of sat(s/phi)",
+    "kp": "PID proportional gain (command per metre of error: stator offset [m/m] or valve command [1/m])",
+    "ki_1_s": "PID integral gain, times kp's unit",
+    "kd_s": "PID derivative gain, times kp's unit",
+    "derivative_filter_s": "PID derivative filter time constant",
+    "model_gain_1_s2": "Smith predictor model gain K of K e^(-L s)/(s (s + p)) (thesis eq 3-3), per command unit",
+    "model_pole_1_s": "Smith predictor model pole p (thesis eq 3-3)",
+    "model_delay_s": "Smith predictor model delay L (thesis eq 3-3)",
     # summary.csv (energy over the run from metrics_start; vdesign.energy)
     "energy_in_J": "shaft input energy, thesis eq 5-2 (pump shaft, or the valve circuit's supply pump)",
     "work_out_J": "positive mechanical work delivered to the load, int max(F v, 0) dt",

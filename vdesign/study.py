@@ -212,9 +212,12 @@ class StatorSection(_Section):
 
 
 class ControllerSection(_Section):
-    """``[controller]``: the feedback law and its gains (thesis Table III for smc)."""
+    """``[controller]``: the feedback law and its gains; ``tuning = "auto"`` derives the gains left out from the
+    plant (:mod:`vdesign.control.tuning`), written gains win key by key."""
 
     type: Literal["pid", "smith-pid", "smc", "lqg", "open-loop"] = "smc"
+    # "auto": gains the study leaves out are tuned to the plant (vdesign.control.tuning); "given": all written
+    tuning: Literal["auto", "given"] = "auto"
     # pid (ideal parallel form), output in metres of stator offset per metre of error
     kp: Q("") | None = None  # type: ignore[valid-type]
     ki: Q("1/s") | None = None  # type: ignore[valid-type]
@@ -255,6 +258,8 @@ class ControllerSection(_Section):
             "smc": ("lambda_", "gain"),
             "lqg": ("w_i", "r"),
         }.get(self.type, ())
+        if self.tuning == "auto" and self.type != "lqg":
+            required = ()
         missing = [k.rstrip("_") for k in required if getattr(self, k) is None]
         if missing:
             raise ValueError(f"{self.type} controller needs {', '.join(missing)}")
@@ -509,8 +514,7 @@ class Study(_Section):
     cylinder: CylinderSection = CylinderSection()
     load: LoadSection = LoadSection()
     stator: StatorSection = StatorSection()
-    # thesis Table III: lambda = 19.5 rad/s, k = 2e7 mm/s^3
-    controller: ControllerSection = ControllerSection.model_validate({"type": "smc", "lambda": 19.5, "gain": 2.0e4})
+    controller: ControllerSection = ControllerSection()  # smc, gains tuned to the plant (vdesign.control.tuning)
     trajectory: TrajectorySection = TrajectorySection()
     simulation: SimulationSection = SimulationSection()
     efficiency: EfficiencySection = EfficiencySection()

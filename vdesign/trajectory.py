@@ -2,8 +2,11 @@
 
 ``step`` (optionally smoothed over ``rise_time`` by a C3 septic polynomial), ``sine``, ``random``
 (band-limited: a seeded sum of sines with random phases up to ``bandwidth``) and ``csv`` (a column of a
-file). Derivatives up to the third (the sliding-mode controller needs ``x_d'''``) are analytic for step,
-sine and random, and taken from a zero-phase low-pass-filtered signal for csv.
+file). A ``rise_time`` fades a sine or random signal in: it is multiplied by the same septic ``s(tau/T_r)``,
+which rises from 0 to 1 with its first three derivatives zero at both ends, so the reference and its first
+three derivatives start from rest and stay continuous (C3) into the full signal. Derivatives up to the third
+(the sliding-mode controller needs the reference jerk) are analytic for step, sine and random, and taken
+from a zero-phase low-pass-filtered signal for csv.
 
 Examples
 --------
@@ -50,7 +53,8 @@ class Trajectory:
     start : float
         Time the step/sine/random signal begins [s]; before it the reference is ``offset``.
     rise_time : float
-        Smoothing time of the step [s] (0: an ideal step, derivatives zero).
+        Smoothing time of the step, fade-in time of a sine or random signal [s] (0: an ideal step, a sine at
+        full amplitude from ``start``).
     bandwidth : float
         Highest frequency of the random signal, and the derivative filter corner for csv [Hz].
     seed : int
@@ -97,6 +101,26 @@ def _septic(tau: np.ndarray) -> tuple[np.ndarray, ...]:
     s2 = (420 * t**2 - 1680 * t**3 + 2100 * t**4 - 840 * t**5) * inside
     s3 = (840 * t - 5040 * t**2 + 8400 * t**3 - 4200 * t**4) * inside
     return s0, s1, s2, s3
+
+
+def _faded(traj: Trajectory, tau: np.ndarray, signal: tuple[np.ndarray, ...]) -> ReferenceSamples:
+    """``offset + E(tau) x(tau)`` and its derivatives by Leibniz's rule, ``E = s(tau/T_r)`` the septic envelope.
+
+    ``(E x)^(n) = sum_k C(n, k) E^(k) x^(n-k)`` with ``E^(k) = s^(k)(tau/T_r)/T_r^k``; ``E = 1`` for
+    ``T_r = 0`` (no fade-in).
+    """
+    x0, x1, x2, x3 = signal
+    if traj.rise_time <= 0.0:
+        return ReferenceSamples(traj.offset + x0, x1, x2, x3)
+    tr = traj.rise_time
+    s0, s1, s2, s3 = _septic(tau / tr)
+    e1, e2, e3 = s1 / tr, s2 / tr**2, s3 / tr**3
+    return ReferenceSamples(
+        traj.offset + s0 * x0,
+        e1 * x0 + s0 * x1,
+        e2 * x0 + 2.0 * e1 * x1 + s0 * x2,
+        e3 * x0 + 3.0 * e2 * x1 + 3.0 * e1 * x2 + s0 * x3,
+    )
 
 
 def _random_components(traj: Trajectory) -> tuple[np.ndarray, np.ndarray, float]:
@@ -185,23 +209,25 @@ def sample(traj: Trajectory, t: np.ndarray) -> ReferenceSamples:
     if traj.kind == "sine":
         w = 2.0 * math.pi * traj.frequency
         amp = traj.amplitude * on
-        return ReferenceSamples(
-            traj.offset + amp * np.sin(w * tau),
+        signal = (
+            amp * np.sin(w * tau),
             amp * w * np.cos(w * tau),
             -amp * w**2 * np.sin(w * tau),
             -amp * w**3 * np.cos(w * tau),
         )
+        return _faded(traj, tau, signal)
     if traj.kind == "random":
         omega, phase, peak = _random_components(traj)
         arg = np.outer(tau, omega) + phase
         gain = traj.amplitude / peak
         sin0 = np.sin(arg) - np.sin(phase)  # starts at the offset
-        return ReferenceSamples(
-            traj.offset + gain * on * sin0.sum(axis=1),
+        signal = (
+            gain * on * sin0.sum(axis=1),
             gain * on * (omega * np.cos(arg)).sum(axis=1),
             -gain * on * (omega**2 * np.sin(arg)).sum(axis=1),
             -gain * on * (omega**3 * np.cos(arg)).sum(axis=1),
         )
+        return _faded(traj, tau, signal)
     if traj.kind == "csv":
         time, value = _read_csv(traj)
         x = np.interp(t, time, value)

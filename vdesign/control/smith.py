@@ -66,6 +66,7 @@ class SmithPID(PID):
         limit: float = float("inf"),
     ) -> None:
         super().__init__(kp, ki, kd, derivative_filter, dt, limit)
+        self.model_gain, self.model_pole, self.model_delay = model_gain, model_pole, model_delay
         self.delay_samples = int(round(model_delay / dt))
         self.ad, self.bd = zoh_double_integrator_lag(model_gain, model_pole, dt)
 

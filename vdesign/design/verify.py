@@ -2,10 +2,10 @@
 
 :func:`write_best_study` writes ``design_best.toml``: every section of the input study, quantities as strings
 with units, the ``[pump]`` geometry replaced by the best design (and the ``[cylinder]`` bore, when the bore
-was a variable), ``[stator] travel`` set to the design's ``x_max``, ``[trajectory]`` set to the duty sine (five
-cycles, at least 1 s) and ``[simulation] metrics_start`` to at least one period (the sine starts at full velocity
-from rest, so the first cycle is a start transient, as in the thesis-rig studies' ``metrics_start = 1 s``),
-so that ``vdesign simulate``, ``vdesign efficiency``, ``vdesign pump`` and ``vdesign check`` accept it.
+was a variable), ``[stator] travel`` set to the design's ``x_max``, ``[trajectory]`` set to the duty sine
+(faded in over one period, or the study's ``rise_time``, then five cycles, at least 1 s) and ``[simulation]
+metrics_start`` to the end of the fade-in, so that ``vdesign simulate``, ``vdesign efficiency``, ``vdesign pump``
+and ``vdesign check`` accept it.
 :func:`run_verification` reads that text back through the strict study parser, simulates it with the study's
 controller (SMC by default) and tabulates tracking error, peak pressure, offset used and efficiency, each with
 a pass/fail.
@@ -142,19 +142,22 @@ def best_study(result: DesignResult, study: Study) -> Study:
     )
     stator = study.stator.model_copy(update={"travel": float(p.x_max)})
     cycles = 5.0
+    # the duty fades in over one period (a C3 envelope: from rest, no velocity step) unless the study sets its
+    # own rise_time; the metrics start when it has faded in
+    period = 1.0 / req.frequency
+    rise = study.trajectory.rise_time if study.trajectory.rise_time > 0.0 else period
     trajectory = study.trajectory.model_copy(
         update={
             "type": "sine",
             "amplitude": req.amplitude,
             "frequency": req.frequency,
-            "duration": max(cycles / req.frequency, 1.0),
+            "duration": rise + max(cycles * period, 1.0),
             "offset": 0.0,
+            "start": 0.0,
+            "rise_time": rise,
         }
     )
-    # the sine starts at full velocity from rest: the first cycle is the start transient, not the duty
-    simulation = study.simulation.model_copy(
-        update={"metrics_start": max(study.simulation.metrics_start, 1.0 / req.frequency)}
-    )
+    simulation = study.simulation.model_copy(update={"metrics_start": max(study.simulation.metrics_start, rise)})
     update = {
         "pump": pump,
         "cylinder": cylinder,
@@ -163,7 +166,28 @@ def best_study(result: DesignResult, study: Study) -> Study:
         "trajectory": trajectory,
         "simulation": simulation,
     }
-    return study.model_copy(update=update)
+    return _with_tuned_gains(study.model_copy(update=update))
+
+
+def _with_tuned_gains(chosen: Study) -> Study:
+    """``chosen`` with the gains its controller runs with written into ``[controller]`` (``tuning = "auto"``
+    fills the ones the study left out from the designed plant, :mod:`vdesign.control.tuning`), so that
+    ``design_best.toml`` records them. A study that cannot be assembled is returned as it is: the verification
+    run reports why."""
+    from vdesign.assemble import controller_from_study, plant_from_study
+    from vdesign.control.tuning import controller_gains
+    from vdesign.study import StudyError
+
+    ctl = chosen.controller
+    if ctl.type not in ("pid", "smith-pid", "smc") or ctl.tuning != "auto":
+        return chosen
+    try:
+        plant, params = plant_from_study(chosen)
+        gains = controller_gains(controller_from_study(chosen, plant, params))
+    except (StudyError, ValueError):
+        return chosen
+    fields = {"lambda_" if key == "lambda" else key: float(value) for key, value in gains.items()}
+    return chosen.model_copy(update={"controller": ctl.model_copy(update=fields | {"tuning": "given"})})
 
 
 def best_study_text(result: DesignResult, study: Study) -> str:
@@ -177,6 +201,11 @@ def best_study_text(result: DesignResult, study: Study) -> str:
         f"{result.rows[0].vane_count}-{result.rows[-1].vane_count}, N = {b.vane_count}, "
         f"{result.objective.name} = {b.objective:.6g} {result.objective.unit}",
         f"# binding: {', '.join(b.binding) or 'none'}",
+        *(
+            ["# [controller] gains: tuned to this design by vdesign.control.tuning (the input study's tuning = auto)"]
+            if study.controller.tuning == "auto" and chosen.controller.tuning == "given"
+            else []
+        ),
         f"name = {_toml_value(chosen.name + '_best', None)}",
         f"description = {_toml_value('Best design for ' + (chosen.description or chosen.name), None)}",
     ]

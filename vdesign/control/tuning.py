@@ -1,0 +1,599 @@
+"""Controller gains from the linearised designed plant: integral SMC, PID and Smith-PID (``tuning = "auto"``).
+
+Every rule is a pure function of a :class:`LinearPlant`: the cylinder, load and fluid of the design at
+mid-stroke (chamber volumes and effective bulk modulus as built), the flow gain of what drives it (a pump's
+``k_p``, a valve's ``k_q``), the actuator in front of it (stator or spool) and the control rate, plus the peaks
+of the duty it must follow. :mod:`vdesign.assemble` builds the plant and applies the gains; gains written in
+the study win, key by key.
+
+Integral sliding mode (thesis eqs 4-7..4-11; Slotine & Li, *Applied Nonlinear Control*, 1991, ch. 7):
+
+- ``lambda`` is the largest bandwidth the neglected dynamics and the sampling allow (Slotine & Li sec. 7.2,
+  "the choice of lambda"): ``lambda <= w_R/3`` for the lowest dynamics the law neglects (the second-order
+  stator when the law inverts it only through filtered differences, the hydraulic mode when the law takes the
+  hydraulics as quasi-static, the valve spool), ``lambda <= 1/(3 T_A)`` for the delay ``T_A`` (half a sample of
+  zero-order hold plus any transport delay) and ``lambda <= nu_s/5`` for the sampling rate ``nu_s`` [1/s].
+  Dynamics the law does model it cancels through a model known only to ``+-delta``; for them this module adds
+  bounds of its own, calibrated on simulation: ``lambda <= w_h`` for a modelled hydraulic mode (the error
+  dynamics no faster than the mode they cancel) and ``lambda <= w_s/2`` for a stator the quasi-static law
+  commands through its model (its rate is a filtered difference of the measured offset, and its travel
+  saturates). Measured with ``vdesign design`` verification: on the thesis rig (700 kPa, ``w_h = 18.5`` rad/s,
+  ideal stator) ``lambda = 200`` rad/s (sampling bound alone) gives 22 % rms at 1 Hz, ``lambda = w_h`` 0.4 %;
+  on a 32 mm, 60 kg, ISO VG 46 actuator at 1.5 Hz (100 MPa, quasi-static, 44 rad/s stator) ``lambda = w_s``
+  gives 5 % rms with the stator saturated 55 % of the time, ``lambda = w_s/2`` 0.12 % and no saturation. The
+  duty asks ``lambda >= w_d/0.51``: the error dynamics ``(p + lambda)^3`` pass ``w_d`` at -3 dB from
+  ``0.51 lambda`` on; a plant whose bounds fall below that is reported (:attr:`SMCGains.duty_ok`), not hidden.
+- ``k`` from the model-uncertainty bound (Slotine & Li sec. 7.1.3): with ``B`` and ``k_p`` each known to
+  ``+-delta`` (default 30 %), the input gain ``b ~ B k_p`` of ``x''' = f + b y`` lies in
+  ``[(1-delta)^2, (1+delta)^2]`` times the model's, ``|f - f_hat| <= delta |f_hat|``, and the sliding condition
+  ``s s' <= -eta |s|`` holds for ``k = [delta F + ((1+delta)^2 - 1)(F + U) + eta] / (1-delta)^2``, ``F`` the
+  peak of ``|f_hat|`` and ``U`` the peak of the wanted jerk (reference jerk plus ``lambda^3 e``) over the duty
+  (``e`` up to the error tolerance), and the reaching margin ``eta = 0.1 (F + U)``.
+- ``phi`` from the balance condition ``k/phi = lambda`` (Slotine & Li sec. 7.2): the boundary layer's first-order
+  filter ``s' = -(k/phi) s`` then has the bandwidth of the error dynamics, which the bounds above already keep
+  below ``nu_s/5`` (so ``(k/phi) dt <= 0.2`` at the control rate).
+
+PID and Smith-PID (loop shaping; Astrom & Hagglund, *Advanced PID Control*, 2006, sec. 4.4 and ch. 6; Astrom &
+Murray, *Feedback Systems*, 2008, sec. 11.4): a PI law ``C = k_p (1 + w_i/s)`` with the integral corner a decade
+below the crossover, ``w_i = w_c/10``, and ``k_p = 1/|G(j w_c)(1 + w_i/(j w_c))|`` so that ``w_c`` is the gain
+crossover of the design model ``G``. ``w_c`` is the largest frequency for which the true loop (the linearised
+plant with the zero-order-hold delay) has phase margin >= 45 deg and gain margin >= 2 (6 dB), checked on a
+frequency grid, and a closed loop (delay as a Pade approximant) with all poles in the left half plane. No
+derivative action: on a type-1 plant with a lightly damped hydraulic mode it raises the loop gain at the
+resonance, where the gain margin binds. Smith-PID designs the same law on the delay-free model
+``K/(s (s + p))`` (thesis eq 3-3) fitted to the plant (``K/p`` its velocity gain, ``1/p`` the first moment of
+its velocity response) and checks the margins of the predictor loop on the true plant.
+
+Examples
+--------
+>>> plant = LinearPlant(flow_gain=0.08, area_a=2.85e-4, area_b=2.85e-4, volume_a=2e-5, volume_b=2e-5,
+...                     bulk_modulus=1e8, mass=10.0, viscous=400.0, control_rate=1000.0,
+...                     peak_velocity=0.1, peak_acceleration=0.6, peak_jerk=4.0, error_tolerance=1e-3)
+>>> round(plant.natural_frequency, 1)
+285.0
+>>> g = smc_gains(plant, neglects="none")
+>>> round(g.lambda_, 1), g.binding
+(200.0, 'sampling')
+>>> round(g.gain / g.boundary_layer, 1)  # balance condition k/phi = lambda
+200.0
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vdesign.hydraulics.cylinder import hydraulic_natural_frequency
+
+__all__ = [
+    "LinearPlant",
+    "SMCGains",
+    "PIDGains",
+    "SmithGains",
+    "UNCERTAINTY",
+    "PHASE_MARGIN_DEG",
+    "GAIN_MARGIN",
+    "smc_gains",
+    "pid_gains",
+    "smith_gains",
+    "loop_margins",
+    "controller_gains",
+    "gain_columns",
+]
+
+#: Relative uncertainty assumed on the effective bulk modulus and on the flow gain (each) [-].
+UNCERTAINTY = 0.3
+#: Least phase margin of a tuned PID loop [deg] (Astrom & Hagglund 2006, sec. 4.4: 30-60 deg).
+PHASE_MARGIN_DEG = 45.0
+#: Least gain margin of a tuned PID loop [-] (Astrom & Hagglund 2006, sec. 4.4: 2-5).
+GAIN_MARGIN = 2.0
+#: -3 dB frequency of ``1/(1 + s/lambda)^3`` over ``lambda``: ``sqrt(2^(1/3) - 1)``.
+TRIPLE_POLE_BANDWIDTH = math.sqrt(2.0 ** (1.0 / 3.0) - 1.0)
+#: Reaching margin ``eta`` of the sliding condition as a fraction of the peak ``|f|`` plus wanted jerk [-].
+ETA = 0.1
+#: Integral corner of the PI law below the crossover, ``w_i = w_c / INTEGRAL_RATIO``.
+INTEGRAL_RATIO = 10.0
+
+
+@dataclass(frozen=True)
+class LinearPlant:
+    """The designed plant linearised at mid-stroke, and the duty it must follow.
+
+    Parameters
+    ----------
+    flow_gain : float
+        Flow into chamber A per unit command [m^3/s per command unit] (pump: ``k_p`` [m^2/s] per metre of
+        offset, thesis eq 4-4; valve: ``k_q``, no-load flow at full command, Merritt 1967 eq 5-29).
+    area_a, area_b : float
+        Piston areas of chambers A and B [m^2].
+    volume_a, volume_b : float
+        Chamber volumes at mid-stroke, dead volumes included [m^3].
+    bulk_modulus : float
+        Effective bulk modulus [Pa].
+    mass : float
+        Moving mass [kg].
+    viscous : float
+        Viscous friction [N s/m].
+    spring : float
+        Load spring [N/m].
+    leakage : float
+        Cross-port leakage coefficient [m^3/(s Pa)].
+    actuator_bandwidth : float
+        Natural frequency of the actuator in front of the flow gain (stator, spool) [rad/s]; ``inf`` for an
+        ideal one.
+    actuator_damping : float
+        Its damping ratio [-].
+    control_rate : float
+        Controller sample rate ``nu_s`` [Hz].
+    delay : float
+        Transport delay besides the zero-order hold [s].
+    peak_velocity, peak_acceleration, peak_jerk : float
+        Peaks of the reference's derivatives over the duty [m/s, m/s^2, m/s^3].
+    duty_frequency : float
+        Highest frequency of the duty [rad/s] (0: none stated).
+    error_tolerance : float
+        Tracking error the duty allows [m] (bounds ``lambda^3 e`` in the gain).
+    """
+
+    flow_gain: float
+    area_a: float
+    area_b: float
+    volume_a: float
+    volume_b: float
+    bulk_modulus: float
+    mass: float
+    viscous: float = 0.0
+    spring: float = 0.0
+    leakage: float = 0.0
+    actuator_bandwidth: float = math.inf
+    actuator_damping: float = 1.0
+    control_rate: float = 1000.0
+    delay: float = 0.0
+    peak_velocity: float = 0.0
+    peak_acceleration: float = 0.0
+    peak_jerk: float = 0.0
+    duty_frequency: float = 0.0
+    error_tolerance: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("flow_gain", "area_a", "area_b", "volume_a", "volume_b", "bulk_modulus", "mass", "control_rate"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"linear plant {name} must be positive, got {getattr(self, name)!r}")
+        if not self.actuator_bandwidth > 0.0:
+            raise ValueError(f"linear plant actuator_bandwidth must be positive, got {self.actuator_bandwidth!r}")
+
+    @property
+    def natural_frequency(self) -> float:
+        """``w_h = sqrt(B/m (a_a^2/V_a + a_b^2/V_b))`` [rad/s] (Merritt 1967 eq 6-45 for unequal areas)."""
+        b, m = self.bulk_modulus, self.mass
+        va, vb = self.volume_a / self.area_a**2, self.volume_b / self.area_b**2
+        return float(hydraulic_natural_frequency(b, 1.0, m, va, vb))
+
+    @property
+    def velocity_gain(self) -> float:
+        """``k_v = k_p / a``, piston speed per unit command at steady state (``a`` the mean area) [m/s]."""
+        return self.flow_gain / (0.5 * (self.area_a + self.area_b))
+
+    @property
+    def sample_time(self) -> float:
+        """``1/nu_s`` [s]."""
+        return 1.0 / self.control_rate
+
+    @property
+    def hold_delay(self) -> float:
+        """Delay of the zero-order hold (half a sample) plus the transport delay [s]."""
+        return 0.5 * self.sample_time + self.delay
+
+    def statespace(self) -> tuple[NDArray[np.float64], ...]:
+        """Continuous ``(A, B, C)`` from the command to the position (states ``x, v, P_a, P_b`` [+ ``y, y'``]).
+
+        ``m v' = a_a P_a - a_b P_b - b v - k x``, ``(V_a/B) P_a' = Q - a_a v - L (P_a - P_b)``,
+        ``(V_b/B) P_b' = -Q + a_b v + L (P_a - P_b)`` (thesis eqs 4-1, 4-3, 4-4 linearised at mid-stroke),
+        ``Q = k_p y`` with ``y'' + 2 zeta w y' + w^2 y = w^2 u`` for a second-order actuator (``y = u``
+        for an ideal one).
+        """
+        m, bk = self.mass, self.bulk_modulus
+        ca, cb = bk / self.volume_a, bk / self.volume_b
+        a4 = np.array(
+            [
+                [0.0, 1.0, 0.0, 0.0],
+                [-self.spring / m, -self.viscous / m, self.area_a / m, -self.area_b / m],
+                [0.0, -ca * self.area_a, -ca * self.leakage, ca * self.leakage],
+                [0.0, cb * self.area_b, cb * self.leakage, -cb * self.leakage],
+            ]
+        )
+        q = np.array([0.0, 0.0, ca * self.flow_gain, -cb * self.flow_gain])
+        if not math.isfinite(self.actuator_bandwidth):
+            return a4, q.reshape(4, 1), np.array([[1.0, 0.0, 0.0, 0.0]])
+        w, z = self.actuator_bandwidth, self.actuator_damping
+        a = np.zeros((6, 6))
+        a[:4, :4] = a4
+        a[:4, 4] = q
+        a[4, 5] = 1.0
+        a[5, 4:] = [-(w**2), -2.0 * z * w]
+        b = np.zeros((6, 1))
+        b[5, 0] = w**2
+        c = np.zeros((1, 6))
+        c[0, 0] = 1.0
+        return a, b, c
+
+    def response(self, omega: NDArray[np.float64], with_delay: bool = True) -> NDArray[np.complex128]:
+        """``G(j w)`` from command to position [m per command unit], with the hold delay ``e^(-j w T)``."""
+        a, b, c = self.statespace()
+        s = 1j * np.asarray(omega, dtype=float)
+        resolvent = s[:, None, None] * np.eye(a.shape[0])[None] - a[None]  # (s I - A), one per frequency
+        rhs = np.broadcast_to(b.astype(complex), (s.size, *b.shape))
+        g = (c[0] @ np.linalg.solve(resolvent, rhs))[..., 0]
+        return g * np.exp(-s * self.hold_delay) if with_delay else g
+
+
+# ------------------------------------------------------------------------------------------------------ SMC
+#: What the sliding-mode law leaves out of its model (``vdesign.control.smc`` stator modes): ``"none"``,
+#: ``"actuator"`` (the stator or spool), ``"hydraulics"`` (the hydraulic mode, quasi-static law).
+Neglected = Literal["none", "actuator", "hydraulics"]
+
+
+@dataclass(frozen=True)
+class SMCGains:
+    """Integral SMC gains and the bounds they came from (SI).
+
+    Attributes
+    ----------
+    lambda_ : float
+        ``lambda`` [rad/s].
+    gain : float
+        ``k`` [m/s^3].
+    boundary_layer : float
+        ``phi`` [m/s^2].
+    bounds : dict
+        Each upper bound on ``lambda`` [rad/s] by name (``"sampling"``, ``"delay"``, ``"actuator"`` or
+        ``"hydraulics"``).
+    binding : str
+        The bound that set ``lambda``.
+    duty_lambda : float
+        ``w_d/0.51``, the least ``lambda`` whose error dynamics pass the duty [rad/s].
+    """
+
+    lambda_: float
+    gain: float
+    boundary_layer: float
+    bounds: dict[str, float] = field(default_factory=dict)
+    binding: str = ""
+    duty_lambda: float = 0.0
+
+    @property
+    def duty_ok(self) -> bool:
+        """``lambda`` reaches the duty's bandwidth."""
+        return self.lambda_ >= self.duty_lambda
+
+
+def smc_gains(
+    plant: LinearPlant,
+    neglects: Neglected = "none",
+    uncertainty: float = UNCERTAINTY,
+    lambda_: float | None = None,
+) -> SMCGains:
+    """``lambda``, ``k`` and ``phi`` of the integral SMC for ``plant`` (module docstring, Slotine & Li ch. 7).
+
+    Parameters
+    ----------
+    plant : LinearPlant
+        The designed plant and duty.
+    neglects : {"none", "actuator", "hydraulics"}
+        The dynamics the law leaves out of its model (they bound ``lambda`` by ``w_R/3``).
+    uncertainty : float
+        ``delta``, relative uncertainty of the bulk modulus and of the flow gain [-], in ``[0, 1)``.
+    lambda_ : float or None
+        A ``lambda`` [rad/s] fixed by the study: ``k`` and ``phi`` follow from it (``binding = "given"``).
+
+    Returns
+    -------
+    SMCGains
+    """
+    if not 0.0 <= uncertainty < 1.0:
+        raise ValueError(f"uncertainty must be in [0, 1), got {uncertainty!r}")
+    bounds = {"sampling": plant.control_rate / 5.0, "delay": 1.0 / (3.0 * plant.hold_delay)}
+    w_h, w_a = plant.natural_frequency, plant.actuator_bandwidth
+    # neglected dynamics: w/3 (Slotine & Li); dynamics the law cancels through its +-delta model: w itself
+    if neglects == "actuator":
+        if not math.isfinite(w_a):
+            raise ValueError("neglects='actuator' needs an actuator bandwidth")
+        bounds |= {"actuator": w_a / 3.0, "hydraulics": w_h}
+    elif neglects == "hydraulics":
+        bounds["hydraulics"] = w_h / 3.0
+        if math.isfinite(w_a):
+            bounds["actuator"] = w_a / 2.0  # commanded through its model, its rate a filtered difference
+    elif neglects == "none":
+        bounds["hydraulics"] = w_h
+        if math.isfinite(w_a):
+            bounds["actuator"] = w_a
+    else:
+        raise ValueError(f"neglects must be 'none', 'actuator' or 'hydraulics', got {neglects!r}")
+    binding = min(bounds, key=bounds.__getitem__)
+    lam = bounds[binding]
+    if lambda_ is not None:
+        if not lambda_ > 0.0:
+            raise ValueError(f"lambda must be positive, got {lambda_!r}")
+        binding, lam = "given", float(lambda_)
+    f_peak = _jerk_model_peak(plant)
+    u_peak = plant.peak_jerk + lam**3 * plant.error_tolerance
+    d = uncertainty
+    eta = ETA * (f_peak + u_peak)  # the reaching margin of s s' <= -eta |s|
+    gain = (d * f_peak + ((1.0 + d) ** 2 - 1.0) * (f_peak + u_peak) + eta) / (1.0 - d) ** 2
+    if not gain > 0.0:
+        raise ValueError("the duty has no motion (zero velocity, jerk and error tolerance): no gain to bound")
+    return SMCGains(
+        lambda_=lam,
+        gain=gain,
+        boundary_layer=gain / lam,
+        bounds=bounds,
+        binding=binding,
+        duty_lambda=plant.duty_frequency / TRIPLE_POLE_BANDWIDTH,
+    )
+
+
+def _jerk_model_peak(plant: LinearPlant) -> float:
+    """Peak ``|f|`` of ``x''' = f + b y`` over the duty (:func:`vdesign.plants.pump_cylinder.jerk_model`, each
+    term at its peak): ``[c_h v + L dP (B a_a/V_a + B a_b/V_b) + b_p alpha + k v]/m`` [m/s^3]."""
+    m, bk = plant.mass, plant.bulk_modulus
+    stiffness = bk * (plant.area_a**2 / plant.volume_a + plant.area_b**2 / plant.volume_b)
+    area = 0.5 * (plant.area_a + plant.area_b)
+    dp = (m * plant.peak_acceleration + plant.viscous * plant.peak_velocity) / area
+    leak = plant.leakage * dp * bk * (plant.area_a / plant.volume_a + plant.area_b / plant.volume_b)
+    return ((stiffness + plant.spring) * plant.peak_velocity + leak + plant.viscous * plant.peak_acceleration) / m
+
+
+# ------------------------------------------------------------------------------------------------ PID / Smith
+@dataclass(frozen=True)
+class PIDGains:
+    """PI(D) gains (SI) and the margins of the tuned loop.
+
+    Attributes
+    ----------
+    kp, ki, kd : float
+        [command per m], [command per m s], [command s per m].
+    crossover : float
+        Gain crossover ``w_c`` [rad/s].
+    phase_margin : float
+        [deg].
+    gain_margin : float
+        [-] (``inf`` when the phase never crosses -180 deg).
+    """
+
+    kp: float
+    ki: float
+    kd: float
+    crossover: float
+    phase_margin: float
+    gain_margin: float
+
+
+@dataclass(frozen=True)
+class SmithGains:
+    """Smith-PID gains: the PI law and the eq 3-3 model ``K e^(-L s)/(s (s + p))`` it predicts with.
+
+    Attributes
+    ----------
+    pid : PIDGains
+        The PI law, margins of the predictor loop on the true plant.
+    model_gain : float
+        ``K`` [m/s^2 per command unit].
+    model_pole : float
+        ``p`` [1/s].
+    model_delay : float
+        ``L`` [s], a whole number of samples.
+    """
+
+    pid: PIDGains
+    model_gain: float
+    model_pole: float
+    model_delay: float
+
+
+def loop_margins(omega: NDArray[np.float64], loop: NDArray[np.complex128]) -> tuple[float, float]:
+    """Phase margin [deg] and gain margin [-] of an open loop sampled at increasing ``omega``.
+
+    Every gain crossing counts (the worst is returned), as does every -180 deg crossing of the unwrapped
+    phase; a loop that never reaches unit gain has an infinite phase margin.
+
+    Examples
+    --------
+    >>> w = np.logspace(-2, 3, 4000)
+    >>> pm, gm = loop_margins(w, 1.0 / (1j * w * (1j * w + 1.0)))  # 1/(s(s+1)): w_c = 0.786, PM = 51.8 deg
+    >>> round(pm, 1), gm
+    (51.8, inf)
+    """
+    mag = np.abs(loop)
+    phase = np.unwrap(np.angle(loop))
+    pm = math.inf
+    for k in np.flatnonzero(np.diff(np.sign(mag - 1.0)) != 0):
+        t = (1.0 - mag[k]) / (mag[k + 1] - mag[k])
+        ph = phase[k] + t * (phase[k + 1] - phase[k])
+        pm = min(pm, math.degrees(ph) + 180.0 - 360.0 * math.floor((math.degrees(ph) + 180.0) / 360.0 + 0.5))
+    gm = math.inf
+    q = (phase + math.pi) / (2.0 * math.pi)  # integer where the phase is -180 deg (mod 360)
+    for k in np.flatnonzero(np.floor(q[1:]) != np.floor(q[:-1])):
+        n = max(math.floor(q[k]), math.floor(q[k + 1]))
+        t = (n - q[k]) / (q[k + 1] - q[k])
+        m = mag[k] + t * (mag[k + 1] - mag[k])
+        gm = min(gm, 1.0 / m if m > 0 else math.inf)
+    return pm, gm
+
+
+def _pade(delay: float, order: int = 3) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Numerator and denominator (highest power first) of the ``order`` Pade approximant of ``e^(-delay s)``."""
+    k = np.arange(order + 1)
+    fact = np.array([math.factorial(i) for i in range(2 * order + 1)])
+    c = fact[2 * order - k] * fact[order] / (fact[2 * order] * fact[k] * fact[order - k])
+    num = c * (-delay) ** k
+    den = c * delay**k
+    return num[::-1], den[::-1]
+
+
+def _closed_loop_stable(plant: LinearPlant, num_c: NDArray, den_c: NDArray, smith: Any = None) -> bool:
+    """All closed-loop poles in the open left half plane (delay as a 3rd-order Pade approximant)."""
+    a, b, c = plant.statespace()
+    # plant transfer function numerator / denominator from the state space
+    den_p = np.poly(a)
+    num_p = _tf_num(a, b, c)
+    pn, pd = _pade(plant.hold_delay)
+    num_l = np.polymul(np.polymul(num_c, num_p), pn)
+    den_l = np.polymul(np.polymul(den_c, den_p), pd)
+    if smith is not None:
+        # C_eff = C / (1 + C G_m (1 - e^(-L s))): with G_m = K/(s(s+p)) and the model delay as Pade
+        kk, pp, ll = smith
+        gm_num, gm_den = np.array([kk]), np.array([1.0, pp, 0.0])
+        mn, md = _pade(ll) if ll > 0 else (np.array([1.0]), np.array([1.0]))
+        one_minus = np.polysub(md, mn)  # (1 - e^-Ls) = (md - mn)/md
+        extra_num = np.polymul(np.polymul(num_c, gm_num), one_minus)
+        extra_den = np.polymul(np.polymul(den_c, gm_den), md)
+        # C_eff = num_c/den_c / (1 + extra_num/extra_den) = num_c extra_den / (den_c (extra_den + extra_num))
+        num_ce = np.polymul(num_c, extra_den)
+        den_ce = np.polymul(den_c, np.polyadd(extra_den, extra_num))
+        num_l = np.polymul(np.polymul(num_ce, num_p), pn)
+        den_l = np.polymul(np.polymul(den_ce, den_p), pd)
+    poles = np.roots(np.polyadd(den_l, num_l))
+    scale = max(plant.natural_frequency, plant.control_rate)
+    return bool(np.all(poles.real < 1e-9 * scale))
+
+
+def _tf_num(a: NDArray, b: NDArray, c: NDArray) -> NDArray:
+    """Numerator of ``c (sI - a)^-1 b`` (``det(sI - a + b c) - det(sI - a)``, single input and output)."""
+    return np.real(np.polysub(np.poly(a - b @ c), np.poly(a)))
+
+
+def _grid(plant: LinearPlant) -> NDArray[np.float64]:
+    top = math.pi * plant.control_rate  # Nyquist
+    return np.logspace(math.log10(top) - 6.0, math.log10(top), 3000)
+
+
+def _search(plant: LinearPlant, model: NDArray[np.complex128], smith: Any, phase_margin: float) -> PIDGains:
+    """The largest crossover of the PI law on ``model`` whose true loop keeps the margins (module docstring)."""
+    w = _grid(plant)
+    g_true = plant.response(w)
+    s = 1j * w
+    peak = float(np.nanmax(np.abs(model)))
+    best: PIDGains | None = None
+    for wc_index in range(len(w) - 1, 0, -10):
+        wc = w[wc_index]
+        wi = wc / INTEGRAL_RATIO
+        c0 = 1.0 + wi / s
+        gain_at_wc = abs(model[wc_index] * c0[wc_index])
+        if not (math.isfinite(gain_at_wc) and gain_at_wc > 1e-12 * peak):
+            continue
+        kp = 1.0 / gain_at_wc
+        ctl = kp * c0
+        if smith is not None:
+            kk, pp, ll = smith
+            gm0 = kk / (s * (s + pp))
+            ctl = ctl / (1.0 + ctl * gm0 * (1.0 - np.exp(-s * ll)))
+        pm, gm = loop_margins(w, ctl * g_true)
+        if pm >= phase_margin and gm >= GAIN_MARGIN:
+            num_c, den_c = np.array([kp, kp * wi]), np.array([1.0, 0.0])
+            if _closed_loop_stable(plant, num_c, den_c, smith):
+                best = PIDGains(kp=kp, ki=kp * wi, kd=0.0, crossover=wc, phase_margin=pm, gain_margin=gm)
+                break
+    if best is None:
+        raise ValueError(f"no PI crossover keeps {phase_margin:g} deg phase margin on this plant")
+    return best
+
+
+def pid_gains(plant: LinearPlant, phase_margin: float = PHASE_MARGIN_DEG) -> PIDGains:
+    """PI gains for ``plant`` by loop shaping with phase margin >= ``phase_margin`` (module docstring).
+
+    Parameters
+    ----------
+    plant : LinearPlant
+        The designed plant.
+    phase_margin : float
+        Least phase margin [deg].
+
+    Returns
+    -------
+    PIDGains
+    """
+    w = _grid(plant)
+    return _search(plant, plant.response(w), None, phase_margin)
+
+
+def smith_gains(plant: LinearPlant, phase_margin: float = PHASE_MARGIN_DEG) -> SmithGains:
+    """Smith-PID for ``plant``: the eq 3-3 model fitted to it and the PI law designed on it (module docstring).
+
+    Returns
+    -------
+    SmithGains
+    """
+    w_low = 1e-4 * min(plant.natural_frequency, plant.actuator_bandwidth, plant.control_rate)
+    g = plant.response(np.array([w_low]), with_delay=False)[0] * 1j * w_low  # velocity response at low frequency
+    k_v = abs(g)
+    tau = max(-float(np.angle(g)) / w_low, 0.5 * plant.sample_time)
+    pole = 1.0 / tau
+    delay = plant.sample_time * round(plant.hold_delay / plant.sample_time)
+    w = _grid(plant)
+    s = 1j * w
+    model = k_v * pole / (s * (s + pole))
+    pid = _search(plant, model, (k_v * pole, pole, delay), phase_margin)
+    return SmithGains(pid=pid, model_gain=k_v * pole, model_pole=pole, model_delay=delay)
+
+
+# ------------------------------------------------------------------------------------------------ reporting
+def controller_gains(controller: Any) -> dict[str, float]:
+    """The gains a controller runs with, SI, keyed by ``[controller]`` key (``lambda``, ``gain``, ``kp``...).
+
+    Examples
+    --------
+    >>> from vdesign.control.pid import PID
+    >>> controller_gains(PID(kp=2.0, ki=1.0, dt=1e-3))
+    {'kp': 2.0, 'ki': 1.0, 'kd': 0.0, 'derivative_filter': 0.01}
+    """
+    from vdesign.control.pid import PID
+    from vdesign.control.smc import SlidingMode
+    from vdesign.control.smith import SmithPID
+
+    smc = getattr(controller, "smc", controller)
+    if isinstance(smc, SlidingMode):
+        return {"lambda": smc.lam, "gain": smc.k, "boundary_layer": smc.boundary_layer}
+    if isinstance(controller, PID):
+        out = {"kp": controller.kp, "ki": controller.ki, "kd": controller.kd, "derivative_filter": controller.tf}
+        if isinstance(controller, SmithPID):
+            out |= {
+                "model_gain": controller.model_gain,
+                "model_pole": controller.model_pole,
+                "model_delay": controller.model_delay,
+            }
+        return out
+    return {}
+
+
+#: ``[controller]`` key of a gain -> its ``summary.csv`` column (:mod:`vdesign.glossary`; SI, factor 1).
+GAIN_COLUMNS = {
+    "lambda": "lambda_rad_s",
+    "gain": "smc_gain_m_s3",
+    "boundary_layer": "boundary_layer_m_s2",
+    "kp": "kp",
+    "ki": "ki_1_s",
+    "kd": "kd_s",
+    "derivative_filter": "derivative_filter_s",
+    "model_gain": "model_gain_1_s2",
+    "model_pole": "model_pole_1_s",
+    "model_delay": "model_delay_s",
+}
+
+
+def gain_columns(controller: Any, tuning: str) -> dict[str, Any]:
+    """``summary.csv`` columns of the gains a controller runs with, and ``tuning`` (``"auto"``/``"given"``).
+
+    Examples
+    --------
+    >>> from vdesign.control.pid import PID
+    >>> gain_columns(PID(kp=2.0, dt=1e-3), "given")
+    {'tuning': 'given', 'kp': 2.0, 'ki_1_s': 0.0, 'kd_s': 0.0, 'derivative_filter_s': 0.01}
+    """
+    gains = controller_gains(controller)
+    if not gains:
+        return {}
+    return {"tuning": tuning} | {GAIN_COLUMNS[key]: float(value) for key, value in gains.items()}
