@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -70,11 +71,16 @@ def test_thesis_sweep_table(thesis):
         assert (frame[f"{system}_efficiency_pct"] > 0.0).all() and (frame[f"{system}_efficiency_pct"] <= 100.0).all()
         assert (frame[f"{system}_thesis_efficiency_pct"] <= 100.0).all()
         assert (frame[f"{system}_rms_error_pct"] < 5.0).all()
-    # same trajectory and load: the eq 5-3 work depends on the motion only (tracking within 1 %)
-    assert frame.thesis_work_J.to_numpy() == pytest.approx(frame.valve_thesis_work_J.to_numpy(), rel=0.02)
-    # 5 mm sine, 29.5 kg, 3 cycles: eq 5-3 gives 2 m A^2 w^2 per cycle (closed form, vdesign.energy)
+    # 5 mm sine, 29.5 kg, 3 cycles: eq 5-3 gives 2 m A^2 w^2 per cycle (closed form, vdesign.energy); the work
+    # depends on the motion only, so each loop is within twice its amplitude error (at most sqrt 2 x its rms error)
     w = 2 * 3.141592653589793 * frame.frequency_Hz
-    assert frame.thesis_work_J.to_numpy() == pytest.approx((3 * 2 * 29.5 * 0.005**2 * w**2).to_numpy(), rel=0.02)
+    closed = (3 * 2 * 29.5 * 0.005**2 * w**2).to_numpy()
+    for system, work in (("pump", "thesis_work_J"), ("valve", "valve_thesis_work_J")):
+        tol = 2 * 2**0.5 * frame[f"{system}_rms_error_pct"].to_numpy() / 100 + 0.005
+        assert (abs(frame[work].to_numpy() / closed - 1) <= tol).all(), (system, frame[work].tolist())
+    # energies are compared where both loops track (all do here)
+    assert frame.compared.all() and (frame.valve_over_pump_energy_pct > 0).all()
+    assert frame.comparison.str.startswith("both track").all()
 
 
 def test_plot_writes_fig_5_3(thesis, tmp_path):
@@ -107,6 +113,9 @@ def test_too_small_valve_is_reported_as_such(thesis):
     assert row.valve_status == "valve-too-small"
     assert row.valve_message.startswith("valve too small")
     assert res.status == "partial" and not res.ok
+    # energies are not compared where a loop does not do the duty, and the row says which one
+    assert not row.compared and math.isnan(row.valve_over_pump_energy_pct)
+    assert row.comparison.startswith("not compared: valve loop valve-too-small")
 
 
 def test_valve_cylinder_study_runs_with_the_valve_smc(thesis):

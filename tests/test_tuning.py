@@ -62,10 +62,10 @@ def _w_h(p: LinearPlant) -> float:
     return math.sqrt(2.0 * p.bulk_modulus * p.area_a**2 / (p.mass * p.volume_a))
 
 
-@given(p=plants(), neglects=st.sampled_from(["none", "actuator", "hydraulics"]))
+@given(p=plants(), neglects=st.sampled_from(["none", "actuator", "actuator-lag", "hydraulics"]))
 @settings(max_examples=60, deadline=None)
 def test_smc_gains_follow_the_stated_rule(p: LinearPlant, neglects: str) -> None:
-    if neglects == "actuator" and not math.isfinite(p.actuator_bandwidth):
+    if neglects in ("actuator", "actuator-lag") and not math.isfinite(p.actuator_bandwidth):
         with pytest.raises(ValueError, match="actuator bandwidth"):
             smc_gains(p, neglects)  # type: ignore[arg-type]
         return
@@ -75,6 +75,8 @@ def test_smc_gains_follow_the_stated_rule(p: LinearPlant, neglects: str) -> None
     w_a = p.actuator_bandwidth
     if neglects == "actuator":
         bounds += [w_a / 3.0, _w_h(p)]
+    elif neglects == "actuator-lag":  # the spool's lag as a delay T_A = 2 zeta / w: lambda <= 1/(3 T_A)
+        bounds += [w_a / 3.0, w_a / (6.0 * p.actuator_damping), _w_h(p)]
     elif neglects == "hydraulics":
         bounds += [_w_h(p) / 3.0] + ([w_a / 2.0] if math.isfinite(w_a) else [])
     else:
@@ -188,29 +190,65 @@ def _edit(text: str, edits: dict[tuple[str, str], str]) -> str:
     return "\n".join(out) + "\n"
 
 
-def test_new_actuator_designs_and_passes_verification_without_gains(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def new_actuator(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``vdesign init --template design`` edited only in [cylinder], [load], [fluid], [pump] speed and
+    [requirements], then ``vdesign design``; returns the output folder."""
     import tomllib
 
+    from typer.testing import CliRunner
+
+    from vdesign.cli import app
+
+    root = tmp_path_factory.mktemp("new_actuator")
+    runner = CliRunner()
+    path = root / "mine.toml"
+    assert runner.invoke(app, ["init", str(path), "--template", "design"]).exit_code == 0
+    edited = _edit(path.read_text(), NEW_ACTUATOR)
+    for (section, key), value in NEW_ACTUATOR.items():
+        assert tomllib.loads(edited)[section][key] == tomllib.loads(f"v = {value}")["v"], (section, key)
+    assert "lambda" not in tomllib.loads(edited).get("controller", {})  # the template sets no gains
+    path.write_text(edited)
+    result = runner.invoke(app, ["design", str(path), "-o", str(root / "out")])
+    assert result.exit_code == 0, result.output
+    return root / "out"
+
+
+def test_new_actuator_designs_and_passes_verification_without_gains(new_actuator: Path) -> None:
+    import tomllib
+
+    import pandas as pd
+
+    verify = pd.read_csv(new_actuator / "verify.csv").iloc[0]
+    assert bool(verify["pass"]) and verify.rms_error_pct < 10.0
+    best = tomllib.loads((new_actuator / "design_best.toml").read_text())
+    ctl = best["controller"]
+    assert ctl["tuning"] == "given" and {"lambda", "gain", "boundary_layer"} <= set(ctl)
+    # the verification fades the duty in over one period and measures after it
+    assert best["trajectory"]["rise_time"] == best["simulation"]["metrics_start"]
+
+
+def test_efficiency_of_the_new_actuator_compares_two_loops_that_track(new_actuator: Path) -> None:
     import pandas as pd
     from typer.testing import CliRunner
 
     from vdesign.cli import app
 
-    runner = CliRunner()
-    path = tmp_path / "mine.toml"
-    assert runner.invoke(app, ["init", str(path), "--template", "design"]).exit_code == 0
-    template = path.read_text()
-    edited = _edit(template, NEW_ACTUATOR)
-    for (section, key), value in NEW_ACTUATOR.items():
-        assert tomllib.loads(edited)[section][key] == tomllib.loads(f"v = {value}")["v"], (section, key)
-    assert "lambda" not in tomllib.loads(edited).get("controller", {})  # the template sets no gains
-    path.write_text(edited)
-    result = runner.invoke(app, ["design", str(path), "-o", str(tmp_path / "out")])
+    study = new_actuator / "eff.toml"
+    study.write_text(
+        f'extends = "{(new_actuator / "design_best.toml").as_posix()}"\n'
+        '[efficiency]\nfrequencies = ["1 Hz", "1.5 Hz"]\ncycles = 1\nmass = "60 kg"\n'
+    )
+    result = CliRunner().invoke(app, ["efficiency", str(study), "-o", str(new_actuator / "eff")])
     assert result.exit_code == 0, result.output
-    verify = pd.read_csv(tmp_path / "out" / "verify.csv").iloc[0]
-    assert bool(verify["pass"]) and verify.rms_error_pct < 10.0
-    best = tomllib.loads((tmp_path / "out" / "design_best.toml").read_text())
-    ctl = best["controller"]
-    assert ctl["tuning"] == "given" and {"lambda", "gain", "boundary_layer"} <= set(ctl)
-    # the verification fades the duty in over one period and measures after it
-    assert best["trajectory"]["rise_time"] == best["simulation"]["metrics_start"]
+    frame = pd.read_csv(new_actuator / "eff" / "efficiency.csv")
+    assert frame.compared.all() and (frame.pump_status == "ok").all() and (frame.valve_status == "ok").all()
+    assert (frame.pump_rms_error_pct < 10.0).all() and (frame.valve_rms_error_pct < 10.0).all()
+    # each circuit's own pump pays leakage, drag and friction: the valve circuit's supply pump too
+    for term in ("leakage_loss_J", "pump_drag_loss_J", "pump_friction_loss_J"):
+        assert (frame[f"pump_{term}"] > 0).all() and (frame[f"valve_{term}"] > 0).all(), term
+    assert (frame.valve_supply_pump_loss_J.abs() < 1e-9 * frame.valve_energy_in_J).all()  # no lumped efficiency
+    ratio = frame.valve_energy_in_J / frame.pump_energy_in_J * 100.0
+    assert frame.valve_over_pump_energy_pct.to_numpy() == pytest.approx(ratio.to_numpy())
+    for system in ("pump", "valve"):
+        assert (frame[f"{system}_balance_residual_pct"].abs() < 1e-4).all()

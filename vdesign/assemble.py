@@ -49,6 +49,7 @@ __all__ = [
     "plant_from_study",
     "pump_plant_from_study",
     "valve_plant_from_study",
+    "supply_pump_losses",
     "controller_from_study",
     "auto_gains",
     "linear_plant_from_study",
@@ -211,6 +212,10 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
     return params
 
 
+#: Relief-valve pressure override (rise over cracking at full flow) as a fraction of the supply pressure above
+#: tank: direct-acting relief valves show 5-10 % (:class:`vdesign.hydraulics.supply.Supply`), so 7 %.
+RELIEF_OVERRIDE_FRACTION = 0.07
+
 #: Extra valve rating over what the duty needs (Moog sizing guide: "increase by 10 % for margin"), as
 #: :func:`vdesign.plants.valve_cylinder.size_baseline`.
 VALVE_FLOW_MARGIN = 0.1
@@ -229,11 +234,14 @@ def valve_plant_from_study(
     it, are sized for the duty along ``trajectory`` (default the study's) by
     :func:`vdesign.plants.valve_cylinder.size_baseline`, compression flow included (``force_rate``,
     ``bulk_modulus``), so the baseline is not a straw man. ``duty`` (force [N], velocity [m/s], force rate
-    [N/s] samples, as :func:`duty_cycle`) sizes it for another duty, e.g. every point of a sweep at once.
+    [N/s] samples, as :func:`duty_cycle`) sizes it for another duty, e.g. every point of a sweep at once. The
+    supply pump's flow is sized to the duty's peak (:func:`vdesign.plants.valve_cylinder.peak_supply_flow`, plus
+    the valve's 10 % margin) unless ``[supply] pump_flow`` gives it, and with ``[supply] losses = "pump"``
+    (default) it pays the vane pump's loss models (:func:`supply_pump_losses`).
     """
     from vdesign.hydraulics.supply import ATMOSPHERE, Supply
     from vdesign.hydraulics.valve import Valve
-    from vdesign.plants.valve_cylinder import check_drive, from_pump_params, size_baseline
+    from vdesign.plants.valve_cylinder import check_drive, from_pump_params, peak_supply_flow, size_baseline
 
     pump_params = pump_plant_from_study(study)
     fluid = _fluid(study)
@@ -257,7 +265,9 @@ def valve_plant_from_study(
     eta = ss.pump_efficiency if ss is not None and ss.pump_efficiency is not None else eff.supply_pump_efficiency
     kwargs: dict[str, Any] = {"pump_efficiency": eta}
     if ss is not None:
-        kwargs |= {"model": ss.model, "relief_override": ss.relief_override}
+        kwargs["model"] = ss.model
+        if ss.relief_override is not None:
+            kwargs["relief_override"] = ss.relief_override
         if ss.pump_flow is not None:
             kwargs["pump_flow"] = ss.pump_flow
     if gauge is not None:
@@ -285,9 +295,72 @@ def valve_plant_from_study(
                 need = check_drive(force, vel, pump_params.cylinder, valve, supply, fluid.density, **common)
                 if math.isfinite(need.needed_rated_flow):  # a supply too low stays too low: check_drive says so
                     valve = replace(valve, rated_flow=(1.0 + VALVE_FLOW_MARGIN) * max(need.needed_rated_flow, 1e-12))
+                peak = peak_supply_flow(force, vel, pump_params.cylinder, **common)
+                supply = replace(supply, pump_flow=(1.0 + VALVE_FLOW_MARGIN) * peak)
         except ValueError as exc:
             raise _fail("valve.size", str(exc)) from None
+        if ss is not None and ss.pump_flow is not None:
+            supply = replace(supply, pump_flow=ss.pump_flow)
+    head = supply.pressure - supply.tank_pressure
+    if ss is None or ss.relief_override is None:
+        supply = replace(supply, relief_override=RELIEF_OVERRIDE_FRACTION * head)
+    if ss is None or ss.losses == "pump":
+        supply = replace(supply, losses=supply_pump_losses(study, supply.pump_flow, head))
     return from_pump_params(pump_params, density=fluid.density, valve=valve, supply=supply)
+
+
+def supply_pump_losses(study: Study, flow: float, head: float) -> Any:
+    """The valve baseline's supply pump: the study's vane pump made a fixed-displacement pump for ``flow``.
+
+    The pump keeps the study's cross-section, clearances, fluid and shaft speed, runs at full offset, and its
+    depth (axial length) is set so that its net flow at ``head`` is ``flow``: displacement, tip and side
+    leakage, drag and tip friction all follow the depth (:mod:`vdesign.pumps.losses`), so the valve circuit pays
+    the same loss models as the displacement-controlled pump (:class:`vdesign.hydraulics.supply.SupplyPumpLosses`).
+
+    Parameters
+    ----------
+    study : Study
+        Gives ``[pump]`` and ``[fluid]``.
+    flow : float
+        Net flow the supply pump must deliver [m^3/s].
+    head : float
+        Supply pressure above tank [Pa].
+
+    Returns
+    -------
+    SupplyPumpLosses
+
+    Raises
+    ------
+    StudyError
+        ``supply.losses`` when no depth makes the pump deliver ``flow`` at ``head`` (it leaks more than it pumps).
+    """
+    from scipy.optimize import brentq
+
+    from vdesign.hydraulics.supply import SupplyPumpLosses
+
+    pump = vane_pump(study)
+
+    def at(depth: float) -> Any:
+        return replace(pump, geometry=replace(pump.geometry, depth=depth))
+
+    def short(depth: float) -> float:
+        return float(at(depth).net_flow(pump.max_control, head)) - flow
+
+    lo, hi = 1e-3 * pump.geometry.depth, 1e3 * pump.geometry.depth
+    if short(hi) < 0.0 or short(lo) > 0.0:
+        msg = (f"a vane pump of the study's cross-section cannot deliver {flow * 6e4:.3g} L/min at "
+               f"{head * 1e-5:.3g} bar (it leaks more than it pumps); give losses = 'efficiency'")  # fmt: skip
+        raise _fail("supply.losses", msg)
+    sized = at(brentq(short, lo, hi, xtol=1e-9 * pump.geometry.depth, rtol=1e-12))
+    torque = pump_torque(sized)
+    return SupplyPumpLosses(
+        speed=torque.speed,
+        leakage_coefficient=float(sized.leakage_coefficient()),
+        drag=torque.drag,
+        friction=torque.friction,
+        friction_slope=torque.friction_slope,
+    )
 
 
 def duty_cycle(study: Study, trajectory: Trajectory | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -475,7 +548,7 @@ def auto_gains(study: Study, plant: Plant, params: Any) -> dict[str, float]:
     try:
         if ctl.type == "smc":
             if isinstance(params, ValveCylinderParams):
-                neglects = "actuator"  # the spool is not in the virtual pump's model (vdesign.control.valve_flow)
+                neglects = "actuator-lag"  # the spool is not in the virtual pump's model (vdesign.control.valve_flow)
             else:
                 mode = _auto_mode(_smc_model(study, params))
                 neglects = {"none": "none", "prefilter": "actuator", "quasi-static": "hydraulics"}[mode]

@@ -2,17 +2,26 @@
 
 For each frequency of ``[efficiency] frequencies`` (thesis: 0.5, 1, 1.5, 2 Hz) both systems track the same
 sine, ``x = A sin(2 pi f t)`` (``A`` from ``[trajectory] amplitude``), with the same cylinder and a load of
-``[efficiency] mass`` (thesis: 29.5 kg), over one warm-up cycle plus ``[efficiency] cycles`` cycles; energies
-are taken over the cycles after the warm-up (:func:`vdesign.energy.energy_balance`).
+``[efficiency] mass``, faded in over one warm-up period (C3 envelope, :mod:`vdesign.trajectory`) and then
+``[efficiency] cycles`` cycles; energies are taken over the cycles after the warm-up
+(:func:`vdesign.energy.energy_balance`).
 
 - pump: the study's pump-controlled plant and controller (:func:`vdesign.assemble.setup_from_study`), input
   energy the vane pump's shaft energy (thesis eqs 5-1, 5-2);
-- valve: the same cylinder and load behind a 4-way valve and a constant-pressure supply
-  (:func:`vdesign.assemble.valve_plant_from_study`). Like the pump, it is one piece of hardware for the whole
-  sweep: unless the study fixes them, valve rating and supply pressure are sized once for the duty cycles of
-  all frequencies together (the most demanding one sets them). It is controlled by the same integral SMC
-  through flow inversion (:class:`vdesign.control.valve_flow.ValveFlowSMC`), input energy supply pressure x
-  supply flow / pump efficiency.
+- valve: the same cylinder and load behind a 4-way valve and a supply (:func:`vdesign.assemble.valve_plant_from_study`).
+  Like the pump, it is one piece of hardware for the whole sweep: unless the study fixes them, valve rating,
+  supply pressure and supply pump flow are sized once for the duty cycles of all frequencies together (the most
+  demanding one sets them). Its supply pump pays the same loss models as the vane pump (leakage, drag,
+  friction: :func:`vdesign.assemble.supply_pump_losses`) unless ``[supply] losses = "efficiency"``. It runs the
+  study's controller type tuned to *its own* plant (``tuning = "auto"`` on the valve plant: for SMC the flow
+  inversion of :class:`vdesign.control.valve_flow.ValveFlowSMC` with ``lambda`` bounded by the spool), not the
+  pump loop's gains.
+
+Energies are compared only where both loops track within the study's tracking limit (``[design]
+tracking_error_limit``, 10 % without ``[design]``): ``compared``, ``valve_over_pump_energy_pct`` and a one-line
+``comparison`` per frequency say which loop does not track when they are not. Every balance term of both circuits
+is a column (``pump_<term>_J`` and ``valve_<term>_J``, the same names: ``leakage_loss``, ``pump_drag_loss``,
+``pump_friction_loss`` are each circuit's own pump), NaN for a run that did not complete.
 
 A valve or supply that cannot drive the duty is reported as such (``valve_status`` =
 ``"supply-pressure-too-low"`` or ``"valve-too-small"``, from
@@ -37,7 +46,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any
 
-from vdesign.energy import EnergyBalance, energy_balance, energy_summary
+from vdesign.energy import BALANCE_TERMS, EnergyBalance, energy_balance, energy_summary
 from vdesign.simulate import SimulationResult, TrackingSummary
 
 __all__ = ["EfficiencyPoint", "EfficiencyResult", "run_efficiency", "efficiency_studies", "energy_summary"]
@@ -82,6 +91,23 @@ class EfficiencyPoint:
     pump_message: str
     valve_message: str
     drive: Any
+
+    @property
+    def compared(self) -> bool:
+        """Both loops completed and track within the limit (status ``"ok"``): only then are energies compared."""
+        return self.pump_status == "ok" and self.valve_status == "ok" and None not in (self.pump, self.valve)
+
+    @property
+    def comparison(self) -> str:
+        """One line: the energy ratio, or which loop does not track and why the energies are not compared."""
+        if self.compared:
+            assert self.pump is not None and self.valve is not None
+            return (f"both track: the valve circuit takes {self.valve.energy_in / self.pump.energy_in:.3g} x the "
+                    f"pump circuit's input energy")  # fmt: skip
+        failed = [f"{name} loop {status} ({message})" for name, status, message in (
+            ("pump", self.pump_status, self.pump_message), ("valve", self.valve_status, self.valve_message))
+            if status != "ok"]  # fmt: skip
+        return "not compared: " + "; ".join(failed)
 
 
 @dataclass(frozen=True)
@@ -130,10 +156,15 @@ class EfficiencyResult:
             row["thesis_work_J"] = _get(pt.pump, "thesis_work")
             row["valve_work_out_J"] = _get(pt.valve, "work_out")
             row["valve_thesis_work_J"] = _get(pt.valve, "thesis_work")
+            # every loss of both circuits side by side (NaN for a run that did not complete)
             for prefix, bal in (("pump_", pt.pump), ("valve_", pt.valve)):
-                if bal is not None:
-                    cols = bal.columns(prefix)
-                    row |= {k: v for k, v in cols.items() if k not in row}
+                cols = (bal if bal is not None else _EMPTY).columns(prefix)
+                row |= {k: (v if bal is not None else math.nan) for k, v in cols.items() if k not in row}
+            # energies are compared only where both loops track within the limit
+            ratio = pt.valve.energy_in / pt.pump.energy_in if pt.compared and pt.pump and pt.valve else math.nan
+            row["compared"] = pt.compared
+            row["valve_over_pump_energy_pct"] = 100.0 * ratio
+            row["comparison"] = pt.comparison
             row["pump_rms_error_pct"] = pt.pump_tracking.rms_error_pct
             row["valve_rms_error_pct"] = pt.valve_tracking.rms_error_pct
             row["pump_peak_offset_mm"] = pt.pump_tracking.max_offset_mm
@@ -190,6 +221,10 @@ class EfficiencyResult:
         plt.close(fig)
 
 
+#: A balance with every term, for the column names of a run that did not complete.
+_EMPTY = EnergyBalance("none", 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, terms=dict.fromkeys(BALANCE_TERMS, 0.0))
+
+
 def _get(bal: EnergyBalance | None, name: str) -> float:
     return float(getattr(bal, name)) if bal is not None else math.nan
 
@@ -208,22 +243,43 @@ def efficiency_studies(study: Any, frequency: float) -> tuple[Any, Any]:
     -------
     (Study, Study)
         Copies of ``study`` with ``[trajectory]`` a sine at ``frequency`` over ``1 + cycles`` periods,
-        ``[load] mass`` from ``[efficiency] mass``, ``[simulation] metrics_start`` one period, and
-        ``[plant] type`` ``"pump-cylinder"`` and ``"valve-cylinder"``.
+        ``[load] mass`` from ``[efficiency] mass``, the sine faded in over the warm-up period (``[trajectory]
+        rise_time``, default one period) and ``[simulation] metrics_start`` after it, and ``[plant] type``
+        ``"pump-cylinder"`` and ``"valve-cylinder"``; the valve study's controller has the study's type and model
+        values but ``tuning = "auto"`` and no gains: it is tuned to the valve plant
+        (:func:`vdesign.assemble.auto_gains`).
     """
     eff = study.efficiency
     period = 1.0 / frequency
+    # the warm-up cycle fades the sine in (C3 envelope, vdesign.trajectory) unless the study sets a rise time
+    rise = study.trajectory.rise_time if study.trajectory.rise_time > 0.0 else period
+    warm_up = max(period, rise)
     traj = study.trajectory.model_copy(
-        update={"type": "sine", "frequency": frequency, "duration": (1 + eff.cycles) * period, "start": 0.0}
+        update={
+            "type": "sine",
+            "frequency": frequency,
+            "duration": warm_up + eff.cycles * period,
+            "start": 0.0,
+            "rise_time": rise,
+        }  # fmt: skip
     )
     common = {
         "trajectory": traj,
         "load": study.load.model_copy(update={"mass": eff.mass}),
-        "simulation": study.simulation.model_copy(update={"metrics_start": period}),
+        "simulation": study.simulation.model_copy(update={"metrics_start": warm_up}),
     }
     pump = study.model_copy(update=common | {"plant": study.plant.model_copy(update={"type": "pump-cylinder"})})
-    valve = study.model_copy(update=common | {"plant": study.plant.model_copy(update={"type": "valve-cylinder"})})
+    # the valve loop is tuned to its own plant: the study's gains are the pump loop's
+    ctl = study.controller
+    valve_ctl = ctl if ctl.type == "lqg" else ctl.model_copy(update=dict.fromkeys(_GAINS) | {"tuning": "auto"})
+    valve = study.model_copy(
+        update=common | {"plant": study.plant.model_copy(update={"type": "valve-cylinder"}), "controller": valve_ctl}
+    )
     return pump, valve
+
+
+#: ``[controller]`` gain fields the valve loop does not inherit from the pump loop (tuned to the valve plant).
+_GAINS = ("kp", "ki", "kd", "model_gain", "model_pole", "model_delay", "lambda_", "gain", "boundary_layer")
 
 
 def _tracking_status(
@@ -275,7 +331,7 @@ def run_efficiency(study: Any) -> EfficiencyResult:
     for frequency, (pump_study, valve_study), (force, vel, rate) in zip(
         study.efficiency.frequencies, pairs, duties, strict=True
     ):
-        start = 1.0 / frequency
+        start = pump_study.simulation.metrics_start
         pump_run = simulate(setup_from_study(pump_study))
         base = setup_from_study(valve_study)
         valve_setup = replace(base, params=vp, controller=controller_from_study(valve_study, base.plant, vp))

@@ -245,6 +245,9 @@ COLUMNS: dict[str, str] = {
     "valve_work_out_J": "valve system: positive mechanical work on the load",
     "valve_thesis_work_J": "valve system: thesis eq 5-3 work",
     "pump_peak_offset_mm": "pump system: largest stator offset reached in the run",
+    "compared": "both loops completed and track within the tracking limit: only then are their energies compared",
+    "valve_over_pump_energy_pct": "valve circuit's input energy over the pump circuit's (NaN where not compared)",
+    "comparison": "one line: the energy ratio, or which loop does not track and why the energies are not compared",
     "pump_<column>": "pump system: <column>",
     "valve_<column>": "valve system: <column>",
     # valve drive check (vdesign.plants.valve_cylinder.check_drive)

@@ -335,14 +335,31 @@ class SupplySection(_Section):
 
     ``pressure`` is gauge, above the (vented) tank, as catalogues quote it; ``None`` sizes it to the duty
     (:func:`size_baseline`: peak load pressure 2/3 of the supply) unless ``[efficiency] supply_pressure`` gives
-    it. ``pump_efficiency`` ``None`` takes ``[efficiency] supply_pump_efficiency``.
+    it. ``model = "ideal"`` is a pressure-compensated pump (flow on demand), ``"relief"`` a fixed pump with a
+    relief valve (thesis Fig 1-1). ``losses = "pump"`` (default) charges the supply pump the same leakage, drag
+    and friction models as the vane pump (a pump of the study's kind sized for ``pump_flow``, itself sized to the
+    duty when not given); ``"efficiency"`` one overall ``pump_efficiency`` (``None`` takes ``[efficiency]
+    supply_pump_efficiency``).
     """
 
     pressure: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
     model: Literal["ideal", "relief"] = "ideal"
+    # "pump": the supply pump pays the vane pump's leakage, drag and friction (vdesign.pumps.losses);
+    # "efficiency": one overall efficiency (pump_efficiency) instead
+    losses: Literal["pump", "efficiency"] = "pump"
     pump_flow: Q("m^3/s", "positive") | None = None  # type: ignore[valid-type]
-    relief_override: Q("Pa", "positive") = 5e5  # type: ignore[valid-type]
+    # pressure rise over cracking at full pump flow; None: RELIEF_OVERRIDE_FRACTION of the supply (vdesign.assemble)
+    relief_override: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
     pump_efficiency: Annotated[float, Field(gt=0.0, le=1.0)] | None = None
+
+    @model_validator(mode="after")
+    def _one_loss_model(self) -> SupplySection:
+        if self.pump_efficiency is not None and self.losses == "pump":
+            raise ValueError(
+                "pump_efficiency: a lumped efficiency needs losses = 'efficiency' (the default 'pump' charges the "
+                "supply pump's leakage, drag and friction)"
+            )
+        return self
 
 
 class RequirementsSection(_Section):

@@ -233,8 +233,10 @@ class LinearPlant:
 
 # ------------------------------------------------------------------------------------------------------ SMC
 #: What the sliding-mode law leaves out of its model (``vdesign.control.smc`` stator modes): ``"none"``,
-#: ``"actuator"`` (the stator or spool), ``"hydraulics"`` (the hydraulic mode, quasi-static law).
-Neglected = Literal["none", "actuator", "hydraulics"]
+#: ``"actuator"`` (the stator, inverted by the law only through filtered differences), ``"actuator-lag"`` (an
+#: actuator the law neither models nor inverts, e.g. the valve spool), ``"hydraulics"`` (the hydraulic mode,
+#: quasi-static law).
+Neglected = Literal["none", "actuator", "actuator-lag", "hydraulics"]
 
 
 @dataclass(frozen=True)
@@ -283,8 +285,10 @@ def smc_gains(
     ----------
     plant : LinearPlant
         The designed plant and duty.
-    neglects : {"none", "actuator", "hydraulics"}
-        The dynamics the law leaves out of its model (they bound ``lambda`` by ``w_R/3``).
+    neglects : {"none", "actuator", "actuator-lag", "hydraulics"}
+        The dynamics the law leaves out of its model (they bound ``lambda`` by ``w_R/3``; an actuator the law
+        does not invert at all, ``"actuator-lag"``, acts as the delay ``T_A = 2 zeta/w`` of its low-frequency
+        phase lag and bounds ``lambda`` by ``1/(3 T_A) = w/(6 zeta)`` as well).
     uncertainty : float
         ``delta``, relative uncertainty of the bulk modulus and of the flow gain [-], in ``[0, 1)``.
     lambda_ : float or None
@@ -299,10 +303,12 @@ def smc_gains(
     bounds = {"sampling": plant.control_rate / 5.0, "delay": 1.0 / (3.0 * plant.hold_delay)}
     w_h, w_a = plant.natural_frequency, plant.actuator_bandwidth
     # neglected dynamics: w/3 (Slotine & Li); dynamics the law cancels through its +-delta model: w itself
-    if neglects == "actuator":
+    if neglects in ("actuator", "actuator-lag"):
         if not math.isfinite(w_a):
-            raise ValueError("neglects='actuator' needs an actuator bandwidth")
+            raise ValueError(f"neglects={neglects!r} needs an actuator bandwidth")
         bounds |= {"actuator": w_a / 3.0, "hydraulics": w_h}
+        if neglects == "actuator-lag":
+            bounds["actuator"] = min(w_a / 3.0, w_a / (6.0 * plant.actuator_damping))
     elif neglects == "hydraulics":
         bounds["hydraulics"] = w_h / 3.0
         if math.isfinite(w_a):
@@ -312,7 +318,7 @@ def smc_gains(
         if math.isfinite(w_a):
             bounds["actuator"] = w_a
     else:
-        raise ValueError(f"neglects must be 'none', 'actuator' or 'hydraulics', got {neglects!r}")
+        raise ValueError(f"neglects must be 'none', 'actuator', 'actuator-lag' or 'hydraulics', got {neglects!r}")
     binding = min(bounds, key=bounds.__getitem__)
     lam = bounds[binding]
     if lambda_ is not None:

@@ -11,6 +11,15 @@ Two models of the supply that feeds a proportional valve's P port:
     state; a relief valve cracking at ``pressure`` returns the surplus flow to tank. Flow that the valve
     does not use is throttled across the relief valve at full supply pressure.
 
+The supply pump's shaft power is either its hydraulic power over one overall efficiency (``losses`` None: a
+lumped figure) or, with :class:`SupplyPumpLosses`, the same loss model the pump-controlled actuator's vane pump
+pays (:mod:`vdesign.pumps.losses`): the pump turns at its shaft speed ``w`` and delivers its ideal flow less
+laminar gap leakage, ``Q = Q_i - L (p_s - p_t)``, against the torque of its displacement plus viscous drag,
+vane-tip and seal friction, ``w tau = Q_i (p_s - p_t) + w (tau_drag + tau_f0 + tau_f1 (p_s - p_t))`` (thesis eq
+5-1, :class:`vdesign.plants.pump_cylinder.PumpTorque`). With ``"ideal"`` that is a pressure-compensated pump
+with an instant compensator (flow on demand); with ``"relief"`` a fixed-displacement pump and relief valve
+(thesis Fig 1-1).
+
 All pressures are absolute [Pa]; hydraulic powers are taken relative to the tank, ``(p_s - p_t) Q``.
 
 Examples
@@ -32,6 +41,7 @@ from vdesign.symbolic import math_for
 
 __all__ = [
     "Supply",
+    "SupplyPumpLosses",
     "SupplyPowers",
     "relief_flow",
     "pump_delivery",
@@ -42,6 +52,46 @@ __all__ = [
 
 #: Atmospheric pressure [Pa], the absolute pressure of a vented reservoir (ISO 2533 standard atmosphere).
 ATMOSPHERE = 101325.0
+
+
+@dataclass(frozen=True)
+class SupplyPumpLosses:
+    """The supply pump's losses, in the terms of the pump-controlled plant's :class:`PumpTorque` and ``L_f``.
+
+    Parameters
+    ----------
+    speed : float
+        Shaft speed ``w`` [rad/s].
+    leakage_coefficient : float
+        Internal laminar leakage per pascal of ``p_s - p_t`` [m^3/(s Pa)]
+        (:func:`vdesign.pumps.losses.leakage_paths`).
+    drag : float
+        Viscous (Couette) drag torque in the running gaps [N m] (:func:`vdesign.pumps.losses.viscous_drag`).
+    friction : float
+        Pressure-independent friction torque (vane tips, seal) [N m].
+    friction_slope : float
+        Friction torque per pascal of ``p_s - p_t`` [N m/Pa] (:func:`vdesign.pumps.losses.vane_tip_friction_torque`).
+
+    Examples
+    --------
+    >>> loss = SupplyPumpLosses(speed=150.0, leakage_coefficient=1e-11, drag=0.01, friction=0.02)
+    >>> pw = supply_powers(ATMOSPHERE + 10e5, 1e-4, Supply(pressure=ATMOSPHERE + 10e5, losses=loss))
+    >>> round(float(pw.leakage), 3), round(float(pw.drag), 3), round(float(pw.friction), 3), float(pw.pump_loss)
+    (10.0, 1.5, 3.0, 0.0)
+    """
+
+    speed: float
+    leakage_coefficient: float = 0.0
+    drag: float = 0.0
+    friction: float = 0.0
+    friction_slope: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.speed > 0.0:
+            raise ValueError(f"supply pump speed must be positive, got {self.speed!r}")
+        for name in ("leakage_coefficient", "drag", "friction", "friction_slope"):
+            if getattr(self, name) < 0.0:
+                raise ValueError(f"supply pump {name} must not be negative, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -80,7 +130,11 @@ class Supply:
     pump_efficiency : float
         Overall efficiency of the supply pump and its drive, hydraulic power out over shaft power in [-].
         Default 0.85: typical overall efficiency of an industrial axial-piston or gear pump near its rated
-        point (0.8-0.9). The pump-controlled actuator is charged its own pump's losses separately.
+        point (0.8-0.9). Used only without ``losses``.
+    losses : SupplyPumpLosses or None
+        The supply pump's leakage, drag and friction (module docstring); ``None`` lumps them into
+        ``pump_efficiency``. :func:`vdesign.assemble.valve_plant_from_study` gives the valve baseline a vane
+        pump of the study's own kind, sized for the supply flow, so both circuits pay the same loss models.
     """
 
     pressure: float = 70e5 + ATMOSPHERE
@@ -94,6 +148,7 @@ class Supply:
     relief_override: float = 5e5
     relief_smoothing: float | None = None
     pump_efficiency: float = 0.85
+    losses: SupplyPumpLosses | None = None
 
     def __post_init__(self) -> None:
         if self.model not in ("ideal", "relief"):
@@ -239,7 +294,9 @@ class SupplyPowers(NamedTuple):
     shaft: Any
     """Shaft (input) power ``max(hydraulic, 0) / pump_efficiency``."""
     pump_loss: Any
-    """Loss inside the pump, ``shaft - hydraulic``."""
+    """Loss inside the pump not itemised below: ``shaft - hydraulic`` with a lumped efficiency; with
+    :class:`SupplyPumpLosses` only the hydraulic power an overrunning load pushes back into a pump that does not
+    regenerate."""
     relief: Any
     """Throttled across the relief valve, ``(p_s - p_t) Q_relief``."""
     compression: Any
@@ -247,6 +304,12 @@ class SupplyPowers(NamedTuple):
     ``(p_s - p_t) (V_s / B) dp_s/dt`` (0 for ``"ideal"``)."""
     delivered: Any
     """Delivered to the valve's P port, ``(p_s - p_t) Q_valve``."""
+    leakage: Any = 0.0
+    """Internal leakage loss of the supply pump, ``L (p_s - p_t)^2`` (0 without :class:`SupplyPumpLosses`)."""
+    drag: Any = 0.0
+    """Viscous drag loss of the supply pump, ``w tau_drag``."""
+    friction: Any = 0.0
+    """Friction loss of the supply pump, ``w (tau_f0 + tau_f1 |p_s - p_t|)``."""
 
 
 def supply_powers(p_s: Any, q_valve: Any, supply: Supply) -> SupplyPowers:
@@ -263,13 +326,15 @@ def supply_powers(p_s: Any, q_valve: Any, supply: Supply) -> SupplyPowers:
     Returns
     -------
     SupplyPowers
-        ``hydraulic = relief + compression + delivered`` holds exactly at every instant.
+        ``hydraulic = relief + compression + delivered`` and ``shaft = hydraulic + pump_loss + leakage + drag +
+        friction`` hold exactly at every instant.
 
     Notes
     -----
-    Supply energy is supply pressure times supply flow over the pump efficiency,
+    Without ``supply.losses`` supply energy is supply pressure times supply flow over the pump efficiency,
     ``P_shaft = (p_s - p_t) Q_pump / eta`` (the counterpart of thesis eq 5-1, ``P_in = w tau``, for a pump
-    whose shaft is not modelled). The ideal supply delivers exactly ``Q_pump = Q_valve``; it does not
+    whose shaft is not modelled); with them it is ``w tau`` of the module docstring. The ideal supply delivers
+    exactly ``Q_pump = Q_valve``; it does not
     regenerate, so a negative demand (an overrunning load pushing flow back into P) costs no shaft power.
 
     Examples
@@ -289,5 +354,16 @@ def supply_powers(p_s: Any, q_valve: Any, supply: Supply) -> SupplyPowers:
         relief = head * relief_flow(p_s, supply)
         compression = head * (q_pump - relief_flow(p_s, supply) - q_valve)
     hydraulic = head * q_pump
-    shaft = ns.maximum(hydraulic, 0.0) / supply.pump_efficiency
-    return SupplyPowers(hydraulic, shaft, shaft - hydraulic, relief, compression, head * q_valve)
+    loss = supply.losses
+    if loss is None:
+        shaft = ns.maximum(hydraulic, 0.0) / supply.pump_efficiency
+        return SupplyPowers(hydraulic, shaft, shaft - hydraulic, relief, compression, head * q_valve)
+    # the pump's ideal flow is what it delivers plus what leaks inside it; it does not regenerate
+    leakage = loss.leakage_coefficient * head * head
+    drag = loss.speed * loss.drag + 0.0 * head
+    friction = loss.speed * (loss.friction + loss.friction_slope * ns.abs(head))
+    delivered_power = ns.maximum(hydraulic, 0.0)
+    shaft = delivered_power + leakage + drag + friction
+    return SupplyPowers(
+        hydraulic, shaft, delivered_power - hydraulic, relief, compression, head * q_valve, leakage, drag, friction
+    )

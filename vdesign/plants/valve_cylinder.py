@@ -73,6 +73,7 @@ __all__ = [
     "DriveCheck",
     "check_drive",
     "size_baseline",
+    "peak_supply_flow",
     "load_demand",
     "flow_gain",
     "command_for_flow",
@@ -84,13 +85,18 @@ __all__ = [
 THROTTLE_TERMS = ("throttle_pa", "throttle_at", "throttle_pb", "throttle_bt")
 
 #: Names of :func:`power_terms` [W]. Over any interval they balance as
-#: ``supply_shaft = pump_loss + relief + supply_compression + throttle_pa + throttle_at + throttle_pb +
-#: throttle_bt + compression + d(kinetic)/dt + viscous + coulomb + spring + end_stop_spring + end_stop_damping +
-#: external``, and ``supply_hydraulic`` (hydraulic power into the valve's P port) equals the sum of the throttle
-#: terms, ``compression`` and the mechanical terms. All hydraulic powers are relative to the tank pressure.
+#: ``supply_shaft = pump_loss + leakage + pump_drag + pump_friction + relief + supply_compression + throttle_pa +
+#: throttle_at + throttle_pb + throttle_bt + compression + d(kinetic)/dt + viscous + coulomb + spring +
+#: end_stop_spring + end_stop_damping + external``, and ``supply_hydraulic`` (hydraulic power into the valve's P
+#: port) equals the sum of the throttle terms, ``compression`` and the mechanical terms. ``leakage``,
+#: ``pump_drag`` and ``pump_friction`` are the supply pump's (zero with a lumped efficiency), named as the
+#: pump-controlled plant's so the two circuits' losses line up. All hydraulic powers are relative to the tank.
 POWER_TERMS = (
     "supply_shaft",
     "pump_loss",
+    "leakage",
+    "pump_drag",
+    "pump_friction",
     "pump_hydraulic",
     "relief",
     "supply_compression",
@@ -336,7 +342,9 @@ def outputs(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
 def power_terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
     """Instantaneous powers [W] named in :data:`POWER_TERMS` (hydraulic powers relative to tank, ``p_t``).
 
-    ``supply_shaft = max(pump_hydraulic, 0)/eta``, ``pump_loss = supply_shaft - pump_hydraulic``,
+    ``supply_shaft = max(pump_hydraulic, 0)/eta`` and ``pump_loss = supply_shaft - pump_hydraulic`` with a lumped
+    efficiency, or ``supply_shaft = max(pump_hydraulic, 0) + leakage + pump_drag + pump_friction`` with the
+    supply pump's loss model (:func:`vdesign.hydraulics.supply.supply_powers`),
     ``pump_hydraulic = (p_s - p_t) Q_pump``, ``relief = (p_s - p_t) Q_relief``, ``supply_compression =
     (p_s - p_t)(Q_pump - Q_relief - Q_P)``, ``supply_hydraulic = (p_s - p_t) Q_P``; ``throttle_*`` ``Q dp``
     per metering edge; ``compression = (P_a - p_t)(Q_a - a_a v) + (P_b - p_t)(Q_b + a_b v)``; the mechanical
@@ -350,6 +358,9 @@ def power_terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
     return {
         "supply_shaft": sup.shaft,
         "pump_loss": sup.pump_loss,
+        "leakage": sup.leakage + 0.0 * vel,
+        "pump_drag": sup.drag + 0.0 * vel,
+        "pump_friction": sup.friction + 0.0 * vel,
         "pump_hydraulic": sup.hydraulic,
         "relief": sup.relief,
         "supply_compression": sup.compression,
@@ -739,8 +750,8 @@ def size_baseline(
     -------
     (Valve, Supply)
         Supply pressure ``p_t + max(F/a_d) / load_pressure_ratio``; valve rating ``(1 + flow_margin)`` times
-        the rating :func:`check_drive` needs at that pressure. A relief supply's pump is given the rated
-        flow too.
+        the rating :func:`check_drive` needs at that pressure; supply pump flow ``(1 + flow_margin)`` times
+        :func:`peak_supply_flow`.
 
     Examples
     --------
@@ -767,8 +778,29 @@ def size_baseline(
     check = check_drive(force_arr, vel_arr, cylinder, valve, sized_supply, density, force_rate, bulk_modulus)
     rated = (1.0 + flow_margin) * max(check.needed_rated_flow, 1e-12)
     sized_valve = replace(valve, rated_flow=rated)
-    if sized_supply.model == "relief":  # a fixed pump with no accumulator must cover the peak flow
-        speed = np.abs(vel_arr) + _compression_speed(force_rate, bulk_modulus, cylinder, a_d)
-        peak_flow = float(np.max(a_d * speed))
-        sized_supply = replace(sized_supply, pump_flow=(1.0 + flow_margin) * peak_flow)
+    # the supply pump covers the peak flow: a fixed pump delivers it all the time, a compensated one at most
+    peak_flow = peak_supply_flow(force_arr, vel_arr, cylinder, force_rate, bulk_modulus)
+    sized_supply = replace(sized_supply, pump_flow=(1.0 + flow_margin) * peak_flow)
     return sized_valve, sized_supply
+
+
+def peak_supply_flow(
+    force: Any, velocity: Any, cylinder: Cylinder, force_rate: Any = None, bulk_modulus: float | None = None
+) -> float:
+    """Largest flow the driving chamber draws from the supply over a duty cycle [m^3/s].
+
+    ``max(a_d (|v| + V/B |dF/dt| / ((a_a + a_b) a_d)))``: the swept flow of the driving side (cap side when
+    extending, annulus when retracting) plus the compression flow of :func:`check_drive`.
+
+    Examples
+    --------
+    >>> cyl = Cylinder(283.5e-6, 283.5e-6, 0.1016, 2.7e-5, 4.2e-5)
+    >>> round(peak_supply_flow([300.0, -300.0], [0.2, -0.2], cyl) * 6e4, 3)  # 283.5 mm^2 x 0.2 m/s
+    3.402
+    """
+    force_arr, vel_arr = np.broadcast_arrays(
+        np.atleast_1d(np.asarray(force, dtype=float)), np.atleast_1d(np.asarray(velocity, dtype=float))
+    )
+    a_d, _, _ = _edge_limits(force_arr, vel_arr, cylinder)
+    speed = np.abs(vel_arr) + _compression_speed(force_rate, bulk_modulus, cylinder, a_d)
+    return float(np.max(a_d * speed))
