@@ -252,3 +252,30 @@ def test_efficiency_of_the_new_actuator_compares_two_loops_that_track(new_actuat
     assert frame.valve_over_pump_energy_pct.to_numpy() == pytest.approx(ratio.to_numpy())
     for system in ("pump", "valve"):
         assert (frame[f"{system}_balance_residual_pct"].abs() < 1e-4).all()
+
+
+def test_summary_csv_carries_the_tuned_gains(tmp_path: Path) -> None:
+    import pandas as pd
+    from typer.testing import CliRunner
+
+    from vdesign.cli import app
+
+    # 32 mm bore, 60 kg, ISO VG 46 at 300 MPa effective, ideal stator, 1 kHz: no gains written
+    study = tmp_path / "mine.toml"
+    study.write_text(
+        '[fluid]\npreset = "iso-vg-46"\neffective_bulk_modulus = "300 MPa"\n'
+        '[pump]\nspeed = "1450 rpm"\nstator_radius = "20 mm"\nrotor_radius = "18 mm"\nmax_offset = "1.5 mm"\n'
+        '[cylinder]\nbore = "32 mm"\nstroke = "150 mm"\ndead_volume_a = "5 cm^3"\ndead_volume_b = "5 cm^3"\n'
+        'precharge = "10 bar"\n[load]\nmass = "60 kg"\nviscous = "800 N*s/m"\n'
+        '[trajectory]\namplitude = "10 mm"\nfrequency = "1 Hz"\nduration = "2 s"\nrise_time = "1 s"\n'
+    )
+    result = CliRunner().invoke(app, ["simulate", str(study), "-o", str(tmp_path / "out")])
+    assert result.exit_code == 0, result.output
+    row = pd.read_csv(tmp_path / "out" / "summary.csv").iloc[0]
+    area = math.pi * 0.032**2 / 4
+    volume = area * 0.075 + 5e-6
+    w_h = math.sqrt(2 * 3e8 * area**2 / (60.0 * volume))  # Merritt eq 6-45, mid-stroke
+    assert row.tuning == "auto"
+    assert row.lambda_rad_s == pytest.approx(min(1000.0 / 5.0, w_h))  # ideal stator: sampling or w_h binds
+    assert row.smc_gain_m_s3 / row.boundary_layer_m_s2 == pytest.approx(row.lambda_rad_s)
+    assert row.rms_error_pct < 10.0

@@ -52,6 +52,7 @@ __all__ = [
     "supply_pump_losses",
     "controller_from_study",
     "auto_gains",
+    "tuning_used",
     "linear_plant_from_study",
     "trajectory_from_study",
     "vane_pump",
@@ -401,8 +402,7 @@ def controller_from_study(study: Study, plant: Plant, params: Any) -> Controller
     if ctl.type not in ("pid", "smith-pid", "smc"):
         raise _fail("controller.type", f"{ctl.type!r} is not available in vdesign.simulate")
     written = {k: v for k, v in ctl.model_dump(by_alias=True).items() if v is not None and k in _GAIN_KEYS}
-    missing = [k for k in _TUNED[ctl.type] if k not in written]
-    gains = auto_gains(study, plant, params) if ctl.tuning == "auto" and missing else {}
+    gains = auto_gains(study, plant, params) if tuning_used(study) == "auto" else {}
     gains |= written
     if ctl.type == "pid":
         _require(ctl, ("kp",), gains)
@@ -462,6 +462,21 @@ _TUNED = {
     "smith-pid": ("kp", "ki", "kd", "model_gain", "model_pole", "model_delay"),
     "smc": ("lambda", "gain", "boundary_layer"),
 }
+
+
+def tuning_used(study: Study) -> str:
+    """``"auto"`` when ``tuning = "auto"`` derives at least one gain of the study's controller, else ``"given"``.
+
+    >>> from vdesign.study import parse_study
+    >>> tuning_used(parse_study({}, name="doc")), tuning_used(parse_study({"controller": {"type": "lqg", "w_i": 1,
+    ...     "r": 1}}, name="doc"))
+    ('auto', 'given')
+    """
+    ctl = study.controller
+    if ctl.tuning != "auto" or ctl.type not in _TUNED:
+        return "given"
+    written = ctl.model_dump(by_alias=True)
+    return "auto" if any(written.get(key) is None for key in _TUNED[ctl.type]) else "given"
 
 
 def _smc_model(study: Study, params: PumpCylinderParams) -> PumpCylinderParams:

@@ -149,7 +149,7 @@ def pump(study_file: StudyArg, out: OutOpt = None) -> None:
 def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
     """Closed-loop simulation on the study's trajectory: a row per control sample, tracking summary, plot."""
     with _errors():
-        from vdesign.assemble import setup_from_study
+        from vdesign.assemble import setup_from_study, tuning_used
         from vdesign.control.tuning import gain_columns
         from vdesign.io import output_dir, write_csv, write_manifest
         from vdesign.simulate import plot_tracking
@@ -164,7 +164,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
         write_csv(result.to_frame(), folder / "trajectory.csv")
         # wall time varies run to run: it goes to the manifest, so equal studies give equal CSV bytes
         frame = summary.to_frame().drop(columns=["wall_time_s"])
-        frame = frame.assign(**gain_columns(setup.controller, study.controller.tuning))
+        frame = frame.assign(**gain_columns(setup.controller, tuning_used(study)))
         write_csv(frame, folder / "summary.csv")
         plot_tracking(result, folder / "tracking.png")
         files = ["trajectory.csv", "summary.csv", "tracking.png"]

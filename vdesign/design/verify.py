@@ -174,12 +174,12 @@ def _with_tuned_gains(chosen: Study) -> Study:
     fills the ones the study left out from the designed plant, :mod:`vdesign.control.tuning`), so that
     ``design_best.toml`` records them. A study that cannot be assembled is returned as it is: the verification
     run reports why."""
-    from vdesign.assemble import controller_from_study, plant_from_study
+    from vdesign.assemble import controller_from_study, plant_from_study, tuning_used
     from vdesign.control.tuning import controller_gains
     from vdesign.study import StudyError
 
     ctl = chosen.controller
-    if ctl.type not in ("pid", "smith-pid", "smc") or ctl.tuning != "auto":
+    if tuning_used(chosen) != "auto":
         return chosen
     try:
         plant, params = plant_from_study(chosen)
@@ -203,7 +203,7 @@ def best_study_text(result: DesignResult, study: Study) -> str:
         f"# binding: {', '.join(b.binding) or 'none'}",
         *(
             ["# [controller] gains: tuned to this design by vdesign.control.tuning (the input study's tuning = auto)"]
-            if study.controller.tuning == "auto" and chosen.controller.tuning == "given"
+            if study.controller.tuning == "auto" and chosen.controller != study.controller
             else []
         ),
         f"name = {_toml_value(chosen.name + '_best', None)}",
