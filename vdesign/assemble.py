@@ -495,7 +495,9 @@ def linear_plant_from_study(study: Study, plant: Plant, params: Any) -> Any:
     """The :class:`vdesign.control.tuning.LinearPlant` of a pump- or valve-controlled study at mid-stroke.
 
     The flow gain is the pump's ``k_p`` (the controller's model value when ``[controller] pump_constant``
-    gives one) or the valve's ``k_q`` at zero load (:func:`vdesign.plants.valve_cylinder.flow_gain`); the
+    gives one) or the valve's ``k_q`` at zero load (:func:`vdesign.plants.valve_cylinder.flow_gain`: the
+    operating point where the valve's flow gain, and so the loop gain, is largest and the margins smallest,
+    Merritt 1967 sec. 5.2; the SMC's flow inversion takes the load pressure out at every sample); the
     actuator is the second-order stator or the valve spool; the duty peaks are those of the study's
     trajectory at the control samples, and the error tolerance ``[design] tracking_error_limit`` (10 % without
     ``[design]``) of its amplitude.

@@ -227,7 +227,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None) -> None:
         result.plot(folder / "efficiency.png")
         write_manifest(folder, "efficiency", study, ["efficiency.csv", "efficiency.png"])
         columns = ("frequency_Hz", "pump_efficiency_pct", "valve_efficiency_pct", "pump_energy_in_J",
-                   "valve_energy_in_J", "work_out_J", "pump_status", "valve_status")  # fmt: skip
+                   "valve_energy_in_J", "work_out_J", "pump_status", "valve_status", "compared")  # fmt: skip
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )
