@@ -5,9 +5,10 @@ verification with no hand-set gains.
 Sources of the expected values:
 
 - SMC: Slotine & Li, Applied Nonlinear Control (1991), ch. 7 — ``lambda <= nu_s/5``, ``lambda <= 1/(3 T_A)``,
-  ``lambda <= w_R/3``; the gain bound of sec. 7.1.3 for ``b`` known within ``[(1-d)^2, (1+d)^2]``; the balance
-  condition ``k/phi = lambda``. The hydraulic natural frequency is Merritt (1967) eq 6-45, written out below.
-- PI: phase margin >= 45 deg and gain margin >= 2 (Astrom & Hagglund 2006, sec. 4.4), computed by
+  ``lambda <= w_R/3``; the gain bound under parametric uncertainty for ``b`` known within ``[(1-d)^2, (1+d)^2]``;
+  the balance condition ``k/phi = lambda``; plus the module's stated bounds for modelled dynamics. The
+  hydraulic natural frequency is Merritt (1967) eq 6-45, written out below.
+- PI: phase margin >= 45 deg and gain margin >= 2 (Astrom & Hagglund 2006, ch. 4), computed by
   ``control.stability_margins`` on a transfer function built here from the cylinder equations (not from
   ``LinearPlant.statespace``), the hold delay as a Pade approximant.
 """

@@ -8,8 +8,8 @@ the study win, key by key.
 
 Integral sliding mode (thesis eqs 4-7..4-11; Slotine & Li, *Applied Nonlinear Control*, 1991, ch. 7):
 
-- ``lambda`` is the largest bandwidth the neglected dynamics and the sampling allow (Slotine & Li sec. 7.2,
-  "the choice of lambda"): ``lambda <= w_R/3`` for the lowest dynamics the law neglects (the second-order
+- ``lambda`` is the largest bandwidth the neglected dynamics and the sampling allow (Slotine & Li ch. 7,
+  the bandwidth bounds on lambda): ``lambda <= w_R/3`` for the lowest dynamics the law neglects (the second-order
   stator when the law inverts it only through filtered differences, the hydraulic mode when the law takes the
   hydraulics as quasi-static, the valve spool), ``lambda <= 1/(3 T_A)`` for the delay ``T_A`` (half a sample of
   zero-order hold plus any transport delay) and ``lambda <= nu_s/5`` for the sampling rate ``nu_s`` [1/s].
@@ -23,26 +23,26 @@ Integral sliding mode (thesis eqs 4-7..4-11; Slotine & Li, *Applied Nonlinear Co
   gives 5 % rms with the stator saturated 55 % of the time, ``lambda = w_s/2`` 0.12 % and no saturation. The
   duty asks ``lambda >= w_d/0.51``: the error dynamics ``(p + lambda)^3`` pass ``w_d`` at -3 dB from
   ``0.51 lambda`` on; a plant whose bounds fall below that is reported (:attr:`SMCGains.duty_ok`), not hidden.
-- ``k`` from the model-uncertainty bound (Slotine & Li sec. 7.1.3): with ``B`` and ``k_p`` each known to
-  ``+-delta`` (default 30 %), the input gain ``b ~ B k_p`` of ``x''' = f + b y`` lies in
-  ``[(1-delta)^2, (1+delta)^2]`` times the model's, ``|f - f_hat| <= delta |f_hat|``, and the sliding condition
+- ``k`` from the model-uncertainty bound (Slotine & Li ch. 7, the gain under parametric uncertainty): with
+  ``B`` and ``k_p`` each known to ``+-delta`` (default 30 %), the input gain ``b ~ B k_p`` of ``x''' = f + b y``
+  lies in ``[(1-delta)^2, (1+delta)^2]`` times the model's, ``|f - f_hat| <= delta |f_hat|``, and the sliding condition
   ``s s' <= -eta |s|`` holds for ``k = [delta F + ((1+delta)^2 - 1)(F + U) + eta] / (1-delta)^2``, ``F`` the
   peak of ``|f_hat|`` and ``U`` the peak of the wanted jerk (reference jerk plus ``lambda^3 e``) over the duty
   (``e`` up to the error tolerance), and the reaching margin ``eta = 0.1 (F + U)``.
-- ``phi`` from the balance condition ``k/phi = lambda`` (Slotine & Li sec. 7.2): the boundary layer's first-order
-  filter ``s' = -(k/phi) s`` then has the bandwidth of the error dynamics, which the bounds above already keep
-  below ``nu_s/5`` (so ``(k/phi) dt <= 0.2`` at the control rate).
+- ``phi`` from the balance condition ``k/phi = lambda`` (Slotine & Li ch. 7, boundary layer): the boundary
+  layer's first-order filter ``s' = -(k/phi) s`` then has the bandwidth of the error dynamics, which the bounds
+  above already keep below ``nu_s/5`` (so ``(k/phi) dt <= 0.2`` at the control rate).
 
-PID and Smith-PID (loop shaping; Astrom & Hagglund, *Advanced PID Control*, 2006, sec. 4.4 and ch. 6; Astrom &
-Murray, *Feedback Systems*, 2008, sec. 11.4): a PI law ``C = k_p (1 + w_i/s)`` with the integral corner a decade
-below the crossover, ``w_i = w_c/10``, and ``k_p = 1/|G(j w_c)(1 + w_i/(j w_c))|`` so that ``w_c`` is the gain
-crossover of the design model ``G``. ``w_c`` is the largest frequency for which the true loop (the linearised
-plant with the zero-order-hold delay) has phase margin >= 45 deg and gain margin >= 2 (6 dB), checked on a
-frequency grid, and a closed loop (delay as a Pade approximant) with all poles in the left half plane. No
-derivative action: on a type-1 plant with a lightly damped hydraulic mode it raises the loop gain at the
-resonance, where the gain margin binds. Smith-PID designs the same law on the delay-free model
-``K/(s (s + p))`` (thesis eq 3-3) fitted to the plant (``K/p`` its velocity gain, ``1/p`` the first moment of
-its velocity response) and checks the margins of the predictor loop on the true plant.
+PID and Smith-PID (loop shaping; Astrom & Hagglund, *Advanced PID Control*, 2006, ch. 4 robustness margins; Astrom &
+Murray, *Feedback Systems*, 2008, ch. 11 loop shaping): a PI law ``C = k_p (1 + w_i/s)`` with the integral corner a
+decade below the crossover, ``w_i = w_c/10``, and ``k_p = 1/|G(j w_c)(1 + w_i/(j w_c))|`` so that ``w_c`` is the
+gain crossover of the design model ``G``. ``w_c`` is the largest frequency for which the true loop (the linearised
+plant with the zero-order-hold delay) has phase margin >= 45 deg and gain margin >= 2 (6 dB), checked on a frequency
+grid, and a closed loop (delay as a Pade approximant) with all poles in the left half plane. No derivative action:
+on a type-1 plant with a lightly damped hydraulic mode it raises the loop gain at the resonance, where the gain
+margin binds. Smith-PID designs the same law on the delay-free model ``K/(s (s + p))`` (thesis eq 3-3) fitted to the
+plant (``K/p`` its velocity gain, ``1/p`` the first moment of its velocity response) and checks the margins of the
+predictor loop on the true plant.
 
 Examples
 --------
@@ -87,9 +87,9 @@ __all__ = [
 
 #: Relative uncertainty assumed on the effective bulk modulus and on the flow gain (each) [-].
 UNCERTAINTY = 0.3
-#: Least phase margin of a tuned PID loop [deg] (Astrom & Hagglund 2006, sec. 4.4: 30-60 deg).
+#: Least phase margin of a tuned PID loop [deg] (Astrom & Hagglund 2006, ch. 4: 30-60 deg is usual).
 PHASE_MARGIN_DEG = 45.0
-#: Least gain margin of a tuned PID loop [-] (Astrom & Hagglund 2006, sec. 4.4: 2-5).
+#: Least gain margin of a tuned PID loop [-] (Astrom & Hagglund 2006, ch. 4: 2-5 is usual).
 GAIN_MARGIN = 2.0
 #: -3 dB frequency of ``1/(1 + s/lambda)^3`` over ``lambda``: ``sqrt(2^(1/3) - 1)``.
 TRIPLE_POLE_BANDWIDTH = math.sqrt(2.0 ** (1.0 / 3.0) - 1.0)
