@@ -125,7 +125,7 @@ def test_pid_keeps_45_degrees_of_phase_margin(p: LinearPlant) -> None:
     loop = _independent_loop(p, g.kp, g.ki)
     gm, pm, _, _ = control.margin(loop)
     assert pm >= 45.0 - 0.5  # 0.5 deg: the frequency grid of the rule and the Pade delay of this check
-    assert gm >= 2.0 * 0.97 or not np.isfinite(gm)
+    assert gm >= 2.0 * 0.95 or not np.isfinite(gm)  # 5 %: the rule's frequency grid and this check's Pade delay
     closed = control.feedback(loop, 1)
     assert np.all(np.real(control.poles(closed)) < 0.0)
     assert g.ki == pytest.approx(g.kp * g.crossover / 10.0)  # integral corner a decade below crossover

@@ -473,8 +473,12 @@ def _tf_num(a: NDArray, b: NDArray, c: NDArray) -> NDArray:
 
 
 def _grid(plant: LinearPlant) -> NDArray[np.float64]:
-    top = math.pi * plant.control_rate  # Nyquist
-    return np.logspace(math.log10(top) - 6.0, math.log10(top), 3000)
+    """Frequencies of the margin checks [rad/s]: six decades below the Nyquist frequency, and up to ten times a
+    hydraulic or actuator mode above it (a resonance beyond Nyquist still crosses unit gain)."""
+    nyquist = math.pi * plant.control_rate
+    modes = [w for w in (plant.natural_frequency, plant.actuator_bandwidth) if math.isfinite(w)]
+    top = max([nyquist] + [10.0 * w for w in modes])
+    return np.logspace(math.log10(nyquist) - 6.0, math.log10(top), 3000 + int(500 * math.log10(top / nyquist)))
 
 
 def _search(plant: LinearPlant, model: NDArray[np.complex128], smith: Any, phase_margin: float) -> PIDGains:
