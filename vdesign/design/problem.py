@@ -8,6 +8,15 @@ named :class:`Constraint` whose physical value and limit come from the pump and 
 ``g/limit - 1 <= 0`` (or ``1 - g/limit <= 0``). The optimizer, the numpy re-check and ``vdesign check`` all
 evaluate the same registry, on CasADi symbols or on floats.
 
+The vane count ``N`` is a parameter of the NLP, not part of its structure: :mod:`vdesign.design.solve` builds
+one solver per problem structure and re-solves it for every count and every sweep point. Every constraint's
+``expr_fn(point, params, N)`` must therefore accept ``N`` as a CasADi symbol as well as an ``int``: write it with
+operations smooth in ``N`` (``N * W``, ``2 pi / N``; the displacement, leakage, drag and mass formulas already
+are). A quantity that needs the integer itself (the flow ripple picks which chambers deliver) takes a per-count
+piece from :class:`Params` instead, computed from the integer ``N`` (:func:`ripple_grid`, passed as
+``Params.ripple``). To add a constraint, append a :class:`Constraint` to the tuple :func:`constraint_registry`
+returns; the optimizer, the numpy re-check and ``vdesign check`` then all see it.
+
 A few physics expressions the pump modules do not hold yet are defined here, each usable on numbers and on
 CasADi symbols: the stator ring mass, vane bending and ring hoop stress, the pump's internal volume, the
 hydraulic natural frequency (the formula of :func:`vdesign.hydraulics.cylinder.hydraulic_natural_frequency`,
@@ -72,6 +81,9 @@ __all__ = [
     "cycle_input_energy",
     "stator_gain",
     "UNIT_FACTOR",
+    "RIPPLE_SAMPLES",
+    "ripple_grid",
+    "ripple_slots",
 ]
 
 #: Decision variables in the optimizer's order: (name, CSV column, display unit).
@@ -127,9 +139,16 @@ class DesignPoint:
         return np.array([self.R, self.r, self.W, self.L, self.x_max, self.bore], dtype=float) * 1e3
 
 
+_PARAMETER_NAMES = tuple(name for name, _, _ in PARAMETERS)
+
+
 @dataclass(frozen=True)
 class Params:
-    """The requirement values the problem keeps symbolic (see :data:`vdesign.design.requirements.PARAMETERS`)."""
+    """The requirement values the problem keeps symbolic (see :data:`vdesign.design.requirements.PARAMETERS`).
+
+    ``ripple`` is the per-count piece of a symbolic vane count: the lead angles and weights of
+    :func:`ripple_grid` (numbers or CasADi parameters); None when ``N`` is an ``int``.
+    """
 
     max_pressure: Any
     bandwidth: Any
@@ -138,16 +157,18 @@ class Params:
     axial_clearance: Any
     tip_clearance: Any
     side_clearance: Any
+    ripple: tuple[Any, Any] | None = None
 
     @classmethod
     def of(cls, req: Requirements) -> Params:
-        """The numeric values of ``req``."""
-        return cls(*req.parameter_values())
+        """The numeric values of ``req`` (``ripple`` None: the ripple grid follows from the integer ``N``)."""
+        values: dict[str, Any] = dict(zip(_PARAMETER_NAMES, req.parameter_values(), strict=True))
+        return cls(**values)
 
     @classmethod
-    def from_vector(cls, p: Any) -> Params:
-        """From a vector ordered as :data:`PARAMETERS` (SI)."""
-        return cls(*(p[i] for i in range(len(PARAMETERS))))
+    def from_vector(cls, p: Any, ripple: tuple[Any, Any] | None = None) -> Params:
+        """From a vector ordered as :data:`PARAMETERS` (SI) and, for a symbolic ``N``, the ripple grid."""
+        return cls(**{name: p[i] for i, name in enumerate(_PARAMETER_NAMES)}, ripple=ripple)
 
     @property
     def clearances(self) -> Clearances:
@@ -155,7 +176,8 @@ class Params:
         return Clearances(self.axial_clearance, self.tip_clearance, self.side_clearance)
 
 
-Expr = Callable[[DesignPoint, Params, int], Any]
+#: ``expr(point, params, N)``; ``N`` is an ``int`` or a CasADi symbol (see the module docstring).
+Expr = Callable[[DesignPoint, Params, Any], Any]
 
 
 @dataclass(frozen=True)
@@ -185,15 +207,15 @@ class Constraint:
     sense: Literal["<=", ">="]
     description: str = ""
 
-    def value(self, point: DesignPoint, params: Params, N: int) -> Any:
+    def value(self, point: DesignPoint, params: Params, N: Any) -> Any:
         """The constrained quantity [SI]."""
         return self.expr_fn(point, params, N)
 
-    def limit_value(self, point: DesignPoint, params: Params, N: int) -> Any:
+    def limit_value(self, point: DesignPoint, params: Params, N: Any) -> Any:
         """The bound [SI]."""
         return self.limit(point, params, N) if callable(self.limit) else self.limit
 
-    def normalized(self, point: DesignPoint, params: Params, N: int) -> Any:
+    def normalized(self, point: DesignPoint, params: Params, N: Any) -> Any:
         """``g/limit - 1`` (``<=``) or ``1 - g/limit`` (``>=``): feasible when ``<= 0``."""
         ratio = self.value(point, params, N) / self.limit_value(point, params, N)
         return ratio - 1.0 if self.sense == "<=" else 1.0 - ratio
@@ -310,6 +332,10 @@ def pump_internal_volume(R: Any, r: Any, L: Any) -> Any:
     return np.pi * (R**2 - r**2) * L
 
 
+#: Angles per ripple period of the ripple constraint.
+RIPPLE_SAMPLES = 8
+
+
 def _ripple_grid(N: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Leading-vane angles over one ripple period and which chambers deliver (numbers only)."""
     period = TWO_PI / N if N % 2 == 0 else np.pi / N
@@ -319,7 +345,68 @@ def _ripple_grid(N: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     return lead, (centre > np.pi) & (centre < TWO_PI)
 
 
-def ripple_fraction(x: Any, R: Any, r: Any, W: Any, L: Any, N: int, speed: Any, n: int = 8) -> Any:
+def ripple_slots(counts: Any, n: int = RIPPLE_SAMPLES) -> int:
+    """The most chambers that deliver at one angle of the ripple grid over the vane counts ``counts`` [-]."""
+    return max(int(np.max(np.sum(_ripple_grid(int(N), n)[1], axis=1))) for N in counts)
+
+
+def ripple_grid(N: int, slots: int, n: int = RIPPLE_SAMPLES) -> tuple[np.ndarray, np.ndarray]:
+    """The per-count piece of the ripple constraint: lead angles and weights, ``(n, slots)`` each.
+
+    Parameters
+    ----------
+    N : int
+        Vane count [-].
+    slots : int
+        Columns, at least the delivering chambers per angle (:func:`ripple_slots`).
+    n : int, optional
+        Angles per ripple period.
+
+    Returns
+    -------
+    lead : numpy.ndarray
+        Row ``i``: the leading-vane angles [rad] of the chambers that deliver at the ``i``-th angle of the
+        ripple period, in chamber order, padded with zeros.
+    weight : numpy.ndarray
+        1 for a delivering chamber, 0 for padding.
+
+    Notes
+    -----
+    Which chambers deliver depends on the integer ``N`` (ports timed to the chamber pitch, the ripple period
+    ``2 pi/N`` for even and ``pi/N`` for odd ``N``), so it is no smooth function of ``N``; the NLP takes
+    it as parameter values, the rest of :func:`ripple_fraction` as a formula in ``N``. The sum of
+    ``weight * dA/dtheta(lead)`` over a row is the delivering-chamber sum of
+    :func:`vdesign.pumps.vane.flow_ripple`, term by term in the same order.
+
+    Examples
+    --------
+    >>> lead, weight = ripple_grid(4, ripple_slots([4]))
+    >>> weight.sum(axis=1).tolist()  # chambers centred in (pi, 2 pi); at pi/4 one centre is on the port edge pi
+    [2.0, 2.0, 2.0, 2.0, 1.0, 2.0, 2.0, 2.0]
+    """
+    lead, delivering = _ripple_grid(N, n)
+    angles = np.zeros((n, slots))
+    weight = np.zeros((n, slots))
+    for i in range(n):
+        chosen = lead[i, delivering[i]]
+        if chosen.size > slots:
+            raise ValueError(f"{chosen.size} chambers deliver at once with N = {N}: more than {slots} slots")
+        angles[i, : chosen.size] = chosen
+        weight[i, : chosen.size] = 1.0
+    return angles, weight
+
+
+def ripple_fraction(
+    x: Any,
+    R: Any,
+    r: Any,
+    W: Any,
+    L: Any,
+    N: Any,
+    speed: Any,
+    n: int = RIPPLE_SAMPLES,
+    grid: tuple[Any, Any] | None = None,
+) -> Any:
     """Peak-to-peak flow ripple over mean flow, on a fixed grid of ``n`` angles per ripple period [-].
 
     Parameters
@@ -328,13 +415,16 @@ def ripple_fraction(x: Any, R: Any, r: Any, W: Any, L: Any, N: int, speed: Any, 
         Stator offset [m], ``x > 0``.
     R, r, W, L : array_like
         Geometry [m].
-    N : int
-        Vane count [-].
+    N : int or casadi.SX
+        Vane count [-]; a symbol only together with ``grid``.
     speed : float
         Shaft speed [rad/s].
     n : int, optional
         Angles per ripple period (the grid includes the pitch start and middle, where the extremes of an
         even-``N`` pump lie).
+    grid : tuple, optional
+        ``(lead, weight)`` of :func:`ripple_grid` for this ``N``, flattened row by row when symbolic (the
+        NLP's per-count parameters); by default computed from the integer ``N``.
 
     Returns
     -------
@@ -353,21 +443,33 @@ def ripple_fraction(x: Any, R: Any, r: Any, W: Any, L: Any, N: int, speed: Any, 
     >>> round(float(ripple_fraction(0.0007, 0.017, 0.016, 0.0033, 0.016, 4, w)) * 100, 1)  # thesis Table I
     32.6
     """
-    ns = math_for(x, R, r, W, L)
-    lead, delivering = _ripple_grid(N, n)
-    if not ns.symbolic:  # arrays of geometries broadcast over the leading axes
-        R_, W_, x_ = (np.asarray(v, dtype=float)[..., None, None] for v in (R, W, x))
-        rate = chamber_area_rate(lead, R_, W_, x_, N)
-        q = -speed * np.asarray(L, dtype=float)[..., None] * np.sum(np.where(delivering, rate, 0.0), axis=-1)
-        return (np.max(q, axis=-1) - np.min(q, axis=-1)) / flow(x, R, r, W, L, N, speed)
-    import casadi as ca
+    ns = math_for(x, R, r, W, L, N)
+    if grid is not None:
+        # the sums of the pick matrix below, with the delivering chambers as parameters (weight 0 pads)
+        angles, weight = grid
+        slots = angles.shape[0] // n
+        rates = chamber_area_rate(angles, R, W, x, N)
+        samples = []
+        for i in range(n):
+            acc: Any = 0.0
+            for k in range(slots):
+                acc = acc + weight[i * slots + k] * rates[i * slots + k]
+            samples.append(-speed * L * acc)
+    else:
+        lead, delivering = _ripple_grid(int(N), n)
+        if not ns.symbolic:  # arrays of geometries broadcast over the leading axes
+            R_, W_, x_ = (np.asarray(v, dtype=float)[..., None, None] for v in (R, W, x))
+            rate = chamber_area_rate(lead, R_, W_, x_, N)
+            q = -speed * np.asarray(L, dtype=float)[..., None] * np.sum(np.where(delivering, rate, 0.0), axis=-1)
+            return (np.max(q, axis=-1) - np.min(q, axis=-1)) / flow(x, R, r, W, L, N, speed)
+        import casadi as ca
 
-    rows, cols = np.nonzero(delivering)
-    rates = chamber_area_rate(ca.DM(lead[rows, cols]), R, W, x, N)
-    pick = np.zeros((lead.shape[0], rows.size))
-    pick[rows, np.arange(rows.size)] = 1.0
-    flows = -speed * L * ca.mtimes(ca.DM(pick), rates)
-    samples = [flows[i] for i in range(lead.shape[0])]
+        rows, cols = np.nonzero(delivering)
+        rates = chamber_area_rate(ca.DM(lead[rows, cols]), R, W, x, N)
+        pick = np.zeros((lead.shape[0], rows.size))
+        pick[rows, np.arange(rows.size)] = 1.0
+        flows = -speed * L * ca.mtimes(ca.DM(pick), rates)
+        samples = [flows[i] for i in range(lead.shape[0])]
     hi, lo = samples[0], samples[0]
     for q in samples[1:]:
         hi, lo = ns.maximum(hi, q), ns.minimum(lo, q)
@@ -385,7 +487,7 @@ def _duty_forces(req: Requirements, samples: int) -> tuple[np.ndarray, np.ndarra
     return force, vel, 1.0 / (samples * req.frequency)
 
 
-def cycle_input_energy(point: DesignPoint, params: Params, N: int, req: Requirements, samples: int = 32) -> Any:
+def cycle_input_energy(point: DesignPoint, params: Params, N: Any, req: Requirements, samples: int = 32) -> Any:
     """Shaft energy over one duty cycle from the loss model: load work + leakage + drag + friction [J].
 
     Parameters
@@ -495,19 +597,19 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
     def slot(d: DesignPoint) -> Any:
         return req.slot_depth_ratio * d.r
 
-    def leak(d: DesignPoint, p: Params, N: int) -> Any:
+    def leak(d: DesignPoint, p: Params, N: Any) -> Any:
         return leakage_paths(d.R, d.r, d.W, d.L, N, slot(d), p.clearances, req.viscosity).total
 
-    def ideal(d: DesignPoint, N: int) -> Any:
+    def ideal(d: DesignPoint, N: Any) -> Any:
         return flow(d.x_max, d.R, d.r, d.W, d.L, N, speed)
 
-    def net_flow(d: DesignPoint, p: Params, N: int) -> Any:
+    def net_flow(d: DesignPoint, p: Params, N: Any) -> Any:
         return ideal(d, N) - leak(d, p, N) * p.max_pressure
 
-    def demand(d: DesignPoint, p: Params, N: int) -> Any:
+    def demand(d: DesignPoint, p: Params, N: Any) -> Any:
         return (1.0 + req.flow_margin) * p.amplitude * piston_area(d.bore, req.rod) * TWO_PI * p.frequency
 
-    def stator_flow(d: DesignPoint, p: Params, N: int) -> Any:
+    def stator_flow(d: DesignPoint, p: Params, N: Any) -> Any:
         offset = d.x_max
         if req.stator_damping is not None:
             offset = stator_gain(p.frequency, req.stator_bandwidth, req.stator_damping) * offset
@@ -516,22 +618,22 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
             offset = ns.minimum(offset, req.stator_rate_limit / (TWO_PI * p.frequency))
         return flow(offset, d.R, d.r, d.W, d.L, N, speed) - leak(d, p, N) * p.max_pressure
 
-    def load_pressure(d: DesignPoint, p: Params, N: int) -> Any:
+    def load_pressure(d: DesignPoint, p: Params, N: Any) -> Any:
         # peak of F = m x'' + b x' + k x on x = a sin(w t), closed form, plus Coulomb friction, over the area
         ns = math_for(d.bore, p.frequency, p.amplitude)
         w = TWO_PI * p.frequency
         peak = p.amplitude * ns.sqrt((req.spring - req.mass * w**2) ** 2 + (req.viscous * w) ** 2) + req.coulomb
         return peak / piston_area(d.bore, req.rod)
 
-    def eta_v(d: DesignPoint, p: Params, N: int) -> Any:
+    def eta_v(d: DesignPoint, p: Params, N: Any) -> Any:
         return volumetric_efficiency(ideal(d, N), leak(d, p, N), p.max_pressure)
 
-    def stator_force(d: DesignPoint, p: Params, N: int) -> Any:
+    def stator_force(d: DesignPoint, p: Params, N: Any) -> Any:
         moving = stator_ring_mass(d.R, d.L, c.stator_wall, c.graphite_density) + req.stator_moving_mass
         inertia = moving * d.x_max * (TWO_PI * p.bandwidth) ** 2
         return inertia + stator_actuator_force(p.max_pressure, d.R, d.L, req.stator_friction)
 
-    def f_h(d: DesignPoint, p: Params, N: int) -> Any:
+    def f_h(d: DesignPoint, p: Params, N: Any) -> Any:
         area = piston_area(d.bore, req.rod)
         side = chamber_volume(req, d)
         return hydraulic_natural_frequency(req.bulk_modulus, area, req.mass, side, side) / TWO_PI
@@ -664,7 +766,7 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
         ),
         Constraint(
             "ripple",
-            lambda d, p, N: ripple_fraction(d.x_max, d.R, d.r, d.W, d.L, N, speed),
+            lambda d, p, N: ripple_fraction(d.x_max, d.R, d.r, d.W, d.L, N, speed, grid=p.ripple),
             req.ripple_limit,
             "%",
             "<=",
@@ -701,15 +803,15 @@ def objective_for(name: str, req: Requirements) -> Objective:
     """
     c = req.construction
 
-    def mass(d: DesignPoint, p: Params, N: int) -> Any:
+    def mass(d: DesignPoint, p: Params, N: Any) -> Any:
         slot = req.slot_depth_ratio * d.r
         return pump_mass(d.R, d.r, d.W, d.L, N, d.x_max, req.shaft_radius, slot, p.max_pressure, c)
 
-    def envelope(d: DesignPoint, p: Params, N: int) -> Any:
+    def envelope(d: DesignPoint, p: Params, N: Any) -> Any:
         w, h, length = package_envelope(d.R, d.L, d.x_max, p.max_pressure, c)
         return w * h * length
 
-    def energy(d: DesignPoint, p: Params, N: int) -> Any:
+    def energy(d: DesignPoint, p: Params, N: Any) -> Any:
         return cycle_input_energy(d, p, N, req)
 
     table = {

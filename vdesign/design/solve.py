@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vdesign.design.problem import (
+    RIPPLE_SAMPLES,
     VARIABLES,
     Constraint,
     DesignPoint,
@@ -41,6 +42,8 @@ from vdesign.design.problem import (
     Params,
     constraint_registry,
     objective_for,
+    ripple_grid,
+    ripple_slots,
 )
 from vdesign.design.requirements import PARAMETERS, Requirements, requirements_from_study
 from vdesign.design.warmstart import bounds_mm, box_starts, geometric_start
@@ -271,9 +274,51 @@ def evaluate_point(
     return values, limits, margins
 
 
+#: Float fields of :class:`vdesign.design.requirements.Requirements` that the shared NLP takes as parameters
+#: besides :data:`vdesign.design.requirements.PARAMETERS` (an optional one only when it is set), so that a sweep
+#: over the cylinder, load, fluid, speed or limits re-solves one solver. Bounds (bore range, ``[design]``
+#: box) are IPOPT's ``lbx``/``ubx``; the construction and loss parameters stay part of the structure.
+VALUE_FIELDS: tuple[str, ...] = (
+    "rod",
+    "stroke",
+    "dead_volume",
+    "mass",
+    "viscous",
+    "coulomb",
+    "spring",
+    "speed",
+    "min_volumetric_efficiency",
+    "natural_frequency_ratio",
+    "bulk_modulus",
+    "viscosity",
+    "stator_force_limit",
+    "stator_bandwidth",
+    "stator_moving_mass",
+    "stator_friction",
+    "min_rotor_gap",
+    "shaft_radius",
+    "min_hub_wall",
+    "slot_depth_ratio",
+    "max_slot_fraction",
+    "port_volume",
+    "vane_stress_limit",
+    "ring_stress_limit",
+    "ripple_limit",
+    "tip_speed_limit",
+    "flow_margin",
+    "stator_damping",
+    "stator_rate_limit",
+)
+
+
 @dataclass
 class _BuiltNLP:
-    """The CasADi functions of one vane count's NLP (shared by every solve with the same structure)."""
+    """The CasADi functions of one problem structure (shared by every solve with that structure).
+
+    ``fields`` are the requirement values the parameter vector carries after :data:`PARAMETERS`; ``slots``
+    is the ripple grid's width when the vane count is a parameter, or None for an NLP built for one count
+    (the per-count reference, whose parameter vector is :data:`PARAMETERS` alone).
+    """
 
     solver: Any
     dL_dp: Any
@@ -282,41 +327,66 @@ class _BuiltNLP:
     p: Any
     active: tuple[int, ...]
     fixed: tuple[int, ...]
+    fields: tuple[str, ...] = ()
+    slots: int | None = None
     phase1: Any = None
+
+    def vector(self, req: Requirements, N: int, f_ref: float, p_req: np.ndarray) -> np.ndarray:
+        """The NLP's parameter values for vane count ``N`` and objective scale ``f_ref``."""
+        if self.slots is None:
+            return np.asarray(p_req, dtype=float)
+        lead, weight = ripple_grid(N, self.slots)
+        values = [float(getattr(req, name)) for name in self.fields]
+        return np.concatenate([p_req, values, [float(N), f_ref], lead.ravel(), weight.ravel()])
 
 
 _NLP_CACHE: dict[str, _BuiltNLP] = {}
 _NLP_CACHE_SIZE = 64
 
 
-def _build_nlp(req: Requirements, design: Any, N: int, f_ref: float) -> _BuiltNLP:
-    """Build (or reuse) the NLP for ``N``: building costs ~40 ms, a solve ~4 ms, so sweeps reuse solvers.
+def _cached(key: str, build: Any) -> _BuiltNLP:
+    built = _NLP_CACHE.get(key)
+    if built is None:
+        built = build()
+        if len(_NLP_CACHE) >= _NLP_CACHE_SIZE:
+            _NLP_CACHE.pop(next(iter(_NLP_CACHE)))
+        _NLP_CACHE[key] = built
+    return built
 
-    The symbolic graph depends on the requirement only through the fields that are not :data:`PARAMETERS`
-    (those are NLP parameters), on the design section and on the objective scale ``f_ref``; the cache key holds
-    exactly these, so a reused solver is the same function a fresh build would give (same results bit for bit).
+
+def _symbolic_values(req: Requirements, design: Any) -> tuple[str, ...]:
+    """The :data:`VALUE_FIELDS` the NLP keeps symbolic; none when the duty-cycle energy is in the problem.
+
+    The input-energy objective and constraint integrate the duty cycle with the requirement's numbers
+    (:func:`vdesign.design.problem.cycle_input_energy`): then every requirement value is structural.
+    """
+    if design.objective == "input_energy" or req.max_input_energy is not None:
+        return ()
+    return tuple(name for name in VALUE_FIELDS if getattr(req, name) is not None)
+
+
+def _structure_key(req: Requirements, design: Any, fields: tuple[str, ...], extra: Any) -> str:
+    """What the symbolic graph depends on: the requirement less its parameter values, the objective, ``extra``.
+
+    A reused solver is therefore the same function a fresh build would give (same results bit for bit).
     """
     import dataclasses
 
+    names = {f.name for f in dataclasses.fields(req)}
+    zeroed: dict[str, Any] = {name: 0.0 for name in fields}
+    if design.objective != "input_energy" and req.max_input_energy is None:
+        zeroed.update({name: 0.0 for name, _, _ in PARAMETERS if name in names})
+        zeroed["clearances"] = None  # the three clearances are parameters; the dataclass holds them together
+    zeroed["bore_bounds"] = None  # the bore enters as the bounds of its variable only
+    structural = dataclasses.replace(req, **zeroed)
+    return repr((design.objective, structural, extra))
+
+
+def _assemble(
+    name: str, z: Any, p: Any, p_req: Any, constraints: tuple[Constraint, ...], f: Any, point: Any, params: Any, N: Any
+) -> tuple[Any, Any, Any, tuple[int, ...], tuple[int, ...]]:
     import casadi as ca
 
-    # the input-energy objective integrates the duty cycle with the requirement's numbers (not parameters):
-    # then every field is structural
-    symbolic = design.objective != "input_energy" and req.max_input_energy is None
-    fields = {f.name for f in dataclasses.fields(req)}
-    zeroed: dict[str, Any] = {name: 0.0 for name, _, _ in PARAMETERS if name in fields}
-    if any(name.endswith("_clearance") for name, _, _ in PARAMETERS):
-        zeroed["clearances"] = None  # the three clearances are parameters; the dataclass holds them together
-    structural = dataclasses.replace(req, **zeroed) if symbolic else req
-    key = repr((N, float(f_ref).hex(), structural, design.model_dump()))
-    built = _NLP_CACHE.get(key)
-    if built is not None:
-        return built
-    constraints = constraint_registry(req)
-    objective = objective_for(design.objective, req)
-    z = ca.SX.sym("z", len(VARIABLES))
-    p = ca.SX.sym("p", len(PARAMETERS))
-    point, params = DesignPoint.from_mm(z), Params.from_vector(p)
     rows, active, fixed = [], [], []
     for i, c in enumerate(constraints):
         g = c.normalized(point, params, N)
@@ -326,19 +396,68 @@ def _build_nlp(req: Requirements, design: Any, N: int, f_ref: float) -> _BuiltNL
         else:
             fixed.append(i)
     g = ca.vertcat(*rows)
-    f = objective.fn(point, params, N) / f_ref
-    solver = ca.nlpsol(f"design_N{N}", "ipopt", {"x": z, "p": p, "f": f, "g": g}, IPOPT_OPTIONS)
+    solver = ca.nlpsol(name, "ipopt", {"x": z, "p": p, "f": f, "g": g}, IPOPT_OPTIONS)
     lam = ca.SX.sym("lam", g.shape[0])
-    dL_dp = ca.Function("dL_dp", [z, p, lam], [ca.gradient(f + ca.dot(lam, g), p)])
-    built = _BuiltNLP(solver, dL_dp, g, z, p, tuple(active), tuple(fixed))
-    if len(_NLP_CACHE) >= _NLP_CACHE_SIZE:
-        _NLP_CACHE.pop(next(iter(_NLP_CACHE)))
-    _NLP_CACHE[key] = built
-    return built
+    dL_dp = ca.Function("dL_dp", [z, p, lam], [ca.gradient(f + ca.dot(lam, g), p_req)])
+    return solver, dL_dp, g, tuple(active), tuple(fixed)
+
+
+def _build_nlp(req: Requirements, design: Any) -> _BuiltNLP:
+    """Build (or reuse) the NLP of every vane count: ``N``, the objective scale and the ripple grid are parameters.
+
+    Building costs tens of milliseconds, a solve a few: the solver is built once per problem structure (see
+    :func:`_structure_key`) and reused across vane counts and sweep points. The parameter vector is
+    ``[PARAMETERS, VALUE_FIELDS kept symbolic, N, f_ref, ripple lead angles, ripple weights]``.
+    """
+    import dataclasses
+
+    import casadi as ca
+
+    fields = _symbolic_values(req, design)
+    slots = ripple_slots(range(2, design.vane_counts[1] + 1))
+
+    def build() -> _BuiltNLP:
+        z = ca.SX.sym("z", len(VARIABLES))
+        p_req = ca.SX.sym("p", len(PARAMETERS))
+        values = ca.SX.sym("q", len(fields))
+        n_sym, f_ref = ca.SX.sym("N"), ca.SX.sym("f_ref")
+        lead, weight = ca.SX.sym("lead", RIPPLE_SAMPLES * slots), ca.SX.sym("weight", RIPPLE_SAMPLES * slots)
+        symbols: dict[str, Any] = {name: values[i] for i, name in enumerate(fields)}
+        sreq = dataclasses.replace(req, **symbols)
+        point, params = DesignPoint.from_mm(z), Params.from_vector(p_req, ripple=(lead, weight))
+        objective = objective_for(design.objective, sreq)
+        f = objective.fn(point, params, n_sym) / f_ref
+        p = ca.vertcat(p_req, values, n_sym, f_ref, lead, weight)
+        solver, dL_dp, g, active, fixed = _assemble(
+            "design", z, p, p_req, constraint_registry(sreq), f, point, params, n_sym
+        )
+        return _BuiltNLP(solver, dL_dp, g, z, p, active, fixed, fields, slots)
+
+    return _cached(_structure_key(req, design, fields, ("shared", slots)), build)
+
+
+def _build_count_nlp(req: Requirements, design: Any, N: int, f_ref: float) -> _BuiltNLP:
+    """The NLP of one vane count with ``N`` and ``f_ref`` as constants: the build before the shared NLP.
+
+    Kept as the reference the shared NLP is tested and benchmarked against (same registry, same options).
+    """
+    import casadi as ca
+
+    def build() -> _BuiltNLP:
+        constraints = constraint_registry(req)
+        objective = objective_for(design.objective, req)
+        z = ca.SX.sym("z", len(VARIABLES))
+        p = ca.SX.sym("p", len(PARAMETERS))
+        point, params = DesignPoint.from_mm(z), Params.from_vector(p)
+        f = objective.fn(point, params, N) / f_ref
+        solver, dL_dp, g, active, fixed = _assemble(f"design_N{N}", z, p, p, constraints, f, point, params, N)
+        return _BuiltNLP(solver, dL_dp, g, z, p, active, fixed)
+
+    return _cached(_structure_key(req, design, (), ("count", N, float(f_ref).hex())), build)
 
 
 class VaneCountSolver:
-    """The NLP for one vane count, built once and re-solved from several starts (and parameter values).
+    """The NLP for one vane count: the shared solver with this count's parameters, re-solved from several starts.
 
     Parameters
     ----------
@@ -348,9 +467,11 @@ class VaneCountSolver:
         Bounds, objective, tolerance.
     N : int
         Vane count [-].
+    per_count : bool, optional
+        Build an NLP for this count alone with ``N`` as a constant (the reference of the shared NLP).
     """
 
-    def __init__(self, req: Requirements, design: DesignSection, N: int) -> None:
+    def __init__(self, req: Requirements, design: DesignSection, N: int, per_count: bool = False) -> None:
 
         self.req, self.design, self.N = req, design, N
         self.constraints = constraint_registry(req)
@@ -360,16 +481,20 @@ class VaneCountSolver:
         # objective scale: its value at the box centre (numbers), so IPOPT sees f of order one
         centre = DesignPoint.from_mm(0.5 * (self.lo + self.hi))
         self.f_ref = abs(float(self.objective.fn(centre, Params.of(req), N))) or 1.0
-        built = _build_nlp(req, design, N, self.f_ref)
+        built = _build_count_nlp(req, design, N, self.f_ref) if per_count else _build_nlp(req, design)
         self.solver, self.dL_dp, self.g, self._z, self._p = built.solver, built.dL_dp, built.g, built.z, built.p
         self.active = [self.constraints[i] for i in built.active]
         self.fixed = [self.constraints[i] for i in built.fixed]
         self.p0 = p0
+        self.pv = built.vector(req, N, self.f_ref, p0)
         self._built = built
 
     def solve(self, z0: np.ndarray, p: np.ndarray | None = None) -> dict[str, Any]:
-        """One IPOPT run from ``z0`` [mm]: ``z``, ``f``, ``lam_g``, ``lam_x``, ``status``, ``iterations``, ``time``."""
-        pv = self.p0 if p is None else p
+        """One IPOPT run from ``z0`` [mm]: ``z``, ``f``, ``lam_g``, ``lam_x``, ``status``, ``iterations``, ``time``.
+
+        ``p`` replaces the values of :data:`PARAMETERS` (SI) for this run.
+        """
+        pv = self.pv if p is None else self._built.vector(self.req, self.N, self.f_ref, p)
         t0 = time.perf_counter()
         sol = self.solver(x0=np.clip(z0, self.lo, self.hi), p=pv, lbx=self.lo, ubx=self.hi, lbg=-np.inf, ubg=-BACKOFF)
         elapsed = time.perf_counter() - t0
@@ -402,14 +527,14 @@ class VaneCountSolver:
         if self._built.phase1 is None:
             s = ca.SX.sym("s")
             nlp = {"x": ca.vertcat(self._z, s), "p": self._p, "f": s, "g": self.g - s}
-            self._built.phase1 = ca.nlpsol(f"phase1_N{self.N}", "ipopt", nlp, IPOPT_OPTIONS)
+            self._built.phase1 = ca.nlpsol("phase1", "ipopt", nlp, IPOPT_OPTIONS)
         phase1 = self._built.phase1
         zc = np.clip(z0, self.lo, self.hi)
         point = DesignPoint.from_mm(zc)
         s0 = max(float(c.normalized(point, Params.of(self.req), self.N)) for c in self.active)
         sol = phase1(
             x0=np.append(zc, s0),
-            p=self.p0,
+            p=self.pv,
             lbx=np.append(self.lo, -10.0),
             ubx=np.append(self.hi, np.inf),
             lbg=-np.inf,
@@ -443,7 +568,7 @@ class VaneCountSolver:
             sign = 1.0 if c.sense == ">=" else -1.0
             value = sign * lam * self.f_ref / limit * obj.factor / c.factor
             out.append(Sensitivity(f"constraint {c.name}", float(value), f"{obj.unit}/{c.unit}", "constraint"))
-        grad = np.asarray(self.dL_dp(run["z"], self.p0, run["lam_g"])).ravel()
+        grad = np.asarray(self.dL_dp(run["z"], self.pv, run["lam_g"])).ravel()
         for (name, unit, factor), dval in zip(PARAMETERS, grad, strict=True):
             out.append(
                 Sensitivity(name, float(dval * self.f_ref * obj.factor / factor), f"{obj.unit}/{unit}", "parameter")
@@ -552,7 +677,7 @@ def _describe(solver: VaneCountSolver, c: Constraint, point: DesignPoint, where:
     )
 
 
-def run_design(study: Study, warm_start: np.ndarray | None = None) -> DesignResult:
+def run_design(study: Study, warm_start: np.ndarray | None = None, *, per_count: bool = False) -> DesignResult:
     """Size a vane pump for the study's ``[requirements]`` within its ``[design]`` box.
 
     Parameters
@@ -562,6 +687,9 @@ def run_design(study: Study, warm_start: np.ndarray | None = None) -> DesignResu
     warm_start : numpy.ndarray, optional
         A geometry ``[R, r, W, L, x_max, bore]`` [mm] tried first for every vane count (the previous point of
         an epsilon-constraint schedule).
+    per_count : bool, optional
+        Build one NLP per vane count with ``N`` as a constant, the build before the shared NLP (the reference
+        that tests and ``benchmarks/bench_design.py`` compare the shared NLP with).
 
     Returns
     -------
@@ -581,7 +709,7 @@ def run_design(study: Study, warm_start: np.ndarray | None = None) -> DesignResu
     design = study.design if study.design is not None else DesignSection()
     counts = range(design.vane_counts[0], design.vane_counts[1] + 1)
     t0 = time.perf_counter()
-    solvers = [VaneCountSolver(req, design, N) for N in counts]
+    solvers = [VaneCountSolver(req, design, N, per_count) for N in counts]
     build_time = time.perf_counter() - t0
     box = box_starts(req, design, design.starts)
     starts: dict[int, list[tuple[str, np.ndarray]]] = {}
