@@ -2,7 +2,9 @@
 
 The NLP of :mod:`vdesign.design.problem` is not convex, but its terms are close to monomials and
 posynomials in the positive variables ``R, r, W, L, x_max, D``; the GP is convex in their logarithms, so it
-has one optimum, found without a starting point. It seeds IPOPT. Approximations (the NLP corrects them all):
+has one optimum, found without a starting point. It seeds IPOPT. Every number in it is a ``cvxpy.Parameter``
+(one coefficient per posynomial term), so it is a parametrised (DPP) problem compiled once per process and
+structure and re-solved for every vane count and sweep point in a few milliseconds. Approximations (the NLP corrects them all):
 
 - displacement ``4 pi R x L`` per revolution (thin vanes, many vanes, :func:`vdesign.pumps.vane.displacement`'s
   limit) times ``N sin(pi/N)/pi`` (the vane-count factor of its exact slope at zero offset, without the
@@ -88,20 +90,25 @@ def geometric_start(req: Requirements, N: int, design: DesignSection, objective:
     -------
     z : numpy.ndarray or None
         ``[R, r, W, L, x_max, D]`` [mm], clipped to the bounds; None when the GP is infeasible or fails.
+
+    Notes
+    -----
+    Every number of the GP is a ``cvxpy.Parameter`` (a coefficient of one posynomial term, from
+    :func:`_coefficients`), so the problem is compiled once per structure (the objective, the piston-area
+    exponent and which terms are zero) and re-solved for every vane count and every sweep point (DPP).
     """
     import cvxpy as cp
 
     lo, hi = bounds_mm(req, design)
-    key = (req, design, objective)
+    values = _coefficients(req, design, objective, N)
+    key = (objective, values["exponent"], tuple(sorted(k for k, v in values.items() if _scalar_zero(v))))
     cached = _CACHE.get(key)
     if cached is None:
-        cached = _build_gp(req, design, objective)
-        _CACHE.clear()
+        cached = _build_gp(values, objective)
         _CACHE[key] = cached
-    problem, v, coeff = cached
-    coeff["end_plate"].value = 4.0 * N * req.slot_depth_ratio / (2.0 * math.pi * (1.0 - req.slot_depth_ratio / 2.0))
-    coeff["count"].value = float(N)
-    coeff["flow"].value = N * math.sin(math.pi / N) / math.pi
+    problem, v, params = cached
+    for name, param in params.items():
+        param.value = values[name]
     try:
         # an inaccurate GP solution is still a fine start (IPOPT and the numpy re-check decide); cvxpy's
         # warning about it would only clutter the terminal
@@ -118,71 +125,123 @@ def geometric_start(req: Requirements, N: int, design: DesignSection, objective:
 _CACHE: dict[Any, Any] = {}
 
 
-def _build_gp(req: Requirements, design: DesignSection, objective: str) -> tuple[Any, Any, dict[str, Any]]:
-    """The GP with the vane-count terms as parameters (DPP: compiled once, re-solved per N)."""
-    import cvxpy as cp
+def _scalar_zero(value: Any) -> bool:
+    return np.ndim(value) == 0 and float(value) == 0.0
 
+
+def _coefficients(req: Requirements, design: DesignSection, objective: str, N: int) -> dict[str, Any]:
+    """The GP's numbers for ``req`` and ``N``: one coefficient per posynomial term (see the module docstring).
+
+    ``exponent`` (the piston-area monomial's power, 2 without a rod) is structural; every other entry
+    becomes a positive ``cvxpy.Parameter`` unless it is zero, when its term is left out.
+    """
     lo, hi = bounds_mm(req, design)
-    v = cp.Variable(6, pos=True)
-    coeff = {k: cp.Parameter(pos=True, value=1.0) for k in ("end_plate", "count", "flow")}
-    s = 1e-3
-    R, r, W, L, x, D = (v[i] * s for i in range(6))
     mu, p, w = req.viscosity, req.max_pressure, req.speed
-    gap = req.min_rotor_gap
-    cl = req.clearances
-    rho = req.slot_depth_ratio
-    c = req.construction
-    N = coeff["count"]
+    cl, rho, c = req.clearances, req.slot_depth_ratio, req.construction
     # piston area as a monomial a0 (D/D0)^k (exact without a rod)
     d0 = 0.5 * (req.bore_bounds[0] + req.bore_bounds[1])
     a0 = math.pi / 4.0 * (d0**2 - req.rod**2)
     k = 2.0 * d0**2 / (d0**2 - req.rod**2)
-    area = a0 * (D / d0) ** k
-    q_ideal = 2.0 * w * R * x * L * coeff["flow"]
-    leak = (
-        coeff["end_plate"] * cl.axial**3 / (12.0 * mu)
-        + 4.0 * (x + gap) * cl.axial**3 / (12.0 * mu * W)
-        + 2.0 * L * cl.tip**3 / (12.0 * mu * W)
-        + 2.0 * L * cl.side**3 / (12.0 * mu * rho * r)
-    )
-    demand = (1.0 + req.flow_margin) * req.amplitude * 2.0 * math.pi * req.frequency * area
-    moving = c.graphite_density * math.pi * (2.0 * R * c.stator_wall + c.stator_wall**2) * L + req.stator_moving_mass
+    flow = 2.0 * w * N * math.sin(math.pi / N) / math.pi  # ideal flow over R x L
+    axial = cl.axial**3 / (12.0 * mu)
+    leak = {  # leakage coefficient terms: const, (x + gap)/W, L/W, L/r
+        "ep": 4.0 * N * rho / (2.0 * math.pi * (1.0 - rho / 2.0)) * axial,
+        "ve": 4.0 * axial,
+        "vt": 2.0 * cl.tip**3 / (12.0 * mu),
+        "vs": 2.0 * cl.side**3 / (12.0 * mu * rho),
+    }
+    demand = (1.0 + req.flow_margin) * req.amplitude * 2.0 * math.pi * req.frequency * a0
+    eta = 1.0 - req.min_volumetric_efficiency
+    bw = (2.0 * math.pi * req.bandwidth) ** 2 / req.stator_force_limit
     w_t = 2.0 * math.pi * req.natural_frequency_ratio * req.frequency
-    volume = req.dead_volume + area * req.stroke / 2.0 + req.port_volume + math.pi * R**2 * L / 2.0
-    cons = [
-        v >= lo,
-        v <= hi,
-        (demand + leak * p) / q_ideal <= 1.0,
-        leak * p / q_ideal <= 1.0 - req.min_volumetric_efficiency,
-        (r + x + gap) / R <= 1.0,
-        N * W / (req.max_slot_fraction * 2.0 * math.pi * r) <= 1.0,
-        2.0 * (R + x) / ((2.0 + rho) * r) <= 1.0,
-        (req.shaft_radius + req.min_hub_wall) / ((1.0 - rho) * r) <= 1.0,
-        3.0 * p * (2.0 * x + gap) ** 2 / (req.vane_stress_limit * W**2) <= 1.0,
-        p * R / (c.stator_wall * req.ring_stress_limit) <= 1.0,
-        (moving * x * (2.0 * math.pi * req.bandwidth) ** 2 + req.stator_friction * 2.0 * p * L * R)
-        / req.stator_force_limit
-        <= 1.0,
-        volume * req.mass * w_t**2 / (2.0 * req.bulk_modulus * area**2) <= 1.0,
-        w * (R + x) / req.tip_speed_limit <= 1.0,
-    ]
-    body = 2.0 * c.end_plate_thickness + 2.0 * c.end_wall
-    side = 2.0 * (R + c.stator_wall + x + c.min_housing_wall)
-    cost: Any
+    nat = req.mass * w_t**2 / (2.0 * req.bulk_modulus * a0**2)
+    values: dict[str, Any] = {
+        "exponent": k,
+        "lo": lo,
+        "hi": hi,
+        "area": (d0 * 1e3) ** -k,
+        "gap": req.min_rotor_gap,
+        "flow_demand": demand / flow,
+        **{f"flow_{name}": p * value / flow for name, value in leak.items()},
+        **{f"eta_{name}": p * value / (flow * eta) for name, value in leak.items()},
+        "fit": N / (req.max_slot_fraction * 2.0 * math.pi),
+        "guide": 2.0 / (2.0 + rho),
+        "hub": (req.shaft_radius + req.min_hub_wall) / (1.0 - rho),
+        "vane_stress": 3.0 * p / req.vane_stress_limit,
+        "ring_stress": p / (c.stator_wall * req.ring_stress_limit),
+        "force_ring": c.graphite_density * math.pi * 2.0 * c.stator_wall * bw,
+        "force_wall": c.graphite_density * math.pi * c.stator_wall**2 * bw,
+        "force_moving": req.stator_moving_mass * bw,
+        "force_friction": req.stator_friction * 2.0 * p / req.stator_force_limit,
+        "nat_volume": nat * (req.dead_volume + req.port_volume),
+        "nat_swept": nat * a0 * req.stroke / 2.0,
+        "nat_pump": nat * math.pi / 2.0,
+        "tip": w / req.tip_speed_limit,
+        "wall": c.stator_wall + c.min_housing_wall,
+        "body": 2.0 * c.end_plate_thickness + 2.0 * c.end_wall,
+    }
     if objective == "mass":
-        cost = (
-            c.housing_density * side**2 * (L + body)
-            + c.graphite_density * math.pi * 2.0 * R * c.stator_wall * L
-            + c.steel_density * math.pi * r**2 * L
+        values.update(
+            cost_housing=4.0 * c.housing_density,
+            cost_ring=c.graphite_density * math.pi * 2.0 * c.stator_wall,
+            cost_rotor=c.steel_density * math.pi,
         )
     elif objective == "envelope":
-        cost = side**2 * (L + body + c.shaft_extension)
+        values["cost_housing"] = 4.0
+        values["body"] = values["body"] + c.shaft_extension
     else:
         force, vel, dt = _duty_forces(req, 32)
         p2 = float(np.sum((force / a0) ** 2) * dt)
         period = 1.0 / req.frequency
-        drag = (
-            math.pi * mu * w * r**4 / cl.axial + N * mu * w * R**2 * W * L / cl.tip
-        ) * w * period + req.losses.seal_torque * w * period
-        cost = leak * p2 + drag + max(float(np.sum(force * vel) * dt), 1e-9)
-    return cp.Problem(cp.Minimize(cost), cons), v, coeff
+        values.update({f"cost_{name}": value * p2 for name, value in leak.items()})
+        values.update(
+            cost_face=math.pi * mu * w * w * period / cl.axial,
+            cost_tip=N * mu * w * w * period / cl.tip,
+            cost_const=req.losses.seal_torque * w * period + max(float(np.sum(force * vel) * dt), 1e-9),
+        )
+    return values
+
+
+def _build_gp(values: dict[str, Any], objective: str) -> tuple[Any, Any, dict[str, Any]]:
+    """The GP with every coefficient a parameter (DPP: compiled on the first solve, re-solved after)."""
+    import cvxpy as cp
+
+    params: dict[str, Any] = {}
+    for name, value in values.items():
+        if name != "exponent" and not _scalar_zero(value):
+            params[name] = cp.Parameter(np.shape(value), pos=True, name=name)
+
+    def posy(*terms: tuple[str, Any]) -> Any:
+        """The sum of the nonzero terms ``coefficient * monomial``."""
+        kept = [params[name] * expr for name, expr in terms if name in params]
+        return sum(kept[1:], kept[0]) if kept else None
+
+    v = cp.Variable(6, pos=True)
+    s = 1e-3
+    R, r, W, L, x, D = (v[i] * s for i in range(6))
+    dk = params["area"] * v[5] ** values["exponent"]  # piston area over a0, (D/D0)^k
+    gap_x = x + params["gap"] if "gap" in params else x
+    leak = ("ep", 1.0), ("ve", gap_x / W), ("vt", L / W), ("vs", L / r)
+    rxl = R * x * L
+    limits = [
+        posy(("flow_demand", dk / rxl), *((f"flow_{n}", e / rxl) for n, e in leak)),
+        posy(("fit", W / r)),
+        posy(("guide", (R + x) / r)),
+        posy(("hub", 1.0 / r)),
+        posy(("vane_stress", (x + gap_x) ** 2 / W**2)),
+        posy(("ring_stress", R)),
+        posy(("force_ring", R * L * x), ("force_wall", L * x), ("force_moving", x), ("force_friction", L * R)),
+        posy(("nat_volume", dk**-2), ("nat_swept", dk**-1), ("nat_pump", R**2 * L * dk**-2)),
+        posy(("tip", R + x)),
+        posy(*((f"eta_{n}", e / rxl) for n, e in leak)),
+    ]
+    cons = [v >= params["lo"], v <= params["hi"], (r + gap_x) / R <= 1.0]
+    cons += [g <= 1.0 for g in limits if g is not None]
+    side = R + x + params["wall"]
+    if objective in ("mass", "envelope"):
+        cost = posy(("cost_housing", side**2 * (L + params["body"])), ("cost_ring", R * L), ("cost_rotor", r**2 * L))
+    else:
+        face, tip = r**4, R**2 * W * L
+        cost = posy(*((f"cost_{n}", e) for n, e in leak), ("cost_face", face), ("cost_tip", tip))
+        cost = cost + params["cost_const"]
+    return cp.Problem(cp.Minimize(cost), cons), v, params
