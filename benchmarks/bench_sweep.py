@@ -1,62 +1,105 @@
-"""Benchmark: a 200-point design sweep (design over vane counts 3-12 + closed-loop verification per point).
+"""Benchmark: a design sweep (design over vane counts 3-12 + closed-loop verification per point).
 
-Targets (issue "Design studies at scale"): under 60 s on 2 local workers; the Dask LocalCluster path within
-1.3x of the local pool; both give the same rows. Run by hand:
+Targets (issue 12): at least 1000 points a minute on 2 local workers; the Dask LocalCluster within 1.3x of the
+local pool; both give the same rows; the executor's cost under 5 % of the work. Each figure is printed with
+its target and the peer measured in the same run (Dask against the local pool; the executor's cost against the
+work it carries). The machine may be shared: compare the ratios, and take medians over ``--repeats``.
 
-    python benchmarks/bench_sweep.py [--points 200] [--workers 2]
+    python benchmarks/bench_sweep.py --points 40          # quick check (about a minute)
+    python benchmarks/bench_sweep.py                      # 200 points
+    python benchmarks/bench_sweep.py --points 10000       # the issue's sweep, by hand (tens of minutes)
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import statistics
 import tempfile
 import time
 import tomllib
 from pathlib import Path
+from typing import Any
 
-from vdesign.design.sweep import grid_points, run_sweep
-from vdesign.executors import DaskExecutor, ProcessExecutor
+from vdesign.design.sweep import POINTS_PER_BATCH, evaluate_batch, grid_points, run_sweep
+from vdesign.executors import DaskExecutor, ProcessExecutor, batches
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def _echo(batch: list[tuple[Any, dict[str, Any]]]) -> list[dict[str, Any]]:
+    """The rows the batch carries: what an executor costs without the work (tasks out, rows back)."""
+    return [row for _, row in batch]
+
+
+def _points(count: int) -> tuple[dict[str, Any], list[Any]]:
+    raw = tomllib.loads((ROOT / "studies" / "prototype_design.toml").read_text())
+    n_amp = 10 if count >= 10 else count
+    axes = {
+        "requirements.frequency": {"start": "1 Hz", "stop": "5 Hz", "count": max(1, count // n_amp)},
+        "requirements.amplitude": {"start": "2 mm", "stop": "6 mm", "count": n_amp},
+    }
+    return raw, grid_points(raw, axes)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=1, help="runs per executor; medians are reported")
     args = parser.parse_args()
-    raw = tomllib.loads((ROOT / "studies" / "prototype_design.toml").read_text())
-    n_amp = 10
-    n_freq = max(1, args.points // n_amp)
-    axes = {
-        "requirements.frequency": {"start": "1 Hz", "stop": "5 Hz", "count": n_freq},
-        "requirements.amplitude": {"start": "2 mm", "stop": "6 mm", "count": n_amp},
-    }
-    points = grid_points(raw, axes)
-    print(f"{len(points)} points (design N = 3..12 + verification each), {args.workers} workers")
-    times, frames = {}, {}
-    for name, make in (
-        ("local", lambda: ProcessExecutor(args.workers)),
-        ("dask", lambda: DaskExecutor(None, args.workers)),
-    ):
-        with tempfile.TemporaryDirectory() as folder:
-            t0 = time.perf_counter()
-            executor = make()
-            try:
-                result = run_sweep(raw, "bench", points, executor, folder, "design")
-            finally:
-                executor.close()
-            times[name] = time.perf_counter() - t0
+    raw, points = _points(args.points)
+    load = f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (shared machine: compare ratios)"
+    print(f"{len(points)} points (design N = 3..12 + verification each), {args.workers} workers, {load}")
+    # the work itself, in this process: a few points after a warm-up (solvers built, GP compiled)
+    tasks = [(p.index, p.key, p.inputs, raw, "bench", "design") for p in points]
+    evaluate_batch(tasks[:1])
+    probe = tasks[: min(len(tasks), 8)]
+    t0 = time.perf_counter()
+    evaluate_batch(probe)
+    per_point = (time.perf_counter() - t0) / len(probe)
+    print(f"one point in-process  {per_point * 1e3:7.1f} ms  -> {args.workers} cores at most "
+          f"{args.workers * 60.0 / per_point:7.0f} points/min")  # fmt: skip
+
+    walls: dict[str, list[float]] = {"local": [], "dask": []}
+    frames: dict[str, Any] = {}
+    overhead: dict[str, list[float]] = {"local": [], "dask": []}
+    makers = {"local": lambda: ProcessExecutor(args.workers), "dask": lambda: DaskExecutor(None, args.workers)}
+    for _ in range(args.repeats):
+        for name, make in makers.items():
+            with tempfile.TemporaryDirectory() as folder:
+                t0 = time.perf_counter()
+                executor = make()
+                try:
+                    result = run_sweep(raw, "bench", points, executor, folder, "design")
+                    wall = time.perf_counter() - t0
+                    # the executor alone on the same batches: tasks out, the same rows back
+                    rows = {r["key"]: r for r in result.rows}
+                    echo = [[(t, rows[t[1]]) for t in b] for b in
+                            batches(tasks, executor.workers, max_size=POINTS_PER_BATCH["design"])]  # fmt: skip
+                    t1 = time.perf_counter()
+                    for _ in executor.run(_echo, echo):
+                        pass
+                    cost = time.perf_counter() - t1
+                finally:
+                    executor.close()
+            walls[name].append(wall)
+            overhead[name].append(cost / max(wall - cost, 1e-9))
             frames[name] = result.to_frame()
-            print(
-                f"{name:6s}: {times[name]:6.1f} s wall "
-                f"({times[name] / len(points) * 1e3:.0f} ms/point), {result.counts}"
-            )
-    print(f"target local < 60 s: {'met' if times['local'] < 60 else 'MISSED'} ({times['local']:.1f} s)")
-    ratio = times["dask"] / times["local"]
-    print(f"dask / local = {ratio:.2f} (target <= 1.3: {'met' if ratio <= 1.3 else 'MISSED'})")
-    same = frames["local"].equals(frames["dask"])
-    print(f"same rows on both executors: {same}")
+            share = overhead[name][-1] * 100
+            print(f"{name:6s}: {wall:7.1f} s wall, {len(points) / wall * 60:7.0f} points/min, "
+                  f"executor cost {cost:.2f} s ({share:.2f} % of the work), {result.counts}")  # fmt: skip
+    local, dask = statistics.median(walls["local"]), statistics.median(walls["dask"])
+    rate = len(points) / local * 60
+    print(f"local pool          {rate:7.0f} points/min   target >= 1000: {'met' if rate >= 1000 else 'MISSED'}")
+    print(f"  peer: in-process  {args.workers * 60.0 / per_point:7.0f} points/min ({args.workers} x one core, "
+          f"no executor): local reaches {rate / (args.workers * 60.0 / per_point) * 100:.0f} % of it")  # fmt: skip
+    ratio = dask / local
+    print(f"dask / local        {ratio:7.2f}   target <= 1.3: {'met' if ratio <= 1.3 else 'MISSED'}")
+    for name in walls:
+        worst = statistics.median(overhead[name]) * 100
+        print(f"executor cost {name:5s} {worst:6.2f} % of the work   target < 5 %: {'met' if worst < 5 else 'MISSED'}")
+    print(f"same rows on both executors: {frames['local'].equals(frames['dask'])}")
 
 
 if __name__ == "__main__":

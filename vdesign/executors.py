@@ -18,15 +18,38 @@ __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "mak
 BatchFn = Callable[[Sequence[Any]], list[Any]]
 
 
-def batches(items: Sequence[Any], workers: int, per_worker: int = 4) -> list[list[Any]]:
-    """Split ``items`` into about ``workers * per_worker`` batches, keeping their order.
+def batches(items: Sequence[Any], workers: int, per_worker: int = 4, max_size: int | None = None) -> list[list[Any]]:
+    """Split ``items`` into about ``workers * per_worker`` batches (at most ``max_size`` items each), in order.
 
+    Parameters
+    ----------
+    items : sequence
+        The work, e.g. sweep-point tasks.
+    workers : int
+        Worker processes.
+    per_worker : int, optional
+        Batches per worker at least (load balance: the last batches finish at about the same time).
+    max_size : int, optional
+        Items per batch at most, so that results (and a progress bar) arrive while a long run goes on; a
+        batch still carries enough work that the per-task cost of the executor is small beside it.
+
+    Returns
+    -------
+    list of list
+        Consecutive slices of ``items``.
+
+    Examples
+    --------
     >>> batches(list(range(7)), workers=1, per_worker=3)
+    [[0, 1, 2], [3, 4, 5], [6]]
+    >>> batches(list(range(7)), workers=1, per_worker=1, max_size=3)
     [[0, 1, 2], [3, 4, 5], [6]]
     """
     if not items:
         return []
     size = max(1, math.ceil(len(items) / max(1, workers * per_worker)))
+    if max_size is not None:
+        size = min(size, max(1, max_size))
     return [list(items[i : i + size]) for i in range(0, len(items), size)]
 
 

@@ -612,8 +612,10 @@ def _solve_count(solver: VaneCountSolver, starts: list[tuple[str, np.ndarray]], 
         last, last_label = run, label
         if run["status"] != "Solve_Succeeded":
             continue
+        if best is not None and not run["f"] < best[0]["f"] - 1e-12:
+            continue  # not better than the best accepted run: its re-check could not change the row
         ok, values, limits, margins = solver.accept(run["z"])
-        if ok and (best is None or run["f"] < best[0]["f"] - 1e-12):
+        if ok:
             best = (run, label, (values, limits, margins))
     N = solver.N
     obj = solver.objective

@@ -287,8 +287,19 @@ def _evaluate_point(task: tuple[Any, ...], warm_start: Any = None) -> dict[str, 
     return row
 
 
+#: Points per executor task at most, by evaluator. A design point (ten vane counts, about forty IPOPT solves, a
+#: closed-loop verification) takes 0.1-0.5 s on one core; a task costs 2-5 ms on Dask and about 1 ms on the
+#: local pool (``benchmarks/bench_sweep.py`` measures it): four points keep that below 1 % of the work, and the
+#: progress bar advances every few points. A pump point takes a few milliseconds: 64 per task.
+POINTS_PER_BATCH: dict[str, int] = {"design": 4, "pump": 64}
+
+
 def evaluate_batch(batch: Sequence[tuple[Any, ...]]) -> list[dict[str, Any]]:
-    """Evaluate a batch of point tasks in this process (the unit of work sent to an executor)."""
+    """Evaluate a batch of point tasks in this process (the unit of work sent to an executor).
+
+    The design solvers (:mod:`vdesign.design.solve`) and the warm-start GP (:mod:`vdesign.design.warmstart`)
+    are cached per process: a worker builds them on its first point and re-solves them for every later one.
+    """
     return [_evaluate_point(task) for task in batch]
 
 
@@ -436,7 +447,8 @@ def run_sweep(
             for _, rows in executor.run(evaluate_chain, [[(*task, warm)]]):
                 record(rows)
     else:
-        for _, rows in executor.run(evaluate_batch, batches(tasks, executor.workers)):
+        work = batches(tasks, executor.workers, max_size=POINTS_PER_BATCH.get(evaluator))
+        for _, rows in executor.run(evaluate_batch, work):
             record(rows)
     rows = [finished[p.key] for p in points]
     counts: dict[str, int] = {}

@@ -4,7 +4,8 @@ The NLP of :mod:`vdesign.design.problem` is not convex, but its terms are close 
 posynomials in the positive variables ``R, r, W, L, x_max, D``; the GP is convex in their logarithms, so it
 has one optimum, found without a starting point. It seeds IPOPT. Every number in it is a ``cvxpy.Parameter``
 (one coefficient per posynomial term), so it is a parametrised (DPP) problem compiled once per process and
-structure and re-solved for every vane count and sweep point in a few milliseconds. Approximations (the NLP corrects them all):
+structure and re-solved for every vane count and sweep point in a few milliseconds.
+Approximations (the NLP corrects them all):
 
 - displacement ``4 pi R x L`` per revolution (thin vanes, many vanes, :func:`vdesign.pumps.vane.displacement`'s
   limit) times ``N sin(pi/N)/pi`` (the vane-count factor of its exact slope at zero offset, without the
@@ -107,8 +108,8 @@ def geometric_start(req: Requirements, N: int, design: DesignSection, objective:
         cached = _build_gp(values, objective)
         _CACHE[key] = cached
     problem, v, params = cached
-    for name, param in params.items():
-        param.value = values[name]
+    params["coefficients"].value = np.array([values[name] for name in _scalar_names(values)], dtype=float)
+    params["lo"].value, params["hi"].value = values["lo"], values["hi"]
     try:
         # an inaccurate GP solution is still a fine start (IPOPT and the numpy re-check decide); cvxpy's
         # warning about it would only clutter the terminal
@@ -206,10 +207,11 @@ def _build_gp(values: dict[str, Any], objective: str) -> tuple[Any, Any, dict[st
     """The GP with every coefficient a parameter (DPP: compiled on the first solve, re-solved after)."""
     import cvxpy as cp
 
-    params: dict[str, Any] = {}
-    for name, value in values.items():
-        if name != "exponent" and not _scalar_zero(value):
-            params[name] = cp.Parameter(np.shape(value), pos=True, name=name)
+    # the scalar coefficients in one vector parameter: setting a parameter's value costs a validation each
+    names = _scalar_names(values)
+    coef = cp.Parameter(len(names), pos=True, name="coefficients")
+    params: dict[str, Any] = {name: coef[i] for i, name in enumerate(names)}
+    params.update(lo=cp.Parameter(6, pos=True, name="lo"), hi=cp.Parameter(6, pos=True, name="hi"))
 
     def posy(*terms: tuple[str, Any]) -> Any:
         """The sum of the nonzero terms ``coefficient * monomial``."""
@@ -244,4 +246,9 @@ def _build_gp(values: dict[str, Any], objective: str) -> tuple[Any, Any, dict[st
         face, tip = r**4, R**2 * W * L
         cost = posy(*((f"cost_{n}", e) for n, e in leak), ("cost_face", face), ("cost_tip", tip))
         cost = cost + params["cost_const"]
-    return cp.Problem(cp.Minimize(cost), cons), v, params
+    return cp.Problem(cp.Minimize(cost), cons), v, {"coefficients": coef, "lo": params["lo"], "hi": params["hi"]}
+
+
+def _scalar_names(values: dict[str, Any]) -> list[str]:
+    """The nonzero scalar coefficients, in a fixed order (the entries of the GP's vector parameter)."""
+    return [k for k, v in values.items() if k not in ("exponent", "lo", "hi") and not _scalar_zero(v)]
