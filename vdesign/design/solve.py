@@ -1,12 +1,18 @@
-"""Solve the sizing problem: CasADi SX + IPOPT per vane count, enumerated; binding constraints, sensitivities.
+"""Solve the sizing problem: one CasADi SX + IPOPT solver for every vane count, enumerated; binding constraints.
 
-For each vane count ``N`` in ``[design] vane_counts`` one IPOPT solver is built (once) from the constraint
-registry of :mod:`vdesign.design.problem` and started from the geometric-programming warm start
-(:mod:`vdesign.design.warmstart`) plus a few deterministic points in the box. A solution is accepted only
-when IPOPT returns ``Solve_Succeeded`` *and* every constraint, re-evaluated on floats through the numpy path
-of the same functions, holds within ``[design] tolerance`` (normalised). The best accepted row over ``N``
-is the design. The integer is handled exactly by enumeration (bonmin's outer approximation returned a
-suboptimal integer on a toy of this problem, see DESIGN.md).
+The vane count ``N`` is a parameter of the NLP (with the objective scale, the flow ripple's per-count grid and
+the requirement values, :data:`VALUE_FIELDS`): one IPOPT solver is built per problem structure, from the
+constraint registry of :mod:`vdesign.design.problem`, and re-solved for every ``N`` in ``[design]
+vane_counts`` and every sweep point in the process. Each count is started from the geometric-programming
+warm start (:mod:`vdesign.design.warmstart`) plus a few deterministic points in the box. A solution is
+accepted only when IPOPT returns ``Solve_Succeeded`` *and* every constraint, re-evaluated on floats through
+the numpy path of the same functions, holds within ``[design] tolerance`` (normalised). The best accepted row
+over ``N`` is the design. The integer is handled exactly by enumeration (bonmin's outer approximation returned
+a suboptimal integer on a toy of this problem, see DESIGN.md). No count is skipped by a bound: the GP is not a
+relaxation of the NLP (its mass keeps the housing cavity, its natural frequency counts the whole bore as pump
+volume, so its optimum can lie above the NLP's), and a certified bound of a nonconvex count costs more than
+solving it. ``run_design(per_count=True)`` builds one solver per count with ``N`` a constant, as before the
+shared NLP: the reference of the tests and ``benchmarks/bench_design.py``.
 
 Sensitivities come from the multipliers at the optimum, scaled back to engineering units: for a binding
 constraint, the objective change per unit of its limit (``lam * f_ref / limit``); for a requirement
