@@ -8,11 +8,12 @@ warm start (:mod:`vdesign.design.warmstart`) plus a few deterministic points in 
 accepted only when IPOPT returns ``Solve_Succeeded`` *and* every constraint, re-evaluated on floats through
 the numpy path of the same functions, holds within ``[design] tolerance`` (normalised). The best accepted row
 over ``N`` is the design. The integer is handled exactly by enumeration (bonmin's outer approximation returned
-a suboptimal integer on a toy of this problem, see DESIGN.md). No count is skipped by a bound: the GP is not a
-relaxation of the NLP (its mass keeps the housing cavity, its natural frequency counts the whole bore as pump
-volume, so its optimum can lie above the NLP's), and a certified bound of a nonconvex count costs more than
-solving it. ``run_design(per_count=True)`` builds one solver per count with ``N`` a constant, as before the
-shared NLP: the reference of the tests and ``benchmarks/bench_design.py``.
+a suboptimal integer on a toy of this problem, see DESIGN.md). No count is skipped by a bound: the GP is
+not a relaxation of the NLP (its housing mass is the whole block, the cavity not subtracted; its natural
+frequency counts the whole bore as pump volume; so its optimum can lie above the NLP's), and a certified
+bound of a nonconvex count costs more than solving it. ``run_design(per_count=True)`` builds one solver per
+count with ``N`` a constant, as before the shared NLP: the reference of the tests and
+``benchmarks/bench_design.py``.
 
 Sensitivities come from the multipliers at the optimum, scaled back to engineering units: for a binding
 constraint, the objective change per unit of its limit (``lam * f_ref / limit``); for a requirement
