@@ -1,13 +1,13 @@
 """The shared NLP, the compile-once warm start and batched sweeps give the designs of the per-count build.
 
 Expected values and their sources:
-- ``tests/data/designs_53ba83c.csv``: every vane count's row of every design the shipped design studies run
+- ``tests/data/designs_802b3e4.csv``: every vane count's row of every design the shipped design studies run
   (``prototype_design``, ``sweep_bore``, ``sweep_frequency``, ``pareto_mass_energy``, ``six_axis``), written
-  by the code *before* the shared NLP (commit 53ba83c, one IPOPT solver per vane count, a GP compiled per
+  by the code *before* the shared NLP (commit 802b3e4, one IPOPT solver per vane count, a GP compiled per
   requirement) with this file's :func:`design_rows`::
 
-      git archive 53ba83c | tar -x -C /tmp/base
-      PYTHONPATH=/tmp/base python tests/test_design_speed.py tests/data/designs_53ba83c.csv
+      git archive 802b3e4 | tar -x -C /tmp/base
+      PYTHONPATH=/tmp/base python tests/test_design_speed.py tests/data/designs_802b3e4.csv
 
 - the per-count NLP of :func:`vdesign.design.run_design` (``per_count=True``: ``N`` a constant, one solver per
   count, as before) for requirements drawn at random, unlike the thesis rig (another bore, rod, load, oil,
@@ -32,7 +32,7 @@ import pandas as pd
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-REFERENCE = ROOT / "tests" / "data" / "designs_53ba83c.csv"
+REFERENCE = ROOT / "tests" / "data" / "designs_802b3e4.csv"
 STUDIES = ("prototype_design", "sweep_bore", "sweep_frequency", "pareto_mass_energy", "six_axis")
 GEOMETRY = ("stator_radius_mm", "rotor_radius_mm", "vane_width_mm", "depth_mm", "max_offset_mm", "bore_mm")
 PRINTED = (*GEOMETRY, "objective", "mass_kg")
