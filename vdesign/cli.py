@@ -203,18 +203,26 @@ def pump(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> No
 def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
     """Closed-loop simulation on the study's trajectory: a row per control sample, tracking summary, plot."""
     with _errors():
+        from vdesign.assemble import setup_from_study, tuning_used
+        from vdesign.control.tuning import gain_columns
         from vdesign.io import open_run, write_csv
-        from vdesign.simulate import plot_tracking, run_study
+        from vdesign.simulate import plot_tracking
+        from vdesign.simulate import simulate as simulate_setup
         from vdesign.study import load_study
 
         study = load_study(study_file)
         with open_run(out, study.name, "simulate", study) as run:
-            result = run_study(study)
+            setup = setup_from_study(study)
+            result = simulate_setup(setup)
             summary = result.summary()
             write_csv(result.columns(), run.file("trajectory.csv"))  # a mapping of arrays: no pandas on this path
             # wall time varies run to run: it goes to the manifest, so equal studies give equal CSV bytes
             row = summary.to_row()
-            write_csv({k: [v] for k, v in row.items() if k != "wall_time_s"}, run.file("summary.csv"))
+            # the gains it ran with (tuning): columns after the summary's own, as frame.assign adds them
+            table = {k: v for k, v in row.items() if k != "wall_time_s"} | gain_columns(
+                setup.controller, tuning_used(study)
+            )
+            write_csv({k: [v] for k, v in table.items()}, run.file("summary.csv"))
             if plots:
                 plot_tracking(result, run.file("tracking.png"))
             if study.controller.type == "lqg":
@@ -274,7 +282,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True)
                 result.plot(run.file("efficiency.png"))
             _commit(run)
         columns = ("frequency_Hz", "pump_efficiency_pct", "valve_efficiency_pct", "pump_energy_in_J",
-                   "valve_energy_in_J", "work_out_J", "pump_status", "valve_status")  # fmt: skip
+                   "valve_energy_in_J", "work_out_J", "pump_status", "valve_status", "compared")  # fmt: skip
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )

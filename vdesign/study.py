@@ -317,9 +317,12 @@ class StatorSection(_Section):
 
 
 class ControllerSection(_Section):
-    """``[controller]``: the feedback law and its gains (thesis Table III for smc)."""
+    """``[controller]``: the feedback law and its gains; ``tuning = "auto"`` derives the gains left out from the
+    plant (:mod:`vdesign.control.tuning`), written gains win key by key."""
 
     type: Literal["pid", "smith-pid", "smc", "lqg", "open-loop"] = "smc"
+    # "auto": gains the study leaves out are tuned to the plant (vdesign.control.tuning); "given": all written
+    tuning: Literal["auto", "given"] = "auto"
     # pid (ideal parallel form), output in metres of stator offset per metre of error
     kp: Q("") | None = None  # type: ignore[valid-type]
     ki: Q("1/s") | None = None  # type: ignore[valid-type]
@@ -360,6 +363,8 @@ class ControllerSection(_Section):
             "smc": ("lambda_", "gain"),
             "lqg": ("w_i", "r"),
         }.get(self.type, ())
+        if self.tuning == "auto" and self.type != "lqg":
+            required = ()
         missing = [k.rstrip("_") for k in required if getattr(self, k) is None]
         if missing:
             raise ValueError(f"{self.type} controller needs {', '.join(missing)}")
@@ -435,14 +440,31 @@ class SupplySection(_Section):
 
     ``pressure`` is gauge, above the (vented) tank, as catalogues quote it; ``None`` sizes it to the duty
     (:func:`size_baseline`: peak load pressure 2/3 of the supply) unless ``[efficiency] supply_pressure`` gives
-    it. ``pump_efficiency`` ``None`` takes ``[efficiency] supply_pump_efficiency``.
+    it. ``model = "ideal"`` is a pressure-compensated pump (flow on demand), ``"relief"`` a fixed pump with a
+    relief valve (thesis Fig 1-1). ``losses = "pump"`` (default) charges the supply pump the same leakage, drag
+    and friction models as the vane pump (a pump of the study's kind sized for ``pump_flow``, itself sized to the
+    duty when not given); ``"efficiency"`` one overall ``pump_efficiency`` (``None`` takes ``[efficiency]
+    supply_pump_efficiency``).
     """
 
     pressure: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
     model: Literal["ideal", "relief"] = "ideal"
+    # "pump": the supply pump pays the vane pump's leakage, drag and friction (vdesign.pumps.losses);
+    # "efficiency": one overall efficiency (pump_efficiency) instead
+    losses: Literal["pump", "efficiency"] = "pump"
     pump_flow: Q("m^3/s", "positive") | None = None  # type: ignore[valid-type]
-    relief_override: Q("Pa", "positive") = 5e5  # type: ignore[valid-type]
+    # pressure rise over cracking at full pump flow; None: RELIEF_OVERRIDE_FRACTION of the supply (vdesign.assemble)
+    relief_override: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
     pump_efficiency: Annotated[float, Field(gt=0.0, le=1.0)] | None = None
+
+    @model_validator(mode="after")
+    def _one_loss_model(self) -> SupplySection:
+        if self.pump_efficiency is not None and self.losses == "pump":
+            raise ValueError(
+                "pump_efficiency: a lumped efficiency needs losses = 'efficiency' (the default 'pump' charges the "
+                "supply pump's leakage, drag and friction)"
+            )
+        return self
 
 
 class RequirementsSection(_Section):
@@ -614,8 +636,7 @@ class Study(_Section):
     cylinder: CylinderSection = CylinderSection()
     load: LoadSection = LoadSection()
     stator: StatorSection = StatorSection()
-    # thesis Table III: lambda = 19.5 rad/s, k = 2e7 mm/s^3
-    controller: ControllerSection = ControllerSection.model_validate({"type": "smc", "lambda": 19.5, "gain": 2.0e4})
+    controller: ControllerSection = ControllerSection()  # smc, gains tuned to the plant (vdesign.control.tuning)
     trajectory: TrajectorySection = TrajectorySection()
     simulation: SimulationSection = SimulationSection()
     efficiency: EfficiencySection = EfficiencySection()
