@@ -53,7 +53,11 @@ __all__ = [
     "plant_from_study",
     "pump_plant_from_study",
     "valve_plant_from_study",
+    "supply_pump_losses",
     "controller_from_study",
+    "auto_gains",
+    "tuning_used",
+    "linear_plant_from_study",
     "trajectory_from_study",
     "vane_pump",
     "pump_torque",
@@ -213,6 +217,10 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
     return params
 
 
+#: Relief-valve pressure override (rise over cracking at full flow) as a fraction of the supply pressure above
+#: tank: direct-acting relief valves show 5-10 % (:class:`vdesign.hydraulics.supply.Supply`), so 7 %.
+RELIEF_OVERRIDE_FRACTION = 0.07
+
 #: Extra valve rating over what the duty needs (Moog sizing guide: "increase by 10 % for margin"), as
 #: :func:`vdesign.plants.valve_cylinder.size_baseline`.
 VALVE_FLOW_MARGIN = 0.1
@@ -231,11 +239,14 @@ def valve_plant_from_study(
     it, are sized for the duty along ``trajectory`` (default the study's) by
     :func:`vdesign.plants.valve_cylinder.size_baseline`, compression flow included (``force_rate``,
     ``bulk_modulus``), so the baseline is not a straw man. ``duty`` (force [N], velocity [m/s], force rate
-    [N/s] samples, as :func:`duty_cycle`) sizes it for another duty, e.g. every point of a sweep at once.
+    [N/s] samples, as :func:`duty_cycle`) sizes it for another duty, e.g. every point of a sweep at once. The
+    supply pump's flow is sized to the duty's peak (:func:`vdesign.plants.valve_cylinder.peak_supply_flow`, plus
+    the valve's 10 % margin) unless ``[supply] pump_flow`` gives it, and with ``[supply] losses = "pump"``
+    (default) it pays the vane pump's loss models (:func:`supply_pump_losses`).
     """
     from vdesign.hydraulics.supply import ATMOSPHERE, Supply
     from vdesign.hydraulics.valve import Valve
-    from vdesign.plants.valve_cylinder import check_drive, from_pump_params, size_baseline
+    from vdesign.plants.valve_cylinder import check_drive, from_pump_params, peak_supply_flow, size_baseline
 
     pump_params = pump_plant_from_study(study)
     fluid = _fluid(study)
@@ -259,7 +270,9 @@ def valve_plant_from_study(
     eta = ss.pump_efficiency if ss is not None and ss.pump_efficiency is not None else eff.supply_pump_efficiency
     kwargs: dict[str, Any] = {"pump_efficiency": eta}
     if ss is not None:
-        kwargs |= {"model": ss.model, "relief_override": ss.relief_override}
+        kwargs["model"] = ss.model
+        if ss.relief_override is not None:
+            kwargs["relief_override"] = ss.relief_override
         if ss.pump_flow is not None:
             kwargs["pump_flow"] = ss.pump_flow
     if gauge is not None:
@@ -287,9 +300,72 @@ def valve_plant_from_study(
                 need = check_drive(force, vel, pump_params.cylinder, valve, supply, fluid.density, **common)
                 if math.isfinite(need.needed_rated_flow):  # a supply too low stays too low: check_drive says so
                     valve = replace(valve, rated_flow=(1.0 + VALVE_FLOW_MARGIN) * max(need.needed_rated_flow, 1e-12))
+                peak = peak_supply_flow(force, vel, pump_params.cylinder, **common)
+                supply = replace(supply, pump_flow=(1.0 + VALVE_FLOW_MARGIN) * peak)
         except ValueError as exc:
             raise _fail("valve.size", str(exc)) from None
+        if ss is not None and ss.pump_flow is not None:
+            supply = replace(supply, pump_flow=ss.pump_flow)
+    head = supply.pressure - supply.tank_pressure
+    if ss is None or ss.relief_override is None:
+        supply = replace(supply, relief_override=RELIEF_OVERRIDE_FRACTION * head)
+    if ss is None or ss.losses == "pump":
+        supply = replace(supply, losses=supply_pump_losses(study, supply.pump_flow, head))
     return from_pump_params(pump_params, density=fluid.density, valve=valve, supply=supply)
+
+
+def supply_pump_losses(study: Study, flow: float, head: float) -> Any:
+    """The valve baseline's supply pump: the study's vane pump made a fixed-displacement pump for ``flow``.
+
+    The pump keeps the study's cross-section, clearances, fluid and shaft speed, runs at full offset, and its
+    depth (axial length) is set so that its net flow at ``head`` is ``flow``: displacement, tip and side
+    leakage, drag and tip friction all follow the depth (:mod:`vdesign.pumps.losses`), so the valve circuit pays
+    the same loss models as the displacement-controlled pump (:class:`vdesign.hydraulics.supply.SupplyPumpLosses`).
+
+    Parameters
+    ----------
+    study : Study
+        Gives ``[pump]`` and ``[fluid]``.
+    flow : float
+        Net flow the supply pump must deliver [m^3/s].
+    head : float
+        Supply pressure above tank [Pa].
+
+    Returns
+    -------
+    SupplyPumpLosses
+
+    Raises
+    ------
+    StudyError
+        ``supply.losses`` when no depth makes the pump deliver ``flow`` at ``head`` (it leaks more than it pumps).
+    """
+    from scipy.optimize import brentq
+
+    from vdesign.hydraulics.supply import SupplyPumpLosses
+
+    pump = vane_pump(study)
+
+    def at(depth: float) -> Any:
+        return replace(pump, geometry=replace(pump.geometry, depth=depth))
+
+    def short(depth: float) -> float:
+        return float(at(depth).net_flow(pump.max_control, head)) - flow
+
+    lo, hi = 1e-3 * pump.geometry.depth, 1e3 * pump.geometry.depth
+    if short(hi) < 0.0 or short(lo) > 0.0:
+        msg = (f"a vane pump of the study's cross-section cannot deliver {flow * 6e4:.3g} L/min at "
+               f"{head * 1e-5:.3g} bar (it leaks more than it pumps); give losses = 'efficiency'")  # fmt: skip
+        raise _fail("supply.losses", msg)
+    sized = at(brentq(short, lo, hi, xtol=1e-9 * pump.geometry.depth, rtol=1e-12))
+    torque = pump_torque(sized)
+    return SupplyPumpLosses(
+        speed=torque.speed,
+        leakage_coefficient=float(sized.leakage_coefficient()),
+        drag=torque.drag,
+        friction=torque.friction,
+        friction_slope=torque.friction_slope,
+    )
 
 
 def duty_cycle(study: Study, trajectory: Trajectory | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -314,74 +390,205 @@ def _duty(study: Study, params: PumpCylinderParams, traj: Trajectory) -> tuple[n
 
 
 def controller_from_study(study: Study, plant: Plant, params: Any) -> Controller:
-    """The study's controller at ``1/control_rate``; model values default to the plant's own."""
+    """The study's controller at ``1/control_rate``; model values default to the plant's own.
+
+    With ``[controller] tuning = "auto"`` (default) the gains the study leaves out come from the linearised
+    plant (:func:`auto_gains`, rules of :mod:`vdesign.control.tuning`); gains written in the study win, key by
+    key. ``tuning = "given"`` takes every gain from the study (the schema requires them).
+    """
     ctl = study.controller
     dt = 1.0 / study.simulation.control_rate
     limit = plant.input_limit(params)
     if ctl.type == "open-loop":
         return OpenLoop(dt=dt, limit=limit)
+    if ctl.type == "lqg":
+        return lqg_controller_from_study(study, params)
+    if ctl.type not in ("pid", "smith-pid", "smc"):
+        raise _fail("controller.type", f"{ctl.type!r} is not available in vdesign.simulate")
+    written = {k: v for k, v in ctl.model_dump(by_alias=True).items() if v is not None and k in _GAIN_KEYS}
+    gains = auto_gains(study, plant, params) if tuning_used(study) == "auto" else {}
+    gains |= written
     if ctl.type == "pid":
-        _require(ctl, ("kp",))
-        assert ctl.kp is not None  # _require
+        _require(ctl, ("kp",), gains)
         return PID(
-            kp=ctl.kp, ki=ctl.ki or 0.0, kd=ctl.kd or 0.0, derivative_filter=ctl.derivative_filter, dt=dt, limit=limit
-        )
-    if ctl.type == "smith-pid":
-        _require(ctl, ("kp", "model_gain", "model_pole", "model_delay"))
-        assert (  # _require
-            ctl.kp is not None
-            and ctl.model_gain is not None
-            and ctl.model_pole is not None
-            and ctl.model_delay is not None
-        )
-        return SmithPID(
-            kp=ctl.kp,
-            ki=ctl.ki or 0.0,
-            kd=ctl.kd or 0.0,
-            derivative_filter=ctl.derivative_filter,
-            model_gain=ctl.model_gain,
-            model_pole=ctl.model_pole,
-            model_delay=ctl.model_delay,
+            kp=gains["kp"],
+            ki=gains.get("ki", 0.0),
+            kd=gains.get("kd", 0.0),
+            derivative_filter=gains.get("derivative_filter"),
             dt=dt,
             limit=limit,
         )
-    if ctl.type == "smc" and isinstance(params, ValveCylinderParams):
-        _require(ctl, ("lambda_", "gain"))
+    if ctl.type == "smith-pid":
+        _require(ctl, ("kp", "model_gain", "model_pole", "model_delay"), gains)
+        return SmithPID(
+            kp=gains["kp"],
+            ki=gains.get("ki", 0.0),
+            kd=gains.get("kd", 0.0),
+            derivative_filter=gains.get("derivative_filter"),
+            model_gain=gains["model_gain"],
+            model_pole=gains["model_pole"],
+            model_delay=gains["model_delay"],
+            dt=dt,
+            limit=limit,
+        )
+    _require(ctl, ("lambda", "gain"), gains)
+    if isinstance(params, ValveCylinderParams):
         from vdesign.control.valve_flow import ValveFlowSMC
 
-        assert ctl.lambda_ is not None and ctl.gain is not None  # _require
         return ValveFlowSMC(
-            lambda_=ctl.lambda_,
-            gain=ctl.gain,
+            lambda_=gains["lambda"],
+            gain=gains["gain"],
             plant=params,
             dt=dt,
-            boundary_layer=ctl.boundary_layer,
+            boundary_layer=gains.get("boundary_layer"),
             bulk_modulus=ctl.bulk_modulus,
         )
-    if ctl.type == "smc":
-        _require(ctl, ("lambda_", "gain"))
-        if not isinstance(params, PumpCylinderParams):
-            raise _fail("controller.type", "smc needs the pump-cylinder plant (its f and b, thesis eq 4-6)")
-        assert ctl.lambda_ is not None and ctl.gain is not None  # _require
-        model = replace(
-            params,
-            bulk_modulus=ctl.bulk_modulus if ctl.bulk_modulus is not None else params.bulk_modulus,
-            pump_constant=ctl.pump_constant if ctl.pump_constant is not None else params.pump_constant,
-            leakage_coefficient=(ctl.leakage_factor if ctl.leakage_factor is not None else params.leakage_coefficient),
-            load=replace(params.load, viscous=ctl.damping if ctl.damping is not None else params.load.viscous),
-        )
-        return SlidingMode(
-            lambda_=ctl.lambda_, gain=ctl.gain, model=model, dt=dt, boundary_layer=ctl.boundary_layer, limit=limit
-        )
-    if ctl.type == "lqg":
-        return lqg_controller_from_study(study, params)
-    raise _fail("controller.type", f"{ctl.type!r} is not available in vdesign.simulate")
+    if not isinstance(params, PumpCylinderParams):
+        raise _fail("controller.type", "smc needs the pump-cylinder plant (its f and b, thesis eq 4-6)")
+    return SlidingMode(
+        lambda_=gains["lambda"],
+        gain=gains["gain"],
+        model=_smc_model(study, params),
+        dt=dt,
+        boundary_layer=gains.get("boundary_layer"),
+        limit=limit,
+    )
 
 
-def _require(ctl: Any, keys: tuple[str, ...]) -> None:
+#: ``[controller]`` keys that are gains (tuned by ``tuning = "auto"``), as :func:`controller_gains` names them.
+_GAIN_KEYS = ("kp", "ki", "kd", "derivative_filter", "model_gain", "model_pole", "model_delay", "lambda", "gain",
+              "boundary_layer")  # fmt: skip
+
+
+#: The gains ``tuning = "auto"`` derives for each controller type (a study that writes them all is not tuned).
+_TUNED = {
+    "pid": ("kp", "ki", "kd"),
+    "smith-pid": ("kp", "ki", "kd", "model_gain", "model_pole", "model_delay"),
+    "smc": ("lambda", "gain", "boundary_layer"),
+}
+
+
+def tuning_used(study: Study) -> str:
+    """``"auto"`` when ``tuning = "auto"`` derives at least one gain of the study's controller, else ``"given"``.
+
+    >>> from vdesign.study import parse_study
+    >>> tuning_used(parse_study({}, name="doc")), tuning_used(parse_study({"controller": {"type": "lqg", "w_i": 1,
+    ...     "r": 1}}, name="doc"))
+    ('auto', 'given')
+    """
+    ctl = study.controller
+    if ctl.tuning != "auto" or ctl.type not in _TUNED:
+        return "given"
+    written = ctl.model_dump(by_alias=True)
+    return "auto" if any(written.get(key) is None for key in _TUNED[ctl.type]) else "given"
+
+
+def _smc_model(study: Study, params: PumpCylinderParams) -> PumpCylinderParams:
+    """The SMC's model of the pump plant: ``[controller]`` model values over the plant's own."""
+    ctl = study.controller
+    return replace(
+        params,
+        bulk_modulus=ctl.bulk_modulus if ctl.bulk_modulus is not None else params.bulk_modulus,
+        pump_constant=ctl.pump_constant if ctl.pump_constant is not None else params.pump_constant,
+        leakage_coefficient=(ctl.leakage_factor if ctl.leakage_factor is not None else params.leakage_coefficient),
+        load=replace(params.load, viscous=ctl.damping if ctl.damping is not None else params.load.viscous),
+    )
+
+
+def linear_plant_from_study(study: Study, plant: Plant, params: Any) -> Any:
+    """The :class:`vdesign.control.tuning.LinearPlant` of a pump- or valve-controlled study at mid-stroke.
+
+    The flow gain is the pump's ``k_p`` (the controller's model value when ``[controller] pump_constant``
+    gives one) or the valve's ``k_q`` at zero load (:func:`vdesign.plants.valve_cylinder.flow_gain`: the
+    operating point where the valve's flow gain, and so the loop gain, is largest and the margins smallest,
+    Merritt 1967 sec. 5.2; the SMC's flow inversion takes the load pressure out at every sample); the
+    actuator is the second-order stator or the valve spool; the duty peaks are those of the study's
+    trajectory at the control samples, and the error tolerance ``[design] tracking_error_limit`` (10 % without
+    ``[design]``) of its amplitude.
+    """
+    from vdesign.control.tuning import LinearPlant
+    from vdesign.plants.valve_cylinder import flow_gain
+    from vdesign.trajectory import TrajectoryError, sample
+
+    model: PumpCylinderParams | ValveCylinderParams
+    if isinstance(params, ValveCylinderParams):
+        model, k, actuator = params, flow_gain(params), (params.valve.natural_frequency, params.valve.damping)
+        leak, bulk = 0.0, params.bulk_modulus
+    elif isinstance(params, PumpCylinderParams):
+        pm = _smc_model(study, params)
+        model, k, leak, bulk = pm, pm.pump_constant, pm.leakage_coefficient, pm.bulk_modulus
+        actuator = (pm.stator.omega, pm.stator.damping) if pm.stator.has_states else (math.inf, 1.0)
+    else:
+        msg = 'auto needs a pump- or valve-cylinder plant; give the gains (tuning = "given")'
+        raise _fail("controller.tuning", msg)
+    traj = trajectory_from_study(study)
+    rate = study.simulation.control_rate
+    t = np.arange(max(2, int(round(traj.duration * rate)))) / rate
+    try:
+        ref = sample(traj, t)
+    except TrajectoryError as exc:
+        raise StudyError(str(exc)) from None
+    frequency = {"sine": traj.frequency, "random": traj.bandwidth}.get(traj.kind, 0.0)
+    fraction = study.design.tracking_error_limit if study.design is not None else 0.1
+    cyl, load = model.cylinder, model.load
+    return LinearPlant(
+        flow_gain=float(k),
+        area_a=cyl.area_a,
+        area_b=cyl.area_b,
+        volume_a=cyl.volume_a0,
+        volume_b=cyl.volume_b0,
+        bulk_modulus=bulk,
+        mass=load.mass,
+        viscous=load.viscous,
+        spring=load.spring,
+        leakage=leak,
+        actuator_bandwidth=actuator[0],
+        actuator_damping=actuator[1],
+        control_rate=rate,
+        delay=float(plant.input_delay(params)),
+        peak_velocity=float(np.max(np.abs(ref.velocity))),
+        peak_acceleration=float(np.max(np.abs(ref.acceleration))),
+        peak_jerk=float(np.max(np.abs(ref.jerk))),
+        duty_frequency=2.0 * math.pi * frequency,
+        error_tolerance=fraction * traj.nominal_amplitude,
+    )
+
+
+def auto_gains(study: Study, plant: Plant, params: Any) -> dict[str, float]:
+    """The gains of ``[controller] type`` tuned to the study's plant (:mod:`vdesign.control.tuning`), SI.
+
+    SMC: ``lambda``, ``gain``, ``boundary_layer`` (a ``lambda`` written in the study sets ``k`` and ``phi``);
+    PID: ``kp``, ``ki``, ``kd``; Smith-PID: those and the eq 3-3 model. A StudyError names
+    ``controller.tuning`` when no rule applies to the plant.
+    """
+    from vdesign.control.smc import _auto_mode
+    from vdesign.control.tuning import pid_gains, smc_gains, smith_gains
+
+    ctl = study.controller
+    lin = linear_plant_from_study(study, plant, params)
+    try:
+        if ctl.type == "smc":
+            if isinstance(params, ValveCylinderParams):
+                neglects = "actuator-lag"  # the spool is not in the virtual pump's model (vdesign.control.valve_flow)
+            else:
+                mode = _auto_mode(_smc_model(study, params))
+                neglects = {"none": "none", "prefilter": "actuator", "quasi-static": "hydraulics"}[mode]
+            g = smc_gains(lin, neglects, lambda_=ctl.lambda_)  # type: ignore[arg-type]
+            return {"lambda": g.lambda_, "gain": g.gain, "boundary_layer": g.boundary_layer}
+        if ctl.type == "pid":
+            p = pid_gains(lin)
+            return {"kp": p.kp, "ki": p.ki, "kd": p.kd}
+        sm = smith_gains(lin)
+        return {"kp": sm.pid.kp, "ki": sm.pid.ki, "kd": sm.pid.kd, "model_gain": sm.model_gain,
+                "model_pole": sm.model_pole, "model_delay": sm.model_delay}  # fmt: skip
+    except ValueError as exc:
+        raise _fail("controller.tuning", str(exc)) from None
+
+
+def _require(ctl: Any, keys: tuple[str, ...], gains: dict[str, float]) -> None:
     for key in keys:
-        if getattr(ctl, key) is None:
-            raise _fail(f"controller.{key.rstrip('_')}", f"{ctl.type} controller needs it")
+        if gains.get(key) is None:
+            raise _fail(f"controller.{key}", f"{ctl.type} controller needs it")
 
 
 def trajectory_from_study(study: Study) -> Trajectory:
