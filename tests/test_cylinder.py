@@ -55,16 +55,45 @@ def test_pressure_dynamics_are_energy_consistent():
 
 def test_end_stops_are_quiet_inside_and_stiff_outside():
     cyl = Cylinder(283.5e-6, 283.5e-6, 0.1, 3e-5, 3e-5, stop_stiffness=1e7, stop_damping=0.0)
-    # smooth-max leakage force k w^2 / (4 d): 1e7 * 1e-10 / 4e-3 = 0.25 N at 1 mm, 5 mN at mid-stroke
-    near, _, _ = end_stop_force(cyl, 0.049, 0.0)
-    assert abs(near) == pytest.approx(0.25, rel=0.02)
-    mid, _, _ = end_stop_force(cyl, 0.0, 0.0)
-    assert abs(mid) < 0.011
+    # the smooth-max tail k w^2 / (4 d) (0.25 N at 1 mm, 5 mN at mid-stroke) is cut off beyond 8 widths (80 um)
+    for x in np.linspace(-0.0499, 0.0499, 41):
+        force, _, _ = end_stop_force(cyl, x, 0.3)
+        assert float(force) == 0.0
     outside, power, _ = end_stop_force(cyl, 0.051, 0.1)
     assert outside == pytest.approx(-1e7 * 1e-3, rel=1e-3)  # k * penetration
     assert power == pytest.approx(-outside * 0.1, rel=1e-9)  # power into the spring = -F v
     low, _, _ = end_stop_force(cyl, -0.051, 0.0)
     assert low == pytest.approx(1e7 * 1e-3, rel=1e-3)
+
+
+@pytest.mark.parametrize("width", [1e-6, 1e-5, 4e-5])
+def test_end_stop_cutoff_is_c1(width):
+    """Force and its slope continuous across the switch (central differences against one-sided, both joints)."""
+    cyl = Cylinder(2e-4, 1.5e-4, 0.2, 3e-5, 3e-5, stop_stiffness=3e6, stop_damping=0.0, stop_width=width)
+    half = cyl.stroke / 2
+
+    def force(x: float) -> float:
+        return float(end_stop_force(cyl, x, 0.0)[0])
+
+    h = 1e-4 * width
+    for joint in (half - 8 * width, half - 4 * width, -half + 8 * width, -half + 4 * width):
+        left = (force(joint) - force(joint - h)) / h
+        right = (force(joint + h) - force(joint)) / h
+        assert abs(force(joint + h) - force(joint - h)) < 1e-3 * cyl.stop_stiffness * width
+        assert left == pytest.approx(right, rel=1e-2, abs=1e-3 * cyl.stop_stiffness)
+
+
+def test_cavitation_factor_is_never_negative_and_c1():
+    """0 at and below p_v (the old tanh((p - p_v)/w) went to -1), 1 at working pressure, slope continuous."""
+    from vdesign.hydraulics.cylinder import cavitation_factor
+
+    pv, w = 2339.0, 5e3
+    p = np.linspace(-1e5, 5e5, 6001)
+    g = cavitation_factor(p, pv, w)
+    assert np.all(g >= 0.0) and np.all(g[p <= pv] == 0.0)
+    assert g[-1] == pytest.approx(1.0, abs=1e-12)
+    slope = np.diff(g) / np.diff(p)
+    assert np.max(np.abs(np.diff(slope))) < 0.02 / w  # no jump in slope (grid step 100 Pa)
 
 
 def test_stator_clip():

@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from vdesign.hydraulics.smooth import ramp_c1, step_c1
 from vdesign.symbolic import math_for
 
 __all__ = [
@@ -37,6 +38,8 @@ __all__ = [
 AMBIENT_PRESSURE = 101325.0
 #: Default dead volume as a fraction of the chamber's swept volume when none is given [-] (an assumption).
 MIN_DEAD_FRACTION = 0.05
+#: Distance from an end stop, in stop widths, beyond which the contact force is exactly zero [-].
+STOP_CUTOFF_WIDTHS = 8.0
 
 
 @dataclass(frozen=True)
@@ -144,18 +147,22 @@ def cavitation_factor(p: Any, vapour_pressure: float, width: float) -> Any:
 
     Notes
     -----
-    ``g = tanh((p - p_v)/w)``: 1 at working pressures, 0 at ``p_v`` (vapour forms at constant pressure, the
-    mixture has no stiffness), so ``dp/dt = g B/V (Q - dV/dt)`` never carries ``p`` below ``p_v``; a state
-    that starts below ``p_v`` is pushed back up. A smooth stand-in for the standard cavitation model
-    (Merritt 1967, sec. 2.6), valid for the quasi-static vapour/gas-release behaviour, not bubble collapse.
+    ``g = tanh(r(p - p_v)/w)`` with ``r`` the C¹ ramp of :func:`vdesign.hydraulics.smooth.ramp_c1` (knee
+    ``w``): 1 at working pressures, 0 at and below ``p_v`` (vapour forms at constant pressure, the mixture has no
+    stiffness), never negative, so ``dp/dt = g B/V (Q - dV/dt)`` never carries ``p`` below ``p_v`` and a
+    negative bulk modulus cannot occur (``tanh((p - p_v)/w)`` alone went negative below ``p_v``). Near ``p_v``
+    ``g ~ (p - p_v)^2/(2 w^2)``: the pressure approaches ``p_v`` like ``1/t`` while the chamber expands, and
+    recovers as slowly once flow returns, as the vapour volume must refill first. A smooth stand-in for the
+    standard cavitation model (Merritt 1967, sec. 2.6), valid for the quasi-static vapour/gas-release
+    behaviour, not bubble collapse.
 
     >>> round(float(cavitation_factor(101325.0, 2339.0, 5e3)), 6)
     1.0
-    >>> float(cavitation_factor(2339.0, 2339.0, 5e3))
-    0.0
+    >>> float(cavitation_factor(2339.0, 2339.0, 5e3)), float(cavitation_factor(0.0, 2339.0, 5e3))
+    (0.0, 0.0)
     """
     ns = math_for(p)
-    return ns.tanh((p - vapour_pressure) / width)
+    return ns.tanh(ramp_c1(p - vapour_pressure, width) / width)
 
 
 def pressure_rates(
@@ -232,22 +239,28 @@ def end_stop_force(cyl: Cylinder, x: Any, v: Any) -> tuple[Any, Any, Any]:
     Notes
     -----
     Penetration ``d = smoothmax(x - x_end, 0)`` at each end, force ``-k d - c s v`` with the contact weight
-    ``s = (1 + tanh(d_raw / w))/2``: a stiff spring-damper (Hunt-Crossley-like, linearised) that is exactly
-    smooth for CVODES. Below about ``-10 w`` from the end the force is negligible (``k w^2 / 4|d|``).
+    ``s = (1 + tanh(d_raw / w))/2``: a stiff spring-damper (Hunt-Crossley-like, linearised) that is smooth for
+    CVODES. Both are multiplied by the C¹ switch ``step_c1((d_raw + 8 w)/(4 w))``
+    (:func:`vdesign.hydraulics.smooth.step_c1`), which is 0 more than ``STOP_CUTOFF_WIDTHS`` = 8 widths from the
+    stop and 1 from 4 widths on: without it the smooth max leaves a tail ``k w^2/(4|d|)`` that pushed on the
+    piston anywhere in the stroke (5 mN at mid-stroke of the thesis cylinder). The spring force stays a function
+    of ``x`` alone, so its energy is still a potential (``end_stop_spring``).
 
     >>> f, _, _ = end_stop_force(Cylinder(2e-4, 2e-4, 0.1, 3e-5, 3e-5), 0.0, 0.0)
-    >>> abs(float(f)) < 1e-3
-    True
+    >>> float(f)
+    0.0
     """
     ns = math_for(x, v)
     half = cyl.stroke / 2.0
     w = cyl.stop_width
     d_hi = x - half
     d_lo = -half - x
-    pen_hi = smooth_max0(d_hi, w)
-    pen_lo = smooth_max0(d_lo, w)
-    s_hi = 0.5 * (1.0 + ns.tanh(d_hi / w))
-    s_lo = 0.5 * (1.0 + ns.tanh(d_lo / w))
+    on_hi = step_c1((d_hi + STOP_CUTOFF_WIDTHS * w) / (0.5 * STOP_CUTOFF_WIDTHS * w))
+    on_lo = step_c1((d_lo + STOP_CUTOFF_WIDTHS * w) / (0.5 * STOP_CUTOFF_WIDTHS * w))
+    pen_hi = on_hi * smooth_max0(d_hi, w)
+    pen_lo = on_lo * smooth_max0(d_lo, w)
+    s_hi = on_hi * 0.5 * (1.0 + ns.tanh(d_hi / w))
+    s_lo = on_lo * 0.5 * (1.0 + ns.tanh(d_lo / w))
     k, c = cyl.stop_stiffness, cyl.stop_damping
     force = -k * pen_hi + k * pen_lo - c * (s_hi + s_lo) * v
     # power into the contact springs = -(spring force) * v; their energy is k * integral(pen dx)
