@@ -108,18 +108,27 @@ def _oil_smc(lam, phi):
     }
 
 
-def test_unstable_smc_on_oil_stops_as_diverged_naming_time_and_state():
-    # lambda = 500 rad/s (above w_h/2) destabilises the 850 rad/s mode at 1 kHz: before the bound check the run
-    # "completed" with 2830 bar and the piston 206 mm from centre, through a +-50.8 mm stroke
+def test_unstable_smc_on_oil_is_diagnosed_as_cavitation_not_divergence():
+    # lambda = 500 rad/s on gas-free oil: before issue 10 the run "diverged" at -100 bar and beyond (the cavitation
+    # factor went negative below p_v). With the factor clamped at 0 the chambers cavitate instead: the diagnosis
+    # names the chamber, the time and what to change. The fixed-step RK4 steps through the 5 kPa cavitation knee
+    # (the diagnosis says so and names cvodes); CVODES keeps both chambers at or above the vapour pressure.
+    from vdesign.cavitation import diagnose
+
     res = run_study(parse_study(_oil_smc(500.0, 50.0), name="oil_unstable"))
-    assert res.status == "diverged"
-    assert "physical range" in res.message and "t = " in res.message
-    assert any(f"'{name}'" in res.message for name in res.state_names)
-    t_fail = float(res.message.split("t = ")[1].split()[0])
-    assert 0.0 < t_fail < 3.0
-    done = res.time < t_fail - 1e-9
-    assert np.all(np.isfinite(res.states[done])) and np.isnan(res.position[-1])
-    assert np.all(np.abs(res.states[done][:, 2:4]) <= 1e9)
+    report = diagnose(res)
+    assert report.cavitated and report.run_pct > 0.0
+    text = report.message()
+    assert "chamber" in text and "t = " in text and "cvodes" in text
+    assert res.summary().cavitation_run_pct == pytest.approx(report.run_pct)
+    study = _oil_smc(500.0, 50.0)
+    study["simulation"]["integrator"] = "cvodes"
+    stiff = run_study(parse_study(study, name="oil_unstable_cvodes"))
+    assert stiff.ok, stiff.message
+    vapour = stiff.params.vapour_pressure
+    for name in ("pressure_a", "pressure_b"):
+        assert np.min(stiff.outputs[name]) > vapour - 100.0  # Pa: never below p_v (the knee is 5 kPa wide)
+    assert diagnose(stiff).cavitated and "cvodes" not in diagnose(stiff).message()
 
 
 def test_documented_smc_gains_track_on_oil():

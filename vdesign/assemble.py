@@ -32,6 +32,8 @@ from vdesign.control.pid import PID
 from vdesign.control.smc import SlidingMode
 from vdesign.control.smith import SmithPID
 from vdesign.fluids import effective_bulk_modulus
+from vdesign.hydraulics.accumulator import Accumulator
+from vdesign.hydraulics.circuit import PRECHARGE_RATIO, Circuit, CircuitSpec, default_accumulator_volume
 from vdesign.hydraulics.cylinder import Cylinder
 from vdesign.hydraulics.load import Load
 from vdesign.hydraulics.stator import Stator
@@ -46,6 +48,8 @@ from vdesign.trajectory import Trajectory
 
 __all__ = [
     "setup_from_study",
+    "circuit_spec",
+    "charge_pressure",
     "plant_from_study",
     "pump_plant_from_study",
     "valve_plant_from_study",
@@ -82,7 +86,7 @@ def _bulk_modulus(study: Study, volume: float) -> float:
     liquid = _fluid(study).bulk_modulus
     return effective_bulk_modulus(
         liquid,
-        study.cylinder.precharge,
+        charge_pressure(study),
         air_fraction=fl.air_fraction,
         reference_pressure=fl.reference_pressure,
         compliance=fl.hose_compliance,
@@ -109,6 +113,92 @@ def _cylinder(study: Study) -> Cylinder:
         msg = str(exc).removeprefix("cylinder ")
         key = "cylinder." + (msg.split()[0] if msg.split()[0] in type(c).model_fields else "bore")
         raise _fail(key, msg) from None
+
+
+def circuit_spec(study: Study) -> CircuitSpec:
+    """The study's ``[circuit]`` as a :class:`vdesign.hydraulics.circuit.CircuitSpec` (SI, rules where silent).
+
+    For ``"closed"`` the charge pressure is ``[circuit] charge_pressure`` or ``[cylinder] precharge``; giving
+    both (different) is a StudyError.
+    """
+    c = study.circuit
+    charge = c.charge_pressure
+    if c.type == "closed":
+        given = "precharge" in (study.raw.get("cylinder") or {})
+        if charge is not None and given and abs(charge - study.cylinder.precharge) > 1e-9 * charge:
+            raise _fail("circuit.charge_pressure", "differs from cylinder.precharge: give one of them")
+        if charge is None:
+            charge = study.cylinder.precharge
+    return CircuitSpec(
+        kind=c.type,
+        charge_pressure=charge,
+        supply=c.supply,
+        cracking_pressure=c.cracking_pressure,
+        flow_coefficient=c.flow_coefficient,
+        pilot_ratio=c.pilot_ratio,
+        accumulator_volume=c.accumulator_volume,
+        accumulator_precharge=c.accumulator_precharge,
+        polytropic_exponent=c.polytropic_exponent,
+        margin=c.cavitation_margin,
+    )
+
+
+def charge_pressure(study: Study) -> float:
+    """Absolute pressure of both lines at ``t = 0`` [Pa]: the circuit's charge (or the closed circuit's precharge).
+
+    Raises
+    ------
+    StudyError
+        For a charged circuit without ``[circuit] charge_pressure``.
+    """
+    spec = circuit_spec(study)
+    if spec.charge_pressure is None:
+        raise _fail(
+            "circuit.charge_pressure",
+            f"a {spec.kind} circuit needs its absolute charge pressure (vdesign design computes the least one)",
+        )
+    return float(spec.charge_pressure)
+
+
+def _circuit(study: Study, cyl: Cylinder, bulk: float, load: Load) -> Circuit:
+    """The plant's :class:`Circuit`; valve and accumulator sized to the duty."""
+    spec = circuit_spec(study)
+    single = study.cylinder.type == "single-rod"
+    if single and spec.kind != "single-rod-pocv":
+        raise _fail(
+            "circuit.type",
+            f"a single-rod cylinder cannot run in a {spec.kind} circuit (its chambers exchange unequal flows, "
+            'the cap side has nowhere to return the excess): use type = "single-rod-pocv"',
+        )
+    p_c = charge_pressure(study)
+    if spec.kind == "closed":
+        return Circuit("closed", p_c, margin=spec.margin)
+    from vdesign.plants.valve_cylinder import load_demand
+    from vdesign.trajectory import sample
+
+    traj = trajectory_from_study(study)
+    rate = study.simulation.control_rate
+    t = np.arange(max(2, int(round(traj.duration * rate)))) / rate
+    ref = sample(traj, t)
+    v_peak = float(np.max(np.abs(ref.velocity)))
+    force = np.asarray(load_demand(load, ref.position, ref.velocity, ref.acceleration), dtype=float)
+    dp_peak = max(float(np.max(force, initial=0.0)) / cyl.area_a, float(-np.min(force, initial=0.0)) / cyl.area_b)
+    try:
+        valve = spec.valve(max(cyl.area_a * v_peak, 1e-9))
+        accumulator = None
+        if spec.supply_kind == "accumulator":
+            pre = spec.accumulator_precharge if spec.accumulator_precharge is not None else PRECHARGE_RATIO * p_c
+            volume = spec.accumulator_volume
+            if volume is None:
+                side = 0.5 * (cyl.volume_a0 + cyl.volume_b0)
+                exchange = max((cyl.area_a - cyl.area_b) * cyl.stroke, side / bulk * dp_peak, 1e-9)
+                volume = float(default_accumulator_volume(exchange, p_c, pre, spec.polytropic_exponent))
+            accumulator = Accumulator(volume, pre, spec.polytropic_exponent)
+        return Circuit(spec.kind, p_c, valve, accumulator, margin=spec.margin)
+    except ValueError as exc:
+        text = str(exc)
+        key = "circuit.accumulator_precharge" if "precharge" in text else "circuit"
+        raise _fail(key, text) from None
 
 
 def pump_torque(pump: Any) -> PumpTorque:
@@ -188,11 +278,14 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
     )
     fluid = _fluid(study)
     c = study.cylinder
-    if c.precharge <= fluid.vapour_pressure:
-        raise _fail("cylinder.precharge", f"must exceed the fluid's vapour pressure {fluid.vapour_pressure:g} Pa")
+    p_c = charge_pressure(study)
+    if p_c <= fluid.vapour_pressure:
+        key = "circuit.charge_pressure" if study.circuit.charge_pressure is not None else "cylinder.precharge"
+        raise _fail(key, f"must exceed the fluid's vapour pressure {fluid.vapour_pressure:g} Pa")
     if abs(c.initial_position) >= cyl.stroke / 2.0:
         raise _fail("cylinder.initial_position", f"must lie inside the +-{cyl.stroke / 2 * 1e3:g} mm half stroke")
     bulk = _bulk_modulus(study, 0.5 * (cyl.volume_a0 + cyl.volume_b0))
+    circuit = _circuit(study, cyl, bulk, load)
     params = PumpCylinderParams(
         cylinder=cyl,
         load=load,
@@ -201,10 +294,11 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
         leakage_coefficient=l_f,
         bulk_modulus=bulk,
         vapour_pressure=fluid.vapour_pressure,
-        precharge=c.precharge,
+        precharge=p_c,
         initial_position=c.initial_position,
-        cavitation_width=max(min(0.02 * c.precharge, 5e3), 100.0),
+        cavitation_width=max(min(0.02 * p_c, 5e3), 100.0),
         torque=pump_torque(vane_pump(study)),
+        circuit=circuit,
     )
     return params
 

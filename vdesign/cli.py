@@ -183,19 +183,25 @@ def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
         )
         _table(f"simulate: {study.name}", summary.to_frame().iloc[0].to_dict())
         typer.echo(f"wrote {folder}")
-        for warning in _simulation_warnings(summary):
+        for warning in _simulation_warnings(summary, result):
             typer.echo(f"warning: {warning}", err=True)
         if not result.ok:
             raise _fail(f"simulation {result.status}: {result.message}", EXIT_FAILED)
 
 
-def _simulation_warnings(summary: Any) -> list[str]:
+def _simulation_warnings(summary: Any, result: Any = None) -> list[str]:
     """What a completed run's numbers say the user should look at (the run itself is ok)."""
     warnings = []
-    if summary.cavitation_pct > 1.0:
+    if result is not None and result.ok:
+        from vdesign.cavitation import diagnose
+
+        note = diagnose(result).message()  # which chamber, when, how long, the charge to set (vdesign.cavitation)
+        if note:
+            warnings.append(f"the cylinder does not follow the pump: {note}")
+    elif summary.cavitation_pct > 1.0:
         warnings.append(
             f"a chamber is at the vapour pressure in {summary.cavitation_pct:.3g} % of samples: the cylinder does "
-            "not follow the pump (raise cylinder.precharge)"
+            "not follow the pump (raise [circuit] charge_pressure)"
         )
     if summary.saturated_pct > 50.0:
         warnings.append(

@@ -21,7 +21,11 @@ The balance (every term an integral of :func:`power_terms` over the same window,
 taken from the states at the window's ends):
 
 ``E_in = output (external) work + leakage + pump drag + pump friction + supply pump loss + relief + throttling
-+ load viscous + load Coulomb + end-stop damping + d(fluid) + d(kinetic) + d(spring) + residual``
++ check valves + load viscous + load Coulomb + end-stop damping + d(fluid) + d(accumulator) + d(kinetic) +
+d(spring) + residual``
+
+A charged circuit (:mod:`vdesign.hydraulics.circuit`) adds the check valves' loss and the change of the energy
+stored in its accumulator's gas; a relief-held charge pump adds its hydraulic power ``p_c Q`` to the input.
 
 ``residual`` measures the integration error only; it is reported in % of the input. "Load damping" is the
 viscous term ``b_p v^2`` (thesis Table II's damping coefficient).
@@ -68,16 +72,20 @@ BALANCE_TERMS: dict[str, tuple[str, ...]] = {
     "supply_pump_loss": ("pump_loss",),
     "relief_loss": ("relief",),
     "throttling_loss": ("throttle_pa", "throttle_at", "throttle_pb", "throttle_bt"),
+    "check_valve_loss": ("check_valve",),
     "load_viscous_loss": ("viscous",),
     "load_coulomb_loss": ("coulomb",),
     "end_stop_loss": ("end_stop_damping",),
     "fluid_energy_change": ("compression", "supply_compression"),
+    "accumulator_energy_change": ("accumulator",),
     "kinetic_energy_change": (),
     "spring_energy_change": ("spring", "end_stop_spring"),
 }
 
 #: The input-energy power term of each plant.
 _INPUT = {"pump-cylinder": "shaft", "valve-cylinder": "supply_shaft"}
+#: Further input terms, present when the plant has them (a charged circuit's charge pump).
+_EXTRA_INPUT = ("charge_supply",)
 
 
 @dataclass(frozen=True)
@@ -91,7 +99,7 @@ class EnergyBalance:
     start, end : float
         The window [s].
     energy_in : float
-        Shaft (input) energy, thesis eq 5-2 [J].
+        Shaft (input) energy, thesis eq 5-2, plus a charge pump's hydraulic energy [J].
     hydraulic_energy : float
         Hydraulic energy out of the pump (``Q_pump (P_a - P_b)``) or the supply pump [J].
     work_out : float
@@ -277,7 +285,7 @@ def energy_balance(result: Any, start: float | None = None) -> EnergyBalance:
     v0 = float(result.states[k0, iv])
     v1 = float(result.final_state[iv])
     terms["kinetic_energy_change"] = 0.5 * p.load.mass * (v1 * v1 - v0 * v0)
-    energy_in = total((key,))
+    energy_in = total((key, *_EXTRA_INPUT))
     hydraulic = total(("pump_hydraulic",))
     out = result.outputs
     tt = np.append(t[k0:], t_end)

@@ -127,6 +127,9 @@ COLUMNS: dict[str, str] = {
     "energy_throttle_at_J": "valve circuit: cumulative throttling loss on the A-to-tank metering edge",
     "energy_throttle_pb_J": "valve circuit: cumulative throttling loss on the supply-to-B metering edge",
     "energy_throttle_bt_J": "valve circuit: cumulative throttling loss on the B-to-tank metering edge",
+    "energy_check_valve_J": "circuit: cumulative loss in the check valves, sum q_v (p_s - p)",
+    "energy_accumulator_J": "circuit: cumulative energy into the accumulator's gas, -p_s (q_va + q_vb)",
+    "energy_charge_supply_J": "circuit: cumulative hydraulic energy of the relief-held charge pump, p_c (q_va + q_vb)",
     "energy_<term>_J": "cumulative energy of the plant power term <term> from the start of the run",
     # trajectory.csv of a state-space plant ([plant] type = "statespace"): the model's own signals, <unit> from
     # [plant] output_unit / input_unit ("L/min" -> L_min; "model" when the study names none), values unconverted
@@ -150,8 +153,11 @@ COLUMNS: dict[str, str] = {
     "saturated_pct": "share of samples with the stator command at its limit",
     "samples": "number of samples (of the run, the log or the segment)",
     "cavitation_pct": "share of samples in the metrics window with a chamber within 0.1 bar of the vapour pressure",
+    "cavitation_run_pct": "share of samples over the whole run (start included) with a chamber within 0.1 bar of "
+    "the vapour pressure (vdesign.cavitation)",
     # summary.csv (energy over the run from metrics_start; vdesign.energy)
-    "energy_in_J": "shaft input energy, thesis eq 5-2 (pump shaft, or the valve circuit's supply pump)",
+    "energy_in_J": "shaft input energy, thesis eq 5-2 (pump shaft, or the valve circuit's supply pump), plus a "
+    "charge pump's hydraulic energy in a closed-charged circuit",
     "work_out_J": "positive mechanical work delivered to the load, int max(F v, 0) dt",
     "thesis_work_J": "actuator work as thesis eq 5-3 defines it, int m |x''| d|x| (absolute values)",
     "efficiency_pct": "work_out_J over energy_in_J (thesis eq 5-4 on the physical work)",
@@ -171,6 +177,10 @@ COLUMNS: dict[str, str] = {
     "load_coulomb_loss_J": "load Coulomb (seal) friction",
     "end_stop_loss_J": "damping of the cylinder end stops",
     "fluid_energy_change_J": "change of compressed-fluid energy (chambers, supply volume)",
+    "check_valve_loss_J": "loss in the circuit's check valves (replenishing or pilot-operated), sum Q dp",
+    "accumulator_energy_change_J": "change of the energy stored in the circuit accumulator's gas, int p dV",
+    "charge_pressure_bar": "absolute charge pressure of the circuit: the study's, or the least that keeps the low "
+    "side above vapour pressure plus the margin over the duty (a design output)",
     "kinetic_energy_change_J": "change of the load's kinetic energy m v^2/2",
     "spring_energy_change_J": "change of energy stored in the load spring and the end stops",
     # efficiency.csv (vdesign.efficiency; pump_ / valve_ prefix the pump- and valve-controlled systems)

@@ -106,6 +106,7 @@ class TrackingSummary:
     samples: int
     wall_time_s: float
     cavitation_pct: float = 0.0
+    cavitation_run_pct: float = 0.0
     energy_in_J: float = float("nan")
     work_out_J: float = float("nan")
     thesis_work_J: float = float("nan")
@@ -209,15 +210,12 @@ class SimulationResult:
         peak = float(np.max(np.abs(err))) if err.size else float("nan")
         cmd = self.offset_command[np.isfinite(self.offset_command)]
         sat = float(np.mean(np.abs(cmd) >= self.limit * (1 - 1e-9)) * 100.0) if cmd.size else 0.0
+        # samples with a chamber within 0.1 bar of the vapour pressure (the fluid column has broken and the
+        # cylinder does not follow the pump), in the metrics window and over the whole run (vdesign.cavitation)
+        from vdesign.cavitation import diagnose
         from vdesign.energy import summary_numbers
 
-        # samples (in the metrics window) with a chamber within 0.1 bar of the vapour pressure: the fluid column
-        # has broken and the cylinder does not follow the pump
-        vapour = getattr(self.params, "vapour_pressure", None)
-        cavitation = 0.0
-        if vapour is not None and "pressure_a" in self.outputs and mask.any():
-            pa, pb = self.outputs["pressure_a"][mask], self.outputs["pressure_b"][mask]
-            cavitation = float(np.mean((pa < vapour + 1e4) | (pb < vapour + 1e4)) * 100.0)
+        cav = diagnose(self)
         # a state-space plant's output is in its own units (no metres to turn into millimetres)
         scale = 1.0 if self.plant_name == "statespace" else 1e3
         return TrackingSummary(
@@ -230,7 +228,8 @@ class SimulationResult:
             saturated_pct=sat,
             samples=int(self.time.size),
             wall_time_s=self.wall_time,
-            cavitation_pct=cavitation,
+            cavitation_pct=cav.window_pct,
+            cavitation_run_pct=cav.run_pct,
             output_suffix=_unit_suffix(getattr(self.params, "output_unit", "")) if scale == 1.0 else "_mm",
             input_suffix=_unit_suffix(getattr(self.params, "input_unit", "")) if scale == 1.0 else "_mm",
         )
@@ -318,10 +317,20 @@ def _stiffness(plant: Plant, params: Any, x0: np.ndarray, scale: np.ndarray) -> 
     jac = ca.Function("plant_jacobian", [z, u], [ca.jacobian(ode, z)])
     limit = plant.input_limit(params)
     u_mid = 0.5 * limit if math.isfinite(limit) else 0.0
+    # also with each pressure at half and 1.5x its start value: check valves closed at the start open there
+    probes = [x0]
+    names = plant.state_names(params)
+    for j, name in enumerate(names):
+        if name.startswith("pressure") and x0[j] > 0.0:
+            for factor in (0.5, 1.5):
+                probe = np.array(x0, dtype=float)
+                probe[j] *= factor
+                probes.append(probe)
     worst = 0.0
-    for uu in (0.0, u_mid):
-        eig = np.linalg.eigvals(np.array(jac(x0 / scale, uu)))
-        worst = max(worst, float(np.max(np.abs(eig))))
+    for xp in probes:
+        for uu in (0.0, u_mid):
+            eig = np.linalg.eigvals(np.array(jac(xp / scale, uu)))
+            worst = max(worst, float(np.max(np.abs(eig))))
     return worst
 
 
@@ -475,7 +484,7 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         rec = np.hstack([rec, pad])
     states, cmd, outs, energy = loop.unpack(rec)
     final = s_last[: loop.layout[0]] * loop.scale
-    return SimulationResult(
+    result = SimulationResult(
         status=status,
         message=message,
         name=setup.name,
@@ -494,6 +503,15 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         plant_name=setup.plant.name,
         params=setup.params,
     )
+    if status != "ok":  # a run that cavitated before it stopped says so: the cause is often the charge
+        from dataclasses import replace
+
+        from vdesign.cavitation import diagnose
+
+        note = diagnose(result).message()
+        if note:
+            result = replace(result, message=f"{message}; before that, {note}")
+    return result
 
 
 #: Largest pressure any state may reach before a run counts as diverged [Pa] (10 kbar: an order of magnitude
@@ -559,7 +577,7 @@ def _run_chunks(
                 lo, hi = bounds[j]
                 msg = (
                     f"state {loop.names[j]!r} = {rec[j, k]:.4g} left its physical range [{lo:.4g}, {hi:.4g}] (SI) "
-                    f"at t = {t[k0 + k]:.4f} s: the loop is unstable"
+                    f"at t = {t[k0 + k]:.4f} s, the first non-physical state"
                 )
                 return np.hstack(pieces), s, "diverged", msg
         pieces.append(rec)

@@ -199,6 +199,36 @@ class LoadSection(_Section):
     coulomb_velocity: Q("m/s", "positive") = 1.0e-3  # type: ignore[valid-type]
 
 
+class CircuitSection(_Section):
+    """``[circuit]``: how the pump's lines meet the cylinder (:mod:`vdesign.hydraulics.circuit`).
+
+    ``type``: ``"closed"`` (default; trapped fluid, double rod), ``"closed-charged"`` (replenishing check valves
+    from a charge supply), ``"single-rod-pocv"`` (pilot-operated checks to a low-pressure accumulator).
+    ``charge_pressure`` is absolute; for ``"closed"`` it is the start pressure of both chambers (``[cylinder]
+    precharge``, which it replaces). Every other key left out takes the rule stated in
+    :class:`vdesign.hydraulics.circuit.CircuitSpec`.
+    """
+
+    type: Literal["closed", "closed-charged", "single-rod-pocv"] = "closed"
+    charge_pressure: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
+    supply: Literal["charge-pump", "accumulator"] | None = None
+    cracking_pressure: Q("Pa", ">=0") = 0.5e5  # type: ignore[valid-type]
+    flow_coefficient: Q("m^3/(s*Pa)", "positive") | None = None  # type: ignore[valid-type]
+    pilot_ratio: Annotated[float, Field(gt=0.0)] = 3.0
+    accumulator_volume: Q("m^3", "positive") | None = None  # type: ignore[valid-type]
+    accumulator_precharge: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
+    polytropic_exponent: Annotated[float, Field(ge=1.0, le=1.67)] = 1.4
+    cavitation_margin: Q("Pa", ">=0") = 1.0e5  # type: ignore[valid-type]
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CircuitSection:
+        if self.type == "closed" and self.supply is not None:
+            raise ValueError("supply: a closed circuit has no charge supply (use type = 'closed-charged')")
+        if self.supply == "charge-pump" and (self.accumulator_volume or self.accumulator_precharge):
+            raise ValueError("accumulator_volume: the charge supply is a charge pump (supply = 'charge-pump')")
+        return self
+
+
 class StatorSection(_Section):
     """``[stator]``: the actuator that moves the stator (prototype: ~7 Hz for +-50 % steps)."""
 
@@ -465,6 +495,7 @@ _SECTION_NAMES = (
     "pump",
     "fluid",
     "cylinder",
+    "circuit",
     "load",
     "stator",
     "controller",
@@ -483,6 +514,7 @@ _SECTIONS: dict[str, type[_Section]] = {
     "pump": PumpSection,
     "fluid": FluidSection,
     "cylinder": CylinderSection,
+    "circuit": CircuitSection,
     "load": LoadSection,
     "stator": StatorSection,
     "controller": ControllerSection,
@@ -507,6 +539,7 @@ class Study(_Section):
     pump: PumpSection = PumpSection()
     fluid: FluidSection = FluidSection()
     cylinder: CylinderSection = CylinderSection()
+    circuit: CircuitSection = CircuitSection()
     load: LoadSection = LoadSection()
     stator: StatorSection = StatorSection()
     # thesis Table III: lambda = 19.5 rad/s, k = 2e7 mm/s^3

@@ -33,8 +33,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from vdesign.design.requirements import PARAMETERS, Requirements, piston_area
-from vdesign.hydraulics.cylinder import hydraulic_natural_frequency
+from vdesign.design.requirements import PARAMETERS, Requirements
+from vdesign.hydraulics.circuit import required_charge_pressure
+from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE, hydraulic_natural_frequency
 from vdesign.pumps.losses import (
     Clearances,
     leakage_paths,
@@ -72,6 +73,11 @@ __all__ = [
     "cycle_input_energy",
     "stator_gain",
     "UNIT_FACTOR",
+    "chamber_volume",
+    "chamber_volumes",
+    "peak_load_force",
+    "required_charge",
+    "charge_used",
 ]
 
 #: Decision variables in the optimizer's order: (name, CSV column, display unit).
@@ -416,7 +422,7 @@ def cycle_input_energy(point: DesignPoint, params: Params, N: int, req: Requirem
     Energy the load returns (inertia, spring) is credited back, as a displacement-controlled pump regenerates.
     """
     force, vel, dt = _duty_forces(req, samples)
-    area = piston_area(point.bore, req.rod)
+    a_a, a_b = req.areas(point.bore)
     slot = req.slot_depth_ratio * point.r
     clear = params.clearances
     leak = leakage_paths(point.R, point.r, point.W, point.L, N, slot, clear, req.viscosity).total
@@ -424,7 +430,7 @@ def cycle_input_energy(point: DesignPoint, params: Params, N: int, req: Requirem
     work = float(np.sum(force * vel) * dt)
     energy = work + req.speed * (drag.total + req.losses.seal_torque) * dt * samples
     for f_k in force:
-        p = f_k / area
+        p = f_k / (a_a if f_k >= 0.0 else a_b)  # pushing on the cap side, pulling on the annulus
         tip = vane_tip_friction_torque(p, point.R, point.r, point.W, point.L, N, slot, req.speed, req.losses)
         energy = energy + dt * (leak * p**2 + req.speed * tip)
     return energy
@@ -465,13 +471,58 @@ def stator_gain(frequency: Any, bandwidth: Any, damping: float) -> Any:
 
 
 # ------------------------------------------------------------------------------------------------- the registry
-def chamber_volume(req: Requirements, d: DesignPoint) -> Any:
-    """Fluid volume on each side at mid-stroke: dead volume, half the swept volume, port and half the pump [m^3].
+def chamber_volumes(req: Requirements, d: DesignPoint) -> tuple[Any, Any]:
+    """Fluid volume of sides A and B at mid-stroke: dead volume, half the swept volume, port, half the pump [m^3].
 
-    The design's natural frequency and the verification's cylinder both use it (one expression).
+    The design's natural frequency, its charge pressure and the verification's cylinder all use it (one
+    expression); for a double rod both sides are equal.
     """
-    area = piston_area(d.bore, req.rod)
-    return req.dead_volume + area * req.stroke / 2.0 + req.port_volume + 0.5 * pump_internal_volume(d.R, d.r, d.L)
+    shared = req.dead_volume + req.port_volume + 0.5 * pump_internal_volume(d.R, d.r, d.L)
+    a_a, a_b = req.areas(d.bore)
+    return shared + a_a * req.stroke / 2.0, shared + a_b * req.stroke / 2.0
+
+
+def chamber_volume(req: Requirements, d: DesignPoint) -> Any:
+    """Mean fluid volume of one side at mid-stroke (:func:`chamber_volumes`) [m^3]."""
+    va, vb = chamber_volumes(req, d)
+    return 0.5 * (va + vb)
+
+
+def peak_load_force(req: Requirements, p: Params) -> Any:
+    """Peak force of the duty sine, ``a sqrt((k - m w^2)^2 + (b w)^2) + F_c`` [N] (closed form; either sign)."""
+    ns = math_for(p.frequency, p.amplitude)
+    w = TWO_PI * p.frequency
+    return p.amplitude * ns.sqrt((req.spring - req.mass * w**2) ** 2 + (req.viscous * w) ** 2) + req.coulomb
+
+
+def required_charge(req: Requirements, d: DesignPoint, p: Params) -> Any:
+    """Least charge pressure of the circuit for the duty [Pa] (``required_charge_pressure`` of the circuit).
+
+    Peak push and pull are :func:`peak_load_force` (a sine demands both), the piston speed ``a 2 pi f``.
+    """
+    a_a, a_b = req.areas(d.bore)
+    force = peak_load_force(req, p)
+    return required_charge_pressure(
+        req.circuit,
+        vapour_pressure=req.vapour_pressure,
+        margin=req.circuit.margin,
+        area_a=a_a,
+        area_b=a_b,
+        side_volume=chamber_volume(req, d),
+        amplitude=p.amplitude,
+        peak_push=force,
+        peak_pull=force,
+        peak_velocity=p.amplitude * TWO_PI * p.frequency,
+        bulk_modulus=req.bulk_modulus,
+        stroke=req.stroke,
+    )
+
+
+def charge_used(req: Requirements, d: DesignPoint, p: Params) -> Any:
+    """The charge pressure the circuit runs at [Pa]: the study's, or the design output :func:`required_charge`."""
+    if req.circuit.charge_pressure is not None:
+        return req.circuit.charge_pressure + 0.0 * d.bore
+    return required_charge(req, d, p)
 
 
 def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
@@ -487,7 +538,9 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
     tuple of Constraint
         ``net_flow``, ``stator_flow``, ``volumetric_efficiency``, ``rotor_gap``, ``vane_fit``, ``vane_guide``, ``hub``,
         ``vane_stress``, ``ring_stress``, ``stator_force``, ``stator_bandwidth``, ``natural_frequency``,
-        ``tip_speed``, ``ripple``.
+        ``tip_speed``, ``ripple``, ``charge_pressure`` (when the study gives the charge; else it is the design
+        output :func:`required_charge`), ``net_flow_retract`` (single rod) and ``input_energy`` (with
+        ``max_input_energy``).
     """
     c = req.construction
     speed = req.speed
@@ -504,8 +557,11 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
     def net_flow(d: DesignPoint, p: Params, N: int) -> Any:
         return ideal(d, N) - leak(d, p, N) * p.max_pressure
 
-    def demand(d: DesignPoint, p: Params, N: int) -> Any:
-        return (1.0 + req.flow_margin) * p.amplitude * piston_area(d.bore, req.rod) * TWO_PI * p.frequency
+    def demand(d: DesignPoint, p: Params, N: int) -> Any:  # extending: the cap side (A) takes the pump's flow
+        return (1.0 + req.flow_margin) * p.amplitude * req.areas(d.bore)[0] * TWO_PI * p.frequency
+
+    def demand_retract(d: DesignPoint, p: Params, N: int) -> Any:  # retracting: the annulus (B)
+        return (1.0 + req.flow_margin) * p.amplitude * req.areas(d.bore)[1] * TWO_PI * p.frequency
 
     def stator_flow(d: DesignPoint, p: Params, N: int) -> Any:
         offset = d.x_max
@@ -517,11 +573,16 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
         return flow(offset, d.R, d.r, d.W, d.L, N, speed) - leak(d, p, N) * p.max_pressure
 
     def load_pressure(d: DesignPoint, p: Params, N: int) -> Any:
-        # peak of F = m x'' + b x' + k x on x = a sin(w t), closed form, plus Coulomb friction, over the area
+        # peak of F = m x'' + b x' + k x on x = a sin(w t), closed form, plus Coulomb friction, on the side that
+        # carries it: pushing on the cap side A against the charge on B, pulling on the annulus B against the
+        # charge on A (p_a a_a - p_b a_b - p_amb (a_a - a_b) = F, the low side at the charge pressure p_c)
         ns = math_for(d.bore, p.frequency, p.amplitude)
-        w = TWO_PI * p.frequency
-        peak = p.amplitude * ns.sqrt((req.spring - req.mass * w**2) ** 2 + (req.viscous * w) ** 2) + req.coulomb
-        return peak / piston_area(d.bore, req.rod)
+        a_a, a_b = req.areas(d.bore)
+        peak = peak_load_force(req, p)
+        if not req.single_rod:
+            return peak / a_a
+        unequal = (charge_used(req, d, p) - AMBIENT_PRESSURE) * (a_a - a_b)
+        return ns.maximum((peak - unequal) / a_a, (peak + unequal) / a_b)
 
     def eta_v(d: DesignPoint, p: Params, N: int) -> Any:
         return volumetric_efficiency(ideal(d, N), leak(d, p, N), p.max_pressure)
@@ -532,10 +593,41 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
         return inertia + stator_actuator_force(p.max_pressure, d.R, d.L, req.stator_friction)
 
     def f_h(d: DesignPoint, p: Params, N: int) -> Any:
-        area = piston_area(d.bore, req.rod)
-        side = chamber_volume(req, d)
-        return hydraulic_natural_frequency(req.bulk_modulus, area, req.mass, side, side) / TWO_PI
+        a_a, a_b = req.areas(d.bore)
+        if req.circuit.kind == "closed":
+            side = chamber_volume(req, d)
+            return hydraulic_natural_frequency(req.bulk_modulus, a_a, req.mass, side, side) / TWO_PI
+        # a charged circuit holds the low side at the supply: only the loaded chamber is a spring (the stiffer
+        # of the two sides is not counted: the smaller of B a_i^2 / (m V_i), Merritt 1967 eq 6-45 with one side)
+        ns = math_for(d.bore, d.R)
+        va, vb = chamber_volumes(req, d)
+        k = ns.minimum(a_a**2 / va, a_b**2 / vb)
+        return ns.sqrt(req.bulk_modulus * k / req.mass) / TWO_PI
 
+    circuit: tuple[Constraint, ...] = ()
+    if req.circuit.charge_pressure is not None:  # else the charge is a design output, required_charge itself
+        circuit = (
+            Constraint(
+                "charge_pressure",
+                lambda d, p, N: charge_used(req, d, p),
+                lambda d, p, N: required_charge(req, d, p),
+                "bar",
+                ">=",
+                f"the {req.circuit.kind} circuit's charge keeps the low side >= vapour pressure + margin over the "
+                "duty (vdesign.hydraulics.circuit.required_charge_pressure)",
+            ),
+        )
+    if req.single_rod:
+        circuit += (
+            Constraint(
+                "net_flow_retract",
+                net_flow,
+                demand_retract,
+                "L/min",
+                ">=",
+                "retracting, the pump takes the annulus flow: net flow covers (1 + margin) a A_b 2 pi f",
+            ),
+        )
     energy: tuple[Constraint, ...] = ()
     if req.max_input_energy is not None:
         energy = (
@@ -555,7 +647,8 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
             demand,
             "L/min",
             ">=",
-            "ideal flow at x_max (thesis eq 2-7) less leakage at p_max covers (1 + margin) a A 2 pi f",
+            "ideal flow at x_max (thesis eq 2-7) less leakage at p_max covers (1 + margin) a A_a 2 pi f (A_a: the cap "
+            "side, which takes the extending flow)",
         ),
         Constraint(
             "stator_flow",
@@ -671,7 +764,7 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
             "peak-to-peak flow ripple over mean at x_max",
         ),
     )
-    return base + energy
+    return base + circuit + energy
 
 
 # ------------------------------------------------------------------------------------------------- objectives

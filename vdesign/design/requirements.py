@@ -31,13 +31,14 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from vdesign.fluids import effective_bulk_modulus, preset
+from vdesign.hydraulics.circuit import CircuitSpec
 from vdesign.pumps.losses import Clearances, LossParameters
 from vdesign.pumps.vane import Construction
 
 if TYPE_CHECKING:
     from vdesign.study import Study
 
-__all__ = ["Requirements", "requirements_from_study", "piston_area", "PARAMETERS"]
+__all__ = ["Requirements", "requirements_from_study", "piston_area", "cylinder_areas", "PARAMETERS"]
 
 #: Requirement parameters the design problem keeps symbolic, so the optimum's sensitivity to each is exact:
 #: (field of :class:`Requirements`, display unit, factor SI -> display unit).
@@ -78,6 +79,30 @@ def piston_area(bore: Any, rod: Any) -> Any:
     285.0
     """
     return math.pi / 4.0 * (bore**2 - rod**2)
+
+
+def cylinder_areas(bore: Any, rod: Any, single_rod: bool) -> tuple[Any, Any]:
+    """Cap-side (A) and rod-side (B) piston areas ``(a_a, a_b)`` [m^2], numbers or CasADi symbols.
+
+    Parameters
+    ----------
+    bore, rod : array_like
+        Bore ``D`` and rod ``d`` [m].
+    single_rod : bool
+        Rod on side B only (``a_a = pi D^2/4``, ``a_b = pi (D^2 - d^2)/4``), else both sides annuli.
+
+    Notes
+    -----
+    The area rule of :meth:`vdesign.hydraulics.cylinder.Cylinder.from_geometry`, with operators only.
+
+    Examples
+    --------
+    >>> a_a, a_b = cylinder_areas(0.04, 0.025, single_rod=True)
+    >>> round(a_a * 1e6, 1), round(a_b * 1e6, 1), round(a_a / a_b, 4)  # mm^2; 40/25 mm: ratio 1.6410
+    (1256.6, 765.8, 1.641)
+    """
+    annulus = piston_area(bore, rod)
+    return (math.pi / 4.0 * bore**2 if single_rod else annulus), annulus
 
 
 @dataclass(frozen=True)
@@ -136,6 +161,16 @@ class Requirements:
         ``stator_flow`` constraint then takes the stator as ideal).
     stator_rate_limit : float or None
         Largest stator offset rate [m/s] (``[stator] rate_limit``); None for none.
+    max_input_energy : float or None
+        Largest shaft energy per duty cycle [J] (an epsilon constraint).
+    single_rod : bool
+        Rod on side B only: the cap side (A) carries the pushing load and takes the extending flow, the annulus
+        (B) the pulling load and the retracting flow (:func:`cylinder_areas`).
+    circuit : CircuitSpec
+        The circuit (:mod:`vdesign.hydraulics.circuit`); its ``charge_pressure`` is None when the study leaves
+        it to the design (a design output).
+    vapour_pressure : float
+        The fluid's vapour pressure [Pa].
     """
 
     bore_bounds: tuple[float, float]
@@ -176,6 +211,13 @@ class Requirements:
     stator_damping: float | None = None
     stator_rate_limit: float | None = None
     max_input_energy: float | None = None
+    single_rod: bool = False
+    circuit: CircuitSpec = field(default_factory=CircuitSpec)
+    vapour_pressure: float = 2339.0
+
+    def areas(self, bore: Any) -> tuple[Any, Any]:
+        """``(a_a, a_b)`` at ``bore`` [m^2] (:func:`cylinder_areas`)."""
+        return cylinder_areas(bore, self.rod, self.single_rod)
 
     @property
     def axial_clearance(self) -> float:
@@ -197,8 +239,8 @@ class Requirements:
         return [float(getattr(self, name)) for name, _, _ in PARAMETERS]
 
     def peak_demand(self, bore: float) -> float:
-        """Peak flow of the duty sine, ``a A 2 pi f`` [m^3/s], without margin."""
-        return self.amplitude * piston_area(bore, self.rod) * 2.0 * math.pi * self.frequency
+        """Peak flow of the duty sine into the cap side, ``a A_a 2 pi f`` [m^3/s], without margin."""
+        return self.amplitude * self.areas(bore)[0] * 2.0 * math.pi * self.frequency
 
 
 def _first(*values: Any) -> Any:
@@ -250,7 +292,10 @@ def requirements_from_study(study: Study) -> Requirements:
     if rq.dead_volume is not None:
         dead = float(rq.dead_volume)
     elif cyl.volume_a0 is not None and cyl.volume_b0 is not None:
-        area = cyl.piston_area if cyl.piston_area is not None else piston_area(cyl.bore, cyl.rod)
+        if cyl.piston_area is not None:
+            area = cyl.piston_area
+        else:
+            area = 0.5 * sum(cylinder_areas(cyl.bore, cyl.rod, cyl.type == "single-rod"))
         dead = max(0.5 * (cyl.volume_a0 + cyl.volume_b0) - area * cyl.stroke / 2.0, 0.0)
     else:
         dead = 0.5 * (cyl.dead_volume_a + cyl.dead_volume_b)
@@ -321,4 +366,24 @@ def requirements_from_study(study: Study) -> Requirements:
         ),
         stator_rate_limit=None if stator.rate_limit is None else float(stator.rate_limit),
         max_input_energy=None if rq.max_input_energy is None else float(rq.max_input_energy),
+        single_rod=cyl.type == "single-rod",
+        circuit=_circuit_spec(study),
+        vapour_pressure=float(fluid.vapour_pressure),
     )
+
+
+def _circuit_spec(study: Study) -> CircuitSpec:
+    """The study's circuit, its charge pressure None unless the study states it (then a design output)."""
+    from dataclasses import replace
+
+    from vdesign.assemble import circuit_spec
+    from vdesign.study import StudyError
+
+    spec = circuit_spec(study)
+    if study.cylinder.type == "single-rod" and spec.kind != "single-rod-pocv":
+        raise StudyError(
+            f"circuit.type: a single-rod cylinder cannot run in a {spec.kind} circuit (unequal chamber flows): "
+            'use type = "single-rod-pocv"'
+        )
+    given = study.circuit.charge_pressure is not None or "precharge" in (study.raw.get("cylinder") or {})
+    return spec if given else replace(spec, charge_pressure=None)

@@ -39,6 +39,7 @@ from vdesign.design.problem import (
     DesignPoint,
     Objective,
     Params,
+    charge_used,
     constraint_registry,
     objective_for,
 )
@@ -174,6 +175,7 @@ class DesignResult:
             rec["mass_kg"] = row.mass
             rec["envelope_cm3"] = row.envelope * 1e6
             rec["input_energy_J"] = row.input_energy
+            rec["charge_pressure_bar"] = _charge_bar(self.requirements, row.point)
             rec["status"] = row.status
             rec["accepted"] = row.accepted
             rec["best"] = row is self.best
@@ -184,6 +186,12 @@ class DesignResult:
                 rec[f"margin_{c.name}_pct"] = row.margins.get(c.name, math.nan) * 100.0
             records.append(rec)
         return pd.DataFrame.from_records(records)
+
+    @property
+    def charge_pressure(self) -> float:
+        """Charge pressure of the best design's circuit [Pa]: the study's, or the least the duty needs."""
+        assert self.best.point is not None
+        return float(charge_used(self.requirements, self.best.point, Params.of(self.requirements)))
 
     @property
     def solver_options(self) -> dict[str, Any]:
@@ -614,3 +622,8 @@ def run_design(study: Study, warm_start: np.ndarray | None = None) -> DesignResu
         build_time=build_time,
         wall_time=time.perf_counter() - t_start,
     )
+
+
+def _charge_bar(req: Requirements, point: DesignPoint | None) -> float:
+    """The circuit's charge pressure at ``point`` [bar] (:func:`vdesign.design.problem.charge_used`)."""
+    return math.nan if point is None else float(charge_used(req, point, Params.of(req))) * 1e-5

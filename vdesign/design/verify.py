@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdesign.design.problem import Params, chamber_volume, cycle_input_energy
+from vdesign.design.problem import Params, chamber_volumes, cycle_input_energy
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -76,7 +76,7 @@ def _toml_value(value: Any, unit: str | None) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
@@ -125,17 +125,25 @@ def best_study(result: DesignResult, study: Study) -> Study:
     cylinder = study.cylinder
     if abs(float(p.bore) - cylinder.bore) > 1e-12 or abs(req.stroke - cylinder.stroke) > 1e-12:
         # another cylinder than the study's: its chambers are the ones the design assumed (natural frequency)
-        side = float(chamber_volume(req, p))
+        side_a, side_b = (float(v) for v in chamber_volumes(req, p))
         cylinder = cylinder.model_copy(
             update={
                 "bore": float(p.bore),
                 "rod": req.rod,
                 "stroke": req.stroke,
                 "piston_area": None,
-                "volume_a0": side,
-                "volume_b0": side,
+                "volume_a0": side_a,
+                "volume_b0": side_b,
             }
         )
+    # the charge pressure is a design output unless the study gave it: the least the duty needs, rounded up to
+    # 0.01 bar (vdesign.design.problem.required_charge)
+    circuit = study.circuit
+    if req.circuit.charge_pressure is None:
+        charge = math.ceil(result.charge_pressure / 1e3) * 1e3
+        circuit = circuit.model_copy(update={"charge_pressure": charge})
+        if circuit.type == "closed":
+            cylinder = cylinder.model_copy(update={"precharge": charge})
     # the load the requirement states is the load the verification moves
     load = study.load.model_copy(
         update={"mass": req.mass, "viscous": req.viscous, "coulomb": req.coulomb, "spring": req.spring}
@@ -158,6 +166,7 @@ def best_study(result: DesignResult, study: Study) -> Study:
     update = {
         "pump": pump,
         "cylinder": cylinder,
+        "circuit": circuit,
         "load": load,
         "stator": stator,
         "trajectory": trajectory,
@@ -330,9 +339,15 @@ def run_verification(result: DesignResult, study: Study) -> VerifyResult:
     window = np.asarray(sim.time) >= sim.metrics_start
     dp = np.abs(np.asarray(out["pressure_a"]) - np.asarray(out["pressure_b"]))[window]
     offset = np.abs(np.asarray(out["offset"]))[window]
+    from vdesign.cavitation import diagnose
+
+    message = str(sim.message).splitlines()[0] if sim.message else ""
+    if sim.ok:  # a run that stopped carries its cavitation note in its message already
+        note = diagnose(sim).message()
+        message = f"{message}; {note}" if note else message
     return VerifyResult(
         status=sim.status,
-        message=str(sim.message).splitlines()[0] if sim.message else "",
+        message=message,
         rms_error=summary.rms_error_mm * 1e-3,
         max_error=summary.max_error_mm * 1e-3,
         rms_error_pct=summary.rms_error_pct,

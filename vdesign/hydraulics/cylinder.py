@@ -32,6 +32,8 @@ __all__ = [
     "end_stop_force",
     "hydraulic_natural_frequency",
     "smooth_max0",
+    "vapour_relaxation",
+    "VAPOUR_RELAXATION_RATE",
 ]
 
 #: Ambient pressure acting on the rod side of a single-rod cylinder [Pa] (standard atmosphere, ISO 2533).
@@ -163,6 +165,37 @@ def cavitation_factor(p: Any, vapour_pressure: float, width: float) -> Any:
     """
     ns = math_for(p)
     return ns.tanh(ramp_c1(p - vapour_pressure, width) / width)
+
+
+#: Rate at which a pressure below the vapour pressure relaxes back to it [1/s] (1/ms: faster than any hydraulic
+#: mode a loop controls, slow enough for explicit integration at the sub-steps of vdesign.simulate).
+VAPOUR_RELAXATION_RATE = 1.0e3
+
+
+def vapour_relaxation(p: Any, vapour_pressure: float, width: float, rate: float = VAPOUR_RELAXATION_RATE) -> Any:
+    """Pressure rate that returns a pressure below ``p_v`` to it [Pa/s]: ``rate r(p_v - p)``, 0 above ``p_v``.
+
+    Parameters
+    ----------
+    p : array_like
+        Absolute pressure [Pa].
+    vapour_pressure : float
+        [Pa].
+    width : float
+        Knee of the C¹ ramp :func:`vdesign.hydraulics.smooth.ramp_c1` [Pa].
+    rate : float
+        [1/s].
+
+    Notes
+    -----
+    With :func:`cavitation_factor` zero below ``p_v`` a state an integrator step carried below it would stay
+    there; liquid below its vapour pressure flashes and the pressure returns to ``p_v``, which this first-order
+    relaxation stands for. It moves no fluid, so it adds no power term (the energy balance is unchanged).
+
+    >>> float(vapour_relaxation(5e5, 2339.0, 5e3)), float(vapour_relaxation(2339.0 - 1e4, 2339.0, 5e3)) > 0
+    (0.0, True)
+    """
+    return rate * ramp_c1(vapour_pressure - p, width)
 
 
 def pressure_rates(

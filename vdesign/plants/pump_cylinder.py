@@ -1,11 +1,16 @@
 """Pump-controlled cylinder: a variable-displacement pump drives a cylinder directly (thesis ch. IV).
 
 States ``[position, velocity, pressure_a, pressure_b]`` plus ``[offset, offset_rate]`` when the stator
-actuator is second-order. Input ``u``: the commanded stator offset [m].
+actuator is second-order, plus ``[gas_volume]`` when the circuit (:mod:`vdesign.hydraulics.circuit`) has a
+charge accumulator. Input ``u``: the commanded stator offset [m]. The chamber pressures are the line
+pressures (each line lumped with its chamber); the low-pressure line is lumped with the accumulator.
 
 Model (thesis eqs 4-1, 4-3, 4-4, with what a design tool must not drop):
 
 - pump: ``Q_a = k_p y - L_f (P_a - P_b)``, ``Q_b = -Q_a`` (eq 4-4 with its leakage, not zero);
+- circuit: the check-valve flows ``q_va``, ``q_vb`` from the charge supply add to ``Q_a``, ``Q_b``
+  (:func:`vdesign.hydraulics.circuit.circuit_flows`); the accumulator's gas expands by what it delivers,
+  ``dV_g/dt = q_va + q_vb``;
 - chambers: ``dP/dt = g(P) B/V (Q - dV/dt)`` (eq 4-3) with the cavitation factor ``g``
   (:func:`vdesign.hydraulics.cylinder.cavitation_factor`);
 - piston: ``m dv/dt = P_a a_a - P_b a_b - p_amb (a_a - a_b) - b_p v - f_c tanh(v/v_s) - k x - F_0 + F +
@@ -30,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from vdesign.hydraulics.circuit import Circuit, circuit_flows
 from vdesign.hydraulics.cylinder import (
     AMBIENT_PRESSURE,
     Cylinder,
@@ -38,6 +44,7 @@ from vdesign.hydraulics.cylinder import (
     end_stop_force,
     piston_force,
     pressure_rates,
+    vapour_relaxation,
 )
 from vdesign.hydraulics.load import Load, load_forces
 from vdesign.hydraulics.stator import Stator, clip_offset, stator_rates
@@ -53,6 +60,7 @@ __all__ = [
     "PUMP_CYLINDER",
     "POWER_TERMS",
     "SHAFT_TERMS",
+    "CIRCUIT_TERMS",
     "jerk_model",
     "model_acceleration",
     "thesis_params",
@@ -72,6 +80,12 @@ POWER_TERMS = (
     "end_stop_damping",
     "external",
 )
+
+#: Circuit terms of :func:`power_terms` [W], present for a charged circuit: ``check_valve`` the valves' loss
+#: ``sum q_vi (p_s - p_i) >= 0``; ``accumulator`` the power into the accumulator's gas ``-p_s (q_va + q_vb)``;
+#: ``charge_supply`` the hydraulic power ``p_s (q_va + q_vb)`` of a relief-held charge pump (an input). Then
+#: ``pump_hydraulic + charge_supply = leakage + check_valve + accumulator + compression + ...``.
+CIRCUIT_TERMS = ("check_valve", "accumulator", "charge_supply")
 
 #: Shaft terms of :func:`power_terms` [W], present when the plant carries a :class:`PumpTorque`:
 #: ``shaft = pump_hydraulic + pump_drag + pump_friction`` (thesis eq 5-1, ``P_in = w tau``).
@@ -142,6 +156,8 @@ class PumpCylinderParams:
     torque : PumpTorque or None
         Shaft-torque model; with it :func:`power_terms` adds :data:`SHAFT_TERMS` and :func:`outputs` adds
         ``shaft_power`` and ``shaft_torque``.
+    circuit : Circuit or None
+        The circuit between pump and cylinder; None is the closed circuit (``precharge`` is its charge).
     """
 
     cylinder: Cylinder
@@ -155,6 +171,7 @@ class PumpCylinderParams:
     initial_position: float = 0.0
     cavitation_width: float = 5.0e3
     torque: PumpTorque | None = None
+    circuit: Circuit | None = None
 
     def __post_init__(self) -> None:
         if not self.pump_constant > 0.0:
@@ -167,6 +184,13 @@ class PumpCylinderParams:
             raise ValueError("precharge must be above the vapour pressure")
         if abs(self.initial_position) >= self.cylinder.stroke / 2.0:
             raise ValueError("initial_position must lie inside the stroke")
+        if self.circuit is not None and abs(self.circuit.charge_pressure - self.precharge) > 1e-9 * self.precharge:
+            raise ValueError("precharge must equal the circuit's charge pressure (the lines start at it)")
+
+    @property
+    def charged(self) -> bool:
+        """True when the circuit has check valves to a charge supply."""
+        return self.circuit is not None and self.circuit.kind != "closed"
 
 
 def thesis_params(**overrides: Any) -> PumpCylinderParams:
@@ -192,8 +216,9 @@ def thesis_params(**overrides: Any) -> PumpCylinderParams:
 # ------------------------------------------------------------------------------------------ contract
 def state_names(p: PumpCylinderParams) -> tuple[str, ...]:
     """State names (see module docstring)."""
-    base = ("position", "velocity", "pressure_a", "pressure_b")
-    return base + (("offset", "offset_rate") if p.stator.has_states else ())
+    base: tuple[str, ...] = ("position", "velocity", "pressure_a", "pressure_b")
+    base += ("offset", "offset_rate") if p.stator.has_states else ()
+    return base + (("gas_volume",) if p.circuit is not None and p.circuit.has_state else ())
 
 
 def state_scale(p: PumpCylinderParams) -> np.ndarray:
@@ -201,14 +226,18 @@ def state_scale(p: PumpCylinderParams) -> np.ndarray:
     scale = [p.cylinder.stroke / 10.0, 0.1, p.precharge, p.precharge]
     if p.stator.has_states:
         scale += [p.stator.travel, 10.0 * p.stator.travel]
+    if p.circuit is not None and p.circuit.has_state:
+        scale += [p.circuit.initial_gas_volume()]
     return np.array(scale)
 
 
 def initial_state(p: PumpCylinderParams) -> np.ndarray:
-    """At rest at ``initial_position``, both chambers at the precharge, stator centred."""
+    """At rest at ``initial_position``, both chambers at the precharge, stator centred, accumulator charged."""
     x0 = [p.initial_position, 0.0, p.precharge, p.precharge]
     if p.stator.has_states:
         x0 += [0.0, 0.0]
+    if p.circuit is not None and p.circuit.has_state:
+        x0 += [p.circuit.initial_gas_volume()]
     return np.array(x0)
 
 
@@ -228,7 +257,19 @@ def _terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
     va, vb = chamber_volumes(cyl, pos)
     ga = cavitation_factor(pa, p.vapour_pressure, p.cavitation_width)
     gb = cavitation_factor(pb, p.vapour_pressure, p.cavitation_width)
-    dpa, dpb = pressure_rates((ga * p.bulk_modulus, gb * p.bulk_modulus), va, vb, qa, -qa, cyl.area_a, cyl.area_b, vel)
+    circuit: dict[str, Any] = {}
+    q_in_a, q_in_b = qa, -qa
+    if p.charged:
+        assert p.circuit is not None
+        gas = x[-1] if p.circuit.has_state else None
+        q_va, q_vb, p_s = circuit_flows(p.circuit, pa, pb, gas)
+        q_in_a, q_in_b = qa + q_va, -qa + q_vb
+        circuit = {"q_va": q_va, "q_vb": q_vb, "p_s": p_s}
+    dpa, dpb = pressure_rates(
+        (ga * p.bulk_modulus, gb * p.bulk_modulus), va, vb, q_in_a, q_in_b, cyl.area_a, cyl.area_b, vel
+    )
+    dpa = dpa + vapour_relaxation(pa, p.vapour_pressure, p.cavitation_width)
+    dpb = dpb + vapour_relaxation(pb, p.vapour_pressure, p.cavitation_width)
     loads = load_forces(p.load, pos, vel)
     f_stop, stop_spring, stop_damping = end_stop_force(cyl, pos, vel)
     f_amb = AMBIENT_PRESSURE * (cyl.area_a - cyl.area_b)
@@ -242,6 +283,9 @@ def _terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
         friction = p.torque.friction + p.torque.friction_slope * ns.abs(dp)
         shaft = {"shaft_torque": ideal + drag + friction, "drag_torque": drag, "friction_torque": friction}
     return {
+        "circuit": circuit,
+        "q_in_a": q_in_a,
+        "q_in_b": q_in_b,
         "shaft": shaft,
         "y": y,
         "dp": dp,
@@ -267,6 +311,8 @@ def f(t: Any, x: Any, u: Any, p: PumpCylinderParams) -> Any:
     rates = [x[1], tm["acc"], tm["dpa"], tm["dpb"]]
     if p.stator.has_states:
         rates += list(stator_rates(p.stator, x[4], x[5], u))
+    if p.circuit is not None and p.circuit.has_state:
+        rates.append(tm["circuit"]["q_va"] + tm["circuit"]["q_vb"])
     return vector(rates)
 
 
@@ -283,6 +329,15 @@ def outputs(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
         "pump_flow": tm["q_pump"],
         "leakage_flow": tm["q_leak"],
         "flow_a": tm["qa"],
+        **(
+            {
+                "valve_flow_a": tm["circuit"]["q_va"],
+                "valve_flow_b": tm["circuit"]["q_vb"],
+                "supply_pressure": tm["circuit"]["p_s"],
+            }
+            if p.charged
+            else {}
+        ),  # fmt: skip
         "kinetic_energy": 0.5 * p.load.mass * x[1] * x[1],
         "spring_energy": 0.5 * p.load.spring * x[0] * x[0] + p.load.preload * x[0],
         **(
@@ -315,10 +370,21 @@ def power_terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
             "pump_drag": w * sh["drag_torque"],
             "pump_friction": w * sh["friction_torque"],
         }
+    circuit: dict[str, Any] = {}
+    if p.charged:
+        assert p.circuit is not None
+        c = tm["circuit"]
+        supplied = c["q_va"] + c["q_vb"]
+        circuit = {"check_valve": c["q_va"] * (c["p_s"] - x[2]) + c["q_vb"] * (c["p_s"] - x[3])}
+        if p.circuit.has_state:
+            circuit["accumulator"] = -c["p_s"] * supplied
+        else:
+            circuit["charge_supply"] = c["p_s"] * supplied
     return {
         "pump_hydraulic": tm["q_pump"] * tm["dp"],
         "leakage": tm["q_leak"] * tm["dp"],
-        "compression": x[2] * (tm["qa"] - cyl.area_a * vel) + x[3] * (-tm["qa"] + cyl.area_b * vel),
+        "compression": x[2] * (tm["q_in_a"] - cyl.area_a * vel) + x[3] * (tm["q_in_b"] + cyl.area_b * vel),
+        **circuit,
         "viscous": loads.viscous * vel,
         "coulomb": loads.coulomb * vel,
         "spring": loads.spring * vel,
