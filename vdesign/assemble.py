@@ -123,13 +123,19 @@ def circuit_spec(study: Study) -> CircuitSpec:
     """
     c = study.circuit
     charge = c.charge_pressure
+    if study.cylinder.type == "single-rod" and c.type != "single-rod-pocv":
+        raise _fail(
+            "circuit.type",
+            f"a single-rod cylinder cannot run in a {c.type} circuit (its chambers exchange unequal flows, "
+            'the cap side has nowhere to return the excess): use type = "single-rod-pocv"',
+        )
     if c.type == "closed":
         given = "precharge" in (study.raw.get("cylinder") or {})
         if charge is not None and given and abs(charge - study.cylinder.precharge) > 1e-9 * charge:
             raise _fail("circuit.charge_pressure", "differs from cylinder.precharge: give one of them")
         if charge is None:
             charge = study.cylinder.precharge
-    return CircuitSpec(
+    spec = CircuitSpec(
         kind=c.type,
         charge_pressure=charge,
         supply=c.supply,
@@ -141,6 +147,11 @@ def circuit_spec(study: Study) -> CircuitSpec:
         polytropic_exponent=c.polytropic_exponent,
         margin=c.cavitation_margin,
     )
+    if spec.supply_kind != "accumulator":
+        for key in ("accumulator_volume", "accumulator_precharge"):
+            if getattr(c, key) is not None:
+                raise _fail(f"circuit.{key}", f'the charge supply is {spec.supply_kind}: set supply = "accumulator"')
+    return spec
 
 
 def charge_pressure(study: Study) -> float:
@@ -163,13 +174,6 @@ def charge_pressure(study: Study) -> float:
 def _circuit(study: Study, cyl: Cylinder, bulk: float, load: Load) -> Circuit:
     """The plant's :class:`Circuit`; valve and accumulator sized to the duty."""
     spec = circuit_spec(study)
-    single = study.cylinder.type == "single-rod"
-    if single and spec.kind != "single-rod-pocv":
-        raise _fail(
-            "circuit.type",
-            f"a single-rod cylinder cannot run in a {spec.kind} circuit (its chambers exchange unequal flows, "
-            'the cap side has nowhere to return the excess): use type = "single-rod-pocv"',
-        )
     p_c = charge_pressure(study)
     if spec.kind == "closed":
         return Circuit("closed", p_c, margin=spec.margin)

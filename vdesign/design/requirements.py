@@ -377,13 +377,7 @@ def _circuit_spec(study: Study) -> CircuitSpec:
     from dataclasses import replace
 
     from vdesign.assemble import circuit_spec
-    from vdesign.study import StudyError
 
-    spec = circuit_spec(study)
-    if study.cylinder.type == "single-rod" and spec.kind != "single-rod-pocv":
-        raise StudyError(
-            f"circuit.type: a single-rod cylinder cannot run in a {spec.kind} circuit (unequal chamber flows): "
-            'use type = "single-rod-pocv"'
-        )
+    spec = circuit_spec(study)  # also rejects a single-rod cylinder on a closed circuit
     given = study.circuit.charge_pressure is not None or "precharge" in (study.raw.get("cylinder") or {})
     return spec if given else replace(spec, charge_pressure=None)

@@ -68,7 +68,8 @@ def gas_pressure(acc: Accumulator, gas_volume: Any) -> Any:
 def gas_energy(acc: Accumulator, gas_volume: Any) -> Any:
     """Energy stored in the gas relative to the precharge state [J]: ``int_{V_g}^{V_0} p dV``.
 
-    ``(p V_g - p_0 V_0)/(n - 1)`` for ``n > 1`` and ``p_0 V_0 ln(V_0/V_g)`` for ``n = 1`` (polytropic work).
+    ``(p V_g - p_0 V_0)/(n - 1)`` for ``n > 1`` and ``p_0 V_0 ln(V_0/V_g)`` for ``n = 1`` (polytropic work;
+    within 1e-6 of 1 the isothermal form, whose error there is below 1e-6 relative).
 
     >>> acc = Accumulator(1e-3, 1e6, 1.4)
     >>> v = 0.9e-3
@@ -78,7 +79,7 @@ def gas_energy(acc: Accumulator, gas_volume: Any) -> Any:
     True
     """
     n = acc.polytropic_exponent
-    if n == 1.0:
+    if abs(n - 1.0) < 1e-6:  # the isothermal limit (the polytropic form loses every digit as n -> 1)
         from vdesign.symbolic import math_for
 
         ns = math_for(gas_volume)
