@@ -271,3 +271,61 @@ def test_design_of_a_single_rod_actuator_covers_the_cap_side_and_verifies():
     assert q_max >= 1.5 * (1.0 + req.flow_margin) * 0.03 * math.pi / 4 * (0.04**2 - 0.025**2) * 2 * math.pi
     verification = run_verification(result, study)
     assert verification.passed, verification.failure_reason()
+
+
+def test_charge_pressure_is_a_design_output_when_the_study_leaves_it_out():
+    """A closed circuit with no precharge given: design_best.toml carries the least charge the duty needs,
+    rounded up to 0.01 bar, as both [circuit] charge_pressure and [cylinder] precharge, and `vdesign check` of it
+    meets the charge_pressure constraint (computed by hand as in test_closed_circuit_charge_constraint_by_hand)."""
+    import tomllib
+
+    from vdesign.design import run_design
+    from vdesign.design.check import run_check
+    from vdesign.design.problem import chamber_volume
+    from vdesign.design.verify import best_study_text
+    from vdesign.study import read_study_data
+
+    data = read_study_data(STUDIES / "prototype_design.toml")
+    data["cylinder"].pop("precharge")
+    data["design"] = {**data.get("design", {}), "vane_counts": [4, 4]}
+    study = parse_study(data, name="no_charge")
+    result = run_design(study)
+    req, p = result.requirements, result.best.point
+    assert req.circuit.charge_pressure is None and p is not None
+    w = 2 * math.pi * req.frequency
+    force = req.amplitude * math.hypot(req.mass * w**2, req.viscous * w)
+    side = float(chamber_volume(req, p))
+    area = math.pi / 4 * float(p.bore) ** 2  # no rod
+    hand = req.vapour_pressure + GAS_RELEASE_MARGIN + force / area * (side + area * req.amplitude) / (2 * side)
+    text = best_study_text(result, study)
+    best = tomllib.loads(text)
+    written = float(best["circuit"]["charge_pressure"].split()[0]) * 1e5
+    assert written == pytest.approx(math.ceil(hand / 1e3) * 1e3, abs=1.0)
+    assert best["cylinder"]["precharge"] == best["circuit"]["charge_pressure"]
+    checked = run_check(parse_study(best, name="best"))
+    row = {r.constraint: r for r in checked.rows}["charge_pressure"]
+    assert row.ok and row.limit == pytest.approx(hand * 1e-5, rel=1e-6)
+
+
+def test_cavitation_diagnosis_names_a_charge_that_removes_the_cavitation():
+    """The thesis rig at 2 Hz, 15 mm, charged to only 1.05 bar: chamber A cavitates; the diagnosis computes the
+    least charge for the run's own duty, and the same run at that charge keeps both chambers above vapour
+    pressure plus the 1 bar margin (the rule the charge was computed for)."""
+    from vdesign.cavitation import diagnose
+    from vdesign.study import read_study_data
+
+    def run(charge: str):
+        data = read_study_data(STUDIES / "smc_2hz.toml")
+        data["cylinder"]["precharge"] = charge
+        data["trajectory"] |= {"amplitude": "15 mm", "duration": "2.5 s"}
+        return simulate(setup_from_study(parse_study(data, name="low_charge")))
+
+    low = run("1.05 bar")
+    report = diagnose(low)
+    assert report.cavitated and "raise [circuit] charge_pressure to at least" in report.message()
+    need = float(report.message().split("at least ")[1].split(" bar")[0])
+    assert need * 1e5 >= report.required_charge > 1.05e5
+    fixed = run(f"{need} bar")
+    assert not diagnose(fixed).cavitated
+    lowest = min(np.min(fixed.outputs["pressure_a"]), np.min(fixed.outputs["pressure_b"]))
+    assert lowest >= fixed.params.vapour_pressure + GAS_RELEASE_MARGIN
