@@ -33,7 +33,13 @@ from vdesign.control.smc import SlidingMode
 from vdesign.control.smith import SmithPID
 from vdesign.fluids import effective_bulk_modulus
 from vdesign.hydraulics.accumulator import Accumulator
-from vdesign.hydraulics.circuit import PRECHARGE_RATIO, Circuit, CircuitSpec, default_accumulator_volume
+from vdesign.hydraulics.circuit import (
+    PRECHARGE_RATIO,
+    Circuit,
+    CircuitSpec,
+    default_accumulator_volume,
+    stroke_exchange,
+)
 from vdesign.hydraulics.cylinder import Cylinder
 from vdesign.hydraulics.load import Load
 from vdesign.hydraulics.stator import Stator
@@ -195,7 +201,7 @@ def _circuit(study: Study, cyl: Cylinder, bulk: float, load: Load) -> Circuit:
             volume = spec.accumulator_volume
             if volume is None:
                 side = 0.5 * (cyl.volume_a0 + cyl.volume_b0)
-                exchange = max((cyl.area_a - cyl.area_b) * cyl.stroke, side / bulk * dp_peak, 1e-9)
+                exchange = max(float(stroke_exchange(cyl.area_a, cyl.area_b, cyl.stroke, side, bulk, dp_peak)), 1e-9)
                 volume = float(default_accumulator_volume(exchange, p_c, pre, spec.polytropic_exponent))
             accumulator = Accumulator(volume, pre, spec.polytropic_exponent)
         return Circuit(spec.kind, p_c, valve, accumulator, margin=spec.margin)

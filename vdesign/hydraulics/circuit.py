@@ -38,7 +38,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from vdesign.hydraulics.accumulator import ADIABATIC_EXPONENT, Accumulator, gas_pressure
-from vdesign.hydraulics.check_valve import CheckValve, check_valve_flow, pilot_check_flow
+from vdesign.hydraulics.check_valve import OPEN_FRACTION, CheckValve, check_valve_flow, pilot_check_flow
 
 __all__ = [
     "CircuitSpec",
@@ -48,6 +48,7 @@ __all__ = [
     "required_charge_pressure",
     "sized_flow_coefficient",
     "default_accumulator_volume",
+    "stroke_exchange",
     "VALVE_SIZING_DROP",
     "ACCUMULATOR_SWING",
     "PRECHARGE_RATIO",
@@ -123,7 +124,7 @@ class CircuitSpec:
     def valve(self, peak_flow: Any) -> CheckValve:
         """The circuit's check valve; its flow coefficient sized for ``peak_flow`` [m^3/s] unless given."""
         k = self.flow_coefficient if self.flow_coefficient is not None else sized_flow_coefficient(peak_flow)
-        band = max(0.2 * self.cracking_pressure, 0.01 * VALVE_SIZING_DROP)
+        band = max(OPEN_FRACTION * self.cracking_pressure, 0.01 * VALVE_SIZING_DROP)
         ratio = self.pilot_ratio if self.kind == "single-rod-pocv" else 0.0
         return CheckValve(self.cracking_pressure, float(k), band, ratio)
 
@@ -215,13 +216,28 @@ def sized_flow_coefficient(peak_flow: Any) -> Any:
     return peak_flow / VALVE_SIZING_DROP
 
 
+def stroke_exchange(area_a: Any, area_b: Any, stroke: Any, side_volume: Any, bulk_modulus: Any, dp_peak: Any) -> Any:
+    """Fluid volume a charge accumulator exchanges over a full stroke [m^3] (sizes the default accumulator).
+
+    The larger of the area difference over the stroke, ``|a_a - a_b| s`` (single rod), and the compression
+    volume of one side at the peak load pressure, ``V dp/B`` (what a closed-charged circuit makes up).
+
+    >>> round(float(stroke_exchange(1.2e-3, 0.8e-3, 0.2, 1e-4, 1e9, 1e6)) * 1e6, 3)  # cm^3
+    80.0
+    """
+    from vdesign.symbolic import math_for
+
+    ns = math_for(area_a, area_b, dp_peak)
+    return ns.maximum(ns.abs(area_a - area_b) * stroke, side_volume / bulk_modulus * dp_peak)
+
+
 def default_accumulator_volume(exchange: Any, charge_pressure: Any, precharge: Any, exponent: float) -> Any:
     """Shell volume whose gas, at the charge pressure, is :data:`ACCUMULATOR_SWING` x ``exchange`` [m^3].
 
     Parameters
     ----------
     exchange : array_like
-        Fluid volume the accumulator exchanges over a full stroke [m^3].
+        Fluid volume the accumulator exchanges over a full stroke [m^3] (:func:`stroke_exchange`).
     charge_pressure, precharge : array_like
         Absolute pressures [Pa].
     exponent : float
@@ -330,7 +346,7 @@ def required_charge_pressure(
     if spec.accumulator_volume is None:
         if stroke is None:
             raise ValueError("required_charge_pressure needs the stroke for the default accumulator")
-        gas = ACCUMULATOR_SWING * ns.maximum((area_a - area_b) * stroke, compression / omega)
+        gas = ACCUMULATOR_SWING * stroke_exchange(area_a, area_b, stroke, side_volume, bulk_modulus, dp_peak)
         return base * ((gas + exchange) / gas) ** n
     p_c = base
     for _ in range(iterations):

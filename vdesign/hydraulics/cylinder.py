@@ -190,7 +190,10 @@ def vapour_relaxation(p: Any, vapour_pressure: float, width: float, rate: float 
     -----
     With :func:`cavitation_factor` zero below ``p_v`` a state an integrator step carried below it would stay
     there; liquid below its vapour pressure flashes and the pressure returns to ``p_v``, which this first-order
-    relaxation stands for. It moves no fluid, so it adds no power term (the energy balance is unchanged).
+    relaxation stands for. It moves no fluid, so it adds no power term (the energy balance is unchanged); the
+    fluid it stands in for (the void an overshooting step skipped) is not tracked, so a run that cavitates
+    deeply and long can drift up in mean pressure: diagnose such a run (:mod:`vdesign.cavitation`) rather than
+    trust its numbers.
 
     >>> float(vapour_relaxation(5e5, 2339.0, 5e3)), float(vapour_relaxation(2339.0 - 1e4, 2339.0, 5e3)) > 0
     (0.0, True)
