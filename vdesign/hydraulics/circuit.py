@@ -298,7 +298,10 @@ def required_charge_pressure(
 
     Notes
     -----
-    ``p_min = p_v + margin``, and at the start (no load) the lines hold the charge: ``p_c >= p_min``.
+    ``p_min = p_v + margin``. The start: at rest the lines hold the charge, so ``p_c >= p_min`` (every case below
+    exceeds it); the duty's peak force bounds the start transient when the reference fades in (``[trajectory]
+    rise_time``), while a sine that starts at full velocity from rest asks the loop for a velocity step that no
+    duty formula bounds: :mod:`vdesign.cavitation` checks the whole run, start included.
 
     - ``closed``: fluid is conserved, so with equal compliance per volume ``V_a dp_a + V_b dp_b = 0`` and the
       low side falls by ``dp V_hi/(V_a + V_b)``; worst when the loaded side is largest, ``V_hi = V + a A``:
