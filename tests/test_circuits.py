@@ -329,3 +329,16 @@ def test_cavitation_diagnosis_names_a_charge_that_removes_the_cavitation():
     assert not diagnose(fixed).cavitated
     lowest = min(np.min(fixed.outputs["pressure_a"]), np.min(fixed.outputs["pressure_b"]))
     assert lowest >= fixed.params.vapour_pressure + GAS_RELEASE_MARGIN
+
+
+def test_an_accumulator_too_small_stops_naming_its_gas_volume():
+    """A 1 mm^3 accumulator on a single-rod circuit empties within a stroke: the run stops as diverged and the
+    message names the gas volume, the first non-physical state, not the position that became NaN with it."""
+    data = {
+        "cylinder": {"type": "single-rod", "rod": "10 mm"},
+        "circuit": {"type": "single-rod-pocv", "charge_pressure": "3 bar", "accumulator_volume": "1 mm^3"},
+        "trajectory": {"duration": "1 s"},
+    }
+    result = simulate(setup_from_study(parse_study(data, name="tiny_accumulator")))
+    assert result.status == "diverged"
+    assert "'gas_volume'" in result.message and "t = " in result.message

@@ -525,7 +525,8 @@ def physical_bounds(names: tuple[str, ...], params: Any) -> np.ndarray:
     Pressures (states named ``pressure*``): ``-PRESSURE_BOUND/100 <= p <= PRESSURE_BOUND`` (absolute; a liquid
     cavitates long before a 10 MPa tension). Position, when ``params`` has a ``cylinder`` with end stops:
     ``|x| <= stroke/2 + PRESSURE_BOUND max(a_a, a_b) / k_stop``, the stop penetration at which the contact
-    spring would push back harder than ``PRESSURE_BOUND`` on the piston (28 mm for the thesis cylinder).
+    spring would push back harder than ``PRESSURE_BOUND`` on the piston (28 mm for the thesis cylinder). An
+    accumulator's ``gas_volume``: not negative.
 
     >>> from vdesign.plants.pump_cylinder import thesis_params
     >>> b = physical_bounds(("position", "velocity", "pressure_a", "pressure_b"), thesis_params())
@@ -537,6 +538,8 @@ def physical_bounds(names: tuple[str, ...], params: Any) -> np.ndarray:
     for j, name in enumerate(names):
         if name.startswith("pressure"):
             bounds[j] = (-PRESSURE_BOUND / 100.0, PRESSURE_BOUND)
+        elif name == "gas_volume":  # an accumulator's gas: a volume cannot be negative
+            bounds[j] = (0.0, np.inf)
         elif name == "position" and cyl is not None and getattr(cyl, "stop_stiffness", 0.0) > 0.0:
             reach = cyl.stroke / 2.0 + PRESSURE_BOUND * max(cyl.area_a, cyl.area_b) / cyl.stop_stiffness
             bounds[j] = (-reach, reach)
@@ -562,14 +565,27 @@ def _run_chunks(
             return _stepwise(loop, inputs, t, k0, s, pieces)
         rec = np.array(rec).reshape(loop.n_record, k1 - k0)
         bad = ~np.isfinite(rec[:n])
-        if bad.any():
-            k = int(np.argmax(bad.any(axis=0)))
+        out = np.zeros_like(bad)
+        if bounds is not None:
+            with np.errstate(invalid="ignore"):
+                out = (rec[:n] < bounds[:, :1]) | (rec[:n] > bounds[:, 1:])
+        k_bad = int(np.argmax(bad.any(axis=0))) if bad.any() else k1 - k0
+        k_out = int(np.argmax(out.any(axis=0))) if out.any() else k1 - k0
+        if bad.any() and k_bad < k_out:  # a state left its range first: name that one (the first non-physical)
+            k = k_bad
             j = int(np.argmax(bad[:, k]))
             pieces.append(rec[:, :k])
             msg = f"state {loop.names[j]!r} became non-finite at t = {t[k0 + k]:.4f} s"
+            if bad[:, k].sum() > 1 and bounds is not None:  # all at once: the step failed inside the period
+                before = rec[:n, k - 1] if k > 0 else s[:n] * loop.scale
+                near = _nearest_bound(before, bounds, loop.scale)
+                if near is not None:
+                    msg = (
+                        f"every state became non-finite at t = {t[k0 + k]:.4f} s, within one control period; the "
+                        f"state nearest its physical range before it: {loop.names[near]!r} = {before[near]:.4g} (SI)"
+                    )
             return np.hstack(pieces), s, "diverged", msg
         if bounds is not None:
-            out = (rec[:n] < bounds[:, :1]) | (rec[:n] > bounds[:, 1:])
             if out.any():
                 k = int(np.argmax(out.any(axis=0)))
                 j = int(np.argmax(out[:, k]))
@@ -584,6 +600,14 @@ def _run_chunks(
         s = np.array(s_all)[:, -1]
         k0 = k1
     return np.hstack(pieces), s, "ok", ""
+
+
+def _nearest_bound(x: np.ndarray, bounds: np.ndarray, scale: np.ndarray) -> int | None:
+    """Index of the state closest to a finite bound of :func:`physical_bounds`, in units of its scale."""
+    with np.errstate(invalid="ignore"):
+        gap = np.minimum(np.abs(x - bounds[:, 0]), np.abs(bounds[:, 1] - x)) / np.abs(scale)
+    gap = np.where(np.isfinite(gap), gap, np.inf)
+    return int(np.argmin(gap)) if np.isfinite(gap).any() else None
 
 
 def _stepwise(
