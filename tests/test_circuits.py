@@ -332,10 +332,10 @@ def test_cavitation_diagnosis_names_a_charge_that_removes_the_cavitation():
 
 
 def test_an_accumulator_too_small_stops_naming_its_gas_volume():
-    """A 1 mm^3 accumulator on a single-rod circuit empties within a stroke: the run stops as diverged and the
-    message names the gas volume, the first non-physical state, not the position that became NaN with it."""
+    """A 1 mm^3 accumulator on POCVs (default double-rod cylinder, whose chambers make up their compression from
+    it) empties: the run stops as diverged and the message names the gas volume, the first non-physical state,
+    not the position that became NaN in the same step."""
     data = {
-        "cylinder": {"type": "single-rod", "rod": "10 mm"},
         "circuit": {"type": "single-rod-pocv", "charge_pressure": "3 bar", "accumulator_volume": "1 mm^3"},
         "trajectory": {"duration": "1 s"},
     }
