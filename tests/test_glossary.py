@@ -17,7 +17,7 @@ from vdesign.cli import app
 from vdesign.glossary import COLUMNS, SI_FACTOR, describe, to_column_unit, unit_of
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
-SIMULATED = ("prototype", "smc_1hz", "lqg_flow", "pid_linear_1hz")
+SIMULATED = ("prototype", "smc_1hz", "lqg_flow", "pid_linear_1hz", "eha_single_rod")  # eha: circuit columns
 PUMPED = ("prototype", "smc_1hz")  # lqg_flow and pid_linear_1hz: state-space and linear plants, no pump
 
 # a column "ends in a unit" when its last token(s) read as a unit, known to the glossary or not (so a new

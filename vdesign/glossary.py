@@ -127,6 +127,10 @@ COLUMNS: dict[str, str] = {
     "energy_throttle_at_J": "valve circuit: cumulative throttling loss on the A-to-tank metering edge",
     "energy_throttle_pb_J": "valve circuit: cumulative throttling loss on the supply-to-B metering edge",
     "energy_throttle_bt_J": "valve circuit: cumulative throttling loss on the B-to-tank metering edge",
+    "valve_flow_a_L_min": "circuit: flow from the charge supply into chamber A through its check valve (negative: "
+    "back through a piloted-open POCV)",
+    "valve_flow_b_L_min": "circuit: flow from the charge supply into chamber B through its check valve",
+    "supply_pressure_bar": "circuit: absolute pressure of the charge supply (accumulator gas or charge pump)",
     "energy_check_valve_J": "circuit: cumulative loss in the check valves, sum q_v (p_s - p)",
     "energy_accumulator_J": "circuit: cumulative energy into the accumulator's gas, -p_s (q_va + q_vb)",
     "energy_charge_supply_J": "circuit: cumulative hydraulic energy of the relief-held charge pump, p_c (q_va + q_vb)",

@@ -270,6 +270,10 @@ class SimulationResult:
             "pressure_b_bar": out["pressure_b"] * 1e-5,
             "flow_L_min": out["pump_flow"] * 6e4,
         }
+        if "valve_flow_a" in out:  # a charged circuit (vdesign.hydraulics.circuit): check-valve flows, supply
+            cols["valve_flow_a_L_min"] = out["valve_flow_a"] * 6e4
+            cols["valve_flow_b_L_min"] = out["valve_flow_b"] * 6e4
+            cols["supply_pressure_bar"] = out["supply_pressure"] * 1e-5
         if "kinetic_energy" in out:
             cols["kinetic_energy_J"] = out["kinetic_energy"]
         shaft = out.get("shaft_power", out.get("supply_shaft_power"))

@@ -337,7 +337,7 @@ def outputs(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
             }
             if p.charged
             else {}
-        ),  # fmt: skip
+        ),
         "kinetic_energy": 0.5 * p.load.mass * x[1] * x[1],
         "spring_energy": 0.5 * p.load.spring * x[0] * x[0] + p.load.preload * x[0],
         **(
@@ -355,7 +355,9 @@ def power_terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
     Pb (Qb + a_b v)`` (= ``sum P V/B dP/dt``); viscous ``b_p v^2``; Coulomb ``f_c tanh(v/v_s) v``; load spring
     ``(k x + F_0) v``; end stops (spring, damper); ``external``: work on the outside world
     ``(p_amb (a_a - a_b) - F) v``. With a :class:`PumpTorque`, also :data:`SHAFT_TERMS`: ``shaft = w tau``
-    (thesis eq 5-1), ``pump_drag = w drag``, ``pump_friction = w (friction + friction_slope |dp|)``.
+    (thesis eq 5-1), ``pump_drag = w drag``, ``pump_friction = w (friction + friction_slope |dp|)``. A charged
+    circuit adds :data:`CIRCUIT_TERMS` (check valves, accumulator gas or charge pump) and its valve flows to
+    ``compression``.
     """
     tm = _terms(x, u, p)
     vel = x[1]
