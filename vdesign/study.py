@@ -214,11 +214,15 @@ class CircuitSection(_Section):
     type: Literal["closed", "closed-charged", "single-rod-pocv"] = "closed"
     charge_pressure: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
     supply: Literal["charge-pump", "accumulator"] | None = None
+    # check valves: 0.5 bar cracking and a 3:1 pilot ratio are catalogue-typical charge and pilot check valves
+    # (state yours); None flow coefficient: sized so the piston's peak flow passes at 1 bar (VALVE_SIZING_DROP)
     cracking_pressure: Q("Pa", ">=0") = 0.5e5  # type: ignore[valid-type]
     flow_coefficient: Q("m^3/(s*Pa)", "positive") | None = None  # type: ignore[valid-type]
     pilot_ratio: Annotated[float, Field(gt=0.0)] = 3.0
     accumulator_volume: Q("m^3", "positive") | None = None  # type: ignore[valid-type]
     accumulator_precharge: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
+    # accumulator: None volume and precharge take the stated rules (ten times the stroke's exchange, 0.9 x charge);
+    # 1.4: adiabatic nitrogen; the low side kept 1 bar above vapour pressure (gas release, GAS_RELEASE_MARGIN)
     polytropic_exponent: Annotated[float, Field(ge=1.0, le=1.67)] = 1.4
     cavitation_margin: Q("Pa", ">=0") = 1.0e5  # type: ignore[valid-type]
 
