@@ -331,14 +331,18 @@ def test_cavitation_diagnosis_names_a_charge_that_removes_the_cavitation():
     assert lowest >= fixed.params.vapour_pressure + GAS_RELEASE_MARGIN
 
 
-def test_an_accumulator_too_small_stops_naming_its_gas_volume():
-    """A 1 mm^3 accumulator on POCVs (default double-rod cylinder, whose chambers make up their compression from
-    it) empties: the run stops as diverged and the message names the gas volume, the first non-physical state,
-    not the position that became NaN in the same step."""
-    data = {
-        "circuit": {"type": "single-rod-pocv", "charge_pressure": "3 bar", "accumulator_volume": "1 mm^3"},
-        "trajectory": {"duration": "1 s"},
-    }
-    result = simulate(setup_from_study(parse_study(data, name="tiny_accumulator")))
-    assert result.status == "diverged"
-    assert "'gas_volume'" in result.message and "t = " in result.message
+def test_divergence_names_the_state_nearest_its_physical_range():
+    """When every state turns NaN in one control period, the message names the state that was nearest its
+    physical range before it, in units of its scale: here the gas volume, 0.02 scales above its bound of 0,
+    against a position 10 mm inside a 79 mm bound and pressures far from theirs."""
+    from vdesign.plants.pump_cylinder import thesis_params
+    from vdesign.simulate import _nearest_bound, physical_bounds
+
+    names = ("position", "velocity", "pressure_a", "pressure_b", "gas_volume")
+    bounds = physical_bounds(names, thesis_params())
+    assert tuple(bounds[4]) == (0.0, np.inf)
+    scale = np.array([0.01, 0.1, 5e5, 5e5, 1e-6])
+    x = np.array([float(bounds[0, 1]) - 0.01, 0.0, 5e5, 5e5, 0.02e-6])
+    assert _nearest_bound(x, bounds, scale) == 4
+    x[4] = 5e-6  # the gas volume far from 0: the position (one scale from its bound) is now the nearest
+    assert _nearest_bound(x, bounds, scale) == 0

@@ -34,6 +34,11 @@ OutOpt = Annotated[
     typer.Option("-o", "--out", help="Output folder [default: out/<study-name>/].", show_default=False),
 ]
 
+PlotsOpt = Annotated[
+    bool,
+    typer.Option("--plots/--no-plots", help="Draw the PNG plots (--no-plots: tables and manifest only, faster)."),
+]
+
 EXIT_INPUT = 2  # bad input: study, flag, geometry, data
 EXIT_FAILED = 1  # the run completed but a requirement or check failed
 EXIT_INTERNAL = 3  # a bug: reported in one line; VDESIGN_DEBUG=1 shows the traceback
@@ -170,7 +175,7 @@ def init(
 
 
 @app.command()
-def pump(study_file: StudyArg, out: OutOpt = None) -> None:
+def pump(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
     """Pump characteristics: summary, flow curve versus stator offset, flow ripple."""
     with _errors():
         from vdesign.io import open_run, write_csv
@@ -187,34 +192,46 @@ def pump(study_file: StudyArg, out: OutOpt = None) -> None:
             }
             for name, frame in files.items():
                 write_csv(frame, run.file(name))
-            report.plot(run.file("pump_curve.png"))
+            if plots:
+                report.plot(run.file("pump_curve.png"))
             _commit(run)
         _table(f"pump: {study.name}", report.headline())
         typer.echo(f"wrote {run.folder}")
 
 
 @app.command()
-def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
+def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
     """Closed-loop simulation on the study's trajectory: a row per control sample, tracking summary, plot."""
     with _errors():
+        from vdesign.assemble import setup_from_study, tuning_used
+        from vdesign.control.tuning import gain_columns
         from vdesign.io import open_run, write_csv
-        from vdesign.simulate import plot_tracking, run_study
+        from vdesign.simulate import plot_tracking
+        from vdesign.simulate import simulate as simulate_setup
         from vdesign.study import load_study
 
         study = load_study(study_file)
         with open_run(out, study.name, "simulate", study) as run:
-            result = run_study(study)
+            setup = setup_from_study(study)
+            result = simulate_setup(setup)
             summary = result.summary()
-            write_csv(result.to_frame(), run.file("trajectory.csv"))
+            write_csv(result.columns(), run.file("trajectory.csv"))  # a mapping of arrays: no pandas on this path
             # wall time varies run to run: it goes to the manifest, so equal studies give equal CSV bytes
-            write_csv(summary.to_frame().drop(columns=["wall_time_s"]), run.file("summary.csv"))
-            plot_tracking(result, run.file("tracking.png"))
+            row = summary.to_row()
+            # the gains it ran with (tuning): columns after the summary's own, as frame.assign adds them
+            table = {k: v for k, v in row.items() if k != "wall_time_s"} | gain_columns(
+                setup.controller, tuning_used(study)
+            )
+            write_csv({k: [v] for k, v in table.items()}, run.file("summary.csv"))
+            if plots:
+                plot_tracking(result, run.file("tracking.png"))
             if study.controller.type == "lqg":
                 from vdesign.assemble import lqg_loop_report
 
                 loop, plot_loop = lqg_loop_report(study)
                 write_csv(loop, run.file("loop.csv"))
-                plot_loop(run.file("bode.png"))
+                if plots:
+                    plot_loop(run.file("bode.png"))
             _commit(
                 run,
                 solver_options={
@@ -224,7 +241,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
                 seed=study.trajectory.seed,
                 extra={"wall_time_s": summary.wall_time_s},
             )
-        _table(f"simulate: {study.name}", summary.to_frame().iloc[0].to_dict())
+        _table(f"simulate: {study.name}", row)
         typer.echo(f"wrote {run.folder}")
         for warning in _simulation_warnings(summary, result):
             typer.echo(f"warning: {warning}", err=True)
@@ -255,7 +272,7 @@ def _simulation_warnings(summary: Any, result: Any = None) -> list[str]:
 
 
 @app.command()
-def efficiency(study_file: StudyArg, out: OutOpt = None) -> None:
+def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
     """Pump-controlled versus valve-controlled energy per frequency of [efficiency] (thesis Fig 5-3)."""
     with _errors():
         from vdesign.efficiency import run_efficiency
@@ -267,10 +284,11 @@ def efficiency(study_file: StudyArg, out: OutOpt = None) -> None:
             result = run_efficiency(study)
             frame = result.to_frame()
             write_csv(frame, run.file("efficiency.csv"))
-            result.plot(run.file("efficiency.png"))
+            if plots:
+                result.plot(run.file("efficiency.png"))
             _commit(run)
         columns = ("frequency_Hz", "pump_efficiency_pct", "valve_efficiency_pct", "pump_energy_in_J",
-                   "valve_energy_in_J", "work_out_J", "pump_status", "valve_status")  # fmt: skip
+                   "valve_energy_in_J", "work_out_J", "pump_status", "valve_status", "compared")  # fmt: skip
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )
@@ -286,7 +304,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None) -> None:
 
 
 @app.command()
-def design(study_file: StudyArg, out: OutOpt = None) -> None:
+def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
     """Size a vane pump to the study's [requirements]: a row per vane count, the best as a study, verified."""
     with _errors():
         from vdesign.design import run_design, run_verification, write_best_study
@@ -306,7 +324,8 @@ def design(study_file: StudyArg, out: OutOpt = None) -> None:
             write_csv(result.sensitivity_frame(), run.file("sensitivity.csv"))
             verification = run_verification(result, study)
             write_csv(verification.to_frame(), run.file("verify.csv"))
-            result.plot(run.file("design.png"))
+            if plots:
+                result.plot(run.file("design.png"))
             _commit(run, solver_options=result.solver_options)
         best = result.best
         _table(f"design: {study.name} (best of {len(result.rows)} vane counts)", result.headline())
@@ -317,7 +336,7 @@ def design(study_file: StudyArg, out: OutOpt = None) -> None:
 
 
 @app.command()
-def check(study_file: StudyArg, out: OutOpt = None) -> None:
+def check(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
     """Check the study's [pump] against its [requirements]: value, limit, margin and ok per constraint."""
     with _errors():
         from vdesign.design import run_check
@@ -329,7 +348,8 @@ def check(study_file: StudyArg, out: OutOpt = None) -> None:
         with open_run(out, study.name, "check", study) as run:
             frame = result.to_frame()
             write_csv(frame, run.file("check.csv"))
-            result.plot(run.file("check.png"))
+            if plots:
+                result.plot(run.file("check.png"))
             _commit(run)
         _table(
             f"check: {study.name}",
@@ -499,6 +519,7 @@ def identify(
         bool, typer.Option("--integrating", help="subspace: the plant integrates; keep orders with poles at |z| >= 1.")
     ] = False,
     out: OutOpt = None,
+    plots: PlotsOpt = True,
 ) -> None:
     """Identify a plant from a rig log: model.toml (a study can use it), fit.csv, measured vs model plot."""
     if method not in ("pem", "subspace"):
@@ -523,7 +544,8 @@ def identify(
             )
             atomic_write_text(run.file("model.toml"), result.model_toml())
             write_csv(result.fit_frame(), run.file("fit.csv"))
-            result.plot(run.file("fit.png"))
+            if plots:
+                result.plot(run.file("fit.png"))
             _commit(run, extra={"data": str(data)})
         _table(f"identify ({method}): {data.name}", result.headline())
         typer.echo(f"wrote {run.folder}")
