@@ -168,6 +168,13 @@ COLUMNS: dict[str, str] = {
     "energy_throttle_at_J": "valve circuit: cumulative throttling loss on the A-to-tank metering edge",
     "energy_throttle_pb_J": "valve circuit: cumulative throttling loss on the supply-to-B metering edge",
     "energy_throttle_bt_J": "valve circuit: cumulative throttling loss on the B-to-tank metering edge",
+    "valve_flow_a_L_min": "circuit: flow from the charge supply into chamber A through its check valve (negative: "
+    "back through a piloted-open POCV)",
+    "valve_flow_b_L_min": "circuit: flow from the charge supply into chamber B through its check valve",
+    "supply_pressure_bar": "circuit: absolute pressure of the charge supply (accumulator gas or charge pump)",
+    "energy_check_valve_J": "circuit: cumulative loss in the check valves, sum q_v (p_s - p)",
+    "energy_accumulator_J": "circuit: cumulative energy into the accumulator's gas, -p_s (q_va + q_vb)",
+    "energy_charge_supply_J": "circuit: cumulative hydraulic energy of the relief-held charge pump, p_c (q_va + q_vb)",
     "energy_<term>_J": "cumulative energy of the plant power term <term> from the start of the run",
     # trajectory.csv of a state-space plant ([plant] type = "statespace"): the model's own signals, <unit> from
     # [plant] output_unit / input_unit ("L/min" -> L_min; "model" when the study names none), values unconverted
@@ -191,6 +198,8 @@ COLUMNS: dict[str, str] = {
     "saturated_pct": "share of samples with the stator command at its limit",
     "samples": "number of samples (of the run, the log or the segment)",
     "cavitation_pct": "share of samples in the metrics window with a chamber within 0.1 bar of the vapour pressure",
+    "cavitation_run_pct": "share of samples over the whole run (start included) with a chamber within 0.1 bar of "
+    "the vapour pressure (vdesign.cavitation)",
     # summary.csv: the gains the controller ran with (vdesign.control.tuning.gain_columns; design_best.toml too)
     "tuning": "auto: the gains the study left out were tuned to the plant (vdesign.control.tuning); given: all "
     "written in the study",
@@ -205,7 +214,8 @@ COLUMNS: dict[str, str] = {
     "model_pole_1_s": "Smith predictor model pole p (thesis eq 3-3)",
     "model_delay_s": "Smith predictor model delay L (thesis eq 3-3)",
     # summary.csv (energy over the run from metrics_start; vdesign.energy)
-    "energy_in_J": "shaft input energy, thesis eq 5-2 (pump shaft, or the valve circuit's supply pump)",
+    "energy_in_J": "shaft input energy, thesis eq 5-2 (pump shaft, or the valve circuit's supply pump), plus a "
+    "charge pump's hydraulic energy in a closed-charged circuit",
     "work_out_J": "positive mechanical work delivered to the load, int max(F v, 0) dt",
     "thesis_work_J": "actuator work as thesis eq 5-3 defines it, int m |x''| d|x| (absolute values)",
     "efficiency_pct": "work_out_J over energy_in_J (thesis eq 5-4 on the physical work)",
@@ -225,6 +235,10 @@ COLUMNS: dict[str, str] = {
     "load_coulomb_loss_J": "load Coulomb (seal) friction",
     "end_stop_loss_J": "damping of the cylinder end stops",
     "fluid_energy_change_J": "change of compressed-fluid energy (chambers, supply volume)",
+    "check_valve_loss_J": "loss in the circuit's check valves (replenishing or pilot-operated), sum Q dp",
+    "accumulator_energy_change_J": "change of the energy stored in the circuit accumulator's gas, int p dV",
+    "charge_pressure_bar": "absolute charge pressure of the circuit: the study's, or the least that keeps the low "
+    "side above vapour pressure plus the margin over the duty (a design output)",
     "kinetic_energy_change_J": "change of the load's kinetic energy m v^2/2",
     "spring_energy_change_J": "change of energy stored in the load spring and the end stops",
     # efficiency.csv (vdesign.efficiency; pump_ / valve_ prefix the pump- and valve-controlled systems)
@@ -253,6 +267,8 @@ COLUMNS: dict[str, str] = {
     "pump_fluid_energy_change_J": "pump system: change of compressed-fluid energy (chambers, supply volume)",
     "pump_kinetic_energy_change_J": "pump system: change of the load's kinetic energy m v^2/2",
     "pump_spring_energy_change_J": "pump system: change of energy stored in the load spring and the end stops",
+    "pump_check_valve_loss_J": "pump system: loss in the circuit's check valves (zero for a closed circuit)",
+    "pump_accumulator_energy_change_J": "pump system: change of the energy in the circuit accumulator's gas",
     "valve_efficiency_pct": "valve system: work out over energy in",
     "valve_thesis_efficiency_pct": "valve system: thesis eq 5-3 work over energy in",
     "valve_energy_in_J": "valve system: shaft input energy",
@@ -276,6 +292,8 @@ COLUMNS: dict[str, str] = {
     "valve_fluid_energy_change_J": "valve system: change of compressed-fluid energy (chambers, supply volume)",
     "valve_kinetic_energy_change_J": "valve system: change of the load's kinetic energy m v^2/2",
     "valve_spring_energy_change_J": "valve system: change of energy stored in the load spring and the end stops",
+    "valve_check_valve_loss_J": "valve system: loss in check valves (none in the valve circuit: zero)",
+    "valve_accumulator_energy_change_J": "valve system: change of accumulator gas energy (none: zero)",
     "pump_work_out_J": "pump system: positive mechanical work on the load",
     "pump_thesis_work_J": "pump system: thesis eq 5-3 work",
     "valve_work_out_J": "valve system: positive mechanical work on the load",
