@@ -55,6 +55,8 @@ def plants(draw: st.DrawFn, actuator: bool | None = None) -> LinearPlant:
         peak_jerk=draw(st.floats(1.0, 500.0)),
         duty_frequency=2 * math.pi * draw(st.floats(0.2, 5.0)),
         error_tolerance=draw(st.floats(1e-4, 5e-3)),
+        command_limit=draw(st.sampled_from([math.inf, 1e-4, 1e-3, 5e-3])),
+        charge_valves=draw(st.booleans()),
     )
 
 
@@ -74,14 +76,16 @@ def test_smc_gains_follow_the_stated_rule(p: LinearPlant, neglects: str) -> None
     dt = 1.0 / p.control_rate
     bounds = [p.control_rate / 5.0, 1.0 / (3.0 * dt / 2.0)]
     w_a = p.actuator_bandwidth
+    # with check valves, one chamber at the charge: w_h of the other alone, sqrt(B a^2/(m V)) = w_h/sqrt(2)
+    w_h = _w_h(p) / math.sqrt(2.0) if p.charge_valves else _w_h(p)
     if neglects == "actuator":
-        bounds += [w_a / 3.0, _w_h(p)]
+        bounds += [w_a / 3.0, w_h]
     elif neglects == "actuator-lag":  # the spool's lag as a delay T_A = 2 zeta / w: lambda <= 1/(3 T_A)
-        bounds += [w_a / 3.0, w_a / (6.0 * p.actuator_damping), _w_h(p)]
-    elif neglects == "hydraulics":
-        bounds += [_w_h(p) / 3.0] + ([w_a / 2.0] if math.isfinite(w_a) else [])
+        bounds += [w_a / 3.0, w_a / (6.0 * p.actuator_damping), w_h]
+    elif neglects == "hydraulics":  # a valve's flow at a switch leaves the stator unmodelled: w_a/3
+        bounds += [w_h / 3.0] + ([w_a / (3.0 if p.charge_valves else 2.0)] if math.isfinite(w_a) else [])
     else:
-        bounds += [_w_h(p)] + ([w_a] if math.isfinite(w_a) else [])
+        bounds += [w_h] + ([w_a] if math.isfinite(w_a) else [])
     lam = min(bounds)
     assert g.lambda_ == pytest.approx(lam, rel=1e-12)
     # k from the uncertainty bound, d = 30 % on B and on k_p, eta = 10 % of F + U
@@ -89,8 +93,14 @@ def test_smc_gains_follow_the_stated_rule(p: LinearPlant, neglects: str) -> None
     f_peak = _w_h(p) ** 2 * p.peak_velocity + p.viscous * p.peak_acceleration / p.mass
     u_peak = p.peak_jerk + lam**3 * p.error_tolerance
     k = (d * f_peak + ((1 + d) ** 2 - 1) * (f_peak + u_peak) + 0.1 * (f_peak + u_peak)) / (1 - d) ** 2
-    assert g.gain == pytest.approx(k, rel=1e-9)
-    assert g.boundary_layer == pytest.approx(k / lam, rel=1e-12)  # balance condition k/phi = lambda
+    # no more than the full travel gives: jerk (k_p/a) y'' = (k_p/a) w_a^2 u (quasi-static), else the eq 4-6
+    # input gain B k_p (2 a/V)/m per unit offset (symmetric cylinder)
+    if neglects == "hydraulics" and math.isfinite(w_a):
+        authority = p.flow_gain / p.area_a * w_a**2 * p.command_limit
+    else:
+        authority = p.bulk_modulus * p.flow_gain * 2.0 * p.area_a / (p.volume_a * p.mass) * p.command_limit
+    assert g.gain == pytest.approx(min(k, authority), rel=1e-9)
+    assert g.boundary_layer == pytest.approx(k / lam, rel=1e-12)  # balance condition on the needed k
     assert g.gain / g.boundary_layer * dt <= 0.2 + 1e-12  # the s-loop at most nu_s/5
     # the duty bandwidth: -3 dB of (1 + s/lambda)^-3 at lambda sqrt(2^(1/3) - 1)
     assert g.duty_lambda == pytest.approx(p.duty_frequency / math.sqrt(2 ** (1 / 3) - 1))
@@ -278,5 +288,6 @@ def test_summary_csv_carries_the_tuned_gains(tmp_path: Path) -> None:
     w_h = math.sqrt(2 * 3e8 * area**2 / (60.0 * volume))  # Merritt eq 6-45, mid-stroke
     assert row.tuning == "auto"
     assert row.lambda_rad_s == pytest.approx(min(1000.0 / 5.0, w_h))  # ideal stator: sampling or w_h binds
-    assert row.smc_gain_m_s3 / row.boundary_layer_m_s2 == pytest.approx(row.lambda_rad_s)
+    # the balance condition on the needed gain; the stator's travel may clip k below it (k/phi <= lambda)
+    assert 0.0 < row.smc_gain_m_s3 / row.boundary_layer_m_s2 <= row.lambda_rad_s * (1.0 + 1e-9)
     assert row.rms_error_pct < 10.0

@@ -606,9 +606,10 @@ def linear_plant_from_study(study: Study, plant: Plant, params: Any) -> Any:
     gives one) or the valve's ``k_q`` at zero load (:func:`vdesign.plants.valve_cylinder.flow_gain`: the
     operating point where the valve's flow gain, and so the loop gain, is largest and the margins smallest,
     Merritt 1967 sec. 5.2; the SMC's flow inversion takes the load pressure out at every sample); the
-    actuator is the second-order stator or the valve spool; the duty peaks are those of the study's
-    trajectory at the control samples, and the error tolerance ``[design] tracking_error_limit`` (10 % without
-    ``[design]``) of its amplitude.
+    actuator is the second-order stator or the valve spool, the command limit the stator's travel (none for the
+    valve-flow SMC, whose command is a flow); ``charge_valves`` for a circuit other than ``closed``; the duty
+    peaks are those of the study's trajectory at the control samples, and the error tolerance
+    ``[design] tracking_error_limit`` (10 % without ``[design]``) of its amplitude.
     """
     from vdesign.control.tuning import LinearPlant
     from vdesign.plants.valve_cylinder import flow_gain
@@ -617,11 +618,12 @@ def linear_plant_from_study(study: Study, plant: Plant, params: Any) -> Any:
     model: PumpCylinderParams | ValveCylinderParams
     if isinstance(params, ValveCylinderParams):
         model, k, actuator = params, flow_gain(params), (params.valve.natural_frequency, params.valve.damping)
-        leak, bulk = 0.0, params.bulk_modulus
+        leak, bulk, limit = 0.0, params.bulk_modulus, math.inf  # ValveFlowSMC: its k is a flow, not an offset
     elif isinstance(params, PumpCylinderParams):
         pm = _smc_model(study, params)
         model, k, leak, bulk = pm, pm.pump_constant, pm.leakage_coefficient, pm.bulk_modulus
         actuator = (pm.stator.omega, pm.stator.damping) if pm.stator.has_states else (math.inf, 1.0)
+        limit = float(plant.input_limit(params))
     else:
         msg = 'auto needs a pump- or valve-cylinder plant; give the gains (tuning = "given")'
         raise _fail("controller.tuning", msg)
@@ -655,6 +657,8 @@ def linear_plant_from_study(study: Study, plant: Plant, params: Any) -> Any:
         peak_jerk=float(np.max(np.abs(ref.jerk))),
         duty_frequency=2.0 * math.pi * frequency,
         error_tolerance=fraction * traj.nominal_amplitude,
+        command_limit=limit,
+        charge_valves=circuit_spec(study).kind != "closed",
     )
 
 

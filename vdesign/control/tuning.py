@@ -23,15 +23,28 @@ Integral sliding mode (thesis eqs 4-7..4-11; Slotine & Li, *Applied Nonlinear Co
   gives 5 % rms with the stator saturated 55 % of the time, ``lambda = w_s/2`` 0.12 % and no saturation. The
   duty asks ``lambda >= w_d/0.51``: the error dynamics ``(p + lambda)^3`` pass ``w_d`` at -3 dB from
   ``0.51 lambda`` on; a plant whose bounds fall below that is reported (:attr:`SMCGains.duty_ok`), not hidden.
+  A circuit with check valves to a charge supply (``closed-charged``, ``single-rod-pocv``) changes the plant at
+  every switch: one chamber is held at the charge, so the hydraulic mode the bounds use is the loaded
+  chamber's alone, ``min_i sqrt(B a_i^2/(V_i m))`` (Merritt 1967 eq 6-45 without the other chamber), and the
+  valve's flow lies outside the quasi-static law's model ``x' = k_v y``, which then neglects the stator:
+  ``lambda <= w_s/3`` (the neglected-dynamics bound) instead of ``w_s/2``. Measured with ``vdesign design`` on
+  ``studies/eha_single_rod.toml`` (POCVs, 15 Hz stator, ``w_s/2 = 47`` rad/s): ``lambda = 47`` drives the
+  switching chamber to 160 bar and both to vapour pressure (320 % rms, whatever ``k``), ``lambda = w_s/3 = 31``
+  gives 1.9 % rms and no cavitation.
 - ``k`` from the model-uncertainty bound (Slotine & Li ch. 7, the gain under parametric uncertainty): with
   ``B`` and ``k_p`` each known to ``+-delta`` (default 30 %), the input gain ``b ~ B k_p`` of ``x''' = f + b y``
   lies in ``[(1-delta)^2, (1+delta)^2]`` times the model's, ``|f - f_hat| <= delta |f_hat|``, and the sliding condition
   ``s s' <= -eta |s|`` holds for ``k = [delta F + ((1+delta)^2 - 1)(F + U) + eta] / (1-delta)^2``, ``F`` the
   peak of ``|f_hat|`` and ``U`` the peak of the wanted jerk (reference jerk plus ``lambda^3 e``) over the duty
-  (``e`` up to the error tolerance), and the reaching margin ``eta = 0.1 (F + U)``.
-- ``phi`` from the balance condition ``k/phi = lambda`` (Slotine & Li ch. 7, boundary layer): the boundary
-  layer's first-order filter ``s' = -(k/phi) s`` then has the bandwidth of the error dynamics, which the bounds
-  above already keep below ``nu_s/5`` (so ``(k/phi) dt <= 0.2`` at the control rate).
+  (``e`` up to the error tolerance), and the reaching margin ``eta = 0.1 (F + U)``. A gain is only a sliding
+  gain if the actuator can deliver it: ``k`` is capped at ``b u_max`` (:func:`jerk_authority`, the jerk the
+  stator's full travel gives the law's model), since a switching term beyond it saturates the command whatever
+  the rest of the law asks (measured on ``studies/eha_single_rod.toml``: the uncertainty bound 4.2e4 m/s^3
+  against ``b u_max = 2.5e3`` m/s^3 saturates the stator 91 % of the run).
+- ``phi`` from the balance condition ``k/phi = lambda`` (Slotine & Li ch. 7, boundary layer) on the gain the
+  uncertainty needs (before the cap): the layer is as thick as the uncertainty makes ``s``, and its
+  first-order filter ``s' = -(k/phi) s`` is no faster than the error dynamics, which the bounds above keep
+  below ``nu_s/5``, so ``(k/phi) dt <= 0.2`` at the control rate (less when the cap binds).
 
 PID and Smith-PID (loop shaping; Astrom & Hagglund, *Advanced PID Control*, 2006, ch. 4 robustness margins; Astrom &
 Murray, *Feedback Systems*, 2008, ch. 11 loop shaping): a PI law ``C = k_p (1 + w_i/s)`` with the integral corner a
@@ -78,6 +91,7 @@ __all__ = [
     "PHASE_MARGIN_DEG",
     "GAIN_MARGIN",
     "smc_gains",
+    "jerk_authority",
     "pid_gains",
     "smith_gains",
     "loop_margins",
@@ -137,6 +151,12 @@ class LinearPlant:
         Highest frequency of the duty [rad/s] (0: none stated).
     error_tolerance : float
         Tracking error the duty allows [m] (bounds ``lambda^3 e`` in the gain).
+    command_limit : float
+        Full travel of the command (stator offset) [command units]; ``inf`` when the law's command is not
+        bounded in the units of ``flow_gain`` (the valve-flow SMC).
+    charge_valves : bool
+        The circuit has check valves that connect a chamber to a charge supply (``closed-charged``,
+        ``single-rod-pocv``): at each switch one chamber is held at the charge pressure.
     """
 
     flow_gain: float
@@ -158,6 +178,8 @@ class LinearPlant:
     peak_jerk: float = 0.0
     duty_frequency: float = 0.0
     error_tolerance: float = 0.0
+    command_limit: float = math.inf
+    charge_valves: bool = False
 
     def __post_init__(self) -> None:
         for name in ("flow_gain", "area_a", "area_b", "volume_a", "volume_b", "bulk_modulus", "mass", "control_rate"):
@@ -165,6 +187,8 @@ class LinearPlant:
                 raise ValueError(f"linear plant {name} must be positive, got {getattr(self, name)!r}")
         if not self.actuator_bandwidth > 0.0:
             raise ValueError(f"linear plant actuator_bandwidth must be positive, got {self.actuator_bandwidth!r}")
+        if not self.command_limit > 0.0:
+            raise ValueError(f"linear plant command_limit must be positive, got {self.command_limit!r}")
 
     @property
     def natural_frequency(self) -> float:
@@ -172,6 +196,16 @@ class LinearPlant:
         b, m = self.bulk_modulus, self.mass
         va, vb = self.volume_a / self.area_a**2, self.volume_b / self.area_b**2
         return float(hydraulic_natural_frequency(b, 1.0, m, va, vb))
+
+    @property
+    def loaded_chamber_frequency(self) -> float:
+        """``min_i sqrt(B a_i^2 / (V_i m))`` [rad/s]: the mode with one chamber held at the charge pressure
+        (Merritt 1967 eq 6-45 with the other chamber's stiffness gone), what a check valve leaves at a switch."""
+        b, m = self.bulk_modulus, self.mass
+        return min(
+            float(hydraulic_natural_frequency(b, 1.0, m, self.volume_a / self.area_a**2, math.inf)),
+            float(hydraulic_natural_frequency(b, 1.0, m, math.inf, self.volume_b / self.area_b**2)),
+        )
 
     @property
     def velocity_gain(self) -> float:
@@ -301,7 +335,9 @@ def smc_gains(
     if not 0.0 <= uncertainty < 1.0:
         raise ValueError(f"uncertainty must be in [0, 1), got {uncertainty!r}")
     bounds = {"sampling": plant.control_rate / 5.0, "delay": 1.0 / (3.0 * plant.hold_delay)}
-    w_h, w_a = plant.natural_frequency, plant.actuator_bandwidth
+    w_a = plant.actuator_bandwidth
+    # with check valves the mode at a switch is the loaded chamber's alone (the other is held at the charge)
+    w_h = plant.loaded_chamber_frequency if plant.charge_valves else plant.natural_frequency
     # neglected dynamics: w/3 (Slotine & Li); dynamics the law cancels through its +-delta model: w itself
     if neglects in ("actuator", "actuator-lag"):
         if not math.isfinite(w_a):
@@ -312,7 +348,9 @@ def smc_gains(
     elif neglects == "hydraulics":
         bounds["hydraulics"] = w_h / 3.0
         if math.isfinite(w_a):
-            bounds["actuator"] = w_a / 2.0  # commanded through its model, its rate a filtered difference
+            # commanded through its model x' = k_v y, its rate a filtered difference; a check valve's flow at
+            # each switch is outside that model, which then neglects the stator: w_a/3 (Slotine & Li)
+            bounds["actuator"] = w_a / (3.0 if plant.charge_valves else 2.0)
     elif neglects == "none":
         bounds["hydraulics"] = w_h
         if math.isfinite(w_a):
@@ -329,17 +367,41 @@ def smc_gains(
     u_peak = plant.peak_jerk + lam**3 * plant.error_tolerance
     d = uncertainty
     eta = ETA * (f_peak + u_peak)  # the reaching margin of s s' <= -eta |s|
-    gain = (d * f_peak + ((1.0 + d) ** 2 - 1.0) * (f_peak + u_peak) + eta) / (1.0 - d) ** 2
-    if not gain > 0.0:
+    needed = (d * f_peak + ((1.0 + d) ** 2 - 1.0) * (f_peak + u_peak) + eta) / (1.0 - d) ** 2
+    if not needed > 0.0:
         raise ValueError("the duty has no motion (zero velocity, jerk and error tolerance): no gain to bound")
     return SMCGains(
         lambda_=lam,
-        gain=gain,
-        boundary_layer=gain / lam,
+        gain=min(needed, jerk_authority(plant, neglects)),
+        boundary_layer=needed / lam,
         bounds=bounds,
         binding=binding,
         duty_lambda=plant.duty_frequency / TRIPLE_POLE_BANDWIDTH,
     )
+
+
+def jerk_authority(plant: LinearPlant, neglects: Neglected = "none") -> float:
+    """``b u_max``, the jerk the actuator's full travel gives the law's model ``x''' = f + b u`` [m/s^3].
+
+    ``b = B k_p (a_a/V_a + a_b/V_b)/m`` when the law models the hydraulics (thesis eq 4-6, the jerk per unit
+    offset), ``b = k_v w_a^2`` when it takes them as quasi-static (``x''' = k_v y''`` with the stator's
+    ``y'' = w_a^2 (u - y) - 2 zeta w_a y'``, :mod:`vdesign.control.smc`); ``inf`` without a command limit.
+
+    Examples
+    --------
+    >>> p = LinearPlant(flow_gain=0.1, area_a=1e-3, area_b=1e-3, volume_a=1e-4, volume_b=1e-4,
+    ...                 bulk_modulus=1e9, mass=100.0, actuator_bandwidth=100.0, command_limit=2e-3)
+    >>> round(jerk_authority(p, "hydraulics"), 6), round(jerk_authority(p, "none"), 6)
+    (2000.0, 40000.0)
+    """
+    if not math.isfinite(plant.command_limit):
+        return math.inf
+    if neglects == "hydraulics" and math.isfinite(plant.actuator_bandwidth):
+        b = plant.velocity_gain * plant.actuator_bandwidth**2
+    else:
+        a_over_v = plant.area_a / plant.volume_a + plant.area_b / plant.volume_b
+        b = plant.bulk_modulus * plant.flow_gain * a_over_v / plant.mass
+    return b * plant.command_limit
 
 
 def _jerk_model_peak(plant: LinearPlant) -> float:
