@@ -6,8 +6,12 @@ Sources of the expected values:
 
 - SMC: Slotine & Li, Applied Nonlinear Control (1991), ch. 7 — ``lambda <= nu_s/5``, ``lambda <= 1/(3 T_A)``,
   ``lambda <= w_R/3``; the gain bound under parametric uncertainty for ``b`` known within ``[(1-d)^2, (1+d)^2]``;
-  the balance condition ``k/phi = lambda``; plus the module's stated bounds for modelled dynamics. The
-  hydraulic natural frequency is Merritt (1967) eq 6-45, written out below.
+  the balance condition ``k/phi = lambda``; plus the module's stated bounds for modelled dynamics and for
+  circuits with check valves, and the cap of ``k`` at the actuator's jerk authority ``b u_max`` (``b`` written
+  out here from thesis eq 4-6 and the stator's second-order model). The hydraulic natural frequency is
+  Merritt (1967) eq 6-45, written out below (one chamber alone for the check-valve circuits).
+- New actuators (double-rod and single-rod, from ``vdesign init --template design``): verification passes
+  under the study's 10 % tracking limit with neither gains nor charge written (issue 10, item 8).
 - PI: phase margin >= 45 deg and gain margin >= 2 (Astrom & Hagglund 2006, ch. 4), computed by
   ``control.stability_margins`` on a transfer function built here from the cylinder equations (not from
   ``LinearPlant.statespace``), the hold delay as a Pade approximant.
@@ -201,28 +205,60 @@ def _edit(text: str, edits: dict[tuple[str, str], str]) -> str:
     return "\n".join(out) + "\n"
 
 
-@pytest.fixture(scope="module")
-def new_actuator(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """``vdesign init --template design`` edited only in [cylinder], [load], [fluid], [pump] speed and
-    [requirements], then ``vdesign design``; returns the output folder."""
+NEW_SINGLE_ROD = {
+    # a single-rod EHA: 50/28 mm (area ratio 1.46), 250 mm, 300 kg, ISO VG 32 at 1 GPa, 1450 rpm, 20 mm at 0.6 Hz;
+    # [circuit] type is the one key outside the five sections: the template names it for a single-rod cylinder
+    ("cylinder", "type"): '"single-rod"',
+    ("cylinder", "bore"): '"50 mm"',
+    ("cylinder", "rod"): '"28 mm"',
+    ("cylinder", "stroke"): '"250 mm"',
+    ("circuit", "type"): '"single-rod-pocv"',
+    ("load", "mass"): '"300 kg"',
+    ("load", "viscous"): '"2000 N*s/m"',
+    ("fluid", "preset"): '"iso-vg-32"',
+    ("fluid", "effective_bulk_modulus"): '"1 GPa"',
+    ("pump", "speed"): '"1450 rpm"',
+    ("requirements", "amplitude"): '"20 mm"',
+    ("requirements", "frequency"): '"0.6 Hz"',
+    ("requirements", "bandwidth"): '"2 Hz"',
+    ("requirements", "max_pressure"): '"20 bar"',
+    ("requirements", "stator_force_limit"): '"400 N"',
+}
+
+
+def _design_from_template(root: Path, edits: dict[tuple[str, str], str]) -> Path:
+    """``vdesign init --template design`` edited only at ``edits``, then ``vdesign design``; the output folder."""
     import tomllib
 
     from typer.testing import CliRunner
 
     from vdesign.cli import app
 
-    root = tmp_path_factory.mktemp("new_actuator")
     runner = CliRunner()
     path = root / "mine.toml"
     assert runner.invoke(app, ["init", str(path), "--template", "design"]).exit_code == 0
-    edited = _edit(path.read_text(), NEW_ACTUATOR)
-    for (section, key), value in NEW_ACTUATOR.items():
+    edited = _edit(path.read_text(), edits)
+    for (section, key), value in edits.items():
         assert tomllib.loads(edited)[section][key] == tomllib.loads(f"v = {value}")["v"], (section, key)
-    assert "lambda" not in tomllib.loads(edited).get("controller", {})  # the template sets no gains
+    study = tomllib.loads(edited)
+    assert "lambda" not in study.get("controller", {})  # the template sets no gains...
+    assert "precharge" not in study["cylinder"] and "charge_pressure" not in study.get("circuit", {})  # ...nor charge
     path.write_text(edited)
     result = runner.invoke(app, ["design", str(path), "-o", str(root / "out")])
     assert result.exit_code == 0, result.output
     return root / "out"
+
+
+@pytest.fixture(scope="module")
+def new_actuator(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A double-rod actuator of our own from the design template (NEW_ACTUATOR), designed."""
+    return _design_from_template(tmp_path_factory.mktemp("new_actuator"), NEW_ACTUATOR)
+
+
+@pytest.fixture(scope="module")
+def new_single_rod(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A single-rod actuator of our own from the design template (NEW_SINGLE_ROD), designed."""
+    return _design_from_template(tmp_path_factory.mktemp("new_single_rod"), NEW_SINGLE_ROD)
 
 
 def test_new_actuator_designs_and_passes_verification_without_gains(new_actuator: Path) -> None:
@@ -237,6 +273,21 @@ def test_new_actuator_designs_and_passes_verification_without_gains(new_actuator
     assert ctl["tuning"] == "given" and {"lambda", "gain", "boundary_layer"} <= set(ctl)
     # the verification fades the duty in over one period and measures after it
     assert best["trajectory"]["rise_time"] == best["simulation"]["metrics_start"]
+
+
+def test_new_single_rod_designs_its_charge_and_passes_verification_with_the_circuit(new_single_rod: Path) -> None:
+    import tomllib
+
+    import pandas as pd
+
+    verify = pd.read_csv(new_single_rod / "verify.csv").iloc[0]
+    assert bool(verify["pass"]) and verify.rms_error_pct < 10.0, verify.message
+    best = tomllib.loads((new_single_rod / "design_best.toml").read_text())
+    assert best["circuit"]["type"] == "single-rod-pocv" and best["cylinder"]["type"] == "single-rod"
+    assert best["controller"]["tuning"] == "given" and {"lambda", "gain", "boundary_layer"} <= set(best["controller"])
+    # the charge is a design output: above ISO VG 32's vapour pressure (well under 0.1 bar) plus the 1 bar margin
+    value, unit = best["circuit"]["charge_pressure"].split()
+    assert unit == "bar" and 1.0 < float(value) < 10.0
 
 
 def test_efficiency_of_the_new_actuator_compares_two_loops_that_track(new_actuator: Path) -> None:
