@@ -607,9 +607,9 @@ def linear_plant_from_study(study: Study, plant: Plant, params: Any) -> Any:
     operating point where the valve's flow gain, and so the loop gain, is largest and the margins smallest,
     Merritt 1967 sec. 5.2; the SMC's flow inversion takes the load pressure out at every sample); the
     actuator is the second-order stator or the valve spool, the command limit the stator's travel (none for the
-    valve-flow SMC, whose command is a flow); ``charge_valves`` for a circuit other than ``closed``; the duty
-    peaks are those of the study's trajectory at the control samples, and the error tolerance
-    ``[design] tracking_error_limit`` (10 % without ``[design]``) of its amplitude.
+    valve-flow SMC, whose command is a flow); ``charge_valves`` for a pump circuit other than ``closed`` (the
+    valve loop has none); the duty peaks are those of the study's trajectory at the control samples, and the
+    error tolerance ``[design] tracking_error_limit`` (10 % without ``[design]``) of its amplitude.
     """
     from vdesign.control.tuning import LinearPlant
     from vdesign.plants.valve_cylinder import flow_gain
@@ -658,7 +658,7 @@ def linear_plant_from_study(study: Study, plant: Plant, params: Any) -> Any:
         duty_frequency=2.0 * math.pi * frequency,
         error_tolerance=fraction * traj.nominal_amplitude,
         command_limit=limit,
-        charge_valves=circuit_spec(study).kind != "closed",
+        charge_valves=isinstance(params, PumpCylinderParams) and circuit_spec(study).kind != "closed",
     )
 
 
