@@ -677,7 +677,10 @@ def auto_gains(study: Study, plant: Plant, params: Any) -> dict[str, float]:
     try:
         if ctl.type == "smc":
             if isinstance(params, ValveCylinderParams):
-                neglects = "actuator-lag"  # the spool is not in the virtual pump's model (vdesign.control.valve_flow)
+                from vdesign.control.valve_flow import valve_mode
+
+                # the spool left out of the law's model, or the hydraulics taken as quasi-static (valve_flow)
+                neglects = "hydraulics" if valve_mode(params, ctl.bulk_modulus) == "quasi-static" else "actuator-lag"
             else:
                 mode = _auto_mode(_smc_model(study, params))
                 neglects = {"none": "none", "prefilter": "actuator", "quasi-static": "hydraulics"}[mode]

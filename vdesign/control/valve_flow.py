@@ -36,13 +36,15 @@ from typing import Any
 
 import numpy as np
 
-from vdesign.control.base import Controller, Reference, saturate
-from vdesign.control.smc import SlidingMode
+from vdesign.control.base import Controller, Reference, saturate, state_vector
+from vdesign.control.smc import QUASI_STATIC_RATIO, SlidingMode
+from vdesign.hydraulics.cylinder import hydraulic_natural_frequency
 from vdesign.hydraulics.stator import Stator
-from vdesign.plants.pump_cylinder import PumpCylinderParams
-from vdesign.plants.valve_cylinder import ValveCylinderParams, command_for_flow, flow_gain
+from vdesign.plants.pump_cylinder import PumpCylinderParams, jerk_model, model_acceleration
+from vdesign.plants.valve_cylinder import ValveCylinderParams, command_for_flow, flow_gain, jerk_input_gains
+from vdesign.symbolic import math_for
 
-__all__ = ["ValveFlowSMC", "virtual_pump"]
+__all__ = ["ValveFlowSMC", "virtual_pump", "valve_mode"]
 
 
 def virtual_pump(plant: ValveCylinderParams, bulk_modulus: float | None = None) -> PumpCylinderParams:
@@ -74,8 +76,26 @@ def virtual_pump(plant: ValveCylinderParams, bulk_modulus: float | None = None) 
     )
 
 
+def valve_mode(plant: ValveCylinderParams, bulk_modulus: float | None = None) -> str:
+    """How the law accounts for the spool: ``"quasi-static"`` when ``w_h >= 2 w_spool``, else ``"none"``.
+
+    The rule of :mod:`vdesign.control.smc` for the stator, with the spool in its place (singular perturbation:
+    the law neglects the faster of the two dynamics). ``w_h`` is the hydraulic natural frequency at mid-stroke
+    on the mean area (:func:`vdesign.hydraulics.cylinder.hydraulic_natural_frequency`).
+
+    >>> from vdesign.plants.valve_cylinder import thesis_params
+    >>> valve_mode(thesis_params())  # 700 kPa: w_h = 18.5 rad/s, far below the 50 Hz spool
+    'none'
+    """
+    cyl = plant.cylinder
+    bulk = plant.bulk_modulus if bulk_modulus is None else bulk_modulus
+    area = 0.5 * (cyl.area_a + cyl.area_b)
+    w_h = hydraulic_natural_frequency(bulk, area, plant.load.mass, cyl.volume_a0, cyl.volume_b0)
+    return "quasi-static" if w_h >= QUASI_STATIC_RATIO * plant.valve.natural_frequency else "none"
+
+
 class ValveFlowSMC(Controller):
-    """The pump's integral SMC driving a valve through flow inversion (module docstring).
+    """The pump's integral SMC driving a valve through the valve's own jerk model (module docstring).
 
     Parameters
     ----------
@@ -91,6 +111,8 @@ class ValveFlowSMC(Controller):
         ``phi`` [m/s^2] (as :class:`SlidingMode`).
     bulk_modulus : float or None
         The model's bulk modulus [Pa]; default the plant's.
+    mode : {"none", "quasi-static"} or None
+        How the spool is accounted for (module docstring); default :func:`valve_mode`.
     """
 
     def __init__(
@@ -101,6 +123,7 @@ class ValveFlowSMC(Controller):
         dt: float,
         boundary_layer: float | None = None,
         bulk_modulus: float | None = None,
+        mode: str | None = None,
     ) -> None:
         self.plant = plant
         self.model = virtual_pump(plant, bulk_modulus)
@@ -109,22 +132,59 @@ class ValveFlowSMC(Controller):
         )
         self.dt = dt
         self.limit = 1.0
+        self.mode = valve_mode(plant, bulk_modulus) if mode is None else mode
+        if self.mode not in ("none", "quasi-static"):
+            raise ValueError(f"valve SMC mode must be 'none' or 'quasi-static', got {self.mode!r}")
 
     @property
     def flow_gain(self) -> float:
-        """``k_q``: chamber flow per unit virtual offset [m^3/s]."""
+        """``k_q``: the valve's no-load flow at full command [m^3/s] (the tuning's scale)."""
         return self.model.pump_constant
 
     @property
     def n_states(self) -> int:
-        return self.smc.n_states
+        # int(e); "quasi-static": last measured spool command, its filtered rate
+        return 1 if self.mode == "none" else 3
 
     def initial_state(self) -> np.ndarray:
-        return self.smc.initial_state()
+        return np.zeros(self.n_states)
+
+    def _velocity_gains(self, measurement: Mapping[str, Any]) -> tuple[Any, Any]:
+        """Piston speed per unit spool command through the meter-in edge, extending and retracting [m/s]."""
+        p, cyl = self.plant, self.plant.cylinder
+        pa, pb = measurement["pressure_a"], measurement["pressure_b"]
+        ps = measurement.get("supply_pressure")
+        one = 1.0 + 0.0 * pa
+        g_extend = command_for_flow(one * 0.0 + 1.0, pa, pb, p, ps)  # u per m^3/s into A, extending
+        g_retract = command_for_flow(-one, pa, pb, p, ps)  # u per m^3/s out of A (P->B meters a_b/a_a of it)
+        return 1.0 / (g_extend * cyl.area_a), -1.0 / (g_retract * cyl.area_a)
 
     def law(self, xc: Any, t: Any, measurement: Mapping[str, Any], reference: Reference) -> tuple[Any, Any]:
-        y, xc_next = self.smc.law(xc, t, measurement, reference)
-        flow = self.flow_gain * y  # the chamber flow the pump would deliver, Q = k_p y (thesis eq 4-4)
-        ps = measurement.get("supply_pressure")
-        u = command_for_flow(flow, measurement["pressure_a"], measurement["pressure_b"], self.plant, ps)
-        return saturate(u, self.limit), xc_next
+        x = [measurement[k] for k in ("position", "velocity", "pressure_a", "pressure_b")]
+        ns = math_for(*x, xc[0])
+        integral = xc[0]
+        e = x[0] - reference.position
+        de = x[1] - reference.velocity
+        if self.mode == "quasi-static":
+            valve = self.plant.valve
+            w, z = valve.natural_frequency, valve.damping
+            g = self.dt / (self.smc.tau + self.dt)
+            y, y_prev, dy_prev = measurement["spool"] / valve.stroke, xc[1], xc[2]
+            dy = dy_prev + g * ((y - y_prev) / self.dt - dy_prev)
+            kv_extend, kv_retract = self._velocity_gains(measurement)
+            kv = ns.where(y >= 0.0, kv_extend, kv_retract)  # x' = kv y at the measured pressures
+            _, wanted_jerk = self.smc._surface(integral, e, de, kv * dy - reference.acceleration, reference)
+            u_raw = y + (2.0 * z / w) * dy + wanted_jerk / (kv * w**2)
+            winding = (ns.abs(u_raw) > self.limit) * (u_raw * e < 0)
+            i_next = ns.where(winding, integral, integral + self.dt * e)
+            return saturate(u_raw, self.limit), state_vector([i_next, y, dy])
+        dde = model_acceleration(x, self.model) - reference.acceleration
+        _, wanted_jerk = self.smc._surface(integral, e, de, dde, reference)
+        f, _ = jerk_model(x, self.model)  # the motion terms; no leakage in the valve's model
+        need = wanted_jerk - f
+        b_extend, b_retract = jerk_input_gains(x[0], x[2], x[3], self.plant, measurement.get("supply_pressure"))
+        u_raw = ns.where(need >= 0.0, need / b_extend, need / b_retract)  # b_+, b_- > 0: sign(u) = sign(need)
+        # u decreases with int(e): saturated high with e < 0 (or low with e > 0) would wind it further
+        winding = (ns.abs(u_raw) > self.limit) * (u_raw * e < 0)
+        i_next = ns.where(winding, integral, integral + self.dt * e)
+        return saturate(u_raw, self.limit), state_vector([i_next])

@@ -77,6 +77,7 @@ __all__ = [
     "load_demand",
     "flow_gain",
     "command_for_flow",
+    "jerk_input_gains",
     "thesis_params",
     "from_pump_params",
 ]
@@ -474,6 +475,72 @@ def command_for_flow(
     ratio = p.cylinder.area_b / p.cylinder.area_a
     u_retract = flow_a * ratio / (c * ns.sqrt(ns.maximum(ps - pressure_b, floor)))
     return ns.where(flow_a >= 0.0, u_extend, u_retract)
+
+
+def jerk_input_gains(
+    position: Any, pressure_a: Any, pressure_b: Any, p: ValveCylinderParams, supply_pressure: Any = None
+) -> tuple[Any, Any]:
+    """``(b_+, b_-)``: piston jerk per unit valve command, extending and retracting [m/s^3].
+
+    Parameters
+    ----------
+    position : float or CasADi expression
+        Piston position [m] (sets the chamber volumes).
+    pressure_a, pressure_b : float or CasADi expression
+        Measured chamber pressures [Pa].
+    p : ValveCylinderParams
+        The plant (the controller's model of it).
+    supply_pressure : float or CasADi expression, optional
+        Measured supply pressure [Pa]; default the supply's setting.
+
+    Returns
+    -------
+    tuple
+        ``b_+`` for ``u > 0`` and ``b_-`` for ``u < 0``, both positive [m/s^3].
+
+    Notes
+    -----
+    Differentiating the force balance (ehss eq 31) and substituting the chamber continuity (ehss eqs 29-30),
+    ``m x''' = c_a Q_a + c_b Q_bo - (a_a c_a + a_b c_b) v - (friction slope) x'' - k v`` with
+    ``c_i = a_i B/V_i``, ``Q_a`` the flow into A and ``Q_bo`` the flow out of B. Both metering edges of a
+    critically lapped valve open with the command (ehss eqs 24-26 at ``x_v = stroke u``, spool dynamics left
+    out): ``u > 0`` meters P->A and B->T, ``Q_a = u K sqrt(2 (p_s - P_a)/rho)``,
+    ``Q_bo = u K sqrt(2 (P_b - p_t)/rho)`` with ``K = C_d w x_max``; ``u < 0`` meters P->B and A->T, with
+    ``P_a - p_t`` and ``p_s - P_b``. Hence
+
+    ``b_+ = K sqrt(2/rho) (c_a sqrt(p_s - P_a) + c_b sqrt(P_b - p_t)) / m``,
+
+    ``b_- = K sqrt(2/rho) (c_a sqrt(P_a - p_t) + c_b sqrt(p_s - P_b)) / m``.
+
+    Each edge is its own orifice: on a single-rod cylinder the flow out of the annulus is not the flow into
+    the cap (the pressures settle where the two are in the area ratio, far from the equal-area null), which a
+    model of one flow into A and out of B (the pump's, thesis eq 4-6) misses. The drops are floored at the
+    orifice transition pressure, as in :func:`command_for_flow`.
+
+    Examples
+    --------
+    >>> p = thesis_params()
+    >>> null = p.initial_pressure  # (p_s + p_t)/2
+    >>> b_up, b_down = jerk_input_gains(0.0, null, null, p)
+    >>> round(float(b_up / b_down), 6)  # equal areas and volumes at mid-stroke, pressures at the null
+    1.0
+    """
+    ns = math_for(position, pressure_a, pressure_b)
+    cyl = p.cylinder
+    ps = p.supply.pressure if supply_pressure is None else supply_pressure
+    pt = p.supply.tank_pressure
+    va, vb = chamber_volumes(cyl, position)
+    ca = cyl.area_a * p.bulk_modulus / va
+    cb = cyl.area_b * p.bulk_modulus / vb
+    k = p.valve.flow_coefficient * p.valve.stroke * math.sqrt(2.0 / p.density) / p.load.mass
+    floor = p.valve.transition_pressure
+
+    def root(dp: Any) -> Any:
+        return ns.sqrt(ns.maximum(dp, floor))
+
+    b_extend = k * (ca * root(ps - pressure_a) + cb * root(pressure_b - pt))
+    b_retract = k * (ca * root(pressure_a - pt) + cb * root(ps - pressure_b))
+    return b_extend, b_retract
 
 
 # ------------------------------------------------------------------------------------------ diagnostics
