@@ -1,17 +1,28 @@
-"""Integral sliding-mode position control of the valve-controlled cylinder, through flow inversion.
+"""Integral sliding-mode position control of the valve-controlled cylinder, on the valve's own model.
 
-The pump's integral SMC (:class:`vdesign.control.smc.SlidingMode`, thesis eqs 4-7..4-11) computes a stator
-offset ``y`` from which the pump would deliver the chamber flow ``Q = k_p y`` (thesis eq 4-4). The valve has no
-``k_p``, but it can meter the same flow: :func:`vdesign.plants.valve_cylinder.command_for_flow` inverts the
-orifice law of the meter-in edge (ehss eqs 24-25) at the measured pressures. This controller composes the two:
+The pump's integral SMC (:class:`vdesign.control.smc.SlidingMode`, thesis eqs 4-7..4-11) gives the wanted jerk
+``x_d''' - 3 lambda e'' - 3 lambda^2 e' - lambda^3 e - k sat(s/phi)``. The valve meters it in one of two ways,
+chosen as the pump's SMC chooses for its stator (:data:`vdesign.control.smc.QUASI_STATIC_RATIO`: singular
+perturbation, the law neglects the faster of the two dynamics):
 
-``y = SMC(x, v, P_a, P_b; x_d)``, ``Q = k_q y``, ``u = sat(command_for_flow(Q, P_a, P_b, p_s), 1)``.
+- ``"none"`` (``w_h < 2 w_spool``: a soft circuit such as the thesis rig): the spool is left out (as the stator
+  in thesis eq 4-5) and the command inverts the valve's third-order model ``x''' = f + b_+- u``
+  (:func:`vdesign.plants.valve_cylinder.jerk_input_gains`: each metering edge its own orifice at the measured
+  pressures, so the cap and annulus flows of a single-rod cylinder are each right; ``f`` the motion terms of
+  :func:`vdesign.plants.pump_cylinder.jerk_model`);
+- ``"quasi-static"`` (``w_h >= 2 w_spool``: a stiff circuit, e.g. ISO VG 46 in a short single-rod EHA): the
+  hydraulics follow the spool, ``x' = k_v(P) y`` with ``y`` the measured spool position over its stroke and
+  ``k_v`` the meter-in edge's speed per unit command at the measured pressures
+  (:func:`vdesign.plants.valve_cylinder.command_for_flow`: cap side extending, annulus retracting), and the
+  spool ``y'' = w^2 (u - y) - 2 zeta w y'`` is the plant: ``u = y + (2 zeta/w) y' + (wanted jerk)/(k_v w^2)``
+  with ``e'' = k_v y' - x_d''``. Cancelling a hydraulic mode above the spool's bandwidth from the pressures
+  instead makes a 50 Hz spool chase a 110 Hz mode: measured on ``studies/eha_single_rod.toml``
+  (``w_h = 710`` rad/s), 160-305 % rms error at 1-2 Hz.
 
-The SMC runs on a *virtual* pump with the valve circuit's cylinder, load and bulk modulus, no leakage, and
+The SMC's model is a *virtual* pump with the valve circuit's cylinder, load and bulk modulus, no leakage and
 ``k_p = k_q``, the valve's no-load flow at full command (:func:`vdesign.plants.valve_cylinder.flow_gain`,
-Merritt 1967 eq 5-29), and travel 1: the virtual offset is then the command in units of full flow, its limit 1,
-and the SMC's anti-windup sees roughly the valve's own saturation. The spool's dynamics (50 Hz by default) are
-left out of the model, as the stator's are for the pump (thesis eq 4-5).
+Merritt 1967 eq 5-29), the tuning's scale (:func:`vdesign.assemble.auto_gains` takes the neglected dynamics
+from :func:`valve_mode`). The command is the normalised spool command, its limit 1.
 
 This is the recommendation of the valve plant's author: PID cannot track on the thesis rig (700 kPa effective
 bulk modulus and 29.5 kg put the hydraulic resonance near 1.7 Hz), the model-based SMC can.
