@@ -345,8 +345,9 @@ def _stiffness(plant: Plant, params: Any, x0: np.ndarray, scale: np.ndarray) -> 
 
 
 def _probe_states(plant: Plant, params: Any, x0: np.ndarray) -> list[np.ndarray]:
-    """States at which the plant's stiffness is probed: the initial state, and each pressure at half and 1.5x its
-    start value (check valves closed at the start open there, :mod:`vdesign.hydraulics.circuit`)."""
+    """States at which the plant's stiffness is probed: the initial state, each pressure at half and 1.5x its
+    start value (check valves closed at the start open there, :mod:`vdesign.hydraulics.circuit`), and the plant's
+    own ``stiffness_probes``."""
     probes = [x0]
     for j, name in enumerate(plant.state_names(params)):
         if name.startswith("pressure") and x0[j] > 0.0:
@@ -354,6 +355,8 @@ def _probe_states(plant: Plant, params: Any, x0: np.ndarray) -> list[np.ndarray]
                 probe = np.array(x0, dtype=float)
                 probe[j] *= factor
                 probes.append(probe)
+    if plant.stiffness_probes is not None:
+        probes.extend(np.asarray(xp, dtype=float) for xp in plant.stiffness_probes(params, x0))
     return probes
 
 

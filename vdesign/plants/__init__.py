@@ -85,6 +85,9 @@ class Plant:
         Study ``[plant] type`` this model implements (``"pump-cylinder"``, ``"linear"``, ...).
     f, state_names, state_scale, initial_state, outputs, power_terms, input_delay, input_limit : callable
         The contract functions, documented in the module docstring.
+    stiffness_probes : callable or None
+        ``(params, x0) -> list of states`` where the plant is stiffest beyond the generic probes of
+        :func:`vdesign.simulate._probe_states` (e.g. a valve wide open at a small metering drop); ``None``: none.
     """
 
     name: str
@@ -96,3 +99,4 @@ class Plant:
     power_terms: Callable[[Any, Any, Any], dict[str, Any]]
     input_delay: Callable[[Any], float]
     input_limit: Callable[[Any], float]
+    stiffness_probes: Callable[[Any, np.ndarray], list[np.ndarray]] | None = None

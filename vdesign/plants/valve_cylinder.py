@@ -384,6 +384,25 @@ def _input_delay(p: ValveCylinderParams) -> float:
     return 0.0
 
 
+def _stiffness_probes(p: ValveCylinderParams, x0: np.ndarray) -> list[np.ndarray]:
+    """Spool at either end of its stroke with every metering drop at half the orifice transition pressure.
+
+    The orifice's pressure-flow slope ``dQ/dp`` is largest in the transition near a vanishing drop, so a wide-open
+    valve whose chamber nears the supply (meter-in) or the tank (meter-out) is the plant's stiffest state,
+    ``B/V dQ/dp`` (ehss eqs 24-30); with the spool closed, as at the start, it is not seen at all.
+    """
+    ps, pt = p.supply.pressure, p.supply.tank_pressure
+    drop = 0.5 * p.valve.transition_pressure
+    probes = []
+    for sign in (1.0, -1.0):
+        xp = np.array(x0, dtype=float)
+        xp[0] = sign * p.valve.stroke
+        high, low = ps - drop, pt + drop
+        xp[4], xp[5] = (high, low) if sign > 0 else (low, high)
+        probes.append(xp)
+    return probes
+
+
 def _input_limit(p: ValveCylinderParams) -> float:
     return 1.0
 
@@ -398,6 +417,7 @@ VALVE_CYLINDER = Plant(
     power_terms=power_terms,
     input_delay=_input_delay,
     input_limit=_input_limit,
+    stiffness_probes=_stiffness_probes,
 )
 
 
