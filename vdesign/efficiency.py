@@ -72,8 +72,10 @@ class EfficiencyPoint:
         Tracking of each run over the measured cycles.
     pump_status, valve_status : str
         ``"ok"``; the simulation status when a run failed; ``"tracking"`` (error above the limit) or
-        ``"stator-saturated"`` (the pump could not deliver the flow); for the valve
-        ``"supply-pressure-too-low"`` / ``"valve-too-small"`` from the drive check.
+        ``"stator-saturated"`` (the pump could not deliver the flow); for the valve ``"valve-saturated"`` (error
+        above the limit with the spool at full stroke: the valve and supply lack the authority in transients the
+        steady drive check does not see) or ``"supply-pressure-too-low"`` / ``"valve-too-small"`` from the
+        drive check.
     pump_message, valve_message : str
         One line each.
     drive : DriveCheck
@@ -291,6 +293,8 @@ def _tracking_status(
     if summary.rms_error_pct > limit_pct:
         if pump and summary.saturated_pct > 0.0:
             return "stator-saturated", f"the pump cannot deliver the flow: {text}"
+        if summary.saturated_pct > 0.0:
+            return "valve-saturated", f"the valve at full stroke cannot meter the flow: {text}"
         return "tracking", f"tracking error above {limit_pct:g} %: {text}"
     return "ok", text
 
