@@ -46,6 +46,7 @@ from vdesign.hydraulics.cylinder import (
     end_stop_force,
     piston_force,
     pressure_rates,
+    vapour_relaxation,
 )
 from vdesign.hydraulics.load import Load, load_forces
 from vdesign.hydraulics.supply import (
@@ -256,6 +257,9 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
     dpa, dpb = pressure_rates(
         (ga * p.bulk_modulus, gb * p.bulk_modulus), va, vb, flows.q_a, flows.q_b, cyl.area_a, cyl.area_b, vel
     )
+    # a step that overshot below p_v would stay there (g = 0): flash back to it, as the pump plant does
+    dpa = dpa + vapour_relaxation(pa, p.vapour_pressure, p.cavitation_width)
+    dpb = dpb + vapour_relaxation(pb, p.vapour_pressure, p.cavitation_width)
     loads = load_forces(p.load, pos, vel)
     f_stop, stop_spring, stop_damping = end_stop_force(cyl, pos, vel)
     f_amb = AMBIENT_PRESSURE * (cyl.area_a - cyl.area_b)
