@@ -13,9 +13,10 @@ sine, ``x = A sin(2 pi f t)`` (``A`` from ``[trajectory] amplitude``), with the 
   supply pressure and supply pump flow are sized once for the duty cycles of all frequencies together (the most
   demanding one sets them). Its supply pump pays the same loss models as the vane pump (leakage, drag,
   friction: :func:`vdesign.assemble.supply_pump_losses`) unless ``[supply] losses = "efficiency"``. It runs the
-  study's controller type tuned to *its own* plant (``tuning = "auto"`` on the valve plant: for SMC the flow
-  inversion of :class:`vdesign.control.valve_flow.ValveFlowSMC` with ``lambda`` bounded by the spool), not the
-  pump loop's gains.
+  study's controller type tuned to *its own* plant (``tuning = "auto"`` on the valve plant: for SMC
+  :class:`vdesign.control.valve_flow.ValveFlowSMC` on the valve's own model, each metering edge at its pressures
+  so that a single-rod cylinder's cap and annulus flows are each right, ``lambda`` bounded by the spool or, when
+  the hydraulics are faster than the spool, by the spool and ``w_h/3``), not the pump loop's gains.
 
 Energies are compared only where both loops track within the study's tracking limit (``[design]
 tracking_error_limit``, 10 % without ``[design]``): ``compared``, ``valve_over_pump_energy_pct`` and a one-line
