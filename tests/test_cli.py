@@ -38,8 +38,18 @@ def test_init_unknown_template(tmp_path: Path) -> None:
 
 
 def _study(tmp_path: Path, pump_lines: str) -> Path:
+    """A study of the thesis pump (tests/rig.py) with ``pump_lines`` in place of its own keys."""
+    import tomllib
+
+    from rig import RIG
+
+    try:
+        given = set(tomllib.loads(pump_lines))
+    except tomllib.TOMLDecodeError:
+        given = set()
+    rig = "\n".join(f"{k} = {v!r}".replace("'", '"') for k, v in RIG["pump"].items() if k not in given)
     path = tmp_path / "s.toml"
-    path.write_text(f'name = "s"\n[pump]\n{pump_lines}\n')
+    path.write_text(f'name = "s"\n[fluid]\npreset = "water"\n[pump]\n{rig}\n{pump_lines}\n')
     return path
 
 

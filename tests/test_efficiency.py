@@ -5,13 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vdesign.assemble import setup_from_study, valve_plant_from_study
 from vdesign.control.valve_flow import ValveFlowSMC
 from vdesign.efficiency import run_efficiency
 from vdesign.glossary import COLUMNS
 from vdesign.simulate import run_study
-from vdesign.study import StudyError, load_study, parse_study
+from vdesign.study import StudyError, efficiency_frequencies, efficiency_mass, load_study, parse_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 REQUIRED = [
@@ -51,11 +53,50 @@ def _one_point(study, **sections):
     return parse_study(data, name="point")
 
 
-def test_thesis_sweep_defaults_are_chapter_v():
-    eff = parse_study({}, name="t").efficiency
+def test_thesis_study_states_chapter_v():
+    eff = load_study(STUDIES / "efficiency_thesis.toml").efficiency
     assert eff.frequencies == [0.5, 1.0, 1.5, 2.0]  # thesis ch. V
     assert eff.mass == 29.5  # thesis ch. V: 29.5 kg (65 lb)
     assert parse_study({}, name="t").valve is None and parse_study({}, name="t").supply is None
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    duty=st.floats(0.01, 200.0),
+    required=st.one_of(st.none(), st.floats(0.01, 200.0)),
+    mass=st.floats(0.01, 5000.0),
+)
+def test_sweep_defaults_come_from_the_study(duty, required, mass):
+    # the rule of vdesign.study.FREQUENCY_SPREAD: 0.25, 0.5, 1, 1.5, 2 times the duty frequency, which is
+    # [requirements] frequency when given, else [trajectory] frequency; the load is [load] mass
+    data = {"trajectory": {"frequency": duty}, "load": {"mass": mass}}
+    if required is not None:
+        data["requirements"] = {"frequency": required}
+    study = parse_study(data, name="t")
+    f = required if required is not None else duty
+    assert efficiency_frequencies(study) == pytest.approx([0.25 * f, 0.5 * f, f, 1.5 * f, 2.0 * f], rel=1e-12)
+    assert efficiency_mass(study) == mass
+    given_mass = parse_study({**data, "efficiency": {"mass": 2 * mass}}, name="t")
+    assert efficiency_mass(given_mass) == 2 * mass  # [efficiency] mass, when written, wins
+
+
+def test_efficiency_moves_the_load_mass_when_the_study_gives_no_other(thesis):
+    # a 3 kg load (not the thesis' 29.5 kg): eq 5-3 work over 1 cycle at 1 Hz is 2 m A^2 w^2 (vdesign.energy)
+    data = dict(thesis[0].raw)
+    data["load"] = {**data["load"], "mass": "3 kg"}
+    data["efficiency"] = {k: v for k, v in data["efficiency"].items() if k != "mass"} | {
+        "frequencies": ["1 Hz"],
+        "cycles": 1,
+    }
+    res = run_efficiency(parse_study(data, name="light"))
+    assert res.mass == 3.0
+    w = 2 * 3.141592653589793
+    assert res.to_frame().thesis_work_J[0] == pytest.approx(2 * 3.0 * 0.005**2 * w**2, rel=0.02)
+
+
+def test_study_without_mass_names_the_key():
+    with pytest.raises(StudyError, match=r"^load\.mass: required"):
+        efficiency_mass(parse_study({}, name="t"))
 
 
 def test_thesis_sweep_table(thesis):

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rig import thesis
 
 from vdesign.assemble import pump_torque, setup_from_study, vane_pump
 from vdesign.control.base import OpenLoop
@@ -66,7 +67,7 @@ def test_shaft_power_matches_the_vane_pump_torque():
 
 
 def test_pump_torque_comes_from_the_pump_model():
-    pump = vane_pump(parse_study({}, name="t"))
+    pump = vane_pump(parse_study(thesis(), name="t"))
     t = pump_torque(pump)
     for dp in (0.0, 3e5, -7e5, 2e6):
         assert t.drag + t.friction + t.friction_slope * abs(dp) == pytest.approx(float(pump.loss_torque(dp)), rel=1e-12)

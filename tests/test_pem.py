@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from rig import thesis
 
 from vdesign.identify import DataError, PEMResult, identify_pem
 from vdesign.study import parse_study
@@ -38,28 +39,30 @@ def square_wave(duration: float, dt: float, amplitude: float, seed: int) -> tupl
 
 def rig_study(command_csv: Path, duration: float) -> dict:
     """The thesis rig with Table II's values, open loop on the offset command in ``command_csv``."""
-    return {
-        "pump": {"pump_constant": "0.085 m^2/s", "leakage_coefficient": 0.0},
-        "fluid": {"effective_bulk_modulus": "700 kPa"},
-        "cylinder": {
-            "piston_area": "283.5 mm^2",
-            "volume_a0": "2.7e-5 m^3",
-            "volume_b0": "4.2e-5 m^3",
-            "precharge": "5 bar",
-        },
-        "load": {"mass": "10 kg", "viscous": "400 N*s/m"},
-        "stator": {"model": "ideal"},
-        "controller": {"type": "open-loop"},
-        # csv commands are zero-phase low-passed at `bandwidth`: 50 Hz keeps the square wave's edges
-        "trajectory": {
-            "type": "csv",
-            "file": str(command_csv),
-            "column": "offset_mm",
-            "duration": f"{duration} s",
-            "bandwidth": "50 Hz",
-        },
-        "simulation": {"control_rate": "1 kHz"},
-    }
+    return thesis(
+        {
+            "pump": {"pump_constant": "0.085 m^2/s", "leakage_coefficient": 0.0},
+            "fluid": {"effective_bulk_modulus": "700 kPa"},
+            "cylinder": {
+                "piston_area": "283.5 mm^2",
+                "volume_a0": "2.7e-5 m^3",
+                "volume_b0": "4.2e-5 m^3",
+                "precharge": "5 bar",
+            },
+            "load": {"mass": "10 kg", "viscous": "400 N*s/m"},
+            "stator": {"model": "ideal"},
+            "controller": {"type": "open-loop"},
+            # csv commands are zero-phase low-passed at `bandwidth`: 50 Hz keeps the square wave's edges
+            "trajectory": {
+                "type": "csv",
+                "file": str(command_csv),
+                "column": "offset_mm",
+                "duration": f"{duration} s",
+                "bandwidth": "50 Hz",
+            },
+            "simulation": {"control_rate": "1 kHz"},
+        }
+    )
 
 
 def make_pem_log(folder: Path, seed: int = 1, duration: float = 8.5) -> tuple[Path, dict]:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rig import thesis
 
 from vdesign.control.base import OpenLoop
 from vdesign.plants import Plant, vector
@@ -43,13 +44,15 @@ def test_same_study_gives_the_same_csv_bytes():
 def test_oil_at_1p5_gpa_runs(integrator):
     # gas-free ISO VG 32 (1.5 GPa): w_h = 850 rad/s at damping 0.024, stiff; the RK sub-steps follow the
     # plant's stiffness. The loop gain at the resonance is kp (k_p/a)/(w_h 2 zeta) = kp * 7.3: kp < 0.13.
-    data = {
-        "fluid": {"preset": "iso-vg-32"},
-        "cylinder": {"precharge": "10 bar"},
-        "controller": {"type": "pid", "kp": 0.05, "ki": 0.1},
-        "trajectory": {"amplitude": "20 mm", "frequency": "0.5 Hz", "duration": "2 s"},
-        "simulation": {"metrics_start": "1 s", "integrator": integrator},
-    }
+    data = thesis(
+        {
+            "fluid": {"preset": "iso-vg-32"},
+            "cylinder": {"precharge": "10 bar"},
+            "controller": {"type": "pid", "kp": 0.05, "ki": 0.1},
+            "trajectory": {"amplitude": "20 mm", "frequency": "0.5 Hz", "duration": "2 s"},
+            "simulation": {"metrics_start": "1 s", "integrator": integrator},
+        }
+    )
     res = run_study(parse_study(data, name="oil"))
     assert res.ok, res.message
     assert np.all(np.isfinite(res.states)) and res.summary().rms_error_pct < 20.0
@@ -92,20 +95,22 @@ def test_non_finite_state_stops_with_time_and_state():
 )
 def test_bad_input_is_a_one_line_error_naming_the_key(data, key):
     with pytest.raises(StudyError) as info:
-        run_study(parse_study(data, name="bad"))
+        run_study(parse_study(thesis(data), name="bad"))
     message = str(info.value)
     assert message.startswith(key) and "\n" not in message
 
 
 def _oil_smc(lam, phi):
-    # gas-free ISO VG 32 on the default cylinder (w_h about 850 rad/s, w_h dt = 0.85 at 1 kHz), ideal stator
-    return {
-        "fluid": {"preset": "iso-vg-32"},
-        "cylinder": {"precharge": "10 bar"},
-        "controller": {"type": "smc", "lambda": lam, "gain": "2e4 m/s^3", "boundary_layer": phi},
-        "trajectory": {"amplitude": "20 mm", "frequency": "1 Hz", "duration": "3 s"},
-        "simulation": {"metrics_start": "1 s"},
-    }
+    # gas-free ISO VG 32 on the thesis cylinder (w_h about 850 rad/s, w_h dt = 0.85 at 1 kHz), ideal stator
+    return thesis(
+        {
+            "fluid": {"preset": "iso-vg-32"},
+            "cylinder": {"precharge": "10 bar"},
+            "controller": {"type": "smc", "lambda": lam, "gain": "2e4 m/s^3", "boundary_layer": phi},
+            "trajectory": {"amplitude": "20 mm", "frequency": "1 Hz", "duration": "3 s"},
+            "simulation": {"metrics_start": "1 s"},
+        }
+    )
 
 
 def test_unstable_smc_on_oil_stops_as_diverged_naming_time_and_state():

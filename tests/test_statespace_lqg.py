@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rig import thesis
 
 from vdesign.assemble import lqg_design_from_study, lqg_loop_report
 from vdesign.control.lqg import LQGController
@@ -74,7 +75,7 @@ def test_study_errors() -> None:
     bad["plant"]["B"] = [[1.0]]
     with pytest.raises(StudyError, match="plant: B has shape"):
         run_study(parse_study(bad, name="ss"))
-    pump = {"controller": {"type": "lqg", "w_i": 1.0, "r": 1.0}}
+    pump = thesis({"controller": {"type": "lqg", "w_i": 1.0, "r": 1.0}})
     with pytest.raises(StudyError, match="statespace plant"):
         run_study(parse_study(pump, name="pc"))
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from vdesign.study import StudyError, load_study, parse_study, study_hash
+from vdesign.study import REQUIRED, StudyError, load_study, parse_study, study_hash
 from vdesign.units import UnitError, to_si
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
@@ -64,15 +64,20 @@ def test_errors_name_the_dotted_path(data: dict, message: str) -> None:
     assert "\n" not in str(info.value)
 
 
-def test_defaults_are_the_thesis_prototype() -> None:
+def test_problem_keys_have_no_default() -> None:
+    # issue 10 item 7: what defines the problem is the user's; the thesis values live in the thesis studies
     study = parse_study({})
-    # thesis Table I (R, r, W, L, N, speed) and chapter II (+-0.7 mm travel as built)
-    assert (study.pump.stator_radius, study.pump.rotor_radius) == (0.017, 0.016)
-    assert (study.pump.vane_width, study.pump.depth, study.pump.vane_count) == (0.0033, 0.016, 4)
-    assert study.pump.max_offset == 0.0007
-    assert study.pump.speed == pytest.approx(1750 * 2 * math.pi / 60)
-    # thesis Table III: lambda 19.5 rad/s, k 2e7 mm/s^3
-    assert study.controller.lambda_ == 19.5 and study.controller.gain == pytest.approx(2e4)
+    for dotted in REQUIRED:
+        section, key = dotted.split(".")
+        value = getattr(getattr(study, section), key) if getattr(study, section) is not None else None
+        assert value is None, dotted
+    assert study.controller is None
+    # and the thesis studies state them (thesis Table I, chapter II)
+    proto = load_study(STUDIES / "prototype.toml")
+    assert (proto.pump.stator_radius, proto.pump.rotor_radius) == (0.017, 0.016)
+    assert (proto.pump.vane_width, proto.pump.depth, proto.pump.vane_count) == (0.0033, 0.016, 4)
+    assert proto.pump.max_offset == 0.0007
+    assert proto.pump.speed == pytest.approx(1750 * 2 * math.pi / 60)
 
 
 def test_load_study_reports_file_problems(tmp_path: Path) -> None:

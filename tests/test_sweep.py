@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from rig import thesis
 from typer.testing import CliRunner
 
 from vdesign.cli import app
@@ -22,8 +23,15 @@ runner = CliRunner()
 
 STUDY = """
 name = "psweep"
+[fluid]
+preset = "water"
 [pump]
 rated_pressure = "10 bar"
+speed = "1750 rpm"          # thesis Table I pump: the axes vary vane_count and depth
+stator_radius = "17 mm"
+rotor_radius = "16 mm"
+vane_width = "3.3 mm"
+max_offset = "0.7 mm"
 [sweep]
 evaluate = "pump"
 objectives = ["mass_kg", "max_flow_L_min"]
@@ -179,7 +187,7 @@ def _squares(batch: list[int]) -> list[int]:
 
 
 def test_run_sweep_library_call_skips_finished_points(tmp_path: Path) -> None:
-    base = {"name": "lib", "pump": {"rated_pressure": "10 bar"}}
+    base = {"name": "lib", **thesis()}
     points = grid_points(base, {"pump.vane_count": [3, 4]})
     first = run_sweep(base, "lib", points[:1], SerialExecutor(), tmp_path, evaluator="pump")
     both = run_sweep(base, "lib", points, SerialExecutor(), tmp_path, evaluator="pump", resume=True)

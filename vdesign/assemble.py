@@ -9,11 +9,16 @@ dotted key.
 Examples
 --------
 >>> from vdesign.study import parse_study
->>> setup = setup_from_study(parse_study({"load": {"mass": "10 kg"}}, name="doc"))
+>>> table_i = {"speed": "1750 rpm", "stator_radius": "17 mm", "rotor_radius": "16 mm", "vane_width": "3.3 mm",
+...            "depth": "16 mm", "vane_count": 4, "max_offset": "0.7 mm"}  # the thesis pump
+>>> rig = {"pump": table_i, "fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
+...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"},  # the thesis rig (chapter II, Table II)
+...        "controller": {"type": "smc", "lambda": "19.5 1/s", "gain": "2e7 mm/s^3"}}  # Table III
+>>> setup = setup_from_study(parse_study(rig, name="doc"))
 >>> setup.plant.name, round(setup.params.pump_constant, 3)
 ('pump-cylinder', 0.081)
 >>> try:
-...     setup_from_study(parse_study({"trajectory": {"amplitude": "80 mm"}}, name="doc"))
+...     setup_from_study(parse_study(rig | {"trajectory": {"amplitude": "80 mm"}}, name="doc"))
 ... except StudyError as exc:
 ...     print(exc)
 trajectory.amplitude: the reference reaches 80 mm, beyond the 50.8 mm half stroke (cylinder.stroke)
@@ -92,10 +97,11 @@ def _bulk_modulus(study: Study, volume: float) -> float:
 
 def _cylinder(study: Study) -> Cylinder:
     c = study.cylinder
+    bore, stroke = c.need("bore"), c.need("stroke")
     try:
         cyl = Cylinder.from_geometry(
-            bore=c.bore,
-            stroke=c.stroke,
+            bore=bore,
+            stroke=stroke,
             rod=c.rod,
             double_rod=c.type == "double-rod",
             piston_area=c.piston_area,
@@ -144,7 +150,7 @@ def plant_from_study(study: Study) -> tuple[Plant, Any]:
     """The study's plant model and its parameters."""
     if study.plant.type == "linear":
         pl = study.plant
-        travel = study.stator.travel or study.pump.max_offset
+        travel = study.stator.travel or study.pump.need("max_offset", "a linear plant without [stator] travel")
         params = LinearParams(
             gain=float(pl.gain or 0.0),
             pole=float(pl.pole or 0.0),
@@ -169,7 +175,7 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
     cyl = _cylinder(study)
     ld = study.load
     load = Load(
-        mass=ld.mass,
+        mass=ld.need("mass"),
         viscous=ld.viscous,
         coulomb=ld.coulomb,
         coulomb_velocity=ld.coulomb_velocity,
@@ -182,9 +188,10 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
     stator = Stator(
         travel=st.travel if st.travel is not None else max_offset,
         model=st.model,
-        bandwidth=st.bandwidth,
         damping=st.damping,
         rate_limit=st.rate_limit,
+        # an ideal stator has no bandwidth; StudySection requires one for a second-order stator
+        **({} if st.bandwidth is None else {"bandwidth": st.bandwidth}),
     )
     fluid = _fluid(study)
     c = study.cylinder
@@ -311,7 +318,7 @@ def _duty(study: Study, params: PumpCylinderParams, traj: Trajectory) -> tuple[n
 
 def controller_from_study(study: Study, plant: Plant, params: Any) -> Controller:
     """The study's controller at ``1/control_rate``; model values default to the plant's own."""
-    ctl = study.controller
+    ctl = study.need_controller()
     dt = 1.0 / study.simulation.control_rate
     limit = plant.input_limit(params)
     if ctl.type == "open-loop":
@@ -417,7 +424,7 @@ def _check_reach(study: Study, plant: Plant, params: Any, traj: Trajectory) -> N
     except TrajectoryError as exc:
         raise StudyError(str(exc)) from None
     key = "trajectory.amplitude" if traj.kind != "csv" else "trajectory.column"
-    if study.controller.type == "open-loop":
+    if study.need_controller().type == "open-loop":
         limit = plant.input_limit(params)
         if peak > limit * (1 + 1e-9):
             raise _fail(
@@ -477,7 +484,7 @@ def statespace_plant_from_study(study: Study) -> Any:
 
     from vdesign.plants.statespace import load_model_file, statespace_params
 
-    pl, ctl = study.plant, study.controller
+    pl, ctl = study.plant, study.need_controller()
     if pl.model is not None:
         path = Path(pl.model)
         if not path.is_absolute() and study.source is not None:
@@ -514,7 +521,7 @@ def lqg_design_from_study(study: Study, params: Any = None) -> Any:
     from vdesign.control.lqg import design_lqg
     from vdesign.plants.statespace import StateSpaceParams
 
-    ctl = study.controller
+    ctl = study.need_controller()
     if params is None:
         if study.plant.type != "statespace":
             raise _fail("plant.type", "the lqg controller needs a statespace plant (an identified model)")
@@ -561,7 +568,7 @@ def lqg_controller_from_study(study: Study, params: Any) -> Controller:
         )
     if design.B.shape[1] != 1:
         raise _fail("plant.B", f"the simulator drives one input; the model has {design.B.shape[1]}")
-    ctl = study.controller
+    ctl = study.need_controller()
     return LQGLaw(
         design,
         u_min=ctl.u_min if ctl.u_min is not None else -np.inf,

@@ -27,6 +27,9 @@ app = typer.Typer(
 )
 
 StudyArg = Annotated[Path, typer.Argument(help="Study file (TOML).", show_default=False)]
+ForceOpt = Annotated[
+    bool, typer.Option("--force", help="Run even when the work estimate is above its limit (vdesign.budget).")
+]
 OutOpt = Annotated[
     Path | None,
     typer.Option("-o", "--out", help="Output folder [default: out/<study-name>/].", show_default=False),
@@ -66,6 +69,25 @@ def _errors() -> Iterator[None]:
             f"internal error: {type(exc).__name__}: {exc} (set VDESIGN_DEBUG=1 for the traceback)",
             EXIT_INTERNAL,
         ) from None
+
+
+def _budget(study: Any, command: str, force: bool, points: int = 1, workers: int = 1) -> None:
+    """The work estimate of :mod:`vdesign.budget`, before any work: exit 2 above a limit unless ``--force``."""
+    from vdesign.budget import check, estimate
+
+    work = estimate(study, command, points=points, workers=workers)
+    check(work, force)
+    if force and work.problems():
+        typer.echo(f"warning: --force: {'; '.join(work.problems())}", err=True)
+
+
+def _defaults(study: Any, *sections: str) -> None:
+    """One line naming the stated-rule defaults the run took because the study left the keys out."""
+    from vdesign.study import defaults_used
+
+    used = defaults_used(study, sections)
+    if used:
+        typer.echo(f"defaults used: {'; '.join(used)}")
 
 
 def _table(title: str, rows: dict[str, Any] | list[dict[str, Any]]) -> None:
@@ -146,7 +168,7 @@ def pump(study_file: StudyArg, out: OutOpt = None) -> None:
 
 
 @app.command()
-def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
+def simulate(study_file: StudyArg, out: OutOpt = None, force: ForceOpt = False) -> None:
     """Closed-loop simulation on the study's trajectory: a row per control sample, tracking summary, plot."""
     with _errors():
         from vdesign.io import output_dir, write_csv, write_manifest
@@ -154,6 +176,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        _budget(study, "simulate", force)
         folder = output_dir(out, study.name)
         result = run_study(study)
         summary = result.summary()
@@ -162,7 +185,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
         write_csv(summary.to_frame().drop(columns=["wall_time_s"]), folder / "summary.csv")
         plot_tracking(result, folder / "tracking.png")
         files = ["trajectory.csv", "summary.csv", "tracking.png"]
-        if study.controller.type == "lqg":
+        if study.controller is not None and study.controller.type == "lqg":
             from vdesign.assemble import lqg_loop_report
 
             loop, plot_loop = lqg_loop_report(study)
@@ -182,6 +205,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None) -> None:
             extra={"wall_time_s": summary.wall_time_s},
         )
         _table(f"simulate: {study.name}", summary.to_frame().iloc[0].to_dict())
+        _defaults(study, "load", "cylinder", "stator", "simulation")
         typer.echo(f"wrote {folder}")
         for warning in _simulation_warnings(summary):
             typer.echo(f"warning: {warning}", err=True)
@@ -206,14 +230,15 @@ def _simulation_warnings(summary: Any) -> list[str]:
 
 
 @app.command()
-def efficiency(study_file: StudyArg, out: OutOpt = None) -> None:
-    """Pump-controlled versus valve-controlled energy per frequency of [efficiency] (thesis Fig 5-3)."""
+def efficiency(study_file: StudyArg, out: OutOpt = None, force: ForceOpt = False) -> None:
+    """Pump-controlled versus valve-controlled energy per frequency of [efficiency] (as thesis Fig 5-3)."""
     with _errors():
         from vdesign.efficiency import run_efficiency
         from vdesign.io import output_dir, write_csv, write_manifest
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        _budget(study, "efficiency", force)
         folder = output_dir(out, study.name)
         result = run_efficiency(study)
         frame = result.to_frame()
@@ -225,6 +250,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None) -> None:
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )
+        _defaults(study, "load", "cylinder", "stator", "simulation")
         typer.echo(f"wrote {folder}")
         if not result.ok:
             failed = [
@@ -237,7 +263,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None) -> None:
 
 
 @app.command()
-def design(study_file: StudyArg, out: OutOpt = None) -> None:
+def design(study_file: StudyArg, out: OutOpt = None, force: ForceOpt = False) -> None:
     """Size a vane pump to the study's [requirements]: a row per vane count, the best as a study, verified."""
     with _errors():
         from vdesign.design import run_design, run_verification, write_best_study
@@ -246,6 +272,7 @@ def design(study_file: StudyArg, out: OutOpt = None) -> None:
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        _budget(study, "design", force)
         folder = output_dir(out, study.name)
         try:
             result = run_design(study)
@@ -262,6 +289,7 @@ def design(study_file: StudyArg, out: OutOpt = None) -> None:
         best = result.best
         _table(f"design: {study.name} (best of {len(result.rows)} vane counts)", result.headline())
         _table("verification", verification.headline())
+        _defaults(study, "load", "cylinder", "stator", "simulation", "requirements")
         typer.echo(f"wrote {folder}")
         if best is None or not verification.passed:
             raise _fail(f"the chosen design failed verification: {verification.failure_reason()}", EXIT_FAILED)
@@ -289,6 +317,7 @@ def check(study_file: StudyArg, out: OutOpt = None) -> None:
                 for r in frame.itertuples()
             ],
         )
+        _defaults(study, "requirements")
         typer.echo(f"wrote {folder}")
         if not result.ok:
             names = ", ".join(result.failed)
@@ -310,6 +339,7 @@ def sweep(
     cases: Annotated[
         Path | None, typer.Option("--cases", help="CSV of cases: one row per case, dotted keys as headers.")
     ] = None,
+    force: ForceOpt = False,
 ) -> None:
     """Repeat the study over the [sweep] grid (or a cases CSV); write every point and the Pareto front."""
     with _errors():
@@ -319,9 +349,16 @@ def sweep(
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        if scheduler is None and executor in ("local", "dask"):
+            workers = _cap_workers(workers)
+        _budget(study, "sweep", force, points=_sweep_points(study, cases), workers=workers)
         plan = plan_sweep(study, cases)
         folder = output_dir(out, study.name)
         pool = make_executor(executor, workers, scheduler)
+        threads = getattr(pool, "threads", None)
+        if scheduler is not None and threads is not None and workers > threads:
+            typer.echo(f"warning: --workers {workers} is more than the cluster's {threads} threads: it runs "
+                       f"{threads} batches at a time", err=True)  # fmt: skip
         try:
             result = _run_with_progress(
                 lambda on_rows: run_sweep(
@@ -351,6 +388,31 @@ def sweep(
         typer.echo(f"wrote {folder}")
         if result.counts.get("ok", 0) == 0:
             raise _fail("no point of the sweep succeeded (see error_message in sweep.csv)", EXIT_FAILED)
+
+
+def _cap_workers(workers: int) -> int:
+    """``--workers`` capped at the machine's cores, with one warning line."""
+    from vdesign.budget import cap_workers
+
+    capped, warning = cap_workers(workers)
+    if warning:
+        typer.echo(f"warning: {warning}", err=True)
+    return capped
+
+
+def _sweep_points(study: Any, cases: Path | None) -> int:
+    """Points of the sweep counted before its schedule is built: cases rows, epsilon count or grid size."""
+    from vdesign.budget import count_rows, grid_size
+
+    spec = study.sweep
+    path = cases
+    if path is None and spec is not None and spec.cases:
+        path = (Path(study.source).parent if study.source else Path(".")) / spec.cases
+    if path is not None:
+        return count_rows(path) if path.is_file() else 1  # a missing file is reported by the schedule
+    if spec is None:
+        return 1
+    return spec.epsilon + 2 if spec.epsilon is not None else grid_size(spec.axes)
 
 
 def _run_with_progress(job: Any, total: int, already: int = 0) -> Any:

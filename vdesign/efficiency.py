@@ -1,9 +1,11 @@
 """Efficiency sweep: the pump-controlled actuator against its valve-controlled baseline (thesis ch. V, Fig 5-3).
 
-For each frequency of ``[efficiency] frequencies`` (thesis: 0.5, 1, 1.5, 2 Hz) both systems track the same
-sine, ``x = A sin(2 pi f t)`` (``A`` from ``[trajectory] amplitude``), with the same cylinder and a load of
-``[efficiency] mass`` (thesis: 29.5 kg), over one warm-up cycle plus ``[efficiency] cycles`` cycles; energies
-are taken over the cycles after the warm-up (:func:`vdesign.energy.energy_balance`).
+For each frequency of ``[efficiency] frequencies`` (thesis: 0.5, 1, 1.5, 2 Hz; by default
+:data:`vdesign.study.FREQUENCY_SPREAD` times the duty frequency, :func:`vdesign.study.efficiency_frequencies`)
+both systems track the same sine, ``x = A sin(2 pi f t)`` (``A`` from ``[trajectory] amplitude``), with the
+same cylinder and a load of ``[efficiency] mass`` (thesis: 29.5 kg; by default ``[load] mass``), over one
+warm-up cycle plus ``[efficiency] cycles`` cycles; energies are taken over the cycles after the warm-up
+(:func:`vdesign.energy.energy_balance`).
 
 - pump: the study's pump-controlled plant and controller (:func:`vdesign.assemble.setup_from_study`), input
   energy the vane pump's shaft energy (thesis eqs 5-1, 5-2);
@@ -21,8 +23,15 @@ A valve or supply that cannot drive the duty is reported as such (``valve_status
 Examples
 --------
 >>> from vdesign.study import parse_study
->>> rig = {"fluid": {"effective_bulk_modulus": "700 kPa"}, "cylinder": {"precharge": "5 bar"}}  # thesis Table II
->>> study = parse_study(rig | {"trajectory": {"amplitude": "5 mm"}, "efficiency": {"cycles": 1}}, name="doc")
+>>> table_i = {"speed": "1750 rpm", "stator_radius": "17 mm", "rotor_radius": "16 mm", "vane_width": "3.3 mm",
+...            "depth": "16 mm", "vane_count": 4, "max_offset": "0.7 mm"}  # the thesis pump
+>>> rig = {"pump": table_i, "fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
+...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"},  # the thesis rig (chapter II, Table II)
+...        "controller": {"type": "smc", "lambda": "19.5 1/s", "gain": "2e7 mm/s^3"}}  # Table III
+>>> rig["fluid"] |= {"effective_bulk_modulus": "700 kPa"}  # thesis Table II
+>>> rig["cylinder"] |= {"precharge": "5 bar"}
+>>> chapter_v = {"cycles": 1, "frequencies": ["0.5 Hz", "1 Hz", "1.5 Hz", "2 Hz"], "mass": "29.5 kg"}
+>>> study = parse_study(rig | {"trajectory": {"amplitude": "5 mm"}, "efficiency": chapter_v}, name="doc")
 >>> res = run_efficiency(study)
 >>> row = res.to_frame().iloc[0]
 >>> row.pump_status, row.valve_status
@@ -184,7 +193,7 @@ class EfficiencyResult:
         ax.set_ylim(bottom=0.0)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-        ax.set_title(f"{self.name}: efficiency, {self.mass:g} kg (thesis Fig 5-3)")
+        ax.set_title(f"{self.name}: efficiency, {self.mass:g} kg")
         fig.tight_layout()
         fig.savefig(path, dpi=120)
         plt.close(fig)
@@ -208,9 +217,12 @@ def efficiency_studies(study: Any, frequency: float) -> tuple[Any, Any]:
     -------
     (Study, Study)
         Copies of ``study`` with ``[trajectory]`` a sine at ``frequency`` over ``1 + cycles`` periods,
-        ``[load] mass`` from ``[efficiency] mass``, ``[simulation] metrics_start`` one period, and
+        ``[load] mass`` from ``[efficiency] mass`` (:func:`vdesign.study.efficiency_mass`),
+        ``[simulation] metrics_start`` one period, and
         ``[plant] type`` ``"pump-cylinder"`` and ``"valve-cylinder"``.
     """
+    from vdesign.study import efficiency_mass
+
     eff = study.efficiency
     period = 1.0 / frequency
     traj = study.trajectory.model_copy(
@@ -218,7 +230,7 @@ def efficiency_studies(study: Any, frequency: float) -> tuple[Any, Any]:
     )
     common = {
         "trajectory": traj,
-        "load": study.load.model_copy(update={"mass": eff.mass}),
+        "load": study.load.model_copy(update={"mass": efficiency_mass(study)}),
         "simulation": study.simulation.model_copy(update={"metrics_start": period}),
     }
     pump = study.model_copy(update=common | {"plant": study.plant.model_copy(update={"type": "pump-cylinder"})})
@@ -261,9 +273,11 @@ def run_efficiency(study: Any) -> EfficiencyResult:
     from vdesign.assemble import controller_from_study, duty_cycle, setup_from_study, valve_plant_from_study
     from vdesign.plants.valve_cylinder import check_drive
     from vdesign.simulate import simulate
+    from vdesign.study import efficiency_frequencies, efficiency_mass
 
     limit_pct = 100.0 * study.design.tracking_error_limit if study.design is not None else TRACKING_LIMIT_PCT
-    pairs = [efficiency_studies(study, f) for f in study.efficiency.frequencies]
+    frequencies = efficiency_frequencies(study)
+    pairs = [efficiency_studies(study, f) for f in frequencies]
     duties = [duty_cycle(valve_study) for _, valve_study in pairs]
     union = (
         np.concatenate([d[0] for d in duties]),
@@ -272,9 +286,7 @@ def run_efficiency(study: Any) -> EfficiencyResult:
     )
     vp = valve_plant_from_study(pairs[0][1], duty=union)  # one valve and supply for the sweep
     points = []
-    for frequency, (pump_study, valve_study), (force, vel, rate) in zip(
-        study.efficiency.frequencies, pairs, duties, strict=True
-    ):
+    for frequency, (pump_study, valve_study), (force, vel, rate) in zip(frequencies, pairs, duties, strict=True):
         start = 1.0 / frequency
         pump_run = simulate(setup_from_study(pump_study))
         base = setup_from_study(valve_study)
@@ -303,4 +315,4 @@ def run_efficiency(study: Any) -> EfficiencyResult:
                 drive=drive,
             )
         )
-    return EfficiencyResult(name=study.name, mass=float(study.efficiency.mass), points=tuple(points))
+    return EfficiencyResult(name=study.name, mass=efficiency_mass(study), points=tuple(points))

@@ -31,7 +31,12 @@ Examples
 >>> from vdesign.assemble import setup_from_study
 >>> from vdesign.simulate import simulate
 >>> from vdesign.study import parse_study
->>> result = simulate(setup_from_study(parse_study({"trajectory": {"duration": "1 s"}}, name="doc")))
+>>> table_i = {"speed": "1750 rpm", "stator_radius": "17 mm", "rotor_radius": "16 mm", "vane_width": "3.3 mm",
+...            "depth": "16 mm", "vane_count": 4, "max_offset": "0.7 mm"}  # the thesis pump
+>>> rig = {"pump": table_i, "fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
+...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"},  # the thesis rig (chapter II, Table II)
+...        "controller": {"type": "smc", "lambda": "19.5 1/s", "gain": "2e7 mm/s^3"}}  # Table III
+>>> result = simulate(setup_from_study(parse_study(rig | {"trajectory": {"duration": "1 s"}}, name="doc")))
 >>> bal = energy_balance(result)
 >>> abs(bal.residual_pct) < 0.1, 0.0 < bal.efficiency_pct < 100.0
 (True, True)

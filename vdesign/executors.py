@@ -122,6 +122,8 @@ class DaskExecutor:
             except (OSError, TimeoutError) as exc:
                 raise ValueError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
             self.workers = max(1, len(self._client.scheduler_info().get("workers", {})))
+            #: threads the cluster's workers have between them (``--workers`` beyond this only queues)
+            self.threads = int(sum(self._client.nthreads().values()))
 
     def run(self, fn: BatchFn, work: list[list[Any]]) -> Iterator[tuple[int, list[Any]]]:
         from distributed import as_completed

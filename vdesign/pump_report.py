@@ -31,8 +31,9 @@ def build_fluid(study: Study) -> Fluid:
         for k in ("density", "viscosity", "bulk_modulus", "vapour_pressure")
         if getattr(section, k) is not None
     }
+    name = section.need("preset")
     try:
-        return preset(section.preset, **overrides)
+        return preset(name, **overrides)
     except ValueError as exc:
         raise StudyError(f"fluid.preset: {exc}") from None
 
@@ -59,7 +60,7 @@ def build_pump(study: Study) -> Pump:
                 piston_area=3.141592653589793 * diameter**2 / 4.0,
                 pitch_radius=pitch_radius,
                 max_angle=max_angle,
-                speed=p.speed,
+                speed=p.need("speed"),
                 leakage=leakage,
             )
         defaults = Clearances()
@@ -69,15 +70,15 @@ def build_pump(study: Study) -> Pump:
             side=p.side_clearance if p.side_clearance is not None else defaults.side,
         )
         geometry = VaneGeometry(
-            stator_radius=p.stator_radius,
-            rotor_radius=p.rotor_radius,
-            vane_width=p.vane_width,
-            depth=p.depth,
-            vane_count=p.vane_count,
-            max_offset=p.max_offset,
+            stator_radius=p.need("stator_radius"),
+            rotor_radius=p.need("rotor_radius"),
+            vane_width=p.need("vane_width"),
+            depth=p.need("depth"),
+            vane_count=p.need("vane_count"),
+            max_offset=p.need("max_offset"),
         )
         return VanePump(
-            geometry, speed=p.speed, viscosity=fluid.viscosity, density=fluid.density, clearances=clearances
+            geometry, speed=p.need("speed"), viscosity=fluid.viscosity, density=fluid.density, clearances=clearances
         )
     except GeometryError as exc:
         raise StudyError(f"pump: {exc}") from None
@@ -143,7 +144,8 @@ class PumpReport:
 
 
 def pump_report(study: Study, points: int = 41) -> PumpReport:
-    """Summary, curve and ripple of the study's pump at ``[pump] rated_pressure``."""
+    """Summary, curve and ripple of the study's pump at ``[pump] rated_pressure`` (else ``[requirements]
+    max_pressure``)."""
     from vdesign.study import StudyError
 
     if study.plant.type in ("linear", "statespace"):
@@ -152,7 +154,11 @@ def pump_report(study: Study, points: int = 41) -> PumpReport:
             "of a pump-cylinder or valve-cylinder study)"
         )
     pump = build_pump(study)
-    rated = study.pump.rated_pressure
+    rq = study.requirements
+    if study.pump.rated_pressure is None and rq is not None and rq.max_pressure is not None:
+        rated = rq.max_pressure  # the pressure the pump must hold is the one to report it at
+    else:
+        rated = study.pump.need("rated_pressure", "vdesign pump")
     summary = pump.summary(rated).to_frame()
     curve = pump.curve(rated, points)
     ripple = pump.ripple(pump.max_control).to_frame()

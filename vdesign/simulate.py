@@ -17,7 +17,12 @@ Examples
 --------
 >>> from vdesign.assemble import setup_from_study
 >>> from vdesign.study import parse_study
->>> study = parse_study({"trajectory": {"duration": "0.05 s"}}, name="doc")
+>>> table_i = {"speed": "1750 rpm", "stator_radius": "17 mm", "rotor_radius": "16 mm", "vane_width": "3.3 mm",
+...            "depth": "16 mm", "vane_count": 4, "max_offset": "0.7 mm"}  # the thesis pump
+>>> rig = {"pump": table_i, "fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
+...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"},  # the thesis rig (chapter II, Table II)
+...        "controller": {"type": "smc", "lambda": "19.5 1/s", "gain": "2e7 mm/s^3"}}  # Table III
+>>> study = parse_study(rig | {"trajectory": {"duration": "0.05 s"}}, name="doc")
 >>> result = simulate(setup_from_study(study))
 >>> result.status, len(result.time)
 ('ok', 50)

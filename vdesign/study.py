@@ -23,10 +23,11 @@ import difflib
 import hashlib
 import json
 import tomllib
+import unicodedata
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from vdesign.units import UnitError, to_si
 
@@ -40,12 +41,52 @@ class StudyError(ValueError):
     """A study file that cannot be used; the message is one line naming the key and the cause."""
 
 
-def _quantity(unit: str) -> BeforeValidator:
+#: Units a bare number might have been meant in, per SI unit of a key, in the order they are suggested
+#: (the first whose reading lands in the key's plausible range is named in the message).
+_MEANT_UNITS: dict[str, tuple[str, ...]] = {
+    "Pa": ("bar", "MPa", "kPa", "psi", "GPa"),
+    "m": ("mm", "um", "cm", "inch"),
+    "m^2": ("mm^2", "cm^2"),
+    "m^3": ("cm^3", "mm^3", "L"),
+    "rad/s": ("rpm", "Hz"),
+    "rad": ("deg",),
+    "Hz": ("kHz", "mHz"),
+    "s": ("ms", "min", "h"),
+    "kg": ("g", "lb"),
+    "N": ("kN", "lbf"),
+    "m/s": ("mm/s",),
+    "m^3/s": ("L/min", "cm^3/s"),
+}
+
+
+def _meant(value: float, unit: str, plausible: tuple[float, float]) -> str | None:
+    """The first unit of :data:`_MEANT_UNITS` in which the bare ``value`` would be plausible."""
+    for candidate in _MEANT_UNITS.get(unit, ()):
+        try:
+            si = to_si(f"{value!r} {candidate}", unit)
+        except UnitError:
+            continue
+        if plausible[0] <= abs(si) <= plausible[1]:
+            return candidate
+    return None
+
+
+def _quantity(unit: str, plausible: tuple[float, float] | None = None) -> BeforeValidator:
     def convert(value: Any) -> float:
         try:
-            return to_si(value, unit)
+            si = to_si(value, unit)
         except UnitError as exc:
             raise ValueError(str(exc)) from None
+        bare = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if bare and plausible is not None and si != 0.0 and not plausible[0] <= abs(si) <= plausible[1]:
+            shown = f"{value!r} {unit}" if unit else repr(value)
+            meant = _meant(float(value), unit, plausible)
+            hint = f'write "{value!r} {meant}" if you meant {meant}' if meant else "write it with its unit"
+            raise ValueError(
+                f"{value!r} was read as {shown} (a bare number is SI), outside the plausible "
+                f"{plausible[0]:.3g}..{plausible[1]:.3g} {unit}; {hint}"
+            )
+        return si
 
     return BeforeValidator(convert)
 
@@ -62,20 +103,95 @@ def _non_negative(value: float) -> float:
     return value
 
 
-def Q(unit: str, sign: str = "any") -> Any:  # noqa: N802 - reads as a type in annotations
-    """An SI float parsed from a quantity in ``unit``; ``sign`` is ``"any"``, ``"positive"`` or ``">=0"``."""
+def _at_most(limit: float, unit: str, reason: str) -> Any:
     from pydantic import AfterValidator
 
-    checks: list[Any] = [_quantity(unit)]
+    def check(value: float) -> float:
+        if abs(value) > limit:
+            raise ValueError(f"{value:g} {unit} is above the limit {limit:g} {unit} ({reason})")
+        return value
+
+    return AfterValidator(check)
+
+
+def Q(  # noqa: N802 - reads as a type in annotations
+    unit: str,
+    sign: str = "any",
+    plausible: tuple[float, float] | None = None,
+    limit: tuple[float, str] | None = None,
+) -> Any:
+    """An SI float parsed from a quantity in ``unit``.
+
+    Parameters
+    ----------
+    unit : str
+        The SI unit of the key.
+    sign : str
+        ``"any"``, ``"positive"`` or ``">=0"``.
+    plausible : (float, float), optional
+        Range of magnitudes [SI] a value of this key can take on any machine; used only for bare numbers
+        (read as SI), which outside it stop the run naming the unit they were read in. Strings with units
+        are taken as written.
+    limit : (float, str), optional
+        Largest magnitude [SI] accepted in any spelling, and the reason for it.
+    """
+    from pydantic import AfterValidator
+
+    checks: list[Any] = [_quantity(unit, plausible)]
     if sign == "positive":
         checks.append(AfterValidator(_positive))
     elif sign == ">=0":
         checks.append(AfterValidator(_non_negative))
+    if limit is not None:
+        checks.append(_at_most(limit[0], unit, limit[1]))
     return Annotated[float, *checks]
+
+
+# Plausible magnitudes [SI] of a bare number (read as SI) on any machine this tool sizes, from a watch-sized
+# pump to an excavator's: outside them the number was almost surely meant in another unit (issue 10 item 7).
+_RADIUS = (1e-4, 1.0)  # pump radii, widths, depths and travels: 0.1 mm .. 1 m
+_CLEARANCE = (1e-7, 1e-2)  # running gaps: 0.1 um .. 10 mm
+_BORE = (1e-3, 2.0)  # cylinder bore and rod: 1 mm .. 2 m
+_STROKE = (1e-3, 20.0)  # cylinder stroke and positions: 1 mm .. 20 m
+_PRESSURE = (1e5, 1e9)  # a pressure limit or rating: 1 bar .. 10 kbar
+_ABS_PRESSURE = (1e3, 1e9)  # an absolute pressure (charge, reference): 10 mbar .. 10 kbar
+_BULK = (1e4, 1e11)  # an (effective) bulk modulus: 10 kPa (much air) .. 100 GPa
+_SPEED = (0.1, 1.05e4)  # shaft speed [rad/s]: 1 rpm .. 100 000 rpm
+_FREQUENCY = (1e-3, 1e4)  # duty, bandwidth and natural frequencies [Hz]
+_RATE = (1.0, 1e6)  # control rates [Hz]
+_MASS = (1e-3, 1e6)  # moving masses: 1 g .. 1000 t
+_FORCE = (1e-2, 1e8)  # forces: 10 mN .. 100 MN
+_VOLUME = (1e-10, 1.0)  # chamber and port volumes: 0.1 mm^3 .. 1 m^3
+_TIME = (1e-4, 1e6)  # durations and time constants
+
+# Hard limits, in any spelling, with their reasons (issue 14 item 12); the work estimate of
+# :mod:`vdesign.budget` bounds what these allow together.
+_MAX_CONTROL_RATE = (1e6, "no digital servo loop runs faster than 1 MHz")
+_MAX_DURATION = (1e6, "11.6 days of simulated time; longer runs are not a duty cycle")
+_MAX_HZ = (1e6, "above 1 MHz a hydraulic actuator has no response")
+#: Longest ``name`` [characters]: it titles plots and tables and names the output folder (file systems take
+#: 255 bytes per path component).
+MAX_NAME_LENGTH = 200
+#: Longest ``description`` [characters]: one paragraph, printed in reports.
+MAX_DESCRIPTION_LENGTH = 4000
+#: Longest ``notes`` [characters]: several pages of text.
+MAX_NOTES_LENGTH = 100_000
 
 
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+    def need(self, key: str, command: str = "this command") -> Any:
+        """The value of ``key``, or a :class:`StudyError` naming ``[section] key`` when the study leaves it out.
+
+        For the keys that define the problem and have no default (see :data:`REQUIRED`).
+        """
+        value = getattr(self, key)
+        if value is None:
+            section = _SECTION_OF.get(type(self), type(self).__name__)
+            why = REQUIRED.get(f"{section}.{key}", "no default fits every case")
+            raise StudyError(f"{section}.{key}: required by {command} ({why}); the study does not give it")
+        return value
 
 
 # --------------------------------------------------------------------------------------------------- sections
@@ -115,31 +231,37 @@ class PlantSection(_Section):
 
 
 class PumpSection(_Section):
-    """``[pump]``: the variable-displacement pump (Table I prototype values are the defaults)."""
+    """``[pump]``: the variable-displacement pump.
+
+    Speed and geometry define the problem and have no default: a command that evaluates the pump stops
+    naming the first one missing (:meth:`_Section.need`).
+    """
 
     type: Literal["vane", "piston"] = "vane"
-    speed: Q("rad/s", "positive") = 1750.0 * 2.0 * 3.141592653589793 / 60.0  # type: ignore[valid-type]
-    # vane pump (thesis Table I, as built: +-0.7 mm stator travel)
-    stator_radius: Q("m", "positive") = 0.017  # type: ignore[valid-type]
-    rotor_radius: Q("m", "positive") = 0.016  # type: ignore[valid-type]
-    vane_width: Q("m", "positive") = 0.0033  # type: ignore[valid-type]
-    depth: Q("m", "positive") = 0.016  # type: ignore[valid-type]
-    vane_count: int = 4
-    max_offset: Q("m", "positive") = 0.0007  # type: ignore[valid-type]
-    hub_radius: Q("m", "positive") | None = None  # type: ignore[valid-type]
+    speed: Q("rad/s", "positive", _SPEED) | None = None  # type: ignore[valid-type]
+    # vane pump geometry (the thesis prototype is Table I, as built: +-0.7 mm stator travel)
+    stator_radius: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
+    rotor_radius: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
+    vane_width: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
+    depth: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
+    # up to 64 vanes: vane pumps have 2..16; beyond 64 the slots leave no rotor between them at any size
+    vane_count: Annotated[int, Field(le=64)] | None = None
+    max_offset: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
+    hub_radius: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     # clearances; None takes the documented defaults of vdesign.pumps.losses.Clearances
-    axial_clearance: Q("m", "positive") | None = None  # type: ignore[valid-type]
-    tip_clearance: Q("m", "positive") | None = None  # type: ignore[valid-type]
-    side_clearance: Q("m", "positive") | None = None  # type: ignore[valid-type]
+    axial_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
+    tip_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
+    side_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     # axial piston pump (ehss seed eqs 10-19)
-    piston_count: int | None = None
-    piston_diameter: Q("m", "positive") | None = None  # type: ignore[valid-type]
-    pitch_radius: Q("m", "positive") | None = None  # type: ignore[valid-type]
+    piston_count: Annotated[int, Field(le=64)] | None = None
+    piston_diameter: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
+    pitch_radius: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     max_angle: Q("rad", "positive") | None = None  # type: ignore[valid-type]
     leakage_coefficient: Q("m^3/(s*Pa)", ">=0") | None = None  # type: ignore[valid-type]
     # identified values (thesis Table II: k_p = 0.085 m^2/s) override the geometric model in the plant
     pump_constant: Q("m^2/s", "positive") | None = None  # type: ignore[valid-type]
-    rated_pressure: Q("Pa", "positive") = 10e5  # type: ignore[valid-type]
+    # the pressure `vdesign pump` reports the pump at (design_best.toml writes the requirement's max_pressure)
+    rated_pressure: Q("Pa", "positive", _PRESSURE) | None = None  # type: ignore[valid-type]
 
     @model_validator(mode="after")
     def _complete(self) -> PumpSection:
@@ -157,58 +279,77 @@ class PumpSection(_Section):
 class FluidSection(_Section):
     """``[fluid]``: a preset of :mod:`vdesign.fluids` with optional overrides."""
 
-    preset: str = "water"
-    density: Q("kg/m^3", "positive") | None = None  # type: ignore[valid-type]
-    viscosity: Q("Pa*s", "positive") | None = None  # type: ignore[valid-type]
-    bulk_modulus: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
-    vapour_pressure: Q("Pa", ">=0") | None = None  # type: ignore[valid-type]
+    # which liquid defines the problem: no default (water and oil differ tenfold in viscosity)
+    preset: str | None = None
+    density: Q("kg/m^3", "positive", (1.0, 3e4)) | None = None  # type: ignore[valid-type]
+    viscosity: Q("Pa*s", "positive", (1e-6, 1e3)) | None = None  # type: ignore[valid-type]
+    bulk_modulus: Q("Pa", "positive", _BULK) | None = None  # type: ignore[valid-type]
+    vapour_pressure: Q("Pa", ">=0", (1e-3, 1e7)) | None = None  # type: ignore[valid-type]
     air_fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
-    reference_pressure: Q("Pa", "positive") = 101325.0  # type: ignore[valid-type]
+    # standard atmosphere (ISO 2533), where gas is dissolved at the tank
+    reference_pressure: Q("Pa", "positive", _ABS_PRESSURE) = 101325.0  # type: ignore[valid-type]
     hose_compliance: Q("m^3/Pa", ">=0") = 0.0  # type: ignore[valid-type]
-    effective_bulk_modulus: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
+    effective_bulk_modulus: Q("Pa", "positive", _BULK) | None = None  # type: ignore[valid-type]
 
 
 class CylinderSection(_Section):
-    """``[cylinder]``: the actuator (thesis rig: Bimba HL-044-DXDE, 19 mm bore, 10 cm stroke, double rod)."""
+    """``[cylinder]``: the actuator; bore and stroke define the problem and have no default.
+
+    The thesis rig's is a Bimba HL-044-DXDE, 19.05 mm bore, 101.6 mm stroke, double rod (its studies say so).
+    """
 
     type: Literal["double-rod", "single-rod"] = "double-rod"
-    bore: Q("m", "positive") = 0.01905  # type: ignore[valid-type]
-    rod: Q("m", ">=0") = 0.0  # type: ignore[valid-type]
-    stroke: Q("m", "positive") = 0.1016  # type: ignore[valid-type]
-    piston_area: Q("m^2", "positive") | None = None  # type: ignore[valid-type]
-    dead_volume_a: Q("m^3", ">=0") = 0.0  # type: ignore[valid-type]
-    dead_volume_b: Q("m^3", ">=0") = 0.0  # type: ignore[valid-type]
-    volume_a0: Q("m^3", "positive") | None = None  # type: ignore[valid-type]
-    volume_b0: Q("m^3", "positive") | None = None  # type: ignore[valid-type]
-    initial_position: Q("m") = 0.0  # type: ignore[valid-type]
-    # absolute pressure of both chambers at t = 0 (closed circuit charge); end-stop contact
-    precharge: Q("Pa", "positive") = 101325.0  # type: ignore[valid-type]
+    bore: Q("m", "positive", _BORE) | None = None  # type: ignore[valid-type]
+    rod: Q("m", ">=0", _BORE) = 0.0  # type: ignore[valid-type]
+    stroke: Q("m", "positive", _STROKE) | None = None  # type: ignore[valid-type]
+    piston_area: Q("m^2", "positive", (1e-7, 10.0)) | None = None  # type: ignore[valid-type]
+    dead_volume_a: Q("m^3", ">=0", _VOLUME) = 0.0  # type: ignore[valid-type]
+    dead_volume_b: Q("m^3", ">=0", _VOLUME) = 0.0  # type: ignore[valid-type]
+    volume_a0: Q("m^3", "positive", _VOLUME) | None = None  # type: ignore[valid-type]
+    volume_b0: Q("m^3", "positive", _VOLUME) | None = None  # type: ignore[valid-type]
+    initial_position: Q("m", "any", _STROKE) = 0.0  # type: ignore[valid-type]
+    # absolute pressure of both chambers at t = 0 (closed circuit charge; default: filled at the standard
+    # atmosphere, ISO 2533); end-stop contact
+    precharge: Q("Pa", "positive", _ABS_PRESSURE) = 101325.0  # type: ignore[valid-type]
     stop_stiffness: Q("N/m", "positive") = 1.0e7  # type: ignore[valid-type]
     stop_damping: Q("N*s/m", ">=0") = 1.0e4  # type: ignore[valid-type]
 
 
 class LoadSection(_Section):
-    """``[load]``: what the rod moves (thesis: 10 kg on a linear slide; 29.5 kg in the efficiency tests)."""
+    """``[load]``: what the rod moves; the mass defines the problem and has no default.
 
-    mass: Q("kg", "positive") = 10.0  # type: ignore[valid-type]
-    viscous: Q("N*s/m", ">=0") = 400.0  # type: ignore[valid-type]
-    coulomb: Q("N", ">=0") = 0.0  # type: ignore[valid-type]
+    Friction, spring and external force are zero unless given (the run lists them as defaults used).
+    """
+
+    mass: Q("kg", "positive", _MASS) | None = None  # type: ignore[valid-type]
+    viscous: Q("N*s/m", ">=0") = 0.0  # type: ignore[valid-type]
+    coulomb: Q("N", ">=0", _FORCE) = 0.0  # type: ignore[valid-type]
     spring: Q("N/m", ">=0") = 0.0  # type: ignore[valid-type]
-    preload: Q("N") = 0.0  # type: ignore[valid-type]
-    force: Q("N") = 0.0  # type: ignore[valid-type]
+    preload: Q("N", "any", _FORCE) = 0.0  # type: ignore[valid-type]
+    force: Q("N", "any", _FORCE) = 0.0  # type: ignore[valid-type]
     coulomb_velocity: Q("m/s", "positive") = 1.0e-3  # type: ignore[valid-type]
 
 
 class StatorSection(_Section):
-    """``[stator]``: the actuator that moves the stator (prototype: ~7 Hz for +-50 % steps)."""
+    """``[stator]``: the actuator that moves the stator; a second-order one needs its ``bandwidth``.
+
+    ``damping`` 0.8 is the usual design target of a position servo (overshoot 1.5 %); ``ideal`` follows the
+    command at once (no bandwidth needed).
+    """
 
     model: Literal["ideal", "second-order"] = "ideal"
-    bandwidth: Q("Hz", "positive") = 7.0  # type: ignore[valid-type]
+    bandwidth: Q("Hz", "positive", _FREQUENCY, _MAX_HZ) | None = None  # type: ignore[valid-type]
     damping: Annotated[float, Field(gt=0.0)] = 0.8
-    travel: Q("m", "positive") | None = None  # type: ignore[valid-type]
+    travel: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     rate_limit: Q("m/s", "positive") | None = None  # type: ignore[valid-type]
-    force_limit: Q("N", "positive") | None = None  # type: ignore[valid-type]
-    mass: Q("kg", "positive") | None = None  # type: ignore[valid-type]
+    force_limit: Q("N", "positive", _FORCE) | None = None  # type: ignore[valid-type]
+    mass: Q("kg", "positive", _MASS) | None = None  # type: ignore[valid-type]
+
+    @model_validator(mode="after")
+    def _complete(self) -> StatorSection:
+        if self.model == "second-order" and self.bandwidth is None:
+            raise ValueError('bandwidth: a second-order stator needs its bandwidth (e.g. "7 Hz")')
+        return self
 
 
 class ControllerSection(_Section):
@@ -266,11 +407,11 @@ class TrajectorySection(_Section):
 
     type: Literal["step", "sine", "random", "csv"] = "sine"
     amplitude: Q("m") = 0.02  # type: ignore[valid-type]
-    frequency: Q("Hz", "positive") = 1.0  # type: ignore[valid-type]
-    duration: Q("s", "positive") = 5.0  # type: ignore[valid-type]
+    frequency: Q("Hz", "positive", _FREQUENCY, _MAX_HZ) = 1.0  # type: ignore[valid-type]
+    duration: Q("s", "positive", _TIME, _MAX_DURATION) = 5.0  # type: ignore[valid-type]
     offset: Q("m") = 0.0  # type: ignore[valid-type]
-    start: Q("s", ">=0") = 0.0  # type: ignore[valid-type]
-    bandwidth: Q("Hz", "positive") = 2.0  # type: ignore[valid-type]
+    start: Q("s", ">=0", _TIME, _MAX_DURATION) = 0.0  # type: ignore[valid-type]
+    bandwidth: Q("Hz", "positive", _FREQUENCY, _MAX_HZ) = 2.0  # type: ignore[valid-type]
     seed: int = 0
     file: str | None = None
     column: str | None = None
@@ -288,24 +429,38 @@ class TrajectorySection(_Section):
 class SimulationSection(_Section):
     """``[simulation]``: controller rate and integrator settings."""
 
-    control_rate: Q("Hz", "positive") = 1000.0  # type: ignore[valid-type]
+    control_rate: Q("Hz", "positive", _RATE, _MAX_CONTROL_RATE) = 1000.0  # type: ignore[valid-type]
     rtol: Annotated[float, Field(gt=0.0, lt=1.0)] = 1e-6
     atol: Annotated[float, Field(gt=0.0, lt=1.0)] = 1e-8
     integrator: Literal["cvodes", "idas", "rk"] = "rk"  # measured: rk 160x real time, cvodes 27x (bench_simulate)
     seed: int = 0
-    substeps: Annotated[int, Field(ge=1)] = 2
+    # at most 1000 integrator steps per control sample: the step adapts to the plant's stiffness by itself
+    # (vdesign.simulate), so more only asks for work
+    substeps: Annotated[int, Field(ge=1, le=1000)] = 2
     metrics_start: Q("s", ">=0") = 0.0  # type: ignore[valid-type]
 
 
-class EfficiencySection(_Section):
-    """``[efficiency]``: the frequency sweep of ``vdesign efficiency`` (thesis Fig 5-3)."""
+if TYPE_CHECKING:  # Q() builds the validated type at run time; the checker sees the SI float it yields
+    _Hz = float
+else:
+    _Hz = Q("Hz", "positive", _FREQUENCY, _MAX_HZ)
 
-    frequencies: list[Q("Hz", "positive")] = [0.5, 1.0, 1.5, 2.0]  # type: ignore[valid-type]
-    cycles: Annotated[int, Field(ge=1)] = 3
+
+class EfficiencySection(_Section):
+    """``[efficiency]``: the frequency sweep of ``vdesign efficiency``.
+
+    ``frequencies`` default to :data:`FREQUENCY_SPREAD` times the duty frequency (``[requirements] frequency``,
+    else ``[trajectory] frequency``); ``mass`` defaults to ``[load] mass``.
+    """
+
+    # at most 50 frequencies: each is two closed-loop runs; a curve needs a handful
+    frequencies: Annotated[list[_Hz], Field(min_length=1, max_length=50)] | None = None
+    # at most 1000 measured cycles per frequency: energy per cycle converges within a few
+    cycles: Annotated[int, Field(ge=1, le=1000)] = 3
     supply_pressure: Q("Pa", "positive") | None = None  # type: ignore[valid-type]  # gauge, as [supply] pressure
     supply_pump_efficiency: Annotated[float, Field(gt=0.0, le=1.0)] = 0.85
-    # thesis ch. V: the efficiency tests drove 29.5 kg (65 lb) on the slide
-    mass: Q("kg", "positive") = 29.5  # type: ignore[valid-type]
+    # the load of the sweep when it differs from [load] mass (thesis ch. V drove 29.5 kg on the slide)
+    mass: Q("kg", "positive", _MASS) | None = None  # type: ignore[valid-type]
 
 
 class ValveSection(_Section):
@@ -347,32 +502,32 @@ class RequirementsSection(_Section):
     and ``[fluid]`` sections (see :mod:`vdesign.design.requirements`, which also documents every default).
     """
 
-    bore: Q("m", "positive") | None = None  # type: ignore[valid-type]
-    bore_range: tuple[Q("m", "positive"), Q("m", "positive")] | None = None  # type: ignore[valid-type]
-    rod: Q("m", ">=0") | None = None  # type: ignore[valid-type]
-    stroke: Q("m", "positive") | None = None  # type: ignore[valid-type]
-    dead_volume: Q("m^3", ">=0") | None = None  # type: ignore[valid-type]
-    mass: Q("kg", "positive") | None = None  # type: ignore[valid-type]
+    bore: Q("m", "positive", _BORE) | None = None  # type: ignore[valid-type]
+    bore_range: tuple[Q("m", "positive", _BORE), Q("m", "positive", _BORE)] | None = None  # type: ignore[valid-type]
+    rod: Q("m", ">=0", _BORE) | None = None  # type: ignore[valid-type]
+    stroke: Q("m", "positive", _STROKE) | None = None  # type: ignore[valid-type]
+    dead_volume: Q("m^3", ">=0", _VOLUME) | None = None  # type: ignore[valid-type]
+    mass: Q("kg", "positive", _MASS) | None = None  # type: ignore[valid-type]
     viscous: Q("N*s/m", ">=0") | None = None  # type: ignore[valid-type]
     coulomb: Q("N", ">=0") | None = None  # type: ignore[valid-type]
     spring: Q("N/m", ">=0") | None = None  # type: ignore[valid-type]
-    amplitude: Q("m", "positive") | None = None  # type: ignore[valid-type]
-    frequency: Q("Hz", "positive") | None = None  # type: ignore[valid-type]
-    speed: Q("rad/s", "positive") | None = None  # type: ignore[valid-type]
-    max_pressure: Q("Pa", "positive") = 10e5  # type: ignore[valid-type]
+    amplitude: Q("m", "positive", _STROKE) | None = None  # type: ignore[valid-type]
+    frequency: Q("Hz", "positive", _FREQUENCY, _MAX_HZ) | None = None  # type: ignore[valid-type]
+    speed: Q("rad/s", "positive", _SPEED) | None = None  # type: ignore[valid-type]
+    max_pressure: Q("Pa", "positive", _PRESSURE) | None = None  # type: ignore[valid-type]
     min_volumetric_efficiency: Annotated[Q(""), Field(gt=0.0, lt=1.0)] = 0.8  # type: ignore[valid-type]
     bandwidth: Q("Hz", "positive") | None = None  # type: ignore[valid-type]
     natural_frequency_ratio: Annotated[float, Field(gt=0.0)] = 3.0
     bulk_modulus: Q("Pa", "positive") | None = None  # type: ignore[valid-type]
-    stator_force_limit: Q("N", "positive") = 150.0  # type: ignore[valid-type]
-    stator_bandwidth: Q("Hz", "positive") | None = None  # type: ignore[valid-type]
-    stator_moving_mass: Q("kg", ">=0") = 0.05  # type: ignore[valid-type]
+    stator_force_limit: Q("N", "positive", _FORCE) | None = None  # type: ignore[valid-type]
+    stator_bandwidth: Q("Hz", "positive", _FREQUENCY, _MAX_HZ) | None = None  # type: ignore[valid-type]
+    stator_moving_mass: Q("kg", ">=0", _MASS) | None = None  # type: ignore[valid-type]
     stator_friction: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.15
     axial_clearance: Q("m", "positive") | None = None  # type: ignore[valid-type]
     tip_clearance: Q("m", "positive") | None = None  # type: ignore[valid-type]
     side_clearance: Q("m", "positive") | None = None  # type: ignore[valid-type]
     min_rotor_gap: Q("m", "positive") = 50e-6  # type: ignore[valid-type]
-    shaft_radius: Q("m", "positive") = 0.006  # type: ignore[valid-type]
+    shaft_radius: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     min_hub_wall: Q("m", "positive") = 0.001  # type: ignore[valid-type]
     slot_depth_ratio: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.5
     max_slot_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.5
@@ -408,7 +563,8 @@ class DesignSection(_Section):
     vane_width: _Bounds = (0.001, 0.006)
     depth: _Bounds = (0.004, 0.040)
     max_offset: _Bounds = (0.0002, 0.003)
-    vane_counts: tuple[Annotated[int, Field(ge=2)], Annotated[int, Field(ge=2)]] = (3, 12)
+    # at most 64 vanes (as [pump] vane_count); every count in the span is one solver (vdesign.budget counts them)
+    vane_counts: tuple[Annotated[int, Field(ge=2, le=64)], Annotated[int, Field(ge=2, le=64)]] = (3, 12)
     objective: Literal["mass", "envelope", "input_energy"] = "mass"
     tracking_error_limit: Q("", "positive") = 0.1  # type: ignore[valid-type]
     starts: Annotated[int, Field(ge=0, le=20)] = 3
@@ -423,6 +579,12 @@ class DesignSection(_Section):
         if self.vane_counts[0] > self.vane_counts[1]:
             raise ValueError("vane_counts: the lower count exceeds the upper")
         return self
+
+
+#: Most axes of a sweep grid: each multiplies the points; 8 axes of 3 values are already 6561 points.
+MAX_AXES = 8
+#: Most values on one axis of a sweep grid (the grid is also bounded as a whole by :mod:`vdesign.budget`).
+MAX_AXIS_VALUES = 10_000
 
 
 class SweepSection(_Section):
@@ -449,7 +611,15 @@ class SweepSection(_Section):
             raise ValueError(f"objectives: a Pareto front needs two output columns, got {len(self.objectives)}")
         if self.senses and len(self.senses) != len(self.objectives):
             raise ValueError("senses: give one direction (min or max) per objective")
-        for path in self.axes:
+        if len(self.axes) > MAX_AXES:
+            raise ValueError(f"axes: at most {MAX_AXES} axes (a grid of more is not a study), got {len(self.axes)}")
+        for path, spec in self.axes.items():
+            values = len(spec) if isinstance(spec, list) else spec.get("count") if isinstance(spec, dict) else 1
+            if isinstance(values, int) and not isinstance(values, bool) and values > MAX_AXIS_VALUES:
+                raise ValueError(
+                    f"axes: {path!r} has {values} values, above the limit {MAX_AXIS_VALUES} per axis (the work "
+                    "estimate bounds the whole grid)"
+                )
             section = path.split(".", 1)[0]
             if "." not in path:
                 raise ValueError(f"axes: {path!r} is not a dotted study key like 'requirements.frequency'")
@@ -495,22 +665,127 @@ _SECTIONS: dict[str, type[_Section]] = {
     "design": DesignSection,
     "sweep": SweepSection,
 }
+_SECTION_OF: dict[type[_Section], str] = {model: key for key, model in _SECTIONS.items()}
+
+
+#: Keys that define the problem and have no default, with why (issue 10 item 7): a command that needs one
+#: stops with a message naming it (:meth:`_Section.need`).
+REQUIRED: dict[str, str] = {
+    "fluid.preset": "the liquid: water and oil differ tenfold in viscosity",
+    "pump.speed": "the shaft speed of the drive",
+    "pump.stator_radius": "vane pump geometry",
+    "pump.rotor_radius": "vane pump geometry",
+    "pump.vane_width": "vane pump geometry",
+    "pump.depth": "vane pump geometry",
+    "pump.vane_count": "vane pump geometry",
+    "pump.max_offset": "the stator travel of the pump",
+    "pump.rated_pressure": "the pressure the pump is reported at",
+    "cylinder.bore": "the actuator's bore",
+    "cylinder.stroke": "the actuator's stroke",
+    "load.mass": "the moving mass",
+    "requirements.max_pressure": "the pressure the pump must hold",
+    "requirements.stator_force_limit": "the stator actuator's force (or [stator] force_limit)",
+    "requirements.stator_moving_mass": "what moves with the stator ring (or [stator] mass)",
+    "requirements.shaft_radius": "the drive shaft the rotor sits on",
+    "requirements.speed": "the shaft speed (or [pump] speed)",
+    "requirements.stator_bandwidth": "the stator actuator's bandwidth (or [stator] bandwidth)",
+}
+
+#: Keys whose default is a stated rule rather than the user's, with its SI unit and the rule: a run lists the ones
+#: its study left out (:func:`defaults_used`), so a default is never silent.
+REPORTED_DEFAULTS: dict[str, tuple[str, str]] = {
+    "load.viscous": ("N*s/m", "no viscous friction"),
+    "load.coulomb": ("N", "no Coulomb friction"),
+    "cylinder.precharge": ("Pa", "filled at the standard atmosphere"),
+    "stator.model": ("", "the stator follows its command at once"),
+    "simulation.control_rate": ("Hz", "a common servo rate"),
+    "requirements.min_volumetric_efficiency": ("", "leakage at most a fifth of the flow"),
+    "requirements.natural_frequency_ratio": ("", "hydraulic mode 3x above the duty"),
+    "requirements.flow_margin": ("", "flow reserve"),
+    "requirements.stator_friction": ("", "steel guide friction"),
+    "requirements.min_rotor_gap": ("m", "rotor clear of the ring at full offset"),
+    "requirements.min_hub_wall": ("m", "wall between shaft and slots"),
+    "requirements.slot_depth_ratio": ("", "as VaneGeometry"),
+    "requirements.max_slot_fraction": ("", "as VaneGeometry"),
+    "requirements.port_volume": ("m^3", "port passages per side"),
+    "requirements.vane_stress_limit": ("Pa", "tool steel yield over 4"),
+    "requirements.ring_stress_limit": ("Pa", "carbon-graphite strength over 4"),
+    "requirements.ripple_limit": ("", "peak-to-peak ripple over mean flow"),
+    "requirements.tip_speed_limit": ("m/s", "graphite and steel vanes"),
+}
+
+
+def defaults_used(study: Study, sections: tuple[str, ...]) -> list[str]:
+    """``key = value unit (rule)`` for each :data:`REPORTED_DEFAULTS` key of ``sections`` the study left out.
+
+    >>> defaults_used(parse_study({"load": {"viscous": "400 N*s/m"}}), ("load",))
+    ['load.coulomb = 0 N (no Coulomb friction)']
+    """
+    used = []
+    for dotted, (unit, rule) in REPORTED_DEFAULTS.items():
+        section_name, key = dotted.split(".")
+        section = getattr(study, section_name)
+        if section_name not in sections or section is None or key in section.model_fields_set:
+            continue
+        value = getattr(section, key)
+        shown = f"{value:g} {unit}".strip() if isinstance(value, float) else str(value)
+        used.append(f"{dotted} = {shown} ({rule})")
+    return used
+
+
+#: ``[efficiency] frequencies`` when the study gives none: these multiples of the duty frequency (one octave
+#: below to one above it, the range a duty's harmonics and a slower operating point span).
+FREQUENCY_SPREAD = (0.25, 0.5, 1.0, 1.5, 2.0)
+
+
+def efficiency_frequencies(study: Study) -> tuple[float, ...]:
+    """``[efficiency] frequencies`` [Hz], or :data:`FREQUENCY_SPREAD` times the duty frequency.
+
+    The duty frequency is ``[requirements] frequency`` when the study states one, else ``[trajectory]
+    frequency``.
+
+    >>> s = parse_study({"trajectory": {"frequency": "4 Hz"}})
+    >>> efficiency_frequencies(s)
+    (1.0, 2.0, 4.0, 6.0, 8.0)
+    """
+    if study.efficiency.frequencies is not None:
+        return tuple(float(f) for f in study.efficiency.frequencies)
+    rq = study.requirements
+    duty = rq.frequency if rq is not None and rq.frequency is not None else study.trajectory.frequency
+    return tuple(k * float(duty) for k in FREQUENCY_SPREAD)
+
+
+def efficiency_mass(study: Study) -> float:
+    """The load of ``vdesign efficiency`` [kg]: ``[efficiency] mass``, else ``[load] mass`` (required)."""
+    if study.efficiency.mass is not None:
+        return float(study.efficiency.mass)
+    return float(study.load.need("mass", "vdesign efficiency"))
+
+
+def _one_line(value: str) -> str:
+    bad = next((c for c in value if unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp")), None)
+    if bad is not None:
+        raise ValueError(
+            f"contains the control character U+{ord(bad):04X} at position {value.index(bad)}: a name is one "
+            "line of printable text (it titles plots and tables)"
+        )
+    return value
 
 
 class Study(_Section):
     """A validated study: every section present (defaults where the file is silent), SI floats inside."""
 
-    name: str = "study"
-    description: str = ""
-    notes: str = ""
+    name: Annotated[str, Field(max_length=MAX_NAME_LENGTH), AfterValidator(_one_line)] = "study"
+    description: Annotated[str, Field(max_length=MAX_DESCRIPTION_LENGTH)] = ""
+    notes: Annotated[str, Field(max_length=MAX_NOTES_LENGTH)] = ""
     plant: PlantSection = PlantSection()
     pump: PumpSection = PumpSection()
     fluid: FluidSection = FluidSection()
     cylinder: CylinderSection = CylinderSection()
     load: LoadSection = LoadSection()
     stator: StatorSection = StatorSection()
-    # thesis Table III: lambda = 19.5 rad/s, k = 2e7 mm/s^3
-    controller: ControllerSection = ControllerSection.model_validate({"type": "smc", "lambda": 19.5, "gain": 2.0e4})
+    # no default law: the gains belong to the plant (a study without [controller] fails where it needs one)
+    controller: ControllerSection | None = None
     trajectory: TrajectorySection = TrajectorySection()
     simulation: SimulationSection = SimulationSection()
     efficiency: EfficiencySection = EfficiencySection()
@@ -521,6 +796,15 @@ class Study(_Section):
     sweep: SweepSection | None = None
     source: str | None = Field(default=None, exclude=True)
     raw: dict[str, Any] = Field(default_factory=dict, exclude=True)
+
+    def need_controller(self) -> ControllerSection:
+        """``[controller]``, or a :class:`StudyError` naming it: the gains belong to the plant, no default fits."""
+        if self.controller is None:
+            raise StudyError(
+                "controller: the study has no [controller] section: give the feedback law and its gains "
+                '(e.g. type = "smc" with lambda and gain, or type = "pid" with kp)'
+            )
+        return self.controller
 
 
 # ------------------------------------------------------------------------------------------------ validation

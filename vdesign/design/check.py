@@ -6,8 +6,15 @@ path of the same functions the optimizer differentiates): value, limit, unit, ma
 Examples
 --------
 >>> from vdesign.study import parse_study
->>> study = parse_study({"requirements": {"amplitude": "5 mm", "frequency": "5 Hz"}})
->>> result = run_check(study)  # the default [pump] is thesis Table I at +-0.7 mm
+>>> rig = {"fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
+...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"}, "pump": {"speed": "1750 rpm"},
+...        "stator": {"bandwidth": "7 Hz"}}  # the thesis rig: Table I speed, Table II load, chapter II
+>>> duty = {"amplitude": "5 mm", "frequency": "5 Hz", "max_pressure": "10 bar", "stator_force_limit": "150 N",
+...         "stator_moving_mass": "50 g", "shaft_radius": "6 mm"}  # as studies/prototype_design.toml
+>>> table_i = {"stator_radius": "17 mm", "rotor_radius": "16 mm", "vane_width": "3.3 mm", "depth": "16 mm",
+...            "vane_count": 4, "max_offset": "0.7 mm"}  # thesis Table I at +-0.7 mm
+>>> study = parse_study(rig | {"pump": rig["pump"] | table_i, "requirements": duty})
+>>> result = run_check(study)
 >>> result.ok, result.failed
 (True, ())
 """
@@ -141,8 +148,12 @@ def point_from_study(study: Study, req: Requirements) -> DesignPoint:
     """
     pump = study.pump
     lo, hi = req.bore_bounds
-    bore = study.cylinder.bore if lo <= study.cylinder.bore <= hi else lo
-    return DesignPoint(pump.stator_radius, pump.rotor_radius, pump.vane_width, pump.depth, pump.max_offset, bore)
+    given = study.cylinder.bore
+    bore = given if given is not None and lo <= given <= hi else lo
+    R, r, W, L, x = (
+        pump.need(k, "vdesign check") for k in ("stator_radius", "rotor_radius", "vane_width", "depth", "max_offset")
+    )
+    return DesignPoint(R, r, W, L, x, bore)
 
 
 def run_check(study: Study) -> CheckResult:
@@ -167,5 +178,7 @@ def run_check(study: Study) -> CheckResult:
         raise ValueError(f"vdesign check evaluates vane pumps; [pump] type is {study.pump.type!r}")
     req = requirements_from_study(study)
     point = point_from_study(study, req)
-    result = constraint_table(constraint_registry(req), point, Params.of(req), study.pump.vane_count)
+    result = constraint_table(
+        constraint_registry(req), point, Params.of(req), study.pump.need("vane_count", "vdesign check")
+    )
     return CheckResult(result.rows, result.vane_count, point, req)

@@ -18,7 +18,12 @@ Examples
 --------
 >>> from vdesign.study import parse_study
 >>> from vdesign.design.requirements import requirements_from_study
->>> req = requirements_from_study(parse_study({"requirements": {"amplitude": "5 mm", "frequency": "5 Hz"}}))
+>>> rig = {"fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
+...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"}, "pump": {"speed": "1750 rpm"},
+...        "stator": {"bandwidth": "7 Hz"}}  # the thesis rig: Table I speed, Table II load, chapter II
+>>> duty = {"amplitude": "5 mm", "frequency": "5 Hz", "max_pressure": "10 bar", "stator_force_limit": "150 N",
+...         "stator_moving_mass": "50 g", "shaft_radius": "6 mm"}  # as studies/prototype_design.toml
+>>> req = requirements_from_study(parse_study(rig | {"requirements": duty}))
 >>> point = DesignPoint(0.017, 0.016, 0.0033, 0.016, 0.0007, 0.01905)
 >>> c = {k.name: k for k in constraint_registry(req)}
 >>> round(float(c["net_flow"].value(point, Params.of(req), 4)) * 60e3, 2)  # L/min at 10 bar

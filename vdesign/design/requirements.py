@@ -19,7 +19,12 @@ natural frequency at least three times the duty frequency), ``stator_force_limit
 Examples
 --------
 >>> from vdesign.study import parse_study
->>> req = requirements_from_study(parse_study({"requirements": {"amplitude": "5 mm", "frequency": "5 Hz"}}))
+>>> rig = {"fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
+...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"}, "pump": {"speed": "1750 rpm"},
+...        "stator": {"bandwidth": "7 Hz"}}  # the thesis rig: Table I speed, Table II load, chapter II
+>>> duty = {"amplitude": "5 mm", "frequency": "5 Hz", "max_pressure": "10 bar", "stator_force_limit": "150 N",
+...         "stator_moving_mass": "50 g", "shaft_radius": "6 mm"}  # as studies/prototype_design.toml
+>>> req = requirements_from_study(parse_study(rig | {"requirements": duty}))
 >>> round(req.peak_demand(req.bore_bounds[0]) * 60e3, 3)  # L/min, 19.05 mm bore at 5 mm, 5 Hz
 2.686
 """
@@ -208,6 +213,25 @@ def _first(*values: Any) -> Any:
     return None
 
 
+def _given(key: str, *values: Any) -> Any:
+    """The first value that is not None, else a StudyError naming ``requirements.key`` and its fall-back."""
+    from vdesign.study import REQUIRED, StudyError
+
+    value = _first(*values)
+    if value is None:
+        why = REQUIRED.get(f"requirements.{key}") or _FALLBACK[key]
+        raise StudyError(f"requirements.{key}: required by the design ({why}); the study does not give it")
+    return value
+
+
+#: Where a requirement falls back to, for the message of a missing one.
+_FALLBACK = {
+    "bore": "the actuator's bore, or [cylinder] bore, or requirements.bore_range",
+    "stroke": "the actuator's stroke, or [cylinder] stroke",
+    "mass": "the moving mass, or [load] mass",
+}
+
+
 def requirements_from_study(study: Study) -> Requirements:
     """Resolve ``[requirements]`` (and its fall-backs to the other sections) into :class:`Requirements`.
 
@@ -227,7 +251,7 @@ def requirements_from_study(study: Study) -> Requirements:
         When the duty or the cylinder is not physical (bandwidth below the duty frequency, rod not smaller
         than the bore).
     """
-    from vdesign.study import RequirementsSection
+    from vdesign.study import RequirementsSection, StudyError
 
     rq = study.requirements if study.requirements is not None else RequirementsSection()
     cyl, load, pump, stator, traj, fl = (
@@ -241,12 +265,12 @@ def requirements_from_study(study: Study) -> Requirements:
     if rq.bore_range is not None:
         bore_bounds = (float(rq.bore_range[0]), float(rq.bore_range[1]))
     else:
-        bore = float(_first(rq.bore, cyl.bore))
+        bore = float(_given("bore", rq.bore, cyl.bore))
         bore_bounds = (bore, bore)
     rod = float(_first(rq.rod, cyl.rod))
     if rod >= bore_bounds[0]:
         raise ValueError(f"requirements.rod ({rod * 1e3:g} mm) must be smaller than the bore")
-    stroke = float(_first(rq.stroke, cyl.stroke))
+    stroke = float(_given("stroke", rq.stroke, cyl.stroke))
     if rq.dead_volume is not None:
         dead = float(rq.dead_volume)
     elif cyl.volume_a0 is not None and cyl.volume_b0 is not None:
@@ -261,7 +285,13 @@ def requirements_from_study(study: Study) -> Requirements:
     overrides = {
         k: getattr(fl, k) for k in ("density", "viscosity", "bulk_modulus", "vapour_pressure") if getattr(fl, k)
     }
-    fluid = preset(fl.preset, **overrides)
+    try:
+        fluid = preset(fl.need("preset", "the design"), **overrides)
+    except ValueError as exc:
+        if isinstance(exc, StudyError):
+            raise
+        raise StudyError(f"fluid.preset: {exc}") from None
+    max_pressure = float(rq.need("max_pressure", "the design"))
     if rq.bulk_modulus is not None:
         bulk = float(rq.bulk_modulus)
     elif fl.effective_bulk_modulus is not None:
@@ -270,7 +300,7 @@ def requirements_from_study(study: Study) -> Requirements:
         volume = dead + piston_area(bore_bounds[0], rod) * stroke / 2.0
         bulk = effective_bulk_modulus(
             fluid.bulk_modulus,
-            fl.reference_pressure + 0.5 * rq.max_pressure,
+            fl.reference_pressure + 0.5 * max_pressure,
             air_fraction=fl.air_fraction,
             reference_pressure=fl.reference_pressure,
             compliance=fl.hose_compliance,
@@ -287,26 +317,26 @@ def requirements_from_study(study: Study) -> Requirements:
         rod=rod,
         stroke=stroke,
         dead_volume=dead,
-        mass=float(_first(rq.mass, load.mass)),
+        mass=float(_given("mass", rq.mass, load.mass)),
         viscous=float(_first(rq.viscous, load.viscous)),
         coulomb=float(_first(rq.coulomb, load.coulomb)),
         spring=float(_first(rq.spring, load.spring)),
         amplitude=float(_first(rq.amplitude, abs(traj.amplitude))),
         frequency=frequency,
-        speed=float(_first(rq.speed, pump.speed)),
-        max_pressure=float(rq.max_pressure),
+        speed=float(_given("speed", rq.speed, pump.speed)),
+        max_pressure=max_pressure,
         min_volumetric_efficiency=float(rq.min_volumetric_efficiency),
         bandwidth=bandwidth,
         natural_frequency_ratio=float(rq.natural_frequency_ratio),
         bulk_modulus=float(bulk),
         viscosity=float(fluid.viscosity),
-        stator_force_limit=float(_first(rq.stator_force_limit, stator.force_limit)),
-        stator_bandwidth=float(_first(rq.stator_bandwidth, stator.bandwidth)),
-        stator_moving_mass=float(rq.stator_moving_mass),
+        stator_force_limit=float(_given("stator_force_limit", rq.stator_force_limit, stator.force_limit)),
+        stator_bandwidth=float(_given("stator_bandwidth", rq.stator_bandwidth, stator.bandwidth)),
+        stator_moving_mass=float(_given("stator_moving_mass", rq.stator_moving_mass, stator.mass)),
         stator_friction=float(rq.stator_friction),
         clearances=clearances,
         min_rotor_gap=float(rq.min_rotor_gap),
-        shaft_radius=float(rq.shaft_radius),
+        shaft_radius=float(rq.need("shaft_radius", "the design")),
         min_hub_wall=float(rq.min_hub_wall),
         slot_depth_ratio=float(rq.slot_depth_ratio),
         max_slot_fraction=float(rq.max_slot_fraction),

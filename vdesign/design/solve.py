@@ -16,8 +16,12 @@ respect to it (exact first-order parametric sensitivity); for a variable at its 
 Examples
 --------
 >>> from vdesign.study import parse_study
->>> study = parse_study({"requirements": {"amplitude": "5 mm", "frequency": "5 Hz"},
-...                      "design": {"vane_counts": [5, 6], "starts": 1}})
+>>> rig = {"fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
+...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"}, "pump": {"speed": "1750 rpm"},
+...        "stator": {"bandwidth": "7 Hz"}}  # the thesis rig: Table I speed, Table II load, chapter II
+>>> duty = {"amplitude": "5 mm", "frequency": "5 Hz", "max_pressure": "10 bar", "stator_force_limit": "150 N",
+...         "stator_moving_mass": "50 g", "shaft_radius": "6 mm"}  # as studies/prototype_design.toml
+>>> study = parse_study(rig | {"requirements": duty, "design": {"vane_counts": [5, 6], "starts": 1}})
 >>> result = run_design(study)
 >>> result.best.vane_count in (5, 6) and result.best.accepted
 True

@@ -123,7 +123,12 @@ def best_study(result: DesignResult, study: Study) -> Study:
         }
     )
     cylinder = study.cylinder
-    if abs(float(p.bore) - cylinder.bore) > 1e-12 or abs(req.stroke - cylinder.stroke) > 1e-12:
+    if (
+        cylinder.bore is None
+        or cylinder.stroke is None
+        or abs(float(p.bore) - cylinder.bore) > 1e-12
+        or abs(req.stroke - cylinder.stroke) > 1e-12
+    ):
         # another cylinder than the study's: its chambers are the ones the design assumed (natural frequency)
         side = float(chamber_volume(req, p))
         cylinder = cylinder.model_copy(

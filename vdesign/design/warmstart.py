@@ -22,7 +22,12 @@ Examples
 --------
 >>> from vdesign.study import parse_study
 >>> from vdesign.design.requirements import requirements_from_study
->>> req = requirements_from_study(parse_study({"requirements": {"amplitude": "5 mm", "frequency": "5 Hz"}}))
+>>> rig = {"fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
+...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"}, "pump": {"speed": "1750 rpm"},
+...        "stator": {"bandwidth": "7 Hz"}}  # the thesis rig: Table I speed, Table II load, chapter II
+>>> duty = {"amplitude": "5 mm", "frequency": "5 Hz", "max_pressure": "10 bar", "stator_force_limit": "150 N",
+...         "stator_moving_mass": "50 g", "shaft_radius": "6 mm"}  # as studies/prototype_design.toml
+>>> req = requirements_from_study(parse_study(rig | {"requirements": duty}))
 >>> from vdesign.study import DesignSection
 >>> z = geometric_start(req, 4, DesignSection(), "mass")
 >>> bool(z is not None and z[4] > 0.2)

@@ -1,0 +1,307 @@
+"""Bounded work: an estimate of what a study asks for, checked before any work starts (issue 14 item 12).
+
+Every command that integrates or optimises first calls :func:`estimate` and :func:`check`: a study whose
+estimate exceeds a limit below stops with exit 2 and one line naming the quantity, its estimate, the limit and
+the keys that set it; ``--force`` runs it anyway. The estimate counts
+
+- **integrator work**: control samples x integrator substeps x states, for every closed-loop run the command
+  makes (``simulate`` one; ``efficiency`` two per frequency; ``design`` one verification); at least
+  ``[simulation] substeps`` per sample (the simulator may take more on a stiff plant, never fewer);
+- **memory of the trajectory arrays**: samples x recorded columns x bytes, for the longest single run;
+- **optimisation work**: vane counts x (starts + 1) IPOPT solves per design;
+- **points** of a sweep, counted from its axes before the grid is built, times the work of one point.
+
+The limits are for the machine this tool is developed on, named so that a larger one can change them: 24 GiB of
+memory and 2 cores, shared by up to 8 runs at once.
+
+Examples
+--------
+>>> from vdesign.study import parse_study
+>>> s = parse_study({"trajectory": {"duration": "10 s"}, "simulation": {"control_rate": "1 kHz"}})
+>>> e = estimate(s, "simulate")
+>>> e.samples, e.state_steps
+(10000, 80000)
+>>> check(e, force=False)  # well inside every limit
+>>> huge = estimate(parse_study({"trajectory": {"duration": "1e5 s"}}), "simulate")
+>>> try:
+...     check(huge, force=False)
+... except BudgetError as exc:
+...     print(str(exc)[:82])
+simulate asks for 1e+08 control samples in one run = 143 GiB of trajectory arrays,
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "BudgetError",
+    "Estimate",
+    "check",
+    "estimate",
+    "grid_size",
+    "cap_workers",
+    "count_rows",
+    "MACHINE_MEMORY",
+    "MACHINE_CORES",
+    "MAX_MEMORY",
+    "MAX_SECONDS",
+    "MAX_POINTS",
+]
+
+#: Memory of the machine [bytes]: 24 GiB.
+MACHINE_MEMORY = 24 * 2**30
+#: Cores of the machine: 2.
+MACHINE_CORES = 2
+#: Runs sharing the machine at once (a session and its helpers).
+SHARED_BY = 8
+#: Largest trajectory arrays of one run [bytes]: 2 GiB, a run's share of the machine (24 GiB / 8 runs = 3 GiB)
+#: less 1 GiB for the interpreter, CasADi and pandas.
+MAX_MEMORY = 2 * 2**30
+#: Longest estimated serial wall time of a command [s]: half an hour holds one of the 2 shared cores for as long
+#: as a person waits for a run at the terminal; longer runs are asked for with ``--force``.
+MAX_SECONDS = 1800.0
+#: Most points of a sweep: every point is a journal line and a ``sweep.csv`` row (about 1 kB each) and one
+#: schedule entry in memory; 100 000 points are 0.2 GB, and even the fastest evaluator (``pump``, about 20 ms a
+#: point) holds both cores for 17 minutes.
+MAX_POINTS = 100_000
+
+#: Integrator state-steps per second on one core: measured 6.7e5 (``studies/smc_1hz.toml``: 5000 samples x 2
+#: substeps x 4 states in 0.06 s, ``rk``), rounded down to leave room for richer controllers.
+STATE_STEPS_PER_SECOND = 5.0e5
+#: Wall time of one IPOPT solve (one vane count, one start) [s]: measured 0.04 s on
+#: ``studies/prototype_design.toml`` (40 solves in 1.6 s), times 2.5 for requirements that take more iterations.
+SOLVE_SECONDS = 0.1
+#: Wall time of one ``evaluate = "pump"`` sweep point [s]: a pump build and its summary, measured 5 ms, rounded up.
+PUMP_POINT_SECONDS = 0.02
+#: Recorded columns of a run, an upper bound: the pump-cylinder plant with the SMC records 24 (states, inputs,
+#: reference, pressures and power terms); 64 leaves room for a wider plant or controller.
+RECORD_COLUMNS = 64
+#: Copies of the record a run holds at once: the integrator's array, the padded result and the DataFrame.
+RECORD_COPIES = 3
+#: States of each plant model (the statespace plant's order is read from its matrices), plus 2 for a
+#: second-order stator actuator.
+PLANT_STATES = {"pump-cylinder": 4, "valve-cylinder": 6, "linear": 2}
+#: Closed-loop duration of a design's verification (:func:`vdesign.design.verify.best_study`): 5 duty cycles,
+#: at least 1 s.
+VERIFY_CYCLES = 5.0
+
+
+class BudgetError(ValueError):
+    """A study that asks for more work than a limit of this module; one line, ``--force`` lifts it."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What a command will do with a study, counted before it starts.
+
+    Attributes
+    ----------
+    command : str
+        ``simulate``, ``efficiency``, ``design`` or ``sweep``.
+    samples : int
+        Control samples over every closed-loop run of the command (of one point, for a sweep).
+    state_steps : int
+        Samples x substeps x states over those runs.
+    longest : int
+        Control samples of the longest single run (sets the memory).
+    states : int
+        States of the integrated system (plant, stator, input delay line).
+    substeps : int
+        Integrator steps per control sample (the study's lower bound).
+    solves : int
+        IPOPT solves (vane counts x (starts + 1)), 0 without a design.
+    points : int
+        Sweep points (1 for the other commands).
+    workers : int
+        Worker processes the points are shared by.
+    keys : str
+        The study keys that set the samples, for the message.
+    """
+
+    command: str
+    samples: int
+    state_steps: int
+    longest: int
+    states: int
+    substeps: int
+    solves: int = 0
+    points: int = 1
+    workers: int = 1
+    keys: str = ""
+    point_seconds: float = 0.0
+
+    @property
+    def memory(self) -> float:
+        """Trajectory arrays of the longest run [bytes]."""
+        return float(self.longest) * RECORD_COLUMNS * 8 * RECORD_COPIES
+
+    @property
+    def seconds(self) -> float:
+        """Estimated wall time [s]: per point the integration and solves, points shared by the workers."""
+        per_point = self.state_steps / STATE_STEPS_PER_SECOND + self.solves * SOLVE_SECONDS + self.point_seconds
+        return per_point * self.points / max(1, min(self.workers, MACHINE_CORES))
+
+    def problems(self) -> list[str]:
+        """One phrase per limit the estimate exceeds (empty when the work is inside every limit)."""
+        found = []
+        if self.points > MAX_POINTS:
+            found.append(f"{self.points:.4g} sweep points, above the limit {MAX_POINTS} (sweep.axes or the cases)")
+        if self.memory > MAX_MEMORY:
+            found.append(
+                f"{self.longest:.4g} control samples in one run = {self.memory / 2**30:.3g} GiB of trajectory "
+                f"arrays, above the limit {MAX_MEMORY / 2**30:g} GiB ({self.keys})"
+            )
+        if self.seconds > MAX_SECONDS:
+            what = (
+                f"{self.samples:.4g} control samples x {self.substeps} substeps x {self.states} states = "
+                f"{self.state_steps:.4g} integrator state-steps"
+            )
+            if self.solves:
+                what += f" and {self.solves} IPOPT solves"
+            if self.points > 1:
+                what += f" per point, x {self.points} points on {min(self.workers, MACHINE_CORES)} worker(s)"
+            found.append(
+                f"{what}: about {_duration(self.seconds)}, above the limit {_duration(MAX_SECONDS)} ({self.keys})"
+            )
+        return found
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.3g} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.3g} min"
+    if seconds < 2 * 86400:
+        return f"{seconds / 3600:.3g} h"
+    return f"{seconds / 86400:.3g} days"
+
+
+def _states(study: Any) -> int:
+    """States integrated for the study's plant: the model's, a second-order stator's 2, one per delay sample."""
+    plant = study.plant
+    if plant.type == "statespace":
+        matrix = plant.A
+        if matrix is None and plant.model is not None:
+            path = Path(plant.model)
+            if not path.is_absolute() and study.source:
+                path = Path(study.source).parent / path
+            try:
+                matrix = tomllib.loads(path.read_text(encoding="utf-8")).get("A")
+            except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+                matrix = None  # the plant builder reports the file; the estimate takes a 10th-order model
+        n = len(matrix) if isinstance(matrix, list) else 10
+    else:
+        n = PLANT_STATES.get(plant.type, 6)
+        if study.stator.model == "second-order":
+            n += 2
+    delay = max(float(plant.delay or 0.0), float(getattr(study.controller, "model_delay", None) or 0.0))
+    return n + int(math.ceil(delay * study.simulation.control_rate))
+
+
+def _samples(duration: float, rate: float) -> int:
+    return max(1, int(round(duration * rate)))
+
+
+def estimate(study: Any, command: str, points: int = 1, workers: int = 1) -> Estimate:
+    """The work ``command`` will do on ``study`` (module docstring); nothing is built or run.
+
+    Parameters
+    ----------
+    study : Study
+        A validated study (for a sweep, its base point).
+    command : str
+        ``"simulate"``, ``"efficiency"``, ``"design"`` or ``"sweep"``.
+    points : int
+        Points of a sweep (:func:`grid_size`).
+    workers : int
+        Worker processes of a sweep.
+
+    Returns
+    -------
+    Estimate
+    """
+    from vdesign.study import efficiency_frequencies
+
+    rate = float(study.simulation.control_rate)
+    substeps = int(study.simulation.substeps)
+    states = _states(study)
+    if command == "simulate":
+        n = _samples(study.trajectory.duration, rate)
+        return Estimate(command, n, n * substeps * states, n, states, substeps,
+                        keys="trajectory.duration x simulation.control_rate")  # fmt: skip
+    if command == "efficiency":
+        runs = [_samples((1 + study.efficiency.cycles) / f, rate) for f in efficiency_frequencies(study)]
+        n = 2 * sum(runs)  # the pump-controlled and the valve-controlled loop
+        steps = sum(r * substeps * (states + PLANT_STATES["valve-cylinder"]) for r in runs)
+        keys = "efficiency.frequencies, efficiency.cycles, simulation.control_rate"
+        return Estimate(command, n, steps, max(runs), states, substeps, keys=keys)
+    if command in ("design", "sweep"):
+        design = study.design
+        counts = (3, 12) if design is None else design.vane_counts
+        starts = 3 if design is None else design.starts
+        solves = (counts[1] - counts[0] + 1) * (starts + 1)
+        rq = study.requirements
+        frequency = rq.frequency if rq is not None and rq.frequency is not None else study.trajectory.frequency
+        n = _samples(max(VERIFY_CYCLES / float(frequency), 1.0), rate)
+        pump_states = PLANT_STATES["pump-cylinder"] + (2 if study.stator.model == "second-order" else 0)
+        keys = "design.vane_counts, design.starts, requirements.frequency, simulation.control_rate"
+        if command == "sweep":
+            evaluate = study.sweep.evaluate if study.sweep is not None else "design"
+            if evaluate == "pump":
+                return Estimate(command, 0, 0, 0, 0, substeps, points=points, workers=workers,
+                                keys="sweep.axes or the cases", point_seconds=PUMP_POINT_SECONDS)  # fmt: skip
+            keys = "sweep.axes or the cases, " + keys
+        return Estimate(command, n, n * substeps * pump_states, n, pump_states, substeps, solves=solves,
+                        points=points, workers=workers, keys=keys)  # fmt: skip
+    raise ValueError(f"no work estimate for command {command!r}")
+
+
+def check(work: Estimate, force: bool) -> None:
+    """Raise :class:`BudgetError` (one line) when ``work`` exceeds a limit, unless ``force``."""
+    problems = work.problems()
+    if problems and not force:
+        raise BudgetError(
+            f"{work.command} asks for {'; and '.join(problems)}: refused before any work (--force runs it anyway)"
+        )
+
+
+def grid_size(axes: dict[str, Any]) -> int:
+    """Points of a sweep grid, counted from its axes without building it (a list's length, a range's count)."""
+    size = 1
+    for spec in axes.values():
+        if isinstance(spec, list):
+            size *= max(len(spec), 1)
+        elif isinstance(spec, dict) and isinstance(spec.get("count"), int) and not isinstance(spec["count"], bool):
+            size *= max(spec["count"], 1)
+    return size
+
+
+def count_rows(path: str | Path) -> int:
+    """Data rows of a cases CSV (lines after the header), counted in 1 MiB blocks without parsing it."""
+    lines, last = 0, b"\n"
+    with open(path, "rb") as handle:
+        while block := handle.read(2**20):
+            lines += block.count(b"\n")
+            last = block[-1:]
+    lines += last != b"\n"  # a last line without its newline
+    return max(lines - 1, 0)
+
+
+def cap_workers(workers: int, available: int | None = None) -> tuple[int, str | None]:
+    """``workers`` capped at the cores there are (``os.cpu_count`` unless ``available``), and the warning.
+
+    >>> cap_workers(64, available=2)
+    (2, '--workers 64 is more than the 2 cores there are: using 2')
+    >>> cap_workers(1, available=2)
+    (1, None)
+    """
+    have = available if available is not None else (os.cpu_count() or 1)
+    if workers > have:
+        return have, f"--workers {workers} is more than the {have} cores there are: using {have}"
+    return workers, None
