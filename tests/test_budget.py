@@ -82,7 +82,7 @@ def test_long_names_and_control_characters_are_refused(name):
 def test_a_megabyte_name_is_refused_at_once():
     # issue 14 item 12: a 1 MB name took 73 s and 742 MB in the plot title
     t0 = time.perf_counter()
-    with pytest.raises(StudyError, match=r"^name: String should have at most 200 characters"):
+    with pytest.raises(StudyError, match=r"^name: 1048576 characters is above the limit 200 characters \(it titles"):
         parse_study({"name": "x" * 2**20})
     assert time.perf_counter() - t0 < 1.0
 

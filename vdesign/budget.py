@@ -72,8 +72,9 @@ MAX_SECONDS = 1800.0
 MAX_POINTS = 100_000
 
 #: Integrator state-steps per second on one core: measured 6.7e5 (``studies/smc_1hz.toml``: 5000 samples x 2
-#: substeps x 4 states in 0.06 s, ``rk``), rounded down to leave room for richer controllers.
-STATE_STEPS_PER_SECOND = 5.0e5
+#: substeps x 4 states in 0.06 s, ``rk``) and 3e5 (a design's verification at 1 MHz, 1e6 samples x 2 x 6 in
+#: 40 s on the shared machine); the lower, rounded down.
+STATE_STEPS_PER_SECOND = 2.5e5
 #: Wall time of one IPOPT solve (one vane count, one start) [s]: measured 0.04 s on
 #: ``studies/prototype_design.toml`` (40 solves in 1.6 s), times 2.5 for requirements that take more iterations.
 SOLVE_SECONDS = 0.1
@@ -158,14 +159,19 @@ class Estimate:
                 f"arrays, above the limit {MAX_MEMORY / 2**30:g} GiB ({self.keys})"
             )
         if self.seconds > MAX_SECONDS:
-            what = (
-                f"{self.samples:.4g} control samples x {self.substeps} substeps x {self.states} states = "
-                f"{self.state_steps:.4g} integrator state-steps"
-            )
+            parts = []
+            if self.state_steps:
+                parts.append(
+                    f"{self.samples:.4g} control samples x {self.substeps} substeps x {self.states} states = "
+                    f"{self.state_steps:.4g} integrator state-steps"
+                )
             if self.solves:
-                what += f" and {self.solves} IPOPT solves"
+                parts.append(f"{self.solves} IPOPT solves")
+            if self.point_seconds:
+                parts.append(f"{self.point_seconds:g} s of evaluation")
+            what = " and ".join(parts)
             if self.points > 1:
-                what += f" per point, x {self.points} points on {min(self.workers, MACHINE_CORES)} worker(s)"
+                what += f" per point, x {self.points:.4g} points on {min(self.workers, MACHINE_CORES)} worker(s)"
             found.append(
                 f"{what}: about {_duration(self.seconds)}, above the limit {_duration(MAX_SECONDS)} ({self.keys})"
             )

@@ -114,6 +114,21 @@ def _at_most(limit: float, unit: str, reason: str) -> Any:
     return AfterValidator(check)
 
 
+def _most(limit: int, reason: str, noun: str = "") -> Any:
+    """A validator: at most ``limit`` (a number, or the length of a text or list), else the limit and ``reason``.
+
+    It runs before the value's own validation, so a long list is refused before its items are parsed.
+    """
+
+    def check(value: Any) -> Any:
+        size = len(value) if isinstance(value, (str, list, tuple)) else value
+        if isinstance(size, (int, float)) and not isinstance(size, bool) and size > limit:
+            raise ValueError(f"{size}{noun} is above the limit {limit}{noun} ({reason})")
+        return value
+
+    return BeforeValidator(check)
+
+
 def Q(  # noqa: N802 - reads as a type in annotations
     unit: str,
     sign: str = "any",
@@ -172,6 +187,8 @@ _MAX_HZ = (1e6, "above 1 MHz a hydraulic actuator has no response")
 #: Longest ``name`` [characters]: it titles plots and tables and names the output folder (file systems take
 #: 255 bytes per path component).
 MAX_NAME_LENGTH = 200
+_NAME = "it titles plots and tables and names the output folder"
+_VANES = "vane pumps have 2 to 16 vanes; at 64 the slots leave no rotor between them"
 #: Longest ``description`` [characters]: one paragraph, printed in reports.
 MAX_DESCRIPTION_LENGTH = 4000
 #: Longest ``notes`` [characters]: several pages of text.
@@ -244,8 +261,7 @@ class PumpSection(_Section):
     rotor_radius: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     vane_width: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     depth: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
-    # up to 64 vanes: vane pumps have 2..16; beyond 64 the slots leave no rotor between them at any size
-    vane_count: Annotated[int, Field(le=64)] | None = None
+    vane_count: Annotated[int, _most(64, _VANES)] | None = None
     max_offset: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     hub_radius: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     # clearances; None takes the documented defaults of vdesign.pumps.losses.Clearances
@@ -253,7 +269,7 @@ class PumpSection(_Section):
     tip_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     side_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     # axial piston pump (ehss seed eqs 10-19)
-    piston_count: Annotated[int, Field(le=64)] | None = None
+    piston_count: Annotated[int, _most(64, "axial piston pumps have 5 to 13 pistons")] | None = None
     piston_diameter: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     pitch_radius: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     max_angle: Q("rad", "positive") | None = None  # type: ignore[valid-type]
@@ -434,9 +450,11 @@ class SimulationSection(_Section):
     atol: Annotated[float, Field(gt=0.0, lt=1.0)] = 1e-8
     integrator: Literal["cvodes", "idas", "rk"] = "rk"  # measured: rk 160x real time, cvodes 27x (bench_simulate)
     seed: int = 0
-    # at most 1000 integrator steps per control sample: the step adapts to the plant's stiffness by itself
-    # (vdesign.simulate), so more only asks for work
-    substeps: Annotated[int, Field(ge=1, le=1000)] = 2
+    substeps: Annotated[
+        int,
+        Field(ge=1),
+        _most(1000, "the integrator step adapts to the plant's stiffness by itself; more only asks for work"),
+    ] = 2
     metrics_start: Q("s", ">=0") = 0.0  # type: ignore[valid-type]
 
 
@@ -453,10 +471,10 @@ class EfficiencySection(_Section):
     else ``[trajectory] frequency``); ``mass`` defaults to ``[load] mass``.
     """
 
-    # at most 50 frequencies: each is two closed-loop runs; a curve needs a handful
-    frequencies: Annotated[list[_Hz], Field(min_length=1, max_length=50)] | None = None
-    # at most 1000 measured cycles per frequency: energy per cycle converges within a few
-    cycles: Annotated[int, Field(ge=1, le=1000)] = 3
+    frequencies: (
+        Annotated[list[_Hz], Field(min_length=1), _most(50, "each is two closed-loop runs", " frequencies")] | None
+    ) = None
+    cycles: Annotated[int, Field(ge=1), _most(1000, "the energy per cycle settles within a few cycles")] = 3
     supply_pressure: Q("Pa", "positive") | None = None  # type: ignore[valid-type]  # gauge, as [supply] pressure
     supply_pump_efficiency: Annotated[float, Field(gt=0.0, le=1.0)] = 0.85
     # the load of the sweep when it differs from [load] mass (thesis ch. V drove 29.5 kg on the slide)
@@ -563,11 +581,16 @@ class DesignSection(_Section):
     vane_width: _Bounds = (0.001, 0.006)
     depth: _Bounds = (0.004, 0.040)
     max_offset: _Bounds = (0.0002, 0.003)
-    # at most 64 vanes (as [pump] vane_count); every count in the span is one solver (vdesign.budget counts them)
-    vane_counts: tuple[Annotated[int, Field(ge=2, le=64)], Annotated[int, Field(ge=2, le=64)]] = (3, 12)
+    # every count in the span is one solver (vdesign.budget counts them)
+    vane_counts: tuple[
+        Annotated[int, Field(ge=2), _most(64, _VANES)], Annotated[int, Field(ge=2), _most(64, _VANES)]
+    ] = (
+        3,
+        12,
+    )
     objective: Literal["mass", "envelope", "input_energy"] = "mass"
     tracking_error_limit: Q("", "positive") = 0.1  # type: ignore[valid-type]
-    starts: Annotated[int, Field(ge=0, le=20)] = 3
+    starts: Annotated[int, Field(ge=0), _most(20, "starts beyond a few find the same optima")] = 3
     tolerance: Annotated[float, Field(gt=0.0, lt=0.1)] = 1e-6
 
     @model_validator(mode="after")
@@ -603,7 +626,7 @@ class SweepSection(_Section):
     # the cases are pumps stacked on one drive shaft (thesis Fig 2-10): also write their totals (stack.csv)
     stack: bool = False
     # a mass versus input-energy Pareto front by an epsilon-constraint schedule of this many points
-    epsilon: Annotated[int, Field(ge=2, le=200)] | None = None
+    epsilon: Annotated[int, Field(ge=2), _most(200, "a front of 200 points resolves any trade-off")] | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> SweepSection:
@@ -775,9 +798,9 @@ def _one_line(value: str) -> str:
 class Study(_Section):
     """A validated study: every section present (defaults where the file is silent), SI floats inside."""
 
-    name: Annotated[str, Field(max_length=MAX_NAME_LENGTH), AfterValidator(_one_line)] = "study"
-    description: Annotated[str, Field(max_length=MAX_DESCRIPTION_LENGTH)] = ""
-    notes: Annotated[str, Field(max_length=MAX_NOTES_LENGTH)] = ""
+    name: Annotated[str, _most(MAX_NAME_LENGTH, _NAME, " characters"), AfterValidator(_one_line)] = "study"
+    description: Annotated[str, _most(MAX_DESCRIPTION_LENGTH, "one paragraph", " characters")] = ""
+    notes: Annotated[str, _most(MAX_NOTES_LENGTH, "several pages of text", " characters")] = ""
     plant: PlantSection = PlantSection()
     pump: PumpSection = PumpSection()
     fluid: FluidSection = FluidSection()
