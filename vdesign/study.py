@@ -56,6 +56,7 @@ _MEANT_UNITS: dict[str, tuple[str, ...]] = {
     "N": ("kN", "lbf"),
     "m/s": ("mm/s",),
     "m^3/s": ("L/min", "cm^3/s"),
+    "K": ("degC",),
 }
 
 
@@ -297,6 +298,8 @@ class FluidSection(_Section):
 
     # which liquid defines the problem: no default (water and oil differ tenfold in viscosity)
     preset: str | None = None
+    # working temperature; None keeps the preset's reference (water 20 degC, ISO VG oils 40 degC)
+    temperature: Q("K", "positive", (150.0, 700.0)) | None = None  # type: ignore[valid-type]
     density: Q("kg/m^3", "positive", (1.0, 3e4)) | None = None  # type: ignore[valid-type]
     viscosity: Q("Pa*s", "positive", (1e-6, 1e3)) | None = None  # type: ignore[valid-type]
     bulk_modulus: Q("Pa", "positive", _BULK) | None = None  # type: ignore[valid-type]
