@@ -226,3 +226,16 @@ def test_efficiency_plot_title_is_the_study_name(monkeypatch, tmp_path):
     data["name"] = "my_arm"
     run_efficiency(parse_study(data, name="my_arm")).plot(tmp_path / "e.png")
     assert titles == ["my_arm: efficiency, 12.5 kg"]
+
+
+def test_check_plot_title_names_the_study(monkeypatch, tmp_path):
+    import matplotlib.axes
+
+    from vdesign.design import run_check
+
+    titles = []
+    original = matplotlib.axes.Axes.set_title
+    monkeypatch.setattr(matplotlib.axes.Axes, "set_title", lambda ax, t, *a, **k: titles.append(t) or original(ax, t))
+    study = parse_study(thesis({"requirements": {"amplitude": "4 mm", "frequency": "5 Hz"}}), name="my_rig")
+    run_check(study).plot(tmp_path / "check.png", study.name)
+    assert len(titles) == 1 and titles[0].startswith("my_rig: N = 4: ")

@@ -283,7 +283,7 @@ def design(study_file: StudyArg, out: OutOpt = None, force: ForceOpt = False) ->
         write_best_study(result, study, folder / "design_best.toml")
         verification = run_verification(result, study)
         write_csv(verification.to_frame(), folder / "verify.csv")
-        result.plot(folder / "design.png")
+        result.plot(folder / "design.png", study.name)
         files = ["design.csv", "sensitivity.csv", "design_best.toml", "verify.csv", "design.png"]
         write_manifest(folder, "design", study, files, solver_options=result.solver_options)
         best = result.best
@@ -308,7 +308,7 @@ def check(study_file: StudyArg, out: OutOpt = None) -> None:
         folder = output_dir(out, study.name)
         frame = result.to_frame()
         write_csv(frame, folder / "check.csv")
-        result.plot(folder / "check.png")
+        result.plot(folder / "check.png", study.name)
         write_manifest(folder, "check", study, ["check.csv", "check.png"])
         _table(
             f"check: {study.name}",

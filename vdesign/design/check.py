@@ -84,8 +84,9 @@ class CheckResult:
         """Names of the constraints not met."""
         return tuple(row.constraint for row in self.rows if not row.ok)
 
-    def plot(self, path: str | Path) -> Path:
-        """``check.png``: each constraint's margin in % of its limit, failed ones in red."""
+    def plot(self, path: str | Path, name: str = "") -> Path:
+        """``check.png``: each constraint's margin in % of its limit, failed ones in red; ``name`` (the study)
+        titles it."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -100,7 +101,8 @@ class CheckResult:
         ax.set_xscale("symlog", linthresh=1.0)
         failed = len(self.failed)
         ax.set(xlabel="margin [% of limit] (failed in red)",
-               title=f"N = {self.vane_count}: {len(names) - failed} of {len(names)} constraints met")  # fmt: skip
+               title=f"{name + ': ' if name else ''}N = {self.vane_count}: {len(names) - failed} of {len(names)} "
+                     "constraints met")  # fmt: skip
         ax.grid(alpha=0.3, axis="x")
         fig.savefig(path, dpi=110)
         plt.close(fig)

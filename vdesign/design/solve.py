@@ -208,8 +208,9 @@ class DesignResult:
         head["wall_time_s"] = self.wall_time
         return head
 
-    def plot(self, path: str | Path) -> Path:
-        """``design.png``: objective per vane count (accepted rows) and the best design's constraint margins."""
+    def plot(self, path: str | Path, name: str = "") -> Path:
+        """``design.png``: objective per vane count (accepted rows) and the best design's constraint margins;
+        ``name`` (the study) titles it."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -224,7 +225,7 @@ class DesignResult:
                     label="no accepted solution")  # fmt: skip
         ax.plot([self.best.vane_count], [self.best.objective], "*", ms=14, color="C2", label="best")
         ax.set(xlabel="vane count N", ylabel=f"{self.objective.name} [{self.objective.unit}]",
-               title="objective per vane count")  # fmt: skip
+               title=f"{name + ': ' if name else ''}objective per vane count")  # fmt: skip
         ax.grid(alpha=0.3)
         ax.legend()
         names = [c.name for c in self.constraints]

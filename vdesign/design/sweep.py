@@ -558,7 +558,7 @@ def write_sweep(result: SweepResult, plan: SweepPlan, folder: str | Path) -> lis
     write_csv(result.to_frame(), folder / "sweep.csv")
     if plan.objectives:
         write_csv(result.pareto_frame(), folder / "pareto.csv")
-        sweep_plot(result, folder / "pareto.png")
+        sweep_plot(result, folder / "pareto.png", plan.name)
         files += ["pareto.csv", "pareto.png"]
     if plan.stack:
         write_csv(stack_frame(result), folder / "stack.csv")
@@ -566,8 +566,9 @@ def write_sweep(result: SweepResult, plan: SweepPlan, folder: str | Path) -> lis
     return files
 
 
-def sweep_plot(result: SweepResult, path: str | Path) -> Path:
-    """Scatter of every ok point in the two objectives, the Pareto front highlighted (``pareto.png``)."""
+def sweep_plot(result: SweepResult, path: str | Path, name: str = "") -> Path:
+    """Scatter of every ok point in the two objectives, the Pareto front highlighted (``pareto.png``); ``name``
+    (the study) titles it."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -584,7 +585,9 @@ def sweep_plot(result: SweepResult, path: str | Path) -> Path:
         front = front.sort_values(x)
         ax.plot(front[x], front[y], "o-", color="C3", label=f"Pareto front ({len(front)})")
     failed = len(frame) - len(ok)
-    ax.set(xlabel=x, ylabel=y, title=f"Pareto front ({failed} points infeasible or failed)")
+    ax.set(
+        xlabel=x, ylabel=y, title=f"{name + ': ' if name else ''}Pareto front ({failed} points infeasible or failed)"
+    )
     ax.grid(alpha=0.3)
     ax.legend()
     fig.savefig(path, dpi=110)
