@@ -273,3 +273,16 @@ def test_shipped_studies_are_inside_every_limit():
         work = estimate(load_study(STUDIES / f"{name}.toml"), command)
         assert not work.problems(), (name, work.problems())
         assert work.seconds < budget.MAX_SECONDS / 10 and math.isfinite(work.memory)
+
+
+def test_workers_beyond_a_dask_clusters_threads_warn_once(tmp_path):
+    from distributed import LocalCluster
+
+    path = tmp_path / "psweep.toml"
+    path.write_text('name = "psweep"\n[sweep]\nevaluate = "pump"\n[sweep.axes]\n"pump.vane_count" = [3, 4]\n'
+                    + _rig_toml("[sweep]"))  # fmt: skip
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster:
+        args = ["sweep", str(path), "-o", str(tmp_path / "o"), "--scheduler", cluster.scheduler_address]
+        result = runner.invoke(app, [*args, "--workers", "5"])
+    assert result.exit_code == 0, result.output
+    assert result.output.count("--workers 5 is more than the cluster's 2 threads") == 1

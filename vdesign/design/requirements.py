@@ -220,7 +220,7 @@ def _given(key: str, *values: Any) -> Any:
     value = _first(*values)
     if value is None:
         why = REQUIRED.get(f"requirements.{key}") or _FALLBACK[key]
-        raise StudyError(f"requirements.{key}: required by the design ({why}); the study does not give it")
+        raise StudyError(f"requirements.{key}: required by design and check ({why}); the study does not give it")
     return value
 
 
@@ -286,12 +286,12 @@ def requirements_from_study(study: Study) -> Requirements:
         k: getattr(fl, k) for k in ("density", "viscosity", "bulk_modulus", "vapour_pressure") if getattr(fl, k)
     }
     try:
-        fluid = preset(fl.need("preset", "the design"), **overrides)
+        fluid = preset(fl.need("preset", "design and check"), **overrides)
     except ValueError as exc:
         if isinstance(exc, StudyError):
             raise
         raise StudyError(f"fluid.preset: {exc}") from None
-    max_pressure = float(rq.need("max_pressure", "the design"))
+    max_pressure = float(rq.need("max_pressure", "design and check"))
     if rq.bulk_modulus is not None:
         bulk = float(rq.bulk_modulus)
     elif fl.effective_bulk_modulus is not None:
@@ -336,7 +336,7 @@ def requirements_from_study(study: Study) -> Requirements:
         stator_friction=float(rq.stator_friction),
         clearances=clearances,
         min_rotor_gap=float(rq.min_rotor_gap),
-        shaft_radius=float(rq.need("shaft_radius", "the design")),
+        shaft_radius=float(rq.need("shaft_radius", "design and check")),
         min_hub_wall=float(rq.min_hub_wall),
         slot_depth_ratio=float(rq.slot_depth_ratio),
         max_slot_fraction=float(rq.max_slot_fraction),
