@@ -361,8 +361,10 @@ class StatorSection(_Section):
     damping: Annotated[float, Field(gt=0.0)] = 0.8
     travel: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     rate_limit: Q("m/s", "positive") | None = None  # type: ignore[valid-type]
+    # the actuator's force and what it moves besides the ring: [requirements] stator_force_limit and
+    # stator_moving_mass fall back to these
     force_limit: Q("N", "positive", _FORCE) | None = None  # type: ignore[valid-type]
-    mass: Q("kg", "positive", _MASS) | None = None  # type: ignore[valid-type]
+    mass: Q("kg", ">=0", _MASS) | None = None  # type: ignore[valid-type]
 
     @model_validator(mode="after")
     def _complete(self) -> StatorSection:
