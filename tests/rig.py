@@ -32,6 +32,21 @@ CONTROLLER = {"type": "smc", "lambda": "19.5 1/s", "gain": "2e7 mm/s^3"}
 LIMITS = {"max_pressure": "10 bar", "stator_force_limit": "150 N", "stator_moving_mass": "50 g", "shaft_radius": "6 mm"}
 
 
+def toml_text(data: dict[str, Any]) -> str:
+    """A study mapping of sections of plain values (as :func:`thesis` gives) written as TOML text."""
+    import json
+
+    lines = [f"{k} = {json.dumps(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for section, values in data.items():
+        if isinstance(values, dict):
+            lines.append(f"[{section}]")
+            lines += [f"{k} = {json.dumps(v)}" for k, v in values.items() if not isinstance(v, dict)]
+            for sub, inner in ((k, v) for k, v in values.items() if isinstance(v, dict)):
+                lines.append(f"[{section}.{sub}]")
+                lines += [f"{json.dumps(k)} = {json.dumps(v)}" for k, v in inner.items()]
+    return "\n".join(lines) + "\n"
+
+
 def thesis(data: dict[str, Any] | None = None) -> dict[str, Any]:
     """``data`` over the thesis rig: its own keys win; a study without ``[controller]`` gets Table III's SMC,
     one with ``[requirements]`` the prototype's design limits, a piston pump no vane geometry."""

@@ -9,13 +9,13 @@ own output.
 from __future__ import annotations
 
 import io
-import json
 import time
 from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from rig import thesis, toml_text
 from typer.testing import CliRunner
 
 from vdesign.assemble import MIN_SAMPLES_PER_PERIOD, check_sampling, setup_from_study
@@ -213,7 +213,7 @@ def test_a_chain_within_the_limit_is_followed(tmp_path: Path) -> None:
 
 # ------------------------------------------------------------------------------------ 2. one geometry check
 def _geometry_study(**pump: object) -> dict:
-    return {"pump": pump, "requirements": {"amplitude": "5 mm", "frequency": "2 Hz"}}
+    return thesis({"pump": pump, "requirements": {"amplitude": "5 mm", "frequency": "2 Hz"}})
 
 
 BAD_GEOMETRIES = [
@@ -229,10 +229,7 @@ BAD_GEOMETRIES = [
 
 @pytest.mark.parametrize(("pump", "message"), BAD_GEOMETRIES)
 def test_check_refuses_what_pump_refuses(tmp_path: Path, pump: dict, message: str) -> None:
-    lines = "\n".join(f"{k} = {json.dumps(v)}" for k, v in pump.items())
-    study = _write_study(
-        tmp_path / "g.toml", f'[pump]\n{lines}\n[requirements]\namplitude = "5 mm"\nfrequency = "2 Hz"\n'
-    )
+    study = _write_study(tmp_path / "g.toml", toml_text(_geometry_study(**pump)))
     results = {command: _cli(command, str(study), "-o", str(tmp_path / command)) for command in ("pump", "check")}
     errors = {command: _one_error_line(out) for command, (code, out) in results.items()}
     assert {code for code, _ in results.values()} == {2}
@@ -278,7 +275,7 @@ def test_offset_beyond_the_gap_is_refused_everywhere(R: float, gap: float, over:
 def test_sweep_pump_points_use_the_same_check(tmp_path: Path) -> None:
     study = _write_study(
         tmp_path / "sw.toml",
-        '[sweep]\nevaluate = "pump"\n[sweep.axes]\n"pump.vane_count" = [0, 4]\n',
+        toml_text(thesis({"sweep": {"evaluate": "pump", "axes": {"pump.vane_count": [0, 4]}}})),
     )
     code, out = _cli("sweep", str(study), "-o", str(tmp_path / "out"), "--executor", "serial")
     assert code == 0, out
@@ -321,13 +318,14 @@ def test_simulate_refuses_coarse_sampling(trajectory: dict, simulation: dict, ke
 
 def test_efficiency_and_design_duties_are_sampled_before_any_work(tmp_path: Path) -> None:
     efficiency = _write_study(
-        tmp_path / "eff.toml", '[efficiency]\nfrequencies = ["1 Hz", "80 Hz"]\n[simulation]\ncontrol_rate = "1 kHz"\n'
+        tmp_path / "eff.toml",
+        toml_text(thesis({"efficiency": {"frequencies": ["1 Hz", "80 Hz"]}, "simulation": {"control_rate": "1 kHz"}})),
     )
     start = time.perf_counter()
     code, out = _cli("efficiency", str(efficiency), "-o", str(tmp_path / "e"))
     assert code == 2 and "efficiency.frequencies[1]: 80 Hz needs at least 20" in _one_error_line(out)
     design = parse_study(
-        {"requirements": {"frequency": "30 Hz", "amplitude": "2 mm"}, "simulation": {"control_rate": "500 Hz"}}
+        thesis({"requirements": {"frequency": "30 Hz", "amplitude": "2 mm"}, "simulation": {"control_rate": "500 Hz"}})
     )
     with pytest.raises(StudyError, match="^requirements.frequency: 30 Hz"):
         requirements_from_study(design)
@@ -339,10 +337,12 @@ def test_efficiency_and_design_duties_are_sampled_before_any_work(tmp_path: Path
 def test_a_duty_beyond_half_the_stroke_is_a_requirement_error(stroke: float, over: float) -> None:
     amplitude = stroke / 2.0 * over  # closed form: the centred sine reaches +-amplitude
     study = parse_study(
-        {
-            "cylinder": {"stroke": f"{stroke!r} mm"},
-            "requirements": {"amplitude": f"{amplitude!r} mm", "frequency": "1 Hz"},
-        }
+        thesis(
+            {
+                "cylinder": {"stroke": f"{stroke!r} mm"},
+                "requirements": {"amplitude": f"{amplitude!r} mm", "frequency": "1 Hz"},
+            }
+        )
     )
     with pytest.raises(StudyError, match="^requirements.amplitude: .* half stroke .cylinder.stroke"):
         requirements_from_study(study)
@@ -363,7 +363,9 @@ def test_a_non_centred_duty_counts_its_offset(offset: float, dash: str) -> None:
 
 
 def test_check_refuses_the_duty_before_any_work(tmp_path: Path) -> None:
-    study = _write_study(tmp_path / "a.toml", '[requirements]\namplitude = "60 mm"\nfrequency = "1 Hz"\n')
+    study = _write_study(
+        tmp_path / "a.toml", toml_text(thesis({"requirements": {"amplitude": "60 mm", "frequency": "1 Hz"}}))
+    )
     code, out = _cli("check", str(study), "-o", str(tmp_path / "o"))
     assert code == 2 and "requirements.amplitude" in _one_error_line(out)
     code, out = _cli("design", str(study), "-o", str(tmp_path / "d"))
@@ -382,7 +384,7 @@ def test_check_refuses_the_duty_before_any_work(tmp_path: Path) -> None:
 )
 def test_rod_not_below_bore_names_the_key_written(data: dict, key: str) -> None:
     with pytest.raises(StudyError, match=f"^{key}: the rod"):
-        requirements_from_study(parse_study(data))
+        requirements_from_study(parse_study(thesis(data)))
 
 
 # -------------------------------------------------------------------------------------- 4. strict CSV reader
@@ -447,7 +449,7 @@ def test_repeated_grid_values_are_points_of_their_own(values: list[int]) -> None
 
 
 def test_duplicate_cases_rows_each_get_their_point(tmp_path: Path) -> None:
-    study = _write_study(tmp_path / "s.toml", '[sweep]\nevaluate = "pump"\n')
+    study = _write_study(tmp_path / "s.toml", toml_text(thesis({"sweep": {"evaluate": "pump"}})))
     cases = tmp_path / "cases.csv"
     cases.write_text("pump.vane_count\n4\n4\n6\n4\n")
     code, out = _cli("sweep", str(study), "--cases", str(cases), "-o", str(tmp_path / "o"), "--executor", "serial")
@@ -572,8 +574,18 @@ def test_conflicting_or_malformed_sweep_flags(flags: list[str]) -> None:
 def test_an_objective_typo_is_found_before_the_sweep(tmp_path: Path, evaluate: str, typo: str) -> None:
     study = _write_study(
         tmp_path / "s.toml",
-        f'[sweep]\nevaluate = "{evaluate}"\nobjectives = ["{typo}", "mass_kg"]\n'
-        '[sweep.axes]\n"pump.vane_count" = [4, 5, 6]\n',
+        toml_text(
+            thesis(
+                {
+                    "sweep": {
+                        "evaluate": evaluate,
+                        "objectives": [typo, "mass_kg"],
+                        "axes": {"pump.vane_count": [4, 5, 6]},
+                    },
+                    **({"requirements": {}} if evaluate == "design" else {}),
+                }
+            )
+        ),
     )
     start = time.perf_counter()
     code, out = _cli("sweep", str(study), "-o", str(tmp_path / "o"), "--executor", "serial")
@@ -586,7 +598,7 @@ def test_output_columns_are_what_a_pump_point_writes(tmp_path: Path) -> None:
     """The columns derived without evaluating equal those of an evaluated pump point (cross-check)."""
     from vdesign.pump_report import pump_report
 
-    study = parse_study({"pump": {"vane_count": 5, "stator_radius": "20 mm", "rotor_radius": "19 mm"}})
+    study = parse_study(thesis({"pump": {"vane_count": 5, "stator_radius": "20 mm", "rotor_radius": "19 mm"}}))
     assert output_columns("pump", study) == tuple(pump_report(study).summary.columns)
 
 

@@ -50,6 +50,8 @@ TEMPLATES = ROOT / "templates"
 # a pump study unlike the thesis rig: 25 bar, 1450 rpm, six vanes on a 30 mm stator
 PUMP_STUDY = """
 name = {name}
+[fluid]
+preset = "water"
 [pump]
 stator_radius = "30 mm"
 rotor_radius = "27 mm"
@@ -59,6 +61,17 @@ vane_count = 6
 max_offset = "1.5 mm"
 speed = "1450 rpm"
 rated_pressure = "25 bar"
+[cylinder]
+bore = "32 mm"
+stroke = "200 mm"
+[load]
+mass = "40 kg"
+[requirements]
+max_pressure = "25 bar"
+stator_force_limit = "400 N"
+stator_bandwidth = "10 Hz"
+stator_moving_mass = "0.1 kg"
+shaft_radius = "8 mm"
 """
 SWEEP_STUDY = (
     PUMP_STUDY

@@ -199,7 +199,7 @@ def _states(study: Any) -> int:
                 path = Path(study.source).parent / path
             try:
                 matrix = tomllib.loads(path.read_text(encoding="utf-8")).get("A")
-            except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            except (OSError, ValueError, RecursionError):  # not text, not TOML, nested too deep
                 matrix = None  # the plant builder reports the file; the estimate takes a 10th-order model
         n = len(matrix) if isinstance(matrix, list) else 10
     else:

@@ -371,7 +371,6 @@ class PumpSection(_Section):
     depth: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     vane_count: Annotated[int, _most(64, _VANES)] | None = None
     max_offset: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
-    hub_radius: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     # clearances; None takes the documented defaults of vdesign.pumps.losses.Clearances
     axial_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     tip_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
