@@ -109,7 +109,10 @@ def test_state_counts_are_the_plants_own():
         "pump-cylinder": thesis(),
         "valve-cylinder": thesis({"plant": {"type": "valve-cylinder"}}),
         "linear": thesis(
-            {"plant": {"type": "linear", "gain": 540, "pole": 10, "delay": 0}, "controller": {"type": "pid", "kp": 0.1}}
+            {
+                "plant": {"type": "linear", "gain": 540, "pole": 10, "delay": 0},
+                "controller": {"type": "pid", "kp": 0.1, "tuning": "given"},
+            }
         ),  # fmt: skip
     }
     for plant, data in cases.items():

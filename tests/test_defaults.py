@@ -66,15 +66,6 @@ def test_a_design_without_a_limit_names_it(dotted, fallback):
         requirements_from_study(parse_study(moved, name="t"))
 
 
-def test_no_controller_names_the_section():
-    from vdesign.assemble import setup_from_study
-
-    data = thesis()
-    data.pop("controller")
-    with pytest.raises(StudyError, match=r"^controller: the study has no \[controller\] section"):
-        setup_from_study(parse_study(data, name="t"))
-
-
 def test_a_second_order_stator_needs_its_bandwidth():
     with pytest.raises(StudyError, match=r"^stator: bandwidth: a second-order stator needs its bandwidth"):
         parse_study({"stator": {"model": "second-order"}})
@@ -105,7 +96,7 @@ def test_minimal_study_of_my_own_is_told_what_is_missing(tmp_path):
             text = text.replace(f"[{section}]\n", f"[{section}]\n{name} = {given_values[key]}\n", 1)
             if f"[{section}]" not in text:
                 text += f"[{section}]\n{name} = {given_values[key]}\n"
-    assert missing[0] == "cylinder.stroke" and "controller" in missing and "load.mass" in missing
+    assert missing[0] == "cylinder.stroke" and "load.mass" in missing and "pump.stator_radius" in missing
 
 
 # ------------------------------------------------------------------------------------------ plausible numbers

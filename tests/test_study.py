@@ -51,7 +51,7 @@ def test_bad_quantities_raise_unit_error(bad: object) -> None:
         ({"pump": {"stator_radius": "17 kg"}}, "pump.stator_radius: '17 kg' is not a length"),
         ({"pump": {"depth": "16 furlongs per"}}, "pump.depth: cannot parse"),
         ({"load": {"mass": "-1 kg"}}, "load.mass: must be positive"),
-        ({"controller": {"type": "pid"}}, "controller: pid controller needs kp"),
+        ({"controller": {"type": "pid", "tuning": "given"}}, "controller: pid controller needs kp"),
         ({"controller": {"type": "pd"}}, "controller.type: must be one of"),
         ({"pump": "vane"}, "pump: must be a table"),
         ({"plant": {"type": "linear", "gain": 540}}, "plant: linear plant needs pole, delay"),
@@ -71,7 +71,9 @@ def test_problem_keys_have_no_default() -> None:
         section, key = dotted.split(".")
         value = getattr(getattr(study, section), key) if getattr(study, section) is not None else None
         assert value is None, dotted
-    assert study.controller is None
+    # no thesis gains: the default controller is the SMC tuned to the study's plant (vdesign.control.tuning)
+    assert study.controller.type == "smc" and study.controller.tuning == "auto"
+    assert study.controller.lambda_ is None and study.controller.gain is None
     # and the thesis studies state them (thesis Table I, chapter II)
     proto = load_study(STUDIES / "prototype.toml")
     assert (proto.pump.stator_radius, proto.pump.rotor_radius) == (0.017, 0.016)

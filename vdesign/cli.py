@@ -219,20 +219,26 @@ def pump(study_file: StudyArg, out: OutOpt = None) -> None:
 def simulate(study_file: StudyArg, out: OutOpt = None, force: ForceOpt = False) -> None:
     """Closed-loop simulation on the study's trajectory: a row per control sample, tracking summary, plot."""
     with _errors():
+        from vdesign.assemble import setup_from_study, tuning_used
+        from vdesign.control.tuning import gain_columns
         from vdesign.io import open_run, write_csv
-        from vdesign.simulate import plot_tracking, run_study
+        from vdesign.simulate import plot_tracking
+        from vdesign.simulate import simulate as simulate_setup
         from vdesign.study import load_study
 
         study = load_study(study_file)
         _budget(study, "simulate", force)
         with open_run(out, study.name, "simulate", study) as run:
-            result = run_study(study)
+            setup = setup_from_study(study)
+            result = simulate_setup(setup)
             summary = result.summary()
             write_csv(result.to_frame(), run.file("trajectory.csv"))
             # wall time varies run to run: it goes to the manifest, so equal studies give equal CSV bytes
-            write_csv(summary.to_frame().drop(columns=["wall_time_s"]), run.file("summary.csv"))
+            frame = summary.to_frame().drop(columns=["wall_time_s"])
+            frame = frame.assign(**gain_columns(setup.controller, tuning_used(study)))  # the gains it ran with
+            write_csv(frame, run.file("summary.csv"))
             plot_tracking(result, run.file("tracking.png"))
-            if study.controller is not None and study.controller.type == "lqg":
+            if study.controller.type == "lqg":
                 from vdesign.assemble import lqg_loop_report
 
                 loop, plot_loop = lqg_loop_report(study)
@@ -289,7 +295,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None, force: ForceOpt = False
             result.plot(run.file("efficiency.png"))
             _commit(run)
         columns = ("frequency_Hz", "pump_efficiency_pct", "valve_efficiency_pct", "pump_energy_in_J",
-                   "valve_energy_in_J", "work_out_J", "pump_status", "valve_status")  # fmt: skip
+                   "valve_energy_in_J", "work_out_J", "pump_status", "valve_status", "compared")  # fmt: skip
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )
