@@ -125,6 +125,7 @@ class TrackingSummary:
     samples: int
     wall_time_s: float
     cavitation_pct: float = 0.0
+    cavitation_run_pct: float = 0.0
     energy_in_J: float = float("nan")
     work_out_J: float = float("nan")
     thesis_work_J: float = float("nan")
@@ -232,15 +233,12 @@ class SimulationResult:
         peak = float(np.max(np.abs(err))) if err.size else float("nan")
         cmd = self.offset_command[np.isfinite(self.offset_command)]
         sat = float(np.mean(np.abs(cmd) >= self.limit * (1 - 1e-9)) * 100.0) if cmd.size else 0.0
+        # samples with a chamber within 0.1 bar of the vapour pressure (the fluid column has broken and the
+        # cylinder does not follow the pump), in the metrics window and over the whole run (vdesign.cavitation)
+        from vdesign.cavitation import diagnose
         from vdesign.energy import summary_numbers
 
-        # samples (in the metrics window) with a chamber within 0.1 bar of the vapour pressure: the fluid column
-        # has broken and the cylinder does not follow the pump
-        vapour = getattr(self.params, "vapour_pressure", None)
-        cavitation = 0.0
-        if vapour is not None and "pressure_a" in self.outputs and mask.any():
-            pa, pb = self.outputs["pressure_a"][mask], self.outputs["pressure_b"][mask]
-            cavitation = float(np.mean((pa < vapour + 1e4) | (pb < vapour + 1e4)) * 100.0)
+        cav = diagnose(self)
         # a state-space plant's output is in its own units (no metres to turn into millimetres)
         scale = 1.0 if self.plant_name == "statespace" else 1e3
         return TrackingSummary(
@@ -253,7 +251,8 @@ class SimulationResult:
             saturated_pct=sat,
             samples=int(self.time.size),
             wall_time_s=self.wall_time,
-            cavitation_pct=cavitation,
+            cavitation_pct=cav.window_pct,
+            cavitation_run_pct=cav.run_pct,
             output_suffix=_unit_suffix(getattr(self.params, "output_unit", "")) if scale == 1.0 else "_mm",
             input_suffix=_unit_suffix(getattr(self.params, "input_unit", "")) if scale == 1.0 else "_mm",
         )
@@ -298,6 +297,10 @@ class SimulationResult:
             "pressure_b_bar": out["pressure_b"] * 1e-5,
             "flow_L_min": out["pump_flow"] * 6e4,
         }
+        if "valve_flow_a" in out:  # a charged circuit (vdesign.hydraulics.circuit): check-valve flows, supply
+            cols["valve_flow_a_L_min"] = out["valve_flow_a"] * 6e4
+            cols["valve_flow_b_L_min"] = out["valve_flow_b"] * 6e4
+            cols["supply_pressure_bar"] = out["supply_pressure"] * 1e-5
         if "kinetic_energy" in out:
             cols["kinetic_energy_J"] = out["kinetic_energy"]
         shaft = out.get("shaft_power", out.get("supply_shaft_power"))
@@ -347,8 +350,16 @@ def _stiffness(plant: Plant, params: Any, x0: np.ndarray, scale: np.ndarray) -> 
 
 
 def _probe_states(plant: Plant, params: Any, x0: np.ndarray) -> list[np.ndarray]:
-    """States at which the plant's stiffness is probed: the initial state."""
-    return [x0]
+    """States at which the plant's stiffness is probed: the initial state, and each pressure at half and 1.5x its
+    start value (check valves closed at the start open there, :mod:`vdesign.hydraulics.circuit`)."""
+    probes = [x0]
+    for j, name in enumerate(plant.state_names(params)):
+        if name.startswith("pressure") and x0[j] > 0.0:
+            for factor in (0.5, 1.5):
+                probe = np.array(x0, dtype=float)
+                probe[j] *= factor
+                probes.append(probe)
+    return probes
 
 
 def _worst_eigenvalue(jac: Any, plant: Plant, params: Any, x0: np.ndarray, scale: np.ndarray) -> float:
@@ -857,7 +868,7 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         rec = np.hstack([rec, pad])
     states, cmd, outs, energy = loop.unpack(rec)
     final = s_last[: loop.layout[0]] * loop.scale
-    return SimulationResult(
+    result = SimulationResult(
         status=status,
         message=message,
         name=setup.name,
@@ -876,6 +887,15 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         plant_name=setup.plant.name,
         params=setup.params,
     )
+    if status != "ok":  # a run that cavitated before it stopped says so: the cause is often the charge
+        from dataclasses import replace
+
+        from vdesign.cavitation import diagnose
+
+        note = diagnose(result).message()
+        if note:
+            result = replace(result, message=f"{message}; before that, {note}")
+    return result
 
 
 #: Largest pressure any state may reach before a run counts as diverged [Pa] (10 kbar: an order of magnitude
@@ -889,7 +909,8 @@ def physical_bounds(names: tuple[str, ...], params: Any) -> np.ndarray:
     Pressures (states named ``pressure*``): ``-PRESSURE_BOUND/100 <= p <= PRESSURE_BOUND`` (absolute; a liquid
     cavitates long before a 10 MPa tension). Position, when ``params`` has a ``cylinder`` with end stops:
     ``|x| <= stroke/2 + PRESSURE_BOUND max(a_a, a_b) / k_stop``, the stop penetration at which the contact
-    spring would push back harder than ``PRESSURE_BOUND`` on the piston (28 mm for the thesis cylinder).
+    spring would push back harder than ``PRESSURE_BOUND`` on the piston (28 mm for the thesis cylinder). An
+    accumulator's ``gas_volume``: not negative.
 
     >>> from vdesign.plants.pump_cylinder import thesis_params
     >>> b = physical_bounds(("position", "velocity", "pressure_a", "pressure_b"), thesis_params())
@@ -901,6 +922,8 @@ def physical_bounds(names: tuple[str, ...], params: Any) -> np.ndarray:
     for j, name in enumerate(names):
         if name.startswith("pressure"):
             bounds[j] = (-PRESSURE_BOUND / 100.0, PRESSURE_BOUND)
+        elif name == "gas_volume":  # an accumulator's gas: a volume cannot be negative
+            bounds[j] = (0.0, np.inf)
         elif name == "position" and cyl is not None and getattr(cyl, "stop_stiffness", 0.0) > 0.0:
             reach = cyl.stroke / 2.0 + PRESSURE_BOUND * max(cyl.area_a, cyl.area_b) / cyl.stop_stiffness
             bounds[j] = (-reach, reach)
@@ -924,14 +947,27 @@ def _run_chunks(
         except RuntimeError:
             return _stepwise(loop, inputs, t, k0, s, pieces)
         bad = ~np.isfinite(rec[:n])
-        if bad.any():
-            k = int(np.argmax(bad.any(axis=0)))
+        out = np.zeros_like(bad)
+        if bounds is not None:
+            with np.errstate(invalid="ignore"):
+                out = (rec[:n] < bounds[:, :1]) | (rec[:n] > bounds[:, 1:])
+        k_bad = int(np.argmax(bad.any(axis=0))) if bad.any() else k1 - k0
+        k_out = int(np.argmax(out.any(axis=0))) if out.any() else k1 - k0
+        if bad.any() and k_bad < k_out:  # a state left its range first: name that one (the first non-physical)
+            k = k_bad
             j = int(np.argmax(bad[:, k]))
             pieces.append(rec[:, :k])
             msg = f"state {loop.names[j]!r} became non-finite at t = {t[k0 + k]:.4f} s"
+            if bad[:, k].sum() > 1 and bounds is not None:  # all at once: the step failed inside the period
+                before = rec[:n, k - 1] if k > 0 else s[:n] * loop.scale
+                near = _nearest_bound(before, bounds, loop.scale)
+                if near is not None:
+                    msg = (
+                        f"every state became non-finite at t = {t[k0 + k]:.4f} s, within one control period; the "
+                        f"state nearest its physical range before it: {loop.names[near]!r} = {before[near]:.4g} (SI)"
+                    )
             return np.hstack(pieces), s, "diverged", msg
         if bounds is not None:
-            out = (rec[:n] < bounds[:, :1]) | (rec[:n] > bounds[:, 1:])
             if out.any():
                 k = int(np.argmax(out.any(axis=0)))
                 j = int(np.argmax(out[:, k]))
@@ -939,13 +975,21 @@ def _run_chunks(
                 lo, hi = bounds[j]
                 msg = (
                     f"state {loop.names[j]!r} = {rec[j, k]:.4g} left its physical range [{lo:.4g}, {hi:.4g}] (SI) "
-                    f"at t = {t[k0 + k]:.4f} s: the loop is unstable"
+                    f"at t = {t[k0 + k]:.4f} s, the first non-physical state"
                 )
                 return np.hstack(pieces), s, "diverged", msg
         pieces.append(rec)
         s = s_end
         k0 = k1
     return np.hstack(pieces), s, "ok", ""
+
+
+def _nearest_bound(x: np.ndarray, bounds: np.ndarray, scale: np.ndarray) -> int | None:
+    """Index of the state closest to a finite bound of :func:`physical_bounds`, in units of its scale."""
+    with np.errstate(invalid="ignore"):
+        gap = np.minimum(np.abs(x - bounds[:, 0]), np.abs(bounds[:, 1] - x)) / np.abs(scale)
+    gap = np.where(np.isfinite(gap), gap, np.inf)
+    return int(np.argmin(gap)) if np.isfinite(gap).any() else None
 
 
 def _stepwise(
