@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from rig import thesis
 
 from vdesign.assemble import setup_from_study
 from vdesign.design.problem import DesignPoint, Params, constraint_registry, required_charge
@@ -94,8 +95,8 @@ SINGLE = {
 def test_single_rod_flow_demand_exceeds_double_rod_by_the_area_ratio(bore, ratio, amp, f):
     rod = ratio * bore
     rq = {"bore": f"{bore} m", "rod": f"{rod} m", "amplitude": f"{amp} m", "frequency": f"{f} Hz"}
-    double = requirements_from_study(parse_study({"requirements": rq}))
-    single = requirements_from_study(parse_study({**SINGLE, "requirements": rq}))
+    double = requirements_from_study(parse_study(thesis({"requirements": rq})))
+    single = requirements_from_study(parse_study(thesis({**SINGLE, "requirements": rq})))
     point = DesignPoint(0.017, 0.016, 0.0033, 0.016, 0.0007, bore)
 
     def limit(req, name):
@@ -123,12 +124,14 @@ def test_closed_circuit_charge_constraint_by_hand(mass, amp, f):
     # fluid is conserved in a closed circuit: V_a dp_a + V_b dp_b = 0, so the low side falls by
     # dp (V + A a)/(2 V) with the loaded side at its largest; p_c >= p_v + 1 bar + that
     study = parse_study(
-        {
-            "fluid": {"preset": "iso-vg-46", "effective_bulk_modulus": "1 GPa"},
-            "cylinder": {"bore": "40 mm", "rod": "20 mm", "stroke": "200 mm", "precharge": "4 bar"},
-            "load": {"mass": f"{mass} kg", "viscous": "500 N*s/m"},
-            "requirements": {"amplitude": f"{amp} m", "frequency": f"{f} Hz"},
-        }
+        thesis(
+            {
+                "fluid": {"preset": "iso-vg-46", "effective_bulk_modulus": "1 GPa"},
+                "cylinder": {"bore": "40 mm", "rod": "20 mm", "stroke": "200 mm", "precharge": "4 bar"},
+                "load": {"mass": f"{mass} kg", "viscous": "500 N*s/m"},
+                "requirements": {"amplitude": f"{amp} m", "frequency": f"{f} Hz"},
+            }
+        )
     )
     req = requirements_from_study(study)
     d = DesignPoint(0.02, 0.018, 0.002, 0.02, 0.001, 0.04)
@@ -187,7 +190,15 @@ def test_energy_balance_on_every_circuit(case):
     base = {
         "fluid": {"preset": "iso-vg-32", "effective_bulk_modulus": "300 MPa"},
         "cylinder": {"bore": "25 mm", "stroke": "100 mm", "dead_volume_a": "4 cm^3", "dead_volume_b": "4 cm^3"},
-        "pump": {"stator_radius": "20 mm", "rotor_radius": "18.5 mm", "max_offset": "1.2 mm", "speed": "1500 rpm"},
+        "pump": {
+            "stator_radius": "20 mm",
+            "rotor_radius": "18.5 mm",
+            "max_offset": "1.2 mm",
+            "speed": "1500 rpm",
+            "vane_width": "3.3 mm",
+            "depth": "16 mm",
+            "vane_count": 4,
+        },  # Table I vanes, depth and count
         "load": {"mass": "12 kg", "viscous": "300 N*s/m"},
         "controller": {"type": "smc", "lambda": "30 rad/s", "gain": "2000 m/s^3", "boundary_layer": "5000 m/s^2"},
         "trajectory": {"amplitude": "15 mm", "frequency": "1.5 Hz"},
@@ -243,7 +254,7 @@ def test_pocv_valves_open_and_close_every_stroke():
 )
 def test_bad_circuits_are_one_line_errors_naming_the_key(data, key):
     with pytest.raises(StudyError) as exc:
-        setup_from_study(parse_study(data, name="bad"))
+        setup_from_study(parse_study(thesis(data), name="bad"))
     text = str(exc.value)
     assert text.startswith(key) and "\n" not in text
 

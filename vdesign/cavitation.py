@@ -13,7 +13,11 @@ Examples
 >>> from vdesign.assemble import setup_from_study
 >>> from vdesign.simulate import simulate
 >>> from vdesign.study import parse_study
->>> rig = {"cylinder": {"precharge": "1.2 bar"}, "trajectory": {"amplitude": "20 mm", "duration": "1.5 s"}}
+>>> table_i = {"speed": "1750 rpm", "stator_radius": "17 mm", "rotor_radius": "16 mm", "vane_width": "3.3 mm",
+...            "depth": "16 mm", "vane_count": 4, "max_offset": "0.7 mm"}  # the thesis pump
+>>> rig = {"pump": table_i, "fluid": {"preset": "water"}, "load": {"mass": "10 kg", "viscous": "400 N*s/m"},
+...        "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm", "precharge": "1.2 bar"},  # thesis rig
+...        "trajectory": {"amplitude": "20 mm", "duration": "1.5 s"}}
 >>> report = diagnose(simulate(setup_from_study(parse_study(rig, name="doc"))))
 >>> report.cavitated, report.required_charge > 1.2e5
 (True, True)
