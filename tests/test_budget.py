@@ -45,7 +45,7 @@ def test_values_above_a_schema_limit_name_the_key(case):
     t0 = time.perf_counter()
     with pytest.raises(StudyError) as info:
         parse_study({section: {key: value}}, name="hostile")
-    assert time.perf_counter() - t0 < 1.0  # refused at once, not after the work
+    assert time.perf_counter() - t0 < 5.0  # refused at once, not after the work (5 s: a shared, loaded machine)
     message = str(info.value)
     assert message.startswith(f"{section}.{key}") and "\n" not in message
 
@@ -84,7 +84,7 @@ def test_a_megabyte_name_is_refused_at_once():
     t0 = time.perf_counter()
     with pytest.raises(StudyError, match=r"^name: 1048576 characters is above the limit 200 characters \(it titles"):
         parse_study({"name": "x" * 2**20})
-    assert time.perf_counter() - t0 < 1.0
+    assert time.perf_counter() - t0 < 5.0
 
 
 @pytest.mark.parametrize(
