@@ -22,7 +22,8 @@ from vdesign.study import StudyError, parse_study
 #: 32 mm bore, 60 kg, ISO VG 46, 1450 rpm: not the thesis rig
 STUDY = {
     "fluid": {"preset": "iso-vg-46", "effective_bulk_modulus": "300 MPa"},
-    "pump": {"speed": "1450 rpm", "stator_radius": "20 mm", "rotor_radius": "18 mm", "max_offset": "1.5 mm"},
+    "pump": {"speed": "1450 rpm", "stator_radius": "20 mm", "rotor_radius": "18 mm", "max_offset": "1.5 mm",
+             "vane_width": "3.3 mm", "depth": "16 mm", "vane_count": 4},  # the thesis' vanes, depth and count
     "cylinder": {"bore": "32 mm", "stroke": "150 mm", "dead_volume_a": "5 cm^3", "dead_volume_b": "5 cm^3",
                  "precharge": "10 bar"},
     "load": {"mass": "60 kg", "viscous": "800 N*s/m"},

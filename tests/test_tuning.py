@@ -327,6 +327,7 @@ def test_summary_csv_carries_the_tuned_gains(tmp_path: Path) -> None:
     study.write_text(
         '[fluid]\npreset = "iso-vg-46"\neffective_bulk_modulus = "300 MPa"\n'
         '[pump]\nspeed = "1450 rpm"\nstator_radius = "20 mm"\nrotor_radius = "18 mm"\nmax_offset = "1.5 mm"\n'
+        'vane_width = "3.3 mm"\ndepth = "16 mm"\nvane_count = 4\n'
         '[cylinder]\nbore = "32 mm"\nstroke = "150 mm"\ndead_volume_a = "5 cm^3"\ndead_volume_b = "5 cm^3"\n'
         'precharge = "10 bar"\n[load]\nmass = "60 kg"\nviscous = "800 N*s/m"\n'
         '[trajectory]\namplitude = "10 mm"\nfrequency = "1 Hz"\nduration = "2 s"\nrise_time = "1 s"\n'

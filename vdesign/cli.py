@@ -29,6 +29,9 @@ app = typer.Typer(
 )
 
 StudyArg = Annotated[Path, typer.Argument(help="Study file (TOML).", show_default=False)]
+ForceOpt = Annotated[
+    bool, typer.Option("--force", help="Run even when the work estimate is above its limit (vdesign.budget).")
+]
 OutOpt = Annotated[
     Path | None,
     typer.Option("-o", "--out", help="Output folder [default: out/<study-name>/].", show_default=False),
@@ -103,6 +106,25 @@ def _errors() -> Iterator[None]:
             f"internal error: {type(exc).__name__}: {exc} (set VDESIGN_DEBUG=1 for the traceback)",
             EXIT_INTERNAL,
         ) from None
+
+
+def _budget(study: Any, command: str, force: bool, points: int = 1, workers: int = 1) -> None:
+    """The work estimate of :mod:`vdesign.budget`, before any work: exit 2 above a limit unless ``--force``."""
+    from vdesign.budget import check, estimate
+
+    work = estimate(study, command, points=points, workers=workers)
+    check(work, force)
+    if force and work.problems():
+        typer.echo(f"warning: --force: {'; '.join(work.problems())}", err=True)
+
+
+def _defaults(study: Any, *sections: str) -> None:
+    """One line naming the stated-rule defaults the run took because the study left the keys out."""
+    from vdesign.study import defaults_used
+
+    used = defaults_used(study, sections)
+    if used:
+        typer.echo(f"defaults used: {'; '.join(used)}")
 
 
 def _table(title: str, rows: dict[str, Any] | list[dict[str, Any]]) -> None:
@@ -200,7 +222,7 @@ def pump(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> No
 
 
 @app.command()
-def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
+def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, force: ForceOpt = False) -> None:
     """Closed-loop simulation on the study's trajectory: a row per control sample, tracking summary, plot."""
     with _errors():
         from vdesign.assemble import setup_from_study, tuning_used
@@ -211,6 +233,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        _budget(study, "simulate", force)
         with open_run(out, study.name, "simulate", study) as run:
             setup = setup_from_study(study)
             result = simulate_setup(setup)
@@ -242,6 +265,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -
                 extra={"wall_time_s": summary.wall_time_s},
             )
         _table(f"simulate: {study.name}", row)
+        _defaults(study, "load", "cylinder", "stator", "simulation")
         typer.echo(f"wrote {run.folder}")
         for warning in _simulation_warnings(summary, result):
             typer.echo(f"warning: {warning}", err=True)
@@ -272,14 +296,15 @@ def _simulation_warnings(summary: Any, result: Any = None) -> list[str]:
 
 
 @app.command()
-def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
-    """Pump-controlled versus valve-controlled energy per frequency of [efficiency] (thesis Fig 5-3)."""
+def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, force: ForceOpt = False) -> None:
+    """Pump-controlled versus valve-controlled energy per frequency of [efficiency] (as thesis Fig 5-3)."""
     with _errors():
         from vdesign.efficiency import run_efficiency
         from vdesign.io import open_run, write_csv
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        _budget(study, "efficiency", force)
         with open_run(out, study.name, "efficiency", study) as run:
             result = run_efficiency(study)
             frame = result.to_frame()
@@ -292,6 +317,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True)
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )
+        _defaults(study, "load", "cylinder", "stator", "simulation")
         typer.echo(f"wrote {run.folder}")
         if not result.ok:
             failed = [
@@ -304,7 +330,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True)
 
 
 @app.command()
-def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> None:
+def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, force: ForceOpt = False) -> None:
     """Size a vane pump to the study's [requirements]: a row per vane count, the best as a study, verified."""
     with _errors():
         from vdesign.design import run_design, run_verification, write_best_study
@@ -313,6 +339,7 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> 
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        _budget(study, "design", force)
         with open_run(out, study.name, "design", study) as run:
             try:
                 result = run_design(study)
@@ -325,13 +352,14 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> 
             verification = run_verification(result, study)
             write_csv(verification.to_frame(), run.file("verify.csv"))
             if plots:
-                result.plot(run.file("design.png"))
+                result.plot(run.file("design.png"), study.name)
             # the chosen pump's summary and drive, for the design sheet of vdesign report
             _design_sheet_tables(result, study, run)
             _commit(run, solver_options=result.solver_options)
         best = result.best
         _table(f"design: {study.name} (best of {len(result.rows)} vane counts)", result.headline())
         _table("verification", verification.headline())
+        _defaults(study, "load", "cylinder", "stator", "simulation", "requirements")
         typer.echo(f"wrote {run.folder}")
         if best is None or not verification.passed:
             raise _fail(f"the chosen design failed verification: {verification.failure_reason()}", EXIT_FAILED)
@@ -374,7 +402,7 @@ def check(study_file: StudyArg, out: OutOpt = None, motors: MotorsOpt = None, pl
             frame = result.to_frame()
             write_csv(frame, run.file("check.csv"))
             if plots:
-                result.plot(run.file("check.png"))
+                result.plot(run.file("check.png"), study.name)
             if result.drive is not None:
                 write_csv(result.drive.to_frame(), run.file("drive.csv"))
             _commit(run, extra={"motors": str(motors) if motors else "bundled"})
@@ -401,6 +429,7 @@ def check(study_file: StudyArg, out: OutOpt = None, motors: MotorsOpt = None, pl
             if d.motor is not None and not d.peak_checked:
                 typer.echo(f"warning: the catalogue gives no peak torque for {d.motor.name}: the torque at p_max "
                            f"({d.torque_limit:.3g} N m) is not checked against it", err=True)  # fmt: skip
+        _defaults(study, "requirements")
         typer.echo(f"wrote {run.folder}")
         if not result.ok:
             names = ", ".join(result.failed)
@@ -427,6 +456,7 @@ def sweep(
     cases: Annotated[
         Path | None, typer.Option("--cases", help="CSV of cases: one row per case, dotted keys as headers.")
     ] = None,
+    force: ForceOpt = False,
 ) -> None:
     """Repeat the study over the [sweep] grid (or a cases CSV); write every point and the Pareto front."""
     executor = _sweep_executor(executor, workers, scheduler)
@@ -444,12 +474,19 @@ def sweep(
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        if scheduler is None and executor in ("local", "dask"):
+            workers = _cap_workers(workers)
+        _budget(study, "sweep", force, points=_sweep_points(study, cases), workers=workers)
         plan = plan_sweep(study, cases)
         # the folder is locked for the whole sweep: a second sweep into it is refused, not mixed in
         with open_run(out, study.name, "sweep", study) as run:
             folder = run.folder
             journal = run.live(JOURNAL)
             pool = make_executor(executor, workers, scheduler)
+            threads = getattr(pool, "threads", None)
+            if scheduler is not None and threads is not None and workers > threads:
+                typer.echo(f"warning: --workers {workers} is more than the cluster's {threads} threads: it runs "
+                           f"{threads} batches at a time", err=True)  # fmt: skip
             try:
                 result = _run_with_progress(
                     lambda on_rows: run_sweep(
@@ -524,6 +561,31 @@ def _sweep_executor(executor: str | None, workers: int, scheduler: str | None) -
         raise _fail(f"--scheduler runs the sweep on a Dask cluster: it contradicts --executor {executor}")
     _scheduler_address(scheduler)
     return "dask"
+
+
+def _cap_workers(workers: int) -> int:
+    """``--workers`` capped at the machine's cores, with one warning line."""
+    from vdesign.budget import cap_workers
+
+    capped, warning = cap_workers(workers)
+    if warning:
+        typer.echo(f"warning: {warning}", err=True)
+    return capped
+
+
+def _sweep_points(study: Any, cases: Path | None) -> int:
+    """Points of the sweep counted before its schedule is built: cases rows, epsilon count or grid size."""
+    from vdesign.budget import count_rows, grid_size
+
+    spec = study.sweep
+    path = cases
+    if path is None and spec is not None and spec.cases:
+        path = (Path(study.source).parent if study.source else Path(".")) / spec.cases
+    if path is not None:
+        return count_rows(path) if path.is_file() else 1  # a missing file is reported by the schedule
+    if spec is None:
+        return 1
+    return spec.epsilon + 2 if spec.epsilon is not None else grid_size(spec.axes)
 
 
 def _run_with_progress(job: Any, total: int, already: int = 0) -> Any:

@@ -32,14 +32,15 @@ def build_fluid(study: Study) -> Fluid:
         for k in ("density", "viscosity", "bulk_modulus", "vapour_pressure")
         if getattr(section, k) is not None
     }
+    name = section.need("preset")
     try:
-        fluid = preset(section.preset, **overrides)
+        fluid = preset(name, **overrides)
     except ValueError as exc:
         raise StudyError(f"fluid.preset: {exc}") from None
     if section.temperature is None:
         return fluid
     try:
-        return preset(section.preset, temperature=section.temperature, **overrides)
+        return preset(name, temperature=section.temperature, **overrides)
     except ValueError as exc:
         raise StudyError(f"fluid.temperature: {exc}") from None
 
@@ -65,14 +66,12 @@ def vane_geometry(study: Study) -> VaneGeometry:
     p = study.pump
     rq = study.requirements if study.requirements is not None else RequirementsSection()
     try:
+        sizes = {k: p.need(k) for k in ("stator_radius", "rotor_radius", "vane_width", "depth", "max_offset")}
         return VaneGeometry(
-            stator_radius=p.stator_radius,
-            rotor_radius=p.rotor_radius,
-            vane_width=p.vane_width,
-            depth=p.depth,
-            vane_count=p.vane_count,
-            max_offset=p.max_offset,
-            shaft_radius=rq.shaft_radius,
+            **sizes,
+            vane_count=p.need("vane_count"),
+            # the design requires a shaft radius; a pump evaluated without [requirements] keeps VaneGeometry's
+            **({} if rq.shaft_radius is None else {"shaft_radius": rq.shaft_radius}),
             slot_depth_ratio=rq.slot_depth_ratio,
             max_slot_fraction=rq.max_slot_fraction,
         )
@@ -116,7 +115,7 @@ def build_pump(study: Study) -> Pump:
                 piston_area=3.141592653589793 * diameter**2 / 4.0,
                 pitch_radius=pitch_radius,
                 max_angle=max_angle,
-                speed=p.speed,
+                speed=p.need("speed"),
                 leakage=leakage,
             )
         defaults = Clearances()
@@ -127,7 +126,7 @@ def build_pump(study: Study) -> Pump:
         )
         geometry = vane_geometry(study)
         return VanePump(
-            geometry, speed=p.speed, viscosity=fluid.viscosity, density=fluid.density, clearances=clearances
+            geometry, speed=p.need("speed"), viscosity=fluid.viscosity, density=fluid.density, clearances=clearances
         )
     except GeometryError as exc:
         raise StudyError(f"pump: {exc}") from None
@@ -193,7 +192,8 @@ class PumpReport:
 
 
 def pump_report(study: Study, points: int = 41) -> PumpReport:
-    """Summary, curve and ripple of the study's pump at ``[pump] rated_pressure``."""
+    """Summary, curve and ripple of the study's pump at ``[pump] rated_pressure`` (else ``[requirements]
+    max_pressure``)."""
     from vdesign.study import StudyError
 
     if study.plant.type in ("linear", "statespace"):
@@ -202,7 +202,11 @@ def pump_report(study: Study, points: int = 41) -> PumpReport:
             "of a pump-cylinder or valve-cylinder study)"
         )
     pump = build_pump(study)
-    rated = study.pump.rated_pressure
+    rq = study.requirements
+    if study.pump.rated_pressure is None and rq is not None and rq.max_pressure is not None:
+        rated = rq.max_pressure  # the pressure the pump must hold is the one to report it at
+    else:
+        rated = study.pump.need("rated_pressure", "vdesign pump")
     summary = pump.summary(rated).to_frame()
     curve = pump.curve(rated, points)
     ripple = pump.ripple(pump.max_control).to_frame()
