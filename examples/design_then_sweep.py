@@ -26,6 +26,8 @@ STUDY = {
         "bandwidth": "5 Hz",
         "stator_bandwidth": "8 Hz",
         "stator_force_limit": "200 N",
+        "stator_moving_mass": "60 g",
+        "shaft_radius": "6 mm",
     },
     "design": {"vane_counts": [5, 7], "objective": "mass"},
 }

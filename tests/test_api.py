@@ -103,11 +103,14 @@ def test_with_changes_rejects_bad_keys_naming_them(changes: dict[str, object], m
 def test_pump_result_is_si_and_its_frame_is_the_csv(radius: float, gap: float, rpm: float, vanes: int) -> None:
     study = vd.Study.from_dict(
         {
+            "fluid": {"preset": "iso-vg-46"},
             "pump": {
                 "stator_radius": f"{radius} mm",
                 "rotor_radius": f"{radius - gap} mm",
                 "max_offset": f"{0.4 * gap} mm",
                 "vane_width": "1.5 mm",
+                "depth": "15 mm",
+                "rated_pressure": "20 bar",
                 "vane_count": vanes,
                 "speed": f"{rpm} rpm",
             }
