@@ -113,7 +113,7 @@ def test_pump_result_is_si_and_its_frame_is_the_csv(radius: float, gap: float, r
                 "rated_pressure": "20 bar",
                 "vane_count": vanes,
                 "speed": f"{rpm} rpm",
-            }
+            },
         },
         name="mine",
     )

@@ -23,7 +23,7 @@ def _study(tmp: Path, R: float, r: float, W: float, N: int, drawing: str = "") -
     path.write_text(
         f'name = "mine"\n[pump]\nstator_radius = "{R} mm"\nrotor_radius = "{r} mm"\nvane_width = "{W} mm"\n'
         f'depth = "12 mm"\nvane_count = {N}\nmax_offset = "{0.4 * (R - r)} mm"\n'
-        f'side_clearance = "15 um"\n{drawing}'
+        f'side_clearance = "15 um"\n[requirements]\nshaft_radius = "6 mm"\n{drawing}'
     )
     return path
 
@@ -99,10 +99,19 @@ def test_tolerance_classes_and_dimensions_are_written(tmp_path: Path) -> None:
 )
 def test_bad_inputs_exit_2_naming_the_cause(tmp_path: Path, body: str, message: str) -> None:
     study = tmp_path / "bad.toml"
-    study.write_text(f'extends = "{(ROOT / "studies" / "prototype.toml").as_posix()}"\n{body}')
+    # the prototype's 6 mm drive shaft (studies/prototype_design.toml); prototype.toml states no [requirements]
+    shaft = '[requirements]\nshaft_radius = "6 mm"\n'
+    study.write_text(f'extends = "{(ROOT / "studies" / "prototype.toml").as_posix()}"\n{shaft}{body}')
     result = CliRunner().invoke(app, ["export", str(study), "-o", str(tmp_path / "out")])
     assert result.exit_code == 2 and message in result.output, result.output
     assert not (tmp_path / "out" / "pump.dxf").exists()
+
+
+def test_a_drawing_without_a_shaft_names_the_key(tmp_path: Path) -> None:
+    # the shaft has no default (issue 10 item 7); a drawing needs no duty, fluid or limit, only the shaft
+    result = CliRunner().invoke(app, ["export", str(ROOT / "studies" / "prototype.toml"), "-o", str(tmp_path)])
+    assert result.exit_code == 2 and "requirements.shaft_radius" in result.output, result.output
+    assert "max_pressure" not in result.output and not (tmp_path / "pump.dxf").exists()
 
 
 def test_a_piston_pump_is_not_drawn(tmp_path: Path) -> None:

@@ -14,8 +14,10 @@ ISO 286 tolerance classes of the study's ``[drawing]`` section:
   displacement of :mod:`vdesign.pumps.vane` holds).
 
 Geometry comes from the study's ``[pump]`` (``design_best.toml`` of a design is a study) and, for the slots,
-shaft and clearances, from what ``[requirements]`` resolves to (:func:`vdesign.design.requirements_from_study`),
-so the drawing shows the pump the checks evaluate.
+shaft and clearances, from ``[requirements]`` as :func:`vdesign.design.requirements_from_study` resolves them
+(a requirements key over the ``[pump]`` clearance over the documented default), so the drawing shows the pump the
+checks evaluate; a drawing needs no duty, fluid or limit, and a missing geometry key or ``shaft_radius`` stops
+with one line naming it.
 """
 
 from __future__ import annotations
@@ -88,37 +90,48 @@ def part_geometry(study: Study) -> PartGeometry:
         For a piston pump, or slots that do not fit the rotor (wider than its circumference allows, or reaching
         the shaft bore).
     """
-    from vdesign.design.requirements import requirements_from_study
+    from vdesign.pumps.losses import Clearances
+    from vdesign.pumps.vane import Construction
+    from vdesign.study import RequirementsSection
 
     if study.pump.type != "vane":
         raise ExportError(f"vdesign export draws vane pumps; [pump] type is {study.pump.type!r}")
     p = study.pump
-    req = requirements_from_study(study)
-    wall = req.construction.stator_wall
-    slot_w = p.vane_width + 2.0 * req.clearances.side
-    slot_d = req.slot_depth_ratio * p.rotor_radius
-    if p.rotor_radius >= p.stator_radius:
-        raise ExportError(f"pump: rotor_radius ({p.rotor_radius * 1e3:g} mm) must be below stator_radius")
-    if p.vane_count * slot_w >= 2.0 * math.pi * (p.rotor_radius - slot_d):
-        raise ExportError(f"pump: {p.vane_count} slots of {slot_w * 1e3:.3g} mm do not fit round the rotor")
-    if p.rotor_radius - slot_d <= req.shaft_radius:
+    rq = study.requirements if study.requirements is not None else RequirementsSection()
+    # only what a drawing needs, each missing key one line (the duty, fluid and limits do not enter a drawing)
+    R, r, W, L, x_max = (
+        float(p.need(k, "export")) for k in ("stator_radius", "rotor_radius", "vane_width", "depth", "max_offset")
+    )
+    N = int(p.need("vane_count", "export"))
+    shaft_radius = float(rq.need("shaft_radius", "export"))
+    base = Clearances()
+    side = float(next(v for v in (rq.side_clearance, p.side_clearance, base.side) if v is not None))
+    axial = float(next(v for v in (rq.axial_clearance, p.axial_clearance, base.axial) if v is not None))
+    wall = Construction().stator_wall
+    slot_w = W + 2.0 * side
+    slot_d = float(rq.slot_depth_ratio) * r
+    if r >= R:
+        raise ExportError(f"pump: rotor_radius ({r * 1e3:g} mm) must be below stator_radius")
+    if N * slot_w >= 2.0 * math.pi * (r - slot_d):
+        raise ExportError(f"pump: {N} slots of {slot_w * 1e3:.3g} mm do not fit round the rotor")
+    if r - slot_d <= shaft_radius:
         raise ExportError("pump: the vane slots reach the shaft bore (requirements.shaft_radius, slot_depth_ratio)")
     return PartGeometry(
-        R=p.stator_radius,
-        r=p.rotor_radius,
-        W=p.vane_width,
-        L=p.depth,
-        x_max=p.max_offset,
-        N=p.vane_count,
+        R=R,
+        r=r,
+        W=W,
+        L=L,
+        x_max=x_max,
+        N=N,
         slot_width=slot_w,
         slot_depth=slot_d,
-        shaft_radius=req.shaft_radius,
-        ring_outer=p.stator_radius + wall,
-        ring_depth=p.depth + 2.0 * req.clearances.axial,
-        plate_radius=p.stator_radius + wall + p.max_offset,
-        port_inner=p.rotor_radius,
-        port_outer=p.stator_radius,
-        port_span=math.pi - 2.0 * math.pi / p.vane_count,
+        shaft_radius=shaft_radius,
+        ring_outer=R + wall,
+        ring_depth=L + 2.0 * axial,
+        plate_radius=R + wall + x_max,
+        port_inner=r,
+        port_outer=R,
+        port_span=math.pi - 2.0 * math.pi / N,
     )
 
 
