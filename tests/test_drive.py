@@ -29,7 +29,9 @@ def _study(radius: float, gap: float, offset: float, vanes: int, rpm: float, bar
             "fluid": {"preset": "iso-vg-32", "effective_bulk_modulus": "400 MPa"},
             "cylinder": {"bore": "25 mm", "stroke": "80 mm"},
             "load": {"mass": "6 kg", "viscous": "300 N*s/m"},
-            "requirements": {"amplitude": "3 mm", "frequency": "2 Hz", "max_pressure": f"{bar} bar"},
+            "stator": {"bandwidth": "10 Hz"},
+            "requirements": {"amplitude": "3 mm", "frequency": "2 Hz", "max_pressure": f"{bar} bar",
+                             "stator_force_limit": "200 N", "stator_moving_mass": "80 g", "shaft_radius": "7 mm"},
         },
         name="mine",
     )  # fmt: skip

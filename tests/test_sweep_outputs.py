@@ -147,7 +147,14 @@ def test_progress_log_one_line_per_ten_percent(total: int, batch: int, capsys: p
 
 STUDY = """
 name = "csweep"
+[fluid]
+preset = "iso-vg-32"
 [pump]
+stator_radius = "25 mm"
+rotor_radius = "23.5 mm"
+vane_width = "2 mm"
+vane_count = 7
+max_offset = "0.6 mm"
 rated_pressure = "10 bar"
 [sweep]
 evaluate = "pump"
