@@ -48,6 +48,8 @@ max_pressure = "20 bar"
 bandwidth = "5 Hz"
 stator_bandwidth = "8 Hz"
 stator_force_limit = "200 N"
+stator_moving_mass = "60 g"
+shaft_radius = "6 mm"
 [design]
 vane_counts = [6, 7]
 """
