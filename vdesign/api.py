@@ -26,7 +26,9 @@ written as in a study file, a bare number is SI.
 Examples
 --------
 >>> import vdesign as vd
->>> study = vd.Study.from_dict({"pump": {"stator_radius": "20 mm", "rotor_radius": "18 mm"}}, name="mine")
+>>> pump = {"stator_radius": "20 mm", "rotor_radius": "18 mm", "vane_width": "1.5 mm", "depth": "12 mm",
+...         "vane_count": 6, "max_offset": "0.8 mm", "speed": "1500 rpm", "rated_pressure": "20 bar"}
+>>> study = vd.Study.from_dict({"fluid": {"preset": "iso-vg-32"}, "pump": pump}, name="mine")  # every key is mine
 >>> pump = vd.pump_report(study)
 >>> round(pump.max_flow * 6e4, 3) == round(float(pump.to_frame()["max_flow_L_min"].iloc[0]), 3)  # SI vs CSV
 True
