@@ -127,3 +127,20 @@ def test_study_temperature_reaches_the_pump_losses() -> None:
     assert build_fluid(parse_study(base, name="warm")) == preset("iso-vg-46")
     with pytest.raises(StudyError, match="fluid.temperature"):
         build_fluid(parse_study({**base, "fluid": {"preset": "iso-vg-46", "temperature": "300 degC"}}, name="hot"))
+
+
+def test_design_requirements_take_the_fluid_temperature() -> None:
+    """The sizing sees the same liquid as the pump report: ISO VG 46 at 80 degC is the Walther value, not 46 cSt."""
+    from pathlib import Path
+
+    from vdesign.design.requirements import requirements_from_study
+    from vdesign.pump_report import build_fluid
+    from vdesign.study import load_study
+
+    study = load_study(Path(__file__).parent.parent / "studies" / "eha_single_rod.toml")
+    hot = study.model_copy(update={"fluid": study.fluid.model_copy(update={"temperature": C0 + 80.0})})
+    req = requirements_from_study(hot)
+    assert req.viscosity == pytest.approx(build_fluid(hot).viscosity, rel=1e-12)
+    nu_80 = walther_viscosity(C0 + 80.0, 46e-6, C0 + 40.0, 6.7e-6, C0 + 100.0)  # the grade's own two points
+    assert req.viscosity == pytest.approx(nu_80 * preset("iso-vg-46", temperature=C0 + 80.0).density, rel=1e-12)
+    assert requirements_from_study(study).viscosity == pytest.approx(46e-6 * 855.0, rel=1e-12)

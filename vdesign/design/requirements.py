@@ -35,7 +35,7 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from vdesign.fluids import effective_bulk_modulus, preset
+from vdesign.fluids import effective_bulk_modulus
 from vdesign.hydraulics.circuit import CircuitSpec
 from vdesign.pumps.losses import Clearances, LossParameters
 from vdesign.pumps.vane import Construction
@@ -358,15 +358,9 @@ def requirements_from_study(study: Study) -> Requirements:
     bandwidth = float(_first(rq.bandwidth, frequency))
     if bandwidth < frequency:
         raise ValueError(f"requirements.bandwidth ({bandwidth:g} Hz) is below the duty frequency ({frequency:g} Hz)")
-    overrides = {
-        k: getattr(fl, k) for k in ("density", "viscosity", "bulk_modulus", "vapour_pressure") if getattr(fl, k)
-    }
-    try:
-        fluid = preset(fl.need("preset", "design and check"), **overrides)
-    except ValueError as exc:
-        if isinstance(exc, StudyError):
-            raise
-        raise StudyError(f"fluid.preset: {exc}") from None
+    from vdesign.pump_report import build_fluid
+
+    fluid = build_fluid(study)  # the one study -> liquid rule: preset, temperature, overrides
     max_pressure = float(rq.need("max_pressure", "design and check"))
     if rq.bulk_modulus is not None:
         bulk = float(rq.bulk_modulus)
