@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from rig import thesis
 
 import vdesign.codegen as codegen
 import vdesign.simulate as sim
@@ -44,6 +45,8 @@ def _own_rig(duration: float = 1.2) -> dict:
             "rotor_radius": "22.5 mm",
             "depth": "20 mm",
             "max_offset": "1.2 mm",
+            "vane_width": "3.3 mm",  # the thesis' vanes and count (Table I)
+            "vane_count": 4,
         },
         "fluid": {"preset": "iso-vg-46", "effective_bulk_modulus": "0.9 GPa"},
         "cylinder": {
@@ -64,7 +67,9 @@ def _own_rig(duration: float = 1.2) -> dict:
 
 
 def _thesis(duration: float = 1.2) -> dict:
-    return {"trajectory": {"type": "sine", "amplitude": "20 mm", "frequency": "1 Hz", "duration": f"{duration} s"}}
+    # the thesis rig's values (tests/rig.py) with the SMC tuned to it
+    trajectory = {"type": "sine", "amplitude": "20 mm", "frequency": "1 Hz", "duration": f"{duration} s"}
+    return thesis({"trajectory": trajectory, "controller": {"type": "smc"}})
 
 
 @pytest.fixture

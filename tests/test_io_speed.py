@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from rig import thesis, toml_text
 
 from vdesign.io import _escape_text_cells, csv_text, write_csv
 
@@ -141,7 +142,10 @@ def test_help_imports_no_heavy_library(tmp_path):
 
 def test_simulate_without_plots_needs_no_pandas_matplotlib_or_scipy(tmp_path):
     study = tmp_path / "s.toml"
-    study.write_text('name = "s"\n[trajectory]\nduration = "0.05 s"\n', encoding="utf-8")
+    study.write_text(
+        'name = "s"\n' + toml_text(thesis({"trajectory": {"duration": "0.05 s"}, "controller": {"type": "smc"}})),
+        encoding="utf-8",
+    )
     loaded = _modules_after(
         "from typer.testing import CliRunner\nfrom vdesign.cli import app\n"
         f"r = CliRunner().invoke(app, ['simulate', {str(study)!r}, '-o', 'out', '--no-plots'])\n"
@@ -160,7 +164,10 @@ def test_plots_flag_decides_the_png_and_the_manifest_lists_what_was_written(plot
     from vdesign.cli import app
 
     study = tmp_path / "s.toml"
-    study.write_text('name = "s"\n[trajectory]\nduration = "0.05 s"\n', encoding="utf-8")
+    study.write_text(
+        'name = "s"\n' + toml_text(thesis({"trajectory": {"duration": "0.05 s"}, "controller": {"type": "smc"}})),
+        encoding="utf-8",
+    )
     flag = "--plots" if plots else "--no-plots"
     result = CliRunner().invoke(app, ["simulate", str(study), "-o", str(tmp_path / "o"), flag])
     assert result.exit_code == 0, result.output

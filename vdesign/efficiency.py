@@ -1,9 +1,11 @@
 """Efficiency sweep: the pump-controlled actuator against its valve-controlled baseline (thesis ch. V, Fig 5-3).
 
-For each frequency of ``[efficiency] frequencies`` (thesis: 0.5, 1, 1.5, 2 Hz) both systems track the same
-sine, ``x = A sin(2 pi f t)`` (``A`` from ``[trajectory] amplitude``), with the same cylinder and a load of
-``[efficiency] mass``, faded in over one warm-up period (C3 envelope, :mod:`vdesign.trajectory`) and then
-``[efficiency] cycles`` cycles; energies are taken over the cycles after the warm-up
+For each frequency of ``[efficiency] frequencies`` (thesis: 0.5, 1, 1.5, 2 Hz; by default
+:data:`vdesign.study.FREQUENCY_SPREAD` times the duty frequency, :func:`vdesign.study.efficiency_frequencies`)
+both systems track the same sine, ``x = A sin(2 pi f t)`` (``A`` from ``[trajectory] amplitude``), with the
+same cylinder and a load of ``[efficiency] mass`` (thesis: 29.5 kg; by default ``[load] mass``), faded in over
+one warm-up period (C3 envelope, :mod:`vdesign.trajectory`) and then ``[efficiency] cycles`` cycles; energies
+are taken over the cycles after the warm-up
 (:func:`vdesign.energy.energy_balance`).
 
 - pump: the study's pump-controlled plant and controller (:func:`vdesign.assemble.setup_from_study`), input
@@ -31,8 +33,15 @@ A valve or supply that cannot drive the duty is reported as such (``valve_status
 Examples
 --------
 >>> from vdesign.study import parse_study
->>> rig = {"fluid": {"effective_bulk_modulus": "700 kPa"}, "cylinder": {"precharge": "5 bar"}}  # thesis Table II
->>> study = parse_study(rig | {"trajectory": {"amplitude": "5 mm"}, "efficiency": {"cycles": 1}}, name="doc")
+>>> table_i = {"speed": "1750 rpm", "stator_radius": "17 mm", "rotor_radius": "16 mm", "vane_width": "3.3 mm",
+...            "depth": "16 mm", "vane_count": 4, "max_offset": "0.7 mm"}  # the thesis pump
+>>> rig = {"pump": table_i, "fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
+...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"},  # the thesis rig (chapter II, Table II)
+...        "controller": {"type": "smc", "lambda": "19.5 1/s", "gain": "2e7 mm/s^3"}}  # Table III
+>>> rig["fluid"] |= {"effective_bulk_modulus": "700 kPa"}  # thesis Table II
+>>> rig["cylinder"] |= {"precharge": "5 bar"}
+>>> chapter_v = {"cycles": 1, "frequencies": ["0.5 Hz", "1 Hz", "1.5 Hz", "2 Hz"], "mass": "29.5 kg"}
+>>> study = parse_study(rig | {"trajectory": {"amplitude": "5 mm"}, "efficiency": chapter_v}, name="doc")
 >>> res = run_efficiency(study)
 >>> row = res.to_frame().iloc[0]
 >>> row.pump_status, row.valve_status
@@ -218,7 +227,7 @@ class EfficiencyResult:
         ax.set_ylim(bottom=0.0)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-        ax.set_title(f"{self.name}: efficiency, {self.mass:g} kg (thesis Fig 5-3)")
+        ax.set_title(f"{self.name}: efficiency, {self.mass:g} kg")
         fig.tight_layout()
         fig.savefig(path, dpi=120)
         plt.close(fig)
@@ -246,12 +255,15 @@ def efficiency_studies(study: Any, frequency: float) -> tuple[Any, Any]:
     -------
     (Study, Study)
         Copies of ``study`` with ``[trajectory]`` a sine at ``frequency`` over ``1 + cycles`` periods,
-        ``[load] mass`` from ``[efficiency] mass``, the sine faded in over the warm-up period (``[trajectory]
+        ``[load] mass`` from ``[efficiency] mass`` (:func:`vdesign.study.efficiency_mass`), the sine faded in
+        over the warm-up period (``[trajectory]
         rise_time``, default one period) and ``[simulation] metrics_start`` after it, and ``[plant] type``
         ``"pump-cylinder"`` and ``"valve-cylinder"``; the valve study's controller has the study's type and model
         values but ``tuning = "auto"`` and no gains: it is tuned to the valve plant
         (:func:`vdesign.assemble.auto_gains`).
     """
+    from vdesign.study import efficiency_mass
+
     eff = study.efficiency
     period = 1.0 / frequency
     # the warm-up cycle fades the sine in (C3 envelope, vdesign.trajectory) unless the study sets a rise time
@@ -268,7 +280,7 @@ def efficiency_studies(study: Any, frequency: float) -> tuple[Any, Any]:
     )
     common = {
         "trajectory": traj,
-        "load": study.load.model_copy(update={"mass": eff.mass}),
+        "load": study.load.model_copy(update={"mass": efficiency_mass(study)}),
         "simulation": study.simulation.model_copy(update={"metrics_start": warm_up}),
     }
     pump = study.model_copy(update=common | {"plant": study.plant.model_copy(update={"type": "pump-cylinder"})})
@@ -328,11 +340,13 @@ def run_efficiency(study: Any) -> EfficiencyResult:
     )
     from vdesign.plants.valve_cylinder import check_drive
     from vdesign.simulate import simulate
+    from vdesign.study import efficiency_frequencies, efficiency_mass
 
     limit_pct = 100.0 * study.design.tracking_error_limit if study.design is not None else TRACKING_LIMIT_PCT
-    for i, f in enumerate(study.efficiency.frequencies):  # before any run: every frequency the rate can sample
+    frequencies = efficiency_frequencies(study)
+    for i, f in enumerate(frequencies):  # before any run: every frequency the rate can sample
         check_sampling(f, study.simulation.control_rate, f"efficiency.frequencies[{i}]")
-    pairs = [efficiency_studies(study, f) for f in study.efficiency.frequencies]
+    pairs = [efficiency_studies(study, f) for f in frequencies]
     duties = [duty_cycle(valve_study) for _, valve_study in pairs]
     union = (
         np.concatenate([d[0] for d in duties]),
@@ -341,9 +355,7 @@ def run_efficiency(study: Any) -> EfficiencyResult:
     )
     vp = valve_plant_from_study(pairs[0][1], duty=union)  # one valve and supply for the sweep
     points = []
-    for frequency, (pump_study, valve_study), (force, vel, rate) in zip(
-        study.efficiency.frequencies, pairs, duties, strict=True
-    ):
+    for frequency, (pump_study, valve_study), (force, vel, rate) in zip(frequencies, pairs, duties, strict=True):
         start = pump_study.simulation.metrics_start
         pump_run = simulate(setup_from_study(pump_study))
         base = setup_from_study(valve_study)
@@ -372,4 +384,4 @@ def run_efficiency(study: Any) -> EfficiencyResult:
                 drive=drive,
             )
         )
-    return EfficiencyResult(name=study.name, mass=float(study.efficiency.mass), points=tuple(points))
+    return EfficiencyResult(name=study.name, mass=efficiency_mass(study), points=tuple(points))

@@ -23,8 +23,12 @@ respect to it (exact first-order parametric sensitivity); for a variable at its 
 Examples
 --------
 >>> from vdesign.study import parse_study
->>> study = parse_study({"requirements": {"amplitude": "5 mm", "frequency": "5 Hz"},
-...                      "design": {"vane_counts": [5, 6], "starts": 1}})
+>>> rig = {"fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
+...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"}, "pump": {"speed": "1750 rpm"},
+...        "stator": {"bandwidth": "7 Hz"}}  # the thesis rig: Table I speed, Table II load, chapter II
+>>> duty = {"amplitude": "5 mm", "frequency": "5 Hz", "max_pressure": "10 bar", "stator_force_limit": "150 N",
+...         "stator_moving_mass": "50 g", "shaft_radius": "6 mm"}  # as studies/prototype_design.toml
+>>> study = parse_study(rig | {"requirements": duty, "design": {"vane_counts": [5, 6], "starts": 1}})
 >>> result = run_design(study)
 >>> result.best.vane_count in (5, 6) and result.best.accepted
 True
@@ -228,8 +232,9 @@ class DesignResult:
         head["wall_time_s"] = self.wall_time
         return head
 
-    def plot(self, path: str | Path) -> Path:
-        """``design.png``: objective per vane count (accepted rows) and the best design's constraint margins."""
+    def plot(self, path: str | Path, name: str = "") -> Path:
+        """``design.png``: objective per vane count (accepted rows) and the best design's constraint margins;
+        ``name`` (the study) titles it."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -244,7 +249,7 @@ class DesignResult:
                     label="no accepted solution")  # fmt: skip
         ax.plot([self.best.vane_count], [self.best.objective], "*", ms=14, color="C2", label="best")
         ax.set(xlabel="vane count N", ylabel=f"{self.objective.name} [{self.objective.unit}]",
-               title="objective per vane count")  # fmt: skip
+               title=f"{name + ': ' if name else ''}objective per vane count")  # fmt: skip
         ax.grid(alpha=0.3)
         ax.legend()
         names = [c.name for c in self.constraints]

@@ -850,7 +850,7 @@ def write_sweep(result: SweepResult, plan: SweepPlan, folder: str | Path) -> lis
     write_csv(result.to_frame(), folder / "sweep.csv")
     if plan.objectives:
         write_csv(result.pareto_frame(), folder / "pareto.csv")
-        sweep_plot(result, folder / "pareto.png")
+        sweep_plot(result, folder / "pareto.png", plan.name)
         files += ["pareto.csv", "pareto.png"]
     if plan.stack:
         write_csv(stack_frame(result), folder / "stack.csv")
@@ -893,10 +893,11 @@ def axis_label(column: str) -> str:
     return f"{name if '.' in name else name.replace('_', ' ')} [{unit}]"
 
 
-def sweep_plot(result: SweepResult, path: str | Path) -> Path:
+def sweep_plot(result: SweepResult, path: str | Path, name: str = "") -> Path:
     """``pareto.png``: every point in the two objectives, coloured by the first sweep input; the front(s) drawn
     (one per fixed requirement, :meth:`SweepResult.fixed_requirements`), front points labelled with their point
-    number, infeasible and failed points marked apart (at their numbers where they have them)."""
+    number, infeasible and failed points marked apart (at their numbers where they have them); ``name`` (the study)
+    titles it."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -917,8 +918,8 @@ def sweep_plot(result: SweepResult, path: str | Path) -> Path:
             ax.scatter(ok[x], ok[y], s=22, color="0.5", label=f"ok points ({len(ok)})")
     groups = result.fixed_requirements(frame)
     parts = [("Pareto front", front)] if not groups else list(front.groupby(groups, sort=True))
-    for i, (name, part) in enumerate(parts):
-        label = name if isinstance(name, str) else "front at " + _group_label(groups, name)
+    for i, (group, part) in enumerate(parts):
+        label = group if isinstance(group, str) else "front at " + _group_label(groups, group)
         part = part.sort_values(x)
         ax.plot(part[x], part[y], "o-", mfc="none", ms=9, color=f"C{(i + 3) % 10}", label=f"{label} ({len(part)})")
         for point, px, py in zip(part["point"], part[x], part[y], strict=True):
@@ -934,7 +935,7 @@ def sweep_plot(result: SweepResult, path: str | Path) -> Path:
         else:
             ax.plot([], [], marker, color=color, label=f"{status} ({len(rows)}, no numbers to place)")
     notes = result.conflict_free()
-    title = f"{len(ok)} ok of {len(frame)} points; numbers are sweep points"
+    title = f"{name + ': ' if name else ''}{len(ok)} ok of {len(frame)} points; numbers are sweep points"
     if notes:
         title += "\nobjectives do not conflict: " + "; ".join(notes)
     ax.set(xlabel=axis_label(x), ylabel=axis_label(y), title=title)
