@@ -531,19 +531,32 @@ def cycle_input_energy(point: DesignPoint, params: Params, N: Any, req: Requirem
     (:func:`vdesign.pumps.losses.vane_tip_friction_torque`) and the seal torque act at the shaft speed.
     Energy the load returns (inertia, spring) is credited back, as a displacement-controlled pump regenerates.
     """
+    force, vel, dt, steady, varying = _duty_power_terms(point, params, N, req, samples)
+    energy = float(np.sum(force * vel) * dt) + steady * dt * samples
+    for term in varying:
+        energy = energy + dt * term
+    return energy
+
+
+def _duty_power_terms(
+    point: DesignPoint, params: Params, N: Any, req: Requirements, samples: int
+) -> tuple[Any, Any, float, Any, list[Any]]:
+    """The pieces of the duty's shaft power shared by :func:`cycle_input_energy` and :func:`duty_shaft_power`:
+    load force and velocity at the midpoints, the step, the pressure-independent shaft power
+    ``omega (T_drag + T_seal)`` and, per midpoint, ``C p_k^2 + omega T_tip(p_k)`` with ``p_k = F_k / A`` (cap area
+    pushing, annulus pulling)."""
     force, vel, dt = _duty_forces(req, samples)
     a_a, a_b = req.areas(point.bore)
     slot = req.slot_depth_ratio * point.r
     clear = params.clearances
     leak = leakage_paths(point.R, point.r, point.W, point.L, N, slot, clear, req.viscosity).total
     drag = viscous_drag(point.R, point.r, point.W, point.L, N, req.shaft_radius, clear, req.viscosity, req.speed)
-    work = float(np.sum(force * vel) * dt)
-    energy = work + req.speed * (drag.total + req.losses.seal_torque) * dt * samples
+    varying = []
     for f_k in force:
-        p = f_k / (a_a if f_k >= 0.0 else a_b)  # pushing on the cap side, pulling on the annulus
+        p = f_k / (a_a if f_k >= 0.0 else a_b)
         tip = vane_tip_friction_torque(p, point.R, point.r, point.W, point.L, N, slot, req.speed, req.losses)
-        energy = energy + dt * (leak * p**2 + req.speed * tip)
-    return energy
+        varying.append(leak * p**2 + req.speed * tip)
+    return force, vel, dt, req.speed * (drag.total + req.losses.seal_torque), varying
 
 
 def duty_shaft_power(
@@ -551,24 +564,14 @@ def duty_shaft_power(
 ) -> tuple[list[Any], float]:
     """Shaft power at the midpoints of ``samples`` steps of one duty period, and the step [W, s].
 
-    The terms :func:`cycle_input_energy` sums (it keeps its own summation order, which the epsilon schedule's
-    resume relies on bit for bit; tests/test_drive.py checks the two agree): ``P_k = F_k v_k + C p_k^2 + omega (T_drag +
-    T_tip(p_k) + T_seal)`` with ``p_k = F_k / A`` (cap area pushing, annulus pulling); a negative ``P_k`` is
-    power the load returns through the pump.
+    The terms :func:`cycle_input_energy` sums (both from :func:`_duty_power_terms`; the energy keeps its own
+    summation order, which the epsilon schedule's resume relies on bit for bit):
+    ``P_k = F_k v_k + C p_k^2 + omega (T_drag + T_tip(p_k) + T_seal)`` with ``p_k = F_k / A`` (cap area pushing,
+    annulus pulling); a negative ``P_k`` is power the load returns through the pump.
     Each entry is a number or a CasADi expression.
     """
-    force, vel, dt = _duty_forces(req, samples)
-    a_a, a_b = req.areas(point.bore)
-    slot = req.slot_depth_ratio * point.r
-    clear = params.clearances
-    leak = leakage_paths(point.R, point.r, point.W, point.L, N, slot, clear, req.viscosity).total
-    drag = viscous_drag(point.R, point.r, point.W, point.L, N, req.shaft_radius, clear, req.viscosity, req.speed)
-    powers = []
-    for f_k, v_k in zip(force, vel, strict=True):
-        p = f_k / (a_a if f_k >= 0.0 else a_b)  # pushing on the cap side, pulling on the annulus
-        tip = vane_tip_friction_torque(p, point.R, point.r, point.W, point.L, N, slot, req.speed, req.losses)
-        powers.append(float(f_k * v_k) + leak * p**2 + req.speed * (drag.total + req.losses.seal_torque + tip))
-    return powers, dt
+    force, vel, dt, steady, varying = _duty_power_terms(point, params, N, req, samples)
+    return [float(f_k * v_k) + term + steady for f_k, v_k, term in zip(force, vel, varying, strict=True)], dt
 
 
 def stator_gain(frequency: Any, bandwidth: Any, damping: float) -> Any:
