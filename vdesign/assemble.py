@@ -38,6 +38,7 @@ from vdesign.control.smc import SlidingMode
 from vdesign.control.smith import SmithPID
 from vdesign.fluids import effective_bulk_modulus
 from vdesign.hydraulics.accumulator import Accumulator
+from vdesign.hydraulics.air import EntrainedAir
 from vdesign.hydraulics.circuit import (
     PRECHARGE_RATIO,
     Circuit,
@@ -108,8 +109,30 @@ def _bulk_modulus(study: Study, volume: float) -> float:
         charge_pressure(study),
         air_fraction=fl.air_fraction,
         reference_pressure=fl.reference_pressure,
+        polytropic_index=fl.polytropic_index,
         compliance=fl.hose_compliance,
         volume=volume,
+    )
+
+
+def _air(study: Study, volume: float, vapour_pressure: float) -> EntrainedAir | None:
+    """The chambers' entrained air when ``[fluid] air_fraction`` > 0 (and no fixed effective modulus), else None.
+
+    The compliance goes with the same mean chamber volume as :func:`_bulk_modulus`; the modulus is held below
+    the fluid's vapour pressure (:class:`vdesign.hydraulics.air.EntrainedAir`), which must then be positive.
+    """
+    fl = study.fluid
+    if fl.effective_bulk_modulus is not None or fl.air_fraction == 0.0:
+        return None
+    if not vapour_pressure > 0.0:
+        raise _fail("fluid.vapour_pressure", "must be positive with air_fraction > 0 (the air's modulus ~ p)")
+    return EntrainedAir(
+        liquid_bulk_modulus=_fluid(study).bulk_modulus,
+        air_fraction=fl.air_fraction,
+        reference_pressure=fl.reference_pressure,
+        polytropic_index=fl.polytropic_index,
+        compliance_ratio=fl.hose_compliance / volume,
+        pressure_floor=vapour_pressure,
     )
 
 
@@ -309,7 +332,8 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
         raise _fail(key, f"must exceed the fluid's vapour pressure {fluid.vapour_pressure:g} Pa")
     if abs(c.initial_position) >= cyl.stroke / 2.0:
         raise _fail("cylinder.initial_position", f"must lie inside the +-{cyl.stroke / 2 * 1e3:g} mm half stroke")
-    bulk = _bulk_modulus(study, 0.5 * (cyl.volume_a0 + cyl.volume_b0))
+    mean_volume = 0.5 * (cyl.volume_a0 + cyl.volume_b0)
+    bulk = _bulk_modulus(study, mean_volume)
     circuit = _circuit(study, cyl, bulk, load)
     params = PumpCylinderParams(
         cylinder=cyl,
@@ -324,6 +348,7 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
         cavitation_width=max(min(0.02 * p_c, 5e3), 100.0),
         torque=pump_torque(vane_pump(study)),
         circuit=circuit,
+        air=_air(study, mean_volume, fluid.vapour_pressure),
     )
     return params
 

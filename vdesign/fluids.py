@@ -22,6 +22,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from vdesign.symbolic import is_symbolic
 
 __all__ = [
     "Fluid",
@@ -277,22 +282,23 @@ def preset(name: str, temperature: float | None = None, **overrides: float) -> F
 
 
 def effective_bulk_modulus(
-    liquid_bulk_modulus: float,
-    pressure: float,
-    air_fraction: float = 0.0,
-    reference_pressure: float = 101325.0,
-    polytropic_index: float = 1.0,
-    compliance: float = 0.0,
-    volume: float = 1.0,
-) -> float:
+    liquid_bulk_modulus: Any,
+    pressure: Any,
+    air_fraction: Any = 0.0,
+    reference_pressure: Any = 101325.0,
+    polytropic_index: Any = 1.0,
+    compliance: Any = 0.0,
+    volume: Any = 1.0,
+) -> Any:
     """Effective bulk modulus of liquid with entrained air in a compliant container.
 
     Parameters
     ----------
     liquid_bulk_modulus : float
         Bulk modulus of the gas-free liquid [Pa].
-    pressure : float
-        Absolute working pressure [Pa].
+    pressure : array_like
+        Absolute working pressure [Pa], > 0: numbers, arrays or CasADi symbols (the plant's chamber stiffness,
+        :func:`vdesign.hydraulics.air.chamber_bulk_modulus`).
     air_fraction : float
         Volume fraction of undissolved air at ``reference_pressure`` [-], 0 <= a < 1.
     reference_pressure : float
@@ -306,18 +312,29 @@ def effective_bulk_modulus(
 
     Returns
     -------
-    float
-        Effective bulk modulus [Pa].
+    array_like
+        Effective bulk modulus [Pa], of the type of ``pressure``.
 
     Notes
     -----
     Series springs (Merritt, Hydraulic Control Systems, 1967, eq 2-39):
     ``1/B_e = (1 - e)/B_l + e/(n p) + C/V`` with the gas volume fraction at the working pressure
     ``e = a (p0/p)^(1/n) / (1 - a + a (p0/p)^(1/n))``. Valid while the air stays entrained (not dissolved).
+    Arguments are checked when they are numbers; symbolic ones are the caller's to keep in range.
+
+    Examples
+    --------
+    1 % air at 1 atm in oil (1.5 GPa), isothermal: ``1/(0.99/1.5e9 + 0.01/101325)`` = 10.1 MPa at 1 atm; at
+    10 atm the air has shrunk tenfold, ``e = 0.001/0.991``, so ``1/((1 - e)/1.5e9 + e/1013250)`` = 602 MPa:
+
+    >>> round(effective_bulk_modulus(1.5e9, 101325.0, air_fraction=0.01) / 1e6, 1)
+    10.1
+    >>> round(effective_bulk_modulus(1.5e9, 1013250.0, air_fraction=0.01) / 1e6)
+    602
     """
-    if pressure <= 0.0:
+    if not is_symbolic(pressure) and np.any(np.asarray(pressure) <= 0.0):
         raise ValueError(f"absolute pressure must be positive, got {pressure!r}")
-    if not 0.0 <= air_fraction < 1.0:
+    if not is_symbolic(air_fraction) and not 0.0 <= air_fraction < 1.0:
         raise ValueError(f"air fraction must be in [0, 1), got {air_fraction!r}")
     gas = air_fraction * (reference_pressure / pressure) ** (1.0 / polytropic_index)
     fraction = gas / (1.0 - air_fraction + gas)

@@ -410,7 +410,10 @@ class FluidSection(_Section):
     viscosity: Q("Pa*s", "positive", (1e-6, 1e3)) | None = None  # type: ignore[valid-type]
     bulk_modulus: Q("Pa", "positive", _BULK) | None = None  # type: ignore[valid-type]
     vapour_pressure: Q("Pa", ">=0", (1e-3, 1e7)) | None = None  # type: ignore[valid-type]
+    # undissolved air at reference_pressure: > 0 makes each chamber's modulus follow its pressure (Merritt eq 2-39)
     air_fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
+    # the air's process exponent: 1 isothermal (the rule vdesign.fluids.effective_bulk_modulus states), 1.4 adiabatic
+    polytropic_index: Annotated[float, Field(ge=1.0, le=1.4)] = 1.0
     # standard atmosphere (ISO 2533), where gas is dissolved at the tank
     reference_pressure: Q("Pa", "positive", _ABS_PRESSURE) = 101325.0  # type: ignore[valid-type]
     hose_compliance: Q("m^3/Pa", ">=0") = 0.0  # type: ignore[valid-type]

@@ -373,6 +373,7 @@ def requirements_from_study(study: Study) -> Requirements:
             fl.reference_pressure + 0.5 * max_pressure,
             air_fraction=fl.air_fraction,
             reference_pressure=fl.reference_pressure,
+            polytropic_index=fl.polytropic_index,
             compliance=fl.hose_compliance,
             volume=max(volume, 1e-9),
         )

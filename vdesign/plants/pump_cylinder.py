@@ -12,7 +12,8 @@ Model (thesis eqs 4-1, 4-3, 4-4, with what a design tool must not drop):
   (:func:`vdesign.hydraulics.circuit.circuit_flows`); the accumulator's gas expands by what it delivers,
   ``dV_g/dt = q_va + q_vb``;
 - chambers: ``dP/dt = g(P) B/V (Q - dV/dt)`` (eq 4-3) with the cavitation factor ``g``
-  (:func:`vdesign.hydraulics.cylinder.cavitation_factor`);
+  (:func:`vdesign.hydraulics.cylinder.cavitation_factor`); with entrained air (``air``) ``B = B_e(P)`` per
+  chamber (:func:`vdesign.hydraulics.air.chamber_bulk_modulus`, Merritt 1967 eq 2-39);
 - piston: ``m dv/dt = P_a a_a - P_b a_b - p_amb (a_a - a_b) - b_p v - f_c tanh(v/v_s) - k x - F_0 + F +
   F_stop`` (eq 4-1 with a smooth Coulomb term, spring, end stops).
 
@@ -35,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from vdesign.hydraulics.air import EntrainedAir, chamber_bulk_modulus, stiffest_pressure
 from vdesign.hydraulics.circuit import Circuit, circuit_flows
 from vdesign.hydraulics.cylinder import (
     AMBIENT_PRESSURE,
@@ -58,6 +60,7 @@ __all__ = [
     "PumpCylinderParams",
     "PumpTorque",
     "PUMP_CYLINDER",
+    "chamber_modulus",
     "POWER_TERMS",
     "SHAFT_TERMS",
     "CIRCUIT_TERMS",
@@ -144,7 +147,8 @@ class PumpCylinderParams:
     leakage_coefficient : float
         ``L_f`` [m^3/(s Pa)] (``VanePump.leakage_coefficient()``).
     bulk_modulus : float
-        Effective bulk modulus ``B_k`` [Pa] (thesis Table II: 700 kPa).
+        Effective bulk modulus ``B_k`` [Pa] (thesis Table II: 700 kPa): the chambers' stiffness without
+        ``air``; with it, the modulus at the precharge, which the controllers' models take.
     vapour_pressure : float
         Absolute cavitation pressure [Pa].
     precharge : float
@@ -158,6 +162,9 @@ class PumpCylinderParams:
         ``shaft_power`` and ``shaft_torque``.
     circuit : Circuit or None
         The circuit between pump and cylinder; None is the closed circuit (``precharge`` is its charge).
+    air : EntrainedAir or None
+        Entrained air: each chamber's modulus follows its pressure (:func:`chamber_modulus`); None: the
+        constant ``bulk_modulus``.
     """
 
     cylinder: Cylinder
@@ -172,6 +179,7 @@ class PumpCylinderParams:
     cavitation_width: float = 5.0e3
     torque: PumpTorque | None = None
     circuit: Circuit | None = None
+    air: EntrainedAir | None = None
 
     def __post_init__(self) -> None:
         if not self.pump_constant > 0.0:
@@ -241,6 +249,34 @@ def initial_state(p: PumpCylinderParams) -> np.ndarray:
     return np.array(x0)
 
 
+def chamber_modulus(p: PumpCylinderParams, pressure: Any) -> Any:
+    """A chamber's bulk modulus at its absolute pressure [Pa]: ``B_e(p)`` with ``air``, else ``bulk_modulus``.
+
+    >>> from vdesign.hydraulics.air import EntrainedAir
+    >>> p = thesis_params(air=EntrainedAir(liquid_bulk_modulus=2.18e9, air_fraction=0.01, pressure_floor=2339.0))
+    >>> round(float(chamber_modulus(p, 101325.0)) / 1e6, 2)  # 1/(0.99/2.18e9 + 0.01/101325) [MPa]
+    10.09
+    >>> chamber_modulus(thesis_params(), 101325.0)  # thesis Table II
+    700000.0
+    """
+    if p.air is None:
+        return p.bulk_modulus
+    return chamber_bulk_modulus(p.air, pressure)
+
+
+def _stiffness_probes(p: PumpCylinderParams, x0: np.ndarray) -> list[np.ndarray]:
+    """With entrained air, both chambers at :func:`vdesign.hydraulics.air.stiffest_pressure`.
+
+    The modulus grows with pressure (the air shrinks), so the plant is stiffest at the highest pressure it
+    reaches; the probe takes the pressure where the modulus is within 1 % of its limit, a bound on any run.
+    """
+    if p.air is None:
+        return []
+    probe = np.array(x0, dtype=float)
+    probe[2] = probe[3] = max(stiffest_pressure(p.air), p.precharge)
+    return [probe]
+
+
 def _offset(x: Any, u: Any, p: PumpCylinderParams) -> Any:
     return clip_offset(p.stator, x[4]) if p.stator.has_states else clip_offset(p.stator, u)
 
@@ -266,7 +302,7 @@ def _terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
         q_in_a, q_in_b = qa + q_va, -qa + q_vb
         circuit = {"q_va": q_va, "q_vb": q_vb, "p_s": p_s}
     dpa, dpb = pressure_rates(
-        (ga * p.bulk_modulus, gb * p.bulk_modulus), va, vb, q_in_a, q_in_b, cyl.area_a, cyl.area_b, vel
+        (ga * chamber_modulus(p, pa), gb * chamber_modulus(p, pb)), va, vb, q_in_a, q_in_b, cyl.area_a, cyl.area_b, vel
     )
     dpa = dpa + vapour_relaxation(pa, p.vapour_pressure, p.cavitation_width)
     dpb = dpb + vapour_relaxation(pb, p.vapour_pressure, p.cavitation_width)
@@ -462,4 +498,5 @@ PUMP_CYLINDER = Plant(
     power_terms=power_terms,
     input_delay=_input_delay,
     input_limit=_input_limit,
+    stiffness_probes=_stiffness_probes,
 )

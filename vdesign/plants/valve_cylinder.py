@@ -38,6 +38,7 @@ from typing import Any, Literal
 import numpy as np
 
 from vdesign.fluids import preset
+from vdesign.hydraulics.air import EntrainedAir, chamber_bulk_modulus
 from vdesign.hydraulics.cylinder import (
     AMBIENT_PRESSURE,
     Cylinder,
@@ -141,6 +142,9 @@ class ValveCylinderParams:
         Piston position at ``t = 0`` [m] (from mid-stroke).
     cavitation_width : float
         Pressure band of the cavitation softening [Pa].
+    air : EntrainedAir or None
+        Entrained air: chambers and supply volume take the modulus at their own pressure
+        (:func:`vdesign.hydraulics.air.chamber_bulk_modulus`); None: the constant ``bulk_modulus``.
     """
 
     cylinder: Cylinder
@@ -153,6 +157,7 @@ class ValveCylinderParams:
     precharge: float | None = None
     initial_position: float = 0.0
     cavitation_width: float = 5.0e3
+    air: EntrainedAir | None = None
 
     def __post_init__(self) -> None:
         for name in ("bulk_modulus", "density", "cavitation_width"):
@@ -214,6 +219,7 @@ def from_pump_params(
         supply=supply if supply is not None else Supply(),
         initial_position=pump_params.initial_position,
         cavitation_width=pump_params.cavitation_width,
+        air=pump_params.air,
     )
 
 
@@ -242,6 +248,11 @@ def initial_state(p: ValveCylinderParams) -> np.ndarray:
     return np.array(x0)
 
 
+def _modulus(p: ValveCylinderParams, pressure: Any) -> Any:
+    """The bulk modulus at an absolute pressure [Pa]: ``B_e(p)`` with ``air`` (as the pump plant), else constant."""
+    return p.bulk_modulus if p.air is None else chamber_bulk_modulus(p.air, pressure)
+
+
 def _terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
     """Every intermediate quantity, once (f, outputs and power_terms all read from here)."""
     xv, vv, pos, vel, pa, pb = x[0], x[1], x[2], x[3], x[4], x[5]
@@ -255,7 +266,7 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
     ga = cavitation_factor(pa, p.vapour_pressure, p.cavitation_width)
     gb = cavitation_factor(pb, p.vapour_pressure, p.cavitation_width)
     dpa, dpb = pressure_rates(
-        (ga * p.bulk_modulus, gb * p.bulk_modulus), va, vb, flows.q_a, flows.q_b, cyl.area_a, cyl.area_b, vel
+        (ga * _modulus(p, pa), gb * _modulus(p, pb)), va, vb, flows.q_a, flows.q_b, cyl.area_a, cyl.area_b, vel
     )
     # a step that overshot below p_v would stay there (g = 0): flash back to it, as the pump plant does
     dpa = dpa + vapour_relaxation(pa, p.vapour_pressure, p.cavitation_width)
@@ -266,7 +277,7 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
     acc = (piston_force(cyl, pa, pb) - loads.total + f_stop) / p.load.mass  # ehss eq 31, thesis eq 4-1
     if p.has_supply_state:
         gs = cavitation_factor(ps, p.vapour_pressure, p.cavitation_width)
-        dps = supply_pressure_rate(ps, flows.q_supply, supply, gs * p.bulk_modulus)
+        dps = supply_pressure_rate(ps, flows.q_supply, supply, gs * _modulus(p, ps))
         q_pump = pump_delivery(ps, supply)
         q_relief = relief_flow(ps, supply)
     else:
