@@ -823,6 +823,37 @@ class SweepSection(_Section):
         return self
 
 
+#: Most samples of a robust run (the work estimate bounds it as a whole; a million checks is hours of work).
+MAX_SAMPLES = 1_000_000
+
+
+class UncertaintySection(_Section):
+    """``[uncertainty]``: distributions on numeric study keys and the sampling of ``vdesign robust``.
+
+    ``inputs`` maps a dotted study key to ``{dist = "normal", mean, std}``, ``{dist = "uniform", low, high}``,
+    ``{dist = "triangular", low, mode, high}`` or a tolerance ``{tol = "±5 um"}`` about the nominal
+    (:mod:`vdesign.uncertainty`, which checks keys, forms and units when the file is read). ``samples``,
+    ``method`` and ``seed`` are the run's unless the command line gives them.
+    """
+
+    inputs: dict[str, Any] = Field(default_factory=dict)
+    samples: Annotated[int, Field(ge=1), _most(MAX_SAMPLES, "a million checks are hours of work")] | None = None
+    method: Literal["mc", "lhs", "sobol"] | None = None
+    seed: Annotated[int, Field(ge=0)] | None = None
+    # a normal input's corner for worst-case design: mean +- 3 std covers 99.73 % of it (vdesign.uncertainty.corners)
+    corner_sigmas: Annotated[float, Field(gt=0.0, le=6.0)] = 3.0
+
+    @field_validator("inputs", mode="after")
+    @classmethod
+    def _inputs(cls, value: dict[str, Any]) -> dict[str, Any]:
+        from vdesign.uncertainty import check_inputs
+
+        try:
+            return check_inputs(value)
+        except StudyError as exc:
+            raise ValueError(str(exc)) from None
+
+
 _SECTION_NAMES = (
     "plant",
     "pump",
@@ -888,6 +919,7 @@ _SECTIONS: dict[str, type[_Section]] = {
     "design": DesignSection,
     "sweep": SweepSection,
     "drawing": DrawingSection,
+    "uncertainty": UncertaintySection,
 }
 _SECTION_OF: dict[type[_Section], str] = {model: key for key, model in _SECTIONS.items()}
 
@@ -1019,6 +1051,7 @@ class Study(_Section):
     design: DesignSection | None = None
     sweep: SweepSection | None = None
     drawing: DrawingSection = DrawingSection()
+    uncertainty: UncertaintySection | None = None
     source: str | None = Field(default=None, exclude=True)
     raw: dict[str, Any] = Field(default_factory=dict, exclude=True)
 
