@@ -340,14 +340,23 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
 
         study = load_study(study_file)
         _budget(study, "design", force)
+        robust = None
         with open_run(out, study.name, "design", study) as run:
             try:
-                result = run_design(study)
+                if study.design is not None and study.design.robust != "none":
+                    from vdesign.design.robust import run_robust_design
+
+                    robust = run_robust_design(study)  # [design] robust: the robust design is the result
+                    result = robust.robust
+                else:
+                    result = run_design(study)
             except InfeasibleRequirement as exc:
                 raise _fail(str(exc), EXIT_FAILED) from None
             # every file is staged: a failure below (verification, plot, full disk) leaves the folder as it was
             write_best_study(result, study, run.file("design_best.toml"))
             write_csv(result.to_frame(), run.file("design.csv"))
+            if robust is not None:
+                write_csv(robust.to_frame(), run.file("robust_design.csv"))
             write_csv(result.sensitivity_frame(), run.file("sensitivity.csv"))
             verification = run_verification(result, study)
             write_csv(verification.to_frame(), run.file("verify.csv"))
@@ -358,11 +367,15 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
             _commit(run, solver_options=result.solver_options)
         best = result.best
         _table(f"design: {study.name} (best of {len(result.rows)} vane counts)", result.headline())
+        if robust is not None:
+            _table(f"robust design ({robust.method}) against the nominal one", robust.headline())
         _table("verification", verification.headline())
         _defaults(study, "load", "cylinder", "stator", "simulation", "requirements")
         typer.echo(f"wrote {run.folder}")
         if best is None or not verification.passed:
             raise _fail(f"the chosen design failed verification: {verification.failure_reason()}", EXIT_FAILED)
+        if robust is not None and not robust.passed:
+            raise _fail(f"the robust design ({robust.method}) falls short: {robust.shortfall()}", EXIT_FAILED)
 
 
 MotorsOpt = Annotated[

@@ -360,6 +360,18 @@ COLUMNS: dict[str, str] = {
     "iterations": "IPOPT iterations of the kept solve",
     "margin_<constraint>_pct": "margin of design constraint <constraint>: its normalised slack (value versus "
     "limit, relative to the limit) in percent, >= 0 when met",
+    # robust_design.csv (vdesign design with [design] robust: the nominal and the robust design, a row each)
+    "design": "which design the row is: nominal (no uncertainty) or robust ([design] robust)",
+    "method": "the robust method: corners (worst tolerance corners) or yield (target yield by back-off)",
+    "yield_pct": "share of the check samples (seed + 1) on which every constraint holds",
+    "yield_low_pct": "lower end of the two-sided 95 % Clopper-Pearson interval of yield_pct",
+    "yield_high_pct": "upper end of the two-sided 95 % Clopper-Pearson interval of yield_pct",
+    "target_yield_pct": "the study's [design] yield_target (blank for corners)",
+    "check_samples": "samples of the yield check (0: no sample count given)",
+    "check_seed": "seed of the check samples: the design's seed + 1 (-1: none drawn)",
+    "corner_margin_<constraint>_pct": "margin of <constraint> at its worst corner of the uncertain ranges",
+    "yield_<constraint>_pct": "share of the check samples on which <constraint> holds",
+    "backoff_<constraint>_pct": "normalised back-off the robust design solved <constraint> with (0 nominal)",
     # verify.csv (vdesign design: closed-loop verification of the best design; verify_ columns in sweep.csv)
     "tracking_limit_pct": "largest rms tracking error the verification accepts, percent of the amplitude",
     "peak_pressure_bar": "largest pressure difference |P_a - P_b| in the metrics window",

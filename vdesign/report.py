@@ -38,6 +38,7 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 # tables in the order an engineer reads a run; anything else follows alphabetically
 ORDER = (
     "design.csv",
+    "robust_design.csv",
     "verify.csv",
     "sensitivity.csv",
     "check.csv",

@@ -765,6 +765,14 @@ class DesignSection(_Section):
     # "catalogue": the shaft torque over the duty and at p_max must fit a motor of the catalogue (vdesign.drive)
     motor: Literal["none", "catalogue"] = "none"
     motors: str | None = None  # motor catalogue CSV, relative to the study file [default: the bundled one]
+    # robust sizing over [uncertainty] (vdesign.design.robust): "corners" holds every constraint at its worst
+    # corner of the declared ranges; "yield" meets yield_target (a fraction) on robust_samples samples
+    robust: Literal["none", "corners", "yield"] = "none"
+    yield_target: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
+    # samples of the yield design (default [uncertainty] samples); the check re-samples as many with seed + 1
+    robust_samples: Annotated[int, Field(ge=10), _most(100_000, "each sample is a requirement and a check")] | None = (
+        None
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> DesignSection:
@@ -774,6 +782,10 @@ class DesignSection(_Section):
                 raise ValueError(f"{key}: the lower bound exceeds the upper")
         if self.vane_counts[0] > self.vane_counts[1]:
             raise ValueError("vane_counts: the lower count exceeds the upper")
+        if self.robust == "yield" and self.yield_target is None:
+            raise ValueError('yield_target: needed with robust = "yield" (the fraction of pumps that must pass)')
+        if self.robust != "yield" and self.yield_target is not None:
+            raise ValueError('yield_target: only with robust = "yield"')
         return self
 
 

@@ -495,11 +495,21 @@ class VaneCountSolver:
         Vane count [-].
     per_count : bool, optional
         Build an NLP for this count alone with ``N`` as a constant (the reference of the shared NLP).
+    backoff : dict of float, optional
+        Normalised back-off per constraint name (:mod:`vdesign.design.robust`): the constraint is solved to
+        ``g_norm <= -BACKOFF - b`` and accepted with a nominal margin of at least ``b`` (less the tolerance).
     """
 
-    def __init__(self, req: Requirements, design: DesignSection, N: int, per_count: bool = False) -> None:
-
+    def __init__(
+        self,
+        req: Requirements,
+        design: DesignSection,
+        N: int,
+        per_count: bool = False,
+        backoff: dict[str, float] | None = None,
+    ) -> None:
         self.req, self.design, self.N = req, design, N
+        self.backoff = dict(backoff or {})
         self.constraints = constraint_registry(req)
         self.objective = objective_for(design.objective, req)
         self.lo, self.hi = bounds_mm(req, design)
@@ -514,6 +524,7 @@ class VaneCountSolver:
         self.p0 = p0
         self.pv = built.vector(req, N, self.f_ref, p0)
         self._built = built
+        self._ubg = -BACKOFF - np.array([self.backoff.get(c.name, 0.0) for c in self.active])
 
     def solve(self, z0: np.ndarray, p: np.ndarray | None = None) -> dict[str, Any]:
         """One IPOPT run from ``z0`` [mm]: ``z``, ``f``, ``lam_g``, ``lam_x``, ``status``, ``iterations``, ``time``.
@@ -522,7 +533,7 @@ class VaneCountSolver:
         """
         pv = self.pv if p is None else self._built.vector(self.req, self.N, self.f_ref, p)
         t0 = time.perf_counter()
-        sol = self.solver(x0=np.clip(z0, self.lo, self.hi), p=pv, lbx=self.lo, ubx=self.hi, lbg=-np.inf, ubg=-BACKOFF)
+        sol = self.solver(x0=np.clip(z0, self.lo, self.hi), p=pv, lbx=self.lo, ubx=self.hi, lbg=-np.inf, ubg=self._ubg)
         elapsed = time.perf_counter() - t0
         stats = self.solver.stats()
         return {
@@ -576,7 +587,7 @@ class VaneCountSolver:
         inside = bool(np.all(z >= self.lo - tol * (1.0 + span)) and np.all(z <= self.hi + tol * (1.0 + span)))
         point = DesignPoint.from_mm(z)
         values, limits, margins = evaluate_point(self.constraints, point, Params.of(self.req), self.N)
-        ok = inside and all(m >= -tol for m in margins.values())
+        ok = inside and all(m >= self.backoff.get(name, 0.0) - tol for name, m in margins.items())
         return ok, values, limits, margins
 
     def sensitivities(self, run: dict[str, Any], margins: dict[str, float]) -> tuple[Sensitivity, ...]:
@@ -611,7 +622,7 @@ class VaneCountSolver:
 
 
 def _binding(solver: VaneCountSolver, run: dict[str, Any], margins: dict[str, float]) -> tuple[str, ...]:
-    names = [c.name for c in solver.constraints if margins[c.name] <= BINDING_TOL]
+    names = [c.name for c in solver.constraints if margins[c.name] - solver.backoff.get(c.name, 0.0) <= BINDING_TOL]
     span = solver.hi - solver.lo
     for i, (name, _) in enumerate(VARIABLES):
         if span[i] <= 0.0:
@@ -705,7 +716,13 @@ def _describe(solver: VaneCountSolver, c: Constraint, point: DesignPoint, where:
     )
 
 
-def run_design(study: Study, warm_start: np.ndarray | None = None, *, per_count: bool = False) -> DesignResult:
+def run_design(
+    study: Study,
+    warm_start: np.ndarray | None = None,
+    *,
+    per_count: bool = False,
+    backoff: dict[str, float] | None = None,
+) -> DesignResult:
     """Size a vane pump for the study's ``[requirements]`` within its ``[design]`` box.
 
     Parameters
@@ -718,6 +735,8 @@ def run_design(study: Study, warm_start: np.ndarray | None = None, *, per_count:
     per_count : bool, optional
         Build one NLP per vane count with ``N`` as a constant, the build before the shared NLP (the reference
         that tests and ``benchmarks/bench_design.py`` compare the shared NLP with).
+    backoff : dict of float, optional
+        Normalised back-off per constraint (:class:`VaneCountSolver`), from :mod:`vdesign.design.robust`.
 
     Returns
     -------
@@ -737,7 +756,7 @@ def run_design(study: Study, warm_start: np.ndarray | None = None, *, per_count:
     design = study.design if study.design is not None else DesignSection()
     counts = range(design.vane_counts[0], design.vane_counts[1] + 1)
     t0 = time.perf_counter()
-    solvers = [VaneCountSolver(req, design, N, per_count) for N in counts]
+    solvers = [VaneCountSolver(req, design, N, per_count, backoff) for N in counts]
     build_time = time.perf_counter() - t0
     box = box_starts(req, design, design.starts)
     starts: dict[int, list[tuple[str, np.ndarray]]] = {}
