@@ -208,6 +208,11 @@ def test_cli_writes_both_designs_side_by_side(tmp_path: Path, corner_design: tup
         ({"robust": "yield", "yield_target": 0.95}, {"inputs": {"load.mass": {"dist": "normal", "std": "1 kg"}}},
          "design.robust_samples"),
         ({"robust": "corners"}, None, "no \\[uncertainty\\] section"),
+        # 0 failures in n samples bound the yield below by 0.05^(1/n): 0.999 needs 2995, 0.99 needs 299
+        ({"robust": "yield", "yield_target": 0.999, "robust_samples": 2994},
+         {"inputs": {"load.mass": {"dist": "normal", "std": "1 kg"}}}, "design.robust_samples: 2994 samples .* 2995$"),
+        ({"robust": "yield", "yield_target": 0.99}, {"inputs": {"load.mass": {"dist": "normal", "std": "1 kg"}},
+         "samples": 298}, "uncertainty.samples: 298 samples .* at least 299$"),
     ],
 )  # fmt: skip
 def test_bad_robust_studies_say_which_key(
@@ -236,6 +241,18 @@ def test_a_spread_no_geometry_can_absorb_is_infeasible() -> None:
     with pytest.raises(InfeasibleRequirement, match="stator_bandwidth does not depend on the pump geometry"):
         run_robust_design(study)
     run_design(study)  # nominally (12 Hz) the same requirement is feasible
+
+
+def test_an_infeasible_robust_design_is_one_line_and_exit_1(tmp_path: Path) -> None:
+    import tomli_w
+
+    inputs = {"requirements.stator_bandwidth": {"dist": "uniform", "low": "1.5 Hz", "high": "12 Hz"}}
+    path = tmp_path / "slow_stator.toml"
+    path.write_text(tomli_w.dumps(_rig({"robust": "corners"}, inputs)))
+    result = CliRunner().invoke(app, ["design", str(path), "-o", str(tmp_path / "out")])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert result.output.strip().splitlines()[-1].startswith("error: robust design (corners) infeasible: ")
+    assert not (tmp_path / "out" / "design.csv").exists()  # nothing half-written
 
 
 def test_geometry_deviation_moves_the_candidate_not_the_study() -> None:

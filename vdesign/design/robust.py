@@ -15,15 +15,16 @@
     corners beyond), and a constraint whose worst corner is not the one chosen is reported non-monotonic and
     re-designed on the worst corner found (:attr:`RobustDesign.monotone`).
 ``yield`` (chance constraint by back-off)
-    The study's samples (:func:`vdesign.uncertainty.sample`, ``[design] robust_samples`` or ``[uncertainty]
-    samples``) are evaluated at the design; each constraint is backed off to its sampled ``alpha``-quantile,
-    ``b_c = Q_alpha(g_c) - g_c(nominal)`` (the constraint then holds on a fraction ``alpha`` of the samples,
-    up to how the design moves), and the design re-solved until the back-offs settle. ``alpha`` starts at the
-    target and its tail halves (``1 - alpha`` -> ``(1 - alpha)/2``) until the *joint* yield on these samples,
-    all constraints at once, has a one-sided :data:`CONFIDENCE` Clopper-Pearson lower bound at or above
-    ``[design] yield_target``. The design is then checked on as many fresh samples drawn with ``seed + 1``
-    (independent of the design's), which :attr:`RobustDesign.robust_check` reports with its two-sided 95 %
-    Clopper-Pearson interval.
+    The study's samples (:func:`vdesign.uncertainty.sample`; ``[design] robust_samples`` or ``[uncertainty]
+    samples``; ``[uncertainty] method`` mc or lhs, lhs for sobol, whose Saltelli rows are not independent
+    draws; ``[uncertainty] seed``, default 0) are evaluated at the design; each constraint is backed off to its
+    sampled ``alpha``-quantile, ``b_c = Q_alpha(g_c) - g_c(nominal)`` (the constraint then holds on a fraction
+    ``alpha`` of the samples, up to how the design moves), and the design re-solved until the back-offs
+    settle. ``alpha`` starts at the target and its tail halves (``1 - alpha`` -> ``(1 - alpha)/2``) until the
+    *joint* yield on these samples, all constraints at once, has a one-sided :data:`CONFIDENCE`
+    Clopper-Pearson lower bound at or above ``[design] yield_target``. The design is then checked on as many
+    fresh samples drawn with ``seed + 1`` (independent of the design's), which
+    :attr:`RobustDesign.robust_check` reports with its two-sided 95 % Clopper-Pearson interval.
 
 Uncertain pump geometry (``pump.stator_radius``, ``rotor_radius``, ``vane_width``, ``depth``, ``max_offset``,
 ``cylinder.bore``) is a machining *deviation*: a sample's value minus the key's nominal value, added to the
@@ -469,10 +470,13 @@ def _solve(study: Study, backoff: dict[str, float], start: DesignResult, method:
     warm = start.best.point.to_mm() if start.best.point is not None else None
     try:
         return run_design(study, warm_start=warm, backoff=backoff)
-    except InfeasibleRequirement as exc:
+    except InfeasibleRequirement:
         backed = sorted(((v, k) for k, v in backoff.items() if v > 0.0), reverse=True)[:3]
         shown = ", ".join(f"{k} {100 * v:.3g} %" for v, k in backed)
-        raise InfeasibleRequirement(f"robust design ({method}) infeasible with the back-offs {shown}: {exc}") from None
+        raise InfeasibleRequirement(
+            f"robust design ({method}) infeasible: no geometry in the [design] box keeps the margins the uncertain "
+            f"ranges take away ({shown} of the limit): narrow the spreads or relax the requirement"
+        ) from None
 
 
 def _best(result: DesignResult) -> tuple[DesignPoint, int]:
@@ -621,7 +625,18 @@ def run_robust_design(study: Study) -> RobustDesign:
     samples = design.robust_samples if design.robust_samples is not None else spec.samples
     if design.robust == "yield" and samples is None:
         raise StudyError("design.robust_samples: the yield design needs a sample count (or [uncertainty] samples)")
-    method = spec.method or "lhs"
+    if design.robust == "yield":
+        assert samples is not None and design.yield_target is not None
+        # with every sample passing, the one-sided Clopper-Pearson bound is (1 - CONFIDENCE)^(1/n)
+        least = math.ceil(math.log(1.0 - CONFIDENCE) / math.log(design.yield_target))
+        if samples < least:
+            key = "design.robust_samples" if design.robust_samples is not None else "uncertainty.samples"
+            raise StudyError(
+                f"{key}: {samples} samples cannot show a yield of {100 * design.yield_target:g} % at "
+                f"{100 * CONFIDENCE:g} % confidence even if all pass; give at least {least}"
+            )
+    # Saltelli's rows (sobol) reuse the columns of two base matrices: not independent draws, so no binomial bound
+    method = spec.method if spec.method in ("mc", "lhs") else "lhs"
     seed = spec.seed if spec.seed is not None else 0
     build = ScenarioBuilder(study, spec)
     nominal = run_design(study)
