@@ -205,3 +205,33 @@ def test_no_air_or_a_fixed_modulus_keeps_the_constant_model() -> None:
 def test_bad_air_inputs_name_their_key(fluid: dict, key: str) -> None:
     with pytest.raises(StudyError, match=f"^{key}: "):
         pump_plant_from_study(parse_study(_rig(0.02, **fluid), name="bad"))
+
+
+def test_air_runs_on_the_parametrised_code_generated_loop() -> None:
+    # the loop whose numbers are inputs is built only when it matches the loop with the numbers built in
+    # (vdesign.simulate._build_structure checks both at three states): air keeps that path
+    from vdesign import simulate as sim
+
+    setup = setup_from_study(parse_study(_rig(0.02), name="air"))
+    assert setup.params.air is not None
+    assert sim._parametric_loop(setup, 10) is not None
+
+
+def test_rk_substeps_cover_the_stiffness_air_reaches_at_high_pressure() -> None:
+    # the modulus grows ~150x from 1 atm to 100 bar with 1 % air: probing only the precharge would take too few
+    # RK4 steps; the probe at stiffest_pressure bounds every |eigenvalue| the run can meet
+    from vdesign.simulate import _worst_eigenvalue
+
+    air = EntrainedAir(liquid_bulk_modulus=1.6e9, air_fraction=0.01, pressure_floor=1e4)
+    p = _made_up_plant(air, 2e5, float(chamber_bulk_modulus(air, 2e5)))
+    scale = PUMP_CYLINDER.state_scale(p)
+    z = ca.SX.sym("z", 4)
+    u = ca.SX.sym("u")
+    jac = ca.Function("j", [z, u], [ca.jacobian(PUMP_CYLINDER.f(0.0, z * scale, u, p) / scale, z)])
+    x0 = PUMP_CYLINDER.initial_state(p)
+    probed = _worst_eigenvalue(jac, PUMP_CYLINDER, p, x0, scale)
+    for pressure in (1e6, 1e7, 3e7):
+        hot = np.array([0.0, 0.0, pressure, pressure])
+        assert probed >= float(np.max(np.abs(np.linalg.eigvals(np.array(jac(hot / scale, 0.0)))))) * 0.99
+    at_start = float(np.max(np.abs(np.linalg.eigvals(np.array(jac(x0 / scale, 0.0))))))
+    assert probed > 5 * at_start
