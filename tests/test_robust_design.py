@@ -199,6 +199,10 @@ def test_cli_writes_both_designs_side_by_side(tmp_path: Path, corner_design: tup
     assert (frame.filter(like="corner_margin_").iloc[1] >= -1e-4).all()
     design_csv = pd.read_csv(tmp_path / "out" / "design.csv")
     assert design_csv[design_csv.best].mass_kg.iloc[0] == pytest.approx(out.robust.best.mass, rel=1e-7)
+    report = CliRunner().invoke(app, ["report", str(tmp_path / "out")])
+    assert report.exit_code == 0, report.output
+    page = (tmp_path / "out" / "report.html").read_text()
+    assert "Robust against nominal" in page and f"{out.robust.best.mass:.4g} kg" in page
 
 
 @pytest.mark.parametrize(

@@ -291,6 +291,34 @@ def _motor(drive: dict[str, Any] | None) -> str:
     return html.escape(name) + ("" if checked else " (no peak torque in the catalogue: peak not checked)")
 
 
+def _robust(files: dict[str, bytes]) -> str:
+    """The nominal and the robust design side by side (``robust_design.csv``), or nothing without one."""
+    nominal = _row(files, "robust_design.csv", lambda f: f["design"] == "nominal")
+    robust = _row(files, "robust_design.csv", lambda f: f["design"] == "robust")
+    if nominal is None or robust is None:
+        return ""
+
+    def worst(row: dict[str, Any]) -> Any:
+        values = [float(v) for k, v in row.items() if k.startswith("corner_margin_") and v == v]
+        return min(values) if values else math.nan
+
+    def share(row: dict[str, Any]) -> str:
+        return (f"{_fmt(row.get('yield_pct'))} % ({_fmt(row.get('yield_low_pct'))} – "
+                f"{_fmt(row.get('yield_high_pct'))} %)")  # fmt: skip
+
+    items = [
+        ("method", html.escape(str(robust.get("method", "")))),
+        ("mass nominal / robust", f"{_fmt(nominal.get('mass_kg'))} / {_q(robust.get('mass_kg'), 'kg')}"),
+        ("vanes nominal / robust", f"{_fmt(nominal.get('vane_count'))} / {_fmt(robust.get('vane_count'))}"),
+        (f"yield nominal, 95 % CI ({_fmt(robust.get('check_samples'))} samples)", share(nominal)),
+        ("yield robust, 95 % CI", share(robust)),
+        ("target yield", _q(robust.get("target_yield_pct"), "%")),
+        ("least margin at a worst corner, nominal / robust",
+         f"{_fmt(worst(nominal))} / {_q(worst(robust), '%')}"),
+    ]  # fmt: skip
+    return f"<div><h3>Robust against nominal</h3>{_dl(items)}</div>"
+
+
 def _design_card(files: dict[str, bytes], run: Run) -> str:
     best = _row(files, "design.csv", lambda f: f["best"].astype(str).str.lower() == "true")
     if best is None:
@@ -342,6 +370,7 @@ def _design_card(files: dict[str, bytes], run: Run) -> str:
 <div><h3>Shaft and drive</h3>{_dl(shaft)}</div>
 <div><h3>Package</h3>{_dl(package)}
 <h3>Binding constraints (objective per unit)</h3>{_sensitivities(files, binding)}</div>
+{_robust(files)}
 </div>
 </section>"""
 

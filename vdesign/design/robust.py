@@ -399,8 +399,9 @@ class RobustDesign:
         head["monotone"] = (
             "all" if all(self.monotone.values()) else ", ".join(k for k, v in self.monotone.items() if not v)
         )
-        backed = sorted(((v, k) for k, v in self.backoff.items() if v > 0.0), reverse=True)[:4]
-        head["largest back-offs"] = ", ".join(f"{k} {100 * v:.3g} %" for v, k in backed) or "none"
+        binding = set(self.robust.best.binding)  # a back-off on a constraint with room to spare changes nothing
+        backed = sorted(((v, k) for k, v in self.backoff.items() if v > 0.0 and k in binding), reverse=True)[:4]
+        head["binding back-offs"] = ", ".join(f"{k} {100 * v:.3g} %" for v, k in backed) or "none"
         head["iterations"] = self.iterations
         return head
 
