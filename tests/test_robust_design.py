@@ -277,3 +277,26 @@ def test_geometry_deviation_moves_the_candidate_not_the_study() -> None:
 
     point = DesignPoint(0.02, 0.018, 0.002, 0.01, 0.001, 0.032)
     assert float(heavy.value(point, second.params, 6)) > float(light.value(point, first.params, 6))
+
+
+def test_the_api_returns_the_robust_design(corner_design: tuple[Study, RobustDesign]) -> None:
+    from vdesign import api
+
+    study, out = corner_design
+    outcome = api.design(study, verify=False)
+    assert outcome.robust is not None and outcome.robust.method == "corners"
+    assert outcome.mass == pytest.approx(out.robust.best.mass, rel=1e-9)
+    assert outcome.stator_radius == pytest.approx(float(out.robust.best.point.R), rel=1e-9)
+
+
+def test_a_sweep_of_a_robust_study_is_refused_not_run_nominal(tmp_path: Path) -> None:
+    import tomli_w
+
+    data = _rig({"robust": "corners"}, CORNER_INPUTS) | {
+        "sweep": {"axes": {"requirements.frequency": ["2 Hz", "3 Hz"]}}
+    }
+    path = tmp_path / "sweep.toml"
+    path.write_text(tomli_w.dumps(data))
+    result = CliRunner().invoke(app, ["sweep", str(path), "-o", str(tmp_path / "out"), "--executor", "serial"])
+    assert result.exit_code == 2 and result.output.strip().startswith("error: design.robust: vdesign sweep sizes")
+    assert len(result.output.strip().splitlines()) == 1

@@ -49,6 +49,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
     from vdesign.design.check import CheckResult
+    from vdesign.design.robust import RobustDesign
     from vdesign.design.solve import DesignResult
     from vdesign.design.sweep import SweepResult
     from vdesign.design.verify import VerifyResult
@@ -208,6 +209,9 @@ class DesignOutcome:
         The closed-loop check of the best design (None with ``verify=False``).
     best_study : Study
         The input study with the best pump in ``[pump]`` (as ``design_best.toml``): simulate it, check it, sweep it.
+    robust : RobustDesign or None
+        With ``[design] robust``: the nominal and the robust design side by side (``robust.to_frame()`` is
+        ``robust_design.csv``); the outcome's geometry is the robust one.
     """
 
     vane_count: int
@@ -224,6 +228,7 @@ class DesignOutcome:
     result: DesignResult
     verification: VerifyResult | None
     best_study: Study
+    robust: RobustDesign | None = None
 
     @property
     def passed(self) -> bool:
@@ -261,7 +266,14 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
     from vdesign.design import run_design, run_verification
     from vdesign.design.verify import best_study
 
-    result = run_design(study)
+    robust = None
+    if study.design is not None and study.design.robust != "none":
+        from vdesign.design.robust import run_robust_design
+
+        robust = run_robust_design(study)  # [design] robust: the robust design is the outcome
+        result = robust.robust
+    else:
+        result = run_design(study)
     best = result.best
     assert best.point is not None  # run_design raises when no vane count is accepted
     p = best.point
@@ -280,6 +292,7 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
         result=result,
         verification=run_verification(result, study) if verify else None,
         best_study=best_study(result, study),
+        robust=robust,
     )
 
 

@@ -487,6 +487,9 @@ def sweep(
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        if study.design is not None and study.design.robust != "none":
+            raise _fail(f'design.robust: vdesign sweep sizes nominal designs; set robust = "none" for a sweep, or run '
+                        f'vdesign design on a point for its {study.design.robust} design')  # fmt: skip
         if scheduler is None and executor in ("local", "dask"):
             workers = _cap_workers(workers)
         _budget(study, "sweep", force, points=_sweep_points(study, cases), workers=workers)
