@@ -300,3 +300,18 @@ def test_a_sweep_of_a_robust_study_is_refused_not_run_nominal(tmp_path: Path) ->
     result = CliRunner().invoke(app, ["sweep", str(path), "-o", str(tmp_path / "out"), "--executor", "serial"])
     assert result.exit_code == 2 and result.output.strip().startswith("error: design.robust: vdesign sweep sizes")
     assert len(result.output.strip().splitlines()) == 1
+
+
+def test_same_seed_same_bytes() -> None:
+    inputs = {"pump.tip_clearance": {"dist": "normal", "std": "1 um"}, "load.mass": {"dist": "uniform", "low": "36 kg",
+              "high": "44 kg"}}  # fmt: skip
+    data = _rig({"robust": "yield", "yield_target": 0.8, "robust_samples": 120}, inputs, method="mc", seed=9)
+    # the first solve of a fresh NLP differs from a reused one in the last bits (vdesign.design.solve, main as well):
+    # warm the solvers once, then two runs must agree byte for byte
+    run_robust_design(parse_study(data, name="press"))
+    first = run_robust_design(parse_study(data, name="press")).to_frame().to_csv(index=False)
+    again = run_robust_design(parse_study(data, name="press")).to_frame().to_csv(index=False)
+    assert first == again
+    data["uncertainty"]["seed"] = 10
+    other = run_robust_design(parse_study(data, name="press")).to_frame()
+    assert other.check_seed.tolist() == [11, 11]
