@@ -525,6 +525,123 @@ def sweep(
             raise _fail("no point of the sweep succeeded (see error_message in sweep.csv)", EXIT_FAILED)
 
 
+@app.command()
+def robust(
+    study_file: StudyArg,
+    out: OutOpt = None,
+    samples: Annotated[
+        int | None,
+        typer.Option(
+            "--samples", "-n", help="Samples [default: [uncertainty] samples, else 1000].", show_default=False
+        ),
+    ] = None,
+    method: Annotated[
+        str | None,
+        typer.Option(
+            "--method", help="mc, lhs or sobol [default: [uncertainty] method, else lhs].", show_default=False
+        ),
+    ] = None,
+    seed: Annotated[
+        int | None, typer.Option("--seed", help="Seed [default: [uncertainty] seed, else 0].", show_default=False)
+    ] = None,
+    verify: Annotated[
+        bool, typer.Option("--verify", help="Also run the closed-loop verification of every sample (slow).")
+    ] = False,
+    workers: Annotated[int, typer.Option("--workers", "-w", help="Parallel worker processes.")] = 1,
+    scheduler: Annotated[
+        str | None, typer.Option("--scheduler", help="Dask scheduler address (tcp://host:port).", show_default=False)
+    ] = None,
+    executor: Annotated[
+        str | None,
+        typer.Option(
+            "--executor",
+            help="local (process pool; the default), dask (LocalCluster, or the --scheduler), serial.",
+            show_default=False,
+        ),
+    ] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Skip samples already in the journal.")] = False,
+    plots: PlotsOpt = True,
+) -> None:
+    """Sample the [uncertainty] inputs, check every sampled pump: yield, quantiles and sensitivities."""
+    executor = _sweep_executor(executor, workers, scheduler)
+    if method is not None and method not in ("mc", "lhs", "sobol"):
+        raise _fail(f"--method must be mc, lhs or sobol, got {method!r}")
+    if samples is not None and samples < 1:
+        raise _fail(f"--samples must be at least 1, got {samples}")
+    if seed is not None and seed < 0:
+        raise _fail(f"--seed must be a whole number >= 0, got {seed}")
+    with _errors():
+        from vdesign.design.sweep import JOURNAL
+        from vdesign.executors import make_executor
+        from vdesign.io import open_run
+        from vdesign.robust import CONFIDENCE, plan_robust, run_robust, write_robust
+        from vdesign.study import MAX_SAMPLES, load_study
+
+        if samples is not None and samples > MAX_SAMPLES:
+            raise _fail(f"--samples {samples} is above the limit {MAX_SAMPLES} (a million checks are hours of work)")
+        study = load_study(study_file)
+        if scheduler is None and executor in ("local", "dask"):
+            workers = _cap_workers(workers)
+        plan = plan_robust(study, samples, method, seed, verify)
+        with open_run(out, study.name, "robust", study) as run:
+            folder = run.folder
+            journal = run.live(JOURNAL)
+            already = 0
+            if resume:
+                from vdesign.design.sweep import read_journal
+
+                done = read_journal(journal)
+                already = sum(1 for p in plan.points if p.key in done)
+            pool = make_executor(executor, workers, scheduler)
+            try:
+                result = _run_with_progress(
+                    lambda on_rows: run_robust(plan, pool, folder, resume, on_rows), total=len(plan.points),
+                    already=already,
+                )  # fmt: skip
+            except KeyboardInterrupt:
+                if journal.is_file():
+                    typer.echo(f"note: finished samples are kept in {journal}: rerun with --resume", err=True)
+                raise
+            finally:
+                pool.close()
+            for name in write_robust(result, run.staging, plots):
+                run.file(name)
+            inputs = {
+                result.column(i.path): {"key": i.path, "distribution": i.describe(), "nominal_SI": i.nominal}
+                for i in plan.spec.inputs
+            }
+            extra = {
+                "executor": pool.name,
+                "workers": pool.workers,
+                "method": plan.method,
+                "samples_asked": plan.asked,
+                "samples": len(plan.points),
+                "verify": verify,
+                "inputs": inputs,
+                "defaults_used": list(plan.defaults),
+                "yield_interval": f"Clopper-Pearson exact, {CONFIDENCE:.0%} (scipy.stats.binomtest)",
+                "sensitivity": "SALib sobol (Saltelli design)" if plan.method == "sobol" else "SALib rbd_fast",
+                "sensitivity_notes": result.notes,
+                "resumed": result.skipped,
+            }
+            _commit(run, seed=plan.seed, extra=extra)
+        if plan.defaults:
+            typer.echo(f"defaults used: {'; '.join(plan.defaults)}")
+        for note in result.notes:
+            typer.echo(f"note: {note}", err=True)
+        _table(f"robust: {study.name}", result.headline())
+        table = result.yield_frame()
+        weak = table[table["yield_pct"] < 100.0]
+        if not weak.empty:
+            _table("yield below 100 %", [
+                {k: r[k] for k in ("constraint", "passed", "samples", "yield_pct", "ci_low_pct", "ci_high_pct")}
+                for r in weak.to_dict("records")
+            ])  # fmt: skip
+        typer.echo(f"wrote {folder}")
+        if result.counts.get("error", 0) == len(result.rows):
+            raise _fail("no sample could be evaluated (see error_message in robust.csv)", EXIT_FAILED)
+
+
 #: Dask address schemes a scheduler listens on (distributed.comm registers these).
 _SCHEMES = ("tcp", "tls", "ucx", "inproc")
 

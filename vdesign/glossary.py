@@ -78,6 +78,7 @@ SI_FACTOR: dict[str, float] = {
     "_kg_m3": 1.0,  # density
     "_cm3_bar": 1e6 * 1e5,  # m^3/Pa -> cm^3/bar (compliance)
     "_kg_cm2": 1e4,  # kg m^2 -> kg cm^2 (moment of inertia, as motor datasheets give it)
+    "_K": 1.0,  # kelvin (a temperature: an offset unit such as degC has no factor)
 }
 
 #: The column suffix a study quantity of each SI unit is written in (sweep inputs, ``vdesign.design.sweep``).
@@ -106,6 +107,7 @@ SI_UNIT_SUFFIX: dict[str, str] = {
     "kg/m^3": "_kg_m3",
     "rad": "_deg",
     "m^3/Pa": "_cm3_bar",
+    "K": "_K",
 }
 
 # every column written by a command, with its meaning (units follow from the suffix); keys with <placeholders>
@@ -196,7 +198,8 @@ COLUMNS: dict[str, str] = {
     "max_error_<unit>": "largest absolute tracking error of a state-space plant's output, in its output unit",
     "max_input_<unit>": "largest |input| applied to a state-space plant, in its input unit",
     "saturated_pct": "share of samples with the stator command at its limit",
-    "samples": "number of samples (of the run, the log or the segment)",
+    "samples": "number of samples (of the run, the log or the segment; in yield.csv the robust samples the yield "
+    "counts: all of them for the row all, those that evaluated for a constraint)",
     "cavitation_pct": "share of samples in the metrics window with a chamber within 0.1 bar of the vapour pressure",
     "cavitation_run_pct": "share of samples over the whole run (start included) with a chamber within 0.1 bar of "
     "the vapour pressure (vdesign.cavitation)",
@@ -377,6 +380,24 @@ COLUMNS: dict[str, str] = {
     "(empty when it passed)",
     "verify_<column>": "closed-loop verification of the chosen design: <column>",
     # sweep.csv / pareto.csv (vdesign sweep; a row per point) and stack.csv (stack = true)
+    # robust.csv, yield.csv, quantiles.csv, sensitivity.csv (vdesign robust; vdesign.robust)
+    "sample": "number of the sample in the sampling design of vdesign robust (row order of the design)",
+    "pass_all": "the sampled pump meets every requirement constraint (and, with --verify, its verification)",
+    "pass_<constraint>": "the sampled pump meets design constraint <constraint>",
+    "passed": "samples that pass",
+    "errors": "samples that could not be evaluated (a sampled geometry that cannot exist): they fail 'all'",
+    "yield_pct": "share of the samples that pass, percent",
+    "ci_low_pct": "lower end of the yield's exact binomial (Clopper-Pearson) confidence interval, percent",
+    "ci_high_pct": "upper end of the yield's exact binomial (Clopper-Pearson) confidence interval, percent",
+    "confidence_pct": "confidence level of the interval, percent",
+    "statistic": "P5, P50, P95 (percentiles), mean or std (sample standard deviation) of each column below",
+    "output": "the robust.csv column whose variance is apportioned",
+    "input": "the uncertain study key (dotted path)",
+    "method": "how the index was computed: sobol (Saltelli design) or rbd-fast (given samples)",
+    "S1": "first order sensitivity index: share of the output's variance due to the input alone [-]",
+    "S1_conf": "half-width of the 95 % bootstrap confidence interval of S1 [-]",
+    "ST": "total order sensitivity index: share of the variance involving the input, interactions included [-]",
+    "ST_conf": "half-width of the 95 % bootstrap confidence interval of ST [-]",
     "point": "index of the point in the sweep",
     "key": "hash of the base study and the point's inputs (the journal key for --resume)",
     "error_message": "why the point is not ok (empty when ok)",

@@ -270,7 +270,26 @@ def _design_outputs(result: Any, verification: Any) -> dict[str, Any]:
     return outputs
 
 
-EVALUATORS: dict[str, Callable[[Any], dict[str, Any]]] = {"pump": _evaluate_pump, "design": _evaluate_design}
+def _evaluate_check(study: Any) -> dict[str, Any]:
+    """A robust-run sample: ``vdesign check`` of the sampled pump (:func:`vdesign.robust.evaluate_sample`)."""
+    from vdesign.robust import evaluate_sample
+
+    return evaluate_sample(study, verify=False)
+
+
+def _evaluate_check_verify(study: Any) -> dict[str, Any]:
+    """A robust-run sample with the closed-loop verification of the sampled pump (``vdesign robust --verify``)."""
+    from vdesign.robust import evaluate_sample
+
+    return evaluate_sample(study, verify=True)
+
+
+EVALUATORS: dict[str, Callable[[Any], dict[str, Any]]] = {
+    "pump": _evaluate_pump,
+    "design": _evaluate_design,
+    "check": _evaluate_check,
+    "check-verify": _evaluate_check_verify,
+}
 
 
 def output_columns(evaluator: str, study: Any) -> tuple[str, ...]:

@@ -1,0 +1,544 @@
+"""Robustness of a pump to its tolerances: yield, quantiles and sensitivities over samples of ``[uncertainty]``.
+
+``vdesign robust STUDY`` samples the study's uncertain inputs (:mod:`vdesign.uncertainty`), evaluates
+``vdesign check`` of every sampled pump (and with ``verify`` its closed-loop verification on the duty) on the
+sweep executors, with the sweep's journal and resume (:func:`vdesign.design.sweep.run_sweep`: each sample is a
+sweep point whose key hashes the study, the sample's values and its number), and reduces the rows to
+
+- ``robust.csv``: one row per sample: ``sample``, ``status``, the inputs as numbers in the unit their column
+  names (``pump.tip_clearance_mm``, ``fluid.temperature_K``), ``pass_all`` and ``pass_<constraint>``, each
+  constraint's ``margin_<constraint>_pct``, the drive's torques and power, the ``verify_*`` columns;
+- ``yield.csv``: the fraction of samples that pass, overall and per constraint, with a 95 % Clopper-Pearson
+  (exact binomial) interval (``scipy.stats.binomtest(...).proportion_ci(method="exact")``; Clopper & Pearson
+  1934). A sample that cannot be evaluated (a geometry that cannot exist) fails overall. The interval assumes
+  independent samples: it is exact for ``mc``, conservative for ``lhs`` (stratification lowers the variance of
+  the estimate, McKay et al. 1979) and approximate for ``sobol`` (Saltelli's rows are not independent);
+- ``quantiles.csv``: P5, P50, P95, mean and std of every numeric output and input (one row per statistic, the
+  columns of ``robust.csv``, so every column keeps its unit);
+- ``sensitivity.csv``: per output and input, with ``method = "sobol"`` the first and total order Sobol indices
+  ``S1``, ``ST`` (Saltelli 2002 estimators as SALib implements them, Saltelli et al. 2010 for ``ST``) with 95 %
+  bootstrap confidence half-widths; with ``mc`` or ``lhs`` the first order ``S1`` from the same samples by
+  RBD-FAST on given data (SALib ``analyze.rbd_fast``: Plischke 2010's EASI ordering, Tissot & Prieur 2012's
+  bias correction), with bootstrap confidence, and no total order (``ST`` empty: it needs Saltelli's design).
+  Morris screening is not used: it needs its own one-at-a-time design, where RBD-FAST reads the samples the
+  yield is computed from;
+- ``robust_hist.png`` (each constraint's margin against its limit at 0, yield in the title) and
+  ``tornado.png`` (the sensitivity of the weakest constraint's margin to each input).
+
+The same study, samples, method and seed give the same CSV bytes on any executor: rows are keyed and sorted by
+sample, and every random draw (sampling, bootstrap) is seeded.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from vdesign.study import StudyError
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+    from vdesign.design.check import CheckResult
+    from vdesign.design.sweep import Point
+    from vdesign.design.verify import VerifyResult
+    from vdesign.executors import Executor
+    from vdesign.study import Study
+    from vdesign.uncertainty import UncertaintySpec
+
+__all__ = [
+    "DEFAULT_METHOD",
+    "DEFAULT_SAMPLES",
+    "DEFAULT_SEED",
+    "CONFIDENCE",
+    "RobustPlan",
+    "RobustResult",
+    "evaluate_sample",
+    "plan_robust",
+    "run_robust",
+    "verify_study",
+    "write_robust",
+    "yield_interval",
+]
+
+#: Samples when neither ``--samples`` nor ``[uncertainty] samples`` gives them: a yield of 99 % is then known to
+#: about +-0.7 % (95 % Clopper-Pearson), enough to tell a 99 % design from a 95 % one.
+DEFAULT_SAMPLES = 1000
+#: Method when neither ``--method`` nor ``[uncertainty] method`` gives one: a Latin hypercube stratifies every
+#: input, so quantiles and yields converge faster than plain Monte Carlo for the same count (McKay et al. 1979).
+DEFAULT_METHOD = "lhs"
+#: Seed when neither ``--seed`` nor ``[uncertainty] seed`` gives one (every run is reproducible).
+DEFAULT_SEED = 0
+#: Confidence level of the yield interval and of the sensitivity confidence half-widths [-].
+CONFIDENCE = 0.95
+#: Bootstrap resamples of the sensitivity confidence (SALib's default).
+RESAMPLES = 100
+#: Harmonics RBD-FAST sums for a first order index (SALib's default M; Tarantola et al. 2006 use 4-10).
+RBD_HARMONICS = 10
+#: The drive columns a sample row carries (vdesign.drive: what the pump asks of its motor).
+DRIVE_COLUMNS = ("peak_torque_Nm", "rms_torque_Nm", "mean_shaft_power_W")
+
+
+# ---------------------------------------------------------------------------------------------- one sample
+def verify_study(study: Study, check: CheckResult | None = None) -> VerifyResult:
+    """Closed-loop verification of the study's own pump on its requirement's duty (as ``vdesign design`` verifies
+    its best design: :func:`vdesign.design.verify.run_verification`).
+
+    Parameters
+    ----------
+    study : Study
+        With a vane ``[pump]`` and ``[requirements]``.
+    check : CheckResult, optional
+        :func:`vdesign.design.check.run_check` of ``study`` (computed when not given).
+    """
+    from vdesign.design import run_check, run_verification
+    from vdesign.design.problem import constraint_registry, objective_for
+    from vdesign.design.solve import DesignResult, DesignRow
+    from vdesign.study import DesignSection
+
+    check = run_check(study) if check is None else check
+    req = check.requirements
+    assert req is not None  # run_check always resolves the requirement
+    row = DesignRow(check.vane_count, check.point, math.nan, "given", "", True, "study", 0, 0.0)
+    design = study.design if study.design is not None else DesignSection()
+    result = DesignResult((row,), row, objective_for(design.objective, req), req, constraint_registry(req), (), 0, 0)
+    return run_verification(result, study)
+
+
+def evaluate_sample(study: Study, verify: bool = False) -> dict[str, Any]:
+    """The ``robust.csv`` outputs of one sampled study: ``pass_all``, ``pass_<c>`` and ``margin_<c>_pct`` per
+    constraint of ``vdesign check``, the drive's torques and power, and with ``verify`` the ``verify_*`` columns
+    of the closed-loop verification (whose pass is part of ``pass_all``)."""
+    from vdesign.design import run_check
+
+    check = run_check(study)
+    out: dict[str, Any] = {}
+    for r in check.rows:
+        out[f"margin_{r.constraint}_pct"] = r.margin * 100.0
+        out[f"pass_{r.constraint}"] = bool(r.ok)
+    if check.drive is not None:
+        drive = check.drive.to_frame().iloc[0]
+        out.update({k: float(drive[k]) for k in DRIVE_COLUMNS})
+    passed = check.ok
+    if verify:
+        verification = verify_study(study, check)
+        for key, value in verification.to_frame().iloc[0].items():
+            out[f"verify_{key}"] = value
+        out["verify_reason"] = verification.failure_reason() if not verification.passed else ""
+        passed = passed and verification.passed
+    out["pass_all"] = bool(passed)
+    return out
+
+
+# --------------------------------------------------------------------------------------------------- plan
+@dataclass(frozen=True)
+class RobustPlan:
+    """What a robust run evaluates: the samples (SI), their sweep points, and how they were drawn.
+
+    Attributes
+    ----------
+    spec : UncertaintySpec
+        The study's resolved ``[uncertainty]``.
+    base : dict
+        The raw study the samples modify.
+    name : str
+        Study name.
+    method : str
+        ``mc``, ``lhs`` or ``sobol``.
+    seed : int
+        The seed of the samples and of the bootstrap.
+    asked : int
+        Samples asked for (``sobol``: the evaluation budget, :func:`vdesign.uncertainty.unit_sample`).
+    values : ndarray, shape (samples, inputs)
+        The sampled inputs [SI], in ``spec.paths`` order.
+    points : tuple of Point
+        One sweep point per sample.
+    verify : bool
+        Run the closed-loop verification of every sample.
+    defaults : tuple of str
+        The settings taken from :data:`DEFAULT_SAMPLES`, :data:`DEFAULT_METHOD`, :data:`DEFAULT_SEED`.
+    """
+
+    spec: UncertaintySpec
+    base: dict[str, Any]
+    name: str
+    method: str
+    seed: int
+    asked: int
+    values: np.ndarray
+    points: tuple[Point, ...]
+    verify: bool
+    defaults: tuple[str, ...] = ()
+
+    @property
+    def evaluator(self) -> str:
+        """The sweep evaluator of a sample (:data:`vdesign.design.sweep.EVALUATORS`)."""
+        return "check-verify" if self.verify else "check"
+
+
+def plan_robust(
+    study: Study, samples: int | None = None, method: str | None = None, seed: int | None = None, verify: bool = False
+) -> RobustPlan:
+    """The samples of a robust run: arguments first, then ``[uncertainty]`` settings, then the stated defaults.
+
+    The nominal study is checked to be one ``vdesign check`` evaluates (a vane pump with its geometry) before any
+    sample runs, so a study that cannot be checked stops with its own one-line error.
+    """
+    from vdesign import uncertainty
+    from vdesign.design.sweep import Point, _point_key
+    from vdesign.pump_report import vane_geometry
+
+    spec = uncertainty.parse(study)
+    if study.pump.type != "vane":
+        raise StudyError(f"pump.type: vdesign robust checks vane pumps, the study's is {study.pump.type!r}")
+    vane_geometry(study)  # the nominal pump must exist (its own one-line error otherwise)
+    defaults = []
+    if samples is None:
+        samples = spec.samples
+    if samples is None:
+        samples = DEFAULT_SAMPLES
+        defaults.append(f"samples = {DEFAULT_SAMPLES}")
+    if method is None:
+        method = spec.method
+    if method is None:
+        method = DEFAULT_METHOD
+        defaults.append(f"method = {DEFAULT_METHOD}")
+    if seed is None:
+        seed = spec.seed
+    if seed is None:
+        seed = DEFAULT_SEED
+        defaults.append(f"seed = {DEFAULT_SEED}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"--seed: must be a whole number >= 0, got {seed!r}")
+    values = uncertainty.sample(spec, int(samples), method, int(seed))
+    base = {k: v for k, v in study.raw.items() if k != "sweep"}
+    base.setdefault("name", study.name)
+    points = []
+    for index, row in enumerate(values):
+        inputs = tuple((path, float(v)) for path, v in zip(spec.paths, row, strict=True))
+        # the key hashes the study, the values and the sample's number (a Saltelli design repeats rows)
+        points.append(Point(index, inputs, _point_key(base, [*inputs, ("#sample", index)])))
+    return RobustPlan(spec, base, study.name, method, int(seed), int(samples), values, tuple(points), verify,
+                      tuple(defaults))  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------------------------- run
+def run_robust(
+    plan: RobustPlan,
+    executor: Executor,
+    folder: str | Path,
+    resume: bool = False,
+    on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
+) -> RobustResult:
+    """Evaluate every sample not already in the journal of ``folder`` (the sweep's journal and executors)."""
+    from vdesign.design.sweep import run_sweep
+
+    sweep = run_sweep(plan.base, plan.name, plan.points, executor, folder, plan.evaluator, resume, on_rows=on_rows)
+    return RobustResult(plan, sweep.rows, skipped=sweep.skipped, counts=dict(sweep.counts))
+
+
+def yield_interval(passed: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """The Clopper-Pearson (exact) interval of a binomial proportion ``passed / n`` [-]; NaN for ``n = 0``.
+
+    >>> [round(v, 4) for v in yield_interval(0, 10)]  # closed form for k = 0: [0, 1 - (alpha/2)^(1/n)]
+    [0.0, 0.3085]
+    """
+    if n == 0:
+        return math.nan, math.nan
+    from scipy.stats import binomtest
+
+    ci = binomtest(int(passed), int(n)).proportion_ci(confidence_level=confidence, method="exact")
+    return float(ci.low), float(ci.high)
+
+
+@dataclass
+class RobustResult:
+    """Every sample's row (sorted by sample) and the reductions written by ``vdesign robust``.
+
+    Attributes
+    ----------
+    plan : RobustPlan
+    rows : list of dict
+        Sweep rows: ``point`` (the sample), inputs [SI], ``status``, ``error_message`` and the outputs of
+        :func:`evaluate_sample`.
+    skipped : int
+        Samples taken from the journal (``--resume``).
+    counts : dict
+        Samples by status (``ok``, ``infeasible``: the verification failed, ``error``).
+    notes : list of str
+        What the sensitivity analysis left out, and why.
+    """
+
+    plan: RobustPlan
+    rows: list[dict[str, Any]]
+    skipped: int = 0
+    counts: dict[str, int] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    _frame: pd.DataFrame | None = field(default=None, repr=False, compare=False)
+
+    def to_frame(self) -> pd.DataFrame:
+        """``robust.csv``: sample, status, error_message, the inputs in column units, pass, pass_*, the outputs."""
+        if self._frame is None:
+            self._frame = self._build_frame()
+        return self._frame.copy()
+
+    def _build_frame(self) -> pd.DataFrame:
+        from vdesign.design.sweep import SweepResult
+
+        frame = SweepResult(self.rows, self.plan.spec.paths).to_frame()
+        frame = frame.drop(columns=["key"]).rename(columns={"point": "sample"})
+        inputs = [self.column(p) for p in self.plan.spec.paths]
+        flags = ["pass_all"] + sorted(c for c in frame.columns if c.startswith("pass_") and c != "pass_all")
+        for flag in flags:
+            if flag not in frame:
+                frame[flag] = False
+        frame[flags] = frame[flags].fillna(False).astype(bool)  # a sample that raised passes nothing
+        rest = [c for c in frame.columns if c not in ["sample", "status", "error_message", *inputs, *flags]]
+        return frame[["sample", "status", "error_message", *inputs, *flags, *rest]]
+
+    def column(self, path: str) -> str:
+        """The ``robust.csv`` column of input ``path`` (``pump.tip_clearance`` -> ``pump.tip_clearance_mm``)."""
+        from vdesign.design.sweep import input_columns
+
+        return input_columns({path: [0.0]})[path][0]
+
+    def constraints(self) -> list[str]:
+        """The constraints of the samples, by name (a journaled row keeps its keys sorted, a fresh one in check
+        order: sorting makes the tables the same bytes after ``--resume``)."""
+        return sorted({key[5:] for row in self.rows for key in row if key.startswith("pass_") and key != "pass_all"})
+
+    def yield_frame(self) -> pd.DataFrame:
+        """``yield.csv``: per ``constraint`` (``all`` first, ``verification`` with ``--verify``): ``samples``,
+        ``passed``, ``errors``, ``yield_pct`` and its ``ci_low_pct``, ``ci_high_pct`` (95 % Clopper-Pearson)."""
+        import pandas as pd
+
+        frame = self.to_frame()
+        n_all = len(frame)
+        errors = int((frame["status"] == "error").sum())
+        evaluated = frame[frame["status"] != "error"]
+        groups: list[tuple[str, int, int]] = [("all", n_all, int(frame["pass_all"].sum()))]
+        for name in self.constraints():
+            groups.append((name, len(evaluated), int(evaluated[f"pass_{name}"].sum())))
+        if self.plan.verify and "verify_pass" in evaluated:
+            groups.append(
+                ("verification", len(evaluated), int(evaluated["verify_pass"].fillna(False).astype(bool).sum()))
+            )
+        records = []
+        for name, n, k in groups:
+            low, high = yield_interval(k, n)
+            records.append({
+                "constraint": name,
+                "samples": n,
+                "passed": k,
+                "errors": errors,
+                "yield_pct": 100.0 * k / n if n else math.nan,
+                "ci_low_pct": 100.0 * low,
+                "ci_high_pct": 100.0 * high,
+                "confidence_pct": 100.0 * CONFIDENCE,
+            })  # fmt: skip
+        return pd.DataFrame(records)
+
+    def numeric_columns(self, frame: pd.DataFrame | None = None) -> list[str]:
+        """The numeric, non-flag columns of ``robust.csv`` (inputs and outputs)."""
+        frame = self.to_frame() if frame is None else frame
+        skip = {"sample"}
+        return [c for c in frame.columns if c not in skip and frame[c].dtype.kind == "f"]
+
+    def quantile_frame(self) -> pd.DataFrame:
+        """``quantiles.csv``: a row per ``statistic`` (P5, P50, P95, mean, std) of every numeric column of the
+        samples that evaluated (linear interpolation between order statistics, numpy's default)."""
+        import pandas as pd
+
+        frame = self.to_frame()
+        frame = frame[frame["status"] != "error"]
+        columns = self.numeric_columns(frame)
+        values = frame[columns].to_numpy(dtype=float)
+        stats: dict[str, Any] = {"statistic": ["P5", "P50", "P95", "mean", "std"]}
+        for j, column in enumerate(columns):
+            x = values[:, j][np.isfinite(values[:, j])]
+            if x.size == 0:
+                stats[column] = [math.nan] * 5
+                continue
+            p5, p50, p95 = np.percentile(x, [5.0, 50.0, 95.0])
+            stats[column] = [float(p5), float(p50), float(p95), float(x.mean()), float(x.std(ddof=1)) if x.size > 1
+                             else math.nan]  # fmt: skip
+        return pd.DataFrame(stats)
+
+    def outputs(self, frame: pd.DataFrame | None = None) -> list[str]:
+        """The outputs the sensitivity analysis explains: each constraint's margin, the verification's error."""
+        frame = self.to_frame() if frame is None else frame
+        names = [f"margin_{c}_pct" for c in self.constraints()]
+        names += [c for c in ("verify_rms_error_pct",) if c in frame]
+        return [c for c in names if c in frame]
+
+    def sensitivity_frame(self) -> pd.DataFrame:
+        """``sensitivity.csv``: per ``output`` and ``input``, ``S1`` and ``ST`` (sobol) or ``S1`` (mc, lhs: RBD-FAST),
+        each with its ``*_conf`` (95 % bootstrap half-width); outputs that do not vary or miss samples are left
+        out and named in :attr:`notes`."""
+        import pandas as pd
+
+        frame = self.to_frame()
+        spec = self.plan.spec
+        X = self.plan.values
+        columns = ["output", "input", "method", "S1", "S1_conf", "ST", "ST_conf"]
+        records: list[dict[str, Any]] = []
+        self.notes = []
+        problem = {
+            "num_vars": len(spec.inputs),
+            "names": list(spec.paths),
+            "bounds": [[float(X[:, j].min()), float(X[:, j].max())] for j in range(X.shape[1])],
+        }
+        for output in self.outputs(frame):
+            y = frame[output].to_numpy(dtype=float)
+            finite = np.isfinite(y)
+            if not finite.any() or np.ptp(y[finite]) <= 1e-12 * max(1.0, float(np.abs(y[finite]).max())):
+                self.notes.append(f"{output}: does not vary over the samples (no sensitivity)")
+                continue
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # SALib's estimator notes (e.g. a negative index within its CI)
+                if self.plan.method == "sobol":
+                    if not finite.all():
+                        self.notes.append(f"{output}: {int((~finite).sum())} samples did not evaluate; Sobol "
+                                          "indices need every row of the Saltelli design")  # fmt: skip
+                        continue
+                    from SALib.analyze import sobol
+
+                    res = sobol.analyze(problem, y, calc_second_order=False, num_resamples=RESAMPLES,
+                                        conf_level=CONFIDENCE, seed=self.plan.seed)  # fmt: skip
+                    for j, path in enumerate(spec.paths):
+                        records.append({"output": output, "input": path, "method": "sobol",
+                                        "S1": float(res["S1"][j]), "S1_conf": float(res["S1_conf"][j]),
+                                        "ST": float(res["ST"][j]), "ST_conf": float(res["ST_conf"][j])})  # fmt: skip
+                else:
+                    if int(finite.sum()) <= 2 * RBD_HARMONICS:
+                        self.notes.append(f"{output}: {int(finite.sum())} samples; RBD-FAST needs more than "
+                                          f"{2 * RBD_HARMONICS} (twice its {RBD_HARMONICS} harmonics)")  # fmt: skip
+                        continue
+                    from SALib.analyze import rbd_fast
+
+                    res = rbd_fast.analyze(problem, X[finite], y[finite], M=RBD_HARMONICS, num_resamples=RESAMPLES,
+                                           conf_level=CONFIDENCE, seed=self.plan.seed)  # fmt: skip
+                    for j, path in enumerate(spec.paths):
+                        records.append({"output": output, "input": path, "method": "rbd-fast",
+                                        "S1": float(res["S1"][j]), "S1_conf": float(res["S1_conf"][j]),
+                                        "ST": math.nan, "ST_conf": math.nan})  # fmt: skip
+        return pd.DataFrame(records, columns=columns)
+
+    def weakest(self) -> str | None:
+        """The constraint with the lowest yield (ties: the lowest P5 margin), or None without constraints."""
+        table = self.yield_frame()
+        table = table[~table["constraint"].isin(["all", "verification"])]
+        if table.empty:
+            return None
+        q = self.quantile_frame().set_index("statistic")
+        table = table.assign(p5=[float(q.loc["P5", f"margin_{c}_pct"]) for c in table["constraint"]])
+        return str(table.sort_values(["yield_pct", "p5"], kind="stable").iloc[0]["constraint"])
+
+    def plot_histograms(self, path: str | Path) -> Path:
+        """``robust_hist.png``: each constraint's margin over the samples against its limit (0 %), yield titled."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        frame = self.to_frame()
+        frame = frame[frame["status"] != "error"]
+        yields = self.yield_frame().set_index("constraint")
+        names = self.constraints()
+        cols = 4
+        rows = max(1, math.ceil(len(names) / cols))
+        fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.4 * rows), constrained_layout=True, squeeze=False)
+        for ax, name in zip(axes.flat, names, strict=False):
+            x = frame[f"margin_{name}_pct"].to_numpy(dtype=float)
+            x = x[np.isfinite(x)]
+            varies = x.size > 1 and np.ptp(x) > 1e-9 * max(1.0, float(np.abs(x).max()))
+            ax.hist(x, bins=40 if varies else 1, color="C0")  # a margin that does not vary: one bar
+            ax.axvline(0.0, color="C3", lw=1.2, label="limit")
+            ax.set_title(f"{name}: yield {yields.loc[name, 'yield_pct']:.4g} %", fontsize=8)
+            ax.set_xlabel("margin [% of limit]", fontsize=7)
+            ax.tick_params(labelsize=6)
+        for ax in list(axes.flat)[len(names) :]:
+            ax.axis("off")
+        overall = yields.loc["all"]
+        fig.suptitle(f"{self.plan.name}: {len(self.rows)} samples ({self.plan.method}), overall yield "
+                     f"{overall['yield_pct']:.4g} % [{overall['ci_low_pct']:.4g}, {overall['ci_high_pct']:.4g}]; "
+                     "red line: the limit", fontsize=9)  # fmt: skip
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return Path(path)
+
+    def plot_tornado(self, path: str | Path, sensitivity: pd.DataFrame | None = None) -> Path:
+        """``tornado.png``: the sensitivity indices of the weakest constraint's margin per input, largest on top."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        table = self.sensitivity_frame() if sensitivity is None else sensitivity
+        weakest = self.weakest()
+        output = f"margin_{weakest}_pct" if weakest else None
+        part = table[table["output"] == output] if output is not None and not table.empty else table.iloc[0:0]
+        if part.empty and not table.empty:  # the weakest margin does not vary: the most sensitive output instead
+            output = str(table.loc[table["S1"].abs().idxmax(), "output"])
+            part = table[table["output"] == output]
+        sobol = self.plan.method == "sobol"
+        key, label = ("ST", "total order ST") if sobol else ("S1", "first order S1 (RBD-FAST)")
+        fig, ax = plt.subplots(figsize=(7, 0.45 * max(len(part), 1) + 1.6), constrained_layout=True)
+        if not part.empty:
+            part = part.sort_values(key, kind="stable")
+            y = np.arange(len(part))
+            ax.barh(y + 0.2, part[key], 0.4, xerr=part[f"{key}_conf"], color="C0", label=label)
+            if sobol:
+                ax.barh(y - 0.2, part["S1"], 0.4, xerr=part["S1_conf"], color="C1", label="first order S1")
+            ax.set_yticks(y, part["input"], fontsize=8)
+            ax.legend(fontsize=7)
+        ax.set(xlabel="sensitivity index [-] (95 % bootstrap bars)",
+               title=f"{self.plan.name}: what drives {output or 'no output (nothing varies)'}")  # fmt: skip
+        ax.title.set_fontsize(9)
+        ax.grid(alpha=0.3, axis="x")
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        return Path(path)
+
+    def headline(self) -> dict[str, Any]:
+        """Samples, statuses and the overall yield with its interval, for the terminal."""
+        overall = self.yield_frame().iloc[0]
+        return {
+            "samples": len(self.rows),
+            "method": self.plan.method,
+            "seed": self.plan.seed,
+            **{k: self.counts.get(k, 0) for k in ("ok", "infeasible", "error")},
+            "resumed": self.skipped,
+            "yield_pct": float(overall["yield_pct"]),
+            "ci_low_pct": float(overall["ci_low_pct"]),
+            "ci_high_pct": float(overall["ci_high_pct"]),
+            "weakest": self.weakest() or "",
+        }
+
+
+def write_robust(result: RobustResult, folder: str | Path, plots: bool = True) -> list[str]:
+    """``robust.csv``, ``yield.csv``, ``quantiles.csv``, ``sensitivity.csv`` and the plots; returns the names."""
+    from vdesign.io import write_csv
+
+    folder = Path(folder)
+    sensitivity = result.sensitivity_frame()
+    tables: Sequence[tuple[str, Any]] = (
+        ("robust.csv", result.to_frame()),
+        ("yield.csv", result.yield_frame()),
+        ("quantiles.csv", result.quantile_frame()),
+        ("sensitivity.csv", sensitivity),
+    )
+    for name, frame in tables:
+        write_csv(frame, folder / name)
+    names = [name for name, _ in tables]
+    if plots:
+        result.plot_histograms(folder / "robust_hist.png")
+        result.plot_tornado(folder / "tornado.png", sensitivity)
+        names += ["robust_hist.png", "tornado.png"]
+    return names
