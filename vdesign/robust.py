@@ -394,6 +394,13 @@ class RobustResult:
             "names": list(spec.paths),
             "bounds": [[float(X[:, j].min()), float(X[:, j].max())] for j in range(X.shape[1])],
         }
+        usable = (
+            int(np.isfinite(frame[self.outputs(frame)].to_numpy(dtype=float)).all(axis=1).sum()) if len(frame) else 0
+        )
+        if self.plan.method != "sobol" and usable <= 2 * RBD_HARMONICS:
+            self.notes.append(f"sensitivity: {usable} evaluated samples; RBD-FAST needs more than "
+                              f"{2 * RBD_HARMONICS} (twice its {RBD_HARMONICS} harmonics): no indices")  # fmt: skip
+            return pd.DataFrame(records, columns=columns)
         for output in self.outputs(frame):
             y = frame[output].to_numpy(dtype=float)
             finite = np.isfinite(y)
@@ -453,14 +460,24 @@ class RobustResult:
         names = self.constraints()
         cols = 4
         rows = max(1, math.ceil(len(names) / cols))
-        fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.4 * rows), constrained_layout=True, squeeze=False)
+        # a fixed grid (constrained_layout costs seconds on 20 axes)
+        fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.4 * rows + 0.6), squeeze=False)
+        fig.subplots_adjust(left=0.05, right=0.98, bottom=0.08, top=1.0 - 0.7 / (2.4 * rows + 0.6), hspace=0.65,
+                            wspace=0.3)  # fmt: skip
         for ax, name in zip(axes.flat, names, strict=False):
             x = frame[f"margin_{name}_pct"].to_numpy(dtype=float)
             x = x[np.isfinite(x)]
             varies = x.size > 1 and np.ptp(x) > 1e-9 * max(1.0, float(np.abs(x).max()))
             ax.hist(x, bins=40 if varies else 1, color="C0")  # a margin that does not vary: one bar
-            ax.axvline(0.0, color="C3", lw=1.2, label="limit")
-            ax.set_title(f"{name}: yield {yields.loc[name, 'yield_pct']:.4g} %", fontsize=8)
+            title = f"{name}: yield {yields.loc[name, 'yield_pct']:.4g} %"
+            if x.size:
+                span = max(float(np.ptp(x)), 1e-3 * max(1.0, float(np.abs(x).max())))
+                if x.min() - 2.0 * span <= 0.0 <= x.max() + 2.0 * span:
+                    ax.axvline(0.0, color="C3", lw=1.2, label="limit")
+                else:  # the limit far from the spread would squeeze the histogram to a line
+                    ax.set_xlim(x.min() - 0.1 * span, x.max() + 0.1 * span)
+                    title += ", limit off scale"
+            ax.set_title(title, fontsize=8)
             ax.set_xlabel("margin [% of limit]", fontsize=7)
             ax.tick_params(labelsize=6)
         for ax in list(axes.flat)[len(names) :]:
@@ -468,7 +485,7 @@ class RobustResult:
         overall = yields.loc["all"]
         fig.suptitle(f"{self.plan.name}: {len(self.rows)} samples ({self.plan.method}), overall yield "
                      f"{overall['yield_pct']:.4g} % [{overall['ci_low_pct']:.4g}, {overall['ci_high_pct']:.4g}]; "
-                     "red line: the limit", fontsize=9)  # fmt: skip
+                     "red line: the limit (margin 0)", fontsize=9)  # fmt: skip
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return Path(path)
