@@ -183,7 +183,7 @@ def test_sensitivity_of_the_real_check(study_file: Path, tmp_path: Path) -> None
     # omega (R + x_max) does not see the load: all its variance is the speed's
     assert tip.loc["pump.speed", "ST"] == pytest.approx(1.0, abs=0.05)
     assert abs(tip.loc["load.mass", "ST"]) < 0.02
-    assert any("does not vary" in note for note in result.notes)  # e.g. rotor_gap: geometry only
+    assert any("does not vary" in note and "margin_rotor_gap_pct" in note for note in result.notes)  # geometry only
 
 
 def _robust(study: Path, out: Path, *args: str) -> dict[str, bytes]:
@@ -291,3 +291,15 @@ def test_a_sample_that_cannot_be_built_fails_and_is_counted(study_file: Path, tm
     (tmp_path / "w").mkdir()
     assert "yield.csv" in write_robust(result, tmp_path / "w", plots=True)
     assert (tmp_path / "w" / "tornado.png").is_file() and (tmp_path / "w" / "robust_hist.png").is_file()
+
+
+def test_an_input_the_requirement_overrides_is_named(study_file: Path, tmp_path: Path) -> None:
+    # [requirements] tip_clearance wins over [pump]'s (vdesign.design.requirements): sampling the pump's moves nothing
+    text = study_file.read_text().replace("[requirements]\n", '[requirements]\ntip_clearance = "6 um"\n', 1)
+    text += '"pump.tip_clearance" = { tol = "2 um" }\n"pump.axial_clearance" = { tol = "2 um" }\n'
+    path = tmp_path / "override.toml"
+    path.write_text(text)
+    plan = plan_robust(load_study(path), samples=8)
+    assert plan.inert == ("pump.tip_clearance",)
+    result = runner.invoke(app, ["robust", str(path), "-o", str(tmp_path / "o"), "-n", "8", "--executor", "serial"])
+    assert result.exit_code == 0 and "pump.tip_clearance moves no margin" in result.output

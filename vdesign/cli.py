@@ -619,6 +619,7 @@ def robust(
                 "verify": verify,
                 "inputs": inputs,
                 "defaults_used": list(plan.defaults),
+                "inert_inputs": list(plan.inert),
                 "yield_interval": f"Clopper-Pearson exact, {CONFIDENCE:.0%} (scipy.stats.binomtest)",
                 "sensitivity": "SALib sobol (Saltelli design)" if plan.method == "sobol" else "SALib rbd_fast",
                 "sensitivity_notes": result.notes,
@@ -627,6 +628,9 @@ def robust(
             _commit(run, seed=plan.seed, extra=extra)
         if plan.defaults:
             typer.echo(f"defaults used: {'; '.join(plan.defaults)}")
+        for path in plan.inert:
+            typer.echo(f"warning: {path} moves no margin of vdesign check over its range (does [requirements] "
+                       "override it? only --verify reads it?)", err=True)  # fmt: skip
         for note in result.notes:
             typer.echo(f"note: {note}", err=True)
         _table(f"robust: {study.name}", result.headline())

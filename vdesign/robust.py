@@ -163,6 +163,8 @@ class RobustPlan:
         Run the closed-loop verification of every sample.
     defaults : tuple of str
         The settings taken from :data:`DEFAULT_SAMPLES`, :data:`DEFAULT_METHOD`, :data:`DEFAULT_SEED`.
+    inert : tuple of str
+        Inputs that move no ``vdesign check`` margin over their range (:func:`_inert_inputs`).
     """
 
     spec: UncertaintySpec
@@ -175,6 +177,7 @@ class RobustPlan:
     points: tuple[Point, ...]
     verify: bool
     defaults: tuple[str, ...] = ()
+    inert: tuple[str, ...] = ()
 
     @property
     def evaluator(self) -> str:
@@ -217,6 +220,7 @@ def plan_robust(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"--seed: must be a whole number >= 0, got {seed!r}")
     values = uncertainty.sample(spec, int(samples), method, int(seed))
+    inert = _inert_inputs(study, spec)
     base = {k: v for k, v in study.raw.items() if k != "sweep"}
     base.setdefault("name", study.name)
     points = []
@@ -225,7 +229,29 @@ def plan_robust(
         # the key hashes the study, the values and the sample's number (a Saltelli design repeats rows)
         points.append(Point(index, inputs, _point_key(base, [*inputs, ("#sample", index)])))
     return RobustPlan(spec, base, study.name, method, int(seed), int(samples), values, tuple(points), verify,
-                      tuple(defaults))  # fmt: skip
+                      tuple(defaults), inert)  # fmt: skip
+
+
+def _inert_inputs(study: Study, spec: UncertaintySpec) -> tuple[str, ...]:
+    """Inputs that move no margin of ``vdesign check`` between their lowest and highest value (the others at
+    their nominal): a key the requirement overrides (``[requirements] tip_clearance`` over ``[pump]``'s) or one
+    only the closed-loop verification reads. Said, not refused: with ``--verify`` such a key may matter."""
+    from vdesign import uncertainty
+    from vdesign.design import run_check
+
+    def margins(changes: dict[str, float]) -> list[float] | None:
+        try:
+            return [r.margin for r in run_check(uncertainty.apply(study, changes)).rows]
+        except (ValueError, StudyError):  # an end that cannot be checked does move the outcome
+            return None
+
+    inert = []
+    for item in spec.inputs:
+        low, high = (float(v) for v in item.ppf([0.0, 1.0]))
+        a, b = margins({item.path: low}), margins({item.path: high})
+        if a is not None and a == b:
+            inert.append(item.path)
+    return tuple(inert)
 
 
 # ---------------------------------------------------------------------------------------------------- run
@@ -401,11 +427,12 @@ class RobustResult:
             self.notes.append(f"sensitivity: {usable} evaluated samples; RBD-FAST needs more than "
                               f"{2 * RBD_HARMONICS} (twice its {RBD_HARMONICS} harmonics): no indices")  # fmt: skip
             return pd.DataFrame(records, columns=columns)
+        constant: list[str] = []
         for output in self.outputs(frame):
             y = frame[output].to_numpy(dtype=float)
             finite = np.isfinite(y)
             if not finite.any() or np.ptp(y[finite]) <= 1e-12 * max(1.0, float(np.abs(y[finite]).max())):
-                self.notes.append(f"{output}: does not vary over the samples (no sensitivity)")
+                constant.append(output)
                 continue
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # SALib's estimator notes (e.g. a negative index within its CI)
@@ -435,6 +462,8 @@ class RobustResult:
                         records.append({"output": output, "input": path, "method": "rbd-fast",
                                         "S1": float(res["S1"][j]), "S1_conf": float(res["S1_conf"][j]),
                                         "ST": math.nan, "ST_conf": math.nan})  # fmt: skip
+        if constant:
+            self.notes.append(f"no sensitivity of what does not vary over the samples: {', '.join(constant)}")
         return pd.DataFrame(records, columns=columns)
 
     def weakest(self) -> str | None:
