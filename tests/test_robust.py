@@ -184,6 +184,10 @@ def test_sensitivity_of_the_real_check(study_file: Path, tmp_path: Path) -> None
     assert tip.loc["pump.speed", "ST"] == pytest.approx(1.0, abs=0.05)
     assert abs(tip.loc["load.mass", "ST"]) < 0.02
     assert any("does not vary" in note and "margin_rotor_gap_pct" in note for note in result.notes)  # geometry only
+    # the yield counts Saltelli's A and B rows only: 2 x 64 base rows of the 256 (d = 2: 64 (2 + 2) rows)
+    assert len(result.rows) == 256 and result.yield_frame().set_index("constraint").loc["all", "samples"] == 128
+    row = result.yield_frame().set_index("constraint").loc["tip_speed"]
+    assert row["ci_low_pct"] / 100 <= norm.cdf(0.5) <= row["ci_high_pct"] / 100  # the study's limit is at z = 0.5
 
 
 def _robust(study: Path, out: Path, *args: str) -> dict[str, bytes]:

@@ -12,7 +12,8 @@ sweep point whose key hashes the study, the sample's values and its number), and
   (exact binomial) interval (``scipy.stats.binomtest(...).proportion_ci(method="exact")``; Clopper & Pearson
   1934). A sample that cannot be evaluated (a geometry that cannot exist) fails overall. The interval assumes
   independent samples: it is exact for ``mc``, conservative for ``lhs`` (stratification lowers the variance of
-  the estimate, McKay et al. 1979) and approximate for ``sobol`` (Saltelli's rows are not independent);
+  the estimate, McKay et al. 1979); with ``sobol`` the yield counts Saltelli's matrices A and B only (their
+  mixed rows repeat all inputs but one, :meth:`RobustResult.yield_frame`);
 - ``quantiles.csv``: P5, P50, P95, mean and std of every numeric output and input (one row per statistic, the
   columns of ``robust.csv``, so every column keeps its unit);
 - ``sensitivity.csv``: per output and input, with ``method = "sobol"`` the first and total order Sobol indices
@@ -341,10 +342,17 @@ class RobustResult:
 
     def yield_frame(self) -> pd.DataFrame:
         """``yield.csv``: per ``constraint`` (``all`` first, ``verification`` with ``--verify``): ``samples``,
-        ``passed``, ``errors``, ``yield_pct`` and its ``ci_low_pct``, ``ci_high_pct`` (95 % Clopper-Pearson)."""
+        ``passed``, ``errors``, ``yield_pct`` and its ``ci_low_pct``, ``ci_high_pct`` (95 % Clopper-Pearson).
+
+        With ``sobol`` only the rows of Saltelli's matrices A and B count (two scrambled Sobol sequences): a row
+        of A with column i from B repeats all but one input of its A row, so counting those would claim
+        ``d + 2`` times the independent samples there are and an interval too narrow."""
         import pandas as pd
 
         frame = self.to_frame()
+        if self.plan.method == "sobol":
+            per = len(self.plan.spec.inputs) + 2  # A, AB_1 .. AB_d, B per base row (SALib's layout)
+            frame = frame[frame["sample"].mod(per).isin((0, per - 1))]
         n_all = len(frame)
         errors = int((frame["status"] == "error").sum())
         evaluated = frame[frame["status"] != "error"]
