@@ -104,24 +104,46 @@ def test_the_chosen_motor_is_the_smallest_that_fits(
 
 def test_bundled_catalogue_rows_are_the_cited_table() -> None:
     motors = {m.name: m for m in load_motors()}
-    # Beckhoff AM8000/AM8500 documentation v2.4 (2015-01-05), "Documented motors": M0, n at 230 V, J w/o brake
+    # Yaskawa Sigma-7 Rotary Servomotor Product Manual, 200 V ratings without gears, typed here from the tables:
+    # rated torque, instantaneous maximum torque [N m], rated / maximum speed [rpm], rotor inertia [1e-4 kg m^2]
     table = {
-        "AM8011-wByz": (0.20, 8000, 0.0294),
-        "AM8013-wDyz": (0.52, 8000, 0.0670),
-        "AM8031-wDyz": (1.38, 3300, None),
+        "SGM7J-A5A": (0.159, 0.557, 3000, 6000, 0.0395),  # sec. 4.2.2, p. 4-4
+        "SGM7J-04A": (1.27, 4.46, 3000, 6000, 0.486),
+        "SGM7J-08A": (2.39, 8.36, 3000, 6000, 1.59),
+        "SGM7A-15A": (4.90, 14.7, 3000, 6000, 2.00),  # sec. 5.2.4, p. 5-7
+        "SGM7A-30A": (9.80, 29.4, 3000, 6000, 7.00),
+        "SGM7A-50A": (15.8, 47.6, 3000, 6000, 12.3),
     }
-    for name, (m0, rpm, inertia) in table.items():
+    for name, (rated, peak, rpm, top, inertia) in table.items():
         m = motors[name]
-        assert m.standstill_torque == pytest.approx(m0) and m.rated_speed == pytest.approx(rpm * RPM)
-        assert math.isnan(m.inertia) if inertia is None else m.inertia == pytest.approx(inertia * 1e-4)
-    assert all(m.source for m in motors.values())
-    assert all(math.isnan(m.peak_torque) for m in motors.values())  # the cited table gives no peak: left empty
+        assert m.continuous_torque == pytest.approx(rated) and m.peak_torque == pytest.approx(peak)
+        assert m.rated_speed == pytest.approx(rpm * RPM) and m.max_speed == pytest.approx(top * RPM)
+        assert m.inertia == pytest.approx(inertia * 1e-4)
+    for m in motors.values():  # every row gives what the thermal and peak checks need, and cites its table
+        assert m.source.startswith("Yaskawa Sigma-7") and "p. " in m.source
+        assert math.isfinite(m.rated_torque) and math.isfinite(m.peak_torque) and math.isfinite(m.inertia)
+        assert m.peak_torque > m.rated_torque and m.max_speed >= m.rated_speed
+
+
+def test_the_bundled_catalogue_checks_the_peak(tmp_path: Path) -> None:
+    result = CliRunner().invoke(app, ["check", str(ROOT / "studies" / "prototype_design.toml"), "-o",
+                                      str(tmp_path / "out")])  # fmt: skip
+    assert result.exit_code in (0, 1), result.output
+    assert "peak torque" not in result.output  # no "not checked" warning
+    check = pd.read_csv(tmp_path / "out" / "check.csv").set_index("constraint")
+    assert {"motor_thermal", "motor_peak", "motor_speed"} <= set(check.index)
+    drive = pd.read_csv(tmp_path / "out" / "drive.csv").iloc[0]
+    assert bool(drive["motor_peak_checked"]) and drive["motor"].startswith("SGM7")
+    assert check.loc["motor_peak", "limit"] == pytest.approx(drive["motor_peak_torque_Nm"])
 
 
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("name,rated_speed_rpm\nX,100\n", "no column 'standstill_torque_Nm'"),
+        ("name,rated_speed_rpm\nX,100\n", "no column 'rated_torque_Nm' or 'standstill_torque_Nm'"),
+        ("name,standstill_torque_Nm,rated_torque_Nm,rated_speed_rpm\nX,,,100\n", "row 2 .X.: neither"),
+        ("name,rated_torque_Nm,rated_speed_rpm\nX,1,\n", "row 2 rated_speed_rpm: not a number"),
+        ("name,rated_torque_Nm,max_speed_rpm,rated_speed_rpm\nX,1,inf,100\n", "row 2 max_speed_rpm: must be"),
         ("name,standstill_torque_Nm,rated_speed_rpm\nX,abc,100\n", "row 2 standstill_torque_Nm: not a number"),
         ("name,standstill_torque_Nm,rated_speed_rpm\nX,-1,100\n", "row 2 standstill_torque_Nm: must be a positive"),
         ("name,standstill_torque_Nm,rated_speed_rpm\nX,1,nan\n", "row 2 rated_speed_rpm: must be a positive"),

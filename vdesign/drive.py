@@ -20,11 +20,14 @@ limits in the catalogue: some motor fits, and :func:`choose_motor` picks the sma
 
 Examples
 --------
+The bundled catalogue (Yaskawa Sigma-7 SGM7J/SGM7A, 200 V; sources in the file):
+
 >>> motors = load_motors()
 >>> [m.name for m in motors][:2]
-['AM8011-wByz', 'AM8012-wCyz']
->>> round(motors[0].continuous_torque, 3), round(motors[0].rated_speed * 60 / (2 * 3.141592653589793))
-(0.2, 8000)
+['SGM7J-A5A', 'SGM7J-01A']
+>>> m = motors[0]
+>>> m.continuous_torque, m.peak_torque, round(m.rated_speed / RPM), round(m.max_speed / RPM)
+(0.159, 0.557, 3000, 6000)
 """
 
 from __future__ import annotations
@@ -77,9 +80,10 @@ class Motor:
     ----------
     name : str
     standstill_torque : float
-        M0, continuous below 100 rpm [N m].
+        M0, continuous below 100 rpm [N m]; NaN when the catalogue does not give it.
     rated_torque : float
-        Continuous torque at the rated speed [N m]; NaN when the catalogue does not give it.
+        Continuous torque at the rated speed [N m]; NaN when the catalogue does not give it (one of the two is
+        always given).
     peak_torque : float
         [N m]; NaN when the catalogue does not give it.
     rated_speed : float
@@ -88,6 +92,9 @@ class Motor:
         Rotor moment of inertia [kg m^2]; NaN when not given.
     source : str
         The datasheet the row comes from.
+    max_speed : float
+        Maximum speed [rad/s]; NaN when not given (reported, not checked: the continuous torque holds up to the
+        rated speed).
     """
 
     name: str
@@ -97,6 +104,7 @@ class Motor:
     rated_speed: float
     inertia: float
     source: str
+    max_speed: float = math.nan
 
     @property
     def continuous_torque(self) -> float:
@@ -104,14 +112,16 @@ class Motor:
         return self.rated_torque if math.isfinite(self.rated_torque) else self.standstill_torque
 
 
-_COLUMNS = ("name", "standstill_torque_Nm", "rated_torque_Nm", "peak_torque_Nm", "rated_speed_rpm", "inertia_kg_cm2")
+_COLUMNS = ("name", "standstill_torque_Nm", "rated_torque_Nm", "peak_torque_Nm", "rated_speed_rpm", "max_speed_rpm",
+            "inertia_kg_cm2")  # fmt: skip
 
 
 def load_motors(path: str | Path | None = None) -> tuple[Motor, ...]:
     """Read a motor catalogue CSV (``#`` lines are comments); the bundled one when ``path`` is None.
 
-    Columns: ``name``, ``standstill_torque_Nm``, ``rated_speed_rpm`` (required, positive); ``rated_torque_Nm``,
-    ``peak_torque_Nm``, ``inertia_kg_cm2`` (may be empty); ``source`` and anything else are kept as text.
+    Columns: ``name``, ``rated_speed_rpm`` (required, positive), ``standstill_torque_Nm`` and ``rated_torque_Nm``
+    (at least one of them, positive, in every row); ``peak_torque_Nm``, ``max_speed_rpm``, ``inertia_kg_cm2`` (may
+    be empty); ``source`` and anything else are kept as text.
 
     Raises
     ------
@@ -130,9 +140,11 @@ def load_motors(path: str | Path | None = None) -> tuple[Motor, ...]:
     lines = [line for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
     reader = csv.DictReader(io.StringIO("\n".join(lines)))
     header = reader.fieldnames or []
-    for column in ("name", "standstill_torque_Nm", "rated_speed_rpm"):
+    for column in ("name", "rated_speed_rpm"):
         if column not in header:
             raise MotorError(f"{path}: no column {column!r} (columns: {', '.join(_COLUMNS)}, source)")
+    if "standstill_torque_Nm" not in header and "rated_torque_Nm" not in header:
+        raise MotorError(f"{path}: no column 'rated_torque_Nm' or 'standstill_torque_Nm' (the continuous torque)")
     motors = []
     for number, row in enumerate(reader, start=2):
         if None in row or any(v is None for v in row.values()):
@@ -153,15 +165,19 @@ def load_motors(path: str | Path | None = None) -> tuple[Motor, ...]:
         name = (row.get("name") or "").strip()
         if not name:
             raise MotorError(f"{path}: row {number} name: empty")
+        standstill, rated = cell("standstill_torque_Nm", False), cell("rated_torque_Nm", False)
+        if math.isnan(standstill) and math.isnan(rated):
+            raise MotorError(f"{path}: row {number} ({name}): neither rated_torque_Nm nor standstill_torque_Nm given")
         motors.append(
             Motor(
                 name=name,
-                standstill_torque=cell("standstill_torque_Nm", True),
-                rated_torque=cell("rated_torque_Nm", False),
+                standstill_torque=standstill,
+                rated_torque=rated,
                 peak_torque=cell("peak_torque_Nm", False),
                 rated_speed=cell("rated_speed_rpm", True) * RPM,
                 inertia=cell("inertia_kg_cm2", False) * 1e-4,
                 source=(row.get("source") or "").strip(),
+                max_speed=cell("max_speed_rpm", False) * RPM,
             )
         )
     if not motors:
@@ -299,6 +315,7 @@ class DriveResult:
             "motor_continuous_torque_Nm": m.continuous_torque if m else math.nan,
             "motor_peak_torque_Nm": m.peak_torque if m else math.nan,
             "motor_rated_speed_rpm": m.rated_speed / RPM if m else math.nan,
+            "motor_max_speed_rpm": m.max_speed / RPM if m else math.nan,
             "motor_inertia_kg_cm2": m.inertia * 1e4 if m else math.nan,
             "motor_peak_checked": self.peak_checked,
             "motor_source": m.source if m else "",
