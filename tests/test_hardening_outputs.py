@@ -475,20 +475,43 @@ def test_commands_keep_their_own_entries_and_a_rerun_replaces_only_its_own(tmp_p
     assert on_disk == sorted({*again["pump"]["files"], *again["check"]["files"], MANIFEST})
 
 
-def test_a_run_of_another_study_removes_the_stale_runs_and_says_so(tmp_path: Path) -> None:
+def test_a_run_of_another_study_keeps_the_other_commands_files(tmp_path: Path) -> None:
+    # the stale rule: only files an earlier run of the SAME command wrote are removed (issue 15)
     out = tmp_path / "o"
     first = _study(tmp_path)
     assert _run("pump", first, "-o", out).exit_code == 0
     assert _run("check", first, "-o", out).exit_code in (0, 1)
+    check_files = read_manifest(out)["runs"]["check"]["files"]
     (out / "my_notes.txt").write_text("mine")  # a file no manifest lists is never touched
     other = _study(tmp_path, "wide_pump", PUMP_STUDY.replace("25 bar", "40 bar"), "other.toml")
     result = _run("pump", other, "-o", out)
     assert result.exit_code == 0
     notes = [line for line in result.output.splitlines() if line.startswith("note: ")]
-    assert len(notes) == 1 and "check" in notes[0] and "check.csv" in notes[0]
+    assert len(notes) == 1 and "check run of another study" in notes[0] and "kept" in notes[0]
     runs = read_manifest(out)["runs"]
-    assert list(runs) == ["pump"]
-    assert sorted(p.name for p in out.iterdir()) == sorted([*runs["pump"]["files"], MANIFEST, "my_notes.txt"])
+    assert sorted(runs) == ["check", "pump"] and runs["check"]["files"] == check_files
+    assert runs["pump"]["study"]["sha256"] != runs["check"]["study"]["sha256"]  # each entry names its own study
+    listed = {*runs["pump"]["files"], *runs["check"]["files"]}
+    assert sorted(p.name for p in out.iterdir()) == sorted([*listed, MANIFEST, "my_notes.txt"])
+
+
+def test_check_of_design_best_in_the_designs_folder_keeps_the_design(tmp_path: Path) -> None:
+    # the new user's path: design, then check the chosen pump into the same folder (a different study: the
+    # design_best.toml the design wrote); every file of the design run must still be there afterwards
+    study = ROOT / "tests" / "data" / "feed_axis.toml"  # a new user's oil feed axis, not the thesis rig
+    out = tmp_path / "o"
+    designed = _run("design", str(study), "-o", str(out), "--no-plots")
+    assert designed.exit_code == 0, designed.output
+    design_files = read_manifest(out)["runs"]["design"]["files"]
+    assert "design_best.toml" in design_files and "design.csv" in design_files
+    checked = _run("check", str(out / "design_best.toml"), "-o", str(out), "--no-plots")
+    assert checked.exit_code in (0, 1), checked.output
+    runs = read_manifest(out)["runs"]
+    assert runs["design"]["files"] == design_files and all((out / f).is_file() for f in design_files)
+    assert (out / "check.csv").is_file() and "check.csv" in runs["check"]["files"]
+    # and a second check removes nothing of the design either
+    again = _run("check", str(out / "design_best.toml"), "-o", str(out), "--no-plots")
+    assert again.exit_code == checked.exit_code and all((out / f).is_file() for f in design_files)
 
 
 def test_files_an_earlier_run_of_the_same_command_wrote_are_removed(tmp_path: Path) -> None:
@@ -511,10 +534,12 @@ def test_the_flat_manifest_of_earlier_versions_reads_as_one_run(tmp_path: Path) 
     (tmp_path / MANIFEST).write_text(json.dumps(flat))
     assert read_manifest(tmp_path) == {"format": 2, "runs": {"design": flat}}
     assert read_manifest(tmp_path / "nowhere") == {"format": 2, "runs": {}}
-    # a new run of another study replaces it (with its listed file)
+    # a run of another command (and study) keeps it, with its listed file; the same command replaces it
     (tmp_path / "design.csv").write_text("x")
     write_manifest(tmp_path, "pump", None, [])
-    assert list(read_manifest(tmp_path)["runs"]) == ["pump"] and not (tmp_path / "design.csv").exists()
+    assert sorted(read_manifest(tmp_path)["runs"]) == ["design", "pump"] and (tmp_path / "design.csv").exists()
+    write_manifest(tmp_path, "design", None, [])
+    assert read_manifest(tmp_path)["runs"]["design"]["files"] == [] and not (tmp_path / "design.csv").exists()
 
 
 BAD_MANIFESTS = [

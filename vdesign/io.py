@@ -14,8 +14,10 @@ SIGTERM) leaves the output folder as it was.
                                          "sha256"}, ...extra}}}
 
 A command that runs again replaces its own entry and removes the files of its earlier run that it did not
-write again; entries of other commands stay only while their study is the same (same sha256), otherwise their
-files are stale and are removed with their entry. Only files a manifest lists are ever removed.
+write again (stale: an earlier run of the same command wrote them). Entries of other commands stay, with their
+files, whatever their study (each entry names its own; ``vdesign check design_best.toml -o`` the design's folder
+keeps the design); a file this run writes that another command listed becomes this run's. Only files an earlier
+run of the same command listed are ever removed.
 """
 
 from __future__ import annotations
@@ -490,16 +492,18 @@ def _merge_manifest(
     notes = []
     earlier = runs.pop(command, None)
     stale_own = [f for f in (earlier or {}).get("files", []) if f not in written]
-    stale_other: dict[str, list[str]] = {}
     kept: dict[str, dict[str, Any]] = {}
     for other, other_entry in runs.items():
-        if _study_sha(other_entry) != _study_sha(entry):
-            stale_other[other] = list(other_entry.get("files", []))
-            continue
         # a file this run wrote is this run's now, even if another command wrote it before
         remaining = [f for f in other_entry.get("files", []) if f not in written]
         if remaining or not other_entry.get("files"):
             kept[other] = {**other_entry, "files": remaining}
+            if _study_sha(other_entry) != _study_sha(entry):
+                named = other_entry.get("study")
+                name = str(named.get("name", "?")) if isinstance(named, dict) else "?"
+                notes.append(
+                    f"{folder} also holds the {other} run of another study ({_short(name)}); its files are kept"
+                )
     protected = set(written) | {f for e in kept.values() for f in e["files"]} | {MANIFEST, LOCK}
     path = atomic_write_text(
         folder / MANIFEST,
@@ -508,13 +512,6 @@ def _merge_manifest(
     removed = _remove_listed(folder, [f for f in stale_own if f not in protected])
     if removed:
         notes.append(f"removed {', '.join(removed)} of the earlier {command} run in {folder} (not written this time)")
-    for other, names in stale_other.items():
-        removed = _remove_listed(folder, [f for f in names if f not in protected])
-        notes.append(
-            f"removed the {other} run of another study from {folder}"
-            + (f" ({', '.join(removed)})" if removed else "")
-            + " so the folder holds one study's results"
-        )
     return path, notes
 
 
@@ -530,8 +527,8 @@ def write_manifest(
     """Write this command's entry of ``manifest.json``: what ran, on what, with which versions, which files.
 
     The command's earlier entry is replaced, and the files it listed that this run did not write are removed;
-    entries of other commands on another study (a different sha256) are removed with their files. See the
-    module docstring for the schema. Prefer :func:`open_run`, which also locks and stages the folder.
+    entries of other commands stay with their files (whatever their study). See the module docstring for the
+    schema. Prefer :func:`open_run`, which also locks and stages the folder.
     """
     return _merge_manifest(Path(folder), command, study, files, solver_options, seed, extra)[0]
 
