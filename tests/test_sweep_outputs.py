@@ -131,6 +131,24 @@ def test_objectives_that_do_not_conflict_are_reported() -> None:
     assert len(notes) == 1 and "point 0 is best in mass_kg and input_energy_J" in notes[0]
 
 
+@pytest.mark.parametrize("counts", [(3, 2), (3, 3), (4,), (5,)])
+def test_a_fixed_requirement_with_one_point_is_not_called_conflict_free(counts: tuple[int, ...]) -> None:
+    # every axis a requirement: each fixed requirement holds one design, so there is no trade-off to judge
+    import itertools
+
+    values = [[f"{10 + 5 * j} mm" for j in range(n)] for n in counts]
+    keys = ["requirements.bore", "requirements.stroke", "requirements.amplitude"][: len(counts)]
+    rows = [
+        {"point": i, "key": f"k{i}", **dict(zip(keys, combo, strict=True)), "status": "ok", "error_message": "",
+         "mass_kg": 1.0 + 0.5 * ((i // 2) % 2), "input_energy_J": 2.0 + (i % 3 == 0)}
+        for i, combo in enumerate(itertools.product(*values))
+    ]  # fmt: skip
+    result = SweepResult(rows, tuple(keys), ("mass_kg", "input_energy_J"))
+    assert result.fixed_requirements() == [f"{k}_mm" for k in keys]  # no objective stands for an axis
+    assert len(result.pareto_frame()) == len(rows)  # a front of one per fixed requirement
+    assert result.conflict_free() == []
+
+
 @pytest.mark.parametrize(("total", "batch"), [(25, 1), (100, 7), (3, 1), (40, 40)])
 def test_progress_log_one_line_per_ten_percent(total: int, batch: int, capsys: pytest.CaptureFixture[str]) -> None:
     log = _ProgressLog(total)

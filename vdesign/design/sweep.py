@@ -572,14 +572,23 @@ class SweepResult:
         return pd.concat(fronts).sort_values("point", kind="stable").reset_index(drop=True)
 
     def conflict_free(self) -> list[str]:
-        """Fronts whose objectives do not conflict (one design is best in every objective), described."""
+        """Fronts whose objectives do not conflict (one design is best in every objective), described.
+
+        A fixed requirement with a single successful point has nothing to compare (every axis is a requirement):
+        it is not reported as a conflict-free front.
+        """
         front = self.pareto_frame()
         if front.empty:
             return []
         groups = self.fixed_requirements()
         parts = [("all points", front)] if not groups else list(front.groupby(groups, sort=True))
+        frame = self.to_frame()
+        ok = frame[frame["status"] == "ok"]
+        sizes = {"all points": len(ok)} if not groups else ok.groupby(groups, sort=True).size().to_dict()
         out = []
         for name, part in parts:
+            if sizes.get(name, 0) < 2:
+                continue
             if len(part.drop_duplicates(list(self.objectives))) == 1 and len(self.objectives) > 1:
                 label = name if isinstance(name, str) else _group_label(groups, name)
                 out.append(f"{label}: point {int(part['point'].iloc[0])} is best in {' and '.join(self.objectives)}")
