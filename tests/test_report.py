@@ -123,6 +123,27 @@ def test_every_command_of_the_folder_is_named(tmp_path: Path) -> None:
     assert "<b>pump</b>" in page and "check.csv" not in page  # only what the manifest lists
 
 
+@pytest.mark.parametrize(
+    ("margin", "shown"),
+    [(6e-05, "margin 0.0 %"), (-230.04, "margin -230.0 %"), (91.54, "margin 91.5 %"), (float("nan"), "margin –")],
+)
+def test_the_check_card_shows_the_motor_checks(tmp_path: Path, margin: float, shown: str) -> None:
+    # margins to one decimal of a percent (a binding constraint's 6e-05 % is 0.0 %), the motor checks in the
+    # drive block with their verdicts, as check.csv states them
+    (tmp_path / "check.csv").write_text(
+        "constraint,value,limit,unit,sense,margin_pct,ok\n"
+        f"hub,6,6,mm,>=,{margin},True\nmotor_thermal,0.108,1.27,N m,<=,91.5,True\n"
+        "motor_peak,5.0,4.46,N m,<=,-12.1,False\nmotor_speed,1450,3000,rpm,<=,51.7,True\n"
+    )
+    _manifest(tmp_path, {"check": ["check.csv"]})
+    _run("report", tmp_path)
+    page = (tmp_path / "report.html").read_text()
+    card = page[page.index('id="card-check"') : page.index("</section>", page.index('id="card-check"'))]
+    assert shown in card and "FAIL: 1 of 4" in card
+    assert "thermal (rms)" in card and "0.108 of 1.27 N m (ok, margin 91.5 %)" in card
+    assert "5 of 4.46 N m (FAILS, margin -12.1 %)" in card and "1450 of 3000 rpm (ok" in card
+
+
 @pytest.mark.parametrize("kind", ["symlink", "fifo", "folder", "fake_png", "dotdot", "absolute", "unlisted"])
 def test_only_listed_regular_files_are_read(tmp_path: Path, kind: str) -> None:
     out = tmp_path / "out"

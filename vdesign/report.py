@@ -188,6 +188,15 @@ def _fmt(value: Any, digits: int = 4) -> str:
     return html.escape(str(value))
 
 
+def _pct(value: Any) -> str:
+    """A margin in percent to one decimal (a binding constraint's 6e-05 % reads 0.0 %)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return html.escape(str(value))
+    return f"{number:.1f} %" if math.isfinite(number) else "–"
+
+
 def _table_html(name: str, data: bytes) -> str:
     import pandas as pd
 
@@ -360,12 +369,17 @@ def _check_card(files: dict[str, bytes], run: Run) -> str:
                else f"FAIL: {len(failed)} of {len(frame)} constraints not met")  # fmt: skip
     tight = frame.sort_values("margin_pct").head(4) if "margin_pct" in frame else frame.head(0)
     rows = [(html.escape(str(r.constraint)), f"{_fmt(r.value)} {html.escape(str(r.unit))} (limit {_fmt(r.limit)}, "
-             f"margin {_fmt(r.margin_pct)} %)") for r in tight.itertuples()]  # fmt: skip
+             f"margin {_pct(r.margin_pct)})") for r in tight.itertuples()]  # fmt: skip
     shaft = [
         ("torque rms / at p<sub>max</sub>", f"{_fmt(_get(drive, 'rms_torque_Nm'))} / "
                                              f"{_q(_get(drive, 'limit_torque_Nm'), 'N m')}"),
         ("motor", _motor(drive)),
     ]  # fmt: skip
+    labels = {"motor_thermal": "thermal (rms)", "motor_peak": "peak at p<sub>max</sub>", "motor_speed": "speed"}
+    for r in frame[frame["constraint"].isin(list(labels))].itertuples():
+        mark = "ok" if str(r.ok).lower() == "true" else "FAILS"
+        shaft.append((labels[str(r.constraint)], f"{_fmt(r.value)} of {_fmt(r.limit)} {html.escape(str(r.unit))}"
+                                                 f" ({mark}, margin {_pct(r.margin_pct)})"))  # fmt: skip
     study = html.escape(str(run.study.get("name", "?")))
     return f"""<section class="card" id="card-check">
 <h2>Check: {study} <span class="verdict {css}">{verdict}</span></h2>
