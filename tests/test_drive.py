@@ -163,6 +163,39 @@ def test_bad_catalogues_name_file_row_and_column(tmp_path: Path, text: str, mess
     assert result.exit_code == 2 and str(path) in result.output and "Traceback" not in result.output
 
 
+@pytest.mark.parametrize("kind", ["fifo", "device", "huge", "folder", "dangling", "binary"])
+def test_a_motor_catalogue_that_is_no_csv_file_is_one_line(tmp_path: Path, kind: str) -> None:
+    import os
+
+    path = tmp_path / "motors.csv"
+    if kind == "fifo":
+        os.mkfifo(path)  # reading it would block forever
+        expected = "not a regular file"
+    elif kind == "device":
+        path = Path("/dev/zero")  # endless
+        expected = "not a regular file"
+    elif kind == "huge":
+        with path.open("wb") as handle:  # sparse: 5 MiB that costs no disk
+            handle.write(b"name,rated_torque_Nm,rated_speed_rpm\n")
+            handle.truncate(5 * 2**20)
+        expected = "larger than 4 MiB"
+    elif kind == "folder":
+        path.mkdir()
+        expected = "is a folder"
+    elif kind == "dangling":
+        path.symlink_to(tmp_path / "nowhere.csv")
+        expected = "no such motor catalogue"
+    else:
+        path.write_bytes(b"\xff\xfe\x00\x01")
+        expected = "cannot read the motor catalogue"
+    with pytest.raises(MotorError, match=expected):
+        load_motors(path)
+    result = CliRunner().invoke(app, ["check", str(ROOT / "tests" / "data" / "feed_axis.toml"), "-o",
+                                      str(tmp_path / "out"), "--motors", str(path), "--no-plots"])  # fmt: skip
+    assert result.exit_code == 2 and result.output.count("\n") == 1 and expected in result.output
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
 def test_a_bom_and_comment_lines_are_read(tmp_path: Path) -> None:
     path = tmp_path / "motors.csv"
     path.write_text("\ufeff# mine\nname,standstill_torque_Nm,rated_speed_rpm,source\nA,1.5,3000,my sheet\n")

@@ -66,6 +66,8 @@ __all__ = [
 CATALOGUE = Path(__file__).resolve().parent / "data" / "motors.csv"
 RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
 DUTY_SAMPLES = 64  # midpoint steps over one duty period for the peak and rms
+#: A motor catalogue larger than this is refused before it is parsed (tens of thousands of rows).
+MAX_CATALOGUE_BYTES = 4 * 2**20
 
 
 class MotorError(ValueError):
@@ -131,10 +133,19 @@ def load_motors(path: str | Path | None = None) -> tuple[Motor, ...]:
     path = Path(path) if path is not None else CATALOGUE
     if path.is_dir():
         raise MotorError(f"{path}: is a folder, not a motor catalogue CSV")
+    if path.exists() and not path.is_file():
+        raise MotorError(f"{path}: not a regular file (a device or pipe), not a motor catalogue CSV")
     if not path.is_file():
         raise MotorError(f"{path}: no such motor catalogue")
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        with path.open("rb") as handle:
+            data = handle.read(MAX_CATALOGUE_BYTES + 1)
+        if len(data) > MAX_CATALOGUE_BYTES:
+            raise MotorError(
+                f"{path}: larger than {MAX_CATALOGUE_BYTES // 2**20} MiB, too large for a motor catalogue "
+                "(a row is about 100 bytes)"
+            )
+        text = data.decode("utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise MotorError(f"{path}: cannot read the motor catalogue ({exc})") from None
     lines = [line for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
