@@ -557,6 +557,9 @@ BAD_MANIFESTS = [
     '{"command": "pump", "files": ["/etc/hostname"]}',
     '{"format": 2, "runs": {"pump": {"files": ["C:/x"]}}}',
     "[" * 100000,
+    '{"format": 2, "runs": {"": {"files": []}}}',  # a run without a command name (the report keyed on it)
+    '{"format": 2, "runs": {" \\t": {"files": []}}}',
+    '{"command": "", "files": []}',
 ]
 
 

@@ -421,6 +421,8 @@ def read_manifest(folder: str | Path) -> dict[str, Any]:
     else:
         raise OutputError(f"{path}: not a vdesign manifest (neither runs nor command)")
     for command, entry in runs.items():
+        if not command.strip():
+            raise OutputError(f"{path}: not a vdesign manifest (a run without a command name: {command!r})")
         if not isinstance(entry, dict):
             raise OutputError(f"{path}: not a vdesign manifest (runs.{command} must be an object)")
         files = entry.get("files", [])

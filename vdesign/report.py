@@ -86,7 +86,8 @@ def read_manifest(folder: Path) -> list[Run]:
         study = entry.get("study") or {}
         argv = entry.get("argv") if isinstance(entry.get("argv"), list) else []
         versions = entry.get("packages") or {}
-        out.append(Run(str(entry.get("command", key)), str(entry.get("created_utc", "")), list(entry.get("files", [])),
+        command = str(entry.get("command") or "").strip() or key  # the entry's own name, else its key (not blank)
+        out.append(Run(command, str(entry.get("created_utc", "")), list(entry.get("files", [])),
                        study, [str(a) for a in argv], versions))  # fmt: skip
     return sorted(out, key=lambda r: r.created)
 
