@@ -117,13 +117,17 @@ def test_bad_data_one_line(tmp_path: Path) -> None:
     nan = frame.copy()
     nan.loc[17, "flow_L_min"] = np.nan
     nan.to_csv(tmp_path / "nan.csv", index=False)
+    inf = frame.copy()
+    inf.loc[5, "flow_L_min"] = np.inf
+    inf.to_csv(tmp_path / "inf.csv", index=False)
     const = frame.copy()
     const["valve_V"] = 5.0
     const.to_csv(tmp_path / "const.csv", index=False)
     frame.iloc[:40].to_csv(tmp_path / "short.csv", index=False)
     ragged = _write(tmp_path / "ragged.csv", "time_s,u_V,y_L_min\n0,1,2\n0.01,2,3,4\n0.02,1,2\n")
     cases = [
-        (tmp_path / "nan.csv", {}, "'flow_L_min' is NaN or empty at row 17"),
+        (tmp_path / "nan.csv", {}, "nan.csv: column 'flow_L_min' is NaN, infinite or empty at row 17"),
+        (tmp_path / "inf.csv", {}, "inf.csv: column 'flow_L_min' is NaN, infinite or empty at row 5 .file line 7"),
         (tmp_path / "const.csv", {}, "constant"),
         (tmp_path / "short.csv", {}, "too few"),
         (ragged, {}, "ragged.csv: line 3 has 4 fields, the header has 3"),

@@ -138,11 +138,11 @@ def test_nan_names_column_and_row(tmp_path):
     fields = lines[7].split(",")  # lines[0] is the header: lines[7] is data row 6, file line 8
     fields[2] = "nan"
     lines[7] = ",".join(fields)
-    with pytest.raises(DataError, match=r"column 'q_L_min' is NaN or empty at row 6 \(file line 8\)"):
+    with pytest.raises(DataError, match=r"column 'q_L_min' is NaN, infinite or empty at row 6 \(file line 8\)"):
         load_log(_write(tmp_path, "\n".join(lines) + "\n"), ["u_V"], ["q_L_min"])
     fields[2] = ""
     lines[7] = ",".join(fields)
-    with pytest.raises(DataError, match="'q_L_min' is NaN or empty at row 6"):
+    with pytest.raises(DataError, match="'q_L_min' is NaN, infinite or empty at row 6"):
         load_log(_write(tmp_path, "\n".join(lines) + "\n"), ["u_V"], ["q_L_min"])
 
 

@@ -261,9 +261,10 @@ def load_log(
         frame = read_csv_frame(path if isinstance(path, str | Path) else path, "log")
     except StudyError as exc:
         raise DataError(str(exc)) from None
+    where = f"{path}: " if isinstance(path, str | Path) else ""  # a file's errors name it
     missing = [name for name in wanted if name not in frame.columns]
     if missing:
-        raise DataError(f"column(s) {missing} not in the log; it has {list(frame.columns)}")
+        raise DataError(f"{where}column(s) {missing} not in the log; it has {list(frame.columns)}")
     values = {}
     for name in wanted:
         text = frame[name].str.strip()
@@ -273,21 +274,21 @@ def load_log(
         if bad_text.any():
             row = int(np.flatnonzero(bad_text.to_numpy())[0])
             raise DataError(
-                f"column {name!r} has non-numeric value {text.iloc[row]!r} at row {row} (file line {row + 2})"
+                f"{where}column {name!r} has non-numeric value {text.iloc[row]!r} at row {row} (file line {row + 2})"
             )
         arr = numeric.to_numpy(dtype=float)
         bad = ~np.isfinite(arr)
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
-            raise DataError(f"column {name!r} is NaN or empty at row {row} (file line {row + 2})")
+            raise DataError(f"{where}column {name!r} is NaN, infinite or empty at row {row} (file line {row + 2})")
         values[name] = arr
     time = values[time_column]
     if time.size < 2:
-        raise DataError(f"the log has {time.size} row(s): too few to identify anything")
+        raise DataError(f"{where}the log has {time.size} row(s): too few to identify anything")
     steps = np.diff(time)
     if np.any(steps <= 0):
         row = int(np.flatnonzero(steps <= 0)[0]) + 1
-        raise DataError(f"time column {time_column!r} does not increase at row {row} (file line {row + 2})")
+        raise DataError(f"{where}time column {time_column!r} does not increase at row {row} (file line {row + 2})")
     # differences of logged times carry the log's decimal rounding (0.0010000000000000009): the sample time is
     # the median step to 12 significant digits, far inside the uniformity tolerance checked below
     dt = float(f"{float(np.median(steps)):.12g}")
@@ -295,7 +296,7 @@ def load_log(
     if dev.any():
         row = int(np.flatnonzero(dev)[0]) + 1
         raise DataError(
-            f"time column {time_column!r} is not uniform: step {steps[row - 1]:.6g} s at row {row} "
+            f"{where}time column {time_column!r} is not uniform: step {steps[row - 1]:.6g} s at row {row} "
             f"(file line {row + 2}) differs from the sample time {dt:.6g} s"
         )
     u, y = check_io_arrays(
