@@ -217,3 +217,18 @@ def test_an_epsilon_bound_is_not_a_fixed_requirement() -> None:
     rows.append({**rows[0], "point": 4, "key": "k4", "mass_kg": 1.3, "input_energy_J": 1.9})  # dominated by 2
     result = SweepResult(rows, ("requirements.max_input_energy",), ("mass_kg", "input_energy_J"))
     assert 4 not in set(result.pareto_frame()["point"])
+
+
+@pytest.mark.parametrize("bad", ["nan Hz", "=1+1", "2 parsecs", "abc", "1e999 Hz"])
+def test_a_bad_cell_of_one_failed_point_keeps_the_input_column_numeric(bad: str) -> None:
+    # issue 15: every input column numeric; one failed point's unusable value (its error_message says why) is an
+    # empty cell of the numeric column, not a reason to write the whole column as text
+    rows = [
+        {"point": 0, "key": "k0", "requirements.frequency": "2 Hz", "status": "ok", "error_message": ""},
+        {"point": 1, "key": "k1", "requirements.frequency": bad, "status": "error", "error_message": "bad value"},
+        {"point": 2, "key": "k2", "requirements.frequency": "500 mHz", "status": "ok", "error_message": ""},
+    ]
+    frame = SweepResult(rows, ("requirements.frequency",)).to_frame()
+    column = frame["requirements.frequency_Hz"]
+    assert column.dtype.kind == "f"
+    assert column[0] == pytest.approx(2.0) and math.isnan(column[1]) and column[2] == pytest.approx(0.5)

@@ -634,9 +634,14 @@ def _input_columns(values: dict[str, list[Any]]) -> dict[str, tuple[str, list[An
         if unit is None or not all(isinstance(c, str | int | float) and not isinstance(c, bool) for c in quantity):
             out[key] = (key, [c if isinstance(c, str | int | float) else json.dumps(c) for c in cells], "")
             continue
-        try:
-            si = [to_si(c, unit) if c in quantity else math.nan for c in cells]
-        except UnitError:
+        si = []
+        for c in cells:  # a cell that is no quantity (a failed point's bad value, named in its error_message): NaN
+            try:
+                value = float(to_si(c, unit)) if c in quantity else math.nan
+                si.append(value if math.isfinite(value) else math.nan)
+            except (UnitError, TypeError, ValueError):
+                si.append(math.nan)
+        if quantity and all(math.isnan(v) for v in si):  # no cell is a quantity: the column is text
             out[key] = (key, cells, "")
             continue
         if unit == "":
@@ -820,7 +825,12 @@ def plan_sweep(study: Any, cases: str | Path | None = None) -> SweepPlan:
         points = grid_points(base, spec.axes if spec else {})
     if not points:
         raise StudyError("sweep: the sweep has no points (give sweep.axes, sweep.epsilon or a cases file)")
-    parse_study(apply_inputs(base, points[0].inputs), name=study.name)
+    try:
+        parse_study(apply_inputs(base, points[0].inputs), name=study.name)
+    except StudyError as exc:
+        if cases_path is None or chain:
+            raise
+        raise StudyError(f"{cases_path}: row 2 (the first case): {exc}") from None  # the file and row to fix
     objectives = tuple(spec.objectives) if spec else ()
     if not chain:
         builders = [
