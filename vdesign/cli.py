@@ -130,20 +130,22 @@ def _defaults(study: Any, *sections: str) -> None:
 def _table(title: str, rows: dict[str, Any] | list[dict[str, Any]]) -> None:
     """Print a short rich table: a mapping as name/value rows, a list of mappings as columns."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
-    table = Table(title=title, title_justify="left")
+    # names from files (study, motor, column) are text, never rich markup: "[/bold]" in a name is printed as is
+    table = Table(title=escape(title), title_justify="left")
     records = [rows] if isinstance(rows, dict) else rows
     if isinstance(rows, dict):
         table.add_column("quantity")
         table.add_column("value", justify="right")
         for key, value in rows.items():
-            table.add_row(key, _fmt(value))
+            table.add_row(escape(str(key)), escape(_fmt(value)))
     else:
         for key in records[0]:
-            table.add_column(str(key), justify="right")
+            table.add_column(escape(str(key)), justify="right")
         for record in records:
-            table.add_row(*(_fmt(v) for v in record.values()))
+            table.add_row(*(escape(_fmt(v)) for v in record.values()))
     Console(width=120).print(table)
 
 
