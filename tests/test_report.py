@@ -242,3 +242,36 @@ def test_the_page_in_a_real_browser(design_folder: Path, tmp_path: Path) -> None
     bad.write_text("<html><body><script>console.error('boom'); missing();</script></body></html>")
     assert any("boom" in line for line in _console(_chromium(tmp_path, bad, "--dump-dom").stderr))
     shutil.copy(shot, design_folder / "browser_screenshot.png")  # for a look by hand (not listed: not reported)
+
+
+# both cards' boxes, as PROBE does for the first
+PROBE_ALL = """<script>addEventListener("load", () => { document.body.dataset.cards = [...document.querySelectorAll(
+".card")].map(c => { const r = c.getBoundingClientRect(); return [c.id, r.top, r.bottom].join(":"); }).join(",")
++ "|" + innerHeight; });</script>"""
+
+
+@pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Chromium is not installed (.ci/run installs it)")
+def test_a_new_users_design_and_check_read_as_one_sheet(tmp_path: Path) -> None:
+    # the issue's "done when" on a study of a new user (oil feed axis, not the thesis rig): design, then check
+    # the chosen pump into the same folder, report; both cards above the fold, no console message
+    out = tmp_path / "out"
+    _run("design", ROOT / "tests" / "data" / "feed_axis.toml", "-o", out)
+    result = CliRunner().invoke(app, ["check", str(out / "design_best.toml"), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    _run("report", out)
+    page = out / "report.html"
+    text = page.read_text()
+    assert 'id="card-design"' in text and 'id="card-check"' in text and "32 mm" in text  # the study's own bore
+    assert "thermal (rms)" in text and "peak at p<sub>max</sub>" in text  # the bundled catalogue checks the peak
+    shot = tmp_path / "shot.png"
+    taken = _chromium(tmp_path, page, f"--screenshot={shot}")
+    assert taken.returncode == 0 and shot.read_bytes().startswith(PNG) and _console(taken.stderr) == []
+    probe = tmp_path / "probe.html"
+    probe.write_text(text.replace("</body>", PROBE_ALL + "</body>"))
+    dom = _chromium(tmp_path, probe, "--virtual-time-budget=3000", "--dump-dom")
+    match = re.search(r'data-cards="([^"]+)"', dom.stdout)
+    assert match, dom.stderr[-2000:]
+    boxes, height = match.group(1).split("|")
+    cards = {c.split(":")[0]: tuple(map(float, c.split(":")[1:])) for c in boxes.split(",")}
+    assert set(cards) == {"card-design", "card-check"}
+    assert all(0 <= top and bottom <= float(height) for top, bottom in cards.values())
