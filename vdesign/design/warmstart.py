@@ -3,8 +3,10 @@
 The NLP of :mod:`vdesign.design.problem` is not convex, but its terms are close to monomials and
 posynomials in the positive variables ``R, r, W, L, x_max, D``; the GP is convex in their logarithms, so it
 has one optimum, found without a starting point. It seeds IPOPT. Every number in it is a ``cvxpy.Parameter``
-(one coefficient per posynomial term), so it is a parametrised (DPP) problem compiled once per process and
-structure and re-solved for every vane count and sweep point in a few milliseconds.
+(one coefficient per posynomial term), so it is a parametrised (DPP) problem compiled once per structure and
+re-solved for every vane count and sweep point in a few milliseconds. The compiled cone program is stored in
+the cache folder (:class:`_ConeProgram`) and solved with Clarabel directly, so a process that finds it there
+does not import cvxpy.
 Approximations (the NLP corrects them all):
 
 - displacement ``4 pi R x L`` per revolution (thin vanes, many vanes, :func:`vdesign.pumps.vane.displacement`'s
@@ -39,8 +41,12 @@ True
 
 from __future__ import annotations
 
+import hashlib
 import math
-import warnings
+import os
+import tempfile
+import zipfile
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -101,31 +107,24 @@ def geometric_start(req: Requirements, N: int, design: DesignSection, objective:
     -----
     Every number of the GP is a ``cvxpy.Parameter`` (a coefficient of one posynomial term, from
     :func:`_coefficients`), so the problem is compiled once per structure (the objective, the piston-area
-    exponent and which terms are zero) and re-solved for every vane count and every sweep point (DPP).
+    exponent and which terms are zero) and re-solved for every vane count and every sweep point (DPP). The
+    compiled program is kept per process and, across processes, in the cache folder (:class:`_ConeProgram`);
+    a coefficient or bound that is not positive and finite gives None, as an infeasible GP does.
     """
-    import cvxpy as cp
-
     lo, hi = bounds_mm(req, design)
     values = _coefficients(req, design, objective, N)
     key = (objective, values["exponent"], tuple(sorted(k for k, v in values.items() if _scalar_zero(v))))
     cached = _CACHE.get(key)
     if cached is None:
-        cached = _build_gp(values, objective)
-        _CACHE[key] = cached
-    problem, v, params = cached
-    params["coefficients"].value = np.array([values[name] for name in _scalar_names(values)], dtype=float)
-    params["lo"].value, params["hi"].value = values["lo"], values["hi"]
-    try:
-        # an inaccurate GP solution is still a fine start (IPOPT and the numpy re-check decide); cvxpy's
-        # warning about it would only clutter the terminal
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
-            problem.solve(gp=True, solver=cp.CLARABEL)
-    except (cp.error.SolverError, cp.error.DGPError, ValueError, ZeroDivisionError):
-        return None
-    if problem.status not in ("optimal", "optimal_inaccurate") or v.value is None:
-        return None
-    return np.clip(np.asarray(v.value, dtype=float), lo, hi)
+        cached = _CACHE[key] = _ConeProgram.of(key, values, objective)
+    z = cached.solve(
+        {
+            "coefficients": np.array([values[name] for name in _scalar_names(values)], dtype=float),
+            "lo": np.asarray(values["lo"], dtype=float),
+            "hi": np.asarray(values["hi"], dtype=float),
+        }
+    )
+    return None if z is None else np.clip(z, lo, hi)
 
 
 _CACHE: dict[Any, Any] = {}
@@ -252,6 +251,174 @@ def _build_gp(values: dict[str, Any], objective: str) -> tuple[Any, Any, dict[st
         cost = posy(*((f"cost_{n}", e) for n, e in leak), ("cost_face", face), ("cost_tip", tip))
         cost = cost + params["cost_const"]
     return cp.Problem(cp.Minimize(cost), cons), v, {"coefficients": coef, "lo": params["lo"], "hi": params["hi"]}
+
+
+class _ConeProgram:
+    """The GP as the cone program cvxpy compiles it to, solved with Clarabel without importing cvxpy.
+
+    cvxpy reduces the GP (``gp=True``: logarithms of the variables and parameters) to a cone program whose
+    data ``q, A, b`` are a fixed sparse linear map of the vector of log-parameters (DPP). That map depends only
+    on the structure (the key of :data:`_CACHE`), so it is compiled once per machine and stored under
+    :func:`vdesign.codegen.cache_dir` (``gp-<hash>.npz``, the hash of the structure, the cvxpy and scipy
+    versions and this module's source); later processes load it and need neither cvxpy's import (about 0.8 s
+    of CPU, most of a cold ``vdesign design``) nor its compilation. The arithmetic is cvxpy's own, step by
+    step (``ParamConeProg.apply_parameters``, ``ConicSolver.apply``, ``CLARABEL.solve_via_data`` with one
+    solver per structure updated in place as cvxpy's solver cache does, ``exp`` of the log-variables), so the
+    start is the one ``problem.solve(gp=True, solver=cp.CLARABEL)`` gives, bit for bit
+    (``tests/test_warmstart.py`` compares them).
+    """
+
+    _ARRAYS = ("q_data", "q_indices", "q_indptr", "q_shape", "a_data", "a_indices", "a_indptr", "a_shape",
+               "index", "pointer", "shape", "columns", "layout")  # fmt: skip
+    _PARAMETERS = ("coefficients", "lo", "hi")
+
+    def __init__(self, arrays: dict[str, np.ndarray]) -> None:
+        import scipy.sparse as sp
+
+        a = arrays
+        # the same sparse types cvxpy holds: the products below then run the same scipy kernels
+        self.q_map = sp.csr_array((a["q_data"], a["q_indices"], a["q_indptr"]), shape=tuple(a["q_shape"]))
+        self.a_map = sp.csr_matrix((a["a_data"], a["a_indices"], a["a_indptr"]), shape=tuple(a["a_shape"]))
+        self.index = (a["index"], a["pointer"], tuple(int(n) for n in a["shape"]))
+        self.columns = {name: (int(c), int(n)) for name, (c, n) in zip(self._PARAMETERS, a["columns"], strict=True)}
+        n_x, offset, size, n_param, constant, zero, nonneg, exp = (int(n) for n in a["layout"])
+        self.n_x, self.offset, self.size, self.n_param, self.constant = n_x, offset, size, n_param, constant
+        self.cones = (zero, nonneg, exp)
+        self.solver: Any = None
+
+    @classmethod
+    def of(cls, key: tuple[Any, ...], values: dict[str, Any], objective: str) -> _ConeProgram:
+        """The program of structure ``key``: from the cache folder, else compiled by cvxpy (then stored)."""
+        path = _cache_path(key)
+        arrays = _load(path, cls._ARRAYS)
+        if arrays is None:
+            arrays = _compile(values, objective)
+            _store(path, arrays)
+        return cls(arrays)
+
+    def solve(self, values: dict[str, np.ndarray]) -> np.ndarray | None:
+        """``[R, r, W, L, x_max, D]`` [mm] at the GP optimum for these parameter values; None if not solved."""
+        import clarabel
+        import scipy.sparse as sp
+
+        # canonInterface.get_parameter_vector of the log-parameters (Dgp2Dcp.update_parameters)
+        pv = np.zeros(self.n_param + 1)
+        for name, (col, size) in self.columns.items():
+            value = values[name]
+            if value.size != size or not np.all(np.isfinite(value)) or not np.all(value > 0.0):
+                return None  # cvxpy refuses a positive parameter that is not: no GP, the box starts remain
+            pv[col : col + size] = np.log(value).flatten(order="F")
+        pv[self.constant] = 1.0
+        # ParamConeProg.apply_parameters (canonInterface.get_matrix_from_tensor), then ConicSolver.apply
+        flat = self.q_map @ sp.csc_array(pv[:, None])
+        q = flat.reshape((-1, self.n_x + 1), order="F").tocsc()[:, :-1].tocsc().toarray().flatten()
+        m = sp.csc_array((self.a_map @ pv, self.index[0], self.index[1]), shape=self.index[2])
+        A = -m[:, :-1].tocsc()
+        b = np.atleast_1d(np.squeeze(m[:, [-1]].toarray().flatten()))
+        P = sp.triu(sp.csc_array((self.n_x, self.n_x))).tocsc()
+        zero, nonneg, exp = self.cones
+        cones = ([clarabel.ZeroConeT(zero)] if zero else []) + ([clarabel.NonnegativeConeT(nonneg)] if nonneg else [])
+        cones += [clarabel.ExponentialConeT() for _ in range(exp)]
+        try:
+            # CLARABEL.solve_via_data: the structure's solver updated with the new data, else a new one
+            solver = None
+            if self.solver is not None and self.solver.is_data_update_allowed():
+                settings = self.solver.get_settings()
+                settings.verbose = False
+                try:
+                    self.solver.update(P=P, q=q, A=A, b=b, settings=settings)
+                    solver = self.solver
+                except Exception:
+                    solver = None
+            if solver is None:
+                settings = clarabel.DefaultSettings()
+                settings.verbose = False
+                solver = clarabel.DefaultSolver(P, q, A, b, cones, settings)
+            result = solver.solve()
+            self.solver = solver
+        except Exception:  # a failed warm start is no start: IPOPT runs from the box starts
+            return None
+        # cvxpy's statuses optimal and optimal_inaccurate; the variable is exp of its log (Dgp2Dcp.invert)
+        if str(result.status) not in ("Solved", "AlmostSolved") or result.x is None:
+            return None
+        return np.exp(np.asarray(result.x)[self.offset : self.offset + self.size])
+
+
+def _cache_path(key: tuple[Any, ...]) -> Path:
+    """``gp-<hash>.npz`` in the cache folder: structure, cvxpy and scipy versions, this module's source."""
+    from importlib import metadata
+
+    from vdesign.codegen import cache_dir
+
+    digest = hashlib.sha256(repr(key).encode())
+    for package in ("cvxpy", "scipy"):
+        try:
+            digest.update(f"\0{package} {metadata.version(package)}".encode())
+        except metadata.PackageNotFoundError:
+            digest.update(f"\0{package} ?".encode())
+    digest.update(b"\0" + Path(__file__).read_bytes())
+    return cache_dir() / f"gp-{digest.hexdigest()[:32]}.npz"
+
+
+def _load(path: Path, names: tuple[str, ...]) -> dict[str, np.ndarray] | None:
+    """The stored arrays, or None when the file is missing, unreadable or incomplete (then it is rebuilt)."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {name: data[name] for name in names}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        return None
+
+
+def _store(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write the arrays atomically (own temporary file, then rename); a cache that cannot be written is skipped."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".gp-", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                np.savez(handle, **arrays)  # type: ignore[arg-type]
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError:
+        pass
+
+
+def _compile(values: dict[str, Any], objective: str) -> dict[str, np.ndarray]:
+    """Compile the GP with cvxpy (:func:`_build_gp`) and take out its cone program's parameter map."""
+    import cvxpy as cp
+
+    problem, v, params = _build_gp(values, objective)
+    params["coefficients"].value = np.array([values[name] for name in _scalar_names(values)], dtype=float)
+    params["lo"].value, params["hi"].value = values["lo"], values["hi"]
+    data, chain, inverse = problem.get_problem_data(cp.CLARABEL, gp=True)
+    program = data[cp.settings.PARAM_PROB]
+    names = [type(r).__name__ for r in chain.reductions]
+    dgp = chain.reductions[names.index("Dgp2Dcp")]
+    stuffing = inverse[names.index("ConeMatrixStuffing")]
+    dims = program.cone_dims
+    # what the solve replays and nothing else (attributes that older cvxpy versions lack count as empty)
+    others = [getattr(dims, name, ()) for name in ("soc", "psd", "p3d", "pnd")]
+    quadratic = getattr(program, "P", None)
+    bounds = [getattr(program, name, None) for name in ("lb_tensor", "ub_tensor")]
+    if any(len(c) for c in others) or (quadratic is not None and quadratic.nnz) or any(b is not None for b in bounds):
+        raise RuntimeError("the warm-start GP compiled to cones or terms that _ConeProgram does not replay")
+    if program.reduced_A.mapping_nonzero is not None:
+        raise RuntimeError("the warm-start GP compiled with explicit zeros kept in A")
+    log_param = {name: dgp.canon_methods._parameters[params[name]].id for name in _ConeProgram._PARAMETERS}
+    columns = [(program.param_id_to_col[i], program.param_id_to_size[i]) for i in log_param.values()]
+    q, a = program.q, program.reduced_A.reduced_mat
+    index, pointer, shape = program.reduced_A.problem_data_index
+    constant = program.param_id_to_col[-1]  # cvxpy.lin_ops.lin_op.CONSTANT_ID
+    offset = stuffing.var_offsets[dgp.canon_methods._variables[v].id]
+    layout = (program.x.size, offset, v.size, program.total_param_size, constant, dims.zero, dims.nonneg, dims.exp)
+    return {
+        "q_data": q.data, "q_indices": q.indices, "q_indptr": q.indptr, "q_shape": np.array(q.shape),
+        "a_data": a.data, "a_indices": a.indices, "a_indptr": a.indptr, "a_shape": np.array(a.shape),
+        "index": np.asarray(index), "pointer": np.asarray(pointer), "shape": np.array(shape),
+        "columns": np.array(columns), "layout": np.array(layout),
+    }  # fmt: skip
 
 
 def _scalar_names(values: dict[str, Any]) -> list[str]:
