@@ -27,15 +27,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run(argv: list[str], pythonpath: Path, repeats: int) -> tuple[float, float, int]:
-    """Median wall and CPU seconds of ``python argv`` over ``repeats`` runs (after one warm-up), exit code."""
+def run(argv: list[str], pythonpath: Path, repeats: int, cwd: Path) -> tuple[float, float, int]:
+    """Median wall and CPU seconds of ``python argv`` over ``repeats`` runs (after one warm-up), exit code.
+
+    ``cwd`` must not hold a ``vdesign`` package: ``python -m`` puts the working folder first on ``sys.path``,
+    ahead of ``PYTHONPATH``, so a run from a checkout's root would time that checkout whatever the path says.
+    """
     env = {**os.environ, "PYTHONPATH": str(pythonpath)}
     walls, cpus = [], []
     code = 0
     for i in range(repeats + 1):
         before = os.times()
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, *argv], env=env, capture_output=True, text=True, check=False)
+        proc = subprocess.run([sys.executable, *argv], env=env, capture_output=True, text=True, check=False, cwd=cwd)
         wall = time.perf_counter() - t0
         after = os.times()
         code = proc.returncode
@@ -93,12 +97,11 @@ def main() -> None:
     rows = []
     for name, argv, target, writes in commands:
         out = ["-o", str(tmp / f"out{len(rows)}")] if writes else []
-        wall, cpu, code = run(argv + out, ROOT, args.repeats)
+        wall, cpu, code = run(argv + out, ROOT, args.repeats, tmp)
         base = None
         if args.baseline is not None and name != commands[0][0]:
-            argv_b = [a for a in argv if a != "--no-plots"]
             out_b = ["-o", str(tmp / f"base{len(rows)}")] if writes else []
-            base = run(argv_b + out_b, args.baseline, 3)
+            base = run(argv + out_b, args.baseline, 3, tmp)
         rows.append((name, wall, cpu, code, target, base))
     fast, slow, same = csv_times(args.repeats)
     load1 = os.getloadavg()[0]
