@@ -8,7 +8,9 @@ Expected values and their sources:
   float), because IPOPT's iterations and every printed digit of ``design.csv`` follow from them;
 - the same comparison after the stored program is loaded from the cache folder in a new process state, after
   the stored file is corrupted, and with a cache folder that cannot be written;
-- a fresh interpreter's ``sys.modules``: with the cache filled, a design imports neither cvxpy nor scipy.stats.
+- cvxpy's problem data for Clarabel (``problem.get_problem_data``: ``c``, ``A``, ``b``), byte for byte, which
+  the scipy-free products of :class:`vdesign.design.warmstart._ConeProgram` must reproduce;
+- a fresh interpreter's ``sys.modules``: with the cache filled, a design imports neither cvxpy nor scipy.
 """
 
 from __future__ import annotations
@@ -127,6 +129,42 @@ def test_every_shipped_design_study_gets_cvxpys_starts(
     assert len(list(tmp_path.glob("gp-*.npz"))) == 1
 
 
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    scale=st.lists(st.floats(0.25, 4.0), min_size=3, max_size=3),
+    objective=st.sampled_from(["mass", "envelope", "input_energy"]),
+)
+def test_the_solver_data_are_cvxpys_byte_for_byte(
+    tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch, scale: list[float], objective: str
+) -> None:
+    import cvxpy as cp
+
+    from vdesign.design import warmstart as ws
+
+    monkeypatch.setenv("VDESIGN_CACHE", str(tmp_path_factory.mktemp("cache")))
+    req, design = _requirement([("design.objective", objective), ("requirements.rod", "6 mm")])
+    values = ws._coefficients(req, design, objective, 5)
+    key = (objective, values["exponent"], tuple(sorted(k for k, v in values.items() if ws._scalar_zero(v))))
+    program = ws._ConeProgram.of(key, values, objective)
+    problem, _, params = ws._build_gp(values, objective)
+    # parameter values off the study's (scaled, one coefficient set to exactly 1: a zero log-parameter)
+    coefficients = np.array([values[n] for n in ws._scalar_names(values)], dtype=float) * scale[0]
+    coefficients[0] = 1.0
+    lo, hi = np.asarray(values["lo"]) * scale[1], np.asarray(values["hi"]) * scale[1] * scale[2]
+    params["coefficients"].value, params["lo"].value, params["hi"].value = coefficients, lo, hi
+    problem.get_problem_data(cp.CLARABEL, gp=True)  # the first call compiles; the second takes the DPP path
+    data, _, _ = problem.get_problem_data(cp.CLARABEL, gp=True)
+    ours = program.data({"coefficients": coefficients, "lo": lo, "hi": hi})
+    assert ours is not None
+    _, q, A, b = ours
+    theirs = data["A"].tocsc()
+    assert q.tobytes() == np.asarray(data["c"], dtype=float).tobytes()
+    assert b.tobytes() == np.asarray(data["b"], dtype=float).tobytes()
+    assert A.shape == theirs.shape and A.has_canonical_format == theirs.has_canonical_format
+    assert A.data.tobytes() == theirs.data.tobytes()
+    assert np.array_equal(A.indices, theirs.indices) and np.array_equal(A.indptr, theirs.indptr)
+
+
 def test_a_corrupt_or_unwritable_cache_only_costs_a_compile(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("VDESIGN_CACHE", str(tmp_path))
     req, design = _requirement([("requirements.frequency", "3 Hz")])
@@ -163,7 +201,7 @@ def test_a_nonpositive_coefficient_gives_no_start_instead_of_an_error(
 
 
 # --------------------------------------------------------------------------------------------- the cold path
-def test_a_design_with_the_cache_filled_imports_neither_cvxpy_nor_scipy_stats(tmp_path: Path) -> None:
+def test_a_design_with_the_cache_filled_imports_neither_cvxpy_nor_scipy(tmp_path: Path) -> None:
     env = {**os.environ, "VDESIGN_CACHE": str(tmp_path), "PYTHONPATH": str(ROOT)}
     code = (
         "import sys\n"
@@ -171,7 +209,7 @@ def test_a_design_with_the_cache_filled_imports_neither_cvxpy_nor_scipy_stats(tm
         "from vdesign.study import load_study\n"
         f"result = run_design(load_study({str(BASE)!r}))\n"
         "assert any(row.start == 'gp' for row in result.rows)\n"
-        "print(sorted(m for m in ('cvxpy', 'scipy.stats') if m in sys.modules))\n"
+        "print(sorted(m for m in ('cvxpy', 'scipy.stats', 'scipy.sparse') if m in sys.modules))\n"
     )
     first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert "cvxpy" in first.stdout  # an empty cache: cvxpy compiles the GP once

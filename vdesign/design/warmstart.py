@@ -46,6 +46,7 @@ import math
 import os
 import tempfile
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -273,13 +274,11 @@ class _ConeProgram:
     _PARAMETERS = ("coefficients", "lo", "hi")
 
     def __init__(self, arrays: dict[str, np.ndarray]) -> None:
-        import scipy.sparse as sp
-
         a = arrays
-        # the same sparse types cvxpy holds: the products below then run the same scipy kernels
-        self.q_map = sp.csr_array((a["q_data"], a["q_indices"], a["q_indptr"]), shape=tuple(a["q_shape"]))
-        self.a_map = sp.csr_matrix((a["a_data"], a["a_indices"], a["a_indptr"]), shape=tuple(a["a_shape"]))
-        self.index = (a["index"], a["pointer"], tuple(int(n) for n in a["shape"]))
+        self.q_map = (a["q_data"], a["q_indices"], a["q_indptr"])  # CSR, (n_x + 1) rows by n_param + 1
+        self.a_map = (a["a_data"], a["a_indices"], a["a_indptr"])  # CSR: the values of A's and b's entries
+        self.index, self.pointer = a["index"], a["pointer"]  # CSC rows and column starts of [A b]
+        self.rows = int(a["shape"][0])
         self.columns = {name: (int(c), int(n)) for name, (c, n) in zip(self._PARAMETERS, a["columns"], strict=True)}
         n_x, offset, size, n_param, constant, zero, nonneg, exp = (int(n) for n in a["layout"])
         self.n_x, self.offset, self.size, self.n_param, self.constant = n_x, offset, size, n_param, constant
@@ -296,26 +295,46 @@ class _ConeProgram:
             _store(path, arrays)
         return cls(arrays)
 
-    def solve(self, values: dict[str, np.ndarray]) -> np.ndarray | None:
-        """``[R, r, W, L, x_max, D]`` [mm] at the GP optimum for these parameter values; None if not solved."""
-        import clarabel
-        import scipy.sparse as sp
+    def data(self, values: dict[str, np.ndarray]) -> tuple[_Csc, np.ndarray, _Csc, np.ndarray] | None:
+        """Clarabel's ``P, q, A, b`` for these parameter values, as cvxpy forms them; None if one is not positive.
 
+        cvxpy's steps with scipy.sparse (``ParamConeProg.apply_parameters``, ``ConicSolver.apply``,
+        ``CLARABEL.solve_via_data``), done here in the same floating-point order without importing scipy
+        (0.15 s of CPU): the products of the CSR maps sum each row's terms left to right from 0.0, as
+        scipy's ``csr_matvec`` and ``csr_matmat`` do; a sparse-by-sparse product leaves out zero factors
+        and zero sums; densifying adds the entries into zeros in order.
+        """
         # canonInterface.get_parameter_vector of the log-parameters (Dgp2Dcp.update_parameters)
         pv = np.zeros(self.n_param + 1)
         for name, (col, size) in self.columns.items():
-            value = values[name]
+            value = np.asarray(values[name], dtype=float)
             if value.size != size or not np.all(np.isfinite(value)) or not np.all(value > 0.0):
                 return None  # cvxpy refuses a positive parameter that is not: no GP, the box starts remain
             pv[col : col + size] = np.log(value).flatten(order="F")
         pv[self.constant] = 1.0
-        # ParamConeProg.apply_parameters (canonInterface.get_matrix_from_tensor), then ConicSolver.apply
-        flat = self.q_map @ sp.csc_array(pv[:, None])
-        q = flat.reshape((-1, self.n_x + 1), order="F").tocsc()[:, :-1].tocsc().toarray().flatten()
-        m = sp.csc_array((self.a_map @ pv, self.index[0], self.index[1]), shape=self.index[2])
-        A = -m[:, :-1].tocsc()
-        b = np.atleast_1d(np.squeeze(m[:, [-1]].toarray().flatten()))
-        P = sp.triu(sp.csc_array((self.n_x, self.n_x))).tocsc()
+        # q: the objective map times the parameter vector as a sparse column (csr_matmat), less the offset row
+        q = _row_sums(*self.q_map, pv, skip_zero_factors=True)[: self.n_x]
+        q[q == 0.0] = 0.0  # a zero sum is no entry: +0.0 in the dense vector
+        # [A b] in CSC from the values of its entries (csr_matvec); A = -[A b][:, :-1], b = its last column
+        values_ab = _row_sums(*self.a_map, pv, skip_zero_factors=False)
+        end = int(self.pointer[self.n_x])
+        A = _Csc(-values_ab[:end], self.index[:end].copy(), self.pointer[: self.n_x + 1].copy(), (self.rows, self.n_x))
+        b = np.zeros(self.rows)
+        np.add.at(
+            b, self.index[end : int(self.pointer[self.n_x + 1])], values_ab[end : int(self.pointer[self.n_x + 1])]
+        )
+        empty = np.zeros(0, dtype=self.index.dtype)
+        P = _Csc(np.zeros(0), empty, np.zeros(self.n_x + 1, dtype=self.pointer.dtype), (self.n_x, self.n_x))
+        return P, q, A, b
+
+    def solve(self, values: dict[str, np.ndarray]) -> np.ndarray | None:
+        """``[R, r, W, L, x_max, D]`` [mm] at the GP optimum for these parameter values; None if not solved."""
+        import clarabel
+
+        data = self.data(values)
+        if data is None:
+            return None
+        P, q, A, b = data
         zero, nonneg, exp = self.cones
         cones = ([clarabel.ZeroConeT(zero)] if zero else []) + ([clarabel.NonnegativeConeT(nonneg)] if nonneg else [])
         cones += [clarabel.ExponentialConeT() for _ in range(exp)]
@@ -342,6 +361,54 @@ class _ConeProgram:
         if str(result.status) not in ("Solved", "AlmostSolved") or result.x is None:
             return None
         return np.exp(np.asarray(result.x)[self.offset : self.offset + self.size])
+
+
+@dataclass(frozen=True)
+class _Csc:
+    """A compressed-sparse-column matrix as Clarabel's Python binding reads one.
+
+    The binding takes any object with ``data``, ``indices``, ``indptr``, ``shape`` and
+    ``has_canonical_format`` (the attributes of ``scipy.sparse.csc_array``; ``cscmatrix_py.rs`` of
+    Clarabel.rs).
+    """
+
+    data: np.ndarray
+    indices: np.ndarray
+    indptr: np.ndarray
+    shape: tuple[int, int]
+
+    @property
+    def has_canonical_format(self) -> bool:
+        """scipy's test: column pointers non-decreasing, row indices strictly increasing inside each column."""
+        if np.any(np.diff(self.indptr) < 0):
+            return False
+        increasing = np.diff(self.indices) > 0
+        starts = self.indptr[1:-1]
+        starts = starts[(starts > 0) & (starts < self.indices.size)]
+        increasing[starts - 1] = True  # a pair across a column boundary is no pair
+        return bool(np.all(increasing))
+
+
+def _row_sums(
+    data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, x: np.ndarray, skip_zero_factors: bool
+) -> np.ndarray:
+    """``y[i] = sum_k data[k] * x[indices[k]]`` over row ``i`` of a CSR map, summed left to right from 0.0.
+
+    ``skip_zero_factors`` leaves out the terms whose ``x`` is zero (a sparse right-hand side has no entry
+    there).
+    """
+    terms = data * x[indices]
+    keep = (x[indices] != 0.0).tolist() if skip_zero_factors else None
+    values = terms.tolist()
+    out = np.zeros(indptr.size - 1)
+    bounds = indptr.tolist()
+    for i in range(indptr.size - 1):
+        total = 0.0
+        for k in range(bounds[i], bounds[i + 1]):
+            if keep is None or keep[k]:
+                total += values[k]
+        out[i] = total
+    return out
 
 
 def _cache_path(key: tuple[Any, ...]) -> Path:
