@@ -4,9 +4,16 @@
 
 Each command runs ``--repeats`` times as a fresh process (``python -m vdesign ...``); the median wall time
 and the median CPU time (user + system of the child, less sensitive to a shared machine's load) are printed
-with the target and, as peers, the bare interpreter start (``python -c pass``) and, with ``--baseline``, the
-same command run from another checkout (e.g. the main branch before this work, ``PYTHONPATH=<baseline>``).
-The first run of each command fills the caches (compiled loop, bytecode) and is not counted.
+with the target and, as peers, the bare interpreter start (``python -c pass``), the imports that bound the
+targets (numpy + casadi + pydantic, which every command needs; pandas; matplotlib with Agg, which the plots
+need) and, with ``--baseline``, the same command run from another checkout (e.g. the main branch before this
+work, ``PYTHONPATH=<baseline>``), alternating with this one so that both see the same load; the files the
+two write are compared (every file but ``manifest.json``, which holds times and paths).
+
+"Cold" is a new process with the disk caches filled: the first run of each command (not counted) fills a
+fresh ``VDESIGN_CACHE`` (compiled loop, stored GP, unit memo) and a fresh bytecode cache
+(``PYTHONPYCACHEPREFIX``, as an installed package has its ``.pyc`` files; ``PYTHONDONTWRITEBYTECODE`` is
+dropped for the children, and nothing is written into the checkouts).
 
 Targets (issue 12): ``vdesign --help`` <= 0.2 s; ``vdesign simulate`` of the 10 s SMC study <= 0.5 s;
 ``vdesign design studies/prototype_design.toml`` <= 1 s.
@@ -27,26 +34,57 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run(argv: list[str], pythonpath: Path, repeats: int, cwd: Path) -> tuple[float, float, int]:
-    """Median wall and CPU seconds of ``python argv`` over ``repeats`` runs (after one warm-up), exit code.
+def _env(pythonpath: Path, tmp: Path) -> dict[str, str]:
+    env = {**os.environ, "PYTHONPATH": str(pythonpath), "VDESIGN_CACHE": str(tmp / "cache")}
+    env["PYTHONPYCACHEPREFIX"] = str(tmp / "pycache")
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
 
-    ``cwd`` must not hold a ``vdesign`` package: ``python -m`` puts the working folder first on ``sys.path``,
-    ahead of ``PYTHONPATH``, so a run from a checkout's root would time that checkout whatever the path says.
+
+def _once(argv: list[str], env: dict[str, str], cwd: Path) -> tuple[float, float, int]:
+    before = os.times()
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, *argv], env=env, capture_output=True, text=True, check=False, cwd=cwd)
+    wall = time.perf_counter() - t0
+    after = os.times()
+    cpu = (after.children_user - before.children_user) + (after.children_system - before.children_system)
+    return wall, cpu, proc.returncode
+
+
+def run(
+    argv: list[str], out: Path | None, repeats: int, tmp: Path, baseline: Path | None
+) -> tuple[tuple[float, float, int], tuple[float, float, int] | None]:
+    """Median wall and CPU seconds and the exit code of ``python argv`` (and of the baseline's, alternating).
+
+    Processes run in ``tmp``, which holds no ``vdesign`` package: ``python -m`` puts the working folder first
+    on ``sys.path``, ahead of ``PYTHONPATH``, so a run from a checkout's root would time that checkout
+    whatever the path says. The first run of each is a warm-up and is not counted.
     """
-    env = {**os.environ, "PYTHONPATH": str(pythonpath)}
-    walls, cpus = [], []
-    code = 0
+    sides = [(ROOT, "new")] + ([(baseline, "base")] if baseline is not None else [])
+    times: dict[str, list[tuple[float, float, int]]] = {tag: [] for _, tag in sides}
     for i in range(repeats + 1):
-        before = os.times()
-        t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, *argv], env=env, capture_output=True, text=True, check=False, cwd=cwd)
-        wall = time.perf_counter() - t0
-        after = os.times()
-        code = proc.returncode
-        if i > 0:
-            walls.append(wall)
-            cpus.append((after.children_user - before.children_user) + (after.children_system - before.children_system))
-    return statistics.median(walls), statistics.median(cpus), code
+        for path, tag in sides:
+            extra = ["-o", str(out / tag)] if out is not None else []
+            result = _once(argv + extra, _env(path, tmp / tag), tmp)
+            if i > 0:
+                times[tag].append(result)
+
+    def summary(rows: list[tuple[float, float, int]]) -> tuple[float, float, int]:
+        return statistics.median(r[0] for r in rows), statistics.median(r[1] for r in rows), rows[-1][2]
+
+    return summary(times["new"]), (summary(times["base"]) if baseline is not None else None)
+
+
+def same_files(out: Path) -> str:
+    """Whether this checkout and the baseline wrote the same bytes (every file but the manifest)."""
+    new, base = out / "new", out / "base"
+    names = sorted(({p.name for p in new.iterdir()} | {p.name for p in base.iterdir()}) - {"manifest.json"})
+    differ = [
+        n
+        for n in names
+        if not (new / n).is_file() or not (base / n).is_file() or (new / n).read_bytes() != (base / n).read_bytes()
+    ]
+    return "same files" if not differ else f"differ: {', '.join(differ)}"
 
 
 def csv_times(repeats: int) -> tuple[float, float, bool]:
@@ -85,8 +123,17 @@ def main() -> None:
     study10 = tmp / "smc_10s.toml"
     study10.write_text(text, encoding="utf-8")
     design = ROOT / "studies" / "prototype_design.toml"
+    peers = "import numpy, casadi, pydantic"
     commands = [
         ("python -c pass (interpreter start)", ["-c", "pass"], None, False),
+        (f"{peers} (every command)", ["-c", peers], None, False),
+        ("import pandas", ["-c", "import pandas"], None, False),
+        (
+            "import matplotlib.pyplot (Agg)",
+            ["-c", "import matplotlib; matplotlib.use('Agg'); import matplotlib.pyplot"],
+            None,
+            False,
+        ),
         ("vdesign --help", ["-m", "vdesign", "--help"], 0.2, False),
         ("vdesign simulate (10 s) --no-plots", ["-m", "vdesign", "simulate", str(study10), "--no-plots"], 0.5, True),
         ("vdesign simulate (10 s)", ["-m", "vdesign", "simulate", str(study10)], 0.5, True),
@@ -96,13 +143,11 @@ def main() -> None:
     load0 = os.getloadavg()[0]
     rows = []
     for name, argv, target, writes in commands:
-        out = ["-o", str(tmp / f"out{len(rows)}")] if writes else []
-        wall, cpu, code = run(argv + out, ROOT, args.repeats, tmp)
-        base = None
-        if args.baseline is not None and name != commands[0][0]:
-            out_b = ["-o", str(tmp / f"base{len(rows)}")] if writes else []
-            base = run(argv + out_b, args.baseline, 3, tmp)
-        rows.append((name, wall, cpu, code, target, base))
+        out = tmp / f"out{len(rows)}" if writes else None
+        baseline = args.baseline if argv[0] == "-m" else None
+        mine, base = run(argv, out, args.repeats, tmp, baseline)
+        files = same_files(out) if out is not None and base is not None else ""
+        rows.append((name, *mine, target, base, files))
     fast, slow, same = csv_times(args.repeats)
     load1 = os.getloadavg()[0]
     print(
@@ -111,11 +156,11 @@ def main() -> None:
     head = f"{'command':36s} {'wall':>8s} {'cpu':>8s} {'target':>8s}"
     print(head + (f" {'baseline wall':>14s} {'cpu':>7s} {'x faster (cpu)':>15s}" if args.baseline else ""))
     start_cpu = rows[0][2]
-    for name, wall, cpu, code, target, base in rows:
+    for name, wall, cpu, code, target, base, files in rows:
         tgt = f"{target:.1f} s" if target else ""
         line = f"{name:36s} {wall:6.3f} s {cpu:6.3f} s {tgt:>8s}"
         if base is not None:
-            line += f" {base[0]:12.3f} s {base[1]:5.3f} s {base[1] / cpu:14.1f}x"
+            line += f" {base[0]:12.3f} s {base[1]:5.3f} s {base[1] / cpu:14.2f}x  {files}"
         if code != 0:
             line += f"  (exit {code})"
         print(line)

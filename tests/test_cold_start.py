@@ -172,8 +172,13 @@ def test_a_corrupt_or_unwritable_cache_only_costs_a_compile(tmp_path: Path, monk
     expected = _cvxpy_starts(req, design, design.objective, counts)
     assert _same(_our_starts(req, design, design.objective, counts), expected)
     (stored,) = tmp_path.glob("gp-*.npz")
+    good = dict(np.load(stored))
     for damage in (b"", b"PK\x03\x04 not a zip", stored.read_bytes()[: stored.stat().st_size // 2]):
         stored.write_bytes(damage)
+        assert _same(_our_starts(req, design, design.objective, counts), expected)
+    # a readable file whose arrays do not fit together (row indices out of range, a missing array)
+    for broken in ({**good, "index": good["index"] + 10_000}, {k: v for k, v in good.items() if k != "layout"}):
+        np.savez(stored, **broken)
         assert _same(_our_starts(req, design, design.objective, counts), expected)
     blocked = tmp_path / "file"
     blocked.write_text("a file where the cache folder should be")

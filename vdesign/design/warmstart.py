@@ -290,7 +290,7 @@ class _ConeProgram:
         """The program of structure ``key``: from the cache folder, else compiled by cvxpy (then stored)."""
         path = _cache_path(key)
         arrays = _load(path, cls._ARRAYS)
-        if arrays is None:
+        if arrays is None or not _consistent(arrays):
             arrays = _compile(values, objective)
             _store(path, arrays)
         return cls(arrays)
@@ -409,6 +409,30 @@ def _row_sums(
                 total += values[k]
         out[i] = total
     return out
+
+
+def _consistent(a: dict[str, np.ndarray]) -> bool:
+    """The stored arrays fit together (a file that does not is compiled again, never indexed out of range)."""
+    try:
+        layout, columns = a["layout"], a["columns"]
+        if layout.shape != (8,) or columns.shape != (3, 2) or a["shape"].shape != (2,):
+            return False
+        n_x, offset, size, n_param, constant = (int(v) for v in layout[:5])
+        for name in ("q", "a"):
+            rows, cols = (int(v) for v in a[f"{name}_shape"])
+            data, indices, indptr = a[f"{name}_data"], a[f"{name}_indices"], a[f"{name}_indptr"]
+            if cols != n_param + 1 or indptr.shape != (rows + 1,) or indptr[0] != 0 or np.any(np.diff(indptr) < 0):
+                return False
+            if data.shape != indices.shape or indptr[-1] != data.size or np.any((indices < 0) | (indices >= cols)):
+                return False
+        index, pointer, rows = a["index"], a["pointer"], int(a["shape"][0])
+        ok = int(a["q_shape"][0]) == n_x + 1 and pointer.shape == (n_x + 2,) and pointer[0] == 0
+        ok = ok and index.size == int(a["a_shape"][0]) == pointer[-1] and not np.any(np.diff(pointer) < 0)
+        ok = ok and not np.any((index < 0) | (index >= rows)) and 0 <= offset and offset + size <= n_x
+        ok = ok and 0 <= constant <= n_param and all(0 <= c and c + n <= n_param for c, n in columns.tolist())
+        return bool(ok) and a["q_data"].dtype.kind == a["a_data"].dtype.kind == "f"
+    except (KeyError, TypeError, ValueError, IndexError):
+        return False
 
 
 def _cache_path(key: tuple[Any, ...]) -> Path:
