@@ -153,12 +153,12 @@ def main() -> None:
     print(
         f"whole processes, median of {args.repeats}; load average {load0:.1f} -> {load1:.1f} on {os.cpu_count()} cores"
     )
-    head = f"{'command':36s} {'wall':>8s} {'cpu':>8s} {'target':>8s}"
+    head = f"{'command':46s} {'wall':>8s} {'cpu':>8s} {'target':>8s}"
     print(head + (f" {'baseline wall':>14s} {'cpu':>7s} {'x faster (cpu)':>15s}" if args.baseline else ""))
     start_cpu = rows[0][2]
     for name, wall, cpu, code, target, base, files in rows:
         tgt = f"{target:.1f} s" if target else ""
-        line = f"{name:36s} {wall:6.3f} s {cpu:6.3f} s {tgt:>8s}"
+        line = f"{name:46s} {wall:6.3f} s {cpu:6.3f} s {tgt:>8s}"
         if base is not None:
             line += f" {base[0]:12.3f} s {base[1]:5.3f} s {base[1] / cpu:14.2f}x  {files}"
         if code != 0:
