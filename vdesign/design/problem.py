@@ -41,21 +41,30 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
+from vdesign.design.constraints import (
+    UNIT_FACTOR,
+    Constraint,
+    Expr,
+    PumpTerms,
+    charge_at,
+    circuit_constraints,
+    peak_load_force,
+    required_charge_at,
+    shared_constraints,
+    side_volumes,
+    stator_gain,
+)
 from vdesign.design.requirements import PARAMETERS, Requirements
-from vdesign.hydraulics.circuit import required_charge_pressure
-from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE, hydraulic_natural_frequency
 from vdesign.pumps.losses import (
     Clearances,
     leakage_paths,
     vane_tip_friction_torque,
     viscous_drag,
-    volumetric_efficiency,
 )
 from vdesign.pumps.vane import (
     chamber_area_rate,
@@ -107,23 +116,6 @@ VARIABLES: tuple[tuple[str, str], ...] = (
     ("max_offset", "max_offset_mm"),
     ("bore", "bore_mm"),
 )
-
-#: Display units of constraints and objectives: factor from SI.
-UNIT_FACTOR: dict[str, float] = {
-    "L/min": 6e4,
-    "bar": 1e-5,
-    "mm": 1e3,
-    "%": 100.0,
-    "N": 1.0,
-    "Hz": 1.0,
-    "m/s": 1.0,
-    "MPa": 1e-6,
-    "g": 1e3,
-    "cm^3": 1e6,
-    "J": 1.0,
-    "N m": 1.0,
-    "rpm": 60.0 / TWO_PI,
-}
 
 
 @dataclass(frozen=True)
@@ -188,56 +180,6 @@ class Params:
     def clearances(self) -> Clearances:
         """The gaps as a :class:`vdesign.pumps.losses.Clearances` (fields may be symbols)."""
         return Clearances(self.axial_clearance, self.tip_clearance, self.side_clearance)
-
-
-#: ``expr(point, params, N)``; ``N`` is an ``int`` or a CasADi symbol (see the module docstring).
-Expr = Callable[[DesignPoint, Params, Any], Any]
-
-
-@dataclass(frozen=True)
-class Constraint:
-    """One named requirement constraint, shared by the optimizer, the numpy re-check and ``vdesign check``.
-
-    Attributes
-    ----------
-    name : str
-        Identifier (CSV column suffix, message text).
-    expr_fn : callable
-        ``expr_fn(point, params, N)``: the physical value [SI].
-    limit : callable or float
-        The bound [SI], a constant or ``limit(point, params, N)``; positive.
-    unit : str
-        Display unit (a key of :data:`UNIT_FACTOR`).
-    sense : {"<=", ">="}
-        ``value <= limit`` or ``value >= limit``.
-    description : str
-        One line, with the source of the formula.
-    """
-
-    name: str
-    expr_fn: Expr
-    limit: Expr | float
-    unit: str
-    sense: Literal["<=", ">="]
-    description: str = ""
-
-    def value(self, point: DesignPoint, params: Params, N: Any) -> Any:
-        """The constrained quantity [SI]."""
-        return self.expr_fn(point, params, N)
-
-    def limit_value(self, point: DesignPoint, params: Params, N: Any) -> Any:
-        """The bound [SI]."""
-        return self.limit(point, params, N) if callable(self.limit) else self.limit
-
-    def normalized(self, point: DesignPoint, params: Params, N: Any) -> Any:
-        """``g/limit - 1`` (``<=``) or ``1 - g/limit`` (``>=``): feasible when ``<= 0``."""
-        ratio = self.value(point, params, N) / self.limit_value(point, params, N)
-        return ratio - 1.0 if self.sense == "<=" else 1.0 - ratio
-
-    @property
-    def factor(self) -> float:
-        """Factor from SI to :attr:`unit`."""
-        return UNIT_FACTOR[self.unit]
 
 
 # ---------------------------------------------------------------------------------------------- physics helpers
@@ -574,50 +516,36 @@ def duty_shaft_power(
     return [float(f_k * v_k) + term + steady for f_k, v_k, term in zip(force, vel, varying, strict=True)], dt
 
 
-def stator_gain(frequency: Any, bandwidth: Any, damping: float) -> Any:
-    """Amplitude ratio offset over command of the second-order stator at ``frequency`` [-].
-
-    Parameters
-    ----------
-    frequency : float
-        Frequency of the command [Hz]; a number or a CasADi symbol.
-    bandwidth : float
-        Natural frequency of the stator actuator [Hz] (prototype: about 7 Hz, thesis Fig 2-16).
-    damping : float
-        Damping ratio [-] (prototype model: 0.8).
-
-    Returns
-    -------
-    gain : float
-        ``|G(j w)| = 1 / sqrt((1 - r^2)^2 + (2 zeta r)^2)``, ``r = f / f_n`` (second-order lag, e.g. Ogata,
-        Modern Control Engineering, sec. 8-2), the model of :func:`vdesign.hydraulics.stator.stator_rates`.
-
-    Notes
-    -----
-    A controller that inverts the stator (:mod:`vdesign.control.smc`) must command ``1/|G|`` times the offset
-    it wants at the duty frequency, and the command is held to the travel ``x_max``: the offset amplitude
-    the stator can give at ``f`` is ``|G| x_max``.
-
-    Examples
-    --------
-    >>> round(float(stator_gain(5.0, 7.0, 0.8)), 3)  # the prototype's stator at the 5 Hz duty
-    0.804
-    """
-    r = frequency / bandwidth
-    ns = math_for(r)
-    return 1.0 / ns.sqrt((1.0 - r**2) ** 2 + (2.0 * damping * r) ** 2)
-
-
 # ------------------------------------------------------------------------------------------------- the registry
+def vane_terms(req: Requirements) -> PumpTerms:
+    """What the shared constraints of :mod:`vdesign.design.constraints` need from the vane pump.
+
+    Ideal flow :func:`vdesign.pumps.vane.flow` at the stator offset (thesis eq 2-7), full control ``x_max``,
+    the laminar gap leakage of :func:`vdesign.pumps.losses.leakage_paths` and the chamber annulus
+    :func:`pump_internal_volume`.
+    """
+    speed = req.speed
+
+    def leak(d: DesignPoint, p: Params, N: Any) -> Any:
+        slot = req.slot_depth_ratio * d.r
+        return leakage_paths(d.R, d.r, d.W, d.L, N, slot, p.clearances, req.viscosity).total
+
+    return PumpTerms(
+        flow=lambda d, x, N: flow(x, d.R, d.r, d.W, d.L, N, speed),
+        control=lambda d: d.x_max,
+        leakage=leak,
+        internal_volume=lambda d: pump_internal_volume(d.R, d.r, d.L),
+        flow_source="thesis eq 2-7",
+    )
+
+
 def chamber_volumes(req: Requirements, d: DesignPoint) -> tuple[Any, Any]:
     """Fluid volume of sides A and B at mid-stroke: dead volume, half the swept volume, port, half the pump [m^3].
 
-    The design's natural frequency, its charge pressure and the verification's cylinder all use it (one
-    expression); for a double rod both sides are equal.
+    :func:`vdesign.design.constraints.side_volumes` with the vane pump's annulus :func:`pump_internal_volume`;
+    the design's natural frequency, its charge pressure and the verification's cylinder all use it.
     """
-    shared = req.dead_volume + req.port_volume + 0.5 * pump_internal_volume(d.R, d.r, d.L)
-    a_a, a_b = req.areas(d.bore)
-    return shared + a_a * req.stroke / 2.0, shared + a_b * req.stroke / 2.0
+    return side_volumes(req, d.bore, pump_internal_volume(d.R, d.r, d.L))
 
 
 def chamber_volume(req: Requirements, d: DesignPoint) -> Any:
@@ -626,45 +554,19 @@ def chamber_volume(req: Requirements, d: DesignPoint) -> Any:
     return 0.5 * (va + vb)
 
 
-def peak_load_force(req: Requirements, p: Params) -> Any:
-    """Peak force of the duty sine, ``a sqrt((k - m w^2)^2 + (b w)^2) + F_c`` [N] (closed form; either sign)."""
-    ns = math_for(p.frequency, p.amplitude)
-    w = TWO_PI * p.frequency
-    return p.amplitude * ns.sqrt((req.spring - req.mass * w**2) ** 2 + (req.viscous * w) ** 2) + req.coulomb
-
-
 def required_charge(req: Requirements, d: DesignPoint, p: Params) -> Any:
-    """Least charge pressure of the circuit for the duty [Pa] (``required_charge_pressure`` of the circuit).
-
-    Peak push and pull are :func:`peak_load_force` (a sine demands both), the piston speed ``a 2 pi f``.
-    """
-    a_a, a_b = req.areas(d.bore)
-    force = peak_load_force(req, p)
-    return required_charge_pressure(
-        req.circuit,
-        vapour_pressure=req.vapour_pressure,
-        margin=req.circuit.margin,
-        area_a=a_a,
-        area_b=a_b,
-        side_volume=chamber_volume(req, d),
-        amplitude=p.amplitude,
-        peak_push=force,
-        peak_pull=force,
-        peak_velocity=p.amplitude * TWO_PI * p.frequency,
-        bulk_modulus=req.bulk_modulus,
-        stroke=req.stroke,
-    )
+    """Least charge pressure of the circuit for the duty [Pa] (:func:`vdesign.design.constraints.required_charge_at`
+    with the vane pump's chambers)."""
+    return required_charge_at(req, d.bore, chamber_volume(req, d), p)
 
 
 def charge_used(req: Requirements, d: DesignPoint, p: Params) -> Any:
     """The charge pressure the circuit runs at [Pa]: the study's, or the design output :func:`required_charge`."""
-    if req.circuit.charge_pressure is not None:
-        return req.circuit.charge_pressure + 0.0 * d.bore
-    return required_charge(req, d, p)
+    return charge_at(req, d.bore, chamber_volume(req, d), p)
 
 
 def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
-    """Every constraint of the sizing problem for requirement ``req``, in a fixed order.
+    """Every constraint of the vane-pump sizing problem for requirement ``req``, in a fixed order.
 
     Parameters
     ----------
@@ -674,98 +576,28 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
     Returns
     -------
     tuple of Constraint
-        ``net_flow``, ``stator_flow``, ``volumetric_efficiency``, ``rotor_gap``, ``vane_fit``, ``vane_guide``, ``hub``,
-        ``vane_stress``, ``ring_stress``, ``stator_force``, ``stator_bandwidth``, ``natural_frequency``,
-        ``tip_speed``, ``ripple``, ``charge_pressure`` (when the study gives the charge; else it is the design
-        output :func:`required_charge`), ``net_flow_retract`` (single rod) and ``input_energy`` (with
-        ``max_input_energy``).
+        ``net_flow``, ``stator_flow``, ``load_pressure``, ``volumetric_efficiency`` (shared,
+        :func:`vdesign.design.constraints.shared_constraints`), ``rotor_gap``, ``vane_fit``, ``vane_guide``, ``hub``,
+        ``vane_stress``, ``ring_stress``, ``stator_force`` (the vane pump's own), ``stator_bandwidth``,
+        ``natural_frequency`` (shared), ``tip_speed``, ``ripple`` (own), ``charge_pressure`` (when the study gives
+        the charge; else it is the design output :func:`required_charge`) and ``net_flow_retract`` (single rod;
+        :func:`vdesign.design.constraints.circuit_constraints`), ``input_energy`` (with ``max_input_energy``) and
+        the motor catalogue's (``[design] motor = "catalogue"``).
     """
     c = req.construction
     speed = req.speed
+    terms = vane_terms(req)
+    shared = shared_constraints(req, terms)
 
     def slot(d: DesignPoint) -> Any:
         return req.slot_depth_ratio * d.r
-
-    def leak(d: DesignPoint, p: Params, N: Any) -> Any:
-        return leakage_paths(d.R, d.r, d.W, d.L, N, slot(d), p.clearances, req.viscosity).total
-
-    def ideal(d: DesignPoint, N: Any) -> Any:
-        return flow(d.x_max, d.R, d.r, d.W, d.L, N, speed)
-
-    def net_flow(d: DesignPoint, p: Params, N: Any) -> Any:
-        return ideal(d, N) - leak(d, p, N) * p.max_pressure
-
-    def demand(d: DesignPoint, p: Params, N: Any) -> Any:  # extending: the cap side (A) takes the pump's flow
-        return (1.0 + req.flow_margin) * p.amplitude * req.areas(d.bore)[0] * TWO_PI * p.frequency
-
-    def demand_retract(d: DesignPoint, p: Params, N: Any) -> Any:  # retracting: the annulus (B)
-        return (1.0 + req.flow_margin) * p.amplitude * req.areas(d.bore)[1] * TWO_PI * p.frequency
-
-    def stator_flow(d: DesignPoint, p: Params, N: Any) -> Any:
-        offset = d.x_max
-        if req.stator_damping is not None:
-            offset = stator_gain(p.frequency, req.stator_bandwidth, req.stator_damping) * offset
-        if req.stator_rate_limit is not None:
-            ns = math_for(offset)
-            offset = ns.minimum(offset, req.stator_rate_limit / (TWO_PI * p.frequency))
-        return flow(offset, d.R, d.r, d.W, d.L, N, speed) - leak(d, p, N) * p.max_pressure
-
-    def load_pressure(d: DesignPoint, p: Params, N: Any) -> Any:
-        # peak of F = m x'' + b x' + k x on x = a sin(w t), closed form, plus Coulomb friction, on the side that
-        # carries it: pushing on the cap side A against the charge on B, pulling on the annulus B against the
-        # charge on A (p_a a_a - p_b a_b - p_amb (a_a - a_b) = F, the low side at the charge pressure p_c)
-        ns = math_for(d.bore, p.frequency, p.amplitude)
-        a_a, a_b = req.areas(d.bore)
-        peak = peak_load_force(req, p)
-        if not req.single_rod:
-            return peak / a_a
-        unequal = (charge_used(req, d, p) - AMBIENT_PRESSURE) * (a_a - a_b)
-        return ns.maximum((peak - unequal) / a_a, (peak + unequal) / a_b)
-
-    def eta_v(d: DesignPoint, p: Params, N: Any) -> Any:
-        return volumetric_efficiency(ideal(d, N), leak(d, p, N), p.max_pressure)
 
     def stator_force(d: DesignPoint, p: Params, N: Any) -> Any:
         moving = stator_ring_mass(d.R, d.L, c.stator_wall, c.graphite_density) + req.stator_moving_mass
         inertia = moving * d.x_max * (TWO_PI * p.bandwidth) ** 2
         return inertia + stator_actuator_force(p.max_pressure, d.R, d.L, req.stator_friction)
 
-    def f_h(d: DesignPoint, p: Params, N: Any) -> Any:
-        a_a, a_b = req.areas(d.bore)
-        if req.circuit.kind == "closed":
-            side = chamber_volume(req, d)
-            return hydraulic_natural_frequency(req.bulk_modulus, a_a, req.mass, side, side) / TWO_PI
-        # a charged circuit holds the low side at the supply: only the loaded chamber is a spring (the stiffer
-        # of the two sides is not counted: the smaller of B a_i^2 / (m V_i), Merritt 1967 eq 6-45 with one side)
-        ns = math_for(d.bore, d.R)
-        va, vb = chamber_volumes(req, d)
-        k = ns.minimum(a_a**2 / va, a_b**2 / vb)
-        return ns.sqrt(req.bulk_modulus * k / req.mass) / TWO_PI
-
-    circuit: tuple[Constraint, ...] = ()
-    if req.circuit.charge_pressure is not None:  # else the charge is a design output, required_charge itself
-        circuit = (
-            Constraint(
-                "charge_pressure",
-                lambda d, p, N: charge_used(req, d, p),
-                lambda d, p, N: required_charge(req, d, p),
-                "bar",
-                ">=",
-                f"the {req.circuit.kind} circuit's charge keeps the low side >= vapour pressure + margin over the "
-                "duty (vdesign.hydraulics.circuit.required_charge_pressure)",
-            ),
-        )
-    if req.single_rod:
-        circuit += (
-            Constraint(
-                "net_flow_retract",
-                net_flow,
-                demand_retract,
-                "L/min",
-                ">=",
-                "retracting, the pump takes the annulus flow: net flow covers (1 + margin) a A_b 2 pi f",
-            ),
-        )
+    circuit = circuit_constraints(req, terms)
     energy: tuple[Constraint, ...] = ()
     if req.max_input_energy is not None:
         energy = (
@@ -779,40 +611,10 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
             ),
         )
     base = (
-        Constraint(
-            "net_flow",
-            net_flow,
-            demand,
-            "L/min",
-            ">=",
-            "ideal flow at x_max (thesis eq 2-7) less leakage at p_max covers (1 + margin) a A_a 2 pi f (A_a: the cap "
-            "side, which takes the extending flow)",
-        ),
-        Constraint(
-            "stator_flow",
-            stator_flow,
-            demand,
-            "L/min",
-            ">=",
-            "net flow at the offset amplitude the stator gives at the duty frequency with its command held to "
-            "+-x_max, |G_s(j 2 pi f)| x_max (and rate limit / 2 pi f), covers (1 + margin) a A 2 pi f",
-        ),
-        Constraint(
-            "load_pressure",
-            load_pressure,
-            lambda d, p, N: p.max_pressure,
-            "bar",
-            "<=",
-            "peak load pressure of the duty sine, a sqrt((k - m w^2)^2 + (b w)^2) + F_c over A, within p_max",
-        ),
-        Constraint(
-            "volumetric_efficiency",
-            eta_v,
-            req.min_volumetric_efficiency,
-            "%",
-            ">=",
-            "net over ideal flow at p_max and x_max (laminar gap leakage)",
-        ),
+        shared["net_flow"],
+        shared["stator_flow"],
+        shared["load_pressure"],
+        shared["volumetric_efficiency"],
         Constraint(
             "rotor_gap",
             lambda d, p, N: d.R - d.r - d.x_max,
@@ -869,22 +671,8 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
             "<=",
             "m_s x_max (2 pi f_bw)^2 + guide friction of the pressure force at p_max",
         ),
-        Constraint(
-            "stator_bandwidth",
-            lambda d, p, N: req.stator_bandwidth + 0.0 * d.R,
-            lambda d, p, N: p.bandwidth,
-            "Hz",
-            ">=",
-            "the stator actuator is at least as fast as the closed-loop bandwidth",
-        ),
-        Constraint(
-            "natural_frequency",
-            f_h,
-            lambda d, p, N: req.natural_frequency_ratio * p.frequency,
-            "Hz",
-            ">=",
-            "w_h = sqrt(B a^2/m (1/Va + 1/Vb)) with lines and pump volume, a multiple of the duty frequency",
-        ),
+        shared["stator_bandwidth"],
+        shared["natural_frequency"],
         Constraint(
             "tip_speed",
             lambda d, p, N: tip_speed(d.R, d.x_max, speed),
