@@ -44,9 +44,12 @@ def test_rig_bulk_modulus_fails_only_the_natural_frequency():
     assert result.failed == ("natural_frequency",)
 
 
-def test_piston_pump_is_refused():
+def test_a_piston_pump_is_checked_against_the_piston_registry():
+    # issue 11: `vdesign check` accepts either pump; a piston pump gets its own constraints and no vane ones
     data = tomllib.loads(PROTOTYPE.read_text())
     data["pump"] = {"type": "piston", "piston_count": 9, "piston_diameter": "5 mm", "pitch_radius": "10 mm",
-                    "max_angle": "0.3 rad", "leakage_coefficient": "1e-13 m^3/(s*Pa)"}  # fmt: skip
-    with pytest.raises(ValueError, match="vane pumps"):
-        run_check(parse_study(data, name="piston"))
+                    "max_angle": "0.3 rad", "leakage_coefficient": "1e-13 m^3/(s*Pa)", "speed": "1750 rpm"}  # fmt: skip
+    result = run_check(parse_study(data, name="piston"))
+    names = [row.constraint for row in result.rows]
+    assert {"swash_angle", "ligament", "slipper_fit", "net_flow", "natural_frequency"} <= set(names)
+    assert "vane_fit" not in names and "stator_force" not in names and result.drive is None

@@ -55,6 +55,8 @@ def written(tmp_path_factory: pytest.TempPathFactory) -> dict[str, list[str]]:
     _run("efficiency", efficiency, "-o", root / "efficiency")
     _run("design", STUDIES / "prototype_design.toml", "-o", root / "design")
     _run("check", STUDIES / "prototype_design.toml", "-o", root / "check")
+    _run("design", STUDIES / "piston_design.toml", "-o", root / "design_piston")  # the piston pump's columns
+    _run("check", root / "design_piston" / "design_best.toml", "-o", root / "check_piston")
     # a two-pump stack of six_axis.toml's light wrist axes, with a front as in sweep_frequency.toml
     (studies / "cases.csv").write_text(
         "requirements.bore [mm],requirements.mass [kg],requirements.amplitude [mm],requirements.frequency [Hz]\n"

@@ -259,8 +259,12 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
         No geometry meets the requirement (the message names the most violated constraint).
     """
     from vdesign.design import run_design, run_verification
+    from vdesign.design.requirements import design_pump
     from vdesign.design.verify import best_study
 
+    if design_pump(study) == "piston":
+        raise ValueError('design: DesignOutcome holds a vane pump; size a [design] pump = "piston" study with '
+                         "vdesign.design.run_design (a PistonDesignResult)")  # fmt: skip
     result = run_design(study)
     best = result.best
     assert best.point is not None  # run_design raises when no vane count is accepted

@@ -242,6 +242,15 @@ def pump_torque(pump: Any) -> PumpTorque:
     return PumpTorque(speed=float(pump.speed), drag=drag, friction=t0 - drag, friction_slope=slope)
 
 
+def _piston_torque(study: Study) -> PumpTorque:
+    """The shaft-torque numbers of the study's piston pump: its constant loss torque (the seed gives no other)."""
+    from vdesign.pumps.piston import PistonPump
+
+    pump = build_pump(study)
+    assert isinstance(pump, PistonPump)  # [pump] type = "piston"
+    return PumpTorque(speed=float(pump.speed), friction=float(pump.loss_torque))
+
+
 def _pump_numbers(study: Study) -> tuple[float, float, float]:
     """``(k_p, L_f, travel)``: study overrides first, else the pump model."""
     k_override = getattr(study.pump, "pump_constant", None)
@@ -251,7 +260,11 @@ def _pump_numbers(study: Study) -> tuple[float, float, float]:
         k_p = k_override if k_override is not None else pump.pump_constant()
         l_f = l_override if l_override is not None else pump.leakage_coefficient()
         return float(k_p), float(l_f), float(pump.max_control)
-    raise _fail("pump.type", "the pump-cylinder plant needs a vane pump (stator offset input)")
+    # a swashplate piston pump: the input is the swash angle [rad], moved by the [stator] actuator model;
+    # k_p = dQ/da at a = 0 (ehss eq 16 linearised: tan a ~ a, 3.3 % low at 18 deg), C_tp of ehss eq 18
+    piston = build_pump(study)
+    k_p = k_override if k_override is not None else piston.pump_constant()
+    return float(k_p), float(piston.leakage_coefficient()), float(piston.max_control)
 
 
 def plant_from_study(study: Study) -> tuple[Plant, Any]:
@@ -322,7 +335,7 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
         precharge=p_c,
         initial_position=c.initial_position,
         cavitation_width=max(min(0.02 * p_c, 5e3), 100.0),
-        torque=pump_torque(vane_pump(study)),
+        torque=pump_torque(vane_pump(study)) if study.pump.type == "vane" else _piston_torque(study),
         circuit=circuit,
     )
     return params

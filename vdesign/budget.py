@@ -249,14 +249,17 @@ def estimate(study: Any, command: str, points: int = 1, workers: int = 1) -> Est
         return Estimate(command, n, steps, max(runs), states, substeps, keys=keys)
     if command in ("design", "sweep"):
         design = study.design
-        counts = (3, 12) if design is None else design.vane_counts
+        piston = design is not None and (design.pump or study.pump.type) == "piston"
+        counts = (3, 12) if design is None else design.piston_counts if piston else design.vane_counts
         starts = 3 if design is None else design.starts
         solves = (counts[1] - counts[0] + 1) * (starts + 1)
         rq = study.requirements
         frequency = rq.frequency if rq is not None and rq.frequency is not None else study.trajectory.frequency
         n = _samples(max(VERIFY_CYCLES / float(frequency), 1.0), rate)
         pump_states = PLANT_STATES["pump-cylinder"] + (2 if study.stator.model == "second-order" else 0)
-        keys = "design.vane_counts, design.starts, requirements.frequency, simulation.control_rate"
+        keys = f"design.{'piston' if piston else 'vane'}_counts, design.starts, requirements.frequency, " + (
+            "simulation.control_rate"
+        )
         if command == "sweep":
             evaluate = study.sweep.evaluate if study.sweep is not None else "design"
             if evaluate == "pump":

@@ -331,7 +331,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True,
 
 @app.command()
 def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, force: ForceOpt = False) -> None:
-    """Size a vane pump to the study's [requirements]: a row per vane count, the best as a study, verified."""
+    """Size a vane (or [design] pump = "piston": piston) pump to the [requirements]: a row per count, verified."""
     with _errors():
         from vdesign.design import run_design, run_verification, write_best_study
         from vdesign.design.solve import InfeasibleRequirement
@@ -357,7 +357,7 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
             _design_sheet_tables(result, study, run)
             _commit(run, solver_options=result.solver_options)
         best = result.best
-        _table(f"design: {study.name} (best of {len(result.rows)} vane counts)", result.headline())
+        _table(f"design: {study.name} (best of {len(result.rows)} {result.count_name}s)", result.headline())
         _table("verification", verification.headline())
         _defaults(study, "load", "cylinder", "stator", "simulation", "requirements")
         typer.echo(f"wrote {run.folder}")

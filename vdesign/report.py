@@ -308,6 +308,15 @@ def _design_card(files: dict[str, bytes], run: Run) -> str:
         ("travel ± x<sub>max</sub>", _q(best.get("max_offset_mm"), "mm")),
         ("cylinder bore", _q(best.get("bore_mm"), "mm")),
     ]
+    if "piston_count" in best:  # a swashplate piston pump (vdesign.design.piston)
+        geometry = [
+            ("d piston diameter", _q(best.get("piston_diameter_mm"), "mm")),
+            ("R pitch radius", _q(best.get("pitch_radius_mm"), "mm")),
+            ("N pistons", _fmt(best.get("piston_count"))),
+            ("largest swash angle a<sub>max</sub>", _q(best.get("max_angle_deg"), "deg")),
+            ("shaft speed", _q(best.get("speed_rpm"), "rpm")),
+            ("cylinder bore", _q(best.get("bore_mm"), "mm")),
+        ]
     hydraulics = [
         ("displacement", _q(_get(pump, "displacement_cm3_rev"), "cm³/rev")),
         ("max flow", _q(_get(pump, "max_flow_L_min"), "L/min")),

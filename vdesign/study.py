@@ -22,6 +22,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
+import math
 import tomllib
 import types
 import typing
@@ -216,6 +217,10 @@ _MAX_HZ = (1e6, "above 1 MHz a hydraulic actuator has no response")
 MAX_NAME_LENGTH = 200
 _NAME = "it titles plots and tables and names the output folder"
 _VANES = "vane pumps have 2 to 16 vanes; at 64 the slots leave no rotor between them"
+_PISTONS = "axial piston pumps have 5 to 13 pistons; at 25 the bores leave no ligament between them"
+# a swash angle of 45 deg or more puts a side load on each piston as large as its axial load (tan a >= 1)
+_SWASH_BOUND = (math.radians(45.0), "a swash angle of 45 deg or more side-loads each piston beyond its axial load")
+_SWASH_LIMIT = (math.radians(30.0), "swashplate pumps are built to about 20 deg; beyond 30 deg slippers tip off")
 #: Longest ``description`` [characters]: one paragraph, printed in reports.
 MAX_DESCRIPTION_LENGTH = 4000
 #: Longest ``notes`` [characters]: several pages of text.
@@ -724,6 +729,17 @@ class RequirementsSection(_Section):
     flow_margin: Q("", ">=0") = 0.2  # type: ignore[valid-type]
     # shaft energy per duty cycle at most this (the epsilon of a mass versus input-energy Pareto front)
     max_input_energy: Q("J", "positive") | None = None  # type: ignore[valid-type]
+    # swashplate piston pump ([design] pump = "piston"; the defaults are documented in vdesign.design.piston)
+    swash_angle_limit: Q("rad", "positive", None, _SWASH_LIMIT) = math.radians(20.0)  # type: ignore[valid-type]
+    piston_speed_limit: Q("m/s", "positive") = 5.0  # type: ignore[valid-type]
+    port_velocity_limit: Q("m/s", "positive") = 8.0  # type: ignore[valid-type]
+    block_stress_limit: Q("Pa", "positive") = 100e6  # type: ignore[valid-type]
+    min_ligament_ratio: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.2
+    slipper_balance: Annotated[float, Field(gt=0.5, le=1.0)] = 0.95
+    slipper_pressure_limit: Q("Pa", "positive") = 10e6  # type: ignore[valid-type]
+    piston_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
+    slipper_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
+    valve_plate_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
 
     @model_validator(mode="after")
     def _consistent(self) -> RequirementsSection:
@@ -762,15 +778,31 @@ class DesignSection(_Section):
     # "catalogue": the shaft torque over the duty and at p_max must fit a motor of the catalogue (vdesign.drive)
     motor: Literal["none", "catalogue"] = "none"
     motors: str | None = None  # motor catalogue CSV, relative to the study file [default: the bundled one]
+    # which pump to size; None: the [pump] type (vdesign.design.piston sizes the swashplate piston pump)
+    pump: Literal["vane", "piston"] | None = None
+    piston_counts: tuple[
+        Annotated[int, Field(ge=3), _most(25, _PISTONS)], Annotated[int, Field(ge=3), _most(25, _PISTONS)]
+    ] = (5, 11)
+    piston_diameter: _Bounds = (0.003, 0.040)
+    pitch_radius: _Bounds = (0.006, 0.100)
+    max_angle: tuple[Q("rad", "positive", None, _SWASH_BOUND), Q("rad", "positive", None, _SWASH_BOUND)] = (  # type: ignore[valid-type]
+        math.radians(2.0),
+        math.radians(25.0),
+    )
+    # shaft speed bounds: the speed is a design variable; None keeps the requirement's speed
+    speed: tuple[Q("rad/s", "positive", _SPEED), Q("rad/s", "positive", _SPEED)] | None = None  # type: ignore[valid-type]
 
     @model_validator(mode="after")
     def _ordered(self) -> DesignSection:
-        for key in ("stator_radius", "rotor_radius", "vane_width", "depth", "max_offset"):
-            lo, hi = getattr(self, key)
-            if lo > hi:
+        for key in ("stator_radius", "rotor_radius", "vane_width", "depth", "max_offset", "piston_diameter",
+                    "pitch_radius", "max_angle", "speed"):  # fmt: skip
+            bounds = getattr(self, key)
+            if bounds is not None and bounds[0] > bounds[1]:
                 raise ValueError(f"{key}: the lower bound exceeds the upper")
         if self.vane_counts[0] > self.vane_counts[1]:
             raise ValueError("vane_counts: the lower count exceeds the upper")
+        if self.piston_counts[0] > self.piston_counts[1]:
+            raise ValueError("piston_counts: the lower count exceeds the upper")
         return self
 
 
@@ -936,7 +968,26 @@ REPORTED_DEFAULTS: dict[str, tuple[str, str]] = {
     "requirements.ring_stress_limit": ("Pa", "carbon-graphite strength over 4"),
     "requirements.ripple_limit": ("", "peak-to-peak ripple over mean flow"),
     "requirements.tip_speed_limit": ("m/s", "graphite and steel vanes"),
+    "requirements.swash_angle_limit": ("rad", "swashplate hold-down and piston side load"),
+    "requirements.piston_speed_limit": ("m/s", "mean piston speed"),
+    "requirements.port_velocity_limit": ("m/s", "flow velocity in the valve-plate kidney"),
+    "requirements.block_stress_limit": ("Pa", "steel block yield over 4"),
+    "requirements.min_ligament_ratio": ("", "block between bores over the bore"),
+    "requirements.slipper_balance": ("", "slipper film carries this share of the piston force"),
+    "requirements.slipper_pressure_limit": ("Pa", "contact pressure on the slipper land"),
 }
+
+#: Keys of :data:`REPORTED_DEFAULTS` that only one pump's design uses (a run of the other pump does not list them).
+VANE_ONLY_DEFAULTS = frozenset(
+    f"requirements.{k}"
+    for k in ("stator_friction", "min_rotor_gap", "min_hub_wall", "slot_depth_ratio", "max_slot_fraction",
+              "port_volume", "vane_stress_limit", "ring_stress_limit", "ripple_limit", "tip_speed_limit")
+)  # fmt: skip
+PISTON_ONLY_DEFAULTS = frozenset(
+    f"requirements.{k}"
+    for k in ("swash_angle_limit", "piston_speed_limit", "port_velocity_limit", "block_stress_limit",
+              "min_ligament_ratio", "slipper_balance", "slipper_pressure_limit")
+)  # fmt: skip
 
 
 def defaults_used(study: Study, sections: tuple[str, ...]) -> list[str]:
@@ -946,7 +997,12 @@ def defaults_used(study: Study, sections: tuple[str, ...]) -> list[str]:
     ['load.coulomb = 0 N (no Coulomb friction)']
     """
     used = []
+    design = study.design
+    piston = (design.pump if design is not None and design.pump is not None else study.pump.type) == "piston"
+    other = VANE_ONLY_DEFAULTS if piston else PISTON_ONLY_DEFAULTS
     for dotted, (unit, rule) in REPORTED_DEFAULTS.items():
+        if dotted in other:
+            continue
         section_name, key = dotted.split(".")
         section = getattr(study, section_name)
         if section_name not in sections or section is None or key in section.model_fields_set:

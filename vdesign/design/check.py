@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from vdesign.design.problem import Constraint, DesignPoint, Params, constraint_registry
 from vdesign.design.requirements import Requirements, requirements_from_study
@@ -64,9 +64,9 @@ class CheckResult:
     rows : tuple of CheckRow
         In registry order.
     vane_count : int
-        [-].
-    point : DesignPoint
-        The geometry [m].
+        The vane count, or the piston count of a piston pump [-].
+    point : DesignPoint or PistonPoint
+        The geometry [m] (:class:`vdesign.design.piston.PistonPoint` for a piston pump).
     requirements : Requirements or None
         The requirement checked against.
     drive : DriveResult or None
@@ -76,7 +76,7 @@ class CheckResult:
 
     rows: tuple[CheckRow, ...]
     vane_count: int
-    point: DesignPoint
+    point: Any
     requirements: Requirements | None = None
     drive: DriveResult | None = None
 
@@ -137,7 +137,7 @@ class CheckResult:
 
 
 def constraint_table(
-    constraints: tuple[Constraint, ...], point: DesignPoint, params: Params, N: int, tol: float = CHECK_TOLERANCE
+    constraints: tuple[Constraint, ...], point: Any, params: Params, N: int, tol: float = CHECK_TOLERANCE
 ) -> CheckResult:
     """Evaluate ``constraints`` at ``point`` on floats."""
     rows = []
@@ -183,17 +183,18 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     CheckResult
         A row per constraint (``to_frame()`` gives ``constraint, value, limit, unit, sense, margin_pct, ok``).
 
+    A ``[pump] type = "piston"`` study is checked against the piston pump's registry
+    (:func:`vdesign.design.piston.piston_registry`, with the study's ``leakage_coefficient``); it has no drive.
+
     Raises
     ------
-    ValueError
-        For a non-vane pump.
     vdesign.study.StudyError
         For a geometry that cannot exist (:func:`vdesign.pump_report.vane_geometry`, as ``vdesign pump``).
     """
     from vdesign.pump_report import vane_geometry
 
-    if study.pump.type != "vane":
-        raise ValueError(f"vdesign check evaluates vane pumps; [pump] type is {study.pump.type!r}")
+    if study.pump.type == "piston":
+        return _run_piston_check(study, motors)
     vane_geometry(study)  # the geometry check every command shares: what `pump` refuses, `check` refuses
     from vdesign.drive import load_motors, motor_constraints, size_drive
 
@@ -206,3 +207,20 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     checks = motor_constraints(req, motor.continuous_torque, motor.peak_torque, motor.rated_speed, motor.name)
     result = constraint_table(constraint_registry(req) + checks, point, params, N)
     return CheckResult(result.rows, result.vane_count, point, req, drive)
+
+
+def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
+    """Every requirement constraint for the study's swashplate piston pump (ehss eqs 15-18)."""
+    from vdesign.design.piston import piston_point_from_study, piston_registry, piston_requirements
+    from vdesign.pump_report import build_pump
+    from vdesign.study import StudyError
+
+    if motors is not None:
+        raise StudyError("--motors: the motor catalogue sizes the vane pump's drive, not a piston pump's")
+    pump = build_pump(study)  # the geometry check `vdesign pump` makes: a count below 1, an angle beyond 90 deg
+    req = requirements_from_study(study)
+    point = piston_point_from_study(study, req)
+    N = study.pump.need("piston_count", "vdesign check")
+    leakage = float(pump.leakage_coefficient())
+    result = constraint_table(piston_registry(req, piston_requirements(study), leakage), point, Params.of(req), N)
+    return CheckResult(result.rows, N, point, req, None)

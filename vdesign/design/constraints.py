@@ -16,7 +16,7 @@ attribute), the symbolic requirement values :class:`vdesign.design.problem.Param
 
 Examples
 --------
->>> terms = PumpTerms(lambda d, u, N: 1e-4 * u, lambda d: d.x, lambda d, p, N: 1e-12, lambda d: 0.0, "toy")
+>>> terms = PumpTerms(lambda d, u, N: 1e-4 * u, lambda d: d.x, lambda d, p, N: 1e-12, lambda d, N: 0.0, "toy")
 >>> from types import SimpleNamespace
 >>> d = SimpleNamespace(x=0.5, bore=0.02)
 >>> round(terms.flow(d, terms.control(d), 3) - terms.leakage(d, None, 3) * 1e6, 12)  # 5e-5 less 1e-6 at 10 bar
@@ -138,7 +138,7 @@ class PumpTerms:
     leakage : callable
         ``leakage(point, params, N)``: the leakage coefficient ``Q_l / dp`` [m^3/(s Pa)].
     internal_volume : callable
-        ``internal_volume(point)``: the pump's fluid volume, shared half and half by the two sides [m^3].
+        ``internal_volume(point, N)``: the pump's fluid volume, shared half and half by the two sides [m^3].
     flow_source : str
         Where the ideal flow comes from, for the descriptions (``"thesis eq 2-7"``).
     """
@@ -146,7 +146,7 @@ class PumpTerms:
     flow: Callable[[Any, Any, Any], Any]
     control: Callable[[Any], Any]
     leakage: Callable[[Any, Any, Any], Any]
-    internal_volume: Callable[[Any], Any]
+    internal_volume: Callable[[Any, Any], Any]
     flow_source: str
 
 
@@ -241,8 +241,8 @@ def stator_gain(frequency: Any, bandwidth: Any, damping: float) -> Any:
     return 1.0 / ns.sqrt((1.0 - r**2) ** 2 + (2.0 * damping * r) ** 2)
 
 
-def _mean_side(req: Requirements, pump: PumpTerms, d: Any) -> Any:
-    va, vb = side_volumes(req, d.bore, pump.internal_volume(d))
+def _mean_side(req: Requirements, pump: PumpTerms, d: Any, N: Any) -> Any:
+    va, vb = side_volumes(req, d.bore, pump.internal_volume(d, N))
     return 0.5 * (va + vb)
 
 
@@ -292,7 +292,7 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
         peak = peak_load_force(req, p)
         if not req.single_rod:
             return peak / a_a
-        charge = charge_at(req, d.bore, _mean_side(req, pump, d), p)
+        charge = charge_at(req, d.bore, _mean_side(req, pump, d, N), p)
         unequal = (charge - AMBIENT_PRESSURE) * (a_a - a_b)
         return ns.maximum((peak - unequal) / a_a, (peak + unequal) / a_b)
 
@@ -302,12 +302,12 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
     def f_h(d: Any, p: Any, N: Any) -> Any:
         a_a, a_b = req.areas(d.bore)
         if req.circuit.kind == "closed":
-            side = _mean_side(req, pump, d)
+            side = _mean_side(req, pump, d, N)
             return hydraulic_natural_frequency(req.bulk_modulus, a_a, req.mass, side, side) / TWO_PI
         # a charged circuit holds the low side at the supply: only the loaded chamber is a spring (the stiffer
         # of the two sides is not counted: the smaller of B a_i^2 / (m V_i), Merritt 1967 eq 6-45 with one side)
         ns = math_for(d.bore, pump.control(d))
-        va, vb = side_volumes(req, d.bore, pump.internal_volume(d))
+        va, vb = side_volumes(req, d.bore, pump.internal_volume(d, N))
         k = ns.minimum(a_a**2 / va, a_b**2 / vb)
         return ns.sqrt(req.bulk_modulus * k / req.mass) / TWO_PI
 
@@ -374,8 +374,8 @@ def circuit_constraints(req: Requirements, pump: PumpTerms) -> tuple[Constraint,
         out = (
             Constraint(
                 "charge_pressure",
-                lambda d, p, N: charge_at(req, d.bore, _mean_side(req, pump, d), p),
-                lambda d, p, N: required_charge_at(req, d.bore, _mean_side(req, pump, d), p),
+                lambda d, p, N: charge_at(req, d.bore, _mean_side(req, pump, d, N), p),
+                lambda d, p, N: required_charge_at(req, d.bore, _mean_side(req, pump, d, N), p),
                 "bar",
                 ">=",
                 f"the {req.circuit.kind} circuit's charge keeps the low side >= vapour pressure + margin over the "

@@ -534,7 +534,7 @@ def vane_terms(req: Requirements) -> PumpTerms:
         flow=lambda d, x, N: flow(x, d.R, d.r, d.W, d.L, N, speed),
         control=lambda d: d.x_max,
         leakage=leak,
-        internal_volume=lambda d: pump_internal_volume(d.R, d.r, d.L),
+        internal_volume=lambda d, N: pump_internal_volume(d.R, d.r, d.L),
         flow_source="thesis eq 2-7",
     )
 

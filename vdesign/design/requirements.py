@@ -43,7 +43,7 @@ from vdesign.pumps.vane import Construction
 if TYPE_CHECKING:
     from vdesign.study import Study
 
-__all__ = ["Requirements", "requirements_from_study", "piston_area", "cylinder_areas", "PARAMETERS"]
+__all__ = ["Requirements", "requirements_from_study", "design_pump", "piston_area", "cylinder_areas", "PARAMETERS"]
 
 #: Requirement parameters the design problem keeps symbolic, so the optimum's sensitivity to each is exact:
 #: (field of :class:`Requirements`, display unit, factor SI -> display unit).
@@ -141,7 +141,8 @@ class Requirements:
     viscosity : float
         Fluid viscosity [Pa s].
     stator_force_limit, stator_bandwidth, stator_moving_mass, stator_friction : float
-        Stator actuator: force [N], bandwidth [Hz], moving mass besides the ring [kg], guide friction [-].
+        Stator actuator: force [N], bandwidth [Hz], moving mass besides the ring [kg], guide friction [-]; the
+        force and moving mass are NaN for a piston-pump study that does not state them (vane-only constraints).
     clearances : Clearances
         Running gaps [m].
     min_rotor_gap, shaft_radius, min_hub_wall : float
@@ -361,6 +362,7 @@ def requirements_from_study(study: Study) -> Requirements:
     from vdesign.pump_report import build_fluid
 
     fluid = build_fluid(study)  # the one study -> liquid rule: preset, temperature, overrides
+    vane = design_pump(study) == "vane"
     max_pressure = float(rq.need("max_pressure", "design and check"))
     if rq.bulk_modulus is not None:
         bulk = float(rq.bulk_modulus)
@@ -400,9 +402,19 @@ def requirements_from_study(study: Study) -> Requirements:
         natural_frequency_ratio=float(rq.natural_frequency_ratio),
         bulk_modulus=float(bulk),
         viscosity=float(fluid.viscosity),
-        stator_force_limit=float(_given("stator_force_limit", rq.stator_force_limit, stator.force_limit)),
+        # the stator ring's force and moving mass are the vane pump's (its stator_force constraint); a piston
+        # pump's swashplate actuator has no such constraint here, so they are not asked of a piston design
+        stator_force_limit=float(
+            _given("stator_force_limit", rq.stator_force_limit, stator.force_limit)
+            if vane
+            else _first(rq.stator_force_limit, stator.force_limit, math.nan)
+        ),
         stator_bandwidth=float(_given("stator_bandwidth", rq.stator_bandwidth, stator.bandwidth)),
-        stator_moving_mass=float(_given("stator_moving_mass", rq.stator_moving_mass, stator.mass)),
+        stator_moving_mass=float(
+            _given("stator_moving_mass", rq.stator_moving_mass, stator.mass)
+            if vane
+            else _first(rq.stator_moving_mass, stator.mass, math.nan)
+        ),
         stator_friction=float(rq.stator_friction),
         clearances=clearances,
         min_rotor_gap=float(rq.min_rotor_gap),
@@ -426,6 +438,21 @@ def requirements_from_study(study: Study) -> Requirements:
         vapour_pressure=float(fluid.vapour_pressure),
         motors=_catalogue(study),
     )
+
+
+def design_pump(study: Study) -> str:
+    """The pump ``vdesign design`` sizes and ``vdesign check`` checks: ``[design] pump``, else ``[pump] type``.
+
+    Examples
+    --------
+    >>> from vdesign.study import parse_study
+    >>> design_pump(parse_study({})), design_pump(parse_study({"design": {"pump": "piston"}}))
+    ('vane', 'piston')
+    """
+    design = study.design
+    if design is not None and design.pump is not None:
+        return design.pump
+    return study.pump.type
 
 
 def _circuit_spec(study: Study) -> CircuitSpec:

@@ -174,6 +174,11 @@ class DesignResult:
     build_time: float
     wall_time: float
 
+    #: What the enumerated count counts (the plot's axis; a piston design's result says "piston count").
+    count_name = "vane count"
+    #: The pump sized (``[design] pump``).
+    pump = "vane"
+
     def to_frame(self) -> pd.DataFrame:
         """One row per vane count: geometry [mm], objective, status, binding constraints, every margin [%]."""
         import pandas as pd
@@ -248,8 +253,8 @@ class DesignResult:
             ax.plot([r.vane_count for r in rejected], [0 * r.vane_count for r in rejected], "x", color="C3",
                     label="no accepted solution")  # fmt: skip
         ax.plot([self.best.vane_count], [self.best.objective], "*", ms=14, color="C2", label="best")
-        ax.set(xlabel="vane count N", ylabel=f"{self.objective.name} [{self.objective.unit}]",
-               title=f"{name + ': ' if name else ''}objective per vane count")  # fmt: skip
+        ax.set(xlabel=f"{self.count_name} N", ylabel=f"{self.objective.name} [{self.objective.unit}]",
+               title=f"{name + ': ' if name else ''}objective per {self.count_name}")  # fmt: skip
         ax.grid(alpha=0.3)
         ax.legend()
         names = [c.name for c in self.constraints]
@@ -706,7 +711,10 @@ def _describe(solver: VaneCountSolver, c: Constraint, point: DesignPoint, where:
 
 
 def run_design(study: Study, warm_start: np.ndarray | None = None, *, per_count: bool = False) -> DesignResult:
-    """Size a vane pump for the study's ``[requirements]`` within its ``[design]`` box.
+    """Size a vane pump (or, with ``[design] pump = "piston"``, a piston pump) for the study's ``[requirements]``.
+
+    A piston design is :func:`vdesign.design.piston.run_piston_design`; the rest of this docstring is the vane
+    pump's.
 
     Parameters
     ----------
@@ -730,8 +738,13 @@ def run_design(study: Study, warm_start: np.ndarray | None = None, *, per_count:
         When no vane count gives an accepted solution; the message names the most violated constraint,
         its value, limit and shortfall in its unit.
     """
+    from vdesign.design.requirements import design_pump
     from vdesign.study import DesignSection
 
+    if design_pump(study) == "piston":  # [design] pump = "piston": vdesign.design.piston sizes it
+        from vdesign.design.piston import run_piston_design
+
+        return run_piston_design(study, warm_start)
     t_start = time.perf_counter()
     req = requirements_from_study(study)
     design = study.design if study.design is not None else DesignSection()

@@ -254,7 +254,8 @@ def _evaluate_design(study: Any, warm_start: Any = None) -> dict[str, Any]:
 def _design_outputs(result: Any, verification: Any) -> dict[str, Any]:
     """The sweep row of a design point from its design and verification results."""
     best = result.best
-    row = {k: v for k, v in result.to_frame().iloc[[r.vane_count for r in result.rows].index(best.vane_count)].items()}
+    index = next(i for i, r in enumerate(result.rows) if r is best)  # the best row, for either pump
+    row = {k: v for k, v in result.to_frame().iloc[index].items()}
     outputs: dict[str, Any] = {k: row[k] for k in row if k not in ("best", "accepted", "start", "iterations")}
     outputs["design_status"] = outputs.pop("status")
     req = result.requirements
@@ -300,7 +301,7 @@ def output_columns(evaluator: str, study: Any) -> tuple[str, ...]:
         placeholder = PumpSummary(**{f.name: math.nan for f in fields(PumpSummary)})
         return tuple(str(c) for c in placeholder.to_frame().columns)
     from vdesign.design.problem import constraint_registry, objective_for
-    from vdesign.design.requirements import requirements_from_study
+    from vdesign.design.requirements import design_pump, requirements_from_study
     from vdesign.design.solve import DesignResult, DesignRow
     from vdesign.design.verify import VerifyResult
     from vdesign.study import DesignSection
@@ -308,9 +309,22 @@ def output_columns(evaluator: str, study: Any) -> tuple[str, ...]:
     req = requirements_from_study(study)
     design = study.design if study.design is not None else DesignSection()
     nan = math.nan
-    row = DesignRow(design.vane_counts[0], None, nan, "placeholder", "", False, "", 0, 0.0)
-    result = DesignResult((row,), row, objective_for(design.objective, req), req, constraint_registry(req), (), 0, 0)
-    verification = VerifyResult("placeholder", "", nan, nan, nan, nan, nan, 1.0, nan, nan, nan, nan)
+    result: DesignResult
+    if design_pump(study) == "piston":
+        from vdesign.design.piston import PistonDesignResult, piston_objective, piston_registry, piston_requirements
+
+        pq = piston_requirements(study)
+        row = DesignRow(design.piston_counts[0], None, nan, "placeholder", "", False, "", 0, 0.0)
+        result = PistonDesignResult((row,), row, piston_objective(design.objective, req, pq), req,
+                                    piston_registry(req, pq), (), 0, 0, piston=pq)  # fmt: skip
+    else:
+        row = DesignRow(design.vane_counts[0], None, nan, "placeholder", "", False, "", 0, 0.0)
+        result = DesignResult(
+            (row,), row, objective_for(design.objective, req), req, constraint_registry(req), (), 0, 0
+        )
+    verification = VerifyResult(
+        "placeholder", "", nan, nan, nan, nan, nan, 1.0, nan, nan, nan, nan, result.pump == "piston"
+    )
     return tuple(_design_outputs(result, verification))
 
 

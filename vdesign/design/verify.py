@@ -111,6 +111,8 @@ def best_study(result: DesignResult, study: Study) -> Study:
     best = result.best
     if best.point is None:
         raise ValueError("the design result has no accepted geometry")
+    if result.pump == "piston":
+        return _best_piston_study(result, study)
     req = result.requirements
     p = best.point
     pump = study.pump.model_copy(
@@ -129,6 +131,46 @@ def best_study(result: DesignResult, study: Study) -> Study:
             "side_clearance": req.clearances.side,
         }
     )
+    stator = study.stator.model_copy(update={"travel": float(p.x_max)})
+    side_a, side_b = chamber_volumes(req, p)
+    return _with_duty(result, study, pump, stator, (float(side_a), float(side_b)))
+
+
+def _best_piston_study(result: DesignResult, study: Study) -> Study:
+    """:func:`best_study` of a piston design: ``[pump] type = "piston"`` with the chosen geometry and its ``C_tp``
+    (ehss eq 18) as ``leakage_coefficient``; the swashplate is moved by the ``[stator]`` model, its travel the
+    largest swash angle (``[stator] travel`` left out, so the plant takes ``[pump] max_angle``)."""
+    from vdesign.design.piston import PistonDesignResult
+
+    assert isinstance(result, PistonDesignResult)
+    best = result.best
+    p = result.point_of(best)
+    req = result.requirements
+    vane_keys = ("stator_radius", "rotor_radius", "vane_width", "depth", "vane_count", "max_offset",
+                 "axial_clearance", "tip_clearance", "side_clearance", "pump_constant")  # fmt: skip
+    pump = study.pump.model_copy(
+        update={key: None for key in vane_keys}
+        | {
+            "type": "piston",
+            "piston_count": best.vane_count,
+            "piston_diameter": float(p.d),
+            "pitch_radius": float(p.R),
+            "max_angle": float(p.a_max),
+            "leakage_coefficient": result.leakage_coefficient(best),
+            "speed": float(p.speed),
+            "rated_pressure": req.max_pressure,
+        }
+    )
+    stator = study.stator.model_copy(update={"travel": None})
+    return _with_duty(result, study, pump, stator, result.chamber_volumes())
+
+
+def _with_duty(result: DesignResult, study: Study, pump: Any, stator: Any, sides: tuple[float, float]) -> Study:
+    """The study with ``pump`` and ``stator``, the design's cylinder (``sides``: its chamber volumes), circuit,
+    load and the duty as its trajectory."""
+    req = result.requirements
+    p = result.best.point
+    assert p is not None
     cylinder = study.cylinder
     if (
         cylinder.bore is None
@@ -137,7 +179,7 @@ def best_study(result: DesignResult, study: Study) -> Study:
         or abs(req.stroke - cylinder.stroke) > 1e-12
     ):
         # another cylinder than the study's: its chambers are the ones the design assumed (natural frequency)
-        side_a, side_b = (float(v) for v in chamber_volumes(req, p))
+        side_a, side_b = sides
         cylinder = cylinder.model_copy(
             update={
                 "bore": float(p.bore),
@@ -160,7 +202,6 @@ def best_study(result: DesignResult, study: Study) -> Study:
     load = study.load.model_copy(
         update={"mass": req.mass, "viscous": req.viscous, "coulomb": req.coulomb, "spring": req.spring}
     )
-    stator = study.stator.model_copy(update={"travel": float(p.x_max)})
     cycles = 5.0
     # the duty fades in over one period (a C3 envelope: from rest, no velocity step) unless the study sets its
     # own rise_time; the metrics start when it has faded in
@@ -230,7 +271,7 @@ def best_study_text(result: DesignResult, study: Study) -> str:
     b = result.best
     header = [
         _comment(
-            f"Written by vdesign design from {study.source or study.name}: best of vane counts "
+            f"Written by vdesign design from {study.source or study.name}: best of {result.count_name}s "
             f"{result.rows[0].vane_count}-{result.rows[-1].vane_count}, N = {b.vane_count}, "
             f"{result.objective.name} = {b.objective:.6g} {result.objective.unit}"
         ),
@@ -280,6 +321,8 @@ class VerifyResult:
     cycle_efficiency: float
     tracking_limit_pct: float
     max_pressure: float
+    #: the displacement control is a swash angle [rad] (a piston pump), not a stator offset [m]
+    swash: bool = False
 
     @property
     def items(self) -> dict[str, bool]:
@@ -320,12 +363,17 @@ class VerifyResult:
             reasons.append(f"rms tracking error {self.rms_error_pct:.3g} % > {self.tracking_limit_pct:.3g} %")
         if not items["pressure_ok"]:
             reasons.append(f"peak pressure {self.peak_pressure / 1e5:.3g} bar > {self.max_pressure / 1e5:.3g} bar")
-        if not items["offset_ok"]:
+        if not items["offset_ok"] and self.swash:
+            reasons.append(
+                f"swash angle {math.degrees(self.peak_offset):.3g} deg > {math.degrees(self.max_offset):.3g} deg"
+            )
+        elif not items["offset_ok"]:
             reasons.append(f"offset {self.peak_offset * 1e3:.3g} mm > travel {self.max_offset * 1e3:.3g} mm")
         return "; ".join(reasons) or "none"
 
     def to_frame(self) -> pd.DataFrame:
-        """One row: ``rms_error_mm``, ``max_error_mm``, ``rms_error_pct``, ``peak_pressure_bar``, ``peak_offset_mm``,
+        """One row: ``rms_error_mm``, ``max_error_mm``, ``rms_error_pct``, ``peak_pressure_bar``, ``peak_offset_mm``
+        (``peak_swash_angle_deg`` for a piston pump),
         ``offset_used_pct``, ``efficiency_pct``, ``cycle_efficiency_pct``, the ``*_ok`` items and ``pass``."""
         import pandas as pd
 
@@ -337,7 +385,11 @@ class VerifyResult:
             "tracking_limit_pct": self.tracking_limit_pct,
             "peak_pressure_bar": self.peak_pressure * 1e-5,
             "max_pressure_bar": self.max_pressure * 1e-5,
-            "peak_offset_mm": self.peak_offset * 1e3,
+            **(
+                {"peak_swash_angle_deg": math.degrees(self.peak_offset)}
+                if self.swash
+                else {"peak_offset_mm": self.peak_offset * 1e3}
+            ),
             "offset_used_pct": self.peak_offset / self.max_offset * 100.0,
             "efficiency_pct": self.efficiency * 100.0,
             "cycle_efficiency_pct": self.cycle_efficiency * 100.0,
@@ -374,19 +426,28 @@ def run_verification(result: DesignResult, study: Study) -> VerifyResult:
     assert best.point is not None
     chosen = parse_study(tomllib.loads(best_study_text(result, study)), name="design_best")
     force_work = _load_work(req)
-    energy = float(cycle_input_energy(best.point, Params.of(req), best.vane_count, req))
+    swash = result.pump == "piston"
+    if swash:
+        from vdesign.design.piston import PistonDesignResult
+
+        assert isinstance(result, PistonDesignResult)
+        energy = result.cycle_energy()
+        travel = float(result.point_of(best).a_max)
+    else:
+        energy = float(cycle_input_energy(best.point, Params.of(req), best.vane_count, req))
+        travel = float(best.point.x_max)
     cycle_eff = force_work / energy if energy > 0 else math.nan
     nan = math.nan
     try:
         from vdesign.simulate import run_study
     except ImportError:
         return VerifyResult("unavailable", "vdesign.simulate is not available", nan, nan, nan, nan, nan,
-                            float(best.point.x_max), nan, cycle_eff, limit_pct, req.max_pressure)  # fmt: skip
+                            travel, nan, cycle_eff, limit_pct, req.max_pressure, swash)  # fmt: skip
     try:
         sim = run_study(chosen)
     except Exception as exc:  # noqa: BLE001 - a failed verification is a result, not a crash
         return VerifyResult("failed", f"{type(exc).__name__}: {exc}".splitlines()[0], nan, nan, nan, nan, nan,
-                            float(best.point.x_max), nan, cycle_eff, limit_pct, req.max_pressure)  # fmt: skip
+                            travel, nan, cycle_eff, limit_pct, req.max_pressure, swash)  # fmt: skip
     summary = sim.summary()
     out = sim.outputs
     # the same window as the tracking metrics: the start transient (full speed from rest) is not the duty
@@ -407,12 +468,13 @@ def run_verification(result: DesignResult, study: Study) -> VerifyResult:
         rms_error_pct=summary.rms_error_pct,
         peak_pressure=float(np.nanmax(dp)) if dp.size else nan,
         peak_offset=float(np.nanmax(offset)) if offset.size else nan,
-        max_offset=float(best.point.x_max),
+        max_offset=travel,
         # work out over shaft energy in (thesis eq 5-4 on the physical work), as vdesign simulate reports it
         efficiency=summary.efficiency_pct / 100.0,
         cycle_efficiency=cycle_eff,
         tracking_limit_pct=limit_pct,
         max_pressure=req.max_pressure,
+        swash=swash,
     )
 
 

@@ -1,0 +1,821 @@
+"""Size a swashplate axial piston pump (``[design] pump = "piston"``): variables, registry, objectives, solve.
+
+Decision variables (per piston count ``N``, which is enumerated over ``[design] piston_counts`` as the vane
+count is): piston diameter ``d``, pitch radius ``R``, largest swash angle ``a_max``, the cylinder bore (fixed
+unless ``[requirements] bore_range``) and the shaft speed (fixed at the requirement's unless ``[design] speed``
+gives bounds). The flow is ehss eq 16 (``Q = omega N A R tan(a) / pi``), the leakage ehss eq 18
+(``Q_l = C_tp p``) with ``C_tp`` built from the laminar gaps of the geometry
+(:func:`vdesign.pumps.piston_block.piston_leakage_coefficient`).
+
+The registry (:func:`piston_registry`) takes the constraints every pump shares from
+:mod:`vdesign.design.constraints` (net flow at ``a_max`` and at the swing the displacement actuator gives at the
+duty frequency, load pressure within ``p_max``, volumetric efficiency, actuator bandwidth, natural frequency,
+the circuit's charge and the single rod's retracting flow) and adds the piston pump's own: ``swash_angle``
+(``a_max`` within ``[requirements] swash_angle_limit``), ``piston_speed`` (mean piston speed), ``ligament``
+(block material between neighbouring bores at least the wall rule
+:func:`vdesign.pumps.piston_block.block_wall`: a fraction of ``d`` and the hoop stress at ``p_max``), ``hub``
+(the same wall between the bores and the shaft), ``kidney_port`` (flow velocity through the pressure kidney
+of the valve plate), ``slipper_fit`` (the slipper sized for the hydrostatic balance ratio fits between its
+neighbours) and ``slipper_pressure`` (the contact pressure of the unbalanced rest of the piston force).
+Its mass model is :func:`vdesign.pumps.piston_block.piston_pump_body` (block, pistons, slippers, plates,
+shaft and aluminium case, the port cover thickened with the pressure).
+
+One CasADi SX + IPOPT solver is built per run with ``N`` a parameter (every expression is smooth in ``N``)
+and re-solved for each count from deterministic starts in the box; a solution is accepted only when IPOPT
+returns ``Solve_Succeeded`` *and* every constraint re-evaluated on floats holds within ``[design] tolerance``.
+
+Defaults of the piston keys of ``[requirements]`` (assumptions a user should revisit): ``swash_angle_limit``
+20 deg (swashplate units are commonly built to 15-21 deg: the slipper hold-down and the piston side load
+``F tan a`` grow with it), ``piston_speed_limit`` 5 m/s mean, ``port_velocity_limit`` 8 m/s in the kidney,
+``block_stress_limit`` 100 MPa (steel or ductile-iron block, yield about 400 MPa over 4),
+``min_ligament_ratio`` 0.2 of the diameter, ``slipper_balance`` 0.95 (the film carries 95 % of the piston
+force), ``slipper_pressure_limit`` 10 MPa on the bronze-faced land, running films ``piston_clearance``
+10 um (radial), ``slipper_clearance`` 15 um, ``valve_plate_clearance`` 10 um (swashplate units run films of
+5-20 um).
+
+Examples
+--------
+>>> from vdesign.study import parse_study
+>>> rig = {"fluid": {"preset": "iso-vg-46"}, "cylinder": {"bore": "40 mm", "stroke": "200 mm"},
+...        "load": {"mass": "80 kg", "viscous": "2000 N*s/m"}, "pump": {"speed": "1500 rpm"},
+...        "stator": {"bandwidth": "15 Hz"}}  # a made-up press axis, unlike the thesis rig
+>>> duty = {"amplitude": "40 mm", "frequency": "1 Hz", "max_pressure": "80 bar", "shaft_radius": "8 mm"}
+>>> study = parse_study(rig | {"requirements": duty, "design": {"pump": "piston", "piston_counts": [7, 9]}})
+>>> result = run_piston_design(study)
+>>> result.best.vane_count in (7, 8, 9) and result.best.accepted
+True
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from vdesign.design.constraints import (
+    Constraint,
+    PumpTerms,
+    charge_at,
+    circuit_constraints,
+    shared_constraints,
+    side_volumes,
+)
+from vdesign.design.problem import Objective, Params, _duty_forces
+from vdesign.design.requirements import PARAMETERS, Requirements, requirements_from_study
+from vdesign.design.solve import (
+    BACKOFF,
+    BINDING_TOL,
+    IPOPT_OPTIONS,
+    DesignResult,
+    DesignRow,
+    InfeasibleRequirement,
+    Sensitivity,
+    evaluate_point,
+)
+from vdesign.pumps.piston import piston_flow
+from vdesign.pumps.piston_block import (
+    PistonConstruction,
+    block_wall,
+    bore_ligament,
+    kidney_area,
+    mean_piston_speed,
+    piston_drag_torque,
+    piston_internal_volume,
+    piston_leakage_coefficient,
+    piston_pump_body,
+    slipper_contact_pressure,
+    slipper_radius,
+)
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from vdesign.study import DesignSection, Study
+
+__all__ = [
+    "PISTON_VARIABLES",
+    "PistonPoint",
+    "PistonRequirements",
+    "piston_requirements",
+    "piston_terms",
+    "piston_registry",
+    "piston_objective",
+    "piston_cycle_energy",
+    "piston_chamber_volumes",
+    "PistonDesignResult",
+    "run_piston_design",
+    "piston_point_from_study",
+]
+
+TWO_PI = 2.0 * np.pi
+
+#: Decision variables in the optimizer's order: (name, CSV column, factor SI -> CSV unit).
+PISTON_VARIABLES: tuple[tuple[str, str, float], ...] = (
+    ("piston_diameter", "piston_diameter_mm", 1e3),
+    ("pitch_radius", "pitch_radius_mm", 1e3),
+    ("max_angle", "max_angle_deg", 180.0 / np.pi),
+    ("bore", "bore_mm", 1e3),
+    ("speed", "speed_rpm", 60.0 / TWO_PI),
+)
+#: The optimizer's units (factor from SI): mm, mm, deg, mm, hundreds of rpm, so every variable is of order 10.
+_SCALE = np.array([1e3, 1e3, 180.0 / np.pi, 1e3, 60.0 / TWO_PI / 100.0])
+
+#: Running films of the piston pump when the study gives none [m] (see the module docstring).
+DEFAULT_GAPS = {"piston_clearance": 10e-6, "slipper_clearance": 15e-6, "valve_plate_clearance": 10e-6}
+
+
+@dataclass(frozen=True)
+class PistonPoint:
+    """One candidate piston pump in SI; fields are floats or CasADi symbols.
+
+    Attributes
+    ----------
+    d, R : float
+        Piston diameter, pitch radius [m].
+    a_max : float
+        Largest swash angle [rad].
+    bore : float
+        Cylinder bore [m].
+    speed : float
+        Shaft speed [rad/s].
+    """
+
+    d: Any
+    R: Any
+    a_max: Any
+    bore: Any
+    speed: Any
+
+    @classmethod
+    def from_scaled(cls, z: Any) -> PistonPoint:
+        """From the optimizer's vector (mm, mm, deg, mm, 100 rpm), numpy array or CasADi column."""
+        return cls(*(z[i] / _SCALE[i] for i in range(len(PISTON_VARIABLES))))
+
+    def to_scaled(self) -> np.ndarray:
+        """The optimizer's vector (numbers only)."""
+        return np.array([self.d, self.R, self.a_max, self.bore, self.speed], dtype=float) * _SCALE
+
+    def display(self) -> dict[str, float]:
+        """The CSV columns of :data:`PISTON_VARIABLES`."""
+        values = (self.d, self.R, self.a_max, self.bore, self.speed)
+        return {col: float(v) * f for (_, col, f), v in zip(PISTON_VARIABLES, values, strict=True)}
+
+
+@dataclass(frozen=True)
+class PistonRequirements:
+    """The piston pump's own limits, films and proportions (SI; see the module docstring for the defaults)."""
+
+    swash_angle_limit: float
+    piston_speed_limit: float
+    port_velocity_limit: float
+    block_stress_limit: float
+    min_ligament_ratio: float
+    slipper_balance: float
+    slipper_pressure_limit: float
+    piston_clearance: float
+    slipper_clearance: float
+    valve_plate_clearance: float
+    construction: PistonConstruction = PistonConstruction()
+
+
+def piston_requirements(study: Study) -> PistonRequirements:
+    """The piston keys of ``[requirements]`` (films fall back to the defaults of :data:`DEFAULT_GAPS`)."""
+    from vdesign.study import RequirementsSection
+
+    rq = study.requirements if study.requirements is not None else RequirementsSection()
+
+    def gap(key: str) -> float:
+        value = getattr(rq, key)
+        return float(DEFAULT_GAPS[key] if value is None else value)
+
+    return PistonRequirements(
+        swash_angle_limit=float(rq.swash_angle_limit),
+        piston_speed_limit=float(rq.piston_speed_limit),
+        port_velocity_limit=float(rq.port_velocity_limit),
+        block_stress_limit=float(rq.block_stress_limit),
+        min_ligament_ratio=float(rq.min_ligament_ratio),
+        slipper_balance=float(rq.slipper_balance),
+        slipper_pressure_limit=float(rq.slipper_pressure_limit),
+        piston_clearance=gap("piston_clearance"),
+        slipper_clearance=gap("slipper_clearance"),
+        valve_plate_clearance=gap("valve_plate_clearance"),
+    )
+
+
+def _leakage(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: Any) -> Any:
+    return piston_leakage_coefficient(
+        d.d, d.R, N, req.viscosity, pq.piston_clearance, pq.slipper_clearance, pq.valve_plate_clearance,
+        pq.construction,
+    )  # fmt: skip
+
+
+def piston_terms(req: Requirements, pq: PistonRequirements, leakage: float | None = None) -> PumpTerms:
+    """What the shared constraints need from the piston pump: ehss eq 16 at the swash angle, full control
+    ``a_max``, ``C_tp`` of ehss eq 18 (the gaps' :func:`~vdesign.pumps.piston_block.piston_leakage_coefficient`,
+    or ``leakage`` when a study states its pump's coefficient) and
+    :func:`~vdesign.pumps.piston_block.piston_internal_volume`."""
+    c = pq.construction
+
+    def leak(d: PistonPoint, p: Any, N: Any) -> Any:
+        return leakage + 0.0 * d.d if leakage is not None else _leakage(req, pq, d, N)
+
+    return PumpTerms(
+        flow=lambda d, a, N: piston_flow(a, N, np.pi * d.d**2 / 4.0, d.R, d.speed),
+        control=lambda d: d.a_max,
+        leakage=leak,
+        internal_volume=lambda d, N: piston_internal_volume(d.d, d.R, N, d.a_max, c),
+        flow_source="ehss eq 16",
+    )
+
+
+def piston_chamber_volumes(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: int) -> tuple[Any, Any]:
+    """Side volumes at mid-stroke with the piston pump's internal volume (``constraints.side_volumes``) [m^3]."""
+    return side_volumes(req, d.bore, piston_internal_volume(d.d, d.R, N, d.a_max, pq.construction))
+
+
+def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | None = None) -> tuple[Constraint, ...]:
+    """Every constraint of the piston-pump sizing problem, in a fixed order (the module docstring lists them).
+
+    Parameters
+    ----------
+    req : Requirements
+        The shared requirement.
+    pq : PistonRequirements
+        The piston pump's own limits.
+    leakage : float, optional
+        A stated leakage coefficient [m^3/(s Pa)] instead of the gap model (``vdesign check`` of a study that
+        gives ``[pump] leakage_coefficient``).
+
+    Returns
+    -------
+    tuple of Constraint
+    """
+    terms = piston_terms(req, pq, leakage)
+    shared = shared_constraints(req, terms, "a_max")
+    c = pq.construction
+    beta = pq.slipper_balance
+
+    def wall(d: PistonPoint, p: Any) -> Any:
+        return block_wall(d.d, p.max_pressure, pq.min_ligament_ratio, pq.block_stress_limit)
+
+    def port_velocity(d: PistonPoint, p: Any, N: Any) -> Any:
+        return terms.flow(d, d.a_max, N) / kidney_area(d.d, d.R, c.port_ratio)
+
+    def slipper_room(d: PistonPoint, p: Any, N: Any) -> Any:
+        return c.slipper_fit * (bore_ligament(d.d, d.R, N) + d.d)  # the fit fraction of the pitch chord
+
+    own = (
+        Constraint(
+            "swash_angle",
+            lambda d, p, N: d.a_max,
+            pq.swash_angle_limit,
+            "deg",
+            "<=",
+            "largest swash angle within the limit of the swashplate's hold-down and the pistons' side load",
+        ),
+        Constraint(
+            "piston_speed",
+            lambda d, p, N: mean_piston_speed(d.R, d.a_max, d.speed),
+            pq.piston_speed_limit,
+            "m/s",
+            "<=",
+            "mean piston speed 2 R tan(a_max) omega / pi (stroke ehss eq 15)",
+        ),
+        Constraint(
+            "ligament",
+            lambda d, p, N: bore_ligament(d.d, d.R, N),
+            lambda d, p, N: wall(d, p),
+            "mm",
+            ">=",
+            "block between neighbouring bores 2 R sin(pi/N) - d at least max(ratio d, p d / (2 sigma)) (hoop rule)",
+        ),
+        Constraint(
+            "hub",
+            lambda d, p, N: d.R - 0.5 * d.d - req.shaft_radius,
+            lambda d, p, N: wall(d, p),
+            "mm",
+            ">=",
+            "block between the bores and the shaft at least the same wall",
+        ),
+        Constraint(
+            "kidney_port",
+            port_velocity,
+            pq.port_velocity_limit,
+            "m/s",
+            "<=",
+            "ideal flow at a_max through the pressure kidney w (pi R - w), w = port_ratio d",
+        ),
+        Constraint(
+            "slipper_fit",
+            lambda d, p, N: 2.0 * slipper_radius(d.d, d.a_max, beta, c.pocket_ratio),
+            slipper_room,
+            "mm",
+            "<=",
+            "the slipper sized for the balance ratio (hydrostatic pad, Rowe) within the fit fraction of the pitch "
+            "chord",
+        ),
+        Constraint(
+            "slipper_pressure",
+            lambda d, p, N: slipper_contact_pressure(p.max_pressure, d.d, d.a_max, beta, c.pocket_ratio),
+            pq.slipper_pressure_limit,
+            "MPa",
+            "<=",
+            "contact pressure of the piston force the slipper film does not carry, (1 - beta) p / (2 beta ln(1/k))",
+        ),
+    )
+    base = (
+        shared["net_flow"],
+        shared["stator_flow"],
+        shared["load_pressure"],
+        shared["volumetric_efficiency"],
+        *own,
+        shared["stator_bandwidth"],
+        shared["natural_frequency"],
+    )
+    energy: tuple[Constraint, ...] = ()
+    if req.max_input_energy is not None:
+        energy = (
+            Constraint(
+                "input_energy",
+                lambda d, p, N: piston_cycle_energy(d, p, N, req, pq),
+                req.max_input_energy,
+                "J",
+                "<=",
+                "shaft energy per duty cycle: load work, leakage C_tp p^2, slipper and valve-plate drag",
+            ),
+        )
+    return base + circuit_constraints(req, terms) + energy
+
+
+def piston_cycle_energy(
+    d: PistonPoint, params: Any, N: Any, req: Requirements, pq: PistonRequirements, samples: int = 32
+) -> Any:
+    """Shaft energy over one duty cycle: load work + leakage + slipper and valve-plate drag [J].
+
+    ``sum dt [F v + C_tp p^2 + omega T_drag]`` with ``p = F / A`` (cap area pushing, annulus pulling), the
+    steady-state power balance of :func:`vdesign.design.problem.cycle_input_energy` with the piston pump's
+    leakage (ehss eq 18) and drag (:func:`vdesign.pumps.piston_block.piston_drag_torque`).
+    """
+    force, vel, dt = _duty_forces(req, samples)
+    a_a, a_b = req.areas(d.bore)
+    leak = _leakage(req, pq, d, N)
+    c = pq.construction
+    drag = piston_drag_torque(
+        d.d, d.R, N, d.a_max, d.speed, req.viscosity, pq.slipper_clearance, pq.valve_plate_clearance, c,
+        pq.slipper_balance,
+    )  # fmt: skip
+    energy: Any = float(np.sum(force * vel) * dt) + d.speed * drag * dt * samples
+    for f_k in force:
+        p = f_k / (a_a if f_k >= 0.0 else a_b)
+        energy = energy + dt * leak * p**2
+    return energy
+
+
+def _body(d: PistonPoint, p: Any, N: Any, req: Requirements, pq: PistonRequirements) -> Any:
+    wall = block_wall(d.d, p.max_pressure, pq.min_ligament_ratio, pq.block_stress_limit)
+    return piston_pump_body(
+        d.d, d.R, N, d.a_max, p.max_pressure, req.shaft_radius, wall, pq.construction, pq.slipper_balance
+    )
+
+
+def piston_objective(name: str, req: Requirements, pq: PistonRequirements) -> Objective:
+    """The objective ``name`` (``mass``, ``envelope``, ``input_energy``) of the piston pump.
+
+    ``mass`` and ``envelope`` are :func:`vdesign.pumps.piston_block.piston_pump_body`'s [g], [cm^3];
+    ``input_energy`` is :func:`piston_cycle_energy` [J].
+    """
+
+    def mass(d: PistonPoint, p: Any, N: Any) -> Any:
+        return _body(d, p, N, req, pq).mass
+
+    def envelope(d: PistonPoint, p: Any, N: Any) -> Any:
+        body = _body(d, p, N, req, pq)
+        return body.width**2 * body.length
+
+    table = {
+        "mass": Objective("mass", mass, "g", "mass_g"),
+        "envelope": Objective("envelope", envelope, "cm^3", "envelope_cm3"),
+        "input_energy": Objective(
+            "input_energy", lambda d, p, N: piston_cycle_energy(d, p, N, req, pq), "J", "input_energy_J"
+        ),
+    }
+    if name not in table:
+        raise ValueError(f"unknown objective {name!r} (objectives are {', '.join(table)})")
+    return table[name]
+
+
+@dataclass(frozen=True)
+class PistonDesignResult(DesignResult):
+    """A row per piston count (``DesignRow.vane_count`` holds the piston count), the best one, and timings.
+
+    ``piston`` holds the piston pump's own requirement; the rest is :class:`vdesign.design.solve.DesignResult`.
+    """
+
+    piston: PistonRequirements | None = None
+    count_name = "piston count"
+    pump = "piston"
+
+    @staticmethod
+    def point_of(row: DesignRow) -> PistonPoint:
+        """``row``'s geometry (a :class:`PistonPoint`; ``DesignRow.point`` is typed for the vane pump)."""
+        point: Any = row.point
+        assert isinstance(point, PistonPoint)
+        return point
+
+    @property
+    def preq(self) -> PistonRequirements:
+        """The piston pump's own requirement."""
+        assert self.piston is not None
+        return self.piston
+
+    def leakage_coefficient(self, row: DesignRow) -> float:
+        """``C_tp`` of ``row``'s geometry [m^3/(s Pa)] (ehss eq 18)."""
+        return float(_leakage(self.requirements, self.preq, self.point_of(row), row.vane_count))
+
+    def cycle_energy(self) -> float:
+        """Shaft energy of the best design over one duty cycle [J] (:func:`piston_cycle_energy`)."""
+        best = self.best
+        return float(piston_cycle_energy(self.point_of(best), Params.of(self.requirements), best.vane_count,
+                                         self.requirements, self.preq))  # fmt: skip
+
+    def chamber_volumes(self) -> tuple[float, float]:
+        """Side volumes at mid-stroke of the best design [m^3]."""
+        best = self.best
+        va, vb = piston_chamber_volumes(self.requirements, self.preq, self.point_of(best), best.vane_count)
+        return float(va), float(vb)
+
+    def _charge(self, row: DesignRow) -> float:
+        point = self.point_of(row)
+        va, vb = piston_chamber_volumes(self.requirements, self.preq, point, row.vane_count)
+        return float(charge_at(self.requirements, point.bore, 0.5 * (va + vb), Params.of(self.requirements)))
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per piston count: geometry, displacement, ``C_tp``, objective, status, binding, margins [%]."""
+        import pandas as pd
+
+        records = []
+        for row in self.rows:
+            rec: dict[str, Any] = {"piston_count": row.vane_count}
+            if row.point is not None:
+                d = self.point_of(row)
+                rec.update(d.display())
+                area = np.pi * d.d**2 / 4.0
+                rec["displacement_cm3_rev"] = float(row.vane_count * area * 2.0 * d.R * np.tan(d.a_max)) * 1e6
+                rec["leakage_coefficient_L_min_bar"] = self.leakage_coefficient(row) * 6e4 * 1e5
+            else:
+                rec.update({col: math.nan for _, col, _ in PISTON_VARIABLES})
+                rec["displacement_cm3_rev"] = math.nan
+                rec["leakage_coefficient_L_min_bar"] = math.nan
+            rec["objective"] = self.objective.name
+            rec[self.objective_column] = row.objective
+            rec["mass_kg"] = row.mass
+            rec["envelope_cm3"] = row.envelope * 1e6
+            rec["input_energy_J"] = row.input_energy
+            rec["charge_pressure_bar"] = self._charge(row) * 1e-5 if row.point is not None else math.nan
+            rec["status"] = row.status
+            rec["accepted"] = row.accepted
+            rec["best"] = row is self.best
+            rec["binding"] = ";".join(row.binding)
+            rec["start"] = row.start
+            rec["iterations"] = row.iterations
+            for c in self.constraints:
+                rec[f"margin_{c.name}_pct"] = row.margins.get(c.name, math.nan) * 100.0
+            records.append(rec)
+        return pd.DataFrame.from_records(records)
+
+    @property
+    def charge_pressure(self) -> float:
+        """Charge pressure of the best design's circuit [Pa]: the study's, or the least the duty needs."""
+        return self._charge(self.best)
+
+    def headline(self) -> dict[str, Any]:
+        """The best design's few numbers for the terminal."""
+        best = self.best
+        head: dict[str, Any] = {"pump": "piston", "piston_count": best.vane_count}
+        head.update(self.point_of(best).display())
+        head["objective"] = self.objective.name
+        head[self.objective_column] = best.objective
+        head["mass_kg"] = best.mass
+        head["binding"] = ", ".join(best.binding) or "none"
+        head["accepted piston counts"] = sum(r.accepted for r in self.rows)
+        head["wall_time_s"] = self.wall_time
+        return head
+
+    def constraint_frame(self) -> pd.DataFrame:
+        """The best row's constraints (``check.csv``'s columns)."""
+        from vdesign.design.check import constraint_table
+
+        assert self.best.point is not None
+        return constraint_table(
+            self.constraints, self.best.point, Params.of(self.requirements), self.best.vane_count
+        ).to_frame()
+
+
+def _bounds(req: Requirements, design: DesignSection) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the optimizer's vector (scaled)."""
+    speed = design.speed if design.speed is not None else (req.speed, req.speed)
+    pairs = [design.piston_diameter, design.pitch_radius, design.max_angle, req.bore_bounds, speed]
+    lo = np.array([p[0] for p in pairs]) * _SCALE
+    hi = np.array([p[1] for p in pairs]) * _SCALE
+    return lo, hi
+
+
+_FRACTIONS = (0.5, 0.25, 0.75, 0.125, 0.875, 0.375, 0.625)
+
+
+def _starts(lo: np.ndarray, hi: np.ndarray, count: int) -> list[tuple[str, np.ndarray]]:
+    return [(f"box{i}", lo + t * (hi - lo)) for i, t in enumerate(_FRACTIONS[: max(count, 1)])]
+
+
+@dataclass
+class _NLP:
+    solver: Any
+    phase1: Any
+    dL_dp: Any
+    g: Any
+    constraints: tuple[Constraint, ...]
+
+
+def _build(constraints: tuple[Constraint, ...], objective: Objective) -> _NLP:
+    import casadi as ca
+
+    z = ca.SX.sym("z", len(PISTON_VARIABLES))
+    p_req = ca.SX.sym("p", len(PARAMETERS))
+    n_sym, f_ref = ca.SX.sym("N"), ca.SX.sym("f_ref")
+    point, params = PistonPoint.from_scaled(z), Params.from_vector(p_req)
+    g = ca.vertcat(*(c.normalized(point, params, n_sym) for c in constraints))
+    f = objective.fn(point, params, n_sym) / f_ref
+    p = ca.vertcat(p_req, n_sym, f_ref)
+    solver = ca.nlpsol("piston_design", "ipopt", {"x": z, "p": p, "f": f, "g": g}, IPOPT_OPTIONS)
+    s = ca.SX.sym("s")
+    phase1 = ca.nlpsol("piston_phase1", "ipopt", {"x": ca.vertcat(z, s), "p": p, "f": s, "g": g - s}, IPOPT_OPTIONS)
+    lam = ca.SX.sym("lam", g.shape[0])
+    dL_dp = ca.Function("dL_dp", [z, p, lam], [ca.gradient(f + ca.dot(lam, g), p_req)])
+    return _NLP(solver, phase1, dL_dp, g, constraints)
+
+
+def _check_supported(req: Requirements, study: Study) -> None:
+    from vdesign.study import StudyError
+
+    if req.motors:
+        raise StudyError('design.motor: the motor catalogue sizes the vane pump\'s drive; use motor = "none" with '
+                         'pump = "piston"')  # fmt: skip
+    if req.stator_rate_limit is not None:
+        raise StudyError("stator.rate_limit: a stator offset rate [m/s] means nothing to a swashplate; leave it out "
+                         "for a piston pump (its swash rate is not limited by the stator model)")  # fmt: skip
+    if study.stator.travel is not None:
+        raise StudyError("stator.travel: a stator travel [m] means nothing to a swashplate; the design chooses "
+                         "the largest swash angle (leave stator.travel out for a piston pump)")  # fmt: skip
+
+
+def _fixed_violation(constraints: tuple[Constraint, ...], lo: np.ndarray, hi: np.ndarray, params: Params,
+                     counts: range, tol: float) -> Constraint | None:  # fmt: skip
+    """A constraint violated at every corner and the centre of the box, for every count, by the same amount: one
+    that no geometry changes (the slipper's contact pressure, the actuator's bandwidth)."""
+    probes = [lo, hi, 0.5 * (lo + hi)]
+    for c in constraints:
+        values = [float(c.normalized(PistonPoint.from_scaled(z), params, N)) for z in probes for N in counts]
+        if min(values) > tol and max(values) - min(values) <= 1e-9 * max(1.0, abs(max(values))):
+            return c
+    return None
+
+
+def _describe(c: Constraint, point: PistonPoint, params: Params, N: int, where: str) -> str:
+    value = float(c.value(point, params, N)) * c.factor
+    limit = float(c.limit_value(point, params, N)) * c.factor
+    relation = "below" if c.sense == ">=" else "above"
+    return (
+        f"requirement infeasible: {c.name} is {value:.4g} {c.unit}, {abs(value - limit):.3g} {c.unit} {relation} "
+        f"its limit {limit:.4g} {c.unit} {where}"
+    )
+
+
+def run_piston_design(study: Study, warm_start: np.ndarray | None = None) -> PistonDesignResult:
+    """Size a swashplate piston pump for the study's ``[requirements]`` within its ``[design]`` box.
+
+    Parameters
+    ----------
+    study : Study
+        A validated study with ``[design] pump = "piston"`` (or ``[pump] type = "piston"``).
+    warm_start : numpy.ndarray, optional
+        A point in the optimizer's units (``PistonPoint.to_scaled``) tried first for every count.
+
+    Returns
+    -------
+    PistonDesignResult
+        A row per piston count and the best design.
+
+    Raises
+    ------
+    InfeasibleRequirement
+        When no count gives an accepted solution; the message names the most violated constraint.
+    vdesign.study.StudyError
+        For a study key a piston design cannot use (a stator travel or rate limit, the motor catalogue).
+    """
+    from vdesign.study import DesignSection
+
+    t_start = time.perf_counter()
+    req = requirements_from_study(study)
+    _check_supported(req, study)
+    pq = piston_requirements(study)
+    design = study.design if study.design is not None else DesignSection()
+    constraints = piston_registry(req, pq)
+    objective = piston_objective(design.objective, req, pq)
+    lo, hi = _bounds(req, design)
+    params = Params.of(req)
+    counts = range(design.piston_counts[0], design.piston_counts[1] + 1)
+    fixed = _fixed_violation(constraints, lo, hi, params, counts, design.tolerance)
+    if fixed is not None:
+        point = PistonPoint.from_scaled(0.5 * (lo + hi))
+        raise InfeasibleRequirement(_describe(fixed, point, params, counts[0], "for any geometry"))
+    t0 = time.perf_counter()
+    nlp = _build(constraints, objective)
+    build_time = time.perf_counter() - t0
+    p0 = np.array(req.parameter_values())
+    starts = _starts(lo, hi, design.starts)
+    if warm_start is not None:
+        starts.insert(0, ("warm", np.asarray(warm_start, dtype=float)))
+    rows: list[DesignRow] = []
+    times: list[float] = []
+    for N in counts:
+        f_ref = abs(float(objective.fn(PistonPoint.from_scaled(0.5 * (lo + hi)), params, N))) or 1.0
+        rows.append(_solve_count(nlp, objective, req, pq, N, f_ref, p0, lo, hi, starts, design.tolerance, times))
+    accepted = [r for r in rows if r.accepted]
+    if not accepted:
+        raise InfeasibleRequirement(_infeasible(nlp, params, p0, lo, hi, counts, objective))
+    best = min(accepted, key=lambda row: (row.objective, row.vane_count))
+    return PistonDesignResult(
+        rows=tuple(rows),
+        best=best,
+        objective=objective,
+        requirements=req,
+        constraints=constraints,
+        solve_times=tuple(times),
+        build_time=build_time,
+        wall_time=time.perf_counter() - t_start,
+        piston=pq,
+    )
+
+
+def _solve_count(
+    nlp: _NLP,
+    objective: Objective,
+    req: Requirements,
+    pq: PistonRequirements,
+    N: int,
+    f_ref: float,
+    p0: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    starts: list[tuple[str, np.ndarray]],
+    tol: float,
+    times: list[float],
+) -> DesignRow:
+    pv = np.concatenate([p0, [float(N), f_ref]])
+    params = Params.of(req)
+    best: tuple[dict[str, Any], str, tuple[Any, ...]] | None = None
+    last: dict[str, Any] = {}
+    run: dict[str, Any]
+    for label, z0 in starts:
+        t0 = time.perf_counter()
+        sol = nlp.solver(x0=np.clip(z0, lo, hi), p=pv, lbx=lo, ubx=hi, lbg=-np.inf, ubg=-BACKOFF)
+        elapsed = time.perf_counter() - t0
+        times.append(elapsed)
+        stats = nlp.solver.stats()
+        run = {
+            "z": np.asarray(sol["x"]).ravel(),
+            "f": float(sol["f"]),
+            "lam_g": np.asarray(sol["lam_g"]).ravel(),
+            "lam_x": np.asarray(sol["lam_x"]).ravel(),
+            "status": str(stats.get("return_status", "unknown")),
+            "iterations": int(stats.get("iter_count", -1)),
+            "time": elapsed,
+            "label": label,
+        }
+        last = run
+        if run["status"] != "Solve_Succeeded":
+            continue
+        if best is not None and not run["f"] < best[0]["f"] - 1e-12:
+            continue
+        # the numpy re-check: every constraint on floats, inside the bounds
+        span = hi - lo
+        z = run["z"]
+        inside = bool(np.all(z >= lo - tol * (1.0 + span)) and np.all(z <= hi + tol * (1.0 + span)))
+        trial: Any = PistonPoint.from_scaled(z)
+        values, limits, margins = evaluate_point(nlp.constraints, trial, params, N)
+        if inside and all(m >= -tol for m in margins.values()):
+            best = (run, label, (values, limits, margins))
+    if best is None:
+        status = "infeasible" if last["status"] == "Infeasible_Problem_Detected" else "failed"
+        return DesignRow(N, None, math.nan, status, last["status"], False, last["label"], last["iterations"],
+                         last["time"])  # fmt: skip
+    run, label, (values, limits, margins) = best
+    point = PistonPoint.from_scaled(run["z"])
+    metrics = [float(piston_objective(k, req, pq).fn(point, params, N)) for k in ("mass", "envelope", "input_energy")]
+    return DesignRow(
+        vane_count=N,
+        point=point,  # type: ignore[arg-type]
+        objective=run["f"] * f_ref * objective.factor,
+        status="optimal",
+        solver_status=run["status"],
+        accepted=True,
+        start=label,
+        iterations=run["iterations"],
+        solve_time=run["time"],
+        values=values,
+        limits=limits,
+        margins=margins,
+        binding=_binding(nlp, run, margins, lo, hi),
+        sensitivities=_sensitivities(nlp, objective, run, margins, point, params, N, f_ref, pv, lo, hi),
+        mass=metrics[0],
+        envelope=metrics[1],
+        input_energy=metrics[2],
+    )
+
+
+def _binding(
+    nlp: _NLP, run: dict[str, Any], margins: dict[str, float], lo: np.ndarray, hi: np.ndarray
+) -> tuple[str, ...]:
+    names = [c.name for c in nlp.constraints if margins[c.name] <= BINDING_TOL]
+    span = hi - lo
+    for i, (name, _, _) in enumerate(PISTON_VARIABLES):
+        if span[i] <= 0.0:
+            continue
+        if run["z"][i] <= lo[i] + BINDING_TOL * span[i]:
+            names.append(f"{name}>=min")
+        elif run["z"][i] >= hi[i] - BINDING_TOL * span[i]:
+            names.append(f"{name}<=max")
+    return tuple(names)
+
+
+#: The requirement parameters a piston design is sensitive to (the vane pump's clearances are not its films).
+_PISTON_PARAMETERS = ("max_pressure", "bandwidth", "frequency", "amplitude")
+
+
+def _sensitivities(
+    nlp: _NLP,
+    obj: Objective,
+    run: dict[str, Any],
+    margins: dict[str, float],
+    point: PistonPoint,
+    params: Params,
+    N: int,
+    f_ref: float,
+    pv: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> tuple[Sensitivity, ...]:
+    out = []
+    for c, lam in zip(nlp.constraints, run["lam_g"], strict=True):
+        if abs(lam) < 1e-9:
+            continue
+        limit = float(c.limit_value(point, params, N))
+        sign = 1.0 if c.sense == ">=" else -1.0
+        value = sign * lam * f_ref / limit * obj.factor / c.factor
+        out.append(Sensitivity(f"constraint {c.name}", float(value), f"{obj.unit}/{c.unit}", "constraint"))
+    grad = np.asarray(nlp.dL_dp(run["z"], pv, run["lam_g"])).ravel()
+    for (name, unit, factor), dval in zip(PARAMETERS, grad, strict=True):
+        if name in _PISTON_PARAMETERS:
+            out.append(Sensitivity(name, float(dval * f_ref * obj.factor / factor), f"{obj.unit}/{unit}", "parameter"))
+    span = hi - lo
+    units = ("mm", "mm", "deg", "mm", "100 rpm")
+    for i, ((name, _, _), lam) in enumerate(zip(PISTON_VARIABLES, run["lam_x"], strict=True)):
+        if abs(lam) < 1e-9 or span[i] <= 0.0:
+            continue
+        side = "upper" if lam > 0 else "lower"
+        out.append(Sensitivity(f"bound {name} {side}", float(-lam * f_ref * obj.factor), f"{obj.unit}/{units[i]}",
+                               "bound"))  # fmt: skip
+    return tuple(out)
+
+
+def _infeasible(nlp: _NLP, params: Params, p0: np.ndarray, lo: np.ndarray, hi: np.ndarray, counts: range,
+                objective: Objective) -> str:  # fmt: skip
+    """One line naming the most violated constraint at the least-violating geometry over all counts."""
+    best: tuple[float, int, np.ndarray] | None = None
+    z0 = 0.5 * (lo + hi)
+    for N in counts:
+        pv = np.concatenate([p0, [float(N), 1.0]])
+        s0 = max(float(c.normalized(PistonPoint.from_scaled(z0), params, N)) for c in nlp.constraints)
+        sol = nlp.phase1(x0=np.append(z0, s0), p=pv, lbx=np.append(lo, -10.0), ubx=np.append(hi, np.inf), lbg=-np.inf,
+                         ubg=0.0)  # fmt: skip
+        x = np.asarray(sol["x"]).ravel()
+        if best is None or x[-1] < best[0]:
+            best = (float(x[-1]), N, np.clip(x[:-1], lo, hi))
+    assert best is not None
+    _, N, z = best
+    point = PistonPoint.from_scaled(z)
+    worst = max(nlp.constraints, key=lambda c: float(c.normalized(point, params, N)))
+    return _describe(worst, point, params, N, f"at the least-violating geometry (N = {N})")
+
+
+def piston_point_from_study(study: Study, req: Requirements) -> PistonPoint:
+    """The study's ``[pump]`` piston geometry, speed and the requirement's bore as a :class:`PistonPoint`."""
+    pump = study.pump
+    lo, hi = req.bore_bounds
+    given = study.cylinder.bore
+    bore = given if given is not None and lo <= given <= hi else lo
+    d, R, a = (pump.need(k, "vdesign check") for k in ("piston_diameter", "pitch_radius", "max_angle"))
+    return PistonPoint(d, R, a, bore, req.speed)
