@@ -220,7 +220,10 @@ _VANES = "vane pumps have 2 to 16 vanes; at 64 the slots leave no rotor between 
 _PISTONS = "axial piston pumps have 5 to 13 pistons; at 25 the bores leave no ligament between them"
 # a swash angle of 45 deg or more puts a side load on each piston as large as its axial load (tan a >= 1)
 _SWASH_BOUND = (math.radians(45.0), "a swash angle of 45 deg or more side-loads each piston beyond its axial load")
-_SWASH_LIMIT = (math.radians(30.0), "swashplate pumps are built to about 20 deg; beyond 30 deg slippers tip off")
+_SWASH_LIMIT = (
+    math.radians(30.0),
+    "swashplate pumps are built to about 20 deg; 30 deg is beyond any slipper hold-down",
+)
 #: Longest ``description`` [characters]: one paragraph, printed in reports.
 MAX_DESCRIPTION_LENGTH = 4000
 #: Longest ``notes`` [characters]: several pages of text.
@@ -686,7 +689,7 @@ class SupplySection(_Section):
 
 
 class RequirementsSection(_Section):
-    """``[requirements]``: what the actuator must do; ``vdesign design`` sizes a vane pump to it.
+    """``[requirements]``: what the actuator must do; ``vdesign design`` sizes a vane (or piston) pump to it.
 
     Keys left out fall back to the study's ``[cylinder]``, ``[load]``, ``[pump]``, ``[stator]``, ``[trajectory]``
     and ``[fluid]`` sections (see :mod:`vdesign.design.requirements`, which also documents every default).
@@ -757,7 +760,7 @@ else:
 
 
 class DesignSection(_Section):
-    """``[design]``: the search box, vane counts and objective of ``vdesign design``."""
+    """``[design]``: the search box, vane (or piston) counts and objective of ``vdesign design``."""
 
     stator_radius: _Bounds = (0.008, 0.040)
     rotor_radius: _Bounds = (0.006, 0.038)
