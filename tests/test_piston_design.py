@@ -8,6 +8,7 @@ optimality test's feasibility check is an independent numpy evaluation of every 
 from __future__ import annotations
 
 import math
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -365,3 +366,13 @@ def test_the_pump_cylinder_plant_takes_the_piston_pump_linearised(tmp_path):
     assert params.pump_constant == pytest.approx(w * N * math.pi * d**2 / 4 * R / math.pi, rel=1e-12)
     assert params.leakage_coefficient == pytest.approx(5e-13, rel=1e-12)
     assert params.stator.travel == pytest.approx(math.radians(16.0), rel=1e-12)  # the swash angle is the travel
+
+
+def test_a_free_speed_is_refused_for_a_vane_design():
+    from vdesign.design import run_design
+
+    # the vane pump's NLP has no speed variable: bounds on it would be ignored, so they are an error
+    data = tomllib.loads((STUDIES / "prototype_design.toml").read_text())
+    data["design"]["speed"] = ["1000 rpm", "2000 rpm"]
+    with pytest.raises(StudyError, match=r"^design\.speed: "):
+        run_design(parse_study(data))

@@ -748,6 +748,11 @@ def run_design(study: Study, warm_start: np.ndarray | None = None, *, per_count:
     t_start = time.perf_counter()
     req = requirements_from_study(study)
     design = study.design if study.design is not None else DesignSection()
+    if design.speed is not None:
+        from vdesign.study import StudyError
+
+        raise StudyError('design.speed: the shaft speed is a design variable of the piston pump (pump = "piston"); '
+                         "a vane design runs at the requirement's speed")  # fmt: skip
     counts = range(design.vane_counts[0], design.vane_counts[1] + 1)
     t0 = time.perf_counter()
     solvers = [VaneCountSolver(req, design, N, per_count) for N in counts]
