@@ -43,6 +43,7 @@ def test_both_pumps_carry_every_shared_constraint_once():
     for name in SHARED:
         assert vane.count(name) == 1 and piston.count(name) == 1, name
     own_vane, own_piston = set(vane) - set(SHARED), set(piston) - set(SHARED)
-    assert own_vane & own_piston == {"hub"}  # both have a hub, each its own rule (rotor under slots, block wall)
+    # both have a hub and a ripple, each its own rule (rotor under slots / block wall; chamber / piston kinematics)
+    assert own_vane & own_piston == {"hub", "ripple"}
     assert set(shared_constraints(req, vane_terms(req))) == set(SHARED)
     assert set(shared_constraints(req, piston_terms(req, piston_requirements(study)))) == set(SHARED)

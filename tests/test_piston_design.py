@@ -81,7 +81,11 @@ def _independent(z: dict[str, float], N: int) -> dict[str, float]:
     omega_h = math.sqrt(BULK * area_cyl**2 / 120 * (2 / side))
     wd = 2 * math.pi * f
     peak = amp * math.hypot(120 * wd**2, 3000 * wd) + 100
+    phi = np.linspace(0.0, 2 * np.pi / N, 4001)[:, None] + 2 * np.pi * np.arange(N)[None, :] / N
+    delivered = np.maximum(np.sin(phi), 0.0).sum(axis=1)  # each piston delivers while it moves in
+    ripple = (delivered.max() - delivered.min()) / (N / np.pi)  # the mean of the sum is N / pi
     return {
+        "ripple": 1 - ripple / 0.4,  # [requirements] ripple_limit default
         "net_flow": (q(a) - leak * p_max) / demand - 1,
         "stator_flow": (q(gain * a) - leak * p_max) / demand - 1,
         "load_pressure": 1 - peak / area_cyl / p_max,
@@ -376,3 +380,24 @@ def test_a_free_speed_is_refused_for_a_vane_design():
     data["design"]["speed"] = ["1000 rpm", "2000 rpm"]
     with pytest.raises(StudyError, match=r"^design\.speed: "):
         run_design(parse_study(data))
+
+
+@settings(max_examples=13, deadline=None)
+@given(N=st.integers(3, 15))
+def test_the_kinematic_ripple_is_the_one_the_pistons_deliver(N):
+    from vdesign.pumps.piston import piston_flow_ripple
+    from vdesign.pumps.piston_block import kinematic_ripple
+
+    # the summed delivery of N pistons over one revolution (vdesign.pumps.piston, numbers only), any geometry
+    numeric = piston_flow_ripple(0.25, N, 7e-5, 0.03, 150.0, n_angles=40 * 360).amplitude_pct / 100
+    assert float(kinematic_ripple(N)) == pytest.approx(numeric, rel=1e-6)
+
+
+def test_a_tight_ripple_limit_leaves_only_odd_piston_counts():
+    from vdesign.design import run_design
+
+    # odd counts ripple pi/(2N) tan(pi/(4N)): 2.5 % at 7, 1.5 % at 9; even ones 7.8 % at 8 (closed form above)
+    data = RIG | {"requirements": RIG["requirements"] | {"ripple_limit": "3 %"}}
+    result = run_design(parse_study(data))
+    assert {r.vane_count: r.accepted for r in result.rows} == {7: True, 8: False, 9: True}
+    assert result.rows[1].status == "infeasible"

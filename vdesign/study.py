@@ -984,7 +984,7 @@ REPORTED_DEFAULTS: dict[str, tuple[str, str]] = {
 VANE_ONLY_DEFAULTS = frozenset(
     f"requirements.{k}"
     for k in ("stator_friction", "min_rotor_gap", "min_hub_wall", "slot_depth_ratio", "max_slot_fraction",
-              "port_volume", "vane_stress_limit", "ring_stress_limit", "ripple_limit", "tip_speed_limit")
+              "port_volume", "vane_stress_limit", "ring_stress_limit", "tip_speed_limit")
 )  # fmt: skip
 PISTON_ONLY_DEFAULTS = frozenset(
     f"requirements.{k}"

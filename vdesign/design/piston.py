@@ -16,7 +16,9 @@ the circuit's charge and the single rod's retracting flow) and adds the piston p
 :func:`vdesign.pumps.piston_block.block_wall`: a fraction of ``d`` and the hoop stress at ``p_max``), ``hub``
 (the same wall between the bores and the shaft), ``kidney_port`` (flow velocity through the pressure kidney
 of the valve plate), ``slipper_fit`` (the slipper sized for the hydrostatic balance ratio fits between its
-neighbours) and ``slipper_pressure`` (the contact pressure of the unbalanced rest of the piston force).
+neighbours), ``ripple`` (the kinematic flow ripple of ``N`` pistons within ``[requirements] ripple_limit``,
+the same requirement as the vane pump's) and ``slipper_pressure`` (the contact pressure of the unbalanced rest
+of the piston force).
 Its mass model is :func:`vdesign.pumps.piston_block.piston_pump_body` (block, pistons, slippers, plates,
 shaft and aluminium case, the port cover thickened with the pressure).
 
@@ -81,6 +83,7 @@ from vdesign.pumps.piston_block import (
     block_wall,
     bore_ligament,
     kidney_area,
+    kinematic_ripple,
     mean_piston_speed,
     piston_drag_torque,
     piston_internal_volume,
@@ -316,6 +319,14 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
             "<=",
             "the slipper sized for the balance ratio (hydrostatic pad, Rowe) within the fit fraction of the pitch "
             "chord",
+        ),
+        Constraint(
+            "ripple",
+            lambda d, p, N: kinematic_ripple(N) + 0.0 * d.d,
+            req.ripple_limit,
+            "%",
+            "<=",
+            "kinematic flow ripple peak-to-peak over mean, pi/(2N) tan(pi/(4N)) odd, pi/N tan(pi/(2N)) even",
         ),
         Constraint(
             "slipper_pressure",

@@ -45,6 +45,7 @@ __all__ = [
     "piston_drag_torque",
     "piston_internal_volume",
     "piston_pump_body",
+    "kinematic_ripple",
 ]
 
 
@@ -487,6 +488,37 @@ def piston_internal_volume(d: Any, R: Any, N: Any, angle: Any, c: PistonConstruc
     s = piston_stroke(R, angle)
     w = c.port_ratio * d
     return N * area * (0.5 * s + c.dead_ratio * d) + 2.0 * kidney_area(d, R, c.port_ratio) * w
+
+
+def kinematic_ripple(N: Any) -> Any:
+    """Peak-to-peak kinematic flow ripple over the mean flow of ``N`` pistons on a swashplate [-].
+
+    Parameters
+    ----------
+    N : int or casadi.SX
+        Piston count [-], at least 3 (the formula is exact at integers; between them it is smooth).
+
+    Returns
+    -------
+    delta : array_like
+        ``pi/(2N) tan(pi/(4N))`` for odd ``N``, ``pi/N tan(pi/(2N))`` for even ``N``, combined with the parity
+        ``(1 - cos(pi N)) / 2`` (1 at odd, 0 at even integers) so that ``N`` may be a symbol.
+
+    Notes
+    -----
+    The delivered flow ``A omega R tan(a) sum max(sin(phi_j), 0)`` of :func:`vdesign.pumps.piston.piston_flow_ripple`
+    (compressibility and port timing ignored): its ripple does not depend on the geometry or the swash angle,
+    and an odd count ripples about a quarter as much as the next even one, which is why pumps have odd counts
+    (e.g. Manring, Hydraulic Control Systems, 2005, sec. 4.3).
+
+    Examples
+    --------
+    >>> [round(float(kinematic_ripple(n)) * 100, 2) for n in (7, 8, 9)]  # percent
+    [2.53, 7.81, 1.53]
+    """
+    ns = math_for(N)
+    odd = 0.5 * (1.0 - ns.cos(np.pi * N))
+    return odd * np.pi / (2.0 * N) * ns.tan(np.pi / (4.0 * N)) + (1.0 - odd) * np.pi / N * ns.tan(np.pi / (2.0 * N))
 
 
 @dataclass(frozen=True)
