@@ -509,7 +509,7 @@ def kinematic_ripple(N: Any) -> Any:
     The delivered flow ``A omega R tan(a) sum max(sin(phi_j), 0)`` of :func:`vdesign.pumps.piston.piston_flow_ripple`
     (compressibility and port timing ignored): its ripple does not depend on the geometry or the swash angle,
     and an odd count ripples about a quarter as much as the next even one, which is why pumps have odd counts
-    (e.g. Manring, Hydraulic Control Systems, 2005, sec. 4.3).
+    (the standard kinematic result for swashplate pumps; checked against the summed delivery in the tests).
 
     Examples
     --------
