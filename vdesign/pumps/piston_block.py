@@ -579,8 +579,8 @@ def piston_pump_body(
       ``valve_plate_ratio d``; the shaft ``pi r_s^2`` over the case length plus ``shaft_extension``;
     - case (aluminium, ``housing_density``): a tube of inner radius ``R_b + housing_gap`` and wall
       ``housing_wall`` over block and plates, a rear end wall ``housing_wall`` and a port cover of thickness
-      ``R_c sqrt(3 p / (4 sigma))`` (clamped circular plate under uniform pressure, Roark 7th ed. Table 11.2
-      case 10b, ``sigma = 3 p a^2 / (4 t^2)``), so the mass grows with the pressure.
+      ``R_c sqrt(3 p / (4 sigma))`` (clamped circular plate under uniform pressure, Roark 7th ed. Table 11.2,
+      edge fixed: ``sigma = 3 p a^2 / (4 t^2)`` at the edge), so the mass grows with the pressure.
 
     The swashplate actuator (the stator-model drive or a stepper) is not counted: it is the same for any pump
     of the box. The envelope is the case's square section ``(2 R_o)^2`` by its length plus the shaft stub.
