@@ -123,6 +123,27 @@ def test_every_command_of_the_folder_is_named(tmp_path: Path) -> None:
     assert "<b>pump</b>" in page and "check.csv" not in page  # only what the manifest lists
 
 
+@pytest.mark.parametrize(
+    ("margin", "shown"),
+    [(6e-05, "margin 0.0 %"), (-230.04, "margin -230.0 %"), (91.54, "margin 91.5 %"), (float("nan"), "margin –")],
+)
+def test_the_check_card_shows_the_motor_checks(tmp_path: Path, margin: float, shown: str) -> None:
+    # margins to one decimal of a percent (a binding constraint's 6e-05 % is 0.0 %), the motor checks in the
+    # drive block with their verdicts, as check.csv states them
+    (tmp_path / "check.csv").write_text(
+        "constraint,value,limit,unit,sense,margin_pct,ok\n"
+        f"hub,6,6,mm,>=,{margin},True\nmotor_thermal,0.108,1.27,N m,<=,91.5,True\n"
+        "motor_peak,5.0,4.46,N m,<=,-12.1,False\nmotor_speed,1450,3000,rpm,<=,51.7,True\n"
+    )
+    _manifest(tmp_path, {"check": ["check.csv"]})
+    _run("report", tmp_path)
+    page = (tmp_path / "report.html").read_text()
+    card = page[page.index('id="card-check"') : page.index("</section>", page.index('id="card-check"'))]
+    assert shown in card and "FAIL: 1 of 4" in card
+    assert "thermal (rms)" in card and "0.108 of 1.27 N m (ok, margin 91.5 %)" in card
+    assert "5 of 4.46 N m (FAILS, margin -12.1 %)" in card and "1450 of 3000 rpm (ok" in card
+
+
 @pytest.mark.parametrize("kind", ["symlink", "fifo", "folder", "fake_png", "dotdot", "absolute", "unlisted"])
 def test_only_listed_regular_files_are_read(tmp_path: Path, kind: str) -> None:
     out = tmp_path / "out"
@@ -221,3 +242,36 @@ def test_the_page_in_a_real_browser(design_folder: Path, tmp_path: Path) -> None
     bad.write_text("<html><body><script>console.error('boom'); missing();</script></body></html>")
     assert any("boom" in line for line in _console(_chromium(tmp_path, bad, "--dump-dom").stderr))
     shutil.copy(shot, design_folder / "browser_screenshot.png")  # for a look by hand (not listed: not reported)
+
+
+# both cards' boxes, as PROBE does for the first
+PROBE_ALL = """<script>addEventListener("load", () => { document.body.dataset.cards = [...document.querySelectorAll(
+".card")].map(c => { const r = c.getBoundingClientRect(); return [c.id, r.top, r.bottom].join(":"); }).join(",")
++ "|" + innerHeight; });</script>"""
+
+
+@pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Chromium is not installed (.ci/run installs it)")
+def test_a_new_users_design_and_check_read_as_one_sheet(tmp_path: Path) -> None:
+    # the issue's "done when" on a study of a new user (oil feed axis, not the thesis rig): design, then check
+    # the chosen pump into the same folder, report; both cards above the fold, no console message
+    out = tmp_path / "out"
+    _run("design", ROOT / "tests" / "data" / "feed_axis.toml", "-o", out)
+    result = CliRunner().invoke(app, ["check", str(out / "design_best.toml"), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    _run("report", out)
+    page = out / "report.html"
+    text = page.read_text()
+    assert 'id="card-design"' in text and 'id="card-check"' in text and "32 mm" in text  # the study's own bore
+    assert "thermal (rms)" in text and "peak at p<sub>max</sub>" in text  # the bundled catalogue checks the peak
+    shot = tmp_path / "shot.png"
+    taken = _chromium(tmp_path, page, f"--screenshot={shot}")
+    assert taken.returncode == 0 and shot.read_bytes().startswith(PNG) and _console(taken.stderr) == []
+    probe = tmp_path / "probe.html"
+    probe.write_text(text.replace("</body>", PROBE_ALL + "</body>"))
+    dom = _chromium(tmp_path, probe, "--virtual-time-budget=3000", "--dump-dom")
+    match = re.search(r'data-cards="([^"]+)"', dom.stdout)
+    assert match, dom.stderr[-2000:]
+    boxes, height = match.group(1).split("|")
+    cards = {c.split(":")[0]: tuple(map(float, c.split(":")[1:])) for c in boxes.split(",")}
+    assert set(cards) == {"card-design", "card-check"}
+    assert all(0 <= top and bottom <= float(height) for top, bottom in cards.values())
