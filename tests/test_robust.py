@@ -278,8 +278,8 @@ def test_hostile_studies_are_one_line(study_file: Path, tmp_path: Path, body: st
 
 
 def test_a_sample_that_cannot_be_built_fails_and_is_counted(study_file: Path, tmp_path: Path) -> None:
-    # rotor radius up to the ring's: some sampled rotors touch the ring at full offset (a geometry that
-    # cannot exist is an error row, and fails overall)
+    # rotor radius up to the ring's: rotors above R - x_max - min_rotor_gap = 22.95 mm touch the ring at full
+    # offset (vdesign.pumps.vane.VaneGeometry.validate): they fail geometry and every other constraint is unknown
     text = study_file.read_text() + '"pump.rotor_radius" = { dist = "uniform", low = "22.5 mm", high = "23.6 mm" }\n'
     path = tmp_path / "tight.toml"
     path.write_text(text)
@@ -287,11 +287,13 @@ def test_a_sample_that_cannot_be_built_fails_and_is_counted(study_file: Path, tm
     result = run_robust(plan, SerialExecutor(), tmp_path)
     frame = result.to_frame()
     table = result.yield_frame().set_index("constraint")
-    errors = int((frame["status"] == "error").sum())
-    assert table.loc["all", "errors"] == errors
-    assert table.loc["all", "passed"] <= 40 - errors
-    assert not frame.loc[frame["status"] == "error", "pass_all"].any()
-    assert errors > 0 and frame.loc[frame["status"] == "error", "error_message"].str.len().gt(0).all()
+    unbuilt = frame["pass_geometry"] == False  # noqa: E712 - the column also holds empty cells
+    assert unbuilt.any() and (~unbuilt).any()
+    assert frame.loc[unbuilt, "geometry_message"].str.len().gt(0).all()
+    assert not frame.loc[unbuilt, "pass_all"].any() and frame.loc[unbuilt, "margin_tip_speed_pct"].isna().all()
+    assert table.loc["geometry", "samples"] == 40 and table.loc["geometry", "passed"] == int((~unbuilt).sum())
+    assert table.loc["tip_speed", "samples"] == int((~unbuilt).sum())
+    assert table.loc["all", "passed"] <= int((~unbuilt).sum()) and table.loc["all", "errors"] == 0
     (tmp_path / "w").mkdir()
     assert "yield.csv" in write_robust(result, tmp_path / "w", plots=True)
     assert (tmp_path / "w" / "tornado.png").is_file() and (tmp_path / "w" / "robust_hist.png").is_file()

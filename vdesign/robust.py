@@ -10,7 +10,8 @@ sweep point whose key hashes the study, the sample's values and its number), and
   constraint's ``margin_<constraint>_pct``, the drive's torques and power, the ``verify_*`` columns;
 - ``yield.csv``: the fraction of samples that pass, overall and per constraint, with a 95 % Clopper-Pearson
   (exact binomial) interval (``scipy.stats.binomtest(...).proportion_ci(method="exact")``; Clopper & Pearson
-  1934). A sample that cannot be evaluated (a geometry that cannot exist) fails overall. The interval assumes
+  1934). A sample whose parts cannot be assembled (``geometry``) fails overall and has no other constraint
+  evaluated; a sample whose evaluation raises is an ``error`` row and fails overall. The interval assumes
   independent samples: it is exact for ``mc``, conservative for ``lhs`` (stratification lowers the variance of
   the estimate, McKay et al. 1979); with ``sobol`` the yield counts Saltelli's matrices A and B only (their
   mixed rows repeat all inputs but one, :meth:`RobustResult.yield_frame`);
@@ -117,9 +118,14 @@ def evaluate_sample(study: Study, verify: bool = False) -> dict[str, Any]:
     constraint of ``vdesign check``, the drive's torques and power, and with ``verify`` the ``verify_*`` columns
     of the closed-loop verification (whose pass is part of ``pass_all``)."""
     from vdesign.design import run_check
+    from vdesign.pump_report import vane_geometry
 
+    try:
+        vane_geometry(study)  # a sampled pump whose parts cannot be assembled fails, it is no error of the run
+    except StudyError as exc:
+        return {"pass_all": False, "pass_geometry": False, "geometry_message": str(exc)}
     check = run_check(study)
-    out: dict[str, Any] = {}
+    out: dict[str, Any] = {"pass_geometry": True, "geometry_message": ""}
     for r in check.rows:
         out[f"margin_{r.constraint}_pct"] = r.margin * 100.0
         out[f"pass_{r.constraint}"] = bool(r.ok)
@@ -322,10 +328,10 @@ class RobustResult:
         frame = frame.drop(columns=["key"]).rename(columns={"point": "sample"})
         inputs = [self.column(p) for p in self.plan.spec.paths]
         flags = ["pass_all"] + sorted(c for c in frame.columns if c.startswith("pass_") and c != "pass_all")
-        for flag in flags:
-            if flag not in frame:
-                frame[flag] = False
-        frame[flags] = frame[flags].fillna(False).astype(bool)  # a sample that raised passes nothing
+        if "pass_all" not in frame:
+            frame["pass_all"] = False
+        frame["pass_all"] = frame["pass_all"].fillna(False).astype(bool)  # a sample that raised passes nothing
+        # a constraint not evaluated (the sample raised, or its geometry cannot exist) stays empty
         rest = [c for c in frame.columns if c not in ["sample", "status", "error_message", *inputs, *flags]]
         return frame[["sample", "status", "error_message", *inputs, *flags, *rest]]
 
@@ -344,6 +350,11 @@ class RobustResult:
         """``yield.csv``: per ``constraint`` (``all`` first, ``verification`` with ``--verify``): ``samples``,
         ``passed``, ``errors``, ``yield_pct`` and its ``ci_low_pct``, ``ci_high_pct`` (95 % Clopper-Pearson).
 
+        ``geometry`` is whether the sampled parts can be assembled at all (the rules of
+        :func:`vdesign.pump_report.vane_geometry`: rotor clear of the ring, vanes guided in their slots...); a
+        sample that fails it has no other constraint evaluated, and each constraint's yield counts the samples
+        that evaluated it (``samples``).
+
         With ``sobol`` only the rows of Saltelli's matrices A and B count (two scrambled Sobol sequences): a row
         of A with column i from B repeats all but one input of its A row, so counting those would claim
         ``d + 2`` times the independent samples there are and an interval too narrow."""
@@ -358,7 +369,8 @@ class RobustResult:
         evaluated = frame[frame["status"] != "error"]
         groups: list[tuple[str, int, int]] = [("all", n_all, int(frame["pass_all"].sum()))]
         for name in self.constraints():
-            groups.append((name, len(evaluated), int(evaluated[f"pass_{name}"].sum())))
+            flags = evaluated[f"pass_{name}"].dropna().astype(bool)
+            groups.append((name, len(flags), int(flags.sum())))
         if self.plan.verify and "verify_pass" in evaluated:
             groups.append(
                 ("verification", len(evaluated), int(evaluated["verify_pass"].fillna(False).astype(bool).sum()))
@@ -481,7 +493,10 @@ class RobustResult:
         if table.empty:
             return None
         q = self.quantile_frame().set_index("statistic")
-        table = table.assign(p5=[float(q.loc["P5", f"margin_{c}_pct"]) for c in table["constraint"]])
+        p5 = [
+            float(q.loc["P5", f"margin_{c}_pct"]) if f"margin_{c}_pct" in q else -math.inf for c in table["constraint"]
+        ]
+        table = table.assign(p5=p5)
         return str(table.sort_values(["yield_pct", "p5"], kind="stable").iloc[0]["constraint"])
 
     def plot_histograms(self, path: str | Path) -> Path:
@@ -490,11 +505,12 @@ class RobustResult:
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+        from matplotlib.ticker import MaxNLocator
 
         frame = self.to_frame()
         frame = frame[frame["status"] != "error"]
         yields = self.yield_frame().set_index("constraint")
-        names = self.constraints()
+        names = [c for c in self.constraints() if f"margin_{c}_pct" in frame]
         cols = 4
         rows = max(1, math.ceil(len(names) / cols))
         # a fixed grid (constrained_layout costs seconds on 20 axes)
@@ -515,6 +531,8 @@ class RobustResult:
                     ax.set_xlim(x.min() - 0.1 * span, x.max() + 0.1 * span)
                     title += ", limit off scale"
             ax.set_title(title, fontsize=8)
+            ax.xaxis.set_major_locator(MaxNLocator(5))
+            ax.ticklabel_format(axis="x", useOffset=False)
             ax.set_xlabel("margin [% of limit]", fontsize=7)
             ax.tick_params(labelsize=6)
         for ax in list(axes.flat)[len(names) :]:
