@@ -616,12 +616,15 @@ def run_robust_design(study: Study) -> RobustDesign:
     InfeasibleRequirement
         No geometry meets the requirement nominally, or with the back-offs.
     """
+    from vdesign.design.requirements import design_pump
     from vdesign.study import StudyError
     from vdesign.uncertainty import parse, sample
 
     design = study.design
     if design is None or design.robust == "none":
         raise StudyError('design.robust: give "corners" or "yield" for a robust design')
+    if design_pump(study) == "piston":
+        raise StudyError("design.robust: robust sizing backs off the vane pump's NLP; a piston design is nominal")
     spec = parse(study)
     samples = design.robust_samples if design.robust_samples is not None else spec.samples
     if design.robust == "yield" and samples is None:
