@@ -8,11 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from rig import thesis
 
 from vdesign.assemble import pump_torque, setup_from_study, vane_pump
 from vdesign.control.base import OpenLoop
-from vdesign.energy import BALANCE_TERMS, energy_balance, energy_summary, thesis_work
+from vdesign.energy import BALANCE_TERMS, STORAGE_TERMS, EnergyBalance, energy_balance, energy_summary, thesis_work
 from vdesign.hydraulics.load import Load
 from vdesign.hydraulics.supply import Supply
 from vdesign.hydraulics.valve import Valve
@@ -118,7 +120,8 @@ def test_summary_carries_energy_and_efficiency():
     s = res.summary()
     bal = energy_balance(res, study.simulation.metrics_start)
     assert s.energy_in_J == pytest.approx(bal.energy_in)
-    assert s.efficiency_pct == pytest.approx(100 * bal.work_out / bal.energy_in)
+    assert s.efficiency_pct == pytest.approx(100 * bal.useful_work / bal.efficiency_input)
+    assert s.useful_work_J == pytest.approx(bal.useful_work)
     assert "shaft_power_W" in res.to_frame().columns
 
 
@@ -164,3 +167,84 @@ def test_balance_window_starts_at_a_sample():
     assert abs(late.residual_pct) < 1.0
     shifted = replace(res, params=replace(res.params, torque=None))
     assert shifted.params.torque is None  # params travel with the result
+
+
+# --- efficiency: the energy the load keeps over the energy put in (issue 10: no more than 100 % on any duty) ----
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    losses=st.lists(st.floats(0.0, 1e4), min_size=8, max_size=8),
+    load=st.tuples(st.floats(0.0, 1e4), st.floats(0.0, 1e4), st.floats(-1e4, 1e4)),
+    stored=st.lists(st.floats(-1e4, 1e4), min_size=4, max_size=4),
+)
+def test_efficiency_is_a_share_of_the_input_for_any_balance(losses, load, stored):
+    # Any balance that closes (energy_in = sum of the terms, the module docstring's balance), with every loss
+    # term >= 0 and the storage and external terms of either sign, gives an efficiency in [0, 100] %: the
+    # useful work plus the losses plus any stored gain is the efficiency's input (independent algebra).
+    loss_names = [
+        n for n in BALANCE_TERMS if n.endswith("_loss") and n not in ("load_viscous_loss", "load_coulomb_loss")
+    ]
+    terms = dict(zip(loss_names, losses, strict=True))
+    terms |= {"load_viscous_loss": load[0], "load_coulomb_loss": load[1], "external_work": load[2]}
+    terms |= dict(zip(STORAGE_TERMS, stored, strict=True))
+    assert set(terms) == set(BALANCE_TERMS)
+    energy_in = sum(terms.values())
+    bal = EnergyBalance("pump-cylinder", 0.0, 1.0, energy_in, 0.0, 0.0, 0.0, terms=terms)
+    expected_useful = load[0] + load[1] + max(load[2], 0.0)
+    assert bal.useful_work == pytest.approx(expected_useful, abs=1e-9)
+    basis = expected_useful + sum(losses) + max(sum(stored), 0.0)
+    assert bal.efficiency_input == pytest.approx(basis, rel=1e-9, abs=1e-6)
+    if basis > 1e-6:
+        assert -1e-9 <= bal.efficiency_pct <= 100.0 + 1e-9
+
+
+def _efficiency_point(base: str, frequency_ratio: float, amplitude_ratio: float, mass_ratio: float):
+    from vdesign.efficiency import run_efficiency
+
+    study = load_study(STUDIES[0].parent / f"{base}.toml")
+    data = dict(study.raw)
+    stroke = study.cylinder.stroke
+    duty = study.trajectory.frequency
+    mass = study.load.mass
+    data["trajectory"] = {**data["trajectory"], "amplitude": amplitude_ratio * stroke / 2}
+    data["load"] = {**data["load"], "mass": mass_ratio * mass}
+    data["efficiency"] = {"frequencies": [frequency_ratio * duty], "cycles": 1}
+    return run_efficiency(parse_study(data, name="prop")).points[0]
+
+
+@settings(max_examples=8, deadline=None)
+@given(
+    base=st.sampled_from(["eha_single_rod", "eha_charged"]),
+    frequency_ratio=st.floats(0.3, 2.5),
+    amplitude_ratio=st.floats(0.02, 0.8),
+    mass_ratio=st.floats(0.05, 5.0),
+)
+def test_efficiency_of_both_loops_is_within_0_and_100_pct_on_any_duty(
+    base, frequency_ratio, amplitude_ratio, mass_ratio
+):
+    # Two circuits unlike the thesis rig (single-rod POCV and double-rod charge-pumped), sines from 0.3 to 2.5 x
+    # the duty frequency, 2-80 % of the half stroke, 0.05-5 x the load mass: whether or not the loop tracks, the
+    # efficiency of each completed run is a share of its input, and the balance closes to 1e-6 of the input.
+    point = _efficiency_point(base, frequency_ratio, amplitude_ratio, mass_ratio)
+    for bal in (point.pump, point.valve):
+        if bal is None:  # a run that did not complete has no energy to bound
+            continue
+        assert abs(bal.residual) <= 1e-6 * abs(bal.energy_in), (bal.system, bal.residual, bal.energy_in)
+        assert 0.0 <= bal.efficiency_pct <= 100.0, (bal.system, bal.efficiency_pct)
+
+
+def test_inertial_duty_that_broke_the_old_efficiency_is_now_bounded():
+    # eha_single_rod at 1.5 Hz (issue 10 review: pump_efficiency_pct was 146 %): the positive rod work exceeds the
+    # input because it counts the kinetic energy the pump takes back; the useful work is the load's dissipation,
+    # which for x = A sin(w t) is pi b A^2 w per cycle (viscous) + 4 F_c A per cycle (Coulomb, tanh ~ sign), the
+    # closed form, within the loop's amplitude error.
+    point = _efficiency_point("eha_single_rod", 1.5, 0.3, 1.0)
+    assert point.pump is not None and point.valve is not None
+    assert point.pump.work_out > point.pump.energy_in  # the old numerator: > 100 %
+    amp, w = 0.3 * 0.1, 2 * math.pi * 1.5
+    closed = math.pi * 1500.0 * amp**2 * w + 4 * 30.0 * amp
+    for bal, err in ((point.pump, point.pump_tracking), (point.valve, point.valve_tracking)):
+        assert 0.0 < bal.efficiency_pct < 100.0
+        assert bal.useful_work == pytest.approx(closed, rel=0.05 + 4 * err.rms_error_pct / 100), bal.system
+    assert point.pump.regenerated > 0.0 and point.valve.regenerated == 0.0

@@ -313,7 +313,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True,
                 result.plot(run.file("efficiency.png"))
             _commit(run)
         columns = ("frequency_Hz", "pump_efficiency_pct", "valve_efficiency_pct", "pump_energy_in_J",
-                   "valve_energy_in_J", "work_out_J", "pump_status", "valve_status", "compared")  # fmt: skip
+                   "valve_energy_in_J", "pump_useful_work_J", "pump_status", "valve_status", "compared")  # fmt: skip
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )

@@ -20,6 +20,12 @@ are taken over the cycles after the warm-up
   so that a single-rod cylinder's cap and annulus flows are each right, ``lambda`` bounded by the spool or, when
   the hydraulics are faster than the spool, by the spool and ``w_h/3``), not the pump loop's gains.
 
+Both efficiencies (``pump_efficiency_pct``, ``valve_efficiency_pct``) are one definition,
+:attr:`vdesign.energy.EnergyBalance.efficiency_pct`: the energy the load keeps (its viscous and Coulomb
+dissipation, positive external work) over the net input energy plus any energy the window drew from storage, in
+[0, 100] % on any duty; kinetic energy the mass takes and gives back is not useful work (``work_out_J``, the
+positive rod work, counts it and is reported for reference only).
+
 Energies are compared only where both loops track within the study's tracking limit (``[design]
 tracking_error_limit``, 10 % without ``[design]``): ``compared``, ``valve_over_pump_energy_pct`` and a one-line
 ``comparison`` per frequency say which loop does not track when they are not. Every balance term of both circuits
@@ -215,7 +221,7 @@ class EfficiencyResult:
                 good[f"{system}_efficiency_pct"],
                 f"{marker}-",
                 color=color,
-                label=f"{name}, work out",
+                label=f"{name}, useful work",
             )
             ax.plot(good.frequency_Hz, good[f"{system}_thesis_efficiency_pct"], f"{marker}--", color=color, alpha=0.6,
                     label=f"{name}, thesis eq 5-3")  # fmt: skip

@@ -14,8 +14,26 @@ Work out, two ways:
 - ``work_out``: the physical positive mechanical work delivered to the load, ``int max(F v, 0) dt`` with
   ``F = P_a a_a - P_b a_b - p_amb (a_a - a_b)`` the hydraulic force on the piston.
 
-Both are integrated from the control samples (trapezoid; 1 kHz against a 2 Hz motion). Efficiency (eq 5-4) is
-``W / E x 100 %`` for each.
+Both are integrated from the control samples (trapezoid; 1 kHz against a 2 Hz motion). Neither is a sound
+numerator for an efficiency on an inertial duty: positive rod work counts the kinetic energy the mass takes while
+it accelerates, and the pump gets most of it back while the mass decelerates (the shaft power turns negative),
+so ``work_out / energy_in`` reached 150-300 % at 1.5-2 Hz on a 150 kg load. ``thesis_efficiency_pct`` keeps
+eq 5-4 with eq 5-3 as printed, for comparison with thesis Fig 5-3 only (it is not bounded by 100 %).
+
+Efficiency (thesis eq 5-4, ``useful work / input energy``, with both terms defined so that it is a share of the
+energy bought, in [0, 100] % for any duty, circuit and window):
+
+- useful work ``W_u`` is the energy the load keeps: what its viscous and Coulomb elements dissipate plus the net
+  work done on the outside world (external force, ambient pressure) when that is positive. Energy stored in the
+  mass or the spring and given back is not useful work;
+- input ``E_u = E_in + max(-W_ext, 0) + max(-dE_stored, 0)``: the net shaft energy (a regenerative drive is
+  credited with what the pump returns while the load drives it: ``regenerated`` reports how much), plus the energy
+  an overrunning load put in, plus what the window drew from storage (``dE_stored`` = fluid + accumulator +
+  kinetic + spring energy change).
+
+By the balance below, ``E_u = W_u + losses + max(dE_stored, 0) + residual``, so with every loss term
+non-negative ``0 <= W_u / E_u <= 1`` up to the residual. The same definition serves the pump- and the
+valve-controlled circuit (:mod:`vdesign.efficiency`), so their efficiencies compare like with like.
 
 The balance (every term an integral of :func:`power_terms` over the same window, except the kinetic energy,
 taken from the states at the window's ends):
@@ -44,6 +62,9 @@ Examples
 >>> bal = energy_balance(result)
 >>> abs(bal.residual_pct) < 0.1, 0.0 < bal.efficiency_pct < 100.0
 (True, True)
+>>> bal.useful_work == bal.terms["load_viscous_loss"] + bal.terms["load_coulomb_loss"] + max(bal.terms[
+...     "external_work"], 0.0)
+True
 """
 
 from __future__ import annotations
@@ -59,6 +80,7 @@ from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 __all__ = [
     "EnergyBalance",
     "BALANCE_TERMS",
+    "STORAGE_TERMS",
     "energy_balance",
     "thesis_work",
     "positive_work",
@@ -87,6 +109,14 @@ BALANCE_TERMS: dict[str, tuple[str, ...]] = {
     "spring_energy_change": ("spring", "end_stop_spring"),
 }
 
+#: Balance terms that are energy stored (and possibly given back), not dissipated.
+STORAGE_TERMS = (
+    "fluid_energy_change",
+    "accumulator_energy_change",
+    "kinetic_energy_change",
+    "spring_energy_change",
+)
+
 #: The input-energy power term of each plant.
 _INPUT = {"pump-cylinder": "shaft", "valve-cylinder": "supply_shaft"}
 #: Further input terms, present when the plant has them (a charged circuit's charge pump).
@@ -108,13 +138,17 @@ class EnergyBalance:
     hydraulic_energy : float
         Hydraulic energy out of the pump (``Q_pump (P_a - P_b)``) or the supply pump [J].
     work_out : float
-        Positive mechanical work on the load, ``int max(F v, 0) dt`` [J].
+        Positive mechanical work on the load, ``int max(F v, 0) dt`` [J]: it counts kinetic energy the mass gives
+        back, so it is not the efficiency's numerator (:attr:`useful_work`).
     thesis_work : float
         Thesis eq 5-3, ``int m |x''| d|x|`` [J].
     terms : dict of float
         The balance terms of :data:`BALANCE_TERMS` [J].
     residual : float
         ``energy_in - sum(terms)`` [J].
+    regenerated : float
+        Shaft energy the pump returned to the drive while the load drove it, ``int max(-w tau, 0) dt`` [J]; the
+        net ``energy_in`` is already reduced by it (0 for the valve circuit's supply pump).
     """
 
     system: str
@@ -126,6 +160,7 @@ class EnergyBalance:
     thesis_work: float
     terms: dict[str, float] = field(default_factory=dict)
     residual: float = 0.0
+    regenerated: float = 0.0
 
     @property
     def residual_pct(self) -> float:
@@ -133,9 +168,37 @@ class EnergyBalance:
         return 100.0 * self.residual / self.energy_in if self.energy_in != 0.0 else float("nan")
 
     @property
+    def stored_energy_change(self) -> float:
+        """Change of the energy stored in fluid, accumulator gas, moving mass and springs over the window [J]."""
+        return sum(self.terms.get(name, 0.0) for name in STORAGE_TERMS)
+
+    @property
+    def useful_work(self) -> float:
+        """Energy the load keeps, ``W_u`` [J]: its viscous and Coulomb dissipation plus positive net external work.
+
+        Notes
+        -----
+        See the module docstring: kinetic and spring energy given back to the actuator is not useful work.
+        """
+        t = self.terms
+        return t.get("load_viscous_loss", 0.0) + t.get("load_coulomb_loss", 0.0) + max(t.get("external_work", 0.0), 0.0)
+
+    @property
+    def efficiency_input(self) -> float:
+        """The input of the efficiency, ``E_u = E_in + max(-W_ext, 0) + max(-dE_stored, 0)`` [J] (module docstring)."""
+        drawn = max(-self.terms.get("external_work", 0.0), 0.0) + max(-self.stored_energy_change, 0.0)
+        return self.energy_in + drawn
+
+    @property
     def efficiency_pct(self) -> float:
-        """``work_out / energy_in`` x 100 % (thesis eq 5-4 on the physical work)."""
-        return 100.0 * self.work_out / self.energy_in if self.energy_in > 0.0 else float("nan")
+        """``useful_work / efficiency_input`` x 100 % (thesis eq 5-4 on the useful work; in [0, 100] %).
+
+        Notes
+        -----
+        The module docstring gives the definition and why it is bounded; NaN when nothing was put in.
+        """
+        basis = self.efficiency_input
+        return 100.0 * self.useful_work / basis if basis > 0.0 else float("nan")
 
     @property
     def thesis_efficiency_pct(self) -> float:
@@ -149,6 +212,9 @@ class EnergyBalance:
             f"{prefix}hydraulic_energy_J": self.hydraulic_energy,
             f"{prefix}work_out_J": self.work_out,
             f"{prefix}thesis_work_J": self.thesis_work,
+            f"{prefix}useful_work_J": self.useful_work,
+            f"{prefix}efficiency_input_J": self.efficiency_input,
+            f"{prefix}regenerated_J": self.regenerated,
             f"{prefix}efficiency_pct": self.efficiency_pct,
             f"{prefix}thesis_efficiency_pct": self.thesis_efficiency_pct,
         }
@@ -291,6 +357,7 @@ def energy_balance(result: Any, start: float | None = None) -> EnergyBalance:
     v1 = float(result.final_state[iv])
     terms["kinetic_energy_change"] = 0.5 * p.load.mass * (v1 * v1 - v0 * v0)
     energy_in = total((key, *_EXTRA_INPUT))
+    regenerated = float(-np.sum(np.minimum(result.energy[key][k0:], 0.0)))
     hydraulic = total(("pump_hydraulic",))
     out = result.outputs
     tt = np.append(t[k0:], t_end)
@@ -313,12 +380,14 @@ def energy_balance(result: Any, start: float | None = None) -> EnergyBalance:
         thesis_work=tw,
         terms=terms,
         residual=residual,
+        regenerated=regenerated,
     )
 
 
 _NAN_SUMMARY = {
     "energy_in_J": math.nan,
     "work_out_J": math.nan,
+    "useful_work_J": math.nan,
     "thesis_work_J": math.nan,
     "efficiency_pct": math.nan,
     "thesis_efficiency_pct": math.nan,
@@ -334,6 +403,7 @@ def summary_numbers(result: Any, start: float | None = None) -> dict[str, float]
     return {
         "energy_in_J": bal.energy_in,
         "work_out_J": bal.work_out,
+        "useful_work_J": bal.useful_work,
         "thesis_work_J": bal.thesis_work,
         "efficiency_pct": bal.efficiency_pct,
         "thesis_efficiency_pct": bal.thesis_efficiency_pct,
@@ -354,8 +424,9 @@ def energy_summary(result: Any, study: Any = None) -> dict[str, float]:
     Returns
     -------
     dict
-        ``energy_in_J``, ``work_out_J``, ``thesis_work_J``, ``efficiency_pct``, ``thesis_efficiency_pct``,
-        ``balance_residual_pct`` (NaN when the plant has no energy model or the run did not complete).
+        ``energy_in_J``, ``work_out_J``, ``useful_work_J``, ``thesis_work_J``, ``efficiency_pct``,
+        ``thesis_efficiency_pct``, ``balance_residual_pct`` (NaN when the plant has no energy model or the run did
+        not complete).
     """
     start = study.simulation.metrics_start if study is not None else result.metrics_start
     return summary_numbers(result, start)

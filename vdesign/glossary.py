@@ -216,9 +216,17 @@ COLUMNS: dict[str, str] = {
     # summary.csv (energy over the run from metrics_start; vdesign.energy)
     "energy_in_J": "shaft input energy, thesis eq 5-2 (pump shaft, or the valve circuit's supply pump), plus a "
     "charge pump's hydraulic energy in a closed-charged circuit",
-    "work_out_J": "positive mechanical work delivered to the load, int max(F v, 0) dt",
+    "work_out_J": "positive mechanical work on the load, int max(F v, 0) dt (counts kinetic energy the mass "
+    "gives back: not the efficiency's numerator)",
     "thesis_work_J": "actuator work as thesis eq 5-3 defines it, int m |x''| d|x| (absolute values)",
-    "efficiency_pct": "work_out_J over energy_in_J (thesis eq 5-4 on the physical work)",
+    "efficiency_pct": "useful_work_J over efficiency_input_J (thesis eq 5-4 on the energy the load keeps; in "
+    "[0, 100] %, vdesign.energy)",
+    "useful_work_J": "energy the load keeps: its viscous and Coulomb dissipation plus positive net external work "
+    "(kinetic and spring energy given back is not counted)",
+    "efficiency_input_J": "input of the efficiency: net shaft energy (regeneration credited) plus energy an "
+    "overrunning load put in plus energy drawn from storage over the window",
+    "regenerated_J": "shaft energy the pump returned to the drive while the load drove it (already credited in "
+    "energy_in_J)",
     "thesis_efficiency_pct": "thesis_work_J over energy_in_J (thesis eq 5-4 with eq 5-3)",
     "balance_residual_pct": "energy balance residual in percent of the input energy",
     "hydraulic_energy_J": "hydraulic energy out of the pump, int Q_pump (P_a - P_b) dt (or the supply pump's)",
@@ -244,7 +252,10 @@ COLUMNS: dict[str, str] = {
     # efficiency.csv (vdesign.efficiency; pump_ / valve_ prefix the pump- and valve-controlled systems)
     "frequency_Hz": "frequency: of the sine the actuator tracks (efficiency.csv), of the grid point (loop.csv)",
     "amplitude_mm": "amplitude of the sine",
-    "pump_efficiency_pct": "pump system: work out over energy in",
+    "pump_efficiency_pct": "pump system: useful work over efficiency input (efficiency_pct)",
+    "pump_useful_work_J": "pump system: energy the load keeps (useful_work_J)",
+    "pump_efficiency_input_J": "pump system: input of the efficiency (efficiency_input_J)",
+    "pump_regenerated_J": "pump system: shaft energy returned to the drive (regenerated_J)",
     "pump_thesis_efficiency_pct": "pump system: thesis eq 5-3 work over energy in",
     "pump_energy_in_J": "pump system: shaft input energy",
     "pump_hydraulic_energy_J": "pump system: pump hydraulic energy",
@@ -269,7 +280,10 @@ COLUMNS: dict[str, str] = {
     "pump_spring_energy_change_J": "pump system: change of energy stored in the load spring and the end stops",
     "pump_check_valve_loss_J": "pump system: loss in the circuit's check valves (zero for a closed circuit)",
     "pump_accumulator_energy_change_J": "pump system: change of the energy in the circuit accumulator's gas",
-    "valve_efficiency_pct": "valve system: work out over energy in",
+    "valve_efficiency_pct": "valve system: useful work over efficiency input (efficiency_pct)",
+    "valve_useful_work_J": "valve system: energy the load keeps (useful_work_J)",
+    "valve_efficiency_input_J": "valve system: input of the efficiency (efficiency_input_J)",
+    "valve_regenerated_J": "valve system: supply shaft energy returned (regenerated_J; zero)",
     "valve_thesis_efficiency_pct": "valve system: thesis eq 5-3 work over energy in",
     "valve_energy_in_J": "valve system: shaft input energy",
     "valve_hydraulic_energy_J": "valve system: pump hydraulic energy",
@@ -294,9 +308,9 @@ COLUMNS: dict[str, str] = {
     "valve_spring_energy_change_J": "valve system: change of energy stored in the load spring and the end stops",
     "valve_check_valve_loss_J": "valve system: loss in check valves (none in the valve circuit: zero)",
     "valve_accumulator_energy_change_J": "valve system: change of accumulator gas energy (none: zero)",
-    "pump_work_out_J": "pump system: positive mechanical work on the load",
+    "pump_work_out_J": "pump system: positive mechanical work on the load (work_out_J)",
     "pump_thesis_work_J": "pump system: thesis eq 5-3 work",
-    "valve_work_out_J": "valve system: positive mechanical work on the load",
+    "valve_work_out_J": "valve system: positive mechanical work on the load (work_out_J)",
     "valve_thesis_work_J": "valve system: thesis eq 5-3 work",
     "pump_peak_offset_mm": "pump system: largest stator offset reached in the run",
     "compared": "both loops completed and track within the tracking limit: only then are their energies compared",

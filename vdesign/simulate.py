@@ -128,6 +128,7 @@ class TrackingSummary:
     cavitation_run_pct: float = 0.0
     energy_in_J: float = float("nan")
     work_out_J: float = float("nan")
+    useful_work_J: float = float("nan")
     thesis_work_J: float = float("nan")
     efficiency_pct: float = float("nan")
     thesis_efficiency_pct: float = float("nan")
