@@ -2,7 +2,8 @@
 
 The schema has no thesis defaults (issue 10 item 7): a test that exercises the thesis rig gives its values, from
 the seeds: vdvp_thesis Table I (vane pump geometry, 1750 rpm), chapter II (Bimba HL-044-DXDE 19.05 mm bore,
-101.6 mm stroke, +-0.7 mm stator travel as built, ~7 Hz stator actuator, 0-10 bar sensors), Table II (slide
+101.6 mm stroke, +-0.7 mm stator travel as built, ~7 Hz stator actuator, 0-10 bar sensors), the duty of
+studies/smc_1hz.toml, Table II (slide
 damping b_p = 400 N s/m on a 10 kg slide), Table III (SMC lambda = 19.5 rad/s, k = 2e7 mm/s^3); the design limits
 are those of ``studies/prototype_design.toml``.
 """
@@ -27,6 +28,8 @@ RIG: dict[str, dict[str, Any]] = {
     "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
     "load": {"mass": "10 kg", "viscous": "400 N*s/m"},
     "stator": {"bandwidth": "7 Hz"},
+    # the duty of studies/smc_1hz.toml (20 mm at 1 Hz for 5 s; the schema has no trajectory defaults)
+    "trajectory": {"amplitude": "20 mm", "frequency": "1 Hz", "duration": "5 s"},
 }
 CONTROLLER = {"type": "smc", "lambda": "19.5 1/s", "gain": "2e7 mm/s^3"}
 LIMITS = {"max_pressure": "10 bar", "stator_force_limit": "150 N", "stator_moving_mass": "50 g", "shaft_radius": "6 mm"}

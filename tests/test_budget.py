@@ -241,7 +241,10 @@ def test_force_runs_what_the_estimate_refuses(tmp_path, monkeypatch):
     # a limit lowered below a 0.05 s run: refused without --force, run (with one warning line) with it
     monkeypatch.setattr(budget, "MAX_SECONDS", 1e-6)
     path = tmp_path / "short.toml"
-    path.write_text('name = "short"\n[trajectory]\nduration = "0.05 s"\n' + _rig_toml("[trajectory]"))
+    path.write_text(
+        'name = "short"\n[trajectory]\nduration = "0.05 s"\namplitude = "20 mm"\nfrequency = "1 Hz"\n'
+        + _rig_toml("[trajectory]")
+    )
     refused = runner.invoke(app, ["simulate", str(path), "-o", str(tmp_path / "a")])
     assert refused.exit_code == 2 and "--force runs it anyway" in refused.output
     forced = runner.invoke(app, ["simulate", str(path), "-o", str(tmp_path / "b"), "--force"])

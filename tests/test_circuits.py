@@ -198,10 +198,11 @@ def test_energy_balance_on_every_circuit(case):
             "vane_width": "3.3 mm",
             "depth": "16 mm",
             "vane_count": 4,
+            "rated_pressure": "20 bar",
         },  # Table I vanes, depth and count
         "load": {"mass": "12 kg", "viscous": "300 N*s/m"},
         "controller": {"type": "smc", "lambda": "30 rad/s", "gain": "2000 m/s^3", "boundary_layer": "5000 m/s^2"},
-        "trajectory": {"amplitude": "15 mm", "frequency": "1.5 Hz"},
+        "trajectory": {"amplitude": "15 mm", "frequency": "1.5 Hz", "duration": "1.5 s"},
     }
     data = {k: dict(v) for k, v in base.items()}
     for section, values in CIRCUIT_CASES[case].items():
@@ -240,7 +241,9 @@ def test_pocv_valves_open_and_close_every_stroke():
 @pytest.mark.parametrize(
     "data,key",
     [
-        ({"cylinder": {"type": "single-rod", "rod": "8 mm"}}, "circuit.type"),
+        # [circuit] type left out follows the cylinder (single-rod-pocv), which needs its charge
+        ({"cylinder": {"type": "single-rod", "rod": "8 mm"}}, "circuit.charge_pressure"),
+        ({"cylinder": {"type": "single-rod", "rod": "8 mm"}, "circuit": {"type": "closed"}}, "circuit.type"),
         ({"cylinder": {"type": "single-rod", "rod": "8 mm"}, "circuit": {"type": "closed-charged"}}, "circuit.type"),
         ({"circuit": {"type": "closed-charged"}}, "circuit.charge_pressure"),
         ({"circuit": {"type": "single-rod-pocv"}}, "circuit.charge_pressure"),
@@ -357,3 +360,43 @@ def test_divergence_names_the_state_nearest_its_physical_range():
     assert _nearest_bound(x, bounds, scale) == 4
     x[4] = 5e-6  # the gas volume far from 0: the position (one scale from its bound) is now the nearest
     assert _nearest_bound(x, bounds, scale) == 0
+
+
+# ------------------------------------------------------------------------------------------------ hostile keys
+HOSTILE_CIRCUIT = [
+    ({"circuit.supply": "accumulator", "circuit.accumulator_volume": "0 L"}, "circuit.accumulator_volume"),
+    ({"circuit.supply": "accumulator", "circuit.accumulator_volume": "-1 L"}, "circuit.accumulator_volume"),
+    ({"circuit.supply": "accumulator", "circuit.accumulator_precharge": "50 bar"}, "circuit.accumulator_precharge"),
+    ({"circuit.charge_pressure": "40 bar"}, "circuit.charge_pressure"),  # above requirements.max_pressure 20 bar
+    ({"circuit.charge_pressure": "20 bar"}, "circuit.charge_pressure"),  # at it
+    ({"circuit.charge_pressure": "0.01 bar"}, "circuit.charge_pressure"),  # below vapour pressure
+    ({"circuit.polytropic_exponent": 5.0}, "circuit.polytropic_exponent"),  # above a monatomic gas's 1.67
+    ({"circuit.polytropic_exponent": 0.5}, "circuit.polytropic_exponent"),  # below isothermal
+    ({"circuit.flow_coefficient": "0 m^3/(s*Pa)"}, "circuit.flow_coefficient"),
+    ({"circuit.pilot_ratio": 0.0}, "circuit.pilot_ratio"),
+    ({"circuit.cavitation_margin": "-1 bar"}, "circuit.cavitation_margin"),
+    ({"circuit.cracking_pressure": "-0.1 bar"}, "circuit.cracking_pressure"),
+    ({"controller.tuning": "atuo"}, "controller.tuning"),
+    ({"circuit.type": "closed", "circuit.supply": "accumulator"}, "circuit"),
+]
+
+
+@pytest.mark.parametrize(("changes", "key"), HOSTILE_CIRCUIT, ids=[k for _, k in HOSTILE_CIRCUIT])
+def test_hostile_circuit_and_controller_keys_name_the_key(changes, key):
+    # studies/eha_charged.toml (ours, not the thesis rig) with one hostile key: one line naming it, before a run
+    base = load_study(STUDIES / "eha_charged.toml")
+    with pytest.raises(StudyError) as info:
+        setup_from_study(base.with_changes(changes))
+    message = str(info.value)
+    assert "\n" not in message and key in message, message
+
+
+def test_zero_cracking_pressure_is_an_ideal_check_valve_that_still_balances():
+    # 0 bar cracking is a valid (ideal) check valve: the run completes and the balance closes to 1e-6
+    study = load_study(STUDIES / "eha_charged.toml").with_changes(
+        {"circuit.cracking_pressure": "0 bar", "trajectory.duration": "1.5 s", "simulation.metrics_start": "0.5 s"}
+    )
+    result = simulate(setup_from_study(study))
+    assert result.ok, result.message
+    bal = energy_balance(result)
+    assert abs(bal.residual) < 1e-6 * bal.energy_in and bal.terms["check_valve_loss"] >= 0.0

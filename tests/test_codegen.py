@@ -67,9 +67,10 @@ def _own_rig(duration: float = 1.2) -> dict:
 
 
 def _thesis(duration: float = 1.2) -> dict:
-    # the thesis rig's values (tests/rig.py) with the SMC tuned to it
+    # the thesis rig's values (tests/rig.py) with the SMC tuned to it, charged to 5 bar as the thesis studies are
+    # (at 1 atm the chambers sit at vapour pressure, where the run is too sensitive to compare two builds to 1e-12)
     trajectory = {"type": "sine", "amplitude": "20 mm", "frequency": "1 Hz", "duration": f"{duration} s"}
-    return thesis({"trajectory": trajectory, "controller": {"type": "smc"}})
+    return thesis({"trajectory": trajectory, "controller": {"type": "smc"}, "cylinder": {"precharge": "5 bar"}})
 
 
 @pytest.fixture

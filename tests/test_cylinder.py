@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vdesign.hydraulics.cylinder import Cylinder, chamber_volumes, end_stop_force, hydraulic_natural_frequency
 from vdesign.hydraulics.stator import Stator, clip_offset
@@ -83,17 +85,41 @@ def test_end_stop_cutoff_is_c1(width):
         assert left == pytest.approx(right, rel=1e-2, abs=1e-3 * cyl.stop_stiffness)
 
 
-def test_cavitation_factor_is_never_negative_and_c1():
-    """0 at and below p_v (the old tanh((p - p_v)/w) went to -1), 1 at working pressure, slope continuous."""
+@settings(max_examples=60, deadline=None)
+@given(
+    pv=st.floats(0.0, 5e4),
+    w=st.floats(1e2, 5e4),
+    bulk=st.floats(1e5, 2e9),
+)
+def test_cavitation_factor_has_a_gas_floor_and_is_c1(pv, w, bulk):
+    """Never below the floor of a gas at p_v + w (isothermal: B = p, Boyle), the floor at and below p_v (also for
+    p_v = 0: a chamber at vapour pressure keeps a finite capacitance), 1 at working pressure, slope continuous;
+    water to stiff oil, any band (the old tanh((p - p_v)/w) went to -1, the last version to 0)."""
     from vdesign.hydraulics.cylinder import cavitation_factor
 
-    pv, w = 2339.0, 5e3
-    p = np.linspace(-1e5, 5e5, 6001)
-    g = cavitation_factor(p, pv, w)
-    assert np.all(g >= 0.0) and np.all(g[p <= pv] == 0.0)
+    floor = min((pv + w) / bulk, 1.0)
+    p = np.linspace(pv - 20 * w, pv + 40 * w, 6001)
+    g = cavitation_factor(p, pv, w, bulk)
+    assert floor > 0.0
+    assert np.all(g >= floor * (1 - 1e-12)) and np.all(g <= 1.0 + 1e-12)
+    assert np.allclose(g[p <= pv], floor, rtol=1e-12, atol=0.0)
+    assert float(cavitation_factor(pv, pv, w, bulk)) == pytest.approx(floor, rel=1e-12)
     assert g[-1] == pytest.approx(1.0, abs=1e-12)
     slope = np.diff(g) / np.diff(p)
-    assert np.max(np.abs(np.diff(slope))) < 0.02 / w  # no jump in slope (grid step 100 Pa)
+    step = p[1] - p[0]
+    assert np.max(np.abs(np.diff(slope))) < 2.0 * step / w**2 + 1e-12  # no jump in slope: |g''| <= ~1/w^2
+
+
+def test_expanding_chamber_at_vapour_pressure_has_a_finite_pressure_rate():
+    # chamber A exactly at p_v, no inflow, the piston extending at v (chamber A grows): dp_a/dt = -g B a v / V_a
+    # with g the gas floor (p_v + w)/B, i.e. -(p_v + w) a v / V_a (closed form of continuity, thesis eq 4-3)
+    from vdesign.hydraulics.cylinder import cavitation_factor, pressure_rates
+
+    pv, w, bulk, area, vol, v = 2339.0, 5e3, 8e8, 1.257e-3, 3e-5, 0.2
+    g = float(cavitation_factor(pv, pv, w, bulk))
+    dpa, _ = pressure_rates((g * bulk, bulk), vol, vol, 0.0, 0.0, area, area, v)
+    assert float(dpa) == pytest.approx(-(pv + w) * area * v / vol, rel=1e-12)
+    assert float(dpa) < 0.0
 
 
 def test_stator_clip():
@@ -116,6 +142,18 @@ def test_cavitation_keeps_pressure_above_vapour_pressure():
     )
     res = simulate(setup)
     assert res.ok, res.message
-    pb = res.outputs["pressure_b"]
-    assert pb.min() > p.vapour_pressure * 0.999
+    out = res.outputs
+    pb = out["pressure_b"]
+    # Below p_v the gas floor g_0 B = p_v + w still lets the pressure fall, at (p_v + w) r with r = |Q_b + a_b v|/V_b
+    # the chamber's volumetric rate, and the flash-back k ramp(p_v - p) = k d^2/(2 w) (d < w) returns it: they
+    # balance at d = sqrt(2 w (p_v + w) r / k) (closed form; measured 323.34 Pa against 323.38 Pa from it)
+    from vdesign.hydraulics.cylinder import VAPOUR_RELAXATION_RATE
+
+    _, vb = chamber_volumes(p.cylinder, out["position"])
+    q_b = -(p.pump_constant * out["offset"] - p.leakage_coefficient * (out["pressure_a"] - pb))
+    r = float(np.max(np.abs(q_b + p.cylinder.area_b * out["velocity"]) / vb))
+    w, pv = p.cavitation_width, p.vapour_pressure
+    deficit = math.sqrt(2 * w * (pv + w) * r / VAPOUR_RELAXATION_RATE)
+    assert deficit < w  # the quadratic knee of the ramp holds
+    assert pb.min() >= pv - 1.01 * deficit
     assert pb.min() < 0.2e5  # it did cavitate (near p_v = 2.339 kPa)

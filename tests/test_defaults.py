@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import math
 from pathlib import Path
 
 import pytest
@@ -76,7 +77,7 @@ def test_minimal_study_of_my_own_is_told_what_is_missing(tmp_path):
     path = tmp_path / "mine.toml"
     text = '[cylinder]\nbore = "40 mm"\n'
     missing = []
-    for _ in range(12):
+    for _ in range(20):
         path.write_text(text)
         result = runner.invoke(app, ["simulate", str(path), "-o", str(tmp_path / "o")])
         if result.exit_code != 2 or "required" not in result.output and "controller" not in result.output:
@@ -88,6 +89,8 @@ def test_minimal_study_of_my_own_is_told_what_is_missing(tmp_path):
             "cylinder.stroke": '"200 mm"', "fluid.preset": '"iso-vg-46"', "pump.speed": '"1500 rpm"',
             "pump.stator_radius": '"25 mm"', "pump.rotor_radius": '"23 mm"', "pump.vane_width": '"4 mm"',
             "pump.depth": '"20 mm"', "pump.vane_count": "7", "pump.max_offset": '"1.2 mm"', "load.mass": '"50 kg"',
+            "trajectory.duration": '"2 s"', "trajectory.amplitude": '"20 mm"',
+            "trajectory.frequency": '"0.5 Hz"',
         }  # fmt: skip
         if key == "controller":
             text += '[controller]\ntype = "pid"\nkp = 0.05\n'
@@ -96,7 +99,8 @@ def test_minimal_study_of_my_own_is_told_what_is_missing(tmp_path):
             text = text.replace(f"[{section}]\n", f"[{section}]\n{name} = {given_values[key]}\n", 1)
             if f"[{section}]" not in text:
                 text += f"[{section}]\n{name} = {given_values[key]}\n"
-    assert missing[0] == "cylinder.stroke" and "load.mass" in missing and "pump.stator_radius" in missing
+    assert {"cylinder.stroke", "load.mass", "pump.stator_radius", "trajectory.duration"} <= set(missing)
+    assert "trajectory.amplitude" in missing  # no thesis duty
 
 
 # ------------------------------------------------------------------------------------------ plausible numbers
@@ -169,13 +173,18 @@ def test_a_run_prints_its_defaults(tmp_path):
         'preset = "water"\n[pump]\nspeed = "1750 rpm"\nstator_radius = "17 mm"\nrotor_radius = "16 mm"\n'
         'vane_width = "3.3 mm"\ndepth = "16 mm"\nvane_count = 4\nmax_offset = "0.7 mm"\n[cylinder]\n'
         'bore = "19.05 mm"\nstroke = "101.6 mm"\n[load]\nmass = "10 kg"\n[controller]\ntype = "open-loop"\n'
-    )
+    ).replace('max_offset = "0.7 mm"\n', 'max_offset = "0.7 mm"\nrated_pressure = "10 bar"\n')
     path = tmp_path / "still.toml"
     path.write_text(text)
     result = runner.invoke(app, ["simulate", str(path), "-o", str(tmp_path / "o")])
     assert result.exit_code == 0, result.output
     line = next(x for x in result.output.splitlines() if x.startswith("defaults used:"))
     assert "load.viscous = 0 N*s/m (no viscous friction)" in line and "cylinder.precharge" in line
+    # no [requirements] shaft_radius: the torsion rule's shaft, stated. 1.945 cm^3/rev at 10 bar is 0.3096 N m
+    # (D p / 2 pi); a solid shaft at 85 MPa needs r = (2 T / (pi tau))^(1/3) = 1.32 mm (Shigley eq 3-37)
+    torque = 1.945e-6 * 10e5 / (2 * math.pi)
+    radius_mm = (2 * torque / (math.pi * 0.75 * 0.18 * 630e6)) ** (1 / 3) * 1e3
+    assert f"requirements.shaft_radius = {radius_mm:.3g} mm (torsion minimum" in line
 
 
 # ------------------------------------------------------------------------------------------ titles
@@ -230,3 +239,36 @@ def test_check_plot_title_names_the_study(monkeypatch, tmp_path):
     study = parse_study(thesis({"requirements": {"amplitude": "4 mm", "frequency": "5 Hz"}}), name="my_rig")
     run_check(study).plot(tmp_path / "check.png", study.name)
     assert len(titles) == 1 and titles[0].startswith("my_rig: N = 4: ")
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    rotor_mm=st.floats(12.0, 60.0),
+    gap_ratio=st.floats(0.05, 0.1),
+    pressure_bar=st.one_of(st.none(), st.floats(5.0, 300.0)),
+)
+def test_shaft_rule_without_requirements_shaft_radius(rotor_mm, gap_ratio, pressure_bar):
+    # pumps unlike Table I (12-60 mm rotors): with a pressure, the torsion minimum r = (2 T/(pi tau))^(1/3) of the
+    # ideal torque D p / 2 pi (Shigley eq 3-37; tau = 0.75 x 0.18 x 630 MPa, ASME shafting code, 1045 CD); without
+    # one the largest shaft the hub holds, r (1 - slot_depth_ratio) - min_hub_wall = r/2 - 1 mm
+    from vdesign.pump_report import rule_shaft_radius, vane_geometry
+    from vdesign.pumps.vane import displacement
+
+    r = rotor_mm * 1e-3
+    R = r * (1 + gap_ratio)
+    x = 0.4 * (R - r)
+    pump = {"speed": "1500 rpm", "stator_radius": R, "rotor_radius": r, "vane_width": "2 mm", "depth": r,
+            "vane_count": 7, "max_offset": x}  # fmt: skip
+    if pressure_bar is not None:
+        pump["rated_pressure"] = f"{pressure_bar} bar"
+    study = parse_study({"pump": pump}, name="t")
+    if pressure_bar is None:
+        expected = r / 2 - 1e-3
+    else:
+        torque = float(displacement(x, R, r, 2e-3, r, 7)) * pressure_bar * 1e5 / (2 * math.pi)
+        expected = (2 * torque / (math.pi * 0.75 * 0.18 * 630e6)) ** (1 / 3)
+    assert rule_shaft_radius(study) == pytest.approx(expected, rel=1e-9)
+    if expected < r / 2:  # the rotor holds it
+        assert vane_geometry(study).shaft_radius == pytest.approx(expected, rel=1e-9)
+    given_shaft = parse_study({"pump": pump, "requirements": {"shaft_radius": "3 mm"}}, name="t")
+    assert vane_geometry(given_shaft).shaft_radius == 3e-3  # the study's own wins

@@ -231,7 +231,8 @@ def test_best_study_round_trip(prototype, prototype_result, tmp_path):
     from vdesign.pumps.vane import VaneGeometry
 
     p = written.pump
-    VaneGeometry(p.stator_radius, p.rotor_radius, p.vane_width, p.depth, p.vane_count, p.max_offset)
+    shaft = written.requirements.shaft_radius
+    VaneGeometry(p.stator_radius, p.rotor_radius, p.vane_width, p.depth, p.vane_count, p.max_offset, shaft)
 
 
 def test_bore_range_is_a_variable(prototype):

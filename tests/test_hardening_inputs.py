@@ -303,7 +303,7 @@ def test_sampling_rule_is_twenty_samples_per_period(rate: float, ratio: float) -
         ({"frequency": "60 Hz"}, {"control_rate": "1 kHz"}, "trajectory.frequency"),
         ({"frequency": "1 Hz"}, {"control_rate": "10 Hz"}, "trajectory.frequency"),
         ({"type": "random", "bandwidth": "80 Hz"}, {"control_rate": "1 kHz"}, "trajectory.bandwidth"),
-        ({"frequency": "1e-5 Hz"}, {"control_rate": "1e-3 Hz"}, "simulation.control_rate"),
+        ({"frequency": "1e-5 Hz", "duration": "5 s"}, {"control_rate": "1e-3 Hz"}, "simulation.control_rate"),
         (
             {"frequency": "1 Hz", "duration": "2 s"},
             {"control_rate": "100 Hz", "metrics_start": "1.9 s"},
@@ -609,7 +609,8 @@ def test_a_model_file_that_is_not_toml_text(tmp_path: Path, content: bytes) -> N
     (tmp_path / "model.toml").write_bytes(content)
     study = _write_study(
         tmp_path / "s.toml",
-        '[plant]\ntype = "statespace"\nmodel = "model.toml"\n[controller]\ntype = "lqg"\nw_i = 1.0\nr = 1.0\n',
+        '[plant]\ntype = "statespace"\nmodel = "model.toml"\n[controller]\ntype = "lqg"\nw_i = 1.0\nr = 1.0\n'
+        '[trajectory]\namplitude = "1 mm"\nfrequency = "1 Hz"\nduration = "2 s"\n',
     )
     code, out = _cli("simulate", str(study), "-o", str(tmp_path / "o"))
     assert code == 2 and _one_error_line(out).startswith("error: plant.model: model.toml: ")

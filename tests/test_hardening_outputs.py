@@ -66,6 +66,10 @@ bore = "32 mm"
 stroke = "200 mm"
 [load]
 mass = "40 kg"
+[trajectory]
+amplitude = "20 mm"
+frequency = "1 Hz"
+duration = "5 s"
 [requirements]
 max_pressure = "25 bar"
 stator_force_limit = "400 N"

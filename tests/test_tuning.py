@@ -207,12 +207,11 @@ def _edit(text: str, edits: dict[tuple[str, str], str]) -> str:
 
 NEW_SINGLE_ROD = {
     # a single-rod EHA: 50/28 mm (area ratio 1.46), 250 mm, 300 kg, ISO VG 32 at 1 GPa, 1450 rpm, 20 mm at 0.6 Hz;
-    # [circuit] type is the one key outside the five sections: the template names it for a single-rod cylinder
+    # no key outside the five sections: the template leaves [circuit] type out, so it follows the cylinder
     ("cylinder", "type"): '"single-rod"',
     ("cylinder", "bore"): '"50 mm"',
     ("cylinder", "rod"): '"28 mm"',
     ("cylinder", "stroke"): '"250 mm"',
-    ("circuit", "type"): '"single-rod-pocv"',
     ("load", "mass"): '"300 kg"',
     ("load", "viscous"): '"2000 N*s/m"',
     ("fluid", "preset"): '"iso-vg-32"',
@@ -327,7 +326,7 @@ def test_summary_csv_carries_the_tuned_gains(tmp_path: Path) -> None:
     study.write_text(
         '[fluid]\npreset = "iso-vg-46"\neffective_bulk_modulus = "300 MPa"\n'
         '[pump]\nspeed = "1450 rpm"\nstator_radius = "20 mm"\nrotor_radius = "18 mm"\nmax_offset = "1.5 mm"\n'
-        'vane_width = "3.3 mm"\ndepth = "16 mm"\nvane_count = 4\n'
+        'vane_width = "3.3 mm"\ndepth = "16 mm"\nvane_count = 4\nrated_pressure = "20 bar"\n'
         '[cylinder]\nbore = "32 mm"\nstroke = "150 mm"\ndead_volume_a = "5 cm^3"\ndead_volume_b = "5 cm^3"\n'
         'precharge = "10 bar"\n[load]\nmass = "60 kg"\nviscous = "800 N*s/m"\n'
         '[trajectory]\namplitude = "10 mm"\nfrequency = "1 Hz"\nduration = "2 s"\nrise_time = "1 s"\n'

@@ -309,6 +309,7 @@ def test_geometry_errors(kwargs, match):
         "depth": L,
         "vane_count": N,
         "max_offset": X,
+        "shaft_radius": VaneGeometry.table_i().shaft_radius,
     }
     base.update(kwargs)
     with pytest.raises(GeometryError, match=match) as info:

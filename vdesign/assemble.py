@@ -13,12 +13,14 @@ Examples
 ...            "depth": "16 mm", "vane_count": 4, "max_offset": "0.7 mm"}  # the thesis pump
 >>> rig = {"pump": table_i, "fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
 ...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"},  # the thesis rig (chapter II, Table II)
-...        "controller": {"type": "smc", "lambda": "19.5 1/s", "gain": "2e7 mm/s^3"}}  # Table III
+...        "controller": {"type": "smc", "lambda": "19.5 1/s", "gain": "2e7 mm/s^3"},  # Table III
+...        "trajectory": {"amplitude": "20 mm", "frequency": "1 Hz", "duration": "5 s"}}
 >>> setup = setup_from_study(parse_study(rig, name="doc"))
 >>> setup.plant.name, round(setup.params.pump_constant, 3)
 ('pump-cylinder', 0.081)
 >>> try:
-...     setup_from_study(parse_study(rig | {"trajectory": {"amplitude": "80 mm"}}, name="doc"))
+...     duty = {"amplitude": "80 mm", "frequency": "1 Hz", "duration": "5 s"}
+...     setup_from_study(parse_study(rig | {"trajectory": duty}, name="doc"))
 ... except StudyError as exc:
 ...     print(exc)
 trajectory.amplitude: the reference reaches 80 mm, beyond the 50.8 mm half stroke (cylinder.stroke)
@@ -188,6 +190,14 @@ def charge_pressure(study: Study) -> float:
             "circuit.charge_pressure",
             f"a {spec.kind} circuit needs its absolute charge pressure (vdesign design computes the least one)",
         )
+    rq = study.requirements
+    if rq is not None and rq.max_pressure is not None and spec.charge_pressure >= rq.max_pressure:
+        key = "circuit.charge_pressure" if study.circuit.charge_pressure is not None else "cylinder.precharge"
+        raise _fail(
+            key,
+            f"{spec.charge_pressure / 1e5:g} bar (absolute) is not below requirements.max_pressure "
+            f"{rq.max_pressure / 1e5:g} bar: the low side would sit at or above the pressure the pump must hold",
+        )
     return float(spec.charge_pressure)
 
 
@@ -264,7 +274,7 @@ def plant_from_study(study: Study) -> tuple[Plant, Any]:
             pole=float(pl.pole or 0.0),
             delay=float(pl.delay or 0.0),
             input_limit=travel,
-            position_scale=max(abs(study.trajectory.amplitude), 1e-3),
+            position_scale=max(abs(float(study.trajectory.need("amplitude", "a linear plant"))), 1e-3),
         )
         return LINEAR, params
     if study.plant.type == "valve-cylinder":
@@ -719,11 +729,12 @@ def trajectory_from_study(study: Study) -> Trajectory:
         candidate = Path(study.source).parent / file
         if candidate.is_file():
             file = str(candidate)
+    runs = "a run of the reference"
     return Trajectory(
         kind=tr.type,
-        amplitude=tr.amplitude,
-        frequency=tr.frequency,
-        duration=tr.duration,
+        amplitude=float(tr.need("amplitude", runs)) if tr.type != "csv" else 0.0,
+        frequency=float(tr.need("frequency", "a sine reference")) if tr.type == "sine" else 0.0,
+        duration=float(tr.need("duration", runs)),
         offset=tr.offset,
         start=tr.start,
         rise_time=tr.rise_time,
@@ -837,7 +848,7 @@ def reference_frequency(study: Study) -> tuple[float | None, str]:
     """The fastest component of the study's reference [Hz] and the key that sets it (None for step and csv)."""
     kind = study.trajectory.type
     if kind == "sine":
-        return float(study.trajectory.frequency), "trajectory.frequency"
+        return float(study.trajectory.need("frequency", "a sine reference")), "trajectory.frequency"
     if kind == "random":
         return float(study.trajectory.bandwidth), "trajectory.bandwidth"
     return None, "trajectory.type"
@@ -854,10 +865,12 @@ def setup_from_study(study: Study) -> SimulationSetup:
     sim = study.simulation
     if not sim.control_rate > 0:
         raise _fail("simulation.control_rate", "must be positive")
-    if sim.metrics_start >= study.trajectory.duration:
-        raise _fail("simulation.metrics_start", "must be before the end of the trajectory (trajectory.duration)")
     frequency, key = reference_frequency(study)
-    check_sampling(frequency, sim.control_rate, key, study.trajectory.duration, sim.metrics_start)
+    check_sampling(frequency, sim.control_rate, key)  # the period first: it needs no duration
+    duration = float(study.trajectory.need("duration", "a run of the reference"))
+    if sim.metrics_start >= duration:
+        raise _fail("simulation.metrics_start", "must be before the end of the trajectory (trajectory.duration)")
+    check_sampling(frequency, sim.control_rate, key, duration, sim.metrics_start)
     plant, params = plant_from_study(study)
     controller = controller_from_study(study, plant, params)
     traj = trajectory_from_study(study)

@@ -238,7 +238,7 @@ def estimate(study: Any, command: str, points: int = 1, workers: int = 1) -> Est
     substeps = int(study.simulation.substeps)
     states = _states(study)
     if command == "simulate":
-        n = _samples(study.trajectory.duration, rate)
+        n = _samples(float(study.trajectory.need("duration", "a run of the reference")), rate)
         return Estimate(command, n, n * substeps * states, n, states, substeps,
                         keys="trajectory.duration x simulation.control_rate")  # fmt: skip
     if command == "efficiency":
@@ -252,10 +252,6 @@ def estimate(study: Any, command: str, points: int = 1, workers: int = 1) -> Est
         counts = (3, 12) if design is None else design.vane_counts
         starts = 3 if design is None else design.starts
         solves = (counts[1] - counts[0] + 1) * (starts + 1)
-        rq = study.requirements
-        frequency = rq.frequency if rq is not None and rq.frequency is not None else study.trajectory.frequency
-        n = _samples(max(VERIFY_CYCLES / float(frequency), 1.0), rate)
-        pump_states = PLANT_STATES["pump-cylinder"] + (2 if study.stator.model == "second-order" else 0)
         keys = "design.vane_counts, design.starts, requirements.frequency, simulation.control_rate"
         if command == "sweep":
             evaluate = study.sweep.evaluate if study.sweep is not None else "design"
@@ -263,6 +259,13 @@ def estimate(study: Any, command: str, points: int = 1, workers: int = 1) -> Est
                 return Estimate(command, 0, 0, 0, 0, substeps, points=points, workers=workers,
                                 keys="sweep.axes or the cases", point_seconds=PUMP_POINT_SECONDS)  # fmt: skip
             keys = "sweep.axes or the cases, " + keys
+        rq = study.requirements
+        if rq is not None and rq.frequency is not None:
+            frequency = rq.frequency
+        else:
+            frequency = study.trajectory.need("frequency", "design (or give [requirements] frequency)")
+        n = _samples(max(VERIFY_CYCLES / float(frequency), 1.0), rate)
+        pump_states = PLANT_STATES["pump-cylinder"] + (2 if study.stator.model == "second-order" else 0)
         return Estimate(command, n, n * substeps * pump_states, n, pump_states, substeps, solves=solves,
                         points=points, workers=workers, keys=keys)  # fmt: skip
     raise ValueError(f"no work estimate for command {command!r}")

@@ -17,7 +17,7 @@ Examples
 ...            "depth": "16 mm", "vane_count": 4, "max_offset": "0.7 mm"}  # the thesis pump
 >>> rig = {"pump": table_i, "fluid": {"preset": "water"}, "load": {"mass": "10 kg", "viscous": "400 N*s/m"},
 ...        "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm", "precharge": "1.2 bar"},  # thesis rig
-...        "trajectory": {"amplitude": "20 mm", "duration": "1.5 s"}}
+...        "trajectory": {"amplitude": "20 mm", "frequency": "1 Hz", "duration": "1.5 s"}}
 >>> report = diagnose(simulate(setup_from_study(parse_study(rig, name="doc"))))
 >>> report.cavitated, report.required_charge > 1.2e5
 (True, True)

@@ -218,6 +218,7 @@ def pump(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> No
                 report.plot(run.file("pump_curve.png"))
             _commit(run)
         _table(f"pump: {study.name}", report.headline())
+        _defaults(study, "pump")
         typer.echo(f"wrote {run.folder}")
 
 
@@ -265,7 +266,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, f
                 extra={"wall_time_s": summary.wall_time_s},
             )
         _table(f"simulate: {study.name}", row)
-        _defaults(study, "load", "cylinder", "stator", "simulation")
+        _defaults(study, "pump", "load", "cylinder", "circuit", "stator", "simulation")
         typer.echo(f"wrote {run.folder}")
         for warning in _simulation_warnings(summary, result):
             typer.echo(f"warning: {warning}", err=True)
@@ -317,7 +318,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True,
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )
-        _defaults(study, "load", "cylinder", "stator", "simulation")
+        _defaults(study, "pump", "load", "cylinder", "circuit", "stator", "simulation")
         typer.echo(f"wrote {run.folder}")
         if not result.ok:
             failed = [
@@ -359,7 +360,7 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
         best = result.best
         _table(f"design: {study.name} (best of {len(result.rows)} vane counts)", result.headline())
         _table("verification", verification.headline())
-        _defaults(study, "load", "cylinder", "stator", "simulation", "requirements")
+        _defaults(study, "load", "cylinder", "circuit", "stator", "simulation", "requirements")
         typer.echo(f"wrote {run.folder}")
         if best is None or not verification.passed:
             raise _fail(f"the chosen design failed verification: {verification.failure_reason()}", EXIT_FAILED)

@@ -47,7 +47,8 @@ Examples
 >>> rig["fluid"] |= {"effective_bulk_modulus": "700 kPa"}  # thesis Table II
 >>> rig["cylinder"] |= {"precharge": "5 bar"}
 >>> chapter_v = {"cycles": 1, "frequencies": ["0.5 Hz", "1 Hz", "1.5 Hz", "2 Hz"], "mass": "29.5 kg"}
->>> study = parse_study(rig | {"trajectory": {"amplitude": "5 mm"}, "efficiency": chapter_v}, name="doc")
+>>> duty = {"amplitude": "5 mm", "frequency": "1 Hz", "duration": "5 s"}
+>>> study = parse_study(rig | {"trajectory": duty, "efficiency": chapter_v}, name="doc")
 >>> res = run_efficiency(study)
 >>> row = res.to_frame().iloc[0]
 >>> row.pump_status, row.valve_status

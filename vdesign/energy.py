@@ -58,7 +58,8 @@ Examples
 >>> rig = {"pump": table_i, "fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
 ...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"},  # the thesis rig (chapter II, Table II)
 ...        "controller": {"type": "smc", "lambda": "19.5 1/s", "gain": "2e7 mm/s^3"}}  # Table III
->>> result = simulate(setup_from_study(parse_study(rig | {"trajectory": {"duration": "1 s"}}, name="doc")))
+>>> duty = {"amplitude": "20 mm", "frequency": "1 Hz", "duration": "1 s"}
+>>> result = simulate(setup_from_study(parse_study(rig | {"trajectory": duty}, name="doc")))
 >>> bal = energy_balance(result)
 >>> abs(bal.residual_pct) < 0.1, 0.0 < bal.efficiency_pct < 100.0
 (True, True)

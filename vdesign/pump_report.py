@@ -6,7 +6,7 @@ The pump object comes from :func:`build_pump`, the one place a study's ``[pump]`
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -18,7 +18,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from vdesign.pumps.vane import VaneGeometry
     from vdesign.study import Study
 
-__all__ = ["PumpReport", "build_fluid", "build_pump", "pump_report", "vane_geometry"]
+__all__ = ["PumpReport", "build_fluid", "build_pump", "pump_report", "rule_shaft_radius", "vane_geometry"]
 
 
 def build_fluid(study: Study) -> Fluid:
@@ -53,7 +53,9 @@ def vane_geometry(study: Study) -> VaneGeometry:
     geometry that one command refuses every command refuses, with the same message. The rules are
     :meth:`vdesign.pumps.vane.VaneGeometry.validate` (whole vane count >= 2, positive finite sizes,
     rotor inside the stator, offset within ``R - r``, vanes fit, hub under the slots, vanes guided), with the
-    shaft radius and slot proportions of ``[requirements]`` (their defaults when the study has none).
+    shaft radius and slot proportions of ``[requirements]`` (their defaults when the study has none). Without
+    ``[requirements] shaft_radius`` the shaft is the torsion minimum for the ideal torque at full offset and the
+    rated pressure, or the largest the hub holds without a pressure (:func:`rule_shaft_radius`).
 
     Raises
     ------
@@ -67,16 +69,50 @@ def vane_geometry(study: Study) -> VaneGeometry:
     rq = study.requirements if study.requirements is not None else RequirementsSection()
     try:
         sizes = {k: p.need(k) for k in ("stator_radius", "rotor_radius", "vane_width", "depth", "max_offset")}
-        return VaneGeometry(
+        geometry = VaneGeometry(
             **sizes,
             vane_count=p.need("vane_count"),
-            # the design requires a shaft radius; a pump evaluated without [requirements] keeps VaneGeometry's
-            **({} if rq.shaft_radius is None else {"shaft_radius": rq.shaft_radius}),
+            # the design requires a shaft radius; a pump evaluated without one gets the torsion rule's, once the
+            # rest of the geometry has passed the same checks (a hairline shaft stands in for it meanwhile)
+            shaft_radius=rq.shaft_radius if rq.shaft_radius is not None else 1e-9,
             slot_depth_ratio=rq.slot_depth_ratio,
             max_slot_fraction=rq.max_slot_fraction,
         )
+        if rq.shaft_radius is None:
+            geometry = replace(geometry, shaft_radius=rule_shaft_radius(study, geometry))
+        return geometry
     except GeometryError as exc:
         raise StudyError(f"{_geometry_key(str(exc))}: {exc}") from None
+
+
+def rule_shaft_radius(study: Study, geometry: VaneGeometry | None = None) -> float:
+    """The shaft a study without ``[requirements] shaft_radius`` gets [m], by a stated rule.
+
+    With a pressure (``[pump] rated_pressure``, else ``[requirements] max_pressure``): the torsion minimum
+    :func:`vdesign.pumps.vane.shaft_radius_for_torque` (solid steel shaft, ASME shafting code allowable) of the
+    ideal torque ``D(x_max) p / (2 pi)`` (:func:`vdesign.pumps.losses.ideal_torque`) at full offset. Without one
+    the torque is unknown and the shaft is the largest the rotor hub holds, ``r - slot_depth - min_hub_wall``
+    (``[requirements] min_hub_wall``, 1 mm unless given): the drag and mass are then those of the stiffest shaft
+    the rotor allows.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    geometry : VaneGeometry, optional
+        Its geometry, already checked (default: :func:`vane_geometry` of the study).
+    """
+    from vdesign.pumps.losses import ideal_torque
+    from vdesign.pumps.vane import shaft_radius_for_torque
+    from vdesign.study import RequirementsSection
+
+    p = study.pump
+    rq = study.requirements if study.requirements is not None else RequirementsSection()
+    pressure = p.rated_pressure if p.rated_pressure is not None else rq.max_pressure
+    g = geometry if geometry is not None else vane_geometry(study)
+    if pressure is None:
+        return float(g.rotor_radius - g.slot_depth - rq.min_hub_wall)
+    return float(shaft_radius_for_torque(ideal_torque(g.displacement(g.max_offset), pressure)))
 
 
 def _geometry_key(message: str) -> str:

@@ -34,7 +34,8 @@ Examples
 >>> rig = {"pump": table_i, "fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
 ...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"},  # the thesis rig (chapter II, Table II)
 ...        "controller": {"type": "smc", "lambda": "19.5 1/s", "gain": "2e7 mm/s^3"}}  # Table III
->>> study = parse_study(rig | {"trajectory": {"duration": "0.05 s"}}, name="doc")
+>>> duty = {"amplitude": "20 mm", "frequency": "1 Hz", "duration": "0.05 s"}
+>>> study = parse_study(rig | {"trajectory": duty}, name="doc")
 >>> result = simulate(setup_from_study(study))
 >>> result.status, len(result.time)
 ('ok', 50)

@@ -458,7 +458,8 @@ class LoadSection(_Section):
 class CircuitSection(_Section):
     """``[circuit]``: how the pump's lines meet the cylinder (:mod:`vdesign.hydraulics.circuit`).
 
-    ``type``: ``"closed"`` (default; trapped fluid, double rod), ``"closed-charged"`` (replenishing check valves
+    ``type``: ``"closed"`` (default for a double-rod cylinder; trapped fluid), ``"single-rod-pocv"`` (default for a
+    single-rod cylinder, :class:`Study`), ``"closed-charged"`` (replenishing check valves
     from a charge supply), ``"single-rod-pocv"`` (pilot-operated checks to a low-pressure accumulator).
     ``charge_pressure`` is absolute; for ``"closed"`` it is the start pressure of both chambers (``[cylinder]
     precharge``, which it replaces). Every other key left out takes the rule stated in
@@ -572,9 +573,11 @@ class TrajectorySection(_Section):
     """``[trajectory]``: the reference the actuator tracks (or the offset command, for open-loop)."""
 
     type: Literal["step", "sine", "random", "csv"] = "sine"
-    amplitude: Q("m") = 0.02  # type: ignore[valid-type]
-    frequency: Q("Hz", "positive", _FREQUENCY, _MAX_HZ) = 1.0  # type: ignore[valid-type]
-    duration: Q("s", "positive", _TIME, _MAX_DURATION) = 5.0  # type: ignore[valid-type]
+    # the duty is the user's: no amplitude, frequency or duration fits every actuator (issue 10 item 7); a command
+    # that runs the reference asks for the ones its type needs (TrajectorySection.need)
+    amplitude: Q("m") | None = None  # type: ignore[valid-type]
+    frequency: Q("Hz", "positive", _FREQUENCY, _MAX_HZ) | None = None  # type: ignore[valid-type]
+    duration: Q("s", "positive", _TIME, _MAX_DURATION) | None = None  # type: ignore[valid-type]
     offset: Q("m") = 0.0  # type: ignore[valid-type]
     start: Q("s", ">=0", _TIME, _MAX_DURATION) = 0.0  # type: ignore[valid-type]
     bandwidth: Q("Hz", "positive", _FREQUENCY, _MAX_HZ) = 2.0  # type: ignore[valid-type]
@@ -907,6 +910,9 @@ REQUIRED: dict[str, str] = {
     "cylinder.bore": "the actuator's bore",
     "cylinder.stroke": "the actuator's stroke",
     "load.mass": "the moving mass",
+    "trajectory.amplitude": "the duty's amplitude (or step height)",
+    "trajectory.frequency": "the duty's sine frequency",
+    "trajectory.duration": "how long the run lasts",
     "requirements.max_pressure": "the pressure the pump must hold",
     "requirements.stator_force_limit": "the stator actuator's force (or [stator] force_limit)",
     "requirements.stator_moving_mass": "what moves with the stator ring (or [stator] mass)",
@@ -921,6 +927,7 @@ REPORTED_DEFAULTS: dict[str, tuple[str, str]] = {
     "load.viscous": ("N*s/m", "no viscous friction"),
     "load.coulomb": ("N", "no Coulomb friction"),
     "cylinder.precharge": ("Pa", "filled at the standard atmosphere"),
+    "circuit.type": ("", "follows [cylinder] type: closed for double-rod, single-rod-pocv for single-rod"),
     "stator.model": ("", "the stator follows its command at once"),
     "simulation.control_rate": ("Hz", "a common servo rate"),
     "requirements.min_volumetric_efficiency": ("", "leakage at most a fifth of the flow"),
@@ -954,6 +961,21 @@ def defaults_used(study: Study, sections: tuple[str, ...]) -> list[str]:
         value = getattr(section, key)
         shown = f"{value:g} {unit}".strip() if isinstance(value, float) else str(value)
         used.append(f"{dotted} = {shown} ({rule})")
+    rq = study.requirements
+    if "pump" in sections and study.pump.type == "vane" and (rq is None or rq.shaft_radius is None):
+        from vdesign.pump_report import rule_shaft_radius
+
+        try:
+            shaft = rule_shaft_radius(study)
+        except (StudyError, ValueError):  # the command itself names what is missing
+            return used
+        pressure = study.pump.rated_pressure is not None or (rq is not None and rq.max_pressure is not None)
+        rule = (
+            "torsion minimum of a steel shaft for the rated torque, vdesign.pumps.vane.shaft_radius_for_torque"
+            if pressure
+            else "no pressure to size it on: the largest the rotor hub holds"
+        )
+        used.append(f"requirements.shaft_radius = {shaft * 1e3:.3g} mm ({rule})")
     return used
 
 
@@ -975,7 +997,10 @@ def efficiency_frequencies(study: Study) -> tuple[float, ...]:
     if study.efficiency.frequencies is not None:
         return tuple(float(f) for f in study.efficiency.frequencies)
     rq = study.requirements
-    duty = rq.frequency if rq is not None and rq.frequency is not None else study.trajectory.frequency
+    if rq is not None and rq.frequency is not None:
+        duty = rq.frequency
+    else:
+        duty = study.trajectory.need("frequency", "vdesign efficiency (or give [efficiency] frequencies)")
     return tuple(k * float(duty) for k in FREQUENCY_SPREAD)
 
 
@@ -1021,6 +1046,16 @@ class Study(_Section):
     drawing: DrawingSection = DrawingSection()
     source: str | None = Field(default=None, exclude=True)
     raw: dict[str, Any] = Field(default_factory=dict, exclude=True)
+
+    @model_validator(mode="after")
+    def _circuit_follows_the_cylinder(self) -> Study:
+        # [circuit] type left out: the circuit the cylinder can run in (a single-rod cylinder's unequal flows need
+        # the pilot-operated checks to an accumulator; a double-rod one runs closed); defaults_used states it
+        if "type" not in self.circuit.model_fields_set and self.cylinder.type == "single-rod":
+            circuit = self.circuit.model_copy(update={"type": "single-rod-pocv"})
+            object.__setattr__(circuit, "__pydantic_fields_set__", set(self.circuit.model_fields_set))  # not given
+            object.__setattr__(self, "circuit", circuit)
+        return self
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], name: str | None = None, source: str | None = None) -> Study:

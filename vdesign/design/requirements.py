@@ -272,6 +272,8 @@ _FALLBACK = {
     "bore": "the actuator's bore, or [cylinder] bore, or requirements.bore_range",
     "stroke": "the actuator's stroke, or [cylinder] stroke",
     "mass": "the moving mass, or [load] mass",
+    "amplitude": "the duty's amplitude, or [trajectory] amplitude",
+    "frequency": "the duty's frequency, or [trajectory] frequency",
 }
 
 
@@ -328,7 +330,7 @@ def requirements_from_study(study: Study) -> Requirements:
     stroke = float(_given("stroke", rq.stroke, cyl.stroke))
     # the duty a sin(2 pi f t) about the trajectory's offset must stay inside the stroke (a requirement no pump
     # can meet otherwise, found here before any optimisation; the verification runs the centred duty)
-    amplitude = float(_first(rq.amplitude, abs(traj.amplitude)))
+    amplitude = float(_given("amplitude", rq.amplitude, None if traj.amplitude is None else abs(traj.amplitude)))
     offset = 0.0 if rq.amplitude is not None else abs(float(traj.offset))
     if amplitude + offset >= stroke / 2.0:
         amp_key = "requirements.amplitude" if rq.amplitude is not None else "trajectory.amplitude"
@@ -348,7 +350,7 @@ def requirements_from_study(study: Study) -> Requirements:
         dead = max(0.5 * (cyl.volume_a0 + cyl.volume_b0) - area * cyl.stroke / 2.0, 0.0)
     else:
         dead = 0.5 * (cyl.dead_volume_a + cyl.dead_volume_b)
-    frequency = float(_first(rq.frequency, traj.frequency))
+    frequency = float(_given("frequency", rq.frequency, traj.frequency))
     # the design is verified in closed loop on this duty at the study's control rate: sample it, before any work
     check_sampling(
         frequency,

@@ -135,7 +135,7 @@ def chamber_volumes(cyl: Cylinder, x: Any) -> tuple[Any, Any]:
     return cyl.volume_a0 + cyl.area_a * x, cyl.volume_b0 - cyl.area_b * x
 
 
-def cavitation_factor(p: Any, vapour_pressure: float, width: float) -> Any:
+def cavitation_factor(p: Any, vapour_pressure: float, width: float, bulk_modulus: Any) -> Any:
     """Smooth factor on the bulk modulus that keeps the pressure above the vapour pressure [-].
 
     Parameters
@@ -146,25 +146,34 @@ def cavitation_factor(p: Any, vapour_pressure: float, width: float) -> Any:
         Absolute pressure at which the liquid cavitates (gas release for oils) [Pa].
     width : float
         Pressure band over which the fluid softens [Pa].
+    bulk_modulus : float
+        Effective bulk modulus of the liquid at working pressure [Pa] (sets the floor).
 
     Notes
     -----
-    ``g = tanh(r(p - p_v)/w)`` with ``r`` the C¹ ramp of :func:`vdesign.hydraulics.smooth.ramp_c1` (knee
-    ``w``): 1 at working pressures, 0 at and below ``p_v`` (vapour forms at constant pressure, the mixture has no
-    stiffness), never negative, so ``dp/dt = g B/V (Q - dV/dt)`` never carries ``p`` below ``p_v`` and a
-    negative bulk modulus cannot occur (``tanh((p - p_v)/w)`` alone went negative below ``p_v``). Near ``p_v``
-    ``g ~ (p - p_v)^2/(2 w^2)``: the pressure approaches ``p_v`` like ``1/t`` while the chamber expands, and
-    recovers as slowly once flow returns, as the vapour volume must refill first. A smooth stand-in for the
-    standard cavitation model (Merritt 1967, sec. 2.6), valid for the quasi-static vapour/gas-release
-    behaviour, not bubble collapse.
+    ``g = g_0 + (1 - g_0) tanh(r(p - p_v)/w)`` with ``r`` the C¹ ramp of
+    :func:`vdesign.hydraulics.smooth.ramp_c1` (knee ``w``): 1 at working pressures, never negative, so
+    ``dp/dt = g B/V (Q - dV/dt)`` never has a negative bulk modulus (``tanh((p - p_v)/w)`` alone went negative
+    below ``p_v``). At and below ``p_v`` the chamber holds liquid with vapour and released gas; the gas sets its
+    stiffness, and an isothermal gas has ``B = -V dp/dV = p`` (Boyle's law). The floor is the stiffness of that gas
+    at the top of the band, ``g_0 = min((p_v + w)/B, 1)`` (never 0, also for ``p_v = 0``), so the chamber's
+    capacitance ``V/(g B)`` stays finite and an expanding chamber's pressure falls towards ``p_v`` at a finite
+    rate. Near ``p_v`` the liquid part ``~ (p - p_v)^2/(2 w^2)`` adds to it. Below ``p_v`` the floor lets the
+    pressure fall on at ``(p_v + w) r`` (``r`` the chamber's volumetric rate ``|Q - dV/dt|/V``) until
+    :func:`vapour_relaxation` balances it, ``d = sqrt(2 w (p_v + w) r / k)`` under ``p_v`` (0.3 kPa for the
+    thesis rig's water pulled at full offset: ``tests/test_cylinder.py``). A smooth stand-in for the standard
+    cavitation model (Merritt 1967, sec. 2.6), valid for the quasi-static vapour/gas-release behaviour, not
+    bubble collapse.
 
-    >>> round(float(cavitation_factor(101325.0, 2339.0, 5e3)), 6)
+    >>> round(float(cavitation_factor(101325.0, 2339.0, 5e3, 7e5)), 6)
     1.0
-    >>> float(cavitation_factor(2339.0, 2339.0, 5e3)), float(cavitation_factor(0.0, 2339.0, 5e3))
-    (0.0, 0.0)
+    >>> g0 = (2339.0 + 5e3) / 7e5  # a gas at the band's top pressure, over the liquid's bulk modulus
+    >>> [round(float(cavitation_factor(p, 2339.0, 5e3, 7e5)) / g0, 12) for p in (2339.0, 0.0)]
+    [1.0, 1.0]
     """
-    ns = math_for(p)
-    return ns.tanh(ramp_c1(p - vapour_pressure, width) / width)
+    ns = math_for(p, bulk_modulus)
+    floor = ns.minimum((vapour_pressure + width) / bulk_modulus, 1.0)
+    return floor + (1.0 - floor) * ns.tanh(ramp_c1(p - vapour_pressure, width) / width)
 
 
 #: Rate at which a pressure below the vapour pressure relaxes back to it [1/s] (1/ms: faster than any hydraulic

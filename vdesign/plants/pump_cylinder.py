@@ -255,8 +255,8 @@ def _terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
     q_leak = p.leakage_coefficient * dp
     qa = q_pump - q_leak
     va, vb = chamber_volumes(cyl, pos)
-    ga = cavitation_factor(pa, p.vapour_pressure, p.cavitation_width)
-    gb = cavitation_factor(pb, p.vapour_pressure, p.cavitation_width)
+    ga = cavitation_factor(pa, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
+    gb = cavitation_factor(pb, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
     circuit: dict[str, Any] = {}
     q_in_a, q_in_b = qa, -qa
     if p.charged:

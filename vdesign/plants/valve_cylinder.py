@@ -252,8 +252,8 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
     flows = valve_flows(xv, ps, pt, pa, pb, p.valve, p.density)
     losses = throttling_power(flows, ps, pt, pa, pb)
     va, vb = chamber_volumes(cyl, pos)
-    ga = cavitation_factor(pa, p.vapour_pressure, p.cavitation_width)
-    gb = cavitation_factor(pb, p.vapour_pressure, p.cavitation_width)
+    ga = cavitation_factor(pa, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
+    gb = cavitation_factor(pb, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
     dpa, dpb = pressure_rates(
         (ga * p.bulk_modulus, gb * p.bulk_modulus), va, vb, flows.q_a, flows.q_b, cyl.area_a, cyl.area_b, vel
     )
@@ -265,7 +265,7 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
     f_amb = AMBIENT_PRESSURE * (cyl.area_a - cyl.area_b)
     acc = (piston_force(cyl, pa, pb) - loads.total + f_stop) / p.load.mass  # ehss eq 31, thesis eq 4-1
     if p.has_supply_state:
-        gs = cavitation_factor(ps, p.vapour_pressure, p.cavitation_width)
+        gs = cavitation_factor(ps, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
         dps = supply_pressure_rate(ps, flows.q_supply, supply, gs * p.bulk_modulus)
         q_pump = pump_delivery(ps, supply)
         q_relief = relief_flow(ps, supply)

@@ -62,6 +62,8 @@ __all__ = [
     "stator_actuator_force",
     "package_envelope",
     "pump_mass",
+    "SHAFT_SHEAR_ALLOWABLE",
+    "shaft_radius_for_torque",
 ]
 
 TWO_PI = 2.0 * np.pi
@@ -949,6 +951,47 @@ def pump_mass(
     return housing + ring + plates + rotor + vanes + shaft + c.actuator_mass
 
 
+#: Allowable shear stress of a steel drive shaft with a keyway [Pa]: the ASME Code for Design of Transmission
+#: Shafting (ASME B17c-1927) allows the lesser of 0.3 S_y and 0.18 S_ut, times 0.75 with a keyway; for AISI 1045
+#: cold drawn (S_y = 530 MPa, S_ut = 630 MPa, Shigley's Mechanical Engineering Design, Table A-20) that is
+#: 0.75 x 113.4 MPa = 85 MPa.
+SHAFT_SHEAR_ALLOWABLE = 0.75 * min(0.3 * 530e6, 0.18 * 630e6)
+
+
+def shaft_radius_for_torque(torque: Any, shear_allowable: Any = SHAFT_SHEAR_ALLOWABLE) -> Any:
+    """Least radius of a solid round shaft that carries ``torque`` at the allowable shear stress [m].
+
+    Parameters
+    ----------
+    torque : array_like
+        Largest shaft torque [N m] (its magnitude is used).
+    shear_allowable : float, optional
+        Allowable shear stress [Pa]; :data:`SHAFT_SHEAR_ALLOWABLE` (ASME shafting code, 1045 steel, keyway).
+
+    Returns
+    -------
+    r_s : array_like
+        Shaft radius [m].
+
+    Notes
+    -----
+    Torsion of a solid circular shaft, ``tau_max = T r / J = 2 T / (pi r^3)`` (Shigley, eq 3-37), solved for
+    ``r``: ``r_s = (2 |T| / (pi tau_allow))^(1/3)``. It is the torsion minimum only: bending from a belt or
+    gear, bearings and a standard size make a real shaft larger, so a study that knows its shaft states
+    ``[requirements] shaft_radius`` (the design requires it). Valid for a steady torque (no fatigue factor).
+
+    Examples
+    --------
+    >>> r = shaft_radius_for_torque(10.0)  # 10 N m
+    >>> round(float(r) * 1e3, 3)  # mm
+    4.214
+    >>> round(2 * 10.0 / (np.pi * float(r) ** 3) / SHAFT_SHEAR_ALLOWABLE, 12)  # back to the allowable stress
+    1.0
+    """
+    ns = math_for(torque, shear_allowable)
+    return (2.0 * ns.abs(torque) / (np.pi * shear_allowable)) ** (1.0 / 3.0)
+
+
 # ----------------------------------------------------------------------------------------------------
 # Geometry parameters
 # ----------------------------------------------------------------------------------------------------
@@ -972,8 +1015,9 @@ class VaneGeometry:
         Number of vanes ``N >= 2`` [-].
     max_offset : float
         Largest stator offset ``|x|`` [m]; at most ``R - r``.
-    shaft_radius : float, optional
-        Drive shaft radius [m]; 6 mm (a 12 mm shaft, as on small power-steering vane pumps).
+    shaft_radius : float
+        Drive shaft radius [m]: the study's ``[requirements] shaft_radius``, or the torsion rule
+        :func:`shaft_radius_for_torque` at the rated torque (:func:`vdesign.pump_report.vane_geometry`).
     slot_depth_ratio : float, optional
         Slot depth (= vane length) over rotor radius [-]; 0.5 leaves a hub around the shaft.
     max_slot_fraction : float, optional
@@ -985,7 +1029,7 @@ class VaneGeometry:
     >>> g = VaneGeometry.table_i()
     >>> round(float(g.displacement(g.max_offset)) * 1e6, 3)
     1.945
-    >>> VaneGeometry(0.017, 0.017, 0.0033, 0.016, 4, 0.0)
+    >>> VaneGeometry(0.017, 0.017, 0.0033, 0.016, 4, 0.0, shaft_radius=0.006)
     Traceback (most recent call last):
     ...
     vdesign.pumps.vane.GeometryError: rotor_radius (0.017 m) must be smaller than stator_radius (0.017 m)
@@ -997,7 +1041,7 @@ class VaneGeometry:
     depth: float
     vane_count: int
     max_offset: float
-    shaft_radius: float = 0.006
+    shaft_radius: float
     slot_depth_ratio: float = 0.5
     max_slot_fraction: float = 0.5
 
@@ -1005,9 +1049,13 @@ class VaneGeometry:
         self.validate()
 
     @classmethod
-    def table_i(cls, max_offset: float = 0.0007) -> VaneGeometry:
-        """The thesis prototype (Table I; 0.7 mm is the measured stator travel, thesis Fig 2-18)."""
-        return cls(0.017, 0.016, 0.0033, 0.016, 4, max_offset)
+    def table_i(cls, max_offset: float = 0.0007, shaft_radius: float = 0.006) -> VaneGeometry:
+        """The thesis prototype (Table I; 0.7 mm is the measured stator travel, thesis Fig 2-18).
+
+        Table I gives no shaft: 6 mm (a 12 mm shaft, as on small power-steering vane pumps) is assumed for this
+        thesis case only.
+        """
+        return cls(0.017, 0.016, 0.0033, 0.016, 4, max_offset, shaft_radius)
 
     @property
     def slot_depth(self) -> float:
