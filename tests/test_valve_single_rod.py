@@ -95,3 +95,42 @@ def test_valve_law_neglects_the_faster_of_spool_and_hydraulics(case):
     assert valve_mode(vp) == expected
     setup = setup_from_study(study)
     assert isinstance(setup.controller, ValveFlowSMC) and setup.controller.mode == expected
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    b_extend=st.floats(1e-3, 1e6),
+    b_retract=st.floats(1e-3, 1e6),
+    lap=st.floats(0.0, 1.0),
+    need=st.floats(-1e7, 1e7),
+)
+def test_lapped_inverse_gives_the_wanted_jerk(b_extend, b_retract, lap, need):
+    # the jerk of the lands (Merritt 1967 sec. 5.2: each opens max(+-u + u_l, 0)), computed here independently,
+    # at the command the law chooses, is the wanted jerk; u_l = 0 is the critically lapped law need/b_+-
+    from vdesign.control.valve_flow import invert_lapped_jerk
+
+    u = float(invert_lapped_jerk(need, b_extend, b_retract, lap))
+    jerk = b_extend * max(u + lap, 0.0) - b_retract * max(lap - u, 0.0)
+    assert jerk == pytest.approx(need, rel=1e-9, abs=1e-9 * (b_extend + b_retract))
+    if lap == 0.0:
+        assert u == pytest.approx(need / (b_extend if need >= 0 else b_retract), rel=1e-12)
+
+
+@pytest.mark.parametrize("study", ["eha_single_rod", "eha_charged"])
+def test_underlapped_valve_tracks_like_the_critically_lapped_one(study):
+    # the valve loop of two circuits of ours on a 0.02 mm underlap (4 % of the 0.5 mm spool stroke): the law that
+    # inverts both metering edges inside the lap tracks within 1.25 x + 0.5 % of the critically lapped valve's
+    # error (measured: 5.29 against 5.01 % single-rod, 0.094 against 0.095 % charged; the law that assumed
+    # critical lap gave 15.9 % and 0.18 %)
+    from vdesign.assemble import setup_from_study
+    from vdesign.simulate import simulate
+
+    base = load_study(STUDIES / f"{study}.toml")
+    errors = []
+    for lap in ("0 mm", "0.02 mm"):
+        s = base.with_changes({"plant.type": "valve-cylinder", "valve.underlap": lap, "trajectory.rise_time": "1 s",
+                               "trajectory.duration": "3 s", "simulation.metrics_start": "1 s"})  # fmt: skip
+        result = simulate(setup_from_study(s))
+        assert result.ok, result.message
+        errors.append(result.summary().rms_error_pct)
+    assert errors[1] <= 1.25 * errors[0] + 0.5, errors

@@ -55,7 +55,47 @@ from vdesign.plants.pump_cylinder import PumpCylinderParams, jerk_model, model_a
 from vdesign.plants.valve_cylinder import ValveCylinderParams, command_for_flow, flow_gain, jerk_input_gains
 from vdesign.symbolic import math_for
 
-__all__ = ["ValveFlowSMC", "virtual_pump", "valve_mode"]
+__all__ = ["ValveFlowSMC", "invert_lapped_jerk", "virtual_pump", "valve_mode"]
+
+
+def invert_lapped_jerk(need: Any, b_extend: Any, b_retract: Any, lap: float) -> Any:
+    """The command ``u`` whose metering gives the jerk ``need`` on a valve of underlap ``lap`` [-].
+
+    Parameters
+    ----------
+    need : float or CasADi expression
+        Wanted jerk from the valve's flows [m/s^3].
+    b_extend, b_retract : float or CasADi expression
+        ``b_+``, ``b_-`` of :func:`vdesign.plants.valve_cylinder.jerk_input_gains` (both > 0) [m/s^3].
+    lap : float
+        Underlap over the spool stroke, ``u_l = lap / stroke`` [-] (0: critically lapped; 1: open centre).
+
+    Notes
+    -----
+    Each land of an underlapped valve opens ``max(+-u + u_l, 0)`` (Merritt 1967, sec. 5.2;
+    :func:`vdesign.hydraulics.valve.land_openings`), so the forward lands (P->A, B->T) give ``b_+ (u + u_l)^+``
+    and the backward lands (A->T, P->B) ``-b_- (u_l - u)^+``: the jerk ``J(u) = b_+ (u + u_l)^+ - b_- (u_l - u)^+``
+    is continuous and increasing, with slope ``b_+ + b_-`` inside the lap (both edges meter) and the null jerk
+    ``u_l (b_+ - b_-)``. Its inverse, piece by piece: ``need >= 2 u_l b_+``: ``u = need/b_+ - u_l``;
+    ``need <= -2 u_l b_-``: ``u = need/b_- + u_l``; else ``u = (need - u_l (b_+ - b_-))/(b_+ + b_-)``. With
+    ``u_l = 0`` it is ``need/b_+`` or ``need/b_-`` by the sign of ``need`` (the critically lapped law), which
+    read an underlapped valve's doubled gain near null as the single edge's and missed by 3-4x the critical lap's
+    error on a single-rod cylinder.
+
+    Examples
+    --------
+    >>> b_p, b_m, lap = 3.0, 2.0, 0.1
+    >>> jerk = lambda u: b_p * max(u + lap, 0.0) - b_m * max(lap - u, 0.0)
+    >>> [round(jerk(float(invert_lapped_jerk(j, b_p, b_m, lap))), 12) for j in (-1.0, -0.1, 0.05, 0.5)]
+    [-1.0, -0.1, 0.05, 0.5]
+    """
+    ns = math_for(need, b_extend, b_retract)
+    outer_extend = need / b_extend - lap
+    outer_retract = need / b_retract + lap
+    inner = (need - lap * (b_extend - b_retract)) / (b_extend + b_retract)
+    return ns.where(
+        need >= 2.0 * lap * b_extend, outer_extend, ns.where(need <= -2.0 * lap * b_retract, outer_retract, inner)
+    )
 
 
 def virtual_pump(plant: ValveCylinderParams, bulk_modulus: float | None = None) -> PumpCylinderParams:
@@ -194,7 +234,7 @@ class ValveFlowSMC(Controller):
         f, _ = jerk_model(x, self.model)  # the motion terms; no leakage in the valve's model
         need = wanted_jerk - f
         b_extend, b_retract = jerk_input_gains(x[0], x[2], x[3], self.plant, measurement.get("supply_pressure"))
-        u_raw = ns.where(need >= 0.0, need / b_extend, need / b_retract)  # b_+, b_- > 0: sign(u) = sign(need)
+        u_raw = invert_lapped_jerk(need, b_extend, b_retract, self.plant.valve.lap / self.plant.valve.stroke)
         # u decreases with int(e): saturated high with e < 0 (or low with e > 0) would wind it further
         winding = (ns.abs(u_raw) > self.limit) * (u_raw * e < 0)
         i_next = ns.where(winding, integral, integral + self.dt * e)
