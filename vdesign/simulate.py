@@ -369,12 +369,14 @@ def _probe_states(plant: Plant, params: Any, x0: np.ndarray) -> list[np.ndarray]
 
 def _worst_eigenvalue(jac: Any, plant: Plant, params: Any, x0: np.ndarray, scale: np.ndarray) -> float:
     """Largest |eigenvalue| of the scaled ``jac(z, u)`` over :func:`_probe_states` and ``u = 0``, half the
-    input limit [1/s] (one rule for the loop with numbers built in and the parametrised one)."""
+    input limit and the plant's ``stiffness_commands`` [1/s] (one rule for the loop with numbers built in and the
+    parametrised one)."""
     limit = plant.input_limit(params)
     u_mid = 0.5 * limit if math.isfinite(limit) else 0.0
+    commands = (0.0, u_mid) + (tuple(plant.stiffness_commands(params)) if plant.stiffness_commands else ())
     worst = 0.0
     for xp in _probe_states(plant, params, x0):
-        for uu in (0.0, u_mid):
+        for uu in commands:
             eig = np.linalg.eigvals(np.array(jac(xp / scale, uu)))
             worst = max(worst, float(np.max(np.abs(eig))))
     return worst
@@ -554,9 +556,14 @@ class _Loop(_Records):
 
 
 def rk_substeps(setup: SimulationSetup, stiffness: float) -> int:
-    """RK4 sub-steps per control period: ``setup.substeps``, raised so that ``h |lambda|_max <= 1``."""
+    """RK4 sub-steps per control period: ``setup.substeps``, raised so that ``h |lambda|_max <= b``.
+
+    ``b`` is the plant's ``step_bound`` (:class:`vdesign.plants.Plant`), 1 without one (RK4's stability rule).
+    """
     dt = 1.0 / setup.control_rate
-    return max(setup.substeps, int(math.ceil(dt * stiffness / 1.0)))
+    step_bound = setup.plant.step_bound
+    bound = float(step_bound(setup.params)) if step_bound is not None else 1.0
+    return max(setup.substeps, int(math.ceil(dt * stiffness / bound)))
 
 
 # --------------------------------------------------------------------------- parametrised and compiled loop

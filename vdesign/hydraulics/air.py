@@ -26,11 +26,30 @@ from typing import Any
 from vdesign.fluids import effective_bulk_modulus
 from vdesign.symbolic import math_for
 
-__all__ = ["EntrainedAir", "chamber_bulk_modulus", "stiffest_pressure", "GAS_SHARE_STIFF"]
+__all__ = [
+    "EntrainedAir",
+    "chamber_bulk_modulus",
+    "stiffest_pressure",
+    "pressure_grid",
+    "GAS_SHARE_STIFF",
+    "AIR_STEP_BOUND",
+    "PROBE_POINTS",
+]
 
 #: Share of the chamber compliance left to the gas at :func:`stiffest_pressure` [-]: there the modulus is within
 #: 1 % of its high-pressure limit (liquid and hose alone), so the plant's stiffness is probed there.
 GAS_SHARE_STIFF = 0.01
+
+#: Largest ``h |lambda|_max`` of an RK4 sub-step in a plant with entrained air [-]
+#: (:func:`vdesign.simulate.rk_substeps`). ``h |lambda| <= 1`` keeps RK4 stable, not accurate: with
+#: ``B_e(p)`` the chamber equation is nonlinear (its Jacobian carries ``dB/dp Q/V``) and the energy balance
+#: residual, which is the integration error (:mod:`vdesign.energy`), falls as ``(h |lambda|)^4``; it was 1.6e-5
+#: of the input at ``h |lambda| = 0.92`` on studies/eha_charged.toml, so 1/3 (a factor 3^4 = 81 more) keeps it
+#: under 1e-6 with a margin of about 5.
+AIR_STEP_BOUND = 1.0 / 3.0
+
+#: Pressures per chamber of :func:`pressure_grid` [-].
+PROBE_POINTS = 9
 
 
 @dataclass(frozen=True)
@@ -159,3 +178,33 @@ def stiffest_pressure(air: EntrainedAir) -> float:
         mid = math.sqrt(lo * hi)
         lo, hi = (mid, hi) if excess(mid) > 0.0 else (lo, mid)
     return hi
+
+
+def pressure_grid(air: EntrainedAir, highest: float = 0.0) -> Any:
+    """Absolute pressures at which a plant with entrained air is probed for its stiffness [Pa].
+
+    Parameters
+    ----------
+    air : EntrainedAir
+        The chamber's fluid.
+    highest : float
+        A pressure the grid must reach besides :func:`stiffest_pressure` (the plant's precharge) [Pa].
+
+    Returns
+    -------
+    numpy.ndarray
+        :data:`PROBE_POINTS` pressures, geometric from ``pressure_floor`` to ``max(stiffest_pressure, highest)``:
+        the chamber equation's Jacobian ``d/dp (B_e(p)/V (Q - dV/dt))`` has the ``dB/dp`` term, largest where the
+        air is half squeezed, between the two ends.
+
+    Examples
+    --------
+    >>> air = EntrainedAir(liquid_bulk_modulus=1.5e9, air_fraction=0.01, pressure_floor=1e4)
+    >>> g = pressure_grid(air)
+    >>> len(g), float(g[0]), bool(g[-1] == stiffest_pressure(air))
+    (9, 10000.0, True)
+    """
+    import numpy as np
+
+    top = max(stiffest_pressure(air), highest, air.pressure_floor)
+    return np.geomspace(air.pressure_floor, top, PROBE_POINTS)

@@ -88,6 +88,13 @@ class Plant:
     stiffness_probes : callable or None
         ``(params, x0) -> list of states`` where the plant is stiffest beyond the generic probes of
         :func:`vdesign.simulate._probe_states` (e.g. a valve wide open at a small metering drop); ``None``: none.
+    stiffness_commands : callable or None
+        ``params -> tuple of commands`` at which every probe state is also evaluated, beyond ``0`` and half the
+        input limit (entrained air: the full command, whose flow the pressure-dependent modulus multiplies);
+        ``None``: none.
+    step_bound : callable or None
+        ``params -> b``, the largest ``h |lambda|_max`` an RK4 sub-step may take
+        (:func:`vdesign.simulate.rk_substeps`); ``None``: 1 (the stability rule).
     """
 
     name: str
@@ -100,3 +107,5 @@ class Plant:
     input_delay: Callable[[Any], float]
     input_limit: Callable[[Any], float]
     stiffness_probes: Callable[[Any, np.ndarray], list[np.ndarray]] | None = None
+    stiffness_commands: Callable[[Any], tuple[float, ...]] | None = None
+    step_bound: Callable[[Any], float] | None = None

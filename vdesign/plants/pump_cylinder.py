@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from vdesign.hydraulics.air import EntrainedAir, chamber_bulk_modulus, stiffest_pressure
+from vdesign.hydraulics.air import AIR_STEP_BOUND, EntrainedAir, chamber_bulk_modulus, pressure_grid
 from vdesign.hydraulics.circuit import Circuit, circuit_flows
 from vdesign.hydraulics.cylinder import (
     AMBIENT_PRESSURE,
@@ -265,16 +265,32 @@ def chamber_modulus(p: PumpCylinderParams, pressure: Any) -> Any:
 
 
 def _stiffness_probes(p: PumpCylinderParams, x0: np.ndarray) -> list[np.ndarray]:
-    """With entrained air, both chambers at :func:`vdesign.hydraulics.air.stiffest_pressure`.
+    """With entrained air, the chamber pressures over :func:`vdesign.hydraulics.air.pressure_grid` (each pair).
 
-    The modulus grows with pressure (the air shrinks), so the plant is stiffest at the highest pressure it
-    reaches; the probe takes the pressure where the modulus is within 1 % of its limit, a bound on any run.
+    The modulus grows with pressure (the air shrinks), but the Jacobian also carries ``dB/dp Q/V``, largest at
+    intermediate pressures; the grid spans the vapour pressure to where the modulus is within 1 % of its limit
+    (or the precharge, if higher), so it covers both. No probes without air.
     """
     if p.air is None:
         return []
-    probe = np.array(x0, dtype=float)
-    probe[2] = probe[3] = max(stiffest_pressure(p.air), p.precharge)
-    return [probe]
+    grid = pressure_grid(p.air, p.precharge)
+    probes = []
+    for pa in grid:
+        for pb in grid:
+            probe = np.array(x0, dtype=float)
+            probe[2], probe[3] = pa, pb
+            probes.append(probe)
+    return probes
+
+
+def _stiffness_commands(p: PumpCylinderParams) -> tuple[float, ...]:
+    """With entrained air, the full offset both ways: ``dB/dp Q/V`` grows with the pump flow."""
+    return () if p.air is None else (-p.stator.travel, p.stator.travel)
+
+
+def _step_bound(p: PumpCylinderParams) -> float:
+    """:data:`vdesign.hydraulics.air.AIR_STEP_BOUND` with entrained air, else 1 (RK4's stability rule)."""
+    return 1.0 if p.air is None else AIR_STEP_BOUND
 
 
 def _offset(x: Any, u: Any, p: PumpCylinderParams) -> Any:
@@ -499,4 +515,6 @@ PUMP_CYLINDER = Plant(
     input_delay=_input_delay,
     input_limit=_input_limit,
     stiffness_probes=_stiffness_probes,
+    stiffness_commands=_stiffness_commands,
+    step_bound=_step_bound,
 )

@@ -1,0 +1,94 @@
+"""Energy balance with entrained air (Merritt's pressure-dependent modulus): issues 10/13 ask residual < 1e-6.
+
+Expected values come from the balance identity itself (:mod:`vdesign.energy`): pointwise, the shaft power less
+every loss and storage power is ``m v a`` (Newton's law on the load, computed here from the plant's own
+acceleration output); over a run, ``E_in - sum(terms)`` is zero for an exact integration, so the residual is
+the integration error and must stay under 1e-6 of the input.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vdesign.assemble import setup_from_study
+from vdesign.energy import BALANCE_TERMS, energy_balance
+from vdesign.simulate import simulate
+from vdesign.study import load_study, parse_study
+
+STUDIES = Path(__file__).resolve().parents[1] / "studies"
+
+
+def _single_rod(air: float, duration: str = "0.6 s") -> dict:
+    """A made-up single-rod EHA unlike the thesis rig: water, 50/32 mm, POCV circuit, ideal stator, 2 Hz."""
+    d = tomllib.loads((STUDIES / "eha_single_rod.toml").read_text())
+    d["fluid"] = {"preset": "water", "air_fraction": air}
+    d["cylinder"].update(bore="50 mm", rod="32 mm")
+    d["stator"] = {"model": "ideal", "bandwidth": "15 Hz"}
+    d["trajectory"].update(duration=duration, amplitude="15 mm", frequency="2 Hz")
+    d.setdefault("simulation", {})["metrics_start"] = "0.1 s"
+    return d
+
+
+def _double_rod(air: float) -> dict:
+    """A made-up charged double-rod EHA: ISO VG 46, 36/18 mm, 25 kg, 12 mm at 2 Hz."""
+    d = tomllib.loads((STUDIES / "eha_charged.toml").read_text())
+    d["fluid"] = {"preset": "iso-vg-46", "air_fraction": air}
+    d["cylinder"].update(bore="36 mm", rod="18 mm")
+    d["load"].update(mass="25 kg")
+    d["trajectory"].update(duration="1 s", amplitude="12 mm", frequency="2 Hz")
+    d["simulation"]["metrics_start"] = "0.25 s"
+    return d
+
+
+def _relative_residual(setup) -> float:
+    result = simulate(setup)
+    assert result.ok, result.status
+    bal = energy_balance(result)
+    return bal.residual / bal.energy_in
+
+
+def test_eha_charged_balances_to_1e_6_with_its_air():
+    setup = setup_from_study(load_study(STUDIES / "eha_charged.toml"))
+    assert setup.params.air is not None and setup.params.air.air_fraction > 0.0
+    assert abs(_relative_residual(setup)) < 1e-6
+
+
+@settings(max_examples=4, deadline=None, derandomize=True)
+@given(air=st.floats(0.01, 0.05), single_rod=st.booleans())
+def test_made_up_air_circuits_balance_to_1e_6(air, single_rod):
+    study = (_single_rod if single_rod else _double_rod)(air)
+    setup = setup_from_study(parse_study(study, name="air_case"))
+    assert abs(_relative_residual(setup)) < 1e-6
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    air=st.floats(0.0, 0.05),
+    pa=st.floats(1.5e4, 8e6),
+    pb=st.floats(1.5e4, 8e6),
+    v=st.floats(-0.5, 0.5),
+    pos=st.floats(-0.05, 0.05),
+    u=st.floats(-1.0, 1.0),
+)
+def test_air_leaves_the_power_identity_pointwise(air, pa, pb, v, pos, u):
+    """Shaft (+ charge pump) power minus every balance power is ``m v a``: air changes no power term."""
+    setup = setup_from_study(parse_study(_single_rod(air), name="air_case"))
+    plant, p = setup.plant, setup.params
+    x = np.array(plant.initial_state(p), dtype=float)
+    names = plant.state_names(p)
+    x[names.index("position")] = pos
+    x[names.index("velocity")] = v
+    x[names.index("pressure_a")], x[names.index("pressure_b")] = pa, pb
+    cmd = u * plant.input_limit(p)
+    powers = {k: float(val) for k, val in plant.power_terms(x, cmd, p).items()}
+    acc = float(plant.outputs(x, cmd, p)["acceleration"])
+    into = powers["shaft"] + powers.get("charge_supply", 0.0)
+    spent = sum(powers.get(n, 0.0) for names_ in BALANCE_TERMS.values() for n in names_)
+    scale = max(abs(into), abs(spent), abs(p.load.mass * v * acc), 1e-9)
+    assert into - spent == pytest.approx(p.load.mass * v * acc, abs=1e-9 * scale)
