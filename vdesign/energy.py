@@ -45,7 +45,14 @@ d(spring) + residual``
 A charged circuit (:mod:`vdesign.hydraulics.circuit`) adds the check valves' loss and the change of the energy
 stored in its accumulator's gas; a relief-held charge pump adds its hydraulic power ``p_c Q`` to the input.
 
-``residual`` measures the integration error only; it is reported in % of the input. "Load damping" is the
+``residual`` measures the integration error only; it is reported in % of the input. Pointwise the power terms
+close exactly, ``shaft - sum(losses, storage powers) = m v a`` (also with entrained air: the fluid's power
+``p (Q - dV/dt)`` does not involve the modulus, :func:`vdesign.hydraulics.air.chamber_bulk_modulus`), and every
+term but the kinetic energy is a quadrature in the same RK stages as the states; so the residual is the RK4
+error of ``int m v a dt`` against ``m (v_1^2 - v_0^2)/2`` from the states, i.e. of the trajectory itself. It is
+kept a state difference on purpose: as a quadrature too, the balance would close by construction and stop
+measuring that error. Air makes the chamber equation nonlinear (``dB/dp Q/V`` in its Jacobian), which
+:func:`vdesign.simulate.rk_substeps` resolves with :data:`vdesign.hydraulics.air.AIR_STEP_BOUND`. "Load damping" is the
 viscous term ``b_p v^2`` (thesis Table II's damping coefficient).
 
 Examples
