@@ -92,3 +92,36 @@ def test_air_leaves_the_power_identity_pointwise(air, pa, pb, v, pos, u):
     spent = sum(powers.get(n, 0.0) for names_ in BALANCE_TERMS.values() for n in names_)
     scale = max(abs(into), abs(spent), abs(p.load.mass * v * acc), 1e-9)
     assert into - spent == pytest.approx(p.load.mass * v * acc, abs=1e-9 * scale)
+
+
+@pytest.mark.parametrize("name", ["smc_1hz.toml", "eha_single_rod.toml", "efficiency_thesis.toml"])
+def test_without_air_the_sub_steps_keep_the_stability_rule(name):
+    """No air: ``n = max(substeps, ceil(dt |lambda|max))`` over the initial state, each pressure x0.5/x1.5, the
+    plant's own probes and ``u`` in {0, limit/2} (the rule before air), recomputed here from the Jacobian."""
+    import math
+
+    import casadi as ca
+
+    from vdesign.simulate import _stiffness, rk_substeps
+
+    setup = setup_from_study(load_study(STUDIES / name))
+    plant, p = setup.plant, setup.params
+    assert getattr(p, "air", None) is None
+    x0 = np.asarray(plant.initial_state(p), dtype=float)
+    sc = np.asarray(plant.state_scale(p), dtype=float)
+    z, u = ca.SX.sym("z", x0.size), ca.SX.sym("u")
+    jac = ca.Function("j", [z, u], [ca.jacobian(plant.f(0.0, z * ca.DM(sc), u, p) / ca.DM(sc), z)])
+    states = [x0]
+    for j, nm in enumerate(plant.state_names(p)):
+        if nm.startswith("pressure") and x0[j] > 0.0:
+            for factor in (0.5, 1.5):
+                xp = x0.copy()
+                xp[j] *= factor
+                states.append(xp)
+    states += list(plant.stiffness_probes(p, x0)) if plant.stiffness_probes else []
+    lim = plant.input_limit(p)
+    lam = max(
+        float(np.max(np.abs(np.linalg.eigvals(np.array(jac(xp / sc, uu)))))) for xp in states for uu in (0.0, 0.5 * lim)
+    )
+    expected = max(setup.substeps, math.ceil(lam / setup.control_rate))
+    assert rk_substeps(setup, _stiffness(plant, p, x0, sc)) == expected
