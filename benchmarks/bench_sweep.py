@@ -21,8 +21,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from vdesign.design.sweep import POINTS_PER_BATCH, evaluate_batch, grid_points, run_sweep
-from vdesign.executors import DaskExecutor, ProcessExecutor, batches
+from vdesign.design.sweep import evaluate_batch, grid_points, point_groups, run_sweep
+from vdesign.executors import DaskExecutor, ProcessExecutor
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -53,6 +53,8 @@ def main() -> None:
     print(f"{len(points)} points (design N = 3..12 + verification each), {args.workers} workers, {load}")
     # the work itself, in this process: a few points after a warm-up (solvers built, GP compiled)
     tasks = [(p.index, p.key, p.inputs, raw, "bench", "design") for p in points]
+    by_key = {t[1]: t for t in tasks}
+    task_groups = [[by_key[p.key] for p in group] for group in point_groups(points, "design")]
     evaluate_batch(tasks[:1])
     probe = tasks[: min(len(tasks), 8)]
     t0 = time.perf_counter()
@@ -75,8 +77,7 @@ def main() -> None:
                     wall = time.perf_counter() - t0
                     # the executor alone on the same batches: tasks out, the same rows back
                     rows = {r["key"]: r for r in result.rows}
-                    echo = [[(t, rows[t[1]]) for t in b] for b in
-                            batches(tasks, executor.workers, max_size=POINTS_PER_BATCH["design"])]  # fmt: skip
+                    echo = [[(t, rows[t[1]]) for t in b] for b in task_groups]
                     t1 = time.perf_counter()
                     for _ in executor.run(_echo, echo):
                         pass

@@ -71,6 +71,8 @@ __all__ = [
     "DesignRow",
     "DesignResult",
     "VaneCountSolver",
+    "NeighbourStarts",
+    "SolvedCount",
     "run_design",
     "evaluate_point",
     "IPOPT_OPTIONS",
@@ -84,6 +86,22 @@ IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.max_iter": 300,
     "ipopt.tol": 1e-9,
     "ipopt.constr_viol_tol": 1e-9,
+}
+
+#: IPOPT options of a single start from a neighbouring sweep point's solution (:class:`NeighbourStarts`):
+#: the same tolerances and iteration limit as :data:`IPOPT_OPTIONS` (what is accepted does not change), but the
+#: primal point *and* its multipliers are taken as given (``warm_start_init_point``) and the barrier starts
+#: small, since the start is already close to a KKT point: about 8 iterations instead of 16 on the
+#: prototype's grid (``benchmarks/bench_sweep.py``). The bound pushes keep the start where it is instead of
+#: moving it 1 % into the interior (IPOPT's defaults, made for a cold start).
+WARM_OPTIONS: dict[str, Any] = IPOPT_OPTIONS | {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-6,
+    "ipopt.warm_start_bound_push": 1e-8,
+    "ipopt.warm_start_bound_frac": 1e-8,
+    "ipopt.warm_start_slack_bound_push": 1e-8,
+    "ipopt.warm_start_slack_bound_frac": 1e-8,
+    "ipopt.warm_start_mult_bound_push": 1e-8,
 }
 
 #: Every normalised constraint is solved to ``<= -BACKOFF`` (one part per million of its limit), so that a
@@ -356,6 +374,18 @@ class _BuiltNLP:
     fields: tuple[str, ...] = ()
     slots: int | None = None
     phase1: Any = None
+    f: Any = None
+    warm: Any = None
+    key: str = ""
+
+    def warm_solver(self) -> Any:
+        """The same NLP under :data:`WARM_OPTIONS` (built on first use, then kept with the structure)."""
+        if self.warm is None:
+            import casadi as ca
+
+            nlp = {"x": self.z, "p": self.p, "f": self.f, "g": self.g}
+            self.warm = ca.nlpsol("design_warm", "ipopt", nlp, WARM_OPTIONS)
+        return self.warm
 
     def vector(self, req: Requirements, N: int, f_ref: float, p_req: np.ndarray) -> np.ndarray:
         """The NLP's parameter values for vane count ``N`` and objective scale ``f_ref``."""
@@ -374,6 +404,7 @@ def _cached(key: str, build: Any) -> _BuiltNLP:
     built = _NLP_CACHE.get(key)
     if built is None:
         built = build()
+        built.key = key
         if len(_NLP_CACHE) >= _NLP_CACHE_SIZE:
             _NLP_CACHE.pop(next(iter(_NLP_CACHE)))
         _NLP_CACHE[key] = built
@@ -457,7 +488,7 @@ def _build_nlp(req: Requirements, design: Any) -> _BuiltNLP:
         solver, dL_dp, g, active, fixed = _assemble(
             "design", z, p, p_req, constraint_registry(sreq), f, point, params, n_sym
         )
-        return _BuiltNLP(solver, dL_dp, g, z, p, active, fixed, fields, slots)
+        return _BuiltNLP(solver, dL_dp, g, z, p, active, fixed, fields, slots, f=f)
 
     return _cached(_structure_key(req, design, fields, ("shared", slots)), build)
 
@@ -477,7 +508,7 @@ def _build_count_nlp(req: Requirements, design: Any, N: int, f_ref: float) -> _B
         point, params = DesignPoint.from_mm(z), Params.from_vector(p)
         f = objective.fn(point, params, N) / f_ref
         solver, dL_dp, g, active, fixed = _assemble(f"design_N{N}", z, p, p, constraints, f, point, params, N)
-        return _BuiltNLP(solver, dL_dp, g, z, p, active, fixed)
+        return _BuiltNLP(solver, dL_dp, g, z, p, active, fixed, f=f)
 
     return _cached(_structure_key(req, design, (), ("count", N, float(f_ref).hex())), build)
 
@@ -514,6 +545,7 @@ class VaneCountSolver:
         self.p0 = p0
         self.pv = built.vector(req, N, self.f_ref, p0)
         self._built = built
+        self.structure = built.key
 
     def solve(self, z0: np.ndarray, p: np.ndarray | None = None) -> dict[str, Any]:
         """One IPOPT run from ``z0`` [mm]: ``z``, ``f``, ``lam_g``, ``lam_x``, ``status``, ``iterations``, ``time``.
@@ -525,6 +557,24 @@ class VaneCountSolver:
         sol = self.solver(x0=np.clip(z0, self.lo, self.hi), p=pv, lbx=self.lo, ubx=self.hi, lbg=-np.inf, ubg=-BACKOFF)
         elapsed = time.perf_counter() - t0
         stats = self.solver.stats()
+        return {
+            "z": np.asarray(sol["x"]).ravel(),
+            "f": float(sol["f"]),
+            "lam_g": np.asarray(sol["lam_g"]).ravel(),
+            "lam_x": np.asarray(sol["lam_x"]).ravel(),
+            "status": str(stats.get("return_status", "unknown")),
+            "iterations": int(stats.get("iter_count", -1)),
+            "time": elapsed,
+        }
+
+    def solve_warm(self, start: SolvedCount) -> dict[str, Any]:
+        """One IPOPT run under :data:`WARM_OPTIONS` from a neighbour's solution and multipliers (as :meth:`solve`)."""
+        warm = self._built.warm_solver()
+        t0 = time.perf_counter()
+        sol = warm(x0=np.clip(start.z, self.lo, self.hi), lam_g0=start.lam_g, lam_x0=start.lam_x, p=self.pv,
+                   lbx=self.lo, ubx=self.hi, lbg=-np.inf, ubg=-BACKOFF)  # fmt: skip
+        elapsed = time.perf_counter() - t0
+        stats = warm.stats()
         return {
             "z": np.asarray(sol["x"]).ravel(),
             "f": float(sol["f"]),
@@ -628,34 +678,16 @@ def _metrics(req: Requirements, point: DesignPoint, N: int) -> tuple[float, floa
     return tuple(float(objective_for(k, req).fn(point, params, N)) for k in ("mass", "envelope", "input_energy"))  # type: ignore[return-value]
 
 
-def _solve_count(solver: VaneCountSolver, starts: list[tuple[str, np.ndarray]], times: list[float]) -> DesignRow:
-    best: tuple[dict[str, Any], str, tuple[Any, ...]] | None = None
-    last: dict[str, Any] | None = None
-    last_label = ""
-    for label, z0 in starts:
-        run = solver.solve(z0)
-        times.append(run["time"])
-        last, last_label = run, label
-        if run["status"] != "Solve_Succeeded":
-            continue
-        if best is not None and not run["f"] < best[0]["f"] - 1e-12:
-            continue  # not better than the best accepted run: its re-check could not change the row
-        ok, values, limits, margins = solver.accept(run["z"])
-        if ok:
-            best = (run, label, (values, limits, margins))
-    N = solver.N
-    obj = solver.objective
-    if best is None:
-        assert last is not None
-        status = "infeasible" if last["status"] == "Infeasible_Problem_Detected" else "failed"
-        return DesignRow(N, None, math.nan, status, last["status"], False, last_label, last["iterations"], last["time"])
-    run, label, (values, limits, margins) = best
+def _accepted_row(solver: VaneCountSolver, run: dict[str, Any], label: str, checks: tuple[Any, ...]) -> DesignRow:
+    """The row of an accepted run (``checks``: the values, limits and margins of :meth:`VaneCountSolver.accept`)."""
+    values, limits, margins = checks
     point = DesignPoint.from_mm(run["z"])
+    N = solver.N
     mass, envelope, energy = _metrics(solver.req, point, N)
     return DesignRow(
         vane_count=N,
         point=point,
-        objective=run["f"] * solver.f_ref * obj.factor,
+        objective=run["f"] * solver.f_ref * solver.objective.factor,
         status="optimal",
         solver_status=run["status"],
         accepted=True,
@@ -671,6 +703,126 @@ def _solve_count(solver: VaneCountSolver, starts: list[tuple[str, np.ndarray]], 
         envelope=envelope,
         input_energy=energy,
     )
+
+
+def _solve_count(
+    solver: VaneCountSolver, starts: list[tuple[str, np.ndarray]], times: list[float]
+) -> tuple[DesignRow, dict[str, Any] | None]:
+    """The full multistart: every start, the best accepted run; the row and that run (None when none is)."""
+    best: tuple[dict[str, Any], str, tuple[Any, ...]] | None = None
+    last: dict[str, Any] | None = None
+    last_label = ""
+    for label, z0 in starts:
+        run = solver.solve(z0)
+        times.append(run["time"])
+        last, last_label = run, label
+        if run["status"] != "Solve_Succeeded":
+            continue
+        if best is not None and not run["f"] < best[0]["f"] - 1e-12:
+            continue  # not better than the best accepted run: its re-check could not change the row
+        ok, values, limits, margins = solver.accept(run["z"])
+        if ok:
+            best = (run, label, (values, limits, margins))
+    N = solver.N
+    if best is None:
+        assert last is not None
+        status = "infeasible" if last["status"] == "Infeasible_Problem_Detected" else "failed"
+        row = DesignRow(N, None, math.nan, status, last["status"], False, last_label, last["iterations"], last["time"])
+        return row, None
+    run, label, checks = best
+    return _accepted_row(solver, run, label, checks), run
+
+
+@dataclass(frozen=True)
+class SolvedCount:
+    """One vane count's accepted solution at one requirement: a start for the next sweep point.
+
+    Attributes
+    ----------
+    structure : str
+        The NLP's structure key (:func:`_structure_key`): a start serves only the same NLP.
+    N : int
+        Vane count [-].
+    p : numpy.ndarray
+        The NLP's parameter vector at that requirement (SI, :meth:`_BuiltNLP.vector`).
+    z, lam_g, lam_x : numpy.ndarray
+        The solution [mm] and its constraint and bound multipliers.
+    binding : tuple of str
+        Its binding constraints and bounds (:func:`_binding`).
+    """
+
+    structure: str
+    N: int
+    p: np.ndarray
+    z: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    binding: tuple[str, ...]
+
+
+class NeighbourStarts:
+    """Accepted solutions of the sweep points solved so far in one group, by structure and vane count.
+
+    :func:`run_design` with ``neighbours`` solves a vane count **once**, from the solution of the nearest
+    solved point of the same NLP structure and count, and falls back to the full multistart (the starts it
+    uses without ``neighbours``, unchanged) unless all of these hold -- the *reduced-start rule*:
+
+    1. IPOPT returns ``Solve_Succeeded`` (under :data:`WARM_OPTIONS`: same tolerances);
+    2. the numpy re-check accepts the solution (:meth:`VaneCountSolver.accept`, as every solution);
+    3. the certificate: its set of binding constraints and bounds equals the neighbour's.
+
+    Condition 3 is a continuation argument, not a proof of global optimality: where the solution at the
+    neighbour is a regular KKT point (independent active gradients, strict complementarity, second-order
+    sufficiency), the local optimum moves smoothly with the requirement on the same active set (implicit
+    function theorem), and the warm start lands on that same branch when the active set did not change. Every
+    chain is rooted in a full multistart (the first point of a group has no neighbour), so a row certified
+    this way continues the branch that won the multistart at its root. Another local optimum overtaking that
+    branch between two neighbouring points is not excluded by the argument: ``tests/test_sweep_speed.py``
+    checks the chosen designs against the full multistart on the shipped sweep studies, the reference rows of
+    ``tests/data/designs_802b3e4.csv`` and a grid of requirements unlike the thesis rig.
+
+    Nearness is the sum over the parameter vector of ``|a - b| / (|a| + |b|)`` (relative, so SI entries of
+    any size weigh alike); ties go to the point solved last. The neighbours of a point depend only on the
+    points solved before it in its group, so a sweep gives the same rows on every executor.
+    """
+
+    def __init__(self) -> None:
+        self._solved: list[SolvedCount] = []
+
+    def __len__(self) -> int:
+        return len(self._solved)
+
+    def nearest(self, structure: str, N: int, p: np.ndarray) -> SolvedCount | None:
+        """The solved count nearest to parameters ``p`` with this structure and ``N``, or None."""
+        best, distance = None, math.inf
+        for solved in self._solved:
+            if solved.structure != structure or solved.N != N or solved.p.shape != p.shape:
+                continue
+            scale = np.abs(solved.p) + np.abs(p)
+            d = float(np.sum(np.abs(solved.p - p) / np.where(scale > 0.0, scale, 1.0)))
+            if d <= distance:
+                best, distance = solved, d
+        return best
+
+    def add(self, solver: VaneCountSolver, run: dict[str, Any], binding: tuple[str, ...]) -> None:
+        """Keep an accepted run of ``solver`` as a start for later points."""
+        self._solved.append(
+            SolvedCount(solver.structure, solver.N, solver.pv.copy(), run["z"], run["lam_g"], run["lam_x"], binding)
+        )
+
+
+def _solve_from_neighbour(
+    solver: VaneCountSolver, start: SolvedCount, times: list[float]
+) -> tuple[DesignRow, dict[str, Any]] | None:
+    """The reduced-start rule of :class:`NeighbourStarts`: the certified row of one start, or None."""
+    run = solver.solve_warm(start)
+    times.append(run["time"])
+    if run["status"] != "Solve_Succeeded":
+        return None
+    ok, values, limits, margins = solver.accept(run["z"])
+    if not ok or _binding(solver, run, margins) != start.binding:
+        return None
+    return _accepted_row(solver, run, "nearest", (values, limits, margins)), run
 
 
 def _infeasible_message(solvers: list[VaneCountSolver], starts: dict[int, list[tuple[str, np.ndarray]]]) -> str:
@@ -705,7 +857,13 @@ def _describe(solver: VaneCountSolver, c: Constraint, point: DesignPoint, where:
     )
 
 
-def run_design(study: Study, warm_start: np.ndarray | None = None, *, per_count: bool = False) -> DesignResult:
+def run_design(
+    study: Study,
+    warm_start: np.ndarray | None = None,
+    *,
+    per_count: bool = False,
+    neighbours: NeighbourStarts | None = None,
+) -> DesignResult:
     """Size a vane pump for the study's ``[requirements]`` within its ``[design]`` box.
 
     Parameters
@@ -718,6 +876,10 @@ def run_design(study: Study, warm_start: np.ndarray | None = None, *, per_count:
     per_count : bool, optional
         Build one NLP per vane count with ``N`` as a constant, the build before the shared NLP (the reference
         that tests and ``benchmarks/bench_design.py`` compare the shared NLP with).
+    neighbours : NeighbourStarts, optional
+        Solutions of nearby sweep points: each vane count is solved once from the nearest of them and keeps
+        that solution when the reduced-start rule certifies it (:class:`NeighbourStarts`), else runs the
+        full multistart. This point's accepted solutions are added for the points after it.
 
     Returns
     -------
@@ -746,18 +908,28 @@ def run_design(study: Study, warm_start: np.ndarray | None = None, *, per_count:
     for solver in solvers:
         if solver.fixed_violations():
             break
-        gp = geometric_start(req, solver.N, design, design.objective)
-        labelled = ([("gp", gp)] if gp is not None else []) + [(f"box{i}", z) for i, z in enumerate(box)]
-        if warm_start is not None:
-            labelled.insert(0, ("warm", np.asarray(warm_start, dtype=float)))
-        if not labelled:
-            labelled = [("box0", box_starts(req, design, 1)[0])]  # box_starts(..., 1) always has one start
-        starts[solver.N] = labelled
-        rows.append(_solve_count(solver, labelled, times))
+        near = neighbours.nearest(solver.structure, solver.N, solver.pv) if neighbours is not None else None
+        certified = _solve_from_neighbour(solver, near, times) if near is not None else None
+        run: dict[str, Any] | None
+        if certified is not None:
+            row, run = certified
+        else:  # the full multistart (the GP start is only needed here)
+            gp = geometric_start(req, solver.N, design, design.objective)
+            labelled = ([("gp", gp)] if gp is not None else []) + [(f"box{i}", z) for i, z in enumerate(box)]
+            if warm_start is not None:
+                labelled.insert(0, ("warm", np.asarray(warm_start, dtype=float)))
+            if not labelled:
+                labelled = [("box0", box_starts(req, design, 1)[0])]  # box_starts(..., 1) always has one start
+            starts[solver.N] = labelled
+            row, run = _solve_count(solver, labelled, times)
+        if neighbours is not None and run is not None:
+            neighbours.add(solver, run, row.binding)
+        rows.append(row)
     accepted = [row for row in rows if row.accepted]
     if not accepted:
         if not starts:
             starts = {s.N: [("box0", box_starts(req, design, 1)[0])] for s in solvers}
+        # (a row certified from a neighbour is accepted, so here every count ran the full multistart)
         raise InfeasibleRequirement(_infeasible_message([s for s in solvers if s.N in starts], starts))
     best = min(accepted, key=lambda row: (row.objective, row.vane_count))
     return DesignResult(

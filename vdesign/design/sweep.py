@@ -239,15 +239,18 @@ def _geometry(row: dict[str, Any]) -> Any:
     return np.array([float(row[c]) for c in GEOMETRY_COLUMNS])
 
 
-def _evaluate_design(study: Any, warm_start: Any = None) -> dict[str, Any]:
+def _evaluate_design(study: Any, warm_start: Any = None, neighbours: Any = None) -> dict[str, Any]:
     """The full pipeline on one point: design over the vane counts, then closed-loop verification.
 
-    A point whose requirement no pump meets raises :class:`vdesign.design.InfeasibleRequirement` (status
-    ``infeasible``); a design that fails verification is ``ok`` with ``verify_pass`` False and the reason.
+    ``neighbours`` (:class:`vdesign.design.solve.NeighbourStarts`) holds the solutions of the points solved
+    before this one in its group: a vane count is then solved from the nearest of them once, and by the full
+    multistart only when the reduced-start rule does not certify that solution. A point whose requirement no
+    pump meets raises :class:`vdesign.design.InfeasibleRequirement` (status ``infeasible``); a design that
+    fails verification is ``ok`` with ``verify_pass`` False and the reason.
     """
     from vdesign.design import run_design, run_verification
 
-    result = run_design(study, warm_start)
+    result = run_design(study, warm_start, neighbours=neighbours)
     return _design_outputs(result, run_verification(result, study))
 
 
@@ -367,7 +370,7 @@ def _infeasible_types() -> tuple[type[BaseException], ...]:
     return (InfeasibleRequirement,)
 
 
-def _evaluate_point(task: tuple[Any, ...], warm_start: Any = None) -> dict[str, Any]:
+def _evaluate_point(task: tuple[Any, ...], warm_start: Any = None, neighbours: Any = None) -> dict[str, Any]:
     """Evaluate one point; never raises: failures become a row with a status and a message."""
     index, key, inputs, base, name, evaluator = task[:6]
     row: dict[str, Any] = {"point": index, "key": key}
@@ -376,7 +379,10 @@ def _evaluate_point(task: tuple[Any, ...], warm_start: Any = None) -> dict[str, 
         from vdesign.study import parse_study
 
         study = parse_study(apply_inputs(base, inputs), name=f"{name}-{index}")
-        outputs = _evaluate_design(study, warm_start) if evaluator == "design" else EVALUATORS[evaluator](study)
+        if evaluator == "design":
+            outputs = _evaluate_design(study, warm_start, neighbours)
+        else:
+            outputs = EVALUATORS[evaluator](study)
         # a failed verification leaves its numbers undefined (NaN) and says why in verify_reason: that is a
         # result; any other non-finite output is an error of the point
         unverified = outputs.get("verify_pass") is not None and not bool(outputs["verify_pass"])
@@ -403,20 +409,51 @@ def _evaluate_point(task: tuple[Any, ...], warm_start: Any = None) -> dict[str, 
     return row
 
 
-#: Points per executor task at most, by evaluator. A design point (ten vane counts, about forty IPOPT solves, a
-#: closed-loop verification) takes 0.1-0.5 s on one core; a task costs 2-5 ms on Dask and about 1 ms on the
-#: local pool (``benchmarks/bench_sweep.py`` measures it): four points keep that below 1 % of the work, and the
-#: progress bar advances every few points. A pump point takes a few milliseconds: 64 per task.
-POINTS_PER_BATCH: dict[str, int] = {"design": 4, "pump": 64}
+#: Points per executor task at most, by evaluator. A task is a *group* of consecutive schedule points
+#: (:func:`point_groups`). A design point's first solve in its group is the full multistart (ten vane counts,
+#: about forty IPOPT solves, 0.3-0.5 s on one core); every later point starts each count from its nearest
+#: solved neighbour in the group (:class:`vdesign.design.solve.NeighbourStarts`, about ten solves, 0.1 s).
+#: Sixteen points keep the full multistarts at one point in sixteen and the executor's cost (1-5 ms a task)
+#: far below 1 % of the work; rows still arrive every couple of seconds. A pump point takes a few milliseconds:
+#: 64 per task.
+POINTS_PER_BATCH: dict[str, int] = {"design": 16, "pump": 64}
+
+#: Groups per sweep at least (when it has that many points), so that a small sweep still keeps two workers
+#: busy to the end (four groups each).
+MIN_GROUPS = 8
+
+
+def point_groups(points: Sequence[Point], evaluator: str) -> list[list[Point]]:
+    """The schedule cut into consecutive groups, each one executor task: about ``len(points) / MIN_GROUPS``
+    points, at most :data:`POINTS_PER_BATCH`.
+
+    The cut depends on the schedule alone, not on the executor or its workers, and a group's points are
+    solved in order in one process, each warm-started from the group's points before it: so a sweep gives
+    the same rows serially, on the local pool and on Dask, and ``--resume`` (which re-sends every group that
+    still has an unfinished point, whole) gives the rows of an uninterrupted run.
+
+    >>> [len(g) for g in point_groups([Point(i, (), str(i)) for i in range(40)], "design")]
+    [5, 5, 5, 5, 5, 5, 5, 5]
+    >>> [len(g) for g in point_groups([Point(i, (), str(i)) for i in range(200)], "design")][:3]
+    [16, 16, 16]
+    """
+    from vdesign.executors import batches
+
+    return batches(list(points), MIN_GROUPS, per_worker=1, max_size=POINTS_PER_BATCH.get(evaluator))
 
 
 def evaluate_batch(batch: Sequence[tuple[Any, ...]]) -> list[dict[str, Any]]:
-    """Evaluate a batch of point tasks in this process (the unit of work sent to an executor).
+    """Evaluate a group of point tasks in this process, in order (the unit of work sent to an executor).
 
-    The design solvers (:mod:`vdesign.design.solve`) and the warm-start GP (:mod:`vdesign.design.warmstart`)
-    are cached per process: a worker builds them on its first point and re-solves them for every later one.
+    Each design point is warm-started from the solutions of the points before it in the batch
+    (:class:`vdesign.design.solve.NeighbourStarts`), so the batch's rows depend on the batch alone. The
+    design solvers (:mod:`vdesign.design.solve`) and the warm-start GP (:mod:`vdesign.design.warmstart`) are
+    cached per process: a worker builds them on its first point and re-solves them for every later one.
     """
-    return [_evaluate_point(task) for task in batch]
+    from vdesign.design.solve import NeighbourStarts
+
+    neighbours = NeighbourStarts()
+    return [_evaluate_point(task, neighbours=neighbours) for task in batch]
 
 
 def evaluate_chain(batch: Sequence[tuple[Any, ...]]) -> list[dict[str, Any]]:
@@ -705,7 +742,6 @@ def run_sweep(
     finished = {k: v for k, v in done.items() if k in wanted}
     todo = [p for p in points if p.key not in finished]
     tasks: list[tuple[Any, ...]] = [(p.index, p.key, p.inputs, base, name, evaluator) for p in todo]
-    from vdesign.executors import batches
 
     def record(rows: list[dict[str, Any]]) -> None:
         fresh = [r for r in rows if r["key"] not in finished]
@@ -725,7 +761,13 @@ def run_sweep(
             for _, rows in executor.run(evaluate_chain, [[(*task, warm)]]):
                 record(rows)
     else:
-        work = batches(tasks, executor.workers, max_size=POINTS_PER_BATCH.get(evaluator))
+        # whole groups (a finished point of a group that still has work is solved again for its neighbours,
+        # and its journaled row kept): the rows do not depend on what an earlier run finished
+        work = [
+            [(p.index, p.key, p.inputs, base, name, evaluator) for p in group]
+            for group in point_groups(points, evaluator)
+            if any(p.key not in finished for p in group)
+        ]
         for _, rows in executor.run(evaluate_batch, work):
             record(rows)
     rows = [finished[p.key] for p in points]
