@@ -36,8 +36,10 @@ True
 
 from __future__ import annotations
 
+import functools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -706,15 +708,25 @@ def _accepted_row(solver: VaneCountSolver, run: dict[str, Any], label: str, chec
 
 
 def _solve_count(
-    solver: VaneCountSolver, starts: list[tuple[str, np.ndarray]], times: list[float]
+    solver: VaneCountSolver,
+    starts: list[tuple[str, np.ndarray]],
+    times: list[float],
+    known: dict[str, dict[str, Any]] | None = None,
 ) -> tuple[DesignRow, dict[str, Any] | None]:
-    """The full multistart: every start, the best accepted run; the row and that run (None when none is)."""
+    """The full multistart: every start, the best accepted run; the row and that run (None when none is).
+
+    ``known`` holds runs already made from some of these starts (by label): the same solver from the same
+    start gives the same run, so they are not made again.
+    """
     best: tuple[dict[str, Any], str, tuple[Any, ...]] | None = None
     last: dict[str, Any] | None = None
     last_label = ""
     for label, z0 in starts:
-        run = solver.solve(z0)
-        times.append(run["time"])
+        if known and label in known:
+            run = known[label]
+        else:
+            run = solver.solve(z0)
+            times.append(run["time"])
         last, last_label = run, label
         if run["status"] != "Solve_Succeeded":
             continue
@@ -763,23 +775,35 @@ class SolvedCount:
 class NeighbourStarts:
     """Accepted solutions of the sweep points solved so far in one group, by structure and vane count.
 
-    :func:`run_design` with ``neighbours`` solves a vane count **once**, from the solution of the nearest
-    solved point of the same NLP structure and count, and falls back to the full multistart (the starts it
-    uses without ``neighbours``, unchanged) unless all of these hold -- the *reduced-start rule*:
+    :func:`run_design` with ``neighbours`` solves a vane count **once**, from the solution (and multipliers) of
+    the nearest solved point of the same NLP structure and count, under :data:`WARM_OPTIONS` (the tolerances
+    of every solve). The *reduced-start rule* keeps the result when
 
-    1. IPOPT returns ``Solve_Succeeded`` (under :data:`WARM_OPTIONS`: same tolerances);
-    2. the numpy re-check accepts the solution (:meth:`VaneCountSolver.accept`, as every solution);
-    3. the certificate: its set of binding constraints and bounds equals the neighbour's.
+    1. IPOPT returns ``Solve_Succeeded``, the numpy re-check accepts the solution
+       (:meth:`VaneCountSolver.accept`, as for every solution), and its set of binding constraints and bounds
+       equals the neighbour's (row ``start = nearest``); or else, when 1 fails only on the binding set,
+    2. the multistart's first start (the GP point) is solved too, succeeds, is accepted, has the same binding
+       set as the neighbour's branch and an objective within :data:`AGREE_RTOL` of it: the GP run is kept (row
+       ``start = gp``, the very run the multistart makes first) and the box starts are not tried.
 
-    Condition 3 is a continuation argument, not a proof of global optimality: where the solution at the
-    neighbour is a regular KKT point (independent active gradients, strict complementarity, second-order
-    sufficiency), the local optimum moves smoothly with the requirement on the same active set (implicit
-    function theorem), and the warm start lands on that same branch when the active set did not change. Every
-    chain is rooted in a full multistart (the first point of a group has no neighbour), so a row certified
-    this way continues the branch that won the multistart at its root. Another local optimum overtaking that
-    branch between two neighbouring points is not excluded by the argument: ``tests/test_sweep_speed.py``
-    checks the chosen designs against the full multistart on the shipped sweep studies, the reference rows of
-    ``tests/data/designs_802b3e4.csv`` and a grid of requirements unlike the thesis rig.
+    Otherwise the count runs the full multistart, with the starts and the result it has without
+    ``neighbours`` (a GP run already made is reused, not repeated).
+
+    Tier 1 is a continuation argument, not a proof of global optimality: where the solution at the neighbour
+    is a regular KKT point (independent active gradients, strict complementarity, second-order sufficiency),
+    the local optimum moves smoothly with the requirement on the same active set (implicit function
+    theorem), and the warm start lands on that branch while the active set does not change. Every chain is
+    rooted in a full multistart (the first point of a group has no neighbour), so a tier-1 row continues the
+    branch that won the multistart at its root. Tier 2 is two independent starts (the neighbour's branch and
+    the convex GP start) reaching the same KKT point. Neither excludes a third local optimum the box starts
+    alone would find: ``tests/test_sweep_speed.py`` checks the chosen designs against the full multistart on
+    the shipped sweep studies, the reference rows of ``tests/data/designs_802b3e4.csv`` (written by the full
+    multistart; no box start wins there) and a grid of requirements unlike the thesis rig.
+
+    No vane count is skipped: that needs a true lower bound of the objective for a count, and none is
+    available -- the GP warm start is not a relaxation (see the module notes), the objective is not monotone
+    in ``N`` (thin-vane displacement, ripple and vane mass pull apart; the prototype's mass falls from N = 3
+    to N = 6 and rises after), and a certified bound of a nonconvex count would cost more than its solve.
 
     Nearness is the sum over the parameter vector of ``|a - b| / (|a| + |b|)`` (relative, so SI entries of
     any size weigh alike); ties go to the point solved last. The neighbours of a point depend only on the
@@ -811,18 +835,51 @@ class NeighbourStarts:
         )
 
 
-def _solve_from_neighbour(
-    solver: VaneCountSolver, start: SolvedCount, times: list[float]
-) -> tuple[DesignRow, dict[str, Any]] | None:
-    """The reduced-start rule of :class:`NeighbourStarts`: the certified row of one start, or None."""
-    run = solver.solve_warm(start)
-    times.append(run["time"])
+#: Two runs "agree" (tier 2 of the reduced-start rule, :class:`NeighbourStarts`) when their objectives are this
+#: close (relative) and their binding sets are equal: well above IPOPT's 1e-9 on the scaled problem, far below
+#: any difference between two local optima of these problems (a few per mille and more, where they occur).
+AGREE_RTOL = 1e-8
+
+
+@dataclass(frozen=True)
+class _Accepted:
+    """A run that IPOPT solved and the numpy re-check accepted, with its checks and binding set."""
+
+    run: dict[str, Any]
+    checks: tuple[Any, ...]
+    binding: tuple[str, ...]
+
+
+def _accepted(solver: VaneCountSolver, run: dict[str, Any]) -> _Accepted | None:
     if run["status"] != "Solve_Succeeded":
         return None
     ok, values, limits, margins = solver.accept(run["z"])
-    if not ok or _binding(solver, run, margins) != start.binding:
-        return None
-    return _accepted_row(solver, run, "nearest", (values, limits, margins)), run
+    return _Accepted(run, (values, limits, margins), _binding(solver, run, margins)) if ok else None
+
+
+def _solve_reduced(
+    solver: VaneCountSolver, start: SolvedCount, gp: Callable[[], np.ndarray | None], times: list[float]
+) -> tuple[tuple[DesignRow, dict[str, Any]] | None, dict[str, dict[str, Any]]]:
+    """Tiers 1 and 2 of the reduced-start rule (:class:`NeighbourStarts`): the certified row and its run, or
+    None; and the runs made (by start label) for the full multistart to reuse."""
+    run = solver.solve_warm(start)
+    times.append(run["time"])
+    warm = _accepted(solver, run)
+    if warm is None:
+        return None, {}
+    if warm.binding == start.binding:  # tier 1: the neighbour's branch, active set unchanged
+        return (_accepted_row(solver, warm.run, "nearest", warm.checks), warm.run), {}
+    z_gp = gp()
+    if z_gp is None:
+        return None, {}
+    run = solver.solve(z_gp)  # tier 2: the multistart's first start, which must agree with the neighbour's branch
+    times.append(run["time"])
+    cold = _accepted(solver, run)
+    if cold is None or cold.binding != warm.binding:
+        return None, {"gp": run}
+    if abs(cold.run["f"] - warm.run["f"]) > AGREE_RTOL * abs(cold.run["f"]):
+        return None, {"gp": run}
+    return (_accepted_row(solver, cold.run, "gp", cold.checks), cold.run), {}
 
 
 def _infeasible_message(solvers: list[VaneCountSolver], starts: dict[int, list[tuple[str, np.ndarray]]]) -> str:
@@ -905,23 +962,34 @@ def run_design(
     starts: dict[int, list[tuple[str, np.ndarray]]] = {}
     rows: list[DesignRow] = []
     times: list[float] = []
+    gps: dict[int, np.ndarray | None] = {}
+
+    def gp_start(N: int) -> np.ndarray | None:
+        """The convex warm start of count ``N`` (computed once, and only when a solve needs it)."""
+        if N not in gps:
+            gps[N] = geometric_start(req, N, design, design.objective)
+        return gps[N]
+
     for solver in solvers:
         if solver.fixed_violations():
             break
         near = neighbours.nearest(solver.structure, solver.N, solver.pv) if neighbours is not None else None
-        certified = _solve_from_neighbour(solver, near, times) if near is not None else None
+        certified: tuple[DesignRow, dict[str, Any]] | None = None
+        known: dict[str, dict[str, Any]] = {}
+        if near is not None and warm_start is None:
+            certified, known = _solve_reduced(solver, near, functools.partial(gp_start, solver.N), times)
         run: dict[str, Any] | None
         if certified is not None:
             row, run = certified
-        else:  # the full multistart (the GP start is only needed here)
-            gp = geometric_start(req, solver.N, design, design.objective)
+        else:  # the full multistart
+            gp = gp_start(solver.N)
             labelled = ([("gp", gp)] if gp is not None else []) + [(f"box{i}", z) for i, z in enumerate(box)]
             if warm_start is not None:
                 labelled.insert(0, ("warm", np.asarray(warm_start, dtype=float)))
             if not labelled:
                 labelled = [("box0", box_starts(req, design, 1)[0])]  # box_starts(..., 1) always has one start
             starts[solver.N] = labelled
-            row, run = _solve_count(solver, labelled, times)
+            row, run = _solve_count(solver, labelled, times, known)
         if neighbours is not None and run is not None:
             neighbours.add(solver, run, row.binding)
         rows.append(row)
