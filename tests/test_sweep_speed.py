@@ -129,8 +129,9 @@ def test_the_reduced_start_rule_matches_the_full_multistart_on_a_grid_unlike_the
     assert used > 0
 
 
-def test_a_count_the_certificate_refuses_gets_the_full_multistart_exactly() -> None:
-    """A neighbour whose binding set differs from the solution's: the count falls back to the same starts."""
+def test_a_count_the_certificate_refuses_gets_the_full_multistart_rows_exactly() -> None:
+    """A neighbour whose binding set differs from every solution's: tier 1 refuses it, and the row is the GP run
+    (tier 2) or the full multistart: either way the very row the full multistart gives."""
     from vdesign.design import run_design
     from vdesign.design.solve import NeighbourStarts, SolvedCount
     from vdesign.study import load_study
@@ -195,3 +196,24 @@ def test_sweep_rows_do_not_depend_on_the_executor_or_on_resume(tmp_path: Path, m
     assert [len(g) for g in sweep.point_groups(points, "design")] == [3, 3]
     # (journaled rows come back through JSON, where a numpy integer was written as text: compare the CSV text)
     assert resumed.to_frame().to_csv() == serial.to_csv()
+
+
+def test_a_sweep_where_no_point_succeeds_still_writes_its_rows(tmp_path: Path) -> None:
+    """Every point fails (vane counts below 2, on two depths): sweep.csv holds them, the front is empty, and the
+    run says so and exits 1 (before, the front's missing objective columns raised and no CSV was written)."""
+    from typer.testing import CliRunner
+
+    from vdesign.cli import app
+
+    study = tmp_path / "allbad.toml"
+    study.write_text(
+        'name = "allbad"\n[fluid]\npreset = "water"\n[pump]\nrated_pressure = "10 bar"\nspeed = "1500 rpm"\n'
+        'stator_radius = "20 mm"\nrotor_radius = "18 mm"\nvane_width = "2 mm"\nmax_offset = "1 mm"\n'
+        '[sweep]\nevaluate = "pump"\nobjectives = ["mass_kg", "max_flow_L_min"]\nsenses = ["min", "max"]\n'
+        '[sweep.axes]\n"pump.vane_count" = [0, 1]\n"pump.depth" = ["10 mm", "30 mm"]\n'
+    )
+    result = CliRunner().invoke(app, ["sweep", str(study), "-o", str(tmp_path / "out")])
+    assert result.exit_code == 1 and "no point of the sweep succeeded" in result.output, result.output
+    frame = pd.read_csv(tmp_path / "out" / "sweep.csv")
+    assert len(frame) == 4 and (frame["status"] == "error").all()
+    assert pd.read_csv(tmp_path / "out" / "pareto.csv").empty

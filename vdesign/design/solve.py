@@ -93,17 +93,18 @@ IPOPT_OPTIONS: dict[str, Any] = {
 #: IPOPT options of a single start from a neighbouring sweep point's solution (:class:`NeighbourStarts`):
 #: the same tolerances and iteration limit as :data:`IPOPT_OPTIONS` (what is accepted does not change), but the
 #: primal point *and* its multipliers are taken as given (``warm_start_init_point``) and the barrier starts
-#: small, since the start is already close to a KKT point: about 8 iterations instead of 16 on the
-#: prototype's grid (``benchmarks/bench_sweep.py``). The bound pushes keep the start where it is instead of
-#: moving it 1 % into the interior (IPOPT's defaults, made for a cold start).
+#: near zero, since the start is already close to a KKT point; the bound pushes keep the start where it is
+#: instead of moving it 1 % into the interior (IPOPT's defaults, made for a cold start). Measured on the
+#: prototype's 20 x 10 frequency x amplitude grid: 5.4 iterations a warm solve (7.3 with ``mu_init`` 1e-6,
+#: 9.8 with 1e-4; 16 from the GP start under :data:`IPOPT_OPTIONS`), the same rows certified.
 WARM_OPTIONS: dict[str, Any] = IPOPT_OPTIONS | {
     "ipopt.warm_start_init_point": "yes",
-    "ipopt.mu_init": 1e-6,
-    "ipopt.warm_start_bound_push": 1e-8,
-    "ipopt.warm_start_bound_frac": 1e-8,
-    "ipopt.warm_start_slack_bound_push": 1e-8,
-    "ipopt.warm_start_slack_bound_frac": 1e-8,
-    "ipopt.warm_start_mult_bound_push": 1e-8,
+    "ipopt.mu_init": 1e-9,
+    "ipopt.warm_start_bound_push": 1e-10,
+    "ipopt.warm_start_bound_frac": 1e-10,
+    "ipopt.warm_start_slack_bound_push": 1e-10,
+    "ipopt.warm_start_slack_bound_frac": 1e-10,
+    "ipopt.warm_start_mult_bound_push": 1e-10,
 }
 
 #: Every normalised constraint is solved to ``<= -BACKOFF`` (one part per million of its limit), so that a

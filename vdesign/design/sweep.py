@@ -597,9 +597,11 @@ class SweepResult:
         if not self.objectives or frame.empty:
             return frame.iloc[0:0]
         missing = [c for c in self.objectives if c not in frame.columns]
-        if missing:
-            raise ValueError(f"sweep.objectives: {missing[0]!r} is not an output column of this sweep")
         ok = frame[frame["status"] == "ok"]
+        if missing:
+            if ok.empty:  # no point succeeded, so no row holds the outputs: the front is empty, not an error
+                return frame.iloc[0:0].reindex(columns=[*frame.columns, *missing])
+            raise ValueError(f"sweep.objectives: {missing[0]!r} is not an output column of this sweep")
         groups = self.fixed_requirements(frame)
         parts = [ok] if not groups else [g for _, g in ok.groupby(groups, sort=True, dropna=False)]
         fronts = [g[non_dominated(g[list(self.objectives)].to_numpy(dtype=float), self.senses or None)] for g in parts]
