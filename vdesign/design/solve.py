@@ -8,7 +8,9 @@ warm start (:mod:`vdesign.design.warmstart`) plus a few deterministic points in 
 accepted only when IPOPT returns ``Solve_Succeeded`` *and* every constraint, re-evaluated on floats through
 the numpy path of the same functions, holds within ``[design] tolerance`` (normalised). The best accepted row
 over ``N`` is the design. The integer is handled exactly by enumeration (bonmin's outer approximation returned
-a suboptimal integer on a toy of this problem, see DESIGN.md). No count is skipped by a bound: the GP is
+a suboptimal integer on a toy of this problem, see DESIGN.md). In a sweep, a count is solved once from the
+nearest solved point's solution and the multistart runs only where the reduced-start rule of
+:class:`NeighbourStarts` does not certify that run. No count is skipped by a bound: the GP is
 not a relaxation of the NLP (its housing mass is the whole block, the cavity not subtracted; its natural
 frequency counts the whole bore as pump volume; so its optimum can lie above the NLP's), and a certified
 bound of a nonconvex count costs more than solving it. ``run_design(per_count=True)`` builds one solver per
@@ -309,15 +311,25 @@ class DesignResult:
         ).to_frame()
 
 
+def _known(value: Any, point: Any, params: Any, N: Any) -> Any:
+    """An expression whose value is already known (:func:`evaluate_point`)."""
+    return value
+
+
 def evaluate_point(
     constraints: tuple[Constraint, ...], point: DesignPoint, params: Params, N: int
 ) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
     """Values and limits (display units) and normalised margins (``-g_norm``, >= 0 when met) on floats."""
+    import dataclasses
+
     values, limits, margins = {}, {}, {}
     for c in constraints:
-        values[c.name] = float(c.value(point, params, N)) * c.factor
-        limits[c.name] = float(c.limit_value(point, params, N)) * c.factor
-        margins[c.name] = -float(c.normalized(point, params, N))
+        value, limit = c.value(point, params, N), c.limit_value(point, params, N)
+        values[c.name] = float(value) * c.factor
+        limits[c.name] = float(limit) * c.factor
+        # the constraint's own normalisation of the value and limit just computed (each evaluated once)
+        known = dataclasses.replace(c, expr_fn=functools.partial(_known, value), limit=limit)
+        margins[c.name] = -float(known.normalized(point, params, N))
     return values, limits, margins
 
 
