@@ -450,9 +450,11 @@ def evaluate_batch(batch: Sequence[tuple[Any, ...]]) -> list[dict[str, Any]]:
     design solvers (:mod:`vdesign.design.solve`) and the warm-start GP (:mod:`vdesign.design.warmstart`) are
     cached per process: a worker builds them on its first point and re-solves them for every later one.
     """
-    from vdesign.design.solve import NeighbourStarts
+    neighbours = None
+    if any(task[5] == "design" for task in batch):  # a pump sweep needs no solver module
+        from vdesign.design.solve import NeighbourStarts
 
-    neighbours = NeighbourStarts()
+        neighbours = NeighbourStarts()
     return [_evaluate_point(task, neighbours=neighbours) for task in batch]
 
 
