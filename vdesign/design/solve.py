@@ -197,6 +197,11 @@ class DesignResult:
     build_time: float
     wall_time: float
 
+    #: What the enumerated count counts (the plot's axis; a piston design's result says "piston count").
+    count_name = "vane count"
+    #: The pump sized (``[design] pump``).
+    pump = "vane"
+
     def to_frame(self) -> pd.DataFrame:
         """One row per vane count: geometry [mm], objective, status, binding constraints, every margin [%]."""
         import pandas as pd
@@ -271,8 +276,8 @@ class DesignResult:
             ax.plot([r.vane_count for r in rejected], [0 * r.vane_count for r in rejected], "x", color="C3",
                     label="no accepted solution")  # fmt: skip
         ax.plot([self.best.vane_count], [self.best.objective], "*", ms=14, color="C2", label="best")
-        ax.set(xlabel="vane count N", ylabel=f"{self.objective.name} [{self.objective.unit}]",
-               title=f"{name + ': ' if name else ''}objective per vane count")  # fmt: skip
+        ax.set(xlabel=f"{self.count_name} N", ylabel=f"{self.objective.name} [{self.objective.unit}]",
+               title=f"{name + ': ' if name else ''}objective per {self.count_name}")  # fmt: skip
         ax.grid(alpha=0.3)
         ax.legend()
         names = [c.name for c in self.constraints]
@@ -934,7 +939,10 @@ def run_design(
     per_count: bool = False,
     neighbours: NeighbourStarts | None = None,
 ) -> DesignResult:
-    """Size a vane pump for the study's ``[requirements]`` within its ``[design]`` box.
+    """Size a vane pump (or, with ``[design] pump = "piston"``, a piston pump) for the study's ``[requirements]``.
+
+    A piston design is :func:`vdesign.design.piston.run_piston_design` (it takes no ``neighbours``: every
+    piston point runs its own starts); the rest of this docstring is the vane pump's.
 
     Parameters
     ----------
@@ -962,11 +970,21 @@ def run_design(
         When no vane count gives an accepted solution; the message names the most violated constraint,
         its value, limit and shortfall in its unit.
     """
+    from vdesign.design.requirements import design_pump
     from vdesign.study import DesignSection
 
+    if design_pump(study) == "piston":  # [design] pump = "piston": vdesign.design.piston sizes it
+        from vdesign.design.piston import run_piston_design
+
+        return run_piston_design(study, warm_start)
     t_start = time.perf_counter()
     req = requirements_from_study(study)
     design = study.design if study.design is not None else DesignSection()
+    if design.speed is not None:
+        from vdesign.study import StudyError
+
+        raise StudyError('design.speed: the shaft speed is a design variable of the piston pump (pump = "piston"); '
+                         "a vane design runs at the requirement's speed")  # fmt: skip
     counts = range(design.vane_counts[0], design.vane_counts[1] + 1)
     t0 = time.perf_counter()
     solvers = [VaneCountSolver(req, design, N, per_count) for N in counts]
