@@ -35,7 +35,16 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-__all__ = ["CompileWarning", "cache_dir", "compiled", "compiler", "FLAGS", "source_key"]
+__all__ = [
+    "CompileWarning",
+    "cache_dir",
+    "compiled",
+    "compiler",
+    "FLAGS",
+    "package_hash",
+    "source_key",
+    "structure_key",
+]
 
 #: Compiler flags (module docstring: measured against -O1 and -O3).
 FLAGS = ("-O2", "-fPIC", "-shared")
@@ -45,6 +54,7 @@ BUILD_TIMEOUT = 300.0
 
 _warned = False
 _compiler_id: dict[tuple[str, ...], str] = {}
+_package_hash: str | None = None
 
 
 class CompileWarning(UserWarning):
@@ -116,20 +126,134 @@ def generate(fun: Any) -> str:
     return str(gen.dump())
 
 
-def compiled(fun: Any, build: bool = True, key_of: Any = None) -> Any | None:
+def package_hash() -> str:
+    """SHA-256 (hex) of every ``.py`` file of the installed ``vdesign`` package: relative paths and bytes.
+
+    The code that builds a compiled function, in one number: any edit anywhere in the package gives a new
+    value (hashing the whole package, ~70 files, takes ~2 ms of CPU, once per process).
+    """
+    global _package_hash
+    if _package_hash is None:
+        root = Path(__file__).resolve().parent
+        digest = hashlib.sha256()
+        for folder, subfolders, files in os.walk(root):
+            subfolders.sort()
+            for name in sorted(files):
+                if name.endswith(".py"):
+                    path = Path(folder) / name
+                    digest.update(path.relative_to(root).as_posix().encode())
+                    digest.update(b"\0")
+                    digest.update(path.read_bytes())
+                    digest.update(b"\0")
+        _package_hash = digest.hexdigest()
+    return _package_hash
+
+
+class NotStable(TypeError):
+    """A value has no text that is the same in every process (a closure, a lambda, an unknown object)."""
+
+
+def _stable(obj: Any, depth: int = 0) -> str:
+    """A text of ``obj`` equal in every process exactly when ``obj`` is equal (:func:`structure_key`)."""
+    import dataclasses
+    import types
+
+    import numpy as np
+
+    if depth > 30:
+        raise NotStable("nesting deeper than 30 levels")
+    if obj is None or isinstance(obj, (bool, int, str)) and not isinstance(obj, np.generic):
+        return f"{type(obj).__name__}:{obj!r}"
+    if isinstance(obj, (float, np.floating)):
+        return f"float:{float(obj)!r}"
+    if isinstance(obj, bytes):
+        return f"bytes:{hashlib.sha256(obj).hexdigest()}"
+    if isinstance(obj, np.ndarray):
+        data = np.ascontiguousarray(obj).tobytes() if obj.dtype != object else None
+        if data is None:
+            raise NotStable("a numpy array of objects")
+        return f"array:{obj.dtype.str}:{obj.shape}:{hashlib.sha256(data).hexdigest()}"
+    if isinstance(obj, (type, types.FunctionType, types.BuiltinFunctionType)):
+        qualname = getattr(obj, "__qualname__", "")
+        module = getattr(obj, "__module__", None)
+        # a lambda or a function defined inside another may close over values its name does not show
+        if not module or not qualname or "<" in qualname or getattr(obj, "__closure__", None):
+            raise NotStable(f"{qualname or obj!r} is not a module-level name")
+        return f"{type(obj).__name__}:{module}.{qualname}"
+    if isinstance(obj, (tuple, list)):
+        inner = ",".join(_stable(v, depth + 1) for v in obj)
+        return f"{type(obj).__name__}({inner})"
+    if isinstance(obj, dict):
+        inner = ",".join(f"{_stable(k, depth + 1)}={_stable(v, depth + 1)}" for k, v in obj.items())
+        return f"dict({inner})"
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        fields = ",".join(f"{f.name}={_stable(getattr(obj, f.name), depth + 1)}" for f in dataclasses.fields(obj))
+        return f"{_stable(type(obj), depth + 1)}({fields})"
+    raise NotStable(f"no stable text for a {type(obj).__name__}")
+
+
+def structure_key(*parts: Any) -> str | None:
+    """SHA-256 (hex) of ``parts`` (as :func:`_stable` text), :func:`package_hash` and numpy's version.
+
+    ``parts`` are the inputs that define a generated function's structure (the recipe's name, the types and
+    flags, a signature from :func:`parametrise`); the package hash stands for the code that builds it from
+    them. Together they determine the function, so :func:`compiled` can look its library up with this key
+    without building the function. ``None`` when a part has no stable text (a closure, a lambda, an object
+    of an unknown type): the caller then keys on the generated source.
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> @dataclass(frozen=True)
+    ... class Flags:
+    ...     stops: bool
+    >>> import math
+    >>> a = structure_key("loop", Flags(True), 4, math.sqrt)
+    >>> a == structure_key("loop", Flags(True), 4, math.sqrt), a == structure_key("loop", Flags(False), 4, math.sqrt)
+    (True, False)
+    >>> structure_key("loop", lambda x: x) is None
+    True
+    """
+    import numpy as np
+
+    try:
+        text = "\0".join(_stable(part) for part in parts)
+    except NotStable:
+        return None
+    digest = hashlib.sha256()
+    for piece in (text, package_hash(), np.__version__):
+        digest.update(piece.encode())
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
+def compiled(
+    fun: Any,
+    build: bool = True,
+    key_of: Any = None,
+    key: str | None = None,
+    meta: dict[str, Any] | None = None,
+) -> Any | None:
     """``fun`` as a compiled :func:`casadi.external`, from the cache or freshly built; ``None`` if unavailable.
 
     Parameters
     ----------
     fun : casadi.Function or callable
         The function to compile (its inputs carry every value that may change between runs), or a
-        zero-argument callable that builds it (called on a cache miss only; then ``key_of`` is required).
+        zero-argument callable that builds it (called on a cache miss only; then ``key_of`` or ``key`` is
+        required).
     build : bool
         Compile on a cache miss; ``False`` only looks the library up.
     key_of : casadi.Function, optional
         A smaller function that determines ``fun`` (``fun`` is built from it by a fixed recipe): the cache key
         is taken from its source, so a hit needs neither ``fun`` nor its source. The recipe must be part of
         ``fun``'s name (a new recipe, a new name).
+    key : str, optional
+        A :func:`structure_key` that determines ``fun`` (takes precedence over ``key_of``): a hit needs no
+        CasADi function at all. The library's name is part of the key.
+    meta : dict, optional
+        JSON-able facts about ``fun`` stored next to its library when it is built (read with
+        :func:`library_meta`); with ``meta``, a library without them counts as missing.
 
     Returns
     -------
@@ -145,18 +269,19 @@ def compiled(fun: Any, build: bool = True, key_of: Any = None) -> Any | None:
         if build:
             _warn_once("no C compiler (cc, gcc or $CC) found: the closed loop runs interpreted (slower)")
         return None
-    if key_of is None:
-        name = fun.name()
-        full = generate(fun)
-        key = source_key(full, command)
-        source: str | None = full
+    name = fun.name() if isinstance(fun, ca.Function) else getattr(fun, "__name__", "")
+    source: str | None = None
+    if key is not None:
+        full_key = source_key(name + "\0structure\0" + key, command)
+    elif key_of is not None:
+        full_key = source_key(f"{name}\0{generate(key_of)}", command)
     else:
-        name = fun.name() if isinstance(fun, ca.Function) else getattr(fun, "__name__", "")
-        source = None
-        key = source_key(f"{name}\0{generate(key_of)}", command)
+        source = generate(fun)
+        full_key = source_key(source, command)
     folder = cache_dir()
-    target = folder / f"{name}_{key[:32]}.so"
-    if not target.is_file():
+    target = _library(name, full_key)
+    missing = not target.is_file() or (meta is not None and library_meta(target) is None)
+    if missing:
         if not build:
             return None
         if source is None:
@@ -164,7 +289,7 @@ def compiled(fun: Any, build: bool = True, key_of: Any = None) -> Any | None:
             if built.name() != name:
                 raise ValueError(f"the built function is named {built.name()!r}, expected {name!r}")
             source = generate(built)
-        error = _build(source, command, folder, target)
+        error = _build(source, command, folder, target, meta)
         if error is not None:
             _warn_once(f"compiling the closed loop failed ({error}): it runs interpreted (slower)")
             return None
@@ -176,7 +301,33 @@ def compiled(fun: Any, build: bool = True, key_of: Any = None) -> Any | None:
         return None
 
 
-def _build(source: str, command: list[str], folder: Path, target: Path) -> str | None:
+def library_path(name: str, key: str) -> Path | None:
+    """Where :func:`compiled` keeps the library of ``name`` under a :func:`structure_key`; ``None`` without a
+    compiler."""
+    command = compiler()
+    if command is None:
+        return None
+    return _library(name, source_key(name + "\0structure\0" + key, command))
+
+
+def _library(name: str, full_key: str) -> Path:
+    return cache_dir() / f"{name}_{full_key[:32]}.so"
+
+
+def library_meta(library: Path) -> dict[str, Any] | None:
+    """The ``meta`` stored with the compiled ``library`` (``compiled(..., meta=...)``), or ``None`` if absent."""
+    import json
+
+    try:
+        data = json.loads(library.with_suffix(".json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def _build(
+    source: str, command: list[str], folder: Path, target: Path, meta: dict[str, Any] | None = None
+) -> str | None:
     """Compile ``source`` into ``target`` through a private temporary name; the error text, or ``None``."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -201,6 +352,12 @@ def _build(source: str, command: list[str], folder: Path, target: Path) -> str |
             lines = (proc.stderr or proc.stdout or "").strip().splitlines()
             return f"{command[0]} exited with status {proc.returncode}" + (f": {lines[-1][:160]}" if lines else "")
         os.chmod(lib, 0o755)
+        if meta is not None:  # before the library: a library in place always has its facts
+            import json
+
+            facts = work / "meta.json"
+            facts.write_text(json.dumps(meta, sort_keys=True), encoding="utf-8")
+            os.replace(facts, target.with_suffix(".json"))
         os.replace(lib, target)  # atomic: a concurrent build of the same key writes the same bytes
         return None
     except OSError as exc:

@@ -588,6 +588,11 @@ class _Structure:
     looked_up: bool = False
     failed: bool = False
     samples: int = 0
+    key: str | None = None  # vdesign.codegen.structure_key of the compiled block, or None: key on its source
+
+    def facts(self) -> dict[str, Any]:
+        """What a cache hit needs besides the library (stored next to it)."""
+        return {"n_record": self.n_record, "output_names": self.output_names, "power_names": self.power_names}
 
     def block(self, m: int) -> Any:
         """``(s, inputs[5 x m], c) -> (s after each sample, records)``, interpreted."""
@@ -607,15 +612,76 @@ def _block_function(step: Any, m: int, name: str) -> Any:
     return ca.Function(name, [s, inp, c], acc(s, inp, ca.repmat(c, 1, m)), ["s", "inp", "c"], ["s_all", "rec"])
 
 
-def _compiled_block(step: Any, build: bool) -> Any:
-    """The compiled COMPILED_CHUNK-sample block of ``step`` from the cache (or built when ``build``), or None."""
+def _compiled_block(step: Any, build: bool, key: str | None = None, facts: dict[str, Any] | None = None) -> Any:
+    """The compiled COMPILED_CHUNK-sample block of ``step`` from the cache (or built when ``build``), or None.
+
+    With a structure ``key`` (:func:`vdesign.codegen.structure_key`) the library is found without ``step``'s
+    source, and ``facts`` are stored with it; without one, the key is ``step``'s generated source.
+    """
     from vdesign.codegen import compiled
 
     def block() -> Any:  # built on a cache miss only (a mapaccum of 1000 takes ~0.1 s to build)
         return _block_function(step, COMPILED_CHUNK, _COMPILED_NAME)
 
     block.__name__ = _COMPILED_NAME
+    if key is not None:
+        return compiled(block, build=build, key=key, meta=facts)
     return compiled(block, build=build, key_of=step)
+
+
+class _LazyStep:
+    """The one-sample loop of a structure found in the cache, built only when called (a failed block's re-run)."""
+
+    def __init__(self, rebuild: Any) -> None:
+        self._rebuild = rebuild
+        self._fun: Any = None
+
+    def _get(self) -> Any:
+        if self._fun is None:
+            structure = self._rebuild()
+            if structure is None:
+                raise RuntimeError("the loop of a cached compiled library could not be rebuilt")
+            self._fun = structure.step
+        return self._fun
+
+    def __call__(self, *args: Any) -> Any:
+        return self._get()(*args)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._get(), name)
+
+
+def _cached_structure(key: str | None, rebuild: Any) -> _Structure | None:
+    """The structure of a compiled library cached under ``key``, without building its symbols; else None."""
+    from vdesign.codegen import compiled, library_meta, library_path
+
+    if key is None or _compile_mode() == "never":
+        return None
+    path = library_path(_COMPILED_NAME, key)
+    facts = library_meta(path) if path is not None else None
+    if facts is None:
+        return None
+
+    def unbuilt() -> Any:  # never called: build=False only looks the library up
+        raise AssertionError("a cache look-up does not build")
+
+    unbuilt.__name__ = _COMPILED_NAME
+    fun = compiled(unbuilt, build=False, key=key, meta=facts)
+    try:
+        structure = _Structure(
+            step=_LazyStep(rebuild),
+            n_record=int(facts["n_record"]),
+            output_names=tuple(str(v) for v in facts["output_names"]),
+            power_names=tuple(str(v) for v in facts["power_names"]),
+            compiled=fun,
+            looked_up=True,
+            key=key,
+        )
+    except (KeyError, TypeError, ValueError):
+        return None
+    if fun is None or fun.size1_out(1) != structure.n_record:
+        return None
+    return structure
 
 
 _STRUCTURES: OrderedDict[Any, _Structure | None] = OrderedDict()
@@ -652,7 +718,7 @@ class _ParamLoop(_Records):
             build = mode == "always" or structure.samples >= COMPILE_SAMPLES
             if build or not structure.looked_up:  # a cache look-up once per structure, a build when it pays
                 structure.looked_up = True
-                structure.compiled = _compiled_block(structure.step, build)
+                structure.compiled = _compiled_block(structure.step, build, structure.key, structure.facts())
                 structure.failed = build and structure.compiled is None  # no retry in this process
         self.compiled = structure.compiled is not None
         self.chunk = COMPILED_CHUNK if self.compiled else min(n_samples, CHUNK)
@@ -758,7 +824,14 @@ def _parametric_loop(setup: SimulationSetup, n_samples: int) -> _ParamLoop | Non
         _STRUCTURES.move_to_end(key)
         structure = _STRUCTURES[key]
     else:
-        structure = _build_structure(setup, p_s, ctl_s, scale_s, dt_s, c, n_sub, c_num)
+        from vdesign.codegen import structure_key
+
+        skey = structure_key(_COMPILED_NAME, plant, signature, n, setup.substeps, n_sub)
+
+        def build() -> _Structure | None:
+            return _build_structure(setup, p_s, ctl_s, scale_s, dt_s, c, n_sub, c_num, skey)
+
+        structure = _cached_structure(skey, build) or build()
         _remember(_STRUCTURES, key, structure)
     if structure is None:
         return None
@@ -780,6 +853,7 @@ def _build_structure(
     c: Any,
     n_sub: int,
     c_num: np.ndarray,
+    key: str | None = None,
 ) -> _Structure | None:
     """Build the parametrised loop and check it against :class:`_Loop` (``None`` when they disagree)."""
     import casadi as ca
@@ -812,10 +886,11 @@ def _build_structure(
         n_record=int(record.shape[0]),
         output_names=output_names,
         power_names=power_names,
+        key=key,
     )
     if _compile_mode() != "never":
         structure.looked_up = True
-        structure.compiled = _compiled_block(step, build=False)
+        structure.compiled = _compiled_block(step, False, key, structure.facts())
         if structure.compiled is not None:  # built, after the check below, by an earlier run
             return structure
     # the same numbers through the loop with them built in: equal to rounding, or this structure is not used
