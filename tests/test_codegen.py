@@ -364,3 +364,89 @@ def test_a_cache_hit_keyed_by_a_smaller_function_does_not_build_the_big_one(fres
     refuse.__name__ = "vdesign_block_test"
     second = codegen.compiled(refuse, key_of=small)
     assert float(first([1.0, 2.0, 3.0], 2.0)[2]) == float(second([1.0, 2.0, 3.0], 2.0)[2]) == 2.0 * (2.0 * 9.0 + 1.0)
+
+
+# ------------------------------------------------------------------- cache key from the structure's inputs
+def _structure(data: dict, monkeypatch: pytest.MonkeyPatch) -> sim._Structure:
+    monkeypatch.setenv("VDESIGN_COMPILE", "never")  # always built: its symbols are there to compare
+    monkeypatch.setattr(sim, "_STRUCTURES", OrderedDict())
+    loop = sim._parametric_loop(setup_from_study(parse_study(data, name="k")), 10)
+    assert isinstance(loop, sim._ParamLoop)
+    return loop.structure
+
+
+def _variants() -> list[dict]:
+    """The own rig and variants: numbers only (same structure), and structure changes (a zero friction term
+    drops out, another cylinder type, more RK sub-steps)."""
+    base = _own_rig(0.2)
+    heavier = _own_rig(0.2)
+    heavier["load"]["mass"] = "70 kg"
+    heavier["controller"]["lambda"] = "35 1/s"
+    no_coulomb = _own_rig(0.2)
+    no_coulomb["load"]["coulomb"] = "0 N"
+    no_viscous = _own_rig(0.2)
+    no_viscous["load"]["viscous"] = "0 N*s/m"
+    single = _own_rig(0.2)
+    single["cylinder"] = {"type": "single-rod", "bore": "40 mm", "rod": "22 mm", "stroke": "200 mm"}
+    single["circuit"] = {"type": "single-rod-pocv", "charge_pressure": "15 bar"}
+    finer = _own_rig(0.2)
+    finer["simulation"]["substeps"] = 9
+    return [base, heavier, no_coulomb, no_viscous, single, finer]
+
+
+def test_structure_key_is_equal_exactly_when_the_generated_loop_is(fresh, monkeypatch):
+    """The key is taken without generating C; the expected equalities come from the generated C itself: two
+    setups share a key if and only if their one-sample loops generate the same source."""
+    structures = [_structure(v, monkeypatch) for v in _variants()]
+    keys = [s.key for s in structures]
+    sources = [codegen.generate(s.step) for s in structures]
+    assert all(k is not None and len(k) == 64 for k in keys)
+    assert keys[0] == keys[1] and sources[0] == sources[1]  # numbers only
+    for i in range(len(keys)):
+        for j in range(i + 1, len(keys)):
+            assert (keys[i] == keys[j]) == (sources[i] == sources[j]), (i, j)
+    assert len(set(keys)) == 5
+
+
+def test_structure_key_follows_the_package_source(monkeypatch):
+    """A change of the code that builds the loop (the package hash) gives a new key; a closure has none."""
+    key = codegen.structure_key("loop", 3, (math.sqrt, np.arange(3.0)))
+    assert codegen.package_hash() == codegen.package_hash() and len(codegen.package_hash()) == 64
+    monkeypatch.setattr(codegen, "_package_hash", "0" * 64)
+    assert codegen.structure_key("loop", 3, (math.sqrt, np.arange(3.0))) != key
+    assert codegen.structure_key("loop", 3, (math.sqrt, np.arange(3.0) + 1.0)) != key
+    scale = 2.0
+    assert codegen.structure_key("loop", lambda x: scale * x) is None
+    assert codegen.structure_key("loop", object()) is None
+
+
+@needs_cc
+def test_a_structure_key_hit_builds_no_symbols_and_gives_the_same_bytes(fresh, monkeypatch):
+    """Build once; then with the symbolic build refused, the cached library alone runs the loop, and its
+    results equal the first run's bytes and the interpreted run to 1e-12."""
+    first = _run(_own_rig(), "always", monkeypatch)
+    assert len(list(fresh.glob("*.so"))) == len(list(fresh.glob("vdesign_loop_block*.json"))) == 1
+    interpreted = _run(_own_rig(), "never", monkeypatch)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the loop's symbols were built on a cache hit")
+
+    monkeypatch.setattr(sim, "_build_structure", refuse)
+    second = _run(_own_rig(), "always", monkeypatch)
+    assert _arrays(first).tobytes() == _arrays(second).tobytes()
+    _assert_close(_arrays(second), _arrays(interpreted), 1e-12)
+
+
+@needs_cc
+def test_damaged_library_facts_mean_a_rebuild_not_a_wrong_load(fresh, monkeypatch):
+    """Facts that do not parse, or that disagree with the library (record length), are not trusted."""
+    first = _run(_own_rig(), "always", monkeypatch)
+    (facts,) = fresh.glob("vdesign_loop_block*.json")
+    facts.write_text("{not json", encoding="utf-8")
+    again = _run(_own_rig(), "always", monkeypatch)
+    assert _arrays(first).tobytes() == _arrays(again).tobytes()
+    facts.write_text('{"n_record": 1, "output_names": [], "power_names": []}', encoding="utf-8")
+    monkeypatch.setattr(sim, "_STRUCTURES", OrderedDict())
+    setup = setup_from_study(parse_study(_own_rig(), name="case"))
+    skey = sim._parametric_loop(setup, 10).structure.key
+    assert sim._cached_structure(skey, lambda: None) is None
