@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from vdesign.cli import app
@@ -132,3 +134,66 @@ def test_piston_pump_needs_its_leakage(tmp_path: Path) -> None:
     )
     result = runner.invoke(app, ["pump", str(study), "-o", str(tmp_path / "o")])
     assert result.exit_code == 2 and "leakage_coefficient" in result.output
+
+
+# ------------------------------------------------------------------ tables without rich off a terminal
+_CELL = st.one_of(
+    st.text(st.characters(min_codepoint=32, max_codepoint=126), max_size=14),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-(10**12), 10**12),
+    st.booleans(),
+)
+_NAME = st.text(st.characters(min_codepoint=32, max_codepoint=126), min_size=1, max_size=24)
+
+
+def _rich_text(title, header, justify, cells) -> str:
+    import contextlib
+    import io
+
+    from vdesign import cli
+
+    out = io.StringIO()  # not a terminal: rich writes no styles, as into a pipe
+    with contextlib.redirect_stdout(out):
+        cli._rich_table(title, header, justify, cells)
+    return out.getvalue()
+
+
+@settings(max_examples=150, deadline=None)
+@given(title=_NAME, mapping=st.dictionaries(_NAME, _CELL, min_size=1, max_size=8))
+def test_plain_table_of_a_mapping_is_what_rich_prints(title, mapping):
+    """Expected text: rich itself (the same table drawn by rich on a 120-column non-terminal); where the plain
+    text cannot match (too wide, padded names) it must decline, never differ."""
+    from vdesign import cli
+
+    header, justify = ["quantity", "value"], ["left", "right"]
+    cells = [[str(k), cli._fmt(v)] for k, v in mapping.items()]
+    plain = cli._plain_table(title, header, justify, cells)
+    if plain is not None:
+        assert plain == _rich_text(title, header, justify, cells)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    title=_NAME,
+    names=st.lists(_NAME, min_size=1, max_size=9, unique=True),
+    data=st.data(),
+)
+def test_plain_table_of_records_is_what_rich_prints(title, names, data):
+    from vdesign import cli
+
+    n_rows = data.draw(st.integers(1, 5))
+    cells = [[cli._fmt(data.draw(_CELL)) for _ in names] for _ in range(n_rows)]
+    justify = ["right"] * len(names)
+    plain = cli._plain_table(title, names, justify, cells)
+    if plain is not None:
+        assert plain == _rich_text(title, names, justify, cells)
+
+
+def test_plain_table_declines_what_rich_would_wrap_or_measure():
+    from vdesign import cli
+
+    wide = [["x" * 70, "y" * 60]]
+    assert cli._plain_table("t", ["a", "b"], ["left", "right"], wide) is None  # > 120 columns: rich shrinks
+    assert cli._plain_table("t", ["a", "b"], ["left", "right"], [["\u00b5m", "1"]]) is None  # not ASCII
+    assert cli._plain_table("t", ["a", "b"], ["left", "right"], []) is None
+    assert cli._plain_table("a title longer than the table", ["a"], ["left"], [["1"]]) is None

@@ -128,25 +128,96 @@ def _defaults(study: Any, *sections: str) -> None:
 
 
 def _table(title: str, rows: dict[str, Any] | list[dict[str, Any]]) -> None:
-    """Print a short rich table: a mapping as name/value rows, a list of mappings as columns."""
+    """Print a short table: a mapping as name/value rows, a list of mappings as columns.
+
+    On a terminal (and wherever :func:`_plain_table` cannot match it) the table is drawn by rich; written to a
+    pipe or a file it is the same text without importing rich (~0.05 s of a ``vdesign simulate``).
+    """
+    records = [rows] if isinstance(rows, dict) else rows
+    if isinstance(rows, dict):
+        header = ["quantity", "value"]
+        justify = ["left", "right"]
+        cells = [[str(key), _fmt(value)] for key, value in rows.items()]
+    else:
+        header = [str(key) for key in records[0]]
+        justify = ["right"] * len(header)
+        cells = [[_fmt(v) for v in record.values()] for record in records]
+    text = None if _rich_wanted() else _plain_table(title, header, justify, cells)
+    if text is not None:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return
+    _rich_table(title, header, justify, cells)
+
+
+def _rich_wanted() -> bool:
+    """Whether rich may style the output: a terminal, or colour forced through rich's variables."""
+    if any(os.environ.get(name) for name in ("FORCE_COLOR", "TTY_COMPATIBLE", "TTY_INTERACTIVE")):
+        return True
+    try:
+        return sys.stdout.isatty()
+    except (AttributeError, ValueError):
+        return True
+
+
+def _rich_table(title: str, header: list[str], justify: list[str], cells: list[list[str]]) -> None:
     from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
     # names from files (study, motor, column) are text, never rich markup: "[/bold]" in a name is printed as is
     table = Table(title=escape(title), title_justify="left")
-    records = [rows] if isinstance(rows, dict) else rows
-    if isinstance(rows, dict):
-        table.add_column("quantity")
-        table.add_column("value", justify="right")
-        for key, value in rows.items():
-            table.add_row(escape(str(key)), escape(_fmt(value)))
-    else:
-        for key in records[0]:
-            table.add_column(escape(str(key)), justify="right")
-        for record in records:
-            table.add_row(*(escape(_fmt(v)) for v in record.values()))
+    for name, side in zip(header, justify, strict=True):
+        table.add_column(escape(name), justify=side)  # type: ignore[arg-type]
+    for row in cells:
+        table.add_row(*(escape(c) for c in row))
     Console(width=120).print(table)
+
+
+def _plain_table(title: str, header: list[str], justify: list[str], cells: list[list[str]]) -> str | None:
+    """The text rich prints for this table on a 120-column non-terminal (box ``HEAVY_HEAD``, one space of
+    padding, title on the left), or ``None`` where rich would wrap, shrink, measure wide characters, escape a
+    backslash or draw an emoji code.
+
+    >>> text = _plain_table("t", ["quantity", "value"], ["left", "right"], [["a", "1"]])
+    >>> print(text.replace(" \\n", "~\\n"), end="")  # the title line is padded to the table's width
+    t                  ~
+    ┏━━━━━━━━━━┳━━━━━━━┓
+    ┃ quantity ┃ value ┃
+    ┡━━━━━━━━━━╇━━━━━━━┩
+    │ a        │     1 │
+    └──────────┴───────┘
+    """
+    texts = [title, *header, *(c for row in cells for c in row)]
+    # rich.markup.escape doubles a backslash before markup or at the end, and rich turns ":name:" into an emoji:
+    # those tables go to rich as before
+    plain = (t.isascii() and t.isprintable() and t == t.strip() and "\\" not in t for t in texts)
+    if not cells or not all(plain) or any(re.search(r":\S*?:", t) for t in texts):
+        return None
+    widths = [max(len(r[j]) for r in [header, *cells]) for j in range(len(header))]
+    total = sum(widths) + 3 * len(widths) + 1
+    if total > 120 or len(title) > total or not title:
+        return None
+
+    def line(left: str, fill: str, mid: str, right: str) -> str:
+        return left + mid.join(fill * (w + 2) for w in widths) + right + "\n"
+
+    def row(edge: str, values: list[str]) -> str:
+        parts = [
+            v.rjust(w) if side == "right" else v.ljust(w) for v, w, side in zip(values, widths, justify, strict=True)
+        ]
+        return edge + edge.join(f" {p} " for p in parts) + edge + "\n"
+
+    body = "".join(row("│", r) for r in cells)
+    return (
+        title.ljust(total)
+        + "\n"
+        + line("┏", "━", "┳", "┓")
+        + row("┃", header)
+        + line("┡", "━", "╇", "┩")
+        + body
+        + line("└", "─", "┴", "┘")
+    )
 
 
 def _fmt(value: Any) -> str:
