@@ -418,7 +418,10 @@ class FluidSection(_Section):
     viscosity: Q("Pa*s", "positive", (1e-6, 1e3)) | None = None  # type: ignore[valid-type]
     bulk_modulus: Q("Pa", "positive", _BULK) | None = None  # type: ignore[valid-type]
     vapour_pressure: Q("Pa", ">=0", (1e-3, 1e7)) | None = None  # type: ignore[valid-type]
+    # undissolved air at reference_pressure: > 0 makes each chamber's modulus follow its pressure (Merritt eq 2-39)
     air_fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
+    # the air's process exponent: 1 isothermal (the rule vdesign.fluids.effective_bulk_modulus states), 1.4 adiabatic
+    polytropic_index: Annotated[float, Field(ge=1.0, le=1.4)] = 1.0
     # standard atmosphere (ISO 2533), where gas is dissolved at the tank
     reference_pressure: Q("Pa", "positive", _ABS_PRESSURE) = 101325.0  # type: ignore[valid-type]
     hose_compliance: Q("m^3/Pa", ">=0") = 0.0  # type: ignore[valid-type]
@@ -794,6 +797,14 @@ class DesignSection(_Section):
     )
     # shaft speed bounds: the speed is a design variable; None keeps the requirement's speed
     speed: tuple[Q("rad/s", "positive", _SPEED), Q("rad/s", "positive", _SPEED)] | None = None  # type: ignore[valid-type]
+    # robust sizing over [uncertainty] (vdesign.design.robust): "corners" holds every constraint at its worst
+    # corner of the declared ranges; "yield" meets yield_target (a fraction) on robust_samples samples
+    robust: Literal["none", "corners", "yield"] = "none"
+    yield_target: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
+    # samples of the yield design (default [uncertainty] samples); the check re-samples as many with seed + 1
+    robust_samples: Annotated[int, Field(ge=10), _most(100_000, "each sample is a requirement and a check")] | None = (
+        None
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> DesignSection:
@@ -806,6 +817,10 @@ class DesignSection(_Section):
             raise ValueError("vane_counts: the lower count exceeds the upper")
         if self.piston_counts[0] > self.piston_counts[1]:
             raise ValueError("piston_counts: the lower count exceeds the upper")
+        if self.robust == "yield" and self.yield_target is None:
+            raise ValueError('yield_target: needed with robust = "yield" (the fraction of pumps that must pass)')
+        if self.robust != "yield" and self.yield_target is not None:
+            raise ValueError('yield_target: only with robust = "yield"')
         return self
 
 
