@@ -291,6 +291,7 @@ def pump(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> No
                 report.plot(run.file("pump_curve.png"))
             _commit(run)
         _table(f"pump: {study.name}", report.headline())
+        _defaults(study, "pump")
         typer.echo(f"wrote {run.folder}")
 
 
@@ -338,7 +339,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, f
                 extra={"wall_time_s": summary.wall_time_s},
             )
         _table(f"simulate: {study.name}", row)
-        _defaults(study, "load", "cylinder", "stator", "simulation")
+        _defaults(study, "pump", "load", "cylinder", "circuit", "stator", "simulation")
         typer.echo(f"wrote {run.folder}")
         for warning in _simulation_warnings(summary, result):
             typer.echo(f"warning: {warning}", err=True)
@@ -386,11 +387,11 @@ def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True,
                 result.plot(run.file("efficiency.png"))
             _commit(run)
         columns = ("frequency_Hz", "pump_efficiency_pct", "valve_efficiency_pct", "pump_energy_in_J",
-                   "valve_energy_in_J", "work_out_J", "pump_status", "valve_status", "compared")  # fmt: skip
+                   "valve_energy_in_J", "pump_useful_work_J", "pump_status", "valve_status", "compared")  # fmt: skip
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )
-        _defaults(study, "load", "cylinder", "stator", "simulation")
+        _defaults(study, "pump", "load", "cylinder", "circuit", "stator", "simulation")
         typer.echo(f"wrote {run.folder}")
         if not result.ok:
             failed = [
@@ -443,7 +444,7 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
         if robust is not None:
             _table(f"robust design ({robust.method}) against the nominal one", robust.headline())
         _table("verification", verification.headline())
-        _defaults(study, "load", "cylinder", "stator", "simulation", "requirements")
+        _defaults(study, "load", "cylinder", "circuit", "stator", "simulation", "requirements")
         typer.echo(f"wrote {run.folder}")
         if best is None or not verification.passed:
             raise _fail(f"the chosen design failed verification: {verification.failure_reason()}", EXIT_FAILED)
