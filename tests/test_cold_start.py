@@ -220,3 +220,48 @@ def test_a_design_with_the_cache_filled_imports_neither_cvxpy_nor_scipy(tmp_path
     assert "cvxpy" in first.stdout  # an empty cache: cvxpy compiles the GP once
     again = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert again.stdout.strip() == "[]"
+
+
+def test_a_cache_file_with_non_finite_wrong_typed_or_unreadable_arrays_is_rebuilt(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Adversarial pass (issue 15): a stored program whose arrays are all there and fit together by shape but
+    hold NaN / inf (a damaged disk, a hand-edited file) was used as is, so every warm start failed silently
+    and the file was never rebuilt; integer, complex or text arrays, a directory named like the file and a file
+    the process may not read must all cost one compile. Expected: cvxpy's own starts, for a requirement unlike
+    the thesis rig (oil feed axis, 1450 rpm)."""
+    from vdesign.design import warmstart as ws
+
+    monkeypatch.setenv("VDESIGN_CACHE", str(tmp_path))
+    req, design = _requirement([], ROOT / "tests" / "data" / "feed_axis.toml")
+    counts = range(5, 8)
+    expected = _cvxpy_starts(req, design, design.objective, counts)
+    assert any(s is not None for s in expected)
+    assert _same(_our_starts(req, design, design.objective, counts), expected)
+    (stored,) = tmp_path.glob("gp-*.npz")
+    good = dict(np.load(stored))
+    damaged = [
+        {**good, "q_data": np.full_like(good["q_data"], np.nan)},
+        {**good, "a_data": np.where(np.arange(good["a_data"].size) == 0, np.inf, good["a_data"])},
+        {**good, "q_data": good["q_data"].astype(np.int64)},
+        {**good, "a_data": good["a_data"].astype(complex)},
+        {**good, "layout": good["layout"].astype(str)},
+    ]
+    for broken in damaged:
+        np.savez(stored, **broken)
+        assert _same(_our_starts(req, design, design.objective, counts), expected)
+        assert ws._consistent(dict(np.load(stored)))  # rebuilt, not left damaged
+    stored.unlink()
+    stored.mkdir()  # a directory where the file should be: compiled every time, never an error
+    assert _same(_our_starts(req, design, design.objective, counts), expected)
+    stored.rmdir()
+    np.savez(stored, **good)
+    real_load = np.load
+
+    def unreadable(path: Any, *args: Any, **kwargs: Any) -> Any:  # the tests run as root: chmod 000 reads anyway
+        if Path(path) == stored:
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_load(path, *args, **kwargs)
+
+    monkeypatch.setattr(ws.np, "load", unreadable)
+    assert _same(_our_starts(req, design, design.objective, counts), expected)

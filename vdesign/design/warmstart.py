@@ -430,7 +430,9 @@ def _consistent(a: dict[str, np.ndarray]) -> bool:
         ok = ok and index.size == int(a["a_shape"][0]) == pointer[-1] and not np.any(np.diff(pointer) < 0)
         ok = ok and not np.any((index < 0) | (index >= rows)) and 0 <= offset and offset + size <= n_x
         ok = ok and 0 <= constant <= n_param and all(0 <= c and c + n <= n_param for c, n in columns.tolist())
-        return bool(ok) and a["q_data"].dtype.kind == a["a_data"].dtype.kind == "f"
+        ok = ok and a["q_data"].dtype.kind == a["a_data"].dtype.kind == "f"
+        # a NaN or inf entry (a damaged file) would make every warm start fail silently, never rebuilt
+        return bool(ok and np.isfinite(a["q_data"]).all() and np.isfinite(a["a_data"]).all())
     except (KeyError, TypeError, ValueError, IndexError):
         return False
 
