@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import tomli_w
 from hypothesis import HealthCheck, given, settings
@@ -78,3 +79,128 @@ def test_an_unusable_first_case_names_the_file_and_row(tmp_path: Path, cell: str
     assert result.exit_code == 2
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"error: {cases}: row 2 (the first case): ") and why in lines[0]
+
+
+# ------------------------------------------------------------------ vdesign robust / [uncertainty] (adversarial)
+# A new user's spreads on the oil feed axis (not the thesis rig): ring bore tolerance, tip clearance, oil
+# temperature, load mass. Each test states where its expected value comes from.
+UNCERTAIN = """
+[uncertainty]
+seed = 3
+[uncertainty.inputs]
+"pump.stator_radius" = { tol = ["0 um", "+20 um"] }
+"pump.tip_clearance" = { dist = "triangular", low = "3 um", mode = "6 um", high = "15 um" }
+"fluid.temperature" = { dist = "uniform", low = "30 degC", high = "70 degC" }
+"load.mass" = { dist = "normal", std = "4 kg" }
+"""
+
+
+def _robust_study(tmp_path: Path, extra: str = "", inputs: str | None = None) -> Path:
+    section = UNCERTAIN if inputs is None else UNCERTAIN.split('"pump.stator_radius"')[0] + inputs + "\n"
+    text = f'extends = "{FEED.as_posix()}"\nname = "feed_axis_robust"\n[pump]\ntip_clearance = "6 um"\n'
+    path = tmp_path / "robust_feed.toml"
+    path.write_text(text + section + extra, encoding="utf-8")
+    return path
+
+
+def test_the_weakest_constraint_is_the_one_closest_to_its_limit_not_a_pass_fail_rule(tmp_path: Path) -> None:
+    """``weakest`` ranked ``geometry`` (a rule without a margin, given -inf) first at every tie, so a run in which
+    every constraint passes named it the weakest. Expected: recomputed here from robust.csv: among the
+    constraints of lowest yield, the one whose margin has the lowest 5th percentile (numpy's percentile)."""
+    from vdesign.executors import make_executor
+    from vdesign.robust import plan_robust, run_robust
+    from vdesign.study import load_study
+
+    plan = plan_robust(load_study(_robust_study(tmp_path)), 24, "lhs", 3)
+    (tmp_path / "o").mkdir()
+    pool = make_executor("serial", 1)
+    try:
+        result = run_robust(plan, pool, tmp_path / "o")
+    finally:
+        pool.close()
+    frame = result.to_frame()
+    flags = [c for c in frame.columns if c.startswith("pass_") and c != "pass_all"]
+    yields = {c[5:]: float(frame[c].astype(float).mean()) for c in flags}
+    lowest = min(yields.values())
+    tied = [c for c, y in yields.items() if y == lowest and f"margin_{c}_pct" in frame]
+    assert tied, "the feed axis must have a margin constraint at the lowest yield for this test to bite"
+    p5 = {c: float(np.percentile(frame[f"margin_{c}_pct"].to_numpy(dtype=float), 5)) for c in tied}
+    assert result.weakest() == min(p5, key=lambda c: p5[c])
+    assert result.weakest() != "geometry"
+
+
+def _saltelli_rows(d: int, n: int) -> int:
+    """Saltelli's design without second order terms: base * (d + 2) rows, base the largest power of two with
+    base * (d + 2) <= n, and at least 2 (Saltelli 2002; SALib sample.sobol wants a power of two)."""
+    base = 2
+    while 2 * base * (d + 2) <= n:
+        base *= 2
+    return base * (d + 2)
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(n=st.integers(min_value=1, max_value=200))
+def test_a_sobol_run_of_another_size_than_asked_says_so(tmp_path: Path, n: int) -> None:
+    """``--method sobol --samples 5`` ran 12 samples (and 2000 ran 1536) while the table said only "samples 12":
+    the size the user asked for was silently replaced. Expected: the closed form of the design's size."""
+    from vdesign.robust import plan_robust
+    from vdesign.study import load_study
+
+    plan = plan_robust(load_study(_robust_study(tmp_path)), n, "sobol", 1)
+    rows = _saltelli_rows(4, n)
+    assert len(plan.points) == rows
+    said = [note for note in plan.notes if note.startswith("sobol:")]
+    assert said == ([] if rows == n else [said[0]]) and (rows == n or f"{rows} samples, not the {n} asked" in said[0])
+
+
+def test_a_sweep_section_is_said_not_applied_by_robust(tmp_path: Path) -> None:
+    """A study with [sweep] and [uncertainty] ran robust at the nominal point with the axes silently dropped."""
+    sweep = '\n[sweep]\nevaluate = "pump"\n[sweep.axes]\n"load.mass" = ["30 kg", "60 kg"]\n'
+    out = tmp_path / "o"
+    args = ["robust", str(_robust_study(tmp_path, sweep)), "-o", str(out), "-n", "4", "--no-plots"]
+    result = runner.invoke(app, [*args, "--executor", "serial"])
+    assert result.exit_code == 0, result.output
+    assert "note: [sweep] is not applied" in result.output
+    assert any("[sweep] is not applied" in n for n in json.loads((out / "manifest.json").read_text())
+               ["runs"]["robust"]["sensitivity_notes"])  # fmt: skip
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    key=st.sampled_from(["pump.stator_radius", "pump.rotor_radius", "pump.vane_width", "pump.depth"]),
+    half_mm=st.floats(min_value=41.0, max_value=500.0),
+)
+def test_a_tolerance_wider_than_the_part_names_the_file_and_key(tmp_path: Path, key: str, half_mm: float) -> None:
+    """A band wider than the part (a negative radius at its low end) was refused without the file's name,
+    unlike every other error of the section. Expected: the rule every study error follows (file: key: cause)."""
+    study = _robust_study(tmp_path, inputs=f'"{key}" = {{ tol = "{half_mm} mm" }}')
+    result = runner.invoke(app, ["robust", str(study), "-o", str(tmp_path / "o"), "-n", "4", "--no-plots"])
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: robust_feed.toml: uncertainty.inputs: {key}: ")
+    assert "must be positive" in lines[0] and "Traceback" not in result.output
+
+
+@pytest.mark.parametrize(("low_f", "high_f"), [(60.0, 120.0), (-40.0, 212.0), (32.0, 33.0)])
+def test_a_temperature_range_in_degf_is_read_as_temperatures_and_a_degf_tolerance_as_a_spread(
+    tmp_path: Path, low_f: float, high_f: float
+) -> None:
+    """Expected: the definition of the Fahrenheit scale, K = (F - 32) * 5/9 + 273.15, and a spread of 1 degF
+    = 5/9 K (NIST SP 811, B.8), computed here without pint."""
+    from vdesign.study import load_study
+    from vdesign.uncertainty import parse
+
+    inputs = f'"fluid.temperature" = {{ dist = "uniform", low = "{low_f} degF", high = "{high_f} degF" }}\n'
+    inputs += '"load.mass" = { tol = "±10 degF" }'
+    bad = _robust_study(tmp_path, inputs=inputs)
+    result = runner.invoke(app, ["robust", str(bad), "-o", str(tmp_path / "o"), "-n", "4"])
+    assert result.exit_code == 2 and "load.mass.tol" in result.output  # degF is no spread of a mass
+    spec = parse(
+        load_study(_robust_study(tmp_path, inputs=inputs.splitlines()[0] + '\n"pump.depth" = { tol = "2 um" }'))
+    )
+    low, high = spec.inputs[0].params
+    assert low == pytest.approx((low_f - 32.0) * 5.0 / 9.0 + 273.15, abs=1e-9)
+    assert high == pytest.approx((high_f - 32.0) * 5.0 / 9.0 + 273.15, abs=1e-9)
+    temp = _robust_study(tmp_path, '\n[fluid]\ntemperature = "50 degC"\n', '"fluid.temperature" = { tol = "±10 degF" }')
+    (item,) = parse(load_study(temp)).inputs
+    assert item.params == pytest.approx((323.15 - 50.0 / 9.0, 323.15 + 50.0 / 9.0), abs=1e-9)

@@ -172,6 +172,9 @@ class RobustPlan:
         The settings taken from :data:`DEFAULT_SAMPLES`, :data:`DEFAULT_METHOD`, :data:`DEFAULT_SEED`.
     inert : tuple of str
         Inputs that move no ``vdesign check`` margin over their range (:func:`_inert_inputs`).
+    notes : tuple of str
+        What the run does other than the study or the flags say: a Saltelli design of another size than asked,
+        a ``[sweep]`` section that is not applied.
     """
 
     spec: UncertaintySpec
@@ -185,6 +188,7 @@ class RobustPlan:
     verify: bool
     defaults: tuple[str, ...] = ()
     inert: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
 
     @property
     def evaluator(self) -> str:
@@ -228,6 +232,14 @@ def plan_robust(
         raise ValueError(f"--seed: must be a whole number >= 0, got {seed!r}")
     values = uncertainty.sample(spec, int(samples), method, int(seed))
     inert = _inert_inputs(study, spec)
+    notes = []
+    if len(values) != int(samples):  # sobol: base * (d + 2) rows, base a power of two (unit_sample)
+        notes.append(f"sobol: {len(values)} samples, not the {int(samples)} asked: a Saltelli design of "
+                     f"{len(spec.inputs)} inputs has base * {len(spec.inputs) + 2} rows, base a power of two "
+                     f"(here {len(values) // (len(spec.inputs) + 2)})")  # fmt: skip
+    if study.sweep is not None:
+        notes.append("[sweep] is not applied: vdesign robust samples the study's nominal point only (run a study "
+                     "per sweep point to see the yield along the axes)")  # fmt: skip
     base = {k: v for k, v in study.raw.items() if k != "sweep"}
     base.setdefault("name", study.name)
     points = []
@@ -236,7 +248,7 @@ def plan_robust(
         # the key hashes the study, the values and the sample's number (a Saltelli design repeats rows)
         points.append(Point(index, inputs, _point_key(base, [*inputs, ("#sample", index)])))
     return RobustPlan(spec, base, study.name, method, int(seed), int(samples), values, tuple(points), verify,
-                      tuple(defaults), inert)  # fmt: skip
+                      tuple(defaults), inert, tuple(notes))  # fmt: skip
 
 
 def _inert_inputs(study: Study, spec: UncertaintySpec) -> tuple[str, ...]:
@@ -434,7 +446,7 @@ class RobustResult:
         X = self.plan.values
         columns = ["output", "input", "method", "S1", "S1_conf", "ST", "ST_conf"]
         records: list[dict[str, Any]] = []
-        self.notes = []
+        self.notes = list(self.plan.notes)
         problem = {
             "num_vars": len(spec.inputs),
             "names": list(spec.paths),
@@ -487,14 +499,17 @@ class RobustResult:
         return pd.DataFrame(records, columns=columns)
 
     def weakest(self) -> str | None:
-        """The constraint with the lowest yield (ties: the lowest P5 margin), or None without constraints."""
+        """The constraint with the lowest yield (ties: the lowest P5 margin), or None without constraints.
+
+        A pass/fail rule without a margin (``geometry``) ranks after every constraint with one at the same yield:
+        at equal yield it says nothing about how close a sample came, so it is never the weakest by default."""
         table = self.yield_frame()
         table = table[~table["constraint"].isin(["all", "verification"])]
         if table.empty:
             return None
         q = self.quantile_frame().set_index("statistic")
         p5 = [
-            float(q.loc["P5", f"margin_{c}_pct"]) if f"margin_{c}_pct" in q else -math.inf for c in table["constraint"]
+            float(q.loc["P5", f"margin_{c}_pct"]) if f"margin_{c}_pct" in q else math.inf for c in table["constraint"]
         ]
         table = table.assign(p5=p5)
         return str(table.sort_values(["yield_pct", "p5"], kind="stable").iloc[0]["constraint"])

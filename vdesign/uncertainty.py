@@ -484,7 +484,14 @@ def parse(study: Study) -> UncertaintySpec:
     """The study's ``[uncertainty]`` section resolved against its nominal values (see the module docstring)."""
     if study.uncertainty is None:
         raise StudyError(f"{study.source or study.name}: no [uncertainty] section: nothing is uncertain")
-    return parse_section(study.uncertainty.model_dump(), study)
+    try:
+        return parse_section(study.uncertainty.model_dump(), study)
+    except StudyError as exc:  # name the file, as the errors found when the file is read do
+        if study.source is None:
+            raise
+        from pathlib import Path
+
+        raise StudyError(f"{Path(study.source).name}: {exc}") from None
 
 
 # ---------------------------------------------------------------------------------------------- sampling
