@@ -204,3 +204,40 @@ def test_a_temperature_range_in_degf_is_read_as_temperatures_and_a_degf_toleranc
     temp = _robust_study(tmp_path, '\n[fluid]\ntemperature = "50 degC"\n', '"fluid.temperature" = { tol = "±10 degF" }')
     (item,) = parse(load_study(temp)).inputs
     assert item.params == pytest.approx((323.15 - 50.0 / 9.0, 323.15 + 50.0 / 9.0), abs=1e-9)
+
+
+# ------------------------------------------------------------------------------ piston pumps (adversarial)
+PISTON = ROOT / "studies" / "piston_pump.toml"
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    count=st.integers(min_value=2, max_value=25),
+    pitch_mm=st.floats(min_value=5.0, max_value=60.0),
+    ratio=st.one_of(st.floats(min_value=1.001, max_value=3.0), st.floats(min_value=0.3, max_value=0.95)),
+)
+def test_piston_bores_that_overlap_on_the_pitch_circle_are_refused(
+    tmp_path: Path, count: int, pitch_mm: float, ratio: float
+) -> None:
+    """``vdesign pump`` reported 107.6 cm^3/rev for seven 40 mm bores on a 20 mm pitch radius, bores that
+    overlap. Expected: the closed form of the chord between neighbouring bore centres, 2 R sin(pi/N), computed
+    here; a bore at least that wide cannot be drilled (one line, exit 2), a narrower one is a pump (exit 0)."""
+    import math
+
+    diameter_mm = ratio * 2.0 * pitch_mm * math.sin(math.pi / count)
+    text = PISTON.read_text(encoding="utf-8")
+    for old, new in (("piston_count = 7", f"piston_count = {count}"),
+                     ('piston_diameter = "10 mm"', f'piston_diameter = "{diameter_mm!r} mm"'),
+                     ('pitch_radius = "20 mm"', f'pitch_radius = "{pitch_mm!r} mm"'),
+                     ('speed = "1000 rpm"', 'speed = "1450 rpm"')):  # fmt: skip
+        assert old in text
+        text = text.replace(old, new)
+    study = tmp_path / "bores.toml"
+    study.write_text(text, encoding="utf-8")
+    result = runner.invoke(app, ["pump", str(study), "-o", str(tmp_path / "o"), "--no-plots"])
+    if ratio >= 1.0:
+        assert result.exit_code == 2, result.output
+        lines = result.output.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: pump: piston_diameter ") and "overlap" in lines[0]
+    else:
+        assert result.exit_code == 0, result.output

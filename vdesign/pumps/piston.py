@@ -371,6 +371,17 @@ class PistonPump:
             raise GeometryError(f"max_angle must lie in (0, pi/2) rad, got {self.max_angle!r}")
         if self.leakage < 0.0 or self.chamber_volume < 0.0 or self.loss_torque < 0.0:
             raise GeometryError("leakage, chamber_volume and loss_torque must be >= 0")
+        if N >= 2:  # the bores sit on the pitch circle: neighbours must not overlap (pumps.piston_block)
+            from vdesign.pumps.piston_block import bore_ligament
+
+            d = float(np.sqrt(4.0 * self.piston_area / np.pi))
+            if not float(bore_ligament(d, self.pitch_radius, int(N))) > 0.0:
+                chord = 2.0 * self.pitch_radius * np.sin(np.pi / int(N))
+                raise GeometryError(
+                    f"piston_diameter {d * 1e3:.4g} mm is not less than the {chord * 1e3:.4g} mm between "
+                    f"neighbouring bore centres (2 R sin(pi/N), R = {self.pitch_radius * 1e3:.4g} mm, N = {N}): "
+                    "the bores overlap"
+                )
 
     @property
     def max_control(self) -> float:
