@@ -8,6 +8,7 @@ the test states (a name is printed as written; a bad file names itself and the r
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -241,3 +242,49 @@ def test_piston_bores_that_overlap_on_the_pitch_circle_are_refused(
         assert len(lines) == 1 and lines[0].startswith("error: pump: piston_diameter ") and "overlap" in lines[0]
     else:
         assert result.exit_code == 0, result.output
+
+
+# ------------------------------------------------------------------------- motor catalogue rows (adversarial)
+HEADER = "name,rated_torque_Nm,peak_torque_Nm,rated_speed_rpm,max_speed_rpm\n"
+
+
+def _catalogue(tmp_path: Path, rows: str) -> Path:
+    path = tmp_path / "motors.csv"
+    path.write_text(HEADER + rows, encoding="utf-8")
+    return path
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(rated=st.floats(min_value=0.1, max_value=100.0), share=st.floats(min_value=0.01, max_value=0.99))
+def test_a_motor_whose_peak_torque_is_below_its_continuous_torque_is_refused(
+    tmp_path: Path, rated: float, share: float
+) -> None:
+    """A row with peak < rated torque (columns swapped) was taken as a motor. Expected: the rule of every servo
+    datasheet (the instantaneous maximum is at least the continuous torque); equal is allowed."""
+    from vdesign.drive import MotorError, load_motors
+
+    peak = rated * share
+    with pytest.raises(MotorError, match=r"row 2 \(M1\) peak_torque_Nm: .* below its continuous torque"):
+        load_motors(_catalogue(tmp_path, f"M1,{rated!r},{peak!r},3000,6000\n"))
+    (motor,) = load_motors(_catalogue(tmp_path, f"M1,{rated!r},{rated!r},3000,3000\n"))
+    assert motor.peak_torque == rated
+
+
+@pytest.mark.parametrize(
+    ("rows", "message"),
+    [
+        ("M1,5,10,3000,6000\nM2,5,10,3000,6000\nM1,6,12,3000,6000\n", r"row 4 name: 'M1' is already row 2"),
+        ("M1,5,10,6000,3000\n", r"row 2 \(M1\) max_speed_rpm: 3000 is below its rated speed 6000 rpm"),
+        ("M1,5\n", r"row 2 has 2 cells, the header 5 columns"),
+        ("M1,5,10,3000,6000,7,8\n", r"row 2 has 7 cells, the header 5 columns"),
+    ],
+)
+def test_a_catalogue_row_that_cannot_be_a_motor_names_its_row(tmp_path: Path, rows: str, message: str) -> None:
+    """Duplicate names (which motor is picked?), a top speed below the rated one, and rows of the wrong width
+    (the message said "5 columns expected, another number found"). Expected: one line naming file and row."""
+    cat = _catalogue(tmp_path, rows)
+    result = runner.invoke(app, ["check", str(FEED), "-o", str(tmp_path / "o"), "--motors", str(cat), "--no-plots"])
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {cat}: ")
+    assert re.search(message, lines[0]), lines[0]

@@ -148,7 +148,7 @@ def test_the_bundled_catalogue_checks_the_peak(tmp_path: Path) -> None:
         ("name,standstill_torque_Nm,rated_speed_rpm\nX,-1,100\n", "row 2 standstill_torque_Nm: must be a positive"),
         ("name,standstill_torque_Nm,rated_speed_rpm\nX,1,nan\n", "row 2 rated_speed_rpm: must be a positive"),
         ("name,standstill_torque_Nm,rated_speed_rpm\n,1,100\n", "row 2 name: empty"),
-        ("name,standstill_torque_Nm,rated_speed_rpm\nX,1,100,7\n", "row 2 has 3 columns"),
+        ("name,standstill_torque_Nm,rated_speed_rpm\nX,1,100,7\n", "row 2 has 4 cells, the header 3 columns"),
         ("name,standstill_torque_Nm,rated_speed_rpm\n", "no motors"),
         ("name,standstill_torque_Nm,peak_torque_Nm,rated_speed_rpm\nX,1,0,100\n", "row 2 peak_torque_Nm"),
     ],
@@ -228,7 +228,8 @@ def test_design_with_the_catalogue_respects_the_largest_motor(tmp_path: Path) ->
     free_limit = vd.drive(free.best_study).torque_limit
     cat = tmp_path / "motors.csv"
     peak = 0.997 * free_limit  # just below what the free design needs at p_max (the least is about 1 % lower)
-    cat.write_text(f"name,standstill_torque_Nm,peak_torque_Nm,rated_speed_rpm\nbig,1.0,{peak!r},3000\n")
+    # the continuous torque equal to the peak (a datasheet's peak is never below it): only the peak can bind
+    cat.write_text(f"name,standstill_torque_Nm,peak_torque_Nm,rated_speed_rpm\nbig,{peak!r},{peak!r},3000\n")
     held = vd.design(base.with_changes({"design.motor": "catalogue", "design.motors": str(cat)}), verify=False)
     assert "margin_motor_peak_pct" in held.to_frame()
     limit = vd.drive(held.best_study, cat).torque_limit

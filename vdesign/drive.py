@@ -157,9 +157,12 @@ def load_motors(path: str | Path | None = None) -> tuple[Motor, ...]:
     if "standstill_torque_Nm" not in header and "rated_torque_Nm" not in header:
         raise MotorError(f"{path}: no column 'rated_torque_Nm' or 'standstill_torque_Nm' (the continuous torque)")
     motors = []
+    seen: dict[str, int] = {}
     for number, row in enumerate(reader, start=2):
         if None in row or any(v is None for v in row.values()):
-            raise MotorError(f"{path}: row {number} has {len(header)} columns expected, another number found")
+            extra = dict(row).get(None) or []  # DictReader: the cells past the header
+            cells = sum(1 for k, v in row.items() if k is not None and v is not None) + len(list(extra))
+            raise MotorError(f"{path}: row {number} has {cells} cells, the header {len(header)} columns")
 
         def cell(column: str, required: bool, row: dict[str, str] = row, number: int = number) -> float:
             raw = (row.get(column) or "").strip()
@@ -179,6 +182,23 @@ def load_motors(path: str | Path | None = None) -> tuple[Motor, ...]:
         standstill, rated = cell("standstill_torque_Nm", False), cell("rated_torque_Nm", False)
         if math.isnan(standstill) and math.isnan(rated):
             raise MotorError(f"{path}: row {number} ({name}): neither rated_torque_Nm nor standstill_torque_Nm given")
+        if name in seen:
+            raise MotorError(f"{path}: row {number} name: {name!r} is already row {seen[name]} (names pick a motor)")
+        seen[name] = number
+        # a datasheet's instantaneous maximum is never below its continuous torques, nor its top speed below the
+        # rated one: a row that says so has its columns swapped or mistyped
+        peak, top, rated_rpm = (
+            cell("peak_torque_Nm", False),
+            cell("max_speed_rpm", False),
+            cell("rated_speed_rpm", True),
+        )
+        continuous = max((t for t in (standstill, rated) if not math.isnan(t)), default=math.nan)
+        if peak < continuous:
+            raise MotorError(f"{path}: row {number} ({name}) peak_torque_Nm: {peak:g} is below its continuous "
+                             f"torque {continuous:g} N m (the peak is at least the continuous torque)")  # fmt: skip
+        if top < rated_rpm:
+            raise MotorError(f"{path}: row {number} ({name}) max_speed_rpm: {top:g} is below its rated speed "
+                             f"{rated_rpm:g} rpm")  # fmt: skip
         motors.append(
             Motor(
                 name=name,
