@@ -53,7 +53,7 @@ def test_a_motor_name_with_markup_prints_as_written(tmp_path: Path, name: str) -
     out = tmp_path / "out"
     result = runner.invoke(app, ["check", str(FEED), "-o", str(out), "--motors", str(cat), "--no-plots"])
     assert result.exit_code in (0, 1) and "internal error" not in result.output, result.output
-    assert name in result.output
+    assert name.strip() in result.output  # the catalogue strips cells, as csv readers do
 
 
 @pytest.mark.parametrize("blank", ["", " ", "\t"])
