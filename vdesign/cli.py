@@ -220,6 +220,7 @@ def pump(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> No
                 report.plot(run.file("pump_curve.png"))
             _commit(run)
         _table(f"pump: {study.name}", report.headline())
+        _defaults(study, "pump")
         typer.echo(f"wrote {run.folder}")
 
 
@@ -267,7 +268,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, f
                 extra={"wall_time_s": summary.wall_time_s},
             )
         _table(f"simulate: {study.name}", row)
-        _defaults(study, "load", "cylinder", "stator", "simulation")
+        _defaults(study, "pump", "load", "cylinder", "circuit", "stator", "simulation")
         typer.echo(f"wrote {run.folder}")
         for warning in _simulation_warnings(summary, result):
             typer.echo(f"warning: {warning}", err=True)
@@ -315,11 +316,11 @@ def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True,
                 result.plot(run.file("efficiency.png"))
             _commit(run)
         columns = ("frequency_Hz", "pump_efficiency_pct", "valve_efficiency_pct", "pump_energy_in_J",
-                   "valve_energy_in_J", "work_out_J", "pump_status", "valve_status", "compared")  # fmt: skip
+                   "valve_energy_in_J", "pump_useful_work_J", "pump_status", "valve_status", "compared")  # fmt: skip
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )
-        _defaults(study, "load", "cylinder", "stator", "simulation")
+        _defaults(study, "pump", "load", "cylinder", "circuit", "stator", "simulation")
         typer.echo(f"wrote {run.folder}")
         if not result.ok:
             failed = [
@@ -342,14 +343,23 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
 
         study = load_study(study_file)
         _budget(study, "design", force)
+        robust = None
         with open_run(out, study.name, "design", study) as run:
             try:
-                result = run_design(study)
+                if study.design is not None and study.design.robust != "none":
+                    from vdesign.design.robust import run_robust_design
+
+                    robust = run_robust_design(study)  # [design] robust: the robust design is the result
+                    result = robust.robust
+                else:
+                    result = run_design(study)
             except InfeasibleRequirement as exc:
                 raise _fail(str(exc), EXIT_FAILED) from None
             # every file is staged: a failure below (verification, plot, full disk) leaves the folder as it was
             write_best_study(result, study, run.file("design_best.toml"))
             write_csv(result.to_frame(), run.file("design.csv"))
+            if robust is not None:
+                write_csv(robust.to_frame(), run.file("robust_design.csv"))
             write_csv(result.sensitivity_frame(), run.file("sensitivity.csv"))
             verification = run_verification(result, study)
             write_csv(verification.to_frame(), run.file("verify.csv"))
@@ -360,11 +370,15 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
             _commit(run, solver_options=result.solver_options)
         best = result.best
         _table(f"design: {study.name} (best of {len(result.rows)} {result.count_name}s)", result.headline())
+        if robust is not None:
+            _table(f"robust design ({robust.method}) against the nominal one", robust.headline())
         _table("verification", verification.headline())
-        _defaults(study, "load", "cylinder", "stator", "simulation", "requirements")
+        _defaults(study, "load", "cylinder", "circuit", "stator", "simulation", "requirements")
         typer.echo(f"wrote {run.folder}")
         if best is None or not verification.passed:
             raise _fail(f"the chosen design failed verification: {verification.failure_reason()}", EXIT_FAILED)
+        if robust is not None and not robust.passed:
+            raise _fail(f"the robust design ({robust.method}) falls short: {robust.shortfall()}", EXIT_FAILED)
 
 
 MotorsOpt = Annotated[
@@ -476,6 +490,9 @@ def sweep(
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        if study.design is not None and study.design.robust != "none":
+            raise _fail(f'design.robust: vdesign sweep sizes nominal designs; set robust = "none" for a sweep, or run '
+                        f'vdesign design on a point for its {study.design.robust} design')  # fmt: skip
         if scheduler is None and executor in ("local", "dask"):
             workers = _cap_workers(workers)
         _budget(study, "sweep", force, points=_sweep_points(study, cases), workers=workers)
