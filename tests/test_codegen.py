@@ -134,7 +134,7 @@ def test_parametrised_loop_agrees_with_the_loop_with_numbers_built_in(case, fres
     assert isinstance(sim._parametric_loop(setup, 10), sim._ParamLoop)
     t = new.time
     ref = sim.sample(setup.trajectory, t)
-    inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t])
+    inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t, np.zeros_like(t)])
     old_loop = sim._Loop(setup, t.size)
     rec, _, status, _ = sim._run_chunks(old_loop, inputs, t)
     old = old_loop.unpack(rec)[0]

@@ -53,6 +53,7 @@ from vdesign.plants.linear import LINEAR, LinearParams
 from vdesign.plants.pump_cylinder import PUMP_CYLINDER, PumpCylinderParams, PumpTorque
 from vdesign.plants.valve_cylinder import VALVE_CYLINDER, ValveCylinderParams
 from vdesign.pump_report import build_fluid, build_pump
+from vdesign.pumps.piston import PistonPump
 from vdesign.simulate import SimulationSetup
 from vdesign.study import Study, StudyError
 from vdesign.trajectory import Trajectory
@@ -205,7 +206,7 @@ def _circuit(study: Study, cyl: Cylinder, bulk: float, load: Load) -> Circuit:
     t = np.arange(max(2, int(round(traj.duration * rate)))) / rate
     ref = sample(traj, t)
     v_peak = float(np.max(np.abs(ref.velocity)))
-    force = np.asarray(load_demand(load, ref.position, ref.velocity, ref.acceleration), dtype=float)
+    force = np.asarray(load_demand(load, ref.position, ref.velocity, ref.acceleration, t), dtype=float)
     dp_peak = max(float(np.max(force, initial=0.0)) / cyl.area_a, float(-np.min(force, initial=0.0)) / cyl.area_b)
     try:
         valve = spec.valve(max(cyl.area_a * v_peak, 1e-9))
@@ -243,7 +244,11 @@ def pump_torque(pump: Any) -> PumpTorque:
 
 
 def _pump_numbers(study: Study) -> tuple[float, float, float]:
-    """``(k_p, L_f, travel)``: study overrides first, else the pump model."""
+    """``(k_p, L_f, travel)``: study overrides first, else the pump model.
+
+    A piston pump's plant input is its stroke ``y = R_p tan(a)`` [m] (half the piston stroke), so ``k_p y`` is
+    ehss eq 16 exactly with ``k_p = omega N A_p / pi`` [m^2/s], and the travel is ``R_p tan(a_max)``.
+    """
     k_override = getattr(study.pump, "pump_constant", None)
     l_override = study.pump.leakage_coefficient
     if study.pump.type == "vane":
@@ -251,7 +256,10 @@ def _pump_numbers(study: Study) -> tuple[float, float, float]:
         k_p = k_override if k_override is not None else pump.pump_constant()
         l_f = l_override if l_override is not None else pump.leakage_coefficient()
         return float(k_p), float(l_f), float(pump.max_control)
-    raise _fail("pump.type", "the pump-cylinder plant needs a vane pump (stator offset input)")
+    piston = piston_pump(study)
+    k_p = k_override if k_override is not None else piston.speed * piston.piston_count * piston.piston_area / math.pi
+    travel = piston.pitch_radius * math.tan(piston.max_angle)
+    return float(k_p), float(piston.leakage_coefficient()), float(travel)
 
 
 def plant_from_study(study: Study) -> tuple[Plant, Any]:
@@ -290,6 +298,7 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
         spring=ld.spring,
         preload=ld.preload,
         force=ld.force,
+        profiles=load_profiles(study),
     )
     k_p, l_f, max_offset = _pump_numbers(study)
     st = study.stator
@@ -322,10 +331,51 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
         precharge=p_c,
         initial_position=c.initial_position,
         cavitation_width=max(min(0.02 * p_c, 5e3), 100.0),
-        torque=pump_torque(vane_pump(study)),
+        torque=pump_torque(vane_pump(study)) if study.pump.type == "vane" else piston_torque(piston_pump(study)),
         circuit=circuit,
     )
     return params
+
+
+def piston_pump(study: Study) -> PistonPump:
+    """The study's :class:`vdesign.pumps.piston.PistonPump`, or a StudyError naming ``pump.type``."""
+    pump = build_pump(study)
+    if not isinstance(pump, PistonPump):
+        raise _fail("pump.type", 'this needs a piston pump (type = "piston")')
+    return pump
+
+
+def piston_torque(pump: Any) -> PumpTorque:
+    """The shaft-torque numbers of a :class:`vdesign.pumps.piston.PistonPump`: its constant ``loss_torque`` (the
+    ehss seed gives no mechanical loss model) over the ideal ``D dp / (2 pi)``."""
+    return PumpTorque(speed=float(pump.speed), friction=float(pump.loss_torque))
+
+
+def load_profiles(study: Study) -> tuple[Any, ...]:
+    """The ``[[load.profile]]`` tables as :class:`vdesign.load_profile.ForceProfile` (files relative to the study)."""
+    from pathlib import Path
+
+    from vdesign.load_profile import ForceProfile, ProfileError, read_profile_csv
+
+    profiles = []
+    for i, prof in enumerate(study.load.profile):
+        key = f"load.profile[{i}]"
+        try:
+            if prof.file is not None:
+                path = Path(prof.file)
+                if not path.is_absolute() and study.source is not None:
+                    path = Path(study.source).parent / path
+                if not path.is_file():
+                    raise _fail(f"{key}.file", f"no such file {str(path)!r}")
+                profiles.append(read_profile_csv(path))
+            else:
+                points = prof.time if prof.time is not None else prof.position
+                assert points is not None and prof.force is not None  # LoadProfileSection._one_table
+                profiles.append(ForceProfile("time" if prof.time is not None else "position", tuple(points),
+                                             tuple(prof.force)))  # fmt: skip
+        except ProfileError as exc:
+            raise _fail(key, str(exc)) from None
+    return tuple(profiles)
 
 
 #: Relief-valve pressure override (rise over cracking at full flow) as a fraction of the supply pressure above
@@ -496,7 +546,7 @@ def _duty(study: Study, params: PumpCylinderParams, traj: Trajectory) -> tuple[n
     rate = study.simulation.control_rate
     t = np.arange(max(2, int(round(traj.duration * rate)))) / rate
     ref = sample(traj, t)
-    force = np.asarray(load_demand(params.load, ref.position, ref.velocity, ref.acceleration), dtype=float)
+    force = np.asarray(load_demand(params.load, ref.position, ref.velocity, ref.acceleration, t), dtype=float)
     return force, np.asarray(ref.velocity, dtype=float), np.gradient(force, t)
 
 
@@ -507,9 +557,93 @@ def controller_from_study(study: Study, plant: Plant, params: Any) -> Controller
     plant (:func:`auto_gains`, rules of :mod:`vdesign.control.tuning`); gains written in the study win, key by
     key. ``tuning = "given"`` takes every gain from the study (the schema requires them).
     """
+    inner = _feedback_law(study, plant, params)
+    if study.swashplate is None:
+        return inner
+    return stepper_drive(study, plant, params, inner)
+
+
+def stepper_drive(study: Study, plant: Plant, params: Any, inner: Controller) -> Controller:
+    """``inner`` behind the study's stepper-driven swashplate (:class:`vdesign.control.stepped.StepperDriven`)."""
+    from vdesign.control.stepped import StepperDriven
+    from vdesign.pumps.piston import SwashplateParameters
+    from vdesign.pumps.stepper import Stepper
+
+    sw = study.swashplate
+    assert sw is not None
+    if study.pump.type != "piston" or plant is not PUMP_CYLINDER:
+        raise _fail("swashplate", "a stepper-driven swashplate drives a piston pump ([pump] type = \"piston\") on the "
+                    "pump-cylinder plant")  # fmt: skip
+    pump = piston_pump(study)
+
+    def value(key: str) -> float:
+        v = getattr(sw, key)
+        assert v is not None  # SwashplateSection._complete
+        return float(v)
+
+    stepper = Stepper(value("step_angle"), value("max_step_rate"), value("max_acceleration"), value("holding_torque"))
+    if stepper.step_angle > pump.max_angle:
+        raise _fail("swashplate.step_angle", f"{math.degrees(stepper.step_angle):g} deg is above the pump's max_angle "
+                    f"({math.degrees(pump.max_angle):g} deg): the swashplate could not move")  # fmt: skip
+    swash = SwashplateParameters(
+        inertia=value("inertia"),
+        coulomb_torque=value("coulomb_torque"),
+        damping=value("damping"),
+        pressure_torque_1=value("pressure_torque_1"),
+        pressure_torque_2=value("pressure_torque_2"),
+        barrel_torque_1=value("barrel_torque_1"),
+        barrel_torque_2=value("barrel_torque_2"),
+    )
+    return StepperDriven(inner, stepper, swash, pitch_radius=pump.pitch_radius, max_angle=pump.max_angle)
+
+
+def velocity_controller(study: Study, plant: Plant, params: Any) -> Controller:
+    """The PID of a velocity loop (:class:`vdesign.control.velocity.VelocityPID`), gains and filter as written."""
+    from vdesign.control.velocity import VelocityPID
+
+    ctl, sensor = study.controller, study.sensor
+    if ctl.type != "pid":
+        raise _fail("controller.type", f"a velocity loop runs a pid; {ctl.type} is written for position tracking "
+                    "(its model or law tracks a position reference and its derivatives)")  # fmt: skip
+    if ctl.kp is None:
+        raise _fail("controller.kp", "a velocity loop needs its gains written (auto tuning is for position loops)")
+    if ctl.error_scale is None:
+        raise _fail("controller.error_scale", "a velocity loop needs the velocity one unit of error stands for "
+                    '(e.g. "1 cm/s"): the gains act on the error in that unit')  # fmt: skip
+    if sensor.velocity_filter is None or sensor.velocity_cutoff is None:
+        key = "sensor.velocity_filter" if sensor.velocity_filter is None else "sensor.velocity_cutoff"
+        raise _fail(key, "a velocity loop measures the velocity by a filtered difference of the position: give "
+                    'velocity_filter ("first-order" or "second-order") and velocity_cutoff')  # fmt: skip
+    dt = 1.0 / study.simulation.control_rate
+    if not sensor.velocity_cutoff < 0.5 / dt:
+        raise _fail("sensor.velocity_cutoff", f"{sensor.velocity_cutoff:g} Hz is not below the Nyquist frequency "
+                    f"{0.5 / dt:g} Hz of the control rate")  # fmt: skip
+    limit = plant.input_limit(params)
+    return VelocityPID(
+        kp=float(ctl.kp),
+        ki=float(ctl.ki or 0.0),
+        kd=float(ctl.kd or 0.0),
+        error_scale=float(ctl.error_scale),
+        dt=dt,
+        limit=limit,
+        cutoff=float(sensor.velocity_cutoff),
+        order=1 if sensor.velocity_filter == "first-order" else 2,
+        sensor_range=sensor.range,
+        derivative_filter=ctl.derivative_filter,
+        command_scale=ctl.command_scale,
+    )
+
+
+def _feedback_law(study: Study, plant: Plant, params: Any) -> Controller:
+    """The study's feedback law before any actuator drive (:func:`controller_from_study`)."""
     ctl = study.controller
     dt = 1.0 / study.simulation.control_rate
     limit = plant.input_limit(params)
+    if study.trajectory.quantity == "velocity":
+        return velocity_controller(study, plant, params)
+    for key in ("error_scale", "command_scale"):
+        if key in ctl.model_fields_set:
+            raise _fail(f"controller.{key}", 'is for a velocity loop ([trajectory] quantity = "velocity")')
     if ctl.type == "open-loop":
         return OpenLoop(dt=dt, limit=limit)
     if ctl.type == "lqg":
@@ -733,6 +867,8 @@ def trajectory_from_study(study: Study) -> Trajectory:
         column=tr.column,
         time_column=tr.time_column,
         unit=tr.unit,
+        quantity=tr.quantity,
+        origin=study.cylinder.initial_position,
     )
 
 
@@ -746,6 +882,12 @@ def _check_reach(study: Study, plant: Plant, params: Any, traj: Trajectory) -> N
     except TrajectoryError as exc:
         raise StudyError(str(exc)) from None
     key = "trajectory.amplitude" if traj.kind != "csv" else "trajectory.column"
+    if traj.quantity == "velocity":
+        if isinstance(params, (PumpCylinderParams, ValveCylinderParams)) and peak >= params.cylinder.stroke / 2.0:
+            half = params.cylinder.stroke / 2.0
+            raise _fail("trajectory.duration", f"the velocity reference carries the piston {peak * 1e3:g} mm from "
+                        f"mid-stroke, beyond the {half * 1e3:g} mm half stroke (cylinder.stroke)")  # fmt: skip
+        return
     if study.controller.type == "open-loop":
         limit = plant.input_limit(params)
         if peak > limit * (1 + 1e-9):
@@ -874,6 +1016,8 @@ def setup_from_study(study: Study) -> SimulationSetup:
         substeps=sim.substeps,
         metrics_start=sim.metrics_start,
         name=study.name,
+        position_noise=study.sensor.position_noise,
+        noise_seed=sim.seed,
     )
 
 

@@ -155,7 +155,7 @@ def _required_charge(result: Any) -> float:
     if cyl is None or load is None:
         return float("nan")
     ref = result.reference
-    force = np.asarray(load_demand(load, ref.position, ref.velocity, ref.acceleration), dtype=float)
+    force = np.asarray(load_demand(load, ref.position, ref.velocity, ref.acceleration, result.time), dtype=float)
     circuit = getattr(p, "circuit", None)
     if circuit is None:
         spec = CircuitSpec(kind="closed")

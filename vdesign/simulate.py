@@ -97,6 +97,10 @@ class SimulationSetup:
         Errors in :meth:`SimulationResult.summary` are taken from this time on [s].
     name : str
         Study name.
+    position_noise : float
+        Rms of the white noise on the measured position (the potentiometer) [m]; 0 for an ideal sensor.
+    noise_seed : int
+        Seed of that noise (``numpy.random.default_rng``).
     """
 
     plant: Plant
@@ -110,6 +114,8 @@ class SimulationSetup:
     substeps: int = 2
     metrics_start: float = 0.0
     name: str = "study"
+    position_noise: float = 0.0
+    noise_seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -134,10 +140,13 @@ class TrackingSummary:
     balance_residual_pct: float = float("nan")
     output_suffix: str = "_mm"  # column unit of the errors: "_mm", or a state-space model's output unit
     input_suffix: str = "_mm"  # column unit of the actuator: stator offset, or the model's input unit
+    # velocity metrics of a velocity loop and the stepper's missed steps (vdesign.control.velocity, .stepped)
+    extra: dict[str, float] = field(default_factory=dict)
 
     def to_row(self) -> dict[str, Any]:
         """The summary as ``{column: value}`` (error and offset columns in the run's units)."""
-        row = {k: v for k, v in self.__dict__.items() if k not in ("output_suffix", "input_suffix")}
+        row = {k: v for k, v in self.__dict__.items() if k not in ("output_suffix", "input_suffix", "extra")}
+        row |= self.extra
         renames = {
             "rms_error_mm": f"rms_error{self.output_suffix}",
             "max_error_mm": f"max_error{self.output_suffix}",
@@ -198,6 +207,9 @@ class SimulationResult:
     final_state: np.ndarray = field(default_factory=lambda: np.zeros(0))
     plant_name: str = ""
     params: Any = None
+    controller_states: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    controller_columns: tuple[tuple[str, int, float], ...] = ()
+    quantity: str = "position"
 
     @property
     def ok(self) -> bool:
@@ -241,6 +253,18 @@ class SimulationResult:
         cav = diagnose(self)
         # a state-space plant's output is in its own units (no metres to turn into millimetres)
         scale = 1.0 if self.plant_name == "statespace" else 1e3
+        extra: dict[str, float] = {}
+        if self.quantity == "velocity":
+            from vdesign.control.velocity import velocity_metrics
+
+            extra |= velocity_metrics(
+                self.time, self.outputs["velocity"], self.reference.velocity, self.metrics_start
+            ).to_row()
+        for column, index, factor in self.controller_columns:
+            if column == "missed_steps":  # an open-loop stepper's lost steps over the run (vdesign.pumps.stepper)
+                done = self.controller_states[:, index] if self.controller_states.size else np.zeros(1)
+                finite = done[np.isfinite(done)]
+                extra["missed_steps"] = float(finite[-1] * factor) if finite.size else float("nan")
         return TrackingSummary(
             **summary_numbers(self, self.metrics_start),
             status=self.status,
@@ -255,6 +279,7 @@ class SimulationResult:
             cavitation_run_pct=cav.run_pct,
             output_suffix=_unit_suffix(getattr(self.params, "output_unit", "")) if scale == 1.0 else "_mm",
             input_suffix=_unit_suffix(getattr(self.params, "input_unit", "")) if scale == 1.0 else "_mm",
+            extra=extra,
         )
 
     def to_frame(self) -> Any:
@@ -301,6 +326,13 @@ class SimulationResult:
             cols["valve_flow_a_L_min"] = out["valve_flow_a"] * 6e4
             cols["valve_flow_b_L_min"] = out["valve_flow_b"] * 6e4
             cols["supply_pressure_bar"] = out["supply_pressure"] * 1e-5
+        if self.quantity == "velocity":
+            cols["velocity_reference_mm_s"] = self.reference.velocity * 1e3
+            cols["velocity_error_mm_s"] = (out["velocity"] - self.reference.velocity) * 1e3
+        for column, index, factor in self.controller_columns:  # measured velocity, swash angle, missed steps
+            cols[column] = self.controller_states[:, index] * factor
+        if "load_force" in out:
+            cols["load_force_N"] = out["load_force"]
         if "kinetic_energy" in out:
             cols["kinetic_energy_J"] = out["kinetic_energy"]
         shaft = out.get("shaft_power", out.get("supply_shaft_power"))
@@ -389,36 +421,41 @@ def _assemble_loop(
 ) -> tuple[Any, Any, Any, Any, tuple[str, ...]]:
     """One control period of the closed loop: ``(s, inp, s_next, record, output_names)`` as symbols.
 
-    ``s`` = scaled plant states, controller states, input delay line, held input; ``inp`` = reference (4) and
-    ``t_k``; ``record`` = plant states, command, outputs and the quadratures of ``advance(z, u, t_k)``.
+    ``s`` = scaled plant states, controller states, input delay line, held input; ``inp`` = reference (4),
+    ``t_k`` and the position sensor's noise at ``t_k`` (added to the ``position`` the controller measures);
+    ``record`` = plant states, command, outputs, the quadratures of ``advance(z, u, t_k)`` and the controller's
+    next state.
     """
     import casadi as ca
 
     n, nc, d = layout
     ns_loop = n + nc + d + 1
     s = sym.sym("s", ns_loop)
-    inp = sym.sym("inp", 5)  # reference (4) and t_k
+    inp = sym.sym("inp", N_INPUTS)  # reference (4), t_k, position noise
     zk = s[0:n]
     xc = s[n : n + nc]
     buf = s[n + nc : n + nc + d]
     u_held = s[n + nc + d]
     xk = zk * scale
     t_k = inp[4]
-    meas = plant.outputs(xk, u_held, p)
+    meas = dict(plant_outputs(plant, xk, u_held, p, t_k))
+    meas["position"] = meas["position"] + inp[5]  # the sensor's noise; the plant's own position is unchanged
     ref = Reference(inp[0], inp[1], inp[2], inp[3])
     xc_in = xc if nc > 0 else np.zeros(0)
     u_cmd, xc_next = ctl.law(xc_in, t_k, meas, ref)
     u_plant = buf[0] if d > 0 else u_cmd
     buf_next = [buf[i] for i in range(1, d)] + [u_cmd] if d > 0 else []
     z_next, q = advance(zk, u_plant, t_k)
-    out = plant.outputs(xk, u_plant, p)
+    out = plant_outputs(plant, xk, u_plant, p, t_k)
     output_names = tuple(out)
     parts = [z_next]
+    xc_col = None
     if nc > 0:
-        parts.append(ca.reshape(xc_next, nc, 1) if not isinstance(xc_next, np.ndarray) else ca.DM(xc_next))
+        xc_col = ca.reshape(xc_next, nc, 1) if not isinstance(xc_next, np.ndarray) else ca.DM(xc_next)
+        parts.append(xc_col)
     parts += buf_next + [u_plant]
     s_next = ca.vertcat(*parts)
-    record = ca.vertcat(xk, u_cmd, *[out[k] for k in output_names], q)
+    record = ca.vertcat(xk, u_cmd, *[out[k] for k in output_names], q, *([xc_col] if xc_col is not None else []))
     return s, inp, s_next, record, output_names
 
 
@@ -430,7 +467,7 @@ def _rk_rhs(plant: Plant, p: Any, scale: Any, n: int, extra: Any) -> tuple[Any, 
     u = ca.SX.sym("u")
     tau = ca.SX.sym("tau")
     xs = z * scale
-    powers = plant.power_terms(xs, u, p)
+    powers = plant_power_terms(plant, xs, u, p, tau)
     quad = ca.vertcat(*powers.values()) if powers else ca.SX.zeros(0, 1)
     ode = plant.f(tau, xs, u, p) / scale
     # f and power_terms each rebuild the plant's intermediate terms: common subexpressions merged once here
@@ -455,6 +492,11 @@ class _Records:
         k += len(self.output_names)
         energy = {name: rec[k + i] for i, name in enumerate(self.power_names)}
         return states, cmd, outs, energy
+
+    def controller_record(self, rec: np.ndarray) -> np.ndarray:
+        """The controller's state after each sample, shape (samples, controller states)."""
+        k = self.layout[0] + 1 + len(self.output_names) + len(self.power_names)
+        return rec[k : k + self.layout[1]].T
 
 
 class _Loop(_Records):
@@ -499,7 +541,7 @@ class _Loop(_Records):
             tk = ca.SX.sym("tk")
             tau = ca.SX.sym("tau")
             xs = z * sdm
-            powers = plant.power_terms(xs, u, p)
+            powers = plant_power_terms(plant, xs, u, p, tk + tau)
             self.power_names = tuple(powers)
             quad = ca.vertcat(*powers.values()) if powers else ca.SX.zeros(0, 1)
             ode = plant.f(tk + tau, xs, u, p) / sdm
@@ -828,7 +870,7 @@ def _build_structure(
         s_try = (
             s0 if trial == 0 else s0 * (1.0 + 0.01 * rng.standard_normal(s0.size)) + 0.01 * rng.standard_normal(s0.size)
         )
-        inp_try = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if trial == 0 else rng.standard_normal(5) * 1e-2
+        inp_try = np.zeros(N_INPUTS) if trial == 0 else rng.standard_normal(N_INPUTS) * 1e-2
         a = np.concatenate([np.array(v).ravel() for v in step(s_try, inp_try, c_num)])
         b = np.concatenate([np.array(v).ravel() for v in reference.step(s_try, inp_try)])
         # CasADi folds built-in constants ((2 x) 3 -> 6 x): the two differ by rounding, not more
@@ -862,7 +904,10 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
     t = np.arange(n_samples) / rate
     ref = sample(setup.trajectory, t)
     loop = _parametric_loop(setup, n_samples) or _Loop(setup, n_samples)
-    inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t])
+    noise = np.zeros_like(t)
+    if setup.position_noise > 0.0:
+        noise = np.random.default_rng(setup.noise_seed).normal(0.0, setup.position_noise, t.size)
+    inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t, noise])
     rec, s_last, status, message = _run_chunks(loop, inputs, t, physical_bounds(loop.names, setup.params))
     if status == "ok":
         message = f"completed {n_samples} samples{loop.delay_note}"
@@ -870,6 +915,7 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         pad = np.full((rec.shape[0], n_samples - rec.shape[1]), np.nan)
         rec = np.hstack([rec, pad])
     states, cmd, outs, energy = loop.unpack(rec)
+    ctl_states = loop.controller_record(rec)
     final = s_last[: loop.layout[0]] * loop.scale
     result = SimulationResult(
         status=status,
@@ -889,6 +935,9 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         final_state=np.asarray(final, dtype=float).reshape(-1),
         plant_name=setup.plant.name,
         params=setup.params,
+        controller_states=ctl_states,
+        controller_columns=tuple(getattr(setup.controller, "columns", ())),
+        quantity=setup.trajectory.quantity,
     )
     if status != "ok":  # a run that cavitated before it stopped says so: the cause is often the charge
         from dataclasses import replace
@@ -899,6 +948,24 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         if note:
             result = replace(result, message=f"{message}; before that, {note}")
     return result
+
+
+#: Inputs of one loop sample: the reference and its three derivatives, the time, the position sensor's noise.
+N_INPUTS = 6
+
+
+def plant_outputs(plant: Plant, x: Any, u: Any, p: Any, t: Any) -> dict[str, Any]:
+    """``plant.outputs`` at time ``t`` for a plant whose load changes in time (``plant.timed``), else without it."""
+    if plant.timed is not None and plant.timed(p):
+        return plant.outputs(x, u, p, t)  # type: ignore[call-arg]
+    return plant.outputs(x, u, p)
+
+
+def plant_power_terms(plant: Plant, x: Any, u: Any, p: Any, t: Any) -> dict[str, Any]:
+    """``plant.power_terms`` at time ``t`` for a timed plant (:func:`plant_outputs`), else without it."""
+    if plant.timed is not None and plant.timed(p):
+        return plant.power_terms(x, u, p, t)  # type: ignore[call-arg]
+    return plant.power_terms(x, u, p)
 
 
 #: Largest pressure any state may reach before a run counts as diverged [Pa] (10 kbar: an order of magnitude

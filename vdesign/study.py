@@ -440,10 +440,48 @@ class CylinderSection(_Section):
     stop_damping: Q("N*s/m", ">=0") = 1.0e4  # type: ignore[valid-type]
 
 
+class LoadProfileSection(_Section):
+    """``[[load.profile]]``: a load force over time or position (:mod:`vdesign.load_profile`), positive opposing
+    +x (ehss eq 31 ``F_L``); linear between points, a step where two points share an abscissa.
+
+    Give ``time`` or ``position`` with ``force`` (lists of quantities, one force per point), or ``file``: a CSV of
+    ``time_<unit>`` or ``position_<unit>`` and ``force_<unit>`` (relative to the study file).
+    """
+
+    time: list[Q("s", ">=0")] | None = None  # type: ignore[valid-type]
+    position: list[Q("m")] | None = None  # type: ignore[valid-type]
+    force: list[Q("N")] | None = None  # type: ignore[valid-type]
+    file: str | None = None
+
+    @model_validator(mode="after")
+    def _one_table(self) -> LoadProfileSection:
+        axes = [k for k in ("time", "position") if getattr(self, k) is not None]
+        if self.file is not None:
+            if axes or self.force is not None:
+                raise ValueError("file: give a CSV file or the time/position and force lists, not both")
+            return self
+        if len(axes) != 1:
+            raise ValueError("give time or position (one of them) with force, or a file")
+        if self.force is None:
+            raise ValueError(f"force: the profile over {axes[0]} needs one force per point")
+        points = getattr(self, axes[0])
+        if len(points) != len(self.force):
+            raise ValueError(f"force: {len(self.force)} forces for {len(points)} {axes[0]} points")
+        if len(points) > 100_000:
+            raise ValueError(f"{axes[0]}: {len(points)} points is above the limit 100000 (use a file)")
+        return self
+
+
+def _profiles(value: Any) -> Any:
+    """``[load.profile]`` (one table) or ``[[load.profile]]`` (several): always a list."""
+    return [value] if isinstance(value, dict) else value
+
+
 class LoadSection(_Section):
     """``[load]``: what the rod moves; the mass defines the problem and has no default.
 
-    Friction, spring and external force are zero unless given (the run lists them as defaults used).
+    Friction, spring and external force are zero unless given (the run lists them as defaults used). ``profile``:
+    load forces that change in time or with position (:class:`LoadProfileSection`), added to the rest.
     """
 
     mass: Q("kg", "positive", _MASS) | None = None  # type: ignore[valid-type]
@@ -453,6 +491,9 @@ class LoadSection(_Section):
     preload: Q("N", "any", _FORCE) = 0.0  # type: ignore[valid-type]
     force: Q("N", "any", _FORCE) = 0.0  # type: ignore[valid-type]
     coulomb_velocity: Q("m/s", "positive") = 1.0e-3  # type: ignore[valid-type]
+    profile: Annotated[list[LoadProfileSection], BeforeValidator(_profiles), _most(32, "profiles add up")] = Field(
+        default_factory=list
+    )
 
 
 class CircuitSection(_Section):
@@ -525,6 +566,11 @@ class ControllerSection(_Section):
     ki: Q("1/s") | None = None  # type: ignore[valid-type]
     kd: Q("s") | None = None  # type: ignore[valid-type]
     derivative_filter: Q("s", "positive") | None = None  # type: ignore[valid-type]
+    # a velocity loop ([trajectory] quantity = "velocity"): the velocity error one unit of the gains' error stands for;
+    # the pid's output is then a fraction of the full actuator command (vdesign.control.velocity)
+    error_scale: Q("m/s", "positive") | None = None  # type: ignore[valid-type]
+    # ... and the pid output that is the full actuator command (1: the output is that fraction itself)
+    command_scale: Annotated[float, Field(gt=0.0)] = 1.0
     # smith predictor model (thesis eq 3-3)
     model_gain: Q("1/s^2", "positive") | None = None  # type: ignore[valid-type]
     model_pole: Q("1/s", ">=0") | None = None  # type: ignore[valid-type]
@@ -568,10 +614,31 @@ class ControllerSection(_Section):
         return self
 
 
-class TrajectorySection(_Section):
-    """``[trajectory]``: the reference the actuator tracks (or the offset command, for open-loop)."""
+def _velocity_quantities(data: Any) -> Any:
+    """A velocity reference's ``amplitude`` and ``offset`` read as velocities (m/s), for ``quantity = "velocity"``."""
+    if not isinstance(data, dict) or data.get("quantity") != "velocity":
+        return data
+    converted = dict(data)
+    for key in ("amplitude", "offset"):
+        if key in converted:
+            try:
+                converted[key] = to_si(converted[key], "m/s")
+            except UnitError as exc:
+                raise ValueError(f"{key}: a velocity reference takes a velocity ({exc})") from None
+    return converted
 
-    type: Literal["step", "sine", "random", "csv"] = "sine"
+
+class TrajectorySection(_Section):
+    """``[trajectory]``: the reference the actuator tracks (or the offset command, for open-loop).
+
+    ``quantity`` says what the reference is and so what the loop controls: the piston ``"position"`` or its
+    ``"velocity"`` (then ``amplitude`` and ``offset`` are velocities, a csv column is in a velocity ``unit``, and
+    the velocity is measured as ``[sensor]`` says). ``ramp``: linear from ``offset`` to ``offset + amplitude`` over
+    ``rise_time`` from ``start``.
+    """
+
+    quantity: Literal["position", "velocity"] = "position"
+    type: Literal["step", "ramp", "sine", "random", "csv"] = "sine"
     amplitude: Q("m") = 0.02  # type: ignore[valid-type]
     frequency: Q("Hz", "positive", _FREQUENCY, _MAX_HZ) = 1.0  # type: ignore[valid-type]
     duration: Q("s", "positive", _TIME, _MAX_DURATION) = 5.0  # type: ignore[valid-type]
@@ -585,10 +652,14 @@ class TrajectorySection(_Section):
     unit: str = "mm"
     rise_time: Q("s", ">=0") = 0.0  # type: ignore[valid-type]
 
+    _velocity = model_validator(mode="before")(_velocity_quantities)
+
     @model_validator(mode="after")
     def _complete(self) -> TrajectorySection:
         if self.type == "csv" and (self.file is None or self.column is None):
             raise ValueError("csv trajectory needs file and column")
+        if self.type == "ramp" and not self.rise_time > 0.0:
+            raise ValueError("rise_time: a ramp needs its duration (a positive rise_time)")
         return self
 
 
@@ -606,6 +677,54 @@ class SimulationSection(_Section):
         _most(1000, "the integrator step adapts to the plant's stiffness by itself; more only asks for work"),
     ] = 2
     metrics_start: Q("s", ">=0") = 0.0  # type: ignore[valid-type]
+
+
+class SensorSection(_Section):
+    """``[sensor]``: how the loop measures the piston (ehss sec. 2: a potentiometer; velocity by differentiation).
+
+    A velocity loop differences the position over one sample and smooths it by a Butterworth low-pass of
+    ``velocity_filter`` order at ``velocity_cutoff`` (:mod:`vdesign.control.velocity`): both are required for one,
+    no filter fits every rig. ``position_noise`` is the rms of white noise on the reading (0: an ideal sensor; seeded
+    by ``[simulation] seed``); ``range`` the potentiometer's useful track, centred on mid-stroke (None: the whole
+    stroke is read).
+    """
+
+    velocity_filter: Literal["first-order", "second-order"] | None = None
+    velocity_cutoff: Q("Hz", "positive", _FREQUENCY, _MAX_HZ) | None = None  # type: ignore[valid-type]
+    position_noise: Q("m", ">=0", _CLEARANCE) = 0.0  # type: ignore[valid-type]
+    range: Q("m", "positive", _STROKE) | None = None  # type: ignore[valid-type]
+
+
+class SwashplateSection(_Section):
+    """``[swashplate]``: the stepper motor that sets a piston pump's swash angle and the moment it works against.
+
+    The motor (ehss sec. 3.1.1, :mod:`vdesign.pumps.stepper`): ``step_angle`` per (micro)step, ``max_step_rate``
+    [steps/s, written in Hz], ``max_acceleration`` [steps/s^2, Hz/s], ``holding_torque``. The moment (ehss eqs
+    10-14, :func:`vdesign.pumps.piston.swashplate_torque`): ``inertia`` J_p, ``coulomb_torque`` T_fc, ``damping``
+    B_p, ``pressure_torque_1`` K_p1, ``pressure_torque_2`` K_p2, ``barrel_torque_1`` S_1, ``barrel_torque_2`` S_2.
+    Every key is required: the seed gives none of them, and a missed-step count against an unknown moment says
+    nothing.
+    """
+
+    actuator: Literal["stepper"] = "stepper"
+    step_angle: Q("rad", "positive") | None = None  # type: ignore[valid-type]
+    max_step_rate: Q("Hz", "positive") | None = None  # type: ignore[valid-type]
+    max_acceleration: Q("Hz/s", "positive") | None = None  # type: ignore[valid-type]
+    holding_torque: Q("N*m", "positive") | None = None  # type: ignore[valid-type]
+    inertia: Q("kg*m^2", ">=0") | None = None  # type: ignore[valid-type]
+    coulomb_torque: Q("N*m", ">=0") | None = None  # type: ignore[valid-type]
+    damping: Q("N*m*s/rad", ">=0") | None = None  # type: ignore[valid-type]
+    pressure_torque_1: Q("N*m/Pa") | None = None  # type: ignore[valid-type]
+    pressure_torque_2: Q("N*m/(Pa*rad)") | None = None  # type: ignore[valid-type]
+    barrel_torque_1: Q("N*m") | None = None  # type: ignore[valid-type]
+    barrel_torque_2: Q("N*m/rad") | None = None  # type: ignore[valid-type]
+
+    @model_validator(mode="after")
+    def _complete(self) -> SwashplateSection:
+        missing = [k for k in type(self).model_fields if k != "actuator" and getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"a stepper-driven swashplate needs {', '.join(missing)}")
+        return self
 
 
 if TYPE_CHECKING:  # Q() builds the validated type at run time; the checker sees the SI float it yields
@@ -834,6 +953,8 @@ _SECTION_NAMES = (
     "controller",
     "trajectory",
     "simulation",
+    "sensor",
+    "swashplate",
     "efficiency",
     "valve",
     "supply",
@@ -881,6 +1002,8 @@ _SECTIONS: dict[str, type[_Section]] = {
     "controller": ControllerSection,
     "trajectory": TrajectorySection,
     "simulation": SimulationSection,
+    "sensor": SensorSection,
+    "swashplate": SwashplateSection,
     "efficiency": EfficiencySection,
     "valve": ValveSection,
     "supply": SupplySection,
@@ -1012,6 +1135,8 @@ class Study(_Section):
     controller: ControllerSection = ControllerSection()  # smc, gains tuned to the plant (vdesign.control.tuning)
     trajectory: TrajectorySection = TrajectorySection()
     simulation: SimulationSection = SimulationSection()
+    sensor: SensorSection = SensorSection()
+    swashplate: SwashplateSection | None = None
     efficiency: EfficiencySection = EfficiencySection()
     valve: ValveSection | None = None
     supply: SupplySection | None = None

@@ -40,6 +40,8 @@ NUMPY = SimpleNamespace(
     maximum=np.maximum,
     minimum=np.minimum,
     where=np.where,
+    floor=np.floor,
+    sign=np.sign,
     pi=np.pi,
     symbolic=False,
 )
@@ -67,6 +69,8 @@ def _casadi_namespace() -> SimpleNamespace:
             maximum=ca.fmax,
             minimum=ca.fmin,
             where=ca.if_else,
+            floor=ca.floor,
+            sign=ca.sign,
             pi=np.pi,
             symbolic=True,
         )

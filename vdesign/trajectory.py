@@ -1,12 +1,17 @@
 """Reference trajectories and their derivatives, sampled at the control rate.
 
-``step`` (optionally smoothed over ``rise_time`` by a C3 septic polynomial), ``sine``, ``random``
+``step`` (optionally smoothed over ``rise_time`` by a C3 septic polynomial), ``ramp`` (linear from ``offset`` to
+``offset + amplitude`` over ``rise_time``), ``sine``, ``random``
 (band-limited: a seeded sum of sines with random phases up to ``bandwidth``) and ``csv`` (a column of a
 file). A ``rise_time`` fades a sine or random signal in: it is multiplied by the same septic ``s(tau/T_r)``,
 which rises from 0 to 1 with its first three derivatives zero at both ends, so the reference and its first
 three derivatives start from rest and stay continuous (C3) into the full signal. Derivatives up to the third
 (the sliding-mode controller needs the reference jerk) are analytic for step, sine and random, and taken
 from a zero-phase low-pass-filtered signal for csv.
+
+``quantity = "velocity"`` makes the signal a *velocity* reference [m/s] (ehss sec. 5: constant-velocity steps):
+the samples' ``velocity`` is the signal, ``acceleration`` and ``jerk`` its first two derivatives, and
+``position`` its integral from ``origin`` (trapezoidal, on a grid of at most 1 ms, interpolated at ``t``).
 
 Examples
 --------
@@ -16,6 +21,10 @@ Examples
 [0.0, 0.02]
 >>> round(float(ref.velocity[0]), 6)  # 2 pi f A
 0.125664
+>>> v = Trajectory(kind="step", amplitude=0.02, duration=2.0, quantity="velocity")
+>>> ref = sample(v, np.array([0.5, 1.0]))
+>>> [round(float(x), 6) for x in ref.velocity], [round(float(x), 6) for x in ref.position]
+([0.02, 0.02], [0.01, 0.02])
 """
 
 from __future__ import annotations
@@ -40,10 +49,11 @@ class Trajectory:
 
     Parameters
     ----------
-    kind : {"step", "sine", "random", "csv"}
+    kind : {"step", "ramp", "sine", "random", "csv"}
         Signal type.
     amplitude : float
-        Step height, sine amplitude or peak of the random signal [m] (stator offset [m] for open loop).
+        Step height, sine amplitude or peak of the random signal [m] (stator offset [m] for open loop; [m/s]
+        for a velocity reference).
     frequency : float
         Sine frequency [Hz].
     duration : float
@@ -53,17 +63,21 @@ class Trajectory:
     start : float
         Time the step/sine/random signal begins [s]; before it the reference is ``offset``.
     rise_time : float
-        Smoothing time of the step, fade-in time of a sine or random signal [s] (0: an ideal step, a sine at
-        full amplitude from ``start``).
+        Smoothing time of the step, duration of the ramp, fade-in time of a sine or random signal [s] (0: an ideal
+        step, a sine at full amplitude from ``start``; a ramp needs it positive).
     bandwidth : float
         Highest frequency of the random signal, and the derivative filter corner for csv [Hz].
     seed : int
         Random seed.
     file, column, time_column, unit : str
         CSV source: the file, the value column, the time column [s] and the value column's unit.
+    quantity : {"position", "velocity"}
+        What the signal is, and so what the loop controls: the piston position [m] or its velocity [m/s].
+    origin : float
+        Position at ``t = 0`` the integral of a velocity reference starts from [m].
     """
 
-    kind: Literal["step", "sine", "random", "csv"] = "sine"
+    kind: Literal["step", "ramp", "sine", "random", "csv"] = "sine"
     amplitude: float = 0.02
     frequency: float = 1.0
     duration: float = 5.0
@@ -76,6 +90,8 @@ class Trajectory:
     column: str | None = None
     time_column: str = "time_s"
     unit: str = "mm"
+    quantity: Literal["position", "velocity"] = "position"
+    origin: float = 0.0
 
     @property
     def nominal_amplitude(self) -> float:
@@ -155,7 +171,7 @@ def _read_csv(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
         if name not in frame.columns:
             raise TrajectoryError(f"{key}: no column {name!r} in {path.name} (columns: {', '.join(frame.columns)})")
     try:
-        factor = to_si(f"1 {traj.unit}", "m")
+        factor = to_si(f"1 {traj.unit}", "m/s" if traj.quantity == "velocity" else "m")
     except UnitError as exc:
         raise TrajectoryError(f"trajectory.unit: {exc}") from None
     time = frame[traj.time_column].to_numpy(float)
@@ -188,6 +204,9 @@ def _filtered_derivatives(t: np.ndarray, x: np.ndarray, corner: float) -> Refere
 def sample(traj: Trajectory, t: np.ndarray) -> ReferenceSamples:
     """The reference and its first three derivatives at times ``t`` [s] (``t`` evenly spaced for csv).
 
+    A velocity reference (``quantity = "velocity"``) is returned as position (its integral from ``origin``),
+    velocity, acceleration and jerk (module docstring).
+
     Parameters
     ----------
     traj : Trajectory
@@ -201,6 +220,32 @@ def sample(traj: Trajectory, t: np.ndarray) -> ReferenceSamples:
         Position [m] and its derivatives.
     """
     t = np.asarray(t, dtype=float)
+    if traj.quantity == "velocity":
+        return _velocity_samples(traj, t)
+    return _signal(traj, t)
+
+
+def _velocity_samples(traj: Trajectory, t: np.ndarray) -> ReferenceSamples:
+    """A velocity signal as reference samples: its integral (from ``origin``), itself, its two derivatives."""
+    v = _signal(traj, t)
+    if t.size == 0:
+        return ReferenceSamples(v.position, v.position, v.velocity, v.acceleration)
+    end = max(float(np.max(t)), 0.0)
+    n = max(int(math.ceil(end / 1e-3)), 1) + 1  # a grid of at most 1 ms steps
+    grid = np.linspace(0.0, end, n)
+    if traj.kind == "csv":  # the file's own samples, interpolated
+        time, value = _read_csv(traj)
+        vg = np.interp(grid, time, value)
+    else:
+        vg = _signal(traj, grid).position
+    from scipy.integrate import cumulative_trapezoid
+
+    pos = traj.origin + cumulative_trapezoid(vg, grid, initial=0.0) if n > 1 else np.full(1, traj.origin)
+    return ReferenceSamples(np.interp(t, grid, pos), v.position, v.velocity, v.acceleration)
+
+
+def _signal(traj: Trajectory, t: np.ndarray) -> ReferenceSamples:
+    """The signal (position or velocity, as ``quantity`` says) and its first three derivatives at ``t``."""
     on = (t >= traj.start).astype(float)
     tau = np.maximum(t - traj.start, 0.0)
     zeros = np.zeros_like(t)
@@ -211,6 +256,13 @@ def sample(traj: Trajectory, t: np.ndarray) -> ReferenceSamples:
             a = traj.amplitude
             return ReferenceSamples(traj.offset + a * s0, a * s1 / tr, a * s2 / tr**2, a * s3 / tr**3)
         return ReferenceSamples(traj.offset + traj.amplitude * on, zeros, zeros.copy(), zeros.copy())
+    if traj.kind == "ramp":
+        if not traj.rise_time > 0.0:
+            raise TrajectoryError("trajectory.rise_time: a ramp needs a positive rise time (its duration)")
+        rising = (tau < traj.rise_time) * on
+        slope = traj.amplitude / traj.rise_time
+        value = traj.offset + traj.amplitude * np.minimum(tau / traj.rise_time, 1.0)
+        return ReferenceSamples(value, slope * rising, zeros, zeros.copy())
     if traj.kind == "sine":
         w = 2.0 * math.pi * traj.frequency
         amp = traj.amplitude * on

@@ -1,4 +1,4 @@
-"""The load the rod moves: mass, viscous and Coulomb friction, spring, constant force.
+"""The load the rod moves: mass, viscous and Coulomb friction, spring, constant force, force profiles.
 
 Examples
 --------
@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
+from vdesign.load_profile import ForceProfile, profile_force
 from vdesign.symbolic import math_for
 
 __all__ = ["Load", "LoadForces", "load_forces"]
@@ -38,6 +39,8 @@ class Load:
         Spring force at ``x = 0`` [N], opposing +x when positive.
     force : float
         Constant external force on the rod, positive in +x [N].
+    profiles : tuple of ForceProfile
+        Load forces over time or position (:mod:`vdesign.load_profile`), positive opposing +x [N]; they add.
     """
 
     mass: float
@@ -47,6 +50,12 @@ class Load:
     spring: float = 0.0
     preload: float = 0.0
     force: float = 0.0
+    profiles: tuple[ForceProfile, ...] = ()
+
+    @property
+    def timed(self) -> bool:
+        """True when a profile changes the force in time (plants then pass the time to :func:`load_forces`)."""
+        return any(prof.axis == "time" for prof in self.profiles)
 
     def __post_init__(self) -> None:
         if not self.mass > 0.0:
@@ -72,19 +81,25 @@ class LoadForces(NamedTuple):
         return self.viscous + self.coulomb + self.spring + self.external
 
 
-def load_forces(load: Load, x: Any, v: Any) -> LoadForces:
-    """Forces resisting the piston at position ``x`` [m] and velocity ``v`` [m/s].
+def load_forces(load: Load, x: Any, v: Any, t: Any = None) -> LoadForces:
+    """Forces resisting the piston at position ``x`` [m], velocity ``v`` [m/s] and time ``t`` [s].
 
     Notes
     -----
     Viscous ``b_p v``; Coulomb ``f_c tanh(v / v_s)`` (a smooth sign, so CVODES and the SMC's derivative of
     f_c exist; error against ``f_c sign(v)`` below 4 % for ``|v| > 2 v_s``); spring ``k x + F_0``; the
-    external force enters with its sign reversed (it is resisting when negative).
+    external force enters with its sign reversed (it is resisting when negative); the profiles
+    (:func:`vdesign.load_profile.profile_force`) add as they are, resisting. With ``t = None`` a time profile is
+    left out: that is a controller's model, which does not know the load's schedule; every plant passes ``t``.
     """
     ns = math_for(x, v)
+    external = -load.force + 0.0 * v
+    for prof in load.profiles:
+        if prof.axis == "position" or t is not None:
+            external = external + profile_force(prof, t, x)
     return LoadForces(
         viscous=load.viscous * v,
         coulomb=load.coulomb * ns.tanh(v / load.coulomb_velocity),
         spring=load.spring * x + load.preload,
-        external=-load.force + 0.0 * v,
+        external=external,
     )

@@ -119,7 +119,8 @@ def _with_values(p: PumpCylinderParams, values: dict[str, Any]) -> PumpCylinderP
     load_fields = {"damping": "viscous", "coulomb": "coulomb"}
     top_fields = {"bulk_modulus": "bulk_modulus", "pump_constant": "pump_constant", "leakage": "leakage_coefficient"}
     if not symbolic:
-        load = replace(p.load, **{load_fields[k]: float(v) for k, v in values.items() if k in load_fields})
+        changes: dict[str, Any] = {load_fields[k]: float(v) for k, v in values.items() if k in load_fields}
+        load = replace(p.load, **changes)
         top: dict[str, Any] = {top_fields[k]: float(v) for k, v in values.items() if k in top_fields}
         return replace(p, load=load, **top)
     load = copy.copy(p.load)

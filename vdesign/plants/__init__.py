@@ -88,6 +88,9 @@ class Plant:
     stiffness_probes : callable or None
         ``(params, x0) -> list of states`` where the plant is stiffest beyond the generic probes of
         :func:`vdesign.simulate._probe_states` (e.g. a valve wide open at a small metering drop); ``None``: none.
+    timed : callable or None
+        ``params -> bool``: True when the plant's load changes in time (:mod:`vdesign.load_profile`); its
+        ``outputs`` and ``power_terms`` then take the time as a fourth argument ``t`` [s]. ``None``: never.
     """
 
     name: str
@@ -100,3 +103,4 @@ class Plant:
     input_delay: Callable[[Any], float]
     input_limit: Callable[[Any], float]
     stiffness_probes: Callable[[Any, np.ndarray], list[np.ndarray]] | None = None
+    timed: Callable[[Any], bool] | None = None

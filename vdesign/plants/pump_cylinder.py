@@ -245,7 +245,7 @@ def _offset(x: Any, u: Any, p: PumpCylinderParams) -> Any:
     return clip_offset(p.stator, x[4]) if p.stator.has_states else clip_offset(p.stator, u)
 
 
-def _terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
+def _terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, Any]:
     """Every intermediate quantity, once (f, outputs and power_terms all read from here)."""
     pos, vel, pa, pb = x[0], x[1], x[2], x[3]
     cyl = p.cylinder
@@ -270,10 +270,10 @@ def _terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
     )
     dpa = dpa + vapour_relaxation(pa, p.vapour_pressure, p.cavitation_width)
     dpb = dpb + vapour_relaxation(pb, p.vapour_pressure, p.cavitation_width)
-    loads = load_forces(p.load, pos, vel)
+    loads = load_forces(p.load, pos, vel, t)
     f_stop, stop_spring, stop_damping = end_stop_force(cyl, pos, vel)
     f_amb = AMBIENT_PRESSURE * (cyl.area_a - cyl.area_b)
-    acc = model_acceleration(x, p) + f_stop / p.load.mass
+    acc = model_acceleration(x, p, t) + f_stop / p.load.mass
     shaft: dict[str, Any] = {}
     if p.torque is not None:
         ns = math_for(pa, pb)
@@ -307,7 +307,7 @@ def _terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
 
 def f(t: Any, x: Any, u: Any, p: PumpCylinderParams) -> Any:
     """State derivative of the pump-controlled cylinder (module docstring; thesis eqs 4-1, 4-3, 4-4)."""
-    tm = _terms(x, u, p)
+    tm = _terms(x, u, p, t)
     rates = [x[1], tm["acc"], tm["dpa"], tm["dpb"]]
     if p.stator.has_states:
         rates += list(stator_rates(p.stator, x[4], x[5], u))
@@ -316,9 +316,10 @@ def f(t: Any, x: Any, u: Any, p: PumpCylinderParams) -> Any:
     return vector(rates)
 
 
-def outputs(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
-    """Named outputs [SI]: position, velocity, acceleration, offset, pressures, pump and chamber flows, powers."""
-    tm = _terms(x, u, p)
+def outputs(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, Any]:
+    """Named outputs [SI]: position, velocity, acceleration, offset, pressures, pump and chamber flows, powers
+    (and ``load_force``, the external load opposing +x, when the load has profiles; ``t`` [s] for time ones)."""
+    tm = _terms(x, u, p, t)
     return {
         "position": x[0],
         "velocity": x[1],
@@ -340,6 +341,7 @@ def outputs(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
         ),
         "kinetic_energy": 0.5 * p.load.mass * x[1] * x[1],
         "spring_energy": 0.5 * p.load.spring * x[0] * x[0] + p.load.preload * x[0],
+        **({"load_force": tm["loads"].external} if p.load.profiles else {}),
         **(
             {"shaft_torque": tm["shaft"]["shaft_torque"], "shaft_power": p.torque.speed * tm["shaft"]["shaft_torque"]}
             if p.torque is not None
@@ -348,7 +350,7 @@ def outputs(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
     }
 
 
-def power_terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
+def power_terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, Any]:
     """Instantaneous powers [W] named in :data:`POWER_TERMS`.
 
     ``pump_hydraulic = Q_pump (Pa - Pb)``; ``leakage = L_f (Pa - Pb)^2``; ``compression = Pa (Qa - a_a v) +
@@ -357,9 +359,9 @@ def power_terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
     ``(p_amb (a_a - a_b) - F) v``. With a :class:`PumpTorque`, also :data:`SHAFT_TERMS`: ``shaft = w tau``
     (thesis eq 5-1), ``pump_drag = w drag``, ``pump_friction = w (friction + friction_slope |dp|)``. A charged
     circuit adds :data:`CIRCUIT_TERMS` (check valves, accumulator gas or charge pump) and its valve flows to
-    ``compression``.
+    ``compression``. ``t`` [s]: the time of a load that changes in time.
     """
-    tm = _terms(x, u, p)
+    tm = _terms(x, u, p, t)
     vel = x[1]
     loads = tm["loads"]
     cyl = p.cylinder
@@ -397,9 +399,10 @@ def power_terms(x: Any, u: Any, p: PumpCylinderParams) -> dict[str, Any]:
     }
 
 
-def model_acceleration(x: Any, p: PumpCylinderParams) -> Any:
-    """Acceleration from position, velocity and pressures, end stops left out (thesis eq 4-1) [m/s^2]."""
-    loads = load_forces(p.load, x[0], x[1])
+def model_acceleration(x: Any, p: PumpCylinderParams, t: Any = None) -> Any:
+    """Acceleration from position, velocity and pressures, end stops left out (thesis eq 4-1) [m/s^2] (a load
+    profile over time only with ``t`` [s]: a controller's model does not know the schedule)."""
+    loads = load_forces(p.load, x[0], x[1], t)
     return (piston_force(p.cylinder, x[2], x[3]) - loads.total) / p.load.mass
 
 
@@ -462,4 +465,5 @@ PUMP_CYLINDER = Plant(
     power_terms=power_terms,
     input_delay=_input_delay,
     input_limit=_input_limit,
+    timed=lambda p: p.load.timed,
 )

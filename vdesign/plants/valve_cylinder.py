@@ -242,7 +242,7 @@ def initial_state(p: ValveCylinderParams) -> np.ndarray:
     return np.array(x0)
 
 
-def _terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
+def _terms(x: Any, u: Any, p: ValveCylinderParams, t: Any = None) -> dict[str, Any]:
     """Every intermediate quantity, once (f, outputs and power_terms all read from here)."""
     xv, vv, pos, vel, pa, pb = x[0], x[1], x[2], x[3], x[4], x[5]
     cyl, supply = p.cylinder, p.supply
@@ -260,7 +260,7 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
     # a step that overshot below p_v would stay there (g = 0): flash back to it, as the pump plant does
     dpa = dpa + vapour_relaxation(pa, p.vapour_pressure, p.cavitation_width)
     dpb = dpb + vapour_relaxation(pb, p.vapour_pressure, p.cavitation_width)
-    loads = load_forces(p.load, pos, vel)
+    loads = load_forces(p.load, pos, vel, t)
     f_stop, stop_spring, stop_damping = end_stop_force(cyl, pos, vel)
     f_amb = AMBIENT_PRESSURE * (cyl.area_a - cyl.area_b)
     acc = (piston_force(cyl, pa, pb) - loads.total + f_stop) / p.load.mass  # ehss eq 31, thesis eq 4-1
@@ -296,23 +296,24 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
 
 def f(t: Any, x: Any, u: Any, p: ValveCylinderParams) -> Any:
     """State derivative of the valve-controlled cylinder (module docstring; ehss eqs 20-32)."""
-    tm = _terms(x, u, p)
+    tm = _terms(x, u, p, t)
     rates = [x[1], tm["spool_acc"], x[3], tm["acc"], tm["dpa"], tm["dpb"]]
     if p.has_supply_state:
         rates.append(tm["dps"])
     return vector(rates)
 
 
-def outputs(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
+def outputs(x: Any, u: Any, p: ValveCylinderParams, t: Any = None) -> dict[str, Any]:
     """Named outputs [SI].
 
     The standard outputs (``offset`` is the metering spool position, clipped to the stroke, and
     ``pump_flow`` the supply pump's delivery) plus ``spool``, ``supply_pressure``, ``supply_flow`` (into the
     P port), ``return_flow``, ``flow_a``, ``flow_b``, ``relief_flow``, the edge flows ``flow_pa`` ...
     ``flow_bt``, the edge throttling powers ``throttle_pa`` ... ``throttle_bt`` and ``throttle_power``,
-    ``supply_shaft_power``, ``kinetic_energy`` and ``spring_energy``.
+    ``supply_shaft_power``, ``kinetic_energy`` and ``spring_energy`` (and ``load_force``, opposing +x, when the load
+    has profiles; ``t`` [s] for time ones).
     """
-    tm = _terms(x, u, p)
+    tm = _terms(x, u, p, t)
     q, loss = tm["flows"], tm["losses"]
     return {
         "position": x[2],
@@ -341,10 +342,11 @@ def outputs(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
         "supply_shaft_power": tm["supply"].shaft,
         "kinetic_energy": 0.5 * p.load.mass * x[3] * x[3],
         "spring_energy": 0.5 * p.load.spring * x[2] * x[2] + p.load.preload * x[2],
+        **({"load_force": tm["loads"].external} if p.load.profiles else {}),
     }
 
 
-def power_terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
+def power_terms(x: Any, u: Any, p: ValveCylinderParams, t: Any = None) -> dict[str, Any]:
     """Instantaneous powers [W] named in :data:`POWER_TERMS` (hydraulic powers relative to tank, ``p_t``).
 
     ``supply_shaft = max(pump_hydraulic, 0)/eta`` and ``pump_loss = supply_shaft - pump_hydraulic`` with a lumped
@@ -354,9 +356,9 @@ def power_terms(x: Any, u: Any, p: ValveCylinderParams) -> dict[str, Any]:
     (p_s - p_t)(Q_pump - Q_relief - Q_P)``, ``supply_hydraulic = (p_s - p_t) Q_P``; ``throttle_*`` ``Q dp``
     per metering edge; ``compression = (P_a - p_t)(Q_a - a_a v) + (P_b - p_t)(Q_b + a_b v)``; the mechanical
     terms as the pump plant's; ``external = (p_amb (a_a - a_b) - p_t (a_a - a_b) - F) v`` (work on the outside
-    world, the ambient terms cancel for a vented tank).
+    world, the ambient terms cancel for a vented tank); ``t`` [s]: the time of a load that changes in time.
     """
-    tm = _terms(x, u, p)
+    tm = _terms(x, u, p, t)
     vel = x[3]
     pt = tm["pt"]
     cyl, loads, sup, loss, q = p.cylinder, tm["loads"], tm["supply"], tm["losses"], tm["flows"]
@@ -422,6 +424,7 @@ VALVE_CYLINDER = Plant(
     input_delay=_input_delay,
     input_limit=_input_limit,
     stiffness_probes=_stiffness_probes,
+    timed=lambda p: p.load.timed,
 )
 
 
@@ -632,7 +635,7 @@ class DriveCheck:
         )
 
 
-def load_demand(load: Load, position: Any, velocity: Any, acceleration: Any) -> Any:
+def load_demand(load: Load, position: Any, velocity: Any, acceleration: Any, time: Any = None) -> Any:
     """Force the actuator must exert on the load along a trajectory [N] (ehss eq 31 / thesis eq 4-1).
 
     Parameters
@@ -641,6 +644,8 @@ def load_demand(load: Load, position: Any, velocity: Any, acceleration: Any) -> 
         Mass and what resists it.
     position, velocity, acceleration : array
         The demanded trajectory [m], [m/s], [m/s^2].
+    time : array, optional
+        Its sample times [s]: needed for a load profile over time (:mod:`vdesign.load_profile`).
 
     Returns
     -------
@@ -652,7 +657,10 @@ def load_demand(load: Load, position: Any, velocity: Any, acceleration: Any) -> 
     >>> round(float(load_demand(Load(mass=10.0, viscous=400.0), 0.0, 0.1, 2.0)), 6)
     60.0
     """
-    return load.mass * np.asarray(acceleration) + load_forces(load, np.asarray(position), np.asarray(velocity)).total
+    if load.timed and time is None:
+        raise ValueError("load_demand: the load changes in time; give the trajectory's sample times")
+    t = None if time is None else np.asarray(time, dtype=float)
+    return load.mass * np.asarray(acceleration) + load_forces(load, np.asarray(position), np.asarray(velocity), t).total
 
 
 def _full_open_conductance(valve: Valve) -> float:

@@ -1,0 +1,102 @@
+"""A stepper-driven swashplate between any controller and a piston pump (ehss sec. 3.1).
+
+:class:`StepperDriven` wraps a controller whose command is the pump's stroke input ``y = R_p tan(a)`` [m] (the
+piston pump in :mod:`vdesign.plants.pump_cylinder` is written with that input so that ``k_p y`` is ehss eq 16
+exactly, ``k_p = omega N A_p / pi``). Each sample the command becomes a target swash angle ``atan(y / R_p)``, the
+stepper drive advances (:func:`vdesign.pumps.stepper.stepper_update`: step quantisation, rate and acceleration
+limits, missed steps when the swashplate moment of eqs 10-14 exceeds the holding torque), and the plant receives the
+rotor's quantised angle as ``R_p tan(n step)``. The drive's states ride with the controller's, so the loop
+compiles as one function; the missed-step count is its last state (``missed_steps`` in ``summary.csv``).
+
+Examples
+--------
+>>> import math
+>>> from vdesign.control.base import OpenLoop, Reference
+>>> from vdesign.pumps.stepper import Stepper
+>>> st = Stepper(math.radians(1.8), 1000.0, 1e6, 1.0)
+>>> c = StepperDriven(OpenLoop(dt=1e-3, limit=1.0), st, None, pitch_radius=0.02, max_angle=math.radians(17.0))
+>>> c.reset()
+>>> y = c.step(0.0, {"pressure_a": 0.0, "pressure_b": 0.0}, Reference(0.02 * math.tan(math.radians(4.0)), 0, 0, 0))
+>>> round(math.degrees(math.atan(y / 0.02)), 3)  # one pulse per sample at 1000 steps/s: 1.8 deg
+1.8
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from vdesign.control.base import Controller, Reference, state_vector
+from vdesign.pumps.piston import SwashplateParameters
+from vdesign.pumps.stepper import Stepper, stepper_update
+from vdesign.symbolic import math_for
+
+__all__ = ["StepperDriven"]
+
+
+class StepperDriven(Controller):
+    """``inner``'s stroke command realised by a stepper on the swashplate (module docstring).
+
+    Parameters
+    ----------
+    inner : Controller
+        The feedback law; its command is the stroke input ``y`` [m] and its limit ``R_p tan(a_max)``.
+    stepper : Stepper
+        The motor.
+    swash : SwashplateParameters or None
+        Moment constants of ehss eqs 10-14 (None: no moment, no missed steps).
+    pitch_radius : float
+        Piston pitch radius ``R_p`` [m].
+    max_angle : float
+        Swash stop [rad].
+    """
+
+    def __init__(
+        self,
+        inner: Controller,
+        stepper: Stepper,
+        swash: SwashplateParameters | None,
+        pitch_radius: float,
+        max_angle: float,
+    ) -> None:
+        self.inner = inner
+        self.stepper = stepper
+        self.swash = swash
+        self.pitch_radius = pitch_radius
+        self.max_angle = max_angle
+        self.dt = inner.dt
+        self.limit = inner.limit
+
+    @property
+    def columns(self) -> tuple[tuple[str, int, float], ...]:
+        """Recorded states: the inner controller's, then the rotor angle [deg] and the missed steps."""
+        k = self.inner.n_states
+        own = (("swash_angle_deg", k + 2, float(np.degrees(self.stepper.step_angle))), ("missed_steps", k + 3, 1.0))
+        return tuple(getattr(self.inner, "columns", ())) + own
+
+    @property
+    def missed_index(self) -> int:
+        """Index of the missed-step count in the state vector."""
+        return self.inner.n_states + 3
+
+    @property
+    def n_states(self) -> int:
+        return self.inner.n_states + 4  # pulse position, pulse rate, rotor steps, missed steps
+
+    def initial_state(self) -> np.ndarray:
+        return np.concatenate([self.inner.initial_state(), np.zeros(4)])
+
+    def law(self, xc: Any, t: Any, measurement: Mapping[str, Any], reference: Reference) -> tuple[Any, Any]:
+        k = self.inner.n_states
+        inner_state = xc[:k] if k > 0 else np.zeros(0)
+        y, inner_next = self.inner.law(inner_state, t, measurement, reference)
+        ns = math_for(y, xc[k])
+        target = ns.arctan(y / self.pitch_radius)
+        dp = measurement["pressure_a"] - measurement["pressure_b"]
+        drive = (xc[k], xc[k + 1], xc[k + 2], xc[k + 3])
+        nxt, _torque = stepper_update(self.stepper, drive, target, dp, self.dt, self.swash, self.max_angle)
+        command = self.pitch_radius * ns.tan(nxt[2] * self.stepper.step_angle)
+        items = [inner_next[i] for i in range(k)] + list(nxt)
+        return command, state_vector(items)
