@@ -95,8 +95,9 @@ class Trajectory:
 
     @property
     def nominal_amplitude(self) -> float:
-        """The amplitude errors are expressed against (``rms_error_pct``) [m]."""
-        return abs(self.amplitude)
+        """The amplitude position errors are expressed against (``rms_error_pct``) [m]; 0 for a velocity reference
+        (the run then takes half the span of its position reference)."""
+        return 0.0 if self.quantity == "velocity" else abs(self.amplitude)
 
 
 class ReferenceSamples(NamedTuple):

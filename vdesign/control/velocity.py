@@ -220,9 +220,10 @@ def velocity_metrics(t: np.ndarray, velocity: np.ndarray, reference: np.ndarray,
 
     Notes
     -----
-    The change is ``dv = r_end - v_0``, from the response's first value in the window to the reference's last (a
-    step or a ramp from rest to a level). Rise time: from the first time the response passes ``v_0 + 0.1 dv`` to
-    the first time it passes ``v_0 + 0.9 dv`` (linear interpolation between samples). Overshoot: the largest excursion
+    The change is ``dv = r_end - v_0``, from the response's value when the reference first changes in the window
+    (its first sample if it never does) to the reference's last (a step or a ramp from one level to another). Rise
+    time: from the first time after that change the response passes ``v_0 + 0.1 dv`` to the first time it passes
+    ``v_0 + 0.9 dv`` (linear interpolation between samples). Overshoot: the largest excursion
     beyond ``r_end`` in the direction of ``dv``, in % of ``|dv|`` (0 when none). Steady-state error: the mean of
     ``r - v`` over the last :data:`STEADY_FRACTION` of the window. Rms error: of ``v - r`` over the window.
 
@@ -242,6 +243,9 @@ def velocity_metrics(t: np.ndarray, velocity: np.ndarray, reference: np.ndarray,
     rms = float(np.sqrt(np.mean((vw - rw) ** 2)))
     tail = tw >= tw[-1] - STEADY_FRACTION * (tw[-1] - tw[0])
     steady = float(np.mean(rw[tail] - vw[tail]))
+    moved = np.nonzero(np.abs(rw - rw[0]) > 1e-12 * max(float(np.max(np.abs(rw))), 1e-300))[0]
+    k0 = max(int(moved[0]) - 1, 0) if moved.size else 0  # the last sample before the reference changes
+    tw, vw = tw[k0:], vw[k0:]
     r0, r1 = float(vw[0]), float(rw[-1])
     change = r1 - r0
     if abs(change) <= 1e-12 * max(abs(r0), abs(r1), 1e-12):
