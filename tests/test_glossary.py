@@ -17,7 +17,15 @@ from vdesign.cli import app
 from vdesign.glossary import COLUMNS, SI_FACTOR, describe, to_column_unit, unit_of
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
-SIMULATED = ("prototype", "smc_1hz", "lqg_flow", "pid_linear_1hz", "eha_single_rod")  # eha: circuit columns
+SIMULATED = (
+    "prototype",
+    "smc_1hz",
+    "lqg_flow",
+    "pid_linear_1hz",
+    "eha_single_rod",
+    "ehss_pump_velocity",
+)  # eha: circuit
+# columns; ehss_pump_velocity: velocity-loop, stepper and load-profile columns
 PUMPED = ("prototype", "smc_1hz")  # lqg_flow and pid_linear_1hz: state-space and linear plants, no pump
 
 # a column "ends in a unit" when its last token(s) read as a unit, known to the glossary or not (so a new

@@ -641,8 +641,8 @@ def _feedback_law(study: Study, plant: Plant, params: Any) -> Controller:
     limit = plant.input_limit(params)
     if study.trajectory.quantity == "velocity":
         return velocity_controller(study, plant, params)
-    for key in ("error_scale", "command_scale"):
-        if key in ctl.model_fields_set:
+    for key, unset in (("error_scale", None), ("command_scale", 1.0)):
+        if getattr(ctl, key) != unset:
             raise _fail(f"controller.{key}", 'is for a velocity loop ([trajectory] quantity = "velocity")')
     if ctl.type == "open-loop":
         return OpenLoop(dt=dt, limit=limit)
