@@ -310,3 +310,39 @@ def test_profile_csv_file_with_units_in_the_column_names(tmp_path):
     path.write_text("time_s,torque_N_m\n0,1\n")
     with pytest.raises(ProfileError, match="force_<unit>"):
         read_profile_csv(path)
+
+
+# ------------------------------------------------------------------------------------- design requirements
+def _design_study(profile: dict) -> dict:
+    """A vane-pump design duty of our own (not the thesis rig) with a load profile over position."""
+    return {
+        "pump": {"speed": "3000 rpm"},
+        "fluid": {"preset": "iso-vg-46"},
+        "cylinder": {"bore": "32 mm", "rod": "16 mm", "stroke": "200 mm"},
+        "load": {"mass": "40 kg", "profile": profile},
+        "stator": {"bandwidth": "10 Hz"},
+        "trajectory": {"amplitude": "30 mm", "frequency": "0.5 Hz", "duration": "4 s"},
+        "requirements": {"max_pressure": "60 bar", "stator_force_limit": "300 N", "stator_moving_mass": "0.1 kg",
+                         "shaft_radius": "8 mm"},
+    }  # fmt: skip
+
+
+def test_design_requirements_carry_the_profiles_peak_and_rms_load_pressure():
+    """A force linear in position, F = k x with k = 20 N/mm, along x = A sin(w t) over whole periods: peak
+    ``k A / a_a`` (F > 0 on side A) and rms ``k A / (sqrt 2) / a`` (a double rod: a_a = a_b), closed forms."""
+    from vdesign.design.requirements import requirements_from_study
+
+    k, amp = 2e4, 0.03
+    profile = {"position": ["-0.1 m", "0.1 m"], "force": [f"{-k * 0.1} N", f"{k * 0.1} N"]}
+    req = requirements_from_study(parse_study(_design_study(profile), name="req"))
+    a = math.pi / 4.0 * (0.032**2 - 0.016**2)
+    assert req.profile_pressure_peak == pytest.approx(k * amp / a, rel=1e-6)
+    assert req.profile_pressure_rms == pytest.approx(k * amp / math.sqrt(2.0) / a, rel=1e-3)
+
+
+def test_a_profile_no_pump_can_hold_is_refused_before_the_design():
+    from vdesign.design.requirements import requirements_from_study
+
+    profile = {"time": ["0 s", "1 s"], "force": ["0 N", "20 kN"]}  # 20 kN on 603 mm^2: 332 bar > 60 bar
+    with pytest.raises(StudyError, match=r"^load\.profile: the profiles alone need 33\d\.?\d* bar"):
+        requirements_from_study(parse_study(_design_study(profile), name="req"))

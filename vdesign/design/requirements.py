@@ -35,6 +35,8 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from vdesign.fluids import effective_bulk_modulus
 from vdesign.hydraulics.circuit import CircuitSpec
 from vdesign.pumps.losses import Clearances, LossParameters
@@ -176,6 +178,9 @@ class Requirements:
         it to the design (a design output).
     vapour_pressure : float
         The fluid's vapour pressure [Pa].
+    profile_pressure_peak, profile_pressure_rms : float
+        Peak and rms load pressure of the ``[[load.profile]]`` forces along the duty (:func:`profile_load_pressure`)
+        at the largest bore of the range [Pa]; 0 without profiles.
     """
 
     bore_bounds: tuple[float, float]
@@ -220,6 +225,8 @@ class Requirements:
     circuit: CircuitSpec = field(default_factory=CircuitSpec)
     vapour_pressure: float = 2339.0
     motors: tuple[Any, ...] = ()  # [design] motor = "catalogue": the vdesign.drive.Motor rows some motor must fit
+    profile_pressure_peak: float = 0.0
+    profile_pressure_rms: float = 0.0
 
     def areas(self, bore: Any) -> tuple[Any, Any]:
         """``(a_a, a_b)`` at ``bore`` [m^2] (:func:`cylinder_areas`)."""
@@ -382,6 +389,9 @@ def requirements_from_study(study: Study) -> Requirements:
         tip=float(_first(rq.tip_clearance, pump.tip_clearance, base.tip)),
         side=float(_first(rq.side_clearance, pump.side_clearance, base.side)),
     )
+    profile_peak, profile_rms = _profile_pressures(
+        study, bore_bounds[1], rod, amplitude, offset, frequency, max_pressure
+    )
     return Requirements(
         bore_bounds=bore_bounds,
         rod=rod,
@@ -425,7 +435,54 @@ def requirements_from_study(study: Study) -> Requirements:
         circuit=_circuit_spec(study),
         vapour_pressure=float(fluid.vapour_pressure),
         motors=_catalogue(study),
+        profile_pressure_peak=profile_peak,
+        profile_pressure_rms=profile_rms,
     )
+
+
+def profile_load_pressure(profiles: tuple[Any, ...], areas: tuple[float, float], t: Any, x: Any) -> tuple[float, float]:
+    """Peak and rms pressure [Pa] the load profiles need along a duty ``x(t)`` [m] at ``t`` [s].
+
+    A profile force ``F`` (opposing +x, ehss eq 31) is held by side A when positive, ``F / a_a``, and by side B when
+    negative, ``-F / a_b`` (:func:`vdesign.load_profile.profile_force`).
+
+    >>> from vdesign.load_profile import ForceProfile
+    >>> prof = ForceProfile("time", (0.0, 1.0), (0.0, 1000.0))
+    >>> [round(v / 1e5, 3) for v in profile_load_pressure((prof,), (1e-3, 5e-4), np.array([0.0, 1.0]), 0.0)]
+    [10.0, 7.071]
+    """
+    from vdesign.load_profile import profile_force
+
+    t = np.asarray(t, dtype=float)
+    force = sum((np.asarray(profile_force(p, t, x), dtype=float) + 0.0 * t for p in profiles), 0.0 * t)
+    pressure = np.where(force >= 0.0, force / areas[0], -force / areas[1])
+    return float(np.max(pressure, initial=0.0)), float(np.sqrt(np.mean(pressure**2))) if pressure.size else 0.0
+
+
+def _profile_pressures(
+    study: Study, bore: float, rod: float, amplitude: float, offset: float, frequency: float, max_pressure: float
+) -> tuple[float, float]:
+    """``(profile_pressure_peak, profile_pressure_rms)`` [Pa] along the duty ``offset + a sin(2 pi f t)`` over the
+    trajectory's duration at the control rate; a profile that alone needs ``max_pressure`` at the largest bore is
+    refused."""
+    from vdesign.assemble import load_profiles
+    from vdesign.study import StudyError
+
+    profiles = load_profiles(study)
+    if not profiles:
+        return 0.0, 0.0
+    rate = study.simulation.control_rate
+    t = np.arange(max(2, int(round(study.trajectory.duration * rate)))) / rate
+    x = offset + amplitude * np.sin(2.0 * math.pi * frequency * t)
+    areas = cylinder_areas(bore, rod, study.cylinder.type == "single-rod")
+    peak, rms = profile_load_pressure(profiles, (float(areas[0]), float(areas[1])), t, x)
+    if peak >= max_pressure:
+        raise StudyError(
+            f"load.profile: the profiles alone need {peak * 1e-5:.4g} bar on the duty (at the largest bore, "
+            f"{bore * 1e3:g} mm), not below requirements.max_pressure {max_pressure * 1e-5:.4g} bar: no pump can "
+            "meet it"
+        )
+    return peak, rms
 
 
 def _circuit_spec(study: Study) -> CircuitSpec:
