@@ -264,6 +264,9 @@ def _pump_numbers(study: Study) -> tuple[float, float, float]:
 
 def plant_from_study(study: Study) -> tuple[Plant, Any]:
     """The study's plant model and its parameters."""
+    if study.load.profile and study.plant.type in ("linear", "statespace"):
+        raise _fail("load.profile", f"the {study.plant.type} plant has no load model to apply it to (the "
+                    "pump-cylinder and valve-cylinder plants have)")  # fmt: skip
     if study.plant.type == "linear":
         pl = study.plant
         travel = study.stator.travel or study.pump.need("max_offset", "a linear plant without [stator] travel")
