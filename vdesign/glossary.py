@@ -149,6 +149,8 @@ COLUMNS: dict[str, str] = {
     "velocity_overshoot_pct": "largest velocity beyond the final reference, percent of the change",
     "velocity_steady_state_error_mm_s": "mean reference minus velocity over the last tenth of the metrics window",
     "velocity_rms_error_mm_s": "rms of velocity minus reference over the metrics window",
+    "error_scale_m_s": "velocity error one unit of a velocity PID's error stands for ([controller] error_scale)",
+    "command_scale": "velocity PID output that is the full actuator command ([controller] command_scale)",
     "missed_steps": "steps the swashplate stepper lost to a moment above its holding torque (count)",
     "load_force_N": "external load force from the study's load profiles, opposing +x (ehss eq 31 F_L)",
     "offset_command_mm": "stator offset commanded by the controller",

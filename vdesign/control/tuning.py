@@ -625,7 +625,12 @@ def controller_gains(controller: Any) -> dict[str, float]:
     from vdesign.control.pid import PID
     from vdesign.control.smc import SlidingMode
     from vdesign.control.smith import SmithPID
+    from vdesign.control.velocity import VelocityPID
 
+    controller = getattr(controller, "inner", controller)  # a law behind an actuator drive (control.stepped)
+    if isinstance(controller, VelocityPID):
+        return {"kp": controller.kp, "ki": controller.ki, "kd": controller.kd, "derivative_filter": controller.tf,
+                "error_scale": controller.error_scale, "command_scale": controller.command_scale}  # fmt: skip
     smc = getattr(controller, "smc", controller)
     if isinstance(smc, SlidingMode):
         return {"lambda": smc.lam, "gain": smc.k, "boundary_layer": smc.boundary_layer}
@@ -653,6 +658,8 @@ GAIN_COLUMNS = {
     "model_gain": "model_gain_1_s2",
     "model_pole": "model_pole_1_s",
     "model_delay": "model_delay_s",
+    "error_scale": "error_scale_m_s",
+    "command_scale": "command_scale",
 }
 
 
