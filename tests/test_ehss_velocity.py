@@ -24,7 +24,7 @@ from vdesign.load_profile import ForceProfile, ProfileError, profile_force
 from vdesign.pumps.piston import SwashplateParameters
 from vdesign.pumps.stepper import Stepper, stepper_update
 from vdesign.simulate import simulate
-from vdesign.study import StudyError, parse_study
+from vdesign.study import StudyError, load_study, parse_study
 from vdesign.trajectory import Trajectory, sample
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
@@ -346,3 +346,27 @@ def test_a_profile_no_pump_can_hold_is_refused_before_the_design():
     profile = {"time": ["0 s", "1 s"], "force": ["0 N", "20 kN"]}  # 20 kN on 603 mm^2: 332 bar > 60 bar
     with pytest.raises(StudyError, match=r"^load\.profile: the profiles alone need 33\d\.?\d* bar"):
         requirements_from_study(parse_study(_design_study(profile), name="req"))
+
+
+def test_the_stepper_velocity_loop_compiles_as_one_parametrised_function(monkeypatch):
+    """The velocity PID, its filter, the stepper drive and the time profile are written on CasADi symbols: the loop
+    runs on the parametrised structure (vdesign.codegen), and it agrees with the loop with its numbers built in
+    (the cross-method check of tests/test_codegen.py, here on the ehss pump study)."""
+    import vdesign.simulate as sim
+
+    monkeypatch.setenv("VDESIGN_COMPILE", "never")
+    study = load_study(STUDIES / "ehss_pump_velocity.toml").with_changes(
+        {"trajectory.duration": "2 s", "sensor.position_noise": 0}
+    )
+    setup = setup_from_study(study)
+    assert isinstance(sim._parametric_loop(setup, 10), sim._ParamLoop)
+    new = simulate(setup)
+    t = new.time
+    ref = sim.sample(setup.trajectory, t)
+    inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t, np.zeros_like(t)])
+    old_loop = sim._Loop(setup, t.size)
+    rec, _, status, _ = sim._run_chunks(old_loop, inputs, t)
+    old = old_loop.unpack(rec)[0]
+    assert status == new.status == "ok"
+    span = np.ptp(old, axis=0) + 1e-30
+    assert np.all(np.abs(new.states - old) <= 1e-6 * span)
