@@ -370,3 +370,19 @@ def test_the_stepper_velocity_loop_compiles_as_one_parametrised_function(monkeyp
     assert status == new.status == "ok"
     span = np.ptp(old, axis=0) + 1e-30
     assert np.all(np.abs(new.states - old) <= 1e-6 * span)
+
+
+def test_missed_steps_are_said_in_the_summary_and_warned(tmp_path):
+    """A holding torque at the barrel torque S_1 of the study's swashplate: the static moment back-drives it, the
+    count is in summary.csv and the CLI warns (an expected failure of the drive, not of the run)."""
+    import pandas as pd
+
+    weak = tmp_path / "weak.toml"
+    weak.write_text(
+        f'extends = "{(STUDIES / "ehss_pump_velocity.toml").as_posix()}"\n'
+        '[swashplate]\nholding_torque = "0.01 N*m"\n[trajectory]\nduration = "1.5 s"\n'
+    )
+    result = CliRunner().invoke(app, ["simulate", str(weak), "-o", str(tmp_path / "out")])
+    assert result.exit_code == 0, result.output
+    assert "stepper missed" in result.output
+    assert pd.read_csv(tmp_path / "out" / "summary.csv")["missed_steps"][0] > 0

@@ -292,6 +292,12 @@ def _simulation_warnings(summary: Any, result: Any = None) -> list[str]:
             f"the stator command is saturated in {summary.saturated_pct:.3g} % of samples: the duty needs more "
             "flow than the pump gives (larger pump, smaller amplitude or frequency)"
         )
+    missed = getattr(summary, "extra", {}).get("missed_steps", 0.0)
+    if missed > 0.0:
+        warnings.append(
+            f"the swashplate stepper missed {missed:.0f} steps (the moment of ehss eqs 10-14 exceeded its holding "
+            "torque): its angle is not the driver's count ([swashplate] holding_torque, max_acceleration)"
+        )
     return warnings
 
 
