@@ -243,12 +243,17 @@ def pump_torque(pump: Any) -> PumpTorque:
     return PumpTorque(speed=float(pump.speed), drag=drag, friction=t0 - drag, friction_slope=slope)
 
 
-def _pump_numbers(study: Study) -> tuple[float, float, float]:
-    """``(k_p, L_f, travel)``: study overrides first, else the pump model.
+def _piston_torque(study: Study) -> PumpTorque:
+    """The shaft-torque numbers of the study's piston pump: its constant loss torque (the seed gives no other)."""
+    from vdesign.pumps.piston import PistonPump
 
-    A piston pump's plant input is its stroke ``y = R_p tan(a)`` [m] (half the piston stroke), so ``k_p y`` is
-    ehss eq 16 exactly with ``k_p = omega N A_p / pi`` [m^2/s], and the travel is ``R_p tan(a_max)``.
-    """
+    pump = build_pump(study)
+    assert isinstance(pump, PistonPump)  # [pump] type = "piston"
+    return PumpTorque(speed=float(pump.speed), friction=float(pump.loss_torque))
+
+
+def _pump_numbers(study: Study) -> tuple[float, float, float]:
+    """``(k_p, L_f, travel)``: study overrides first, else the pump model."""
     k_override = getattr(study.pump, "pump_constant", None)
     l_override = study.pump.leakage_coefficient
     if study.pump.type == "vane":
@@ -256,10 +261,11 @@ def _pump_numbers(study: Study) -> tuple[float, float, float]:
         k_p = k_override if k_override is not None else pump.pump_constant()
         l_f = l_override if l_override is not None else pump.leakage_coefficient()
         return float(k_p), float(l_f), float(pump.max_control)
-    piston = piston_pump(study)
-    k_p = k_override if k_override is not None else piston.speed * piston.piston_count * piston.piston_area / math.pi
-    travel = piston.pitch_radius * math.tan(piston.max_angle)
-    return float(k_p), float(piston.leakage_coefficient()), float(travel)
+    # a swashplate piston pump: the input is the swash angle [rad], moved by the [stator] actuator model;
+    # k_p = dQ/da at a = 0 (ehss eq 16 linearised: tan a ~ a, 3.3 % low at 18 deg), C_tp of ehss eq 18
+    piston = build_pump(study)
+    k_p = k_override if k_override is not None else piston.pump_constant()
+    return float(k_p), float(piston.leakage_coefficient()), float(piston.max_control)
 
 
 def plant_from_study(study: Study) -> tuple[Plant, Any]:
@@ -334,7 +340,7 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
         precharge=p_c,
         initial_position=c.initial_position,
         cavitation_width=max(min(0.02 * p_c, 5e3), 100.0),
-        torque=pump_torque(vane_pump(study)) if study.pump.type == "vane" else piston_torque(piston_pump(study)),
+        torque=pump_torque(vane_pump(study)) if study.pump.type == "vane" else _piston_torque(study),
         circuit=circuit,
     )
     return params
@@ -346,12 +352,6 @@ def piston_pump(study: Study) -> PistonPump:
     if not isinstance(pump, PistonPump):
         raise _fail("pump.type", 'this needs a piston pump (type = "piston")')
     return pump
-
-
-def piston_torque(pump: Any) -> PumpTorque:
-    """The shaft-torque numbers of a :class:`vdesign.pumps.piston.PistonPump`: its constant ``loss_torque`` (the
-    ehss seed gives no mechanical loss model) over the ideal ``D dp / (2 pi)``."""
-    return PumpTorque(speed=float(pump.speed), friction=float(pump.loss_torque))
 
 
 def load_profiles(study: Study) -> tuple[Any, ...]:
@@ -597,7 +597,7 @@ def stepper_drive(study: Study, plant: Plant, params: Any, inner: Controller) ->
         barrel_torque_1=value("barrel_torque_1"),
         barrel_torque_2=value("barrel_torque_2"),
     )
-    return StepperDriven(inner, stepper, swash, pitch_radius=pump.pitch_radius, max_angle=pump.max_angle)
+    return StepperDriven(inner, stepper, swash, max_angle=pump.max_angle)
 
 
 def velocity_controller(study: Study, plant: Plant, params: Any) -> Controller:

@@ -1,11 +1,11 @@
 """A stepper-driven swashplate between any controller and a piston pump (ehss sec. 3.1).
 
-:class:`StepperDriven` wraps a controller whose command is the pump's stroke input ``y = R_p tan(a)`` [m] (the
-piston pump in :mod:`vdesign.plants.pump_cylinder` is written with that input so that ``k_p y`` is ehss eq 16
-exactly, ``k_p = omega N A_p / pi``). Each sample the command becomes a target swash angle ``atan(y / R_p)``, the
-stepper drive advances (:func:`vdesign.pumps.stepper.stepper_update`: step quantisation, rate and acceleration
-limits, missed steps when the swashplate moment of eqs 10-14 exceeds the holding torque), and the plant receives the
-rotor's quantised angle as ``R_p tan(n step)``. The drive's states ride with the controller's, so the loop
+:class:`StepperDriven` wraps a controller whose command is the piston pump's input, the swash angle [rad] (as
+:func:`vdesign.assemble.plant_from_study` builds a piston pump into :mod:`vdesign.plants.pump_cylinder`). Each
+sample the command is the drive's target angle, the stepper drive advances
+(:func:`vdesign.pumps.stepper.stepper_update`: step quantisation, rate and acceleration limits, missed steps when the
+swashplate moment of eqs 10-14 exceeds the holding torque), and the plant receives the rotor's quantised angle
+``n step``. The drive's states ride with the controller's, so the loop
 compiles as one function; the missed-step count is its last state (``missed_steps`` in ``summary.csv``).
 
 Examples
@@ -14,10 +14,10 @@ Examples
 >>> from vdesign.control.base import OpenLoop, Reference
 >>> from vdesign.pumps.stepper import Stepper
 >>> st = Stepper(math.radians(1.8), 1000.0, 1e6, 1.0)
->>> c = StepperDriven(OpenLoop(dt=1e-3, limit=1.0), st, None, pitch_radius=0.02, max_angle=math.radians(17.0))
+>>> c = StepperDriven(OpenLoop(dt=1e-3, limit=1.0), st, None, max_angle=math.radians(17.0))
 >>> c.reset()
->>> y = c.step(0.0, {"pressure_a": 0.0, "pressure_b": 0.0}, Reference(0.02 * math.tan(math.radians(4.0)), 0, 0, 0))
->>> round(math.degrees(math.atan(y / 0.02)), 3)  # one pulse per sample at 1000 steps/s: 1.8 deg
+>>> a = c.step(0.0, {"pressure_a": 0.0, "pressure_b": 0.0}, Reference(math.radians(4.0), 0, 0, 0))
+>>> round(math.degrees(a), 3)  # one pulse per sample at 1000 steps/s: 1.8 deg
 1.8
 """
 
@@ -31,7 +31,6 @@ import numpy as np
 from vdesign.control.base import Controller, Reference, state_vector
 from vdesign.pumps.piston import SwashplateParameters
 from vdesign.pumps.stepper import Stepper, stepper_update
-from vdesign.symbolic import math_for
 
 __all__ = ["StepperDriven"]
 
@@ -42,13 +41,11 @@ class StepperDriven(Controller):
     Parameters
     ----------
     inner : Controller
-        The feedback law; its command is the stroke input ``y`` [m] and its limit ``R_p tan(a_max)``.
+        The feedback law; its command is the swash angle [rad], its limit the swash stop.
     stepper : Stepper
         The motor.
     swash : SwashplateParameters or None
         Moment constants of ehss eqs 10-14 (None: no moment, no missed steps).
-    pitch_radius : float
-        Piston pitch radius ``R_p`` [m].
     max_angle : float
         Swash stop [rad].
     """
@@ -58,13 +55,11 @@ class StepperDriven(Controller):
         inner: Controller,
         stepper: Stepper,
         swash: SwashplateParameters | None,
-        pitch_radius: float,
         max_angle: float,
     ) -> None:
         self.inner = inner
         self.stepper = stepper
         self.swash = swash
-        self.pitch_radius = pitch_radius
         self.max_angle = max_angle
         self.dt = inner.dt
         self.limit = inner.limit
@@ -92,11 +87,10 @@ class StepperDriven(Controller):
         k = self.inner.n_states
         inner_state = xc[:k] if k > 0 else np.zeros(0)
         y, inner_next = self.inner.law(inner_state, t, measurement, reference)
-        ns = math_for(y, xc[k])
-        target = ns.arctan(y / self.pitch_radius)
+        target = y
         dp = measurement["pressure_a"] - measurement["pressure_b"]
         drive = (xc[k], xc[k + 1], xc[k + 2], xc[k + 3])
         nxt, _torque = stepper_update(self.stepper, drive, target, dp, self.dt, self.swash, self.max_angle)
-        command = self.pitch_radius * ns.tan(nxt[2] * self.stepper.step_angle)
+        command = nxt[2] * self.stepper.step_angle
         items = [inner_next[i] for i in range(k)] + list(nxt)
         return command, state_vector(items)
