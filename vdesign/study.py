@@ -418,7 +418,10 @@ class FluidSection(_Section):
     viscosity: Q("Pa*s", "positive", (1e-6, 1e3)) | None = None  # type: ignore[valid-type]
     bulk_modulus: Q("Pa", "positive", _BULK) | None = None  # type: ignore[valid-type]
     vapour_pressure: Q("Pa", ">=0", (1e-3, 1e7)) | None = None  # type: ignore[valid-type]
+    # undissolved air at reference_pressure: > 0 makes each chamber's modulus follow its pressure (Merritt eq 2-39)
     air_fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.0
+    # the air's process exponent: 1 isothermal (the rule vdesign.fluids.effective_bulk_modulus states), 1.4 adiabatic
+    polytropic_index: Annotated[float, Field(ge=1.0, le=1.4)] = 1.0
     # standard atmosphere (ISO 2533), where gas is dissolved at the tank
     reference_pressure: Q("Pa", "positive", _ABS_PRESSURE) = 101325.0  # type: ignore[valid-type]
     hose_compliance: Q("m^3/Pa", ">=0") = 0.0  # type: ignore[valid-type]
@@ -913,6 +916,14 @@ class DesignSection(_Section):
     )
     # shaft speed bounds: the speed is a design variable; None keeps the requirement's speed
     speed: tuple[Q("rad/s", "positive", _SPEED), Q("rad/s", "positive", _SPEED)] | None = None  # type: ignore[valid-type]
+    # robust sizing over [uncertainty] (vdesign.design.robust): "corners" holds every constraint at its worst
+    # corner of the declared ranges; "yield" meets yield_target (a fraction) on robust_samples samples
+    robust: Literal["none", "corners", "yield"] = "none"
+    yield_target: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
+    # samples of the yield design (default [uncertainty] samples); the check re-samples as many with seed + 1
+    robust_samples: Annotated[int, Field(ge=10), _most(100_000, "each sample is a requirement and a check")] | None = (
+        None
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> DesignSection:
@@ -925,6 +936,10 @@ class DesignSection(_Section):
             raise ValueError("vane_counts: the lower count exceeds the upper")
         if self.piston_counts[0] > self.piston_counts[1]:
             raise ValueError("piston_counts: the lower count exceeds the upper")
+        if self.robust == "yield" and self.yield_target is None:
+            raise ValueError('yield_target: needed with robust = "yield" (the fraction of pumps that must pass)')
+        if self.robust != "yield" and self.yield_target is not None:
+            raise ValueError('yield_target: only with robust = "yield"')
         return self
 
 
@@ -975,6 +990,37 @@ class SweepSection(_Section):
                 hint = f" (did you mean '{close[0]}'?)" if close else f" (sections are {', '.join(_SECTION_NAMES)})"
                 raise ValueError(f"axes: {path!r} names no study section {section!r}{hint}")
         return self
+
+
+#: Most samples of a robust run (the work estimate bounds it as a whole; a million checks is hours of work).
+MAX_SAMPLES = 1_000_000
+
+
+class UncertaintySection(_Section):
+    """``[uncertainty]``: distributions on numeric study keys and the sampling of ``vdesign robust``.
+
+    ``inputs`` maps a dotted study key to ``{dist = "normal", mean, std}``, ``{dist = "uniform", low, high}``,
+    ``{dist = "triangular", low, mode, high}`` or a tolerance ``{tol = "±5 um"}`` about the nominal
+    (:mod:`vdesign.uncertainty`, which checks keys, forms and units when the file is read). ``samples``,
+    ``method`` and ``seed`` are the run's unless the command line gives them.
+    """
+
+    inputs: dict[str, Any] = Field(default_factory=dict)
+    samples: Annotated[int, Field(ge=1), _most(MAX_SAMPLES, "a million checks are hours of work")] | None = None
+    method: Literal["mc", "lhs", "sobol"] | None = None
+    seed: Annotated[int, Field(ge=0)] | None = None
+    # a normal input's corner for worst-case design: mean +- 3 std covers 99.73 % of it (vdesign.uncertainty.corners)
+    corner_sigmas: Annotated[float, Field(gt=0.0, le=6.0)] = 3.0
+
+    @field_validator("inputs", mode="after")
+    @classmethod
+    def _inputs(cls, value: dict[str, Any]) -> dict[str, Any]:
+        from vdesign.uncertainty import check_inputs
+
+        try:
+            return check_inputs(value)
+        except StudyError as exc:
+            raise ValueError(str(exc)) from None
 
 
 _SECTION_NAMES = (
@@ -1046,6 +1092,7 @@ _SECTIONS: dict[str, type[_Section]] = {
     "design": DesignSection,
     "sweep": SweepSection,
     "drawing": DrawingSection,
+    "uncertainty": UncertaintySection,
 }
 _SECTION_OF: dict[type[_Section], str] = {model: key for key, model in _SECTIONS.items()}
 
@@ -1203,6 +1250,7 @@ class Study(_Section):
     design: DesignSection | None = None
     sweep: SweepSection | None = None
     drawing: DrawingSection = DrawingSection()
+    uncertainty: UncertaintySection | None = None
     source: str | None = Field(default=None, exclude=True)
     raw: dict[str, Any] = Field(default_factory=dict, exclude=True)
 
