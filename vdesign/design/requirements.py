@@ -280,6 +280,8 @@ _FALLBACK = {
     "bore": "the actuator's bore, or [cylinder] bore, or requirements.bore_range",
     "stroke": "the actuator's stroke, or [cylinder] stroke",
     "mass": "the moving mass, or [load] mass",
+    "amplitude": "the duty's amplitude, or [trajectory] amplitude",
+    "frequency": "the duty's frequency, or [trajectory] frequency",
 }
 
 
@@ -336,7 +338,7 @@ def requirements_from_study(study: Study) -> Requirements:
     stroke = float(_given("stroke", rq.stroke, cyl.stroke))
     # the duty a sin(2 pi f t) about the trajectory's offset must stay inside the stroke (a requirement no pump
     # can meet otherwise, found here before any optimisation; the verification runs the centred duty)
-    amplitude = float(_first(rq.amplitude, abs(traj.amplitude)))
+    amplitude = float(_given("amplitude", rq.amplitude, None if traj.amplitude is None else abs(traj.amplitude)))
     offset = 0.0 if rq.amplitude is not None else abs(float(traj.offset))
     if amplitude + offset >= stroke / 2.0:
         amp_key = "requirements.amplitude" if rq.amplitude is not None else "trajectory.amplitude"
@@ -356,7 +358,7 @@ def requirements_from_study(study: Study) -> Requirements:
         dead = max(0.5 * (cyl.volume_a0 + cyl.volume_b0) - area * cyl.stroke / 2.0, 0.0)
     else:
         dead = 0.5 * (cyl.dead_volume_a + cyl.dead_volume_b)
-    frequency = float(_first(rq.frequency, traj.frequency))
+    frequency = float(_given("frequency", rq.frequency, traj.frequency))
     # the design is verified in closed loop on this duty at the study's control rate: sample it, before any work
     check_sampling(
         frequency,
@@ -476,8 +478,8 @@ def _profile_pressures(
     study: Study, bore: float, rod: float, amplitude: float, offset: float, frequency: float, max_pressure: float
 ) -> tuple[float, float]:
     """``(profile_pressure_peak, profile_pressure_rms)`` [Pa] along the duty ``offset + a sin(2 pi f t)`` over the
-    trajectory's duration at the control rate; a profile that alone needs ``max_pressure`` at the largest bore is
-    refused."""
+    trajectory's duration (else the longer of one duty period and the time profiles' span) at the control rate; a
+    profile that alone needs ``max_pressure`` at the largest bore is refused."""
     from vdesign.assemble import load_profiles
     from vdesign.study import StudyError
 
@@ -485,7 +487,10 @@ def _profile_pressures(
     if not profiles:
         return 0.0, 0.0
     rate = study.simulation.control_rate
-    t = np.arange(max(2, int(round(study.trajectory.duration * rate)))) / rate
+    # over the trajectory's duration, else one duty period or the time profiles' last point, whichever is longer
+    ends = [1.0 / frequency] + [max(p.points) for p in profiles if p.axis == "time"]
+    horizon = study.trajectory.duration if study.trajectory.duration is not None else max(ends)
+    t = np.arange(max(2, int(round(horizon * rate)))) / rate
     x = offset + amplitude * np.sin(2.0 * math.pi * frequency * t)
     areas = cylinder_areas(bore, rod, study.cylinder.type == "single-rod")
     peak, rms = profile_load_pressure(profiles, (float(areas[0]), float(areas[1])), t, x)
