@@ -98,6 +98,10 @@ class SimulationSetup:
         Errors in :meth:`SimulationResult.summary` are taken from this time on [s].
     name : str
         Study name.
+    position_noise : float
+        Rms of the white noise on the measured position (the potentiometer) [m]; 0 for an ideal sensor.
+    noise_seed : int
+        Seed of that noise (``numpy.random.default_rng``).
     """
 
     plant: Plant
@@ -111,6 +115,8 @@ class SimulationSetup:
     substeps: int = 2
     metrics_start: float = 0.0
     name: str = "study"
+    position_noise: float = 0.0
+    noise_seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -136,10 +142,13 @@ class TrackingSummary:
     balance_residual_pct: float = float("nan")
     output_suffix: str = "_mm"  # column unit of the errors: "_mm", or a state-space model's output unit
     input_suffix: str = "_mm"  # column unit of the actuator: stator offset, or the model's input unit
+    # velocity metrics of a velocity loop and the stepper's missed steps (vdesign.control.velocity, .stepped)
+    extra: dict[str, float] = field(default_factory=dict)
 
     def to_row(self) -> dict[str, Any]:
         """The summary as ``{column: value}`` (error and offset columns in the run's units)."""
-        row = {k: v for k, v in self.__dict__.items() if k not in ("output_suffix", "input_suffix")}
+        row = {k: v for k, v in self.__dict__.items() if k not in ("output_suffix", "input_suffix", "extra")}
+        row |= self.extra
         renames = {
             "rms_error_mm": f"rms_error{self.output_suffix}",
             "max_error_mm": f"max_error{self.output_suffix}",
@@ -200,6 +209,9 @@ class SimulationResult:
     final_state: np.ndarray = field(default_factory=lambda: np.zeros(0))
     plant_name: str = ""
     params: Any = None
+    controller_states: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    controller_columns: tuple[tuple[str, int, float], ...] = ()
+    quantity: str = "position"
 
     @property
     def ok(self) -> bool:
@@ -243,6 +255,18 @@ class SimulationResult:
         cav = diagnose(self)
         # a state-space plant's output is in its own units (no metres to turn into millimetres)
         scale = 1.0 if self.plant_name == "statespace" else 1e3
+        extra: dict[str, float] = {}
+        if self.quantity == "velocity":
+            from vdesign.control.velocity import velocity_metrics
+
+            extra |= velocity_metrics(
+                self.time, self.outputs["velocity"], self.reference.velocity, self.metrics_start
+            ).to_row()
+        for column, index, factor in self.controller_columns:
+            if column == "missed_steps":  # an open-loop stepper's lost steps over the run (vdesign.pumps.stepper)
+                done = self.controller_states[:, index] if self.controller_states.size else np.zeros(1)
+                finite = done[np.isfinite(done)]
+                extra["missed_steps"] = float(finite[-1] * factor) if finite.size else float("nan")
         return TrackingSummary(
             **summary_numbers(self, self.metrics_start),
             status=self.status,
@@ -257,6 +281,7 @@ class SimulationResult:
             cavitation_run_pct=cav.run_pct,
             output_suffix=_unit_suffix(getattr(self.params, "output_unit", "")) if scale == 1.0 else "_mm",
             input_suffix=_unit_suffix(getattr(self.params, "input_unit", "")) if scale == 1.0 else "_mm",
+            extra=extra,
         )
 
     def to_frame(self) -> Any:
@@ -303,6 +328,13 @@ class SimulationResult:
             cols["valve_flow_a_L_min"] = out["valve_flow_a"] * 6e4
             cols["valve_flow_b_L_min"] = out["valve_flow_b"] * 6e4
             cols["supply_pressure_bar"] = out["supply_pressure"] * 1e-5
+        if self.quantity == "velocity":
+            cols["velocity_reference_mm_s"] = self.reference.velocity * 1e3
+            cols["velocity_error_mm_s"] = (out["velocity"] - self.reference.velocity) * 1e3
+        for column, index, factor in self.controller_columns:  # measured velocity, swash angle, missed steps
+            cols[column] = self.controller_states[:, index] * factor
+        if "load_force" in out:
+            cols["load_force_N"] = out["load_force"]
         if "kinetic_energy" in out:
             cols["kinetic_energy_J"] = out["kinetic_energy"]
         shaft = out.get("shaft_power", out.get("supply_shaft_power"))
@@ -393,36 +425,41 @@ def _assemble_loop(
 ) -> tuple[Any, Any, Any, Any, tuple[str, ...]]:
     """One control period of the closed loop: ``(s, inp, s_next, record, output_names)`` as symbols.
 
-    ``s`` = scaled plant states, controller states, input delay line, held input; ``inp`` = reference (4) and
-    ``t_k``; ``record`` = plant states, command, outputs and the quadratures of ``advance(z, u, t_k)``.
+    ``s`` = scaled plant states, controller states, input delay line, held input; ``inp`` = reference (4),
+    ``t_k`` and the position sensor's noise at ``t_k`` (added to the ``position`` the controller measures);
+    ``record`` = plant states, command, outputs, the quadratures of ``advance(z, u, t_k)`` and the controller's
+    next state.
     """
     import casadi as ca
 
     n, nc, d = layout
     ns_loop = n + nc + d + 1
     s = sym.sym("s", ns_loop)
-    inp = sym.sym("inp", 5)  # reference (4) and t_k
+    inp = sym.sym("inp", N_INPUTS)  # reference (4), t_k, position noise
     zk = s[0:n]
     xc = s[n : n + nc]
     buf = s[n + nc : n + nc + d]
     u_held = s[n + nc + d]
     xk = zk * scale
     t_k = inp[4]
-    meas = plant.outputs(xk, u_held, p)
+    meas = dict(plant_outputs(plant, xk, u_held, p, t_k))
+    meas["position"] = meas["position"] + inp[5]  # the sensor's noise; the plant's own position is unchanged
     ref = Reference(inp[0], inp[1], inp[2], inp[3])
     xc_in = xc if nc > 0 else np.zeros(0)
     u_cmd, xc_next = ctl.law(xc_in, t_k, meas, ref)
     u_plant = buf[0] if d > 0 else u_cmd
     buf_next = [buf[i] for i in range(1, d)] + [u_cmd] if d > 0 else []
     z_next, q = advance(zk, u_plant, t_k)
-    out = plant.outputs(xk, u_plant, p)
+    out = plant_outputs(plant, xk, u_plant, p, t_k)
     output_names = tuple(out)
     parts = [z_next]
+    xc_col = None
     if nc > 0:
-        parts.append(ca.reshape(xc_next, nc, 1) if not isinstance(xc_next, np.ndarray) else ca.DM(xc_next))
+        xc_col = ca.reshape(xc_next, nc, 1) if not isinstance(xc_next, np.ndarray) else ca.DM(xc_next)
+        parts.append(xc_col)
     parts += buf_next + [u_plant]
     s_next = ca.vertcat(*parts)
-    record = ca.vertcat(xk, u_cmd, *[out[k] for k in output_names], q)
+    record = ca.vertcat(xk, u_cmd, *[out[k] for k in output_names], q, *([xc_col] if xc_col is not None else []))
     return s, inp, s_next, record, output_names
 
 
@@ -434,7 +471,7 @@ def _rk_rhs(plant: Plant, p: Any, scale: Any, n: int, extra: Any) -> tuple[Any, 
     u = ca.SX.sym("u")
     tau = ca.SX.sym("tau")
     xs = z * scale
-    powers = plant.power_terms(xs, u, p)
+    powers = plant_power_terms(plant, xs, u, p, tau)
     quad = ca.vertcat(*powers.values()) if powers else ca.SX.zeros(0, 1)
     ode = plant.f(tau, xs, u, p) / scale
     # f and power_terms each rebuild the plant's intermediate terms: common subexpressions merged once here
@@ -459,6 +496,11 @@ class _Records:
         k += len(self.output_names)
         energy = {name: rec[k + i] for i, name in enumerate(self.power_names)}
         return states, cmd, outs, energy
+
+    def controller_record(self, rec: np.ndarray) -> np.ndarray:
+        """The controller's state after each sample, shape (samples, controller states)."""
+        k = self.layout[0] + 1 + len(self.output_names) + len(self.power_names)
+        return rec[k : k + self.layout[1]].T
 
 
 class _Loop(_Records):
@@ -503,7 +545,7 @@ class _Loop(_Records):
             tk = ca.SX.sym("tk")
             tau = ca.SX.sym("tau")
             xs = z * sdm
-            powers = plant.power_terms(xs, u, p)
+            powers = plant_power_terms(plant, xs, u, p, tk + tau)
             self.power_names = tuple(powers)
             quad = ca.vertcat(*powers.values()) if powers else ca.SX.zeros(0, 1)
             ode = plant.f(tk + tau, xs, u, p) / sdm
@@ -597,6 +639,11 @@ class _Structure:
     looked_up: bool = False
     failed: bool = False
     samples: int = 0
+    key: str | None = None  # vdesign.codegen.structure_key of the compiled block, or None: key on its source
+
+    def facts(self) -> dict[str, Any]:
+        """What a cache hit needs besides the library (stored next to it)."""
+        return {"n_record": self.n_record, "output_names": self.output_names, "power_names": self.power_names}
 
     def block(self, m: int) -> Any:
         """``(s, inputs[5 x m], c) -> (s after each sample, records)``, interpreted."""
@@ -616,15 +663,76 @@ def _block_function(step: Any, m: int, name: str) -> Any:
     return ca.Function(name, [s, inp, c], acc(s, inp, ca.repmat(c, 1, m)), ["s", "inp", "c"], ["s_all", "rec"])
 
 
-def _compiled_block(step: Any, build: bool) -> Any:
-    """The compiled COMPILED_CHUNK-sample block of ``step`` from the cache (or built when ``build``), or None."""
+def _compiled_block(step: Any, build: bool, key: str | None = None, facts: dict[str, Any] | None = None) -> Any:
+    """The compiled COMPILED_CHUNK-sample block of ``step`` from the cache (or built when ``build``), or None.
+
+    With a structure ``key`` (:func:`vdesign.codegen.structure_key`) the library is found without ``step``'s
+    source, and ``facts`` are stored with it; without one, the key is ``step``'s generated source.
+    """
     from vdesign.codegen import compiled
 
     def block() -> Any:  # built on a cache miss only (a mapaccum of 1000 takes ~0.1 s to build)
         return _block_function(step, COMPILED_CHUNK, _COMPILED_NAME)
 
     block.__name__ = _COMPILED_NAME
+    if key is not None:
+        return compiled(block, build=build, key=key, meta=facts)
     return compiled(block, build=build, key_of=step)
+
+
+class _LazyStep:
+    """The one-sample loop of a structure found in the cache, built only when called (a failed block's re-run)."""
+
+    def __init__(self, rebuild: Any) -> None:
+        self._rebuild = rebuild
+        self._fun: Any = None
+
+    def _get(self) -> Any:
+        if self._fun is None:
+            structure = self._rebuild()
+            if structure is None:
+                raise RuntimeError("the loop of a cached compiled library could not be rebuilt")
+            self._fun = structure.step
+        return self._fun
+
+    def __call__(self, *args: Any) -> Any:
+        return self._get()(*args)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._get(), name)
+
+
+def _cached_structure(key: str | None, rebuild: Any) -> _Structure | None:
+    """The structure of a compiled library cached under ``key``, without building its symbols; else None."""
+    from vdesign.codegen import compiled, library_meta, library_path
+
+    if key is None or _compile_mode() == "never":
+        return None
+    path = library_path(_COMPILED_NAME, key)
+    facts = library_meta(path) if path is not None else None
+    if facts is None:
+        return None
+
+    def unbuilt() -> Any:  # never called: build=False only looks the library up
+        raise AssertionError("a cache look-up does not build")
+
+    unbuilt.__name__ = _COMPILED_NAME
+    fun = compiled(unbuilt, build=False, key=key, meta=facts)
+    try:
+        structure = _Structure(
+            step=_LazyStep(rebuild),
+            n_record=int(facts["n_record"]),
+            output_names=tuple(str(v) for v in facts["output_names"]),
+            power_names=tuple(str(v) for v in facts["power_names"]),
+            compiled=fun,
+            looked_up=True,
+            key=key,
+        )
+    except (KeyError, TypeError, ValueError):
+        return None
+    if fun is None or fun.size1_out(1) != structure.n_record:
+        return None
+    return structure
 
 
 _STRUCTURES: OrderedDict[Any, _Structure | None] = OrderedDict()
@@ -661,7 +769,7 @@ class _ParamLoop(_Records):
             build = mode == "always" or structure.samples >= COMPILE_SAMPLES
             if build or not structure.looked_up:  # a cache look-up once per structure, a build when it pays
                 structure.looked_up = True
-                structure.compiled = _compiled_block(structure.step, build)
+                structure.compiled = _compiled_block(structure.step, build, structure.key, structure.facts())
                 structure.failed = build and structure.compiled is None  # no retry in this process
         self.compiled = structure.compiled is not None
         self.chunk = COMPILED_CHUNK if self.compiled else min(n_samples, CHUNK)
@@ -767,7 +875,14 @@ def _parametric_loop(setup: SimulationSetup, n_samples: int) -> _ParamLoop | Non
         _STRUCTURES.move_to_end(key)
         structure = _STRUCTURES[key]
     else:
-        structure = _build_structure(setup, p_s, ctl_s, scale_s, dt_s, c, n_sub, c_num)
+        from vdesign.codegen import structure_key
+
+        skey = structure_key(_COMPILED_NAME, plant, signature, n, setup.substeps, n_sub)
+
+        def build() -> _Structure | None:
+            return _build_structure(setup, p_s, ctl_s, scale_s, dt_s, c, n_sub, c_num, skey)
+
+        structure = _cached_structure(skey, build) or build()
         _remember(_STRUCTURES, key, structure)
     if structure is None:
         return None
@@ -789,6 +904,7 @@ def _build_structure(
     c: Any,
     n_sub: int,
     c_num: np.ndarray,
+    key: str | None = None,
 ) -> _Structure | None:
     """Build the parametrised loop and check it against :class:`_Loop` (``None`` when they disagree)."""
     import casadi as ca
@@ -821,10 +937,11 @@ def _build_structure(
         n_record=int(record.shape[0]),
         output_names=output_names,
         power_names=power_names,
+        key=key,
     )
     if _compile_mode() != "never":
         structure.looked_up = True
-        structure.compiled = _compiled_block(step, build=False)
+        structure.compiled = _compiled_block(step, False, key, structure.facts())
         if structure.compiled is not None:  # built, after the check below, by an earlier run
             return structure
     # the same numbers through the loop with them built in: equal to rounding, or this structure is not used
@@ -837,7 +954,7 @@ def _build_structure(
         s_try = (
             s0 if trial == 0 else s0 * (1.0 + 0.01 * rng.standard_normal(s0.size)) + 0.01 * rng.standard_normal(s0.size)
         )
-        inp_try = np.array([0.0, 0.0, 0.0, 0.0, 0.0]) if trial == 0 else rng.standard_normal(5) * 1e-2
+        inp_try = np.zeros(N_INPUTS) if trial == 0 else rng.standard_normal(N_INPUTS) * 1e-2
         a = np.concatenate([np.array(v).ravel() for v in step(s_try, inp_try, c_num)])
         b = np.concatenate([np.array(v).ravel() for v in reference.step(s_try, inp_try)])
         # CasADi folds built-in constants ((2 x) 3 -> 6 x): the two differ by rounding, not more
@@ -871,7 +988,10 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
     t = np.arange(n_samples) / rate
     ref = sample(setup.trajectory, t)
     loop = _parametric_loop(setup, n_samples) or _Loop(setup, n_samples)
-    inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t])
+    noise = np.zeros_like(t)
+    if setup.position_noise > 0.0:
+        noise = np.random.default_rng(setup.noise_seed).normal(0.0, setup.position_noise, t.size)
+    inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t, noise])
     rec, s_last, status, message = _run_chunks(loop, inputs, t, physical_bounds(loop.names, setup.params))
     if status == "ok":
         message = f"completed {n_samples} samples{loop.delay_note}"
@@ -879,6 +999,7 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         pad = np.full((rec.shape[0], n_samples - rec.shape[1]), np.nan)
         rec = np.hstack([rec, pad])
     states, cmd, outs, energy = loop.unpack(rec)
+    ctl_states = loop.controller_record(rec)
     final = s_last[: loop.layout[0]] * loop.scale
     result = SimulationResult(
         status=status,
@@ -898,6 +1019,9 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         final_state=np.asarray(final, dtype=float).reshape(-1),
         plant_name=setup.plant.name,
         params=setup.params,
+        controller_states=ctl_states,
+        controller_columns=tuple(getattr(setup.controller, "columns", ())),
+        quantity=setup.trajectory.quantity,
     )
     if status != "ok":  # a run that cavitated before it stopped says so: the cause is often the charge
         from dataclasses import replace
@@ -908,6 +1032,24 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         if note:
             result = replace(result, message=f"{message}; before that, {note}")
     return result
+
+
+#: Inputs of one loop sample: the reference and its three derivatives, the time, the position sensor's noise.
+N_INPUTS = 6
+
+
+def plant_outputs(plant: Plant, x: Any, u: Any, p: Any, t: Any) -> dict[str, Any]:
+    """``plant.outputs`` at time ``t`` for a plant whose load changes in time (``plant.timed``), else without it."""
+    if plant.timed is not None and plant.timed(p):
+        return plant.outputs(x, u, p, t)  # type: ignore[call-arg]
+    return plant.outputs(x, u, p)
+
+
+def plant_power_terms(plant: Plant, x: Any, u: Any, p: Any, t: Any) -> dict[str, Any]:
+    """``plant.power_terms`` at time ``t`` for a timed plant (:func:`plant_outputs`), else without it."""
+    if plant.timed is not None and plant.timed(p):
+        return plant.power_terms(x, u, p, t)  # type: ignore[call-arg]
+    return plant.power_terms(x, u, p)
 
 
 #: Largest pressure any state may reach before a run counts as diverged [Pa] (10 kbar: an order of magnitude

@@ -95,6 +95,9 @@ class Plant:
     step_bound : callable or None
         ``params -> b``, the largest ``h |lambda|_max`` an RK4 sub-step may take
         (:func:`vdesign.simulate.rk_substeps`); ``None``: 1 (the stability rule).
+    timed : callable or None
+        ``params -> bool``: True when the plant's load changes in time (:mod:`vdesign.load_profile`); its
+        ``outputs`` and ``power_terms`` then take the time as a fourth argument ``t`` [s]. ``None``: never.
     """
 
     name: str
@@ -109,3 +112,4 @@ class Plant:
     stiffness_probes: Callable[[Any, np.ndarray], list[np.ndarray]] | None = None
     stiffness_commands: Callable[[Any], tuple[float, ...]] | None = None
     step_bound: Callable[[Any], float] | None = None
+    timed: Callable[[Any], bool] | None = None
