@@ -202,3 +202,23 @@ def test_honest_spellings_keep_their_value(text: str, expected: float) -> None:
 def test_normalise_and_quantity_agree_with_ascii() -> None:
     assert normalise("\u221217\u2009\u00b5m") == "-17 um"
     assert quantity("\u20135 mm") == quantity("-5 mm")
+
+
+@settings(max_examples=60)
+@given(
+    head=st.integers(1, 999),
+    tail=st.integers(0, 999),
+    gap=st.sampled_from([" ", "  ", "\u00a0", "\u2009", "\u202f", "\u2000", "\u3000"]),
+)
+def test_numbers_side_by_side_are_refused_not_multiplied(head: int, tail: int, gap: str) -> None:
+    """A digit-group space ("17 500 Pa", ISO 80000-1 7.3.1) would reach pint as an implicit product (8500 Pa):
+    the reader means 17500, pint computes 17*500, so neither reading is taken."""
+    with pytest.raises(UnitError) as info:
+        to_si(f"{head}{gap}{tail:03d} Pa", "Pa")
+    assert "side by side" in str(info.value)
+
+
+@pytest.mark.parametrize(("text", "unit", "expected"), [("19.5 1/s", "1/s", 19.5), ("3 1 / s", "1/s", 3.0)])
+def test_a_reciprocal_unit_after_a_number_is_a_unit(text: str, unit: str, expected: float) -> None:
+    # "1/s" is the unit s^-1 (as the thesis writes the SMC's lambda), not a second number
+    assert to_si(text, unit) == expected

@@ -134,6 +134,12 @@ def normalise(text: str) -> str:
     return text.strip()
 
 
+#: a digit, white space (any Unicode space, which :func:`normalise` makes a space), then a number: "17 500 Pa" is
+#: 8500 Pa to pint (implicit multiplication), 17 500 Pa to a reader who groups digits (ISO 80000-1 7.3.1); a
+#: following ``1/`` is a reciprocal unit (``"19.5 1/s"``), not a number
+_ADJACENT = re.compile(r"\d([^\S\n]+)(?=\.?\d)(?!1[^\S\n]*/)")  # "19.5 1/s": a reciprocal unit
+
+
 def _screen(text: str) -> str:
     """The normalised string pint may evaluate, or a UnitError saying what is wrong with it."""
     if len(text) > MAX_LENGTH:
@@ -145,6 +151,14 @@ def _screen(text: str) -> str:
         bad = next(c for c in clean if not _ALLOWED.fullmatch(c))
         name = unicodedata.name(bad, f"U+{ord(bad):04X}")
         raise UnitError(f"{text!r}: the character {bad!r} ({name}) has no place in a quantity")
+    adjacent = _ADJACENT.search(text)
+    if adjacent:
+        gap = adjacent.group(1)
+        named = ", ".join(sorted({"a space" if c == " " else f"U+{ord(c):04X} {unicodedata.name(c, '')}" for c in gap}))
+        raise UnitError(
+            f"{text!r}: two numbers stand side by side, separated by {named} (pint would multiply them; a digit "
+            "group separator is not read): write one number, or a product with *"
+        )
     if _CALL.search(clean):
         raise UnitError(f"{text!r}: a function call is not a quantity (write a product with *: 'kN*m')")
     if _ATTRIBUTE.search(clean):

@@ -507,6 +507,12 @@ def _input_limit(p: PumpCylinderParams) -> float:
     return p.stator.travel
 
 
+def _timed(p: Any) -> bool:
+    """Whether a load profile depends on time (the plant then takes ``t``); a module-level name, so the
+    compiled loop's structure key (:func:`vdesign.codegen.structure_key`) stays stable."""
+    return bool(p.load.timed)
+
+
 PUMP_CYLINDER = Plant(
     name="pump-cylinder",
     f=f,
@@ -520,5 +526,5 @@ PUMP_CYLINDER = Plant(
     stiffness_probes=_stiffness_probes,
     stiffness_commands=_stiffness_commands,
     step_bound=_step_bound,
-    timed=lambda p: p.load.timed,
+    timed=_timed,
 )

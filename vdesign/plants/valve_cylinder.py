@@ -424,6 +424,12 @@ def _input_limit(p: ValveCylinderParams) -> float:
     return 1.0
 
 
+def _timed(p: Any) -> bool:
+    """Whether a load profile depends on time (the plant then takes ``t``); a module-level name, so the
+    compiled loop's structure key (:func:`vdesign.codegen.structure_key`) stays stable."""
+    return bool(p.load.timed)
+
+
 VALVE_CYLINDER = Plant(
     name="valve-cylinder",
     f=f,
@@ -435,7 +441,7 @@ VALVE_CYLINDER = Plant(
     input_delay=_input_delay,
     input_limit=_input_limit,
     stiffness_probes=_stiffness_probes,
-    timed=lambda p: p.load.timed,
+    timed=_timed,
 )
 
 
