@@ -96,8 +96,9 @@ def test_air_leaves_the_power_identity_pointwise(air, pa, pb, v, pos, u):
 
 @pytest.mark.parametrize("name", ["smc_1hz.toml", "eha_single_rod.toml", "efficiency_thesis.toml"])
 def test_without_air_the_sub_steps_keep_the_stability_rule(name):
-    """No air: ``n = max(substeps, ceil(dt |lambda|max))`` over the initial state, each pressure x0.5/x1.5, the
-    plant's own probes and ``u`` in {0, limit/2} (the rule before air), recomputed here from the Jacobian."""
+    """No air: ``n = max(substeps, ceil(dt |lambda|max / b))`` (b = 1, or 1/3 with check valves) over the initial
+    state, each pressure x0.5/x1.5, the plant's own probes and ``u`` in {0, limit/2} (the rule before air),
+    recomputed here from the Jacobian."""
     import math
 
     import casadi as ca
@@ -123,5 +124,7 @@ def test_without_air_the_sub_steps_keep_the_stability_rule(name):
     lam = max(
         float(np.max(np.abs(np.linalg.eigvals(np.array(jac(xp / sc, uu)))))) for xp in states for uu in (0.0, 0.5 * lim)
     )
-    expected = max(setup.substeps, math.ceil(lam / setup.control_rate))
+    # a charged circuit's check valves take the tighter bound h |lambda| <= 1/3 (pump_cylinder._step_bound)
+    bound = 1.0 / 3.0 if getattr(p, "charged", False) else 1.0
+    expected = max(setup.substeps, math.ceil(lam / (bound * setup.control_rate)))
     assert rk_substeps(setup, _stiffness(plant, p, x0, sc)) == expected

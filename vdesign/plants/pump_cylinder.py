@@ -289,8 +289,14 @@ def _stiffness_commands(p: PumpCylinderParams) -> tuple[float, ...]:
 
 
 def _step_bound(p: PumpCylinderParams) -> float:
-    """:data:`vdesign.hydraulics.air.AIR_STEP_BOUND` with entrained air, else 1 (RK4's stability rule)."""
-    return 1.0 if p.air is None else AIR_STEP_BOUND
+    """:data:`vdesign.hydraulics.air.AIR_STEP_BOUND` with entrained air or check valves, else 1 (RK4's stability
+    rule).
+
+    A charged circuit's check valves switch between open and shut within their opening band, which the probe
+    states do not all sit in; at ``h |lambda| <= 1`` the balance residual of studies/eha_single_rod.toml reached
+    1.7e-5 of the input (0.3x its duty frequency, 2x its mass), at 4 sub-steps 1.0e-6, at 8 below 1e-11.
+    """
+    return AIR_STEP_BOUND if p.air is not None or p.charged else 1.0
 
 
 def _offset(x: Any, u: Any, p: PumpCylinderParams) -> Any:
