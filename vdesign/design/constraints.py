@@ -25,6 +25,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
@@ -48,6 +49,7 @@ __all__ = [
     "UNIT_FACTOR",
     "side_volumes",
     "peak_load_force",
+    "side_load_forces",
     "required_charge_at",
     "charge_at",
     "stator_gain",
@@ -171,19 +173,35 @@ def side_volumes(req: Requirements, bore: Any, pump_volume: Any) -> tuple[Any, A
 
 def peak_load_force(req: Requirements, p: Any) -> Any:
     """Peak force of the duty sine, ``a sqrt((k - m w^2)^2 + (b w)^2) + F_c`` [N] (closed form; either sign)."""
-    ns = math_for(p.frequency, p.amplitude)
+    ns = math_for(p.frequency, p.amplitude, req.mass, req.viscous, req.spring)
     w = TWO_PI * p.frequency
     return p.amplitude * ns.sqrt((req.spring - req.mass * w**2) ** 2 + (req.viscous * w) ** 2) + req.coulomb
+
+
+def side_load_forces(req: Requirements, p: Any) -> tuple[Any, Any]:
+    """Peak push (side A) and pull (side B) of the load on the duty [N], both positive.
+
+    Without ``[[load.profile]]`` both are :func:`peak_load_force` (a sine demands both). With profiles they are
+    the whole load's sampled peaks ``req.profile_push``, ``req.profile_pull``
+    (:func:`vdesign.design.requirements.duty_side_forces`) at the study's duty, moved with the parameters ``p`` as
+    the sine's closed form moves (``+ peak_load_force(p) - peak_load_force(nominal)``), so the sensitivities to the
+    duty's amplitude and frequency stay those of the sine.
+    """
+    peak = peak_load_force(req, p)
+    if math.isnan(req.profile_push):
+        return peak, peak
+    shift = peak - peak_load_force(req, req)
+    return req.profile_push + shift, req.profile_pull + shift
 
 
 def required_charge_at(req: Requirements, bore: Any, side_volume: Any, p: Any) -> Any:
     """Least charge pressure of the circuit for the duty [Pa] (``required_charge_pressure`` of the circuit).
 
-    Peak push and pull are :func:`peak_load_force` (a sine demands both), the piston speed ``a 2 pi f``;
-    ``side_volume`` is the mean of :func:`side_volumes`.
+    Peak push and pull are :func:`side_load_forces` (the sine's :func:`peak_load_force` on both sides without
+    load profiles), the piston speed ``a 2 pi f``; ``side_volume`` is the mean of :func:`side_volumes`.
     """
     a_a, a_b = req.areas(bore)
-    force = peak_load_force(req, p)
+    push, pull = side_load_forces(req, p)
     return required_charge_pressure(
         req.circuit,
         vapour_pressure=req.vapour_pressure,
@@ -192,8 +210,8 @@ def required_charge_at(req: Requirements, bore: Any, side_volume: Any, p: Any) -
         area_b=a_b,
         side_volume=side_volume,
         amplitude=p.amplitude,
-        peak_push=force,
-        peak_pull=force,
+        peak_push=push,
+        peak_pull=pull,
         peak_velocity=p.amplitude * TWO_PI * p.frequency,
         bulk_modulus=req.bulk_modulus,
         stroke=req.stroke,
@@ -286,15 +304,22 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
     def load_pressure(d: Any, p: Any, N: Any) -> Any:
         # peak of F = m x'' + b x' + k x on x = a sin(w t), closed form, plus Coulomb friction, on the side that
         # carries it: pushing on the cap side A against the charge on B, pulling on the annulus B against the
-        # charge on A (p_a a_a - p_b a_b - p_amb (a_a - a_b) = F, the low side at the charge pressure p_c)
+        # charge on A (p_a a_a - p_b a_b - p_amb (a_a - a_b) = F, the low side at the charge pressure p_c); with
+        # [[load.profile]] the push and pull are the whole load's peaks along the duty (side_load_forces)
         ns = math_for(d.bore, p.frequency, p.amplitude)
         a_a, a_b = req.areas(d.bore)
-        peak = peak_load_force(req, p)
-        if not req.single_rod:
-            return peak / a_a
-        charge = charge_at(req, d.bore, _mean_side(req, pump, d, N), p)
-        unequal = (charge - AMBIENT_PRESSURE) * (a_a - a_b)
-        return ns.maximum((peak - unequal) / a_a, (peak + unequal) / a_b)
+        if math.isnan(req.profile_push):
+            peak = peak_load_force(req, p)
+            if not req.single_rod:
+                return peak / a_a
+            charge = charge_at(req, d.bore, _mean_side(req, pump, d, N), p)
+            unequal = (charge - AMBIENT_PRESSURE) * (a_a - a_b)
+            return ns.maximum((peak - unequal) / a_a, (peak + unequal) / a_b)
+        push, pull = side_load_forces(req, p)
+        unequal = 0.0
+        if req.single_rod:
+            unequal = (charge_at(req, d.bore, _mean_side(req, pump, d, N), p) - AMBIENT_PRESSURE) * (a_a - a_b)
+        return ns.maximum((push - unequal) / a_a, (pull + unequal) / a_b)
 
     def eta_v(d: Any, p: Any, N: Any) -> Any:
         return volumetric_efficiency(ideal(d, N), pump.leakage(d, p, N), p.max_pressure)

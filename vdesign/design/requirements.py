@@ -182,6 +182,11 @@ class Requirements:
     profile_pressure_peak, profile_pressure_rms : float
         Peak and rms load pressure of the ``[[load.profile]]`` forces along the duty (:func:`profile_load_pressure`)
         at the largest bore of the range [Pa]; 0 without profiles.
+    profile_push, profile_pull : float
+        With ``[[load.profile]]``: the peak pushing force (opposing +x, held by side A) and the peak pulling force
+        (held by side B, as a positive number) of the whole load along the duty, ``max_t (+-)(m x'' + b x' + k
+        (x - x_0) + F_profile(t, x(t))) + F_c`` on ``x(t) = x_0 + a sin(2 pi f t)`` (:func:`duty_side_forces`) [N];
+        bore-independent. NaN without profiles (the design then uses the sine's closed form alone).
     """
 
     bore_bounds: tuple[float, float]
@@ -228,6 +233,8 @@ class Requirements:
     motors: tuple[Any, ...] = ()  # [design] motor = "catalogue": the vdesign.drive.Motor rows some motor must fit
     profile_pressure_peak: float = 0.0
     profile_pressure_rms: float = 0.0
+    profile_push: float = math.nan
+    profile_pull: float = math.nan
 
     def areas(self, bore: Any) -> tuple[Any, Any]:
         """``(a_a, a_b)`` at ``bore`` [m^2] (:func:`cylinder_areas`)."""
@@ -394,18 +401,24 @@ def requirements_from_study(study: Study) -> Requirements:
         tip=float(_first(rq.tip_clearance, pump.tip_clearance, base.tip)),
         side=float(_first(rq.side_clearance, pump.side_clearance, base.side)),
     )
-    profile_peak, profile_rms = _profile_pressures(
-        study, bore_bounds[1], rod, amplitude, offset, frequency, max_pressure
+    mass = float(_given("mass", rq.mass, load.mass))
+    viscous, coulomb, spring = (
+        float(_first(rq.viscous, load.viscous)),
+        float(_first(rq.coulomb, load.coulomb)),
+        float(_first(rq.spring, load.spring)),
+    )
+    profile_peak, profile_rms, profile_push, profile_pull = _profile_pressures(
+        study, bore_bounds[1], rod, amplitude, offset, frequency, max_pressure, (mass, viscous, coulomb, spring)
     )
     return Requirements(
         bore_bounds=bore_bounds,
         rod=rod,
         stroke=stroke,
         dead_volume=dead,
-        mass=float(_given("mass", rq.mass, load.mass)),
-        viscous=float(_first(rq.viscous, load.viscous)),
-        coulomb=float(_first(rq.coulomb, load.coulomb)),
-        spring=float(_first(rq.spring, load.spring)),
+        mass=mass,
+        viscous=viscous,
+        coulomb=coulomb,
+        spring=spring,
         amplitude=amplitude,
         frequency=frequency,
         speed=float(_given("speed", rq.speed, pump.speed)),
@@ -452,6 +465,8 @@ def requirements_from_study(study: Study) -> Requirements:
         motors=_catalogue(study),
         profile_pressure_peak=profile_peak,
         profile_pressure_rms=profile_rms,
+        profile_push=profile_push,
+        profile_pull=profile_pull,
     )
 
 
@@ -474,18 +489,76 @@ def profile_load_pressure(profiles: tuple[Any, ...], areas: tuple[float, float],
     return float(np.max(pressure, initial=0.0)), float(np.sqrt(np.mean(pressure**2))) if pressure.size else 0.0
 
 
-def _profile_pressures(
-    study: Study, bore: float, rod: float, amplitude: float, offset: float, frequency: float, max_pressure: float
+def duty_side_forces(
+    profiles: tuple[Any, ...],
+    load: tuple[float, float, float, float],
+    t: Any,
+    amplitude: float,
+    offset: float,
+    frequency: float,
 ) -> tuple[float, float]:
-    """``(profile_pressure_peak, profile_pressure_rms)`` [Pa] along the duty ``offset + a sin(2 pi f t)`` over the
-    trajectory's duration (else the longer of one duty period and the time profiles' span) at the control rate; a
-    profile that alone needs ``max_pressure`` at the largest bore is refused."""
+    """Peak pushing and pulling force [N] of the whole load along the duty ``x = x_0 + a sin(2 pi f t)`` at ``t`` [s].
+
+    ``F(t) = m x'' + b x' + k (x - x_0) + sum F_profile(t, x)`` (ehss eq 31 sign: positive opposes +x, held by side
+    A); push ``= max(max_t F, 0) + F_c``, pull ``= max(max_t -F, 0) + F_c``. Coulomb friction ``F_c`` is added at its
+    full value on both sides, as the sine's closed form :func:`vdesign.design.constraints.peak_load_force` does (it
+    may act either way at a reversal), and the spring is taken about the duty's centre as there, so with no profile
+    force the push and the pull are that closed form (to the sampling of ``t``).
+
+    Parameters
+    ----------
+    profiles : tuple of ForceProfile
+        The ``[[load.profile]]`` tables.
+    load : tuple of float
+        ``(m, b, F_c, k)``: mass [kg], viscous [N s/m], Coulomb [N], spring [N/m].
+    t : array
+        Sample times [s].
+    amplitude, offset, frequency : float
+        ``a`` [m], ``x_0`` [m], ``f`` [Hz].
+
+    Examples
+    --------
+    A 1 kg mass on a 1 mm, 10 Hz sine (closed form ``m a w^2 = 3.948 N``) with a 100 N push held throughout:
+
+    >>> from vdesign.load_profile import ForceProfile
+    >>> t = np.linspace(0.0, 0.1, 4001)
+    >>> [round(f, 3) for f in duty_side_forces((ForceProfile("time", (0.0,), (100.0,)),), (1.0, 0.0, 0.0, 0.0), t,
+    ...                                          1e-3, 0.0, 10.0)]
+    [103.948, 0.0]
+    """
+    from vdesign.load_profile import profile_force
+
+    mass, viscous, coulomb, spring = load
+    t = np.asarray(t, dtype=float)
+    w = 2.0 * math.pi * frequency
+    s, c = np.sin(w * t), np.cos(w * t)
+    x = offset + amplitude * s
+    force = amplitude * (-mass * w**2 * s + viscous * w * c + spring * s)
+    for p in profiles:
+        force = force + np.asarray(profile_force(p, t, x), dtype=float)
+    return float(max(np.max(force), 0.0)) + coulomb, float(max(np.max(-force), 0.0)) + coulomb
+
+
+def _profile_pressures(
+    study: Study,
+    bore: float,
+    rod: float,
+    amplitude: float,
+    offset: float,
+    frequency: float,
+    max_pressure: float,
+    load: tuple[float, float, float, float],
+) -> tuple[float, float, float, float]:
+    """``(profile_pressure_peak, profile_pressure_rms, profile_push, profile_pull)`` [Pa, Pa, N, N] along the duty
+    ``offset + a sin(2 pi f t)`` over the trajectory's duration (else the longer of one duty period and the time
+    profiles' span) at the control rate; a profile that alone needs ``max_pressure`` at the largest bore is refused.
+    ``load`` is ``(m, b, F_c, k)`` (:func:`duty_side_forces`); without profiles ``(0, 0, nan, nan)``."""
     from vdesign.assemble import load_profiles
     from vdesign.study import StudyError
 
     profiles = load_profiles(study)
     if not profiles:
-        return 0.0, 0.0
+        return 0.0, 0.0, math.nan, math.nan
     rate = study.simulation.control_rate
     # over the trajectory's duration, else one duty period or the time profiles' last point, whichever is longer
     ends = [1.0 / frequency] + [max(p.points) for p in profiles if p.axis == "time"]
@@ -500,7 +573,8 @@ def _profile_pressures(
             f"{bore * 1e3:g} mm), not below requirements.max_pressure {max_pressure * 1e-5:.4g} bar: no pump can "
             "meet it"
         )
-    return peak, rms
+    push, pull = duty_side_forces(profiles, load, t, amplitude, offset, frequency)
+    return peak, rms, push, pull
 
 
 def design_pump(study: Study) -> str:

@@ -87,6 +87,10 @@ def _toml_value(value: Any, unit: str | None) -> Any:
         return [_toml_value(v, unit) for v in value]
     if isinstance(value, dict):
         return {str(k): _toml_value(v, None) for k, v in value.items()}
+    from pydantic import BaseModel
+
+    if isinstance(value, BaseModel):  # a sub-table, e.g. [[load.profile]]
+        return _section_table(value)
     raise TypeError(f"cannot write {type(value).__name__} to TOML")
 
 

@@ -1,0 +1,181 @@
+"""A duty with a ``[[load.profile]]`` force drives the design's load-pressure constraint (issue 11 item 3).
+
+The study is made up here (not the thesis rig, not ehss): a 30 kg press on a 12 mm, 1.5 Hz sine, ISO VG 46 at
+1500 rpm, a double-rod cylinder whose bore the design chooses in 16-40 mm, and an 800 N push step at 0.2 s that
+holds for the rest of the 3 s duty. Expected values are closed forms computed in the tests: the sine's peak force
+``a sqrt((k - m w^2)^2 + (b w)^2) + F_c`` plus the step, over the annulus ``pi/4 (D^2 - d^2)``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import tomli_w
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from vdesign.cli import app
+from vdesign.design import run_check, run_design
+from vdesign.design.constraints import peak_load_force, side_load_forces
+from vdesign.design.problem import Params, constraint_registry
+from vdesign.design.requirements import duty_side_forces, requirements_from_study
+from vdesign.load_profile import ForceProfile
+from vdesign.study import load_study, parse_study
+
+MASS, VISCOUS, COULOMB, SPRING = 30.0, 250.0, 20.0, 0.0
+AMPLITUDE, FREQUENCY, STEP, ROD = 0.012, 1.5, 800.0, 0.012
+
+STUDY: dict[str, Any] = {
+    "name": "step_push",
+    "description": "A made-up press: 12 mm at 1.5 Hz, 30 kg, ISO VG 46, 1500 rpm, an 800 N push step at 0.2 s",
+    "pump": {"type": "vane", "stator_radius": "20 mm", "rotor_radius": "18 mm", "vane_width": "3 mm",
+             "depth": "20 mm", "vane_count": 7, "max_offset": "1 mm", "speed": "1500 rpm"},
+    "fluid": {"preset": "iso-vg-46", "effective_bulk_modulus": "1.2 GPa"},
+    "cylinder": {"type": "double-rod", "bore": "25 mm", "rod": "12 mm", "stroke": "150 mm", "precharge": "8 bar"},
+    "load": {"mass": "30 kg", "viscous": "250 N*s/m", "coulomb": "20 N",
+             "profile": [{"time": ["0 s", "0.2 s", "0.2 s", "10 s"], "force": ["0 N", "0 N", "800 N", "800 N"]}]},
+    "stator": {"model": "ideal", "travel": "1 mm", "bandwidth": "20 Hz"},
+    "controller": {"type": "smc", "lambda": "60 1/s", "gain": "2e7 mm/s^3", "boundary_layer": "50 m/s^2"},
+    "trajectory": {"type": "sine", "amplitude": "12 mm", "frequency": "1.5 Hz", "duration": "3 s"},
+    "simulation": {"control_rate": "1 kHz", "integrator": "rk", "metrics_start": "1 s"},
+    "requirements": {"bore_range": ["16 mm", "40 mm"], "max_pressure": "30 bar", "stator_force_limit": "300 N",
+                     "stator_moving_mass": "0.1 kg", "shaft_radius": "4 mm"},
+    "design": {"stator_radius": ["8 mm", "40 mm"], "rotor_radius": ["6 mm", "38 mm"], "vane_width": ["1 mm", "6 mm"],
+               "depth": ["4 mm", "40 mm"], "max_offset": ["0.2 mm", "3 mm"], "vane_counts": [5, 9],
+               "objective": "mass", "tracking_error_limit": "10 %"},
+}  # fmt: skip
+
+
+def _sine_peak(mass: float, viscous: float, coulomb: float, spring: float, amp: float, freq: float) -> float:
+    """Peak of ``m x'' + b x' + k x`` on ``x = a sin(w t)`` plus Coulomb: the amplitude of a sum of sinusoids."""
+    w = 2.0 * math.pi * freq
+    return amp * math.hypot(spring - mass * w**2, viscous * w) + coulomb
+
+
+def _study(with_profile: bool = True) -> dict[str, Any]:
+    data = copy.deepcopy(STUDY)
+    if not with_profile:
+        del data["load"]["profile"]
+    return data
+
+
+@pytest.fixture(scope="module")
+def designs():
+    """The best design with and without the step (one run each)."""
+    return {flag: run_design(parse_study(_study(flag), name="step_push")) for flag in (True, False)}
+
+
+# ------------------------------------------------------------------------------------------ the side forces
+@settings(max_examples=40, deadline=None)
+@given(
+    mass=st.floats(0.0, 200.0),
+    viscous=st.floats(0.0, 2000.0),
+    coulomb=st.floats(0.0, 300.0),
+    spring=st.floats(0.0, 5e4),
+    amp=st.floats(1e-3, 0.05),
+    freq=st.floats(0.2, 8.0),
+    level=st.floats(-3000.0, 3000.0),
+)
+def test_side_forces_of_a_constant_profile_are_the_shifted_sine(mass, viscous, coulomb, spring, amp, freq, level):
+    """A constant load ``F_0`` shifts the sine: push ``max(A + F_0, 0) + F_c``, pull ``max(A - F_0, 0) + F_c``,
+    ``A = a sqrt((k - m w^2)^2 + (b w)^2)`` (closed form; sampled densely over one period)."""
+    t = np.linspace(0.0, 1.0 / freq, 20001)
+    push, pull = duty_side_forces(
+        (ForceProfile("time", (0.0,), (level,)),), (mass, viscous, coulomb, spring), t, amp, 0.0, freq
+    )
+    sine = _sine_peak(mass, viscous, 0.0, spring, amp, freq)
+    tol = 1e-6 * (sine + abs(level)) + 1e-9
+    assert push == pytest.approx(max(sine + level, 0.0) + coulomb, abs=tol)
+    assert pull == pytest.approx(max(sine - level, 0.0) + coulomb, abs=tol)
+
+
+def test_position_profile_is_read_along_the_offset_duty():
+    """A spring-like profile ``F = k_p x`` on ``x = x_0 + a sin`` (no other load): push ``k_p (x_0 + a)``, pull
+    ``max(-k_p (x_0 - a), 0)`` (closed form); the duty's own spring is taken about the centre ``x_0``."""
+    k_p, x0, amp = 2e4, 0.01, 0.02
+    prof = ForceProfile("position", (-0.1, 0.1), (-k_p * 0.1, k_p * 0.1))
+    t = np.linspace(0.0, 1.0, 40001)
+    push, pull = duty_side_forces((prof,), (0.0, 0.0, 0.0, 0.0), t, amp, x0, 1.0)
+    assert push == pytest.approx(k_p * (x0 + amp), rel=1e-6)
+    assert pull == pytest.approx(k_p * (amp - x0), rel=1e-6)
+
+
+def test_requirements_carry_the_whole_loads_push_and_pull():
+    """The step holds over the sine's peaks (after 0.2 s of a 3 s duty): push = sine peak + step; pull = the
+    sine's pulling peak less the step, floored at zero, plus Coulomb (the step opposes pulling)."""
+    req = requirements_from_study(parse_study(_study(), name="step_push"))
+    sine = _sine_peak(MASS, VISCOUS, COULOMB, SPRING, AMPLITUDE, FREQUENCY)
+    assert req.profile_push == pytest.approx(sine + STEP, rel=1e-6)
+    # before the step (t < 0.2 s) the sine pulls; its sampled pulling peak before 0.2 s is below the closed form
+    assert COULOMB <= req.profile_pull <= sine
+    plain = requirements_from_study(parse_study(_study(False), name="step_push"))
+    assert math.isnan(plain.profile_push) and math.isnan(plain.profile_pull)
+    assert side_load_forces(plain, Params.of(plain)) == (peak_load_force(plain, plain), peak_load_force(plain, plain))
+
+
+# ---------------------------------------------------------------------------------------------- the design
+def _load_pressure(req: Any, row: Any) -> float:
+    (c,) = [c for c in constraint_registry(req) if c.name == "load_pressure"]
+    return float(c.value(row.point, Params.of(req), row.vane_count))
+
+
+def test_designed_pump_holds_the_sine_plus_the_step(designs):
+    """At the best design, load_pressure is ``(F_sine_peak + F_step) / a_a`` with ``a_a = pi/4 (D^2 - d^2)`` at the
+    designed bore (double rod), and the step makes the design move: a bigger bore than without it."""
+    req = requirements_from_study(parse_study(_study(), name="step_push"))
+    best = designs[True].best
+    assert best.accepted
+    bore = best.point.bore
+    area = math.pi / 4.0 * (bore**2 - ROD**2)
+    expected = (_sine_peak(MASS, VISCOUS, COULOMB, SPRING, AMPLITUDE, FREQUENCY) + STEP) / area
+    assert _load_pressure(req, best) == pytest.approx(expected, rel=1e-6)
+    plain = designs[False].best
+    plain_req = requirements_from_study(parse_study(_study(False), name="step_push"))
+    assert plain.accepted
+    # without the step only the sine: the pressure the design holds is the sine's, and the bore is smaller
+    plain_area = math.pi / 4.0 * (plain.point.bore**2 - ROD**2)
+    sine_only = _sine_peak(MASS, VISCOUS, COULOMB, SPRING, AMPLITUDE, FREQUENCY) / plain_area
+    assert _load_pressure(plain_req, plain) == pytest.approx(sine_only, rel=1e-9)
+    assert bore > 1.2 * plain.point.bore
+
+
+def test_every_constraint_holds_at_the_profile_design(designs):
+    req = requirements_from_study(parse_study(_study(), name="step_push"))
+    params = Params.of(req)
+    for row in designs[True].rows:
+        if row.accepted:
+            for c in constraint_registry(req):
+                assert float(c.normalized(row.point, params, row.vane_count)) <= 1e-6, (row.vane_count, c.name)
+
+
+def test_cli_design_verifies_with_the_profile_and_check_agrees(tmp_path: Path):
+    """``vdesign design`` exits 0 and its closed-loop verification (the step in the plant) passes; ``vdesign check``
+    of the written best study reports the same load pressure, the closed form at the best bore."""
+    import pandas as pd
+
+    study_file = tmp_path / "step_push.toml"
+    study_file.write_text(tomli_w.dumps(_study()))
+    out = tmp_path / "out"
+    runner = CliRunner()
+    result = runner.invoke(app, ["design", str(study_file), "-o", str(out), "--no-plots"])
+    assert result.exit_code == 0, result.output
+    verify = pd.read_csv(out / "verify.csv")
+    assert bool(verify["pass"].iloc[0]), verify.to_dict("records")
+    # the verification holds the step: the peak pressure is at least the step over the area
+    frame = pd.read_csv(out / "design.csv")
+    bore = float(frame.loc[frame["best"], "bore_mm"].iloc[0]) * 1e-3
+    area = math.pi / 4.0 * (bore**2 - ROD**2)
+    assert float(verify["peak_pressure_bar"].iloc[0]) * 1e5 >= STEP / area
+    best = load_study(out / "design_best.toml")
+    assert best.load.profile is not None and len(best.load.profile) == 1
+    check = run_check(best).to_frame().set_index("constraint")
+    expected = (_sine_peak(MASS, VISCOUS, COULOMB, SPRING, AMPLITUDE, FREQUENCY) + STEP) / area
+    assert check.loc["load_pressure", "unit"] == "bar"
+    assert float(check.loc["load_pressure", "value"]) * 1e5 == pytest.approx(expected, rel=1e-6)
+    assert bool(check.loc["load_pressure", "ok"])
