@@ -179,3 +179,28 @@ def test_cli_design_verifies_with_the_profile_and_check_agrees(tmp_path: Path):
     assert check.loc["load_pressure", "unit"] == "bar"
     assert float(check.loc["load_pressure", "value"]) * 1e5 == pytest.approx(expected, rel=1e-6)
     assert bool(check.loc["load_pressure", "ok"])
+
+
+@pytest.mark.parametrize("charge_bar", [2.0, 6.0])
+def test_single_rod_pulling_step_loads_the_annulus_against_the_charge(charge_bar):
+    """A single rod with a 600 N pulling step (negative: it pulls the rod out along +x) and the study's charge
+    ``p_c``: the annulus B holds ``(F_sine_peak + F_step + (p_c - p_amb)(a_a - a_b)) / a_b`` (the force balance
+    ``p_a a_a - p_b a_b - p_amb (a_a - a_b) = F`` with A at the charge), closed form (the profile is sampled at
+    the 1 kHz control rate: rel 1e-6); the push side is far smaller."""
+    from vdesign.design.problem import DesignPoint
+    from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
+
+    data = _study()
+    data["cylinder"] = {"type": "single-rod", "bore": "30 mm", "rod": "12 mm", "stroke": "150 mm"}
+    data["circuit"] = {"type": "single-rod-pocv", "charge_pressure": f"{charge_bar} bar"}
+    data["load"]["profile"][0]["force"] = ["0 N", "0 N", "-600 N", "-600 N"]
+    req = requirements_from_study(parse_study(data, name="pull"))
+    sine = _sine_peak(MASS, VISCOUS, COULOMB, SPRING, AMPLITUDE, FREQUENCY)
+    assert req.profile_pull == pytest.approx(sine + 600.0, rel=1e-6)
+    bore = 0.03
+    point = DesignPoint.from_mm(np.array([13.0, 11.5, 1.0, 19.0, 1.4, bore * 1e3]))
+    a_a, a_b = math.pi / 4.0 * bore**2, math.pi / 4.0 * (bore**2 - ROD**2)
+    unequal = (charge_bar * 1e5 - AMBIENT_PRESSURE) * (a_a - a_b)
+    (c,) = [c for c in constraint_registry(req) if c.name == "load_pressure"]
+    assert float(c.value(point, Params.of(req), 7)) == pytest.approx((sine + 600.0 + unequal) / a_b, rel=1e-6)
+    assert req.profile_push - unequal < sine + 600.0 + unequal
