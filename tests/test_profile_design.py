@@ -204,3 +204,27 @@ def test_single_rod_pulling_step_loads_the_annulus_against_the_charge(charge_bar
     (c,) = [c for c in constraint_registry(req) if c.name == "load_pressure"]
     assert float(c.value(point, Params.of(req), 7)) == pytest.approx((sine + 600.0 + unequal) / a_b, rel=1e-6)
     assert req.profile_push - unequal < sine + 600.0 + unequal
+
+
+def test_a_profile_file_next_to_the_study_is_found_by_the_verification_and_the_best_study(tmp_path: Path):
+    """The step from a CSV beside the study (``time_s, force_kN``): the closed-loop verification and ``vdesign
+    check`` of ``design_best.toml`` (written in another folder) read the same file; the load pressure is the
+    closed form (F_sine_peak + F_step) / a_a at the best bore."""
+    import pandas as pd
+
+    (tmp_path / "push.csv").write_text("time_s,force_kN\n0,0\n0.2,0\n0.2,0.8\n10,0.8\n")
+    data = _study()
+    data["load"]["profile"] = [{"file": "push.csv"}]
+    study_file = tmp_path / "step_file.toml"
+    study_file.write_text(tomli_w.dumps(data))
+    out = tmp_path / "elsewhere" / "out"
+    result = CliRunner().invoke(app, ["design", str(study_file), "-o", str(out), "--no-plots"])
+    assert result.exit_code == 0, result.output
+    assert bool(pd.read_csv(out / "verify.csv")["pass"].iloc[0])
+    frame = pd.read_csv(out / "design.csv")
+    bore = float(frame.loc[frame["best"], "bore_mm"].iloc[0]) * 1e-3
+    expected = (_sine_peak(MASS, VISCOUS, COULOMB, SPRING, AMPLITUDE, FREQUENCY) + STEP) / (
+        math.pi / 4.0 * (bore**2 - ROD**2)
+    )
+    check = run_check(load_study(out / "design_best.toml")).to_frame().set_index("constraint")
+    assert float(check.loc["load_pressure", "value"]) * 1e5 == pytest.approx(expected, rel=1e-6)

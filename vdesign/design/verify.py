@@ -261,6 +261,19 @@ def _with_tuned_gains(chosen: Study) -> Study:
     return chosen.model_copy(update={"controller": ctl.model_copy(update=fields | {"tuning": "given"})})
 
 
+def _profile_files_absolute(chosen: Study, study: Study) -> Study:
+    """``chosen`` with each ``[[load.profile]] file`` made absolute against ``study``'s file: the written study
+    (``design_best.toml`` in the output folder, and the verification that reads it back) finds the same CSV."""
+    if study.source is None or not any(p.file is not None for p in chosen.load.profile):
+        return chosen
+    base = Path(study.source).parent
+    profiles = [
+        p if p.file is None or Path(p.file).is_absolute() else p.model_copy(update={"file": str(base / p.file)})
+        for p in chosen.load.profile
+    ]
+    return chosen.model_copy(update={"load": chosen.load.model_copy(update={"profile": profiles})})
+
+
 def best_study_text(result: DesignResult, study: Study) -> str:
     """``design_best.toml`` as text: a complete study, quantities as strings with units.
 
@@ -271,7 +284,7 @@ def best_study_text(result: DesignResult, study: Study) -> str:
 
     from vdesign.study import _SECTIONS
 
-    chosen = best_study(result, study)
+    chosen = _profile_files_absolute(best_study(result, study), study)
     b = result.best
     header = [
         _comment(
