@@ -76,6 +76,7 @@ from vdesign.design.solve import (
     InfeasibleRequirement,
     Sensitivity,
     evaluate_point,
+    outcome_columns,
 )
 from vdesign.pumps.piston import piston_flow
 from vdesign.pumps.piston_block import (
@@ -480,20 +481,8 @@ class PistonDesignResult(DesignResult):
                 rec.update({col: math.nan for _, col, _ in PISTON_VARIABLES})
                 rec["displacement_cm3_rev"] = math.nan
                 rec["leakage_coefficient_L_min_bar"] = math.nan
-            rec["objective"] = self.objective.name
-            rec[self.objective_column] = row.objective
-            rec["mass_kg"] = row.mass
-            rec["envelope_cm3"] = row.envelope * 1e6
-            rec["input_energy_J"] = row.input_energy
-            rec["charge_pressure_bar"] = self._charge(row) * 1e-5 if row.point is not None else math.nan
-            rec["status"] = row.status
-            rec["accepted"] = row.accepted
-            rec["best"] = row is self.best
-            rec["binding"] = ";".join(row.binding)
-            rec["start"] = row.start
-            rec["iterations"] = row.iterations
-            for c in self.constraints:
-                rec[f"margin_{c.name}_pct"] = row.margins.get(c.name, math.nan) * 100.0
+            charge = self._charge(row) * 1e-5 if row.point is not None else math.nan
+            rec.update(outcome_columns(self, row, charge))
             records.append(rec)
         return pd.DataFrame.from_records(records)
 

@@ -212,20 +212,7 @@ class DesignResult:
             z = row.point.to_mm() if row.point is not None else np.full(len(VARIABLES), math.nan)
             for (_, column), value in zip(VARIABLES, z, strict=True):
                 rec[column] = float(value)
-            rec["objective"] = self.objective.name
-            rec[self.objective_column] = row.objective
-            rec["mass_kg"] = row.mass
-            rec["envelope_cm3"] = row.envelope * 1e6
-            rec["input_energy_J"] = row.input_energy
-            rec["charge_pressure_bar"] = _charge_bar(self.requirements, row.point)
-            rec["status"] = row.status
-            rec["accepted"] = row.accepted
-            rec["best"] = row is self.best
-            rec["binding"] = ";".join(row.binding)
-            rec["start"] = row.start
-            rec["iterations"] = row.iterations
-            for c in self.constraints:
-                rec[f"margin_{c.name}_pct"] = row.margins.get(c.name, math.nan) * 100.0
+            rec.update(outcome_columns(self, row, _charge_bar(self.requirements, row.point)))
             records.append(rec)
         return pd.DataFrame.from_records(records)
 
@@ -588,16 +575,7 @@ class VaneCountSolver:
         t0 = time.perf_counter()
         sol = self.solver(x0=np.clip(z0, self.lo, self.hi), p=pv, lbx=self.lo, ubx=self.hi, lbg=-np.inf, ubg=self._ubg)
         elapsed = time.perf_counter() - t0
-        stats = self.solver.stats()
-        return {
-            "z": np.asarray(sol["x"]).ravel(),
-            "f": float(sol["f"]),
-            "lam_g": np.asarray(sol["lam_g"]).ravel(),
-            "lam_x": np.asarray(sol["lam_x"]).ravel(),
-            "status": str(stats.get("return_status", "unknown")),
-            "iterations": int(stats.get("iter_count", -1)),
-            "time": elapsed,
-        }
+        return _ipopt_outcome(sol, self.solver.stats(), elapsed)
 
     def solve_warm(self, start: SolvedCount) -> dict[str, Any]:
         """One IPOPT run under :data:`WARM_OPTIONS` from a neighbour's solution and multipliers (as :meth:`solve`)."""
@@ -606,16 +584,7 @@ class VaneCountSolver:
         sol = warm(x0=np.clip(start.z, self.lo, self.hi), lam_g0=start.lam_g, lam_x0=start.lam_x, p=self.pv,
                    lbx=self.lo, ubx=self.hi, lbg=-np.inf, ubg=self._ubg)  # fmt: skip
         elapsed = time.perf_counter() - t0
-        stats = warm.stats()
-        return {
-            "z": np.asarray(sol["x"]).ravel(),
-            "f": float(sol["f"]),
-            "lam_g": np.asarray(sol["lam_g"]).ravel(),
-            "lam_x": np.asarray(sol["lam_x"]).ravel(),
-            "status": str(stats.get("return_status", "unknown")),
-            "iterations": int(stats.get("iter_count", -1)),
-            "time": elapsed,
-        }
+        return _ipopt_outcome(sol, warm.stats(), elapsed)
 
     def fixed_violations(self) -> list[tuple[float, Constraint]]:
         """Constraints that do not depend on the geometry and are violated (normalised violation, constraint)."""
@@ -1056,6 +1025,51 @@ def run_design(
         build_time=build_time,
         wall_time=time.perf_counter() - t_start,
     )
+
+
+def _ipopt_outcome(sol: Any, stats: dict[str, Any], elapsed: float) -> dict[str, Any]:
+    """One IPOPT run as :meth:`VaneCountSolver.solve` returns it: ``z``, ``f``, the multipliers, status,
+    iterations and wall time [s]."""
+    return {
+        "z": np.asarray(sol["x"]).ravel(),
+        "f": float(sol["f"]),
+        "lam_g": np.asarray(sol["lam_g"]).ravel(),
+        "lam_x": np.asarray(sol["lam_x"]).ravel(),
+        "status": str(stats.get("return_status", "unknown")),
+        "iterations": int(stats.get("iter_count", -1)),
+        "time": elapsed,
+    }
+
+
+def outcome_columns(result: Any, row: Any, charge_bar: float) -> dict[str, Any]:
+    """The ``design.csv`` columns after a row's geometry, in their order (vane and piston results alike).
+
+    Parameters
+    ----------
+    result : DesignResult or PistonDesignResult
+        Gives ``objective``, ``objective_column``, ``best`` and ``constraints``.
+    row
+        One enumerated count's row (``objective``, ``mass``, ``envelope``, ``input_energy``, ``status``, ...).
+    charge_bar : float
+        The row's charge pressure [bar] (NaN without a design point).
+    """
+    rec: dict[str, Any] = {
+        "objective": result.objective.name,
+        result.objective_column: row.objective,
+        "mass_kg": row.mass,
+        "envelope_cm3": row.envelope * 1e6,
+        "input_energy_J": row.input_energy,
+        "charge_pressure_bar": charge_bar,
+        "status": row.status,
+        "accepted": row.accepted,
+        "best": row is result.best,
+        "binding": ";".join(row.binding),
+        "start": row.start,
+        "iterations": row.iterations,
+    }
+    for c in result.constraints:
+        rec[f"margin_{c.name}_pct"] = row.margins.get(c.name, math.nan) * 100.0
+    return rec
 
 
 def _charge_bar(req: Requirements, point: DesignPoint | None) -> float:
