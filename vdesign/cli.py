@@ -42,6 +42,20 @@ PlotsOpt = Annotated[
     typer.Option("--plots/--no-plots", help="Draw the PNG plots (--no-plots: tables and manifest only, faster)."),
 ]
 
+# the executor options of the commands that run many points (sweep, robust)
+WorkersOpt = Annotated[int, typer.Option("--workers", "-w", help="Parallel worker processes.")]
+SchedulerOpt = Annotated[
+    str | None, typer.Option("--scheduler", help="Dask scheduler address (tcp://host:port).", show_default=False)
+]
+ExecutorOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--executor",
+        help="local (process pool; the default), dask (LocalCluster, or the --scheduler), serial.",
+        show_default=False,
+    ),
+]
+
 EXIT_INPUT = 2  # bad input: study, flag, geometry, data
 EXIT_FAILED = 1  # the run completed but a requirement or check failed
 EXIT_INTERNAL = 3  # a bug: reported in one line; VDESIGN_DEBUG=1 shows the traceback
@@ -533,18 +547,9 @@ def check(study_file: StudyArg, out: OutOpt = None, motors: MotorsOpt = None, pl
 def sweep(
     study_file: StudyArg,
     out: OutOpt = None,
-    workers: Annotated[int, typer.Option("--workers", "-w", help="Parallel worker processes.")] = 1,
-    scheduler: Annotated[
-        str | None, typer.Option("--scheduler", help="Dask scheduler address (tcp://host:port).", show_default=False)
-    ] = None,
-    executor: Annotated[
-        str | None,
-        typer.Option(
-            "--executor",
-            help="local (process pool; the default), dask (LocalCluster, or the --scheduler), serial.",
-            show_default=False,
-        ),
-    ] = None,
+    workers: WorkersOpt = 1,
+    scheduler: SchedulerOpt = None,
+    executor: ExecutorOpt = None,
     resume: Annotated[bool, typer.Option("--resume", help="Skip points already in the journal.")] = False,
     cases: Annotated[
         Path | None, typer.Option("--cases", help="CSV of cases: one row per case, dotted keys as headers.")
@@ -643,18 +648,9 @@ def robust(
     verify: Annotated[
         bool, typer.Option("--verify", help="Also run the closed-loop verification of every sample (slow).")
     ] = False,
-    workers: Annotated[int, typer.Option("--workers", "-w", help="Parallel worker processes.")] = 1,
-    scheduler: Annotated[
-        str | None, typer.Option("--scheduler", help="Dask scheduler address (tcp://host:port).", show_default=False)
-    ] = None,
-    executor: Annotated[
-        str | None,
-        typer.Option(
-            "--executor",
-            help="local (process pool; the default), dask (LocalCluster, or the --scheduler), serial.",
-            show_default=False,
-        ),
-    ] = None,
+    workers: WorkersOpt = 1,
+    scheduler: SchedulerOpt = None,
+    executor: ExecutorOpt = None,
     resume: Annotated[bool, typer.Option("--resume", help="Skip samples already in the journal.")] = False,
     plots: PlotsOpt = True,
 ) -> None:
