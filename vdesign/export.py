@@ -11,7 +11,8 @@ ISO 286 tolerance classes of the study's ``[drawing]`` section:
 - ``PORT_PLATE``: the end plate over the housing cavity (radius ``R + t + x_max``) with the shaft bore and two
   kidney ports over the chamber band between the rotor rim ``r`` and the bore ``R``, each spanning
   ``180 deg - 360 deg / N`` (a sealing land of one chamber pitch at each end, the timing for which the
-  displacement of :mod:`vdesign.pumps.vane` holds).
+  displacement of :mod:`vdesign.pumps.vane` holds), centred right and left of the stator's vertical travel so that
+  the lands sit at the top and bottom, where the offset moves the bore.
 
 Geometry comes from the study's ``[pump]`` (``design_best.toml`` of a design is a study) and, for the slots,
 shaft and clearances, from ``[requirements]`` as :func:`vdesign.design.requirements_from_study` resolves them
@@ -238,7 +239,9 @@ def write_dxf(study: Study, path: str | Path) -> Path:
     msp.add_circle((x3, 0.0), g.shaft_radius * mm, dxfattribs={"layer": "PORT_PLATE"})
     half = math.degrees(g.port_span) / 2.0
     ri, ro = g.port_inner * mm, g.port_outer * mm
-    for mid in (90.0, 270.0):  # suction and delivery kidneys, symmetric about the offset axis
+    # the stator travels vertically (vdesign.pumps.vane: lands at the top and bottom, theta = 0 and pi, where the
+    # gap is smallest and largest): the suction and delivery kidneys lie right and left of the travel axis
+    for mid in (0.0, 180.0):
         a0, a1 = math.radians(mid - half), math.radians(mid + half)
         kidney = [
             (x3 + ro * math.cos(a0), ro * math.sin(a0), math.tan((a1 - a0) / 4.0)),
@@ -258,7 +261,7 @@ def write_dxf(study: Study, path: str | Path) -> Path:
         else "tolerance classes from the study's [drawing] section (ISO 286)"
     )
     lines = [
-        f"vdesign  {study.name}  vane pump, N = {g.N}, travel +-{g.x_max * mm:.3f} mm",
+        f"vdesign  {study.name}  vane pump, N = {g.N}, travel +-{g.x_max * mm:.3f} mm vertical",
         f"R {R:.3f}  r {r:.3f}  W {vw:.3f}  L {vl:.3f}  slot {g.slot_width * mm:.3f} x {depth:.3f} mm "
         "(clearances of the study: slot = W + 2 side, ring depth = L + 2 axial)",
         "scale 1:1, millimetres; " + note,

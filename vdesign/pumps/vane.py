@@ -1094,7 +1094,9 @@ class VaneGeometry:
                 f"shaft_radius ({self.shaft_radius:g} m) leaves no hub under the vane slots "
                 f"(rotor_radius - slot depth = {r - self.slot_depth:g} m)"
             )
-        if self.slot_depth < 2.0 * (R + self.max_offset - r):
+        # the same relative allowance as the offset rule above: a slot depth written exactly at twice the extension
+        # (0.5 * 22 mm = 2 * (25 + 2.5 - 22) mm) differs from it only in the last bits of the sums
+        if self.slot_depth * (1.0 + 1e-12) < 2.0 * (R + self.max_offset - r):
             raise GeometryError(
                 f"slot depth ({self.slot_depth:g} m) must be at least twice the vane extension "
                 f"({R + self.max_offset - r:g} m) so the vanes stay guided"

@@ -1,0 +1,104 @@
+"""Physics and numbers a hydraulics engineer checks by hand, on actuators unlike the thesis rig.
+
+Each expected value comes from an independent computation inside the test (the law of cosines of thesis eq 2-1,
+the eigenvalues of the linearised mass and two chambers), never from vdesign's own output.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import ezdxf
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from vdesign.cli import app
+from vdesign.hydraulics.cylinder import hydraulic_natural_frequency
+from vdesign.pumps.vane import GeometryError, VaneGeometry
+
+
+def _rs(theta: np.ndarray, R: float, x: float) -> np.ndarray:
+    """Rotor centre to stator bore along the vane at ``theta`` (clockwise from upright), thesis eq 2-1."""
+    alpha = np.arcsin(x / R * np.sin(theta))
+    return np.sqrt(R**2 + x**2 - 2.0 * R * x * np.cos(theta - alpha))
+
+
+# ------------------------------------------------------------------------------------------- geometry limits
+@pytest.mark.parametrize(
+    ("R", "x", "r"),
+    [
+        # r = 4 (R + x - r), i.e. slot depth r/2 = 2 x the vane extension, exactly in decimal millimetres
+        (25.0, 2.5, 22.0),
+        (20.5, 0.0, 16.4),
+        (30.0, 1.25, 25.0),
+        (18.0, 2.0, 16.0),  # also at the offset limit x = R - r
+    ],
+)
+def test_a_slot_exactly_twice_the_vane_extension_is_a_valid_pump(R: float, x: float, r: float) -> None:
+    # the rule is slot_depth >= 2 (R + x - r) (vanes stay guided); at equality the pump is buildable, whatever
+    # the last bits of the floating-point sums say
+    R, x, r = R * 1e-3, x * 1e-3, r * 1e-3
+    assert 0.5 * r == pytest.approx(2.0 * (R + x - r), rel=1e-12)  # the case is at the limit
+    VaneGeometry(R, r, 1e-3, 0.02, 9, x, shaft_radius=2e-3)
+    # and a slot 0.1 % shallower is still refused
+    with pytest.raises(GeometryError, match="twice the vane extension"):
+        VaneGeometry(R, r, 1e-3, 0.02, 9, x, shaft_radius=2e-3, slot_depth_ratio=0.4995)
+
+
+def test_a_study_at_the_vane_guide_limit_runs_vdesign_pump(tmp_path: Path) -> None:
+    study = tmp_path / "limit.toml"
+    study.write_text(
+        'name = "limit"\n[pump]\ntype = "vane"\nstator_radius = "25 mm"\nrotor_radius = "22 mm"\n'
+        'vane_width = "2 mm"\ndepth = "20 mm"\nvane_count = 9\nmax_offset = "2.5 mm"\nspeed = "3000 rpm"\n'
+        'rated_pressure = "50 bar"\n[fluid]\npreset = "iso-vg-32"\n[requirements]\nshaft_radius = "4 mm"\n'
+    )
+    result = CliRunner().invoke(app, ["pump", str(study), "-o", str(tmp_path / "out"), "--no-plots"])
+    assert result.exit_code == 0, result.output
+
+
+# ------------------------------------------------------------------------------------------- port plate timing
+@pytest.mark.parametrize(("R", "r", "N", "x"), [(25.0, 22.5, 9, 2.0), (15.775, 14.0, 7, 1.7), (40.0, 37.0, 4, 2.5)])
+def test_the_kidney_ports_lie_beside_the_stator_travel_not_on_the_lands(
+    tmp_path: Path, R: float, r: float, N: int, x: float
+) -> None:
+    study = tmp_path / "plate.toml"
+    study.write_text(
+        f'name = "plate"\n[pump]\nstator_radius = "{R} mm"\nrotor_radius = "{r} mm"\nvane_width = "1 mm"\n'
+        f'depth = "15 mm"\nvane_count = {N}\nmax_offset = "{x} mm"\n[requirements]\nshaft_radius = "4 mm"\n'
+    )
+    result = CliRunner().invoke(app, ["export", str(study), "--format", "dxf", "-o", str(tmp_path / "out")])
+    assert result.exit_code == 0, result.output
+    msp = ezdxf.readfile(str(tmp_path / "out" / "pump.dxf")).modelspace()
+    (plate, _shaft) = sorted(msp.query("CIRCLE[layer=='PORT_PLATE']"), key=lambda c: -c.dxf.radius)
+    cx, cy = plate.dxf.center[0], plate.dxf.center[1]
+    kidneys = list(msp.query("LWPOLYLINE[layer=='PORT_PLATE']"))
+    assert len(kidneys) == 2
+    # the stator slides vertically (thesis Fig 2-11): r_s (eq 2-1, law of cosines) has its extremes at the top and
+    # bottom; while a chamber is over a port it must only grow or only shrink, so r_s is monotone across each
+    # kidney and the extremes (theta = 0, pi) fall on the lands between the kidneys
+    for kidney in kidneys:
+        (x0, y0, bulge), (x1, y1, _), *_ = kidney.get_points("xyb")
+        phi0 = math.atan2(y0 - cy, x0 - cx)
+        span = 4.0 * math.atan(bulge)  # the DXF bulge of the outer arc, counter-clockwise from its first vertex
+        assert math.degrees(span) == pytest.approx(180.0 - 360.0 / N, abs=1e-6)
+        phi = phi0 + np.linspace(0.0, span, 721)  # drawing angle, counter-clockwise from +x
+        theta = np.pi / 2.0 - phi  # the model's angle, clockwise from upright
+        slope = np.diff(_rs(theta, R * 1e-3, x * 1e-3))
+        assert np.all(slope > 0.0) or np.all(slope < 0.0)
+
+
+# ------------------------------------------------------------------------------------------- natural frequency
+@pytest.mark.parametrize(
+    ("B", "a", "m", "Va", "Vb"),
+    [(1e9, 9.42e-4, 80.0, 124e-6, 124e-6), (8e8, 1.96e-3, 300.0, 50e-6, 400e-6), (5e7, 6.0e-4, 5.0, 20e-6, 90e-6)],
+)
+def test_natural_frequency_is_the_eigenvalue_of_mass_and_two_chambers(
+    B: float, a: float, m: float, Va: float, Vb: float
+) -> None:
+    # states (x, v, pa, pb) of the blocked-pump actuator linearised at rest: x' = v, m v' = a (pa - pb),
+    # pa' = -B a v / Va, pb' = B a v / Vb (Merritt 1967 sec. 5.5); the oscillating pair is +-j w_h
+    M = np.array([[0, 1, 0, 0], [0, 0, a / m, -a / m], [0, -B * a / Va, 0, 0], [0, B * a / Vb, 0, 0]])
+    w = float(np.max(np.abs(np.linalg.eigvals(M).imag)))
+    assert float(hydraulic_natural_frequency(B, a, m, Va, Vb)) == pytest.approx(w, rel=1e-10)
