@@ -102,3 +102,46 @@ def test_natural_frequency_is_the_eigenvalue_of_mass_and_two_chambers(
     M = np.array([[0, 1, 0, 0], [0, 0, a / m, -a / m], [0, -B * a / Va, 0, 0], [0, B * a / Vb, 0, 0]])
     w = float(np.max(np.abs(np.linalg.eigvals(M).imag)))
     assert float(hydraulic_natural_frequency(B, a, m, Va, Vb)) == pytest.approx(w, rel=1e-10)
+
+
+# ------------------------------------------------------------------------------------------- Pareto fronts
+def _dominated_as_written(rows: list[tuple[float, float]], a: tuple[float, float]) -> bool:
+    """Brute force on the CSV's numbers: minimise the first objective, maximise the second."""
+    return any(b[0] <= a[0] and b[1] >= a[1] and (b[0] < a[0] or b[1] > a[1]) for b in rows)
+
+
+def test_a_pump_sweep_front_is_non_dominated_as_written(tmp_path: Path) -> None:
+    # the body mass does not depend on the vane count (the vanes fill their slots with the rotor's steel), so the
+    # counts tie in mass up to the last bits of the sums while their flows differ: only the best flow of each
+    # tie may stay on the front, whatever the rounding of the mass
+    import pandas as pd
+
+    study = tmp_path / "fan.toml"
+    study.write_text(
+        'name = "fan"\n[pump]\ntype = "vane"\nstator_radius = "25 mm"\nrotor_radius = "22.5 mm"\n'
+        'vane_width = "2 mm"\ndepth = "10 mm"\nvane_count = 5\nmax_offset = "2 mm"\nspeed = "3000 rpm"\n'
+        'rated_pressure = "60 bar"\n[fluid]\npreset = "iso-vg-32"\n[requirements]\nshaft_radius = "6 mm"\n'
+        '[sweep]\nevaluate = "pump"\nobjectives = ["mass_kg", "max_flow_L_min"]\nsenses = ["min", "max"]\n'
+        '[sweep.axes]\n"pump.vane_count" = [5, 7, 9]\n"pump.stator_radius" = ["25 mm", "26 mm"]\n'
+    )
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["sweep", str(study), "-o", str(out), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    sweep = pd.read_csv(out / "sweep.csv")
+    front = pd.read_csv(out / "pareto.csv")
+    rows = list(zip(sweep["mass_kg"], sweep["max_flow_L_min"], strict=True))
+    expected = sorted(int(p) for p, a in zip(sweep["point"], rows, strict=True) if not _dominated_as_written(rows, a))
+    assert sorted(front["point"].astype(int)) == expected
+    assert set(front["pump.vane_count"]) == {7}  # N = 7 gives the most flow of this body at both radii
+
+
+@pytest.mark.parametrize("shift", [1e-16, 1e-13, 1e-10])
+def test_objectives_equal_to_nine_digits_are_ties(shift: float) -> None:
+    from vdesign.design.pareto import non_dominated
+
+    # b is lighter than a only below the CSV's 9 significant digits and gives less flow: a dominates b
+    a, b = (1.5684967, 16.7058294), (1.5684967 * (1.0 - shift), 16.4370469)
+    assert non_dominated(np.array([a, b]), ("min", "max")).tolist() == [True, False]
+    # a real difference in the 8th digit still counts
+    c = (1.5684967 * (1.0 - 1e-7), 16.4370469)
+    assert non_dominated(np.array([a, c]), ("min", "max")).tolist() == [True, True]
