@@ -145,3 +145,45 @@ def test_objectives_equal_to_nine_digits_are_ties(shift: float) -> None:
     # a real difference in the 8th digit still counts
     c = (1.5684967 * (1.0 - 1e-7), 16.4370469)
     assert non_dominated(np.array([a, c]), ("min", "max")).tolist() == [True, True]
+
+
+# ------------------------------------------------------------------------------------------- one geometry check
+_PLATE = (
+    'name = "plate"\n[pump]\ntype = "vane"\nstator_radius = "30 mm"\nrotor_radius = "{r}"\nvane_width = "1.5 mm"\n'
+    'depth = "50 mm"\nvane_count = {N}\nmax_offset = "{x}"\nspeed = "1500 rpm"\nrated_pressure = "20 bar"\n'
+    '[fluid]\npreset = "iso-vg-46"\n[requirements]\nshaft_radius = "5 mm"\n'
+)
+
+
+@pytest.mark.parametrize(
+    ("r", "N", "x", "key"),
+    [
+        ("27 mm", 1, "2.5 mm", "pump.vane_count"),  # a negative port span on the old drawing
+        ("27 mm", 4, "4 mm", "pump.max_offset"),  # the rotor would cut into the bore (x > R - r)
+        ("29.9 mm", 4, "2.5 mm", "pump.max_offset"),
+        ("27 mm", 6, "3 mm", "pump.max_offset"),  # x = R - r: rotor touches the ring, still refused by the gap rule
+    ],
+)
+def test_export_refuses_every_geometry_the_pump_command_refuses(
+    tmp_path: Path, r: str, N: int, x: str, key: str
+) -> None:
+    study = tmp_path / "plate.toml"
+    study.write_text(_PLATE.format(r=r, N=N, x=x))
+    pump = CliRunner().invoke(app, ["pump", str(study), "-o", str(tmp_path / "p"), "--no-plots"])
+    drawing = CliRunner().invoke(app, ["export", str(study), "--format", "dxf", "-o", str(tmp_path / "d")])
+    if pump.exit_code == 0:  # x = R - r passes the geometry rules (a design keeps min_rotor_gap on top)
+        assert drawing.exit_code == 0, drawing.output
+        return
+    assert pump.exit_code == 2 and drawing.exit_code == 2, drawing.output
+    assert key in pump.output
+    assert drawing.output.strip().splitlines()[-1] == pump.output.strip().splitlines()[-1]  # the same line
+    assert not (tmp_path / "d").exists()
+
+
+def test_two_vanes_leave_no_port_to_draw(tmp_path: Path) -> None:
+    # ports timed to the chamber pitch: each land spans 360/N deg, each kidney 180 - 360/N deg, zero for N = 2
+    study = tmp_path / "plate.toml"
+    study.write_text(_PLATE.format(r="27 mm", N=2, x="2.5 mm"))
+    drawing = CliRunner().invoke(app, ["export", str(study), "--format", "dxf", "-o", str(tmp_path / "d")])
+    assert drawing.exit_code == 2
+    assert "pump.vane_count" in drawing.output and "0 deg" in drawing.output

@@ -88,9 +88,13 @@ def part_geometry(study: Study) -> PartGeometry:
     Raises
     ------
     ExportError
-        For a piston pump, or slots that do not fit the rotor (wider than its circumference allows, or reaching
-        the shaft bore).
+        For a piston pump, two vanes (lands of one pitch each leave no port), or slots that do not fit the rotor
+        (wider than its circumference allows, or reaching the shaft bore).
+    vdesign.study.StudyError
+        For a geometry every other command refuses (:func:`vdesign.pump_report.vane_geometry`, the one geometry
+        check: vane count, rotor inside the bore, offset within ``R - r``, vanes fit and stay guided, hub).
     """
+    from vdesign.pump_report import vane_geometry
     from vdesign.pumps.losses import Clearances
     from vdesign.pumps.vane import Construction
     from vdesign.study import RequirementsSection
@@ -117,6 +121,13 @@ def part_geometry(study: Study) -> PartGeometry:
         raise ExportError(f"pump: {N} slots of {slot_w * 1e3:.3g} mm do not fit round the rotor")
     if r - slot_d <= shaft_radius:
         raise ExportError("pump: the vane slots reach the shaft bore (requirements.shaft_radius, slot_depth_ratio)")
+    # then the rules every command applies, with the same one-line message
+    vane_geometry(study)
+    if N < 3:
+        raise ExportError(
+            f"pump.vane_count: {N} vanes leave no port to draw (each sealing land spans one chamber pitch, "
+            f"{360 // N} deg, so a kidney spans 180 - 360/N = {180 - 360 // N} deg): use at least 3 vanes"
+        )
     return PartGeometry(
         R=R,
         r=r,

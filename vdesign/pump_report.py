@@ -49,8 +49,8 @@ def vane_geometry(study: Study) -> VaneGeometry:
     """The study's vane-pump geometry, validated: the one geometry check of every command.
 
     ``vdesign pump``, ``simulate``, ``efficiency`` (through :func:`build_pump`), ``check``, design verification
-    (the best design as a study) and ``sweep`` with ``evaluate = "pump"`` all build the geometry here, so a
-    geometry that one command refuses every command refuses, with the same message. The rules are
+    (the best design as a study), ``export`` and ``sweep`` with ``evaluate = "pump"`` all build the geometry
+    here, so a geometry that one command refuses every command refuses, with the same message. The rules are
     :meth:`vdesign.pumps.vane.VaneGeometry.validate` (whole vane count >= 2, positive finite sizes,
     rotor inside the stator, offset within ``R - r``, vanes fit, hub under the slots, vanes guided), with the
     shaft radius and slot proportions of ``[requirements]`` (their defaults when the study has none). Without
