@@ -187,3 +187,56 @@ def test_two_vanes_leave_no_port_to_draw(tmp_path: Path) -> None:
     drawing = CliRunner().invoke(app, ["export", str(study), "--format", "dxf", "-o", str(tmp_path / "d")])
     assert drawing.exit_code == 2
     assert "pump.vane_count" in drawing.output and "0 deg" in drawing.output
+
+
+# ------------------------------------------------------------------------------------------- cycles and radians
+# a hertz counts cycles and a revolution is one cycle, 2 pi rad (ISO 80000-3: w = 2 pi f, w = 2 pi n)
+@pytest.mark.parametrize(
+    ("text", "unit", "expected"),
+    [
+        ("50 Hz", "rad/s", 2.0 * math.pi * 50.0),  # a valve spool's natural frequency, a shaft at 50 rev/s
+        ("25 Hz", "rad/s", 2.0 * math.pi * 25.0),  # 1500 rpm written as a rotational frequency
+        ("5 kHz", "rad/s", 2.0 * math.pi * 5e3),
+        ("100 mHz", "rad/s", 2.0 * math.pi * 0.1),
+        ("1500 rpm", "Hz", 25.0),
+        ("44 rad/s", "Hz", 44.0 / (2.0 * math.pi)),  # a stator bandwidth read off a Bode plot in rad/s
+        ("360 deg/s", "Hz", 1.0),
+        ("2 turn/s", "Hz", 2.0),
+        # unchanged: same kind on both sides, or a bare rate
+        ("1750 rpm", "rad/s", 1750.0 * 2.0 * math.pi / 60.0),
+        ("7 Hz", "Hz", 7.0),
+        ("19.5 rad/s", "1/s", 19.5),
+        ("50 1/s", "rad/s", 50.0),
+    ],
+)
+def test_a_frequency_and_an_angular_speed_differ_by_two_pi(text: str, unit: str, expected: float) -> None:
+    from vdesign.units import to_si
+
+    assert to_si(text, unit) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("key", "cycles", "angular"),
+    [
+        ("pump.speed", "25 Hz", "1500 rpm"),
+        ("stator.bandwidth", "15 Hz", f"{2.0 * math.pi * 15.0!r} rad/s"),
+        ("valve.natural_frequency", "60 Hz", f"{2.0 * math.pi * 60.0!r} rad/s"),
+        ("requirements.frequency", "2 Hz", "120 rpm"),
+    ],
+)
+def test_a_study_reads_the_same_rate_in_either_spelling(key: str, cycles: str, angular: str) -> None:
+    from vdesign.study import Study
+
+    base = {
+        "pump": {"type": "vane", "speed": "1500 rpm"},
+        "stator": {"model": "second-order", "bandwidth": "15 Hz"},
+        "valve": {"natural_frequency": "60 Hz"},
+        "requirements": {"frequency": "2 Hz"},
+    }
+    section, name = key.split(".")
+    values = []
+    for text in (cycles, angular):
+        data = {k: dict(v) for k, v in base.items()}
+        data[section][name] = text
+        values.append(getattr(getattr(Study.from_dict(data, name="rates"), section), name))
+    assert values[0] == pytest.approx(values[1], rel=1e-12)

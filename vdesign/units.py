@@ -26,6 +26,8 @@ Examples
 0.017
 >>> round(to_si("1750 rpm", "rad/s"), 4)
 183.2596
+>>> round(to_si("50 Hz", "rad/s"), 4), round(to_si("1500 rpm", "Hz"), 4)  # a hertz counts cycles
+(314.1593, 25.0)
 >>> to_si(3.0, "m")
 3.0
 >>> to_si("\\u221217 mm", "m")  # a Unicode minus, as pasted from a PDF
@@ -248,6 +250,30 @@ def format_unit_hint(unit: str) -> str:
     return f"{_DIMENSION_NAMES.get(unit, 'a quantity')} (e.g. in {unit or 'plain numbers'})"
 
 
+def _cycle_factor(value: Any, unit: str) -> float:
+    """``2 pi``, ``1 / (2 pi)`` or 1: what pint's reading of a rate misses between cycles and radians.
+
+    pint takes the radian as dimensionless and the hertz as ``1/s``, so it reads ``"50 Hz"`` as 50 rad/s and
+    ``"1500 rpm"`` as 157 Hz. A hertz counts cycles (ISO 80000-3: a frequency ``f``; the angular frequency is
+    ``w = 2 pi f``, a rotational frequency in r/min is ``n``, ``w = 2 pi n``), so a value in a hertz unit read
+    into an angular-speed key (``rad/s``) is multiplied by ``2 pi``, and one in an angle per time (``rad/s``,
+    ``rpm``, ``deg/s``) read into a frequency key (``Hz``) is divided by it. A bare rate (``1/s``, ``1/min``)
+    is neither and is taken as written.
+    """
+    if unit not in ("rad/s", "Hz"):
+        return 1.0
+    ureg = registry()
+    names = dict(value.unit_items())
+    cycles = sum(exponent for name, exponent in names.items() if name.endswith("hertz"))
+    root = ureg.Quantity(1.0, ureg.get_root_units(value.units)[1])  # rpm -> radian / second, Hz -> 1 / second
+    angle = dict(root.unit_items()).get("radian", 0)
+    if unit == "rad/s" and cycles == 1 and angle == 0:
+        return 2.0 * math.pi
+    if unit == "Hz" and cycles == 0 and angle == 1:
+        return 1.0 / (2.0 * math.pi)
+    return 1.0
+
+
 @lru_cache(maxsize=4096)
 def _parse_string(text: str, unit: str) -> float:
     ureg = registry()
@@ -258,7 +284,9 @@ def _parse_string(text: str, unit: str) -> float:
     if value.dimensionality != target.dimensionality:
         raise UnitError(f"{text!r} is not {format_unit_hint(unit)}")
     try:
-        return float(value.to(target.units).magnitude) if unit else float(value.to("").magnitude)
+        if not unit:
+            return float(value.to("").magnitude)
+        return float(value.to(target.units).magnitude) * _cycle_factor(value, unit)
     except OverflowError:
         raise UnitError(f"{text!r}: out of range") from None
 
