@@ -259,6 +259,18 @@ def _cycle_factor(value: Any, unit: str) -> float:
     into an angular-speed key (``rad/s``) is multiplied by ``2 pi``, and one in an angle per time (``rad/s``,
     ``rpm``, ``deg/s``) read into a frequency key (``Hz``) is divided by it. A bare rate (``1/s``, ``1/min``)
     is neither and is taken as written.
+
+    Parameters
+    ----------
+    value : pint.Quantity
+        The parsed quantity, of dimension ``1/[time]`` when ``unit`` is a rate.
+    unit : str
+        The key's SI unit.
+
+    Returns
+    -------
+    float
+        Factor on pint's magnitude in ``unit`` [-].
     """
     if unit not in ("rad/s", "Hz"):
         return 1.0
