@@ -147,6 +147,17 @@ def test_objectives_equal_to_nine_digits_are_ties(shift: float) -> None:
     assert non_dominated(np.array([a, c]), ("min", "max")).tolist() == [True, True]
 
 
+def test_designs_that_print_alike_are_all_kept() -> None:
+    from vdesign.design.pareto import non_dominated
+
+    # an epsilon-constraint schedule whose neighbouring points converge to one design: mass [kg] and shaft energy
+    # [J] agree to the 9 digits of the CSV (1.03377308, 1.89108897) and differ below them; by the numbers as
+    # written none dominates another, so all three stay (formerly only the one lucky in the last bits)
+    rows = np.array([[1.033773081, 1.891088971], [1.033773079, 1.891088969], [1.0337730804, 1.8910889704]])
+    assert [f"{m:.9g}" for m in rows[:, 0]] == ["1.03377308"] * 3
+    assert non_dominated(rows).tolist() == [True, True, True]
+
+
 # ------------------------------------------------------------------------------------------- one geometry check
 _PLATE = (
     'name = "plate"\n[pump]\ntype = "vane"\nstator_radius = "30 mm"\nrotor_radius = "{r}"\nvane_width = "1.5 mm"\n'

@@ -11,15 +11,16 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["TIE_RTOL", "non_dominated"]
+__all__ = ["TIE_DIGITS", "non_dominated"]
 
-#: Objective values that agree to this relative difference are ties [-]: the 9 significant digits every CSV file
-#: carries, so that a front read back from ``pareto.csv`` is non-dominated as written (a design that is lighter
-#: only in the 16th digit, e.g. the same body with another vane count, does not stay beside a better one).
-TIE_RTOL = 1e-9
+#: Significant digits at which objectives are compared: those every CSV file carries (``%.9g``,
+#: :func:`vdesign.io.write_csv`), so that a front read back from ``pareto.csv`` is non-dominated as written (a
+#: design that is lighter only in the 16th digit, e.g. the same body with another vane count, does not stay beside
+#: a better one, and designs that print alike are ties).
+TIE_DIGITS = 9
 
 
-def non_dominated(values: np.ndarray, senses: tuple[str, ...] | None = None, rtol: float = TIE_RTOL) -> np.ndarray:
+def non_dominated(values: np.ndarray, senses: tuple[str, ...] | None = None, digits: int = TIE_DIGITS) -> np.ndarray:
     """Mask of the rows of ``values`` that no other row dominates.
 
     Parameters
@@ -28,15 +29,15 @@ def non_dominated(values: np.ndarray, senses: tuple[str, ...] | None = None, rto
         Objective values, one row per point.
     senses : tuple of "min" | "max", optional
         Direction of each objective (default: minimise all).
-    rtol : float, optional
-        Relative difference below which two values of an objective are equal [-] (:data:`TIE_RTOL`).
+    digits : int, optional
+        Significant digits the values are compared at [-] (:data:`TIE_DIGITS`, as the CSV files write them).
 
     Returns
     -------
     ndarray of bool, shape (n,)
-        True where no other row is at least as good in every objective and better in one, values within
-        ``rtol`` of each other counting as equal. Rows with a non-finite value are never on the front. Duplicates
-        (equal in every objective) are all kept.
+        True where no other row is at least as good in every objective and better in one, the values rounded to
+        ``digits`` significant digits. Rows with a non-finite value are never on the front. Duplicates (equal in
+        every objective at those digits) are all kept.
 
     Examples
     --------
@@ -47,12 +48,12 @@ def non_dominated(values: np.ndarray, senses: tuple[str, ...] | None = None, rto
     if values.ndim != 2:
         raise ValueError("values must be a 2-D array (points x objectives)")
     signs = np.array([1.0 if s == "min" else -1.0 for s in (senses or ("min",) * values.shape[1])])
-    v = values * signs
-    finite = np.all(np.isfinite(v), axis=1)
+    finite = np.all(np.isfinite(values), axis=1)
+    written = np.vectorize(lambda x: float(f"{x:.{digits}g}") if np.isfinite(x) else x, otypes=[float])
+    v = (written(values) if values.size else values) * signs
     mask = finite.copy()
     others = v[finite]
     for i in np.flatnonzero(finite):
-        tie = rtol * np.maximum(np.abs(others), np.abs(v[i]))
-        dominated = np.any(np.all(others <= v[i] + tie, axis=1) & np.any(others < v[i] - tie, axis=1))
+        dominated = np.any(np.all(others <= v[i], axis=1) & np.any(others < v[i], axis=1))
         mask[i] = not dominated
     return mask
