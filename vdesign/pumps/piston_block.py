@@ -43,6 +43,14 @@ __all__ = [
     "slipper_contact_pressure",
     "piston_leakage_coefficient",
     "piston_drag_torque",
+    "PistonLosses",
+    "PistonLossTorque",
+    "piston_loss_torque",
+    "piston_slider_mass",
+    "slipper_sliding_speed",
+    "slipper_lift_off_force",
+    "piston_side_pressure",
+    "speed_size",
     "piston_internal_volume",
     "piston_pump_body",
     "kinematic_ripple",
@@ -89,6 +97,13 @@ class PistonConstruction:
         Aluminium case [kg/m^3]: 2700 (6061, ASM).
     cover_stress : float
         Allowed bending stress of the aluminium port cover [Pa]: 6061-T6 yield 276 MPa over 4 (ASM).
+    mass_factor : float
+        Catalogue mass over the solid model's mass [-]: 12, the geometric-mean factor over the Bosch Rexroth
+        A10VSO series 31 (data sheet RE 92711: 18, 28, 45, 71, 100, 140 cm^3 weigh 12, 15, 21, 33, 45, 60 kg),
+        each size modelled at 280 bar with 9 pistons, 18 deg and ``R = 2.2 d``; the factor runs from 15 at
+        18 cm^3 to 11 at 140 cm^3 (within -20/+9 % of the mean; the tests recompute it). The solid model counts
+        the rotating group and a bare aluminium case; a built pump also carries its bearings, the controller and
+        its servo piston, the swashplate's cradle, bolts, a through-drive flange and a cast-iron housing.
     """
 
     guide_ratio: float = 1.5
@@ -108,6 +123,7 @@ class PistonConstruction:
     steel_density: float = 7850.0
     housing_density: float = 2700.0
     cover_stress: float = 276e6 / 4.0
+    mass_factor: float = 12.0
 
 
 def piston_stroke(R: Any, angle: Any) -> Any:
@@ -459,6 +475,341 @@ def piston_drag_torque(
     return viscosity * speed * R**2 * (N * slipper / slipper_gap + plate / plate_gap)
 
 
+@dataclass(frozen=True)
+class PistonLosses:
+    """Running films, balance ratios and friction coefficients of a swashplate piston pump's loss model.
+
+    Attributes
+    ----------
+    piston_clearance : float
+        Radial clearance of a piston in its bore [m]; 10 um.
+    slipper_clearance : float
+        Slipper film on the swashplate [m]; 15 um.
+    valve_plate_clearance : float
+        Film between the cylinder block and the valve plate [m]; 10 um (swashplate units run films of 5-20 um,
+        Ivantysyn and Ivantysynova, *Hydrostatic Pumps and Motors*, 2001, ch. 5).
+    slipper_balance : float
+        Share of the piston force the slipper film carries hydrostatically [-]; 0.95.
+    valve_plate_balance : float
+        Share of the block's clamping force the valve-plate film carries [-]; 0.93 (blocks are over-clamped
+        by 5-10 % so the film cannot open, Ivantysyn and Ivantysynova, ch. 5).
+    piston_friction, slipper_friction, valve_plate_friction : float
+        Coulomb coefficients of the mixed-friction contacts [-]: piston in its bore, the unbalanced rest of the
+        slipper and valve-plate forces; 0.1 each (lubricated bronze on steel, typical 0.05-0.16, e.g.
+        Roymech friction tables; the vane pump's tip friction takes the same).
+    seal_torque : float
+        Shaft lip seal and bearings [N m]; 0.03, as :class:`vdesign.pumps.losses.LossParameters`.
+
+    Examples
+    --------
+    >>> PistonLosses().slipper_clearance
+    1.5e-05
+    """
+
+    piston_clearance: float = 10e-6
+    slipper_clearance: float = 15e-6
+    valve_plate_clearance: float = 10e-6
+    slipper_balance: float = 0.95
+    valve_plate_balance: float = 0.93
+    piston_friction: float = 0.1
+    slipper_friction: float = 0.1
+    valve_plate_friction: float = 0.1
+    seal_torque: float = 0.03
+
+
+@dataclass(frozen=True)
+class PistonLossTorque:
+    """Shaft loss torque of a swashplate piston pump, by contact: ``drag + friction + friction_slope |dp|``.
+
+    Attributes
+    ----------
+    bore_drag, slipper_drag, plate_drag : float
+        Viscous (Couette) drag of the pistons in their bores, the slippers and the valve plate [N m].
+    bore_slope, slipper_slope, plate_slope : float
+        Mixed-friction torque per pascal of pressure difference [N m/Pa]: pistons on their bores under the
+        side force, the slippers' and the valve plate's unbalanced force.
+    seal : float
+        Pressure-independent friction: shaft seal and bearings [N m].
+    """
+
+    bore_drag: Any
+    slipper_drag: Any
+    plate_drag: Any
+    bore_slope: Any
+    slipper_slope: Any
+    plate_slope: Any
+    seal: Any
+
+    @property
+    def drag(self) -> Any:
+        """All viscous drag [N m]."""
+        return self.bore_drag + self.slipper_drag + self.plate_drag
+
+    @property
+    def friction_slope(self) -> Any:
+        """All pressure-proportional friction [N m/Pa]."""
+        return self.bore_slope + self.slipper_slope + self.plate_slope
+
+    @property
+    def friction(self) -> Any:
+        """Pressure-independent friction [N m]."""
+        return self.seal
+
+    def total(self, dp: Any) -> Any:
+        """``drag + friction + friction_slope |dp|`` [N m] at the pressure difference ``dp`` [Pa]."""
+        ns = math_for(dp)
+        return self.drag + self.friction + self.friction_slope * ns.abs(dp)
+
+
+def piston_loss_torque(
+    d: Any,
+    R: Any,
+    N: Any,
+    angle: Any,
+    speed: Any,
+    viscosity: Any,
+    losses: PistonLosses,
+    c: PistonConstruction,
+) -> PistonLossTorque:
+    """Shaft loss torque of the pistons, slippers and valve plate at swash angle ``angle`` [N m, N m/Pa].
+
+    Parameters
+    ----------
+    d, R : array_like
+        Piston diameter, pitch radius [m].
+    N : int or casadi.SX
+        Piston count [-].
+    angle : array_like
+        Swash angle [rad]; the pump's largest (the slippers are sized there) gives the upper bound the design
+        and the plant use.
+    speed : array_like
+        Shaft speed ``omega`` [rad/s].
+    viscosity : float
+        [Pa s].
+    losses : PistonLosses
+        Films, balance ratios, friction coefficients, seal.
+    c : PistonConstruction
+        Proportions.
+
+    Returns
+    -------
+    PistonLossTorque
+        The terms by contact; ``total(dp)`` is the loss torque at ``dp``.
+
+    Notes
+    -----
+    Each piston moves in its bore at ``v = omega R tan(a) sin(phi)`` (Ivantysyn and Ivantysynova, *Hydrostatic
+    Pumps and Motors*, 2001, ch. 2; the stroke of ehss eq 15).
+
+    - Bore drag: Couette shear ``mu v pi d l_g / h_p`` over the guide ``l_g``; averaged over a turn
+      (``<v^2> = (omega R tan a)^2 / 2``) its power over ``omega`` is ``N mu pi d l_g omega R^2 tan^2(a) / (2 h_p)``.
+    - Slipper and valve-plate drag: :func:`piston_drag_torque`.
+    - Bore friction: the swashplate pushes each of the ``N/2`` pistons on the pressure side with the side force
+      ``F_s = p A tan a``; the bore carries it on two contacts, at the mouth and at the inner end of the guide,
+      whose sum is ``F_s (1 + 2 e / l_g)`` for a force applied at ``e`` beyond the mouth (a beam on two
+      supports; Manring, *Hydraulic Control Systems*, 2005, ch. 4, the piston's free body), ``e`` the mean
+      overhang ``s/2``. Coulomb friction ``mu_p`` on that at the mean ``|v|`` of ``2/pi omega R tan a`` gives
+      ``N mu_p A R tan^2(a) (1 + s/l_g) / pi`` per pascal.
+    - Slipper friction: the part ``1 - beta`` of the piston force ``p A / cos a`` the film does not carry slides
+      at ``omega R`` on ``N/2`` slippers: ``N/2 mu_s (1 - beta) A R / cos a`` per pascal.
+    - Valve-plate friction: the over-clamped part ``1 - beta_v`` of the block force ``N/2 p A`` at radius ``R``:
+      ``N/2 mu_v (1 - beta_v) A R`` per pascal.
+
+    The angle-dependent terms are taken at ``angle``; below it the bore terms fall as ``tan^2``, so the loss
+    at the largest angle is an upper bound over the swing. Churning of the case is left out.
+
+    Examples
+    --------
+    >>> t = piston_loss_torque(0.01, 0.02, 7, 0.0, 157.0, 0.04, PistonLosses(), PistonConstruction())
+    >>> float(t.bore_drag), float(t.bore_slope)  # no stroke, no bore loss
+    (0.0, 0.0)
+    >>> round(float(t.slipper_slope) * 1e5, 6)  # N m per bar: 7/2 * 0.1 * 0.05 * pi/4 * 0.01^2 * 0.02 * 1e5
+    0.002749
+    """
+    ns = math_for(d, R, angle, speed)
+    area = np.pi * d**2 / 4.0
+    tan_a = ns.tan(angle)
+    guide = c.guide_ratio * d
+    stroke = piston_stroke(R, angle)
+    bore_drag = N * viscosity * np.pi * d * guide * speed * R**2 * tan_a**2 / (2.0 * losses.piston_clearance)
+    other = piston_drag_torque(d, R, N, angle, speed, viscosity, losses.slipper_clearance,
+                               losses.valve_plate_clearance, c, losses.slipper_balance)  # fmt: skip
+    r_o = slipper_radius(d, angle, losses.slipper_balance, c.pocket_ratio)
+    slipper_drag = viscosity * speed * R**2 * N * np.pi * r_o**2 * (1.0 - c.pocket_ratio**2) / losses.slipper_clearance
+    bore_slope = N * losses.piston_friction * area * R * tan_a**2 * (1.0 + stroke / guide) / np.pi
+    slipper_slope = 0.5 * N * losses.slipper_friction * (1.0 - losses.slipper_balance) * area * R / ns.cos(angle)
+    plate_slope = 0.5 * N * losses.valve_plate_friction * (1.0 - losses.valve_plate_balance) * area * R
+    return PistonLossTorque(
+        bore_drag=bore_drag,
+        slipper_drag=slipper_drag,
+        plate_drag=other - slipper_drag,
+        bore_slope=bore_slope,
+        slipper_slope=slipper_slope,
+        plate_slope=plate_slope,
+        seal=losses.seal_torque,
+    )
+
+
+def piston_slider_mass(d: Any, R: Any, angle: Any, c: PistonConstruction, balance: float) -> Any:
+    """Mass of one piston with its slipper [kg] (the parts :func:`piston_pump_body` counts per piston).
+
+    Parameters
+    ----------
+    d, R : array_like
+        Piston diameter, pitch radius [m].
+    angle : array_like
+        Largest swash angle [rad].
+    c : PistonConstruction
+        Proportions and density.
+    balance : float
+        Slipper balance ratio [-].
+
+    Returns
+    -------
+    m : array_like
+        ``rho (pi d^2/4 (l_g + s) fill + pi r_o^2 slipper_ratio d)`` [kg].
+
+    Examples
+    --------
+    >>> round(float(piston_slider_mass(0.01, 0.02, 0.3, PistonConstruction(), 0.95)) * 1e3, 2)  # g
+    12.35
+    """
+    area = np.pi * d**2 / 4.0
+    guide = c.guide_ratio * d
+    r_s = slipper_radius(d, angle, balance, c.pocket_ratio)
+    piston = area * (guide + piston_stroke(R, angle)) * c.piston_fill
+    return c.steel_density * (piston + np.pi * r_s**2 * c.slipper_ratio * d)
+
+
+def slipper_sliding_speed(R: Any, angle: Any, speed: Any) -> Any:
+    """Largest sliding speed of a slipper on the swashplate, ``omega R / cos a`` [m/s].
+
+    Parameters
+    ----------
+    R : array_like
+        Pitch radius [m].
+    angle : array_like
+        Swash angle [rad].
+    speed : array_like
+        Shaft speed [rad/s].
+
+    Returns
+    -------
+    v : array_like
+        [m/s]: the slipper runs on the ellipse of semi-axes ``R / cos a`` and ``R`` that the pitch circle traces
+        on the inclined plate; its speed is largest, ``omega R / cos a``, across the tilt axis (Ivantysyn and
+        Ivantysynova, *Hydrostatic Pumps and Motors*, 2001, ch. 2, slipper kinematics).
+
+    Examples
+    --------
+    >>> round(float(slipper_sliding_speed(0.02, 0.0, 100.0)), 6)
+    2.0
+    """
+    ns = math_for(R, angle, speed)
+    return speed * R / ns.cos(angle)
+
+
+def slipper_lift_off_force(d: Any, R: Any, angle: Any, speed: Any, c: PistonConstruction, balance: float) -> Any:
+    """Largest force that pulls a slipper off the swashplate on the suction stroke [N].
+
+    Parameters
+    ----------
+    d, R : array_like
+        Piston diameter, pitch radius [m].
+    angle : array_like
+        Largest swash angle [rad].
+    speed : array_like
+        Shaft speed [rad/s].
+    c : PistonConstruction
+        Proportions and density.
+    balance : float
+        Slipper balance ratio [-].
+
+    Returns
+    -------
+    F : array_like
+        ``m omega^2 R tan a`` [N], ``m`` of :func:`piston_slider_mass`.
+
+    Notes
+    -----
+    The piston's axial position ``R tan(a) cos(phi)`` gives it the acceleration ``omega^2 R tan(a) cos(phi)``
+    (Ivantysyn and Ivantysynova, ch. 2); at the outer dead centre the swashplate must pull the piston back
+    with ``m omega^2 R tan a``, the rotating group's centrifugal effect seen along the shaft. Only a hold-down
+    force holds it there: the low-side pressure on the piston above the case and the retainer plate's. When
+    the force exceeds them, the slipper lifts off, tilts and wears.
+
+    Examples
+    --------
+    >>> c = PistonConstruction()
+    >>> m = float(piston_slider_mass(0.01, 0.02, 0.3, c, 0.95))
+    >>> bool(abs(float(slipper_lift_off_force(0.01, 0.02, 0.3, 100.0, c, 0.95)) - m * 1e4 * 0.02 * np.tan(0.3)) < 1e-12)
+    True
+    """
+    ns = math_for(d, R, angle, speed)
+    return piston_slider_mass(d, R, angle, c, balance) * speed**2 * R * ns.tan(angle)
+
+
+def piston_side_pressure(p: Any, d: Any, R: Any, angle: Any, c: PistonConstruction) -> Any:
+    """Bearing pressure of a piston on the mouth of its bore under the swashplate's side force [Pa].
+
+    Parameters
+    ----------
+    p : array_like
+        Bore pressure [Pa].
+    d, R : array_like
+        Piston diameter, pitch radius [m].
+    angle : array_like
+        Largest swash angle [rad].
+    c : PistonConstruction
+        Guide ratio.
+
+    Returns
+    -------
+    p_b : array_like
+        ``F_s (1 + e / l_g) / (d l_g)`` [Pa]: the side force ``F_s = p A tan a`` applied at ``e = s`` beyond the
+        mouth at the outer dead centre, carried by the contact at the mouth (a beam on two supports, Manring,
+        *Hydraulic Control Systems*, 2005, ch. 4) over the projected area ``d l_g`` of the guide (the mean
+        pressure of a plain bushing, as bearing tables give it).
+
+    Examples
+    --------
+    >>> c = PistonConstruction()
+    >>> pb = piston_side_pressure(1e7, 0.01, 0.02, np.radians(45.0), c)  # tan a = 1, s = 40 mm, l_g = 15 mm
+    >>> round(float(pb) / 1e6, 4), round(1e7 * np.pi * 0.01**2 / 4 * (1 + 40 / 15) / (0.01 * 0.015) / 1e6, 4)
+    (19.1986, 19.1986)
+    """
+    ns = math_for(p, d, R, angle)
+    guide = c.guide_ratio * d
+    side = p * np.pi * d**2 / 4.0 * ns.tan(angle)
+    return side * (1.0 + piston_stroke(R, angle) / guide) / (d * guide)
+
+
+def speed_size(displacement: Any, speed: Any) -> Any:
+    """The speed-size number ``omega V^(1/3)`` of a displacement machine [m/s].
+
+    Parameters
+    ----------
+    displacement : array_like
+        Displacement per revolution ``V`` [m^3].
+    speed : array_like
+        Shaft speed [rad/s].
+
+    Returns
+    -------
+    c : array_like
+        ``omega V^(1/3)`` [m/s], a peripheral speed of the rotating group: geometrically similar pumps run
+        their parts (slippers, valve plate, block) at the same sliding speeds and their pistons at the same
+        accelerations times size when this is equal, so a catalogue series' speed limits follow
+        ``n_max V^(1/3) = const`` (Ivantysyn and Ivantysynova, ch. 1, similarity laws).
+
+    Examples
+    --------
+    >>> round(float(speed_size(18e-6, 3300 * 2 * np.pi / 60)), 3)  # A10VSO 18 at its nominal speed
+    9.057
+    """
+    return speed * displacement ** (1.0 / 3.0)
+
+
 def piston_internal_volume(d: Any, R: Any, N: Any, angle: Any, c: PistonConstruction) -> Any:
     """Fluid volume of the pump shared by its two sides: bores at mid-stroke and both kidneys [m^3].
 
@@ -582,15 +933,16 @@ def piston_pump_body(
       ``R_c sqrt(3 p / (4 sigma))`` (clamped circular plate under uniform pressure, Roark 7th ed. Table 11.2,
       edge fixed: ``sigma = 3 p a^2 / (4 t^2)`` at the edge), so the mass grows with the pressure.
 
-    The swashplate actuator (the stator-model drive or a stepper) is not counted: it is the same for any pump
-    of the box. The envelope is the case's square section ``(2 R_o)^2`` by its length plus the shaft stub.
+    The sum is multiplied by ``mass_factor``, the ratio of catalogue masses to this solid model's
+    (:class:`PistonConstruction`), so that ``mass`` estimates a built pump. The swashplate actuator (the
+    stator-model drive or a stepper) is not counted: it is the same for any pump of the box. The envelope is the case's square section ``(2 R_o)^2`` by its length plus the shaft stub.
 
     Examples
     --------
     >>> c = PistonConstruction()
     >>> body = piston_pump_body(0.010, 0.020, 7, np.radians(17.0), 100e5, 0.006, 0.002, c, 0.95)
     >>> round(float(body.mass), 3), round(float(body.width) * 1e3, 1)  # kg, mm
-    (1.081, 72.0)
+    (12.968, 72.0)
     """
     ns = math_for(d, R, N, angle, p)
     area = np.pi * d**2 / 4.0
@@ -611,5 +963,5 @@ def piston_pump_body(
     case_length = inner_length + c.housing_wall + cover
     shaft = np.pi * shaft_radius**2 * (case_length + c.shaft_extension)
     case = np.pi * (r_out**2 - r_c**2) * inner_length + np.pi * r_out**2 * (c.housing_wall + cover)
-    mass = rho * (block + pistons + slippers + plates + shaft) + c.housing_density * case
+    mass = c.mass_factor * (rho * (block + pistons + slippers + plates + shaft) + c.housing_density * case)
     return PistonBody(width=2.0 * r_out, length=case_length + c.shaft_extension, mass=mass)
