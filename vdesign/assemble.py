@@ -277,12 +277,23 @@ def pump_torque(pump: Any) -> PumpTorque:
 
 
 def _piston_torque(study: Study) -> PumpTorque:
-    """The shaft-torque numbers of the study's piston pump: its constant loss torque (the seed gives no other)."""
-    from vdesign.pumps.piston import PistonPump
+    """The shaft-torque numbers of the study's piston pump for the plant (:class:`PumpTorque`).
 
-    pump = build_pump(study)
-    assert isinstance(pump, PistonPump)  # [pump] type = "piston"
-    return PumpTorque(speed=float(pump.speed), friction=float(pump.loss_torque))
+    ``drag`` the viscous drag of pistons, slippers and valve plate, ``friction`` the seal (and any constant
+    ``loss_torque``), ``friction_slope`` the mixed friction per pascal: the terms of
+    :func:`vdesign.pumps.piston_block.piston_loss_torque` at the largest swash angle, the loss model the piston
+    design sizes with (:mod:`vdesign.design.piston`).
+    """
+    pump = piston_pump(study)
+    loss = pump.losses
+    if loss is None:
+        return PumpTorque(speed=float(pump.speed), friction=float(pump.loss_torque))
+    return PumpTorque(
+        speed=float(pump.speed),
+        drag=float(loss.drag),
+        friction=float(loss.friction) + float(pump.loss_torque),
+        friction_slope=float(loss.friction_slope),
+    )
 
 
 def _pump_numbers(study: Study) -> tuple[float, float, float]:

@@ -57,6 +57,7 @@ __all__ = [
     "limit_torque",
     "choose_motor",
     "size_drive",
+    "drive_from_torques",
     "motor_constraints",
     "catalogue_constraints",
     "CATALOGUE",
@@ -253,21 +254,30 @@ def limit_torque(point: DesignPoint, params: Params, N: int, req: Requirements) 
 
 # -------------------------------------------------------------------------------------------- constraints
 def motor_constraints(
-    req: Requirements, continuous: float, peak: float, rated_speed: float, name: str
+    req: Requirements,
+    continuous: float,
+    peak: float,
+    rated_speed: float,
+    name: str,
+    shaft: tuple[Any, Any, Any] | None = None,
 ) -> tuple[Constraint, ...]:
     """The thermal, peak and speed constraints of a motor with these limits [N m, N m, rad/s].
 
-    ``peak`` NaN (the catalogue gives none) leaves the peak unchecked: no ``motor_peak`` constraint.
+    ``peak`` NaN (the catalogue gives none) leaves the peak unchecked: no ``motor_peak`` constraint. ``shaft``:
+    the pump's ``(rms torque, torque at p_max, speed)`` as functions of ``(point, params, N)`` [N m, N m, rad/s]
+    when it is not the vane pump of :func:`rms_torque` and :func:`limit_torque` (a piston pump's,
+    :func:`vdesign.design.piston.piston_shaft`).
     """
+    rms_fn, limit_fn, speed_fn = shaft if shaft is not None else (None, None, None)
 
     def thermal(d: DesignPoint, p: Params, N: int) -> Any:
-        return rms_torque(d, p, N, req)
+        return rms_fn(d, p, N) if rms_fn is not None else rms_torque(d, p, N, req)
 
     def at_limit(d: DesignPoint, p: Params, N: int) -> Any:
-        return limit_torque(d, p, N, req)
+        return limit_fn(d, p, N) if limit_fn is not None else limit_torque(d, p, N, req)
 
     def speed(d: DesignPoint, p: Params, N: int) -> Any:
-        return req.speed
+        return speed_fn(d, p, N) if speed_fn is not None else req.speed
 
     out = [
         Constraint("motor_thermal", thermal, continuous, "N m", "<=",
@@ -280,8 +290,11 @@ def motor_constraints(
     return tuple(out)
 
 
-def catalogue_constraints(req: Requirements, motors: tuple[Motor, ...]) -> tuple[Constraint, ...]:
-    """Constraints that some catalogue motor carries the pump: the largest continuous torque, peak and speed."""
+def catalogue_constraints(
+    req: Requirements, motors: tuple[Motor, ...], shaft: tuple[Any, Any, Any] | None = None
+) -> tuple[Constraint, ...]:
+    """Constraints that some catalogue motor carries the pump: the largest continuous torque, peak and speed
+    (``shaft`` as :func:`motor_constraints`)."""
     peaks = [m.peak_torque for m in motors if math.isfinite(m.peak_torque)]
     return motor_constraints(
         req,
@@ -289,6 +302,7 @@ def catalogue_constraints(req: Requirements, motors: tuple[Motor, ...]) -> tuple
         max(peaks) if peaks else math.nan,
         max(m.rated_speed for m in motors),
         "the largest catalogue motor",
+        shaft,
     )
 
 
@@ -381,13 +395,20 @@ def size_drive(
     point: DesignPoint, params: Params, N: int, req: Requirements, motors: tuple[Motor, ...] | None = None
 ) -> DriveResult:
     """Shaft torque and power of the pump ``point`` over the requirement's duty and at ``p_max``; the motor."""
-    torques = np.array([float(t) for t in shaft_torques(point, params, N, req)])
-    power = torques * req.speed
-    t_lim = float(limit_torque(point, params, N, req))
+    torques = [float(t) for t in shaft_torques(point, params, N, req)]
+    return drive_from_torques(torques, float(limit_torque(point, params, N, req)), req.speed, motors)
+
+
+def drive_from_torques(
+    torques: Any, t_lim: float, speed: float, motors: tuple[Motor, ...] | None = None
+) -> DriveResult:
+    """The :class:`DriveResult` of shaft torques over one duty period and at ``p_max`` [N m] at ``speed`` [rad/s]."""
+    torques = np.asarray(torques, dtype=float)
+    power = torques * speed
     rms = float(np.sqrt(np.mean(torques**2)))
-    motor, reason = choose_motor(motors if motors is not None else load_motors(), rms, t_lim, req.speed)
+    motor, reason = choose_motor(motors if motors is not None else load_motors(), rms, t_lim, speed)
     return DriveResult(
-        speed=req.speed,
+        speed=speed,
         torque_peak=float(np.max(np.abs(torques))),
         torque_rms=rms,
         torque_mean=float(np.mean(torques)),
@@ -395,7 +416,7 @@ def size_drive(
         power_rms=float(np.sqrt(np.mean(power**2))),
         power_mean=float(np.mean(power)),
         torque_limit=t_lim,
-        power_limit=t_lim * req.speed,
+        power_limit=t_lim * speed,
         motor=motor,
         reason=reason,
         peak_checked=motor is not None and math.isfinite(motor.peak_torque),

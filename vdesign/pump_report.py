@@ -139,21 +139,23 @@ def build_pump(study: Study) -> Pump:
     fluid = build_fluid(study)
     try:
         if p.type == "piston":
-            from vdesign.pumps.piston import PistonPump
+            from vdesign.pumps.piston import swashplate_pump
+            from vdesign.pumps.piston_block import PistonLosses
+            from vdesign.study import RequirementsSection
 
             piston_count, pitch_radius, max_angle = p.piston_count, p.pitch_radius, p.max_angle
             leakage, diameter = p.leakage_coefficient, p.piston_diameter
             # PumpSection._complete requires these for a piston pump
             assert piston_count is not None and pitch_radius is not None and max_angle is not None
             assert leakage is not None and diameter is not None
-            return PistonPump(
-                piston_count=piston_count,
-                piston_area=3.141592653589793 * diameter**2 / 4.0,
-                pitch_radius=pitch_radius,
-                max_angle=max_angle,
-                speed=p.need("speed"),
-                leakage=leakage,
+            rq = study.requirements if study.requirements is not None else RequirementsSection()
+            films = {k: getattr(rq, k) for k in ("piston_clearance", "slipper_clearance", "valve_plate_clearance")}
+            losses = PistonLosses(
+                **{k: v for k, v in films.items() if v is not None}, slipper_balance=rq.slipper_balance
             )
+            return swashplate_pump(piston_count, diameter, pitch_radius, max_angle, p.need("speed"), leakage,
+                                   fluid.viscosity, losses, p.rated_pressure or rq.max_pressure, rq.shaft_radius,
+                                   rq.min_ligament_ratio, rq.block_stress_limit)  # fmt: skip
         defaults = Clearances()
         clearances = Clearances(
             axial=p.axial_clearance if p.axial_clearance is not None else defaults.axial,

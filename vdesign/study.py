@@ -868,6 +868,12 @@ class RequirementsSection(_Section):
     piston_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     slipper_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     valve_plate_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
+    # n V^(1/3), slipper speed, slipper p*v, bore side pressure: the A10VSO series' envelope (vdesign.design.piston)
+    speed_size_limit: Q("m/s", "positive") = 9.55  # type: ignore[valid-type]
+    slipper_speed_limit: Q("m/s", "positive") = 10.5  # type: ignore[valid-type]
+    slipper_pv_limit: Q("Pa*m/s", "positive") = 15.5e6  # type: ignore[valid-type]
+    side_pressure_limit: Q("Pa", "positive") = 12e6  # type: ignore[valid-type]
+    retainer_force: Q("N", ">=0") = 0.0  # type: ignore[valid-type]
 
     @model_validator(mode="after")
     def _consistent(self) -> RequirementsSection:
@@ -1155,6 +1161,11 @@ REPORTED_DEFAULTS: dict[str, tuple[str, str]] = {
     "requirements.min_ligament_ratio": ("", "block between bores over the bore"),
     "requirements.slipper_balance": ("", "slipper film carries this share of the piston force"),
     "requirements.slipper_pressure_limit": ("Pa", "contact pressure on the slipper land"),
+    "requirements.speed_size_limit": ("m/s", "n V^(1/3) of the Rexroth A10VSO series"),
+    "requirements.slipper_speed_limit": ("m/s", "slipper sliding speed of the A10VSO series"),
+    "requirements.slipper_pv_limit": ("Pa*m/s", "slipper p*v of the A10VSO series at 280 bar"),
+    "requirements.side_pressure_limit": ("Pa", "piston bore side pressure of the A10VSO series at 350 bar"),
+    "requirements.retainer_force": ("N", "no retainer: the charge holds the slippers"),
 }
 
 #: Keys of :data:`REPORTED_DEFAULTS` that only one pump's design uses (a run of the other pump does not list them).
@@ -1166,7 +1177,8 @@ VANE_ONLY_DEFAULTS = frozenset(
 PISTON_ONLY_DEFAULTS = frozenset(
     f"requirements.{k}"
     for k in ("swash_angle_limit", "piston_speed_limit", "port_velocity_limit", "block_stress_limit",
-              "min_ligament_ratio", "slipper_balance", "slipper_pressure_limit")
+              "min_ligament_ratio", "slipper_balance", "slipper_pressure_limit", "speed_size_limit",
+              "slipper_speed_limit", "slipper_pv_limit", "side_pressure_limit", "retainer_force")
 )  # fmt: skip
 
 

@@ -184,7 +184,8 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
         A row per constraint (``to_frame()`` gives ``constraint, value, limit, unit, sense, margin_pct, ok``).
 
     A ``[pump] type = "piston"`` study is checked against the piston pump's registry
-    (:func:`vdesign.design.piston.piston_registry`, with the study's ``leakage_coefficient``); it has no drive.
+    (:func:`vdesign.design.piston.piston_registry`, with the study's ``leakage_coefficient``) and its drive
+    (:func:`vdesign.design.piston.piston_drive`, the same motor checks).
 
     Raises
     ------
@@ -211,16 +212,27 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
 
 def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
     """Every requirement constraint for the study's swashplate piston pump (ehss eqs 15-18)."""
-    from vdesign.design.piston import piston_point_from_study, piston_registry, piston_requirements
+    from vdesign.design.piston import (
+        piston_drive,
+        piston_point_from_study,
+        piston_registry,
+        piston_requirements,
+        piston_shaft,
+    )
+    from vdesign.drive import load_motors, motor_constraints
     from vdesign.pump_report import build_pump
-    from vdesign.study import StudyError
 
-    if motors is not None:
-        raise StudyError("--motors: the motor catalogue sizes the vane pump's drive, not a piston pump's")
     pump = build_pump(study)  # the geometry check `vdesign pump` makes: a count below 1, an angle beyond 90 deg
     req = requirements_from_study(study)
+    pq = piston_requirements(study)
     point = piston_point_from_study(study, req)
     N = study.pump.need("piston_count", "vdesign check")
     leakage = float(pump.leakage_coefficient())
-    result = constraint_table(piston_registry(req, piston_requirements(study), leakage), point, Params.of(req), N)
-    return CheckResult(result.rows, N, point, req, None)
+    catalogue = load_motors(motors) if motors is not None or not req.motors else req.motors
+    drive = piston_drive(point, N, req, pq, catalogue)
+    motor = drive.motor or max(catalogue, key=lambda m: m.continuous_torque)
+    checks = motor_constraints(req, motor.continuous_torque, motor.peak_torque, motor.rated_speed, motor.name,
+                               piston_shaft(req, pq))  # fmt: skip
+    registry = tuple(c for c in piston_registry(req, pq, leakage) if not c.name.startswith("motor_"))
+    result = constraint_table(registry + checks, point, Params.of(req), N)
+    return CheckResult(result.rows, N, point, req, drive)

@@ -67,6 +67,7 @@ UNIT_FACTOR: dict[str, float] = {
     "Hz": 1.0,
     "m/s": 1.0,
     "MPa": 1e-6,
+    "MPa m/s": 1e-6,
     "g": 1e3,
     "cm^3": 1e6,
     "J": 1.0,

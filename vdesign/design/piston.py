@@ -78,20 +78,27 @@ from vdesign.design.solve import (
     evaluate_point,
     outcome_columns,
 )
+from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 from vdesign.pumps.piston import piston_flow
 from vdesign.pumps.piston_block import (
     PistonConstruction,
+    PistonLosses,
+    PistonLossTorque,
     block_wall,
     bore_ligament,
     kidney_area,
     kinematic_ripple,
     mean_piston_speed,
-    piston_drag_torque,
     piston_internal_volume,
     piston_leakage_coefficient,
+    piston_loss_torque,
     piston_pump_body,
+    piston_side_pressure,
     slipper_contact_pressure,
+    slipper_lift_off_force,
     slipper_radius,
+    slipper_sliding_speed,
+    speed_size,
 )
 
 if TYPE_CHECKING:
@@ -108,6 +115,11 @@ __all__ = [
     "piston_registry",
     "piston_objective",
     "piston_cycle_energy",
+    "piston_shaft_power",
+    "piston_limit_torque",
+    "piston_shaft",
+    "piston_drive",
+    "piston_losses",
     "piston_chamber_volumes",
     "PistonDesignResult",
     "run_piston_design",
@@ -127,8 +139,9 @@ PISTON_VARIABLES: tuple[tuple[str, str, float], ...] = (
 #: The optimizer's units (factor from SI): mm, mm, deg, mm, hundreds of rpm, so every variable is of order 10.
 _SCALE = np.array([1e3, 1e3, 180.0 / np.pi, 1e3, 60.0 / TWO_PI / 100.0])
 
-#: Running films of the piston pump when the study gives none [m] (see the module docstring).
-DEFAULT_GAPS = {"piston_clearance": 10e-6, "slipper_clearance": 15e-6, "valve_plate_clearance": 10e-6}
+#: Running films of the piston pump when the study gives none [m] (:class:`PistonLosses`' defaults).
+_FILMS = ("piston_clearance", "slipper_clearance", "valve_plate_clearance")
+DEFAULT_GAPS = {k: getattr(PistonLosses(), k) for k in _FILMS}
 
 
 @dataclass(frozen=True)
@@ -182,7 +195,22 @@ class PistonRequirements:
     piston_clearance: float
     slipper_clearance: float
     valve_plate_clearance: float
+    speed_size_limit: float = 9.55
+    slipper_speed_limit: float = 10.5
+    slipper_pv_limit: float = 15.5e6
+    side_pressure_limit: float = 12e6
+    retainer_force: float = 0.0
     construction: PistonConstruction = PistonConstruction()
+
+    @property
+    def losses(self) -> PistonLosses:
+        """The films and slipper balance as the loss model's :class:`PistonLosses` (its friction defaults)."""
+        return PistonLosses(
+            piston_clearance=self.piston_clearance,
+            slipper_clearance=self.slipper_clearance,
+            valve_plate_clearance=self.valve_plate_clearance,
+            slipper_balance=self.slipper_balance,
+        )
 
 
 def piston_requirements(study: Study) -> PistonRequirements:
@@ -206,6 +234,11 @@ def piston_requirements(study: Study) -> PistonRequirements:
         piston_clearance=gap("piston_clearance"),
         slipper_clearance=gap("slipper_clearance"),
         valve_plate_clearance=gap("valve_plate_clearance"),
+        speed_size_limit=float(rq.speed_size_limit),
+        slipper_speed_limit=float(rq.slipper_speed_limit),
+        slipper_pv_limit=float(rq.slipper_pv_limit),
+        side_pressure_limit=float(rq.side_pressure_limit),
+        retainer_force=float(rq.retainer_force),
     )
 
 
@@ -214,6 +247,12 @@ def _leakage(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: Any) 
         d.d, d.R, N, req.viscosity, pq.piston_clearance, pq.slipper_clearance, pq.valve_plate_clearance,
         pq.construction,
     )  # fmt: skip
+
+
+def piston_losses(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: Any) -> PistonLossTorque:
+    """Shaft loss torque of the point at its largest swash angle and speed
+    (:func:`vdesign.pumps.piston_block.piston_loss_torque`, the terms the plant's ``PumpTorque`` carries)."""
+    return piston_loss_torque(d.d, d.R, N, d.a_max, d.speed, req.viscosity, pq.losses, pq.construction)
 
 
 def piston_terms(req: Requirements, pq: PistonRequirements, leakage: float | None = None) -> PumpTerms:
@@ -270,6 +309,18 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
 
     def slipper_room(d: PistonPoint, p: Any, N: Any) -> Any:
         return c.slipper_fit * (bore_ligament(d.d, d.R, N) + d.d)  # the fit fraction of the pitch chord
+
+    def displacement(d: PistonPoint, N: Any) -> Any:
+        return N * np.pi * d.d**2 / 4.0 * piston_stroke_of(d)
+
+    def slipper_pv(d: PistonPoint, p: Any, N: Any) -> Any:
+        contact = slipper_contact_pressure(p.max_pressure, d.d, d.a_max, beta, c.pocket_ratio)
+        return contact * slipper_sliding_speed(d.R, d.a_max, d.speed)
+
+    def hold_down(d: PistonPoint, p: Any, N: Any) -> Any:
+        va, vb = piston_chamber_volumes(req, pq, d, N)
+        charge = charge_at(req, d.bore, 0.5 * (va + vb), p)
+        return (charge - AMBIENT_PRESSURE) * np.pi * d.d**2 / 4.0 + pq.retainer_force
 
     own = (
         Constraint(
@@ -337,6 +388,48 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
             "<=",
             "contact pressure of the piston force the slipper film does not carry, (1 - beta) p / (2 beta ln(1/k))",
         ),
+        Constraint(
+            "speed_size",
+            lambda d, p, N: speed_size(displacement(d, N), d.speed),
+            pq.speed_size_limit,
+            "m/s",
+            "<=",
+            "omega V^(1/3) within the catalogue series' n_max V^(1/3) (Rexroth A10VSO RE 92711; similarity, "
+            "Ivantysyn and Ivantysynova)",
+        ),
+        Constraint(
+            "slipper_speed",
+            lambda d, p, N: slipper_sliding_speed(d.R, d.a_max, d.speed),
+            pq.slipper_speed_limit,
+            "m/s",
+            "<=",
+            "largest slipper sliding speed omega R / cos(a_max) (Ivantysyn and Ivantysynova, slipper kinematics)",
+        ),
+        Constraint(
+            "slipper_pv",
+            slipper_pv,
+            pq.slipper_pv_limit,
+            "MPa m/s",
+            "<=",
+            "slipper contact pressure at p_max times its sliding speed (wear and heat of the land)",
+        ),
+        Constraint(
+            "slipper_lift_off",
+            lambda d, p, N: slipper_lift_off_force(d.d, d.R, d.a_max, d.speed, c, beta),
+            hold_down,
+            "N",
+            "<=",
+            "piston and slipper inertia m omega^2 R tan(a_max) at the dead centre within the hold-down: the charge "
+            "over the case on the piston plus the retainer",
+        ),
+        Constraint(
+            "side_pressure",
+            lambda d, p, N: piston_side_pressure(p.max_pressure, d.d, d.R, d.a_max, c),
+            pq.side_pressure_limit,
+            "MPa",
+            "<=",
+            "bearing pressure of the piston on its bore mouth under the side force p A tan(a_max) (Manring)",
+        ),
     )
     base = (
         shared["net_flow"],
@@ -359,31 +452,86 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
                 "shaft energy per duty cycle: load work, leakage C_tp p^2, slipper and valve-plate drag",
             ),
         )
-    return base + circuit_constraints(req, terms) + energy
+    drive: tuple[Constraint, ...] = ()
+    if req.motors:
+        from vdesign.drive import catalogue_constraints
+
+        drive = catalogue_constraints(req, req.motors, piston_shaft(req, pq))
+    return base + circuit_constraints(req, terms) + energy + drive
+
+
+def piston_stroke_of(d: PistonPoint) -> Any:
+    """Stroke ``2 R tan(a_max)`` of the point [m] (:func:`vdesign.pumps.piston_block.piston_stroke`)."""
+    from vdesign.pumps.piston_block import piston_stroke
+
+    return piston_stroke(d.R, d.a_max)
+
+
+def piston_shaft_power(
+    d: PistonPoint, params: Any, N: Any, req: Requirements, pq: PistonRequirements, samples: int = 32
+) -> tuple[list[Any], float]:
+    """Shaft power at the midpoints of ``samples`` steps of one duty period, and the step [W, s].
+
+    ``P_k = F_k v_k + C_tp p_k^2 + omega T_loss(p_k)`` with ``p_k = F_k / A`` (cap area pushing, annulus
+    pulling): the ideal flow ``A v + C_tp p`` against ``p`` (ehss eqs 16, 18) plus the loss torque
+    :func:`piston_losses` (drag, seal, friction ``~ |p|``), as :func:`vdesign.design.problem.duty_shaft_power`
+    for the vane pump. Entries are numbers or CasADi expressions.
+    """
+    force, vel, dt = _duty_forces(req, samples)
+    a_a, a_b = req.areas(d.bore)
+    leak = _leakage(req, pq, d, N)
+    loss = piston_losses(req, pq, d, N)
+    powers = []
+    for f_k, v_k in zip(force, vel, strict=True):
+        p = f_k / (a_a if f_k >= 0.0 else a_b)
+        powers.append(float(f_k * v_k) + leak * p**2 + d.speed * loss.total(p))
+    return powers, dt
 
 
 def piston_cycle_energy(
     d: PistonPoint, params: Any, N: Any, req: Requirements, pq: PistonRequirements, samples: int = 32
 ) -> Any:
-    """Shaft energy over one duty cycle: load work + leakage + slipper and valve-plate drag [J].
+    """Shaft energy over one duty cycle: load work + leakage + drag + friction [J] (the sum of
+    :func:`piston_shaft_power` over the period)."""
+    powers, dt = piston_shaft_power(d, params, N, req, pq, samples)
+    energy = powers[0]
+    for p_k in powers[1:]:
+        energy = energy + p_k
+    return energy * dt
 
-    ``sum dt [F v + C_tp p^2 + omega T_drag]`` with ``p = F / A`` (cap area pushing, annulus pulling), the
-    steady-state power balance of :func:`vdesign.design.problem.cycle_input_energy` with the piston pump's
-    leakage (ehss eq 18) and drag (:func:`vdesign.pumps.piston_block.piston_drag_torque`).
-    """
-    force, vel, dt = _duty_forces(req, samples)
-    a_a, a_b = req.areas(d.bore)
-    leak = _leakage(req, pq, d, N)
-    c = pq.construction
-    drag = piston_drag_torque(
-        d.d, d.R, N, d.a_max, d.speed, req.viscosity, pq.slipper_clearance, pq.valve_plate_clearance, c,
-        pq.slipper_balance,
-    )  # fmt: skip
-    energy: Any = float(np.sum(force * vel) * dt) + d.speed * drag * dt * samples
-    for f_k in force:
-        p = f_k / (a_a if f_k >= 0.0 else a_b)
-        energy = energy + dt * leak * p**2
-    return energy
+
+def piston_limit_torque(d: PistonPoint, params: Any, N: Any, req: Requirements, pq: PistonRequirements) -> Any:
+    """Shaft torque at full swash against ``p_max``: ``D p_max / (2 pi) + T_loss(p_max)`` [N m]."""
+    displacement = N * np.pi * d.d**2 / 4.0 * piston_stroke_of(d)
+    return displacement * params.max_pressure / TWO_PI + piston_losses(req, pq, d, N).total(params.max_pressure)
+
+
+def piston_shaft(req: Requirements, pq: PistonRequirements) -> tuple[Any, Any, Any]:
+    """The piston pump's ``(rms torque, torque at p_max, speed)`` over the duty as functions of
+    ``(point, params, N)`` for :func:`vdesign.drive.motor_constraints` [N m, N m, rad/s]."""
+    from vdesign.drive import DUTY_SAMPLES
+
+    def rms(d: PistonPoint, p: Any, N: Any) -> Any:
+        powers, _ = piston_shaft_power(d, p, N, req, pq, DUTY_SAMPLES)
+        total = (powers[0] / d.speed) ** 2
+        for p_k in powers[1:]:
+            total = total + (p_k / d.speed) ** 2
+        return (total / len(powers)) ** 0.5
+
+    def limit(d: PistonPoint, p: Any, N: Any) -> Any:
+        return piston_limit_torque(d, p, N, req, pq)
+
+    return rms, limit, lambda d, p, N: d.speed
+
+
+def piston_drive(d: PistonPoint, N: int, req: Requirements, pq: PistonRequirements, motors: Any) -> Any:
+    """The :class:`vdesign.drive.DriveResult` of the point: shaft torque over the duty, at ``p_max``, the motor."""
+    from vdesign.drive import DUTY_SAMPLES, drive_from_torques
+
+    params = Params.of(req)
+    powers, _ = piston_shaft_power(d, params, N, req, pq, DUTY_SAMPLES)
+    torques = [float(p_k) / float(d.speed) for p_k in powers]
+    return drive_from_torques(torques, float(piston_limit_torque(d, params, N, req, pq)), float(d.speed), motors)
 
 
 def _body(d: PistonPoint, p: Any, N: Any, req: Requirements, pq: PistonRequirements) -> Any:
@@ -560,9 +708,6 @@ def _build(constraints: tuple[Constraint, ...], objective: Objective) -> _NLP:
 def _check_supported(req: Requirements, study: Study) -> None:
     from vdesign.study import StudyError
 
-    if req.motors:
-        raise StudyError('design.motor: the motor catalogue sizes the vane pump\'s drive; use motor = "none" with '
-                         'pump = "piston"')  # fmt: skip
     if req.stator_rate_limit is not None:
         raise StudyError("stator.rate_limit: a stator offset rate [m/s] means nothing to a swashplate; leave it out "
                          "for a piston pump (its swash rate is not limited by the stator model)")  # fmt: skip

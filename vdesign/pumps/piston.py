@@ -14,6 +14,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vdesign.pumps.losses import ideal_torque, mechanical_efficiency, volumetric_efficiency
+from vdesign.pumps.piston_block import (
+    PistonConstruction,
+    PistonLosses,
+    PistonLossTorque,
+    block_wall,
+    piston_loss_torque,
+    piston_pump_body,
+)
 from vdesign.pumps.vane import (
     GeometryError,
     PumpSummary,
@@ -30,6 +38,7 @@ if TYPE_CHECKING:
 __all__ = [
     "SwashplateParameters",
     "PistonPump",
+    "swashplate_pump",
     "piston_displacement",
     "piston_flow",
     "piston_leakage",
@@ -333,9 +342,14 @@ class PistonPump:
     chamber_volume : float, optional
         Forward chamber volume ``V_p`` for eq 19 [m^3]; 0 when not modelled.
     loss_torque : float, optional
-        Constant shaft loss torque [N m]; 0 (the seed gives no mechanical loss model).
+        Constant shaft loss torque [N m] beyond ``losses``; 0 (the seed gives no mechanical loss model).
     swashplate : SwashplateParameters or None, optional
         Torque model constants for :meth:`swash_torque`.
+    losses : PistonLossTorque or None, optional
+        Drag and friction of the pistons, slippers and valve plate
+        (:func:`vdesign.pumps.piston_block.piston_loss_torque`); None: no such loss.
+    mass : float, optional
+        Estimated mass [kg] (:func:`vdesign.pumps.piston_block.piston_pump_body`); NaN when not estimated.
 
     Examples
     --------
@@ -353,6 +367,8 @@ class PistonPump:
     chamber_volume: float = 0.0
     loss_torque: float = 0.0
     swashplate: SwashplateParameters | None = None
+    losses: PistonLossTorque | None = None
+    mass: float = float("nan")
 
     def __post_init__(self) -> None:
         self.validate()
@@ -371,6 +387,9 @@ class PistonPump:
             raise GeometryError(f"max_angle must lie in (0, pi/2) rad, got {self.max_angle!r}")
         if self.leakage < 0.0 or self.chamber_volume < 0.0 or self.loss_torque < 0.0:
             raise GeometryError("leakage, chamber_volume and loss_torque must be >= 0")
+        if self.losses is not None and not min(float(self.losses.drag), float(self.losses.friction),
+                                               float(self.losses.friction_slope)) >= 0.0:  # fmt: skip
+            raise GeometryError("the loss torque terms must be >= 0")
         if N >= 2:  # the bores sit on the pitch circle: neighbours must not overlap (pumps.piston_block)
             from vdesign.pumps.piston_block import bore_ligament
 
@@ -431,9 +450,13 @@ class PistonPump:
             raise GeometryError("swashplate parameters are required for the swash torque model")
         return swashplate_torque(u, rate, accel, p, self.swashplate)
 
+    def loss(self, dp: Any) -> Any:
+        """Shaft loss torque at the pressure difference ``dp`` [Pa]: ``loss_torque`` plus ``losses.total(dp)`` [N m]."""
+        return self.loss_torque + (self.losses.total(dp) if self.losses is not None else 0.0 * dp)
+
     def shaft_torque(self, u: Any, dp: Any) -> Any:
-        """``D dp / (2 pi) + loss_torque`` [N m]."""
-        return ideal_torque(self.displacement(u), dp) + self.loss_torque
+        """``D dp / (2 pi) + loss(dp)`` [N m]."""
+        return ideal_torque(self.displacement(u), dp) + self.loss(dp)
 
     def volumetric_efficiency(self, u: Any, dp: Any) -> Any:
         """Net over ideal flow in pumping [-]."""
@@ -441,7 +464,7 @@ class PistonPump:
 
     def mechanical_efficiency(self, u: Any, dp: Any) -> Any:
         """Ideal over actual shaft torque in pumping [-]."""
-        return mechanical_efficiency(ideal_torque(self.displacement(u), dp), self.loss_torque)
+        return mechanical_efficiency(ideal_torque(self.displacement(u), dp), self.loss(dp))
 
     def ripple(self, u: float, n_angles: int = 720) -> RippleResult:
         """Kinematic flow ripple at swash angle ``u`` [rad]."""
@@ -450,9 +473,7 @@ class PistonPump:
     def summary(self, rated_pressure: float) -> PumpSummary:
         """Headline numbers at ``rated_pressure`` [Pa] and the largest swash angle (vane-only fields NaN)."""
         u = self.max_angle
-        return PumpSummary(
-            **summary_fields(self, u, rated_pressure),
-        )
+        return PumpSummary(**summary_fields(self, u, rated_pressure), mass=float(self.mass))
 
     def curve(self, rated_pressure: float, n: int = 41) -> pd.DataFrame:
         """Flow versus swash angle: ``swash_angle_deg``, ``flow_L_min``, ``net_flow_L_min``."""
@@ -462,3 +483,79 @@ class PistonPump:
         q = self.ideal_flow(u)
         net = q - self.leakage * rated_pressure * np.sign(u)
         return pd.DataFrame({"swash_angle_deg": np.degrees(u), "flow_L_min": q * 60e3, "net_flow_L_min": net * 60e3})
+
+
+def swashplate_pump(
+    piston_count: int,
+    piston_diameter: float,
+    pitch_radius: float,
+    max_angle: float,
+    speed: float,
+    leakage: float,
+    viscosity: float,
+    losses: PistonLosses,
+    pressure: float | None,
+    shaft_radius: float | None,
+    wall_ratio: float,
+    block_stress: float,
+    construction: PistonConstruction = PistonConstruction(),  # noqa: B008 - frozen, immutable default
+) -> PistonPump:
+    """A :class:`PistonPump` with the loss torque and mass of its geometry (numbers only).
+
+    Parameters
+    ----------
+    piston_count : int
+        ``N`` [-].
+    piston_diameter, pitch_radius : float
+        [m].
+    max_angle : float
+        Largest swash angle [rad].
+    speed : float
+        Shaft speed [rad/s].
+    leakage : float
+        ``C_tp`` of ehss eq 18 [m^3/(s Pa)].
+    viscosity : float
+        Fluid viscosity [Pa s].
+    losses : PistonLosses
+        Films, balance ratios and friction coefficients.
+    pressure : float or None
+        The pressure the body is sized for [Pa] (the port cover and block wall); None: mass not estimated.
+    shaft_radius : float or None
+        [m]; None: the torsion rule :func:`vdesign.pumps.vane.shaft_radius_for_torque` for the ideal torque at
+        full swash and ``pressure``.
+    wall_ratio, block_stress : float
+        The block wall rule of :func:`vdesign.pumps.piston_block.block_wall` [-, Pa].
+    construction : PistonConstruction, optional
+        Proportions and materials.
+
+    Returns
+    -------
+    PistonPump
+        ``losses`` from :func:`vdesign.pumps.piston_block.piston_loss_torque` at ``max_angle`` (the upper bound
+        the design uses), ``mass`` from :func:`vdesign.pumps.piston_block.piston_pump_body`.
+
+    Examples
+    --------
+    >>> pump = swashplate_pump(7, 0.01, 0.02, np.radians(17.0), 104.7, 3.4e-13, 0.04, PistonLosses(), 1e7, 0.006,
+    ...                        0.2, 100e6)
+    >>> bool(0.8 < float(pump.mechanical_efficiency(pump.max_angle, 1e7)) < 1.0), round(pump.mass, 2)
+    (True, 12.97)
+    """
+    from vdesign.pumps.vane import shaft_radius_for_torque
+
+    d, R, a, N = piston_diameter, pitch_radius, max_angle, piston_count
+    area = np.pi * d**2 / 4.0
+    geometric = PistonPump(N, area, R, a, speed, leakage)  # the geometry check first
+    loss = piston_loss_torque(d, R, N, a, speed, viscosity, losses, construction)
+    terms = PistonLossTorque(*(float(getattr(loss, f)) for f in PistonLossTorque.__dataclass_fields__))
+    mass = float("nan")
+    if pressure is not None:
+        r_s = (
+            shaft_radius
+            if shaft_radius is not None
+            else float(shaft_radius_for_torque(ideal_torque(geometric.displacement(a), pressure)))
+        )
+        wall = block_wall(d, pressure, wall_ratio, block_stress)
+        body = piston_pump_body(d, R, N, a, pressure, r_s, wall, construction, losses.slipper_balance)
+        mass = float(body.mass)
+    return PistonPump(N, area, R, a, speed, leakage, losses=terms, mass=mass)

@@ -935,7 +935,8 @@ def piston_pump_body(
 
     The sum is multiplied by ``mass_factor``, the ratio of catalogue masses to this solid model's
     (:class:`PistonConstruction`), so that ``mass`` estimates a built pump. The swashplate actuator (the
-    stator-model drive or a stepper) is not counted: it is the same for any pump of the box. The envelope is the case's square section ``(2 R_o)^2`` by its length plus the shaft stub.
+    stator-model drive or a stepper) is not counted: it is the same for any pump of the box. The envelope is
+    the case's square section ``(2 R_o)^2`` by its length plus the shaft stub.
 
     Examples
     --------
