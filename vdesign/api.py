@@ -187,14 +187,16 @@ def simulate(study: Study) -> SimulationResult:
 # ------------------------------------------------------------------------------------------------- design
 @dataclass(frozen=True)
 class DesignOutcome:
-    """A sized vane pump (``vdesign design``): the best geometry, every vane count, the closed-loop check.
+    """A sized pump (``vdesign design``): the best geometry, every vane (or piston) count, the closed-loop check.
 
     Attributes
     ----------
     vane_count : int
-        Vanes N of the best design [-].
-    stator_radius, rotor_radius, vane_width, depth, max_offset, bore : float
-        Best geometry R, r, W, L, travel x_max and cylinder bore [m].
+        Vanes N of the best design, or its pistons for a piston pump [-].
+    stator_radius, rotor_radius, vane_width, depth, max_offset : float
+        Best vane-pump geometry R, r, W, L and travel x_max [m]; NaN for a piston pump.
+    bore : float
+        Cylinder bore [m].
     mass : float
         Estimated pump mass [kg].
     envelope : float
@@ -212,6 +214,11 @@ class DesignOutcome:
     robust : RobustDesign or None
         With ``[design] robust``: the nominal and the robust design side by side (``robust.to_frame()`` is
         ``robust_design.csv``); the outcome's geometry is the robust one.
+    pump : {"vane", "piston"}
+        The pump sized.
+    piston_diameter, pitch_radius, max_angle, speed : float
+        Best piston-pump geometry d, R [m], largest swash angle a_max [rad] and shaft speed [rad/s]; NaN for a
+        vane pump (its speed is the requirement's).
     """
 
     vane_count: int
@@ -229,6 +236,11 @@ class DesignOutcome:
     verification: VerifyResult | None
     best_study: Study
     robust: RobustDesign | None = None
+    pump: str = "vane"
+    piston_diameter: float = math.nan
+    pitch_radius: float = math.nan
+    max_angle: float = math.nan
+    speed: float = math.nan
 
     @property
     def passed(self) -> bool:
@@ -245,7 +257,7 @@ class DesignOutcome:
 
 
 def design(study: Study, verify: bool = True) -> DesignOutcome:
-    """Size a vane pump to the study's ``[requirements]`` (every vane count of ``[design]``), then verify it.
+    """Size a vane or piston pump to the study's ``[requirements]`` (every count of ``[design]``), then verify it.
 
     Parameters
     ----------
@@ -268,8 +280,7 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
     from vdesign.design.verify import best_study
 
     if design_pump(study) == "piston":
-        raise ValueError('design: DesignOutcome holds a vane pump; size a [design] pump = "piston" study with '
-                         "vdesign.design.run_design (a PistonDesignResult)")  # fmt: skip
+        return _piston_outcome(study, verify)
     robust = None
     if study.design is not None and study.design.robust != "none":
         from vdesign.design.robust import run_robust_design
@@ -300,9 +311,48 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
     )
 
 
+def _piston_outcome(study: Study, verify: bool) -> DesignOutcome:
+    """:func:`design` of a ``[design] pump = "piston"`` study (:func:`vdesign.design.piston.run_piston_design`)."""
+    from vdesign.design import run_design, run_verification
+    from vdesign.design.piston import PistonDesignResult
+    from vdesign.design.verify import best_study
+
+    if study.design is not None and study.design.robust != "none":
+        from vdesign.study import StudyError
+
+        raise StudyError("design.robust: robust sizing backs off the vane pump's NLP; a piston design is nominal "
+                         "(check a piston design's yield with vdesign robust)")  # fmt: skip
+    result = run_design(study)
+    assert isinstance(result, PistonDesignResult)  # [design] pump = "piston"
+    best = result.best
+    p = result.point_of(best)
+    nan = math.nan
+    return DesignOutcome(
+        vane_count=best.vane_count,
+        stator_radius=nan,
+        rotor_radius=nan,
+        vane_width=nan,
+        depth=nan,
+        max_offset=nan,
+        bore=float(p.bore),
+        mass=float(best.mass),
+        envelope=float(best.envelope),
+        input_energy=float(best.input_energy),
+        binding=tuple(best.binding),
+        result=result,
+        verification=run_verification(result, study) if verify else None,
+        best_study=best_study(result, study),
+        pump="piston",
+        piston_diameter=float(p.d),
+        pitch_radius=float(p.R),
+        max_angle=float(p.a_max),
+        speed=float(p.speed),
+    )
+
+
 # -------------------------------------------------------------------------------------- check, efficiency
 def check(study: Study, motors: str | Path | None = None) -> CheckResult:
-    """Every requirement constraint of the study's vane ``[pump]`` (``vdesign check``).
+    """Every requirement constraint of the study's ``[pump]``, vane or piston, and its drive (``vdesign check``).
 
     Returns
     -------

@@ -1056,7 +1056,9 @@ def setup_from_study(study: Study) -> SimulationSetup:
     controller = controller_from_study(study, plant, params)
     traj = trajectory_from_study(study)
     _check_reach(study, plant, params, traj)
+    piston = study.pump.type == "piston" and plant is PUMP_CYLINDER
     return SimulationSetup(
+        control="swash_angle" if piston else "offset",
         plant=plant,
         params=params,
         controller=controller,

@@ -136,7 +136,8 @@ COLUMNS: dict[str, str] = {
     "flow_L_min": "ideal pump flow",
     "net_flow_L_min": "pump flow less internal leakage at the rated pressure",
     "angle_deg": "rotor angle",
-    "swash_angle_deg": "swash-plate angle (piston pump)",
+    "swash_angle_deg": "swash-plate angle (piston pump), actual",
+    "swash_angle_command_deg": "swash-plate angle commanded by the controller (piston pump)",
     # trajectory.csv (vdesign simulate; a row per control sample)
     "time_s": "time",
     "reference_mm": "reference position",

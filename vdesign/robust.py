@@ -95,7 +95,7 @@ def verify_study(study: Study, check: CheckResult | None = None) -> VerifyResult
     Parameters
     ----------
     study : Study
-        With a vane ``[pump]`` and ``[requirements]``.
+        With a vane or piston ``[pump]`` and ``[requirements]``.
     check : CheckResult, optional
         :func:`vdesign.design.check.run_check` of ``study`` (computed when not given).
     """
@@ -109,6 +109,10 @@ def verify_study(study: Study, check: CheckResult | None = None) -> VerifyResult
     assert req is not None  # run_check always resolves the requirement
     row = DesignRow(check.vane_count, check.point, math.nan, "given", "", True, "study", 0, 0.0)
     design = study.design if study.design is not None else DesignSection()
+    if study.pump.type == "piston":
+        from vdesign.design.piston import piston_result
+
+        return run_verification(piston_result(study, row, design.objective), study)
     result = DesignResult((row,), row, objective_for(design.objective, req), req, constraint_registry(req), (), 0, 0)
     return run_verification(result, study)
 
@@ -118,10 +122,13 @@ def evaluate_sample(study: Study, verify: bool = False) -> dict[str, Any]:
     constraint of ``vdesign check``, the drive's torques and power, and with ``verify`` the ``verify_*`` columns
     of the closed-loop verification (whose pass is part of ``pass_all``)."""
     from vdesign.design import run_check
-    from vdesign.pump_report import vane_geometry
+    from vdesign.pump_report import build_pump, vane_geometry
 
-    try:
-        vane_geometry(study)  # a sampled pump whose parts cannot be assembled fails, it is no error of the run
+    try:  # a sampled pump whose parts cannot be assembled fails, it is no error of the run
+        if study.pump.type == "vane":
+            vane_geometry(study)
+        else:
+            build_pump(study)
     except StudyError as exc:
         return {"pass_all": False, "pass_geometry": False, "geometry_message": str(exc)}
     check = run_check(study)
@@ -201,17 +208,18 @@ def plan_robust(
 ) -> RobustPlan:
     """The samples of a robust run: arguments first, then ``[uncertainty]`` settings, then the stated defaults.
 
-    The nominal study is checked to be one ``vdesign check`` evaluates (a vane pump with its geometry) before any
+    The nominal study is checked to be one ``vdesign check`` evaluates (a pump with its geometry) before any
     sample runs, so a study that cannot be checked stops with its own one-line error.
     """
     from vdesign import uncertainty
     from vdesign.design.sweep import Point, _point_key
-    from vdesign.pump_report import vane_geometry
+    from vdesign.pump_report import build_pump, vane_geometry
 
     spec = uncertainty.parse(study)
-    if study.pump.type != "vane":
-        raise StudyError(f"pump.type: vdesign robust checks vane pumps, the study's is {study.pump.type!r}")
-    vane_geometry(study)  # the nominal pump must exist (its own one-line error otherwise)
+    if study.pump.type == "vane":  # the nominal pump must exist (its own one-line error otherwise)
+        vane_geometry(study)
+    else:
+        build_pump(study)
     defaults = []
     if samples is None:
         samples = spec.samples

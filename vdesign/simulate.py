@@ -102,6 +102,9 @@ class SimulationSetup:
         Rms of the white noise on the measured position (the potentiometer) [m]; 0 for an ideal sensor.
     noise_seed : int
         Seed of that noise (``numpy.random.default_rng``).
+    control : {"offset", "swash_angle"}
+        What the plant's displacement input is: a vane pump's stator offset [m] (``offset_mm`` columns) or a
+        piston pump's swash angle [rad] (``swash_angle_deg`` columns).
     """
 
     plant: Plant
@@ -117,6 +120,7 @@ class SimulationSetup:
     name: str = "study"
     position_noise: float = 0.0
     noise_seed: int = 0
+    control: str = "offset"
 
 
 @dataclass(frozen=True)
@@ -144,15 +148,18 @@ class TrackingSummary:
     input_suffix: str = "_mm"  # column unit of the actuator: stator offset, or the model's input unit
     # velocity metrics of a velocity loop and the stepper's missed steps (vdesign.control.velocity, .stepped)
     extra: dict[str, float] = field(default_factory=dict)
+    control: str = "offset"  # "swash_angle": max_offset_mm holds the largest swash angle in degrees
 
     def to_row(self) -> dict[str, Any]:
         """The summary as ``{column: value}`` (error and offset columns in the run's units)."""
-        row = {k: v for k, v in self.__dict__.items() if k not in ("output_suffix", "input_suffix", "extra")}
+        skip = ("output_suffix", "input_suffix", "extra", "control")
+        row = {k: v for k, v in self.__dict__.items() if k not in skip}
         row |= self.extra
+        peak = "peak_swash_angle_deg" if self.control == "swash_angle" else "peak_offset_mm"
         renames = {
             "rms_error_mm": f"rms_error{self.output_suffix}",
             "max_error_mm": f"max_error{self.output_suffix}",
-            "max_offset_mm": f"max_input{self.input_suffix}" if self.input_suffix != "_mm" else "peak_offset_mm",
+            "max_offset_mm": f"max_input{self.input_suffix}" if self.input_suffix != "_mm" else peak,
         }
         return {renames.get(k, k): v for k, v in row.items()}
 
@@ -212,6 +219,7 @@ class SimulationResult:
     controller_states: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     controller_columns: tuple[tuple[str, int, float], ...] = ()
     quantity: str = "position"
+    control: str = "offset"
 
     @property
     def ok(self) -> bool:
@@ -255,6 +263,7 @@ class SimulationResult:
         cav = diagnose(self)
         # a state-space plant's output is in its own units (no metres to turn into millimetres)
         scale = 1.0 if self.plant_name == "statespace" else 1e3
+        peak_scale = 180.0 / np.pi if self.control == "swash_angle" else scale
         extra: dict[str, float] = {}
         if self.quantity == "velocity":
             from vdesign.control.velocity import velocity_metrics
@@ -273,7 +282,7 @@ class SimulationResult:
             rms_error_mm=rms * scale,
             max_error_mm=peak * scale,
             rms_error_pct=rms / self.amplitude * 100.0 if self.amplitude > 0 else float("nan"),
-            max_offset_mm=float(np.max(np.abs(self.outputs["offset"]))) * scale if self.time.size else 0.0,
+            max_offset_mm=float(np.max(np.abs(self.outputs["offset"]))) * peak_scale if self.time.size else 0.0,
             saturated_pct=sat,
             samples=int(self.time.size),
             wall_time_s=self.wall_time,
@@ -282,7 +291,17 @@ class SimulationResult:
             output_suffix=_unit_suffix(getattr(self.params, "output_unit", "")) if scale == 1.0 else "_mm",
             input_suffix=_unit_suffix(getattr(self.params, "input_unit", "")) if scale == 1.0 else "_mm",
             extra=extra,
+            control=self.control,
         )
+
+    def _control_columns(self) -> dict[str, np.ndarray]:
+        """The displacement input, actual and commanded: ``offset_mm`` or a piston pump's ``swash_angle_deg``."""
+        if self.control == "swash_angle":
+            return {
+                "swash_angle_deg": np.degrees(self.outputs["offset"]),
+                "swash_angle_command_deg": np.degrees(self.offset_command),
+            }
+        return {"offset_mm": self.outputs["offset"] * 1e3, "offset_command_mm": self.offset_command * 1e3}
 
     def to_frame(self) -> Any:
         """A pandas DataFrame of :meth:`columns`."""
@@ -318,8 +337,7 @@ class SimulationResult:
             "position_mm": out["position"] * 1e3,
             "error_mm": self.error * 1e3,
             "velocity_mm_s": out["velocity"] * 1e3,
-            "offset_mm": out["offset"] * 1e3,
-            "offset_command_mm": self.offset_command * 1e3,
+            **self._control_columns(),
             "pressure_a_bar": out["pressure_a"] * 1e-5,
             "pressure_b_bar": out["pressure_b"] * 1e-5,
             "flow_L_min": out["pump_flow"] * 6e4,
@@ -1022,6 +1040,7 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         controller_states=ctl_states,
         controller_columns=tuple(getattr(setup.controller, "columns", ())),
         quantity=setup.trajectory.quantity,
+        control=setup.control,
     )
     if status != "ok":  # a run that cavitated before it stopped says so: the cause is often the charge
         from dataclasses import replace
@@ -1209,6 +1228,9 @@ def plot_tracking(result: SimulationResult, path: Any) -> None:
     else:
         columns = ("reference_mm", "position_mm", "error_mm", "offset_command_mm", "offset_mm")
         labels = ("position [mm]", "error [mm]", "stator offset [mm]", "position", "offset")
+        if result.control == "swash_angle":
+            columns = (*columns[:3], "swash_angle_command_deg", "swash_angle_deg")
+            labels = ("position [mm]", "error [mm]", "swash angle [deg]", "position", "swash angle")
         unit = "mm"
     fig = Figure(figsize=(8, 7))
     axes = fig.subplots(3, 1, sharex=True)

@@ -124,6 +124,7 @@ __all__ = [
     "PistonDesignResult",
     "run_piston_design",
     "piston_point_from_study",
+    "piston_result",
 ]
 
 TWO_PI = 2.0 * np.pi
@@ -954,6 +955,15 @@ def _infeasible(nlp: _NLP, params: Params, p0: np.ndarray, lo: np.ndarray, hi: n
     point = PistonPoint.from_scaled(z)
     worst = max(nlp.constraints, key=lambda c: float(c.normalized(point, params, N)))
     return _describe(worst, point, params, N, f"at the least-violating geometry (N = {N})")
+
+
+def piston_result(study: Study, row: DesignRow, objective: str) -> PistonDesignResult:
+    """A one-row :class:`PistonDesignResult` of the study's own piston pump (``row`` holds its point), for the
+    closed-loop verification of a given pump (:func:`vdesign.design.verify.run_verification`)."""
+    req = requirements_from_study(study)
+    pq = piston_requirements(study)
+    return PistonDesignResult((row,), row, piston_objective(objective, req, pq), req, piston_registry(req, pq), (),
+                              0.0, 0.0, piston=pq)  # fmt: skip
 
 
 def piston_point_from_study(study: Study, req: Requirements) -> PistonPoint:
