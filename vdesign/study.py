@@ -917,6 +917,8 @@ class DesignSection(_Section):
     piston_counts: tuple[
         Annotated[int, Field(ge=3), _most(25, _PISTONS)], Annotated[int, Field(ge=3), _most(25, _PISTONS)]
     ] = (5, 11)
+    # counts whose objective is within this fraction of the best are equal: the fewest pistons wins (odd first)
+    piston_count_tolerance: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.1
     piston_diameter: _Bounds = (0.003, 0.040)
     pitch_radius: _Bounds = (0.006, 0.100)
     max_angle: tuple[Q("rad", "positive", None, _SWASH_BOUND), Q("rad", "positive", None, _SWASH_BOUND)] = (  # type: ignore[valid-type]

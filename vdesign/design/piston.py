@@ -125,6 +125,7 @@ __all__ = [
     "run_piston_design",
     "piston_point_from_study",
     "piston_result",
+    "choose_count",
 ]
 
 TWO_PI = 2.0 * np.pi
@@ -739,6 +740,48 @@ def _describe(c: Constraint, point: PistonPoint, params: Params, N: int, where: 
     )
 
 
+def choose_count(accepted: list[DesignRow], tolerance: float) -> DesignRow:
+    """The best design among the accepted rows, one per piston count: odd counts first, then the fewest pistons
+    within ``tolerance`` of the best objective.
+
+    Parameters
+    ----------
+    accepted : list of DesignRow
+        At least one row; ``vane_count`` holds the piston count, ``objective`` the value minimised.
+    tolerance : float
+        Relative objective difference below which two counts are taken as equal [-] (``[design]
+        piston_count_tolerance``, 10 %: the rms scatter of the mass model against the catalogue series,
+        :class:`vdesign.pumps.piston_block.PistonConstruction`).
+
+    Returns
+    -------
+    DesignRow
+
+    Notes
+    -----
+    The ripple rule: an odd count of pistons ripples about a quarter as much as its even neighbours
+    (:func:`vdesign.pumps.piston_block.kinematic_ripple`; Ivantysyn and Ivantysynova, *Hydrostatic Pumps and
+    Motors*, 2001, ch. 3; Manring, *Hydraulic Control Systems*, 2005, ch. 4), which is why swashplate pumps are
+    built with 7, 9 or 11: even counts are taken only when no odd one is accepted. Among those, the mass (and
+    envelope) falls slowly with the count while each piston adds a slipper, a bore, its friction and drag: a
+    count whose objective is within ``tolerance`` of the best, a difference the model does not resolve, wins
+    when it has fewer pistons.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as Row
+    >>> rows = [Row(vane_count=n, objective=f) for n, f in ((7, 2.9), (8, 2.7), (9, 2.56), (11, 2.44))]
+    >>> choose_count(rows, 0.1).vane_count, choose_count(rows, 0.0).vane_count
+    (9, 11)
+    """
+    odd = [r for r in accepted if r.vane_count % 2 == 1]
+    pool = odd or accepted
+    best = min(r.objective for r in pool)
+    scale = abs(best) if best != 0.0 else 1.0
+    near = [r for r in pool if r.objective - best <= tolerance * scale]
+    return min(near, key=lambda r: (r.vane_count, r.objective))
+
+
 def run_piston_design(study: Study, warm_start: np.ndarray | None = None) -> PistonDesignResult:
     """Size a swashplate piston pump for the study's ``[requirements]`` within its ``[design]`` box.
 
@@ -792,7 +835,7 @@ def run_piston_design(study: Study, warm_start: np.ndarray | None = None) -> Pis
     accepted = [r for r in rows if r.accepted]
     if not accepted:
         raise InfeasibleRequirement(_infeasible(nlp, params, p0, lo, hi, counts, objective))
-    best = min(accepted, key=lambda row: (row.objective, row.vane_count))
+    best = choose_count(accepted, design.piston_count_tolerance)
     return PistonDesignResult(
         rows=tuple(rows),
         best=best,
