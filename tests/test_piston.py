@@ -174,3 +174,169 @@ def test_piston_functions_on_casadi_symbols():
     ]
     # same expression, two evaluators: 1e-12 relative
     np.testing.assert_allclose(np.array(f(*vals)).ravel(), np.array(numeric, dtype=float), rtol=1e-12)
+
+
+# ---------------------------------------------------------------------------------------- losses and limits
+# Bosch Rexroth A10VSO series 31, data sheet RE 92711 (technical data, standard unit): displacement V_g max
+# [cm^3], nominal speed at V_g max [rpm], mass without through drive [kg]
+A10VSO = {18: (3300, 12.0), 28: (3000, 15.0), 45: (2600, 21.0), 71: (2200, 33.0), 100: (2000, 45.0),
+          140: (1800, 60.0)}  # fmt: skip
+RPM = 2 * np.pi / 60
+# proportions the catalogue sizes are modelled at: 9 pistons, 18 deg, R = 2.2 d, at the series' 280 bar
+CAT_N, CAT_ANGLE, CAT_RATIO, CAT_P = 9, np.radians(18.0), 2.2, 280e5
+
+
+def _catalogue_geometry(v_cm3: float) -> tuple[float, float]:
+    """d and R of a catalogue size: V = N pi d^2/4 * 2 R tan a with R = 2.2 d."""
+    d = (v_cm3 * 1e-6 / (CAT_N * np.pi / 4 * 2 * CAT_RATIO * np.tan(CAT_ANGLE))) ** (1 / 3)
+    return d, CAT_RATIO * d
+
+
+def test_the_speed_size_default_is_the_catalogue_series_fit():
+    # n_max V^(1/3) over the series: the least-squares constant of log n = log C - log(V)/3 is the geometric mean
+    values = [n * RPM * (v * 1e-6) ** (1 / 3) for v, (n, _) in A10VSO.items()]
+    fit = float(np.exp(np.mean(np.log(values))))
+    from vdesign.study import RequirementsSection
+
+    assert RequirementsSection().speed_size_limit == pytest.approx(fit, rel=0.005)
+    assert fit / RPM / 1e-2 == pytest.approx(9120, rel=0.005)  # in rpm cm: 9120 rpm (cm^3)^(1/3)
+    assert max(values) / min(values) < 1.1  # the series follows the similarity law within 10 %
+
+
+def test_the_slipper_defaults_admit_the_catalogue_series():
+    # slipper speed w R / cos a and p v at the series' nominal speed and 280 bar, its side pressure at 350 bar,
+    # written out here: the defaults are the series' largest values, rounded up by at most 5 %
+    from vdesign.study import RequirementsSection
+
+    rq = RequirementsSection()
+    speeds, pvs, sides = [], [], []
+    for v, (n, _) in A10VSO.items():
+        d, R = _catalogue_geometry(v)
+        w = n * RPM
+        r_o = d / 2 * np.sqrt(2 * 0.95 * np.log(1 / 0.6) / ((1 - 0.36) * np.cos(CAT_ANGLE)))
+        contact = 0.05 * CAT_P * np.pi * d**2 / 4 / np.cos(CAT_ANGLE) / (np.pi * r_o**2 * (1 - 0.36))
+        speeds.append(w * R / np.cos(CAT_ANGLE))
+        pvs.append(contact * speeds[-1])
+        guide, stroke = 1.5 * d, 2 * R * np.tan(CAT_ANGLE)
+        sides.append(350e5 * np.pi * d**2 / 4 * np.tan(CAT_ANGLE) * (1 + stroke / guide) / (d * guide))
+    for limit, values in ((rq.slipper_speed_limit, speeds), (rq.slipper_pv_limit, pvs), (rq.side_pressure_limit, sides)):
+        assert max(values) <= limit <= 1.05 * max(values)
+
+
+def test_the_mass_model_matches_the_catalogue_masses_by_its_factor():
+    # the solid model times PistonConstruction.mass_factor against the A10VSO masses: unbiased (geometric mean
+    # of catalogue over model within 2 % of 1) and each size within -15/+30 %
+    from vdesign.pumps.losses import ideal_torque
+    from vdesign.pumps.piston_block import PistonConstruction, block_wall, piston_pump_body
+    from vdesign.pumps.vane import shaft_radius_for_torque
+
+    c = PistonConstruction()
+    ratios = []
+    for v, (_, mass) in A10VSO.items():
+        d, R = _catalogue_geometry(v)
+        shaft = float(shaft_radius_for_torque(ideal_torque(v * 1e-6, CAT_P)))
+        body = piston_pump_body(d, R, CAT_N, CAT_ANGLE, CAT_P, shaft, block_wall(d, CAT_P, 0.2, 100e6), c, 0.95)
+        ratios.append(mass / float(body.mass))
+    assert float(np.exp(np.mean(np.log(ratios)))) == pytest.approx(1.0, abs=0.02)
+    assert 0.85 < min(ratios) and max(ratios) < 1.3
+
+
+def test_the_slipper_speed_and_lift_off_are_the_numeric_kinematics():
+    # the piston's centre on the swashplate runs at (R cos wt, R sin wt, R tan a cos wt): its speed by central
+    # differences peaks at w R / cos a; its axial acceleration peaks at w^2 R tan a (times the mass: the lift-off)
+    from vdesign.pumps.piston_block import (
+        PistonConstruction,
+        piston_slider_mass,
+        slipper_lift_off_force,
+        slipper_sliding_speed,
+    )
+
+    R, a, w, d = 0.031, np.radians(17.0), 2500 * RPM, 0.012
+    t = np.linspace(0.0, 2 * np.pi / w, 20001)
+    path = np.stack([R * np.cos(w * t), R * np.sin(w * t), R * np.tan(a) * np.cos(w * t)])
+    speed = np.linalg.norm(np.gradient(path, t, axis=1), axis=0)
+    assert float(slipper_sliding_speed(R, a, w)) == pytest.approx(speed.max(), rel=1e-6)
+    accel = np.gradient(np.gradient(path[2], t), t)
+    c = PistonConstruction()
+    mass = float(piston_slider_mass(d, R, a, c, 0.95))
+    assert float(slipper_lift_off_force(d, R, a, w, c, 0.95)) == pytest.approx(mass * np.abs(accel).max(), rel=1e-4)
+
+
+def test_the_bore_friction_is_the_integral_of_its_power():
+    # N/2 pistons on the pressure side, each pushed sideways by p A tan a on two bore contacts summing to
+    # F_s (1 + s / l_g), sliding at w R tan a |sin phi|: the mean power over a turn over w, by quadrature
+    from scipy.integrate import quad
+
+    from vdesign.pumps.piston_block import PistonConstruction, PistonLosses, piston_loss_torque
+
+    d, R, n, a, w, p = 0.009, 0.024, 9, np.radians(15.0), 2000 * RPM, 2e7
+    A, guide, stroke = np.pi * d**2 / 4, 1.5 * d, 2 * R * np.tan(a)
+    contact = p * A * np.tan(a) * (1 + stroke / guide)
+    power, _ = quad(lambda phi: 0.1 * contact * w * R * np.tan(a) * abs(np.sin(phi)), 0.0, np.pi)
+    expected = n / 2 * power / np.pi / w  # mean over the pressure half-turn, N/2 pistons there
+    loss = piston_loss_torque(d, R, n, a, w, 0.03, PistonLosses(), PistonConstruction())
+    assert float(loss.bore_slope) * p == pytest.approx(expected, rel=1e-9)
+    # and the bore's viscous drag: mu v pi d l_g / h over the stroke, its mean power over w
+    drag_power, _ = quad(lambda phi: 0.03 * (w * R * np.tan(a) * np.sin(phi)) ** 2 * np.pi * d * guide / 10e-6,
+                         0.0, 2 * np.pi)  # fmt: skip
+    assert float(loss.bore_drag) == pytest.approx(n * drag_power / (2 * np.pi) / w, rel=1e-9)
+
+
+# a pump-controlled press axis of our own (not the thesis rig, not the ehss rig): a 50/28 mm double-rod cylinder
+# holding 6 kN against its end, 9 pistons of 8 mm on a 21 mm pitch radius at 1500 rpm, oil at 0.03 Pa s
+HOLD = {
+    "pump": {"type": "piston", "piston_count": 9, "piston_diameter": "8 mm", "pitch_radius": "21 mm",
+             "max_angle": "16 deg", "speed": "1500 rpm", "leakage_coefficient": "2e-13 m^3/(s*Pa)"},
+    "fluid": {"preset": "iso-vg-46", "viscosity": "0.03 Pa*s", "effective_bulk_modulus": "1200 MPa"},
+    "cylinder": {"type": "double-rod", "bore": "50 mm", "rod": "28 mm", "stroke": "200 mm",
+                 "dead_volume_a": "25 cm^3", "dead_volume_b": "25 cm^3", "precharge": "20 bar"},
+    "load": {"mass": "30 kg", "viscous": "4000 N*s/m", "force": "6 kN"},
+    "stator": {"model": "second-order", "bandwidth": "15 Hz", "damping": 0.7},
+    "controller": {"type": "smc", "tuning": "auto"},
+    "trajectory": {"type": "step", "amplitude": "2 mm", "duration": "1.5 s"},
+    "simulation": {"control_rate": "1 kHz"},
+}  # fmt: skip
+
+
+def _loss_written_out(dp: np.ndarray) -> np.ndarray:
+    """The loss torque of HOLD's pump from the formulas of the loss model, written out [N m]."""
+    n, d, R, a, w, mu = 9, 0.008, 0.021, np.radians(16.0), 1500 * RPM, 0.03
+    A, guide, stroke, kappa, beta = np.pi * d**2 / 4, 1.5 * d, 2 * R * np.tan(a), 0.6, 0.95
+    r_o = d / 2 * np.sqrt(2 * beta * np.log(1 / kappa) / ((1 - kappa**2) * np.cos(a)))
+    drag = mu * w * R**2 * (
+        n * np.pi * d * guide * np.tan(a) ** 2 / (2 * 10e-6)  # pistons in bores, 10 um
+        + n * np.pi * r_o**2 * (1 - kappa**2) / 15e-6  # slipper lands, 15 um
+        + 2 * 2 * np.pi * R * 0.25 * d / 10e-6  # two valve-plate lands of d/4, 10 um
+    )
+    slope = (
+        n * 0.1 * A * R * np.tan(a) ** 2 * (1 + stroke / guide) / np.pi
+        + n / 2 * 0.1 * (1 - beta) * A * R / np.cos(a)
+        + n / 2 * 0.1 * (1 - 0.93) * A * R
+    )
+    return drag + 0.03 + slope * np.abs(dp)
+
+
+def test_the_simulated_shaft_torque_carries_the_loss_model_at_a_steady_hold():
+    from vdesign.simulate import run_study
+    from vdesign.study import parse_study
+
+    result = run_study(parse_study(HOLD, name="piston_hold"))
+    assert result.ok, result.message
+    frame = result.to_frame()
+    steady = frame[frame["time_s"] >= 1.2]
+    w = 1500 * RPM
+    dp = (steady["pressure_a_bar"] - steady["pressure_b_bar"]).to_numpy() * 1e5
+    assert np.abs(dp).min() > 6e3 / (np.pi / 4 * (0.05**2 - 0.028**2)) * 0.9  # holding the 6 kN
+    flow = steady["flow_L_min"].to_numpy() / 6e4
+    torque = steady["shaft_power_W"].to_numpy() / w
+    # T = D dp / (2 pi) + loss(dp), D = 2 pi Q / w: the ideal part from the plant's own flow, the loss written out
+    np.testing.assert_allclose(torque, flow * dp / w + _loss_written_out(dp), rtol=1e-9)
+    # the shaft energy exceeds the hydraulic: the mechanical efficiency is below one by the loss energy
+    end = frame.iloc[-1]
+    eta_m = end["energy_pump_hydraulic_J"] / end["energy_shaft_J"]
+    loss = end["energy_pump_drag_J"] + end["energy_pump_friction_J"]
+    assert eta_m < 0.9 and eta_m == pytest.approx(1 - loss / end["energy_shaft_J"], rel=1e-9)
+    # the trajectory names the swash angle in degrees, never in mm
+    assert {"swash_angle_deg", "swash_angle_command_deg"} <= set(frame.columns)
+    assert not any(c.startswith("offset") for c in frame.columns)
+    assert "peak_swash_angle_deg" in result.summary().to_row()

@@ -47,6 +47,8 @@ RIG = {
 LIMITS = {"swash": math.radians(20.0), "piston_speed": 5.0, "port_velocity": 8.0, "block_stress": 100e6,
           "ligament_ratio": 0.2, "balance": 0.95, "slipper_pressure": 10e6}  # fmt: skip
 GAPS = {"piston": 10e-6, "slipper": 15e-6, "plate": 10e-6}
+# the catalogue-envelope defaults of [requirements] (vdesign.design.piston; test_piston.py recomputes them)
+CATALOGUE = {"speed_size": 9.55, "slipper_speed": 10.5, "slipper_pv": 15.5e6, "side_pressure": 12e6}
 GUIDE, PORT, LAND, POCKET, FIT, DEAD = 1.5, 0.8, 0.25, 0.6, 0.9, 0.25
 PORT_VOLUME = 0.5e-6  # [requirements] port_volume default
 FLOW_MARGIN, MIN_ETA_V, F_H_RATIO = 0.2, 0.8, 3.0  # [requirements] defaults
@@ -84,6 +86,10 @@ def _independent(z: dict[str, float], N: int) -> dict[str, float]:
     phi = np.linspace(0.0, 2 * np.pi / N, 4001)[:, None] + 2 * np.pi * np.arange(N)[None, :] / N
     delivered = np.maximum(np.sin(phi), 0.0).sum(axis=1)  # each piston delivers while it moves in
     ripple = (delivered.max() - delivered.min()) / (N / np.pi)  # the mean of the sum is N / pi
+    # the film carries beta of p A / cos a; the rest presses on the land pi r_o^2 (1 - k^2)
+    contact = (1 - LIMITS["balance"]) * p_max * A / math.cos(a) / (math.pi * r_o**2 * (1 - POCKET**2))
+    guide = GUIDE * d  # side force p A tan a at the stroke beyond the mouth, on a guide of l_g: lever (l_g + s)/l_g
+    bore_mouth = p_max * A * math.tan(a) * (guide + 2 * R * math.tan(a)) / guide / (d * guide)
     return {
         "ripple": 1 - ripple / 0.4,  # [requirements] ripple_limit default
         "net_flow": (q(a) - leak * p_max) / demand - 1,
@@ -97,6 +103,11 @@ def _independent(z: dict[str, float], N: int) -> dict[str, float]:
         "kidney_port": 1 - q(a) / (w_k * (math.pi * R - w_k)) / LIMITS["port_velocity"],
         "slipper_fit": 1 - 2 * r_o / (FIT * chord),
         "natural_frequency": omega_h / (2 * math.pi) / (F_H_RATIO * f) - 1,
+        # n V^(1/3), slipper speed w R / cos a, its p v, the bore-mouth pressure: the catalogue envelope defaults
+        "speed_size": 1 - w * (N * A * 2 * R * math.tan(a)) ** (1 / 3) / CATALOGUE["speed_size"],
+        "slipper_speed": 1 - w * R / math.cos(a) / CATALOGUE["slipper_speed"],
+        "slipper_pv": 1 - contact * w * R / math.cos(a) / CATALOGUE["slipper_pv"],
+        "side_pressure": 1 - bore_mouth / CATALOGUE["side_pressure"],
     }
 
 
@@ -162,11 +173,17 @@ def test_no_feasible_two_percent_move_improves_the_objective(designed):
     assert {"R": -1.0} in _moves(result, off, best.vane_count)[1]
 
 
-def test_the_best_count_is_the_lightest_accepted_one(designed):
+def test_the_best_count_is_the_fewest_odd_pistons_within_the_tolerance_of_the_lightest(designed):
+    # the rule of [design] piston_count_tolerance (10 %): odd counts first (their kinematic ripple is a quarter of
+    # the even neighbours'), then the fewest pistons whose mass is within 10 % of the lightest odd count's
     _, result = designed
     accepted = [r for r in result.rows if r.accepted]
     assert [r.vane_count for r in result.rows] == [7, 8, 9]
-    assert result.best.objective == min(r.objective for r in accepted)
+    odd = [r for r in accepted if r.vane_count % 2]
+    lightest = min(r.objective for r in odd)
+    expected = min(r.vane_count for r in odd if r.objective <= 1.1 * lightest)
+    assert result.best.vane_count == expected
+    assert result.best.vane_count % 2 == 1
 
 
 def test_the_design_verifies_in_closed_loop(designed):

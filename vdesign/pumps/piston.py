@@ -539,7 +539,7 @@ def swashplate_pump(
     >>> pump = swashplate_pump(7, 0.01, 0.02, np.radians(17.0), 104.7, 3.4e-13, 0.04, PistonLosses(), 1e7, 0.006,
     ...                        0.2, 100e6)
     >>> bool(0.8 < float(pump.mechanical_efficiency(pump.max_angle, 1e7)) < 1.0), round(pump.mass, 2)
-    (True, 12.97)
+    (True, 4.54)
     """
     from vdesign.pumps.vane import shaft_radius_for_torque
 

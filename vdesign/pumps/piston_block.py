@@ -98,10 +98,10 @@ class PistonConstruction:
     cover_stress : float
         Allowed bending stress of the aluminium port cover [Pa]: 6061-T6 yield 276 MPa over 4 (ASM).
     mass_factor : float
-        Catalogue mass over the solid model's mass [-]: 12, the geometric-mean factor over the Bosch Rexroth
+        Catalogue mass over the solid model's mass [-]: 4.2, the geometric-mean factor over the Bosch Rexroth
         A10VSO series 31 (data sheet RE 92711: 18, 28, 45, 71, 100, 140 cm^3 weigh 12, 15, 21, 33, 45, 60 kg),
-        each size modelled at 280 bar with 9 pistons, 18 deg and ``R = 2.2 d``; the factor runs from 15 at
-        18 cm^3 to 11 at 140 cm^3 (within -20/+9 % of the mean; the tests recompute it). The solid model counts
+        each size modelled at 280 bar with 9 pistons, 18 deg and ``R = 2.2 d``; the ratio runs from 5.2 at
+        18 cm^3 to 3.8 at 140 cm^3 (+24/-8 % about the mean, 10 % rms; the tests recompute it). The solid model counts
         the rotating group and a bare aluminium case; a built pump also carries its bearings, the controller and
         its servo piston, the swashplate's cradle, bolts, a through-drive flange and a cast-iron housing.
     """
@@ -123,7 +123,7 @@ class PistonConstruction:
     steel_density: float = 7850.0
     housing_density: float = 2700.0
     cover_stress: float = 276e6 / 4.0
-    mass_factor: float = 12.0
+    mass_factor: float = 4.2
 
 
 def piston_stroke(R: Any, angle: Any) -> Any:
@@ -943,7 +943,7 @@ def piston_pump_body(
     >>> c = PistonConstruction()
     >>> body = piston_pump_body(0.010, 0.020, 7, np.radians(17.0), 100e5, 0.006, 0.002, c, 0.95)
     >>> round(float(body.mass), 3), round(float(body.width) * 1e3, 1)  # kg, mm
-    (12.968, 72.0)
+    (4.539, 72.0)
     """
     ns = math_for(d, R, N, angle, p)
     area = np.pi * d**2 / 4.0
