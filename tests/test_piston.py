@@ -219,7 +219,8 @@ def test_the_slipper_defaults_admit_the_catalogue_series():
         pvs.append(contact * speeds[-1])
         guide, stroke = 1.5 * d, 2 * R * np.tan(CAT_ANGLE)
         sides.append(350e5 * np.pi * d**2 / 4 * np.tan(CAT_ANGLE) * (1 + stroke / guide) / (d * guide))
-    for limit, values in ((rq.slipper_speed_limit, speeds), (rq.slipper_pv_limit, pvs), (rq.side_pressure_limit, sides)):
+    limits = ((rq.slipper_speed_limit, speeds), (rq.slipper_pv_limit, pvs), (rq.side_pressure_limit, sides))
+    for limit, values in limits:
         assert max(values) <= limit <= 1.05 * max(values)
 
 
@@ -303,10 +304,15 @@ def _loss_written_out(dp: np.ndarray) -> np.ndarray:
     n, d, R, a, w, mu = 9, 0.008, 0.021, np.radians(16.0), 1500 * RPM, 0.03
     A, guide, stroke, kappa, beta = np.pi * d**2 / 4, 1.5 * d, 2 * R * np.tan(a), 0.6, 0.95
     r_o = d / 2 * np.sqrt(2 * beta * np.log(1 / kappa) / ((1 - kappa**2) * np.cos(a)))
-    drag = mu * w * R**2 * (
-        n * np.pi * d * guide * np.tan(a) ** 2 / (2 * 10e-6)  # pistons in bores, 10 um
-        + n * np.pi * r_o**2 * (1 - kappa**2) / 15e-6  # slipper lands, 15 um
-        + 2 * 2 * np.pi * R * 0.25 * d / 10e-6  # two valve-plate lands of d/4, 10 um
+    drag = (
+        mu
+        * w
+        * R**2
+        * (
+            n * np.pi * d * guide * np.tan(a) ** 2 / (2 * 10e-6)  # pistons in bores, 10 um
+            + n * np.pi * r_o**2 * (1 - kappa**2) / 15e-6  # slipper lands, 15 um
+            + 2 * 2 * np.pi * R * 0.25 * d / 10e-6  # two valve-plate lands of d/4, 10 um
+        )
     )
     slope = (
         n * 0.1 * A * R * np.tan(a) ** 2 * (1 + stroke / guide) / np.pi

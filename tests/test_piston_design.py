@@ -353,8 +353,19 @@ def test_the_shipped_piston_study_designs_and_verifies(tmp_path):
     result = runner.invoke(app, ["design", str(STUDIES / "piston_design.toml"), "-o", str(out), "--no-plots"])
     assert result.exit_code == 0, result.output
     assert "piston counts" in result.output
-    for name in ("design.csv", "design_best.toml", "verify.csv", "sensitivity.csv"):
+    for name in ("design.csv", "design_best.toml", "verify.csv", "sensitivity.csv", "design_drive.csv"):
         assert (out / name).exists()
+    import pandas as pd
+
+    pump = pd.read_csv(out / "design_pump.csv")
+    assert pump["mass_kg"].iloc[0] > 0 and pump["mechanical_efficiency_pct"].iloc[0] < 100
+    # check of the design_best.toml it wrote: the drive and its motor rows
+    checked = tmp_path / "c"
+    result = runner.invoke(app, ["check", str(out / "design_best.toml"), "-o", str(checked), "--no-plots"])
+    assert result.exit_code == 0, result.output
+    rows = set(pd.read_csv(checked / "check.csv")["constraint"])
+    assert {"motor_thermal", "motor_peak", "motor_speed", "speed_size", "slipper_lift_off"} <= rows
+    assert (checked / "drive.csv").exists()
 
 
 def test_a_sweep_of_piston_designs_runs(tmp_path):
@@ -418,3 +429,109 @@ def test_a_tight_ripple_limit_leaves_only_odd_piston_counts():
     result = run_design(parse_study(data))
     assert {r.vane_count: r.accepted for r in result.rows} == {7: True, 8: False, 9: True}
     assert result.rows[1].status == "infeasible"
+
+
+# ------------------------------------------------------------------------------------- drive, speed, API
+def test_the_drive_predicts_the_simulated_shaft_torque(designed):
+    # the drive's rms and peak torque over the duty (loss model at the requirement's sine) against the closed-loop
+    # run of design_best.toml (the verification's duty): its shaft power over w after the first second; within 5 %
+    from vdesign.design import run_check
+    from vdesign.design.verify import best_study
+    from vdesign.simulate import run_study
+
+    study, result = designed
+    chosen = best_study(result, study)
+    drive = run_check(chosen).drive
+    assert drive is not None and drive.speed == pytest.approx(result.point_of(result.best).speed, rel=1e-12)
+    sim = run_study(chosen)
+    assert sim.ok, sim.message
+    mask = sim.time >= 1.0
+    torque = sim.outputs["shaft_power"][mask] / drive.speed
+    assert drive.torque_rms == pytest.approx(float(np.sqrt(np.mean(torque**2))), rel=0.05)
+    assert drive.torque_peak == pytest.approx(float(np.max(np.abs(torque))), rel=0.05)
+
+
+@pytest.fixture(scope="module")
+def free_speed():
+    from vdesign.design import run_design
+
+    rig = dict(RIG, design=dict(RIG["design"], speed=["500 rpm", "30000 rpm"], piston_counts=[5, 11]))
+    return run_design(parse_study(rig, name="piston_free_speed"))
+
+
+def test_with_the_speed_free_the_design_stays_within_the_catalogue_speed(free_speed):
+    # n V^(1/3) <= 9120 rpm cm (the A10VSO series' fit, test_piston.py), computed here from the design's columns,
+    # and the speed well below the 30000 rpm bound
+    frame = free_speed.to_frame()
+    best = frame[frame["best"]].iloc[0]
+    assert best["speed_rpm"] * best["displacement_cm3_rev"] ** (1 / 3) <= 9120 * (1 + 1e-5)
+    assert best["speed_rpm"] < 20000
+    assert "speed_rpm<=max" not in best["binding"]
+
+
+def test_the_count_is_odd_and_not_the_top_of_the_range_when_the_mass_barely_falls(free_speed):
+    frame = free_speed.to_frame()
+    accepted = frame[frame["accepted"]]
+    best = frame[frame["best"]].iloc[0]
+    assert best["piston_count"] % 2 == 1
+    lightest_odd = accepted[accepted["piston_count"] % 2 == 1]["objective_g"].min()
+    assert best["objective_g"] <= 1.1 * lightest_odd
+    if best["piston_count"] == accepted["piston_count"].max():  # the top only when nothing fewer is close
+        fewer = accepted[(accepted["piston_count"] % 2 == 1) & (accepted["piston_count"] < best["piston_count"])]
+        assert (fewer["objective_g"] > 1.1 * lightest_odd).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(masses=st.lists(st.floats(0.5, 50.0), min_size=1, max_size=9), tol=st.floats(0.0, 0.5))
+def test_the_count_rule_on_any_rows(masses, tol):
+    from types import SimpleNamespace
+
+    from vdesign.design.piston import choose_count
+
+    rows = [SimpleNamespace(vane_count=5 + i, objective=m) for i, m in enumerate(masses)]
+    chosen = choose_count(rows, tol)
+    pool = [r for r in rows if r.vane_count % 2] or rows
+    best = min(r.objective for r in pool)
+    assert chosen in pool and chosen.objective <= best * (1 + tol)
+    assert all(r.vane_count >= chosen.vane_count for r in pool if r.objective <= best * (1 + tol))
+
+
+def test_a_piston_design_with_the_motor_catalogue_meets_its_motor(tmp_path):
+    from vdesign.design import run_check, run_design
+    from vdesign.design.verify import best_study
+
+    rig = dict(RIG, design=dict(RIG["design"], motor="catalogue"))
+    study = parse_study(rig, name="piston_motor")
+    result = run_design(study)
+    names = {c.name for c in result.constraints}
+    assert {"motor_thermal", "motor_peak", "motor_speed"} <= names
+    check = run_check(best_study(result, study))
+    assert check.ok, check.failed
+    assert check.drive is not None and check.drive.motor is not None
+
+
+def test_the_api_designs_a_piston_pump():
+    import vdesign.api as vd
+
+    outcome = vd.design(parse_study(RIG, name="piston_api"), verify=False)
+    assert outcome.pump == "piston" and outcome.vane_count in (7, 9)
+    assert math.isnan(outcome.stator_radius) and 0.0 < outcome.piston_diameter < 0.04
+    assert outcome.best_study.pump.type == "piston" and outcome.mass > 0
+
+
+def test_vdesign_robust_samples_a_piston_pump(tmp_path):
+    import tomli_w
+
+    rig = dict(RIG, pump=dict(PUMP), name="piston_robust")
+    rig.pop("design")
+    rig["uncertainty"] = {"samples": 6, "method": "lhs", "seed": 3,
+                          "inputs": {"pump.piston_diameter": {"tol": ["-5 um", "0 um"]}}}  # fmt: skip
+    path = tmp_path / "robust.toml"
+    path.write_text(tomli_w.dumps(rig))
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["robust", str(path), "-o", str(out), "--no-plots"])
+    assert result.exit_code == 0, result.output
+    import pandas as pd
+
+    frame = pd.read_csv(out / "robust.csv")
+    assert len(frame) == 6 and "pass_slipper_lift_off" in frame.columns and "rms_torque_Nm" in frame.columns
