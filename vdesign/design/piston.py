@@ -17,10 +17,18 @@ the circuit's charge and the single rod's retracting flow) and adds the piston p
 (the same wall between the bores and the shaft), ``kidney_port`` (flow velocity through the pressure kidney
 of the valve plate), ``slipper_fit`` (the slipper sized for the hydrostatic balance ratio fits between its
 neighbours), ``ripple`` (the kinematic flow ripple of ``N`` pistons within ``[requirements] ripple_limit``,
-the same requirement as the vane pump's) and ``slipper_pressure`` (the contact pressure of the unbalanced rest
-of the piston force).
+the same requirement as the vane pump's), ``slipper_pressure`` (the contact pressure of the unbalanced rest
+of the piston force) and the limits of a catalogue series: ``speed_size`` (``omega V^(1/3)``, the similarity
+number whose limit ``n_max V^(1/3) = const`` a catalogue series follows), ``slipper_speed`` (``omega R / cos a``),
+``slipper_pv`` (contact pressure times sliding speed), ``slipper_lift_off`` (piston and slipper inertia at the
+dead centre against the charge's hold-down and the retainer) and ``side_pressure`` (the piston's bearing pressure
+on its bore mouth). With ``[design] motor = "catalogue"`` the motor constraints of :mod:`vdesign.drive` take the
+piston pump's shaft torque (:func:`piston_shaft`).
 Its mass model is :func:`vdesign.pumps.piston_block.piston_pump_body` (block, pistons, slippers, plates,
-shaft and aluminium case, the port cover thickened with the pressure).
+shaft and aluminium case, the port cover thickened with the pressure, times the catalogue factor of
+:class:`vdesign.pumps.piston_block.PistonConstruction`); its losses (energy, drive, and the plant's
+``PumpTorque``) are :func:`vdesign.pumps.piston_block.piston_loss_torque`. The best count is chosen by
+:func:`choose_count` (odd counts first, then the fewest pistons within ``[design] piston_count_tolerance``).
 
 One CasADi SX + IPOPT solver is built per run with ``N`` a parameter (every expression is smooth in ``N``)
 and re-solved for each count from deterministic starts in the box; a solution is accepted only when IPOPT
@@ -33,7 +41,13 @@ Defaults of the piston keys of ``[requirements]`` (assumptions a user should rev
 ``min_ligament_ratio`` 0.2 of the diameter, ``slipper_balance`` 0.95 (the film carries 95 % of the piston
 force), ``slipper_pressure_limit`` 10 MPa on the bronze-faced land, running films ``piston_clearance``
 10 um (radial), ``slipper_clearance`` 15 um, ``valve_plate_clearance`` 10 um (swashplate units run films of
-5-20 um).
+5-20 um). The catalogue limits are the envelope of the Bosch Rexroth A10VSO series 31 (data sheet RE 92711:
+18 to 140 cm^3 at nominal speeds 3300 to 1800 rpm, 280 bar nominal, 350 bar maximum), each size modelled with
+9 pistons at 18 deg and ``R = 2.2 d`` (the tests recompute every number): ``speed_size_limit`` 9.55 m/s
+(``n V^(1/3)`` = 9120 rpm cm^3^(1/3), the series' geometric mean; its sizes lie within -5/+3 %),
+``slipper_speed_limit`` 10.5 m/s and ``slipper_pv_limit`` 15.5 MPa m/s (the series' largest at its nominal
+speed and pressure), ``side_pressure_limit`` 12 MPa (its largest at 350 bar); ``retainer_force`` 0 N (the
+charge alone holds the slippers down: give the retainer's force for a pump that has one).
 
 Examples
 --------
