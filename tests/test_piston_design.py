@@ -535,3 +535,51 @@ def test_vdesign_robust_samples_a_piston_pump(tmp_path):
 
     frame = pd.read_csv(out / "robust.csv")
     assert len(frame) == 6 and "pass_slipper_lift_off" in frame.columns and "rms_torque_Nm" in frame.columns
+
+
+def test_check_writes_the_lift_off_and_side_pressure_of_the_closed_forms(tmp_path):
+    import pandas as pd
+    import tomli_w
+
+    N, d, R, a, w = 9, 0.012, 0.028, math.radians(16.0), 1500 * math.pi / 30
+    A, guide, stroke = math.pi * d**2 / 4, GUIDE * d, 2 * R * math.tan(a)
+    r_o = d / 2 * math.sqrt(2 * 0.95 * math.log(1 / POCKET) / ((1 - POCKET**2) * math.cos(a)))
+    # a hollow piston (half solid) over guide and stroke, a steel slipper disc 0.4 d thick: 7850 kg/m^3
+    mass = 7850 * (A * (guide + stroke) * 0.5 + math.pi * r_o**2 * 0.4 * d)
+    tables = []
+    for retainer in ("0 N", "100 N"):
+        data = {k: v for k, v in RIG.items() if k != "design"} | {"pump": PUMP}
+        data["requirements"] = dict(data["requirements"], retainer_force=retainer)
+        path = tmp_path / f"lift_{retainer[0]}.toml"
+        path.write_text(tomli_w.dumps(data))
+        out = tmp_path / f"o{retainer[0]}"
+        result = runner.invoke(app, ["check", str(path), "-o", str(out), "--no-plots"])
+        assert result.exit_code in (0, 1), result.output
+        tables.append(pd.read_csv(out / "check.csv").set_index("constraint"))
+    lift = tables[0].loc["slipper_lift_off"]
+    assert lift["value"] == pytest.approx(mass * w**2 * R * math.tan(a), rel=1e-8)
+    assert tables[1].loc["slipper_lift_off", "limit"] - lift["limit"] == pytest.approx(100.0, abs=1e-5)  # 9 digits
+    side = 50e5 * A * math.tan(a) * (1 + stroke / guide) / (d * guide)  # at p_max 50 bar
+    assert tables[0].loc["side_pressure", "value"] == pytest.approx(side * 1e-6, rel=1e-8)  # check.csv keeps 9 digits
+    assert tables[0].loc["speed_size", "value"] == pytest.approx(
+        w * (N * A * stroke) ** (1 / 3), rel=1e-8
+    )  # check.csv keeps 9 digits
+
+
+@pytest.mark.parametrize(
+    ("section", "key", "value"),
+    [("requirements", "speed_size_limit", "-1 m/s"), ("requirements", "slipper_pv_limit", "0 Pa*m/s"),
+     ("requirements", "retainer_force", "-5 N"), ("requirements", "side_pressure_limit", "3 m"),
+     ("design", "piston_count_tolerance", 1.5)],
+)  # fmt: skip
+def test_a_bad_piston_limit_is_one_line_exit_2(tmp_path, section, key, value):
+    import tomli_w
+
+    data = dict(RIG)
+    data[section] = dict(data[section], **{key: value})
+    path = tmp_path / "bad.toml"
+    path.write_text(tomli_w.dumps(data))
+    result = runner.invoke(app, ["design", str(path), "-o", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    assert key in result.output and "Traceback" not in result.output
+    assert len(result.output.strip().splitlines()) == 1
