@@ -211,11 +211,11 @@ class PistonRequirements:
     piston_clearance: float
     slipper_clearance: float
     valve_plate_clearance: float
-    speed_size_limit: float = 9.55
-    slipper_speed_limit: float = 10.5
-    slipper_pv_limit: float = 15.5e6
-    side_pressure_limit: float = 12e6
-    retainer_force: float = 0.0
+    speed_size_limit: float
+    slipper_speed_limit: float
+    slipper_pv_limit: float
+    side_pressure_limit: float
+    retainer_force: float
     construction: PistonConstruction = PistonConstruction()
 
     @property

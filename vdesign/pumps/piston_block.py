@@ -469,10 +469,21 @@ def piston_drag_torque(
     >>> bool(0.0 < float(T) < 1.0)
     True
     """
+    return _slipper_drag(d, R, N, angle, speed, viscosity, slipper_gap, c, balance) + _plate_drag(
+        d, R, speed, viscosity, plate_gap, c
+    )
+
+
+def _slipper_drag(d: Any, R: Any, N: Any, angle: Any, speed: Any, viscosity: Any, gap: Any,
+                  c: PistonConstruction, balance: float) -> Any:  # fmt: skip
+    """``mu omega R^2 N A_s / h_s`` [N m] (:func:`piston_drag_torque`)."""
     r_o = slipper_radius(d, angle, balance, c.pocket_ratio)
-    slipper = np.pi * r_o**2 * (1.0 - c.pocket_ratio**2)
-    plate = 2.0 * 2.0 * np.pi * R * c.land_ratio * d
-    return viscosity * speed * R**2 * (N * slipper / slipper_gap + plate / plate_gap)
+    return viscosity * speed * R**2 * N * np.pi * r_o**2 * (1.0 - c.pocket_ratio**2) / gap
+
+
+def _plate_drag(d: Any, R: Any, speed: Any, viscosity: Any, gap: Any, c: PistonConstruction) -> Any:
+    """``mu omega R^2 A_v / h_v`` [N m] (:func:`piston_drag_torque`)."""
+    return viscosity * speed * R**2 * 2.0 * 2.0 * np.pi * R * c.land_ratio * d / gap
 
 
 @dataclass(frozen=True)
@@ -632,17 +643,15 @@ def piston_loss_torque(
     guide = c.guide_ratio * d
     stroke = piston_stroke(R, angle)
     bore_drag = N * viscosity * np.pi * d * guide * speed * R**2 * tan_a**2 / (2.0 * losses.piston_clearance)
-    other = piston_drag_torque(d, R, N, angle, speed, viscosity, losses.slipper_clearance,
-                               losses.valve_plate_clearance, c, losses.slipper_balance)  # fmt: skip
-    r_o = slipper_radius(d, angle, losses.slipper_balance, c.pocket_ratio)
-    slipper_drag = viscosity * speed * R**2 * N * np.pi * r_o**2 * (1.0 - c.pocket_ratio**2) / losses.slipper_clearance
+    slipper_drag = _slipper_drag(d, R, N, angle, speed, viscosity, losses.slipper_clearance, c,
+                                 losses.slipper_balance)  # fmt: skip
     bore_slope = N * losses.piston_friction * area * R * tan_a**2 * (1.0 + stroke / guide) / np.pi
     slipper_slope = 0.5 * N * losses.slipper_friction * (1.0 - losses.slipper_balance) * area * R / ns.cos(angle)
     plate_slope = 0.5 * N * losses.valve_plate_friction * (1.0 - losses.valve_plate_balance) * area * R
     return PistonLossTorque(
         bore_drag=bore_drag,
         slipper_drag=slipper_drag,
-        plate_drag=other - slipper_drag,
+        plate_drag=_plate_drag(d, R, speed, viscosity, losses.valve_plate_clearance, c),
         bore_slope=bore_slope,
         slipper_slope=slipper_slope,
         plate_slope=plate_slope,
