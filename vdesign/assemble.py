@@ -277,12 +277,23 @@ def pump_torque(pump: Any) -> PumpTorque:
 
 
 def _piston_torque(study: Study) -> PumpTorque:
-    """The shaft-torque numbers of the study's piston pump: its constant loss torque (the seed gives no other)."""
-    from vdesign.pumps.piston import PistonPump
+    """The shaft-torque numbers of the study's piston pump for the plant (:class:`PumpTorque`).
 
-    pump = build_pump(study)
-    assert isinstance(pump, PistonPump)  # [pump] type = "piston"
-    return PumpTorque(speed=float(pump.speed), friction=float(pump.loss_torque))
+    ``drag`` the viscous drag of pistons, slippers and valve plate, ``friction`` the seal (and any constant
+    ``loss_torque``), ``friction_slope`` the mixed friction per pascal: the terms of
+    :func:`vdesign.pumps.piston_block.piston_loss_torque` at the largest swash angle, the loss model the piston
+    design sizes with (:mod:`vdesign.design.piston`).
+    """
+    pump = piston_pump(study)
+    loss = pump.losses
+    if loss is None:
+        return PumpTorque(speed=float(pump.speed), friction=float(pump.loss_torque))
+    return PumpTorque(
+        speed=float(pump.speed),
+        drag=float(loss.drag),
+        friction=float(loss.friction) + float(pump.loss_torque),
+        friction_slope=float(loss.friction_slope),
+    )
 
 
 def _pump_numbers(study: Study) -> tuple[float, float, float]:
@@ -1045,7 +1056,9 @@ def setup_from_study(study: Study) -> SimulationSetup:
     controller = controller_from_study(study, plant, params)
     traj = trajectory_from_study(study)
     _check_reach(study, plant, params, traj)
+    piston = study.pump.type == "piston" and plant is PUMP_CYLINDER
     return SimulationSetup(
+        control="swash_angle" if piston else "offset",
         plant=plant,
         params=params,
         controller=controller,

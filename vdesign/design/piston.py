@@ -17,10 +17,18 @@ the circuit's charge and the single rod's retracting flow) and adds the piston p
 (the same wall between the bores and the shaft), ``kidney_port`` (flow velocity through the pressure kidney
 of the valve plate), ``slipper_fit`` (the slipper sized for the hydrostatic balance ratio fits between its
 neighbours), ``ripple`` (the kinematic flow ripple of ``N`` pistons within ``[requirements] ripple_limit``,
-the same requirement as the vane pump's) and ``slipper_pressure`` (the contact pressure of the unbalanced rest
-of the piston force).
+the same requirement as the vane pump's), ``slipper_pressure`` (the contact pressure of the unbalanced rest
+of the piston force) and the limits of a catalogue series: ``speed_size`` (``omega V^(1/3)``, the similarity
+number whose limit ``n_max V^(1/3) = const`` a catalogue series follows), ``slipper_speed`` (``omega R / cos a``),
+``slipper_pv`` (contact pressure times sliding speed), ``slipper_lift_off`` (piston and slipper inertia at the
+dead centre against the charge's hold-down and the retainer) and ``side_pressure`` (the piston's bearing pressure
+on its bore mouth). With ``[design] motor = "catalogue"`` the motor constraints of :mod:`vdesign.drive` take the
+piston pump's shaft torque (:func:`piston_shaft`).
 Its mass model is :func:`vdesign.pumps.piston_block.piston_pump_body` (block, pistons, slippers, plates,
-shaft and aluminium case, the port cover thickened with the pressure).
+shaft and aluminium case, the port cover thickened with the pressure, times the catalogue factor of
+:class:`vdesign.pumps.piston_block.PistonConstruction`); its losses (energy, drive, and the plant's
+``PumpTorque``) are :func:`vdesign.pumps.piston_block.piston_loss_torque`. The best count is chosen by
+:func:`choose_count` (odd counts first, then the fewest pistons within ``[design] piston_count_tolerance``).
 
 One CasADi SX + IPOPT solver is built per run with ``N`` a parameter (every expression is smooth in ``N``)
 and re-solved for each count from deterministic starts in the box; a solution is accepted only when IPOPT
@@ -33,7 +41,13 @@ Defaults of the piston keys of ``[requirements]`` (assumptions a user should rev
 ``min_ligament_ratio`` 0.2 of the diameter, ``slipper_balance`` 0.95 (the film carries 95 % of the piston
 force), ``slipper_pressure_limit`` 10 MPa on the bronze-faced land, running films ``piston_clearance``
 10 um (radial), ``slipper_clearance`` 15 um, ``valve_plate_clearance`` 10 um (swashplate units run films of
-5-20 um).
+5-20 um). The catalogue limits are the envelope of the Bosch Rexroth A10VSO series 31 (data sheet RE 92711:
+18 to 140 cm^3 at nominal speeds 3300 to 1800 rpm, 280 bar nominal, 350 bar maximum), each size modelled with
+9 pistons at 18 deg and ``R = 2.2 d`` (the tests recompute every number): ``speed_size_limit`` 9.55 m/s
+(``n V^(1/3)`` = 9120 rpm cm^3^(1/3), the series' geometric mean; its sizes lie within -5/+3 %),
+``slipper_speed_limit`` 10.5 m/s and ``slipper_pv_limit`` 15.5 MPa m/s (the series' largest at its nominal
+speed and pressure), ``side_pressure_limit`` 12 MPa (its largest at 350 bar); ``retainer_force`` 0 N (the
+charge alone holds the slippers down: give the retainer's force for a pump that has one).
 
 Examples
 --------
@@ -78,20 +92,27 @@ from vdesign.design.solve import (
     evaluate_point,
     outcome_columns,
 )
+from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 from vdesign.pumps.piston import piston_flow
 from vdesign.pumps.piston_block import (
     PistonConstruction,
+    PistonLosses,
+    PistonLossTorque,
     block_wall,
     bore_ligament,
     kidney_area,
     kinematic_ripple,
     mean_piston_speed,
-    piston_drag_torque,
     piston_internal_volume,
     piston_leakage_coefficient,
+    piston_loss_torque,
     piston_pump_body,
+    piston_side_pressure,
     slipper_contact_pressure,
+    slipper_lift_off_force,
     slipper_radius,
+    slipper_sliding_speed,
+    speed_size,
 )
 
 if TYPE_CHECKING:
@@ -108,10 +129,17 @@ __all__ = [
     "piston_registry",
     "piston_objective",
     "piston_cycle_energy",
+    "piston_shaft_power",
+    "piston_limit_torque",
+    "piston_shaft",
+    "piston_drive",
+    "piston_losses",
     "piston_chamber_volumes",
     "PistonDesignResult",
     "run_piston_design",
     "piston_point_from_study",
+    "piston_result",
+    "choose_count",
 ]
 
 TWO_PI = 2.0 * np.pi
@@ -127,8 +155,9 @@ PISTON_VARIABLES: tuple[tuple[str, str, float], ...] = (
 #: The optimizer's units (factor from SI): mm, mm, deg, mm, hundreds of rpm, so every variable is of order 10.
 _SCALE = np.array([1e3, 1e3, 180.0 / np.pi, 1e3, 60.0 / TWO_PI / 100.0])
 
-#: Running films of the piston pump when the study gives none [m] (see the module docstring).
-DEFAULT_GAPS = {"piston_clearance": 10e-6, "slipper_clearance": 15e-6, "valve_plate_clearance": 10e-6}
+#: Running films of the piston pump when the study gives none [m] (:class:`PistonLosses`' defaults).
+_FILMS = ("piston_clearance", "slipper_clearance", "valve_plate_clearance")
+DEFAULT_GAPS = {k: getattr(PistonLosses(), k) for k in _FILMS}
 
 
 @dataclass(frozen=True)
@@ -182,7 +211,22 @@ class PistonRequirements:
     piston_clearance: float
     slipper_clearance: float
     valve_plate_clearance: float
+    speed_size_limit: float
+    slipper_speed_limit: float
+    slipper_pv_limit: float
+    side_pressure_limit: float
+    retainer_force: float
     construction: PistonConstruction = PistonConstruction()
+
+    @property
+    def losses(self) -> PistonLosses:
+        """The films and slipper balance as the loss model's :class:`PistonLosses` (its friction defaults)."""
+        return PistonLosses(
+            piston_clearance=self.piston_clearance,
+            slipper_clearance=self.slipper_clearance,
+            valve_plate_clearance=self.valve_plate_clearance,
+            slipper_balance=self.slipper_balance,
+        )
 
 
 def piston_requirements(study: Study) -> PistonRequirements:
@@ -206,6 +250,11 @@ def piston_requirements(study: Study) -> PistonRequirements:
         piston_clearance=gap("piston_clearance"),
         slipper_clearance=gap("slipper_clearance"),
         valve_plate_clearance=gap("valve_plate_clearance"),
+        speed_size_limit=float(rq.speed_size_limit),
+        slipper_speed_limit=float(rq.slipper_speed_limit),
+        slipper_pv_limit=float(rq.slipper_pv_limit),
+        side_pressure_limit=float(rq.side_pressure_limit),
+        retainer_force=float(rq.retainer_force),
     )
 
 
@@ -214,6 +263,12 @@ def _leakage(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: Any) 
         d.d, d.R, N, req.viscosity, pq.piston_clearance, pq.slipper_clearance, pq.valve_plate_clearance,
         pq.construction,
     )  # fmt: skip
+
+
+def piston_losses(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: Any) -> PistonLossTorque:
+    """Shaft loss torque of the point at its largest swash angle and speed
+    (:func:`vdesign.pumps.piston_block.piston_loss_torque`, the terms the plant's ``PumpTorque`` carries)."""
+    return piston_loss_torque(d.d, d.R, N, d.a_max, d.speed, req.viscosity, pq.losses, pq.construction)
 
 
 def piston_terms(req: Requirements, pq: PistonRequirements, leakage: float | None = None) -> PumpTerms:
@@ -270,6 +325,18 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
 
     def slipper_room(d: PistonPoint, p: Any, N: Any) -> Any:
         return c.slipper_fit * (bore_ligament(d.d, d.R, N) + d.d)  # the fit fraction of the pitch chord
+
+    def displacement(d: PistonPoint, N: Any) -> Any:
+        return N * np.pi * d.d**2 / 4.0 * piston_stroke_of(d)
+
+    def slipper_pv(d: PistonPoint, p: Any, N: Any) -> Any:
+        contact = slipper_contact_pressure(p.max_pressure, d.d, d.a_max, beta, c.pocket_ratio)
+        return contact * slipper_sliding_speed(d.R, d.a_max, d.speed)
+
+    def hold_down(d: PistonPoint, p: Any, N: Any) -> Any:
+        va, vb = piston_chamber_volumes(req, pq, d, N)
+        charge = charge_at(req, d.bore, 0.5 * (va + vb), p)
+        return (charge - AMBIENT_PRESSURE) * np.pi * d.d**2 / 4.0 + pq.retainer_force
 
     own = (
         Constraint(
@@ -337,6 +404,48 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
             "<=",
             "contact pressure of the piston force the slipper film does not carry, (1 - beta) p / (2 beta ln(1/k))",
         ),
+        Constraint(
+            "speed_size",
+            lambda d, p, N: speed_size(displacement(d, N), d.speed),
+            pq.speed_size_limit,
+            "m/s",
+            "<=",
+            "omega V^(1/3) within the catalogue series' n_max V^(1/3) (Rexroth A10VSO RE 92711; similarity, "
+            "Ivantysyn and Ivantysynova)",
+        ),
+        Constraint(
+            "slipper_speed",
+            lambda d, p, N: slipper_sliding_speed(d.R, d.a_max, d.speed),
+            pq.slipper_speed_limit,
+            "m/s",
+            "<=",
+            "largest slipper sliding speed omega R / cos(a_max) (Ivantysyn and Ivantysynova, slipper kinematics)",
+        ),
+        Constraint(
+            "slipper_pv",
+            slipper_pv,
+            pq.slipper_pv_limit,
+            "MPa m/s",
+            "<=",
+            "slipper contact pressure at p_max times its sliding speed (wear and heat of the land)",
+        ),
+        Constraint(
+            "slipper_lift_off",
+            lambda d, p, N: slipper_lift_off_force(d.d, d.R, d.a_max, d.speed, c, beta),
+            hold_down,
+            "N",
+            "<=",
+            "piston and slipper inertia m omega^2 R tan(a_max) at the dead centre within the hold-down: the charge "
+            "over the case on the piston plus the retainer",
+        ),
+        Constraint(
+            "side_pressure",
+            lambda d, p, N: piston_side_pressure(p.max_pressure, d.d, d.R, d.a_max, c),
+            pq.side_pressure_limit,
+            "MPa",
+            "<=",
+            "bearing pressure of the piston on its bore mouth under the side force p A tan(a_max) (Manring)",
+        ),
     )
     base = (
         shared["net_flow"],
@@ -359,31 +468,86 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
                 "shaft energy per duty cycle: load work, leakage C_tp p^2, slipper and valve-plate drag",
             ),
         )
-    return base + circuit_constraints(req, terms) + energy
+    drive: tuple[Constraint, ...] = ()
+    if req.motors:
+        from vdesign.drive import catalogue_constraints
+
+        drive = catalogue_constraints(req, req.motors, piston_shaft(req, pq))
+    return base + circuit_constraints(req, terms) + energy + drive
+
+
+def piston_stroke_of(d: PistonPoint) -> Any:
+    """Stroke ``2 R tan(a_max)`` of the point [m] (:func:`vdesign.pumps.piston_block.piston_stroke`)."""
+    from vdesign.pumps.piston_block import piston_stroke
+
+    return piston_stroke(d.R, d.a_max)
+
+
+def piston_shaft_power(
+    d: PistonPoint, params: Any, N: Any, req: Requirements, pq: PistonRequirements, samples: int = 32
+) -> tuple[list[Any], float]:
+    """Shaft power at the midpoints of ``samples`` steps of one duty period, and the step [W, s].
+
+    ``P_k = F_k v_k + C_tp p_k^2 + omega T_loss(p_k)`` with ``p_k = F_k / A`` (cap area pushing, annulus
+    pulling): the ideal flow ``A v + C_tp p`` against ``p`` (ehss eqs 16, 18) plus the loss torque
+    :func:`piston_losses` (drag, seal, friction ``~ |p|``), as :func:`vdesign.design.problem.duty_shaft_power`
+    for the vane pump. Entries are numbers or CasADi expressions.
+    """
+    force, vel, dt = _duty_forces(req, samples)
+    a_a, a_b = req.areas(d.bore)
+    leak = _leakage(req, pq, d, N)
+    loss = piston_losses(req, pq, d, N)
+    powers = []
+    for f_k, v_k in zip(force, vel, strict=True):
+        p = f_k / (a_a if f_k >= 0.0 else a_b)
+        powers.append(float(f_k * v_k) + leak * p**2 + d.speed * loss.total(p))
+    return powers, dt
 
 
 def piston_cycle_energy(
     d: PistonPoint, params: Any, N: Any, req: Requirements, pq: PistonRequirements, samples: int = 32
 ) -> Any:
-    """Shaft energy over one duty cycle: load work + leakage + slipper and valve-plate drag [J].
+    """Shaft energy over one duty cycle: load work + leakage + drag + friction [J] (the sum of
+    :func:`piston_shaft_power` over the period)."""
+    powers, dt = piston_shaft_power(d, params, N, req, pq, samples)
+    energy = powers[0]
+    for p_k in powers[1:]:
+        energy = energy + p_k
+    return energy * dt
 
-    ``sum dt [F v + C_tp p^2 + omega T_drag]`` with ``p = F / A`` (cap area pushing, annulus pulling), the
-    steady-state power balance of :func:`vdesign.design.problem.cycle_input_energy` with the piston pump's
-    leakage (ehss eq 18) and drag (:func:`vdesign.pumps.piston_block.piston_drag_torque`).
-    """
-    force, vel, dt = _duty_forces(req, samples)
-    a_a, a_b = req.areas(d.bore)
-    leak = _leakage(req, pq, d, N)
-    c = pq.construction
-    drag = piston_drag_torque(
-        d.d, d.R, N, d.a_max, d.speed, req.viscosity, pq.slipper_clearance, pq.valve_plate_clearance, c,
-        pq.slipper_balance,
-    )  # fmt: skip
-    energy: Any = float(np.sum(force * vel) * dt) + d.speed * drag * dt * samples
-    for f_k in force:
-        p = f_k / (a_a if f_k >= 0.0 else a_b)
-        energy = energy + dt * leak * p**2
-    return energy
+
+def piston_limit_torque(d: PistonPoint, params: Any, N: Any, req: Requirements, pq: PistonRequirements) -> Any:
+    """Shaft torque at full swash against ``p_max``: ``D p_max / (2 pi) + T_loss(p_max)`` [N m]."""
+    displacement = N * np.pi * d.d**2 / 4.0 * piston_stroke_of(d)
+    return displacement * params.max_pressure / TWO_PI + piston_losses(req, pq, d, N).total(params.max_pressure)
+
+
+def piston_shaft(req: Requirements, pq: PistonRequirements) -> tuple[Any, Any, Any]:
+    """The piston pump's ``(rms torque, torque at p_max, speed)`` over the duty as functions of
+    ``(point, params, N)`` for :func:`vdesign.drive.motor_constraints` [N m, N m, rad/s]."""
+    from vdesign.drive import DUTY_SAMPLES
+
+    def rms(d: PistonPoint, p: Any, N: Any) -> Any:
+        powers, _ = piston_shaft_power(d, p, N, req, pq, DUTY_SAMPLES)
+        total = (powers[0] / d.speed) ** 2
+        for p_k in powers[1:]:
+            total = total + (p_k / d.speed) ** 2
+        return (total / len(powers)) ** 0.5
+
+    def limit(d: PistonPoint, p: Any, N: Any) -> Any:
+        return piston_limit_torque(d, p, N, req, pq)
+
+    return rms, limit, lambda d, p, N: d.speed
+
+
+def piston_drive(d: PistonPoint, N: int, req: Requirements, pq: PistonRequirements, motors: Any) -> Any:
+    """The :class:`vdesign.drive.DriveResult` of the point: shaft torque over the duty, at ``p_max``, the motor."""
+    from vdesign.drive import DUTY_SAMPLES, drive_from_torques
+
+    params = Params.of(req)
+    powers, _ = piston_shaft_power(d, params, N, req, pq, DUTY_SAMPLES)
+    torques = [float(p_k) / float(d.speed) for p_k in powers]
+    return drive_from_torques(torques, float(piston_limit_torque(d, params, N, req, pq)), float(d.speed), motors)
 
 
 def _body(d: PistonPoint, p: Any, N: Any, req: Requirements, pq: PistonRequirements) -> Any:
@@ -560,9 +724,6 @@ def _build(constraints: tuple[Constraint, ...], objective: Objective) -> _NLP:
 def _check_supported(req: Requirements, study: Study) -> None:
     from vdesign.study import StudyError
 
-    if req.motors:
-        raise StudyError('design.motor: the motor catalogue sizes the vane pump\'s drive; use motor = "none" with '
-                         'pump = "piston"')  # fmt: skip
     if req.stator_rate_limit is not None:
         raise StudyError("stator.rate_limit: a stator offset rate [m/s] means nothing to a swashplate; leave it out "
                          "for a piston pump (its swash rate is not limited by the stator model)")  # fmt: skip
@@ -591,6 +752,48 @@ def _describe(c: Constraint, point: PistonPoint, params: Params, N: int, where: 
         f"requirement infeasible: {c.name} is {value:.4g} {c.unit}, {abs(value - limit):.3g} {c.unit} {relation} "
         f"its limit {limit:.4g} {c.unit} {where}"
     )
+
+
+def choose_count(accepted: list[DesignRow], tolerance: float) -> DesignRow:
+    """The best design among the accepted rows, one per piston count: odd counts first, then the fewest pistons
+    within ``tolerance`` of the best objective.
+
+    Parameters
+    ----------
+    accepted : list of DesignRow
+        At least one row; ``vane_count`` holds the piston count, ``objective`` the value minimised.
+    tolerance : float
+        Relative objective difference below which two counts are taken as equal [-] (``[design]
+        piston_count_tolerance``, 10 %: the rms scatter of the mass model against the catalogue series,
+        :class:`vdesign.pumps.piston_block.PistonConstruction`).
+
+    Returns
+    -------
+    DesignRow
+
+    Notes
+    -----
+    The ripple rule: an odd count of pistons ripples about a quarter as much as its even neighbours
+    (:func:`vdesign.pumps.piston_block.kinematic_ripple`; Ivantysyn and Ivantysynova, *Hydrostatic Pumps and
+    Motors*, 2001, ch. 3; Manring, *Hydraulic Control Systems*, 2005, ch. 4), which is why swashplate pumps are
+    built with 7, 9 or 11: even counts are taken only when no odd one is accepted. Among those, the mass (and
+    envelope) falls slowly with the count while each piston adds a slipper, a bore, its friction and drag: a
+    count whose objective is within ``tolerance`` of the best, a difference the model does not resolve, wins
+    when it has fewer pistons.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as Row
+    >>> rows = [Row(vane_count=n, objective=f) for n, f in ((7, 2.9), (8, 2.7), (9, 2.56), (11, 2.44))]
+    >>> choose_count(rows, 0.1).vane_count, choose_count(rows, 0.0).vane_count
+    (9, 11)
+    """
+    odd = [r for r in accepted if r.vane_count % 2 == 1]
+    pool = odd or accepted
+    best = min(r.objective for r in pool)
+    scale = abs(best) if best != 0.0 else 1.0
+    near = [r for r in pool if r.objective - best <= tolerance * scale]
+    return min(near, key=lambda r: (r.vane_count, r.objective))
 
 
 def run_piston_design(study: Study, warm_start: np.ndarray | None = None) -> PistonDesignResult:
@@ -646,7 +849,7 @@ def run_piston_design(study: Study, warm_start: np.ndarray | None = None) -> Pis
     accepted = [r for r in rows if r.accepted]
     if not accepted:
         raise InfeasibleRequirement(_infeasible(nlp, params, p0, lo, hi, counts, objective))
-    best = min(accepted, key=lambda row: (row.objective, row.vane_count))
+    best = choose_count(accepted, design.piston_count_tolerance)
     return PistonDesignResult(
         rows=tuple(rows),
         best=best,
@@ -809,6 +1012,15 @@ def _infeasible(nlp: _NLP, params: Params, p0: np.ndarray, lo: np.ndarray, hi: n
     point = PistonPoint.from_scaled(z)
     worst = max(nlp.constraints, key=lambda c: float(c.normalized(point, params, N)))
     return _describe(worst, point, params, N, f"at the least-violating geometry (N = {N})")
+
+
+def piston_result(study: Study, row: DesignRow, objective: str) -> PistonDesignResult:
+    """A one-row :class:`PistonDesignResult` of the study's own piston pump (``row`` holds its point), for the
+    closed-loop verification of a given pump (:func:`vdesign.design.verify.run_verification`)."""
+    req = requirements_from_study(study)
+    pq = piston_requirements(study)
+    return PistonDesignResult((row,), row, piston_objective(objective, req, pq), req, piston_registry(req, pq), (),
+                              0.0, 0.0, piston=pq)  # fmt: skip
 
 
 def piston_point_from_study(study: Study, req: Requirements) -> PistonPoint:
