@@ -62,14 +62,21 @@ def test_chamber_modulus_is_the_mixture_tangent_modulus(bl: float, a: float, p: 
 
 
 @pytest.mark.parametrize("pressure", [1.0e5, 5.0e5, 2.0e6, 2.0e7])
-def test_merritt_at_a_few_pressures_by_hand(pressure: float) -> None:
-    # Merritt 1967 eq 2-39, isothermal, 2 % air at 1 atm in water (2.18 GPa) behind a hose of C/V = 2e-10 1/Pa
+def test_series_springs_at_a_few_pressures_by_hand(pressure: float) -> None:
+    # series springs, isothermal, 2 % air at 1 atm in water (2.18 GPa) behind a hose of C/V = 2e-10 1/Pa, with
+    # the liquid compressed to p in the gas fraction and the hose term on the liquid share (vdesign.fluids)
     bl, a, c_over_v = 2.18e9, 0.02, 2e-10
     gas = a * P_ATM / pressure
-    e = gas / (1.0 - a + gas)
-    expected = 1.0 / ((1.0 - e) / bl + e / pressure + c_over_v)
+    liquid = (1.0 - a) * math.exp(-(pressure - P_ATM) * (1.0 / bl + c_over_v))
+    e = gas / (liquid + gas)
+    expected = 1.0 / ((1.0 - e) * (1.0 / bl + c_over_v) + e / pressure)
     air = EntrainedAir(liquid_bulk_modulus=bl, air_fraction=a, compliance_ratio=c_over_v, pressure_floor=2339.0)
     assert float(chamber_bulk_modulus(air, pressure)) == pytest.approx(expected, rel=1e-12)
+    # Merritt 1967 eq 2-39 as printed: the liquid at its reference volume in e, C/V on the whole mixture
+    e_m = gas / (1.0 - a + gas)
+    merritt = 1.0 / ((1.0 - e_m) / bl + e_m / pressure + c_over_v)
+    tolerance = abs(pressure - P_ATM) * (1.0 / bl + c_over_v) + e_m * c_over_v * merritt + 1e-12
+    assert float(chamber_bulk_modulus(air, pressure)) == pytest.approx(merritt, rel=tolerance)
 
 
 def test_symbolic_and_numeric_agree() -> None:

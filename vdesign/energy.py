@@ -38,9 +38,15 @@ valve-controlled circuit (:mod:`vdesign.efficiency`), so their efficiencies comp
 The balance (every term an integral of :func:`power_terms` over the same window, except the kinetic energy,
 taken from the states at the window's ends):
 
-``E_in = output (external) work + leakage + pump drag + pump friction + supply pump loss + relief + throttling
-+ check valves + load viscous + load Coulomb + end-stop damping + d(fluid) + d(accumulator) + d(kinetic) +
-d(spring) + residual``
+``E_in = output (external) work + leakage + precompression + pump drag + pump friction + supply pump loss +
+relief + throttling + check valves + load viscous + load Coulomb + end-stop damping + d(fluid) +
+d(accumulator) + d(kinetic) + d(spring) + residual``
+
+The pump moves mass between its ports (:mod:`vdesign.hydraulics.density`): what its shaft puts into the
+fluid, ``Q_pump (P_a - P_b)``, exceeds the enthalpy the delivered mass gains by the precompression loss
+(``~ Q dp^2/(2 B)``, the energy of the volume ``Q dp/B`` the fluid gives up to being compressed, throttled when
+it meets the outlet); the fluid energy is ``sum m u(p)``, whose change the quadrature ``sum m' h - p dV/dt``
+integrates.
 
 A charged circuit (:mod:`vdesign.hydraulics.circuit`) adds the check valves' loss and the change of the energy
 stored in its accumulator's gas; a relief-held charge pump adds its hydraulic power ``p_c Q`` to the input.
@@ -102,6 +108,7 @@ __all__ = [
 BALANCE_TERMS: dict[str, tuple[str, ...]] = {
     "external_work": ("external",),
     "leakage_loss": ("leakage",),
+    "precompression_loss": ("precompression",),
     "pump_drag_loss": ("pump_drag",),
     "pump_friction_loss": ("pump_friction",),
     "supply_pump_loss": ("pump_loss",),

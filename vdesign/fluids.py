@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from vdesign.symbolic import is_symbolic
+from vdesign.symbolic import is_symbolic, math_for
 
 __all__ = [
     "Fluid",
@@ -34,6 +34,9 @@ __all__ = [
     "REFERENCE_TEMPERATURE",
     "preset",
     "effective_bulk_modulus",
+    "mixture_volume",
+    "mixture_enthalpy",
+    "expm1",
     "walther_viscosity",
     "water_density",
     "water_viscosity",
@@ -317,26 +320,163 @@ def effective_bulk_modulus(
 
     Notes
     -----
-    Series springs (Merritt, Hydraulic Control Systems, 1967, eq 2-39):
-    ``1/B_e = (1 - e)/B_l + e/(n p) + C/V`` with the gas volume fraction at the working pressure
-    ``e = a (p0/p)^(1/n) / (1 - a + a (p0/p)^(1/n))``. Valid while the air stays entrained (not dissolved).
-    Arguments are checked when they are numbers; symbolic ones are the caller's to keep in range.
+    Series springs (Merritt, Hydraulic Control Systems, 1967, eq 2-39),
+    ``1/B_e = (1 - e)(1/B_l + C/V) + e/(n p)``, as the tangent ``-d ln v/dp`` of the mixture's volume
+    :func:`mixture_volume`, so that a density ``rho ~ 1/v`` obeys ``d ln rho/dp = 1/B_e`` exactly (the plants'
+    mass balance, :mod:`vdesign.hydraulics.density`). ``e = a (p0/p)^(1/n) / v`` is the gas volume fraction at
+    ``p`` with the liquid compressed to ``p`` too; Merritt takes the liquid at its reference volume in ``e``
+    (a relative ``(p - p0)/B_l`` in the gas share) and adds the hose term ``C/V`` to the whole mixture where
+    here it acts on the liquid share ``1 - e`` (a relative ``e C/V`` of ``1/B_e``, below 1e-3 wherever the
+    gas is a visible share), which is what makes the volume, and so the fluid's energy, closed forms. Valid
+    while the air stays entrained (not dissolved). Arguments are checked when they are numbers; symbolic ones
+    are the caller's to keep in range.
 
     Examples
     --------
     1 % air at 1 atm in oil (1.5 GPa), isothermal: ``1/(0.99/1.5e9 + 0.01/101325)`` = 10.1 MPa at 1 atm; at
-    10 atm the air has shrunk tenfold, ``e = 0.001/0.991``, so ``1/((1 - e)/1.5e9 + e/1013250)`` = 602 MPa:
+    10 atm the air has shrunk tenfold, ``e = 0.001/0.9904``, so ``1/((1 - e)/1.5e9 + e/1013250)`` = 602 MPa:
 
     >>> round(effective_bulk_modulus(1.5e9, 101325.0, air_fraction=0.01) / 1e6, 1)
     10.1
     >>> round(effective_bulk_modulus(1.5e9, 1013250.0, air_fraction=0.01) / 1e6)
     602
     """
+    _check_mixture(pressure, air_fraction)
+    liquid, gas, stiffness = _mixture_parts(
+        liquid_bulk_modulus, pressure, air_fraction, reference_pressure, polytropic_index, compliance / volume
+    )
+    e = gas / (liquid + gas)
+    inverse = (1.0 - e) / stiffness + e / (polytropic_index * pressure)
+    return _like(pressure, 1.0 / inverse)
+
+
+def _like(pressure: Any, value: Any) -> Any:
+    """``value`` as a Python float when ``pressure`` is one (numpy's functions return numpy scalars)."""
+    return float(value) if isinstance(pressure, (int, float)) else value
+
+
+def _check_mixture(pressure: Any, air_fraction: Any) -> None:
     if not is_symbolic(pressure) and np.any(np.asarray(pressure) <= 0.0):
         raise ValueError(f"absolute pressure must be positive, got {pressure!r}")
     if not is_symbolic(air_fraction) and not 0.0 <= air_fraction < 1.0:
         raise ValueError(f"air fraction must be in [0, 1), got {air_fraction!r}")
-    gas = air_fraction * (reference_pressure / pressure) ** (1.0 / polytropic_index)
-    fraction = gas / (1.0 - air_fraction + gas)
-    inverse = (1.0 - fraction) / liquid_bulk_modulus + fraction / (polytropic_index * pressure) + compliance / volume
-    return 1.0 / inverse
+
+
+def _mixture_parts(
+    liquid_bulk_modulus: Any,
+    pressure: Any,
+    air_fraction: Any,
+    reference_pressure: Any,
+    polytropic_index: Any,
+    compliance_ratio: Any,
+) -> tuple[Any, Any, Any]:
+    """Liquid and gas volumes per mixture volume at ``reference_pressure``, and the liquid's stiffness [-, -, Pa]."""
+    ns = math_for(pressure, liquid_bulk_modulus, air_fraction, polytropic_index, compliance_ratio)
+    stiffness = 1.0 / (1.0 / liquid_bulk_modulus + compliance_ratio)
+    liquid = (1.0 - air_fraction) * ns.exp(-(pressure - reference_pressure) / stiffness)
+    gas = air_fraction * ns.exp(-ns.log(pressure / reference_pressure) / polytropic_index)
+    return liquid, gas, stiffness
+
+
+def mixture_volume(
+    liquid_bulk_modulus: Any,
+    pressure: Any,
+    air_fraction: Any = 0.0,
+    reference_pressure: Any = 101325.0,
+    polytropic_index: Any = 1.0,
+    compliance_ratio: Any = 0.0,
+) -> Any:
+    """Volume of a mass of liquid and entrained air at ``pressure``, per its volume at the reference [-].
+
+    Parameters
+    ----------
+    liquid_bulk_modulus : float
+        Bulk modulus of the gas-free liquid [Pa].
+    pressure : array_like
+        Absolute pressure [Pa], > 0 (numbers, arrays or CasADi symbols).
+    air_fraction : float
+        Volume fraction of undissolved air at ``reference_pressure`` [-], 0 <= a < 1.
+    reference_pressure : float
+        Absolute pressure at which ``air_fraction`` holds and the volume is 1 [Pa].
+    polytropic_index : float
+        Gas process exponent [-].
+    compliance_ratio : float
+        Container compliance per volume ``C/V`` [1/Pa].
+
+    Returns
+    -------
+    array_like
+        ``v = (1 - a) exp(-(p - p0)/B_c) + a (p0/p)^(1/n)``, ``1/B_c = 1/B_l + C/V`` [-]: the liquid at its
+        constant tangent modulus (with the container's compliance), the gas polytropic (Merritt 1967, sec. 2.3);
+        ``-d ln v/dp`` is :func:`effective_bulk_modulus`'s ``1/B_e``.
+
+    Examples
+    --------
+    >>> round(float(mixture_volume(1.5e9, 1013250.0, air_fraction=0.01)), 6)  # 0.99 exp(-9.1e5/1.5e9) + 0.001
+    0.990398
+    """
+    _check_mixture(pressure, air_fraction)
+    liquid, gas, _ = _mixture_parts(
+        liquid_bulk_modulus, pressure, air_fraction, reference_pressure, polytropic_index, compliance_ratio
+    )
+    return _like(pressure, liquid + gas)
+
+
+def mixture_enthalpy(
+    liquid_bulk_modulus: Any,
+    pressure: Any,
+    air_fraction: Any = 0.0,
+    reference_pressure: Any = 101325.0,
+    polytropic_index: Any = 1.0,
+    compliance_ratio: Any = 0.0,
+) -> Any:
+    """Specific enthalpy of the mixture times its density at the reference, ``rho_0 h(p)`` [Pa].
+
+    Parameters
+    ----------
+    liquid_bulk_modulus, pressure, air_fraction, reference_pressure, polytropic_index, compliance_ratio
+        As :func:`mixture_volume`.
+
+    Returns
+    -------
+    array_like
+        ``p0 + int_p0^p v dq`` with ``v`` of :func:`mixture_volume` [Pa]: for a barotropic fluid
+        ``dh = dp/rho`` (``du = -p d(1/rho)``), and the internal energy ``rho_0 u = rho_0 h - p v`` is zero at
+        the reference. In closed form, ``(1 - a) B_c (1 - exp(-(p - p0)/B_c)) + a p0 ((p/p0)^k - 1)/k`` with
+        ``k = 1 - 1/n`` (``a p0 ln(p/p0)`` at ``n = 1``). Incompressible, it is ``p``.
+
+    Examples
+    --------
+    >>> from scipy.integrate import quad
+    >>> v = lambda q: float(mixture_volume(1.5e9, q, 0.02, 1e5, 1.4))
+    >>> exact = 1e5 + quad(v, 1e5, 3e6)[0]
+    >>> abs(float(mixture_enthalpy(1.5e9, 3e6, 0.02, 1e5, 1.4)) / exact - 1.0) < 1e-12
+    True
+    """
+    _check_mixture(pressure, air_fraction)
+    ns = math_for(pressure, liquid_bulk_modulus, air_fraction, polytropic_index, compliance_ratio)
+    stiffness = 1.0 / (1.0 / liquid_bulk_modulus + compliance_ratio)
+    delta = pressure - reference_pressure
+    liquid = (1.0 - air_fraction) * stiffness * -expm1(-delta / stiffness)
+    if not is_symbolic(air_fraction) and air_fraction == 0.0:
+        return _like(pressure, reference_pressure + liquid)
+    log_ratio = ns.log(pressure / reference_pressure)
+    z = (1.0 - 1.0 / polytropic_index) * log_ratio
+    gas = air_fraction * reference_pressure * log_ratio * _expm1_over(z)
+    return _like(pressure, reference_pressure + liquid + gas)
+
+
+def expm1(z: Any) -> Any:
+    """``exp(z) - 1`` without the cancellation near 0, on numbers and CasADi symbols."""
+    if is_symbolic(z):
+        import casadi as ca
+
+        return ca.expm1(z)
+    return np.expm1(z)
+
+
+def _expm1_over(z: Any) -> Any:
+    """``(exp(z) - 1)/z``, 1 at ``z = 0`` (its limit), on numbers and CasADi symbols."""
+    ns = math_for(z)
+    safe = ns.where(z == 0.0, 1.0, z)
+    return ns.where(z == 0.0, 1.0, expm1(safe) / safe)

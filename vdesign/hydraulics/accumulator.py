@@ -2,7 +2,7 @@
 
 The state is the gas volume ``V_g`` [m^3]; the fluid volume is ``V_0 - V_g``. The gas pressure follows
 ``p V_g^n = p_0 V_0^n`` (precharge ``p_0`` fills the whole shell volume ``V_0``), and fluid flowing out,
-``Q_out``, lets the gas expand: ``dV_g/dt = Q_out``.
+``Q_out``, lets the gas expand; the liquid it holds is compressible too (:func:`gas_volume_rate`).
 
 Examples
 --------
@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Accumulator", "gas_pressure", "gas_energy", "ADIABATIC_EXPONENT"]
+__all__ = ["Accumulator", "gas_pressure", "gas_energy", "gas_volume_rate", "liquid_volume", "ADIABATIC_EXPONENT"]
 
 #: Polytropic exponent of nitrogen for cycles faster than the gas's thermal time constant (seconds for
 #: accumulators of a few litres): the adiabatic ratio of specific heats of a diatomic gas, 1.4 (Pourmovahed
@@ -85,3 +85,44 @@ def gas_energy(acc: Accumulator, gas_volume: Any) -> Any:
         ns = math_for(gas_volume)
         return acc.precharge * acc.volume * ns.log(acc.volume / gas_volume)
     return (gas_pressure(acc, gas_volume) * gas_volume - acc.precharge * acc.volume) / (n - 1.0)
+
+
+def liquid_volume(acc: Accumulator, gas_volume: Any) -> Any:
+    """Volume of the liquid in the shell, ``V_0 - V_g`` [m^3]."""
+    return acc.volume - gas_volume
+
+
+def gas_volume_rate(acc: Accumulator, gas_volume: Any, outflow: Any, liquid_modulus: Any) -> Any:
+    """Rate of the gas volume when the accumulator delivers ``outflow`` [m^3/s].
+
+    Parameters
+    ----------
+    acc : Accumulator
+        The accumulator.
+    gas_volume : array_like
+        Gas volume ``V_g`` [m^3].
+    outflow : array_like
+        Volume flow out of the accumulator, at the density of the liquid inside [m^3/s].
+    liquid_modulus : array_like
+        Bulk modulus of that liquid at the gas pressure [Pa].
+
+    Returns
+    -------
+    array_like
+        ``dV_g/dt = Q_out / (1 + (V_0 - V_g) n p/(B V_g))`` [m^3/s].
+
+    Notes
+    -----
+    Mass conservation of the liquid ``m = rho (V_0 - V_g)``: ``dm/dt = -rho Q_out`` with ``d ln rho/dp = 1/B``
+    and the gas law's ``dp/dV_g = -n p/V_g`` (the liquid shares the gas pressure). An incompressible liquid
+    gives ``dV_g/dt = Q_out``.
+
+    >>> acc = Accumulator(1e-3, 1e6, 1.0)
+    >>> round(float(gas_volume_rate(acc, 0.5e-3, 1e-4, 2e15)) * 1e4, 6)  # stiff liquid: the gas grows by what leaves
+    1.0
+    >>> round(float(gas_volume_rate(acc, 0.5e-3, 1e-4, 2e6)) * 1e4, 6)  # V_l = V_g, B = p: half of it
+    0.5
+    """
+    p = gas_pressure(acc, gas_volume)
+    softness = (acc.volume - gas_volume) * acc.polytropic_exponent * p / (liquid_modulus * gas_volume)
+    return outflow / (1.0 + softness)

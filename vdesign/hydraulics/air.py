@@ -145,7 +145,7 @@ def stiffest_pressure(air: EntrainedAir) -> float:
     Returns
     -------
     float
-        ``p`` with ``e(p)/(n p) = s ((1 - e)/B_l + C/V)``, ``s`` = :data:`GAS_SHARE_STIFF` (at least the
+        ``p`` with ``e(p)/(n p) = s (1 - e)(1/B_l + C/V)``, ``s`` = :data:`GAS_SHARE_STIFF` (at least the
         reference pressure); the simulator probes the plant's stiffness there, as the modulus only grows
         with pressure and is within ``s`` of its limit beyond it.
 
@@ -163,10 +163,11 @@ def stiffest_pressure(air: EntrainedAir) -> float:
     """
 
     def excess(p: float) -> float:
+        stiffness = 1.0 / (1.0 / air.liquid_bulk_modulus + air.compliance_ratio)
+        liquid = (1.0 - air.air_fraction) * math.exp(-(p - air.reference_pressure) / stiffness)
         gas = air.air_fraction * (air.reference_pressure / p) ** (1.0 / air.polytropic_index)
-        e = gas / (1.0 - air.air_fraction + gas)
-        stiff = (1.0 - e) / air.liquid_bulk_modulus + air.compliance_ratio
-        return e / (air.polytropic_index * p) - GAS_SHARE_STIFF * stiff
+        e = gas / (liquid + gas)
+        return e / (air.polytropic_index * p) - GAS_SHARE_STIFF * (1.0 - e) / stiffness
 
     lo = air.reference_pressure
     if air.air_fraction == 0.0 or excess(lo) <= 0.0:

@@ -36,7 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from vdesign.hydraulics.air import AIR_STEP_BOUND, EntrainedAir, chamber_bulk_modulus, pressure_grid
+from vdesign.hydraulics.accumulator import gas_pressure, gas_volume_rate, liquid_volume
+from vdesign.hydraulics.air import AIR_STEP_BOUND, EntrainedAir, pressure_grid
 from vdesign.hydraulics.circuit import Circuit, circuit_flows
 from vdesign.hydraulics.cylinder import (
     AMBIENT_PRESSURE,
@@ -48,6 +49,7 @@ from vdesign.hydraulics.cylinder import (
     pressure_rates,
     vapour_relaxation,
 )
+from vdesign.hydraulics.density import density_ratio, enthalpy, tangent_modulus, upstream_mass_flow, volume_ratio
 from vdesign.hydraulics.load import Load, load_forces
 from vdesign.hydraulics.stator import Stator, clip_offset, stator_rates
 from vdesign.plants import Plant, vector
@@ -61,6 +63,7 @@ __all__ = [
     "PumpTorque",
     "PUMP_CYLINDER",
     "chamber_modulus",
+    "fluid_inventory",
     "POWER_TERMS",
     "SHAFT_TERMS",
     "CIRCUIT_TERMS",
@@ -74,6 +77,7 @@ __all__ = [
 #: end_stop_damping + external`` (kinetic energy ``m v^2/2`` is an output, not a quadrature).
 POWER_TERMS = (
     "pump_hydraulic",
+    "precompression",
     "leakage",
     "compression",
     "viscous",
@@ -259,9 +263,7 @@ def chamber_modulus(p: PumpCylinderParams, pressure: Any) -> Any:
     >>> chamber_modulus(thesis_params(), 101325.0)  # thesis Table II
     700000.0
     """
-    if p.air is None:
-        return p.bulk_modulus
-    return chamber_bulk_modulus(p.air, pressure)
+    return tangent_modulus(pressure, p.bulk_modulus, p.air)
 
 
 def _stiffness_probes(p: PumpCylinderParams, x0: np.ndarray) -> list[np.ndarray]:
@@ -304,7 +306,11 @@ def _offset(x: Any, u: Any, p: PumpCylinderParams) -> Any:
 
 
 def _terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, Any]:
-    """Every intermediate quantity, once (f, outputs and power_terms all read from here)."""
+    """Every intermediate quantity, once (f, outputs and power_terms all read from here).
+
+    Mass flows ``m_*`` are volumes at the reference density per second (:mod:`vdesign.hydraulics.density`);
+    ``q_in_a``, ``q_in_b`` the volume flows into the chambers at their own densities; ``h_*`` ``rho_0 h``.
+    """
     pos, vel, pa, pb = x[0], x[1], x[2], x[3]
     cyl = p.cylinder
     y = _offset(x, u, p)
@@ -312,17 +318,29 @@ def _terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, An
     q_pump = p.pump_constant * y
     q_leak = p.leakage_coefficient * dp
     qa = q_pump - q_leak
+    ra, rb = density_ratio(pa, p.bulk_modulus, p.air), density_ratio(pb, p.bulk_modulus, p.air)
+    # the pump fills at its inlet (B for y > 0) and delivers that mass; the gap leaks from its high side
+    m_pump = upstream_mass_flow(q_pump, rb, ra)
+    m_leak = upstream_mass_flow(q_leak, ra, rb)
+    m_a, m_b = m_pump - m_leak, m_leak - m_pump
     va, vb = chamber_volumes(cyl, pos)
     ga = cavitation_factor(pa, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
     gb = cavitation_factor(pb, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
     circuit: dict[str, Any] = {}
-    q_in_a, q_in_b = qa, -qa
     if p.charged:
         assert p.circuit is not None
         gas = x[-1] if p.circuit.has_state else None
         q_va, q_vb, p_s = circuit_flows(p.circuit, pa, pb, gas)
-        q_in_a, q_in_b = qa + q_va, -qa + q_vb
-        circuit = {"q_va": q_va, "q_vb": q_vb, "p_s": p_s}
+        rs = density_ratio(p_s, p.bulk_modulus, p.air)
+        m_va, m_vb = upstream_mass_flow(q_va, rs, ra), upstream_mass_flow(q_vb, rs, rb)
+        m_a, m_b = m_a + m_va, m_b + m_vb
+        circuit = {"q_va": q_va, "q_vb": q_vb, "p_s": p_s, "m_va": m_va, "m_vb": m_vb, "rs": rs}
+        if p.circuit.has_state:
+            assert p.circuit.accumulator is not None
+            outflow = (m_va + m_vb) / rs  # at the accumulator's density
+            modulus = tangent_modulus(p_s, p.bulk_modulus, p.air)
+            circuit["gas_rate"] = gas_volume_rate(p.circuit.accumulator, gas, outflow, modulus)
+    q_in_a, q_in_b = m_a / ra, m_b / rb
     dpa, dpb = pressure_rates(
         (ga * chamber_modulus(p, pa), gb * chamber_modulus(p, pb)), va, vb, q_in_a, q_in_b, cyl.area_a, cyl.area_b, vel
     )
@@ -344,6 +362,10 @@ def _terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, An
         "circuit": circuit,
         "q_in_a": q_in_a,
         "q_in_b": q_in_b,
+        "m_pump": m_pump,
+        "m_leak": m_leak,
+        "m_a": m_a,
+        "m_b": m_b,
         "shaft": shaft,
         "y": y,
         "dp": dp,
@@ -370,7 +392,7 @@ def f(t: Any, x: Any, u: Any, p: PumpCylinderParams) -> Any:
     if p.stator.has_states:
         rates += list(stator_rates(p.stator, x[4], x[5], u))
     if p.circuit is not None and p.circuit.has_state:
-        rates.append(tm["circuit"]["q_va"] + tm["circuit"]["q_vb"])
+        rates.append(tm["circuit"]["gas_rate"])
     return vector(rates)
 
 
@@ -433,19 +455,23 @@ def power_terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[st
             "pump_friction": w * sh["friction_torque"],
         }
     circuit: dict[str, Any] = {}
+    ha = enthalpy(x[2], p.bulk_modulus, p.air)
+    hb = enthalpy(x[3], p.bulk_modulus, p.air)
     if p.charged:
         assert p.circuit is not None
         c = tm["circuit"]
-        supplied = c["q_va"] + c["q_vb"]
-        circuit = {"check_valve": c["q_va"] * (c["p_s"] - x[2]) + c["q_vb"] * (c["p_s"] - x[3])}
+        hs = enthalpy(c["p_s"], p.bulk_modulus, p.air)
+        supplied = c["m_va"] + c["m_vb"]
+        circuit = {"check_valve": c["m_va"] * (hs - ha) + c["m_vb"] * (hs - hb)}
         if p.circuit.has_state:
-            circuit["accumulator"] = -c["p_s"] * supplied
+            circuit["accumulator"] = -hs * supplied
         else:
-            circuit["charge_supply"] = c["p_s"] * supplied
+            circuit["charge_supply"] = hs * supplied
     return {
         "pump_hydraulic": tm["q_pump"] * tm["dp"],
-        "leakage": tm["q_leak"] * tm["dp"],
-        "compression": x[2] * (tm["q_in_a"] - cyl.area_a * vel) + x[3] * (tm["q_in_b"] + cyl.area_b * vel),
+        "precompression": tm["q_pump"] * tm["dp"] - tm["m_pump"] * (ha - hb),
+        "leakage": tm["m_leak"] * (ha - hb),
+        "compression": tm["m_a"] * ha + tm["m_b"] * hb - (x[2] * cyl.area_a - x[3] * cyl.area_b) * vel,
         **circuit,
         "viscous": loads.viscous * vel,
         "coulomb": loads.coulomb * vel,
@@ -455,6 +481,43 @@ def power_terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[st
         "external": (tm["f_amb"] + loads.external) * vel,
         **shaft,
     }
+
+
+def fluid_inventory(x: Any, p: PumpCylinderParams) -> Any:
+    """The fluid the circuit holds, as its volume at the reference pressure [m^3] (numbers or arrays).
+
+    Parameters
+    ----------
+    x : array_like
+        A state, or states in rows (``SimulationResult.states``) [SI].
+    p : PumpCylinderParams
+        The plant.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        ``(rho_a V_a + rho_b V_b + rho_s V_l)/rho_0``: both chamber lines and the liquid in a charge
+        accumulator, ``V_l = V_0 - V_g`` at the gas pressure (:mod:`vdesign.hydraulics.density`). A closed
+        circuit keeps it; a charged one changes it by what its supply delivers.
+
+    Examples
+    --------
+    >>> p = thesis_params()
+    >>> x0 = PUMP_CYLINDER.initial_state(p)
+    >>> va, vb = p.cylinder.volume_a0, p.cylinder.volume_b0
+    >>> import math
+    >>> math.isclose(float(fluid_inventory(x0, p)), (va + vb) * math.exp((5e5 - 101325.0) / 7e5))
+    True
+    """
+    xs = np.asarray(x, dtype=float)
+    va, vb = chamber_volumes(p.cylinder, xs[..., 0])
+    total = va * density_ratio(xs[..., 2], p.bulk_modulus, p.air) + vb * density_ratio(xs[..., 3], p.bulk_modulus, p.air)
+    if p.circuit is not None and p.circuit.has_state:
+        assert p.circuit.accumulator is not None
+        gas = xs[..., -1]
+        p_s = gas_pressure(p.circuit.accumulator, gas)
+        total = total + liquid_volume(p.circuit.accumulator, gas) * density_ratio(p_s, p.bulk_modulus, p.air)
+    return total
 
 
 def model_acceleration(x: Any, p: PumpCylinderParams, t: Any = None) -> Any:
