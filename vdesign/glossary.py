@@ -166,7 +166,9 @@ COLUMNS: dict[str, str] = {
     "energy_pump_drag_J": "cumulative Couette drag loss in the pump gaps, w x drag torque",
     "energy_pump_friction_J": "cumulative vane-tip friction and seal loss, w x friction torque",
     "energy_leakage_J": "cumulative pump internal leakage loss L_f (P_a - P_b)^2",
-    "energy_compression_J": "cumulative energy into compressing the fluid in the chambers",
+    "energy_precompression_J": "cumulative precompression loss of the pump: Q_pump (P_a - P_b) less the enthalpy "
+    "its delivered mass gains (about Q dp^2/(2 B); vdesign.hydraulics.density)",
+    "energy_compression_J": "cumulative energy into compressing the fluid in the chambers (sum m h - p dV/dt)",
     "energy_viscous_J": "cumulative load viscous damping loss b_p v^2",
     "energy_coulomb_J": "cumulative load Coulomb (seal) friction loss",
     "energy_spring_J": "cumulative energy into the load spring",
@@ -187,8 +189,9 @@ COLUMNS: dict[str, str] = {
     "valve_flow_b_L_min": "circuit: flow from the charge supply into chamber B through its check valve",
     "supply_pressure_bar": "circuit: absolute pressure of the charge supply (accumulator gas or charge pump)",
     "energy_check_valve_J": "circuit: cumulative loss in the check valves, sum q_v (p_s - p)",
-    "energy_accumulator_J": "circuit: cumulative energy into the accumulator's gas, -p_s (q_va + q_vb)",
-    "energy_charge_supply_J": "circuit: cumulative hydraulic energy of the relief-held charge pump, p_c (q_va + q_vb)",
+    "energy_accumulator_J": "circuit: cumulative energy into the accumulator (gas and liquid), -h_s x mass delivered",
+    "energy_charge_supply_J": "circuit: cumulative enthalpy the relief-held charge pump delivers, about p_c (q_va + "
+    "q_vb)",
     "energy_<term>_J": "cumulative energy of the plant power term <term> from the start of the run",
     # trajectory.csv of a state-space plant ([plant] type = "statespace"): the model's own signals, <unit> from
     # [plant] output_unit / input_unit ("L/min" -> L_min; "model" when the study names none), values unconverted
@@ -249,6 +252,8 @@ COLUMNS: dict[str, str] = {
     # energy balance terms (EnergyBalance.columns, vdesign.energy.BALANCE_TERMS), efficiency.csv with a prefix
     "external_work_J": "work on the outside world (external force, ambient pressure)",
     "leakage_loss_J": "pump internal leakage loss L_f (P_a - P_b)^2",
+    "precompression_loss_J": "pump precompression loss: shaft hydraulic energy less the enthalpy the delivered mass "
+    "gains (about Q dp^2/(2 B))",
     "pump_drag_loss_J": "Couette drag in the pump gaps, w x drag torque",
     "pump_friction_loss_J": "vane-tip friction and seal torque, w x torque",
     "supply_pump_loss_J": "loss inside the supply pump (shaft minus hydraulic)",
@@ -282,6 +287,7 @@ COLUMNS: dict[str, str] = {
     "pump_message": "pump system: one line on the status",
     "pump_external_work_J": "pump system: work on the outside world (external force, ambient pressure)",
     "pump_leakage_loss_J": "pump system: pump internal leakage loss L_f (P_a - P_b)^2",
+    "pump_precompression_loss_J": "pump system: pump precompression loss (precompression_loss_J)",
     "pump_pump_drag_loss_J": "pump system: Couette drag in the pump gaps, w x drag torque",
     "pump_pump_friction_loss_J": "pump system: vane-tip friction and seal torque, w x torque",
     "pump_supply_pump_loss_J": "pump system: loss inside the supply pump (shaft minus hydraulic)",
@@ -310,6 +316,7 @@ COLUMNS: dict[str, str] = {
     "valve_message": "valve system: one line on the status",
     "valve_external_work_J": "valve system: work on the outside world (external force, ambient pressure)",
     "valve_leakage_loss_J": "valve system: pump internal leakage loss L_f (P_a - P_b)^2",
+    "valve_precompression_loss_J": "valve system: the supply pump's precompression loss",
     "valve_pump_drag_loss_J": "valve system: Couette drag in the pump gaps, w x drag torque",
     "valve_pump_friction_loss_J": "valve system: vane-tip friction and seal torque, w x torque",
     "valve_supply_pump_loss_J": "valve system: loss inside the supply pump (shaft minus hydraulic)",

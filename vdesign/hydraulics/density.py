@@ -149,7 +149,6 @@ def enthalpy(pressure: Any, bulk_modulus: Any, air: EntrainedAir | None = None) 
     >>> abs(float(enthalpy(9e5, 7e5)) / exact - 1.0) < 1e-12
     True
     """
-    ns = math_for(pressure, bulk_modulus)
     if air is None:
         p0 = REFERENCE_PRESSURE
         return p0 + bulk_modulus * -expm1(-(pressure - p0) / bulk_modulus)

@@ -47,6 +47,7 @@ __all__ = [
     "pump_delivery",
     "supply_pressure_rate",
     "supply_powers",
+    "SupplyFluid",
     "softplus",
 ]
 
@@ -257,7 +258,7 @@ def pump_delivery(p_s: Any, supply: Supply) -> Any:
     return supply.pump_flow * ns.minimum(ns.maximum(fraction, 0.0), 1.0)
 
 
-def supply_pressure_rate(p_s: Any, q_valve: Any, supply: Supply, bulk_modulus: Any) -> Any:
+def supply_pressure_rate(p_s: Any, q_valve: Any, supply: Supply, bulk_modulus: Any, inlet_ratio: Any = 1.0) -> Any:
     """Rate of change of the supply pressure of the ``"relief"`` model [Pa/s].
 
     Parameters
@@ -265,12 +266,15 @@ def supply_pressure_rate(p_s: Any, q_valve: Any, supply: Supply, bulk_modulus: A
     p_s : float, array or CasADi expression
         Absolute supply pressure [Pa].
     q_valve : float, array or CasADi expression
-        Flow drawn by the valve's P port [m^3/s].
+        Flow drawn by the valve's P port, at the supply's density [m^3/s].
     supply : Supply
         The supply.
     bulk_modulus : float or expression
         Effective bulk modulus of the fluid in the supply volume [Pa]; may carry the cavitation factor
         (:func:`vdesign.hydraulics.cylinder.cavitation_factor`).
+    inlet_ratio : float or expression
+        Density at the pump's inlet (the tank) over the supply's, ``rho_t/rho_s`` [-]: the pump fills at the
+        tank and delivers that mass (:mod:`vdesign.hydraulics.density`); 1 for an incompressible fluid.
 
     Returns
     -------
@@ -279,11 +283,22 @@ def supply_pressure_rate(p_s: Any, q_valve: Any, supply: Supply, bulk_modulus: A
 
     Notes
     -----
-    Continuity for a fixed volume (the supply-side form of ehss eq 19 and thesis eq 4-3):
-    ``(V_s / B) dp_s/dt = Q_pump(p_s) - Q_relief(p_s) - Q_valve``.
+    Continuity for a fixed volume (the supply-side form of ehss eq 19 and thesis eq 4-3), each flow at the
+    supply's density: ``(V_s / B) dp_s/dt = (rho_t/rho_s) Q_pump(p_s) - Q_relief(p_s) - Q_valve``.
     """
-    q_in = pump_delivery(p_s, supply) - relief_flow(p_s, supply) - q_valve
+    q_in = inlet_ratio * pump_delivery(p_s, supply) - relief_flow(p_s, supply) - q_valve
     return bulk_modulus / supply.volume * q_in
+
+
+class SupplyFluid(NamedTuple):
+    """The fluid's density and enthalpy at the tank and the supply (:mod:`vdesign.hydraulics.density`)."""
+
+    tank_ratio: Any
+    """``rho_t/rho_0`` [-]."""
+    supply_ratio: Any
+    """``rho_s/rho_0`` [-]."""
+    enthalpy_rise: Any
+    """``rho_0 (h_s - h_t)`` [Pa]."""
 
 
 class SupplyPowers(NamedTuple):
@@ -310,9 +325,11 @@ class SupplyPowers(NamedTuple):
     """Viscous drag loss of the supply pump, ``w tau_drag``."""
     friction: Any = 0.0
     """Friction loss of the supply pump, ``w (tau_f0 + tau_f1 |p_s - p_t|)``."""
+    precompression: Any = 0.0
+    """Precompression loss of the supply pump, ``hydraulic - m_pump rho_0 (h_s - h_t)`` (0 incompressible)."""
 
 
-def supply_powers(p_s: Any, q_valve: Any, supply: Supply) -> SupplyPowers:
+def supply_powers(p_s: Any, q_valve: Any, supply: Supply, fluid: SupplyFluid | None = None) -> SupplyPowers:
     """Power flows of the supply.
 
     Parameters
@@ -320,14 +337,19 @@ def supply_powers(p_s: Any, q_valve: Any, supply: Supply) -> SupplyPowers:
     p_s : float, array or CasADi expression
         Absolute supply pressure [Pa] (``supply.pressure`` for the ``"ideal"`` model).
     q_valve : float, array or CasADi expression
-        Flow drawn by the valve's P port [m^3/s].
+        Flow drawn by the valve's P port, at the supply's density [m^3/s].
     supply : Supply
         The supply.
+    fluid : SupplyFluid, optional
+        Densities and enthalpy rise of a compressible fluid: every flow then carries its mass (the pump's at
+        the tank's density, what it sweeps there) and the powers are enthalpy flows, ``m rho_0 (h_s - h_t)``;
+        None: incompressible, ``(p_s - p_t) Q``.
+
     Returns
     -------
     SupplyPowers
-        ``hydraulic = relief + compression + delivered`` and ``shaft = hydraulic + pump_loss + leakage + drag +
-        friction`` hold exactly at every instant.
+        ``hydraulic = precompression + relief + compression + delivered`` and ``shaft = hydraulic + pump_loss +
+        leakage + drag + friction`` hold exactly at every instant.
 
     Notes
     -----
@@ -345,19 +367,26 @@ def supply_powers(p_s: Any, q_valve: Any, supply: Supply) -> SupplyPowers:
     """
     ns = math_for(p_s, q_valve)
     head = p_s - supply.tank_pressure
+    r_t, r_s, rise = (1.0, 1.0, head) if fluid is None else fluid
+    m_valve = r_s * q_valve
     if supply.model == "ideal":
-        q_pump: Any = q_valve
-        relief: Any = 0.0 * head
-        compression: Any = 0.0 * head
+        q_pump: Any = m_valve / r_t  # swept at the tank: the mass the valve draws
+        m_relief: Any = 0.0 * head
     else:
         q_pump = pump_delivery(p_s, supply)
-        relief = head * relief_flow(p_s, supply)
-        compression = head * (q_pump - relief_flow(p_s, supply) - q_valve)
+        m_relief = r_s * relief_flow(p_s, supply)
+    m_pump = r_t * q_pump
     hydraulic = head * q_pump
+    precompression = hydraulic - m_pump * rise
+    relief = m_relief * rise
+    compression = (m_pump - m_relief - m_valve) * rise
+    delivered = m_valve * rise
     loss = supply.losses
     if loss is None:
         shaft = ns.maximum(hydraulic, 0.0) / supply.pump_efficiency
-        return SupplyPowers(hydraulic, shaft, shaft - hydraulic, relief, compression, head * q_valve)
+        return SupplyPowers(
+            hydraulic, shaft, shaft - hydraulic, relief, compression, delivered, precompression=precompression
+        )
     # the pump's ideal flow is what it delivers plus what leaks inside it; it does not regenerate
     leakage = loss.leakage_coefficient * head * head
     drag = loss.speed * loss.drag + 0.0 * head
@@ -365,5 +394,14 @@ def supply_powers(p_s: Any, q_valve: Any, supply: Supply) -> SupplyPowers:
     delivered_power = ns.maximum(hydraulic, 0.0)
     shaft = delivered_power + leakage + drag + friction
     return SupplyPowers(
-        hydraulic, shaft, delivered_power - hydraulic, relief, compression, head * q_valve, leakage, drag, friction
+        hydraulic,
+        shaft,
+        delivered_power - hydraulic,
+        relief,
+        compression,
+        delivered,
+        leakage,
+        drag,
+        friction,
+        precompression,
     )

@@ -7,13 +7,19 @@ pressures (each line lumped with its chamber); the low-pressure line is lumped w
 
 Model (thesis eqs 4-1, 4-3, 4-4, with what a design tool must not drop):
 
-- pump: ``Q_a = k_p y - L_f (P_a - P_b)``, ``Q_b = -Q_a`` (eq 4-4 with its leakage, not zero);
-- circuit: the check-valve flows ``q_va``, ``q_vb`` from the charge supply add to ``Q_a``, ``Q_b``
-  (:func:`vdesign.hydraulics.circuit.circuit_flows`); the accumulator's gas expands by what it delivers,
-  ``dV_g/dt = q_va + q_vb``;
-- chambers: ``dP/dt = g(P) B/V (Q - dV/dt)`` (eq 4-3) with the cavitation factor ``g``
-  (:func:`vdesign.hydraulics.cylinder.cavitation_factor`); with entrained air (``air``) ``B = B_e(P)`` per
-  chamber (:func:`vdesign.hydraulics.air.chamber_bulk_modulus`, Merritt 1967 eq 2-39);
+- pump: ``Q_a = k_p y - L_f (P_a - P_b)``, ``Q_b = -Q_a`` (eq 4-4 with its leakage, not zero), as *mass*:
+  the pump fills its displacement at the inlet (port B for ``y > 0``) and delivers that mass, so the outlet
+  receives ``k_p y rho_in/rho_out``, less than it swept by the precompression loss ``Q (1 - rho_in/rho_out) ~
+  Q dp/B``; the gap leaks at its high side's density (:mod:`vdesign.hydraulics.density`);
+- circuit: the check-valve flows ``q_va``, ``q_vb`` from the charge supply (mass at the upstream density: the
+  supply's, or the chamber's through a piloted-open POCV) add to them
+  (:func:`vdesign.hydraulics.circuit.circuit_flows`); the accumulator's gas expands by what its (compressible)
+  liquid delivers (:func:`vdesign.hydraulics.accumulator.gas_volume_rate`);
+- chambers: ``dP/dt = g(P) B/V (Q - dV/dt)`` (eq 4-3) with ``Q`` the flow in at the chamber's density and the
+  cavitation factor ``g`` (:func:`vdesign.hydraulics.cylinder.cavitation_factor`); with entrained air (``air``)
+  ``B = B_e(P)`` per chamber (:func:`vdesign.hydraulics.air.chamber_bulk_modulus`, Merritt 1967 eq 2-39). The
+  density law ``d ln rho/dp = 1/B`` makes the inventory :func:`fluid_inventory` an exact invariant of a
+  closed circuit wherever ``g = 1`` (above the cavitation band; :func:`vapour_relaxation` below it moves no fluid);
 - piston: ``m dv/dt = P_a a_a - P_b a_b - p_amb (a_a - a_b) - b_p v - f_c tanh(v/v_s) - k x - F_0 + F +
   F_stop`` (eq 4-1 with a smooth Coulomb term, spring, end stops).
 
@@ -49,7 +55,7 @@ from vdesign.hydraulics.cylinder import (
     pressure_rates,
     vapour_relaxation,
 )
-from vdesign.hydraulics.density import density_ratio, enthalpy, tangent_modulus, upstream_mass_flow, volume_ratio
+from vdesign.hydraulics.density import density_ratio, enthalpy, tangent_modulus, upstream_mass_flow
 from vdesign.hydraulics.load import Load, load_forces
 from vdesign.hydraulics.stator import Stator, clip_offset, stator_rates
 from vdesign.plants import Plant, vector
@@ -73,8 +79,8 @@ __all__ = [
 ]
 
 #: Names of :func:`power_terms` [W]. Over any interval they balance as
-#: ``pump_hydraulic = leakage + compression + d(kinetic)/dt + viscous + coulomb + spring + end_stop_spring +
-#: end_stop_damping + external`` (kinetic energy ``m v^2/2`` is an output, not a quadrature).
+#: ``pump_hydraulic = precompression + leakage + compression + d(kinetic)/dt + viscous + coulomb + spring +
+#: end_stop_spring + end_stop_damping + external`` (kinetic energy ``m v^2/2`` is an output, not a quadrature).
 POWER_TERMS = (
     "pump_hydraulic",
     "precompression",
@@ -89,9 +95,10 @@ POWER_TERMS = (
 )
 
 #: Circuit terms of :func:`power_terms` [W], present for a charged circuit: ``check_valve`` the valves' loss
-#: ``sum q_vi (p_s - p_i) >= 0``; ``accumulator`` the power into the accumulator's gas ``-p_s (q_va + q_vb)``;
-#: ``charge_supply`` the hydraulic power ``p_s (q_va + q_vb)`` of a relief-held charge pump (an input). Then
-#: ``pump_hydraulic + charge_supply = leakage + check_valve + accumulator + compression + ...``.
+#: ``sum m_vi (h_s - h_i) >= 0``; ``accumulator`` the power into the accumulator (its gas and liquid)
+#: ``-h_s (m_va + m_vb)``; ``charge_supply`` the enthalpy ``h_s (m_va + m_vb)`` a relief-held charge pump
+#: delivers (an input; ``~ p_s Q``). Then ``pump_hydraulic + charge_supply = precompression + leakage +
+#: check_valve + accumulator + compression + ...``.
 CIRCUIT_TERMS = ("check_valve", "accumulator", "charge_supply")
 
 #: Shaft terms of :func:`power_terms` [W], present when the plant carries a :class:`PumpTorque`:
@@ -433,13 +440,17 @@ def outputs(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, A
 def power_terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, Any]:
     """Instantaneous powers [W] named in :data:`POWER_TERMS`.
 
-    ``pump_hydraulic = Q_pump (Pa - Pb)``; ``leakage = L_f (Pa - Pb)^2``; ``compression = Pa (Qa - a_a v) +
-    Pb (Qb + a_b v)`` (= ``sum P V/B dP/dt``); viscous ``b_p v^2``; Coulomb ``f_c tanh(v/v_s) v``; load spring
-    ``(k x + F_0) v``; end stops (spring, damper); ``external``: work on the outside world
-    ``(p_amb (a_a - a_b) - F) v``. With a :class:`PumpTorque`, also :data:`SHAFT_TERMS`: ``shaft = w tau``
-    (thesis eq 5-1), ``pump_drag = w drag``, ``pump_friction = w (friction + friction_slope |dp|)``. A charged
-    circuit adds :data:`CIRCUIT_TERMS` (check valves, accumulator gas or charge pump) and its valve flows to
-    ``compression``. ``t`` [s]: the time of a load that changes in time.
+    With ``m`` a mass flow (as a volume at the reference density) and ``h`` the fluid's ``rho_0 h(p)``
+    (:func:`vdesign.hydraulics.density.enthalpy`, ``~ p``): ``pump_hydraulic = Q_pump (Pa - Pb)`` (the shaft's
+    ideal torque times speed, thesis eq 5-1); ``precompression = Q_pump (Pa - Pb) - m_pump (h_a - h_b) >= 0``
+    (``~ Q dp^2/(2B)``); ``leakage = m_leak (h_a - h_b) >= 0`` (``~ L_f dp^2``); ``compression = sum m_i h_i -
+    P_i dV_i/dt``, the rate of the fluid's energy ``sum m u(p)`` (exact for the continuous equations above the
+    cavitation band); viscous ``b_p v^2``; Coulomb ``f_c tanh(v/v_s) v``; load spring ``(k x + F_0) v``; end
+    stops (spring, damper); ``external``: work on the outside world ``(p_amb (a_a - a_b) - F) v``. With a
+    :class:`PumpTorque`, also :data:`SHAFT_TERMS`: ``shaft = w tau`` (thesis eq 5-1), ``pump_drag = w drag``,
+    ``pump_friction = w (friction + friction_slope |dp|)``. A charged circuit adds :data:`CIRCUIT_TERMS` (check
+    valves, accumulator or charge pump) and its valve flows to ``compression``. ``t`` [s]: the time of a load that
+    changes in time.
     """
     tm = _terms(x, u, p, t)
     vel = x[1]
@@ -511,7 +522,8 @@ def fluid_inventory(x: Any, p: PumpCylinderParams) -> Any:
     """
     xs = np.asarray(x, dtype=float)
     va, vb = chamber_volumes(p.cylinder, xs[..., 0])
-    total = va * density_ratio(xs[..., 2], p.bulk_modulus, p.air) + vb * density_ratio(xs[..., 3], p.bulk_modulus, p.air)
+    ra = density_ratio(xs[..., 2], p.bulk_modulus, p.air)
+    total = va * ra + vb * density_ratio(xs[..., 3], p.bulk_modulus, p.air)
     if p.circuit is not None and p.circuit.has_state:
         assert p.circuit.accumulator is not None
         gas = xs[..., -1]

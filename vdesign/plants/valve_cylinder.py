@@ -13,10 +13,12 @@ Model:
 - spool: ``x_v'' + 2 zeta w_n x_v' + w_n^2 x_v = w_n^2 k_v u`` (ehss eqs 20-22);
 - valve: the four metering edges with the signed orifice law (ehss eqs 23-28, generalised);
 - chambers: ``dP/dt = g(P) B/V (Q - dV/dt)`` (ehss eqs 29-30 = thesis eq 4-3) with the cavitation factor,
-  by :func:`vdesign.hydraulics.cylinder.pressure_rates`;
+  by :func:`vdesign.hydraulics.cylinder.pressure_rates`; each edge passes mass at its upstream density and
+  ``Q`` is the flow in at the chamber's density (:mod:`vdesign.hydraulics.density`, as the pump plant);
 - piston: ``m dv/dt = P_a a_a - P_b a_b - p_amb (a_a - a_b) - F_load + F_stop`` (ehss eq 31, thesis eq 4-1;
   load of :func:`vdesign.hydraulics.load.load_forces`, spring = ehss eq 32);
-- supply (``"relief"``): ``(V_s/B) dp_s/dt = Q_pump - Q_relief - Q_P``.
+- supply (``"relief"``): ``(V_s/B) dp_s/dt = (rho_t/rho_s) Q_pump - Q_relief - Q_P`` (the pump fills at the
+  tank's density).
 
 Examples
 --------
@@ -38,7 +40,7 @@ from typing import Any, Literal
 import numpy as np
 
 from vdesign.fluids import preset
-from vdesign.hydraulics.air import EntrainedAir, chamber_bulk_modulus
+from vdesign.hydraulics.air import EntrainedAir
 from vdesign.hydraulics.cylinder import (
     AMBIENT_PRESSURE,
     Cylinder,
@@ -49,9 +51,11 @@ from vdesign.hydraulics.cylinder import (
     pressure_rates,
     vapour_relaxation,
 )
+from vdesign.hydraulics.density import density_ratio, enthalpy, tangent_modulus, upstream_mass_flow
 from vdesign.hydraulics.load import Load, load_forces
 from vdesign.hydraulics.supply import (
     Supply,
+    SupplyFluid,
     pump_delivery,
     relief_flow,
     supply_powers,
@@ -59,9 +63,9 @@ from vdesign.hydraulics.supply import (
 )
 from vdesign.hydraulics.valve import (
     Valve,
+    ValvePowers,
     land_openings,
     spool_acceleration,
-    throttling_power,
     valve_flows,
 )
 from vdesign.plants import Plant, vector
@@ -88,8 +92,8 @@ __all__ = [
 THROTTLE_TERMS = ("throttle_pa", "throttle_at", "throttle_pb", "throttle_bt")
 
 #: Names of :func:`power_terms` [W]. Over any interval they balance as
-#: ``supply_shaft = pump_loss + leakage + pump_drag + pump_friction + relief + supply_compression + throttle_pa +
-#: throttle_at + throttle_pb + throttle_bt + compression + d(kinetic)/dt + viscous + coulomb + spring +
+#: ``supply_shaft = pump_loss + precompression + leakage + pump_drag + pump_friction + relief + supply_compression +
+#: throttle_pa + throttle_at + throttle_pb + throttle_bt + compression + d(kinetic)/dt + viscous + coulomb + spring +
 #: end_stop_spring + end_stop_damping + external``, and ``supply_hydraulic`` (hydraulic power into the valve's P
 #: port) equals the sum of the throttle terms, ``compression`` and the mechanical terms. ``leakage``,
 #: ``pump_drag`` and ``pump_friction`` are the supply pump's (zero with a lumped efficiency), named as the
@@ -97,6 +101,7 @@ THROTTLE_TERMS = ("throttle_pa", "throttle_at", "throttle_pb", "throttle_bt")
 POWER_TERMS = (
     "supply_shaft",
     "pump_loss",
+    "precompression",
     "leakage",
     "pump_drag",
     "pump_friction",
@@ -250,7 +255,7 @@ def initial_state(p: ValveCylinderParams) -> np.ndarray:
 
 def _modulus(p: ValveCylinderParams, pressure: Any) -> Any:
     """The bulk modulus at an absolute pressure [Pa]: ``B_e(p)`` with ``air`` (as the pump plant), else constant."""
-    return p.bulk_modulus if p.air is None else chamber_bulk_modulus(p.air, pressure)
+    return tangent_modulus(pressure, p.bulk_modulus, p.air)
 
 
 def _terms(x: Any, u: Any, p: ValveCylinderParams, t: Any = None) -> dict[str, Any]:
@@ -261,12 +266,22 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams, t: Any = None) -> dict[str, A
     pt = supply.tank_pressure
     ns = math_for(xv, pa, pb, ps)
     flows = valve_flows(xv, ps, pt, pa, pb, p.valve, p.density)
-    losses = throttling_power(flows, ps, pt, pa, pb)
+    # each metering edge passes mass at its upstream density (vdesign.hydraulics.density)
+    ra, rb = density_ratio(pa, p.bulk_modulus, p.air), density_ratio(pb, p.bulk_modulus, p.air)
+    rs, rt = density_ratio(ps, p.bulk_modulus, p.air), density_ratio(pt + 0.0 * pa, p.bulk_modulus, p.air)
+    ha, hb = enthalpy(pa, p.bulk_modulus, p.air), enthalpy(pb, p.bulk_modulus, p.air)
+    hs, ht = enthalpy(ps, p.bulk_modulus, p.air), enthalpy(pt + 0.0 * pa, p.bulk_modulus, p.air)
+    m_pa, m_at = upstream_mass_flow(flows.q_pa, rs, ra), upstream_mass_flow(flows.q_at, ra, rt)
+    m_pb, m_bt = upstream_mass_flow(flows.q_pb, rs, rb), upstream_mass_flow(flows.q_bt, rb, rt)
+    m_a, m_b = m_pa - m_at, m_pb - m_bt
+    q_valve = (m_pa + m_pb) / rs  # drawn from the supply, at its density
+    edge = (m_pa * (hs - ha), m_at * (ha - ht), m_pb * (hs - hb), m_bt * (hb - ht))  # m dh >= 0 each
+    losses = ValvePowers(*edge, edge[0] + edge[1] + edge[2] + edge[3])
     va, vb = chamber_volumes(cyl, pos)
     ga = cavitation_factor(pa, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
     gb = cavitation_factor(pb, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
     dpa, dpb = pressure_rates(
-        (ga * _modulus(p, pa), gb * _modulus(p, pb)), va, vb, flows.q_a, flows.q_b, cyl.area_a, cyl.area_b, vel
+        (ga * _modulus(p, pa), gb * _modulus(p, pb)), va, vb, m_a / ra, m_b / rb, cyl.area_a, cyl.area_b, vel
     )
     # a step that overshot below p_v would stay there (g = 0): flash back to it, as the pump plant does
     dpa = dpa + vapour_relaxation(pa, p.vapour_pressure, p.cavitation_width)
@@ -277,13 +292,14 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams, t: Any = None) -> dict[str, A
     acc = (piston_force(cyl, pa, pb) - loads.total + f_stop) / p.load.mass  # ehss eq 31, thesis eq 4-1
     if p.has_supply_state:
         gs = cavitation_factor(ps, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
-        dps = supply_pressure_rate(ps, flows.q_supply, supply, gs * _modulus(p, ps))
+        dps = supply_pressure_rate(ps, q_valve, supply, gs * _modulus(p, ps), rt / rs)
         q_pump = pump_delivery(ps, supply)
         q_relief = relief_flow(ps, supply)
     else:
         dps = 0.0 * ps
-        q_pump = flows.q_supply
+        q_pump = q_valve * rs / rt  # the ideal supply sweeps at the tank what the valve draws
         q_relief = 0.0 * ps
+    fluid = SupplyFluid(rt, rs, hs - ht)
     return {
         "ps": ps,
         "pt": pt,
@@ -291,7 +307,12 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams, t: Any = None) -> dict[str, A
         "spool_acc": spool_acceleration(xv, vv, u, p.valve),
         "flows": flows,
         "losses": losses,
-        "supply": supply_powers(ps, flows.q_supply, supply),
+        "supply": supply_powers(ps, q_valve, supply, fluid),
+        "m_a": m_a,
+        "m_b": m_b,
+        "ha": ha,
+        "hb": hb,
+        "ht": ht,
         "dpa": dpa,
         "dpb": dpb,
         "dps": dps,
@@ -363,19 +384,23 @@ def power_terms(x: Any, u: Any, p: ValveCylinderParams, t: Any = None) -> dict[s
     ``supply_shaft = max(pump_hydraulic, 0)/eta`` and ``pump_loss = supply_shaft - pump_hydraulic`` with a lumped
     efficiency, or ``supply_shaft = max(pump_hydraulic, 0) + leakage + pump_drag + pump_friction`` with the
     supply pump's loss model (:func:`vdesign.hydraulics.supply.supply_powers`),
-    ``pump_hydraulic = (p_s - p_t) Q_pump``, ``relief = (p_s - p_t) Q_relief``, ``supply_compression =
-    (p_s - p_t)(Q_pump - Q_relief - Q_P)``, ``supply_hydraulic = (p_s - p_t) Q_P``; ``throttle_*`` ``Q dp``
-    per metering edge; ``compression = (P_a - p_t)(Q_a - a_a v) + (P_b - p_t)(Q_b + a_b v)``; the mechanical
+    ``pump_hydraulic = (p_s - p_t) Q_pump`` (``Q_pump`` swept at the tank), and with ``m`` the mass flows (as volumes
+    at the reference density) and ``h`` the fluid's ``rho_0 h(p)`` (:mod:`vdesign.hydraulics.density`, ``~ p``):
+    ``precompression = pump_hydraulic - m_pump (h_s - h_t)``, ``relief = m_relief (h_s - h_t)``,
+    ``supply_compression = (m_pump - m_relief - m_P)(h_s - h_t)``, ``supply_hydraulic = m_P (h_s - h_t)``;
+    ``throttle_*`` ``m dh`` per metering edge; ``compression = m_a (h_a - h_t) + m_b (h_b - h_t) - ((P_a - p_t) a_a
+    - (P_b - p_t) a_b) v``; the mechanical
     terms as the pump plant's; ``external = (p_amb (a_a - a_b) - p_t (a_a - a_b) - F) v`` (work on the outside
     world, the ambient terms cancel for a vented tank); ``t`` [s]: the time of a load that changes in time.
     """
     tm = _terms(x, u, p, t)
     vel = x[3]
     pt = tm["pt"]
-    cyl, loads, sup, loss, q = p.cylinder, tm["loads"], tm["supply"], tm["losses"], tm["flows"]
+    cyl, loads, sup, loss = p.cylinder, tm["loads"], tm["supply"], tm["losses"]
     return {
         "supply_shaft": sup.shaft,
         "pump_loss": sup.pump_loss,
+        "precompression": sup.precompression,
         "leakage": sup.leakage + 0.0 * vel,
         "pump_drag": sup.drag + 0.0 * vel,
         "pump_friction": sup.friction + 0.0 * vel,
@@ -387,7 +412,9 @@ def power_terms(x: Any, u: Any, p: ValveCylinderParams, t: Any = None) -> dict[s
         "throttle_at": loss.p_at,
         "throttle_pb": loss.p_pb,
         "throttle_bt": loss.p_bt,
-        "compression": (x[4] - pt) * (q.q_a - cyl.area_a * vel) + (x[5] - pt) * (q.q_b + cyl.area_b * vel),
+        "compression": tm["m_a"] * (tm["ha"] - tm["ht"])
+        + tm["m_b"] * (tm["hb"] - tm["ht"])
+        - ((x[4] - pt) * cyl.area_a - (x[5] - pt) * cyl.area_b) * vel,
         "viscous": loads.viscous * vel,
         "coulomb": loads.coulomb * vel,
         "spring": loads.spring * vel,
