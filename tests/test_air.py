@@ -121,8 +121,8 @@ def test_natural_frequency_drops_with_air_as_merritt_says(precharge: float, frac
     # linearised plant at rest: eigenvalues +-i w_h with w_h = sqrt(B_e(p0) a^2/m (1/Va + 1/Vb)) (Merritt eq 6-45)
     bl = 1.6e9
     air = EntrainedAir(liquid_bulk_modulus=bl, air_fraction=fraction, pressure_floor=1e4)
-    gas = fraction * P_ATM / precharge  # Merritt eq 2-39, isothermal, written out
-    e = gas / (1.0 - fraction + gas)
+    gas = fraction * P_ATM / precharge  # series springs, isothermal, written out (the liquid compressed to p too)
+    e = gas / ((1.0 - fraction) * math.exp(-(precharge - P_ATM) / bl) + gas)
     b_e = 1.0 / ((1.0 - e) / bl + e / precharge)
     z = ca.SX.sym("z", 4)
     frequencies = []
@@ -147,7 +147,13 @@ def test_chamber_rates_take_each_chambers_own_pressure() -> None:
     out = PUMP_CYLINDER.outputs(x, 0.4e-3, p)
     va, vb = chamber_volumes(p.cylinder, x[0])
     a = p.cylinder.area_a
-    assert dx[2] == pytest.approx(float(chamber_bulk_modulus(air, 4e6)) / va * (out["flow_a"] - a * x[1]), rel=1e-9)
+
+    # the pump delivers the mass it draws at B (y > 0): A receives Q v(p_a)/v(p_b), v the mixture's volume by hand
+    def volume(q: float) -> float:
+        return 0.99 * math.exp(-(q - P_ATM) / 1.6e9) + 0.01 * P_ATM / q
+
+    q_in = out["flow_a"] * volume(4e6) / volume(2e5)
+    assert dx[2] == pytest.approx(float(chamber_bulk_modulus(air, 4e6)) / va * (q_in - a * x[1]), rel=1e-9)
     assert dx[3] == pytest.approx(float(chamber_bulk_modulus(air, 2e5)) / vb * (-out["flow_a"] + a * x[1]), rel=1e-9)
     assert chamber_modulus(p, 4e6) > 10 * chamber_modulus(p, 2e5)
     v = from_pump_params(p, density=870.0)
@@ -155,8 +161,11 @@ def test_chamber_rates_take_each_chambers_own_pressure() -> None:
         xv = np.array([spool, 0.0, 0.02, 0.05, 4e6, 2e5])
         dxv = VALVE_CYLINDER.f(0.0, xv, 0.0, v)
         out_v = VALVE_CYLINDER.outputs(xv, 0.0, v)
-        expected_a = float(chamber_bulk_modulus(air, 4e6)) / va * (out_v["flow_a"] - a * xv[3])
-        expected_b = float(chamber_bulk_modulus(air, 2e5)) / vb * (out_v["flow_b"] + a * xv[3])
+        # P->A arrives at A's density, A->T and B->T leave at their chambers' own (mass at the upstream density)
+        into_a = out_v["flow_pa"] * volume(4e6) / volume(out_v["supply_pressure"]) - out_v["flow_at"]
+        into_b = out_v["flow_pb"] * volume(2e5) / volume(out_v["supply_pressure"]) - out_v["flow_bt"]
+        expected_a = float(chamber_bulk_modulus(air, 4e6)) / va * (into_a - a * xv[3])
+        expected_b = float(chamber_bulk_modulus(air, 2e5)) / vb * (into_b + a * xv[3])
         assert dxv[4] == pytest.approx(expected_a, rel=1e-9) and dxv[5] == pytest.approx(expected_b, rel=1e-9)
     assert out_v["flow_a"] != 0.0
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -43,9 +45,11 @@ def test_jerk_model_matches_the_derivative_of_the_acceleration():
     dx = PUMP_CYLINDER.f(0.0, x, y, p)
     numeric = (model_acceleration(x + h * dx, p) - model_acceleration(x - h * dx, p)) / (2 * h)
     assert f + b * y == pytest.approx(numeric, rel=1e-5)
-    # eq 4-6's b for a = a_a = a_b: B k_p a/m (1/Va + 1/Vb), Va = Va0 + a x
+    # eq 4-6's b for a = a_a = a_b: B k_p a/m (1/Va + 1/Vb), Va = Va0 + a x, with the pump's inlet at B (y > 0)
+    # delivering its mass into A: k_p y rho_b/rho_a arrives there, rho = rho_0 exp(p/B)
     a = 283.5e-6
-    assert b == pytest.approx(7e5 * 0.085 * a / 10 * (1 / (2.7e-5 + a * 0.01) + 1 / (4.2e-5 - a * 0.01)))
+    into_a = math.exp((3.1e5 - 4.2e5) / 7e5)
+    assert b == pytest.approx(7e5 * 0.085 * a / 10 * (into_a / (2.7e-5 + a * 0.01) + 1 / (4.2e-5 - a * 0.01)))
 
 
 @pytest.mark.parametrize("kind", ["smc", "pid"])

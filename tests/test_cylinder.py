@@ -36,23 +36,34 @@ def test_default_volumes_from_stroke_and_dead_volume():
 
 
 def test_pressure_dynamics_are_energy_consistent():
-    # continuity (thesis eq 4-3): P_a Q_a + P_b Q_b = sum P V/(g B) dP/dt + (P_a a_a - P_b a_b) v, identically
+    # continuity (thesis eq 4-3): sum P Q_i = sum P V/(g B) dP/dt + (P_a a_a - P_b a_b) v, identically, with Q_i
+    # the flows into the chambers at their own densities: the pump sweeps k_p y at its inlet and the gap leaks
+    # L dp at its high side, each a mass (rho = rho_0 exp(p/B) for the constant modulus, written out here)
     p = thesis_params(leakage_coefficient=3e-12)
+    b = p.bulk_modulus
     rng = np.random.default_rng(1)
     for _ in range(20):
         x = np.array([rng.uniform(-0.04, 0.04), rng.uniform(-0.2, 0.2), rng.uniform(2e5, 8e5), rng.uniform(2e5, 8e5)])
         u = rng.uniform(-0.7e-3, 0.7e-3)
         dx = PUMP_CYLINDER.f(0.0, x, u, p)
-        out = PUMP_CYLINDER.outputs(x, u, p)
         va, vb = chamber_volumes(p.cylinder, x[0])
         g = [np.tanh((pr - p.vapour_pressure) / p.cavitation_width) for pr in x[2:4]]
-        qa = out["flow_a"]
-        hydraulic = x[2] * qa + x[3] * (-qa)
-        stored = x[2] * va / (g[0] * p.bulk_modulus) * dx[2] + x[3] * vb / (g[1] * p.bulk_modulus) * dx[3]
+        rho_a, rho_b = math.exp(x[2] / b), math.exp(x[3] / b)
+        q = p.pump_constant * u
+        mass_pump = q * (rho_b if q > 0 else rho_a)
+        leak = p.leakage_coefficient * (x[2] - x[3])
+        mass_leak = leak * max(rho_a, rho_b)
+        qa, qb = (mass_pump - mass_leak) / rho_a, (mass_leak - mass_pump) / rho_b
+        hydraulic = x[2] * qa + x[3] * qb
+        stored = x[2] * va / (g[0] * b) * dx[2] + x[3] * vb / (g[1] * b) * dx[3]
         mechanical = (x[2] - x[3]) * p.cylinder.area_a * x[1]
         assert hydraulic == pytest.approx(stored + mechanical, rel=1e-9, abs=1e-12)
+        # the shaft's hydraulic power less the pump's and the gap's losses is the enthalpy the net mass carries,
+        # rho_0 h = B (1 - exp(-p/B)) up to a constant (dh = dp/rho)
         pw = power_terms(x, u, p)
-        assert pw["pump_hydraulic"] - pw["leakage"] == pytest.approx(hydraulic, rel=1e-12)
+        h_a, h_b = -b * math.exp(-x[2] / b), -b * math.exp(-x[3] / b)
+        carried = (mass_pump - mass_leak) * (h_a - h_b)  # any reference density and pressure: they cancel
+        assert pw["pump_hydraulic"] - pw["precompression"] - pw["leakage"] == pytest.approx(carried, rel=1e-9)
 
 
 def test_end_stops_are_quiet_inside_and_stiff_outside():

@@ -36,19 +36,28 @@ def _open_loop(plant, params, command: float, duration: float, rate: float = 100
 
 def test_zero_loss_pump_shaft_energy_is_the_compression_energy_closed_form():
     # Lossless pump (no drag, friction, seal, leakage) into a blocked piston (1e6 kg, no damping): the shaft
-    # energy equals the hydraulic energy, and both equal the energy of compressing the two chambers by
-    # dV = k_p y0 T at constant B: E = B dV^2 (1/V_a + 1/V_b) / 2 (closed form; thesis eq 4-3 with dV/dt = 0).
+    # energy equals the hydraulic energy int q (P_a - P_b) dt. The pump draws q at B's density and delivers that
+    # mass to A (rho = rho_0 exp(p/B)), so with the piston still: rho_b = rho_0 exp(-q t/V_b), P_b = P_0 - B q t/V_b,
+    # and rho_a V_a = rho_0 (V_a + V_b (1 - exp(-q t/V_b))), P_a = P_0 + B ln(1 + V_b/V_a (1 - exp(-q t/V_b)))
+    # (continuity, thesis eq 4-3 with dV/dt = 0, integrated by hand); the energy by quadrature of that.
+    from scipy.integrate import quad
+
     torque = pc.PumpTorque(speed=1750 * 2 * math.pi / 60)
     p = pc.thesis_params(load=Load(mass=1e6, viscous=0.0), torque=torque, leakage_coefficient=0.0)
     y0, duration = 0.1e-3, 0.1
     res = _open_loop(pc.PUMP_CYLINDER, p, y0, duration)
     assert res.ok
-    dv = p.pump_constant * y0 * duration
-    expected = p.bulk_modulus * dv**2 * (1 / p.cylinder.volume_a0 + 1 / p.cylinder.volume_b0) / 2
+    q, b, va, vb = p.pump_constant * y0, p.bulk_modulus, p.cylinder.volume_a0, p.cylinder.volume_b0
+
+    def dp(t: float) -> float:
+        drawn = 1.0 - math.exp(-q * t / vb)
+        return b * math.log(1.0 + vb / va * drawn) + b * q * t / vb
+
+    expected = quad(lambda t: q * dp(t), 0.0, duration)[0]
     shaft, hydraulic = res.energy["shaft"].sum(), res.energy["pump_hydraulic"].sum()
     assert shaft == pytest.approx(hydraulic, rel=1e-12)
-    # the piston creeps by ~1e-8 m and the chambers' B/V changes by <0.1 %: 0.5 % covers both
-    assert shaft == pytest.approx(expected, rel=5e-3)
+    # the piston creeps by ~1e-8 m against ~1e-6 m^3 moved: 0.1 % covers it
+    assert shaft == pytest.approx(expected, rel=1e-3)
     assert res.energy["pump_drag"].sum() == 0.0 and res.energy["pump_friction"].sum() == 0.0
 
 
@@ -127,8 +136,12 @@ def test_summary_carries_energy_and_efficiency():
 
 def test_valve_throttling_equals_supply_minus_load_power_in_steady_state():
     # Critically lapped valve, equal areas, ideal supply, constant opening u0, viscous load and an opposing
-    # force F0: at steady speed the edges in series share p_s - p_t - p_L (Merritt 1967 eq 5-29):
-    # a v = K u0 x_max sqrt((p_s - p_t - (b v + F0)/a) / rho); throttling = (p_s - p_t) a v - (b v + F0) v.
+    # force F0: at steady speed the two metering edges in series carry one mass flow, each at its upstream
+    # density (rho = rho_0 exp(p/B)): P->A passes a v rho_a/rho_s at supply density, B->T passes a v, with the
+    # drops summing to p_s - p_t - p_L, p_L = (b v + F0)/a (Merritt 1967 eq 5-29 with the density of each edge;
+    # solved here by bisection). Throttling is the enthalpy drop of that mass, ~ (p_s - p_t) a v - (b v + F0) v.
+    from scipy.optimize import brentq
+
     f0, b = 20.0, 400.0
     supply = Supply(pressure=20e5 + 101325.0)
     load = Load(mass=10.0, viscous=b, force=-f0)
@@ -137,18 +150,24 @@ def test_valve_throttling_equals_supply_minus_load_power_in_steady_state():
     u0 = 0.3
     res = _open_loop(vc.VALVE_CYLINDER, p, u0, duration=0.4)
     assert res.ok
-    a, rho, head = p.cylinder.area_a, p.density, supply.pressure - supply.tank_pressure
-    c = p.valve.flow_coefficient * p.valve.max_opening * u0 / a  # v = c sqrt((head - (b v + F0)/a)/rho)
-    # v^2 rho / c^2 = head - (b v + F0)/a  ->  (rho/c^2) v^2 + (b/a) v - (head - F0/a) = 0
-    qa, qb, qc = rho / c**2, b / a, -(head - f0 / a)
-    v = (-qb + math.sqrt(qb**2 - 4 * qa * qc)) / (2 * qa)
-    throttle = head * a * v - (b * v + f0) * v
+    a, rho, head, bulk = p.cylinder.area_a, p.density, supply.pressure - supply.tank_pressure, p.bulk_modulus
+    k = p.valve.flow_coefficient * p.valve.max_opening * u0  # q = k sqrt(2 dp/rho) per edge
+
+    def drops(v: float) -> tuple[float, float]:
+        out_drop = rho / 2 * (a * v / k) ** 2  # B->T passes a v
+        p_a = supply.pressure - (head - (b * v + f0) / a - out_drop)  # P->A takes the rest of the head
+        in_flow = a * v * math.exp((p_a - supply.pressure) / bulk)  # at the supply's density
+        return head - (b * v + f0) / a - out_drop, rho / 2 * (in_flow / k) ** 2
+
+    v = brentq(lambda v: drops(v)[0] - drops(v)[1], 1e-6, 1.0)
+    throttle = head * a * v - (b * v + f0) * v  # to the order dp/B of the edges' density change
     assert float(res.outputs["velocity"][-1]) == pytest.approx(v, rel=1e-3)
-    assert float(res.outputs["throttle_power"][-1]) == pytest.approx(throttle, rel=2e-3)
-    # and the supply's energy is supply pressure x flow / efficiency over the last 0.1 s
+    assert float(res.outputs["throttle_power"][-1]) == pytest.approx(throttle, rel=2e-2 * head / bulk + 2e-3)
+    # and the supply's energy is supply pressure x flow / efficiency over the last 0.1 s (the ideal supply
+    # sweeps at the tank the mass the valve draws at supply pressure: a v rho_a/rho_t, to dp/B)
     last = slice(-100, None)
     e_supply = res.energy["supply_shaft"][last].sum()
-    assert e_supply == pytest.approx(head * a * v * 0.1 / supply.pump_efficiency, rel=2e-3)
+    assert e_supply == pytest.approx(head * a * v * 0.1 / supply.pump_efficiency, rel=2 * head / bulk + 2e-3)
 
 
 def test_no_energy_model_is_an_error():
@@ -174,7 +193,7 @@ def test_balance_window_starts_at_a_sample():
 
 @settings(max_examples=200, deadline=None)
 @given(
-    losses=st.lists(st.floats(0.0, 1e4), min_size=8, max_size=8),
+    losses=st.lists(st.floats(0.0, 1e4), min_size=9, max_size=9),
     load=st.tuples(st.floats(0.0, 1e4), st.floats(0.0, 1e4), st.floats(-1e4, 1e4)),
     stored=st.lists(st.floats(-1e4, 1e4), min_size=4, max_size=4),
 )

@@ -175,10 +175,12 @@ class SlidingMode(Controller):
             winding = saturated * (u_raw * e < 0)
             i_next = ns.where(winding, integral, integral + dt * e)
             return saturate(u_raw, self.limit), state_vector([i_next, y, dy])
-        f, b = jerk_model(x, self.model)
+        f, b_up = jerk_model(x, self.model, 1.0)
+        _, b_down = jerk_model(x, self.model, -1.0)
         dde = model_acceleration(x, self.model) - reference.acceleration
         _, wanted_jerk = self._surface(integral, e, de, dde, reference)
-        y_star = (wanted_jerk - f) / b
+        # b > 0 either way, so the offset has the sign of (wanted - f): the pump's inlet follows from it
+        y_star = (wanted_jerk - f) / ns.where(wanted_jerk - f >= 0.0, b_up, b_down)
         if self.stator_mode == "none":
             # u decreases with int(e): saturated high with e < 0 (or low with e > 0) would wind it further
             winding = (ns.abs(y_star) > self.limit) * (y_star * e < 0)

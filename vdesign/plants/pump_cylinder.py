@@ -539,44 +539,59 @@ def model_acceleration(x: Any, p: PumpCylinderParams, t: Any = None) -> Any:
     return (piston_force(p.cylinder, x[2], x[3]) - loads.total) / p.load.mass
 
 
-def jerk_model(x: Any, p: PumpCylinderParams) -> tuple[Any, Any]:
+def jerk_model(x: Any, p: PumpCylinderParams, command_sign: float = 1.0) -> tuple[Any, Any]:
     """``(f, b)`` of the third-order model ``x''' = f + b y`` at state ``x`` (thesis eq 4-6, corrected).
+
+    Parameters
+    ----------
+    x : array_like
+        ``[position, velocity, pressure_a, pressure_b]`` [SI] (numbers or CasADi symbols).
+    p : PumpCylinderParams
+        The model.
+    command_sign : float
+        Sign of the offset ``y`` that ``b`` is for (the pump's inlet is B for ``y >= 0``, A below).
 
     Notes
     -----
     Differentiating the force balance (4-1) and substituting (4-3), (4-4) (no end stops, no cavitation;
-    ``B_a = B_b = B``, ``alpha = x''``):
+    ``B_i`` each chamber's modulus at its pressure, :func:`chamber_modulus`; ``alpha = x''``), with the pump's
+    mass at its inlet density (``r_i = rho(P_i)``; into A ``k_p y r_b/r_a``, out of B ``k_p y`` for ``y > 0``)
+    and the gap's at its high side's ``r_up``:
 
-    ``b = k_p (a_a B/V_a + a_b B/V_b) / m``
+    ``b = k_p (a_a B_a/V_a s_a + a_b B_b/V_b s_b) / m`` with ``(s_a, s_b) = (r_b/r_a, 1)`` for ``y >= 0`` and
+    ``(1, r_a/r_b)`` below;
 
-    ``f = -[(a_a^2 B/V_a + a_b^2 B/V_b) v + L_f (P_a - P_b)(a_a B/V_a + a_b B/V_b)
+    ``f = -[(a_a^2 B_a/V_a + a_b^2 B_b/V_b) v + L_f (P_a - P_b)(a_a B_a/V_a r_up/r_a + a_b B_b/V_b r_up/r_b)
     + (b_p + f_c sech^2(v/v_s)/v_s) alpha + k v] / m``
 
-    For ``a_a = a_b = a`` and ``L_f = f_c = k = 0`` this is eq 4-6: ``b = B k_p a/m (1/V_a + 1/V_b)``,
-    ``f = -[B a^2 (1/V_a + 1/V_b) v + b_p x''] / m`` (the OCR of 4-2/4-6 prints ``b_p x'''``-like slips and
-    keeps a ``df_c/dt`` it says it drops; the leakage term is new: eq 4-4 has it, 4-5 sets it to zero).
-    ``alpha`` is evaluated from the measured pressures and velocity.
+    For ``a_a = a_b = a``, ``L_f = f_c = k = 0`` and an incompressible fluid (``r_a = r_b``) this is eq 4-6:
+    ``b = B k_p a/m (1/V_a + 1/V_b)``, ``f = -[B a^2 (1/V_a + 1/V_b) v + b_p x''] / m`` (the OCR of 4-2/4-6
+    prints ``b_p x'''``-like slips and keeps a ``df_c/dt`` it says it drops; the leakage term is new: eq 4-4 has
+    it, 4-5 sets it to zero). ``alpha`` is evaluated from the measured pressures and velocity.
     """
     ns = math_for(x[0], x[1], x[2], x[3])
     pos, vel, pa, pb = x[0], x[1], x[2], x[3]
     cyl, load = p.cylinder, p.load
     va, vb = chamber_volumes(cyl, pos)
-    ca = cyl.area_a * p.bulk_modulus / va
-    cb = cyl.area_b * p.bulk_modulus / vb
+    ca = cyl.area_a * chamber_modulus(p, pa) / va
+    cb = cyl.area_b * chamber_modulus(p, pb) / vb
+    ra, rb = density_ratio(pa, p.bulk_modulus, p.air), density_ratio(pb, p.bulk_modulus, p.air)
     alpha = model_acceleration(x, p)
     sech2 = 1.0 - ns.tanh(vel / load.coulomb_velocity) ** 2
     friction_slope = load.viscous + load.coulomb * sech2 / load.coulomb_velocity
     dp = pa - pb
+    upstream = ns.maximum(ra, rb)
     f_ = (
         -(
             (cyl.area_a * ca + cyl.area_b * cb) * vel
-            + p.leakage_coefficient * dp * (ca + cb)
+            + p.leakage_coefficient * dp * (ca * upstream / ra + cb * upstream / rb)
             + friction_slope * alpha
             + load.spring * vel
         )
         / load.mass
     )
-    b_ = p.pump_constant * (ca + cb) / load.mass
+    inflow = ca * rb / ra + cb if command_sign >= 0.0 else ca + cb * ra / rb
+    b_ = p.pump_constant * inflow / load.mass
     return f_, b_
 
 
