@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import replace
 
 import casadi as ca
@@ -35,8 +37,11 @@ def test_linear_plant_step_response_matches_closed_form():
 
 
 def test_nonlinear_plant_steady_speed_is_kp_y_over_a():
-    # thesis eq 3-1: A dx/dt = k_p y in steady state (no leakage); with leakage L_f and viscous b_p the
-    # steady force balance gives dp = b_p v / a and v = k_p y / (a + L_f b_p / a)
+    # thesis eq 3-1: A dx/dt = k_p y in steady state for an incompressible fluid. The pump moves mass: it draws
+    # k_p y at B's density and A receives k_p y r (r = rho_b/rho_a = exp(-dp/B)), the gap leaks L dp at A's;
+    # with dp constant both pressures move at one rate, so continuity of A and B gives
+    # a v (1/V_a + 1/V_b) = k_p y (r/V_a + 1/V_b) - L dp (1/V_a + 1/(r V_b)), and the force balance dp = b_p v/a
+    # (solved here by fixed point at the run's final position)
     y = 0.1e-3  # 30 mm/s: 24 mm travelled in 0.8 s, inside the 50.8 mm half stroke
     for leak in (0.0, 2e-11):
         p = thesis_params(leakage_coefficient=leak)
@@ -44,9 +49,17 @@ def test_nonlinear_plant_steady_speed_is_kp_y_over_a():
             PUMP_CYLINDER, p, OpenLoop(1e-3, 0.7e-3), Trajectory(kind="step", amplitude=y, duration=0.8)
         )
         res = simulate(setup)
-        a, bp = 283.5e-6, 400.0
-        expected = 0.085 * y / (a + leak * bp / a)
-        assert res.outputs["velocity"][-1] == pytest.approx(expected, rel=1e-3)
+        a, bp, bulk = 283.5e-6, 400.0, 7e5
+        x_end = float(res.outputs["position"][-1])
+        va, vb = 2.7e-5 + a * x_end, 4.2e-5 - a * x_end
+        v = 0.085 * y / a
+        for _ in range(50):
+            dp = bp * v / a
+            r = math.exp(-dp / bulk)
+            v = (0.085 * y * (r / va + 1 / vb) - leak * dp * (1 / va + 1 / (r * vb))) / (a * (1 / va + 1 / vb))
+        assert res.outputs["velocity"][-1] == pytest.approx(v, rel=1e-3)
+        # an incompressible fluid's k_p y/(a + L_f b_p/a) to the precompression share dp/B
+        assert v == pytest.approx(0.085 * y / (a + leak * bp / a), rel=2 * bp * v / a / bulk)
     assert 0.085 * y / 283.5e-6 == pytest.approx(0.029982, rel=1e-4)
 
 

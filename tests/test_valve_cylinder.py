@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import replace
 
 import casadi as ca
@@ -21,9 +23,18 @@ PLANT = vc.VALVE_CYLINDER
 BAR = 1e5
 
 
+#: Bulk modulus of the valve tests' oil [Pa] (gas-free mineral oil, Merritt 1967 sec. 2.5): the valve's closed forms
+#: below are incompressible (Merritt's), which the plant's mass flows (each edge at its upstream density,
+#: rho ~ exp(p/B)) follow to the order of the 70 bar head over B, 5e-3; at the rig's 700 kPa the head would
+#: change the fluid's density e^10-fold and no incompressible form applies.
+OIL = 1.5e9
+#: Relative tolerance of an incompressible closed form against the plant: twice the head over B.
+COMPRESSIBLE = 2 * 70 * 1e5 / OIL
+
+
 def params(**kw) -> vc.ValveCylinderParams:
-    """Thesis rig (Tables II, III: 283.5 mm^2, 700 kPa, water, 10 kg, 400 N s/m) with a valve."""
-    return vc.thesis_params(**kw)
+    """Thesis rig geometry (Tables II, III: 283.5 mm^2, 10 kg, 400 N s/m) with a valve, on oil (:data:`OIL`)."""
+    return vc.thesis_params(**({"bulk_modulus": OIL, "density": 850.0} | kw))
 
 
 def relief_params() -> vc.ValveCylinderParams:
@@ -121,8 +132,13 @@ def test_null_pressure_at_centre_is_half_supply():
     # at p_null = (p_s + p_t)/2 (closed form: equal orifices in series, Merritt 1967, sec. 5.3)
     # oil-stiff circuit (1.5 GPa, Merritt sec. 2.5) so the centre settles in milliseconds, not seconds
     p = params(valve=Valve(underlap=0.05e-3), precharge=20 * BAR, bulk_modulus=1.5e9, density=850.0)
+    # each edge passes mass at its upstream density (rho ~ exp(p/B)): r_s sqrt(p_s - p) = r_p sqrt(p - p_t)
+    from scipy.optimize import brentq
+
     t, x, _ = integrate(p, lambda t: 0.0, 0.1)
-    p_null = 0.5 * (p.supply.pressure + p.supply.tank_pressure)
+    ps, pt, b = p.supply.pressure, p.supply.tank_pressure, p.bulk_modulus
+    p_null = brentq(lambda q: math.sqrt(ps - q) - math.exp((q - ps) / b) * math.sqrt(q - pt), pt + 1.0, ps - 1.0)
+    assert p_null == pytest.approx(0.5 * (ps + pt), rel=2 * (ps - pt) / b)  # the midpoint, to dp/B
     assert x[4, -1] == pytest.approx(p_null, rel=1e-4)
     assert x[5, -1] == pytest.approx(p_null, rel=1e-4)
 
@@ -135,15 +151,18 @@ def test_steady_throttling_loss_equals_supply_minus_load_power():
         pw = {k: float(v) for k, v in PLANT.power_terms(x, command, p).items()}
         throttle = sum(pw[k] for k in vc.THROTTLE_TERMS)
         load = p.load.viscous * x[3] ** 2  # b v^2
-        assert throttle == pytest.approx(pw["supply_hydraulic"] - load, rel=1e-9)
-        assert pw["compression"] == pytest.approx(0.0, abs=1e-9 * pw["supply_hydraulic"])
+        # the balance holds at every instant; in steady motion the chambers still take the net mass the
+        # density difference of A and B asks for (its enthalpy is the compression term, of order dp/B)
+        assert throttle == pytest.approx(pw["supply_hydraulic"] - load - pw["compression"], rel=1e-9)
+        assert throttle == pytest.approx(pw["supply_hydraulic"] - load, rel=COMPRESSIBLE)
+        assert pw["compression"] == pytest.approx(0.0, abs=COMPRESSIBLE * pw["supply_hydraulic"])
         # velocity: Q^2 + (c^2 b / (rho a^2)) Q - c^2 (p_s - p_t)/rho = 0, c = C_d w |x_v| (closed form of
         # the two metering edges in series against a viscous load, Merritt 1967, eq 5-29)
         a, b, rho = p.cylinder.area_a, p.load.viscous, p.density
         c = p.valve.flow_coefficient * abs(command) * p.valve.stroke
         beta, gamma = c * c * b / (rho * a * a), c * c * (p.supply.pressure - p.supply.tank_pressure) / rho
         q = 0.5 * (-beta + np.sqrt(beta * beta + 4 * gamma))
-        assert abs(x[3]) * a == pytest.approx(q, rel=1e-9)
+        assert abs(x[3]) * a == pytest.approx(q, rel=COMPRESSIBLE)
 
 
 def test_energy_balance_closes_with_relief_supply():
@@ -166,7 +185,7 @@ def test_relief_supply_settles_at_override_with_valve_closed():
     # valve closed (critically lapped, centred): all pump flow over the relief, p_s -> p_crack + override
     p = replace(relief_params(), bulk_modulus=1.5e9, density=850.0)  # oil-stiff: settles in ms
     t, x, _ = integrate(p, lambda t: 0.0, 0.1)
-    assert x[6, -1] == pytest.approx(p.supply.pressure + p.supply.relief_override, rel=1e-5)
+    assert x[6, -1] == pytest.approx(p.supply.pressure + p.supply.relief_override, rel=COMPRESSIBLE)
 
 
 # ------------------------------------------------------------------------------------------ diagnostics
@@ -199,12 +218,12 @@ def test_check_drive_available_flow_matches_plant_at_full_command(cylinder, dire
     v_plant = x[3]
     check = vc.check_drive(force, v_plant, p.cylinder, p.valve, p.supply, p.density)
     a_d = p.cylinder.area_a if direction > 0 else p.cylinder.area_b
-    assert check.available_flow == pytest.approx(a_d * abs(v_plant), rel=1e-7)
-    assert check.needed_rated_flow == pytest.approx(p.valve.rated_flow, rel=1e-6)  # exactly at the limit
+    assert check.available_flow == pytest.approx(a_d * abs(v_plant), rel=COMPRESSIBLE)
+    assert check.needed_rated_flow == pytest.approx(p.valve.rated_flow, rel=COMPRESSIBLE)  # at the limit
     # 20 % faster than the plant can go: the valve is reported too small, with the rating it would need
     fast = vc.check_drive(force, 1.2 * v_plant, p.cylinder, p.valve, p.supply, p.density)
     assert fast.status == "valve-too-small"
-    assert fast.needed_rated_flow == pytest.approx(1.2 * p.valve.rated_flow, rel=1e-6)
+    assert fast.needed_rated_flow == pytest.approx(1.2 * p.valve.rated_flow, rel=COMPRESSIBLE)
     assert "valve too small" in fast.message
     assert vc.check_drive(force, 0.8 * v_plant, p.cylinder, p.valve, p.supply, p.density).ok
 
@@ -234,13 +253,13 @@ def test_size_baseline_passes_its_own_check_and_the_plant_reaches_the_speed():
 def test_flow_gain_matches_plant_at_no_load():
     p = params(load=Load(mass=10.0))
     x = steady_state(p, 0.4, (0.2, 40 * BAR, 30 * BAR))
-    assert p.cylinder.area_a * x[3] == pytest.approx(0.4 * vc.flow_gain(p), rel=1e-9)
+    assert p.cylinder.area_a * x[3] == pytest.approx(0.4 * vc.flow_gain(p), rel=COMPRESSIBLE)
 
 
 def test_check_drive_counts_compression_flow_on_a_soft_circuit():
     # thesis rig: 700 kPa effective bulk modulus (Table II) makes the chamber compression flow V/B dp/dt
     # comparable to a v at 1 Hz; a valve sized for a v alone is then reported too small, not "tracking failed"
-    p = params(load=Load(mass=29.5, viscous=400.0))  # thesis ch. V: 29.5 kg
+    p = params(load=Load(mass=29.5, viscous=400.0), bulk_modulus=7e5, density=998.2)  # thesis ch. V, Table II
     t = np.linspace(0.0, 1.0, 401)
     w = 2 * np.pi
     pos, vel, acc = 0.02 * np.sin(w * t), 0.02 * w * np.cos(w * t), -0.02 * w * w * np.sin(w * t)

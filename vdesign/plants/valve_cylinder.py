@@ -579,9 +579,10 @@ def jerk_input_gains(
     ``Q_bo = u K sqrt(2 (P_b - p_t)/rho)`` with ``K = C_d w x_max``; ``u < 0`` meters P->B and A->T, with
     ``P_a - p_t`` and ``p_s - P_b``. Hence
 
-    ``b_+ = K sqrt(2/rho) (c_a sqrt(p_s - P_a) + c_b sqrt(P_b - p_t)) / m``,
+    ``b_+ = K sqrt(2/rho) (c_a (r_s/r_a) sqrt(p_s - P_a) + c_b sqrt(P_b - p_t)) / m``,
 
-    ``b_- = K sqrt(2/rho) (c_a sqrt(P_a - p_t) + c_b sqrt(p_s - P_b)) / m``.
+    ``b_- = K sqrt(2/rho) (c_a sqrt(P_a - p_t) + c_b (r_s/r_b) sqrt(p_s - P_b)) / m``, with ``r_i`` the density at
+    ``P_i`` (the meter-in edge passes mass at the supply's density, :mod:`vdesign.hydraulics.density`).
 
     Each edge is its own orifice: on a single-rod cylinder the flow out of the annulus is not the flow into
     the cap (the pressures settle where the two are in the area ratio, far from the equal-area null), which a
@@ -601,16 +602,22 @@ def jerk_input_gains(
     ps = p.supply.pressure if supply_pressure is None else supply_pressure
     pt = p.supply.tank_pressure
     va, vb = chamber_volumes(cyl, position)
-    ca = cyl.area_a * p.bulk_modulus / va
-    cb = cyl.area_b * p.bulk_modulus / vb
+    ca = cyl.area_a * _modulus(p, pressure_a) / va
+    cb = cyl.area_b * _modulus(p, pressure_b) / vb
     k = p.valve.flow_coefficient * p.valve.stroke * math.sqrt(2.0 / p.density) / p.load.mass
     floor = p.valve.transition_pressure
+    # the meter-in edge passes mass at the supply's density, arriving at the chamber's (meter-out leaves at its own)
+    rs = density_ratio(ps + 0.0 * pressure_a, p.bulk_modulus, p.air)
+    into_a, into_b = (
+        rs / density_ratio(pressure_a, p.bulk_modulus, p.air),
+        rs / density_ratio(pressure_b, p.bulk_modulus, p.air),
+    )
 
     def root(dp: Any) -> Any:
         return ns.sqrt(ns.maximum(dp, floor))
 
-    b_extend = k * (ca * root(ps - pressure_a) + cb * root(pressure_b - pt))
-    b_retract = k * (ca * root(pressure_a - pt) + cb * root(ps - pressure_b))
+    b_extend = k * (ca * into_a * root(ps - pressure_a) + cb * root(pressure_b - pt))
+    b_retract = k * (ca * root(pressure_a - pt) + cb * into_b * root(ps - pressure_b))
     return b_extend, b_retract
 
 
