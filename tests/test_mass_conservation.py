@@ -16,6 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import casadi as ca
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -146,7 +147,8 @@ def test_precompression_with_entrained_air_by_hand() -> None:
 
 
 # ---------------------------------------------------------------------------- inventory over whole runs
-def _study(name: str, changes: dict[str, dict[str, Any]], frequency: float, amplitude: str, cycles: int) -> Any:
+def _params(name: str, changes: dict[str, dict[str, Any]]) -> Any:
+    """The plant of ``studies/<name>.toml`` with ``changes`` (a key set to None is removed)."""
     data = read_study_data(STUDIES / f"{name}.toml")
     for section, values in changes.items():
         data.setdefault(section, {})
@@ -155,11 +157,8 @@ def _study(name: str, changes: dict[str, dict[str, Any]], frequency: float, ampl
                 data[section].pop(key, None)
             else:
                 data[section][key] = value
-    duty = {"frequency": f"{frequency} Hz", "amplitude": amplitude, "duration": f"{cycles / frequency} s"}
-    data["trajectory"] |= duty | {"rise_time": f"{1 / frequency} s"}
-    data["requirements"] = {}
     data.pop("design", None)
-    return parse_study(data, name=f"{name}-variant")
+    return setup_from_study(parse_study(data, name=f"{name}-variant")).params
 
 
 # (study, changes): every circuit type, with and without air, none of them the thesis rig
@@ -176,17 +175,60 @@ CASES = {
 }  # fmt: skip
 
 
-def _run(case: str, cycles: int) -> Any:
+def _open_loop(p: PumpCylinderParams, frequency: float, cycles: int) -> tuple[np.ndarray, float]:
+    """The continuous equations under a sine offset command, by CVODES at 1e-11: the end state and the mass
+    (as a volume at the reference) the charge pump delivered, ``int sum q_v rho_s/rho_0 dt`` from the plant's
+    valve flows (a plain check valve passes fluid from the supply only, at the supply's density)."""
+    n = len(PUMP_CYLINDER.state_names(p))
+    scale = np.asarray(PUMP_CYLINDER.state_scale(p), dtype=float)
+    z, t = ca.SX.sym("z", n), ca.SX.sym("t")
+    x = z * scale
+    u = 0.6 * p.stator.travel * ca.sin(2 * math.pi * frequency * t)
+    ode = PUMP_CYLINDER.f(t, x, u, p) / scale
+    out = PUMP_CYLINDER.outputs(x, u, p)
+    supplied = 0.0 * t
+    if p.charged and not p.circuit.has_state:
+        r_s = float(density_ratio(p.circuit.charge_pressure, p.bulk_modulus, p.air))
+        supplied = (out["valve_flow_a"] + out["valve_flow_b"]) * r_s
+    dae = {"x": z, "t": t, "ode": ode, "quad": supplied}
+    opts = {"abstol": 1e-11, "reltol": 1e-11, "max_num_steps": 10**7}
+    integ = ca.integrator("open_loop", "cvodes", dae, 0.0, cycles / frequency, opts)
+    res = integ(x0=np.asarray(PUMP_CYLINDER.initial_state(p)) / scale)
+    return np.asarray(res["xf"]).ravel() * scale, float(res["qf"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_inventory_conserved_over_100_cycles(case: str) -> None:
+    # the continuous equations keep the inventory (or change it by what the charge pump delivered) to 1e-6 over
+    # 100 cycles of a sine offset at 60 % of the travel; the integrator's own error is far below that
     name, changes = CASES[case]
-    # faster duties than the studies' (fewer samples for as many cycles), within each pump's flow
-    frequency, amplitude = (4.0, "6 mm") if name == "eha_charged" else (3.0, "8 mm")
-    result = simulate(setup_from_study(_study(name, changes, frequency, amplitude, cycles)))
+    p = _params(name, changes)
+    frequency = 3.0
+    x_end, supplied = _open_loop(p, frequency, 100)
+    x0 = np.asarray(PUMP_CYLINDER.initial_state(p))
+    m0, m1 = float(fluid_inventory(x0, p)), float(fluid_inventory(x_end, p))
+    assert abs(m1 - m0 - supplied) < 1e-6 * m0
+    assert min(x_end[2], x_end[3]) > p.vapour_pressure + 20 * p.cavitation_width  # above the cavitation band
+    if p.charged and not p.circuit.has_state:
+        assert supplied > 1e-5 * m0  # the charge pump did refill: the comparison can fail
+
+
+def _study_run(name: str, changes: dict[str, dict[str, Any]]) -> Any:
+    data = read_study_data(STUDIES / f"{name}.toml")
+    for section, values in changes.items():
+        for key, value in values.items():
+            if value is None:
+                data[section].pop(key, None)
+            else:
+                data[section][key] = value
+    result = simulate(setup_from_study(parse_study(data, name=f"{name}-run")))
     assert result.ok, result.message
     return result
 
 
-def _conservation(result: Any) -> tuple[float, float]:
-    """(largest relative inventory change less what a charge pump delivered, least chamber pressure [Pa])."""
+def _loop_drift(result: Any) -> float:
+    """Largest inventory change of a closed-loop run, less a charge pump's delivery, over the inventory [-]."""
     p = result.params
     inventory = fluid_inventory(result.states, p)
     change = inventory - inventory[0]
@@ -197,31 +239,22 @@ def _conservation(result: Any) -> tuple[float, float]:
         delivered = np.concatenate([[0.0], np.cumsum(result.energy["charge_supply"])[:-1]]) / h_c
         assert delivered[-1] > 1e-4 * inventory[0]  # the supply did refill: the comparison can fail
         change = change - delivered
-    names = result.state_names
-    low = float(np.min(result.states[:, [names.index("pressure_a"), names.index("pressure_b")]]))
-    return float(np.max(np.abs(change)) / inventory[0]), low
+    return float(np.max(np.abs(change)) / inventory[0])
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("case", sorted(CASES))
-def test_inventory_conserved_over_100_cycles(case: str) -> None:
-    result = _run(case, 100)
-    drift, low = _conservation(result)
-    # exact for the continuous equations above the cavitation band (the RK4 error is far below 1e-6)
-    assert low > result.params.vapour_pressure + 20 * result.params.cavitation_width
-    assert drift < 1e-6
+@pytest.mark.parametrize(
+    "name, changes",
+    [("eha_charged", {}), ("eha_charged", {"circuit": {"supply": "accumulator", "charge_pressure": "3 bar"}})],
+    ids=["charge-pump", "accumulator"],
+)
+def test_closed_loop_runs_keep_the_inventory(name: str, changes: dict[str, dict[str, Any]]) -> None:
+    # the shipped loop (RK4 at its sub-step rule) on the study's own duty: the inventory within 1e-7 of what the
+    # supply delivered, the energy balance within 1e-6 of the input, a precompression loss that is a loss
+    result = _study_run(name, changes)
+    assert _loop_drift(result) < 1e-7
     balance = energy_balance(result)
     assert abs(balance.residual) < 1e-6 * balance.energy_in
     assert balance.terms["precompression_loss"] > 0.0
-
-
-@pytest.mark.parametrize("case", ["charged-pump-air", "single-rod-pocv"])
-def test_inventory_conserved_over_ten_cycles(case: str) -> None:
-    result = _run(case, 10)
-    drift, _ = _conservation(result)
-    assert drift < 1e-6
-    balance = energy_balance(result)
-    assert abs(balance.residual) < 1e-6 * balance.energy_in
 
 
 def test_thesis_rig_mean_pressure_stays_flat_over_60_s() -> None:

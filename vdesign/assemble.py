@@ -767,10 +767,16 @@ def tuning_used(study: Study) -> str:
 
 
 def _smc_model(study: Study, params: PumpCylinderParams) -> PumpCylinderParams:
-    """The SMC's model of the pump plant: ``[controller]`` model values over the plant's own."""
+    """The SMC's model of the pump plant: ``[controller]`` model values over the plant's own.
+
+    Without ``[controller] bulk_modulus`` the model keeps the plant's fluid, so with entrained air its jerk
+    model takes each chamber's modulus at the measured pressure
+    (:func:`vdesign.plants.pump_cylinder.jerk_model`); a given modulus is the model's constant one.
+    """
     ctl = study.controller
     return replace(
         params,
+        air=params.air if ctl.bulk_modulus is None else None,
         bulk_modulus=ctl.bulk_modulus if ctl.bulk_modulus is not None else params.bulk_modulus,
         pump_constant=ctl.pump_constant if ctl.pump_constant is not None else params.pump_constant,
         leakage_coefficient=(ctl.leakage_factor if ctl.leakage_factor is not None else params.leakage_coefficient),
