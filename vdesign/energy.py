@@ -49,11 +49,12 @@ it meets the outlet); the fluid energy is ``sum m u(p)``, whose change the quadr
 integrates.
 
 A charged circuit (:mod:`vdesign.hydraulics.circuit`) adds the check valves' loss and the change of the energy
-stored in its accumulator's gas; a relief-held charge pump adds its hydraulic power ``p_c Q`` to the input.
+stored in its accumulator (gas and liquid); a relief-held charge pump adds the enthalpy it delivers, ``~ p_c Q``, to
+the input.
 
 ``residual`` measures the integration error only; it is reported in % of the input. Pointwise the power terms
-close exactly, ``shaft - sum(losses, storage powers) = m v a`` (also with entrained air: the fluid's power
-``p (Q - dV/dt)`` does not involve the modulus, :func:`vdesign.hydraulics.air.chamber_bulk_modulus`), and every
+close exactly, ``shaft - sum(losses, storage powers) = m v a`` (for any density law: each enthalpy flow enters
+one loss or storage term with each sign, :mod:`vdesign.hydraulics.density`), and every
 term but the kinetic energy is a quadrature in the same RK stages as the states; so the residual is the RK4
 error of ``int m v a dt`` against ``m (v_1^2 - v_0^2)/2`` from the states, i.e. of the trajectory itself. It is
 kept a state difference on purpose: as a quadrature too, the balance would close by construction and stop

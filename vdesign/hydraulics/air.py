@@ -111,8 +111,9 @@ def chamber_bulk_modulus(air: EntrainedAir, pressure: Any) -> Any:
     -----
     The chamber equation stays ``dp/dt = B_e(p)/V (Q - dV/dt)`` (thesis eq 4-3), now with the modulus of the
     mixture at ``p``: the tangent stiffness ``-V dp/dV`` of the liquid-gas mixture, which is what Merritt's
-    series-spring sum gives. The hydraulic power ``p (Q - dV/dt)`` that compresses the fluid does not depend
-    on ``B``, so the plants' energy balance is unchanged. Below ``p_floor`` the modulus is held (the
+    series-spring sum gives, and ``d ln rho/dp`` of the mixture's density law
+    (:func:`vdesign.fluids.mixture_volume`), so the plants conserve its mass (:mod:`vdesign.hydraulics.density`).
+    Below ``p_floor`` the modulus is held (the
     cavitation factor, ~``(p - p_v)^2``, makes the product C¹ there).
 
     Examples
