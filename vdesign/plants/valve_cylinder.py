@@ -602,8 +602,8 @@ def jerk_input_gains(
     ps = p.supply.pressure if supply_pressure is None else supply_pressure
     pt = p.supply.tank_pressure
     va, vb = chamber_volumes(cyl, position)
-    ca = cyl.area_a * _modulus(p, pressure_a) / va
-    cb = cyl.area_b * _modulus(p, pressure_b) / vb
+    ca = cyl.area_a * p.bulk_modulus / va
+    cb = cyl.area_b * p.bulk_modulus / vb
     k = p.valve.flow_coefficient * p.valve.stroke * math.sqrt(2.0 / p.density) / p.load.mass
     floor = p.valve.transition_pressure
     # the meter-in edge passes mass at the supply's density, arriving at the chamber's (meter-out leaves at its own)
