@@ -38,16 +38,23 @@ valve-controlled circuit (:mod:`vdesign.efficiency`), so their efficiencies comp
 The balance (every term an integral of :func:`power_terms` over the same window, except the kinetic energy,
 taken from the states at the window's ends):
 
-``E_in = output (external) work + leakage + pump drag + pump friction + supply pump loss + relief + throttling
-+ check valves + load viscous + load Coulomb + end-stop damping + d(fluid) + d(accumulator) + d(kinetic) +
-d(spring) + residual``
+``E_in = output (external) work + leakage + precompression + pump drag + pump friction + supply pump loss +
+relief + throttling + check valves + load viscous + load Coulomb + end-stop damping + d(fluid) +
+d(accumulator) + d(kinetic) + d(spring) + residual``
+
+The pump moves mass between its ports (:mod:`vdesign.hydraulics.density`): what its shaft puts into the
+fluid, ``Q_pump (P_a - P_b)``, exceeds the enthalpy the delivered mass gains by the precompression loss
+(``~ Q dp^2/(2 B)``, the energy of the volume ``Q dp/B`` the fluid gives up to being compressed, throttled when
+it meets the outlet); the fluid energy is ``sum m u(p)``, whose change the quadrature ``sum m' h - p dV/dt``
+integrates.
 
 A charged circuit (:mod:`vdesign.hydraulics.circuit`) adds the check valves' loss and the change of the energy
-stored in its accumulator's gas; a relief-held charge pump adds its hydraulic power ``p_c Q`` to the input.
+stored in its accumulator (gas and liquid); a relief-held charge pump adds the enthalpy it delivers, ``~ p_c Q``, to
+the input.
 
 ``residual`` measures the integration error only; it is reported in % of the input. Pointwise the power terms
-close exactly, ``shaft - sum(losses, storage powers) = m v a`` (also with entrained air: the fluid's power
-``p (Q - dV/dt)`` does not involve the modulus, :func:`vdesign.hydraulics.air.chamber_bulk_modulus`), and every
+close exactly, ``shaft - sum(losses, storage powers) = m v a`` (for any density law: each enthalpy flow enters
+one loss or storage term with each sign, :mod:`vdesign.hydraulics.density`), and every
 term but the kinetic energy is a quadrature in the same RK stages as the states; so the residual is the RK4
 error of ``int m v a dt`` against ``m (v_1^2 - v_0^2)/2`` from the states, i.e. of the trajectory itself. It is
 kept a state difference on purpose: as a quadrature too, the balance would close by construction and stop
@@ -102,6 +109,7 @@ __all__ = [
 BALANCE_TERMS: dict[str, tuple[str, ...]] = {
     "external_work": ("external",),
     "leakage_loss": ("leakage",),
+    "precompression_loss": ("precompression",),
     "pump_drag_loss": ("pump_drag",),
     "pump_friction_loss": ("pump_friction",),
     "supply_pump_loss": ("pump_loss",),

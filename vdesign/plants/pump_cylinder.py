@@ -7,13 +7,19 @@ pressures (each line lumped with its chamber); the low-pressure line is lumped w
 
 Model (thesis eqs 4-1, 4-3, 4-4, with what a design tool must not drop):
 
-- pump: ``Q_a = k_p y - L_f (P_a - P_b)``, ``Q_b = -Q_a`` (eq 4-4 with its leakage, not zero);
-- circuit: the check-valve flows ``q_va``, ``q_vb`` from the charge supply add to ``Q_a``, ``Q_b``
-  (:func:`vdesign.hydraulics.circuit.circuit_flows`); the accumulator's gas expands by what it delivers,
-  ``dV_g/dt = q_va + q_vb``;
-- chambers: ``dP/dt = g(P) B/V (Q - dV/dt)`` (eq 4-3) with the cavitation factor ``g``
-  (:func:`vdesign.hydraulics.cylinder.cavitation_factor`); with entrained air (``air``) ``B = B_e(P)`` per
-  chamber (:func:`vdesign.hydraulics.air.chamber_bulk_modulus`, Merritt 1967 eq 2-39);
+- pump: ``Q_a = k_p y - L_f (P_a - P_b)``, ``Q_b = -Q_a`` (eq 4-4 with its leakage, not zero), as *mass*:
+  the pump fills its displacement at the inlet (port B for ``y > 0``) and delivers that mass, so the outlet
+  receives ``k_p y rho_in/rho_out``, less than it swept by the precompression loss ``Q (1 - rho_in/rho_out) ~
+  Q dp/B``; the gap leaks at its high side's density (:mod:`vdesign.hydraulics.density`);
+- circuit: the check-valve flows ``q_va``, ``q_vb`` from the charge supply (mass at the upstream density: the
+  supply's, or the chamber's through a piloted-open POCV) add to them
+  (:func:`vdesign.hydraulics.circuit.circuit_flows`); the accumulator's gas expands by what its (compressible)
+  liquid delivers (:func:`vdesign.hydraulics.accumulator.gas_volume_rate`);
+- chambers: ``dP/dt = g(P) B/V (Q - dV/dt)`` (eq 4-3) with ``Q`` the flow in at the chamber's density and the
+  cavitation factor ``g`` (:func:`vdesign.hydraulics.cylinder.cavitation_factor`); with entrained air (``air``)
+  ``B = B_e(P)`` per chamber (:func:`vdesign.hydraulics.air.chamber_bulk_modulus`, Merritt 1967 eq 2-39). The
+  density law ``d ln rho/dp = 1/B`` makes the inventory :func:`fluid_inventory` an exact invariant of a
+  closed circuit wherever ``g = 1`` (above the cavitation band; :func:`vapour_relaxation` below it moves no fluid);
 - piston: ``m dv/dt = P_a a_a - P_b a_b - p_amb (a_a - a_b) - b_p v - f_c tanh(v/v_s) - k x - F_0 + F +
   F_stop`` (eq 4-1 with a smooth Coulomb term, spring, end stops).
 
@@ -36,7 +42,8 @@ from typing import Any
 
 import numpy as np
 
-from vdesign.hydraulics.air import AIR_STEP_BOUND, EntrainedAir, chamber_bulk_modulus, pressure_grid
+from vdesign.hydraulics.accumulator import gas_pressure, gas_volume_rate, liquid_volume
+from vdesign.hydraulics.air import AIR_STEP_BOUND, EntrainedAir, pressure_grid
 from vdesign.hydraulics.circuit import Circuit, circuit_flows
 from vdesign.hydraulics.cylinder import (
     AMBIENT_PRESSURE,
@@ -48,6 +55,7 @@ from vdesign.hydraulics.cylinder import (
     pressure_rates,
     vapour_relaxation,
 )
+from vdesign.hydraulics.density import density_ratio, enthalpy, tangent_modulus, upstream_mass_flow
 from vdesign.hydraulics.load import Load, load_forces
 from vdesign.hydraulics.stator import Stator, clip_offset, stator_rates
 from vdesign.plants import Plant, vector
@@ -61,6 +69,7 @@ __all__ = [
     "PumpTorque",
     "PUMP_CYLINDER",
     "chamber_modulus",
+    "fluid_inventory",
     "POWER_TERMS",
     "SHAFT_TERMS",
     "CIRCUIT_TERMS",
@@ -70,10 +79,11 @@ __all__ = [
 ]
 
 #: Names of :func:`power_terms` [W]. Over any interval they balance as
-#: ``pump_hydraulic = leakage + compression + d(kinetic)/dt + viscous + coulomb + spring + end_stop_spring +
-#: end_stop_damping + external`` (kinetic energy ``m v^2/2`` is an output, not a quadrature).
+#: ``pump_hydraulic = precompression + leakage + compression + d(kinetic)/dt + viscous + coulomb + spring +
+#: end_stop_spring + end_stop_damping + external`` (kinetic energy ``m v^2/2`` is an output, not a quadrature).
 POWER_TERMS = (
     "pump_hydraulic",
+    "precompression",
     "leakage",
     "compression",
     "viscous",
@@ -85,9 +95,10 @@ POWER_TERMS = (
 )
 
 #: Circuit terms of :func:`power_terms` [W], present for a charged circuit: ``check_valve`` the valves' loss
-#: ``sum q_vi (p_s - p_i) >= 0``; ``accumulator`` the power into the accumulator's gas ``-p_s (q_va + q_vb)``;
-#: ``charge_supply`` the hydraulic power ``p_s (q_va + q_vb)`` of a relief-held charge pump (an input). Then
-#: ``pump_hydraulic + charge_supply = leakage + check_valve + accumulator + compression + ...``.
+#: ``sum m_vi (h_s - h_i) >= 0``; ``accumulator`` the power into the accumulator (its gas and liquid)
+#: ``-h_s (m_va + m_vb)``; ``charge_supply`` the enthalpy ``h_s (m_va + m_vb)`` a relief-held charge pump
+#: delivers (an input; ``~ p_s Q``). Then ``pump_hydraulic + charge_supply = precompression + leakage +
+#: check_valve + accumulator + compression + ...``.
 CIRCUIT_TERMS = ("check_valve", "accumulator", "charge_supply")
 
 #: Shaft terms of :func:`power_terms` [W], present when the plant carries a :class:`PumpTorque`:
@@ -259,9 +270,7 @@ def chamber_modulus(p: PumpCylinderParams, pressure: Any) -> Any:
     >>> chamber_modulus(thesis_params(), 101325.0)  # thesis Table II
     700000.0
     """
-    if p.air is None:
-        return p.bulk_modulus
-    return chamber_bulk_modulus(p.air, pressure)
+    return tangent_modulus(pressure, p.bulk_modulus, p.air)
 
 
 def _stiffness_probes(p: PumpCylinderParams, x0: np.ndarray) -> list[np.ndarray]:
@@ -304,7 +313,11 @@ def _offset(x: Any, u: Any, p: PumpCylinderParams) -> Any:
 
 
 def _terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, Any]:
-    """Every intermediate quantity, once (f, outputs and power_terms all read from here)."""
+    """Every intermediate quantity, once (f, outputs and power_terms all read from here).
+
+    Mass flows ``m_*`` are volumes at the reference density per second (:mod:`vdesign.hydraulics.density`);
+    ``q_in_a``, ``q_in_b`` the volume flows into the chambers at their own densities; ``h_*`` ``rho_0 h``.
+    """
     pos, vel, pa, pb = x[0], x[1], x[2], x[3]
     cyl = p.cylinder
     y = _offset(x, u, p)
@@ -312,17 +325,29 @@ def _terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, An
     q_pump = p.pump_constant * y
     q_leak = p.leakage_coefficient * dp
     qa = q_pump - q_leak
+    ra, rb = density_ratio(pa, p.bulk_modulus, p.air), density_ratio(pb, p.bulk_modulus, p.air)
+    # the pump fills at its inlet (B for y > 0) and delivers that mass; the gap leaks from its high side
+    m_pump = upstream_mass_flow(q_pump, rb, ra)
+    m_leak = upstream_mass_flow(q_leak, ra, rb)
+    m_a, m_b = m_pump - m_leak, m_leak - m_pump
     va, vb = chamber_volumes(cyl, pos)
     ga = cavitation_factor(pa, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
     gb = cavitation_factor(pb, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
     circuit: dict[str, Any] = {}
-    q_in_a, q_in_b = qa, -qa
     if p.charged:
         assert p.circuit is not None
         gas = x[-1] if p.circuit.has_state else None
         q_va, q_vb, p_s = circuit_flows(p.circuit, pa, pb, gas)
-        q_in_a, q_in_b = qa + q_va, -qa + q_vb
-        circuit = {"q_va": q_va, "q_vb": q_vb, "p_s": p_s}
+        rs = density_ratio(p_s, p.bulk_modulus, p.air)
+        m_va, m_vb = upstream_mass_flow(q_va, rs, ra), upstream_mass_flow(q_vb, rs, rb)
+        m_a, m_b = m_a + m_va, m_b + m_vb
+        circuit = {"q_va": q_va, "q_vb": q_vb, "p_s": p_s, "m_va": m_va, "m_vb": m_vb, "rs": rs}
+        if p.circuit.has_state:
+            assert p.circuit.accumulator is not None
+            outflow = (m_va + m_vb) / rs  # at the accumulator's density
+            modulus = tangent_modulus(p_s, p.bulk_modulus, p.air)
+            circuit["gas_rate"] = gas_volume_rate(p.circuit.accumulator, gas, outflow, modulus)
+    q_in_a, q_in_b = m_a / ra, m_b / rb
     dpa, dpb = pressure_rates(
         (ga * chamber_modulus(p, pa), gb * chamber_modulus(p, pb)), va, vb, q_in_a, q_in_b, cyl.area_a, cyl.area_b, vel
     )
@@ -344,6 +369,10 @@ def _terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, An
         "circuit": circuit,
         "q_in_a": q_in_a,
         "q_in_b": q_in_b,
+        "m_pump": m_pump,
+        "m_leak": m_leak,
+        "m_a": m_a,
+        "m_b": m_b,
         "shaft": shaft,
         "y": y,
         "dp": dp,
@@ -370,7 +399,7 @@ def f(t: Any, x: Any, u: Any, p: PumpCylinderParams) -> Any:
     if p.stator.has_states:
         rates += list(stator_rates(p.stator, x[4], x[5], u))
     if p.circuit is not None and p.circuit.has_state:
-        rates.append(tm["circuit"]["q_va"] + tm["circuit"]["q_vb"])
+        rates.append(tm["circuit"]["gas_rate"])
     return vector(rates)
 
 
@@ -411,13 +440,17 @@ def outputs(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, A
 def power_terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[str, Any]:
     """Instantaneous powers [W] named in :data:`POWER_TERMS`.
 
-    ``pump_hydraulic = Q_pump (Pa - Pb)``; ``leakage = L_f (Pa - Pb)^2``; ``compression = Pa (Qa - a_a v) +
-    Pb (Qb + a_b v)`` (= ``sum P V/B dP/dt``); viscous ``b_p v^2``; Coulomb ``f_c tanh(v/v_s) v``; load spring
-    ``(k x + F_0) v``; end stops (spring, damper); ``external``: work on the outside world
-    ``(p_amb (a_a - a_b) - F) v``. With a :class:`PumpTorque`, also :data:`SHAFT_TERMS`: ``shaft = w tau``
-    (thesis eq 5-1), ``pump_drag = w drag``, ``pump_friction = w (friction + friction_slope |dp|)``. A charged
-    circuit adds :data:`CIRCUIT_TERMS` (check valves, accumulator gas or charge pump) and its valve flows to
-    ``compression``. ``t`` [s]: the time of a load that changes in time.
+    With ``m`` a mass flow (as a volume at the reference density) and ``h`` the fluid's ``rho_0 h(p)``
+    (:func:`vdesign.hydraulics.density.enthalpy`, ``~ p``): ``pump_hydraulic = Q_pump (Pa - Pb)`` (the shaft's
+    ideal torque times speed, thesis eq 5-1); ``precompression = Q_pump (Pa - Pb) - m_pump (h_a - h_b) >= 0``
+    (``~ Q dp^2/(2B)``); ``leakage = m_leak (h_a - h_b) >= 0`` (``~ L_f dp^2``); ``compression = sum m_i h_i -
+    P_i dV_i/dt``, the rate of the fluid's energy ``sum m u(p)`` (exact for the continuous equations above the
+    cavitation band); viscous ``b_p v^2``; Coulomb ``f_c tanh(v/v_s) v``; load spring ``(k x + F_0) v``; end
+    stops (spring, damper); ``external``: work on the outside world ``(p_amb (a_a - a_b) - F) v``. With a
+    :class:`PumpTorque`, also :data:`SHAFT_TERMS`: ``shaft = w tau`` (thesis eq 5-1), ``pump_drag = w drag``,
+    ``pump_friction = w (friction + friction_slope |dp|)``. A charged circuit adds :data:`CIRCUIT_TERMS` (check
+    valves, accumulator or charge pump) and its valve flows to ``compression``. ``t`` [s]: the time of a load that
+    changes in time.
     """
     tm = _terms(x, u, p, t)
     vel = x[1]
@@ -433,19 +466,23 @@ def power_terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[st
             "pump_friction": w * sh["friction_torque"],
         }
     circuit: dict[str, Any] = {}
+    ha = enthalpy(x[2], p.bulk_modulus, p.air)
+    hb = enthalpy(x[3], p.bulk_modulus, p.air)
     if p.charged:
         assert p.circuit is not None
         c = tm["circuit"]
-        supplied = c["q_va"] + c["q_vb"]
-        circuit = {"check_valve": c["q_va"] * (c["p_s"] - x[2]) + c["q_vb"] * (c["p_s"] - x[3])}
+        hs = enthalpy(c["p_s"], p.bulk_modulus, p.air)
+        supplied = c["m_va"] + c["m_vb"]
+        circuit = {"check_valve": c["m_va"] * (hs - ha) + c["m_vb"] * (hs - hb)}
         if p.circuit.has_state:
-            circuit["accumulator"] = -c["p_s"] * supplied
+            circuit["accumulator"] = -hs * supplied
         else:
-            circuit["charge_supply"] = c["p_s"] * supplied
+            circuit["charge_supply"] = hs * supplied
     return {
         "pump_hydraulic": tm["q_pump"] * tm["dp"],
-        "leakage": tm["q_leak"] * tm["dp"],
-        "compression": x[2] * (tm["q_in_a"] - cyl.area_a * vel) + x[3] * (tm["q_in_b"] + cyl.area_b * vel),
+        "precompression": tm["q_pump"] * tm["dp"] - tm["m_pump"] * (ha - hb),
+        "leakage": tm["m_leak"] * (ha - hb),
+        "compression": tm["m_a"] * ha + tm["m_b"] * hb - (x[2] * cyl.area_a - x[3] * cyl.area_b) * vel,
         **circuit,
         "viscous": loads.viscous * vel,
         "coulomb": loads.coulomb * vel,
@@ -457,6 +494,44 @@ def power_terms(x: Any, u: Any, p: PumpCylinderParams, t: Any = None) -> dict[st
     }
 
 
+def fluid_inventory(x: Any, p: PumpCylinderParams) -> Any:
+    """The fluid the circuit holds, as its volume at the reference pressure [m^3] (numbers or arrays).
+
+    Parameters
+    ----------
+    x : array_like
+        A state, or states in rows (``SimulationResult.states``) [SI].
+    p : PumpCylinderParams
+        The plant.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        ``(rho_a V_a + rho_b V_b + rho_s V_l)/rho_0``: both chamber lines and the liquid in a charge
+        accumulator, ``V_l = V_0 - V_g`` at the gas pressure (:mod:`vdesign.hydraulics.density`). A closed
+        circuit keeps it; a charged one changes it by what its supply delivers.
+
+    Examples
+    --------
+    >>> p = thesis_params()
+    >>> x0 = PUMP_CYLINDER.initial_state(p)
+    >>> va, vb = p.cylinder.volume_a0, p.cylinder.volume_b0
+    >>> import math
+    >>> math.isclose(float(fluid_inventory(x0, p)), (va + vb) * math.exp((5e5 - 101325.0) / 7e5))
+    True
+    """
+    xs = np.asarray(x, dtype=float)
+    va, vb = chamber_volumes(p.cylinder, xs[..., 0])
+    ra = density_ratio(xs[..., 2], p.bulk_modulus, p.air)
+    total = va * ra + vb * density_ratio(xs[..., 3], p.bulk_modulus, p.air)
+    if p.circuit is not None and p.circuit.has_state:
+        assert p.circuit.accumulator is not None
+        gas = xs[..., -1]
+        p_s = gas_pressure(p.circuit.accumulator, gas)
+        total = total + liquid_volume(p.circuit.accumulator, gas) * density_ratio(p_s, p.bulk_modulus, p.air)
+    return total
+
+
 def model_acceleration(x: Any, p: PumpCylinderParams, t: Any = None) -> Any:
     """Acceleration from position, velocity and pressures, end stops left out (thesis eq 4-1) [m/s^2] (a load
     profile over time only with ``t`` [s]: a controller's model does not know the schedule)."""
@@ -464,44 +539,59 @@ def model_acceleration(x: Any, p: PumpCylinderParams, t: Any = None) -> Any:
     return (piston_force(p.cylinder, x[2], x[3]) - loads.total) / p.load.mass
 
 
-def jerk_model(x: Any, p: PumpCylinderParams) -> tuple[Any, Any]:
+def jerk_model(x: Any, p: PumpCylinderParams, command_sign: float = 1.0) -> tuple[Any, Any]:
     """``(f, b)`` of the third-order model ``x''' = f + b y`` at state ``x`` (thesis eq 4-6, corrected).
+
+    Parameters
+    ----------
+    x : array_like
+        ``[position, velocity, pressure_a, pressure_b]`` [SI] (numbers or CasADi symbols).
+    p : PumpCylinderParams
+        The model.
+    command_sign : float
+        Sign of the offset ``y`` that ``b`` is for (the pump's inlet is B for ``y >= 0``, A below).
 
     Notes
     -----
     Differentiating the force balance (4-1) and substituting (4-3), (4-4) (no end stops, no cavitation;
-    ``B_a = B_b = B``, ``alpha = x''``):
+    ``B_i`` each chamber's modulus at its pressure, :func:`chamber_modulus`; ``alpha = x''``), with the pump's
+    mass at its inlet density (``r_i = rho(P_i)``; into A ``k_p y r_b/r_a``, out of B ``k_p y`` for ``y > 0``)
+    and the gap's at its high side's ``r_up``:
 
-    ``b = k_p (a_a B/V_a + a_b B/V_b) / m``
+    ``b = k_p (a_a B_a/V_a s_a + a_b B_b/V_b s_b) / m`` with ``(s_a, s_b) = (r_b/r_a, 1)`` for ``y >= 0`` and
+    ``(1, r_a/r_b)`` below;
 
-    ``f = -[(a_a^2 B/V_a + a_b^2 B/V_b) v + L_f (P_a - P_b)(a_a B/V_a + a_b B/V_b)
+    ``f = -[(a_a^2 B_a/V_a + a_b^2 B_b/V_b) v + L_f (P_a - P_b)(a_a B_a/V_a r_up/r_a + a_b B_b/V_b r_up/r_b)
     + (b_p + f_c sech^2(v/v_s)/v_s) alpha + k v] / m``
 
-    For ``a_a = a_b = a`` and ``L_f = f_c = k = 0`` this is eq 4-6: ``b = B k_p a/m (1/V_a + 1/V_b)``,
-    ``f = -[B a^2 (1/V_a + 1/V_b) v + b_p x''] / m`` (the OCR of 4-2/4-6 prints ``b_p x'''``-like slips and
-    keeps a ``df_c/dt`` it says it drops; the leakage term is new: eq 4-4 has it, 4-5 sets it to zero).
-    ``alpha`` is evaluated from the measured pressures and velocity.
+    For ``a_a = a_b = a``, ``L_f = f_c = k = 0`` and an incompressible fluid (``r_a = r_b``) this is eq 4-6:
+    ``b = B k_p a/m (1/V_a + 1/V_b)``, ``f = -[B a^2 (1/V_a + 1/V_b) v + b_p x''] / m`` (the OCR of 4-2/4-6
+    prints ``b_p x'''``-like slips and keeps a ``df_c/dt`` it says it drops; the leakage term is new: eq 4-4 has
+    it, 4-5 sets it to zero). ``alpha`` is evaluated from the measured pressures and velocity.
     """
     ns = math_for(x[0], x[1], x[2], x[3])
     pos, vel, pa, pb = x[0], x[1], x[2], x[3]
     cyl, load = p.cylinder, p.load
     va, vb = chamber_volumes(cyl, pos)
-    ca = cyl.area_a * p.bulk_modulus / va
-    cb = cyl.area_b * p.bulk_modulus / vb
+    ca = cyl.area_a * chamber_modulus(p, pa) / va
+    cb = cyl.area_b * chamber_modulus(p, pb) / vb
+    ra, rb = density_ratio(pa, p.bulk_modulus, p.air), density_ratio(pb, p.bulk_modulus, p.air)
     alpha = model_acceleration(x, p)
     sech2 = 1.0 - ns.tanh(vel / load.coulomb_velocity) ** 2
     friction_slope = load.viscous + load.coulomb * sech2 / load.coulomb_velocity
     dp = pa - pb
+    upstream = ns.maximum(ra, rb)
     f_ = (
         -(
             (cyl.area_a * ca + cyl.area_b * cb) * vel
-            + p.leakage_coefficient * dp * (ca + cb)
+            + p.leakage_coefficient * dp * (ca * upstream / ra + cb * upstream / rb)
             + friction_slope * alpha
             + load.spring * vel
         )
         / load.mass
     )
-    b_ = p.pump_constant * (ca + cb) / load.mass
+    inflow = ca * rb / ra + cb if command_sign >= 0.0 else ca + cb * ra / rb
+    b_ = p.pump_constant * inflow / load.mass
     return f_, b_
 
 
