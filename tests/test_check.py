@@ -52,4 +52,6 @@ def test_a_piston_pump_is_checked_against_the_piston_registry():
     result = run_check(parse_study(data, name="piston"))
     names = [row.constraint for row in result.rows]
     assert {"swash_angle", "ligament", "slipper_fit", "net_flow", "natural_frequency"} <= set(names)
-    assert "vane_fit" not in names and "stator_force" not in names and result.drive is None
+    assert "vane_fit" not in names and "stator_force" not in names
+    # the drive of a piston pump comes from the plant's torque model, with the motor rows of a vane pump's check
+    assert result.drive is not None and {"motor_thermal", "motor_speed"} <= set(names)

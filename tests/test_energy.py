@@ -131,7 +131,7 @@ def test_valve_throttling_equals_supply_minus_load_power_in_steady_state():
     # a v = K u0 x_max sqrt((p_s - p_t - (b v + F0)/a) / rho); throttling = (p_s - p_t) a v - (b v + F0) v.
     f0, b = 20.0, 400.0
     supply = Supply(pressure=20e5 + 101325.0)
-    load = Load(mass=10.0, viscous=b, force=-f0)
+    load = Load(mass=10.0, viscous=b, force=f0)  # opposing +x
     # B = 1e8 Pa (not the rig's 700 kPa) so that the hydraulic mode settles within the 0.4 s run
     p = vc.thesis_params(load=load, supply=supply, valve=Valve(rated_flow=2 / 60e3), bulk_modulus=1e8)
     u0 = 0.3

@@ -25,6 +25,7 @@ from vdesign.design import run_check, run_design
 from vdesign.design.constraints import peak_load_force, side_load_forces
 from vdesign.design.problem import Params, constraint_registry
 from vdesign.design.requirements import duty_side_forces, requirements_from_study
+from vdesign.hydraulics.load import Load
 from vdesign.load_profile import ForceProfile
 from vdesign.study import load_study, parse_study
 
@@ -74,7 +75,7 @@ def designs():
 # ------------------------------------------------------------------------------------------ the side forces
 @settings(max_examples=40, deadline=None)
 @given(
-    mass=st.floats(0.0, 200.0),
+    mass=st.floats(1e-3, 200.0),  # a Load has a positive mass
     viscous=st.floats(0.0, 2000.0),
     coulomb=st.floats(0.0, 300.0),
     spring=st.floats(0.0, 5e4),
@@ -86,9 +87,9 @@ def test_side_forces_of_a_constant_profile_are_the_shifted_sine(mass, viscous, c
     """A constant load ``F_0`` shifts the sine: push ``max(A + F_0, 0) + F_c``, pull ``max(A - F_0, 0) + F_c``,
     ``A = a sqrt((k - m w^2)^2 + (b w)^2)`` (closed form; sampled densely over one period)."""
     t = np.linspace(0.0, 1.0 / freq, 20001)
-    push, pull = duty_side_forces(
-        (ForceProfile("time", (0.0,), (level,)),), (mass, viscous, coulomb, spring), t, amp, 0.0, freq
-    )
+    load = Load(mass=mass, viscous=viscous, coulomb=coulomb, spring=spring,
+                profiles=(ForceProfile("time", (0.0,), (level,)),))  # fmt: skip
+    push, pull = duty_side_forces(load, t, amp, 0.0, freq)
     sine = _sine_peak(mass, viscous, 0.0, spring, amp, freq)
     tol = 1e-6 * (sine + abs(level)) + 1e-9
     assert push == pytest.approx(max(sine + level, 0.0) + coulomb, abs=tol)
@@ -101,7 +102,7 @@ def test_position_profile_is_read_along_the_offset_duty():
     k_p, x0, amp = 2e4, 0.01, 0.02
     prof = ForceProfile("position", (-0.1, 0.1), (-k_p * 0.1, k_p * 0.1))
     t = np.linspace(0.0, 1.0, 40001)
-    push, pull = duty_side_forces((prof,), (0.0, 0.0, 0.0, 0.0), t, amp, x0, 1.0)
+    push, pull = duty_side_forces(Load(mass=1e-9, profiles=(prof,)), t, amp, x0, 1.0)
     assert push == pytest.approx(k_p * (x0 + amp), rel=1e-6)
     assert pull == pytest.approx(k_p * (amp - x0), rel=1e-6)
 

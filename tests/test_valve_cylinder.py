@@ -190,7 +190,7 @@ def test_check_drive_available_flow_matches_plant_at_full_command(cylinder, dire
     # cross-method: the plant's steady velocity at full command against a constant resisting force is the
     # largest velocity check_drive admits, so its available flow must equal a_d * v_plant
     force = 500.0 * direction  # [N] the actuator must push this way
-    p = params(load=Load(mass=10.0, force=-force))
+    p = params(load=Load(mass=10.0, force=force))  # a load force opposes +x when positive
     if cylinder is not None:
         p = replace(p, cylinder=cylinder)
     x = steady_state(

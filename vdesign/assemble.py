@@ -34,17 +34,25 @@ from typing import Any
 
 import numpy as np
 
+from vdesign.actuator import (
+    bulk_modulus,
+    charge_pressure,
+    circuit_spec,
+    cylinder_from_study,
+    entrained_air,
+    holding_pressures,
+    load_from_study,
+    pump_numbers,
+    vane_pump_torque,
+)
 from vdesign.control.base import Controller, OpenLoop
 from vdesign.control.pid import PID
 from vdesign.control.smc import SlidingMode
 from vdesign.control.smith import SmithPID
-from vdesign.fluids import effective_bulk_modulus
 from vdesign.hydraulics.accumulator import Accumulator
-from vdesign.hydraulics.air import EntrainedAir
 from vdesign.hydraulics.circuit import (
     PRECHARGE_RATIO,
     Circuit,
-    CircuitSpec,
     default_accumulator_volume,
     stroke_exchange,
 )
@@ -102,127 +110,11 @@ def _fluid(study: Study) -> Any:
     return build_fluid(study)
 
 
-def _bulk_modulus(study: Study, volume: float) -> float:
-    fl = study.fluid
-    if fl.effective_bulk_modulus is not None:
-        return fl.effective_bulk_modulus
-    liquid = _fluid(study).bulk_modulus
-    return effective_bulk_modulus(
-        liquid,
-        charge_pressure(study),
-        air_fraction=fl.air_fraction,
-        reference_pressure=fl.reference_pressure,
-        polytropic_index=fl.polytropic_index,
-        compliance=fl.hose_compliance,
-        volume=volume,
-    )
-
-
-def _air(study: Study, volume: float, vapour_pressure: float) -> EntrainedAir | None:
-    """The chambers' entrained air when ``[fluid] air_fraction`` > 0 (and no fixed effective modulus), else None.
-
-    The compliance goes with the same mean chamber volume as :func:`_bulk_modulus`; the modulus is held below
-    the fluid's vapour pressure (:class:`vdesign.hydraulics.air.EntrainedAir`), which must then be positive.
-    """
-    fl = study.fluid
-    if fl.effective_bulk_modulus is not None or fl.air_fraction == 0.0:
-        return None
-    if not vapour_pressure > 0.0:
-        raise _fail("fluid.vapour_pressure", "must be positive with air_fraction > 0 (the air's modulus ~ p)")
-    return EntrainedAir(
-        liquid_bulk_modulus=_fluid(study).bulk_modulus,
-        air_fraction=fl.air_fraction,
-        reference_pressure=fl.reference_pressure,
-        polytropic_index=fl.polytropic_index,
-        compliance_ratio=fl.hose_compliance / volume,
-        pressure_floor=vapour_pressure,
-    )
-
-
-def _cylinder(study: Study) -> Cylinder:
-    c = study.cylinder
-    bore, stroke = c.need("bore"), c.need("stroke")
-    try:
-        cyl = Cylinder.from_geometry(
-            bore=bore,
-            stroke=stroke,
-            rod=c.rod,
-            double_rod=c.type == "double-rod",
-            piston_area=c.piston_area,
-            dead_volume_a=c.dead_volume_a,
-            dead_volume_b=c.dead_volume_b,
-            volume_a0=c.volume_a0,
-            volume_b0=c.volume_b0,
-        )
-        return replace(cyl, stop_stiffness=c.stop_stiffness, stop_damping=c.stop_damping)
-    except ValueError as exc:
-        msg = str(exc).removeprefix("cylinder ")
-        key = "cylinder." + (msg.split()[0] if msg.split()[0] in type(c).model_fields else "bore")
-        raise _fail(key, msg) from None
-
-
-def circuit_spec(study: Study) -> CircuitSpec:
-    """The study's ``[circuit]`` as a :class:`vdesign.hydraulics.circuit.CircuitSpec` (SI, rules where silent).
-
-    For ``"closed"`` the charge pressure is ``[circuit] charge_pressure`` or ``[cylinder] precharge``; giving
-    both (different) is a StudyError.
-    """
-    c = study.circuit
-    charge = c.charge_pressure
-    if study.cylinder.type == "single-rod" and c.type != "single-rod-pocv":
-        raise _fail(
-            "circuit.type",
-            f"a single-rod cylinder cannot run in a {c.type} circuit (its chambers exchange unequal flows, "
-            'the cap side has nowhere to return the excess): use type = "single-rod-pocv"',
-        )
-    if c.type == "closed":
-        given = "precharge" in (study.raw.get("cylinder") or {})
-        if charge is not None and given and abs(charge - study.cylinder.precharge) > 1e-9 * charge:
-            raise _fail("circuit.charge_pressure", "differs from cylinder.precharge: give one of them")
-        if charge is None:
-            charge = study.cylinder.precharge
-    spec = CircuitSpec(
-        kind=c.type,
-        charge_pressure=charge,
-        supply=c.supply,
-        cracking_pressure=c.cracking_pressure,
-        flow_coefficient=c.flow_coefficient,
-        pilot_ratio=c.pilot_ratio,
-        accumulator_volume=c.accumulator_volume,
-        accumulator_precharge=c.accumulator_precharge,
-        polytropic_exponent=c.polytropic_exponent,
-        margin=c.cavitation_margin,
-    )
-    if spec.supply_kind != "accumulator":
-        for key in ("accumulator_volume", "accumulator_precharge"):
-            if getattr(c, key) is not None:
-                raise _fail(f"circuit.{key}", f'the charge supply is {spec.supply_kind}: set supply = "accumulator"')
-    return spec
-
-
-def charge_pressure(study: Study) -> float:
-    """Absolute pressure of both lines at ``t = 0`` [Pa]: the circuit's charge (or the closed circuit's precharge).
-
-    Raises
-    ------
-    StudyError
-        For a charged circuit without ``[circuit] charge_pressure``.
-    """
-    spec = circuit_spec(study)
-    if spec.charge_pressure is None:
-        raise _fail(
-            "circuit.charge_pressure",
-            f"a {spec.kind} circuit needs its absolute charge pressure (vdesign design computes the least one)",
-        )
-    rq = study.requirements
-    if rq is not None and rq.max_pressure is not None and spec.charge_pressure >= rq.max_pressure:
-        key = "circuit.charge_pressure" if study.circuit.charge_pressure is not None else "cylinder.precharge"
-        raise _fail(
-            key,
-            f"{spec.charge_pressure / 1e5:g} bar (absolute) is not below requirements.max_pressure "
-            f"{rq.max_pressure / 1e5:g} bar: the low side would sit at or above the pressure the pump must hold",
-        )
-    return float(spec.charge_pressure)
+def pump_torque(pump: Any) -> PumpTorque:
+    """The shaft-torque numbers of a :class:`vdesign.pumps.VanePump` for the plant (:class:`PumpTorque`), from
+    :func:`vdesign.actuator.vane_pump_torque`."""
+    drag, friction, slope = vane_pump_torque(pump)
+    return PumpTorque(speed=float(pump.speed), drag=drag, friction=friction, friction_slope=slope)
 
 
 def _circuit(study: Study, cyl: Cylinder, bulk: float, load: Load) -> Circuit:
@@ -259,23 +151,6 @@ def _circuit(study: Study, cyl: Cylinder, bulk: float, load: Load) -> Circuit:
         raise _fail(key, text) from None
 
 
-def pump_torque(pump: Any) -> PumpTorque:
-    """The shaft-torque numbers of a :class:`vdesign.pumps.VanePump` for the plant (:class:`PumpTorque`).
-
-    ``VanePump.loss_torque(dp)`` is drag plus vane-tip friction plus seal torque, affine in ``|dp|``
-    (:func:`vdesign.pumps.losses.vane_tip_friction_torque`): its value at 0 and its slope to 10 bar are taken,
-    and the affinity is checked at 100 bar so a change of the loss model cannot go unnoticed.
-    """
-    drag = float(pump.drag().total)
-    t0 = float(pump.loss_torque(0.0))
-    p_ref = 1.0e6  # 10 bar, the thesis pump's rated pressure
-    slope = (float(pump.loss_torque(p_ref)) - t0) / p_ref
-    check = float(pump.loss_torque(10.0 * p_ref))
-    if abs(check - (t0 + slope * 10.0 * p_ref)) > 1e-9 * max(abs(check), 1.0):
-        raise ValueError("VanePump.loss_torque is no longer affine in |dp|: PumpTorque cannot represent it")
-    return PumpTorque(speed=float(pump.speed), drag=drag, friction=t0 - drag, friction_slope=slope)
-
-
 def _piston_torque(study: Study) -> PumpTorque:
     """The shaft-torque numbers of the study's piston pump: its constant loss torque (the seed gives no other)."""
     from vdesign.pumps.piston import PistonPump
@@ -283,22 +158,6 @@ def _piston_torque(study: Study) -> PumpTorque:
     pump = build_pump(study)
     assert isinstance(pump, PistonPump)  # [pump] type = "piston"
     return PumpTorque(speed=float(pump.speed), friction=float(pump.loss_torque))
-
-
-def _pump_numbers(study: Study) -> tuple[float, float, float]:
-    """``(k_p, L_f, travel)``: study overrides first, else the pump model."""
-    k_override = getattr(study.pump, "pump_constant", None)
-    l_override = study.pump.leakage_coefficient
-    if study.pump.type == "vane":
-        pump = vane_pump(study)
-        k_p = k_override if k_override is not None else pump.pump_constant()
-        l_f = l_override if l_override is not None else pump.leakage_coefficient()
-        return float(k_p), float(l_f), float(pump.max_control)
-    # a swashplate piston pump: the input is the swash angle [rad], moved by the [stator] actuator model;
-    # k_p = dQ/da at a = 0 (ehss eq 16 linearised: tan a ~ a, 3.3 % low at 18 deg), C_tp of ehss eq 18
-    piston = build_pump(study)
-    k_p = k_override if k_override is not None else piston.pump_constant()
-    return float(k_p), float(piston.leakage_coefficient()), float(piston.max_control)
 
 
 def plant_from_study(study: Study) -> tuple[Plant, Any]:
@@ -330,19 +189,9 @@ def plant_from_study(study: Study) -> tuple[Plant, Any]:
 
 def pump_plant_from_study(study: Study) -> PumpCylinderParams:
     """The pump-controlled cylinder of a study (also the twin of the valve baseline), with the pump's torque."""
-    cyl = _cylinder(study)
-    ld = study.load
-    load = Load(
-        mass=ld.need("mass"),
-        viscous=ld.viscous,
-        coulomb=ld.coulomb,
-        coulomb_velocity=ld.coulomb_velocity,
-        spring=ld.spring,
-        preload=ld.preload,
-        force=ld.force,
-        profiles=load_profiles(study),
-    )
-    k_p, l_f, max_offset = _pump_numbers(study)
+    cyl = cylinder_from_study(study)
+    load = load_from_study(study)
+    k_p, l_f, max_offset = pump_numbers(study)
     st = study.stator
     stator = Stator(
         travel=st.travel if st.travel is not None else max_offset,
@@ -361,8 +210,9 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
     if abs(c.initial_position) >= cyl.stroke / 2.0:
         raise _fail("cylinder.initial_position", f"must lie inside the +-{cyl.stroke / 2 * 1e3:g} mm half stroke")
     mean_volume = 0.5 * (cyl.volume_a0 + cyl.volume_b0)
-    bulk = _bulk_modulus(study, mean_volume)
+    bulk = bulk_modulus(study, mean_volume, p_c)
     circuit = _circuit(study, cyl, bulk, load)
+    p_a0, p_b0 = _static_pressures(study, cyl, load, p_c, circuit)
     params = PumpCylinderParams(
         cylinder=cyl,
         load=load,
@@ -376,9 +226,35 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
         cavitation_width=max(min(0.02 * p_c, 5e3), 100.0),
         torque=pump_torque(vane_pump(study)) if study.pump.type == "vane" else _piston_torque(study),
         circuit=circuit,
-        air=_air(study, mean_volume, fluid.vapour_pressure),
+        air=entrained_air(study, mean_volume, fluid.vapour_pressure),
+        initial_pressures=(p_a0, p_b0),
     )
     return params
+
+
+def _static_pressures(study: Study, cyl: Cylinder, load: Load, charge: float, circuit: Circuit) -> tuple[float, float]:
+    """Chamber pressures that hold the load at rest at the start position (:func:`vdesign.actuator.holding_pressures`
+    of :func:`vdesign.hydraulics.load.actuator_force` at ``t = 0``): a run with a steady load starts in equilibrium.
+
+    Raises
+    ------
+    StudyError
+        ``cylinder.precharge`` (or ``circuit.charge_pressure``) when the low side would sit at or below the fluid's
+        vapour pressure.
+    """
+    from vdesign.hydraulics.cylinder import chamber_volumes
+    from vdesign.hydraulics.load import actuator_force
+
+    x0 = study.cylinder.initial_position
+    force = float(actuator_force(load, x0, 0.0, 0.0, 0.0))
+    va, vb = chamber_volumes(cyl, x0)
+    p_a, p_b = holding_pressures(force, cyl.area_a, cyl.area_b, charge, circuit.kind != "closed", float(va), float(vb))
+    vapour = _fluid(study).vapour_pressure
+    if min(p_a, p_b) <= vapour:
+        key = "circuit.charge_pressure" if study.circuit.charge_pressure is not None else "cylinder.precharge"
+        raise _fail(key, f"{charge / 1e5:g} bar cannot hold the {force:g} N start load: the low side would be at "
+                    f"{min(p_a, p_b) / 1e5:.3g} bar, not above the vapour pressure {vapour:g} Pa")  # fmt: skip
+    return p_a, p_b
 
 
 def piston_pump(study: Study) -> PistonPump:
@@ -387,33 +263,6 @@ def piston_pump(study: Study) -> PistonPump:
     if not isinstance(pump, PistonPump):
         raise _fail("pump.type", 'this needs a piston pump (type = "piston")')
     return pump
-
-
-def load_profiles(study: Study) -> tuple[Any, ...]:
-    """The ``[[load.profile]]`` tables as :class:`vdesign.load_profile.ForceProfile` (files relative to the study)."""
-    from pathlib import Path
-
-    from vdesign.load_profile import ForceProfile, ProfileError, read_profile_csv
-
-    profiles = []
-    for i, prof in enumerate(study.load.profile):
-        key = f"load.profile[{i}]"
-        try:
-            if prof.file is not None:
-                path = Path(prof.file)
-                if not path.is_absolute() and study.source is not None:
-                    path = Path(study.source).parent / path
-                if not path.is_file():
-                    raise _fail(f"{key}.file", f"no such file {str(path)!r}")
-                profiles.append(read_profile_csv(path))
-            else:
-                points = prof.time if prof.time is not None else prof.position
-                assert points is not None and prof.force is not None  # LoadProfileSection._one_table
-                profiles.append(ForceProfile("time" if prof.time is not None else "position", tuple(points),
-                                             tuple(prof.force)))  # fmt: skip
-        except ProfileError as exc:
-            raise _fail(key, str(exc)) from None
-    return tuple(profiles)
 
 
 #: Relief-valve pressure override (rise over cracking at full flow) as a fraction of the supply pressure above

@@ -1,22 +1,38 @@
-"""Drive sizing: the shaft torque and power a vane pump asks of its electric motor, and a motor that gives it.
+"""Drive sizing: the shaft torque and power a pump asks of its electric motor, and a motor that gives it.
 
-The pump turns at the constant speed ``omega`` of the requirement; its shaft torque over the duty cycle is the loss
-model's shaft power over the speed, ``T_k = P_k / omega`` with ``P_k`` from
-:func:`vdesign.design.problem.duty_shaft_power` (load power, leakage, gap drag, vane-tip friction and seal, the
-terms the design's input energy sums). At the pressure limit the pump delivers its full flow against ``p_max``:
-``T_lim = Q_ideal p_max / omega + T_drag + T_tip(p_max) + T_seal`` (``= D p_max / (2 pi)`` plus the losses).
+The pump turns at the constant speed ``omega`` of the requirement. Its shaft torque over the duty cycle is the
+plant's shaft-torque model (:class:`vdesign.plants.pump_cylinder.PumpTorque`, :func:`vdesign.actuator.shaft_torque`)
+on the demanded motion: ``T_k = Q_pump,k dp_k / omega + T_loss(dp_k)`` with ``dp_k`` the pressure difference that
+holds the whole load (mass, friction, spring with preload, constant force, profiles: :mod:`vdesign.hydraulics.load`)
+with the circuit's charge on the low side, and ``Q_pump`` the loaded chamber's flow plus the leakage the pump makes
+up (:func:`vdesign.actuator.duty_shaft_torques`). For a vane design the loss torque is drag, vane-tip friction and
+seal (:func:`vdesign.design.problem.duty_shaft_power`, the terms the design's input energy sums); for a study's
+pump it is the plant's :class:`PumpTorque` of that pump (vane or piston: whatever losses the pump model provides).
+At the pressure limit the pump delivers its full flow against ``p_max``: ``T_lim = Q_ideal p_max / omega +
+T_loss(p_max)``.
 
 A motor (a row of a catalogue CSV, :func:`load_motors`) suits the pump when (standard servo sizing, e.g. Oriental
-Motor *Motor sizing calculations*, "Technical reference" G-2..G-8):
+Motor *Motor sizing calculations*, "Technical reference" G-2..G-8) on its speed-torque curve at the pump speed
+(:func:`continuous_torque_at`, :func:`peak_torque_at`):
 
-- ``motor_thermal``: the rms torque over the duty cycle is within the motor's continuous torque (its rated torque
-  at the rated speed when the catalogue gives one, else its standstill torque M0);
-- ``motor_peak``: the torque at the pressure limit is within the motor's peak torque (when the catalogue gives one);
-- ``motor_speed``: the pump speed is within the motor's rated speed.
+- ``motor_thermal``: the rms torque over the duty cycle is within the continuous torque at the pump speed;
+- ``motor_peak``: the torque at the pressure limit is within the peak torque at the pump speed (when the catalogue
+  gives one);
+- ``motor_speed``: the pump speed is within the motor's maximum speed (its rated speed when the catalogue gives no
+  maximum).
+
+The curve: the continuous torque (the rated torque, else the standstill torque M0) holds up to the rated speed and
+the peak torque up to the rated speed; above it both fall at constant power, ``T(n) = T n_r / n``, to the maximum
+speed, beyond which the motor does not run. This is the shape of the torque-motor speed characteristics the Yaskawa
+Sigma-7 Rotary Servomotor Product Manual draws beside the ratings tables the bundled catalogue cites (continuous and
+intermittent duty zones flat to the rated speed, falling above it to the maximum speed); the constant-power fall is
+this module's approximation of the drawn curves (the rated output ``T_r w_r`` the tables list), not digitised
+points.
 
 These are :class:`vdesign.design.problem.Constraint` objects, evaluated by ``vdesign check`` like every other
 constraint and added to the design's registry with ``[design] motor = "catalogue"`` (then against the largest
-limits in the catalogue: some motor fits, and :func:`choose_motor` picks the smallest that does).
+limits in the catalogue: some motor fits, and :func:`choose_motor` picks the smallest that does; a design whose
+chosen pump no single motor carries fails, :attr:`DriveResult.fits`).
 
 Examples
 --------
@@ -55,6 +71,10 @@ __all__ = [
     "load_motors",
     "shaft_torques",
     "limit_torque",
+    "continuous_torque_at",
+    "peak_torque_at",
+    "top_speed",
+    "drive_from_torques",
     "choose_motor",
     "size_drive",
     "motor_constraints",
@@ -95,8 +115,7 @@ class Motor:
     source : str
         The datasheet the row comes from.
     max_speed : float
-        Maximum speed [rad/s]; NaN when not given (reported, not checked: the continuous torque holds up to the
-        rated speed).
+        Maximum speed [rad/s]; NaN when not given (the rated speed is then the limit).
     """
 
     name: str
@@ -112,6 +131,34 @@ class Motor:
     def continuous_torque(self) -> float:
         """The thermal limit: the rated torque when given, else the standstill torque [N m]."""
         return self.rated_torque if math.isfinite(self.rated_torque) else self.standstill_torque
+
+
+def top_speed(motor: Motor) -> float:
+    """The speed limit [rad/s]: the maximum speed, the rated speed when the catalogue gives no maximum."""
+    return motor.max_speed if math.isfinite(motor.max_speed) else motor.rated_speed
+
+
+def _derate(torque: float, motor: Motor, speed: float) -> float:
+    if speed > top_speed(motor) * (1.0 + 1e-9):
+        return 0.0
+    return torque if speed <= motor.rated_speed else torque * motor.rated_speed / speed
+
+
+def continuous_torque_at(motor: Motor, speed: float) -> float:
+    """Continuous torque at ``speed`` [rad/s] -> [N m] (module docstring: flat to the rated speed, constant power
+    above it to the maximum speed, 0 beyond).
+
+    >>> m = Motor("m", math.nan, 1.0, 3.0, 3000 * RPM, 1e-5, "", max_speed=6000 * RPM)
+    >>> continuous_torque_at(m, 1500 * RPM), continuous_torque_at(m, 4500 * RPM), continuous_torque_at(m, 7000 * RPM)
+    (1.0, 0.6666666666666666, 0.0)
+    """
+    return _derate(motor.continuous_torque, motor, speed)
+
+
+def peak_torque_at(motor: Motor, speed: float) -> float:
+    """Peak (intermittent) torque at ``speed`` [rad/s] -> [N m], NaN when the catalogue gives none (module
+    docstring)."""
+    return _derate(motor.peak_torque, motor, speed) if math.isfinite(motor.peak_torque) else math.nan
 
 
 _COLUMNS = ("name", "standstill_torque_Nm", "rated_torque_Nm", "peak_torque_Nm", "rated_speed_rpm", "max_speed_rpm",
@@ -237,27 +284,31 @@ def rms_torque(point: DesignPoint, params: Params, N: int, req: Requirements) ->
 
 def limit_torque(point: DesignPoint, params: Params, N: int, req: Requirements) -> Any:
     """Shaft torque at full offset against the pressure limit ``p_max`` [N m] (see the module notes)."""
+    from vdesign.actuator import shaft_torque
+    from vdesign.design.problem import vane_terms
     from vdesign.pumps.losses import vane_tip_friction_torque, viscous_drag
-    from vdesign.pumps.vane import flow
 
     slot = req.slot_depth_ratio * point.r
     clear = params.clearances
     p = params.max_pressure
     drag = viscous_drag(point.R, point.r, point.W, point.L, N, req.shaft_radius, clear, req.viscosity, req.speed)
-    ideal = flow(point.x_max, point.R, point.r, point.W, point.L, N, req.speed)
+    terms = vane_terms(req)
+    ideal = terms.flow(point, terms.control(point), N)
     tip = vane_tip_friction_torque(p, point.R, point.r, point.W, point.L, N, slot, req.speed, req.losses)
     # the shaft turns the ideal flow Q = D omega / (2 pi) against p: T = D p / (2 pi) = Q p / omega; leakage
     # lowers the flow delivered, not the torque
-    return ideal * p / req.speed + drag.total + req.losses.seal_torque + tip
+    return shaft_torque(ideal * p, req.speed, drag.total + req.losses.seal_torque + tip)
 
 
 # -------------------------------------------------------------------------------------------- constraints
 def motor_constraints(
-    req: Requirements, continuous: float, peak: float, rated_speed: float, name: str
+    req: Requirements, continuous: float, peak: float, top: float, name: str
 ) -> tuple[Constraint, ...]:
-    """The thermal, peak and speed constraints of a motor with these limits [N m, N m, rad/s].
+    """The thermal, peak and speed constraints of a motor with these limits at the pump speed [N m, N m, rad/s].
 
-    ``peak`` NaN (the catalogue gives none) leaves the peak unchecked: no ``motor_peak`` constraint.
+    ``continuous`` and ``peak`` are the curve's values at the pump speed (:func:`continuous_torque_at`,
+    :func:`peak_torque_at`), ``top`` the speed limit (:func:`top_speed`). ``peak`` NaN (the catalogue gives none)
+    leaves the peak unchecked: no ``motor_peak`` constraint.
     """
 
     def thermal(d: DesignPoint, p: Params, N: int) -> Any:
@@ -269,26 +320,39 @@ def motor_constraints(
     def speed(d: DesignPoint, p: Params, N: int) -> Any:
         return req.speed
 
+    # a motor that cannot turn at the pump speed has no torque there: a limit of 0 would divide by zero in the
+    # normalised form, so the tiniest positive torque stands for it (the constraint fails by its whole value)
+    tiny = 1e-12
     out = [
-        Constraint("motor_thermal", thermal, continuous, "N m", "<=",
-                   f"rms shaft torque over the duty <= continuous torque of {name} (thermal, RMS sizing)"),
-        Constraint("motor_speed", speed, rated_speed, "rpm", "<=", f"pump speed <= rated speed of {name}"),
+        Constraint("motor_thermal", thermal, max(continuous, tiny), "N m", "<=",
+                   f"rms shaft torque over the duty <= continuous torque of {name} at the pump speed (thermal, RMS "
+                   "sizing; the speed-torque curve of vdesign.drive)"),
+        Constraint("motor_speed", speed, top, "rpm", "<=", f"pump speed <= maximum speed of {name}"),
     ]  # fmt: skip
     if math.isfinite(peak):
-        out.insert(1, Constraint("motor_peak", at_limit, peak, "N m", "<=",
-                                 f"shaft torque at full offset and p_max <= peak torque of {name}"))  # fmt: skip
+        out.insert(1, Constraint("motor_peak", at_limit, max(peak, tiny), "N m", "<=",
+                                 f"shaft torque at full offset and p_max <= peak torque of {name} at the pump "
+                                 "speed"))  # fmt: skip
     return tuple(out)
 
 
 def catalogue_constraints(req: Requirements, motors: tuple[Motor, ...]) -> tuple[Constraint, ...]:
-    """Constraints that some catalogue motor carries the pump: the largest continuous torque, peak and speed."""
-    peaks = [m.peak_torque for m in motors if math.isfinite(m.peak_torque)]
+    """Constraints that some catalogue motor carries the pump: the largest continuous torque and peak at the pump
+    speed, and the largest maximum speed."""
+    peaks = [peak_torque_at(m, req.speed) for m in motors if math.isfinite(m.peak_torque)]
     return motor_constraints(
         req,
-        max(m.continuous_torque for m in motors),
+        max(continuous_torque_at(m, req.speed) for m in motors),
         max(peaks) if peaks else math.nan,
-        max(m.rated_speed for m in motors),
+        max(top_speed(m) for m in motors),
         "the largest catalogue motor",
+    )
+
+
+def motor_rows(req: Requirements, motor: Motor) -> tuple[Constraint, ...]:
+    """:func:`motor_constraints` of one catalogue motor at the requirement's speed."""
+    return motor_constraints(
+        req, continuous_torque_at(motor, req.speed), peak_torque_at(motor, req.speed), top_speed(motor), motor.name
     )
 
 
@@ -313,6 +377,12 @@ class DriveResult:
     peak_checked : bool
         The chosen motor's catalogue row gives a peak torque (else the peak is not checked: say so).
     """
+
+    @property
+    def fits(self) -> bool:
+        """A catalogue motor carries the pump (``motor`` is not None); a design that asks for a motor fails
+        without one."""
+        return self.motor is not None
 
     speed: float
     torque_peak: float
@@ -347,6 +417,8 @@ class DriveResult:
             "motor_peak_torque_Nm": m.peak_torque if m else math.nan,
             "motor_rated_speed_rpm": m.rated_speed / RPM if m else math.nan,
             "motor_max_speed_rpm": m.max_speed / RPM if m else math.nan,
+            "motor_continuous_torque_at_speed_Nm": continuous_torque_at(m, self.speed) if m else math.nan,
+            "motor_peak_torque_at_speed_Nm": peak_torque_at(m, self.speed) if m else math.nan,
             "motor_inertia_kg_cm2": m.inertia * 1e4 if m else math.nan,
             "motor_peak_checked": self.peak_checked,
             "motor_source": m.source if m else "",
@@ -356,13 +428,15 @@ class DriveResult:
 
 
 def _fits(motor: Motor, torque_rms: float, torque_limit: float, speed: float) -> str:
-    """Empty when ``motor`` carries the duty, else the first reason it does not."""
-    if torque_rms > motor.continuous_torque:
-        return f"rms torque {torque_rms:.3g} N m > continuous {motor.continuous_torque:.3g} N m"
-    if math.isfinite(motor.peak_torque) and torque_limit > motor.peak_torque:
-        return f"torque at p_max {torque_limit:.3g} N m > peak {motor.peak_torque:.3g} N m"
-    if speed > motor.rated_speed * (1.0 + 1e-9):
-        return f"speed {speed / RPM:.4g} rpm > rated {motor.rated_speed / RPM:.4g} rpm"
+    """Empty when ``motor`` carries the duty on its speed-torque curve, else the first reason it does not."""
+    if speed > top_speed(motor) * (1.0 + 1e-9):
+        return f"speed {speed / RPM:.4g} rpm > maximum {top_speed(motor) / RPM:.4g} rpm"
+    continuous = continuous_torque_at(motor, speed)
+    if torque_rms > continuous:
+        return f"rms torque {torque_rms:.3g} N m > continuous {continuous:.3g} N m at {speed / RPM:.4g} rpm"
+    peak = peak_torque_at(motor, speed)
+    if math.isfinite(peak) and torque_limit > peak:
+        return f"torque at p_max {torque_limit:.3g} N m > peak {peak:.3g} N m at {speed / RPM:.4g} rpm"
     return ""
 
 
@@ -377,26 +451,34 @@ def choose_motor(
     return None, f"no catalogue motor fits (largest, {largest.name}: {_fits(largest, torque_rms, torque_limit, speed)})"
 
 
-def size_drive(
-    point: DesignPoint, params: Params, N: int, req: Requirements, motors: tuple[Motor, ...] | None = None
+def drive_from_torques(
+    torques: Any, torque_limit: float, speed: float, motors: tuple[Motor, ...] | None = None
 ) -> DriveResult:
-    """Shaft torque and power of the pump ``point`` over the requirement's duty and at ``p_max``; the motor."""
-    torques = np.array([float(t) for t in shaft_torques(point, params, N, req)])
-    power = torques * req.speed
-    t_lim = float(limit_torque(point, params, N, req))
+    """The :class:`DriveResult` of shaft torques over one duty period (equal steps) [N m], the torque at ``p_max``
+    [N m] and the speed [rad/s]; the motor chosen from ``motors`` (default the bundled catalogue)."""
+    torques = np.asarray([float(t) for t in torques])
+    power = torques * speed
     rms = float(np.sqrt(np.mean(torques**2)))
-    motor, reason = choose_motor(motors if motors is not None else load_motors(), rms, t_lim, req.speed)
+    motor, reason = choose_motor(motors if motors is not None else load_motors(), rms, torque_limit, speed)
     return DriveResult(
-        speed=req.speed,
+        speed=speed,
         torque_peak=float(np.max(np.abs(torques))),
         torque_rms=rms,
         torque_mean=float(np.mean(torques)),
         power_peak=float(np.max(np.abs(power))),
         power_rms=float(np.sqrt(np.mean(power**2))),
         power_mean=float(np.mean(power)),
-        torque_limit=t_lim,
-        power_limit=t_lim * req.speed,
+        torque_limit=torque_limit,
+        power_limit=torque_limit * speed,
         motor=motor,
         reason=reason,
         peak_checked=motor is not None and math.isfinite(motor.peak_torque),
     )
+
+
+def size_drive(
+    point: DesignPoint, params: Params, N: int, req: Requirements, motors: tuple[Motor, ...] | None = None
+) -> DriveResult:
+    """Shaft torque and power of the vane pump ``point`` over the requirement's duty and at ``p_max``; the motor."""
+    torques = shaft_torques(point, params, N, req)
+    return drive_from_torques(torques, float(limit_torque(point, params, N, req)), req.speed, motors)

@@ -184,7 +184,9 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
         A row per constraint (``to_frame()`` gives ``constraint, value, limit, unit, sense, margin_pct, ok``).
 
     A ``[pump] type = "piston"`` study is checked against the piston pump's registry
-    (:func:`vdesign.design.piston.piston_registry`, with the study's ``leakage_coefficient``); it has no drive.
+    (:func:`vdesign.design.piston.piston_registry`, with the study's ``leakage_coefficient``) and its drive from
+    the plant's torque model (:func:`study_drive`, :func:`drive_rows`). A vane study's ``[pump] pump_constant``
+    and ``leakage_coefficient`` replace the geometry's model values, as in the plant.
 
     Raises
     ------
@@ -196,31 +198,89 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     if study.pump.type == "piston":
         return _run_piston_check(study, motors)
     vane_geometry(study)  # the geometry check every command shares: what `pump` refuses, `check` refuses
-    from vdesign.drive import load_motors, motor_constraints, size_drive
+    from vdesign.drive import load_motors, motor_rows, size_drive
 
-    req = requirements_from_study(study)
+    req = _with_pump_numbers(study, requirements_from_study(study))
     point = point_from_study(study, req)
     params, N = Params.of(req), study.pump.need("vane_count", "vdesign check")
     catalogue = load_motors(motors) if motors is not None or not req.motors else req.motors
     drive = size_drive(point, params, N, req, catalogue)
     motor = drive.motor or max(catalogue, key=lambda m: m.continuous_torque)
-    checks = motor_constraints(req, motor.continuous_torque, motor.peak_torque, motor.rated_speed, motor.name)
-    result = constraint_table(constraint_registry(req) + checks, point, params, N)
+    result = constraint_table(constraint_registry(req) + motor_rows(req, motor), point, params, N)
     return CheckResult(result.rows, result.vane_count, point, req, drive)
+
+
+def _with_pump_numbers(study: Study, req: Requirements) -> Requirements:
+    """``req`` with the study's ``[pump] pump_constant`` and ``leakage_coefficient`` (identified values the plant
+    takes in place of the geometry's model, :func:`vdesign.actuator.pump_numbers`), so `check` and `simulate`
+    judge one pump."""
+    from dataclasses import replace
+
+    k_p = getattr(study.pump, "pump_constant", None)
+    l_f = study.pump.leakage_coefficient
+    return replace(
+        req,
+        pump_constant=None if k_p is None else float(k_p),
+        leakage_coefficient=None if l_f is None else float(l_f),
+    )
 
 
 def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
     """Every requirement constraint for the study's swashplate piston pump (ehss eqs 15-18)."""
     from vdesign.design.piston import piston_point_from_study, piston_registry, piston_requirements
+    from vdesign.drive import load_motors
     from vdesign.pump_report import build_pump
-    from vdesign.study import StudyError
 
-    if motors is not None:
-        raise StudyError("--motors: the motor catalogue sizes the vane pump's drive, not a piston pump's")
     pump = build_pump(study)  # the geometry check `vdesign pump` makes: a count below 1, an angle beyond 90 deg
     req = requirements_from_study(study)
     point = piston_point_from_study(study, req)
     N = study.pump.need("piston_count", "vdesign check")
     leakage = float(pump.leakage_coefficient())
-    result = constraint_table(piston_registry(req, piston_requirements(study), leakage), point, Params.of(req), N)
-    return CheckResult(result.rows, N, point, req, None)
+    catalogue = load_motors(motors) if motors is not None or not req.motors else req.motors
+    drive = study_drive(study, req, catalogue)
+    motor = drive.motor or max(catalogue, key=lambda m: m.continuous_torque)
+    registry = piston_registry(req, piston_requirements(study), leakage)
+    rows = constraint_table(registry, point, Params.of(req), N).rows
+    return CheckResult(rows + drive_rows(req, motor, drive), N, point, req, drive)
+
+
+def drive_rows(req: Requirements, motor: Any, drive: DriveResult) -> tuple[CheckRow, ...]:
+    """The rows of :func:`vdesign.drive.motor_rows` for ``motor`` on the numbers of ``drive`` (a pump whose drive
+    comes from the plant's torque model, :func:`study_drive`)."""
+    from vdesign.drive import motor_rows
+
+    values = {"motor_thermal": drive.torque_rms, "motor_peak": drive.torque_limit, "motor_speed": drive.speed}
+    out = []
+    for c in motor_rows(req, motor):
+        value, limit = values[c.name], float(c.limit_value(None, None, None))
+        margin = 1.0 - value / limit
+        out.append(CheckRow(c.name, value * c.factor, limit * c.factor, c.unit, c.sense, margin,
+                            margin >= -CHECK_TOLERANCE, c.description))  # fmt: skip
+    return tuple(out)
+
+
+def study_drive(study: Study, req: Requirements, motors: Any = None) -> DriveResult:
+    """The drive of the study's own pump from the actuator model: the plant's shaft-torque model
+    (:class:`vdesign.plants.pump_cylinder.PumpTorque` of :func:`vdesign.assemble.pump_plant_from_study`, whatever
+    losses the pump provides), its ``k_p`` and ``L_f`` and the circuit's charge, on the requirement's duty
+    (:func:`vdesign.actuator.duty_shaft_torques`); at ``p_max`` the full flow ``k_p y_max``."""
+    from vdesign.actuator import duty_samples, duty_shaft_torques, shaft_torque, torque_loss
+    from vdesign.assemble import pump_plant_from_study
+    from vdesign.drive import DUTY_SAMPLES, drive_from_torques
+
+    plant = pump_plant_from_study(study)
+    torque = plant.torque
+    assert torque is not None  # every pump-cylinder plant carries its pump's torque model
+    force, vel, _ = duty_samples(req.load(), req.amplitude, req.frequency, DUTY_SAMPLES)
+    cyl = plant.cylinder
+    charge = plant.precharge
+
+    def loss(dp: Any) -> Any:
+        return torque_loss(torque, dp)
+
+    torques = duty_shaft_torques(
+        force, vel, cyl.area_a, cyl.area_b, charge, req.single_rod, plant.leakage_coefficient, torque.speed, loss
+    )
+    full = plant.pump_constant * plant.stator.travel
+    limit = shaft_torque(full * req.max_pressure, torque.speed, torque_loss(torque, req.max_pressure))
+    return drive_from_torques(torques, float(limit), torque.speed, motors)

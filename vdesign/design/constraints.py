@@ -181,15 +181,22 @@ def peak_load_force(req: Requirements, p: Any) -> Any:
 def side_load_forces(req: Requirements, p: Any) -> tuple[Any, Any]:
     """Peak push (side A) and pull (side B) of the load on the duty [N], both positive.
 
-    Without ``[[load.profile]]`` both are :func:`peak_load_force` (a sine demands both). With profiles they are
-    the whole load's sampled peaks ``req.profile_push``, ``req.profile_pull``
-    (:func:`vdesign.design.requirements.duty_side_forces`) at the study's duty, moved with the parameters ``p`` as
-    the sine's closed form moves (``+ peak_load_force(p) - peak_load_force(nominal)``), so the sensitivities to the
-    duty's amplitude and frequency stay those of the sine.
+    The load's sign convention (:mod:`vdesign.hydraulics.load`): positive opposes +x and is held by side A. Without
+    ``[[load.profile]]``, the sine's closed form :func:`peak_load_force` ``S + F_c`` about the constant load force
+    ``F_0`` (``[load] force`` plus the spring preload): push ``max(F_0 + S, 0) + F_c``, pull
+    ``max(S - F_0, 0) + F_c`` (both ``S + F_c`` without a constant force: a sine demands both). With profiles they
+    are the whole load's sampled peaks ``req.profile_push``, ``req.profile_pull``
+    (:func:`vdesign.design.requirements.duty_side_forces`, ``F_0`` included) at the study's duty, moved with the
+    parameters ``p`` as the sine's closed form moves (``+ peak_load_force(p) - peak_load_force(nominal)``), so the
+    sensitivities to the duty's amplitude and frequency stay those of the sine.
     """
     peak = peak_load_force(req, p)
     if math.isnan(req.profile_push):
-        return peak, peak
+        if req.force == 0.0:
+            return peak, peak
+        ns = math_for(peak)
+        sine = peak - req.coulomb
+        return ns.maximum(req.force + sine, 0.0) + req.coulomb, ns.maximum(sine - req.force, 0.0) + req.coulomb
     shift = peak - peak_load_force(req, req)
     return req.profile_push + shift, req.profile_pull + shift
 
@@ -308,7 +315,7 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
         # [[load.profile]] the push and pull are the whole load's peaks along the duty (side_load_forces)
         ns = math_for(d.bore, p.frequency, p.amplitude)
         a_a, a_b = req.areas(d.bore)
-        if math.isnan(req.profile_push):
+        if math.isnan(req.profile_push) and req.force == 0.0:
             peak = peak_load_force(req, p)
             if not req.single_rod:
                 return peak / a_a
@@ -362,7 +369,8 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
             lambda d, p, N: p.max_pressure,
             "bar",
             "<=",
-            "peak load pressure of the duty sine, a sqrt((k - m w^2)^2 + (b w)^2) + F_c over A, within p_max",
+            "peak load pressure of the duty sine, a sqrt((k - m w^2)^2 + (b w)^2) + F_c about the constant load F_0 "
+            "(and the profiles) over the loaded side's area, within p_max",
         ),
         "volumetric_efficiency": Constraint(
             "volumetric_efficiency",

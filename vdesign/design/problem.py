@@ -60,6 +60,7 @@ from vdesign.design.constraints import (
     stator_gain,
 )
 from vdesign.design.requirements import PARAMETERS, Requirements
+from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 from vdesign.pumps.losses import (
     Clearances,
     leakage_paths,
@@ -433,14 +434,11 @@ def ripple_fraction(
 
 
 def _duty_forces(req: Requirements, samples: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """Load force [N] and rod speed [m/s] at the midpoints of ``samples`` steps of one duty period."""
-    w = TWO_PI * req.frequency
-    t = (np.arange(samples) + 0.5) / (samples * req.frequency)
-    pos = req.amplitude * np.sin(w * t)
-    vel = req.amplitude * w * np.cos(w * t)
-    acc = -req.amplitude * w**2 * np.sin(w * t)
-    force = req.mass * acc + req.viscous * vel + req.spring * pos + req.coulomb * np.sign(vel)
-    return force, vel, 1.0 / (samples * req.frequency)
+    """Actuator force [N] and rod speed [m/s] at the midpoints of ``samples`` steps of one duty period, and the step
+    [s] (:func:`vdesign.actuator.duty_samples`: the requirement's whole load on its duty sine)."""
+    from vdesign.actuator import duty_samples
+
+    return duty_samples(req.load(), req.amplitude, req.frequency, samples)
 
 
 def cycle_input_energy(point: DesignPoint, params: Params, N: Any, req: Requirements, samples: int = 32) -> Any:
@@ -466,12 +464,14 @@ def cycle_input_energy(point: DesignPoint, params: Params, N: Any, req: Requirem
 
     Notes
     -----
-    Steady-state power balance of the pump-controlled cylinder on the sine ``a sin(2 pi f t)``: the load
-    force ``F = m a'' + b v + k x + F_c sign v`` sets ``p = F/A``; the pump delivers ``A v`` plus the leakage
-    ``C p`` (:func:`vdesign.pumps.losses.leakage_paths`), so its hydraulic power is ``F v + C p^2``;
-    viscous drag (:func:`vdesign.pumps.losses.viscous_drag`), vane-tip friction
-    (:func:`vdesign.pumps.losses.vane_tip_friction_torque`) and the seal torque act at the shaft speed.
-    Energy the load returns (inertia, spring) is credited back, as a displacement-controlled pump regenerates.
+    Steady-state power balance of the pump-controlled cylinder on the sine ``a sin(2 pi f t)``: the actuator force
+    ``F = m a'' + F_load(x, v, t)`` (:func:`vdesign.hydraulics.load.actuator_force`, the plant's load) sets
+    ``dp`` with the circuit's charge (:func:`vdesign.actuator.pressure_difference`); the pump delivers the loaded
+    chamber's flow plus the leakage ``C dp`` (:func:`vdesign.pumps.losses.leakage_paths`), so its hydraulic power
+    is ``(F - u) v + C dp^2`` (:func:`vdesign.actuator.duty_shaft_torques`; ``u`` the charge on the unequal areas of
+    a single rod, 0 otherwise); viscous drag (:func:`vdesign.pumps.losses.viscous_drag`), vane-tip friction
+    (:func:`vdesign.pumps.losses.vane_tip_friction_torque`) and the seal torque act at the shaft speed. Energy the
+    load returns (inertia, spring) is credited back, as a displacement-controlled pump regenerates.
     """
     force, vel, dt, steady, varying = _duty_power_terms(point, params, N, req, samples)
     energy = float(np.sum(force * vel) * dt) + steady * dt * samples
@@ -484,20 +484,26 @@ def _duty_power_terms(
     point: DesignPoint, params: Params, N: Any, req: Requirements, samples: int
 ) -> tuple[Any, Any, float, Any, list[Any]]:
     """The pieces of the duty's shaft power shared by :func:`cycle_input_energy` and :func:`duty_shaft_power`:
-    load force and velocity at the midpoints, the step, the pressure-independent shaft power
-    ``omega (T_drag + T_seal)`` and, per midpoint, ``C p_k^2 + omega T_tip(p_k)`` with ``p_k = F_k / A`` (cap area
-    pushing, annulus pulling)."""
+    actuator force and velocity at the midpoints, the step, the pressure-independent shaft power
+    ``omega (T_drag + T_seal)`` and, per midpoint, ``C dp_k^2 + omega T_tip(dp_k) - u v_k`` with ``dp_k`` the
+    pressure difference that holds ``F_k`` (:func:`vdesign.actuator.pressure_difference`): the terms of
+    :func:`vdesign.actuator.duty_shaft_torques` times the speed, with the vane pump's loss torque."""
+    from vdesign.actuator import pressure_difference
+
     force, vel, dt = _duty_forces(req, samples)
     a_a, a_b = req.areas(point.bore)
+    charge = charge_used(req, point, params) if req.single_rod else 0.0
+    unequal = (charge - AMBIENT_PRESSURE) * (a_a - a_b) if req.single_rod else 0.0
     slot = req.slot_depth_ratio * point.r
     clear = params.clearances
-    leak = leakage_paths(point.R, point.r, point.W, point.L, N, slot, clear, req.viscosity).total
+    leak = vane_terms(req).leakage(point, params, N)
     drag = viscous_drag(point.R, point.r, point.W, point.L, N, req.shaft_radius, clear, req.viscosity, req.speed)
     varying = []
-    for f_k in force:
-        p = f_k / (a_a if f_k >= 0.0 else a_b)
+    for f_k, v_k in zip(force, vel, strict=True):
+        p = pressure_difference(f_k, a_a, a_b, charge, req.single_rod)
         tip = vane_tip_friction_torque(p, point.R, point.r, point.W, point.L, N, slot, req.speed, req.losses)
-        varying.append(leak * p**2 + req.speed * tip)
+        term = leak * p**2 + req.speed * tip
+        varying.append(term - unequal * v_k if req.single_rod else term)
     return force, vel, dt, req.speed * (drag.total + req.losses.seal_torque), varying
 
 
@@ -508,8 +514,10 @@ def duty_shaft_power(
 
     The terms :func:`cycle_input_energy` sums (both from :func:`_duty_power_terms`; the energy keeps its own
     summation order, which the epsilon schedule's resume relies on bit for bit):
-    ``P_k = F_k v_k + C p_k^2 + omega (T_drag + T_tip(p_k) + T_seal)`` with ``p_k = F_k / A`` (cap area pushing,
-    annulus pulling); a negative ``P_k`` is power the load returns through the pump.
+    ``P_k = (F_k - u) v_k + C dp_k^2 + omega (T_drag + T_tip(dp_k) + T_seal)`` with ``dp_k`` the pressure
+    difference that holds ``F_k`` (:func:`vdesign.actuator.pressure_difference`), i.e. ``omega`` times the plant's
+    shaft torque model (:func:`vdesign.actuator.duty_shaft_torques`); a negative ``P_k`` is power the load returns
+    through the pump.
     Each entry is a number or a CasADi expression.
     """
     force, vel, dt, steady, varying = _duty_power_terms(point, params, N, req, samples)
@@ -527,11 +535,18 @@ def vane_terms(req: Requirements) -> PumpTerms:
     speed = req.speed
 
     def leak(d: DesignPoint, p: Params, N: Any) -> Any:
+        if req.leakage_coefficient is not None:  # the study's identified L_f (vdesign check), as the plant's
+            return req.leakage_coefficient + 0.0 * d.R
         slot = req.slot_depth_ratio * d.r
         return leakage_paths(d.R, d.r, d.W, d.L, N, slot, p.clearances, req.viscosity).total
 
+    def ideal(d: DesignPoint, x: Any, N: Any) -> Any:
+        if req.pump_constant is not None:  # the study's identified k_p (vdesign check), as the plant's Q = k_p y
+            return req.pump_constant * x
+        return flow(x, d.R, d.r, d.W, d.L, N, speed)
+
     return PumpTerms(
-        flow=lambda d, x, N: flow(x, d.R, d.r, d.W, d.L, N, speed),
+        flow=ideal,
         control=lambda d: d.x_max,
         leakage=leak,
         internal_volume=lambda d, N: pump_internal_volume(d.R, d.r, d.L),

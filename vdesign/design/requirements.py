@@ -37,7 +37,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdesign.fluids import effective_bulk_modulus
 from vdesign.hydraulics.circuit import CircuitSpec
 from vdesign.pumps.losses import Clearances, LossParameters
 from vdesign.pumps.vane import Construction
@@ -185,8 +184,22 @@ class Requirements:
     profile_push, profile_pull : float
         With ``[[load.profile]]``: the peak pushing force (opposing +x, held by side A) and the peak pulling force
         (held by side B, as a positive number) of the whole load along the duty, ``max_t (+-)(m x'' + b x' + k
-        (x - x_0) + F_profile(t, x(t))) + F_c`` on ``x(t) = x_0 + a sin(2 pi f t)`` (:func:`duty_side_forces`) [N];
-        bore-independent. NaN without profiles (the design then uses the sine's closed form alone).
+        (x - x_0) + F_0 + F_profile(t, x(t))) + F_c`` on ``x(t) = x_0 + a sin(2 pi f t)`` (:func:`duty_side_forces`)
+        [N]; bore-independent. NaN without profiles (the design then uses the sine's closed form with ``F_0``).
+    force : float
+        The constant load force ``F_0``: ``[load] force`` plus the spring ``preload`` [N], positive opposing +x
+        (:mod:`vdesign.hydraulics.load`; gravity on a lift that extends upwards is ``m g``).
+    coulomb_velocity : float
+        The smoothing velocity of Coulomb friction (``[load] coulomb_velocity``) [m/s].
+    profiles : tuple of ForceProfile
+        The ``[[load.profile]]`` tables.
+    piston_area : float or None
+        ``[cylinder] piston_area``: the cap-side area [m^2] in place of the bore's (the rod side is it less the rod
+        area for a single rod, equal for a double rod), as the plant's cylinder.
+    pump_constant, leakage_coefficient : float or None
+        ``vdesign check`` of a study whose ``[pump]`` gives them (identified values): ``k_p`` [m^2/s] replaces the
+        geometry's ideal flow per offset, ``L_f`` [m^3/(s Pa)] its gap leakage, as in the plant; None in a design
+        (it sizes the geometry's own).
     """
 
     bore_bounds: tuple[float, float]
@@ -235,9 +248,33 @@ class Requirements:
     profile_pressure_rms: float = 0.0
     profile_push: float = math.nan
     profile_pull: float = math.nan
+    force: float = 0.0
+    coulomb_velocity: float = 1.0e-3
+    profiles: tuple[Any, ...] = ()
+    piston_area: float | None = None
+    pump_constant: float | None = None
+    leakage_coefficient: float | None = None
+
+    def load(self) -> Any:
+        """The load as a :class:`vdesign.hydraulics.load.Load` (numbers only; the sign convention there)."""
+        from vdesign.hydraulics.load import Load
+
+        return Load(
+            mass=self.mass,
+            viscous=self.viscous,
+            coulomb=self.coulomb,
+            coulomb_velocity=self.coulomb_velocity,
+            spring=self.spring,
+            force=self.force,
+            profiles=self.profiles,
+        )
 
     def areas(self, bore: Any) -> tuple[Any, Any]:
-        """``(a_a, a_b)`` at ``bore`` [m^2] (:func:`cylinder_areas`)."""
+        """``(a_a, a_b)`` at ``bore`` [m^2] (:func:`cylinder_areas`; ``piston_area`` when given)."""
+        if self.piston_area is not None:
+            rod_area = math.pi / 4.0 * self.rod**2
+            a_a = self.piston_area + 0.0 * bore
+            return a_a, (a_a - rod_area if self.single_rod else a_a)
         return cylinder_areas(bore, self.rod, self.single_rod)
 
     @property
@@ -269,6 +306,23 @@ def _first(*values: Any) -> Any:
         if value is not None:
             return value
     return None
+
+
+def _one(key: str, value: Any, section: Any, other: str) -> Any:
+    """``[requirements] key`` or its fall-back ``other`` (a dotted key): one quantity, so two different values are
+    refused (a StudyError naming both); the fall-back counts only when the study wrote it."""
+    from vdesign.study import StudyError
+
+    name, field_name = other.split(".")
+    written = section is not None and field_name in section.model_fields_set
+    fallback = getattr(section, field_name) if section is not None else None
+    if value is not None and written and fallback is not None:
+        a, b = float(value), float(fallback)
+        if abs(a - b) > 1e-9 * max(abs(a), abs(b)):
+            raise StudyError(
+                f"requirements.{key} ({a:g}) and {other} ({b:g}) give one quantity two values (SI): give one of them"
+            )
+    return value if value is not None else fallback
 
 
 def _given(key: str, *values: Any) -> Any:
@@ -327,9 +381,9 @@ def requirements_from_study(study: Study) -> Requirements:
     if rq.bore_range is not None:
         bore_bounds = (float(rq.bore_range[0]), float(rq.bore_range[1]))
     else:
-        bore = float(_given("bore", rq.bore, cyl.bore))
+        bore = float(_given("bore", _one("bore", rq.bore, cyl, "cylinder.bore")))
         bore_bounds = (bore, bore)
-    rod = float(_first(rq.rod, cyl.rod))
+    rod = float(_one("rod", rq.rod, cyl, "cylinder.rod"))
     if rod >= bore_bounds[0]:
         # name the keys the user wrote: a rod or bore in [requirements] overrides the [cylinder] one
         rod_key = "requirements.rod" if rq.rod is not None else "cylinder.rod"
@@ -342,7 +396,7 @@ def requirements_from_study(study: Study) -> Requirements:
             f"{rod_key}: the rod ({rod * 1e3:g} mm) must be smaller than the bore ({bore_key}, "
             f"{bore_bounds[0] * 1e3:g} mm)"
         )
-    stroke = float(_given("stroke", rq.stroke, cyl.stroke))
+    stroke = float(_given("stroke", _one("stroke", rq.stroke, cyl, "cylinder.stroke")))
     # the duty a sin(2 pi f t) about the trajectory's offset must stay inside the stroke (a requirement no pump
     # can meet otherwise, found here before any optimisation; the verification runs the centred duty)
     amplitude = float(_given("amplitude", rq.amplitude, None if traj.amplitude is None else abs(traj.amplitude)))
@@ -380,36 +434,43 @@ def requirements_from_study(study: Study) -> Requirements:
     fluid = build_fluid(study)  # the one study -> liquid rule: preset, temperature, overrides
     vane = design_pump(study) == "vane"
     max_pressure = float(rq.need("max_pressure", "design and check"))
-    if rq.bulk_modulus is not None:
-        bulk = float(rq.bulk_modulus)
-    elif fl.effective_bulk_modulus is not None:
-        bulk = float(fl.effective_bulk_modulus)
-    else:
-        volume = dead + piston_area(bore_bounds[0], rod) * stroke / 2.0
-        bulk = effective_bulk_modulus(
-            fluid.bulk_modulus,
-            fl.reference_pressure + 0.5 * max_pressure,
-            air_fraction=fl.air_fraction,
-            reference_pressure=fl.reference_pressure,
-            polytropic_index=fl.polytropic_index,
-            compliance=fl.hose_compliance,
-            volume=max(volume, 1e-9),
-        )
+    given_bulk = _one("bulk_modulus", rq.bulk_modulus, fl, "fluid.effective_bulk_modulus")
+    if given_bulk is not None:
+        bulk = float(given_bulk)
+    else:  # the one rule of the actuator model: the modulus at the charge the lines rest at
+        from vdesign.actuator import bulk_modulus
+
+        bulk = bulk_modulus(study, dead + piston_area(bore_bounds[0], rod) * stroke / 2.0)
     base = Clearances()
     clearances = Clearances(
-        axial=float(_first(rq.axial_clearance, pump.axial_clearance, base.axial)),
-        tip=float(_first(rq.tip_clearance, pump.tip_clearance, base.tip)),
-        side=float(_first(rq.side_clearance, pump.side_clearance, base.side)),
+        axial=float(_first(_one("axial_clearance", rq.axial_clearance, pump, "pump.axial_clearance"), base.axial)),
+        tip=float(_first(_one("tip_clearance", rq.tip_clearance, pump, "pump.tip_clearance"), base.tip)),
+        side=float(_first(_one("side_clearance", rq.side_clearance, pump, "pump.side_clearance"), base.side)),
     )
-    mass = float(_given("mass", rq.mass, load.mass))
+    mass = float(_given("mass", _one("mass", rq.mass, load, "load.mass")))
     viscous, coulomb, spring = (
-        float(_first(rq.viscous, load.viscous)),
-        float(_first(rq.coulomb, load.coulomb)),
-        float(_first(rq.spring, load.spring)),
+        float(_one("viscous", rq.viscous, load, "load.viscous")),
+        float(_one("coulomb", rq.coulomb, load, "load.coulomb")),
+        float(_one("spring", rq.spring, load, "load.spring")),
+    )
+    from vdesign.actuator import load_profiles
+    from vdesign.hydraulics.load import Load
+
+    # the study's load (sign convention of vdesign.hydraulics.load) with the requirement's values; the preload is
+    # a constant force like [load] force (the spring's force at x = 0)
+    the_load = Load(
+        mass=mass,
+        viscous=viscous,
+        coulomb=coulomb,
+        coulomb_velocity=load.coulomb_velocity,
+        spring=spring,
+        force=float(load.force + load.preload),
+        profiles=load_profiles(study),
     )
     profile_peak, profile_rms, profile_push, profile_pull = _profile_pressures(
-        study, bore_bounds[1], rod, amplitude, offset, frequency, max_pressure, (mass, viscous, coulomb, spring)
+        study, bore_bounds[1], rod, amplitude, offset, frequency, max_pressure, the_load
     )
+    force_limit = _one("stator_force_limit", rq.stator_force_limit, stator, "stator.force_limit")
     return Requirements(
         bore_bounds=bore_bounds,
         rod=rod,
@@ -421,7 +482,7 @@ def requirements_from_study(study: Study) -> Requirements:
         spring=spring,
         amplitude=amplitude,
         frequency=frequency,
-        speed=float(_given("speed", rq.speed, pump.speed)),
+        speed=float(_given("speed", _one("speed", rq.speed, pump, "pump.speed"))),
         max_pressure=max_pressure,
         min_volumetric_efficiency=float(rq.min_volumetric_efficiency),
         bandwidth=bandwidth,
@@ -430,16 +491,14 @@ def requirements_from_study(study: Study) -> Requirements:
         viscosity=float(fluid.viscosity),
         # the stator ring's force and moving mass are the vane pump's (its stator_force constraint); a piston
         # pump's swashplate actuator has no such constraint here, so they are not asked of a piston design
-        stator_force_limit=float(
-            _given("stator_force_limit", rq.stator_force_limit, stator.force_limit)
-            if vane
-            else _first(rq.stator_force_limit, stator.force_limit, math.nan)
+        stator_force_limit=float(_given("stator_force_limit", force_limit) if vane else _first(force_limit, math.nan)),
+        stator_bandwidth=float(
+            _given("stator_bandwidth", _one("stator_bandwidth", rq.stator_bandwidth, stator, "stator.bandwidth"))
         ),
-        stator_bandwidth=float(_given("stator_bandwidth", rq.stator_bandwidth, stator.bandwidth)),
         stator_moving_mass=float(
-            _given("stator_moving_mass", rq.stator_moving_mass, stator.mass)
+            _given("stator_moving_mass", _one("stator_moving_mass", rq.stator_moving_mass, stator, "stator.mass"))
             if vane
-            else _first(rq.stator_moving_mass, stator.mass, math.nan)
+            else _first(_one("stator_moving_mass", rq.stator_moving_mass, stator, "stator.mass"), math.nan)
         ),
         stator_friction=float(rq.stator_friction),
         clearances=clearances,
@@ -460,6 +519,7 @@ def requirements_from_study(study: Study) -> Requirements:
         stator_rate_limit=None if stator.rate_limit is None else float(stator.rate_limit),
         max_input_energy=None if rq.max_input_energy is None else float(rq.max_input_energy),
         single_rod=cyl.type == "single-rod",
+        piston_area=_piston_area(study, rq),
         circuit=_circuit_spec(study),
         vapour_pressure=float(fluid.vapour_pressure),
         motors=_catalogue(study),
@@ -467,6 +527,9 @@ def requirements_from_study(study: Study) -> Requirements:
         profile_pressure_rms=profile_rms,
         profile_push=profile_push,
         profile_pull=profile_pull,
+        force=the_load.force,
+        coulomb_velocity=the_load.coulomb_velocity,
+        profiles=the_load.profiles,
     )
 
 
@@ -489,28 +552,19 @@ def profile_load_pressure(profiles: tuple[Any, ...], areas: tuple[float, float],
     return float(np.max(pressure, initial=0.0)), float(np.sqrt(np.mean(pressure**2))) if pressure.size else 0.0
 
 
-def duty_side_forces(
-    profiles: tuple[Any, ...],
-    load: tuple[float, float, float, float],
-    t: Any,
-    amplitude: float,
-    offset: float,
-    frequency: float,
-) -> tuple[float, float]:
+def duty_side_forces(load: Any, t: Any, amplitude: float, offset: float, frequency: float) -> tuple[float, float]:
     """Peak pushing and pulling force [N] of the whole load along the duty ``x = x_0 + a sin(2 pi f t)`` at ``t`` [s].
 
-    ``F(t) = m x'' + b x' + k (x - x_0) + sum F_profile(t, x)`` (ehss eq 31 sign: positive opposes +x, held by side
-    A); push ``= max(max_t F, 0) + F_c``, pull ``= max(max_t -F, 0) + F_c``. Coulomb friction ``F_c`` is added at its
-    full value on both sides, as the sine's closed form :func:`vdesign.design.constraints.peak_load_force` does (it
-    may act either way at a reversal), and the spring is taken about the duty's centre as there, so with no profile
-    force the push and the pull are that closed form (to the sampling of ``t``).
+    ``F(t)`` is :func:`vdesign.hydraulics.load.actuator_force` without its Coulomb term (positive: side A holds it);
+    push ``= max(max_t F, 0) + F_c``, pull ``= max(max_t -F, 0) + F_c``. Coulomb friction ``F_c`` is added at its
+    full value on both sides, as the sine's closed form :func:`vdesign.design.constraints.side_load_forces` does (it
+    may act either way at a reversal), so with no profile force the push and the pull are that closed form (to the
+    sampling of ``t``).
 
     Parameters
     ----------
-    profiles : tuple of ForceProfile
-        The ``[[load.profile]]`` tables.
-    load : tuple of float
-        ``(m, b, F_c, k)``: mass [kg], viscous [N s/m], Coulomb [N], spring [N/m].
+    load : Load
+        The load (:class:`vdesign.hydraulics.load.Load`), its profiles included.
     t : array
         Sample times [s].
     amplitude, offset, frequency : float
@@ -520,23 +574,21 @@ def duty_side_forces(
     --------
     A 1 kg mass on a 1 mm, 10 Hz sine (closed form ``m a w^2 = 3.948 N``) with a 100 N push held throughout:
 
+    >>> from vdesign.hydraulics.load import Load
     >>> from vdesign.load_profile import ForceProfile
     >>> t = np.linspace(0.0, 0.1, 4001)
-    >>> [round(f, 3) for f in duty_side_forces((ForceProfile("time", (0.0,), (100.0,)),), (1.0, 0.0, 0.0, 0.0), t,
-    ...                                          1e-3, 0.0, 10.0)]
+    >>> load = Load(mass=1.0, profiles=(ForceProfile("time", (0.0,), (100.0,)),))
+    >>> [round(f, 3) for f in duty_side_forces(load, t, 1e-3, 0.0, 10.0)]
     [103.948, 0.0]
     """
-    from vdesign.load_profile import profile_force
+    from dataclasses import replace
 
-    mass, viscous, coulomb, spring = load
+    from vdesign.hydraulics.load import actuator_force, sine_motion
+
     t = np.asarray(t, dtype=float)
-    w = 2.0 * math.pi * frequency
-    s, c = np.sin(w * t), np.cos(w * t)
-    x = offset + amplitude * s
-    force = amplitude * (-mass * w**2 * s + viscous * w * c + spring * s)
-    for p in profiles:
-        force = force + np.asarray(profile_force(p, t, x), dtype=float)
-    return float(max(np.max(force), 0.0)) + coulomb, float(max(np.max(-force), 0.0)) + coulomb
+    x, v, a = sine_motion(amplitude, frequency, t, offset)
+    force = np.asarray(actuator_force(replace(load, coulomb=0.0), x, v, a, t), dtype=float) + 0.0 * t
+    return float(max(np.max(force), 0.0)) + load.coulomb, float(max(np.max(-force), 0.0)) + load.coulomb
 
 
 def _profile_pressures(
@@ -547,16 +599,16 @@ def _profile_pressures(
     offset: float,
     frequency: float,
     max_pressure: float,
-    load: tuple[float, float, float, float],
+    load: Any,
 ) -> tuple[float, float, float, float]:
     """``(profile_pressure_peak, profile_pressure_rms, profile_push, profile_pull)`` [Pa, Pa, N, N] along the duty
     ``offset + a sin(2 pi f t)`` over the trajectory's duration (else the longer of one duty period and the time
     profiles' span) at the control rate; a profile that alone needs ``max_pressure`` at the largest bore is refused.
-    ``load`` is ``(m, b, F_c, k)`` (:func:`duty_side_forces`); without profiles ``(0, 0, nan, nan)``."""
-    from vdesign.assemble import load_profiles
+    ``load`` is the requirement's :class:`vdesign.hydraulics.load.Load` (:func:`duty_side_forces`); without profiles
+    ``(0, 0, nan, nan)``."""
     from vdesign.study import StudyError
 
-    profiles = load_profiles(study)
+    profiles = load.profiles
     if not profiles:
         return 0.0, 0.0, math.nan, math.nan
     rate = study.simulation.control_rate
@@ -573,7 +625,7 @@ def _profile_pressures(
             f"{bore * 1e3:g} mm), not below requirements.max_pressure {max_pressure * 1e-5:.4g} bar: no pump can "
             "meet it"
         )
-    push, pull = duty_side_forces(profiles, load, t, amplitude, offset, frequency)
+    push, pull = duty_side_forces(load, t, amplitude, offset, frequency)
     return peak, rms, push, pull
 
 
@@ -592,15 +644,25 @@ def design_pump(study: Study) -> str:
     return study.pump.type
 
 
+def _piston_area(study: Study, rq: Any) -> float | None:
+    """``[cylinder] piston_area`` (None when not given); refused beside a ``bore_range`` (it fixes the area the
+    range would size)."""
+    from vdesign.study import StudyError
+
+    area = study.cylinder.piston_area
+    if area is not None and rq.bore_range is not None:
+        raise StudyError("cylinder.piston_area fixes the piston area that requirements.bore_range sizes: give one")
+    return None if area is None else float(area)
+
+
 def _circuit_spec(study: Study) -> CircuitSpec:
     """The study's circuit, its charge pressure None unless the study states it (then a design output)."""
     from dataclasses import replace
 
-    from vdesign.assemble import circuit_spec
+    from vdesign.actuator import circuit_spec, known_charge
 
     spec = circuit_spec(study)  # also rejects a single-rod cylinder on a closed circuit
-    given = study.circuit.charge_pressure is not None or "precharge" in (study.raw.get("cylinder") or {})
-    return spec if given else replace(spec, charge_pressure=None)
+    return replace(spec, charge_pressure=known_charge(study))
 
 
 def _catalogue(study: Study) -> tuple[Any, ...]:

@@ -1,5 +1,13 @@
 """The load the rod moves: mass, viscous and Coulomb friction, spring, constant force, force profiles.
 
+Sign convention (one for every load force of a study): ``+x`` is the direction the rod extends (side A, the cap
+side of a single rod, grows); every load force -- viscous and Coulomb friction, spring with its preload, the constant
+``force`` and the ``[[load.profile]]`` tables -- is positive when it **opposes** ``+x``, i.e. when the actuator must
+push (side A loaded) to hold it. Gravity on a lift whose rod extends upwards is ``force = m g`` (positive); a load
+that pulls the rod out is negative. :func:`actuator_force` is the force the actuator exerts along a motion ``x(t)``;
+the design (load pressure, charge, drive torque, input energy) and the plants read the load through it and
+:func:`load_forces`.
+
 Examples
 --------
 >>> load = Load(mass=10.0, viscous=400.0)
@@ -16,7 +24,7 @@ from typing import Any, NamedTuple
 from vdesign.load_profile import ForceProfile, profile_force
 from vdesign.symbolic import math_for
 
-__all__ = ["Load", "LoadForces", "load_forces"]
+__all__ = ["Load", "LoadForces", "load_forces", "actuator_force", "sine_motion"]
 
 
 @dataclass(frozen=True)
@@ -38,7 +46,7 @@ class Load:
     preload : float
         Spring force at ``x = 0`` [N], opposing +x when positive.
     force : float
-        Constant external force on the rod, positive in +x [N].
+        Constant load force on the rod (gravity, a process force), positive opposing +x [N] (module docstring).
     profiles : tuple of ForceProfile
         Load forces over time or position (:mod:`vdesign.load_profile`), positive opposing +x [N]; they add.
     """
@@ -88,12 +96,12 @@ def load_forces(load: Load, x: Any, v: Any, t: Any = None) -> LoadForces:
     -----
     Viscous ``b_p v``; Coulomb ``f_c tanh(v / v_s)`` (a smooth sign, so CVODES and the SMC's derivative of
     f_c exist; error against ``f_c sign(v)`` below 4 % for ``|v| > 2 v_s``); spring ``k x + F_0``; the
-    external force enters with its sign reversed (it is resisting when negative); the profiles
-    (:func:`vdesign.load_profile.profile_force`) add as they are, resisting. With ``t = None`` a time profile is
+    constant force and the profiles (:func:`vdesign.load_profile.profile_force`) are ``external``; all of them
+    oppose +x when positive (module docstring). With ``t = None`` a time profile is
     left out: that is a controller's model, which does not know the load's schedule; every plant passes ``t``.
     """
     ns = math_for(x, v)
-    external = -load.force + 0.0 * v
+    external = load.force + 0.0 * v
     for prof in load.profiles:
         if prof.axis == "position" or t is not None:
             external = external + profile_force(prof, t, x)
@@ -103,3 +111,46 @@ def load_forces(load: Load, x: Any, v: Any, t: Any = None) -> LoadForces:
         spring=load.spring * x + load.preload,
         external=external,
     )
+
+
+def actuator_force(load: Load, x: Any, v: Any, a: Any, t: Any = None) -> Any:
+    """Force the actuator exerts on the rod to move the load along ``x, v, a`` at ``t`` [N], positive in +x.
+
+    Parameters
+    ----------
+    load : Load
+        The load.
+    x, v, a : array_like
+        Position [m], velocity [m/s] and acceleration [m/s^2] of the rod.
+    t : array_like, optional
+        Time [s]; a time profile is left out without it (as :func:`load_forces`).
+
+    Returns
+    -------
+    F : array_like
+        ``m a + F_load(x, v, t)`` (thesis eq 4-1, ehss eq 31), the net hydraulic force ``p_a a_a - p_b a_b -
+        p_amb (a_a - a_b)`` the chambers must give; positive: side A holds it.
+
+    Examples
+    --------
+    A 400 kg lift held still (``force = m g``, +x up): the actuator pushes with ``m g``.
+
+    >>> round(float(actuator_force(Load(mass=400.0, force=400.0 * 9.80665), 0.0, 0.0, 0.0)), 3)
+    3922.66
+    """
+    return load.mass * a + load_forces(load, x, v, t).total
+
+
+def sine_motion(amplitude: float, frequency: float, t: Any, offset: float = 0.0) -> tuple[Any, Any, Any]:
+    """Position, velocity and acceleration of the duty ``x = x_0 + a sin(2 pi f t)`` at ``t`` [s] -> [m, m/s, m/s^2].
+
+    Examples
+    --------
+    >>> [round(float(q), 6) for q in sine_motion(0.01, 1.0, 0.25)]
+    [0.01, 0.0, -0.394784]
+    """
+    import numpy as np
+
+    w = 2.0 * np.pi * frequency
+    s, c = np.sin(w * np.asarray(t, dtype=float)), np.cos(w * np.asarray(t, dtype=float))
+    return offset + amplitude * s, amplitude * w * c, -amplitude * w**2 * s

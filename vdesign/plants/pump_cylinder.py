@@ -165,6 +165,9 @@ class PumpCylinderParams:
     air : EntrainedAir or None
         Entrained air: each chamber's modulus follows its pressure (:func:`chamber_modulus`); None: the
         constant ``bulk_modulus``.
+    initial_pressures : tuple of float or None
+        ``(P_a, P_b)`` at ``t = 0`` [Pa]: the pressures that hold a steady load at rest
+        (:func:`vdesign.actuator.holding_pressures`); None: both at the precharge.
     """
 
     cylinder: Cylinder
@@ -180,6 +183,7 @@ class PumpCylinderParams:
     torque: PumpTorque | None = None
     circuit: Circuit | None = None
     air: EntrainedAir | None = None
+    initial_pressures: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if not self.pump_constant > 0.0:
@@ -240,8 +244,10 @@ def state_scale(p: PumpCylinderParams) -> np.ndarray:
 
 
 def initial_state(p: PumpCylinderParams) -> np.ndarray:
-    """At rest at ``initial_position``, both chambers at the precharge, stator centred, accumulator charged."""
-    x0 = [p.initial_position, 0.0, p.precharge, p.precharge]
+    """At rest at ``initial_position``, the chambers at ``initial_pressures`` (else both at the precharge), stator
+    centred, accumulator charged."""
+    pa, pb = p.initial_pressures if p.initial_pressures is not None else (p.precharge, p.precharge)
+    x0 = [p.initial_position, 0.0, pa, pb]
     if p.stator.has_states:
         x0 += [0.0, 0.0]
     if p.circuit is not None and p.circuit.has_state:
