@@ -1187,6 +1187,8 @@ def defaults_used(study: Study, sections: tuple[str, ...]) -> list[str]:
         section = getattr(study, section_name)
         if section_name not in sections or section is None or key in section.model_fields_set:
             continue
+        if dotted == "cylinder.precharge" and not _precharge_used(study, sections):
+            continue
         value = getattr(section, key)
         shown = f"{value:g} {unit}".strip() if isinstance(value, float) else str(value)
         used.append(f"{dotted} = {shown} ({rule})")
@@ -1206,6 +1208,15 @@ def defaults_used(study: Study, sections: tuple[str, ...]) -> list[str]:
         )
         used.append(f"requirements.shaft_radius = {shaft * 1e3:.3g} mm ({rule})")
     return used
+
+
+def _precharge_used(study: Study, sections: tuple[str, ...]) -> bool:
+    """Whether a run of ``sections`` starts its lines at ``[cylinder] precharge``: a charged circuit runs at
+    ``[circuit] charge_pressure`` (which also replaces it in a closed one), and a design (``requirements``) of a
+    closed circuit without a stated charge runs at the least charge its duty needs (a design output it reports)."""
+    if study.circuit.type != "closed" or study.circuit.charge_pressure is not None:
+        return False
+    return "requirements" not in sections
 
 
 #: ``[efficiency] frequencies`` when the study gives none: these multiples of the duty frequency (one octave
