@@ -234,3 +234,48 @@ def test_design_with_the_catalogue_respects_the_largest_motor(tmp_path: Path) ->
     assert "margin_motor_peak_pct" in held.to_frame()
     limit = vd.drive(held.best_study, cat).torque_limit
     assert limit <= peak * (1 + 1e-6) < free_limit
+
+
+# ------------------------------------------------------------------------------- the speed-torque curve
+@pytest.mark.parametrize("rpm", [500.0, 3000.0, 4000.0, 5999.0, 6001.0])
+def test_the_motor_curve_is_flat_to_rated_then_constant_power_to_max(rpm: float) -> None:
+    """Continuous and peak torque at the rated value to 3000 rpm, then ``T 3000 / n`` (the rated output ``T w_r``
+    held) to 6000 rpm, 0 beyond (the rule stated in vdesign.drive, written out here)."""
+    from vdesign.drive import continuous_torque_at, peak_torque_at
+
+    m = Motor("m", math.nan, 2.0, 6.0, 3000 * RPM, math.nan, "test", max_speed=6000 * RPM)
+    factor = 0.0 if rpm > 6000 else min(1.0, 3000.0 / rpm)
+    assert continuous_torque_at(m, rpm * RPM) == pytest.approx(2.0 * factor, rel=1e-12)
+    assert peak_torque_at(m, rpm * RPM) == pytest.approx(6.0 * factor, rel=1e-12)
+
+
+def test_a_pump_above_the_rated_speed_runs_on_the_derated_torque() -> None:
+    """At 4500 rpm a motor rated 1 N m at 3000 rpm gives 2/3 N m: 0.7 N m rms needs the next one; the speed limit
+    is the 6000 rpm maximum, not the rated speed."""
+    small = Motor("small", math.nan, 1.0, 3.0, 3000 * RPM, math.nan, "test", max_speed=6000 * RPM)
+    large = Motor("large", math.nan, 1.2, 3.6, 3000 * RPM, math.nan, "test", max_speed=6000 * RPM)
+    chosen, _ = choose_motor((small, large), 0.6, 1.0, 4500 * RPM)
+    assert chosen is small  # 0.6 <= 2/3
+    chosen, _ = choose_motor((small, large), 0.7, 1.0, 4500 * RPM)
+    assert chosen is large  # 0.7 > 2/3 and <= 1.2 x 2/3 = 0.8
+    chosen, reason = choose_motor((small, large), 0.1, 0.1, 6500 * RPM)
+    assert chosen is None and "maximum 6000 rpm" in reason
+
+
+def test_design_fails_when_no_single_motor_carries_the_pump(tmp_path: Path) -> None:
+    """The largest continuous torque and the largest peak belong to different motors: the design's constraints
+    (against the largest of each) hold, but no one motor carries its pump, so `vdesign design` exits 1."""
+    cat = tmp_path / "motors.csv"
+    cat.write_text(
+        "name,rated_torque_Nm,peak_torque_Nm,rated_speed_rpm,max_speed_rpm\n"
+        "cool,0.2,0.2,3000,6000\n"  # carries the prototype's rms (about 0.08 N m), not its torque at p_max
+        "strong,0.05,5,3000,6000\n"  # carries the torque at p_max, not the rms
+    )
+    study = tmp_path / "s.toml"
+    text = (ROOT / "studies" / "prototype_design.toml").read_text()
+    study.write_text(text.replace('objective = "mass"', f'objective = "mass"\nmotor = "catalogue"\nmotors = "{cat}"'))
+    result = CliRunner().invoke(app, ["design", str(study), "-o", str(tmp_path / "out"), "--no-plots"])
+    assert result.exit_code == 1, result.output
+    assert "has no motor" in result.output and "no catalogue motor fits" in result.output
+    drive = pd.read_csv(tmp_path / "out" / "design_drive.csv")
+    assert drive["motor"].isna().all()

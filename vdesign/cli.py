@@ -457,7 +457,7 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
             if plots:
                 result.plot(run.file("design.png"), study.name)
             # the chosen pump's summary and drive, for the design sheet of vdesign report
-            _design_sheet_tables(result, study, run)
+            drive = _design_sheet_tables(result, study, run)
             _commit(run, solver_options=result.solver_options)
         best = result.best
         _table(f"design: {study.name} (best of {len(result.rows)} {result.count_name}s)", result.headline())
@@ -470,6 +470,8 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
             raise _fail(f"the chosen design failed verification: {verification.failure_reason()}", EXIT_FAILED)
         if robust is not None and not robust.passed:
             raise _fail(f"the robust design ({robust.method}) falls short: {robust.shortfall()}", EXIT_FAILED)
+        if drive is not None and study.design is not None and study.design.motor == "catalogue" and not drive.fits:
+            raise _fail(f"the chosen design has no motor: {drive.reason}", EXIT_FAILED)
 
 
 MotorsOpt = Annotated[
@@ -479,20 +481,22 @@ MotorsOpt = Annotated[
 ]  # fmt: skip
 
 
-def _design_sheet_tables(result: Any, study: Any, run: Any) -> None:
-    """Stage ``design_pump.csv`` and ``design_drive.csv`` of the best design (its pump summary and drive)."""
+def _design_sheet_tables(result: Any, study: Any, run: Any) -> Any:
+    """Stage ``design_pump.csv`` and ``design_drive.csv`` of the best design (its pump summary and drive); return
+    the drive (None without a best design)."""
     from vdesign.design import run_check
     from vdesign.design.verify import best_study
     from vdesign.io import write_csv
     from vdesign.pump_report import pump_report
 
     if result.best is None or result.best.point is None:
-        return
+        return None
     chosen = best_study(result, study)
     write_csv(pump_report(chosen).summary, run.file("design_pump.csv"))
     drive = run_check(chosen).drive
     if drive is not None:
         write_csv(drive.to_frame(), run.file("design_drive.csv"))
+    return drive
 
 
 @app.command()

@@ -474,7 +474,10 @@ COLUMNS: dict[str, str] = {
     "motor_continuous_torque_Nm": "the motor's continuous torque (rated torque, else standstill torque M0)",
     "motor_peak_torque_Nm": "the motor's peak torque (empty when its catalogue row gives none)",
     "motor_rated_speed_rpm": "the motor's rated speed",
-    "motor_max_speed_rpm": "the motor's maximum speed (reported; the continuous torque holds up to the rated speed)",
+    "motor_max_speed_rpm": "the motor's maximum speed (the speed limit; above the rated speed the torque falls at "
+    "constant power, vdesign.drive)",
+    "motor_continuous_torque_at_speed_Nm": "the motor's continuous torque at the pump speed (its speed-torque curve)",
+    "motor_peak_torque_at_speed_Nm": "the motor's peak torque at the pump speed (its speed-torque curve)",
     "motor_inertia_kg_cm2": "the motor's rotor moment of inertia",
     "motor_peak_checked": "the catalogue gives the motor's peak torque, so limit_torque_Nm was checked against it",
     "motor_source": "the datasheet the motor's catalogue row comes from",
