@@ -290,3 +290,21 @@ def test_check_reads_the_studys_leakage_coefficient():
     ideal = {r.constraint: r for r in run_check(_study("axis")).rows}
     leak = 1e-9 * 40e5 * 6e4  # L/min at p_max
     assert rows["net_flow"].value < ideal["net_flow"].value - 0.99 * leak
+
+
+def test_check_reads_the_piston_area_and_pump_reads_the_identified_numbers():
+    """``[cylinder] piston_area`` sets check's flow demand ``(1 + margin) a A 2 pi f`` (closed form), as the plant's
+    area; ``[pump] pump_constant`` and ``leakage_coefficient`` set ``vdesign pump``'s flow and leakage columns."""
+    from vdesign.pump_report import pump_report
+
+    data = tomllib.loads(AXIS)
+    data["cylinder"]["piston_area"] = "600 mm^2"
+    rows = {r.constraint: r for r in run_check(parse_study(data, name="area")).rows}
+    demand = 1.2 * 0.02 * 600e-6 * 2 * math.pi * 1.0 * 6e4  # L/min, default 20 % flow margin
+    assert rows["net_flow"].limit == pytest.approx(demand, rel=1e-9)
+    data = tomllib.loads(AXIS)
+    data["pump"] |= {"pump_constant": "0.05 m^2/s", "leakage_coefficient": "2e-12 m^3/(s*Pa)"}
+    summary = pump_report(parse_study(data, name="identified")).summary.iloc[0]
+    assert summary["pump_constant_m2_s"] == pytest.approx(0.05)
+    assert summary["max_flow_L_min"] == pytest.approx(0.05 * 1.72499997e-3 * 6e4)
+    assert summary["leakage_L_min_bar"] == pytest.approx(2e-12 * 6e4 * 1e5)

@@ -246,4 +246,31 @@ def pump_report(study: Study, points: int = 41) -> PumpReport:
     summary = pump.summary(rated).to_frame()
     curve = pump.curve(rated, points)
     ripple = pump.ripple(pump.max_control).to_frame()
+    if study.pump.type == "vane":
+        summary, curve = _identified(study, pump, rated, summary, curve)
     return PumpReport(summary, curve, ripple, rated, study.name)
+
+
+def _identified(study: Study, pump: Any, rated: float, summary: Any, curve: Any) -> tuple[Any, Any]:
+    """The summary and curve with ``[pump] pump_constant`` and ``leakage_coefficient`` in place of the geometry's
+    model values (:func:`vdesign.actuator.pump_numbers`, as ``simulate`` and ``check`` run the pump): the flow
+    ``k_p x`` and the leakage ``L_f dp`` follow them; ripple, torque and mass stay the geometry's."""
+    import numpy as np
+
+    from vdesign.actuator import pump_numbers
+
+    p = study.pump
+    if p.pump_constant is None and p.leakage_coefficient is None:
+        return summary, curve
+    k_p, l_f, travel = pump_numbers(study)
+    summary, curve = summary.copy(), curve.copy()
+    ideal = k_p * travel
+    summary["pump_constant_m2_s"] = k_p
+    summary["max_flow_L_min"] = ideal * 6e4
+    summary["displacement_cm3_rev"] = 2.0 * np.pi * ideal / pump.speed * 1e6
+    summary["leakage_L_min_bar"] = l_f * 6e4 * 1e5
+    summary["volumetric_efficiency_pct"] = max(ideal - l_f * rated, 0.0) / ideal * 100.0
+    offset = curve["offset_mm"].to_numpy() * 1e-3
+    curve["flow_L_min"] = k_p * offset * 6e4
+    curve["net_flow_L_min"] = (k_p * offset - l_f * rated * np.sign(offset)) * 6e4  # as VanePump.curve
+    return summary, curve
