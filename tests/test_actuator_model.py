@@ -264,8 +264,8 @@ def test_holding_pressures_closed_form():
     "section,key,value,req_key,req_value",
     [
         ("stator", "force_limit", "300 N", "stator_force_limit", "400 N"),
-        ("load", "mass", "10 kg", "mass", "12 kg"),
-        ("pump", "speed", "1500 rpm", "speed", "1750 rpm"),
+        ("stator", "bandwidth", "10 Hz", "stator_bandwidth", "12 Hz"),
+        ("pump", "tip_clearance", "8 um", "tip_clearance", "5 um"),
         ("fluid", "effective_bulk_modulus", "800 MPa", "bulk_modulus", "1 GPa"),
     ],
 )

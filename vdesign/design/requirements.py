@@ -309,8 +309,11 @@ def _first(*values: Any) -> Any:
 
 
 def _one(key: str, value: Any, section: Any, other: str) -> Any:
-    """``[requirements] key`` or its fall-back ``other`` (a dotted key): one quantity, so two different values are
-    refused (a StudyError naming both); the fall-back counts only when the study wrote it."""
+    """``[requirements] key`` or its fall-back ``other`` (a dotted key) where both name one quantity of the pump
+    being checked or of the verification that runs the design (the stator actuator, the fluid's modulus, the
+    running clearances): two different values are refused (a StudyError naming both); the fall-back counts only
+    when the study wrote it. The duty's actuator (bore, rod, stroke, load, speed) is different: ``[requirements]``
+    states the actuator to design for and replaces the study's rig, which the verification then runs."""
     from vdesign.study import StudyError
 
     name, field_name = other.split(".")
@@ -381,9 +384,9 @@ def requirements_from_study(study: Study) -> Requirements:
     if rq.bore_range is not None:
         bore_bounds = (float(rq.bore_range[0]), float(rq.bore_range[1]))
     else:
-        bore = float(_given("bore", _one("bore", rq.bore, cyl, "cylinder.bore")))
+        bore = float(_given("bore", rq.bore, cyl.bore))
         bore_bounds = (bore, bore)
-    rod = float(_one("rod", rq.rod, cyl, "cylinder.rod"))
+    rod = float(_first(rq.rod, cyl.rod))
     if rod >= bore_bounds[0]:
         # name the keys the user wrote: a rod or bore in [requirements] overrides the [cylinder] one
         rod_key = "requirements.rod" if rq.rod is not None else "cylinder.rod"
@@ -396,7 +399,7 @@ def requirements_from_study(study: Study) -> Requirements:
             f"{rod_key}: the rod ({rod * 1e3:g} mm) must be smaller than the bore ({bore_key}, "
             f"{bore_bounds[0] * 1e3:g} mm)"
         )
-    stroke = float(_given("stroke", _one("stroke", rq.stroke, cyl, "cylinder.stroke")))
+    stroke = float(_given("stroke", rq.stroke, cyl.stroke))
     # the duty a sin(2 pi f t) about the trajectory's offset must stay inside the stroke (a requirement no pump
     # can meet otherwise, found here before any optimisation; the verification runs the centred duty)
     amplitude = float(_given("amplitude", rq.amplitude, None if traj.amplitude is None else abs(traj.amplitude)))
@@ -447,11 +450,11 @@ def requirements_from_study(study: Study) -> Requirements:
         tip=float(_first(_one("tip_clearance", rq.tip_clearance, pump, "pump.tip_clearance"), base.tip)),
         side=float(_first(_one("side_clearance", rq.side_clearance, pump, "pump.side_clearance"), base.side)),
     )
-    mass = float(_given("mass", _one("mass", rq.mass, load, "load.mass")))
+    mass = float(_given("mass", rq.mass, load.mass))
     viscous, coulomb, spring = (
-        float(_one("viscous", rq.viscous, load, "load.viscous")),
-        float(_one("coulomb", rq.coulomb, load, "load.coulomb")),
-        float(_one("spring", rq.spring, load, "load.spring")),
+        float(_first(rq.viscous, load.viscous)),
+        float(_first(rq.coulomb, load.coulomb)),
+        float(_first(rq.spring, load.spring)),
     )
     from vdesign.actuator import load_profiles
     from vdesign.hydraulics.load import Load
@@ -482,7 +485,7 @@ def requirements_from_study(study: Study) -> Requirements:
         spring=spring,
         amplitude=amplitude,
         frequency=frequency,
-        speed=float(_given("speed", _one("speed", rq.speed, pump, "pump.speed"))),
+        speed=float(_given("speed", rq.speed, pump.speed)),
         max_pressure=max_pressure,
         min_volumetric_efficiency=float(rq.min_volumetric_efficiency),
         bandwidth=bandwidth,
