@@ -308,3 +308,20 @@ def test_check_reads_the_piston_area_and_pump_reads_the_identified_numbers():
     assert summary["pump_constant_m2_s"] == pytest.approx(0.05)
     assert summary["max_flow_L_min"] == pytest.approx(0.05 * 1.72499997e-3 * 6e4)
     assert summary["leakage_L_min_bar"] == pytest.approx(2e-12 * 6e4 * 1e5)
+
+
+@pytest.mark.parametrize("force", [0.0, 400.0, -2500.0])
+def test_the_closed_form_side_forces_are_the_sampled_actuator_force(force):
+    """The design's push and pull (closed form about the constant force) are the peaks of the one load function
+    :func:`vdesign.hydraulics.load.actuator_force` sampled densely along the duty (an independent evaluation)."""
+    from vdesign.design.constraints import side_load_forces
+    from vdesign.design.requirements import duty_side_forces, requirements_from_study
+
+    data = tomllib.loads(AXIS)
+    data["load"] |= {"force": f"{force} N"}
+    req = requirements_from_study(parse_study(data, name="sides"))
+    t = np.linspace(0.0, 1.0, 200001)
+    sampled = duty_side_forces(req.load(), t, req.amplitude, 0.0, req.frequency)
+    closed = side_load_forces(req, req)
+    assert float(closed[0]) == pytest.approx(sampled[0], rel=1e-6)
+    assert float(closed[1]) == pytest.approx(sampled[1], rel=1e-6)

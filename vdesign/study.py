@@ -492,7 +492,9 @@ class LoadSection(_Section):
     """``[load]``: what the rod moves; the mass defines the problem and has no default.
 
     Friction, spring and external force are zero unless given (the run lists them as defaults used). ``profile``:
-    load forces that change in time or with position (:class:`LoadProfileSection`), added to the rest.
+    load forces that change in time or with position (:class:`LoadProfileSection`), added to the rest. Every load
+    force (``preload``, ``force``, the profiles) is positive when it opposes +x, the extending direction
+    (:mod:`vdesign.hydraulics.load`): gravity on a lift that extends upwards is ``force = m g``.
     """
 
     mass: Q("kg", "positive", _MASS) | None = None  # type: ignore[valid-type]
