@@ -264,9 +264,8 @@ def test_holding_pressures_closed_form():
     "section,key,value,req_key,req_value",
     [
         ("stator", "force_limit", "300 N", "stator_force_limit", "400 N"),
-        ("stator", "bandwidth", "10 Hz", "stator_bandwidth", "12 Hz"),
-        ("pump", "tip_clearance", "8 um", "tip_clearance", "5 um"),
-        ("fluid", "effective_bulk_modulus", "800 MPa", "bulk_modulus", "1 GPa"),
+        ("stator", "force_limit", "0.4 kN", "stator_force_limit", "401 N"),
+        ("stator", "mass", "80 g", "stator_moving_mass", "50 g"),
     ],
 )
 def test_two_keys_for_one_quantity_are_refused(section, key, value, req_key, req_value):
@@ -277,6 +276,8 @@ def test_two_keys_for_one_quantity_are_refused(section, key, value, req_key, req
     data["requirements"][req_key] = req_value
     with pytest.raises(StudyError, match=rf"requirements\.{req_key} .* and {section}\.{key} .*one of them"):
         requirements_from_study(parse_study(data, name="twice"))
+    data[section][key] = req_value  # the same value under both keys is one statement
+    requirements_from_study(parse_study(data, name="once"))
 
 
 def test_check_reads_the_studys_leakage_coefficient():

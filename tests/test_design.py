@@ -186,8 +186,7 @@ def test_infeasible_requirement_names_the_most_violated_constraint(prototype):
     study = _with(prototype, requirements={"max_pressure": "200 bar"}, design={"starts": 1})
     with pytest.raises(InfeasibleRequirement, match=r"ring_stress is [\d.]+ MPa, [\d.]+ MPa above its limit 8 MPa"):
         run_design(study)
-    # the stator's bandwidth is one quantity: [requirements] and [stator] state it together
-    slow_stator = _with(prototype, requirements={"stator_bandwidth": "3 Hz"}, stator={"bandwidth": "3 Hz"})
+    slow_stator = _with(prototype, requirements={"stator_bandwidth": "3 Hz"})
     with pytest.raises(InfeasibleRequirement, match="stator_bandwidth is 3 Hz, 2 Hz below its limit 5 Hz"):
         run_design(slow_stator)
     assert issubclass(InfeasibleRequirement, ValueError)

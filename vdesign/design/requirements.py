@@ -309,11 +309,11 @@ def _first(*values: Any) -> Any:
 
 
 def _one(key: str, value: Any, section: Any, other: str) -> Any:
-    """``[requirements] key`` or its fall-back ``other`` (a dotted key) where both name one quantity of the pump
-    being checked or of the verification that runs the design (the stator actuator, the fluid's modulus, the
-    running clearances): two different values are refused (a StudyError naming both); the fall-back counts only
-    when the study wrote it. The duty's actuator (bore, rod, stroke, load, speed) is different: ``[requirements]``
-    states the actuator to design for and replaces the study's rig, which the verification then runs."""
+    """``[requirements] key`` or its fall-back ``other`` (a dotted key) where the fall-back is read by no other
+    command (``[stator] force_limit`` and ``mass`` exist only for the requirement): one quantity under two keys, so
+    two different values are refused (a StudyError naming both); the fall-back counts only when the study wrote it.
+    Elsewhere ``[requirements]`` states the actuator to design for and replaces the study's rig (bore, load, speed,
+    clearances, modulus, stator bandwidth), which the verification then runs."""
     from vdesign.study import StudyError
 
     name, field_name = other.split(".")
@@ -437,7 +437,7 @@ def requirements_from_study(study: Study) -> Requirements:
     fluid = build_fluid(study)  # the one study -> liquid rule: preset, temperature, overrides
     vane = design_pump(study) == "vane"
     max_pressure = float(rq.need("max_pressure", "design and check"))
-    given_bulk = _one("bulk_modulus", rq.bulk_modulus, fl, "fluid.effective_bulk_modulus")
+    given_bulk = _first(rq.bulk_modulus, fl.effective_bulk_modulus)
     if given_bulk is not None:
         bulk = float(given_bulk)
     else:  # the one rule of the actuator model: the modulus at the charge the lines rest at
@@ -446,9 +446,9 @@ def requirements_from_study(study: Study) -> Requirements:
         bulk = bulk_modulus(study, dead + piston_area(bore_bounds[0], rod) * stroke / 2.0)
     base = Clearances()
     clearances = Clearances(
-        axial=float(_first(_one("axial_clearance", rq.axial_clearance, pump, "pump.axial_clearance"), base.axial)),
-        tip=float(_first(_one("tip_clearance", rq.tip_clearance, pump, "pump.tip_clearance"), base.tip)),
-        side=float(_first(_one("side_clearance", rq.side_clearance, pump, "pump.side_clearance"), base.side)),
+        axial=float(_first(rq.axial_clearance, pump.axial_clearance, base.axial)),
+        tip=float(_first(rq.tip_clearance, pump.tip_clearance, base.tip)),
+        side=float(_first(rq.side_clearance, pump.side_clearance, base.side)),
     )
     mass = float(_given("mass", rq.mass, load.mass))
     viscous, coulomb, spring = (
@@ -495,9 +495,7 @@ def requirements_from_study(study: Study) -> Requirements:
         # the stator ring's force and moving mass are the vane pump's (its stator_force constraint); a piston
         # pump's swashplate actuator has no such constraint here, so they are not asked of a piston design
         stator_force_limit=float(_given("stator_force_limit", force_limit) if vane else _first(force_limit, math.nan)),
-        stator_bandwidth=float(
-            _given("stator_bandwidth", _one("stator_bandwidth", rq.stator_bandwidth, stator, "stator.bandwidth"))
-        ),
+        stator_bandwidth=float(_given("stator_bandwidth", rq.stator_bandwidth, stator.bandwidth)),
         stator_moving_mass=float(
             _given("stator_moving_mass", _one("stator_moving_mass", rq.stator_moving_mass, stator, "stator.mass"))
             if vane
