@@ -326,3 +326,25 @@ def test_the_closed_form_side_forces_are_the_sampled_actuator_force(force):
     closed = side_load_forces(req, req)
     assert float(closed[0]) == pytest.approx(sampled[0], rel=1e-6)
     assert float(closed[1]) == pytest.approx(sampled[1], rel=1e-6)
+
+
+def test_the_energy_objective_is_the_drive_and_takes_casadi_symbols():
+    """``input_energy`` over a duty period is ``w sum(T_k) dt`` of the drive's torques (one expression), and the
+    same expression on a CasADi bore symbol evaluates to the number (the design differentiates it)."""
+    import casadi as ca
+
+    from vdesign.design.check import point_from_study
+    from vdesign.design.problem import DesignPoint, Params, cycle_input_energy
+    from vdesign.design.requirements import requirements_from_study
+    from vdesign.drive import shaft_torques
+
+    study = _study("lift")
+    req = requirements_from_study(study)
+    point, params, N = point_from_study(study, req), Params.of(req), 7
+    torques = shaft_torques(point, params, N, req, samples=32)
+    energy = float(cycle_input_energy(point, params, N, req, samples=32))
+    assert energy == pytest.approx(req.speed * sum(float(t) for t in torques) / (32 * req.frequency), rel=1e-12)
+    bore = ca.SX.sym("bore")
+    sym = DesignPoint(point.R, point.r, point.W, point.L, point.x_max, bore)
+    f = ca.Function("e", [bore], [cycle_input_energy(sym, params, N, req, samples=32)])
+    assert float(f(point.bore)) == pytest.approx(energy, rel=1e-12)
