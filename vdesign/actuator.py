@@ -4,6 +4,8 @@ Every command that describes the actuator reads it from here: the plants (:mod:`
 requirement (:mod:`vdesign.design.requirements`), ``vdesign check`` and the drive (:mod:`vdesign.drive`), ``vdesign
 pump`` (:mod:`vdesign.pump_report`). Each quantity has one rule:
 
+- **Fluid and pump**: :func:`build_fluid` (preset, temperature, overrides), :func:`build_pump` with the one
+  geometry check of every command (:func:`vane_geometry`).
 - **Cylinder**: :func:`cylinder_from_study` (``[cylinder] piston_area`` replaces the areas of the bore and rod).
 - **Circuit and charge**: :func:`circuit_spec`, :func:`charge_pressure`; the charge a design knows,
   :func:`known_charge` (None: the design computes the least one).
@@ -47,9 +49,16 @@ from vdesign.hydraulics.load import Load, actuator_force
 from vdesign.symbolic import math_for
 
 if TYPE_CHECKING:  # pragma: no cover
+    from vdesign.fluids import Fluid
+    from vdesign.pumps import Pump
+    from vdesign.pumps.vane import VaneGeometry
     from vdesign.study import Study
 
 __all__ = [
+    "build_fluid",
+    "build_pump",
+    "vane_geometry",
+    "rule_shaft_radius",
     "cylinder_from_study",
     "circuit_spec",
     "charge_pressure",
@@ -74,6 +83,154 @@ def _fail(key: str, message: str) -> Exception:
     from vdesign.study import StudyError
 
     return StudyError(f"{key}: {message}")
+
+
+# ------------------------------------------------------------------------------------------- fluid and pump
+def build_fluid(study: Study) -> Fluid:
+    """The study's liquid: the ``[fluid]`` preset at its ``temperature``, with its overrides."""
+    from vdesign.fluids import preset
+    from vdesign.study import StudyError
+
+    section = study.fluid
+    overrides = {
+        k: getattr(section, k)
+        for k in ("density", "viscosity", "bulk_modulus", "vapour_pressure")
+        if getattr(section, k) is not None
+    }
+    name = section.need("preset")
+    try:
+        fluid = preset(name, **overrides)
+    except ValueError as exc:
+        raise StudyError(f"fluid.preset: {exc}") from None
+    if section.temperature is None:
+        return fluid
+    try:
+        return preset(name, temperature=section.temperature, **overrides)
+    except ValueError as exc:
+        raise StudyError(f"fluid.temperature: {exc}") from None
+
+
+def vane_geometry(study: Study) -> VaneGeometry:
+    """The study's vane-pump geometry, validated: the one geometry check of every command.
+
+    ``vdesign pump``, ``simulate``, ``efficiency`` (through :func:`build_pump`), ``check``, design verification
+    (the best design as a study) and ``sweep`` with ``evaluate = "pump"`` all build the geometry here, so a
+    geometry that one command refuses every command refuses, with the same message. The rules are
+    :meth:`vdesign.pumps.vane.VaneGeometry.validate` (whole vane count >= 2, positive finite sizes,
+    rotor inside the stator, offset within ``R - r``, vanes fit, hub under the slots, vanes guided), with the
+    shaft radius and slot proportions of ``[requirements]`` (their defaults when the study has none). Without
+    ``[requirements] shaft_radius`` the shaft is the torsion minimum for the ideal torque at full offset and the
+    rated pressure, or the largest the hub holds without a pressure (:func:`rule_shaft_radius`).
+
+    Raises
+    ------
+    StudyError
+        ``pump: <rule>`` for a geometry that cannot exist.
+    """
+    from vdesign.pumps.vane import GeometryError, VaneGeometry
+    from vdesign.study import RequirementsSection, StudyError
+
+    p = study.pump
+    rq = study.requirements if study.requirements is not None else RequirementsSection()
+    try:
+        sizes = {k: p.need(k) for k in ("stator_radius", "rotor_radius", "vane_width", "depth", "max_offset")}
+        geometry = VaneGeometry(
+            **sizes,
+            vane_count=p.need("vane_count"),
+            # the design requires a shaft radius; a pump evaluated without one gets the torsion rule's, once the
+            # rest of the geometry has passed the same checks (a hairline shaft stands in for it meanwhile)
+            shaft_radius=rq.shaft_radius if rq.shaft_radius is not None else 1e-9,
+            slot_depth_ratio=rq.slot_depth_ratio,
+            max_slot_fraction=rq.max_slot_fraction,
+        )
+        if rq.shaft_radius is None:
+            geometry = replace(geometry, shaft_radius=rule_shaft_radius(study, geometry))
+        return geometry
+    except GeometryError as exc:
+        raise StudyError(f"{_geometry_key(str(exc))}: {exc}") from None
+
+
+def rule_shaft_radius(study: Study, geometry: VaneGeometry | None = None) -> float:
+    """The shaft a study without ``[requirements] shaft_radius`` gets [m], by a stated rule.
+
+    With a pressure (``[pump] rated_pressure``, else ``[requirements] max_pressure``): the torsion minimum
+    :func:`vdesign.pumps.vane.shaft_radius_for_torque` (solid steel shaft, ASME shafting code allowable) of the
+    ideal torque ``D(x_max) p / (2 pi)`` (:func:`vdesign.pumps.losses.ideal_torque`) at full offset. Without one
+    the torque is unknown and the shaft is the largest the rotor hub holds, ``r - slot_depth - min_hub_wall``
+    (``[requirements] min_hub_wall``, 1 mm unless given): the drag and mass are then those of the stiffest shaft
+    the rotor allows.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    geometry : VaneGeometry, optional
+        Its geometry, already checked (default: :func:`vane_geometry` of the study).
+    """
+    from vdesign.pumps.losses import ideal_torque
+    from vdesign.pumps.vane import shaft_radius_for_torque
+    from vdesign.study import RequirementsSection
+
+    p = study.pump
+    rq = study.requirements if study.requirements is not None else RequirementsSection()
+    pressure = p.rated_pressure if p.rated_pressure is not None else rq.max_pressure
+    g = geometry if geometry is not None else vane_geometry(study)
+    if pressure is None:
+        return float(g.rotor_radius - g.slot_depth - rq.min_hub_wall)
+    return float(shaft_radius_for_torque(ideal_torque(g.displacement(g.max_offset), pressure)))
+
+
+def _geometry_key(message: str) -> str:
+    """The dotted key a :class:`GeometryError` message is about (its first word names the dimension)."""
+    from vdesign.study import PumpSection, RequirementsSection
+
+    word = message.split()[0] if message.split() else ""
+    if word in PumpSection.model_fields:
+        return f"pump.{word}"
+    if word in RequirementsSection.model_fields:
+        return f"requirements.{word}"
+    if word.isdigit():  # "<N> vanes of <W> m do not fit the rotor"
+        return "pump.vane_count"
+    return "pump"
+
+
+def build_pump(study: Study) -> Pump:
+    """The study's pump; a geometry that cannot exist is a one-line error naming the ``[pump]`` key."""
+    from vdesign.pumps.losses import Clearances
+    from vdesign.pumps.vane import GeometryError, VanePump
+    from vdesign.study import StudyError
+
+    p = study.pump
+    fluid = build_fluid(study)
+    try:
+        if p.type == "piston":
+            from vdesign.pumps.piston import PistonPump
+
+            piston_count, pitch_radius, max_angle = p.piston_count, p.pitch_radius, p.max_angle
+            leakage, diameter = p.leakage_coefficient, p.piston_diameter
+            # PumpSection._complete requires these for a piston pump
+            assert piston_count is not None and pitch_radius is not None and max_angle is not None
+            assert leakage is not None and diameter is not None
+            return PistonPump(
+                piston_count=piston_count,
+                piston_area=3.141592653589793 * diameter**2 / 4.0,
+                pitch_radius=pitch_radius,
+                max_angle=max_angle,
+                speed=p.need("speed"),
+                leakage=leakage,
+            )
+        defaults = Clearances()
+        clearances = Clearances(
+            axial=p.axial_clearance if p.axial_clearance is not None else defaults.axial,
+            tip=p.tip_clearance if p.tip_clearance is not None else defaults.tip,
+            side=p.side_clearance if p.side_clearance is not None else defaults.side,
+        )
+        geometry = vane_geometry(study)
+        return VanePump(
+            geometry, speed=p.need("speed"), viscosity=fluid.viscosity, density=fluid.density, clearances=clearances
+        )
+    except GeometryError as exc:
+        raise StudyError(f"pump: {exc}") from None
 
 
 # ------------------------------------------------------------------------------------------------ cylinder
@@ -181,8 +338,6 @@ def modulus_pressure(study: Study) -> float:
     circuit admits, ``p_v + [circuit] cavitation_margin`` (the design's charge is never below it, and the modulus
     grows with pressure, so the natural frequency and compression flows the design predicts are not optimistic).
     """
-    from vdesign.pump_report import build_fluid
-
     charge = known_charge(study)
     if charge is not None:
         return float(charge)
@@ -201,8 +356,6 @@ def bulk_modulus(study: Study, volume: float, pressure: float | None = None) -> 
     pressure : float, optional
         Absolute pressure [Pa]; default :func:`modulus_pressure`.
     """
-    from vdesign.pump_report import build_fluid
-
     fl = study.fluid
     if fl.effective_bulk_modulus is not None:
         return float(fl.effective_bulk_modulus)
@@ -225,8 +378,6 @@ def entrained_air(study: Study, volume: float, vapour_pressure: float) -> Entrai
     The compliance goes with the same mean chamber volume as :func:`bulk_modulus`; the modulus is held below
     the fluid's vapour pressure (:class:`vdesign.hydraulics.air.EntrainedAir`), which must then be positive.
     """
-    from vdesign.pump_report import build_fluid
-
     fl = study.fluid
     if fl.effective_bulk_modulus is not None or fl.air_fraction == 0.0:
         return None
@@ -290,8 +441,6 @@ def pump_numbers(study: Study) -> tuple[float, float, float]:
     """``(k_p, L_f, travel)`` of the study's pump: ``[pump] pump_constant`` and ``leakage_coefficient`` when given,
     else the pump model's (vane: thesis eq 2-7 and the gap leakage; piston: ehss eqs 16, 18), and its full control.
     """
-    from vdesign.pump_report import build_pump
-
     pump = build_pump(study)
     k_override = getattr(study.pump, "pump_constant", None)
     l_override = study.pump.leakage_coefficient

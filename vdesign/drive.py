@@ -149,8 +149,8 @@ def continuous_torque_at(motor: Motor, speed: float) -> float:
     above it to the maximum speed, 0 beyond).
 
     >>> m = Motor("m", math.nan, 1.0, 3.0, 3000 * RPM, 1e-5, "", max_speed=6000 * RPM)
-    >>> continuous_torque_at(m, 1500 * RPM), continuous_torque_at(m, 4500 * RPM), continuous_torque_at(m, 7000 * RPM)
-    (1.0, 0.6666666666666666, 0.0)
+    >>> [round(continuous_torque_at(m, n * RPM), 4) for n in (1500, 4500, 7000)]  # 1, 3000/4500, 0 N m
+    [1.0, 0.6667, 0.0]
     """
     return _derate(motor.continuous_torque, motor, speed)
 
