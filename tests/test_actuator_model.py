@@ -348,3 +348,18 @@ def test_the_energy_objective_is_the_drive_and_takes_casadi_symbols():
     sym = DesignPoint(point.R, point.r, point.W, point.L, point.x_max, bore)
     f = ca.Function("e", [bore], [cycle_input_energy(sym, params, N, req, samples=32)])
     assert float(f(point.bore)) == pytest.approx(energy, rel=1e-12)
+
+
+def test_defaults_used_lists_the_precharge_only_where_the_run_starts_at_it():
+    """A charged circuit runs at its charge and a design computes a closed circuit's least charge: neither lists the
+    1 atm precharge default; a simulation of a closed circuit without one starts at it and says so."""
+    from vdesign.study import defaults_used
+
+    sections = ("load", "cylinder", "circuit", "stator", "simulation", "requirements")
+    lift = _study("lift")  # single-rod-pocv at 5 bar
+    assert not any(d.startswith("cylinder.precharge") for d in defaults_used(lift, sections))
+    data = tomllib.loads(AXIS)
+    del data["cylinder"]["precharge"]
+    axis = parse_study(data, name="axis")
+    assert not any(d.startswith("cylinder.precharge") for d in defaults_used(axis, sections))
+    assert any(d.startswith("cylinder.precharge") for d in defaults_used(axis, ("cylinder", "simulation")))
