@@ -192,6 +192,7 @@ def test_gravity_is_in_the_lifts_drive():
 def test_load_force_moves_check_load_pressure_by_f_over_a(force):
     """``[load] force`` F on the axis (double rod, area a): the peak load pressure is ``(S + F_c + |F|) / a`` with
     ``S = a_d sqrt((k - m w^2)^2 + (b w)^2)`` the sine's peak (closed form), i.e. it moves by ``|F| / a``."""
+
     def load_pressure(extra: float) -> float:
         data = tomllib.loads(AXIS)
         data["load"] |= {"preload": "0 N", "force": f"{extra} N"}

@@ -152,12 +152,23 @@ def _circuit(study: Study, cyl: Cylinder, bulk: float, load: Load) -> Circuit:
 
 
 def _piston_torque(study: Study) -> PumpTorque:
-    """The shaft-torque numbers of the study's piston pump: its constant loss torque (the seed gives no other)."""
-    from vdesign.pumps.piston import PistonPump
+    """The shaft-torque numbers of the study's piston pump for the plant (:class:`PumpTorque`).
 
-    pump = build_pump(study)
-    assert isinstance(pump, PistonPump)  # [pump] type = "piston"
-    return PumpTorque(speed=float(pump.speed), friction=float(pump.loss_torque))
+    ``drag`` the viscous drag of pistons, slippers and valve plate, ``friction`` the seal (and any constant
+    ``loss_torque``), ``friction_slope`` the mixed friction per pascal: the terms of
+    :func:`vdesign.pumps.piston_block.piston_loss_torque` at the largest swash angle, the loss model the piston
+    design sizes with (:mod:`vdesign.design.piston`).
+    """
+    pump = piston_pump(study)
+    loss = pump.losses
+    if loss is None:
+        return PumpTorque(speed=float(pump.speed), friction=float(pump.loss_torque))
+    return PumpTorque(
+        speed=float(pump.speed),
+        drag=float(loss.drag),
+        friction=float(loss.friction) + float(pump.loss_torque),
+        friction_slope=float(loss.friction_slope),
+    )
 
 
 def plant_from_study(study: Study) -> tuple[Plant, Any]:
@@ -223,7 +234,7 @@ def pump_plant_from_study(study: Study) -> PumpCylinderParams:
         vapour_pressure=fluid.vapour_pressure,
         precharge=p_c,
         initial_position=c.initial_position,
-        cavitation_width=max(min(0.02 * p_c, 5e3), 100.0),
+        cavitation_width=max(min(0.02 * p_c, 5e3), 100.0),  # as _static_pressures' floor
         torque=pump_torque(vane_pump(study)) if study.pump.type == "vane" else _piston_torque(study),
         circuit=circuit,
         air=entrained_air(study, mean_volume, fluid.vapour_pressure),
@@ -236,11 +247,9 @@ def _static_pressures(study: Study, cyl: Cylinder, load: Load, charge: float, ci
     """Chamber pressures that hold the load at rest at the start position (:func:`vdesign.actuator.holding_pressures`
     of :func:`vdesign.hydraulics.load.actuator_force` at ``t = 0``): a run with a steady load starts in equilibrium.
 
-    Raises
-    ------
-    StudyError
-        ``cylinder.precharge`` (or ``circuit.charge_pressure``) when the low side would sit at or below the fluid's
-        vapour pressure.
+    A closed circuit whose trapped fluid cannot hold the load (the low side would fall to the vapour pressure) starts
+    with the low side at the vapour pressure plus the plant's cavitation band and the high side ``dp`` above it: the
+    state it cavitates into (the run's cavitation diagnosis reports it).
     """
     from vdesign.hydraulics.cylinder import chamber_volumes
     from vdesign.hydraulics.load import actuator_force
@@ -249,11 +258,10 @@ def _static_pressures(study: Study, cyl: Cylinder, load: Load, charge: float, ci
     force = float(actuator_force(load, x0, 0.0, 0.0, 0.0))
     va, vb = chamber_volumes(cyl, x0)
     p_a, p_b = holding_pressures(force, cyl.area_a, cyl.area_b, charge, circuit.kind != "closed", float(va), float(vb))
-    vapour = _fluid(study).vapour_pressure
-    if min(p_a, p_b) <= vapour:
-        key = "circuit.charge_pressure" if study.circuit.charge_pressure is not None else "cylinder.precharge"
-        raise _fail(key, f"{charge / 1e5:g} bar cannot hold the {force:g} N start load: the low side would be at "
-                    f"{min(p_a, p_b) / 1e5:.3g} bar, not above the vapour pressure {vapour:g} Pa")  # fmt: skip
+    floor = _fluid(study).vapour_pressure + max(min(0.02 * charge, 5e3), 100.0)  # the plant's cavitation band
+    low = min(p_a, p_b)
+    if low < floor:
+        p_a, p_b = p_a + floor - low, p_b + floor - low
     return p_a, p_b
 
 
@@ -894,7 +902,9 @@ def setup_from_study(study: Study) -> SimulationSetup:
     controller = controller_from_study(study, plant, params)
     traj = trajectory_from_study(study)
     _check_reach(study, plant, params, traj)
+    piston = study.pump.type == "piston" and plant is PUMP_CYLINDER
     return SimulationSetup(
+        control="swash_angle" if piston else "offset",
         plant=plant,
         params=params,
         controller=controller,

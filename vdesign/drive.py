@@ -58,6 +58,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vdesign.design.problem import Constraint, DesignPoint, Params, duty_shaft_power
+from vdesign.symbolic import math_for
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -79,6 +80,8 @@ __all__ = [
     "size_drive",
     "motor_constraints",
     "catalogue_constraints",
+    "motor_rows",
+    "curve_torque",
     "CATALOGUE",
 ]
 
@@ -301,59 +304,79 @@ def limit_torque(point: DesignPoint, params: Params, N: int, req: Requirements) 
 
 
 # -------------------------------------------------------------------------------------------- constraints
-def motor_constraints(
-    req: Requirements, continuous: float, peak: float, top: float, name: str
-) -> tuple[Constraint, ...]:
-    """The thermal, peak and speed constraints of a motor with these limits at the pump speed [N m, N m, rad/s].
+def curve_torque(torque: float, rated_speed: float, speed: Any) -> Any:
+    """A motor's torque ``torque`` [N m] at ``speed`` [rad/s] below its maximum speed: flat to ``rated_speed``, then
+    ``torque rated_speed / speed`` (module docstring); numbers or CasADi symbols (a piston design's free speed)."""
+    ns = math_for(speed)
+    return torque * ns.minimum(1.0, rated_speed / speed)
 
-    ``continuous`` and ``peak`` are the curve's values at the pump speed (:func:`continuous_torque_at`,
-    :func:`peak_torque_at`), ``top`` the speed limit (:func:`top_speed`). ``peak`` NaN (the catalogue gives none)
-    leaves the peak unchecked: no ``motor_peak`` constraint.
+
+def motor_constraints(
+    req: Requirements,
+    motors: tuple[Motor, ...],
+    name: str,
+    shaft: tuple[Any, Any, Any] | None = None,
+) -> tuple[Constraint, ...]:
+    """The thermal, peak and speed constraints that one of ``motors`` carries the pump (the largest of their
+    speed-torque curves at the pump speed, and the highest maximum speed); ``name`` names them in the descriptions.
+
+    ``shaft``: the pump's ``(rms torque, torque at p_max, speed)`` as functions of ``(point, params, N)`` [N m, N m,
+    rad/s] when it is not the vane pump of :func:`rms_torque` and :func:`limit_torque` at the requirement's speed (a
+    piston pump's, :func:`vdesign.design.piston.piston_shaft`). Motors without a peak torque leave the peak
+    unchecked: no ``motor_peak`` constraint when none gives one.
     """
+    rms_fn, limit_fn, speed_fn = shaft if shaft is not None else (None, None, None)
 
     def thermal(d: DesignPoint, p: Params, N: int) -> Any:
-        return rms_torque(d, p, N, req)
+        return rms_fn(d, p, N) if rms_fn is not None else rms_torque(d, p, N, req)
 
     def at_limit(d: DesignPoint, p: Params, N: int) -> Any:
-        return limit_torque(d, p, N, req)
+        return limit_fn(d, p, N) if limit_fn is not None else limit_torque(d, p, N, req)
 
     def speed(d: DesignPoint, p: Params, N: int) -> Any:
-        return req.speed
+        return speed_fn(d, p, N) if speed_fn is not None else req.speed
 
-    # a motor that cannot turn at the pump speed has no torque there: a limit of 0 would divide by zero in the
-    # normalised form, so the tiniest positive torque stands for it (the constraint fails by its whole value)
-    tiny = 1e-12
+    def largest(values: list[Any]) -> Any:
+        out = values[0]
+        for v in values[1:]:
+            out = math_for(out, v).maximum(out, v)
+        return out
+
+    def continuous(d: DesignPoint, p: Params, N: int) -> Any:
+        n = speed(d, p, N)
+        return largest([curve_torque(m.continuous_torque, m.rated_speed, n) for m in motors])
+
+    peaked = [m for m in motors if math.isfinite(m.peak_torque)]
+
+    def peak(d: DesignPoint, p: Params, N: int) -> Any:
+        n = speed(d, p, N)
+        return largest([curve_torque(m.peak_torque, m.rated_speed, n) for m in peaked])
+
     out = [
-        Constraint("motor_thermal", thermal, max(continuous, tiny), "N m", "<=",
+        Constraint("motor_thermal", thermal, continuous, "N m", "<=",
                    f"rms shaft torque over the duty <= continuous torque of {name} at the pump speed (thermal, RMS "
                    "sizing; the speed-torque curve of vdesign.drive)"),
-        Constraint("motor_speed", speed, top, "rpm", "<=", f"pump speed <= maximum speed of {name}"),
+        Constraint("motor_speed", speed, max(top_speed(m) for m in motors), "rpm", "<=",
+                   f"pump speed <= maximum speed of {name}"),
     ]  # fmt: skip
-    if math.isfinite(peak):
-        out.insert(1, Constraint("motor_peak", at_limit, max(peak, tiny), "N m", "<=",
-                                 f"shaft torque at full offset and p_max <= peak torque of {name} at the pump "
+    if peaked:
+        out.insert(1, Constraint("motor_peak", at_limit, peak, "N m", "<=",
+                                 f"shaft torque at full displacement and p_max <= peak torque of {name} at the pump "
                                  "speed"))  # fmt: skip
     return tuple(out)
 
 
-def catalogue_constraints(req: Requirements, motors: tuple[Motor, ...]) -> tuple[Constraint, ...]:
-    """Constraints that some catalogue motor carries the pump: the largest continuous torque and peak at the pump
-    speed, and the largest maximum speed."""
-    peaks = [peak_torque_at(m, req.speed) for m in motors if math.isfinite(m.peak_torque)]
-    return motor_constraints(
-        req,
-        max(continuous_torque_at(m, req.speed) for m in motors),
-        max(peaks) if peaks else math.nan,
-        max(top_speed(m) for m in motors),
-        "the largest catalogue motor",
-    )
+def catalogue_constraints(
+    req: Requirements, motors: tuple[Motor, ...], shaft: tuple[Any, Any, Any] | None = None
+) -> tuple[Constraint, ...]:
+    """Constraints that some catalogue motor carries the pump: the largest continuous and peak torque at the pump
+    speed, the highest maximum speed (``shaft`` as :func:`motor_constraints`)."""
+    return motor_constraints(req, motors, "the largest catalogue motor", shaft)
 
 
-def motor_rows(req: Requirements, motor: Motor) -> tuple[Constraint, ...]:
-    """:func:`motor_constraints` of one catalogue motor at the requirement's speed."""
-    return motor_constraints(
-        req, continuous_torque_at(motor, req.speed), peak_torque_at(motor, req.speed), top_speed(motor), motor.name
-    )
+def motor_rows(req: Requirements, motor: Motor, shaft: tuple[Any, Any, Any] | None = None) -> tuple[Constraint, ...]:
+    """:func:`motor_constraints` of one catalogue motor (``vdesign check``'s motor rows)."""
+    return motor_constraints(req, (motor,), motor.name, shaft)
 
 
 @dataclass(frozen=True)
