@@ -364,3 +364,19 @@ def test_defaults_used_lists_the_precharge_only_where_the_run_starts_at_it():
     axis = parse_study(data, name="axis")
     assert not any(d.startswith("cylinder.precharge") for d in defaults_used(axis, sections))
     assert any(d.startswith("cylinder.precharge") for d in defaults_used(axis, ("cylinder", "simulation")))
+
+
+def test_check_takes_the_stators_travel_where_it_stops_short_of_the_pump():
+    """A ``[stator] travel`` of half the ``max_offset`` halves check's ideal flow (the flow is linear in the offset,
+    thesis eq 2-7 at small offset to its own nonlinearity: the ratio is taken against the model at both offsets)."""
+    from vdesign.pumps.vane import flow
+
+    data = tomllib.loads(AXIS)
+    full = {r.constraint: r for r in run_check(parse_study(data, name="full")).rows}
+    data["stator"]["travel"] = "0.8625 mm"
+    half = {r.constraint: r for r in run_check(parse_study(data, name="half")).rows}
+    w = 1800 * 2 * math.pi / 60
+    geometry = (15.775014e-3, 14.000014e-3, 1.00000001e-3, 8.965e-3, 7, w)
+    ratio = float(flow(0.8625e-3, *geometry)) / float(flow(1.72499997e-3, *geometry))
+    leak = full["net_flow"].value - float(flow(1.72499997e-3, *geometry)) * 6e4  # -L_f p_max [L/min]
+    assert half["net_flow"].value - leak == pytest.approx((full["net_flow"].value - leak) * ratio, rel=1e-9)

@@ -212,16 +212,18 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
 
 def _with_pump_numbers(study: Study, req: Requirements) -> Requirements:
     """``req`` with the study's ``[pump] pump_constant`` and ``leakage_coefficient`` (identified values the plant
-    takes in place of the geometry's model, :func:`vdesign.actuator.pump_numbers`), so `check` and `simulate`
-    judge one pump."""
+    takes in place of the geometry's model, :func:`vdesign.actuator.pump_numbers`) and ``[stator] travel`` (the
+    offset the plant's stator reaches), so `check` and `simulate` judge one pump."""
     from dataclasses import replace
 
     k_p = getattr(study.pump, "pump_constant", None)
     l_f = study.pump.leakage_coefficient
+    travel = study.stator.travel
     return replace(
         req,
         pump_constant=None if k_p is None else float(k_p),
         leakage_coefficient=None if l_f is None else float(l_f),
+        stator_travel=None if travel is None else float(travel),
     )
 
 

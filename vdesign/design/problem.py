@@ -545,9 +545,14 @@ def vane_terms(req: Requirements) -> PumpTerms:
             return req.pump_constant * x
         return flow(x, d.R, d.r, d.W, d.L, N, speed)
 
+    def control(d: DesignPoint) -> Any:
+        if req.stator_travel is not None:  # the study's stator stops short of the geometry's offset (vdesign check)
+            return min(float(d.x_max), req.stator_travel)
+        return d.x_max
+
     return PumpTerms(
         flow=ideal,
-        control=lambda d: d.x_max,
+        control=control,
         leakage=leak,
         internal_volume=lambda d, N: pump_internal_volume(d.R, d.r, d.L),
         flow_source="thesis eq 2-7",

@@ -200,6 +200,9 @@ class Requirements:
         ``vdesign check`` of a study whose ``[pump]`` gives them (identified values): ``k_p`` [m^2/s] replaces the
         geometry's ideal flow per offset, ``L_f`` [m^3/(s Pa)] its gap leakage, as in the plant; None in a design
         (it sizes the geometry's own).
+    stator_travel : float or None
+        ``vdesign check`` of a study whose ``[stator] travel`` holds the offset below the pump's ``max_offset``: the
+        offset the plant can reach [m] (the flow constraints take the smaller); None in a design.
     """
 
     bore_bounds: tuple[float, float]
@@ -254,6 +257,7 @@ class Requirements:
     piston_area: float | None = None
     pump_constant: float | None = None
     leakage_coefficient: float | None = None
+    stator_travel: float | None = None
 
     def load(self) -> Any:
         """The load as a :class:`vdesign.hydraulics.load.Load` (numbers only; the sign convention there)."""
