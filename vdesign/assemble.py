@@ -35,6 +35,8 @@ from typing import Any
 import numpy as np
 
 from vdesign.actuator import (
+    build_fluid,
+    build_pump,
     bulk_modulus,
     charge_pressure,
     circuit_spec,
@@ -63,7 +65,6 @@ from vdesign.plants import Plant
 from vdesign.plants.linear import LINEAR, LinearParams
 from vdesign.plants.pump_cylinder import PUMP_CYLINDER, PumpCylinderParams, PumpTorque
 from vdesign.plants.valve_cylinder import VALVE_CYLINDER, ValveCylinderParams
-from vdesign.pump_report import build_fluid, build_pump
 from vdesign.pumps.piston import PistonPump
 from vdesign.simulate import SimulationSetup
 from vdesign.study import Study, StudyError

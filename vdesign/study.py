@@ -1210,7 +1210,7 @@ def defaults_used(study: Study, sections: tuple[str, ...]) -> list[str]:
         used.append(f"{dotted} = {shown} ({rule})")
     rq = study.requirements
     if "pump" in sections and study.pump.type == "vane" and (rq is None or rq.shaft_radius is None):
-        from vdesign.pump_report import rule_shaft_radius
+        from vdesign.actuator import rule_shaft_radius
 
         try:
             shaft = rule_shaft_radius(study)

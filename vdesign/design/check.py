@@ -193,7 +193,7 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     vdesign.study.StudyError
         For a geometry that cannot exist (:func:`vdesign.pump_report.vane_geometry`, as ``vdesign pump``).
     """
-    from vdesign.pump_report import vane_geometry
+    from vdesign.actuator import vane_geometry
 
     if study.pump.type == "piston":
         return _run_piston_check(study, motors)
@@ -229,6 +229,7 @@ def _with_pump_numbers(study: Study, req: Requirements) -> Requirements:
 
 def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
     """Every requirement constraint for the study's swashplate piston pump (ehss eqs 15-18)."""
+    from vdesign.actuator import build_pump
     from vdesign.design.piston import (
         piston_drive,
         piston_point_from_study,
@@ -237,7 +238,6 @@ def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
         piston_shaft,
     )
     from vdesign.drive import load_motors, motor_rows
-    from vdesign.pump_report import build_pump
 
     pump = build_pump(study)  # the geometry check `vdesign pump` makes: a count below 1, an angle beyond 90 deg
     req = requirements_from_study(study)

@@ -436,7 +436,7 @@ def requirements_from_study(study: Study) -> Requirements:
     bandwidth = float(_first(rq.bandwidth, frequency))
     if bandwidth < frequency:
         raise ValueError(f"requirements.bandwidth ({bandwidth:g} Hz) is below the duty frequency ({frequency:g} Hz)")
-    from vdesign.pump_report import build_fluid
+    from vdesign.actuator import build_fluid
 
     fluid = build_fluid(study)  # the one study -> liquid rule: preset, temperature, overrides
     vane = design_pump(study) == "vane"
