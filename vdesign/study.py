@@ -492,7 +492,9 @@ class LoadSection(_Section):
     """``[load]``: what the rod moves; the mass defines the problem and has no default.
 
     Friction, spring and external force are zero unless given (the run lists them as defaults used). ``profile``:
-    load forces that change in time or with position (:class:`LoadProfileSection`), added to the rest.
+    load forces that change in time or with position (:class:`LoadProfileSection`), added to the rest. Every load
+    force (``preload``, ``force``, the profiles) is positive when it opposes +x, the extending direction
+    (:mod:`vdesign.hydraulics.load`): gravity on a lift that extends upwards is ``force = m g``.
     """
 
     mass: Q("kg", "positive", _MASS) | None = None  # type: ignore[valid-type]
@@ -1201,12 +1203,14 @@ def defaults_used(study: Study, sections: tuple[str, ...]) -> list[str]:
         section = getattr(study, section_name)
         if section_name not in sections or section is None or key in section.model_fields_set:
             continue
+        if dotted == "cylinder.precharge" and not _precharge_used(study, sections):
+            continue
         value = getattr(section, key)
         shown = f"{value:g} {unit}".strip() if isinstance(value, float) else str(value)
         used.append(f"{dotted} = {shown} ({rule})")
     rq = study.requirements
     if "pump" in sections and study.pump.type == "vane" and (rq is None or rq.shaft_radius is None):
-        from vdesign.pump_report import rule_shaft_radius
+        from vdesign.actuator import rule_shaft_radius
 
         try:
             shaft = rule_shaft_radius(study)
@@ -1220,6 +1224,15 @@ def defaults_used(study: Study, sections: tuple[str, ...]) -> list[str]:
         )
         used.append(f"requirements.shaft_radius = {shaft * 1e3:.3g} mm ({rule})")
     return used
+
+
+def _precharge_used(study: Study, sections: tuple[str, ...]) -> bool:
+    """Whether a run of ``sections`` starts its lines at ``[cylinder] precharge``: a charged circuit runs at
+    ``[circuit] charge_pressure`` (which also replaces it in a closed one), and a design (``requirements``) of a
+    closed circuit without a stated charge runs at the least charge its duty needs (a design output it reports)."""
+    if study.circuit.type != "closed" or study.circuit.charge_pressure is not None:
+        return False
+    return "requirements" not in sections
 
 
 #: ``[efficiency] frequencies`` when the study gives none: these multiples of the duty frequency (one octave

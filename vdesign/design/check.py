@@ -185,33 +185,51 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
 
     A ``[pump] type = "piston"`` study is checked against the piston pump's registry
     (:func:`vdesign.design.piston.piston_registry`, with the study's ``leakage_coefficient``) and its drive
-    (:func:`vdesign.design.piston.piston_drive`, the same motor checks).
+    (:func:`vdesign.design.piston.piston_drive`, the same motor checks). A vane study's ``[pump] pump_constant``
+    and ``leakage_coefficient`` replace the geometry's model values, as in the plant.
 
     Raises
     ------
     vdesign.study.StudyError
         For a geometry that cannot exist (:func:`vdesign.pump_report.vane_geometry`, as ``vdesign pump``).
     """
-    from vdesign.pump_report import vane_geometry
+    from vdesign.actuator import vane_geometry
 
     if study.pump.type == "piston":
         return _run_piston_check(study, motors)
     vane_geometry(study)  # the geometry check every command shares: what `pump` refuses, `check` refuses
-    from vdesign.drive import load_motors, motor_constraints, size_drive
+    from vdesign.drive import load_motors, motor_rows, size_drive
 
-    req = requirements_from_study(study)
+    req = _with_pump_numbers(study, requirements_from_study(study))
     point = point_from_study(study, req)
     params, N = Params.of(req), study.pump.need("vane_count", "vdesign check")
     catalogue = load_motors(motors) if motors is not None or not req.motors else req.motors
     drive = size_drive(point, params, N, req, catalogue)
     motor = drive.motor or max(catalogue, key=lambda m: m.continuous_torque)
-    checks = motor_constraints(req, motor.continuous_torque, motor.peak_torque, motor.rated_speed, motor.name)
-    result = constraint_table(constraint_registry(req) + checks, point, params, N)
+    result = constraint_table(constraint_registry(req) + motor_rows(req, motor), point, params, N)
     return CheckResult(result.rows, result.vane_count, point, req, drive)
+
+
+def _with_pump_numbers(study: Study, req: Requirements) -> Requirements:
+    """``req`` with the study's ``[pump] pump_constant`` and ``leakage_coefficient`` (identified values the plant
+    takes in place of the geometry's model, :func:`vdesign.actuator.pump_numbers`) and ``[stator] travel`` (the
+    offset the plant's stator reaches), so `check` and `simulate` judge one pump."""
+    from dataclasses import replace
+
+    k_p = getattr(study.pump, "pump_constant", None)
+    l_f = study.pump.leakage_coefficient
+    travel = study.stator.travel
+    return replace(
+        req,
+        pump_constant=None if k_p is None else float(k_p),
+        leakage_coefficient=None if l_f is None else float(l_f),
+        stator_travel=None if travel is None else float(travel),
+    )
 
 
 def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
     """Every requirement constraint for the study's swashplate piston pump (ehss eqs 15-18)."""
+    from vdesign.actuator import build_pump
     from vdesign.design.piston import (
         piston_drive,
         piston_point_from_study,
@@ -219,8 +237,7 @@ def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
         piston_requirements,
         piston_shaft,
     )
-    from vdesign.drive import load_motors, motor_constraints
-    from vdesign.pump_report import build_pump
+    from vdesign.drive import load_motors, motor_rows
 
     pump = build_pump(study)  # the geometry check `vdesign pump` makes: a count below 1, an angle beyond 90 deg
     req = requirements_from_study(study)
@@ -231,8 +248,7 @@ def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
     catalogue = load_motors(motors) if motors is not None or not req.motors else req.motors
     drive = piston_drive(point, N, req, pq, catalogue)
     motor = drive.motor or max(catalogue, key=lambda m: m.continuous_torque)
-    checks = motor_constraints(req, motor.continuous_torque, motor.peak_torque, motor.rated_speed, motor.name,
-                               piston_shaft(req, pq))  # fmt: skip
+    checks = motor_rows(req, motor, piston_shaft(req, pq))
     registry = tuple(c for c in piston_registry(req, pq, leakage) if not c.name.startswith("motor_"))
     result = constraint_table(registry + checks, point, Params.of(req), N)
     return CheckResult(result.rows, N, point, req, drive)
