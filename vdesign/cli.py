@@ -315,6 +315,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, f
     with _errors():
         from vdesign.assemble import setup_from_study, tuning_used
         from vdesign.control.tuning import gain_columns
+        from vdesign.criteria import judge_study
         from vdesign.io import open_run, write_csv
         from vdesign.simulate import plot_tracking
         from vdesign.simulate import simulate as simulate_setup
@@ -328,7 +329,9 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, f
             summary = result.summary()
             write_csv(result.columns(), run.file("trajectory.csv"))  # a mapping of arrays: no pandas on this path
             # wall time varies run to run: it goes to the manifest, so equal studies give equal CSV bytes
-            row = summary.to_row()
+            # the failure criteria (vdesign.criteria): a completed run can still have failed; the status names why
+            verdict = judge_study(result, study)
+            row = summary.to_row() | {"status": verdict.status} | verdict.to_row()
             # the gains it ran with (tuning): columns after the summary's own, as frame.assign adds them
             table = {k: v for k, v in row.items() if k != "wall_time_s"} | gain_columns(
                 setup.controller, tuning_used(study)
@@ -352,13 +355,15 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, f
                 seed=study.trajectory.seed,
                 extra={"wall_time_s": summary.wall_time_s},
             )
-        _table(f"simulate: {study.name}", row)
+        _table(f"simulate: {study.name}", {k: v for k, v in row.items() if k != "reason"})
         _defaults(study, "pump", "load", "cylinder", "circuit", "stator", "simulation")
         typer.echo(f"wrote {run.folder}")
         for warning in _simulation_warnings(summary, result):
             typer.echo(f"warning: {warning}", err=True)
         if not result.ok:
             raise _fail(f"simulation {result.status}: {result.message}", EXIT_FAILED)
+        if not verdict.ok:
+            raise _fail(f"simulation failed ({verdict.status}): {verdict.reason}", EXIT_FAILED)
 
 
 def _simulation_warnings(summary: Any, result: Any = None) -> list[str]:
