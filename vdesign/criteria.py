@@ -26,9 +26,10 @@ the same verdict on the same run.
     rate.
 ``saturation``
     The command is at its limit (the stator at its travel) for more than :data:`SATURATION_FRACTION` of the
-    window although the duty does not need it: the offset that delivers the reference's peak flow ``A |x_d'|``
-    (``A`` the side that fills) plus the leakage at the run's peak load pressure, over the pump constant, is
-    below :data:`SATURATION_HEADROOM` of the travel. Judged on the pump-controlled plant only (the other plants
+    window although the duty does not need it: the offset that delivers the reference's peak flow over the pump
+    constant is
+    below :data:`SATURATION_HEADROOM` of the travel (:func:`_duty_offset`: the compression of the chambers and the
+    leakage included). Judged on the pump-controlled plant only (the other plants
     give no pump constant to compute the need from).
 
 Examples
@@ -210,20 +211,43 @@ def _relief_limit(params: Any) -> tuple[float, str]:
     return float(supply.pressure) - AMBIENT_PRESSURE, "supply pressure"
 
 
-def _duty_offset(result: Any, window: np.ndarray, dp_peak: float) -> float:
-    """The offset the duty needs as a share of the travel (NaN without a pump constant) [-]."""
+def _duty_offset(result: Any, window: np.ndarray) -> float:
+    """The offset the duty needs as a share of the travel (NaN without a pump constant) [-].
+
+    The pump's flow that moves the piston along the reference, compresses the chambers to the reference's load
+    pressure and makes up the leakage at it, ``|a x_d' + C d(dp_d)/dt| + L_f |dp_d|``, over ``k_p`` (the linear
+    pump-cylinder model, Merritt 1967 sec. 6.4); ``dp_d`` is the reference's load force
+    (:func:`vdesign.plants.valve_cylinder.load_demand`) over the area it acts on, ``C`` the two chambers'
+    compliance in series (closed circuit) or the filling chamber's alone (a charged circuit holds the other).
+    """
+    from vdesign.plants.valve_cylinder import load_demand
+
     p = result.params
     k_p = getattr(p, "pump_constant", None)
     cyl = getattr(p, "cylinder", None)
+    load = getattr(p, "load", None)
     limit = float(result.limit)
-    if k_p is None or cyl is None or not math.isfinite(limit) or limit <= 0.0:
+    if k_p is None or cyl is None or load is None or not math.isfinite(limit) or limit <= 0.0:
         return math.nan
-    v = np.asarray(result.reference.velocity, dtype=float)[window]
-    if v.size == 0:
+    t = np.asarray(result.time, dtype=float)
+    ref = result.reference
+    v = np.asarray(ref.velocity, dtype=float)
+    try:
+        force = np.asarray(load_demand(load, ref.position, v, ref.acceleration, t), dtype=float)
+    except ValueError:
         return math.nan
-    flow = np.where(v >= 0.0, cyl.area_a * v, -cyl.area_b * v)  # the side that fills takes the flow
-    leak = float(getattr(p, "leakage_coefficient", 0.0)) * (dp_peak if math.isfinite(dp_peak) else 0.0)
-    return float((np.max(flow) + leak) / k_p / limit)
+    dp = np.where(force >= 0.0, force / cyl.area_a, force / cyl.area_b)
+    ddp = np.gradient(dp, t) if t.size > 1 else np.zeros_like(dp)
+    modulus = float(p.bulk_modulus)
+    va, vb = float(cyl.volume_a0), float(cyl.volume_b0)
+    if getattr(p, "charged", False):
+        compliance = np.where(v >= 0.0, va, vb) / modulus
+    else:
+        compliance = va * vb / (va + vb) / modulus
+    area = np.where(v >= 0.0, cyl.area_a, cyl.area_b)
+    flow = np.abs(area * v + compliance * ddp) + float(getattr(p, "leakage_coefficient", 0.0)) * np.abs(dp)
+    flow = flow[window]
+    return float(np.max(flow) / k_p / limit) if flow.size else math.nan
 
 
 def judge(result: Any, max_pressure: float = math.nan, source: str = "") -> RunVerdict:
@@ -253,14 +277,12 @@ def judge(result: Any, max_pressure: float = math.nan, source: str = "") -> RunV
     if not math.isfinite(max_pressure):
         max_pressure, source = _relief_limit(p)
     # overpressure: the peak chamber pressure above the atmosphere
-    dp_peak = nan
     if pressures:
         pa, pb = np.asarray(out["pressure_a"])[window], np.asarray(out["pressure_b"])[window]
         done = np.isfinite(pa) & np.isfinite(pb)
         pa, pb = pa[done], pb[done]
     if pressures and pa.size:
         peak = float(max(np.max(pa), np.max(pb))) - AMBIENT_PRESSURE
-        dp_peak = float(np.max(np.abs(pa - pb)))
         if math.isfinite(max_pressure):
             ok = peak <= max_pressure
             text = f"peak chamber pressure {peak / 1e5:.3g} bar (gauge) > {max_pressure / 1e5:.3g} bar ({source})"
@@ -301,7 +323,7 @@ def judge(result: Any, max_pressure: float = math.nan, source: str = "") -> RunV
         f"{CHATTER_SHARE:g} x the {control_rate:.4g} Hz control rate): the command chatters",
     )  # fmt: skip
     # saturation: at the limit although the duty does not need it
-    need = _duty_offset(result, window, dp_peak)
+    need = _duty_offset(result, window)
     if math.isfinite(need) and finite_u.size:
         at = float(np.mean(np.abs(finite_u) >= limit * (1.0 - 1e-9)))
         needed = need >= SATURATION_HEADROOM
