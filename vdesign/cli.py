@@ -469,6 +469,7 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
         if robust is not None:
             _table(f"robust design ({robust.method}) against the nominal one", robust.headline())
         _table("verification", verification.headline())
+        typer.echo(verification.predictions_summary())
         _defaults(study, "load", "cylinder", "circuit", "stator", "simulation", "requirements")
         typer.echo(f"wrote {run.folder}")
         if best is None or not verification.passed:

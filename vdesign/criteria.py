@@ -25,12 +25,11 @@ the same verdict on the same run.
     follows the reference needs: two per period of a sine) by more than :data:`CHATTER_SHARE` of the control
     rate.
 ``saturation``
-    The command is at its limit (the stator at its travel) for more than :data:`SATURATION_FRACTION` of the
-    window although the duty does not need it: the offset that delivers the reference's peak flow over the pump
-    constant is
-    below :data:`SATURATION_HEADROOM` of the travel (:func:`_duty_offset`: the compression of the chambers and the
-    leakage included). Judged on the pump-controlled plant only (the other plants
-    give no pump constant to compute the need from).
+    The stator is at its travel (the offset within :data:`AT_TRAVEL` of it: the pump at full displacement, no
+    authority left) for more than :data:`SATURATION_FRACTION` of the window although the duty does not need it:
+    the offset that delivers the reference's flow (:func:`_duty_offset`: piston flow, the chambers' compression
+    and the leakage) stays below :data:`SATURATION_HEADROOM` of the travel. Judged on the pump-controlled plant
+    only (the other plants give no pump constant to compute the need from).
 
 Examples
 --------
@@ -57,6 +56,7 @@ __all__ = [
     "CHATTER_SHARE",
     "SATURATION_FRACTION",
     "SATURATION_HEADROOM",
+    "AT_TRAVEL",
     "Criterion",
     "RunVerdict",
     "judge",
@@ -82,6 +82,9 @@ CHATTER_SHARE = 0.2
 #: a loop with authority to spare touches its limit in transients only; a twentieth of the duty at the limit is a
 #: loop that has lost control of the error for a part of every cycle.
 SATURATION_FRACTION = 0.05
+#: The stator counts as at its travel from this share of it on [-]: the clipped command of an ideal stator puts
+#: it exactly there; a second-order stator approaches its travel asymptotically under a held command.
+AT_TRAVEL = 0.99
 #: Share of the travel below which the duty's own peak offset leaves the loop room to correct errors [-] (the
 #: rest, a tenth, is the authority a tracking loop keeps for its error; the design's flow margin sizes more).
 SATURATION_HEADROOM = 0.9
@@ -148,7 +151,7 @@ class RunVerdict:
     def to_row(self) -> dict[str, Any]:
         """Columns in engineering units: ``peak_chamber_pressure_bar``, ``pressure_limit_bar``,
         ``low_pressure_pct``, ``low_pressure_limit_pct``, ``command_reversals_Hz``, ``reversal_limit_Hz``,
-        ``at_travel_pct``, ``at_travel_limit_pct``, ``duty_offset_pct``, ``reason``."""
+        ``at_travel_pct`` (the stator offset), ``at_travel_limit_pct``, ``duty_offset_pct``, ``reason``."""
         p, c, r, s = (self.get(n) for n in ("overpressure", "cavitation", "chatter", "saturation"))
         return {
             "peak_chamber_pressure_bar": p.value * 1e-5,
@@ -245,9 +248,9 @@ def _duty_offset(result: Any, window: np.ndarray) -> float:
     else:
         compliance = va * vb / (va + vb) / modulus
     area = np.where(v >= 0.0, cyl.area_a, cyl.area_b)
-    flow = np.abs(area * v + compliance * ddp) + float(getattr(p, "leakage_coefficient", 0.0)) * np.abs(dp)
-    flow = flow[window]
-    return float(np.max(flow) / k_p / limit) if flow.size else math.nan
+    offset = (area * v + compliance * ddp + float(getattr(p, "leakage_coefficient", 0.0)) * dp) / k_p
+    need = np.abs(offset[window])
+    return float(np.max(need) / limit) if need.size else math.nan
 
 
 def judge(result: Any, max_pressure: float = math.nan, source: str = "") -> RunVerdict:
@@ -324,16 +327,18 @@ def judge(result: Any, max_pressure: float = math.nan, source: str = "") -> RunV
     )  # fmt: skip
     # saturation: at the limit although the duty does not need it
     need = _duty_offset(result, window)
-    if math.isfinite(need) and finite_u.size:
-        at = float(np.mean(np.abs(finite_u) >= limit * (1.0 - 1e-9)))
+    y = np.asarray(out.get("offset", np.zeros(0)), dtype=float)[window] if "offset" in out else np.zeros(0)
+    y = y[np.isfinite(y)]
+    if math.isfinite(need) and y.size:
+        at = float(np.mean(np.abs(y) >= AT_TRAVEL * limit))
         needed = need >= SATURATION_HEADROOM
         sat = Criterion(
             "saturation", at, SATURATION_FRACTION, needed or at <= SATURATION_FRACTION,
-            f"command at its limit in {100 * at:.3g} % of the window > {100 * SATURATION_FRACTION:g} % while the "
+            f"stator at its travel in {100 * at:.3g} % of the window > {100 * SATURATION_FRACTION:g} % while the "
             f"duty needs {100 * need:.3g} % of it (< {100 * SATURATION_HEADROOM:g} %)",
         )  # fmt: skip
     else:
-        sat = Criterion("saturation", nan, SATURATION_FRACTION, True, "no pump constant: the duty's need unknown")
+        sat = Criterion("saturation", nan, SATURATION_FRACTION, True, "no pump constant or stator: not judged")
     return RunVerdict(str(result.status), (over, cav, chatter, sat), source, need)
 
 

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign.criteria import RunVerdict
 from vdesign.design.problem import Params, chamber_volumes, cycle_input_energy
 
 if TYPE_CHECKING:
@@ -322,6 +323,89 @@ def write_best_study(result: DesignResult, study: Study, path: str | Path) -> Pa
     return atomic_write_text(path, text)
 
 
+#: The failure criteria of :mod:`vdesign.criteria`, each an item ``<name>_ok`` of the verification.
+CRITERIA = ("overpressure", "cavitation", "chatter", "saturation")
+#: verify.csv's columns of the run's failure criteria (:meth:`vdesign.criteria.RunVerdict.to_row`).
+_VERDICT_COLUMNS = (
+    "peak_chamber_pressure_bar", "pressure_limit_bar", "low_pressure_pct", "low_pressure_limit_pct",
+    "command_reversals_Hz", "reversal_limit_Hz", "at_travel_pct", "at_travel_limit_pct", "duty_offset_pct",
+)  # fmt: skip
+
+#: Each quantity the design predicts: its column unit, the factor from SI, and the tolerance of the simulated
+#: value over the prediction (``|simulated / predicted - 1| <= tolerance``), with why:
+#:
+#: - ``load_pressure`` (the ``load_pressure`` constraint's peak of the duty's load force over the loaded area) and
+#:   ``peak_pressure`` (the charge plus the load pressure; half of it on each side of a closed circuit): 25 %.
+#:   The closed form takes the reference's force; the loop adds its tracking error's acceleration and the
+#:   chamber's compression swing, which at the design's natural-frequency rule (``f_h >= 3 f``) amplifies a
+#:   second-order plant's response by ``1 / (1 - (f / f_h)^2) = 1.125`` (12.5 %), the other half is the loop.
+#: - ``charge`` (the charge the circuit runs at, :func:`vdesign.design.problem.charge_used`): 25 %. The simulated
+#:   one is the low side's median pressure (a charged circuit: the supply holds it, less the check valve's
+#:   cracking drop, a few tenths of a bar against a charge of about 1 bar and up) or the chambers' volume-weighted
+#:   mean pressure (a closed circuit: its fluid inventory is fixed, so its mean pressure is).
+#: - ``peak_flow`` (the duty's ``a A_a 2 pi f``, the flow the design sizes the pump for before its margin): 15 %,
+#:   the compression flow ``C dp/dt`` at ``f_h >= 3 f`` (a ninth of the piston's flow) and the loop's error.
+#: - ``torque_peak``, ``torque_rms`` (the drive, :func:`vdesign.drive.size_drive`): 10 %, the drive requirement
+#:   the motor is chosen by (the motor's rms is its thermal load; 10 % is one frame size of a servo catalogue).
+#: - ``natural_frequency`` (the closed form ``w_h = sqrt(B a^2 / m (1/V_a + 1/V_b))`` or its one-side form for a
+#:   charged circuit): 20 %, the closed form at mid-stroke and one modulus against the linearised plant at the
+#:   simulated state (chamber volumes at the state, the modulus at each chamber's pressure).
+PREDICTED: dict[str, tuple[str, float, float]] = {
+    "load_pressure": ("bar", 1e-5, 0.25),
+    "peak_pressure": ("bar", 1e-5, 0.25),
+    "charge": ("bar", 1e-5, 0.25),
+    "peak_flow": ("L_min", 6e4, 0.15),
+    "torque_peak": ("Nm", 1.0, 0.10),
+    "torque_rms": ("Nm", 1.0, 0.10),
+    "natural_frequency": ("Hz", 1.0, 0.20),
+}
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """One quantity the design predicts beside the verification run's value of it [SI].
+
+    Attributes
+    ----------
+    name : str
+        A key of :data:`PREDICTED`.
+    predicted, simulated : float
+        The design's value and the simulation's [SI]; NaN where the design or the run gives none.
+    """
+
+    name: str
+    predicted: float
+    simulated: float
+
+    @property
+    def tolerance(self) -> float:
+        """Allowed ``|simulated / predicted - 1|`` [-] (:data:`PREDICTED`)."""
+        return PREDICTED[self.name][2]
+
+    @property
+    def ratio(self) -> float:
+        """``simulated / predicted`` [-] (NaN without both)."""
+        if not (math.isfinite(self.predicted) and math.isfinite(self.simulated)) or self.predicted == 0.0:
+            return math.nan
+        return self.simulated / self.predicted
+
+    @property
+    def ok(self) -> bool:
+        """Within the tolerance; a quantity the design does not predict (NaN) is not judged."""
+        if not math.isfinite(self.predicted):
+            return True
+        return bool(abs(self.ratio - 1.0) <= self.tolerance)  # NaN simulated: False
+
+    def text(self) -> str:
+        """``name predicted P, simulated S unit (ratio R, tolerance T %)``."""
+        unit, factor, _ = PREDICTED[self.name]
+        shown = unit.replace("_", "/")
+        return (
+            f"{self.name} predicted {self.predicted * factor:.4g} {shown}, simulated {self.simulated * factor:.4g} "
+            f"(ratio {self.ratio:.3g}, tolerance {100 * self.tolerance:g} %)"
+        )
+
+
 @dataclass(frozen=True)
 class VerifyResult:
     """Closed-loop check of the best design on its duty cycle (SI fields; ``to_frame`` in engineering units)."""
@@ -340,17 +424,40 @@ class VerifyResult:
     max_pressure: float
     #: the displacement control is a swash angle [rad] (a piston pump), not a stator offset [m]
     swash: bool = False
+    #: the run's failure criteria (:func:`vdesign.criteria.judge`), None when it did not run
+    verdict: RunVerdict | None = None
+    #: each design prediction beside its simulated value (:data:`PREDICTED` order)
+    predictions: tuple[Prediction, ...] = ()
 
     @property
     def items(self) -> dict[str, bool]:
-        """Pass/fail per item."""
-        return {
+        """Pass/fail per item: the run, tracking, the pressure difference, the offset and the failure criteria of
+        :mod:`vdesign.criteria` (``<criterion>_ok``)."""
+        items = {
             "simulation_ok": self.status == "ok",
             "tracking_ok": bool(self.rms_error_pct <= self.tracking_limit_pct),
             "pressure_ok": bool(self.peak_pressure <= self.max_pressure),
             # the simulated travel is read back from design_best.toml, written with 9 significant digits
             "offset_ok": bool(self.peak_offset <= self.max_offset * (1.0 + 1e-8)),
         }
+        for name in CRITERIA:
+            items[f"{name}_ok"] = self.verdict.get(name).ok if self.verdict is not None else self.status == "ok"
+        return items
+
+    @property
+    def predictions_ok(self) -> bool:
+        """Every prediction within its tolerance (reported beside the pass, not part of it: a missed prediction
+        says the design's model is off, the items say whether the pump works)."""
+        return not self.missed
+
+    @property
+    def missed(self) -> tuple[Prediction, ...]:
+        """The predictions outside their tolerance."""
+        return tuple(p for p in self.predictions if not p.ok)
+
+    def predictions_line(self) -> str:
+        """One line: each prediction that missed, predicted against simulated (empty when none missed)."""
+        return "; ".join(p.text() for p in self.missed)
 
     @property
     def passed(self) -> bool:
@@ -370,6 +477,15 @@ class VerifyResult:
         head["pass"] = self.passed
         return head
 
+    def predictions_summary(self) -> str:
+        """The terminal's one line on the predictions: which missed, or that all held."""
+        if not self.predictions:
+            return "predictions: not compared (the run did not complete)"
+        if not self.missed:
+            judged = [p for p in self.predictions if math.isfinite(p.predicted)]
+            return f"predictions: all {len(judged)} within tolerance (verify.csv)"
+        return "predictions missed: " + self.predictions_line()
+
     def failure_reason(self) -> str:
         """One line naming the failed items, with their numbers."""
         reasons = []
@@ -380,6 +496,8 @@ class VerifyResult:
             reasons.append(f"rms tracking error {self.rms_error_pct:.3g} % > {self.tracking_limit_pct:.3g} %")
         if not items["pressure_ok"]:
             reasons.append(f"peak pressure {self.peak_pressure / 1e5:.3g} bar > {self.max_pressure / 1e5:.3g} bar")
+        if self.verdict is not None and self.status == "ok":
+            reasons.extend(c.text for c in self.verdict.criteria if not c.ok)
         if not items["offset_ok"] and self.swash:
             reasons.append(
                 f"swash angle {math.degrees(self.peak_offset):.3g} deg > {math.degrees(self.max_offset):.3g} deg"
@@ -395,7 +513,7 @@ class VerifyResult:
         import pandas as pd
 
         row: dict[str, Any] = {
-            "status": self.status,
+            "status": self.verdict.status if self.verdict is not None else self.status,
             "rms_error_mm": self.rms_error * 1e3,
             "max_error_mm": self.max_error * 1e3,
             "rms_error_pct": self.rms_error_pct,
@@ -411,8 +529,21 @@ class VerifyResult:
             "efficiency_pct": self.efficiency * 100.0,
             "cycle_efficiency_pct": self.cycle_efficiency * 100.0,
         }
+        verdict = self.verdict.to_row() if self.verdict is not None else dict.fromkeys(_VERDICT_COLUMNS, math.nan)
+        row.update({k: v for k, v in verdict.items() if k != "reason"})
+        by_name = {p.name: p for p in self.predictions}
+        for name, (unit, factor, _) in PREDICTED.items():
+            pred = by_name.get(name, Prediction(name, math.nan, math.nan))
+            row[f"{name}_predicted_{unit}"] = pred.predicted * factor
+            row[f"{name}_simulated_{unit}"] = pred.simulated * factor
+            row[f"{name}_ratio"] = pred.ratio
+            row[f"{name}_tolerance_pct"] = pred.tolerance * 100.0
+            row[f"{name}_ok"] = pred.ok
         row.update(self.items)
         row["pass"] = self.passed
+        row["predictions_ok"] = self.predictions_ok if self.predictions else False
+        row["predictions_missed"] = ", ".join(p.name for p in self.missed)
+        row["reason"] = self.failure_reason() if not self.passed else ""
         row["message"] = self.message
         return pd.DataFrame([row])
 
@@ -456,15 +587,19 @@ def run_verification(result: DesignResult, study: Study) -> VerifyResult:
     cycle_eff = force_work / energy if energy > 0 else math.nan
     nan = math.nan
     try:
-        from vdesign.simulate import run_study
+        from vdesign.assemble import setup_from_study
+        from vdesign.simulate import simulate
     except ImportError:
         return VerifyResult("unavailable", "vdesign.simulate is not available", nan, nan, nan, nan, nan,
                             travel, nan, cycle_eff, limit_pct, req.max_pressure, swash)  # fmt: skip
     try:
-        sim = run_study(chosen)
+        setup = setup_from_study(chosen)
+        sim = simulate(setup)
     except Exception as exc:  # noqa: BLE001 - a failed verification is a result, not a crash
         return VerifyResult("failed", f"{type(exc).__name__}: {exc}".splitlines()[0], nan, nan, nan, nan, nan,
                             travel, nan, cycle_eff, limit_pct, req.max_pressure, swash)  # fmt: skip
+    from vdesign.criteria import judge
+
     summary = sim.summary()
     out = sim.outputs
     # the same window as the tracking metrics: the start transient (full speed from rest) is not the duty
@@ -477,6 +612,7 @@ def run_verification(result: DesignResult, study: Study) -> VerifyResult:
     if sim.ok:  # a run that stopped carries its cavitation note in its message already
         note = diagnose(sim).message()
         message = f"{message}; {note}" if note else message
+    verdict = judge(sim, req.max_pressure, "requirements.max_pressure")
     return VerifyResult(
         status=sim.status,
         message=message,
@@ -492,7 +628,129 @@ def run_verification(result: DesignResult, study: Study) -> VerifyResult:
         tracking_limit_pct=limit_pct,
         max_pressure=req.max_pressure,
         swash=swash,
+        verdict=verdict,
+        predictions=_predictions(result, chosen, setup, sim) if sim.ok else (),
     )
+
+
+def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
+    """What the design predicts of its verification run, by :data:`PREDICTED` name [SI].
+
+    ``load_pressure`` and ``natural_frequency`` are the values of the design's constraints of those names at the
+    best geometry; ``charge`` :attr:`DesignResult.charge_pressure`; ``peak_pressure`` the charge plus the load
+    pressure on a charged circuit (the supply holds the low side), plus half of it on a closed one (its two
+    chambers share the difference about a fixed mean); ``peak_flow`` the duty's ``a A_a 2 pi f``; ``torque_peak``
+    and ``torque_rms`` the drive of ``vdesign check`` of ``chosen`` (NaN when the pump has none).
+    """
+    from vdesign.design.check import run_check
+
+    req = result.requirements
+    best = result.best
+    params = Params.of(req)
+    by_name = {c.name: c for c in result.constraints}
+
+    def constraint(name: str) -> float:
+        c = by_name.get(name)
+        return float(c.value(best.point, params, best.vane_count)) if c is not None else math.nan
+
+    load = constraint("load_pressure")
+    charge = float(result.charge_pressure)
+    share = 0.5 if req.circuit.kind == "closed" else 1.0
+    bore = float(best.point.bore)  # type: ignore[union-attr]
+    flow = req.amplitude * float(req.areas(bore)[0]) * 2.0 * math.pi * req.frequency
+    try:
+        drive = run_check(chosen).drive
+    except (ValueError, ArithmeticError):
+        drive = None
+    return {
+        "load_pressure": load,
+        "peak_pressure": charge + share * load,
+        "charge": charge,
+        "peak_flow": flow,
+        "torque_peak": drive.torque_peak if drive is not None else math.nan,
+        "torque_rms": drive.torque_rms if drive is not None else math.nan,
+        "natural_frequency": constraint("natural_frequency"),
+    }
+
+
+def simulated_values(setup: Any, sim: Any) -> dict[str, float]:
+    """The verification run's values of the :data:`PREDICTED` quantities, over the metrics window [SI].
+
+    ``load_pressure``: the largest hydraulic force on the piston, ``p_a a_a - p_b a_b - p_atm (a_a - a_b)``
+    (:func:`vdesign.hydraulics.cylinder.piston_force`), over the area it acts on (pushing: ``a_a``; pulling:
+    ``a_b``). ``peak_pressure``: the highest chamber pressure (absolute). ``charge``: a charged circuit's low side
+    (the median of the lower chamber pressure), a closed circuit's mean pressure (chambers' volume-weighted mean,
+    averaged). ``peak_flow``: the largest pump flow. ``torque_peak``, ``torque_rms``: the pump shaft's largest
+    ``|T|`` and its rms. ``natural_frequency``: :func:`linearised_natural_frequency` at the simulated state of the
+    highest piston speed (mid-stroke on a sine duty, where the closed form is taken).
+    """
+    from vdesign.hydraulics.cylinder import chamber_volumes, piston_force
+
+    out = sim.outputs
+    p = sim.params
+    window = np.asarray(sim.time) >= sim.metrics_start
+    cyl = p.cylinder
+    pa, pb = np.asarray(out["pressure_a"])[window], np.asarray(out["pressure_b"])[window]
+    force = np.asarray(piston_force(cyl, pa, pb))
+    load = max(float(np.max(force, initial=0.0)) / cyl.area_a, float(np.max(-force, initial=0.0)) / cyl.area_b)
+    x = np.asarray(out["position"])[window]
+    if getattr(p, "charged", False):
+        charge = float(np.median(np.minimum(pa, pb)))
+    else:
+        va, vb = chamber_volumes(cyl, x)
+        charge = float(np.mean((pa * va + pb * vb) / (va + vb)))
+    torque = np.asarray(out["shaft_torque"])[window] if "shaft_torque" in out else np.zeros(0)
+    speed = np.abs(np.asarray(out["velocity"])[window])
+    k = int(np.flatnonzero(window)[int(np.argmax(speed))]) if speed.size else 0
+    return {
+        "load_pressure": load,
+        "peak_pressure": float(max(np.max(pa), np.max(pb))),
+        "charge": charge,
+        "peak_flow": float(np.max(np.abs(np.asarray(out["pump_flow"])[window]))),
+        "torque_peak": float(np.max(np.abs(torque))) if torque.size else math.nan,
+        "torque_rms": float(np.sqrt(np.mean(torque**2))) if torque.size else math.nan,
+        "natural_frequency": linearised_natural_frequency(
+            setup.plant, p, sim.states[k], float(sim.offset_command[k]), float(sim.time[k])
+        ),
+    }
+
+
+def linearised_natural_frequency(plant: Any, params: Any, x: np.ndarray, u: float, t: float = 0.0) -> float:
+    """Undamped natural frequency of the plant's hydraulic mode, linearised at state ``x`` and command ``u`` [Hz].
+
+    The Jacobian of ``plant.f`` (CasADi, exact) restricted to position, velocity and the two chamber pressures
+    (the stator's states, an accumulator's gas held: the mode of the mass on the fluid columns); the mode is its
+    complex eigenvalue pair of largest modulus, ``w_n = |lambda|`` (e.g. Ogata, Modern Control Engineering,
+    sec. 5-3: a second-order pair ``-zeta w_n +- j w_n sqrt(1 - zeta^2)``). NaN when it has no complex pair
+    (an overdamped mode has no natural frequency to compare).
+
+    Independent of the design's closed form: the modulus at each chamber's pressure (entrained air), the chamber
+    volumes at the state, leakage, friction and an open check valve all enter through ``plant.f``.
+    """
+    import casadi as ca
+
+    names = plant.state_names(params)
+    idx = [names.index(n) for n in ("position", "velocity", "pressure_a", "pressure_b") if n in names]
+    if len(idx) < 4:
+        return math.nan
+    z = ca.SX.sym("z", len(names))
+    ode = plant.f(t, z, u, params)
+    jac = np.array(ca.Function("plant_linearised", [z], [ca.jacobian(ode, z)])(np.asarray(x, dtype=float)))
+    sub = jac[np.ix_(idx, idx)]
+    if not np.all(np.isfinite(sub)):
+        return math.nan
+    eig = np.linalg.eigvals(sub)
+    pairs = eig[np.abs(eig.imag) > 1e-9 * np.max(np.abs(eig), initial=1.0)]
+    return float(np.max(np.abs(pairs)) / (2.0 * math.pi)) if pairs.size else math.nan
+
+
+def _predictions(result: DesignResult, chosen: Study, setup: Any, sim: Any) -> tuple[Prediction, ...]:
+    """Each :data:`PREDICTED` quantity, the design's and the verification run's."""
+    if "pressure_a" not in sim.outputs or getattr(sim.params, "cylinder", None) is None:
+        return ()
+    predicted = predicted_values(result, chosen)
+    simulated = simulated_values(setup, sim)
+    return tuple(Prediction(name, predicted[name], simulated[name]) for name in PREDICTED)
 
 
 def _load_work(req: Any) -> float:
