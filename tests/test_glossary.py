@@ -38,9 +38,9 @@ UNIT_TOKENS = (
 UNIT_RE = re.compile(r"_(" + "|".join(map(re.escape, UNIT_TOKENS)) + r")$")
 
 
-def _run(*args: object) -> None:
+def _run(*args: object, codes: tuple[int, ...] = (0,)) -> None:
     result = CliRunner().invoke(app, [str(a) for a in args])
-    assert result.exit_code == 0, f"vdesign {' '.join(map(str, args))}:\n{result.output}"
+    assert result.exit_code in codes, f"vdesign {' '.join(map(str, args))}:\n{result.output}"
 
 
 def _short(folder: Path, name: str, body: str) -> Path:
@@ -63,7 +63,8 @@ def written(tmp_path_factory: pytest.TempPathFactory) -> dict[str, list[str]]:
     _run("efficiency", efficiency, "-o", root / "efficiency")
     _run("design", STUDIES / "prototype_design.toml", "-o", root / "design")
     _run("check", STUDIES / "prototype_design.toml", "-o", root / "check")
-    _run("design", STUDIES / "piston_design.toml", "-o", root / "design_piston")  # the piston pump's columns
+    # the piston pump's columns: written whether its verification passes (0) or fails a criterion (1)
+    _run("design", STUDIES / "piston_design.toml", "-o", root / "design_piston", codes=(0, 1))
     _run("check", root / "design_piston" / "design_best.toml", "-o", root / "check_piston")
     # a two-pump stack of six_axis.toml's light wrist axes, with a front as in sweep_frequency.toml
     (studies / "cases.csv").write_text(

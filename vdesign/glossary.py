@@ -420,6 +420,32 @@ COLUMNS: dict[str, str] = {
     "offset_ok": "peak_offset_mm within the design's maximum offset",
     "pass": "every verification item passed",
     "message": "one line on the status",
+    # failure criteria of a run (vdesign.criteria): summary.csv of vdesign simulate and verify.csv
+    "peak_chamber_pressure_bar": "highest chamber pressure above the atmosphere (gauge) in the metrics window",
+    "pressure_limit_bar": "the chamber pressure limit the run is judged against (requirements.max_pressure or "
+    "the valve supply's relief; empty when the study states none)",
+    "low_pressure_pct": "share of the metrics window with a chamber below vapour pressure + the circuit's margin",
+    "low_pressure_limit_pct": "largest share low_pressure_pct may reach (vdesign.criteria.CAVITATION_FRACTION)",
+    "command_reversals_Hz": "sign changes per second of the command's increments (those of at least "
+    "vdesign.criteria.CHATTER_STEP of the input limit)",
+    "reversal_limit_Hz": "most command reversals per second: the reference's own plus CHATTER_SHARE of the "
+    "control rate",
+    "at_travel_pct": "share of the metrics window with the stator offset at its travel",
+    "at_travel_limit_pct": "largest share at_travel_pct may reach when the duty does not need the travel",
+    "duty_offset_pct": "offset the duty needs (reference flow, compression, leakage over k_p), percent of the "
+    "travel",
+    "reason": "the failed criteria with their numbers (empty when none failed)",
+    "overpressure_ok": "peak_chamber_pressure_bar within pressure_limit_bar",
+    "cavitation_ok": "low_pressure_pct within low_pressure_limit_pct",
+    "chatter_ok": "command_reversals_Hz within reversal_limit_Hz",
+    "saturation_ok": "at_travel_pct within at_travel_limit_pct, or the duty needs the travel",
+    "predictions_ok": "every design prediction within its tolerance of the verification run",
+    "predictions_missed": "the design predictions outside their tolerance (comma-separated)",
+    "<quantity>_predicted_<unit>": "the design's prediction of <quantity> (vdesign.design.verify.PREDICTED)",
+    "<quantity>_simulated_<unit>": "the verification run's value of <quantity>",
+    "<quantity>_ratio": "simulated over predicted <quantity>",
+    "<quantity>_tolerance_pct": "largest |ratio - 1| accepted for <quantity>",
+    "<quantity>_ok": "<quantity>_ratio within its tolerance",
     "verify_reason": "closed-loop verification of the chosen design: the failed items with their numbers "
     "(empty when it passed)",
     "verify_<column>": "closed-loop verification of the chosen design: <column>",
