@@ -276,6 +276,7 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
 
         robust = run_robust_design(study)  # [design] robust: the robust design is the outcome
         result = robust.robust
+        study = robust.study if robust.study is not None else study  # with the charge and motor it fixed
     else:
         result = run_design(study)
     best = result.best

@@ -447,6 +447,8 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
 
                     robust = run_robust_design(study)  # [design] robust: the robust design is the result
                     result = robust.robust
+                    # the study it solved: the charge and the motor catalogue check applies, fixed
+                    study = robust.study if robust.study is not None else study
                 else:
                     result = run_design(study)
             except InfeasibleRequirement as exc:
@@ -468,6 +470,8 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
         _table(f"design: {study.name} (best of {len(result.rows)} {result.count_name}s)", result.headline())
         if robust is not None:
             _table(f"robust design ({robust.method}) against the nominal one", robust.headline())
+            if robust.fixed:
+                typer.echo(f"robust design: {robust.fixed}")
         _table("verification", verification.headline())
         typer.echo(verification.predictions_summary())
         _defaults(study, "load", "cylinder", "circuit", "stator", "simulation", "requirements")

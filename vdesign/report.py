@@ -252,7 +252,7 @@ def _verification(verify: dict[str, Any] | None) -> tuple[str, str]:
     if verify is None:
         return "unknown", "not run (no verify.csv)"
     if bool(verify.get("pass")):
-        return "pass", "PASS: tracking, pressure and travel within their limits"
+        return "pass", "PASS: tracking, pressure, travel and the run's failure criteria within their limits"
     reasons = []
     if not bool(verify.get("simulation_ok", True)):
         reasons.append(f"simulation {html.escape(str(verify.get('status', '')))}: "
@@ -265,7 +265,34 @@ def _verification(verify: dict[str, Any] | None) -> tuple[str, str]:
                        f"{_fmt(verify.get('max_pressure_bar'))} bar")  # fmt: skip
     if not bool(verify.get("offset_ok", True)):
         reasons.append(f"stator travel used {_fmt(verify.get('offset_used_pct'))} % &gt; 100 %")
+    criteria = {"overpressure": "peak chamber pressure", "cavitation": "low side below vapour pressure + margin",
+                "chatter": "command chatters", "saturation": "stator at its travel beyond the duty"}  # fmt: skip
+    failed = [text for name, text in criteria.items() if not _true(verify.get(f"{name}_ok", True))]
+    if failed:
+        reason = str(verify.get("reason", "") or "")
+        reasons.append(html.escape(reason if reason and reason != "nan" else ", ".join(failed)))
     return "fail", "FAIL: " + ("; ".join(reasons) or "see verify.csv")
+
+
+def _true(value: Any) -> bool:
+    """A CSV flag read back: ``True``/``true``/``1`` (pandas may give a bool, a string or a number)."""
+    return str(value).strip().lower() in ("true", "1", "1.0")
+
+
+def motor_failed(drive: dict[str, Any] | None) -> str:
+    """Why the drive's motor check failed (no catalogue motor carries the pump), or empty when it passed or the
+    run has no drive table. Read from ``design_drive.csv``/``drive.csv``: a ``motor_ok`` column when the drive
+    gives one, else an empty ``motor`` (none fits) with its ``motor_message``."""
+    if drive is None:
+        return ""
+    if "motor_ok" in drive and not _true(drive.get("motor_ok")):
+        message = str(drive.get("motor_message", "") or "")
+        return message if message and message != "nan" else "the motor check failed"
+    name = str(drive.get("motor", "") or "")
+    if not name or name == "nan":
+        message = str(drive.get("motor_message", "") or "")
+        return message if message and message != "nan" else "no catalogue motor fits"
+    return ""
 
 
 def _sensitivities(files: dict[str, bytes], binding: list[str]) -> str:
@@ -291,12 +318,13 @@ def _sensitivities(files: dict[str, bytes], binding: list[str]) -> str:
 
 
 def _motor(drive: dict[str, Any] | None) -> str:
-    """The chosen motor, or why none fits, and whether its peak torque was checked."""
+    """The chosen motor, or why none fits (marked as a failure), and whether its peak torque was checked."""
     if drive is None:
         return "–"
+    failed = motor_failed(drive)
+    if failed:
+        return f'<span class="verdict fail">FAIL: {html.escape(failed)}</span>'
     name = str(drive.get("motor", ""))
-    if not name or name == "nan":
-        return html.escape(str(drive.get("motor_message", "none fits")))
     checked = str(drive.get("motor_peak_checked", "")).lower() == "true"
     return html.escape(name) + ("" if checked else " (no peak torque in the catalogue: peak not checked)")
 
@@ -337,6 +365,13 @@ def _design_card(files: dict[str, bytes], run: Run) -> str:
     pump = _row(files, "design_pump.csv")
     drive = _row(files, "design_drive.csv")
     css, verdict = _verification(verify)
+    motor = motor_failed(drive)
+    if motor:  # a pump no catalogue motor drives is no finished design, whatever its verification says
+        verdict = ("FAIL: " if css != "fail" else verdict + "; ") + html.escape(f"motor: {motor}")
+        css = "fail"
+    missed = str(_get(verify, "predictions_missed") or "")
+    if missed and missed != "nan":
+        verdict += html.escape(f" (predictions missed: {missed})")
     binding = [b for b in str(best.get("binding", "") or "").split(";") if b and b != "nan"]
     geometry = [
         ("R stator bore radius", _q(best.get("stator_radius_mm"), "mm")),
@@ -361,6 +396,7 @@ def _design_card(files: dict[str, bytes], run: Run) -> str:
         ("max flow", _q(_get(pump, "max_flow_L_min"), "L/min")),
         ("pressure limit p<sub>max</sub>", _q(_get(verify, "max_pressure_bar"), "bar")),
         ("peak pressure in the duty", _q(_get(verify, "peak_pressure_bar"), "bar")),
+        ("peak chamber pressure (gauge)", _q(_get(verify, "peak_chamber_pressure_bar"), "bar")),
         ("stator force at p<sub>max</sub>", _q(_get(pump, "stator_force_N"), "N")),
         ("stator actuator force", _q(_get(pump, "stator_actuator_force_N"), "N")),
     ]

@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -170,6 +170,7 @@ class ScenarioBuilder:
         nominal_req = requirements_from_study(study)
         self.names = tuple(c.name for c in constraint_registry(nominal_req))
         self._cache: dict[tuple[float, ...], tuple[Params, tuple[Constraint, ...]]] = {}
+        self._requirements: dict[tuple[float, ...], Any] = {(): nominal_req}
         registry = constraint_registry(nominal_req)
         #: the study itself: the requirement the optimizer solves (a default the spread is not centred on included)
         self.nominal = Scenario(tuple(self.centre), Params.of(nominal_req), registry, np.zeros(len(VARIABLES)))
@@ -187,6 +188,7 @@ class ScenarioBuilder:
             if tuple(c.name for c in registry) != self.names:
                 raise ValueError(f"the sample {values} changes which constraints the design has")
             self._cache[key] = (Params.of(req), registry)
+            self._requirements[key] = req
         params, registry = self._cache[key]
         offset = np.zeros(len(VARIABLES))
         for j, slot in self.geometry:
@@ -196,6 +198,16 @@ class ScenarioBuilder:
     def many(self, rows: Any) -> list[Scenario]:
         """Scenarios of every row."""
         return [self(row) for row in np.atleast_2d(np.asarray(rows, dtype=float))]
+
+    def required_charge(self, row: Any, point: DesignPoint) -> float:
+        """The least charge pressure the duty of ``row`` needs at ``point`` plus the row's geometry deviation [Pa]
+        (:func:`vdesign.design.problem.required_charge`, the rule of the ``charge_pressure`` constraint)."""
+        from vdesign.design.problem import required_charge
+
+        scenario = self(row)
+        key = tuple(scenario.row[j] for j in self.other)
+        shifted = DesignPoint(*(float(v) + float(o) for v, o in zip(_fields(point), scenario.offset, strict=True)))
+        return float(required_charge(self._requirements[key], shifted, scenario.params))
 
 
 def _matrix(scenarios: list[Scenario], point: DesignPoint, N: int) -> np.ndarray:
@@ -316,6 +328,11 @@ class RobustDesign:
     target: float | None = None
     alpha: float | None = None
     paths: tuple[str, ...] = field(default_factory=tuple)
+    #: the study the robust design solved: the input with the charge and the motor catalogue it fixed
+    #: (:func:`run_robust_design`); ``design_best.toml`` and the verification are written from it
+    study: Study | None = None
+    #: what :func:`run_robust_design` fixed in the study, one line (empty when the study gave both)
+    fixed: str = ""
 
     @property
     def robust_corner_ok(self) -> bool:
@@ -607,7 +624,11 @@ def run_robust_design(study: Study) -> RobustDesign:
     Returns
     -------
     RobustDesign
-        Both designs, the back-offs, worst-corner values, the monotonicity check and the check samples' yields.
+        Both designs, the back-offs, worst-corner values, the monotonicity check and the check samples' yields;
+        ``study`` the study solved: every constraint ``vdesign check`` applies is in it (:func:`_fixed_inputs`:
+        a charge the study leaves to the design is fixed at the most the uncertain duty needs, and the motor
+        catalogue's constraints are added), so ``vdesign robust`` of the written design evaluates the same
+        constraints on its samples.
 
     Raises
     ------
@@ -616,6 +637,58 @@ def run_robust_design(study: Study) -> RobustDesign:
     InfeasibleRequirement
         No geometry meets the requirement nominally, or with the back-offs.
     """
+
+    first = _run_robust_design(study)
+    changes, note = _fixed_inputs(study, first)
+    if not changes:
+        return replace(first, study=study)
+    fixed = study.with_changes(changes)
+    again = _run_robust_design(fixed)
+    return replace(again, study=fixed, fixed=note)
+
+
+def _fixed_inputs(study: Study, first: RobustDesign) -> tuple[dict[str, Any], str]:
+    """What ``vdesign check`` applies that the first robust design left open: the charge, when it is a design
+    output (the least the nominal duty needs, which a sample with a heavier load lacks), and the motor catalogue.
+
+    The charge is fixed at the largest the uncertain inputs need at the first robust design (every design
+    sample for ``yield``, every corner for ``corners``), rounded up to 0.01 bar as ``design_best.toml`` writes it;
+    ``[design] motor = "catalogue"`` adds the motor constraints ``check`` applies (some catalogue motor carries
+    the pump). The robust design is then solved again on the study with both, so its samples are the ones
+    ``vdesign robust`` of its ``design_best.toml`` evaluates.
+    """
+    from vdesign.design.requirements import requirements_from_study
+    from vdesign.uncertainty import parse, sample
+
+    changes: dict[str, Any] = {}
+    notes = []
+    req = requirements_from_study(study)
+    if req.circuit.charge_pressure is None:
+        spec = parse(study)
+        build = ScenarioBuilder(study, spec)
+        point, _ = _best(first.robust)
+        design = study.design
+        assert design is not None
+        if first.method == "corners":
+            rows = _Corners(build, spec.corner_sigmas).all_corners(point, first.robust.best.vane_count)[0]
+        else:
+            samples = design.robust_samples if design.robust_samples is not None else spec.samples
+            method = spec.method if spec.method in ("mc", "lhs") else "lhs"
+            rows = sample(spec, int(samples or 0), method, spec.seed if spec.seed is not None else 0)
+        need = max(build.required_charge(row, point) for row in np.atleast_2d(rows))
+        charge = math.ceil(need / 1e3) * 1e3  # as vdesign.design.verify.best_study writes the charge
+        changes["circuit.charge_pressure"] = f"{charge:.9g} Pa"
+        if req.circuit.kind == "closed":
+            changes["cylinder.precharge"] = f"{charge:.9g} Pa"
+        notes.append(f"charge fixed at {charge / 1e5:.4g} bar (the most the uncertain duty needs)")
+    if study.design is not None and study.design.motor != "catalogue":
+        changes["design.motor"] = "catalogue"
+        notes.append("motor constraints of the catalogue added")
+    return changes, "; ".join(notes)
+
+
+def _run_robust_design(study: Study) -> RobustDesign:
+    """:func:`run_robust_design` on ``study`` as it is (no input fixed)."""
     from vdesign.design.requirements import design_pump
     from vdesign.study import StudyError
     from vdesign.uncertainty import parse, sample
