@@ -8,7 +8,12 @@ metrics_start`` to the end of the fade-in, so that ``vdesign simulate``, ``vdesi
 and ``vdesign check`` accept it.
 :func:`run_verification` reads that text back through the strict study parser, simulates it with the study's
 controller (SMC by default) and tabulates tracking error, peak pressure, offset used and efficiency, each with
-a pass/fail.
+a pass/fail, and the failure criteria of the run (:mod:`vdesign.criteria`: overpressure, cavitation, chatter,
+saturation; the same rules ``vdesign simulate`` fails by). Beside them each quantity the design predicts
+(:data:`PREDICTED`: load pressure, peak pressure, charge, peak flow, drive torque peak and rms, natural
+frequency) is put next to the verification run's value of it, with their ratio and a stated tolerance; a
+prediction that misses is reported (``predictions_missed``), it does not fail the verification: the items say
+whether the pump works, a missed prediction that the design's model of it is off.
 
 Examples
 --------
