@@ -403,6 +403,11 @@ def _infeasible_types() -> tuple[type[BaseException], ...]:
     return (InfeasibleRequirement,)
 
 
+def _prediction_column(column: str) -> bool:
+    """A ``verify_`` column of a design prediction beside the simulation (vdesign.design.verify.PREDICTED)."""
+    return any(part in column for part in ("_predicted_", "_simulated_")) or column.endswith("_ratio")
+
+
 def _evaluate_point(task: tuple[Any, ...], warm_start: Any = None, neighbours: Any = None) -> dict[str, Any]:
     """Evaluate one point; never raises: failures become a row with a status and a message."""
     index, key, inputs, base, name, evaluator = task[:6]
@@ -417,12 +422,15 @@ def _evaluate_point(task: tuple[Any, ...], warm_start: Any = None, neighbours: A
         else:
             outputs = EVALUATORS[evaluator](study)
         # a failed verification leaves its numbers undefined (NaN) and says why in verify_reason: that is a
-        # result; any other non-finite output is an error of the point
+        # result; so is a quantity the design does not predict (its prediction columns NaN, judged not missed);
+        # any other non-finite output is an error of the point
         unverified = outputs.get("verify_pass") is not None and not bool(outputs["verify_pass"])
         bad = [
             k
             for k, v in outputs.items()
-            if isinstance(v, float) and not math.isfinite(v) and not (unverified and k.startswith("verify_"))
+            if isinstance(v, float)
+            and not math.isfinite(v)
+            and not (k.startswith("verify_") and (unverified or _prediction_column(k)))
         ]
         row.update(outputs)
         if bad:
