@@ -243,10 +243,8 @@ def _duty_offset(result: Any, window: np.ndarray) -> float:
     ddp = np.gradient(dp, t) if t.size > 1 else np.zeros_like(dp)
     modulus = float(p.bulk_modulus)
     va, vb = float(cyl.volume_a0), float(cyl.volume_b0)
-    if getattr(p, "charged", False):
-        compliance = np.where(v >= 0.0, va, vb) / modulus
-    else:
-        compliance = va * vb / (va + vb) / modulus
+    series = va * vb / (va + vb) / modulus
+    compliance = np.where(v >= 0.0, va, vb) / modulus if getattr(p, "charged", False) else np.full_like(v, series)
     area = np.where(v >= 0.0, cyl.area_a, cyl.area_b)
     offset = (area * v + compliance * ddp + float(getattr(p, "leakage_coefficient", 0.0)) * dp) / k_p
     need = np.abs(offset[window])

@@ -432,8 +432,7 @@ COLUMNS: dict[str, str] = {
     "control rate",
     "at_travel_pct": "share of the metrics window with the stator offset at its travel",
     "at_travel_limit_pct": "largest share at_travel_pct may reach when the duty does not need the travel",
-    "duty_offset_pct": "offset the duty needs (reference flow, compression, leakage over k_p), percent of the "
-    "travel",
+    "duty_offset_pct": "offset the duty needs (reference flow, compression, leakage over k_p), percent of the travel",
     "reason": "the failed criteria with their numbers (empty when none failed)",
     "overpressure_ok": "peak_chamber_pressure_bar within pressure_limit_bar",
     "cavitation_ok": "low_pressure_pct within low_pressure_limit_pct",
