@@ -47,6 +47,8 @@ RIG = {
 LIMITS = {"swash": math.radians(20.0), "piston_speed": 5.0, "port_velocity": 8.0, "block_stress": 100e6,
           "ligament_ratio": 0.2, "balance": 0.95, "slipper_pressure": 10e6}  # fmt: skip
 GAPS = {"piston": 10e-6, "slipper": 15e-6, "plate": 10e-6}
+# the catalogue-envelope defaults of [requirements] (vdesign.design.piston; test_piston.py recomputes them)
+CATALOGUE = {"speed_size": 9.55, "slipper_speed": 10.5, "slipper_pv": 15.5e6, "side_pressure": 12e6}
 GUIDE, PORT, LAND, POCKET, FIT, DEAD = 1.5, 0.8, 0.25, 0.6, 0.9, 0.25
 PORT_VOLUME = 0.5e-6  # [requirements] port_volume default
 FLOW_MARGIN, MIN_ETA_V, F_H_RATIO = 0.2, 0.8, 3.0  # [requirements] defaults
@@ -84,6 +86,10 @@ def _independent(z: dict[str, float], N: int) -> dict[str, float]:
     phi = np.linspace(0.0, 2 * np.pi / N, 4001)[:, None] + 2 * np.pi * np.arange(N)[None, :] / N
     delivered = np.maximum(np.sin(phi), 0.0).sum(axis=1)  # each piston delivers while it moves in
     ripple = (delivered.max() - delivered.min()) / (N / np.pi)  # the mean of the sum is N / pi
+    # the film carries beta of p A / cos a; the rest presses on the land pi r_o^2 (1 - k^2)
+    contact = (1 - LIMITS["balance"]) * p_max * A / math.cos(a) / (math.pi * r_o**2 * (1 - POCKET**2))
+    guide = GUIDE * d  # side force p A tan a at the stroke beyond the mouth, on a guide of l_g: lever (l_g + s)/l_g
+    bore_mouth = p_max * A * math.tan(a) * (guide + 2 * R * math.tan(a)) / guide / (d * guide)
     return {
         "ripple": 1 - ripple / 0.4,  # [requirements] ripple_limit default
         "net_flow": (q(a) - leak * p_max) / demand - 1,
@@ -97,6 +103,11 @@ def _independent(z: dict[str, float], N: int) -> dict[str, float]:
         "kidney_port": 1 - q(a) / (w_k * (math.pi * R - w_k)) / LIMITS["port_velocity"],
         "slipper_fit": 1 - 2 * r_o / (FIT * chord),
         "natural_frequency": omega_h / (2 * math.pi) / (F_H_RATIO * f) - 1,
+        # n V^(1/3), slipper speed w R / cos a, its p v, the bore-mouth pressure: the catalogue envelope defaults
+        "speed_size": 1 - w * (N * A * 2 * R * math.tan(a)) ** (1 / 3) / CATALOGUE["speed_size"],
+        "slipper_speed": 1 - w * R / math.cos(a) / CATALOGUE["slipper_speed"],
+        "slipper_pv": 1 - contact * w * R / math.cos(a) / CATALOGUE["slipper_pv"],
+        "side_pressure": 1 - bore_mouth / CATALOGUE["side_pressure"],
     }
 
 
@@ -162,11 +173,17 @@ def test_no_feasible_two_percent_move_improves_the_objective(designed):
     assert {"R": -1.0} in _moves(result, off, best.vane_count)[1]
 
 
-def test_the_best_count_is_the_lightest_accepted_one(designed):
+def test_the_best_count_is_the_fewest_odd_pistons_within_the_tolerance_of_the_lightest(designed):
+    # the rule of [design] piston_count_tolerance (10 %): odd counts first (their kinematic ripple is a quarter of
+    # the even neighbours'), then the fewest pistons whose mass is within 10 % of the lightest odd count's
     _, result = designed
     accepted = [r for r in result.rows if r.accepted]
     assert [r.vane_count for r in result.rows] == [7, 8, 9]
-    assert result.best.objective == min(r.objective for r in accepted)
+    odd = [r for r in accepted if r.vane_count % 2]
+    lightest = min(r.objective for r in odd)
+    expected = min(r.vane_count for r in odd if r.objective <= 1.1 * lightest)
+    assert result.best.vane_count == expected
+    assert result.best.vane_count % 2 == 1
 
 
 def test_the_design_verifies_in_closed_loop(designed):
@@ -336,8 +353,19 @@ def test_the_shipped_piston_study_designs_and_verifies(tmp_path):
     result = runner.invoke(app, ["design", str(STUDIES / "piston_design.toml"), "-o", str(out), "--no-plots"])
     assert result.exit_code == 0, result.output
     assert "piston counts" in result.output
-    for name in ("design.csv", "design_best.toml", "verify.csv", "sensitivity.csv"):
+    for name in ("design.csv", "design_best.toml", "verify.csv", "sensitivity.csv", "design_drive.csv"):
         assert (out / name).exists()
+    import pandas as pd
+
+    pump = pd.read_csv(out / "design_pump.csv")
+    assert pump["mass_kg"].iloc[0] > 0 and pump["mechanical_efficiency_pct"].iloc[0] < 100
+    # check of the design_best.toml it wrote: the drive and its motor rows
+    checked = tmp_path / "c"
+    result = runner.invoke(app, ["check", str(out / "design_best.toml"), "-o", str(checked), "--no-plots"])
+    assert result.exit_code == 0, result.output
+    rows = set(pd.read_csv(checked / "check.csv")["constraint"])
+    assert {"motor_thermal", "motor_peak", "motor_speed", "speed_size", "slipper_lift_off"} <= rows
+    assert (checked / "drive.csv").exists()
 
 
 def test_a_sweep_of_piston_designs_runs(tmp_path):
@@ -401,3 +429,157 @@ def test_a_tight_ripple_limit_leaves_only_odd_piston_counts():
     result = run_design(parse_study(data))
     assert {r.vane_count: r.accepted for r in result.rows} == {7: True, 8: False, 9: True}
     assert result.rows[1].status == "infeasible"
+
+
+# ------------------------------------------------------------------------------------- drive, speed, API
+def test_the_drive_predicts_the_simulated_shaft_torque(designed):
+    # the drive's rms and peak torque over the duty (loss model at the requirement's sine) against the closed-loop
+    # run of design_best.toml (the verification's duty): its shaft power over w after the first second; within 5 %
+    from vdesign.design import run_check
+    from vdesign.design.verify import best_study
+    from vdesign.simulate import run_study
+
+    study, result = designed
+    chosen = best_study(result, study)
+    drive = run_check(chosen).drive
+    assert drive is not None and drive.speed == pytest.approx(result.point_of(result.best).speed, rel=1e-12)
+    sim = run_study(chosen)
+    assert sim.ok, sim.message
+    mask = sim.time >= 1.0
+    torque = sim.outputs["shaft_power"][mask] / drive.speed
+    assert drive.torque_rms == pytest.approx(float(np.sqrt(np.mean(torque**2))), rel=0.05)
+    assert drive.torque_peak == pytest.approx(float(np.max(np.abs(torque))), rel=0.05)
+
+
+@pytest.fixture(scope="module")
+def free_speed():
+    from vdesign.design import run_design
+
+    rig = dict(RIG, design=dict(RIG["design"], speed=["500 rpm", "30000 rpm"], piston_counts=[5, 11]))
+    return run_design(parse_study(rig, name="piston_free_speed"))
+
+
+def test_with_the_speed_free_the_design_stays_within_the_catalogue_speed(free_speed):
+    # n V^(1/3) <= 9120 rpm cm (the A10VSO series' fit, test_piston.py), computed here from the design's columns,
+    # and the speed well below the 30000 rpm bound
+    frame = free_speed.to_frame()
+    best = frame[frame["best"]].iloc[0]
+    assert best["speed_rpm"] * best["displacement_cm3_rev"] ** (1 / 3) <= 9120 * (1 + 1e-5)
+    assert best["speed_rpm"] < 20000
+    assert "speed_rpm<=max" not in best["binding"]
+
+
+def test_the_count_is_odd_and_not_the_top_of_the_range_when_the_mass_barely_falls(free_speed):
+    frame = free_speed.to_frame()
+    accepted = frame[frame["accepted"]]
+    best = frame[frame["best"]].iloc[0]
+    assert best["piston_count"] % 2 == 1
+    lightest_odd = accepted[accepted["piston_count"] % 2 == 1]["objective_g"].min()
+    assert best["objective_g"] <= 1.1 * lightest_odd
+    if best["piston_count"] == accepted["piston_count"].max():  # the top only when nothing fewer is close
+        fewer = accepted[(accepted["piston_count"] % 2 == 1) & (accepted["piston_count"] < best["piston_count"])]
+        assert (fewer["objective_g"] > 1.1 * lightest_odd).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(masses=st.lists(st.floats(0.5, 50.0), min_size=1, max_size=9), tol=st.floats(0.0, 0.5))
+def test_the_count_rule_on_any_rows(masses, tol):
+    from types import SimpleNamespace
+
+    from vdesign.design.piston import choose_count
+
+    rows = [SimpleNamespace(vane_count=5 + i, objective=m) for i, m in enumerate(masses)]
+    chosen = choose_count(rows, tol)
+    pool = [r for r in rows if r.vane_count % 2] or rows
+    best = min(r.objective for r in pool)
+    assert chosen in pool and chosen.objective <= best * (1 + tol)
+    assert all(r.vane_count >= chosen.vane_count for r in pool if r.objective <= best * (1 + tol))
+
+
+def test_a_piston_design_with_the_motor_catalogue_meets_its_motor(tmp_path):
+    from vdesign.design import run_check, run_design
+    from vdesign.design.verify import best_study
+
+    rig = dict(RIG, design=dict(RIG["design"], motor="catalogue"))
+    study = parse_study(rig, name="piston_motor")
+    result = run_design(study)
+    names = {c.name for c in result.constraints}
+    assert {"motor_thermal", "motor_peak", "motor_speed"} <= names
+    check = run_check(best_study(result, study))
+    assert check.ok, check.failed
+    assert check.drive is not None and check.drive.motor is not None
+
+
+def test_the_api_designs_a_piston_pump():
+    import vdesign.api as vd
+
+    outcome = vd.design(parse_study(RIG, name="piston_api"), verify=False)
+    assert outcome.pump == "piston" and outcome.vane_count in (7, 9)
+    assert math.isnan(outcome.stator_radius) and 0.0 < outcome.piston_diameter < 0.04
+    assert outcome.best_study.pump.type == "piston" and outcome.mass > 0
+
+
+def test_vdesign_robust_samples_a_piston_pump(tmp_path):
+    import tomli_w
+
+    rig = dict(RIG, pump=dict(PUMP), name="piston_robust")
+    rig.pop("design")
+    rig["uncertainty"] = {"samples": 6, "method": "lhs", "seed": 3,
+                          "inputs": {"pump.piston_diameter": {"tol": ["-5 um", "0 um"]}}}  # fmt: skip
+    path = tmp_path / "robust.toml"
+    path.write_text(tomli_w.dumps(rig))
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["robust", str(path), "-o", str(out), "--no-plots"])
+    assert result.exit_code == 0, result.output
+    import pandas as pd
+
+    frame = pd.read_csv(out / "robust.csv")
+    assert len(frame) == 6 and "pass_slipper_lift_off" in frame.columns and "rms_torque_Nm" in frame.columns
+
+
+def test_check_writes_the_lift_off_and_side_pressure_of_the_closed_forms(tmp_path):
+    import pandas as pd
+    import tomli_w
+
+    N, d, R, a, w = 9, 0.012, 0.028, math.radians(16.0), 1500 * math.pi / 30
+    A, guide, stroke = math.pi * d**2 / 4, GUIDE * d, 2 * R * math.tan(a)
+    r_o = d / 2 * math.sqrt(2 * 0.95 * math.log(1 / POCKET) / ((1 - POCKET**2) * math.cos(a)))
+    # a hollow piston (half solid) over guide and stroke, a steel slipper disc 0.4 d thick: 7850 kg/m^3
+    mass = 7850 * (A * (guide + stroke) * 0.5 + math.pi * r_o**2 * 0.4 * d)
+    tables = []
+    for retainer in ("0 N", "100 N"):
+        data = {k: v for k, v in RIG.items() if k != "design"} | {"pump": PUMP}
+        data["requirements"] = dict(data["requirements"], retainer_force=retainer)
+        path = tmp_path / f"lift_{retainer[0]}.toml"
+        path.write_text(tomli_w.dumps(data))
+        out = tmp_path / f"o{retainer[0]}"
+        result = runner.invoke(app, ["check", str(path), "-o", str(out), "--no-plots"])
+        assert result.exit_code in (0, 1), result.output
+        tables.append(pd.read_csv(out / "check.csv").set_index("constraint"))
+    lift = tables[0].loc["slipper_lift_off"]
+    assert lift["value"] == pytest.approx(mass * w**2 * R * math.tan(a), rel=1e-8)
+    assert tables[1].loc["slipper_lift_off", "limit"] - lift["limit"] == pytest.approx(100.0, abs=1e-5)  # 9 digits
+    side = 50e5 * A * math.tan(a) * (1 + stroke / guide) / (d * guide)  # at p_max 50 bar
+    assert tables[0].loc["side_pressure", "value"] == pytest.approx(side * 1e-6, rel=1e-8)  # check.csv keeps 9 digits
+    assert tables[0].loc["speed_size", "value"] == pytest.approx(
+        w * (N * A * stroke) ** (1 / 3), rel=1e-8
+    )  # check.csv keeps 9 digits
+
+
+@pytest.mark.parametrize(
+    ("section", "key", "value"),
+    [("requirements", "speed_size_limit", "-1 m/s"), ("requirements", "slipper_pv_limit", "0 Pa*m/s"),
+     ("requirements", "retainer_force", "-5 N"), ("requirements", "side_pressure_limit", "3 m"),
+     ("design", "piston_count_tolerance", 1.5)],
+)  # fmt: skip
+def test_a_bad_piston_limit_is_one_line_exit_2(tmp_path, section, key, value):
+    import tomli_w
+
+    data = dict(RIG)
+    data[section] = dict(data[section], **{key: value})
+    path = tmp_path / "bad.toml"
+    path.write_text(tomli_w.dumps(data))
+    result = runner.invoke(app, ["design", str(path), "-o", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    assert key in result.output and "Traceback" not in result.output
+    assert len(result.output.strip().splitlines()) == 1
