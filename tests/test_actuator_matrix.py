@@ -243,7 +243,10 @@ def _predictions(out: Path, best_toml: Path) -> tuple[dict[str, float], dict[str
     check_drive: dict[str, float] = {}
     if (out / "check" / "drive.csv").is_file():
         row = _rows(out / "check" / "drive.csv")[0]
-        check_drive = {"drive_peak_torque": float(row["peak_torque_Nm"]), "drive_rms_torque": float(row["rms_torque_Nm"])}
+        check_drive = {
+            "drive_peak_torque": float(row["peak_torque_Nm"]),
+            "drive_rms_torque": float(row["rms_torque_Nm"]),
+        }
     failed = [name for name, r in check.items() if r["ok"] != "True"]
     return predicted, check_drive, failed
 
@@ -285,6 +288,286 @@ def table(runs: list[ActuatorRun]) -> str:
         drive = "/".join(f"{run.check_drive.get(k, math.nan):.3g}" for k in ("drive_peak_torque", "drive_rms_torque"))
         lines.append(f"| {run.name} | {run.outcome} | " + " | ".join(cells) + f" | {drive} |")
     return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------------------------------- the tests
+# Checks that fail on this code for physics it does not have yet, each naming what is missing. They are strict:
+# the day the physics lands they pass, and the mark must go.
+_GRAVITY = "[load] force (gravity) is left out of design and check's load pressure and drive"
+_PULL = "[load] force (the cable's pull) is left out of design and check's load pressure and drive"
+_CREATED = "the pump moves volume, not mass, between chambers at different densities: a closed circuit gains fluid"
+_NO_PEAK = "the design predicts no peak chamber pressure (verify.csv has no prediction column for it)"
+_OFF_EQUILIBRIUM = "the run does not start at static equilibrium under a steady load: the ring-down bounces on vapour"
+_AIR_B = "the design's bulk modulus leaves out the entrained air at the circuit's own pressure"
+_NO_PISTON_DRIVE = "a piston design writes no design_drive.csv and check writes no drive rows for a piston pump"
+_SINGLE_ROD_SPIKES = ("the single-rod circuit's pilot-operated checks switch with pressure spikes the design's load "
+                      "pressure and drive leave out")  # fmt: skip
+_CHATTER = "the entrained air stiffens as the pump creates fluid (no precompression loss): the loop chatters"
+_OVERRUN = "an overrunning load takes both chambers to vapour pressure (one load model, one sign; mass conserved)"
+_POCV_RINGING = (
+    "when the squeeze releases, the pilot-operated checks switch back and forth (chambers alternate 35-49 bar, "
+    "shaft power +-1 kW); the drive also leaves the [[load.profile]] force out"
+)
+_REVERSAL = "the sine's closed-form peak load pressure misses the loop's transient at each velocity reversal (+45 %)"
+_ANNULUS_FLOW = "the predicted peak flow is the cap side's a A_a w whatever side is loaded (the pump carries A_b v)"
+
+KNOWN_MISSING: dict[tuple[str, str], str] = {
+    ("spring_eha_3hz", "outcome"): _SINGLE_ROD_SPIKES,
+    ("charged_air", "outcome"): _CHATTER,
+    ("aiding_load", "outcome"): _OVERRUN,
+    ("vertical_lift", "load_pressure"): _GRAVITY,
+    ("vertical_lift", "drive_peak_torque"): _GRAVITY,
+    ("vertical_lift", "drive_rms_torque"): _GRAVITY,
+    ("vertical_lift", "natural_frequency"): _OFF_EQUILIBRIUM,
+    ("robot_knee", "charge"): _CREATED,
+    ("spring_eha_3hz", "load_pressure"): _SINGLE_ROD_SPIKES,
+    ("spring_eha_3hz", "drive_peak_torque"): _SINGLE_ROD_SPIKES,
+    ("spring_eha_3hz", "drive_rms_torque"): _SINGLE_ROD_SPIKES,
+    ("spring_eha_3hz", "natural_frequency"): _SINGLE_ROD_SPIKES,
+    ("charged_air", "load_pressure"): _CREATED,
+    ("charged_air", "charge"): _CREATED,
+    ("charged_air", "peak_flow"): _CREATED,
+    ("charged_air", "drive_peak_torque"): _CREATED,
+    ("charged_air", "natural_frequency"): _AIR_B,
+    ("water_press", "load_pressure"): _POCV_RINGING,
+    ("water_press", "charge"): _POCV_RINGING,
+    ("water_press", "drive_peak_torque"): _POCV_RINGING,
+    ("water_press", "drive_rms_torque"): _POCV_RINGING,
+    ("piston_lift", "load_pressure"): _GRAVITY,
+    ("piston_lift", "drive_peak_torque"): _NO_PISTON_DRIVE,
+    ("piston_lift", "drive_rms_torque"): _NO_PISTON_DRIVE,
+    ("piston_lift", "natural_frequency"): _OFF_EQUILIBRIUM,
+    ("long_stroke_slow", "charge"): _CREATED,
+    ("small_fast", "load_pressure"): _REVERSAL,
+    ("small_fast", "charge"): _CREATED,
+    ("aiding_load", "load_pressure"): _OVERRUN,
+    ("aiding_load", "charge"): _OVERRUN,
+    ("aiding_load", "drive_peak_torque"): _OVERRUN,
+    ("aiding_load", "drive_rms_torque"): _OVERRUN,
+    ("pulling_load", "load_pressure"): _PULL,
+    ("pulling_load", "peak_flow"): _ANNULUS_FLOW,
+    ("pulling_load", "drive_peak_torque"): _PULL,
+    ("pulling_load", "drive_rms_torque"): _PULL,
+} | {(name, "peak_pressure"): _NO_PEAK for name in MATRIX}
+
+
+def _case(name: str, what: str) -> Any:
+    reason = KNOWN_MISSING.get((name, what))
+    marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+    return pytest.param(name, marks=marks, id=name)
+
+
+_RUNS: dict[str, ActuatorRun] = {}
+
+
+@pytest.fixture(scope="module")
+def matrix_run(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """``run(name)``: the actuator's :class:`ActuatorRun`, made once per test session.
+
+    The closed loop runs interpreted (``VDESIGN_COMPILE=never``): each actuator's loop has its own structure, and
+    compiling each to C costs more than the matrix runs.
+    """
+    folder = tmp_path_factory.mktemp("matrix")
+
+    def run(name: str) -> ActuatorRun:
+        if name not in _RUNS:
+            with pytest.MonkeyPatch.context() as mp:
+                mp.setenv("VDESIGN_COMPILE", "never")
+                _RUNS[name] = run_actuator(ACTUATORS / f"{name}.toml", folder / name)
+        return _RUNS[name]
+
+    return run
+
+
+def _designed(run: ActuatorRun) -> ActuatorRun:
+    if run.outcome == "infeasible":
+        pytest.skip(f"{run.name}: no design to measure ({run.message})")
+    assert run.outcome != "error", f"{run.name}: {run.message}"
+    return run
+
+
+@pytest.mark.parametrize("name", [_case(n, "outcome") for n in MATRIX])
+def test_design_passes_its_own_verification_or_names_the_binding_limit(matrix_run: Any, name: str) -> None:
+    """``vdesign design`` gives a pump its verification passes, or stops naming the constraint that cannot hold."""
+    run = matrix_run(name)
+    if run.outcome == "infeasible":
+        import re
+
+        # "requirement infeasible: stator_flow is 10.42 L/min, 3.22 L/min below its limit 13.64 L/min at ..."
+        limit = re.search(r"infeasible: ([a-z_]+) is \S+ \S+, \S+ \S+ (above|below) its limit \S+", run.message)
+        assert limit is not None, f"{name}: {run.message}"
+        return
+    assert run.outcome == "pass", f"{name}: {run.message} (verify.csv: {run.verify})"
+
+
+@pytest.mark.parametrize("quantity", QUANTITIES)
+@pytest.mark.parametrize("name", list(MATRIX))
+def test_prediction_within_tolerance_of_the_simulation(matrix_run: Any, name: str, quantity: str,
+                                                       request: pytest.FixtureRequest) -> None:  # fmt: skip
+    """Every figure the design predicts is within its :data:`TOLERANCE` of what the verification run measures."""
+    reason = KNOWN_MISSING.get((name, quantity))
+    if reason:
+        request.applymarker(pytest.mark.xfail(strict=True, reason=reason))
+    run = _designed(matrix_run(name))
+    assert quantity in run.predicted, f"{name}: the design predicts no {quantity}"
+    predicted, simulated = run.predicted[quantity], run.simulated[quantity]
+    assert abs(predicted / simulated - 1.0) <= TOLERANCE[quantity], (
+        f"{name}: {quantity} predicted {predicted:.4g} {UNITS[quantity]}, simulated {simulated:.4g} "
+        f"(ratio {predicted / simulated:.3f}, tolerance {TOLERANCE[quantity]:.0%})"
+    )
+
+
+@pytest.mark.parametrize("name", [_case(n, "drive_peak_torque") for n in MATRIX])
+def test_check_drive_matches_the_simulated_shaft(matrix_run: Any, name: str) -> None:
+    """``vdesign check``'s ``drive.csv`` peak and rms shaft torque within 10 % of the simulated shaft's."""
+    run = _designed(matrix_run(name))
+    assert run.check_drive, f"{name}: vdesign check wrote no drive.csv"
+    for key in ("drive_peak_torque", "drive_rms_torque"):
+        ratio = run.check_drive[key] / run.simulated[key]
+        assert abs(ratio - 1.0) <= TOLERANCE[key], f"{name}: check {key} {run.check_drive[key]:.4g} N m, simulated " \
+            f"{run.simulated[key]:.4g} (ratio {ratio:.3f})"  # fmt: skip
+
+
+def test_the_matrix_covers_actuators_unlike_the_thesis_rig() -> None:
+    """Each study is what MATRIX says it is (read from the files), and none is the rig (19.05 mm bore, 1750 rpm,
+    water, double rod, 10 kg)."""
+    import vdesign as vd
+
+    studies = {name: vd.load_study(ACTUATORS / f"{name}.toml") for name in MATRIX}
+    assert len(studies) >= 10
+    for name, s in studies.items():
+        rig = (s.cylinder.bore == pytest.approx(19.05e-3) and s.pump.speed == pytest.approx(1750 * math.pi / 30)
+               and s.fluid.preset == "water" and s.cylinder.type == "double-rod")  # fmt: skip
+        assert not rig and s.load.mass != pytest.approx(10.0), name
+    g = 9.80665  # standard gravity [m/s^2] (ISO 80000-3)
+    lift = studies["vertical_lift"]
+    assert lift.cylinder.type == "single-rod" and lift.load.force == pytest.approx(-lift.load.mass * g, rel=1e-5)
+    assert lift.load.mass >= 400 and lift.cylinder.bore == pytest.approx(0.05)
+    assert studies["robot_knee"].pump.speed == pytest.approx(4000 * math.pi / 30)
+    spring = studies["spring_eha_3hz"]
+    assert spring.cylinder.type == "single-rod" and spring.load.spring > 0 and spring.load.preload != 0
+    assert spring.requirements is not None and spring.requirements.frequency == pytest.approx(3.0)
+    air = studies["charged_air"]
+    assert air.circuit.type == "closed-charged" and 0.005 <= air.fluid.air_fraction <= 0.01
+    assert studies["water_press"].fluid.preset == "water" and studies["water_press"].load.profile
+    piston = studies["piston_lift"]
+    assert piston.design is not None and piston.design.pump == "piston"
+    assert piston.load.force == pytest.approx(-piston.load.mass * g, rel=1e-5)
+    slow = studies["long_stroke_slow"].requirements
+    assert slow is not None and slow.frequency <= 0.1 and studies["long_stroke_slow"].cylinder.stroke >= 1.0
+    fast = studies["small_fast"].requirements
+    assert fast is not None and fast.amplitude <= 1e-3 and fast.frequency >= 10.0
+    assert studies["pulling_load"].cylinder.type == "single-rod" and studies["pulling_load"].load.force > 0
+
+
+def test_the_aiding_force_table_is_in_phase_with_the_velocity() -> None:
+    """aiding_force.csv is F_L(t) = -1.2 kN cos(2 pi t) (its study's notes): opposing +x when negative, so it pushes
+    along the velocity of x = a sin(2 pi t) at every point, and the load does work on the actuator."""
+    rows = _columns(ACTUATORS / "aiding_force.csv")
+    t, force = rows["time_s"], rows["force_N"]
+    np.testing.assert_allclose(force, -1200.0 * np.cos(2 * math.pi * t), atol=5e-3)  # 3 decimals, t to 1 us
+    velocity_sign = np.cos(2 * math.pi * t)
+    assert np.all(force * velocity_sign <= 1e-9)
+    assert t[-1] >= 30.0  # covers the longest verification run of its duty (1 s fade-in + 5 periods) many times
+
+
+@pytest.mark.parametrize(("f_n", "zeta"), [(8.0, 0.02), (40.0, 0.1), (150.0, 0.3)])
+def test_ring_down_fit_recovers_a_damped_sine(f_n: float, zeta: float) -> None:
+    """The natural-frequency fit on a second-order step response of known f_n and zeta (closed form, Ogata sec.
+    5-3), sampled at 20 kHz with an offset and a trend-free tail: f_n within 0.5 %."""
+    w_n = 2 * math.pi * f_n
+    w_d = w_n * math.sqrt(1 - zeta**2)
+    t = np.arange(0.0, max(0.1, 10 / f_n), 1 / 20e3)
+    v = 30.0 * (1 - np.exp(-zeta * w_n * t) * (np.cos(w_d * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(w_d * t)))
+    assert _damped_sine_frequency(t, v) == pytest.approx(f_n, rel=5e-3)
+
+
+# ------------------------------------------------------------------------------------------ every shipped study
+# Each shipped study with the command it is written for (its notes or the README's table of studies), and the file
+# that command writes. The sweeps, the robust design and the runs of more than a few CPU seconds are slow.
+_SLOW = pytest.mark.slow
+SHIPPED: list[tuple[str, str, tuple[str, ...], str, list[Any]]] = [
+    ("efficiency_oil", "efficiency", (), "efficiency.csv", [_SLOW]),
+    ("efficiency_thesis", "efficiency", (), "efficiency.csv", []),
+    ("eha_charged", "simulate", (), "trajectory.csv", []),
+    ("eha_charged", "check", (), "check.csv", []),
+    ("eha_charged", "design", (), "verify.csv", [pytest.mark.xfail(strict=True, reason=_CHATTER)]),
+    ("eha_single_rod", "simulate", (), "trajectory.csv", [_SLOW]),
+    (
+        "eha_single_rod",
+        "check",
+        (),
+        "check.csv",
+        [
+            pytest.mark.xfail(
+                strict=True,
+                reason="its [pump] was sized for 15 bar; at the 20 bar max_pressure the study gives now, the vanes "
+                "carry 100 MPa against the 90 MPa vane_stress limit",
+            )
+        ],
+    ),
+    ("eha_single_rod", "design", (), "verify.csv", [_SLOW]),
+    ("ehss_pump_velocity", "simulate", (), "trajectory.csv", [_SLOW]),
+    ("ehss_valve_noload", "simulate", (), "trajectory.csv", [_SLOW]),
+    ("ehss_valve_velocity", "simulate", (), "trajectory.csv", [_SLOW]),
+    ("identify_prototype", "identify", ("--method", "pem"), "model.toml", []),
+    ("lqg_flow", "simulate", (), "trajectory.csv", []),
+    ("pareto_mass_energy", "sweep", ("--workers", "1"), "pareto.csv", [_SLOW]),
+    ("pid_1hz", "simulate", (), "trajectory.csv", []),
+    ("pid_2hz", "simulate", (), "trajectory.csv", []),
+    ("pid_linear_1hz", "simulate", (), "trajectory.csv", []),
+    ("piston_design", "design", (), "verify.csv", []),
+    ("piston_pump", "pump", (), "pump_summary.csv", []),
+    ("prototype", "simulate", (), "trajectory.csv", []),
+    ("prototype", "pump", (), "pump_summary.csv", []),
+    ("prototype_design", "design", (), "verify.csv", []),
+    ("prototype_design", "check", (), "check.csv", []),
+    ("robust_prototype", "robust", ("--samples", "8", "--workers", "1"), "yield.csv", []),
+    ("robust_prototype_design", "design", (), "robust_design.csv", [_SLOW]),
+    ("six_axis", "sweep", ("--workers", "1"), "sweep.csv", [_SLOW]),
+    ("smc_0p5hz", "simulate", (), "trajectory.csv", []),
+    ("smc_1hz", "simulate", (), "trajectory.csv", []),
+    ("smc_1hz_stator", "simulate", (), "trajectory.csv", []),
+    ("smc_1p5hz", "simulate", (), "trajectory.csv", []),
+    ("smc_2hz", "simulate", (), "trajectory.csv", []),
+    ("smc_oil_1hz", "simulate", (), "trajectory.csv", []),
+    ("smc_random", "simulate", (), "trajectory.csv", []),
+    ("smith_1hz", "simulate", (), "trajectory.csv", []),
+    ("smith_2hz", "simulate", (), "trajectory.csv", []),
+    ("smith_linear_1hz", "simulate", (), "trajectory.csv", []),
+    ("step_pid", "simulate", (), "trajectory.csv", []),
+    ("step_smc", "simulate", (), "trajectory.csv", []),
+    ("sweep_bore", "sweep", ("--workers", "1"), "pareto.csv", [_SLOW]),
+    ("sweep_frequency", "sweep", ("--workers", "1"), "pareto.csv", [_SLOW]),
+]
+
+
+def test_every_shipped_study_has_its_command() -> None:
+    """A study added to ``studies/`` without a command here would go untested."""
+    assert {study for study, *_ in SHIPPED} == {p.stem for p in STUDIES.glob("*.toml")}
+
+
+@pytest.mark.parametrize(
+    ("study", "command", "extra", "written"),
+    [pytest.param(s, c, e, w, marks=m, id=f"{c}-{s}") for s, c, e, w, m in SHIPPED],
+)
+def test_shipped_study_runs_its_command(
+    study: str, command: str, extra: tuple[str, ...], written: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``vdesign COMMAND studies/STUDY.toml`` exits 0 and writes its file (identify: on a log simulated from the
+    study, as the study's notes say)."""
+    monkeypatch.setenv("VDESIGN_COMPILE", "never")
+    path = STUDIES / f"{study}.toml"
+    out = tmp_path / command
+    if command == "identify":
+        log = _invoke("simulate", path, "-o", tmp_path / "log", "--no-plots")
+        assert log.exit_code == 0, log.output
+        args: tuple[Any, ...] = ("identify", tmp_path / "log" / "trajectory.csv", "--study", path)
+    else:
+        args = (command, path)
+    result = _invoke(*args, "-o", out, "--no-plots", *extra)
+    assert result.exit_code == 0, " ".join(result.output.split())[-600:]
+    assert (out / written).is_file()
 
 
 if __name__ == "__main__":
