@@ -22,8 +22,9 @@ the trajectory (:func:`measure`), not read from the tool's own verification colu
 - drive torque: ``shaft_power / omega`` over the metrics window (the shaft turns at the study's constant speed),
   its peak ``max |tau|`` and rms ``sqrt(mean tau^2)``;
 - natural frequency: ``sqrt(w_d^2 + sigma^2) / 2 pi`` of a damped sine ``c + A exp(-sigma t) sin(w_d t + phi)``
-  fitted by least squares to the piston velocity after the step (Ogata, Modern Control Engineering, sec. 5-3:
-  the undamped natural frequency of a second-order response from its damped frequency and decay rate).
+  fitted by least squares to the piston velocity after a step of the pump each way, the lower of the two
+  (:func:`ring_down`; Ogata, Modern Control Engineering, sec. 5-3: the undamped natural frequency of a
+  second-order response from its damped frequency and decay rate).
 
 Run as a script (``python tests/test_actuator_matrix.py OUT``) it prints the table of every actuator.
 """
@@ -72,6 +73,16 @@ TOLERANCE = {
     "natural_frequency": 0.15,
 }
 QUANTITIES = tuple(TOLERANCE)
+# verify.csv's column of each prediction (in the units of UNITS)
+VERIFY_PREDICTION = {
+    "load_pressure": "load_pressure_predicted_bar",
+    "peak_pressure": "peak_pressure_predicted_bar",
+    "charge": "charge_predicted_bar",
+    "peak_flow": "peak_flow_predicted_L_min",
+    "drive_peak_torque": "torque_peak_predicted_Nm",
+    "drive_rms_torque": "torque_rms_predicted_Nm",
+    "natural_frequency": "natural_frequency_predicted_Hz",
+}
 UNITS = {
     "load_pressure": "bar",
     "peak_pressure": "bar",
@@ -90,7 +101,8 @@ class ActuatorRun:
     ``outcome`` is ``"pass"`` (the design passed its own verification), ``"fail"`` (a design that failed it),
     ``"infeasible"`` (the design stopped naming a limit) or ``"error"``; ``message`` what the command said.
     ``predicted`` and ``simulated`` are in the units of :data:`UNITS`; a prediction the tool does not make is
-    absent. ``check_drive`` holds ``check``'s ``drive.csv`` peak and rms torque [N m].
+    absent. ``check_drive`` holds ``check``'s ``drive.csv`` peak and rms torque [N m], ``verify_predicted`` each
+    prediction ``verify.csv`` writes with the other file's prediction of it (NaN where none gives one).
     """
 
     name: str
@@ -101,6 +113,7 @@ class ActuatorRun:
     check_drive: dict[str, float] = field(default_factory=dict)
     verify: dict[str, str] = field(default_factory=dict)
     check_failed: list[str] = field(default_factory=list)
+    verify_predicted: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def ratio(self, quantity: str) -> float:
         """Predicted over simulated (NaN when either is missing)."""
@@ -156,11 +169,14 @@ def _damped_sine_frequency(t: np.ndarray, v: np.ndarray) -> float:
 
 
 def ring_down(best_toml: Path, predicted_hz: float) -> float:
-    """Hydraulic natural frequency [Hz] of the designed actuator from an open-loop step of the pump.
+    """Hydraulic natural frequency [Hz] of the designed actuator from open-loop steps of the pump.
 
     The designed study with an open-loop controller and an ideal (instant) displacement actuator steps the pump
-    to a tenth of its travel at mid-stroke; Coulomb friction, which only damps the mode, is left out so the ring
-    lasts. The window is ten periods of the predicted frequency (at least 0.1 s), sampled at 20 kHz.
+    to a tenth of its travel at mid-stroke, once each way; Coulomb friction, which only damps the mode, is left
+    out so the ring lasts. A step loads the chamber it fills (in a charged or pilot-checked circuit the other one
+    opens to the supply), so the lower of the two frequencies is the softer side's, the one a design must keep
+    above the duty; a steady load that holds one chamber loaded gives that chamber's both ways. The window is ten
+    periods of the predicted frequency (at least 0.1 s), sampled at 20 kHz.
     """
     import vdesign as vd
 
@@ -172,16 +188,19 @@ def ring_down(best_toml: Path, predicted_hz: float) -> float:
     raw["controller"] = {"type": "open-loop"}
     raw["stator"] = {"model": "ideal", **({"travel": raw["stator"]["travel"]} if "travel" in raw["stator"] else {})}
     raw["load"]["coulomb"] = "0 N"
-    raw["trajectory"] = {"type": "step", "amplitude": 0.1 * travel, "start": f"{start} s",
-                         "duration": f"{start + window} s"}  # fmt: skip
     raw["simulation"] = {"control_rate": "20 kHz", "metrics_start": "0 s"}
     for key in ("requirements", "design", "efficiency", "uncertainty", "sweep"):
         raw.pop(key, None)
-    study = vd.Study.from_dict(raw, name=f"{raw['name']}_ring", source=str(best_toml))
-    frame = vd.simulate(study).to_frame()
-    t = frame["time_s"].to_numpy()
-    after = t > start + 2e-4
-    return _damped_sine_frequency(t[after], frame["velocity_mm_s"].to_numpy()[after])
+    found = []
+    for sign in (1.0, -1.0):
+        raw["trajectory"] = {"type": "step", "amplitude": sign * 0.1 * travel, "start": f"{start} s",
+                             "duration": f"{start + window} s"}  # fmt: skip
+        study = vd.Study.from_dict(raw, name=f"{raw['name']}_ring", source=str(best_toml))
+        frame = vd.simulate(study).to_frame()
+        t = frame["time_s"].to_numpy()
+        after = t > start + 2e-4
+        found.append(_damped_sine_frequency(t[after], frame["velocity_mm_s"].to_numpy()[after]))
+    return min(found)
 
 
 def measure(best_toml: Path, trajectory: Path) -> dict[str, float]:
@@ -209,9 +228,9 @@ def measure(best_toml: Path, trajectory: Path) -> dict[str, float]:
     }
 
 
-def _predictions(out: Path, best_toml: Path) -> tuple[dict[str, float], dict[str, float], list[str]]:
-    """What the design predicts (``check.csv``, ``design_drive.csv``, ``design.csv``, ``verify.csv``), ``check``'s
-    drive torques and the constraints ``check`` failed."""
+def _predictions(out: Path, best_toml: Path) -> tuple[dict[str, Any], ...]:
+    """What the design predicts (``check.csv``, ``design_drive.csv``, ``design.csv``, then ``verify.csv``),
+    ``check``'s drive torques, the constraints ``check`` failed (as keys) and ``verify.csv``'s predictions."""
     import vdesign as vd
 
     study = vd.load_study(best_toml)
@@ -231,10 +250,10 @@ def _predictions(out: Path, best_toml: Path) -> tuple[dict[str, float], dict[str
         margin = study.requirements.flow_margin if study.requirements is not None else 0.0
         predicted["peak_flow"] = float(check["net_flow"]["limit"]) / (1.0 + margin)
     verify = _rows(out / "design" / "verify.csv")[0]
-    for quantity in QUANTITIES:  # a prediction column of verify.csv, where the design writes one
-        for column, value in verify.items():
-            if column.startswith(f"predicted_{quantity}") and value not in ("", "nan"):
-                predicted.setdefault(quantity, float(value))
+    stated = {q: float(verify[c]) for q, c in VERIFY_PREDICTION.items() if verify.get(c, "") not in ("", "nan")}
+    both = {q: (value, predicted.get(q, math.nan)) for q, value in stated.items()}
+    for quantity, value in stated.items():  # verify.csv's, for what no other file predicts
+        predicted.setdefault(quantity, value)
     drive_file = out / "design" / "design_drive.csv"
     if drive_file.is_file():
         drive = _rows(drive_file)[0]
@@ -247,8 +266,8 @@ def _predictions(out: Path, best_toml: Path) -> tuple[dict[str, float], dict[str
             "drive_peak_torque": float(row["peak_torque_Nm"]),
             "drive_rms_torque": float(row["rms_torque_Nm"]),
         }
-    failed = [name for name, r in check.items() if r["ok"] != "True"]
-    return predicted, check_drive, failed
+    failed = {name: 1.0 for name, r in check.items() if r["ok"] != "True"}
+    return predicted, check_drive, failed, both
 
 
 def run_actuator(study: Path, out: Path) -> ActuatorRun:
@@ -269,7 +288,8 @@ def run_actuator(study: Path, out: Path) -> ActuatorRun:
     if not (out / "simulate" / "trajectory.csv").is_file() or not (out / "check" / "check.csv").is_file():
         run.outcome, run.message = "error", f"simulate: {sim.output[-300:]} check: {chk.output[-300:]}"
         return run
-    run.predicted, run.check_drive, run.check_failed = _predictions(out, best_toml)
+    run.predicted, run.check_drive, failed, run.verify_predicted = _predictions(out, best_toml)
+    run.check_failed = list(failed)
     run.simulated = measure(best_toml, out / "simulate" / "trajectory.csv")
     run.simulated["natural_frequency"] = ring_down(best_toml, run.predicted.get("natural_frequency", 0.0))
     return run
@@ -297,7 +317,8 @@ _GRAVITY = "[load] force (gravity) is left out of design and check's load pressu
 _PULL = "[load] force (the cable's pull) is left out of design and check's load pressure and drive"
 _CREATED = "the pump moves volume, not mass, between chambers at different densities: a closed circuit gains fluid"
 _NO_PEAK = "the design predicts no peak chamber pressure (verify.csv has no prediction column for it)"
-_OFF_EQUILIBRIUM = "the run does not start at static equilibrium under a steady load: the ring-down bounces on vapour"
+_LOADED_SIDE = ("the design's natural frequency is the softer side's (the annulus) although the steady load (gravity, "
+                "preload) keeps the cap side loaded, whose stiffness the step response rings at both ways")  # fmt: skip
 _AIR_B = "the design's bulk modulus leaves out the entrained air at the circuit's own pressure"
 _NO_PISTON_DRIVE = "a piston design writes no design_drive.csv and check writes no drive rows for a piston pump"
 _SINGLE_ROD_SPIKES = ("the single-rod circuit's pilot-operated checks switch with pressure spikes the design's load "
@@ -318,12 +339,12 @@ KNOWN_MISSING: dict[tuple[str, str], str] = {
     ("vertical_lift", "load_pressure"): _GRAVITY,
     ("vertical_lift", "drive_peak_torque"): _GRAVITY,
     ("vertical_lift", "drive_rms_torque"): _GRAVITY,
-    ("vertical_lift", "natural_frequency"): _OFF_EQUILIBRIUM,
+    ("vertical_lift", "natural_frequency"): _LOADED_SIDE,
     ("robot_knee", "charge"): _CREATED,
     ("spring_eha_3hz", "load_pressure"): _SINGLE_ROD_SPIKES,
     ("spring_eha_3hz", "drive_peak_torque"): _SINGLE_ROD_SPIKES,
     ("spring_eha_3hz", "drive_rms_torque"): _SINGLE_ROD_SPIKES,
-    ("spring_eha_3hz", "natural_frequency"): _SINGLE_ROD_SPIKES,
+    ("spring_eha_3hz", "natural_frequency"): _LOADED_SIDE,
     ("charged_air", "load_pressure"): _CREATED,
     ("charged_air", "charge"): _CREATED,
     ("charged_air", "peak_flow"): _CREATED,
@@ -336,7 +357,7 @@ KNOWN_MISSING: dict[tuple[str, str], str] = {
     ("piston_lift", "load_pressure"): _GRAVITY,
     ("piston_lift", "drive_peak_torque"): _NO_PISTON_DRIVE,
     ("piston_lift", "drive_rms_torque"): _NO_PISTON_DRIVE,
-    ("piston_lift", "natural_frequency"): _OFF_EQUILIBRIUM,
+    ("piston_lift", "natural_frequency"): _LOADED_SIDE,
     ("long_stroke_slow", "charge"): _CREATED,
     ("small_fast", "load_pressure"): _REVERSAL,
     ("small_fast", "charge"): _CREATED,
@@ -349,6 +370,7 @@ KNOWN_MISSING: dict[tuple[str, str], str] = {
     ("pulling_load", "drive_peak_torque"): _PULL,
     ("pulling_load", "drive_rms_torque"): _PULL,
 } | {(name, "peak_pressure"): _NO_PEAK for name in MATRIX}
+KNOWN_MISSING |= {(name, "verify_columns"): "verify.csv has no prediction columns" for name in MATRIX}
 
 
 def _case(name: str, what: str) -> Any:
@@ -426,6 +448,18 @@ def test_check_drive_matches_the_simulated_shaft(matrix_run: Any, name: str) -> 
         ratio = run.check_drive[key] / run.simulated[key]
         assert abs(ratio - 1.0) <= TOLERANCE[key], f"{name}: check {key} {run.check_drive[key]:.4g} N m, simulated " \
             f"{run.simulated[key]:.4g} (ratio {ratio:.3f})"  # fmt: skip
+
+
+@pytest.mark.parametrize("name", [_case(n, "verify_columns") for n in MATRIX])
+def test_verify_csv_states_the_predictions_the_other_files_give(matrix_run: Any, name: str) -> None:
+    """One actuator, one truth: ``verify.csv``'s prediction of each quantity is the one ``check.csv``,
+    ``design_drive.csv`` and ``design.csv`` give (to the 9 digits of the CSV files)."""
+    run = _designed(matrix_run(name))
+    assert run.verify_predicted, f"{name}: verify.csv has no prediction columns"
+    compared = {q: pair for q, pair in run.verify_predicted.items() if not math.isnan(pair[1])}
+    assert {"load_pressure", "charge", "natural_frequency", "drive_peak_torque"} <= set(compared)
+    for quantity, (stated, other) in compared.items():
+        assert stated == pytest.approx(other, rel=1e-6), quantity
 
 
 def test_the_matrix_covers_actuators_unlike_the_thesis_rig() -> None:
