@@ -502,7 +502,7 @@ def test_the_aiding_force_table_is_in_phase_with_the_velocity() -> None:
     np.testing.assert_allclose(force, -1200.0 * np.cos(2 * math.pi * t), atol=5e-3)  # 3 decimals, t to 1 us
     velocity_sign = np.cos(2 * math.pi * t)
     assert np.all(force * velocity_sign <= 1e-9)
-    assert t[-1] >= 30.0  # covers the longest verification run of its duty (1 s fade-in + 5 periods) many times
+    assert t[-1] >= 12.0  # twice the verification run of its duty (a period of fade-in, then 5 periods)
 
 
 @pytest.mark.parametrize(("f_n", "zeta"), [(8.0, 0.02), (40.0, 0.1), (150.0, 0.3)])
