@@ -249,16 +249,16 @@ def _predictions(out: Path, best_toml: Path) -> tuple[dict[str, Any], ...]:
     if "net_flow" in check:  # its limit is (1 + flow_margin) times the duty's peak flow
         margin = study.requirements.flow_margin if study.requirements is not None else 0.0
         predicted["peak_flow"] = float(check["net_flow"]["limit"]) / (1.0 + margin)
-    verify = _rows(out / "design" / "verify.csv")[0]
-    stated = {q: float(verify[c]) for q, c in VERIFY_PREDICTION.items() if verify.get(c, "") not in ("", "nan")}
-    both = {q: (value, predicted.get(q, math.nan)) for q, value in stated.items()}
-    for quantity, value in stated.items():  # verify.csv's, for what no other file predicts
-        predicted.setdefault(quantity, value)
     drive_file = out / "design" / "design_drive.csv"
     if drive_file.is_file():
         drive = _rows(drive_file)[0]
         predicted["drive_peak_torque"] = float(drive["peak_torque_Nm"])
         predicted["drive_rms_torque"] = float(drive["rms_torque_Nm"])
+    verify = _rows(out / "design" / "verify.csv")[0]
+    stated = {q: float(verify[c]) for q, c in VERIFY_PREDICTION.items() if verify.get(c, "") not in ("", "nan")}
+    both = {q: (value, predicted.get(q, math.nan)) for q, value in stated.items()}
+    for quantity, value in stated.items():  # verify.csv's, for what no other file predicts
+        predicted.setdefault(quantity, value)
     check_drive: dict[str, float] = {}
     if (out / "check" / "drive.csv").is_file():
         row = _rows(out / "check" / "drive.csv")[0]
