@@ -37,7 +37,7 @@ import sys
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pytest
@@ -228,9 +228,18 @@ def measure(best_toml: Path, trajectory: Path) -> dict[str, float]:
     }
 
 
-def _predictions(out: Path, best_toml: Path) -> tuple[dict[str, Any], ...]:
+class Predictions(NamedTuple):
+    """What the design's files say (the fields of :class:`ActuatorRun` of the same names)."""
+
+    predicted: dict[str, float]
+    check_drive: dict[str, float]
+    check_failed: list[str]
+    verify_predicted: dict[str, tuple[float, float]]
+
+
+def _predictions(out: Path, best_toml: Path) -> Predictions:
     """What the design predicts (``check.csv``, ``design_drive.csv``, ``design.csv``, then ``verify.csv``),
-    ``check``'s drive torques, the constraints ``check`` failed (as keys) and ``verify.csv``'s predictions."""
+    ``check``'s drive torques, the constraints ``check`` failed and ``verify.csv``'s predictions."""
     import vdesign as vd
 
     study = vd.load_study(best_toml)
@@ -266,8 +275,8 @@ def _predictions(out: Path, best_toml: Path) -> tuple[dict[str, Any], ...]:
             "drive_peak_torque": float(row["peak_torque_Nm"]),
             "drive_rms_torque": float(row["rms_torque_Nm"]),
         }
-    failed = {name: 1.0 for name, r in check.items() if r["ok"] != "True"}
-    return predicted, check_drive, failed, both
+    failed = [name for name, r in check.items() if r["ok"] != "True"]
+    return Predictions(predicted, check_drive, failed, both)
 
 
 def run_actuator(study: Path, out: Path) -> ActuatorRun:
@@ -288,8 +297,7 @@ def run_actuator(study: Path, out: Path) -> ActuatorRun:
     if not (out / "simulate" / "trajectory.csv").is_file() or not (out / "check" / "check.csv").is_file():
         run.outcome, run.message = "error", f"simulate: {sim.output[-300:]} check: {chk.output[-300:]}"
         return run
-    run.predicted, run.check_drive, failed, run.verify_predicted = _predictions(out, best_toml)
-    run.check_failed = list(failed)
+    run.predicted, run.check_drive, run.check_failed, run.verify_predicted = _predictions(out, best_toml)
     run.simulated = measure(best_toml, out / "simulate" / "trajectory.csv")
     run.simulated["natural_frequency"] = ring_down(best_toml, run.predicted.get("natural_frequency", 0.0))
     return run
