@@ -328,7 +328,6 @@ _NO_PEAK = "the design predicts no peak chamber pressure (verify.csv has no pred
 _LOADED_SIDE = ("the design's natural frequency is the softer side's (the annulus) although the steady load (gravity, "
                 "preload) keeps the cap side loaded, whose stiffness the step response rings at both ways")  # fmt: skip
 _AIR_B = "the design's bulk modulus leaves out the entrained air at the circuit's own pressure"
-_NO_PISTON_DRIVE = "a piston design writes no design_drive.csv and check writes no drive rows for a piston pump"
 _SINGLE_ROD_SPIKES = ("the single-rod circuit's pilot-operated checks switch with pressure spikes the design's load "
                       "pressure and drive leave out")  # fmt: skip
 _CHATTER = "the entrained air stiffens as the pump creates fluid (no precompression loss): the loop chatters"
@@ -363,8 +362,8 @@ KNOWN_MISSING: dict[tuple[str, str], str] = {
     ("water_press", "drive_peak_torque"): _POCV_RINGING,
     ("water_press", "drive_rms_torque"): _POCV_RINGING,
     ("piston_lift", "load_pressure"): _GRAVITY,
-    ("piston_lift", "drive_peak_torque"): _NO_PISTON_DRIVE,
-    ("piston_lift", "drive_rms_torque"): _NO_PISTON_DRIVE,
+    ("piston_lift", "drive_peak_torque"): _GRAVITY,
+    ("piston_lift", "drive_rms_torque"): _GRAVITY,
     ("piston_lift", "natural_frequency"): _LOADED_SIDE,
     ("long_stroke_slow", "charge"): _CREATED,
     ("small_fast", "load_pressure"): _REVERSAL,
