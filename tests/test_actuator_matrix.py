@@ -606,7 +606,8 @@ def test_shipped_study_runs_its_command(
         args: tuple[Any, ...] = ("identify", tmp_path / "log" / "trajectory.csv", "--study", path)
     else:
         args = (command, path)
-    result = _invoke(*args, "-o", out, "--no-plots", *extra)
+    plots = () if command == "sweep" else ("--no-plots",)  # sweep draws its front without the option
+    result = _invoke(*args, "-o", out, *plots, *extra)
     assert result.exit_code == 0, " ".join(result.output.split())[-600:]
     assert (out / written).is_file()
 
