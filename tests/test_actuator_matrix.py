@@ -16,8 +16,9 @@ the trajectory (:func:`measure`), not read from the tool's own verification colu
   against; the top 1 % of samples holds valve-switching transients, which the peak pressure below covers);
 - peak pressure: the highest chamber pressure over the whole run;
 - charge: the circuit's resting pressure, the mean of ``(p_a + p_b) / 2`` for a closed circuit (its inventory
-  sets it) and the median low-side pressure ``min(p_a, p_b)`` for a charged or pilot-checked one (the supply
-  holds it);
+  sets it), the median low-side pressure ``min(p_a, p_b)`` for one with pilot-operated checks (they join the low
+  side to the accumulator both ways) and that plus the check valve's cracking pressure for a charged one (its
+  checks only let make-up flow in, so the low side rests one cracking drop below the charge);
 - peak flow: the largest ``|flow|`` through the pump over the metrics window;
 - drive torque: ``shaft_power / omega`` over the metrics window (the shaft turns at the study's constant speed),
   its peak ``max |tau|`` and rms ``sqrt(mean tau^2)``;
@@ -213,10 +214,13 @@ def measure(best_toml: Path, trajectory: Path) -> dict[str, float]:
     window = t >= study.simulation.metrics_start
     pa, pb = cols["pressure_a_bar"], cols["pressure_b_bar"]
     dp = np.abs(pa - pb)[window]
+    low = float(np.median(np.minimum(pa, pb)[window]))
     if study.circuit.type == "closed":
         charge = float(np.mean(0.5 * (pa + pb)[window]))
-    else:
-        charge = float(np.median(np.minimum(pa, pb)[window]))
+    elif study.circuit.type == "closed-charged":  # the low side takes make-up flow through a check valve only
+        charge = low + study.circuit.cracking_pressure / 1e5
+    else:  # pilot-operated checks join the low side to the accumulator both ways
+        charge = low
     torque = cols["shaft_power_W"][window] / study.pump.speed
     return {
         "load_pressure": float(np.percentile(dp, 99.0)),
