@@ -516,6 +516,36 @@ def test_the_aiding_force_table_is_in_phase_with_the_velocity() -> None:
     assert t[-1] >= 12.0  # twice the verification run of its duty (a period of fade-in, then 5 periods)
 
 
+@pytest.mark.parametrize("circuit", ["closed", "closed-charged"])
+def test_measure_on_a_trajectory_of_closed_forms(tmp_path: Path, circuit: str) -> None:
+    """:func:`measure` on a trajectory written here: chambers 5 +- 2 sin(2 pi t) bar, pump flow 3 cos L/min, shaft
+    torque 0.5 + 0.2 sin N m at 1500 rpm over 3 s, metrics from 1 s. Closed forms: |dp| = 4 |sin| (99th
+    percentile 4 sin(0.99 pi/2)), peak 7 bar, charge 5 bar (closed: the mean) or the low side's median
+    5 - 2 sin(pi/4) plus the 0.3 bar cracking (charged), peak flow 3, torque peak 0.7, rms sqrt(0.5^2 + 0.2^2/2)."""
+    study = tmp_path / "s.toml"
+    extra = '\n[circuit]\ntype = "closed-charged"\ncracking_pressure = "0.3 bar"\n' if circuit != "closed" else ""
+    study.write_text('name = "s"\n[pump]\nspeed = "1500 rpm"\n[simulation]\nmetrics_start = "1 s"\n' + extra)
+    t = np.arange(0.0, 3.0, 1e-3)
+    w = 2 * math.pi
+    omega = 1500 * math.pi / 30
+    columns = {"time_s": t, "pressure_a_bar": 5 + 2 * np.sin(w * t), "pressure_b_bar": 5 - 2 * np.sin(w * t),
+               "flow_L_min": 3 * np.cos(w * t), "shaft_power_W": (0.5 + 0.2 * np.sin(w * t)) * omega}  # fmt: skip
+    path = tmp_path / "trajectory.csv"
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(columns)
+        writer.writerows(zip(*columns.values(), strict=True))
+    got = measure(study, path)
+    assert got["load_pressure"] == pytest.approx(4 * math.sin(0.99 * math.pi / 2), rel=1e-3)
+    assert got["peak_pressure"] == pytest.approx(7.0, rel=1e-6)
+    # the low side 5 - 2 |sin|: its median over whole periods is 5 - 2 sin(pi/4)
+    charge = 5.0 if circuit == "closed" else 5 - 2 * math.sin(math.pi / 4) + 0.3
+    assert got["charge"] == pytest.approx(charge, rel=1e-3)
+    assert got["peak_flow"] == pytest.approx(3.0, rel=1e-6)
+    assert got["drive_peak_torque"] == pytest.approx(0.7, rel=1e-5)
+    assert got["drive_rms_torque"] == pytest.approx(math.sqrt(0.25 + 0.02), rel=1e-3)
+
+
 @pytest.mark.parametrize(("f_n", "zeta"), [(8.0, 0.02), (40.0, 0.1), (150.0, 0.3)])
 def test_ring_down_fit_recovers_a_damped_sine(f_n: float, zeta: float) -> None:
     """The natural-frequency fit on a second-order step response of known f_n and zeta (closed form, Ogata sec.
