@@ -202,6 +202,22 @@ def side_load_forces(req: Requirements, p: Any) -> tuple[Any, Any]:
     return req.profile_push + shift, req.profile_pull + shift
 
 
+def duty_force_range(req: Requirements, p: Any) -> tuple[Any, Any]:
+    """Least and largest signed force of the duty, Coulomb friction included, ``(F_lo, F_hi)`` [N].
+
+    Positive opposes +x (side A carries it). Without ``[[load.profile]]``, ``F_0 -+ (S + F_c)`` with ``S + F_c``
+    the sine's closed form :func:`peak_load_force` about the constant load ``F_0``; with profiles the sampled
+    extremes ``req.profile_force_range`` (:func:`vdesign.design.requirements.duty_force_extremes`) widened by
+    ``F_c`` and moved with the parameters ``p`` as :func:`side_load_forces` moves the push and the pull.
+    """
+    peak = peak_load_force(req, p)
+    if math.isnan(req.profile_push):
+        return req.force - peak, req.force + peak
+    shift = peak - peak_load_force(req, req)
+    low, high = req.profile_force_range
+    return low - req.coulomb - shift, high + req.coulomb + shift
+
+
 def required_charge_at(req: Requirements, bore: Any, side_volume: Any, p: Any) -> Any:
     """Least charge pressure of the circuit for the duty [Pa] (``required_charge_pressure`` of the circuit).
 
@@ -223,6 +239,7 @@ def required_charge_at(req: Requirements, bore: Any, side_volume: Any, p: Any) -
         peak_velocity=p.amplitude * TWO_PI * p.frequency,
         bulk_modulus=req.bulk_modulus,
         stroke=req.stroke,
+        force_range=duty_force_range(req, p),
     )
 
 
@@ -402,10 +419,29 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
 
 def circuit_constraints(req: Requirements, pump: PumpTerms) -> tuple[Constraint, ...]:
     """The circuit's constraints: ``charge_pressure`` when the study gives the charge (else the charge is the
-    design output :func:`required_charge_at`) and ``net_flow_retract`` for a single rod."""
+    design output :func:`required_charge_at`), ``peak_pressure`` for a charged circuit (its loaded chamber sits
+    the load pressure above the charge) and ``net_flow_retract`` for a single rod."""
     out: tuple[Constraint, ...] = ()
+    if req.circuit.kind != "closed":
+        load_pressure = shared_constraints(req, pump)["load_pressure"].expr_fn
+
+        def peak_pressure(d: Any, p: Any, N: Any) -> Any:  # gauge, as the verification's overpressure criterion
+            charge = charge_at(req, d.bore, _mean_side(req, pump, d, N), p)
+            return charge - AMBIENT_PRESSURE + load_pressure(d, p, N)
+
+        out += (
+            Constraint(
+                "peak_pressure",
+                peak_pressure,
+                lambda d, p, N: p.max_pressure,
+                "bar",
+                "<=",
+                f"the {req.circuit.kind} circuit's loaded chamber, charge plus load pressure (gauge), within p_max "
+                "(the supply holds the low side at the charge)",
+            ),
+        )
     if req.circuit.charge_pressure is not None:
-        out = (
+        out += (
             Constraint(
                 "charge_pressure",
                 lambda d, p, N: charge_at(req, d.bore, _mean_side(req, pump, d, N), p),

@@ -186,6 +186,9 @@ class Requirements:
         (held by side B, as a positive number) of the whole load along the duty, ``max_t (+-)(m x'' + b x' + k
         (x - x_0) + F_0 + F_profile(t, x(t))) + F_c`` on ``x(t) = x_0 + a sin(2 pi f t)`` (:func:`duty_side_forces`)
         [N]; bore-independent. NaN without profiles (the design then uses the sine's closed form with ``F_0``).
+    profile_force_range : tuple of float
+        With ``[[load.profile]]``: the least and the largest signed force of the whole load along the duty, Coulomb
+        friction left out (:func:`duty_force_extremes`) [N]; NaN without profiles.
     force : float
         The constant load force ``F_0``: ``[load] force`` plus the spring ``preload`` [N], positive opposing +x
         (:mod:`vdesign.hydraulics.load`; gravity on a lift that extends upwards is ``m g``).
@@ -251,6 +254,7 @@ class Requirements:
     profile_pressure_rms: float = 0.0
     profile_push: float = math.nan
     profile_pull: float = math.nan
+    profile_force_range: tuple[float, float] = (math.nan, math.nan)
     force: float = 0.0
     coulomb_velocity: float = 1.0e-3
     profiles: tuple[Any, ...] = ()
@@ -474,7 +478,7 @@ def requirements_from_study(study: Study) -> Requirements:
         force=float(load.force + load.preload),
         profiles=load_profiles(study),
     )
-    profile_peak, profile_rms, profile_push, profile_pull = _profile_pressures(
+    profile_peak, profile_rms, profile_push, profile_pull, profile_range = _profile_pressures(
         study, bore_bounds[1], rod, amplitude, offset, frequency, max_pressure, the_load
     )
     force_limit = _one("stator_force_limit", rq.stator_force_limit, stator, "stator.force_limit")
@@ -532,6 +536,7 @@ def requirements_from_study(study: Study) -> Requirements:
         profile_pressure_rms=profile_rms,
         profile_push=profile_push,
         profile_pull=profile_pull,
+        profile_force_range=profile_range,
         force=the_load.force,
         coulomb_velocity=the_load.coulomb_velocity,
         profiles=the_load.profiles,
@@ -586,6 +591,21 @@ def duty_side_forces(load: Any, t: Any, amplitude: float, offset: float, frequen
     >>> [round(f, 3) for f in duty_side_forces(load, t, 1e-3, 0.0, 10.0)]
     [103.948, 0.0]
     """
+    low, high = duty_force_extremes(load, t, amplitude, offset, frequency)
+    return max(high, 0.0) + load.coulomb, max(-low, 0.0) + load.coulomb
+
+
+def duty_force_extremes(load: Any, t: Any, amplitude: float, offset: float, frequency: float) -> tuple[float, float]:
+    """Least and largest signed force ``F(t)`` of the whole load along the duty, Coulomb friction left out [N].
+
+    ``F(t)`` as in :func:`duty_side_forces` (positive opposing +x); the parameters are those of
+    :func:`duty_side_forces`.
+
+    >>> from vdesign.hydraulics.load import Load
+    >>> t = np.linspace(0.0, 0.1, 4001)
+    >>> [round(f, 3) for f in duty_force_extremes(Load(mass=1.0, force=100.0), t, 1e-3, 0.0, 10.0)]
+    [96.052, 103.948]
+    """
     from dataclasses import replace
 
     from vdesign.hydraulics.load import actuator_force, sine_motion
@@ -593,7 +613,7 @@ def duty_side_forces(load: Any, t: Any, amplitude: float, offset: float, frequen
     t = np.asarray(t, dtype=float)
     x, v, a = sine_motion(amplitude, frequency, t, offset)
     force = np.asarray(actuator_force(replace(load, coulomb=0.0), x, v, a, t), dtype=float) + 0.0 * t
-    return float(max(np.max(force), 0.0)) + load.coulomb, float(max(np.max(-force), 0.0)) + load.coulomb
+    return float(np.min(force)), float(np.max(force))
 
 
 def _profile_pressures(
@@ -605,17 +625,18 @@ def _profile_pressures(
     frequency: float,
     max_pressure: float,
     load: Any,
-) -> tuple[float, float, float, float]:
-    """``(profile_pressure_peak, profile_pressure_rms, profile_push, profile_pull)`` [Pa, Pa, N, N] along the duty
+) -> tuple[float, float, float, float, tuple[float, float]]:
+    """``(profile_pressure_peak, profile_pressure_rms, profile_push, profile_pull, profile_force_range)``
+    [Pa, Pa, N, N, N] along the duty
     ``offset + a sin(2 pi f t)`` over the trajectory's duration (else the longer of one duty period and the time
     profiles' span) at the control rate; a profile that alone needs ``max_pressure`` at the largest bore is refused.
     ``load`` is the requirement's :class:`vdesign.hydraulics.load.Load` (:func:`duty_side_forces`); without profiles
-    ``(0, 0, nan, nan)``."""
+    ``(0, 0, nan, nan, (nan, nan))``."""
     from vdesign.study import StudyError
 
     profiles = load.profiles
     if not profiles:
-        return 0.0, 0.0, math.nan, math.nan
+        return 0.0, 0.0, math.nan, math.nan, (math.nan, math.nan)
     rate = study.simulation.control_rate
     # over the trajectory's duration, else one duty period or the time profiles' last point, whichever is longer
     ends = [1.0 / frequency] + [max(p.points) for p in profiles if p.axis == "time"]
@@ -631,7 +652,7 @@ def _profile_pressures(
             "meet it"
         )
     push, pull = duty_side_forces(load, t, amplitude, offset, frequency)
-    return peak, rms, push, pull
+    return peak, rms, push, pull, duty_force_extremes(load, t, amplitude, offset, frequency)
 
 
 def design_pump(study: Study) -> str:

@@ -681,23 +681,22 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
 def simulated_values(setup: Any, sim: Any) -> dict[str, float]:
     """The verification run's values of the :data:`PREDICTED` quantities, over the metrics window [SI].
 
-    ``load_pressure``: the largest hydraulic force on the piston, ``p_a a_a - p_b a_b - p_atm (a_a - a_b)``
-    (:func:`vdesign.hydraulics.cylinder.piston_force`), over the area it acts on (pushing: ``a_a``; pulling:
-    ``a_b``). ``peak_pressure``: the highest chamber pressure (absolute). ``charge``: a charged circuit's low side
-    (the median of the lower chamber pressure), a closed circuit's mean pressure (chambers' volume-weighted mean,
-    averaged). ``peak_flow``: the largest pump flow. ``torque_peak``, ``torque_rms``: the pump shaft's largest
-    ``|T|`` and its rms. ``natural_frequency``: :func:`linearised_natural_frequency` at the simulated state of the
-    highest piston speed (mid-stroke on a sine duty, where the closed form is taken).
+    ``load_pressure``: the largest ``|p_a - p_b|``, the pressure the pump works against (the design's load pressure
+    is the loaded chamber's excess over the low side held at the charge). ``peak_pressure``: the highest chamber
+    pressure (absolute). ``charge``: a charged circuit's low side (the median of the lower chamber pressure), a
+    closed circuit's mean pressure (chambers' volume-weighted mean, averaged). ``peak_flow``: the largest pump
+    flow. ``torque_peak``, ``torque_rms``: the pump shaft's largest ``|T|`` and its rms. ``natural_frequency``:
+    :func:`linearised_natural_frequency` at the simulated state of the highest piston speed (mid-stroke on a sine
+    duty, where the closed form is taken).
     """
-    from vdesign.hydraulics.cylinder import chamber_volumes, piston_force
+    from vdesign.hydraulics.cylinder import chamber_volumes
 
     out = sim.outputs
     p = sim.params
     window = np.asarray(sim.time) >= sim.metrics_start
     cyl = p.cylinder
     pa, pb = np.asarray(out["pressure_a"])[window], np.asarray(out["pressure_b"])[window]
-    force = np.asarray(piston_force(cyl, pa, pb))
-    load = max(float(np.max(force, initial=0.0)) / cyl.area_a, float(np.max(-force, initial=0.0)) / cyl.area_b)
+    load = float(np.max(np.abs(pa - pb), initial=0.0))
     x = np.asarray(out["position"])[window]
     if getattr(p, "charged", False):
         charge = float(np.median(np.minimum(pa, pb)))

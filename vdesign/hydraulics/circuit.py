@@ -46,6 +46,8 @@ __all__ = [
     "CIRCUITS",
     "circuit_flows",
     "required_charge_pressure",
+    "switching_free_low_side",
+    "pilot_hold_pressure",
     "sized_flow_coefficient",
     "default_accumulator_volume",
     "stroke_exchange",
@@ -268,6 +270,7 @@ def required_charge_pressure(
     bulk_modulus: float,
     stroke: float | None = None,
     iterations: int = 12,
+    force_range: tuple[Any, Any] | None = None,
 ) -> Any:
     """Least charge pressure keeping the low side at ``p_v + margin`` over the duty, start included [Pa].
 
@@ -295,6 +298,10 @@ def required_charge_pressure(
     iterations : int
         Fixed-point steps when the accumulator's gas volume depends on the charge pressure (a given shell and
         precharge); each step contracts by about ``n dV/V_c``.
+    force_range : tuple of array_like, optional
+        Least and largest signed force of the duty, ``(F_lo, F_hi)`` [N] (positive: side A carries it), Coulomb
+        friction included; for ``single-rod-pocv`` (:func:`switching_free_low_side`). None: the pilot-operated
+        checks are not checked for switching.
 
     Notes
     -----
@@ -312,7 +319,9 @@ def required_charge_pressure(
     - ``single-rod-pocv``: extending, the rod-side line draws ``(a_a - a_b) v`` from the accumulator through
       the check direction, so ``p_b = p_acc - (p_crack + p_open + Q/K)``; the accumulator has then delivered
       ``dV = (a_a - a_b) a`` and its gas pressure fell to ``p_c (V_c/(V_c + dV))^n``:
-      ``p_c = (p_min + p_crack + p_open + Q/K) ((V_c + dV)/V_c)^n``.
+      ``p_c = (p_min + p_crack + p_open + Q/K) ((V_c + dV)/V_c)^n``. With ``force_range``, ``p_min`` is raised to
+      :func:`switching_free_low_side`: the low side's least pressure at which one chamber carries the load over
+      the whole duty.
 
     Valve ``K`` and accumulator defaults are those of :class:`CircuitSpec`, sized from the same peak flow.
     """
@@ -341,6 +350,8 @@ def required_charge_pressure(
     valve = spec.valve(1.0)  # cracking and band; K below (sized to the piston's peak flow unless given)
     k = spec.flow_coefficient if spec.flow_coefficient is not None else sized_flow_coefficient(piston_flow)
     drop = valve.cracking_pressure + valve.opening_band + flow / k
+    if spec.kind == "single-rod-pocv" and force_range is not None:
+        p_min = switching_free_low_side(valve, area_a, area_b, p_min, force_range[0], force_range[1])
     base = p_min + drop
     if spec.supply_kind != "accumulator":
         return base
@@ -357,3 +368,72 @@ def required_charge_pressure(
         gas = spec.accumulator_volume * (pre / p_c) ** (1.0 / n)
         p_c = base * ((gas + exchange) / gas) ** n
     return p_c
+
+
+def pilot_hold_pressure(valve: CheckValve) -> float:
+    """Least excess of the loaded line over the accumulator that keeps the other line's POCV fully open [Pa].
+
+    ``(p_crack + p_open) / phi``: the opening pressure of :func:`pilot_check_flow` with the seat balanced
+    (``p_in = p_out``), ``phi (p_pilot - p_s) >= p_crack + p_open``.
+
+    >>> round(pilot_hold_pressure(CheckValve(0.5e5, 1e-9, 1e4, pilot_ratio=3.0)) * 1e-5, 4)  # (0.5 + 0.1)/3 bar
+    0.2
+    """
+    if not valve.pilot_ratio > 0.0:
+        raise ValueError("a pilot-operated check valve needs a positive pilot_ratio")
+    return (valve.cracking_pressure + valve.opening_band) / valve.pilot_ratio
+
+
+def switching_free_low_side(
+    valve: CheckValve, area_a: Any, area_b: Any, p_low: Any, force_low: Any, force_high: Any
+) -> Any:
+    """Least low-side pressure of a single-rod POCV circuit at which one chamber carries the load all duty [Pa].
+
+    Parameters
+    ----------
+    valve : CheckValve
+        The pilot-operated check valves (:func:`pilot_hold_pressure`).
+    area_a, area_b : array_like
+        Cap- and rod-side areas [m^2], ``a_a > a_b``.
+    p_low : array_like
+        The low side's least pressure the circuit needs otherwise (vapour pressure + margin) [Pa].
+    force_low, force_high : array_like
+        Least and largest signed force of the duty [N] (positive: side A carries it), Coulomb included.
+
+    Notes
+    -----
+    With the low side at ``p_l`` the chambers give ``u = (p_l - p_amb)(a_a - a_b)`` at equal pressures; a load
+    ``F > u`` is carried by the cap side A (``p_a = p_l + (F - u)/a_a``), ``F < u`` by the annulus B. Where ``F``
+    crosses ``u`` the lines swap roles: each POCV is piloted by the other line, so near the crossing neither is
+    held open, the pump's flow changes from ``a_a v`` to ``a_b v`` at once and the trapped line spikes; the mode
+    switching oscillates (the unstable region of pump-controlled single-rod circuits with pilot-operated checks:
+    Caliskan, Balkan and Platin 2015, "A complete analysis and a novel solution for instability in pump controlled
+    asymmetric actuators", J. Dyn. Sys. Meas. Control 137(9)). The rule keeps the loaded line at least
+    :func:`pilot_hold_pressure` ``dp_h`` above the low side over the whole duty:
+
+    - the cap side carries throughout when ``F_lo - a_a dp_h >= u(p_low)``: ``p_low`` stands;
+    - else the annulus must, ``u >= F_hi + a_b dp_h``: ``p_l = max(p_low, p_amb + (F_hi + a_b dp_h)/(a_a - a_b))``.
+
+    Examples
+    --------
+    A lift (the cap side carries 4 kN whatever the motion adds) keeps its low side; a spring load that reverses
+    (-60 N to 660 N on 32/18 mm) needs the annulus loaded throughout, 27.4 bar on the cap side:
+
+    >>> v = CheckValve(0.5e5, 1e-9, 1e4, pilot_ratio=3.0)
+    >>> import math
+    >>> a_a, a_b = math.pi / 4 * 0.05**2, math.pi / 4 * (0.05**2 - 0.028**2)
+    >>> round(float(switching_free_low_side(v, a_a, a_b, 1.1e5, 3500.0, 4300.0)) * 1e-5, 4)
+    1.1
+    >>> a_a, a_b = math.pi / 4 * 0.032**2, math.pi / 4 * (0.032**2 - 0.018**2)
+    >>> round(float(switching_free_low_side(v, a_a, a_b, 1.1e5, -60.0, 660.0)) * 1e-5, 2)
+    27.38
+    """
+    from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
+    from vdesign.symbolic import math_for
+
+    ns = math_for(area_a, area_b, p_low, force_low, force_high)
+    hold = pilot_hold_pressure(valve)
+    unequal = area_a - area_b
+    cap_carries = force_low - area_a * hold >= (p_low - AMBIENT_PRESSURE) * unequal
+    annulus = AMBIENT_PRESSURE + (force_high + area_b * hold) / unequal
+    return ns.where(cap_carries, p_low, ns.maximum(p_low, annulus))

@@ -1,0 +1,104 @@
+"""A single rod on pilot-operated checks: the charge at which one chamber carries the load over the whole duty.
+
+Expected values come from the poppet's force balance (:func:`vdesign.hydraulics.check_valve.pilot_check_flow`
+evaluated at the chambers' static pressures of :func:`vdesign.actuator.holding_pressures`), independent of the
+rule's closed form in :func:`vdesign.hydraulics.circuit.switching_free_low_side`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vdesign.actuator import holding_pressures
+from vdesign.hydraulics.check_valve import CheckValve, opening
+from vdesign.hydraulics.circuit import CircuitSpec, required_charge_pressure, switching_free_low_side
+from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
+
+
+def _pilot_open(valve: CheckValve, p_s: float, p_line: float, p_pilot: float) -> float:
+    """Opening of the POCV between the accumulator and a line, piloted by the other line (its force balance)."""
+    drive = (p_s - p_line) + valve.pilot_ratio * max(p_pilot - p_s, 0.0)
+    return float(opening(valve, drive))
+
+
+def _low_side_open(valve: CheckValve, charge: float, a_a: float, a_b: float, force: float) -> float:
+    """How far the low side's POCV is open while the chambers hold ``force`` at rest with the low side at ``charge``."""
+    pa, pb = holding_pressures(force, a_a, a_b, charge, charged=True)
+    if pa >= pb:  # the cap side carries: B's valve, piloted by A, must stay open
+        return _pilot_open(valve, charge, pb, pa)
+    return _pilot_open(valve, charge, pa, pb)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    bore=st.floats(0.025, 0.1),
+    rod_ratio=st.floats(0.3, 0.7),
+    low=st.floats(-2000.0, 500.0),
+    span=st.floats(100.0, 5000.0),
+    ratio=st.floats(2.0, 8.0),
+)
+def test_the_low_side_valve_stays_open_over_the_duty_at_the_rule_charge(bore, rod_ratio, low, span, ratio):
+    # a duty whose force runs over [low, low + span]: at the rule's low-side pressure the loaded chamber pilots the
+    # other line's valve fully open at every force of the duty (no switching), whichever side the rule picks
+    valve = CheckValve(0.5e5, 1e-9, 1e4, pilot_ratio=ratio)
+    a_a = math.pi / 4 * bore**2
+    a_b = a_a - math.pi / 4 * (rod_ratio * bore) ** 2
+    p_low = float(switching_free_low_side(valve, a_a, a_b, 1.1e5, low, low + span))
+    assert p_low >= 1.1e5
+    forces = np.linspace(low, low + span, 201)
+    sides = set()
+    for force in forces:
+        pa, pb = holding_pressures(float(force), a_a, a_b, p_low, charged=True)
+        sides.add(pa > pb)
+        assert _low_side_open(valve, p_low, a_a, a_b, float(force)) == pytest.approx(1.0, abs=1e-9), force
+    assert len(sides) == 1  # one chamber carries the load throughout
+
+
+def test_a_reversing_load_closes_the_valve_below_the_rule_charge():
+    # the spring actuator's duty on 32/18 mm: -60 N .. 660 N (300 N preload +- the sine's 330 N, 30 N Coulomb).
+    # At the cavitation rule's 1.1 bar the load changes sides; 2 % below the rule's charge the valve of the low
+    # side closes at the largest force, at the rule's charge it stays open
+    valve = CheckValve(0.5e5, 1e-9, 1e4, pilot_ratio=3.0)
+    a_a = math.pi / 4 * 0.032**2
+    a_b = a_a - math.pi / 4 * 0.018**2
+    p_low = float(switching_free_low_side(valve, a_a, a_b, 1.1e5, -60.0, 660.0))
+    # annulus loaded at the largest force with the pilot's hold (p_crack + p_open)/phi = 0.2 bar: closed form
+    assert p_low == pytest.approx(AMBIENT_PRESSURE + (660.0 + a_b * 0.2e5) / (a_a - a_b), rel=1e-12)
+    pa, pb = holding_pressures(-60.0, a_a, a_b, 1.1e5, charged=True)
+    qa, qb = holding_pressures(660.0, a_a, a_b, 1.1e5, charged=True)
+    assert pb > pa and qa > qb  # at 1.1 bar the two ends of the duty load opposite chambers
+    assert _low_side_open(valve, p_low, a_a, a_b, 660.0) == pytest.approx(1.0)
+    assert _low_side_open(valve, 0.98 * p_low, a_a, a_b, 660.0) < 1.0
+
+
+def test_a_load_on_one_side_keeps_the_cavitation_charge():
+    # a lift: the cap side carries 3.5-4.3 kN on 50/28 mm; the rule leaves the low side at vapour + margin
+    valve = CheckValve(0.5e5, 1e-9, 1e4, pilot_ratio=3.0)
+    a_a = math.pi / 4 * 0.05**2
+    a_b = a_a - math.pi / 4 * 0.028**2
+    assert float(switching_free_low_side(valve, a_a, a_b, 1.1e5, 3500.0, 4300.0)) == 1.1e5
+    # a pull on the annulus throughout (-3.4 .. -2.6 kN) too
+    assert float(switching_free_low_side(valve, a_a, a_b, 1.1e5, -3400.0, -2600.0)) == 1.1e5
+
+
+def test_the_charge_rule_raises_the_low_side_to_the_switching_free_pressure():
+    # required_charge_pressure with the duty's force range: its low side floor is the switching-free pressure, so
+    # the charge is that floor plus the same valve drop and accumulator swing as without (their ratio to the
+    # floor is the same: p_c = (p_floor + drop) ((V_c + dV)/V_c)^n)
+    spec = CircuitSpec(kind="single-rod-pocv", cracking_pressure=0.5e5, flow_coefficient=3e-9)
+    a_a = math.pi / 4 * 0.032**2
+    a_b = a_a - math.pi / 4 * 0.018**2
+    common = dict(vapour_pressure=1e4, margin=1e5, area_a=a_a, area_b=a_b, side_volume=5e-5, amplitude=0.01,
+                  peak_push=660.0, peak_pull=60.0, peak_velocity=0.19, bulk_modulus=9e8, stroke=0.1)  # fmt: skip
+    plain = float(required_charge_pressure(spec, **common))
+    ruled = float(required_charge_pressure(spec, **common, force_range=(-60.0, 660.0)))
+    valve = spec.valve(1.0)
+    floor = float(switching_free_low_side(valve, a_a, a_b, 1.1e5, -60.0, 660.0))
+    q = (a_a - a_b) * 0.19 + 5e-5 / 9e8 * (660.0 / a_a) * 19.0
+    drop = 0.5e5 + valve.opening_band + q / 3e-9
+    assert ruled / plain == pytest.approx((floor + drop) / (1.1e5 + drop), rel=1e-12)
