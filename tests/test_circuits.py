@@ -95,8 +95,9 @@ SINGLE = {
 def test_single_rod_flow_demand_exceeds_double_rod_by_the_area_ratio(bore, ratio, amp, f):
     rod = ratio * bore
     rq = {"bore": f"{bore} m", "rod": f"{rod} m", "amplitude": f"{amp} m", "frequency": f"{f} Hz"}
-    double = requirements_from_study(parse_study(thesis({"requirements": rq})))
-    single = requirements_from_study(parse_study(thesis({**SINGLE, "requirements": rq})))
+    lift = {"force": "5 kN"}  # the cap side carries the load throughout (above the 6 bar charge's (p_c - p_atm) A_r)
+    double = requirements_from_study(parse_study(thesis({"requirements": rq, "load": lift})))
+    single = requirements_from_study(parse_study(thesis({**SINGLE, "requirements": rq, "load": lift})))
     point = DesignPoint(0.017, 0.016, 0.0033, 0.016, 0.0007, bore)
 
     def limit(req, name):

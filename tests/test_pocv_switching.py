@@ -102,3 +102,52 @@ def test_the_charge_rule_raises_the_low_side_to_the_switching_free_pressure():
     q = (a_a - a_b) * 0.19 + 5e-5 / 9e8 * (660.0 / a_a) * 19.0
     drop = 0.5e5 + valve.opening_band + q / 3e-9
     assert ruled / plain == pytest.approx((floor + drop) / (1.1e5 + drop), rel=1e-12)
+
+
+# ------------------------------------------------------------------------------------ the side that carries the load
+def _single_rod(force: str, extra: dict | None = None):
+    from rig import thesis
+
+    from vdesign.design.requirements import requirements_from_study
+    from vdesign.study import parse_study
+
+    data = {
+        "cylinder": {"type": "single-rod", "bore": "40 mm", "rod": "25 mm", "stroke": "200 mm"},
+        "circuit": {"type": "single-rod-pocv"},
+        "fluid": {"preset": "iso-vg-46", "effective_bulk_modulus": "1 GPa"},
+        "load": {"mass": "100 kg", "viscous": "1000 N*s/m", "coulomb": "50 N", "force": force},
+        "requirements": {"amplitude": "15 mm", "frequency": "0.8 Hz", "max_pressure": "80 bar"},
+    }
+    return requirements_from_study(parse_study(thesis(data | (extra or {}))))
+
+
+@pytest.mark.parametrize(
+    ("force", "charge", "side"),
+    [("-3 kN", None, "annulus"), ("3 kN", None, "cap"), ("0 N", None, "annulus"), ("0 N", "2 bar", "both")],
+)
+def test_flow_and_stiffness_are_the_loaded_sides(force, charge, side):
+    # a 40/25 mm single rod, 100 kg, 15 mm at 0.8 Hz: a 3 kN pull (the annulus carries it throughout), a 3 kN
+    # lift (the cap side does), no constant force (the sine changes sides: the design's charge puts the load on
+    # the annulus throughout) and the same on a 2 bar charge the study fixes (the load takes turns). By hand: the
+    # pump carries the loaded side's a A w (the cap side's when the load changes sides), and the hydraulic spring
+    # is that side's B A^2 / V, V = dead + port + half the pump + A s/2 (Merritt 1967 eq 6-45 with one side
+    # compressed; the smaller of the two sides when both take turns)
+    from vdesign.design.problem import DesignPoint, Params, constraint_registry
+
+    extra = None if charge is None else {"circuit": {"type": "single-rod-pocv", "charge_pressure": charge}}
+    req = _single_rod(force, extra)
+    d = DesignPoint(0.02, 0.018, 0.002, 0.02, 0.001, 0.04)
+    by_name = {c.name: c for c in constraint_registry(req)}
+    a_a = math.pi / 4 * 0.04**2
+    a_b = a_a - math.pi / 4 * 0.025**2
+    shared = req.dead_volume + req.port_volume + 0.5 * math.pi * (d.R**2 - d.r**2) * d.L
+    v_a, v_b = shared + a_a * 0.1, shared + a_b * 0.1
+    k_a, k_b = a_a**2 / v_a, a_b**2 / v_b
+    area, k = {"annulus": (a_b, k_b), "cap": (a_a, k_a), "both": (a_a, min(k_a, k_b))}[side]
+    w = 2 * math.pi * 0.8
+    params = Params.of(req)
+    assert float(by_name["net_flow"].limit_value(d, params, 4)) == pytest.approx(
+        (1 + req.flow_margin) * 0.015 * area * w, rel=1e-12
+    )
+    f_h = math.sqrt(1e9 * k / 100.0) / (2 * math.pi)
+    assert float(by_name["natural_frequency"].value(d, params, 4)) == pytest.approx(f_h, rel=1e-12)

@@ -250,6 +250,35 @@ def charge_at(req: Requirements, bore: Any, side_volume: Any, p: Any) -> Any:
     return required_charge_at(req, bore, side_volume, p)
 
 
+def loaded_side(req: Requirements, bore: Any, side_volume: Any, p: Any) -> tuple[Any, Any]:
+    """Which chamber carries the duty's load: ``(cap, annulus)``, each 1 when that side carries it throughout, else
+    0 (numbers or CasADi expressions; both 0 when the load changes sides, always for a double rod's sign change).
+
+    With the low side at the charge ``p_c`` the chambers give ``u = (p_c - p_amb)(a_a - a_b)`` at equal pressure
+    (:func:`vdesign.actuator.pressure_difference`): the cap side carries the duty's forces when ``F_lo >= u``, the
+    annulus when ``F_hi <= u`` (:func:`duty_force_range`). A closed circuit has no side held at the charge: both 0.
+    """
+    if req.circuit.kind == "closed":
+        return 0.0 * bore, 0.0 * bore
+    ns = math_for(bore, p.amplitude, p.frequency)
+    a_a, a_b = req.areas(bore)
+    unequal = (charge_at(req, bore, side_volume, p) - AMBIENT_PRESSURE) * (a_a - a_b)
+    low, high = duty_force_range(req, p)
+    return ns.where(low >= unequal, 1.0, 0.0), ns.where(high <= unequal, 1.0, 0.0)
+
+
+def pump_flow_area(req: Requirements, bore: Any, side_volume: Any, p: Any) -> Any:
+    """Area whose flow the pump carries at the duty's peak speed [m^2]: the loaded chamber's.
+
+    The low side's line takes the area difference from the supply, so the pump displaces the loaded side's
+    ``a_i v``: ``a_b`` when the annulus carries the load throughout (:func:`loaded_side`), else ``a_a`` (the cap
+    side, or the larger when the load changes sides).
+    """
+    a_a, a_b = req.areas(bore)
+    _, annulus = loaded_side(req, bore, side_volume, p)
+    return a_a + annulus * (a_b - a_a)
+
+
 def stator_gain(frequency: Any, bandwidth: Any, damping: float) -> Any:
     """Amplitude ratio offset over command of the second-order stator at ``frequency`` [-].
 
@@ -314,8 +343,9 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
     def net_flow(d: Any, p: Any, N: Any) -> Any:
         return ideal(d, N) - pump.leakage(d, p, N) * p.max_pressure
 
-    def demand(d: Any, p: Any, N: Any) -> Any:  # extending: the cap side (A) takes the pump's flow
-        return (1.0 + req.flow_margin) * p.amplitude * req.areas(d.bore)[0] * TWO_PI * p.frequency
+    def demand(d: Any, p: Any, N: Any) -> Any:  # the loaded side's flow (the cap side's unless the annulus's)
+        area = pump_flow_area(req, d.bore, _mean_side(req, pump, d, N), p)
+        return (1.0 + req.flow_margin) * p.amplitude * area * TWO_PI * p.frequency
 
     def stator_flow(d: Any, p: Any, N: Any) -> Any:
         offset = pump.control(d)
@@ -356,9 +386,13 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
             return hydraulic_natural_frequency(req.bulk_modulus, a_a, req.mass, side, side) / TWO_PI
         # a charged circuit holds the low side at the supply: only the loaded chamber is a spring (the stiffer
         # of the two sides is not counted: the smaller of B a_i^2 / (m V_i), Merritt 1967 eq 6-45 with one side)
+        # of the two sides when the load changes sides; the loaded side's when one carries it throughout (the
+        # other stays at the supply both ways: loaded_side)
         ns = math_for(d.bore, pump.control(d))
         va, vb = side_volumes(req, d.bore, pump.internal_volume(d, N))
+        cap, annulus = loaded_side(req, d.bore, 0.5 * (va + vb), p)
         k = ns.minimum(a_a**2 / va, a_b**2 / vb)
+        k = k + cap * (a_a**2 / va - k) + annulus * (a_b**2 / vb - k)
         return ns.sqrt(req.bulk_modulus * k / req.mass) / TWO_PI
 
     return {
@@ -368,8 +402,8 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
             demand,
             "L/min",
             ">=",
-            f"ideal flow at {control} ({pump.flow_source}) less leakage at p_max covers (1 + margin) a A_a 2 pi f "
-            "(A_a: the cap side, which takes the extending flow)",
+            f"ideal flow at {control} ({pump.flow_source}) less leakage at p_max covers (1 + margin) a A 2 pi f "
+            "(A: the loaded side's area, the cap side's unless the annulus carries the load throughout)",
         ),
         "stator_flow": Constraint(
             "stator_flow",

@@ -644,8 +644,9 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
     ``load_pressure`` and ``natural_frequency`` are the values of the design's constraints of those names at the
     best geometry; ``charge`` :attr:`DesignResult.charge_pressure`; ``peak_pressure`` the charge plus the load
     pressure on a charged circuit (the supply holds the low side), plus half of it on a closed one (its two
-    chambers share the difference about a fixed mean); ``peak_flow`` the duty's ``a A_a 2 pi f``; ``torque_peak``
-    and ``torque_rms`` the drive of ``vdesign check`` of ``chosen`` (NaN when the pump has none).
+    chambers share the difference about a fixed mean); ``peak_flow`` the duty's ``a A 2 pi f`` on the loaded
+    side's area (the ``net_flow`` constraint's demand over ``1 + flow_margin``); ``torque_peak`` and
+    ``torque_rms`` the drive of ``vdesign check`` of ``chosen`` (NaN when the pump has none).
     """
     from vdesign.design.check import run_check
 
@@ -661,8 +662,9 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
     load = constraint("load_pressure")
     charge = float(result.charge_pressure)
     share = 0.5 if req.circuit.kind == "closed" else 1.0
-    bore = float(best.point.bore)  # type: ignore[union-attr]
-    flow = req.amplitude * float(req.areas(bore)[0]) * 2.0 * math.pi * req.frequency
+    # the net_flow constraint's demand without its margin: the loaded side's a A 2 pi f
+    # (vdesign.design.constraints.pump_flow_area)
+    flow = float(by_name["net_flow"].limit_value(best.point, params, best.vane_count)) / (1.0 + req.flow_margin)
     try:
         drive = run_check(chosen).drive
     except (ValueError, ArithmeticError):
