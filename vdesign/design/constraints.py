@@ -49,6 +49,7 @@ __all__ = [
     "UNIT_FACTOR",
     "side_volumes",
     "peak_load_force",
+    "reversal_load_force",
     "side_load_forces",
     "required_charge_at",
     "charge_at",
@@ -172,14 +173,62 @@ def side_volumes(req: Requirements, bore: Any, pump_volume: Any) -> tuple[Any, A
     return shared + a_a * req.stroke / 2.0, shared + a_b * req.stroke / 2.0
 
 
-def peak_load_force(req: Requirements, p: Any) -> Any:
-    """Peak force of the duty sine, ``a sqrt((k - m w^2)^2 + (b w)^2) + F_c`` [N] (closed form; either sign)."""
+def peak_load_force(req: Requirements, p: Any, bore: Any = None, side_volume: Any = None) -> Any:
+    """Peak force of the duty sine about ``F_0`` [N] (closed form; either sign).
+
+    ``a sqrt((k - m w^2)^2 + (b w)^2) + F_c``; with the cylinder (``bore`` [m] and the mean ``side_volume`` [m^3])
+    the larger of that and :func:`reversal_load_force`, the peak at a velocity reversal where Coulomb friction
+    changes sign against the fluid spring.
+    """
     ns = math_for(p.frequency, p.amplitude, req.mass, req.viscous, req.spring)
     w = TWO_PI * p.frequency
-    return p.amplitude * ns.sqrt((req.spring - req.mass * w**2) ** 2 + (req.viscous * w) ** 2) + req.coulomb
+    quasi = p.amplitude * ns.sqrt((req.spring - req.mass * w**2) ** 2 + (req.viscous * w) ** 2) + req.coulomb
+    if bore is None:
+        return quasi
+    ns = math_for(quasi, bore, side_volume)
+    return ns.maximum(quasi, reversal_load_force(req, p, bore, side_volume))
 
 
-def side_load_forces(req: Requirements, p: Any) -> tuple[Any, Any]:
+def reversal_load_force(req: Requirements, p: Any, bore: Any, side_volume: Any) -> Any:
+    """Peak force about ``F_0`` at a velocity reversal of the duty sine, with the Coulomb step's overshoot [N].
+
+    Parameters
+    ----------
+    req : Requirements
+        The load (mass, spring, Coulomb friction and its smoothing velocity ``v_s``) and the fluid.
+    p : Params
+        The duty's amplitude and frequency (numbers or CasADi symbols).
+    bore : array_like
+        Bore [m].
+    side_volume : array_like
+        Mean fluid volume of one side [m^3] (:func:`side_volumes`).
+
+    Notes
+    -----
+    At a reversal the velocity is zero and the chambers hold ``a |k - m w^2|`` (spring and inertia at the end of
+    the stroke) while Coulomb friction ``F_c tanh(v/v_s)`` swings by ``2 F_c`` over ``t_r = 2 v_s / (a w^2)``
+    (the ramp of tanh's slope at zero as the acceleration ``a w^2`` carries the velocity through ``+-v_s``).
+    A force ramp of rise time ``t_r`` on the mass on its fluid spring (undamped, ``w_h``) overshoots its final value
+    by ``|sin(theta)|/theta`` of the step, ``theta = w_h t_r / 2`` (the dynamic load factor of a ramped load, e.g.
+    Biggs 1964, Introduction to Structural Dynamics, sec. 2.4; 1 for a sudden step, -> 0 for a slow ramp):
+    ``F = a |k - m w^2| + F_c + 2 F_c |sin(theta)|/theta``. ``w_h`` is the stiffer one-side spring of a charged
+    circuit, ``sqrt(B a^2 / (m V))`` with the larger area, or the closed circuit's two sides
+    (:func:`vdesign.hydraulics.cylinder.hydraulic_natural_frequency`), the larger overshoot.
+    """
+    ns = math_for(p.frequency, p.amplitude, bore, side_volume)
+    w = TWO_PI * p.frequency
+    a_a, _ = req.areas(bore)
+    if req.circuit.kind == "closed":
+        w_h = hydraulic_natural_frequency(req.bulk_modulus, a_a, req.mass, side_volume, side_volume)
+    else:
+        w_h = ns.sqrt(req.bulk_modulus * a_a**2 / (req.mass * side_volume))
+    rise = 2.0 * req.coulomb_velocity / (p.amplitude * w**2)
+    theta = 0.5 * w_h * rise
+    overshoot = 2.0 * ns.abs(ns.sin(theta)) / theta
+    return p.amplitude * ns.abs(req.spring - req.mass * w**2) + req.coulomb * (1.0 + overshoot)
+
+
+def side_load_forces(req: Requirements, p: Any, bore: Any = None, side_volume: Any = None) -> tuple[Any, Any]:
     """Peak push (side A) and pull (side B) of the load on the duty [N], both positive.
 
     The load's sign convention (:mod:`vdesign.hydraulics.load`): positive opposes +x and is held by side A. Without
@@ -189,31 +238,33 @@ def side_load_forces(req: Requirements, p: Any) -> tuple[Any, Any]:
     are the whole load's sampled peaks ``req.profile_push``, ``req.profile_pull``
     (:func:`vdesign.design.requirements.duty_side_forces`, ``F_0`` included) at the study's duty, moved with the
     parameters ``p`` as the sine's closed form moves (``+ peak_load_force(p) - peak_load_force(nominal)``), so the
-    sensitivities to the duty's amplitude and frequency stay those of the sine.
+    sensitivities to the duty's amplitude and frequency stay those of the sine. ``bore`` and ``side_volume``:
+    as :func:`peak_load_force` (the reversal's overshoot included).
     """
-    peak = peak_load_force(req, p)
+    peak = peak_load_force(req, p, bore, side_volume)
     if math.isnan(req.profile_push):
         if req.force == 0.0:
             return peak, peak
         ns = math_for(peak)
         sine = peak - req.coulomb
         return ns.maximum(req.force + sine, 0.0) + req.coulomb, ns.maximum(sine - req.force, 0.0) + req.coulomb
-    shift = peak - peak_load_force(req, req)
+    shift = peak - peak_load_force(req, req, bore, side_volume)
     return req.profile_push + shift, req.profile_pull + shift
 
 
-def duty_force_range(req: Requirements, p: Any) -> tuple[Any, Any]:
+def duty_force_range(req: Requirements, p: Any, bore: Any = None, side_volume: Any = None) -> tuple[Any, Any]:
     """Least and largest signed force of the duty, Coulomb friction included, ``(F_lo, F_hi)`` [N].
 
     Positive opposes +x (side A carries it). Without ``[[load.profile]]``, ``F_0 -+ (S + F_c)`` with ``S + F_c``
     the sine's closed form :func:`peak_load_force` about the constant load ``F_0``; with profiles the sampled
     extremes ``req.profile_force_range`` (:func:`vdesign.design.requirements.duty_force_extremes`) widened by
     ``F_c`` and moved with the parameters ``p`` as :func:`side_load_forces` moves the push and the pull.
+    ``bore`` and ``side_volume``: as :func:`peak_load_force`.
     """
-    peak = peak_load_force(req, p)
+    peak = peak_load_force(req, p, bore, side_volume)
     if math.isnan(req.profile_push):
         return req.force - peak, req.force + peak
-    shift = peak - peak_load_force(req, req)
+    shift = peak - peak_load_force(req, req, bore, side_volume)
     low, high = req.profile_force_range
     return low - req.coulomb - shift, high + req.coulomb + shift
 
@@ -225,7 +276,7 @@ def required_charge_at(req: Requirements, bore: Any, side_volume: Any, p: Any) -
     load profiles), the piston speed ``a 2 pi f``; ``side_volume`` is the mean of :func:`side_volumes`.
     """
     a_a, a_b = req.areas(bore)
-    push, pull = side_load_forces(req, p)
+    push, pull = side_load_forces(req, p, bore, side_volume)
     return required_charge_pressure(
         req.circuit,
         vapour_pressure=req.vapour_pressure,
@@ -239,7 +290,7 @@ def required_charge_at(req: Requirements, bore: Any, side_volume: Any, p: Any) -
         peak_velocity=p.amplitude * TWO_PI * p.frequency,
         bulk_modulus=req.bulk_modulus,
         stroke=req.stroke,
-        force_range=duty_force_range(req, p),
+        force_range=duty_force_range(req, p, bore, side_volume),
     )
 
 
@@ -263,7 +314,7 @@ def loaded_side(req: Requirements, bore: Any, side_volume: Any, p: Any) -> tuple
     ns = math_for(bore, p.amplitude, p.frequency)
     a_a, a_b = req.areas(bore)
     unequal = (charge_at(req, bore, side_volume, p) - AMBIENT_PRESSURE) * (a_a - a_b)
-    low, high = duty_force_range(req, p)
+    low, high = duty_force_range(req, p, bore, side_volume)
     return ns.where(low >= unequal, 1.0, 0.0), ns.where(high <= unequal, 1.0, 0.0)
 
 
@@ -363,14 +414,15 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
         # [[load.profile]] the push and pull are the whole load's peaks along the duty (side_load_forces)
         ns = math_for(d.bore, p.frequency, p.amplitude)
         a_a, a_b = req.areas(d.bore)
+        side = _mean_side(req, pump, d, N)
         if math.isnan(req.profile_push) and req.force == 0.0:
-            peak = peak_load_force(req, p)
+            peak = peak_load_force(req, p, d.bore, side)
             if not req.single_rod:
                 return peak / a_a
-            charge = charge_at(req, d.bore, _mean_side(req, pump, d, N), p)
+            charge = charge_at(req, d.bore, side, p)
             unequal = (charge - AMBIENT_PRESSURE) * (a_a - a_b)
             return ns.maximum((peak - unequal) / a_a, (peak + unequal) / a_b)
-        push, pull = side_load_forces(req, p)
+        push, pull = side_load_forces(req, p, d.bore, side)
         unequal = 0.0
         if req.single_rod:
             unequal = (charge_at(req, d.bore, _mean_side(req, pump, d, N), p) - AMBIENT_PRESSURE) * (a_a - a_b)
