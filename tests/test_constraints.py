@@ -32,7 +32,7 @@ def test_the_vane_registry_keeps_its_names_and_order(extra):
     req = requirements_from_study(parse_study(RIG | extra | {"requirements": DUTY}))
     names = [c.name for c in constraint_registry(req)]
     assert names[: len(VANE_ORDER)] == VANE_ORDER
-    assert names[len(VANE_ORDER) :] == (["charge_pressure"] if extra else [])
+    assert names[len(VANE_ORDER) :] == (["charge_pressure", "peak_pressure"] if extra else [])
 
 
 def test_both_pumps_carry_every_shared_constraint_once():

@@ -269,11 +269,14 @@ def duty_force_range(req: Requirements, p: Any, bore: Any = None, side_volume: A
     return low - req.coulomb - shift, high + req.coulomb + shift
 
 
-def required_charge_at(req: Requirements, bore: Any, side_volume: Any, p: Any) -> Any:
+def required_charge_at(req: Requirements, bore: Any, side_volume: Any, p: Any, switching: bool = True) -> Any:
     """Least charge pressure of the circuit for the duty [Pa] (``required_charge_pressure`` of the circuit).
 
     Peak push and pull are :func:`side_load_forces` (the sine's :func:`peak_load_force` on both sides without
-    load profiles), the piston speed ``a 2 pi f``; ``side_volume`` is the mean of :func:`side_volumes`.
+    load profiles), the piston speed ``a 2 pi f``; ``side_volume`` is the mean of :func:`side_volumes`. With
+    ``switching`` the charge a design chooses for a single rod on pilot-operated checks also keeps one chamber
+    loaded over the duty (:func:`vdesign.hydraulics.circuit.switching_free_low_side`); without, the cavitation
+    limit alone, what a charge the study fixes is held to (the switching is then the verification's to judge).
     """
     a_a, a_b = req.areas(bore)
     push, pull = side_load_forces(req, p, bore, side_volume)
@@ -290,7 +293,7 @@ def required_charge_at(req: Requirements, bore: Any, side_volume: Any, p: Any) -
         peak_velocity=p.amplitude * TWO_PI * p.frequency,
         bulk_modulus=req.bulk_modulus,
         stroke=req.stroke,
-        force_range=duty_force_range(req, p, bore, side_volume),
+        force_range=duty_force_range(req, p, bore, side_volume) if switching else None,
     )
 
 
@@ -508,6 +511,18 @@ def circuit_constraints(req: Requirements, pump: PumpTerms) -> tuple[Constraint,
     design output :func:`required_charge_at`), ``peak_pressure`` for a charged circuit (its loaded chamber sits
     the load pressure above the charge) and ``net_flow_retract`` for a single rod."""
     out: tuple[Constraint, ...] = ()
+    if req.circuit.charge_pressure is not None:
+        out += (
+            Constraint(
+                "charge_pressure",
+                lambda d, p, N: charge_at(req, d.bore, _mean_side(req, pump, d, N), p),
+                lambda d, p, N: required_charge_at(req, d.bore, _mean_side(req, pump, d, N), p, switching=False),
+                "bar",
+                ">=",
+                f"the {req.circuit.kind} circuit's charge keeps the low side >= vapour pressure + margin over the "
+                "duty (vdesign.hydraulics.circuit.required_charge_pressure)",
+            ),
+        )
     if req.circuit.kind != "closed":
         load_pressure = shared_constraints(req, pump)["load_pressure"].expr_fn
 
@@ -524,18 +539,6 @@ def circuit_constraints(req: Requirements, pump: PumpTerms) -> tuple[Constraint,
                 "<=",
                 f"the {req.circuit.kind} circuit's loaded chamber, charge plus load pressure (gauge), within p_max "
                 "(the supply holds the low side at the charge)",
-            ),
-        )
-    if req.circuit.charge_pressure is not None:
-        out += (
-            Constraint(
-                "charge_pressure",
-                lambda d, p, N: charge_at(req, d.bore, _mean_side(req, pump, d, N), p),
-                lambda d, p, N: required_charge_at(req, d.bore, _mean_side(req, pump, d, N), p),
-                "bar",
-                ">=",
-                f"the {req.circuit.kind} circuit's charge keeps the low side >= vapour pressure + margin over the "
-                "duty (vdesign.hydraulics.circuit.required_charge_pressure)",
             ),
         )
     if req.single_rod:
