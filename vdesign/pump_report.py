@@ -49,8 +49,8 @@ def vane_geometry(study: Study) -> VaneGeometry:
     """The study's vane-pump geometry, validated: the one geometry check of every command.
 
     ``vdesign pump``, ``simulate``, ``efficiency`` (through :func:`build_pump`), ``check``, design verification
-    (the best design as a study) and ``sweep`` with ``evaluate = "pump"`` all build the geometry here, so a
-    geometry that one command refuses every command refuses, with the same message. The rules are
+    (the best design as a study), ``export`` and ``sweep`` with ``evaluate = "pump"`` all build the geometry
+    here, so a geometry that one command refuses every command refuses, with the same message. The rules are
     :meth:`vdesign.pumps.vane.VaneGeometry.validate` (whole vane count >= 2, positive finite sizes,
     rotor inside the stator, offset within ``R - r``, vanes fit, hub under the slots, vanes guided), with the
     shaft radius and slot proportions of ``[requirements]`` (their defaults when the study has none). Without
@@ -139,21 +139,23 @@ def build_pump(study: Study) -> Pump:
     fluid = build_fluid(study)
     try:
         if p.type == "piston":
-            from vdesign.pumps.piston import PistonPump
+            from vdesign.pumps.piston import swashplate_pump
+            from vdesign.pumps.piston_block import PistonLosses
+            from vdesign.study import RequirementsSection
 
             piston_count, pitch_radius, max_angle = p.piston_count, p.pitch_radius, p.max_angle
             leakage, diameter = p.leakage_coefficient, p.piston_diameter
             # PumpSection._complete requires these for a piston pump
             assert piston_count is not None and pitch_radius is not None and max_angle is not None
             assert leakage is not None and diameter is not None
-            return PistonPump(
-                piston_count=piston_count,
-                piston_area=3.141592653589793 * diameter**2 / 4.0,
-                pitch_radius=pitch_radius,
-                max_angle=max_angle,
-                speed=p.need("speed"),
-                leakage=leakage,
+            rq = study.requirements if study.requirements is not None else RequirementsSection()
+            films = {k: getattr(rq, k) for k in ("piston_clearance", "slipper_clearance", "valve_plate_clearance")}
+            losses = PistonLosses(
+                **{k: v for k, v in films.items() if v is not None}, slipper_balance=rq.slipper_balance
             )
+            return swashplate_pump(piston_count, diameter, pitch_radius, max_angle, p.need("speed"), leakage,
+                                   fluid.viscosity, losses, p.rated_pressure or rq.max_pressure, rq.shaft_radius,
+                                   rq.min_ligament_ratio, rq.block_stress_limit)  # fmt: skip
         defaults = Clearances()
         clearances = Clearances(
             axial=p.axial_clearance if p.axial_clearance is not None else defaults.axial,
