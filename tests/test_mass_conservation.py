@@ -147,8 +147,8 @@ def test_precompression_with_entrained_air_by_hand() -> None:
 
 
 # ---------------------------------------------------------------------------- inventory over whole runs
-def _params(name: str, changes: dict[str, dict[str, Any]]) -> Any:
-    """The plant of ``studies/<name>.toml`` with ``changes`` (a key set to None is removed)."""
+def _data(name: str, changes: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """``studies/<name>.toml`` as data with ``changes`` (a key set to None is removed)."""
     data = read_study_data(STUDIES / f"{name}.toml")
     for section, values in changes.items():
         data.setdefault(section, {})
@@ -157,6 +157,12 @@ def _params(name: str, changes: dict[str, dict[str, Any]]) -> Any:
                 data[section].pop(key, None)
             else:
                 data[section][key] = value
+    return data
+
+
+def _params(name: str, changes: dict[str, dict[str, Any]]) -> Any:
+    """The plant of ``studies/<name>.toml`` with ``changes``."""
+    data = _data(name, changes)
     data.pop("design", None)
     return setup_from_study(parse_study(data, name=f"{name}-variant")).params
 
@@ -215,14 +221,7 @@ def test_inventory_conserved_over_100_cycles(case: str) -> None:
 
 
 def _study_run(name: str, changes: dict[str, dict[str, Any]]) -> Any:
-    data = read_study_data(STUDIES / f"{name}.toml")
-    for section, values in changes.items():
-        for key, value in values.items():
-            if value is None:
-                data[section].pop(key, None)
-            else:
-                data[section][key] = value
-    result = simulate(setup_from_study(parse_study(data, name=f"{name}-run")))
+    result = simulate(setup_from_study(parse_study(_data(name, changes), name=f"{name}-run")))
     assert result.ok, result.message
     return result
 
@@ -243,15 +242,13 @@ def _loop_drift(result: Any) -> float:
 
 
 @pytest.mark.parametrize(
-    "name, changes",
-    [("eha_charged", {}), ("eha_charged", {"circuit": {"supply": "accumulator", "charge_pressure": "3 bar"}})],
-    ids=["charge-pump", "accumulator"],
+    "case", ["charged-pump-air", "charged-accumulator-air", "closed-oil-air", "closed-oil", "single-rod-pocv"]
 )
-def test_closed_loop_runs_keep_the_inventory(name: str, changes: dict[str, dict[str, Any]]) -> None:
+def test_closed_loop_runs_keep_the_inventory(case: str) -> None:
     # the shipped loop on the study's own duty: the inventory within 1e-6 of what the supply delivered (the
     # continuous equations hold it to the 1e-11 of the CVODES test above; RK4 at its sub-step rule adds its own
     # error, of order 1e-7 over these 4 s), the energy balance within 1e-6 of the input, a precompression loss
-    result = _study_run(name, changes)
+    result = _study_run(*CASES[case])
     assert _loop_drift(result) < 1e-6
     balance = energy_balance(result)
     assert abs(balance.residual) < 1e-6 * balance.energy_in
