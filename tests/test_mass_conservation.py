@@ -167,12 +167,14 @@ def _params(name: str, changes: dict[str, dict[str, Any]]) -> Any:
     return setup_from_study(parse_study(data, name=f"{name}-variant")).params
 
 
-# (study, changes): every circuit type, with and without air, none of them the thesis rig
+# (study, changes): every circuit type, with and without air, none of them the thesis rig. The closed variants
+# fade the duty in over a period: started at full speed from rest their low side cavitates, where the
+# cavitation model (vdesign.hydraulics.cylinder.vapour_relaxation) does not track the fluid
+FADE = {"rise_time": "0.667 s"}
+CLOSED = {"type": "closed", "supply": None, "cracking_pressure": None, "charge_pressure": "5 bar"}
 CASES = {
-    "closed-oil-air": ("eha_charged", {"circuit": {"type": "closed", "supply": None, "cracking_pressure": None,
-                                                   "charge_pressure": "5 bar"}}),
-    "closed-oil": ("eha_charged", {"circuit": {"type": "closed", "supply": None, "cracking_pressure": None,
-                                               "charge_pressure": "5 bar"},
+    "closed-oil-air": ("eha_charged", {"circuit": CLOSED, "trajectory": FADE}),
+    "closed-oil": ("eha_charged", {"circuit": CLOSED, "trajectory": FADE,
                                    "fluid": {"air_fraction": None, "effective_bulk_modulus": "900 MPa"}}),
     "charged-pump-air": ("eha_charged", {}),
     "charged-accumulator-air": ("eha_charged", {"circuit": {"supply": "accumulator", "charge_pressure": "3 bar"}}),
