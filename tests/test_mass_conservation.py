@@ -147,8 +147,8 @@ def test_precompression_with_entrained_air_by_hand() -> None:
 
 
 # ---------------------------------------------------------------------------- inventory over whole runs
-def _params(name: str, changes: dict[str, dict[str, Any]]) -> Any:
-    """The plant of ``studies/<name>.toml`` with ``changes`` (a key set to None is removed)."""
+def _data(name: str, changes: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """``studies/<name>.toml`` as data with ``changes`` (a key set to None is removed)."""
     data = read_study_data(STUDIES / f"{name}.toml")
     for section, values in changes.items():
         data.setdefault(section, {})
@@ -157,16 +157,24 @@ def _params(name: str, changes: dict[str, dict[str, Any]]) -> Any:
                 data[section].pop(key, None)
             else:
                 data[section][key] = value
+    return data
+
+
+def _params(name: str, changes: dict[str, dict[str, Any]]) -> Any:
+    """The plant of ``studies/<name>.toml`` with ``changes``."""
+    data = _data(name, changes)
     data.pop("design", None)
     return setup_from_study(parse_study(data, name=f"{name}-variant")).params
 
 
-# (study, changes): every circuit type, with and without air, none of them the thesis rig
+# (study, changes): every circuit type, with and without air, none of them the thesis rig. The closed variants
+# fade the duty in over a period: started at full speed from rest their low side cavitates, where the
+# cavitation model (vdesign.hydraulics.cylinder.vapour_relaxation) does not track the fluid
+FADE = {"rise_time": "0.667 s"}
+CLOSED = {"type": "closed", "supply": None, "cracking_pressure": None, "charge_pressure": "5 bar"}
 CASES = {
-    "closed-oil-air": ("eha_charged", {"circuit": {"type": "closed", "supply": None, "cracking_pressure": None,
-                                                   "charge_pressure": "5 bar"}}),
-    "closed-oil": ("eha_charged", {"circuit": {"type": "closed", "supply": None, "cracking_pressure": None,
-                                               "charge_pressure": "5 bar"},
+    "closed-oil-air": ("eha_charged", {"circuit": CLOSED, "trajectory": FADE}),
+    "closed-oil": ("eha_charged", {"circuit": CLOSED, "trajectory": FADE,
                                    "fluid": {"air_fraction": None, "effective_bulk_modulus": "900 MPa"}}),
     "charged-pump-air": ("eha_charged", {}),
     "charged-accumulator-air": ("eha_charged", {"circuit": {"supply": "accumulator", "charge_pressure": "3 bar"}}),
@@ -215,14 +223,7 @@ def test_inventory_conserved_over_100_cycles(case: str) -> None:
 
 
 def _study_run(name: str, changes: dict[str, dict[str, Any]]) -> Any:
-    data = read_study_data(STUDIES / f"{name}.toml")
-    for section, values in changes.items():
-        for key, value in values.items():
-            if value is None:
-                data[section].pop(key, None)
-            else:
-                data[section][key] = value
-    result = simulate(setup_from_study(parse_study(data, name=f"{name}-run")))
+    result = simulate(setup_from_study(parse_study(_data(name, changes), name=f"{name}-run")))
     assert result.ok, result.message
     return result
 
@@ -243,15 +244,13 @@ def _loop_drift(result: Any) -> float:
 
 
 @pytest.mark.parametrize(
-    "name, changes",
-    [("eha_charged", {}), ("eha_charged", {"circuit": {"supply": "accumulator", "charge_pressure": "3 bar"}})],
-    ids=["charge-pump", "accumulator"],
+    "case", ["charged-pump-air", "charged-accumulator-air", "closed-oil-air", "closed-oil", "single-rod-pocv"]
 )
-def test_closed_loop_runs_keep_the_inventory(name: str, changes: dict[str, dict[str, Any]]) -> None:
+def test_closed_loop_runs_keep_the_inventory(case: str) -> None:
     # the shipped loop on the study's own duty: the inventory within 1e-6 of what the supply delivered (the
     # continuous equations hold it to the 1e-11 of the CVODES test above; RK4 at its sub-step rule adds its own
     # error, of order 1e-7 over these 4 s), the energy balance within 1e-6 of the input, a precompression loss
-    result = _study_run(name, changes)
+    result = _study_run(*CASES[case])
     assert _loop_drift(result) < 1e-6
     balance = energy_balance(result)
     assert abs(balance.residual) < 1e-6 * balance.energy_in
