@@ -380,3 +380,33 @@ def test_check_takes_the_stators_travel_where_it_stops_short_of_the_pump():
     ratio = float(flow(0.8625e-3, *geometry)) / float(flow(1.72499997e-3, *geometry))
     leak = full["net_flow"].value - float(flow(1.72499997e-3, *geometry)) * 6e4  # -L_f p_max [L/min]
     assert half["net_flow"].value - leak == pytest.approx((full["net_flow"].value - leak) * ratio, rel=1e-9)
+
+
+def test_a_piston_pumps_drive_is_the_plants_shaft_torque_model():
+    """On the single-rod lift with a swashplate piston pump: check's drive (the piston design's loss model, the
+    charge on the low side) equals the plant's :class:`PumpTorque` along the duty through
+    :func:`vdesign.actuator.duty_shaft_torques` (the two paths of one model)."""
+    from vdesign.actuator import duty_samples, duty_shaft_torques, torque_loss
+    from vdesign.assemble import pump_plant_from_study
+    from vdesign.drive import DUTY_SAMPLES
+
+    data = tomllib.loads(LIFT)
+    data["pump"] = {"type": "piston", "piston_count": 9, "piston_diameter": "10 mm", "pitch_radius": "25 mm",
+                    "max_angle": "17 deg", "leakage_coefficient": "3e-13 m^3/(s*Pa)", "speed": "1500 rpm"}  # fmt: skip
+    study = parse_study(data, name="piston_lift")
+    drive = run_check(study).drive
+    plant = pump_plant_from_study(study)
+    torque = plant.torque
+    req = run_check(study).requirements
+    force, vel, _ = duty_samples(req.load(), req.amplitude, req.frequency, DUTY_SAMPLES)
+    cyl = plant.cylinder
+
+    def loss(dp):
+        return torque_loss(torque, dp)
+
+    torques = duty_shaft_torques(
+        force, vel, cyl.area_a, cyl.area_b, plant.precharge, True, plant.leakage_coefficient, torque.speed, loss
+    )
+    tau = np.array([float(t) for t in torques])
+    assert drive.torque_rms == pytest.approx(float(np.sqrt(np.mean(tau**2))), rel=1e-6)
+    assert drive.torque_peak == pytest.approx(float(np.max(np.abs(tau))), rel=1e-6)

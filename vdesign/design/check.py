@@ -229,6 +229,8 @@ def _with_pump_numbers(study: Study, req: Requirements) -> Requirements:
 
 def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
     """Every requirement constraint for the study's swashplate piston pump (ehss eqs 15-18)."""
+    from dataclasses import replace
+
     from vdesign.actuator import build_pump
     from vdesign.design.piston import (
         piston_drive,
@@ -240,11 +242,12 @@ def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
     from vdesign.drive import load_motors, motor_rows
 
     pump = build_pump(study)  # the geometry check `vdesign pump` makes: a count below 1, an angle beyond 90 deg
-    req = requirements_from_study(study)
+    leakage = float(pump.leakage_coefficient())
+    # the study's C_tp is the pump's (the plant runs it): the registry and the drive take it
+    req = replace(requirements_from_study(study), leakage_coefficient=leakage)
     pq = piston_requirements(study)
     point = piston_point_from_study(study, req)
     N = study.pump.need("piston_count", "vdesign check")
-    leakage = float(pump.leakage_coefficient())
     catalogue = load_motors(motors) if motors is not None or not req.motors else req.motors
     drive = piston_drive(point, N, req, pq, catalogue)
     motor = drive.motor or max(catalogue, key=lambda m: m.continuous_torque)

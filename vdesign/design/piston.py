@@ -259,6 +259,8 @@ def piston_requirements(study: Study) -> PistonRequirements:
 
 
 def _leakage(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: Any) -> Any:
+    if req.leakage_coefficient is not None:  # vdesign check: the study's pump states its C_tp, as the plant runs it
+        return req.leakage_coefficient + 0.0 * d.d
     return piston_leakage_coefficient(
         d.d, d.R, N, req.viscosity, pq.piston_clearance, pq.slipper_clearance, pq.valve_plate_clearance,
         pq.construction,
@@ -488,20 +490,32 @@ def piston_shaft_power(
 ) -> tuple[list[Any], float]:
     """Shaft power at the midpoints of ``samples`` steps of one duty period, and the step [W, s].
 
-    ``P_k = F_k v_k + C_tp p_k^2 + omega T_loss(p_k)`` with ``p_k = F_k / A`` (cap area pushing, annulus
-    pulling): the ideal flow ``A v + C_tp p`` against ``p`` (ehss eqs 16, 18) plus the loss torque
+    ``P_k = (F_k - u) v_k + C_tp p_k^2 + omega T_loss(p_k)`` with ``p_k`` the pressure difference that holds
+    ``F_k`` (:func:`vdesign.actuator.pressure_difference`: ``F_k / A`` for equal areas, the charge ``u`` on the
+    unequal areas of a single rod): the ideal flow of the loaded chamber plus ``C_tp p`` against ``p`` (ehss eqs 16,
+    18) plus the loss torque
     :func:`piston_losses` (drag, seal, friction ``~ |p|``), as :func:`vdesign.design.problem.duty_shaft_power`
     for the vane pump. Entries are numbers or CasADi expressions.
     """
+    from vdesign.actuator import pressure_difference
+
     force, vel, dt = _duty_forces(req, samples)
     a_a, a_b = req.areas(d.bore)
     leak = _leakage(req, pq, d, N)
     loss = piston_losses(req, pq, d, N)
+    # a single rod holds the load with its low side at the circuit's charge (vdesign.actuator.duty_shaft_torques)
+    charge = charge_at(req, d.bore, _mean_piston_side(req, pq, d, N), params) if req.single_rod else 0.0
+    unequal = (charge - AMBIENT_PRESSURE) * (a_a - a_b) if req.single_rod else 0.0
     powers = []
     for f_k, v_k in zip(force, vel, strict=True):
-        p = f_k / (a_a if f_k >= 0.0 else a_b)
-        powers.append(float(f_k * v_k) + leak * p**2 + d.speed * loss.total(p))
+        p = pressure_difference(f_k, a_a, a_b, charge, req.single_rod)
+        powers.append(float(f_k * v_k) - unequal * v_k + leak * p**2 + d.speed * loss.total(p))
     return powers, dt
+
+
+def _mean_piston_side(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: Any) -> Any:
+    va, vb = piston_chamber_volumes(req, pq, d, N)
+    return 0.5 * (va + vb)
 
 
 def piston_cycle_energy(
