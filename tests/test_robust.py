@@ -27,11 +27,11 @@ from scipy.stats import norm
 from typer.testing import CliRunner
 
 from vdesign.cli import app
-from vdesign.design.sweep import JOURNAL, read_journal
+from vdesign.design.sweep import read_journal
 from vdesign.executors import SerialExecutor
 from vdesign.glossary import describe
 from vdesign.io import read_manifest
-from vdesign.robust import RobustResult, plan_robust, run_robust, write_robust, yield_interval
+from vdesign.robust import JOURNAL, RobustResult, plan_robust, run_robust, write_robust, yield_interval
 from vdesign.study import load_study, parse_study
 
 runner = CliRunner()
@@ -193,7 +193,8 @@ def test_sensitivity_of_the_real_check(study_file: Path, tmp_path: Path) -> None
 def _robust(study: Path, out: Path, *args: str) -> dict[str, bytes]:
     result = runner.invoke(app, ["robust", str(study), "-o", str(out), "--no-plots", *args])
     assert result.exit_code == 0, result.output
-    return {name: (out / name).read_bytes() for name in ("robust.csv", "yield.csv", "quantiles.csv", "sensitivity.csv")}
+    names = ("robust.csv", "yield.csv", "quantiles.csv", "robust_sensitivity.csv")
+    return {name: (out / name).read_bytes() for name in names}
 
 
 def test_same_seed_same_bytes_across_executors(study_file: Path, tmp_path: Path) -> None:
@@ -213,7 +214,7 @@ def test_csv_columns_are_in_the_glossary_with_units(study_file: Path, tmp_path: 
     frame = pd.read_csv(tmp_path / "out" / "robust.csv")
     assert {"pump.speed_rpm", "load.mass_kg", "pass_all", "pass_tip_speed", "margin_tip_speed_pct"} <= set(frame)
     assert frame["pump.speed_rpm"].between(1450 - 6.1 * 30, 1450 + 6.1 * 30).all()  # rpm, not rad/s
-    for name in ("robust.csv", "yield.csv", "quantiles.csv", "sensitivity.csv"):
+    for name in ("robust.csv", "yield.csv", "quantiles.csv", "robust_sensitivity.csv"):
         for column in pd.read_csv(tmp_path / "out" / name, nrows=0).columns:
             assert describe(column), column
 

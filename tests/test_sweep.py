@@ -138,11 +138,13 @@ def test_resume_after_a_kill_equals_an_uninterrupted_run(study: Path, tmp_path: 
     assert len(read_journal(journal)) == 16
 
 
-def test_resume_runs_nothing_when_all_points_are_journaled(study: Path, tmp_path: Path) -> None:
-    _sweep(study, tmp_path / "out")
+def test_resume_runs_again_only_the_points_that_failed(study: Path, tmp_path: Path) -> None:
+    first = _sweep(study, tmp_path / "out")
     result = runner.invoke(app, ["sweep", str(study), "-o", str(tmp_path / "out"), "--resume"])
     assert result.exit_code == 0 and "resumed" in result.output
-    assert read_manifest(tmp_path / "out")["runs"]["sweep"]["resumed"] == 16
+    # the vane_count = 1 column (4 depths) fails: those points run again, the 12 others are taken as journaled
+    assert (first["status"] == "error").sum() == 4
+    assert read_manifest(tmp_path / "out")["runs"]["sweep"]["resumed"] == 12
 
 
 def test_local_pool_and_dask_give_the_same_rows(study: Path, tmp_path: Path) -> None:

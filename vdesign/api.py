@@ -399,6 +399,7 @@ def sweep(
                 plan.senses,
                 None,
                 plan.chain,
+                source=plan.source,
             )
     finally:
         pool.close()

@@ -602,6 +602,7 @@ def sweep(
                         plan.senses,
                         on_rows,
                         plan.chain,
+                        source=plan.source,
                     ),  # fmt: skip
                     total=len(plan.points),
                     already=finished_points(plan, folder, resume),
@@ -663,10 +664,9 @@ def robust(
     if seed is not None and seed < 0:
         raise _fail(f"--seed must be a whole number >= 0, got {seed}")
     with _errors():
-        from vdesign.design.sweep import JOURNAL
         from vdesign.executors import make_executor
         from vdesign.io import open_run
-        from vdesign.robust import CONFIDENCE, plan_robust, run_robust, write_robust
+        from vdesign.robust import CONFIDENCE, JOURNAL, finished_samples, plan_robust, run_robust, write_robust
         from vdesign.study import MAX_SAMPLES, load_study
 
         if samples is not None and samples > MAX_SAMPLES:
@@ -678,12 +678,7 @@ def robust(
         with open_run(out, study.name, "robust", study) as run:
             folder = run.folder
             journal = run.live(JOURNAL)
-            already = 0
-            if resume:
-                from vdesign.design.sweep import read_journal
-
-                done = read_journal(journal)
-                already = sum(1 for p in plan.points if p.key in done)
+            already = finished_samples(plan, folder, resume)
             pool = make_executor(executor, workers, scheduler)
             try:
                 result = _run_with_progress(

@@ -27,7 +27,15 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-__all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor", "batches"]
+__all__ = [
+    "Executor",
+    "ExecutorError",
+    "SerialExecutor",
+    "ProcessExecutor",
+    "DaskExecutor",
+    "make_executor",
+    "batches",
+]
 
 BatchFn = Callable[[Sequence[Any]], list[Any]]
 
@@ -35,6 +43,19 @@ BatchFn = Callable[[Sequence[Any]], list[Any]]
 # cannot signal it (not Linux); a poll is one getppid() call, so 0.5 s costs nothing measurable
 PARENT_POLL_S = 0.5
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+#: How long a Dask scheduler may take to answer who it is [s]: a scheduler on loopback or a LAN answers in
+#: milliseconds; a service of another protocol on the port may never answer in Dask's.
+SCHEDULER_ANSWER_S = 10.0
+#: How long a run waits for a worker while the scheduler has none [s], before the run starts and whenever all
+#: workers have left: a worker joins a scheduler within seconds of starting (distributed's default connect
+#: timeout is 30 s), so this bound is two of those.
+WORKER_WAIT_S = 60.0
+#: How often a Dask run looks for workers while it waits for results [s].
+WORKER_POLL_S = 1.0
+
+
+class ExecutorError(ValueError):
+    """The executor cannot run the work (no Dask scheduler at the address, no workers): one line, exit 2."""
 
 
 def _die_with_parent(parent: int) -> None:
@@ -211,29 +232,98 @@ class DaskExecutor:
             )
             self._client = Client(self._cluster)
         else:
+            self.address = address
+            _probe_scheduler(address)
             try:
-                self._client = Client(address, timeout=10)
+                self._client = Client(address, timeout=SCHEDULER_ANSWER_S)
             except (OSError, TimeoutError) as exc:
-                raise ValueError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+                raise ExecutorError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+            try:
+                self._wait_for_workers()
+            except BaseException:
+                self._client.close()
+                raise
             self.workers = max(1, len(self._client.scheduler_info().get("workers", {})))
             #: threads the cluster's workers have between them (``--workers`` beyond this only queues)
             self.threads = int(sum(self._client.nthreads().values()))
 
+    def _wait_for_workers(self) -> None:
+        """Return once the cluster has a worker; :class:`ExecutorError` after :data:`WORKER_WAIT_S` without one."""
+        try:
+            self._client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+        except TimeoutError:
+            where = getattr(self, "address", None) or "the local cluster"
+            raise ExecutorError(
+                f"the Dask scheduler at {where} has no workers: none joined within {WORKER_WAIT_S:g} s "
+                "(start workers with `dask worker ADDRESS`, or run without --scheduler)"
+            ) from None
+
     def run(self, fn: BatchFn, work: list[list[Any]]) -> Iterator[tuple[int, list[Any]]]:
-        from distributed import as_completed
+        from distributed import wait
 
         futures = [
             self._client.submit(fn, batch, pure=False, key=f"vdesign-batch-{i}-{id(work)}")
             for i, batch in enumerate(work)
         ]
         index = {future.key: i for i, future in enumerate(futures)}
-        for future in as_completed(futures):
-            yield index[future.key], future.result()
+        pending = set(futures)
+        while pending:
+            # results as they come; after each poll without one the cluster must still have a worker (a cluster
+            # whose workers all left would keep the run waiting forever): else wait for one, within a bound
+            try:
+                done = wait(list(pending), timeout=WORKER_POLL_S, return_when="FIRST_COMPLETED").done
+            except TimeoutError:
+                if not self._client.nthreads():
+                    self._wait_for_workers()
+                continue
+            for future in sorted(done, key=lambda f: index[f.key]):
+                pending.discard(future)
+                yield index[future.key], future.result()
 
     def close(self) -> None:
         self._client.close()
         if self._cluster is not None:
             self._cluster.close()
+
+
+def _probe_scheduler(address: str) -> None:
+    """Ask ``address`` who it is over Dask's protocol, within :data:`SCHEDULER_ANSWER_S`; :class:`ExecutorError`
+    naming the cause unless a Dask scheduler answers.
+
+    A service of another protocol on the port (a web server, SSH) either never answers in Dask's framing (the
+    client would wait forever) or sends bytes the client reads as a frame length (an allocation of exabytes):
+    both are reported as what they are, before the client connects.
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def identity() -> Any:
+        comm = await connect(address, timeout=SCHEDULER_ANSWER_S)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    async def bounded() -> Any:
+        return await asyncio.wait_for(identity(), SCHEDULER_ANSWER_S)
+
+    try:
+        reply = asyncio.run(bounded())
+    except TimeoutError:
+        raise ExecutorError(
+            f"no Dask scheduler answered at {address} within {SCHEDULER_ANSWER_S:g} s (is the port another service's?)"
+        ) from None
+    except OSError as exc:
+        raise ExecutorError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - any failure to read Dask's reply: the port speaks another protocol
+        raise ExecutorError(
+            f"{address} is not a Dask scheduler: its reply is not in Dask's protocol ({type(exc).__name__})"
+        ) from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        kind = reply.get("type") if isinstance(reply, dict) else type(reply).__name__
+        raise ExecutorError(f"{address} is not a Dask scheduler (it answers as {kind!r})")
 
 
 def make_executor(kind: str, workers: int, scheduler: str | None = None) -> Executor:

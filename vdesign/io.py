@@ -28,9 +28,11 @@ import json
 import os
 import platform
 import shutil
+import signal
 import stat
 import sys
 import tempfile
+import threading
 import time
 import unicodedata
 from collections.abc import Iterable, Iterator, Mapping
@@ -56,6 +58,8 @@ __all__ = [
     "open_run",
     "OutputRun",
     "OutputError",
+    "OUTPUT_FILES",
+    "file_owner",
 ]
 
 _PACKAGES = (
@@ -103,6 +107,38 @@ _FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
+
+
+#: The files each command writes into an output folder. Every name belongs to one command: a run of another
+#: command that asks for it is refused (:meth:`OutputRun.file`), so no command replaces, or deletes as stale,
+#: what another wrote (a test checks that the names are distinct and that every command that writes is here).
+#: Variants of one command (``identify --method pem`` and ``--method subspace``) share its names.
+OUTPUT_FILES: dict[str, frozenset[str]] = {
+    command: frozenset(names.split())
+    for command, names in {
+        "pump": "pump_summary.csv pump_curve.csv pump_ripple.csv pump_curve.png",
+        "simulate": "trajectory.csv summary.csv tracking.png loop.csv bode.png",
+        "efficiency": "efficiency.csv efficiency.png",
+        "design": "design_best.toml design.csv robust_design.csv sensitivity.csv verify.csv design.png "
+        "design_pump.csv design_drive.csv",
+        "check": "check.csv check.png drive.csv",
+        "sweep": "sweep_journal.jsonl sweep.csv pareto.csv pareto.png stack.csv",
+        "robust": "robust_journal.jsonl robust.csv yield.csv quantiles.csv robust_sensitivity.csv robust_hist.png "
+        "tornado.png",
+        "identify": "model.toml fit.csv fit.png",
+        "export": "pump.dxf",
+        "report": "report.html",
+    }.items()
+}
+
+
+def file_owner(name: str) -> str | None:
+    """The command whose output ``name`` is (:data:`OUTPUT_FILES`), or None for a name no command writes.
+
+    >>> file_owner("sensitivity.csv"), file_owner("robust_sensitivity.csv"), file_owner("notes.txt")
+    ('design', 'robust', None)
+    """
+    return next((command for command, names in OUTPUT_FILES.items() if name in names), None)
 
 
 class OutputError(OSError):
@@ -458,7 +494,7 @@ def _remove_listed(folder: Path, names: Iterable[str]) -> list[str]:
     return removed
 
 
-def _merge_manifest(
+def _plan_manifest(
     folder: Path,
     command: str,
     study: Study | None,
@@ -466,8 +502,11 @@ def _merge_manifest(
     solver_options: dict[str, Any] | None,
     seed: int | None,
     extra: dict[str, Any] | None,
-) -> tuple[Path, list[str]]:
-    """Write this run's entry into the folder's manifest, drop stale runs and files; the notes to show."""
+) -> tuple[str, list[str], list[str]]:
+    """This run's manifest: its text, the stale files of the command's earlier run to remove, the notes to show.
+
+    Nothing is written: :meth:`OutputRun.commit` lands the text with the run's files (or none of it).
+    """
     from vdesign.study import study_hash
 
     written = sorted(set(files))
@@ -496,7 +535,8 @@ def _merge_manifest(
     stale_own = [f for f in (earlier or {}).get("files", []) if f not in written]
     kept: dict[str, dict[str, Any]] = {}
     for other, other_entry in runs.items():
-        # a file this run wrote is this run's now, even if another command wrote it before
+        # a file this run wrote is this run's now (another variant of the command wrote it before: identify's
+        # methods); distinct commands own distinct names (OUTPUT_FILES)
         remaining = [f for f in other_entry.get("files", []) if f not in written]
         if remaining or not other_entry.get("files"):
             kept[other] = {**other_entry, "files": remaining}
@@ -507,11 +547,24 @@ def _merge_manifest(
                     f"{folder} also holds the {other} run of another study ({_short(name)}); its files are kept"
                 )
     protected = set(written) | {f for e in kept.values() for f in e["files"]} | {MANIFEST, LOCK}
-    path = atomic_write_text(
-        folder / MANIFEST,
-        json.dumps({"format": MANIFEST_FORMAT, "runs": {**kept, command: entry}}, indent=2, sort_keys=True) + "\n",
-    )
-    removed = _remove_listed(folder, [f for f in stale_own if f not in protected])
+    text = json.dumps({"format": MANIFEST_FORMAT, "runs": {**kept, command: entry}}, indent=2, sort_keys=True) + "\n"
+    stale = sorted({f for f in stale_own if f not in protected})
+    return text, stale, notes
+
+
+def _merge_manifest(
+    folder: Path,
+    command: str,
+    study: Study | None,
+    files: Iterable[str],
+    solver_options: dict[str, Any] | None,
+    seed: int | None,
+    extra: dict[str, Any] | None,
+) -> tuple[Path, list[str]]:
+    """Write this run's entry into the folder's manifest, drop stale runs and files; the notes to show."""
+    text, stale, notes = _plan_manifest(folder, command, study, files, solver_options, seed, extra)
+    path = atomic_write_text(folder / MANIFEST, text)
+    removed = _remove_listed(folder, stale)
     if removed:
         notes.append(f"removed {', '.join(removed)} of the earlier {command} run in {folder} (not written this time)")
     return path, notes
@@ -640,10 +693,16 @@ class OutputRun:
         self._staged: list[str] = []
         self.committed = False
         self.notes: list[str] = []
+        #: what the run found and did about a commit a killed run left in the folder (shown with its notes)
+        self.recovered: list[str] = []
 
     def _record(self, name: str) -> None:
         if not _inside_name(name) or "/" in name:
             raise ValueError(f"an output file is a plain name in the output folder, got {name!r}")
+        owner = file_owner(name)
+        mine = self.command.split()[0]
+        if owner is not None and owner != mine:
+            raise ValueError(f"{name} is a file of vdesign {owner}: vdesign {mine} cannot write it (OUTPUT_FILES)")
         target = self.folder / name
         if target.is_dir() and not target.is_symlink():
             raise OutputError(f"cannot write {target}: it is a folder")
@@ -674,50 +733,219 @@ class OutputRun:
     ) -> list[str]:
         """Move the staged files into the output folder and write the manifest entry; returns notes to show.
 
-        All or nothing: the files this run replaces are first moved aside (an immutable or undeletable file
-        fails here, before anything changed), then the new files move in and the manifest is written; on any
-        failure the moved files go back, so the folder holds the earlier run, complete, or this one.
+        All or nothing, against errors, signals and a crash: a commit record in the staging folder says what
+        moves (:func:`_land`); SIGINT, SIGTERM, SIGHUP and SIGQUIT wait until the files are in place, and a run
+        killed on the way (SIGKILL, power loss) is completed or undone by the next run in the folder
+        (:func:`_recover`), so the folder holds the earlier run, complete, or this one, and its manifest
+        says which.
         """
         landing = [n for n in self._staged if (self.staging / n).is_file()]
-        aside = self.staging / ".replaced"
-        moved_aside: list[str] = []
-        landed: list[str] = []
-        current = self.folder
-        try:
-            aside.mkdir()
-            for name in landing:
-                current = self.folder / name
-                if current.exists() or current.is_symlink():
-                    os.replace(current, aside / name)
-                    moved_aside.append(name)
-            for name in landing:
-                current = self.folder / name
-                os.replace(self.staging / name, current)
-                landed.append(name)
-            current = self.folder / MANIFEST
-            files = [f for f in self.files if f in landed or (f not in self._staged and (self.folder / f).exists())]
-            _, self.notes = _merge_manifest(self.folder, self.command, self.study, files, solver_options, seed, extra)
-        except OSError as exc:
-            for name in landed:
-                with contextlib.suppress(OSError):
-                    os.replace(self.folder / name, self.staging / name)
-            for name in moved_aside:
-                with contextlib.suppress(OSError):
-                    os.replace(aside / name, self.folder / name)
-            if isinstance(exc, OutputError):
-                raise
-            raise OutputError(f"cannot write {current}: {_strerror(exc)}") from None
-        self.files = sorted(files)
-        self.committed = True
+        files = [f for f in self.files if f in landing or (f not in self._staged and (self.folder / f).exists())]
+        text, stale, notes = _plan_manifest(self.folder, self.command, self.study, files, solver_options, seed, extra)
+        atomic_write_text(self.staging / _STAGED_MANIFEST, text)
+        replaced = [n for n in landing if (self.folder / n).exists() or (self.folder / n).is_symlink()]
+        record = {"format": 1, "command": self.command, "phase": "prepare", "land": landing, "aside": replaced,
+                  "stale": stale}  # fmt: skip
+        with _signals_deferred() as caught:
+            removed = _land(self.folder, self.staging, record, caught)
+            self.files = sorted(files)
+            self.committed = True
+        if removed:
+            earlier = f"the earlier {self.command} run in {self.folder}"
+            notes.append(f"removed {', '.join(removed)} of {earlier} (not written this time)")
+        self.notes = [*self.recovered, *notes]
         return self.notes
 
     def _clean_staging(self) -> None:
+        """Remove the staging folders in the output folder, completing or undoing a commit a killed run left."""
         for stale in self.folder.glob(f"{_STAGING_PREFIX}*"):
             with contextlib.suppress(OSError):
                 if stale.is_symlink() or not stale.is_dir():
                     stale.unlink()
-                else:
+                    continue
+                done, note = _recover(stale)
+                if note:
+                    self.recovered.append(note)
+                if done:  # a commit that could not be finished keeps its files for the next run to finish
                     shutil.rmtree(stale)
+
+
+# ------------------------------------------------------------------------------------------- the commit
+#: The commit record in a run's staging folder (:func:`_land`), the replaced files' folder and the staged manifest.
+_COMMIT_RECORD = "commit.json"
+_ASIDE = ".replaced"
+_STAGED_MANIFEST = ".manifest.json"
+#: Signals whose handlers wait while a commit moves files (their action follows once the files are in place).
+_DEFERRED = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT") if hasattr(signal, n))
+#: Test seam, not a setting: with ``VDESIGN_COMMIT_PAUSE=aside`` (the replaced files moved aside, nothing landed)
+#: or ``=landing`` (the first file landed), a commit writes ``paused`` into its staging folder at that point and
+#: waits there until a deferred signal arrives (at most :data:`_PAUSE_S`), so that tests can interrupt a real
+#: commit there with SIGINT, SIGTERM or SIGKILL.
+COMMIT_PAUSE_ENV = "VDESIGN_COMMIT_PAUSE"
+_PAUSE_S = 600.0
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[list[int]]:
+    """SIGINT, SIGTERM, SIGHUP and SIGQUIT wait until the block ends, then act as they would have: the handler
+    that was installed runs (Ctrl-C raises KeyboardInterrupt, the CLI's SIGTERM handler its interrupt) or the
+    default action ends the process. Outside the main thread (where Python runs no signal handler) the block
+    runs as it is; the commit record still covers it."""
+    caught: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield caught
+        return
+    previous: dict[int, Any] = {}
+
+    def hold(signum: int, frame: Any) -> None:
+        caught.append(signum)
+
+    try:
+        for number in _DEFERRED:
+            previous[number] = signal.signal(number, hold)
+        yield caught
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler if handler is not None else signal.SIG_DFL)
+        for number in dict.fromkeys(caught):
+            signal.raise_signal(number)
+
+
+def _pause_for_test(staging: Path, point: str, caught: list[int]) -> None:
+    """The :data:`COMMIT_PAUSE_ENV` test seam (a no-op unless the variable names ``point``)."""
+    if os.environ.get(COMMIT_PAUSE_ENV) != point:
+        return
+    (staging / "paused").write_text(point, encoding="utf-8")
+    deadline = time.monotonic() + _PAUSE_S
+    while not caught and time.monotonic() < deadline:
+        time.sleep(0.01)
+
+
+def _sync_dir(folder: Path) -> None:
+    """Make the renames in ``folder`` durable (a no-op where folders cannot be opened or synced)."""
+    with contextlib.suppress(OSError, AttributeError):
+        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def _write_record(staging: Path, record: dict[str, Any]) -> None:
+    """Write the commit record durably and atomically (a reader sees the earlier record or this one, whole)."""
+    tmp = staging / f".{_COMMIT_RECORD}.tmp"
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_NOFOLLOW", 0), 0o644)
+    try:
+        os.write(fd, json.dumps(record, sort_keys=True).encode("utf-8"))
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    os.replace(tmp, staging / _COMMIT_RECORD)
+    _sync_dir(staging)
+
+
+def _land(folder: Path, staging: Path, record: dict[str, Any], caught: list[int]) -> list[str]:
+    """Move a run's staged files and manifest into ``folder`` as the commit record says; the stale files removed.
+
+    Two phases, each written to the record before its first move: ``prepare`` moves the files the run replaces
+    into the staging folder's ``.replaced`` (an immutable or undeletable file fails here, before anything
+    landed); ``commit`` moves the new files in and the manifest last. The record's phase decides what an
+    interruption leads to: the next run (:func:`_recover`) puts the replaced files back after ``prepare`` and
+    finishes the moves after ``commit``. An error on the way undoes the moves here and is raised as one line.
+    """
+    aside = staging / _ASIDE
+    moved: list[str] = []
+    landed: list[str] = []
+    current = folder
+    try:
+        aside.mkdir(exist_ok=True)
+        _write_record(staging, record)
+        for name in record["aside"]:
+            current = folder / name
+            os.replace(current, aside / name)
+            moved.append(name)
+        _sync_dir(folder)
+        _pause_for_test(staging, "aside", caught)
+        current = staging
+        _write_record(staging, {**record, "phase": "commit"})
+        for name in record["land"]:
+            current = folder / name
+            os.replace(staging / name, current)
+            landed.append(name)
+            if len(landed) == 1:
+                _pause_for_test(staging, "landing", caught)
+        current = folder / MANIFEST
+        os.replace(staging / _STAGED_MANIFEST, current)
+    except OSError as exc:
+        # undo in reverse: the landed files back to staging, the decision back to prepare, the replaced files back
+        for name in reversed(landed):
+            with contextlib.suppress(OSError):
+                os.replace(folder / name, staging / name)
+        with contextlib.suppress(OSError):
+            _write_record(staging, {**record, "phase": "prepare"})
+        for name in reversed(moved):
+            with contextlib.suppress(OSError):
+                os.replace(aside / name, folder / name)
+        if isinstance(exc, OutputError):
+            raise
+        raise OutputError(f"cannot write {current}: {_strerror(exc)}") from None
+    removed = _remove_listed(folder, record["stale"])
+    _sync_dir(folder)
+    with contextlib.suppress(OSError):
+        (staging / _COMMIT_RECORD).unlink()  # done: the staging folder (and what was replaced) can go
+    return removed
+
+
+def _read_record(staging: Path) -> dict[str, Any] | None:
+    """The commit record of a staging folder, or None when no commit began there (or the file is not ours)."""
+    path = staging / _COMMIT_RECORD
+    try:
+        if not stat.S_ISREG(path.lstat().st_mode) or path.lstat().st_size > _MAX_MANIFEST_BYTES:
+            return None
+        record = json.loads(path.read_bytes().decode("utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return None
+    if not isinstance(record, dict) or record.get("phase") not in ("prepare", "commit"):
+        return None
+    for key in ("land", "aside", "stale"):
+        names = record.get(key)
+        if not isinstance(names, list) or not all(_inside_name(n) and "/" not in n for n in names):
+            return None
+    return record
+
+
+def _recover(staging: Path) -> tuple[bool, str | None]:
+    """Finish or undo the commit a killed run left in ``staging``: ``(done, note)``; not done keeps the folder.
+
+    No record: the run never began to commit, nothing of it is in the output folder (its staged files are
+    dropped). Phase ``prepare``: the replaced files go back (the earlier run, complete). Phase ``commit``: the
+    remaining staged files and the manifest move in and the stale files go (the interrupted run, complete).
+    """
+    record = _read_record(staging)
+    if record is None:
+        return True, None
+    folder = staging.parent
+    command = str(record.get("command", "?")).split()[0] if record.get("command") else "?"
+    try:
+        if record["phase"] == "commit":
+            for name in record["land"]:
+                if (staging / name).is_file():
+                    os.replace(staging / name, folder / name)
+            if (staging / _STAGED_MANIFEST).is_file():
+                os.replace(staging / _STAGED_MANIFEST, folder / MANIFEST)
+            _remove_listed(folder, record["stale"])
+            note = f"completed the interrupted commit of a {command} run in {folder} (its files and manifest entry)"
+        else:
+            aside = staging / _ASIDE
+            for name in record["aside"]:
+                if (aside / name).exists() or (aside / name).is_symlink():
+                    os.replace(aside / name, folder / name)
+            note = f"restored the files of the earlier {command} run in {folder} (a run that replaced them was killed)"
+        _sync_dir(folder)
+        (staging / _COMMIT_RECORD).unlink()
+    except OSError as exc:
+        return False, f"cannot finish the interrupted commit in {staging}: {_strerror(exc)} (kept for the next run)"
+    return True, note
 
 
 @contextlib.contextmanager
@@ -739,8 +967,10 @@ def open_run(out: str | Path | None, study_name: str, command: str, study: Study
     lock.acquire()
     run = OutputRun(folder, command, study)
     try:
+        # staging folders of killed runs (we hold the lock: no live run owns them); a commit one of them began is
+        # finished or undone first, so the folder holds one whole run of each command
+        run._clean_staging()
         read_manifest(folder)  # a folder whose manifest is not ours is refused before any work
-        run._clean_staging()  # staging folders of killed runs (we hold the lock: no live run owns them)
         try:
             run.staging.mkdir()
         except OSError as exc:

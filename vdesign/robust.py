@@ -2,8 +2,10 @@
 
 ``vdesign robust STUDY`` samples the study's uncertain inputs (:mod:`vdesign.uncertainty`), evaluates
 ``vdesign check`` of every sampled pump (and with ``verify`` its closed-loop verification on the duty) on the
-sweep executors, with the sweep's journal and resume (:func:`vdesign.design.sweep.run_sweep`: each sample is a
-sweep point whose key hashes the study, the sample's values and its number), and reduces the rows to
+sweep executors, with the sweep's journal and resume in a journal of its own, ``robust_journal.jsonl``
+(:func:`vdesign.design.sweep.run_sweep`: each sample is a sweep point whose key hashes the study, the sample's
+values and its number; its journal key adds the evaluator, ``check`` or ``check-verify``, and the files the study
+reads), and reduces the rows to
 
 - ``robust.csv``: one row per sample: ``sample``, ``status``, the inputs as numbers in the unit their column
   names (``pump.tip_clearance_mm``, ``fluid.temperature_K``), ``pass_all`` and ``pass_<constraint>``, each
@@ -17,7 +19,7 @@ sweep point whose key hashes the study, the sample's values and its number), and
   mixed rows repeat all inputs but one, :meth:`RobustResult.yield_frame`);
 - ``quantiles.csv``: P5, P50, P95, mean and std of every numeric output and input (one row per statistic, the
   columns of ``robust.csv``, so every column keeps its unit);
-- ``sensitivity.csv``: per output and input, with ``method = "sobol"`` the first and total order Sobol indices
+- ``robust_sensitivity.csv``: per output and input, with ``method = "sobol"`` the first and total order Sobol indices
   ``S1``, ``ST`` (Saltelli 2002 estimators as SALib implements them, Saltelli et al. 2010 for ``ST``) with 95 %
   bootstrap confidence half-widths; with ``mc`` or ``lhs`` the first order ``S1`` from the same samples by
   RBD-FAST on given data (SALib ``analyze.rbd_fast``: Plischke 2010's EASI ordering, Tissot & Prieur 2012's
@@ -62,6 +64,7 @@ __all__ = [
     "RobustPlan",
     "RobustResult",
     "evaluate_sample",
+    "finished_samples",
     "plan_robust",
     "run_robust",
     "verify_study",
@@ -83,6 +86,8 @@ CONFIDENCE = 0.95
 RESAMPLES = 100
 #: Harmonics RBD-FAST sums for a first order index (SALib's default M; Tarantola et al. 2006 use 4-10).
 RBD_HARMONICS = 10
+#: The journal of a robust run in its output folder (not the sweep's: a folder may hold both runs).
+JOURNAL = "robust_journal.jsonl"
 #: The drive columns a sample row carries (vdesign.drive: what the pump asks of its motor).
 DRIVE_COLUMNS = ("peak_torque_Nm", "rms_torque_Nm", "mean_shaft_power_W")
 
@@ -175,6 +180,8 @@ class RobustPlan:
     notes : tuple of str
         What the run does other than the study or the flags say: a Saltelli design of another size than asked,
         a ``[sweep]`` section that is not applied.
+    source : str or None
+        The study file (the files the study names are relative to its folder, in every sample).
     """
 
     spec: UncertaintySpec
@@ -189,6 +196,7 @@ class RobustPlan:
     defaults: tuple[str, ...] = ()
     inert: tuple[str, ...] = ()
     notes: tuple[str, ...] = ()
+    source: str | None = None
 
     @property
     def evaluator(self) -> str:
@@ -248,7 +256,7 @@ def plan_robust(
         # the key hashes the study, the values and the sample's number (a Saltelli design repeats rows)
         points.append(Point(index, inputs, _point_key(base, [*inputs, ("#sample", index)])))
     return RobustPlan(spec, base, study.name, method, int(seed), int(samples), values, tuple(points), verify,
-                      tuple(defaults), inert, tuple(notes))  # fmt: skip
+                      tuple(defaults), inert, tuple(notes), study.source)  # fmt: skip
 
 
 def _inert_inputs(study: Study, spec: UncertaintySpec) -> tuple[str, ...]:
@@ -281,11 +289,23 @@ def run_robust(
     resume: bool = False,
     on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
 ) -> RobustResult:
-    """Evaluate every sample not already in the journal of ``folder`` (the sweep's journal and executors)."""
+    """Evaluate every sample ``--resume`` cannot take from the journal of ``folder`` (:data:`JOURNAL`; the sweep's
+    journal rules and executors, :func:`vdesign.design.sweep.run_sweep`)."""
     from vdesign.design.sweep import run_sweep
 
-    sweep = run_sweep(plan.base, plan.name, plan.points, executor, folder, plan.evaluator, resume, on_rows=on_rows)
+    sweep = run_sweep(plan.base, plan.name, plan.points, executor, folder, plan.evaluator, resume, on_rows=on_rows,
+                      source=plan.source, journal_name=JOURNAL)  # fmt: skip
     return RobustResult(plan, sweep.rows, skipped=sweep.skipped, counts=dict(sweep.counts))
+
+
+def finished_samples(plan: RobustPlan, folder: str | Path, resume: bool) -> int:
+    """How many samples ``--resume`` takes from the journal in ``folder`` (0 without it)."""
+    if not resume:
+        return 0
+    from vdesign.design.sweep import journal_keys, reusable_rows
+
+    keys = journal_keys(plan.points, plan.base, plan.evaluator, plan.source)
+    return len(reusable_rows(plan.points, Path(folder) / JOURNAL, keys))
 
 
 def yield_interval(passed: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
@@ -610,7 +630,10 @@ class RobustResult:
 
 
 def write_robust(result: RobustResult, folder: str | Path, plots: bool = True) -> list[str]:
-    """``robust.csv``, ``yield.csv``, ``quantiles.csv``, ``sensitivity.csv`` and the plots; returns the names."""
+    """``robust.csv``, ``yield.csv``, ``quantiles.csv``, ``robust_sensitivity.csv`` and the plots; the names.
+
+    The sensitivity table is ``robust_sensitivity.csv``: ``sensitivity.csv`` is ``vdesign design``'s (each file
+    name belongs to one command, :data:`vdesign.io.OUTPUT_FILES`)."""
     from vdesign.io import write_csv
 
     folder = Path(folder)
@@ -619,7 +642,7 @@ def write_robust(result: RobustResult, folder: str | Path, plots: bool = True) -
         ("robust.csv", result.to_frame()),
         ("yield.csv", result.yield_frame()),
         ("quantiles.csv", result.quantile_frame()),
-        ("sensitivity.csv", sensitivity),
+        ("robust_sensitivity.csv", sensitivity),
     )
     for name, frame in tables:
         write_csv(frame, folder / name)

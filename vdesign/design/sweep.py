@@ -11,11 +11,13 @@ a non-finite value, is recorded with its status and the sweep goes on.
 from __future__ import annotations
 
 import copy
+import errno
 import hashlib
 import itertools
 import json
 import math
 import os
+import stat
 import traceback
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -188,7 +190,7 @@ def apply_inputs(base: dict[str, Any], inputs: Iterable[tuple[str, Any]]) -> dic
     return raw
 
 
-def epsilon_points(base: dict[str, Any], count: int) -> tuple[list[Point], dict[str, float]]:
+def epsilon_points(base: dict[str, Any], count: int, source: str | None = None) -> tuple[list[Point], dict[str, float]]:
     """An epsilon-constraint schedule between the lightest and the most frugal pump (mass vs input energy).
 
     The two anchors are designs of the base study: minimum mass (its cycle input energy ``E_hi``) and minimum
@@ -206,8 +208,13 @@ def epsilon_points(base: dict[str, Any], count: int) -> tuple[list[Point], dict[
     if count < 2:
         raise ValueError(f"sweep.epsilon.count: needs at least 2 points, got {count}")
     raw = apply_inputs(base, [])
-    lightest = run_design(parse_study(apply_inputs(raw, [("design.objective", "mass")]), name="anchor-mass"))
-    frugal = run_design(parse_study(apply_inputs(raw, [("design.objective", "input_energy")]), name="anchor-energy"))
+    # the anchors read the study's files where the study is (``source``), as every point does
+    lightest = run_design(
+        parse_study(apply_inputs(raw, [("design.objective", "mass")]), name="anchor-mass", source=source)
+    )
+    frugal = run_design(
+        parse_study(apply_inputs(raw, [("design.objective", "input_energy")]), name="anchor-energy", source=source)
+    )
     relax = (1.0 + BACKOFF) / (1.0 - BACKOFF) * (1.0 + 1e-6)
     e_hi, e_lo = float(lightest.best.input_energy) * relax, float(frugal.best.input_energy) * relax
     if not e_lo < e_hi:
@@ -406,12 +413,13 @@ def _infeasible_types() -> tuple[type[BaseException], ...]:
 def _evaluate_point(task: tuple[Any, ...], warm_start: Any = None, neighbours: Any = None) -> dict[str, Any]:
     """Evaluate one point; never raises: failures become a row with a status and a message."""
     index, key, inputs, base, name, evaluator = task[:6]
+    source = task[6] if len(task) > 6 else None  # the study file: its folder is where relative files are
     row: dict[str, Any] = {"point": index, "key": key}
     row.update({path: value for path, value in inputs})
     try:
         from vdesign.study import parse_study
 
-        study = parse_study(apply_inputs(base, inputs), name=f"{name}-{index}")
+        study = parse_study(apply_inputs(base, inputs), name=f"{name}-{index}", source=source)
         if evaluator == "design":
             outputs = _evaluate_design(study, warm_start, neighbours)
         else:
@@ -492,20 +500,70 @@ def evaluate_batch(batch: Sequence[tuple[Any, ...]]) -> list[dict[str, Any]]:
 
 
 def evaluate_chain(batch: Sequence[tuple[Any, ...]]) -> list[dict[str, Any]]:
-    """Evaluate epsilon-constraint points whose seventh task element is their warm start (or None)."""
-    return [_evaluate_point(task[:6], task[6] if len(task) > 6 else None) for task in batch]
+    """Evaluate epsilon-constraint points whose eighth task element is their warm start (or None)."""
+    return [_evaluate_point(task[:7], task[7] if len(task) > 7 else None) for task in batch]
 
 
 # ----------------------------------------------------------------------------------------------- journal
+#: The field of a journal line holding its row's journal key (:func:`journal_keys`); never part of a row.
+RUN_KEY = "run_key"
+#: The journal's layout and key rule: a row journaled under another is computed again, not reused.
+JOURNAL_FORMAT = 2
+#: Dotted study keys that name a file a point reads (relative to the study file); ``[]`` marks a list of tables.
+#: A test walks the study schema so that a new file key cannot be missed here.
+STUDY_FILE_KEYS = ("plant.model", "load.profile[].file", "trajectory.file", "design.motors")
+
+
+def _open_journal(path: Path, append: bool) -> int:
+    """Open the journal without following a link or blocking on a FIFO; refuse anything but a plain file.
+
+    A journal that is a symbolic link, a FIFO, a device, a folder or a file with other hard links would read
+    or append rows somewhere outside the output folder (or hang): one line naming it, exit 2.
+    """
+    hint = "remove it (the journal is a plain file vdesign writes in the output folder)"
+    flags = getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    flags |= (os.O_RDWR | os.O_APPEND | os.O_CREAT) if append else os.O_RDONLY
+    try:
+        fd = os.open(path, flags, 0o644)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ValueError(f"{path}: the journal is a symbolic link; {hint}") from None
+        if exc.errno in (errno.ENXIO, errno.EISDIR):
+            raise ValueError(f"{path}: the journal is not a regular file; {hint}") from None
+        raise
+    info = os.fstat(fd)
+    problem = None
+    if not stat.S_ISREG(info.st_mode):
+        problem = "is not a regular file (a FIFO, device or folder)"
+    elif info.st_nlink > 1:
+        problem = f"has {info.st_nlink - 1} other hard link(s) (rows would land in a file outside the folder)"
+    if problem is not None:
+        os.close(fd)
+        raise ValueError(f"{path}: the journal {problem}; {hint}")
+    return fd
+
+
 def read_journal(path: str | Path) -> dict[str, dict[str, Any]]:
-    """Finished rows by point key; a line cut short by a kill is ignored, a repeated key kept once."""
+    """Journaled rows by point key (the last line of a key wins: a retried point's row follows its failure);
+    a line cut short by a kill is ignored.
+
+    Raises
+    ------
+    ValueError
+        The journal is not a plain file (:func:`_open_journal`), not text, or holds a line that is not a row.
+    """
     rows: dict[str, dict[str, Any]] = {}
     path = Path(path)
-    if not path.is_file():
+    try:
+        path.lstat()
+    except FileNotFoundError:
         return rows
     hint = "remove it, or run without --resume"
+    fd = _open_journal(path, append=False)
+    with os.fdopen(fd, "rb") as handle:
+        data = handle.read()
     try:
-        text = path.read_bytes().decode("utf-8")
+        text = data.decode("utf-8")
     except UnicodeDecodeError:
         raise ValueError(f"{path}: not a text file (not a sweep journal; {hint})") from None
     for number, line in enumerate(text.splitlines(), start=1):
@@ -520,22 +578,111 @@ def read_journal(path: str | Path) -> dict[str, dict[str, Any]]:
             raise ValueError(f"{path}: line {number} is not a sweep row (a JSON object expected; {hint})")
         if not isinstance(row.get("key"), str) or row.get("status") not in ("ok", "infeasible", "error"):
             raise ValueError(f"{path}: line {number} is not a sweep row (no key or status; {hint})")
-        rows.setdefault(row["key"], row)
+        rows[row["key"]] = row
     return rows
 
 
 def _append_journal(path: Path, rows: Iterable[dict[str, Any]]) -> None:
-    with path.open("a", encoding="utf-8") as handle:
+    text = "".join(json.dumps(row, sort_keys=True, default=str) + "\n" for row in rows)
+    fd = _open_journal(path, append=True)
+    try:
+        size = os.fstat(fd).st_size
         # a kill mid-line leaves a fragment: start on a fresh line so the next row is intact
-        if handle.tell() > 0:
-            with path.open("rb") as check:
-                check.seek(-1, os.SEEK_END)
-                if check.read(1) != b"\n":
-                    handle.write("\n")
-        for row in rows:
-            handle.write(json.dumps(row, sort_keys=True, default=str) + "\n")
-        handle.flush()
-        os.fsync(handle.fileno())
+        if size > 0 and os.pread(fd, 1, size - 1) != b"\n":
+            text = "\n" + text
+        data = text.encode("utf-8")
+        while data:
+            data = data[os.write(fd, data) :]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _study_file_values(raw: dict[str, Any]) -> list[str]:
+    """The values of :data:`STUDY_FILE_KEYS` in a raw study mapping (file names as written)."""
+    found = []
+    for key in STUDY_FILE_KEYS:
+        nodes: list[Any] = [raw]
+        for part in key.split("."):
+            listed = part.endswith("[]")
+            part = part.removesuffix("[]")
+            nodes = [n.get(part) for n in nodes if isinstance(n, dict)]
+            if listed:
+                nodes = [m for n in nodes for m in (n if isinstance(n, list) else [n])]
+        found += [n for n in nodes if isinstance(n, str)]
+    return found
+
+
+def _file_digest(name: str, folder: Path, cache: dict[Path, str]) -> str:
+    """SHA-256 of the file a study names (relative to ``folder``), or why there is none (the point fails)."""
+    path = Path(name) if Path(name).is_absolute() else folder / name
+    if path not in cache:
+        try:
+            cache[path] = hashlib.sha256(path.read_bytes()).hexdigest()
+        except OSError as exc:
+            cache[path] = f"unreadable: {exc.strerror or type(exc).__name__}"
+    return cache[path]
+
+
+def _sets_a_file(path: str) -> bool:
+    """An input at dotted ``path`` may change a file a point reads (it is, or holds, a :data:`STUDY_FILE_KEYS`)."""
+    plain = [k.replace("[]", "") for k in STUDY_FILE_KEYS]
+    return any(path == k or k.startswith(path + ".") or path.startswith(k + ".") for k in plain)
+
+
+def journal_keys(
+    points: Sequence[Point], base: dict[str, Any], evaluator: str, source: str | None = None, chain: bool = False
+) -> dict[str, str]:
+    """The journal key of each point (by point key): everything its row depends on, hashed.
+
+    A journaled row is reused on ``--resume`` only under the same key, which covers the journal format, the
+    package versions, the evaluator (``check`` and ``check-verify`` are two), the base study, the point's inputs
+    (its point key), the content of every file the point reads (:data:`STUDY_FILE_KEYS`, by SHA-256) and, where a
+    row depends on the points solved before it, their keys: the earlier points of its group for the design
+    evaluator (warm starts, :func:`point_groups`), the point before it in an epsilon chain. The point's number
+    is not in the key: it is a label, set from the current schedule.
+    """
+    from vdesign.io import _PACKAGES, _versions
+
+    folder = Path(source).parent if source else Path(".")
+    context = {"format": JOURNAL_FORMAT, "evaluator": evaluator, "chain": chain, "packages": _versions(_PACKAGES),
+               "base": base}  # fmt: skip
+    head = hashlib.sha256(json.dumps(context, sort_keys=True, default=str).encode()).hexdigest()
+    cache: dict[Path, str] = {}
+    base_files = [(n, _file_digest(n, folder, cache)) for n in _study_file_values(base)]
+
+    def own(point: Point) -> str:
+        files = base_files
+        if any(_sets_a_file(path) for path, _ in point.inputs):
+            files = [(n, _file_digest(n, folder, cache)) for n in _study_file_values(apply_inputs(base, point.inputs))]
+        return f"{head}|{point.key}|{json.dumps(files)}"
+
+    if chain:
+        groups = [list(points)]
+    elif evaluator == "design":
+        groups = point_groups(points, evaluator)
+    else:
+        groups = [[p] for p in points]
+    keys: dict[str, str] = {}
+    for group in groups:
+        before: list[str] = []
+        for point in group:
+            # the key of the point before (it holds the keys before it): a change anywhere earlier changes this one
+            key = hashlib.sha256("|".join([own(point), *before[-1:]]).encode()).hexdigest()[:32]
+            keys[point.key] = key
+            before.append(key)
+    return keys
+
+
+def reusable_rows(points: Sequence[Point], journal: str | Path, keys: dict[str, str]) -> dict[str, dict[str, Any]]:
+    """The journaled rows ``--resume`` takes as they are: a row under its point's journal key (:func:`journal_keys`)
+    whose point did not fail (an ``error`` row is computed again); by point key."""
+    done = read_journal(journal)
+    return {
+        p.key: done[p.key]
+        for p in points
+        if p.key in done and done[p.key].get(RUN_KEY) == keys[p.key] and done[p.key].get("status") != "error"
+    }
 
 
 # ---------------------------------------------------------------------------------------------- the sweep
@@ -757,6 +904,8 @@ def run_sweep(
     senses: Sequence[str] = (),
     on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
     chain: bool = False,
+    source: str | None = None,
+    journal_name: str = JOURNAL,
 ) -> SweepResult:
     """Run every point not already journaled; returns all rows (journaled and new).
 
@@ -771,34 +920,41 @@ def run_sweep(
     executor : Executor
         Where batches run (:mod:`vdesign.executors`).
     folder : path
-        Output folder; holds the journal ``sweep_journal.jsonl``.
+        Output folder; holds the journal (``journal_name``).
     evaluator : str
-        ``design`` or ``pump``.
+        ``design`` or ``pump`` (``check``, ``check-verify``: the samples of ``vdesign robust``).
     resume : bool
-        Skip points whose key is in the journal; without it an existing journal is started afresh.
+        Take the rows journaled under their point's journal key (:func:`reusable_rows`); the others, failed
+        points among them, run again. Without it an existing journal is started afresh.
     objectives, senses : sequence of str
         Output columns and directions (``min``/``max``) of the Pareto front.
     on_rows : callable, optional
         Called with each finished batch's rows (progress display).
     chain : bool
         The points are an epsilon-constraint schedule: run them in order, warm-started point to point.
+    source : str, optional
+        The study file: files the study names (a load profile, a trajectory) are relative to its folder, in
+        every point as in the study itself.
+    journal_name : str
+        The journal's file name in ``folder`` (each command its own: :data:`vdesign.io.OUTPUT_FILES`).
     """
     if evaluator not in EVALUATORS:
         raise ValueError(f"sweep.evaluate: must be one of {', '.join(EVALUATORS)}, got {evaluator!r}")
-    journal = Path(folder) / JOURNAL
+    journal = Path(folder) / journal_name
     if not resume:
         journal.unlink(missing_ok=True)
-    done = read_journal(journal)
-    wanted = {p.key for p in points}
-    finished = {k: v for k, v in done.items() if k in wanted}
+    keys = journal_keys(points, base, evaluator, source, chain)
+    number = {p.key: p.index for p in points}
+    # a reused row takes its number from this schedule (reordered cases keep their rows, not their old numbers)
+    finished = {k: {**r, "point": number[k]} for k, r in reusable_rows(points, journal, keys).items()}
     todo = [p for p in points if p.key not in finished]
-    tasks: list[tuple[Any, ...]] = [(p.index, p.key, p.inputs, base, name, evaluator) for p in todo]
+    tasks: list[tuple[Any, ...]] = [(p.index, p.key, p.inputs, base, name, evaluator, source) for p in todo]
 
     def record(rows: list[dict[str, Any]]) -> None:
         fresh = [r for r in rows if r["key"] not in finished]
         for r in fresh:
             finished[r["key"]] = r
-        _append_journal(journal, fresh)
+        _append_journal(journal, [{**r, RUN_KEY: keys[r["key"]]} for r in fresh])
         if on_rows is not None:
             on_rows(fresh)
 
@@ -815,13 +971,13 @@ def run_sweep(
         # whole groups (a finished point of a group that still has work is solved again for its neighbours,
         # and its journaled row kept): the rows do not depend on what an earlier run finished
         work = [
-            [(p.index, p.key, p.inputs, base, name, evaluator) for p in group]
+            [(p.index, p.key, p.inputs, base, name, evaluator, source) for p in group]
             for group in point_groups(points, evaluator)
             if any(p.key not in finished for p in group)
         ]
         for _, rows in executor.run(evaluate_batch, work):
             record(rows)
-    rows = [finished[p.key] for p in points]
+    rows = [{k: v for k, v in finished[p.key].items() if k != RUN_KEY} for p in points]
     counts: dict[str, int] = {}
     for r in rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
@@ -872,6 +1028,8 @@ class SweepPlan:
     senses: tuple[str, ...]
     stack: bool
     anchors: dict[str, float] = field(default_factory=dict)
+    #: the study file (its folder is where the files the study names are)
+    source: str | None = None
 
 
 def plan_sweep(study: Any, cases: str | Path | None = None) -> SweepPlan:
@@ -896,8 +1054,9 @@ def plan_sweep(study: Any, cases: str | Path | None = None) -> SweepPlan:
         if spec.axes:
             raise StudyError("sweep: epsilon and axes exclude each other (one schedule per sweep)")
         # the anchors are two designs: the objectives are checked before them
-        check_objectives(spec.objectives, evaluator, [lambda: parse_study(apply_inputs(base, []), name=study.name)], ())
-        points, anchors = epsilon_points(base, spec.epsilon)
+        anchor = [lambda: parse_study(apply_inputs(base, []), name=study.name, source=study.source)]
+        check_objectives(spec.objectives, evaluator, anchor, ())
+        points, anchors = epsilon_points(base, spec.epsilon, study.source)
     elif cases_path is not None:
         points = case_points(base, cases_path)
     else:
@@ -905,7 +1064,7 @@ def plan_sweep(study: Any, cases: str | Path | None = None) -> SweepPlan:
     if not points:
         raise StudyError("sweep: the sweep has no points (give sweep.axes, sweep.epsilon or a cases file)")
     try:
-        parse_study(apply_inputs(base, points[0].inputs), name=study.name)
+        parse_study(apply_inputs(base, points[0].inputs), name=study.name, source=study.source)
     except StudyError as exc:
         if cases_path is None or chain:
             raise
@@ -913,7 +1072,8 @@ def plan_sweep(study: Any, cases: str | Path | None = None) -> SweepPlan:
     objectives = tuple(spec.objectives) if spec else ()
     if not chain:
         builders = [
-            lambda p=p: parse_study(apply_inputs(base, p.inputs), name=study.name) for p in points[:CHECK_POINTS]
+            lambda p=p: parse_study(apply_inputs(base, p.inputs), name=study.name, source=study.source)
+            for p in points[:CHECK_POINTS]
         ]
         check_objectives(objectives, evaluator, builders, [path for path, _ in points[0].inputs])
     if chain and not objectives:
@@ -928,15 +1088,16 @@ def plan_sweep(study: Any, cases: str | Path | None = None) -> SweepPlan:
         senses=tuple(spec.senses) if spec else (),
         stack=bool(spec is not None and spec.stack),
         anchors=anchors,
+        source=study.source,
     )
 
 
 def finished_points(plan: SweepPlan, folder: str | Path, resume: bool) -> int:
-    """How many of the plan's points the journal in ``folder`` already holds (0 without ``resume``)."""
+    """How many of the plan's points ``--resume`` takes from the journal in ``folder`` (0 without it)."""
     if not resume:
         return 0
-    done = read_journal(Path(folder) / JOURNAL)
-    return sum(1 for p in plan.points if p.key in done)
+    keys = journal_keys(plan.points, plan.base, plan.evaluator, plan.source, plan.chain)
+    return len(reusable_rows(plan.points, Path(folder) / JOURNAL, keys))
 
 
 def write_sweep(result: SweepResult, plan: SweepPlan, folder: str | Path) -> list[str]:
