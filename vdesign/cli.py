@@ -928,8 +928,11 @@ def report(
 ) -> None:
     """Render a run's tables and plots into one HTML page (report.html in the folder)."""
     with _errors():
+        from vdesign.io import settle_folder
         from vdesign.report import render_report
 
+        for note in settle_folder(outdir):  # a commit a killed run left: the page shows whole runs
+            typer.echo(f"note: {note}", err=True)
         path = render_report(outdir)
         typer.echo(f"wrote {path}")
 

@@ -56,6 +56,7 @@ __all__ = [
     "make_folder",
     "atomic_write_bytes",
     "open_run",
+    "settle_folder",
     "OutputRun",
     "OutputError",
     "OUTPUT_FILES",
@@ -946,6 +947,29 @@ def _recover(staging: Path) -> tuple[bool, str | None]:
     except OSError as exc:
         return False, f"cannot finish the interrupted commit in {staging}: {_strerror(exc)} (kept for the next run)"
     return True, note
+
+
+def settle_folder(folder: str | Path) -> list[str]:
+    """Complete or undo a commit a killed run left in ``folder`` (as the next run into it would); the notes.
+
+    For readers of a folder that write no run into it (``vdesign report``): they then see one whole run of
+    each command. Nothing happens when the folder has no staging folder, or a live run holds its lock (that
+    run's own commit is under way).
+    """
+    folder = Path(folder)
+    if not folder.is_dir() or not any(folder.glob(f"{_STAGING_PREFIX}*")):
+        return []
+    lock = _FolderLock(folder, "report")
+    try:
+        lock.acquire()
+    except OutputError:
+        return []
+    try:
+        run = OutputRun(folder, "report")
+        run._clean_staging()
+        return run.recovered
+    finally:
+        lock.release()
 
 
 @contextlib.contextmanager
