@@ -888,9 +888,7 @@ def trajectory_from_study(study: Study) -> Trajectory:
     if file is not None and study.source is not None:
         from pathlib import Path
 
-        candidate = Path(study.source).parent / file
-        if candidate.is_file():
-            file = str(candidate)
+        file = str(Path(study.source).parent / file)  # the study's folder, never the working folder
     runs = "a run of the reference"
     return Trajectory(
         kind=tr.type,

@@ -704,6 +704,8 @@ class OutputRun:
         mine = self.command.split()[0]
         if owner is not None and owner != mine:
             raise ValueError(f"{name} is a file of vdesign {owner}: vdesign {mine} cannot write it (OUTPUT_FILES)")
+        if owner is None and mine in OUTPUT_FILES:  # a command's names are all registered, so none can clash
+            raise ValueError(f"{name} is not one of the files of vdesign {mine} (OUTPUT_FILES)")
         target = self.folder / name
         if target.is_dir() and not target.is_symlink():
             raise OutputError(f"cannot write {target}: it is a folder")
