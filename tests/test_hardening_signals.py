@@ -254,3 +254,82 @@ def test_a_record_that_is_not_ours_moves_nothing(tmp_path: Path) -> None:
         (staging / "commit.json").write_text(text)
         assert _recover(staging) == (True, None)
     assert victim.read_text() == "keep" and not (out / MANIFEST).exists()
+
+
+# ------------------------------------------------------------------ a signal during the work of a robust run
+ROBUST = (
+    STUDY.format(speed="1450 rpm").replace('name = "hup_pump"', 'name = "tol_pump"')
+    + '[uncertainty]\nseed = 2\n[uncertainty.inputs]\n"pump.speed" = { dist = "normal", std = "30 rpm" }\n'
+    + '"load.mass" = { dist = "uniform", low = "30 kg", high = "50 kg" }\n'
+)
+ROBUST_TABLES = ("robust.csv", "yield.csv", "quantiles.csv", "robust_sensitivity.csv")
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every descendant pid of ``pid`` (from /proc)."""
+    parents: dict[int, list[int]] = {}
+    for entry in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = entry.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        parents.setdefault(int(fields[1]), []).append(int(entry.parent.name))
+    found, todo = set(), [pid]
+    while todo:
+        for child in parents.get(todo.pop(), []):
+            found.add(child)
+            todo.append(child)
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc to find the workers")
+@pytest.mark.parametrize(("executor", "sig"), [("local", signal.SIGINT), ("dask", signal.SIGTERM)])
+def test_a_signal_during_a_robust_run_keeps_the_journal_and_resumes_to_the_same_bytes(
+    tmp_path: Path, executor: str, sig: int
+) -> None:
+    from vdesign.design.sweep import read_journal
+    from vdesign.robust import JOURNAL
+
+    study = tmp_path / "tol.toml"
+    study.write_text(ROBUST)
+    args = ["-n", "400", "--no-plots", "--workers", "2", "--executor", executor]
+    reference = runner.invoke(app, ["robust", str(study), "-o", str(tmp_path / "ref"), *args])
+    assert reference.exit_code == 0, reference.output
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "vdesign", "robust", str(study), "-o", str(out), *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    journal = out / JOURNAL
+    deadline = time.monotonic() + DEADLINE_S
+    while not (journal.is_file() and journal.stat().st_size > 0):
+        assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+        assert time.monotonic() < deadline, "no sample was journaled in time"
+        time.sleep(0.05)
+    workers = _descendants(proc.pid)
+    proc.send_signal(sig)
+    proc.wait(timeout=DEADLINE_S)
+    assert proc.returncode == (130 if sig == signal.SIGINT else 128 + signal.SIGTERM)
+    deadline = time.monotonic() + 60  # the pool is ended before the parent exits; Dask's nannies follow their pipe
+    while any(_alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    survivors = [p for p in workers if _alive(p)]
+    for pid in survivors:
+        os.kill(pid, signal.SIGKILL)
+    assert survivors == []
+    finished = len(read_journal(journal))
+    assert 0 < finished and not (out / "robust.csv").exists()  # interrupted mid-run: nothing committed
+    resumed = runner.invoke(app, ["robust", str(study), "-o", str(out), *args, "--resume"])
+    assert resumed.exit_code == 0, resumed.output
+    assert read_manifest(out)["runs"]["robust"]["resumed"] == finished
+    for name in ROBUST_TABLES:
+        assert (out / name).read_bytes() == (tmp_path / "ref" / name).read_bytes(), name
