@@ -12,6 +12,10 @@ their parent pid changes. A LocalCluster's worker processes already end with the
 SIGTERM, which the CLI raises as an interrupt) in the parent terminates the workers at once instead of waiting
 for their batches; finished batches have been handed to the caller already (a sweep has journaled them), so
 the run can resume.
+
+A Dask scheduler at ``--scheduler`` is first asked who it is over Dask's protocol (a port of another service is
+one line, not a hang or an exabyte allocation), and a run waits at most :data:`WORKER_WAIT_S` for a worker when
+the cluster has none (:class:`ExecutorError`, one line).
 """
 
 from __future__ import annotations

@@ -5,7 +5,10 @@ crash never leaves a truncated table behind. A command writes its files through 
 (:func:`open_run`): the output folder is locked for the run (a second writer is refused, naming the pid that
 holds it), files are written into a hidden staging folder and move into the output folder only when the run
 commits, together with its entry in ``manifest.json``. A run that fails (full disk, an exception, Ctrl-C,
-SIGTERM) leaves the output folder as it was.
+SIGTERM) leaves the output folder as it was. The commit itself is journaled (a commit record in the staging
+folder) and holds SIGINT, SIGTERM, SIGHUP and SIGQUIT until its files are in place; a run killed during it is
+completed or undone by the next run in the folder, so the folder always ends with one whole run of each command.
+Every file name belongs to one command (:data:`OUTPUT_FILES`).
 
 ``manifest.json`` keeps one entry per command (format 2)::
 

@@ -3,9 +3,11 @@
 Each point is the base study with some keys replaced (``requirements.frequency = "2 Hz"``), validated like a
 study file, and evaluated by an evaluator (``design``: the full design + verification; ``pump``: the pump
 summary). Points are keyed by a hash of the base study and the point's inputs. Finished rows are journaled
-(one JSON line each, flushed and synced) as they arrive, so ``resume`` after a kill at any moment skips what
-finished and ends with the same rows; the final CSVs are written atomically. A point that raises, or returns
-a non-finite value, is recorded with its status and the sweep goes on.
+(one JSON line each, flushed and synced) as they arrive, each under a journal key of everything its row depends
+on (:func:`journal_keys`), so ``resume`` after a kill at any moment skips what finished and ends with the same
+rows, and never takes a row computed for other inputs; the final CSVs are written atomically. A point that
+raises, or returns a non-finite value, is recorded with its status and the sweep goes on (``resume`` runs it
+again). Files a study names are read relative to the study file in every point.
 """
 
 from __future__ import annotations
@@ -649,13 +651,15 @@ def journal_keys(
                "base": base}  # fmt: skip
     head = hashlib.sha256(json.dumps(context, sort_keys=True, default=str).encode()).hexdigest()
     cache: dict[Path, str] = {}
-    base_files = [(n, _file_digest(n, folder, cache)) for n in _study_file_values(base)]
+    base_files = json.dumps([(n, _file_digest(n, folder, cache)) for n in _study_file_values(base)])
+    sets_files = {path for p in points for path, _ in p.inputs if _sets_a_file(path)}
 
     def own(point: Point) -> str:
         files = base_files
-        if any(_sets_a_file(path) for path, _ in point.inputs):
-            files = [(n, _file_digest(n, folder, cache)) for n in _study_file_values(apply_inputs(base, point.inputs))]
-        return f"{head}|{point.key}|{json.dumps(files)}"
+        if sets_files and any(path in sets_files for path, _ in point.inputs):
+            names = _study_file_values(apply_inputs(base, point.inputs))
+            files = json.dumps([(n, _file_digest(n, folder, cache)) for n in names])
+        return f"{head}|{point.key}|{files}"
 
     if chain:
         groups = [list(points)]
