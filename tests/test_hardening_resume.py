@@ -184,6 +184,22 @@ def test_the_journal_key_tells_apart_evaluators_versions_files_and_warm_start_co
     assert all(check[p.key] == keys["check"][p.key] for p in points[1:])
 
 
+def test_resume_after_the_evaluator_changed_publishes_no_row_of_the_other(tmp_path: Path) -> None:
+    axes = '[sweep.axes]\n"pump.vane_count" = [5, 7]\n'
+    study = _study(tmp_path / "s", extra='[sweep]\nevaluate = "pump"\n' + axes)
+    out = tmp_path / "o"
+    _ok("sweep", study, "-o", out, "--executor", "serial")
+    assert "design_status" not in pd.read_csv(out / "sweep.csv")
+    study.write_text(study.read_text().replace('evaluate = "pump"', 'evaluate = "design"'))
+    result = _cli("sweep", study, "-o", out, "--executor", "serial", "--resume")
+    assert result.exit_code in (0, 1), result.output  # 1: no design meets this requirement (a result, not a bug)
+    assert read_manifest(out)["runs"]["sweep"]["resumed"] == 0
+    frame = pd.read_csv(out / "sweep.csv")
+    # every row is a design row: a design status, or the design's own failure (no pump summary columns)
+    assert len(frame) == 2 and frame["status"].isin(["ok", "infeasible"]).all()
+    assert "max_flow_L_min" not in frame or frame["max_flow_L_min"].isna().all()
+
+
 def test_resume_with_verify_recomputes_samples_checked_without_it(tmp_path: Path) -> None:
     study = _study(tmp_path / "s")
     out = tmp_path / "o"
