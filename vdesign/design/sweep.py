@@ -643,6 +643,24 @@ def journal_keys(
     row depends on the points solved before it, their keys: the earlier points of its group for the design
     evaluator (warm starts, :func:`point_groups`), the point before it in an epsilon chain. The point's number
     is not in the key: it is a label, set from the current schedule.
+
+    Parameters
+    ----------
+    points : sequence of Point
+        The schedule, in order.
+    base : dict
+        The raw study the points modify.
+    evaluator : str
+        A key of :data:`EVALUATORS`.
+    source : str, optional
+        The study file; the files the study names are relative to its folder.
+    chain : bool
+        An epsilon-constraint schedule (each point warm-started from the one before).
+
+    Returns
+    -------
+    dict of str to str
+        The journal key of each point, by point key.
     """
     from vdesign.io import _PACKAGES, _versions
 
@@ -680,7 +698,17 @@ def journal_keys(
 
 def reusable_rows(points: Sequence[Point], journal: str | Path, keys: dict[str, str]) -> dict[str, dict[str, Any]]:
     """The journaled rows ``--resume`` takes as they are: a row under its point's journal key (:func:`journal_keys`)
-    whose point did not fail (an ``error`` row is computed again); by point key."""
+    whose point did not fail (an ``error`` row is computed again); by point key.
+
+    Parameters
+    ----------
+    points : sequence of Point
+        The schedule.
+    journal : path
+        The journal file (absent: nothing to take).
+    keys : dict of str to str
+        :func:`journal_keys` of ``points``.
+    """
     done = read_journal(journal)
     return {
         p.key: done[p.key]
