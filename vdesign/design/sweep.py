@@ -620,7 +620,14 @@ def _file_digest(name: str, folder: Path, cache: dict[Path, str]) -> str:
     path = Path(name) if Path(name).is_absolute() else folder / name
     if path not in cache:
         try:
-            cache[path] = hashlib.sha256(path.read_bytes()).hexdigest()
+            if not stat.S_ISREG(path.stat().st_mode):  # a FIFO would block the read: the point reports it
+                cache[path] = "not a regular file"
+                return cache[path]
+            digest = hashlib.sha256()
+            with path.open("rb") as handle:
+                for block in iter(lambda: handle.read(2**20), b""):
+                    digest.update(block)
+            cache[path] = digest.hexdigest()
         except OSError as exc:
             cache[path] = f"unreadable: {exc.strerror or type(exc).__name__}"
     return cache[path]
