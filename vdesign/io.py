@@ -769,7 +769,8 @@ class OutputRun:
                 if stale.is_symlink() or not stale.is_dir():
                     stale.unlink()
                     continue
-                done, note = _recover(stale)
+                with _signals_deferred():  # the recovery moves files as a commit does
+                    done, note = _recover(stale)
                 if note:
                     self.recovered.append(note)
                 if done:  # a commit that could not be finished keeps its files for the next run to finish
