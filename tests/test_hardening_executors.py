@@ -129,14 +129,20 @@ def test_robust_on_a_port_that_is_not_dask_is_one_line(tmp_path: Path, monkeypat
         _one_line(runner.invoke(app, args), "is not a Dask scheduler", address)
 
 
-def test_a_closed_port_is_one_line(study: Path, tmp_path: Path, monkeypatch) -> None:
+@pytest.mark.parametrize("where", ["closed port", "unknown host"])
+def test_a_closed_port_or_an_unknown_host_is_one_line(study: Path, tmp_path: Path, monkeypatch, where: str) -> None:
     monkeypatch.setattr(executors, "SCHEDULER_ANSWER_S", 2.0)
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    address = f"tcp://127.0.0.1:{sock.getsockname()[1]}"
-    sock.close()  # nothing listens there now
+    if where == "closed port":
+        sock = socket.socket()
+        sock.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{sock.getsockname()[1]}"
+        sock.close()  # nothing listens there now
+    else:
+        address = "tcp://scheduler.invalid:8786"  # RFC 6761: .invalid names never resolve
+    start = time.monotonic()
     result = runner.invoke(app, ["sweep", str(study), "-o", str(tmp_path / "o"), "--scheduler", address])
     _one_line(result, "cannot reach the Dask scheduler", address)
+    assert time.monotonic() - start < 2.0 + SLACK_S
 
 
 def test_a_scheduler_without_workers_times_out_with_one_line(study: Path, tmp_path: Path, monkeypatch) -> None:

@@ -299,8 +299,18 @@ def _probe_scheduler(address: str) -> None:
     both are reported as what they are, before the client connects.
     """
     import asyncio
+    import socket
+    from urllib.parse import urlsplit
 
     from distributed.comm import connect
+
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme in ("tcp", "tls") and parts.hostname and parts.port:
+        try:  # a name that does not resolve, a closed port: said as such, before Dask's retries
+            socket.create_connection((parts.hostname, parts.port), timeout=SCHEDULER_ANSWER_S).close()
+        except OSError as exc:
+            cause = exc.strerror or str(exc) or type(exc).__name__
+            raise ExecutorError(f"cannot reach the Dask scheduler at {address}: {cause}") from None
 
     async def identity() -> Any:
         comm = await connect(address, timeout=SCHEDULER_ANSWER_S)
@@ -322,8 +332,10 @@ def _probe_scheduler(address: str) -> None:
     except OSError as exc:
         raise ExecutorError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
     except Exception as exc:  # noqa: BLE001 - any failure to read Dask's reply: the port speaks another protocol
+        detail = "" if isinstance(exc, MemoryError) else str(exc).splitlines()[0][:100] if str(exc) else ""
         raise ExecutorError(
-            f"{address} is not a Dask scheduler: its reply is not in Dask's protocol ({type(exc).__name__})"
+            f"{address} is not a Dask scheduler: its reply is not in Dask's protocol ({type(exc).__name__}"
+            f"{': ' + detail if detail else ''})"
         ) from None
     if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
         kind = reply.get("type") if isinstance(reply, dict) else type(reply).__name__
