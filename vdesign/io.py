@@ -884,15 +884,17 @@ def _land(folder: Path, staging: Path, record: dict[str, Any], caught: list[int]
         current = folder / MANIFEST
         os.replace(staging / _STAGED_MANIFEST, current)
     except OSError as exc:
-        # undo in reverse: the landed files back to staging, the decision back to prepare, the replaced files back
-        for name in reversed(landed):
-            with contextlib.suppress(OSError):
+        # undo in reverse: the landed files back to staging, the decision back to prepare, the replaced files back;
+        # a step that fails leaves the record for the next run to finish the undo
+        try:
+            for name in reversed(landed):
                 os.replace(folder / name, staging / name)
-        with contextlib.suppress(OSError):
             _write_record(staging, {**record, "phase": "prepare"})
-        for name in reversed(moved):
-            with contextlib.suppress(OSError):
+            for name in reversed(moved):
                 os.replace(aside / name, folder / name)
+            (staging / _COMMIT_RECORD).unlink()
+        except OSError:
+            pass
         if isinstance(exc, OutputError):
             raise
         raise OutputError(f"cannot write {current}: {_strerror(exc)}") from None
