@@ -151,3 +151,29 @@ def test_flow_and_stiffness_are_the_loaded_sides(force, charge, side):
     )
     f_h = math.sqrt(1e9 * k / 100.0) / (2 * math.pi)
     assert float(by_name["natural_frequency"].value(d, params, 4)) == pytest.approx(f_h, rel=1e-12)
+
+
+def test_a_charged_closed_circuit_rings_on_both_chambers():
+    # closed-charged: the replenishing checks pass make-up flow only when the low side falls below the supply, so
+    # about the running point both chambers are springs: w_h = sqrt(B a^2 (1/V_a + 1/V_b) / m) (Merritt 1967
+    # eq 6-45), V = dead + port + half the pump + a s/2 on a 40/22 mm double rod, 80 kg
+    from rig import thesis
+
+    from vdesign.design.problem import DesignPoint, Params, constraint_registry
+    from vdesign.design.requirements import requirements_from_study
+    from vdesign.study import parse_study
+
+    data = {
+        "cylinder": {"bore": "40 mm", "rod": "22 mm", "stroke": "200 mm"},
+        "circuit": {"type": "closed-charged", "charge_pressure": "5 bar"},
+        "fluid": {"preset": "iso-vg-46", "effective_bulk_modulus": "1 GPa"},
+        "load": {"mass": "80 kg", "viscous": "1200 N*s/m"},
+        "requirements": {"amplitude": "25 mm", "frequency": "1 Hz", "max_pressure": "40 bar"},
+    }
+    req = requirements_from_study(parse_study(thesis(data)))
+    d = DesignPoint(0.02, 0.018, 0.002, 0.02, 0.001, 0.04)
+    a = math.pi / 4 * (0.04**2 - 0.022**2)
+    v = req.dead_volume + req.port_volume + 0.5 * math.pi * (d.R**2 - d.r**2) * d.L + a * 0.1
+    f_h = math.sqrt(1e9 * a**2 * (2.0 / v) / 80.0) / (2 * math.pi)
+    c = {k.name: k for k in constraint_registry(req)}["natural_frequency"]
+    assert float(c.value(d, Params.of(req), 4)) == pytest.approx(f_h, rel=1e-12)

@@ -211,14 +211,14 @@ def reversal_load_force(req: Requirements, p: Any, bore: Any, side_volume: Any) 
     A force ramp of rise time ``t_r`` on the mass on its fluid spring (undamped, ``w_h``) overshoots its final value
     by ``|sin(theta)|/theta`` of the step, ``theta = w_h t_r / 2`` (the dynamic load factor of a ramped load, e.g.
     Biggs 1964, Introduction to Structural Dynamics, sec. 2.4; 1 for a sudden step, -> 0 for a slow ramp):
-    ``F = a |k - m w^2| + F_c + 2 F_c |sin(theta)|/theta``. ``w_h`` is the stiffer one-side spring of a charged
-    circuit, ``sqrt(B a^2 / (m V))`` with the larger area, or the closed circuit's two sides
-    (:func:`vdesign.hydraulics.cylinder.hydraulic_natural_frequency`), the larger overshoot.
+    ``F = a |k - m w^2| + F_c + 2 F_c |sin(theta)|/theta``. ``w_h`` is the stiffer one-side spring on pilot-operated
+    checks, ``sqrt(B a^2 / (m V))`` with the larger area (the larger overshoot), or the closed (and closed-charged)
+    circuit's two sides (:func:`vdesign.hydraulics.cylinder.hydraulic_natural_frequency`).
     """
     ns = math_for(p.frequency, p.amplitude, bore, side_volume)
     w = TWO_PI * p.frequency
     a_a, _ = req.areas(bore)
-    if req.circuit.kind == "closed":
+    if req.circuit.kind in ("closed", "closed-charged"):
         w_h = hydraulic_natural_frequency(req.bulk_modulus, a_a, req.mass, side_volume, side_volume)
     else:
         w_h = ns.sqrt(req.bulk_modulus * a_a**2 / (req.mass * side_volume))
@@ -436,10 +436,12 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
 
     def f_h(d: Any, p: Any, N: Any) -> Any:
         a_a, a_b = req.areas(d.bore)
-        if req.circuit.kind == "closed":
+        # closed, and closed-charged: the replenishing checks only pass make-up flow when the low side falls below
+        # the supply, so about the running point both chambers are closed springs (Merritt 1967 eq 6-45)
+        if req.circuit.kind in ("closed", "closed-charged"):
             side = _mean_side(req, pump, d, N)
             return hydraulic_natural_frequency(req.bulk_modulus, a_a, req.mass, side, side) / TWO_PI
-        # a charged circuit holds the low side at the supply: only the loaded chamber is a spring (the stiffer
+        # pilot-operated checks hold the low side at the supply: only the loaded chamber is a spring (the stiffer
         # of the two sides is not counted: the smaller of B a_i^2 / (m V_i), Merritt 1967 eq 6-45 with one side)
         # of the two sides when the load changes sides; the loaded side's when one carries it throughout (the
         # other stays at the supply both ways: loaded_side)
