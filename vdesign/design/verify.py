@@ -641,12 +641,14 @@ def run_verification(result: DesignResult, study: Study) -> VerifyResult:
 def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
     """What the design predicts of its verification run, by :data:`PREDICTED` name [SI].
 
-    ``load_pressure`` and ``natural_frequency`` are the values of the design's constraints of those names at the
-    best geometry; ``charge`` :attr:`DesignResult.charge_pressure`; ``peak_pressure`` the charge plus the load
+    What ``vdesign check`` of ``chosen`` (the study the verification runs: its rounded charge, the modulus at that
+    charge) says: ``load_pressure`` and ``natural_frequency`` its constraints of those names (the design's at the
+    best geometry when the check cannot run); ``charge`` ``chosen``'s charge (:func:`vdesign.actuator.known_charge`,
+    else :attr:`DesignResult.charge_pressure`); ``peak_pressure`` the charge plus the load
     pressure on a charged circuit (the supply holds the low side), plus half of it on a closed one (its two
     chambers share the difference about a fixed mean); ``peak_flow`` the duty's ``a A 2 pi f`` on the loaded
     side's area (the ``net_flow`` constraint's demand over ``1 + flow_margin``); ``torque_peak`` and
-    ``torque_rms`` the drive of ``vdesign check`` of ``chosen`` (NaN when the pump has none).
+    ``torque_rms`` the check's drive (NaN when the pump has none).
     """
     from vdesign.design.check import run_check
 
@@ -659,16 +661,32 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
         c = by_name.get(name)
         return float(c.value(best.point, params, best.vane_count)) if c is not None else math.nan
 
-    load = constraint("load_pressure")
-    charge = float(result.charge_pressure)
+    from vdesign.actuator import known_charge
+    from vdesign.design.constraints import UNIT_FACTOR
+
+    try:
+        checked = run_check(chosen)
+    except (ValueError, ArithmeticError):
+        checked = None
+    rows = {r.constraint: r for r in checked.rows} if checked is not None else {}
+
+    def of_chosen(name: str) -> float:  # the check of the study the verification runs, else the design's
+        row = rows.get(name)
+        return row.value / UNIT_FACTOR[row.unit] if row is not None else constraint(name)
+
+    load = of_chosen("load_pressure")
+    given = known_charge(chosen)
+    charge = float(given) if given is not None else float(result.charge_pressure)
     share = 0.5 if req.circuit.kind == "closed" else 1.0
     # the net_flow constraint's demand without its margin: the loaded side's a A 2 pi f
     # (vdesign.design.constraints.pump_flow_area)
-    flow = float(by_name["net_flow"].limit_value(best.point, params, best.vane_count)) / (1.0 + req.flow_margin)
-    try:
-        drive = run_check(chosen).drive
-    except (ValueError, ArithmeticError):
-        drive = None
+    net = rows.get("net_flow")
+    flow = (
+        net.limit / UNIT_FACTOR[net.unit]
+        if net is not None
+        else float(by_name["net_flow"].limit_value(best.point, params, best.vane_count))
+    ) / (1.0 + req.flow_margin)
+    drive = checked.drive if checked is not None else None
     return {
         "load_pressure": load,
         "peak_pressure": charge + share * load,
@@ -676,7 +694,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
         "peak_flow": flow,
         "torque_peak": drive.torque_peak if drive is not None else math.nan,
         "torque_rms": drive.torque_rms if drive is not None else math.nan,
-        "natural_frequency": constraint("natural_frequency"),
+        "natural_frequency": of_chosen("natural_frequency"),
     }
 
 
