@@ -177,3 +177,28 @@ def test_a_charged_closed_circuit_rings_on_both_chambers():
     f_h = math.sqrt(1e9 * a**2 * (2.0 / v) / 80.0) / (2 * math.pi)
     c = {k.name: k for k in constraint_registry(req)}["natural_frequency"]
     assert float(c.value(d, Params.of(req), 4)) == pytest.approx(f_h, rel=1e-12)
+
+
+def test_design_best_states_the_valves_and_the_charge_it_chose():
+    # the spring actuator of the matrix (32/18 mm, 300 N preload + 40 kN/m, 10 mm at 3 Hz): design_best.toml
+    # carries the POCVs' flow coefficient, a A_a 2 pi f over the 1 bar sizing drop, so a run on another trajectory
+    # (a ring-down, a step) keeps the valves; its charge keeps the annulus loaded over the duty
+    import tomllib
+    from pathlib import Path
+
+    from vdesign.design import run_design
+    from vdesign.design.verify import best_study_text
+    from vdesign.study import load_study, parse_study
+
+    study = load_study(Path(__file__).parent / "data" / "actuators" / "spring_eha_3hz.toml")
+    result = run_design(study)
+    text = best_study_text(result, study)
+    chosen = parse_study(tomllib.loads(text))
+    a_a = math.pi / 4 * 0.032**2
+    assert chosen.circuit.flow_coefficient == pytest.approx(0.01 * a_a * 2 * math.pi * 3.0 / 1e5, rel=1e-12)
+    a_b = a_a - math.pi / 4 * 0.018**2
+    # the duty's largest force is at least 300 N + 10 mm sqrt((k - m w^2)^2 + (b w)^2) + 30 N Coulomb (the
+    # sine's quasi-static peak), held on the annulus with the pilot's 0.2 bar
+    w = 2 * math.pi * 3.0
+    high = 300.0 + 0.01 * math.hypot(40e3 - 30.0 * w**2, 800.0 * w) + 30.0
+    assert chosen.circuit.charge_pressure >= AMBIENT_PRESSURE + (high + a_b * 0.2e5) / (a_a - a_b)

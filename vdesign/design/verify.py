@@ -208,6 +208,13 @@ def _with_duty(result: DesignResult, study: Study, pump: Any, stator: Any, sides
         circuit = circuit.model_copy(update={"charge_pressure": charge})
         if circuit.type == "closed":
             cylinder = cylinder.model_copy(update={"precharge": charge})
+    if circuit.type != "closed" and circuit.flow_coefficient is None:
+        # the check valves the design sized for the duty's piston flow a A_a 2 pi f (the charge rule's), a part
+        # of the actuator: a run of design_best.toml on another trajectory keeps them
+        from vdesign.hydraulics.circuit import sized_flow_coefficient
+
+        flow = req.amplitude * float(req.areas(float(p.bore))[0]) * 2.0 * math.pi * req.frequency
+        circuit = circuit.model_copy(update={"flow_coefficient": float(sized_flow_coefficient(flow))})
     # the load the requirement states is the load the verification moves
     load = study.load.model_copy(
         update={"mass": req.mass, "viscous": req.viscous, "coulomb": req.coulomb, "spring": req.spring}
