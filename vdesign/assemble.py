@@ -1015,12 +1015,23 @@ def check_sampling(
 
 
 def reference_frequency(study: Study) -> tuple[float | None, str]:
-    """The fastest component of the study's reference [Hz] and the key that sets it (None for step and csv)."""
+    """The fastest component of the study's reference [Hz] and the key that sets it (None for step and ramp).
+
+    A recorded (csv) reference is taken by its occupied bandwidth (:func:`vdesign.trajectory.recorded_bandwidth`).
+    """
     kind = study.trajectory.type
     if kind == "sine":
         return float(study.trajectory.need("frequency", "a sine reference")), "trajectory.frequency"
     if kind == "random":
         return float(study.trajectory.bandwidth), "trajectory.bandwidth"
+    if kind == "csv":
+        from vdesign.trajectory import OCCUPIED_POWER, TrajectoryError, recorded_bandwidth
+
+        try:
+            frequency = recorded_bandwidth(trajectory_from_study(study), study.simulation.control_rate)
+        except TrajectoryError as exc:
+            raise StudyError(str(exc)) from None
+        return frequency, f"trajectory.file (the recording's occupied bandwidth, {OCCUPIED_POWER:.0%} of its power)"
     return None, "trajectory.type"
 
 

@@ -891,13 +891,17 @@ def identify(
                 outputs=[c.strip() for c in outputs.split(",")] if outputs else None,
                 integrating=integrating,
             )
-            atomic_write_text(run.file("model.toml"), result.model_toml())
+            failures = result.failures()
+            if not failures:  # a failed fit is no model: its evidence (fit.csv, fit.png) is written, no model.toml
+                atomic_write_text(run.file("model.toml"), result.model_toml())
             write_csv(result.fit_frame(), run.file("fit.csv"))
             if plots:
                 result.plot(run.file("fit.png"))
-            _commit(run, extra={"data": str(data)})
+            _commit(run, extra={"data": str(data)} | ({"failures": list(failures)} if failures else {}))
         _table(f"identify ({method}): {data.name}", result.headline())
         typer.echo(f"wrote {run.folder}")
+        if failures:
+            raise _fail(f"the fit failed, model.toml not written: {'; '.join(failures)}", EXIT_FAILED)
 
 
 @app.command()

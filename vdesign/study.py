@@ -50,6 +50,7 @@ if TYPE_CHECKING:
     from pydantic_core import ErrorDetails
 
 __all__ = [
+    "column_scale",
     "MAX_EXTENDS",
     "MAX_NESTING",
     "Study",
@@ -1562,6 +1563,63 @@ def read_csv_frame(source: str | Path | IO[str], what: str) -> pd.DataFrame:
         if column in header[:i]:
             raise StudyError(f"{name}: column {column!r} appears twice in the header")
     return pd.DataFrame(rows, columns=header, dtype=str)
+
+
+def column_scale(column: str, unit: str, what: str) -> float | None:
+    """The factor to ``unit`` of a CSV column's unit suffix, or None for a name that carries no unit.
+
+    vdesign names columns ``<name>_<unit>`` with ``_`` for ``/`` inside the unit (``time_ms``, ``flow_L_min``,
+    ``speed_mm_s``): every reader of input CSVs takes the unit from the name through this one rule. The longest
+    suffix that parses as a unit of ``unit``'s dimension is the column's unit (``cyl_a_mm``: ``mm``).
+
+    Parameters
+    ----------
+    column : str
+        The column name.
+    unit : str
+        The SI unit the column is read into (``"s"``, ``"m"``, ``"N"``).
+    what : str
+        What the column is (``"time column"``), for the message.
+
+    Returns
+    -------
+    float or None
+        ``1 <suffix>`` in ``unit``; None when no suffix of the name is a unit at all (``signal``, ``x``).
+
+    Raises
+    ------
+    StudyError
+        When a suffix is a unit of another dimension and none is of the right one (``time_kg``, ``force_mm``).
+
+    Examples
+    --------
+    >>> column_scale("time_ms", "s", "time column"), round(column_scale("flow_L_min", "m^3/s", "flow") * 6e4, 12)
+    (0.001, 1.0)
+    >>> column_scale("signal", "s", "time column") is None
+    True
+    """
+    from vdesign.units import format_unit_hint, quantity
+
+    parts = column.split("_")
+    foreign = None
+    for i in range(1, len(parts)):
+        suffix = "/".join(parts[i:])
+        if not suffix or not all(parts[i:]):
+            continue
+        try:
+            quantity(f"1 {suffix}")
+        except UnitError:
+            continue  # not a unit at all
+        try:
+            return to_si(f"1 {suffix}", unit)
+        except UnitError:
+            foreign = foreign or suffix
+    if foreign is not None:
+        raise StudyError(
+            f"{what} {column!r}: its unit suffix {foreign!r} is not {format_unit_hint(unit)} (name it like "
+            f"{parts[0]}_{unit.replace('/', '_') or 'pct'})"
+        )
+    return None
 
 
 def _read_toml(path: Path) -> dict[str, Any]:

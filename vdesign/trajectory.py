@@ -36,7 +36,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
-__all__ = ["Trajectory", "ReferenceSamples", "sample", "TrajectoryError"]
+__all__ = ["Trajectory", "ReferenceSamples", "sample", "TrajectoryError", "recorded_bandwidth", "OCCUPIED_POWER"]
 
 
 class TrajectoryError(ValueError):
@@ -70,7 +70,8 @@ class Trajectory:
     seed : int
         Random seed.
     file, column, time_column, unit : str
-        CSV source: the file, the value column, the time column [s] and the value column's unit.
+        CSV source: the file, the value column, the time column (its name's suffix is its unit: ``time_s``,
+        ``time_ms``) and the unit of a value column whose name carries none (``position_mm`` carries its own).
     quantity : {"position", "velocity"}
         What the signal is, and so what the loop controls: the piston position [m] or its velocity [m/s].
     origin : float
@@ -155,9 +156,16 @@ def _random_components(traj: Trajectory) -> tuple[np.ndarray, np.ndarray, float]
 
 
 def _read_csv(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """Times [s] and values [m or m/s] of a csv reference, each in the unit its column name carries.
+
+    The time column's suffix is its unit (``time_s``, ``time_ms``: :func:`vdesign.study.column_scale`); a time
+    column without one is refused, a number of unknown unit is no time. The value column's suffix
+    (``position_mm``, ``velocity_mm_s``) is its unit; ``unit`` applies to a column without one and must agree
+    with the suffix when it names a unit of the same dimension.
+    """
     import pandas as pd
 
-    from vdesign.study import StudyError, read_csv_frame
+    from vdesign.study import StudyError, column_scale, read_csv_frame
     from vdesign.units import UnitError, to_si
 
     path = Path(traj.file or "")
@@ -171,15 +179,73 @@ def _read_csv(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     for key, name in (("trajectory.column", traj.column), ("trajectory.time_column", traj.time_column)):
         if name not in frame.columns:
             raise TrajectoryError(f"{key}: no column {name!r} in {path.name} (columns: {', '.join(frame.columns)})")
+    si = "m/s" if traj.quantity == "velocity" else "m"
     try:
-        factor = to_si(f"1 {traj.unit}", "m/s" if traj.quantity == "velocity" else "m")
+        time_scale = column_scale(traj.time_column, "s", f"trajectory.time_column: {path.name}: column")
+        value_scale = column_scale(str(traj.column), si, f"trajectory.column: {path.name}: column")
+    except StudyError as exc:
+        raise TrajectoryError(str(exc)) from None
+    if time_scale is None:
+        raise TrajectoryError(
+            f"trajectory.time_column: {traj.time_column!r} carries no unit: name the column with its unit "
+            "as a suffix (time_s, time_ms)"
+        )
+    try:
+        unit_scale = to_si(f"1 {traj.unit}", si)
     except UnitError as exc:
-        raise TrajectoryError(f"trajectory.unit: {exc}") from None
-    time = frame[traj.time_column].to_numpy(float)
+        if value_scale is None:
+            raise TrajectoryError(f"trajectory.unit: {exc}") from None
+        unit_scale = None  # a unit of another dimension (the default mm of a velocity column): the suffix rules
+    if value_scale is not None and unit_scale is not None and not math.isclose(value_scale, unit_scale):
+        raise TrajectoryError(
+            f"trajectory.unit: {traj.unit!r} disagrees with column {traj.column!r}, whose name says its unit: "
+            "set unit to the column's unit or rename the column"
+        )
+    factor = value_scale if value_scale is not None else float(unit_scale)  # type: ignore[arg-type]
+    time = frame[traj.time_column].to_numpy(float) * time_scale
     value = frame[traj.column].to_numpy(float) * factor
     if time.size < 2 or not np.all(np.diff(time) > 0) or not np.all(np.isfinite(value)):
         raise TrajectoryError(f"trajectory.file: {path.name} needs increasing times and finite values")
     return time, value
+
+
+#: Share of a recorded reference's power (its mean removed) below the frequency that stands for its fastest
+#: component: the occupied bandwidth of ITU-R Recommendation SM.328 ("Spectra and bandwidth of emissions"), the
+#: band holding 99 % of the mean power.
+OCCUPIED_POWER = 0.99
+
+
+def recorded_bandwidth(traj: Trajectory, control_rate: float) -> float:
+    """The occupied bandwidth of a csv reference as the controller samples it [Hz].
+
+    The reference (its derivative filter included, as :func:`sample` gives it) is sampled at ``control_rate``
+    over ``duration``; the result is the lowest frequency of its discrete spectrum below which
+    :data:`OCCUPIED_POWER` of the power lies. A sine gives its own frequency, so the sampling rule a sine obeys
+    (:func:`vdesign.assemble.check_sampling`) applies to a recording of it unchanged. A constant recording
+    gives 0.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A ``kind = "csv"`` reference.
+    control_rate : float
+        Controller sample rate [Hz].
+
+    Returns
+    -------
+    float
+        Frequency [Hz], below the Nyquist frequency ``control_rate / 2``.
+    """
+    n = max(int(round(traj.duration * control_rate)), 2)
+    t = np.arange(n) / control_rate
+    x = _signal(traj, t).position
+    power = np.abs(np.fft.rfft(x - np.mean(x))) ** 2
+    total = float(np.sum(power[1:]))
+    if not total > 0.0:
+        return 0.0
+    share = np.cumsum(power[1:]) / total
+    k = int(np.searchsorted(share, OCCUPIED_POWER)) + 1
+    return float(np.fft.rfftfreq(n, 1.0 / control_rate)[min(k, power.size - 1)])
 
 
 def _filtered_derivatives(t: np.ndarray, x: np.ndarray, corner: float) -> ReferenceSamples:

@@ -1,6 +1,7 @@
 """Identification data: load a logged experiment and check that it can identify a model.
 
-A log is a CSV file with a time column (``time_s`` by default, seconds) and one column per signal. The loader
+A log is a CSV file with a time column (``time_s`` by default; the name's suffix is the unit, ``time_ms`` is in
+milliseconds) and one column per signal. The loader
 returns a :class:`LogData` with the inputs ``u`` (N x nu) and outputs ``y`` (N x ny) as float arrays and the
 sample time; every defect that would make identification meaningless raises :class:`DataError` with one line
 that names the column, the row or the count that is wrong.
@@ -114,6 +115,17 @@ class LogData:
         return int(self.u.shape[0])
 
 
+#: Significant digits a logged number is trusted to: vdesign's CSV writer keeps nine, as a spreadsheet does
+#: about; an output whose span is below its magnitude's ninth digit changes only by rounding.
+SIGNIFICANT_DIGITS = 9
+
+
+def _constant(column: NDArray[np.float64]) -> bool:
+    """True when the column's span is at most its magnitude times ``10**-SIGNIFICANT_DIGITS`` (or zero)."""
+    span = float(np.ptp(column))
+    return span == 0.0 or span <= float(np.max(np.abs(column))) * 10.0**-SIGNIFICANT_DIGITS
+
+
 def _as_2d(name: str, values: ArrayLike) -> NDArray[np.float64]:
     arr = np.asarray(values, dtype=float)
     if arr.ndim == 1:
@@ -156,7 +168,8 @@ def check_io_arrays(
     Raises
     ------
     DataError
-        Lengths differ, a value is NaN or infinite, an input is constant, or there are too few samples.
+        Lengths differ, a value is NaN or infinite, an input is constant, an output is constant to
+        :data:`SIGNIFICANT_DIGITS` digits, or there are too few samples.
 
     Examples
     --------
@@ -184,6 +197,12 @@ def check_io_arrays(
     for j, name in enumerate(unames):
         if u2.shape[0] > 0 and np.ptp(u2[:, j]) == 0.0:
             raise DataError(f"input {name!r} is constant ({u2[0, j]:g}): it excites nothing")
+    for j, name in enumerate(ynames):
+        if y2.shape[0] > 0 and _constant(y2[:, j]):
+            raise DataError(
+                f"output {name!r} is constant ({y2[0, j]:g}) to {SIGNIFICANT_DIGITS} significant digits: "
+                "there is no response to fit (an unconnected sensor, or inputs and outputs swapped)"
+            )
     if order is not None:
         need = min_samples(order, u2.shape[1], y2.shape[1], horizon)
         if u2.shape[0] < need:
@@ -215,7 +234,7 @@ def load_log(
     outputs : sequence of str
         Output column names, in order.
     time_column : str
-        Name of the time column [s].
+        Name of the time column; its suffix is its unit (``time_s``, ``time_ms``), the times are returned in s.
     order : int, optional
         Model order to be estimated; checks that there are enough samples (:func:`min_samples`).
     horizon : int, optional
@@ -255,7 +274,7 @@ def load_log(
         if name in seen:
             raise DataError(f"column {name!r} is named twice (time, inputs and outputs must differ)")
         seen.add(name)
-    from vdesign.study import StudyError, read_csv_frame
+    from vdesign.study import StudyError, column_scale, read_csv_frame
 
     try:  # a folder, a binary file, a BOM, a row with a surplus or missing field: one reader for every input CSV
         frame = read_csv_frame(path if isinstance(path, str | Path) else path, "log")
@@ -282,7 +301,13 @@ def load_log(
             row = int(np.flatnonzero(bad)[0])
             raise DataError(f"{where}column {name!r} is NaN, infinite or empty at row {row} (file line {row + 2})")
         values[name] = arr
-    time = values[time_column]
+    try:
+        scale = column_scale(time_column, "s", f"{where}time column")
+    except StudyError as exc:
+        raise DataError(str(exc)) from None
+    if scale is None:
+        raise DataError(f"{where}time column {time_column!r} carries no unit: name it with one (time_s, time_ms)")
+    time = values[time_column] * scale
     if time.size < 2:
         raise DataError(f"{where}the log has {time.size} row(s): too few to identify anything")
     steps = np.diff(time)

@@ -171,6 +171,8 @@ class PEMResult:
         The optimiser's message.
     output_name, input_name : str
         Log columns used.
+    bound_factor : float
+        The search range: each parameter within a factor ``bound_factor`` of its initial guess [-].
     """
 
     names: tuple[str, ...]
@@ -195,6 +197,18 @@ class PEMResult:
     message: str
     output_name: str = "position_mm"
     input_name: str = "offset_mm"
+    bound_factor: float = 10.0
+
+    @property
+    def at_bounds(self) -> tuple[str, ...]:
+        """Parameters the optimiser left on an edge of its search range (within 0.1 % of the log-range).
+
+        A value on the edge is no estimate: the data pulled it as far as the range allowed (a log whose input and
+        output are swapped, a structure that does not fit, a guess a factor ``bound_factor`` off).
+        """
+        lim = math.log(self.bound_factor)
+        ratio = np.abs(np.log(self.values / self.initial))
+        return tuple(n for n, r in zip(self.names, ratio, strict=True) if r >= lim * (1.0 - 1e-3))
 
     def value(self, name: str) -> float:
         """Identified value of ``name`` [SI]."""
@@ -508,4 +522,5 @@ def identify_pem(
         message=str(sol.message),
         output_name=output_name,
         input_name=input_name,
+        bound_factor=bound_factor,
     )

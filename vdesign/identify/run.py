@@ -43,11 +43,30 @@ PEM_COLUMNS = ("offset_mm", "position_mm")
 _LENGTH_SUFFIX = {"_mm": 1e-3, "_m": 1.0}
 
 
+#: Lowest validation FIT [%] of a published model: 0 % is the constant model (the output's mean) of the FIT's own
+#: definition (Ljung, *System Identification*, 2nd ed., sec. 16.6, the "fit" of ``compare``); a model at or below
+#: it explains none of the output's variation.
+FIT_FLOOR_PCT = 0.0
+
+
+def toml_string(text: str) -> str:
+    """``text`` as a TOML basic string, escaped by tomli-w (a newline, quote or control character stays inside).
+
+    Examples
+    --------
+    >>> print(toml_string('log\\n[pump]"x".csv'))
+    "log\\n[pump]\\"x\\".csv"
+    """
+    import tomli_w
+
+    return tomli_w.dumps({"v": text}).removeprefix("v = ").rstrip("\n")
+
+
 def _toml_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return toml_string(value)
     if isinstance(value, (int, np.integer)):
         return str(int(value))
     if isinstance(value, (float, np.floating)):
@@ -126,6 +145,28 @@ class IdentifyResult:
         """Output column names."""
         return self.log.output_names
 
+    def failures(self) -> tuple[str, ...]:
+        """Why the model is no model of the log (empty when it is one): a validation FIT at or below
+        :data:`FIT_FLOOR_PCT`, or pem parameters left on the edge of their search range."""
+        out = [
+            f"validation FIT of {name!r} is {fit:.4g} %, at or below {FIT_FLOOR_PCT:g} % (no better than the "
+            "output's mean)"
+            for name, fit in zip(self.output_names, self.fit_pct, strict=True)
+            if not fit > FIT_FLOOR_PCT
+        ]
+        if self.pem is not None and self.pem.at_bounds:
+            out.append(
+                f"{', '.join(self.pem.at_bounds)} ended on the edge of the search range (a factor "
+                f"{self.pem.bound_factor:g} from the study's guess): the log does not determine "
+                f"{'it' if len(self.pem.at_bounds) == 1 else 'them'}"
+            )
+        return tuple(out)
+
+    @property
+    def ok(self) -> bool:
+        """True when :meth:`failures` is empty."""
+        return not self.failures()
+
     def model_toml(self) -> str:
         """``model.toml``: pem, the identified values as study sections with units; subspace, the matrices."""
         if self.pem is not None:
@@ -135,7 +176,7 @@ class IdentifyResult:
         fits = ", ".join(f"{n} {f:.2f} %" for n, f in zip(self.output_names, self.fit_pct, strict=True))
         comments = [
             "# Innovations model x+ = A x + B (u - u_offset) + K e, y = C x + D (u - u_offset) + y_offset + e",
-            f"# identified by vdesign identify --method subspace from {Path(self.data_path).name}",
+            f"# identified by vdesign identify --method subspace from {toml_string(Path(self.data_path).name)}",
             f"# validation FIT {fits}; sample_time in s; signals in the log's units",
             '# use it in a study: [plant] type = "statespace", model = "model.toml"',
         ]
@@ -253,10 +294,37 @@ def _columns(
 
 
 def _length_scale(name: str) -> float:
-    for suffix, scale in _LENGTH_SUFFIX.items():
-        if name.endswith(suffix):
-            return scale
-    raise DataError(f"column {name!r}: pem needs a length in mm or m (name it *_mm or *_m)")
+    from vdesign.study import StudyError, column_scale
+
+    try:
+        scale = column_scale(name, "m", "pem column")
+    except StudyError as exc:
+        raise DataError(str(exc)) from None
+    if scale is None:
+        raise DataError(f"column {name!r}: pem needs a length with its unit in the name (*_mm, *_m, *_um)")
+    return scale
+
+
+def _time_column(header: list[str], given: str | None) -> str:
+    """The log's time column: the one given, else the one column named ``time_<unit>`` with a time unit."""
+    from vdesign.study import StudyError, column_scale
+
+    if given is not None:
+        return given
+    found = []
+    for name in header:
+        if name.startswith("time_"):
+            try:
+                if column_scale(name, "s", "time column") is not None:
+                    found.append(name)
+            except StudyError:
+                continue
+    if len(found) != 1:
+        raise DataError(
+            f"the log needs one time column named time_<unit> (time_s, time_ms); it has "
+            f"{found if found else header}"
+        )
+    return found[0]
 
 
 def _order(order: int | str) -> int | Literal["auto"]:
@@ -279,7 +347,7 @@ def run_identify(
     inputs: Sequence[str] | None = None,
     outputs: Sequence[str] | None = None,
     *,
-    time_column: str = "time_s",
+    time_column: str | None = None,
     max_order: int = 10,
     parameters: Sequence[str] | None = None,
     integrating: bool = False,
@@ -289,7 +357,7 @@ def run_identify(
     Parameters
     ----------
     data_path : str or Path
-        CSV log with a ``time_s`` column.
+        CSV log with a time column (``time_s``, ``time_ms``).
     method : {"pem", "subspace"}
         Gray-box prediction error on the pump-cylinder plant, or black-box subspace.
     study : Study, str or Path, optional
@@ -300,8 +368,8 @@ def run_identify(
     inputs, outputs : sequence of str, optional
         Log columns. pem: one each, default ``offset_mm`` and ``position_mm``. subspace: default the first
         column after time is the input and the rest are outputs; naming one side makes the other the rest.
-    time_column : str
-        Time column [s].
+    time_column : str, optional
+        Time column, its unit the name's suffix; default the one column named ``time_<unit>``.
     max_order : int
         subspace: largest order scored (raised to ``order`` when that is larger).
     parameters : sequence of str, optional
@@ -325,6 +393,9 @@ def run_identify(
         An unknown method or order.
     """
     path = str(data_path)
+    if method not in ("pem", "subspace"):
+        raise ValueError(f"unknown identification method {method!r} (pem, subspace)")
+    time_column = _time_column(_header(path), time_column)
     if method == "subspace":
         return _run_subspace(path, _order(order), inputs, outputs, time_column, max_order, integrating)
     if method == "pem":
