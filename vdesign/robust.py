@@ -83,6 +83,14 @@ CONFIDENCE = 0.95
 RESAMPLES = 100
 #: Harmonics RBD-FAST sums for a first order index (SALib's default M; Tarantola et al. 2006 use 4-10).
 RBD_HARMONICS = 10
+#: Fewest samples of an RBD-FAST first-order index: the periodogram of ``n`` samples has ``floor(n / 2)``
+#: frequencies above zero and the ``M`` harmonics summed must be fewer (Tarantola et al. 2006; with all of them the
+#: index is 1 whatever the output), which also keeps the bias correction's ``2 M / n`` below 1 (Tissot & Prieur
+#: 2012 divide by ``1 - 2 M / n``).
+RBD_MIN_SAMPLES = 2 * RBD_HARMONICS + 2
+#: Fewest samples of its bootstrap confidence: SALib's bootstrap draws half the samples, each draw an RBD-FAST
+#: estimate that needs :data:`RBD_MIN_SAMPLES`.
+RBD_MIN_CONFIDENCE_SAMPLES = 2 * RBD_MIN_SAMPLES
 #: The drive columns a sample row carries (vdesign.drive: what the pump asks of its motor).
 DRIVE_COLUMNS = ("peak_torque_Nm", "rms_torque_Nm", "mean_shaft_power_W")
 
@@ -237,6 +245,9 @@ def plan_robust(
         notes.append(f"sobol: {len(values)} samples, not the {int(samples)} asked: a Saltelli design of "
                      f"{len(spec.inputs)} inputs has base * {len(spec.inputs) + 2} rows, base a power of two "
                      f"(here {len(values) // (len(spec.inputs) + 2)})")  # fmt: skip
+    reach = rbd_fast_reach(len(values)) if method != "sobol" else None
+    if reach is not None:  # said before any sample runs: which indices the count can give
+        notes.append(f"sensitivity: {len(values)} samples: {reach}")
     if study.sweep is not None:
         notes.append("[sweep] is not applied: vdesign robust samples the study's nominal point only (run a study "
                      "per sweep point to see the yield along the axes)")  # fmt: skip
@@ -455,9 +466,8 @@ class RobustResult:
         usable = (
             int(np.isfinite(frame[self.outputs(frame)].to_numpy(dtype=float)).all(axis=1).sum()) if len(frame) else 0
         )
-        if self.plan.method != "sobol" and usable <= 2 * RBD_HARMONICS:
-            self.notes.append(f"sensitivity: {usable} evaluated samples; RBD-FAST needs more than "
-                              f"{2 * RBD_HARMONICS} (twice its {RBD_HARMONICS} harmonics): no indices")  # fmt: skip
+        if self.plan.method != "sobol" and usable < RBD_MIN_SAMPLES:
+            self.notes.append(f"sensitivity: not computed: {usable} evaluated samples; {rbd_fast_reach(usable)}")
             return pd.DataFrame(records, columns=columns)
         constant: list[str] = []
         for output in self.outputs(frame):
@@ -482,18 +492,16 @@ class RobustResult:
                                         "S1": float(res["S1"][j]), "S1_conf": float(res["S1_conf"][j]),
                                         "ST": float(res["ST"][j]), "ST_conf": float(res["ST_conf"][j])})  # fmt: skip
                 else:
-                    if int(finite.sum()) <= 2 * RBD_HARMONICS:
-                        self.notes.append(f"{output}: {int(finite.sum())} samples; RBD-FAST needs more than "
-                                          f"{2 * RBD_HARMONICS} (twice its {RBD_HARMONICS} harmonics)")  # fmt: skip
+                    n = int(finite.sum())
+                    if n < RBD_MIN_SAMPLES:
+                        self.notes.append(f"{output}: not computed: {n} samples; {rbd_fast_reach(n)}")
                         continue
-                    from SALib.analyze import rbd_fast
-
-                    res = rbd_fast.analyze(problem, X[finite], y[finite], M=RBD_HARMONICS, num_resamples=RESAMPLES,
-                                           conf_level=CONFIDENCE, seed=self.plan.seed)  # fmt: skip
-                    for j, path in enumerate(spec.paths):
-                        records.append({"output": output, "input": path, "method": "rbd-fast",
-                                        "S1": float(res["S1"][j]), "S1_conf": float(res["S1_conf"][j]),
-                                        "ST": math.nan, "ST_conf": math.nan})  # fmt: skip
+                    if n < RBD_MIN_CONFIDENCE_SAMPLES:
+                        self.notes.append(f"{output}: S1_conf not computed: {n} samples; {rbd_fast_reach(n)}")
+                    for path, s1, conf in zip(spec.paths, *_rbd_fast(X[finite], y[finite], self.plan.seed),
+                                              strict=True):  # fmt: skip
+                        records.append({"output": output, "input": path, "method": "rbd-fast", "S1": s1,
+                                        "S1_conf": conf, "ST": math.nan, "ST_conf": math.nan})  # fmt: skip
         if constant:
             self.notes.append(f"no sensitivity of what does not vary over the samples: {', '.join(constant)}")
         return pd.DataFrame(records, columns=columns)
@@ -607,6 +615,41 @@ class RobustResult:
             "ci_high_pct": float(overall["ci_high_pct"]),
             "weakest": self.weakest() or "",
         }
+
+
+def rbd_fast_reach(n: int) -> str | None:
+    """What RBD-FAST can give from ``n`` samples, in one clause; None when it gives indices and confidences.
+
+    Examples
+    --------
+    >>> rbd_fast_reach(44) is None
+    True
+    >>> print(rbd_fast_reach(40))
+    RBD-FAST with 10 harmonics gives S1 from 22 samples, its bootstrap confidence from 44 (it draws half the samples)
+    """
+    if n >= RBD_MIN_CONFIDENCE_SAMPLES:
+        return None
+    return (f"RBD-FAST with {RBD_HARMONICS} harmonics gives S1 from {RBD_MIN_SAMPLES} samples, its bootstrap "
+            f"confidence from {RBD_MIN_CONFIDENCE_SAMPLES} (it draws half the samples)")  # fmt: skip
+
+
+def _rbd_fast(X: np.ndarray, y: np.ndarray, seed: int) -> tuple[list[float], list[float]]:
+    """RBD-FAST first-order indices of every input column and their bootstrap half-widths (NaN below
+    :data:`RBD_MIN_CONFIDENCE_SAMPLES`), by SALib's own steps in the order ``rbd_fast.analyze`` takes them."""
+    from SALib.analyze import rbd_fast
+    from SALib.util import handle_seed
+
+    rng = handle_seed(seed)
+    n = y.size
+    s1, conf = [], []
+    for i in range(X.shape[1]):
+        index = rbd_fast.compute_first_order(rbd_fast.permute_outputs(X[:, i], y), RBD_HARMONICS)
+        s1.append(float(rbd_fast.unskew_S1(index, RBD_HARMONICS, n)))
+        if n >= RBD_MIN_CONFIDENCE_SAMPLES:
+            conf.append(float(rbd_fast.bootstrap(X[:, i], y, RBD_HARMONICS, RESAMPLES, CONFIDENCE, rng)))
+        else:
+            conf.append(math.nan)
+    return s1, conf
 
 
 def write_robust(result: RobustResult, folder: str | Path, plots: bool = True) -> list[str]:

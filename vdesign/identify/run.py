@@ -296,12 +296,13 @@ def _columns(
 def _length_scale(name: str) -> float:
     from vdesign.study import StudyError, column_scale
 
+    need = f"column {name!r}: pem needs a length, its unit in the name (in mm or m: *_mm, *_m; any length unit)"
     try:
         scale = column_scale(name, "m", "pem column")
-    except StudyError as exc:
-        raise DataError(str(exc)) from None
+    except StudyError:
+        raise DataError(need) from None
     if scale is None:
-        raise DataError(f"column {name!r}: pem needs a length with its unit in the name (*_mm, *_m, *_um)")
+        raise DataError(need)
     return scale
 
 
