@@ -1319,10 +1319,15 @@ class Study(_Section):
         0.025
         """
         import copy
+        from collections.abc import Mapping
 
+        if changes is not None and not isinstance(changes, Mapping):
+            raise StudyError(f"with_changes: changes are a mapping of dotted keys, got {type(changes).__name__}")
         raw = copy.deepcopy(self.raw)
         items = list((changes or {}).items()) + [(k.replace("__", "."), v) for k, v in keys.items()]
         for path, value in items:
+            if not isinstance(path, str) or not all(path.split(".")):
+                raise StudyError(f"with_changes: {path!r} is not a dotted study key like 'load.mass'")
             parts = str(path).split(".")
             node = raw
             for depth, part in enumerate(parts[:-1]):
@@ -1419,8 +1424,15 @@ def parse_study(data: dict[str, Any], name: str | None = None, source: str | Non
     Raises
     ------
     StudyError
-        One line naming the dotted path of the first problem.
+        One line naming the dotted path of the first problem: also for a ``data`` that is no mapping, a key that
+        is no string, or tables nested deeper than :data:`MAX_NESTING`.
+
+    Notes
+    -----
+    The study keeps a deep copy of ``data`` (its ``raw``): a later edit of the caller's mapping changes neither
+    the study nor the studies :meth:`Study.with_changes` and sweeps derive from it.
     """
+    data = _own_copy(data)
     _check_misplaced(data)
     for key in data:
         field = Study.model_fields.get(key)
@@ -1445,16 +1457,43 @@ MAX_NESTING = 16
 MAX_EXTENDS = 32
 
 
+def _own_copy(data: Any) -> dict[str, Any]:
+    """A deep copy of a study mapping, checked to be one: a mapping, string keys, at most :data:`MAX_NESTING` deep."""
+    import copy
+    from collections.abc import Mapping
+
+    if not isinstance(data, Mapping):
+        raise StudyError(
+            f"a study is a mapping of sections laid out as a study file (a dict), got {type(data).__name__}"
+        )
+    if _depth(data) > MAX_NESTING:
+        raise StudyError(f"tables or arrays nested too deep (at most {MAX_NESTING} levels)")
+    stack: list[tuple[Any, str]] = [(data, "")]
+    while stack:  # every key a string, found without recursion (the depth is bounded above)
+        node, where = stack.pop()
+        if isinstance(node, Mapping):
+            for key, child in node.items():
+                if not isinstance(key, str):
+                    raise StudyError(f"{where or 'the study'}: key {key!r} ({type(key).__name__}) is not a name")
+                stack.append((child, f"{where}.{key}" if where else key))
+        elif isinstance(node, list | tuple):
+            stack.extend((child, f"{where}[{i}]") for i, child in enumerate(node))
+    try:
+        return {key: copy.deepcopy(value) for key, value in data.items()}
+    except (TypeError, copy.Error) as exc:  # an object that cannot be copied is no value of a study file
+        raise StudyError(f"a study value cannot be copied ({exc}): give strings, numbers, booleans, tables") from None
+
+
 def _depth(value: Any) -> int:
     """Nesting depth of tables and arrays (0 for a scalar), computed without recursion."""
     deepest, stack = 0, [(value, 0)]
     while stack:
         node, level = stack.pop()
-        if isinstance(node, dict | list):
+        if isinstance(node, dict | list | tuple) or hasattr(node, "items"):
             level += 1
             deepest = max(deepest, level)
             if level <= MAX_NESTING:
-                stack.extend((child, level) for child in (node.values() if isinstance(node, dict) else node))
+                stack.extend((child, level) for child in (node.values() if hasattr(node, "items") else node))
     return deepest
 
 

@@ -131,6 +131,24 @@ _INPUT_MARKERS = ("dist", "tol")
 
 
 # ---------------------------------------------------------------------------------------------- the keys
+def _file_fields(section: str) -> dict[str, Any]:
+    """The fields of a study section by the names a study file writes (``controller.lambda``, not ``lambda_``)."""
+    from vdesign.study import _SECTIONS
+
+    return {info.alias or name: info for name, info in _SECTIONS[section].model_fields.items()}
+
+
+def _attribute(path: str) -> str:
+    """The attribute of the section object that holds the file key ``path`` (its field name)."""
+    section, key = path.split(".")
+    from vdesign.study import _SECTIONS
+
+    for name, info in _SECTIONS[section].model_fields.items():
+        if (info.alias or name) == key:
+            return name
+    return key
+
+
 def key_unit(path: str) -> str:
     """The SI unit of the numeric study key ``path`` (``""`` dimensionless), or a one-line StudyError.
 
@@ -152,7 +170,7 @@ def key_unit(path: str) -> str:
         if section == "geometry":
             hint = "the vane pump's R, r, W, L are pump.stator_radius, pump.rotor_radius, pump.vane_width, pump.depth"
         raise StudyError(f"{path}: names no section of a study whose keys can be uncertain ({hint})")
-    fields = _SECTIONS[section].model_fields
+    fields = _file_fields(section)
     if key not in fields:
         close = difflib.get_close_matches(key, list(fields), n=1, cutoff=0.6)
         hint = f" (did you mean '{close[0]}'?)" if close else ""
@@ -209,18 +227,35 @@ def _value(value: Any, unit: str, where: str) -> float:
         raise StudyError(f"{where}: {exc}") from None
 
 
-def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """``{dotted path: input table}``: nested tables are levels of the path until one holds ``dist`` or ``tol``."""
+def _flatten(table: Mapping[str, Any], prefix: str = "", spelled: dict[str, str] | None = None) -> dict[str, Any]:
+    """``{dotted path: input table}``: nested tables are levels of the path until one holds ``dist`` or ``tol``.
+
+    One key may be written in two ways (``"pump.tip_clearance" = {...}`` beside ``[uncertainty.inputs.pump]
+    tip_clearance = {...}``): a path reached twice is refused naming both spellings, never one spread dropped.
+    """
+    spelled = {} if spelled is None else spelled
     out: dict[str, Any] = {}
     for key, value in table.items():
         path = f"{prefix}.{key}" if prefix else str(key)
+        name = _quoted(str(key))
+        spelling = f"[uncertainty.inputs.{prefix}] {name}" if prefix else f"{name} in [uncertainty.inputs]"
         if isinstance(value, Mapping) and not any(m in value for m in _INPUT_MARKERS):
             if not value:
                 raise StudyError(f"{path}: an empty table (an input needs dist = ... or tol = ...)")
-            out.update(_flatten(value, path))
+            out.update(_flatten(value, path, spelled))
         else:
+            if path in spelled:
+                raise StudyError(f"{path}: given twice, as {spelled[path]} and as {spelling}: give its spread once")
+            spelled[path] = spelling
             out[path] = value
     return out
+
+
+def _quoted(key: str) -> str:
+    """A key as TOML writes it: bare when it is a bare key, else quoted (``"pump.tip_clearance"``)."""
+    import re
+
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else f'"{key}"'
 
 
 def check_inputs(table: Mapping[str, Any]) -> dict[str, Any]:
@@ -318,7 +353,7 @@ def _parse_entry(path: str, entry: Any, study: Study | None) -> Input:
     nominal = None
     if study is not None:
         section = getattr(study, path.split(".")[0])
-        value = getattr(section, path.split(".")[1]) if section is not None else None
+        value = getattr(section, _attribute(path)) if section is not None else None
         nominal = float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None
 
     def need_nominal(what: str) -> float:
