@@ -9,7 +9,15 @@ the keys that set it; ``--force`` runs it anyway. The estimate counts
   ``[simulation] substeps`` per sample (the simulator may take more on a stiff plant, never fewer);
 - **memory of the trajectory arrays**: samples x recorded columns x bytes, for the longest single run;
 - **optimisation work**: vane counts x (starts + 1) IPOPT solves per design;
-- **points** of a sweep, counted from its axes before the grid is built, times the work of one point.
+- **points** of a sweep, counted from its axes before the grid is built, times the work of one point;
+- **integrator sub-steps** as the simulator will take them: the RK4 rule raises ``[simulation] substeps`` on a
+  stiff plant (a 1e-9 kg load asks for 4e8 a sample), found from the plant's Jacobian before any loop is built
+  (:func:`vdesign.simulate.predicted_substeps`);
+- **load-profile segments**: each is a term of the plant's right-hand side, evaluated at every RK4 stage, and
+  a part of the compiled loop's build;
+- **samples of** ``vdesign robust``: a check of each, with ``--verify`` a closed-loop verification of each;
+- **log samples of** ``vdesign identify``: the Hankel matrices of subspace identification, the simulations of
+  prediction-error identification.
 
 The limits are for the machine this tool is developed on, named so that a larger one can change them: 24 GiB of
 memory and 2 cores, shared by up to 8 runs at once.
@@ -52,6 +60,7 @@ __all__ = [
     "MAX_MEMORY",
     "MAX_SECONDS",
     "MAX_POINTS",
+    "estimate_identify",
 ]
 
 #: Memory of the machine [bytes]: 24 GiB.
@@ -88,6 +97,25 @@ RECORD_COPIES = 3
 #: States of each plant model (the statespace plant's order is read from its matrices), plus 2 for a
 #: second-order stator actuator.
 PLANT_STATES = {"pump-cylinder": 4, "valve-cylinder": 6, "linear": 2}
+#: Wall time of one ``vdesign check`` of a sampled study [s]: measured 0.15 s of CPU a sample (60 samples of
+#: ``studies/robust_prototype.toml`` in 9.9 s), rounded up.
+CHECK_SECONDS = 0.2
+#: One load-profile segment in one evaluation of the plant's right-hand side [s]: measured on
+#: ``studies/smc_1hz.toml`` with a 1000-point time profile, interpreted (``VDESIGN_COMPILE=never``): 20 s more
+#: than without it over 5000 samples x 2 sub-steps x 4 RK4 stages x 1000 segments.
+PROFILE_SEGMENT_SECONDS = 5e-7
+#: Building the compiled loop, per load-profile segment [s] and [bytes]: measured 158 s and 1.7 GB for the same
+#: 1000-point profile (the C compiler of the generated loop).
+PROFILE_BUILD_SECONDS = 0.15
+PROFILE_BUILD_BYTES = 1.7e6
+#: Subspace identification per log sample and squared Hankel row [s], and copies of the Hankel matrices held at
+#: once: measured 15 s and 215 MB for 1e5 samples of one input and one output (80 rows), rounded up.
+SUBSPACE_SECONDS = 2.5e-8
+SUBSPACE_COPIES = 4
+#: Prediction-error identification per log sample [s] and [bytes]: measured 1.5 s and 11 MB more for 42 500 than
+#: for 8500 samples of the thesis rig (``tests/test_pem.py``'s log, the fit's up to 100 simulations), rounded up.
+PEM_SAMPLE_SECONDS = 1e-4
+PEM_SAMPLE_BYTES = 1e3
 #: Closed-loop duration of a design's verification (:func:`vdesign.design.verify.best_study`): 5 duty cycles,
 #: at least 1 s.
 VERIFY_CYCLES = 5.0
@@ -123,6 +151,12 @@ class Estimate:
         Worker processes the points are shared by.
     keys : str
         The study keys that set the samples, for the message.
+    point_seconds : float
+        Wall time of a point beyond its integration and solves [s] (checks, profile segments, identification).
+    build_bytes : float
+        Memory beyond the trajectory arrays [bytes]: the compiled loop of a load profile, Hankel matrices.
+    what : str
+        What ``point_seconds`` and ``build_bytes`` are, for the message.
     """
 
     command: str
@@ -136,11 +170,13 @@ class Estimate:
     workers: int = 1
     keys: str = ""
     point_seconds: float = 0.0
+    build_bytes: float = 0.0
+    what: str = ""
 
     @property
     def memory(self) -> float:
-        """Trajectory arrays of the longest run [bytes]."""
-        return float(self.longest) * RECORD_COLUMNS * 8 * RECORD_COPIES
+        """Trajectory arrays of the longest run and what building its loop or matrices holds [bytes]."""
+        return float(self.longest) * RECORD_COLUMNS * 8 * RECORD_COPIES + self.build_bytes
 
     @property
     def seconds(self) -> float:
@@ -151,12 +187,20 @@ class Estimate:
     def problems(self) -> list[str]:
         """One phrase per limit the estimate exceeds (empty when the work is inside every limit)."""
         found = []
+        robust = self.command.startswith("robust")
+        unit = "samples" if robust else "points"
         if self.points > MAX_POINTS:
-            found.append(f"{self.points:.4g} sweep points, above the limit {MAX_POINTS} (sweep.axes or the cases)")
+            where = "--samples or [uncertainty] samples" if robust else "sweep.axes or the cases"
+            found.append(f"{self.points:.4g} {'samples' if robust else 'sweep points'}, above the limit "
+                         f"{MAX_POINTS} ({where})")  # fmt: skip
         if self.memory > MAX_MEMORY:
+            held = f"{self.longest:.4g} control samples in one run" if self.longest else ""
+            if self.build_bytes:
+                held += (" and " if held else "") + self.what
+            memory = "memory" if self.build_bytes else "trajectory arrays"
             found.append(
-                f"{self.longest:.4g} control samples in one run = {self.memory / 2**30:.3g} GiB of trajectory "
-                f"arrays, above the limit {MAX_MEMORY / 2**30:g} GiB ({self.keys})"
+                f"{held} = {self.memory / 2**30:.3g} GiB of {memory}, above the limit {MAX_MEMORY / 2**30:g} GiB "
+                f"({self.keys})"
             )
         if self.seconds > MAX_SECONDS:
             parts = []
@@ -168,10 +212,11 @@ class Estimate:
             if self.solves:
                 parts.append(f"{self.solves} IPOPT solves")
             if self.point_seconds:
-                parts.append(f"{self.point_seconds:g} s of evaluation")
+                parts.append(f"{self.point_seconds:.3g} s of {self.what or 'evaluation'}")
             what = " and ".join(parts)
             if self.points > 1:
-                what += f" per point, x {self.points:.4g} points on {min(self.workers, MACHINE_CORES)} worker(s)"
+                what += (f" per {unit[:-1]}, x {self.points:.4g} {unit} on {min(self.workers, MACHINE_CORES)} "
+                         "worker(s)")  # fmt: skip
             found.append(
                 f"{what}: about {_duration(self.seconds)}, above the limit {_duration(MAX_SECONDS)} ({self.keys})"
             )
@@ -214,6 +259,61 @@ def _samples(duration: float, rate: float) -> int:
     return max(1, int(round(duration * rate)))
 
 
+def _substeps(study: Any, samples: int, states: int) -> int:
+    """RK4 sub-steps a sample the simulator will take on the study's own plant (its stiffness rule), or
+    ``[simulation] substeps`` when the study describes no plant that can be run yet (a design's) or when that
+    count alone already exceeds a limit (the plant is then not built: its checks sample the whole reference)."""
+    from vdesign.study import StudyError
+
+    given = int(study.simulation.substeps)
+    if float(samples) * RECORD_COLUMNS * 8 * RECORD_COPIES > MAX_MEMORY:
+        return given
+    if samples * given * states / STATE_STEPS_PER_SECOND > MAX_SECONDS:
+        return given
+    try:
+        from vdesign.assemble import setup_from_study
+        from vdesign.simulate import predicted_substeps
+
+        return max(int(study.simulation.substeps), predicted_substeps(setup_from_study(study)))
+    except (StudyError, ValueError):  # the command reports the study's own error where it runs it
+        return int(study.simulation.substeps)
+
+
+def _profile_points(study: Any) -> int:
+    """Segments of the study's load profiles: the lists' points and the data rows of the files (counted, not read)."""
+    total = 0
+    for prof in study.load.profile:
+        if prof.file is None:
+            total += len(prof.time or prof.position or ())
+            continue
+        path = Path(prof.file)
+        if not path.is_absolute() and study.source:
+            path = Path(study.source).parent / path
+        try:
+            total += count_rows(path) if path.is_file() else 0
+        except OSError:  # unreadable: the profile reader names the file
+            continue
+    return total
+
+
+def _segments(study: Any) -> str:
+    return f"{_profile_points(study)} load-profile segments"
+
+
+def _profile_work(study: Any, samples: int, substeps: int) -> tuple[float, float]:
+    """Wall time [s] and build memory [bytes] of the study's load-profile segments over ``samples``."""
+    from vdesign.simulate import COMPILE_SAMPLES
+
+    points = _profile_points(study)
+    if not points:
+        return 0.0, 0.0
+    seconds = points * samples * 4 * substeps * PROFILE_SEGMENT_SECONDS
+    compiled = samples >= COMPILE_SAMPLES and os.environ.get("VDESIGN_COMPILE", "auto").strip().lower() != "never"
+    if compiled:
+        return seconds + points * PROFILE_BUILD_SECONDS, points * PROFILE_BUILD_BYTES
+    return seconds, 0.0
+
+
 def estimate(study: Any, command: str, points: int = 1, workers: int = 1) -> Estimate:
     """The work ``command`` will do on ``study`` (module docstring); nothing is built or run.
 
@@ -222,9 +322,9 @@ def estimate(study: Any, command: str, points: int = 1, workers: int = 1) -> Est
     study : Study
         A validated study (for a sweep, its base point).
     command : str
-        ``"simulate"``, ``"efficiency"``, ``"design"`` or ``"sweep"``.
+        ``"simulate"``, ``"efficiency"``, ``"design"``, ``"sweep"``, ``"robust"`` or ``"robust-verify"``.
     points : int
-        Points of a sweep (:func:`grid_size`).
+        Points of a sweep (:func:`grid_size`), samples of a robust run.
     workers : int
         Worker processes of a sweep.
 
@@ -237,16 +337,43 @@ def estimate(study: Any, command: str, points: int = 1, workers: int = 1) -> Est
     rate = float(study.simulation.control_rate)
     substeps = int(study.simulation.substeps)
     states = _states(study)
+    profile_keys = ", load.profile" if study.load.profile else ""
     if command == "simulate":
         n = _samples(float(study.trajectory.need("duration", "a run of the reference")), rate)
+        substeps = _substeps(study, n, states)
+        extra, build = _profile_work(study, n, substeps)
         return Estimate(command, n, n * substeps * states, n, states, substeps,
-                        keys="trajectory.duration x simulation.control_rate")  # fmt: skip
+                        keys="trajectory.duration x simulation.control_rate, the plant's stiffness (load.mass, "
+                        "fluid, cylinder)" + profile_keys, point_seconds=extra, build_bytes=build,
+                        what=_segments(study))  # fmt: skip
     if command == "efficiency":
         runs = [_samples((1 + study.efficiency.cycles) / f, rate) for f in efficiency_frequencies(study)]
         n = 2 * sum(runs)  # the pump-controlled and the valve-controlled loop
+        substeps = _substeps(study, max(runs), states)
         steps = sum(r * substeps * (states + PLANT_STATES["valve-cylinder"]) for r in runs)
-        keys = "efficiency.frequencies, efficiency.cycles, simulation.control_rate"
-        return Estimate(command, n, steps, max(runs), states, substeps, keys=keys)
+        keys = "efficiency.frequencies, efficiency.cycles, simulation.control_rate, the plant's stiffness"
+        work = [_profile_work(study, r, substeps) for r in runs]
+        return Estimate(command, n, steps, max(runs), states, substeps, keys=keys + profile_keys,
+                        point_seconds=2 * sum(w[0] for w in work), build_bytes=max(w[1] for w in work),
+                        what=_segments(study))  # fmt: skip
+    if command in ("robust", "robust-verify"):
+        verify = command == "robust-verify"
+        seconds = CHECK_SECONDS
+        n, build, sub = 0, 0.0, substeps
+        keys = "--samples or [uncertainty] samples"
+        if verify:
+            rq = study.requirements
+            frequency = rq.frequency if rq is not None and rq.frequency is not None else study.trajectory.frequency
+            if frequency is not None:
+                n = _samples(max(VERIFY_CYCLES / float(frequency), 1.0), rate)
+                sub = _substeps(study, n, states)
+                extra, build = _profile_work(study, n, sub)
+                seconds += extra
+                keys += " x the verification (requirements.frequency, simulation.control_rate, the plant's stiffness)"
+        segments = _profile_points(study) if verify else 0
+        what = "checks" + (f" and {segments} load-profile segments" if segments else "")
+        return Estimate(command, n, n * sub * states, n, states, sub, points=points, workers=workers, keys=keys,
+                        point_seconds=seconds, build_bytes=build, what=what)  # fmt: skip
     if command in ("design", "sweep"):
         design = study.design
         piston = design is not None and (design.pump or study.pump.type) == "piston"
@@ -272,6 +399,34 @@ def estimate(study: Any, command: str, points: int = 1, workers: int = 1) -> Est
         return Estimate(command, n, n * substeps * pump_states, n, pump_states, substeps, solves=solves,
                         points=points, workers=workers, keys=keys)  # fmt: skip
     raise ValueError(f"no work estimate for command {command!r}")
+
+
+def estimate_identify(path: str | Path, method: str, study: Any = None) -> Estimate:
+    """The work of ``vdesign identify`` on the log ``path``, from its size (rows counted, not parsed).
+
+    Subspace: the stacked Hankel matrices of ``2 i (nu + ny)`` rows (``i`` the default horizon of the largest
+    order scored, :func:`vdesign.identify.data.default_horizon`) over the samples, and their QR; pem: the
+    simulations of the fit over the samples. A file that cannot be read counts as empty (the reader names it).
+    """
+    from vdesign.identify.data import default_horizon
+
+    path = Path(path)
+    try:
+        rows = count_rows(path) if path.is_file() else 0
+        with open(path, "rb") as handle:
+            columns = max(handle.readline(2**16).count(b",") + 1, 2) if rows else 2
+    except OSError:
+        rows, columns = 0, 2
+    keys = f"the rows of {path.name}"
+    if method == "pem":
+        what = f"prediction-error fits of {rows} samples"
+        return Estimate("identify", 0, 0, 0, 0, 0, keys=keys, point_seconds=rows * PEM_SAMPLE_SECONDS,
+                        build_bytes=rows * PEM_SAMPLE_BYTES, what=what)  # fmt: skip
+    signals = columns - 1  # inputs and outputs
+    hankel = 2 * default_horizon(10, max(signals - 1, 1)) * signals
+    return Estimate("identify", 0, 0, 0, 0, 0, keys=keys, point_seconds=rows * hankel**2 * SUBSPACE_SECONDS,
+                    build_bytes=float(rows) * hankel * 8 * SUBSPACE_COPIES,
+                    what=f"subspace Hankel matrices of {hankel} rows x {rows} samples")  # fmt: skip
 
 
 def check(work: Estimate, force: bool) -> None:

@@ -653,6 +653,7 @@ def robust(
     executor: ExecutorOpt = None,
     resume: Annotated[bool, typer.Option("--resume", help="Skip samples already in the journal.")] = False,
     plots: PlotsOpt = True,
+    force: ForceOpt = False,
 ) -> None:
     """Sample the [uncertainty] inputs, check every sampled pump: yield, quantiles and sensitivities."""
     executor = _sweep_executor(executor, workers, scheduler)
@@ -674,6 +675,10 @@ def robust(
         study = load_study(study_file)
         if scheduler is None and executor in ("local", "dask"):
             workers = _cap_workers(workers)
+        from vdesign.robust import DEFAULT_SAMPLES
+
+        asked = samples or (study.uncertainty.samples if study.uncertainty is not None else None) or DEFAULT_SAMPLES
+        _budget(study, "robust-verify" if verify else "robust", force, points=asked, workers=workers)  # before the plan
         plan = plan_robust(study, samples, method, seed, verify)
         with open_run(out, study.name, "robust", study) as run:
             folder = run.folder
@@ -869,6 +874,7 @@ def identify(
     ] = False,
     out: OutOpt = None,
     plots: PlotsOpt = True,
+    force: ForceOpt = False,
 ) -> None:
     """Identify a plant from a rig log: model.toml (a study can use it), fit.csv, measured vs model plot."""
     if method not in ("pem", "subspace"):
@@ -881,6 +887,12 @@ def identify(
         from vdesign.study import load_study
 
         study = load_study(study_file) if study_file is not None else None
+        from vdesign.budget import check, estimate_identify
+
+        work = estimate_identify(data, method, study)
+        check(work, force)
+        if force and work.problems():
+            typer.echo(f"warning: --force: {'; '.join(work.problems())}", err=True)
         with open_run(out, data.stem, f"identify --method {method}", study) as run:
             result = run_identify(
                 data,

@@ -608,6 +608,17 @@ def rk_substeps(setup: SimulationSetup, stiffness: float) -> int:
     return max(setup.substeps, int(math.ceil(dt * stiffness / bound)))
 
 
+def predicted_substeps(setup: SimulationSetup) -> int:
+    """The RK4 sub-steps per control period :func:`simulate` will take on ``setup`` (``setup.substeps`` for the
+    variable-step integrators, whose own step count is bounded per sample), found before any loop is built."""
+    if setup.integrator != "rk" or getattr(setup.plant, "update", None) is not None:
+        return int(setup.substeps)
+    p = setup.params
+    x0 = np.asarray(setup.plant.initial_state(p), dtype=float)
+    scale = np.asarray(setup.plant.state_scale(p), dtype=float)
+    return rk_substeps(setup, _stiffness(setup.plant, p, x0, scale))
+
+
 # --------------------------------------------------------------------------- parametrised and compiled loop
 #: Samples per call of the compiled loop (the generated C loops over them; a tail block is padded). Calls from
 #: Python cost ~20 us each: 1000 per call ran 10 000 samples in 6.3 ms, 100 per call in 8.2 ms (measured).
