@@ -280,25 +280,99 @@ def compiled(
         full_key = source_key(source, command)
     folder = cache_dir()
     target = _library(name, full_key)
-    missing = not target.is_file() or (meta is not None and library_meta(target) is None)
-    if missing:
-        if not build:
-            return None
-        if source is None:
-            built = fun if isinstance(fun, ca.Function) else fun()
-            if built.name() != name:
-                raise ValueError(f"the built function is named {built.name()!r}, expected {name!r}")
-            source = generate(built)
-        error = _build(source, command, folder, target, meta)
-        if error is not None:
-            _warn_once(f"compiling the closed loop failed ({error}): it runs interpreted (slower)")
-            return None
+    problem = _damage(target, full_key, meta is not None)
+    if problem is not None and problem != "missing":
+        _warn_once(f"the cached library {target} {problem}: {_fate(build)}")
+    for attempt in range(2):  # a library that does not load or does not match its record is rebuilt once
+        if problem is not None:
+            if not build:
+                return None
+            if source is None:
+                built = fun if isinstance(fun, ca.Function) else fun()
+                if built.name() != name:
+                    raise ValueError(f"the built function is named {built.name()!r}, expected {name!r}")
+                source = generate(built)
+            error = _build(source, command, folder, target, meta, full_key)
+            if error is not None:
+                _warn_once(f"compiling the closed loop failed ({error}): it runs interpreted (slower)")
+                return None
+        try:
+            loaded = ca.external(name, str(target))
+        except RuntimeError as exc:
+            text = str(exc).strip().splitlines()
+            problem = f"does not load ({text[-1] if text else 'unknown error'})"
+        else:
+            problem = _signature_mismatch(loaded, target, fun if isinstance(fun, ca.Function) else None)
+            if problem is None:
+                return loaded
+        if attempt == 0:
+            _warn_once(f"the cached library {target} {problem}: {_fate(build)}")
+    _warn_once(f"the library {target} {problem} after a rebuild: the closed loop runs interpreted (slower)")
+    return None
+
+
+def _fate(build: bool) -> str:
+    return "rebuilt" if build else "not used (rebuilt when the loop is compiled)"
+
+
+#: The key of a library's build record in its ``.json`` (beside the caller's ``meta`` facts).
+RECORD = "_library"
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        while block := handle.read(2**20):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _damage(target: Path, full_key: str, need_meta: bool) -> str | None:
+    """Why the cached ``target`` may not be loaded (``"missing"`` when it is not there), or None.
+
+    The build record (:data:`RECORD`, written by :func:`_build`) gives the key the library was built for, its size
+    and its SHA-256: a truncated file (which would kill the process with SIGBUS when called), a library copied
+    from another key, or one whose record is lost is never loaded.
+    """
+    if not target.is_file():
+        return "missing"
+    meta = library_meta(target)
+    record = meta.get(RECORD) if meta is not None else None
+    if not isinstance(record, dict):
+        return "has no build record (size, hash)"
     try:
-        return ca.external(name, str(target))
-    except RuntimeError as exc:
-        text = str(exc).strip().splitlines()
-        _warn_once(f"loading {target} failed ({text[-1] if text else 'unknown error'}): it runs interpreted (slower)")
-        return None
+        size = target.stat().st_size
+        if record.get("key") != full_key:
+            return "was built for another key"
+        if record.get("size") != size:
+            return f"is {size} bytes, {record.get('size')} when built (truncated or replaced)"
+        if record.get("sha256") != _sha256(target):
+            return "does not match the SHA-256 recorded when it was built"
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror})"
+    if need_meta and not any(k != RECORD for k in meta):
+        return "has no facts of its function"
+    return None
+
+
+def _sizes(fun: Any) -> dict[str, list[list[int]]]:
+    """Input and output sizes of a CasADi function: its signature as the build record keeps it."""
+    return {
+        "in": [[int(fun.size1_in(i)), int(fun.size2_in(i))] for i in range(fun.n_in())],
+        "out": [[int(fun.size1_out(i)), int(fun.size2_out(i))] for i in range(fun.n_out())],
+    }
+
+
+def _signature_mismatch(loaded: Any, target: Path, expected: Any) -> str | None:
+    """Why the loaded library's function is not the one recorded (or not ``expected``'s signature), or None."""
+    have = _sizes(loaded)
+    meta = library_meta(target) or {}
+    recorded = (meta.get(RECORD) or {}).get("signature")
+    if recorded is not None and recorded != have:
+        return f"has the signature {have}, {recorded} when built"
+    if expected is not None and _sizes(expected) != have:
+        return f"has the signature {have}, the function asked for {_sizes(expected)}"
+    return None
 
 
 def library_path(name: str, key: str) -> Path | None:
@@ -326,9 +400,18 @@ def library_meta(library: Path) -> dict[str, Any] | None:
 
 
 def _build(
-    source: str, command: list[str], folder: Path, target: Path, meta: dict[str, Any] | None = None
+    source: str,
+    command: list[str],
+    folder: Path,
+    target: Path,
+    meta: dict[str, Any] | None = None,
+    full_key: str | None = None,
 ) -> str | None:
-    """Compile ``source`` into ``target`` through a private temporary name; the error text, or ``None``."""
+    """Compile ``source`` into ``target`` through a private temporary name; the error text, or ``None``.
+
+    The ``.json`` beside the library holds ``meta`` and the build record (:data:`RECORD`: the key, the size, the
+    SHA-256 and the function's signature) that :func:`compiled` checks before it loads the library.
+    """
     try:
         folder.mkdir(parents=True, exist_ok=True)
         work = Path(tempfile.mkdtemp(dir=folder, prefix=".build-"))
@@ -352,12 +435,18 @@ def _build(
             lines = (proc.stderr or proc.stdout or "").strip().splitlines()
             return f"{command[0]} exited with status {proc.returncode}" + (f": {lines[-1][:160]}" if lines else "")
         os.chmod(lib, 0o755)
-        if meta is not None:  # before the library: a library in place always has its facts
-            import json
+        import json
 
-            facts = work / "meta.json"
-            facts.write_text(json.dumps(meta, sort_keys=True), encoding="utf-8")
-            os.replace(facts, target.with_suffix(".json"))
+        import casadi as ca
+
+        try:  # the signature from the fresh library itself, before it is in place
+            signature = _sizes(ca.external(target.stem.rsplit("_", 1)[0], str(lib)))
+        except RuntimeError as exc:
+            return f"the built library does not load ({str(exc).strip().splitlines()[-1:]})"
+        record = {"key": full_key, "size": lib.stat().st_size, "sha256": _sha256(lib), "signature": signature}
+        facts = work / "meta.json"  # before the library: a library in place always has its record
+        facts.write_text(json.dumps({**(meta or {}), RECORD: record}, sort_keys=True), encoding="utf-8")
+        os.replace(facts, target.with_suffix(".json"))
         os.replace(lib, target)  # atomic: a concurrent build of the same key writes the same bytes
         return None
     except OSError as exc:

@@ -174,10 +174,44 @@ def read_listed(folder: Path, runs: list[Run]) -> tuple[dict[str, bytes], list[s
 
 
 # ------------------------------------------------------------------------------------------------ tables
+class _Files(dict):  # type: ignore[type-arg]
+    """The listed files by name, with the notes of the tables the cards could not read as they expect."""
+
+    def __init__(self, files: dict[str, bytes]) -> None:
+        super().__init__(files)
+        self.notes: list[str] = []
+
+    def say(self, note: str) -> None:
+        if note not in self.notes:
+            self.notes.append(note)
+
+
 def _frame(data: bytes) -> Any:
     import pandas as pd
 
     return pd.read_csv(io.BytesIO(data), index_col=False)
+
+
+def _table(files: dict[str, bytes], name: str, need: tuple[str, ...] = ()) -> Any:
+    """The table ``name`` when it is listed, reads and has the columns ``need``; else None, and the page says why
+    (a table of another schema, written by another version or by hand, is reported, never a crash)."""
+    if name not in files:
+        return None
+    try:
+        frame = _frame(files[name])
+    except Exception as exc:  # noqa: BLE001 - any parse failure: the table is shown as unreadable below
+        _say(files, f"{name}: not read as a table ({type(exc).__name__}): left out of the sheets")
+        return None
+    missing = [c for c in need if c not in frame.columns]
+    if missing:
+        _say(files, f"{name}: no column {', '.join(missing)} (a table of another schema): left out of the sheets")
+        return None
+    return frame
+
+
+def _say(files: dict[str, bytes], note: str) -> None:
+    if isinstance(files, _Files):
+        files.say(note)
 
 
 def _fmt(value: Any, digits: int = 4) -> str:
@@ -188,6 +222,14 @@ def _fmt(value: Any, digits: int = 4) -> str:
             return "–"
         return f"{value:.{digits}g}"
     return html.escape(str(value))
+
+
+def _number(value: Any) -> float:
+    """``value`` as a float, NaN for text that is no number (a column of another schema)."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
 
 
 def _pct(value: Any) -> str:
@@ -223,14 +265,17 @@ def _table_html(name: str, data: bytes) -> str:
 
 # ------------------------------------------------------------------------------------------------- cards
 def _row(files: dict[str, bytes], name: str, where: Any = None) -> dict[str, Any] | None:
-    if name not in files:
-        return None
-    try:
-        frame = _frame(files[name])
-    except Exception:  # noqa: BLE001 - a table that does not parse is shown as such below, not in the card
+    """The first row of ``name`` (of the rows ``where`` selects), or None; a column ``where`` reads and the table
+    lacks is said on the page (:func:`_table`)."""
+    frame = _table(files, name)
+    if frame is None:
         return None
     if where is not None:
-        frame = frame[where(frame)]
+        try:
+            frame = frame[where(frame)]
+        except KeyError as exc:
+            _say(files, f"{name}: no column {exc} (a table of another schema): left out of the sheets")
+            return None
     return None if frame.empty else dict(frame.iloc[0])
 
 
@@ -271,9 +316,8 @@ def _verification(verify: dict[str, Any] | None) -> tuple[str, str]:
 def _sensitivities(files: dict[str, bytes], binding: list[str]) -> str:
     if "sensitivity.csv" not in files or not binding:
         return ", ".join(html.escape(b) for b in binding) or "none"
-    try:
-        frame = _frame(files["sensitivity.csv"])
-    except Exception:  # noqa: BLE001 - shown as unreadable in the tables
+    frame = _table(files, "sensitivity.csv", ("name", "value", "unit"))
+    if frame is None:
         return ", ".join(html.escape(b) for b in binding)
     items = []
     for name in binding:
@@ -309,7 +353,8 @@ def _robust(files: dict[str, bytes]) -> str:
         return ""
 
     def worst(row: dict[str, Any]) -> Any:
-        values = [float(v) for k, v in row.items() if k.startswith("corner_margin_") and v == v]
+        values = [_number(v) for k, v in row.items() if str(k).startswith("corner_margin_")]
+        values = [v for v in values if v == v]
         return min(values) if values else math.nan
 
     def share(row: dict[str, Any]) -> str:
@@ -395,19 +440,21 @@ def _design_card(files: dict[str, bytes], run: Run) -> str:
 
 
 def _check_card(files: dict[str, bytes], run: Run) -> str:
-    if "check.csv" not in files:
+    frame = _table(files, "check.csv", ("constraint", "ok"))
+    if frame is None:
         return ""
-    try:
-        frame = _frame(files["check.csv"])
-    except Exception:  # noqa: BLE001 - shown as unreadable in the tables
-        return ""
+    for column in ("value", "limit", "unit", "margin_pct"):  # said when missing, shown as "–"
+        if column not in frame.columns:
+            _say(files, f"check.csv: no column {column} (a table of another schema): shown as –")
+            frame[column] = math.nan if column != "unit" else ""
     ok = frame["ok"].astype(str).str.lower() == "true"
     failed = frame[~ok]
     drive = _row(files, "drive.csv")
     css = "pass" if failed.empty else "fail"
     verdict = (f"PASS: all {len(frame)} constraints met" if failed.empty
                else f"FAIL: {len(failed)} of {len(frame)} constraints not met")  # fmt: skip
-    tight = frame.sort_values("margin_pct").head(4) if "margin_pct" in frame else frame.head(0)
+    margins = frame.assign(margin_pct=frame["margin_pct"].map(_number))
+    tight = margins.sort_values("margin_pct", na_position="last").head(4)
     rows = [(html.escape(str(r.constraint)), f"{_fmt(r.value)} {html.escape(str(r.unit))} (limit {_fmt(r.limit)}, "
              f"margin {_pct(r.margin_pct)})") for r in tight.itertuples()]  # fmt: skip
     shaft = [
@@ -461,7 +508,8 @@ def render_report(folder: str | Path) -> Path:
         # no manifest (a folder written by hand or by an older vdesign): its regular tables and plots, said so
         names = sorted(p.name for p in folder.iterdir() if p.suffix in (".csv", ".png") and _regular(p))
         runs = [Run("(no manifest.json: every table and plot in the folder)", "", names, {})]
-    files, notes = read_listed(folder, runs)
+    listed, notes = read_listed(folder, runs)
+    files = _Files(listed)
     tables = sorted((n for n in files if n.endswith(".csv")),
                     key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))  # fmt: skip
     plots = sorted(n for n in files if n.endswith(".png"))
@@ -485,6 +533,7 @@ def render_report(folder: str | Path) -> Path:
     if others:  # drawings, studies, models: linked, not shown
         links = ", ".join(f'<a href="{html.escape(n)}">{html.escape(n)}</a>' for n in others)
         parts.append(f"<h2>Other files</h2><p>{links}</p>")
+    notes = notes + files.notes
     if notes:
         parts.append(
             '<h2>Skipped</h2><ul class="note">' + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>"

@@ -713,8 +713,13 @@ class _LazyStep:
         return getattr(self._get(), name)
 
 
-def _cached_structure(key: str | None, rebuild: Any) -> _Structure | None:
-    """The structure of a compiled library cached under ``key``, without building its symbols; else None."""
+def _cached_structure(key: str | None, rebuild: Any, sizes: tuple[int, int] | None = None) -> _Structure | None:
+    """The structure of a compiled library cached under ``key``, without building its symbols; else None.
+
+    ``sizes`` are the loop state's and the parameter vector's lengths of the setup that asks: a library whose
+    block takes other sizes (another structure under the key) is not used, nor is one whose record fails
+    :func:`vdesign.codegen.compiled`'s checks (size, hash, signature).
+    """
     from vdesign.codegen import compiled, library_meta, library_path
 
     if key is None or _compile_mode() == "never":
@@ -742,6 +747,13 @@ def _cached_structure(key: str | None, rebuild: Any) -> _Structure | None:
     except (KeyError, TypeError, ValueError):
         return None
     if fun is None or fun.size1_out(1) != structure.n_record:
+        return None
+    expected = (COMPILED_CHUNK, N_INPUTS) + (sizes or (fun.size1_in(0), fun.size1_in(2)))
+    have = (fun.size2_in(1), fun.size1_in(1), fun.size1_in(0), fun.size1_in(2))
+    if fun.n_in() != 3 or have != expected:
+        from vdesign.codegen import _warn_once
+
+        _warn_once(f"the cached library {path} takes inputs of sizes {have}, this loop {expected}: not used")
         return None
     return structure
 
@@ -893,7 +905,8 @@ def _parametric_loop(setup: SimulationSetup, n_samples: int) -> _ParamLoop | Non
         def build() -> _Structure | None:
             return _build_structure(setup, p_s, ctl_s, scale_s, dt_s, c, n_sub, c_num, skey)
 
-        structure = _cached_structure(skey, build) or build()
+        x_size = n + setup.controller.n_states + 1  # the loop state: plant, controller, last command
+        structure = _cached_structure(skey, build, (x_size, int(c_num.size))) or build()
         _remember(_STRUCTURES, key, structure)
     if structure is None:
         return None
