@@ -9,6 +9,7 @@ formulas.
 
 from __future__ import annotations
 
+import json
 import math
 import multiprocessing
 import os
@@ -449,5 +450,8 @@ def test_damaged_library_facts_mean_a_rebuild_not_a_wrong_load(fresh, monkeypatc
     facts.write_text('{"n_record": 1, "output_names": [], "power_names": []}', encoding="utf-8")
     monkeypatch.setattr(sim, "_STRUCTURES", OrderedDict())
     setup = setup_from_study(parse_study(_own_rig(), name="case"))
-    skey = sim._parametric_loop(setup, 10).structure.key
+    skey = sim._parametric_loop(setup, 10).structure.key  # facts without a build record: rebuilt
+    record = json.loads(facts.read_text(encoding="utf-8"))
+    assert record["n_record"] > 1
+    facts.write_text(json.dumps(record | {"n_record": 1}), encoding="utf-8")  # the library's record intact
     assert sim._cached_structure(skey, lambda: None) is None

@@ -32,9 +32,20 @@ StudyArg = Annotated[Path, typer.Argument(help="Study file (TOML).", show_defaul
 ForceOpt = Annotated[
     bool, typer.Option("--force", help="Run even when the work estimate is above its limit (vdesign.budget).")
 ]
+def _out_folder(text: str) -> Path:
+    """``-o/--out`` as given: an empty or blank path names no folder (it would be the working directory)."""
+    if not text.strip():
+        typer.echo(f"error: -o/--out {text!r}: an empty path names no folder (give one, e.g. -o out/run; "
+                   "-o . for the working directory)", err=True)  # fmt: skip
+        raise typer.Exit(EXIT_INPUT)
+    return Path(text)
+
+
 OutOpt = Annotated[
     Path | None,
-    typer.Option("-o", "--out", help="Output folder [default: out/<study-name>/].", show_default=False),
+    typer.Option(
+        "-o", "--out", help="Output folder [default: out/<study-name>/].", show_default=False, parser=_out_folder
+    ),
 ]
 
 PlotsOpt = Annotated[

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:  # pragma: no cover
     from vdesign.study import Study
 
-__all__ = ["PartGeometry", "part_geometry", "write_dxf", "LAYERS", "ExportError"]
+__all__ = ["PartGeometry", "part_geometry", "write_dxf", "dxf_text", "LAYERS", "ExportError"]
 
 LAYERS = ("STATOR", "ROTOR", "VANE", "PORT_PLATE", "DIMENSIONS", "TEXT")
 
@@ -162,6 +162,26 @@ def _tol(cls: str | None) -> str:
     return f" {cls}" if cls else ""
 
 
+def dxf_text(value: str) -> str:
+    """``value`` as the content of a DXF TEXT entity that CAD programs draw as written.
+
+    A TEXT string carries control codes (Autodesk, *DXF Reference*, "Control Codes and Special Characters"):
+    ``%%u`` underline, ``%%o`` overline, ``%%c`` diameter, ``%%d`` degree, ``%%p`` plus-minus, ``%%nnn`` a
+    character by number, ``^X`` a control character and ``\\U+nnnn`` a Unicode character. Every ``%`` is written as
+    ``%%%`` (the code for one percent sign), a caret as ``^`` and a space (a literal caret), and the backslash of
+    a ``\\U+`` or ``\\M+`` sequence as ``\\U+005C``, so a study name never turns into a code.
+
+    Examples
+    --------
+    >>> dxf_text("pump %%u 50% ^J")
+    'pump %%%%%%u 50%%% ^ J'
+    """
+    import re
+
+    text = value.replace("%", "%%%").replace("^", "^ ")
+    return re.sub(r"\\(?=[UuMm]\+)", r"\\U+005C", text)
+
+
 def write_dxf(study: Study, path: str | Path) -> Path:
     """Write the four part views of the study's pump to ``path`` (DXF R2013, millimetres); returns the path."""
     import ezdxf
@@ -198,7 +218,7 @@ def write_dxf(study: Study, path: str | Path) -> Path:
         d.render()
 
     def text(value: str, x: float, y: float, height: float = 2.5) -> None:
-        msp.add_text(value, height=height, dxfattribs={"layer": "TEXT"}).set_placement(
+        msp.add_text(dxf_text(value), height=height, dxfattribs={"layer": "TEXT"}).set_placement(
             (x, y), align=TextEntityAlignment.LEFT
         )
 

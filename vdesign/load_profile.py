@@ -125,7 +125,7 @@ def read_profile_csv(path: str | Path) -> ForceProfile:
     ProfileError
         For a missing column, a unit that is not time, length or force, or a value that is not a number.
     """
-    from vdesign.study import StudyError, read_csv_frame
+    from vdesign.study import StudyError, csv_line, read_csv_frame
     from vdesign.units import UnitError, to_si
 
     path = Path(path)
@@ -155,11 +155,13 @@ def read_profile_csv(path: str | Path) -> ForceProfile:
     for column, unit in ((axis_col, _CSV_AXES[axis]), (force_col, "N")):
         scale = factor(column, unit)
         parsed = []
-        for line, cell in enumerate(frame[column], start=2):
+        for row, cell in enumerate(frame[column]):
             try:
                 number = float(cell.strip())
             except ValueError:
-                raise ProfileError(f"{path.name}: line {line}, column {column!r}: {cell!r} is not a number") from None
+                raise ProfileError(
+                    f"{path.name}: line {csv_line(frame, row)}, column {column!r}: {cell!r} is not a number"
+                ) from None
             parsed.append(number * scale)
         values.append(tuple(parsed))
     return ForceProfile("time" if axis == "time" else "position", values[0], values[1])

@@ -51,6 +51,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "column_scale",
+    "csv_line",
     "MAX_EXTENDS",
     "MAX_NESTING",
     "Study",
@@ -1546,7 +1547,8 @@ def read_csv_frame(source: str | Path | IO[str], what: str) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        One ``str`` column per header field (names stripped), in file order; no index column.
+        One ``str`` column per header field (names stripped), in file order; no index column. ``attrs["lines"]``
+        holds each row's line in the file (:func:`csv_line`).
 
     Raises
     ------
@@ -1579,6 +1581,7 @@ def read_csv_frame(source: str | Path | IO[str], what: str) -> pd.DataFrame:
     reader = csv.reader(io.StringIO(text, newline=""))
     header: list[str] | None = None
     rows: list[list[str]] = []
+    lines: list[int] = []  # the file line of each data row (blank lines are skipped, not counted away)
     try:
         for fields in reader:
             if not fields or all(not f.strip() for f in fields) and len(fields) <= 1:
@@ -1592,6 +1595,7 @@ def read_csv_frame(source: str | Path | IO[str], what: str) -> pd.DataFrame:
                     "(a surplus or missing comma)"
                 )
             rows.append(fields)
+            lines.append(reader.line_num)
     except csv.Error as exc:
         raise StudyError(f"{name}: not a readable CSV at line {reader.line_num} ({exc})") from None
     if header is None:
@@ -1601,7 +1605,22 @@ def read_csv_frame(source: str | Path | IO[str], what: str) -> pd.DataFrame:
             raise StudyError(f"{name}: column {i + 1} of the header has no name")
         if column in header[:i]:
             raise StudyError(f"{name}: column {column!r} appears twice in the header")
-    return pd.DataFrame(rows, columns=header, dtype=str)
+    frame = pd.DataFrame(rows, columns=header, dtype=str)
+    frame.attrs["lines"] = lines
+    return frame
+
+
+def csv_line(frame: pd.DataFrame, row: int) -> int:
+    """The file line of data row ``row`` (from 0) of a :func:`read_csv_frame` table: blank lines counted.
+
+    Examples
+    --------
+    >>> import io
+    >>> csv_line(read_csv_frame(io.StringIO("a\\n\\n1\\n\\n2\\n"), "table"), 1)
+    5
+    """
+    lines = frame.attrs.get("lines")
+    return int(lines[row]) if lines is not None and 0 <= row < len(lines) else row + 2
 
 
 def column_scale(column: str, unit: str, what: str) -> float | None:

@@ -274,7 +274,7 @@ def load_log(
         if name in seen:
             raise DataError(f"column {name!r} is named twice (time, inputs and outputs must differ)")
         seen.add(name)
-    from vdesign.study import StudyError, column_scale, read_csv_frame
+    from vdesign.study import StudyError, column_scale, csv_line, read_csv_frame
 
     try:  # a folder, a binary file, a BOM, a row with a surplus or missing field: one reader for every input CSV
         frame = read_csv_frame(path if isinstance(path, str | Path) else path, "log")
@@ -293,13 +293,16 @@ def load_log(
         if bad_text.any():
             row = int(np.flatnonzero(bad_text.to_numpy())[0])
             raise DataError(
-                f"{where}column {name!r} has non-numeric value {text.iloc[row]!r} at row {row} (file line {row + 2})"
+                f"{where}column {name!r} has non-numeric value {text.iloc[row]!r} at row {row} "
+                f"(file line {csv_line(frame, row)})"
             )
         arr = numeric.to_numpy(dtype=float)
         bad = ~np.isfinite(arr)
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
-            raise DataError(f"{where}column {name!r} is NaN, infinite or empty at row {row} (file line {row + 2})")
+            raise DataError(
+                f"{where}column {name!r} is NaN, infinite or empty at row {row} (file line {csv_line(frame, row)})"
+            )
         values[name] = arr
     try:
         scale = column_scale(time_column, "s", f"{where}time column")
@@ -313,7 +316,9 @@ def load_log(
     steps = np.diff(time)
     if np.any(steps <= 0):
         row = int(np.flatnonzero(steps <= 0)[0]) + 1
-        raise DataError(f"{where}time column {time_column!r} does not increase at row {row} (file line {row + 2})")
+        raise DataError(
+            f"{where}time column {time_column!r} does not increase at row {row} (file line {csv_line(frame, row)})"
+        )
     # differences of logged times carry the log's decimal rounding (0.0010000000000000009): the sample time is
     # the median step to 12 significant digits, far inside the uniformity tolerance checked below
     dt = float(f"{float(np.median(steps)):.12g}")
@@ -322,7 +327,7 @@ def load_log(
         row = int(np.flatnonzero(dev)[0]) + 1
         raise DataError(
             f"{where}time column {time_column!r} is not uniform: step {steps[row - 1]:.6g} s at row {row} "
-            f"(file line {row + 2}) differs from the sample time {dt:.6g} s"
+            f"(file line {csv_line(frame, row)}) differs from the sample time {dt:.6g} s"
         )
     u, y = check_io_arrays(
         np.column_stack([values[n] for n in inputs]),
