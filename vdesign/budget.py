@@ -242,8 +242,8 @@ def _states(study: Any) -> int:
             path = Path(plant.model)
             if not path.is_absolute() and study.source:
                 path = Path(study.source).parent / path
-            try:
-                matrix = tomllib.loads(path.read_text(encoding="utf-8")).get("A")
+            try:  # a regular file only: a FIFO would block the read (the plant builder names it)
+                matrix = tomllib.loads(path.read_text(encoding="utf-8")).get("A") if path.is_file() else None
             except (OSError, ValueError, RecursionError):  # not text, not TOML, nested too deep
                 matrix = None  # the plant builder reports the file; the estimate takes a 10th-order model
         n = len(matrix) if isinstance(matrix, list) else 10
@@ -411,12 +411,14 @@ def estimate_identify(path: str | Path, method: str, study: Any = None) -> Estim
     from vdesign.identify.data import default_horizon
 
     path = Path(path)
-    try:
-        rows = count_rows(path) if path.is_file() else 0
-        with open(path, "rb") as handle:
-            columns = max(handle.readline(2**16).count(b",") + 1, 2) if rows else 2
-    except OSError:
-        rows, columns = 0, 2
+    rows, columns = 0, 2
+    if path.is_file():  # a regular file only: a FIFO or device would block the open (the reader names it)
+        try:
+            rows = count_rows(path)
+            with open(path, "rb") as handle:
+                columns = max(handle.readline(2**16).count(b",") + 1, 2)
+        except OSError:
+            rows, columns = 0, 2
     keys = f"the rows of {path.name}"
     if method == "pem":
         what = f"prediction-error fits of {rows} samples"

@@ -910,8 +910,8 @@ def identify(
                 method,
                 study,
                 order=int(order) if order.isdigit() else "auto",
-                inputs=[c.strip() for c in inputs.split(",")] if inputs else None,
-                outputs=[c.strip() for c in outputs.split(",")] if outputs else None,
+                inputs=_columns_option("--inputs", inputs),
+                outputs=_columns_option("--outputs", outputs),
                 integrating=integrating,
             )
             failures = result.failures()
@@ -925,6 +925,16 @@ def identify(
         typer.echo(f"wrote {run.folder}")
         if failures:
             raise _fail(f"the fit failed, model.toml not written: {'; '.join(failures)}", EXIT_FAILED)
+
+
+def _columns_option(flag: str, text: str | None) -> list[str] | None:
+    """A comma-separated column list as given; an empty name (``--inputs ""``, ``a,,b``) names no column."""
+    if text is None:
+        return None
+    names = [c.strip() for c in text.split(",")]
+    if not all(names):
+        raise _fail(f"{flag} {text!r}: an empty column name (give the log's columns, comma separated)")
+    return names
 
 
 @app.command()

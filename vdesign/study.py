@@ -452,6 +452,14 @@ class CylinderSection(_Section):
     stop_stiffness: Q("N/m", "positive") = 1.0e7  # type: ignore[valid-type]
     stop_damping: Q("N*s/m", ">=0") = 1.0e4  # type: ignore[valid-type]
 
+    @model_validator(mode="after")
+    def _rod_inside_bore(self) -> CylinderSection:
+        if self.bore is not None and self.rod >= self.bore:
+            raise ValueError(
+                f"rod: the rod ({self.rod * 1e3:g} mm) must be smaller than the bore ({self.bore * 1e3:g} mm)"
+            )
+        return self
+
 
 class LoadProfileSection(_Section):
     """``[[load.profile]]``: a load force over time or position (:mod:`vdesign.load_profile`), positive opposing

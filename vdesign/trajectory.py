@@ -170,7 +170,8 @@ def _read_csv(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
 
     path = Path(traj.file or "")
     if not path.is_file():
-        raise TrajectoryError(f"trajectory.file: no such file {str(path)!r}")
+        what = "not a regular file" if path.exists() else "no such file"
+        raise TrajectoryError(f"trajectory.file: {what} {str(path)!r}")
     try:
         frame = read_csv_frame(path, "trajectory file")
     except StudyError as exc:
@@ -207,6 +208,20 @@ def _read_csv(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     if time.size < 2 or not np.all(np.diff(time) > 0) or not np.all(np.isfinite(value)):
         raise TrajectoryError(f"trajectory.file: {path.name} needs increasing times and finite values")
     return time, value
+
+
+def _covers(traj: Trajectory, time: np.ndarray, t: np.ndarray) -> None:
+    """Refuse sample times outside the recording by more than its own largest step: a reference is never held
+    at its first or last value where the file says nothing."""
+    if t.size == 0:
+        return
+    step = float(np.max(np.diff(time)))
+    if float(np.max(t)) > time[-1] + step or float(np.min(t)) < time[0] - step:
+        name = Path(traj.file or "").name
+        raise TrajectoryError(
+            f"trajectory.duration: the run samples {float(np.min(t)):g} to {float(np.max(t)):g} s, the recording "
+            f"{name} covers {time[0]:g} to {time[-1]:g} s (shorten the duration or extend the file)"
+        )
 
 
 #: Share of a recorded reference's power (its mean removed) below the frequency that stands for its fastest
@@ -302,6 +317,7 @@ def _velocity_samples(traj: Trajectory, t: np.ndarray) -> ReferenceSamples:
     grid = np.linspace(0.0, end, n)
     if traj.kind == "csv":  # the file's own samples, interpolated
         time, value = _read_csv(traj)
+        _covers(traj, time, t)
         vg = np.interp(grid, time, value)
     else:
         vg = _signal(traj, grid).position
@@ -354,6 +370,7 @@ def _signal(traj: Trajectory, t: np.ndarray) -> ReferenceSamples:
         return _faded(traj, tau, signal)
     if traj.kind == "csv":
         time, value = _read_csv(traj)
+        _covers(traj, time, t)
         x = np.interp(t, time, value)
         if t.size < 8:
             return ReferenceSamples(x, zeros, zeros.copy(), zeros.copy())
