@@ -684,6 +684,11 @@ class TrajectorySection(_Section):
             raise ValueError("csv trajectory needs file and column")
         if self.type == "ramp" and not self.rise_time > 0.0:
             raise ValueError("rise_time: a ramp needs its duration (a positive rise_time)")
+        if self.duration is not None and self.type != "csv" and self.start >= self.duration:
+            raise ValueError(
+                f"start: the reference starts at {self.start:g} s, not before the end of the run (duration "
+                f"{self.duration:g} s): the run would track its offset only"
+            )
         return self
 
 

@@ -180,6 +180,8 @@ def _read_csv(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     for key, name in (("trajectory.column", traj.column), ("trajectory.time_column", traj.time_column)):
         if name not in frame.columns:
             raise TrajectoryError(f"{key}: no column {name!r} in {path.name} (columns: {', '.join(frame.columns)})")
+    if traj.column == traj.time_column:
+        raise TrajectoryError(f"trajectory.column: {traj.column!r} is also the time column (trajectory.time_column)")
     si = "m/s" if traj.quantity == "velocity" else "m"
     try:
         time_scale = column_scale(traj.time_column, "s", f"trajectory.time_column: {path.name}: column")
