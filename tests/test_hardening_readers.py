@@ -266,3 +266,38 @@ def test_dxf_text_of_a_name_is_drawn_as_written(tmp_path, name):
     title = next(t for t in texts if t.startswith("vdesign  "))
     decoded = title.replace("\\U+005C", "\\")  # the escaped backslash of \U+ and \M+ (ezdxf keeps \U+ codes)
     assert decoded.startswith(f"vdesign  {name}  vane pump")
+
+
+# ------------------------------------------------------------------- found by the adversarial pass
+@pytest.mark.parametrize("end", [0.5, 1.0, 1.9])
+def test_a_recording_shorter_than_the_run_is_refused_not_held_at_its_last_value(tmp_path, end):
+    path = _sine_csv(tmp_path / "ref.csv", "s", "position_mm", 1e-3, 1.0, end)
+    traj = Trajectory(kind="csv", file=str(path), column="position_mm", duration=2.0, bandwidth=5.0)
+    with pytest.raises(TrajectoryError, match="covers 0 to"):
+        sample(traj, np.arange(2000) / 1000.0)
+    sample(traj, np.arange(int(end * 1000)) / 1000.0)  # inside the recording: fine
+
+
+@pytest.mark.parametrize(("rod", "bore"), [("30 mm", "19 mm"), ("19 mm", "19 mm"), ("0.1 m", "80 mm")])
+def test_a_rod_not_inside_the_bore_is_refused(rod, bore):
+    with pytest.raises(StudyError, match="must be smaller than the bore"):
+        parse_study({"cylinder": {"bore": bore, "rod": rod}})
+
+
+@pytest.mark.parametrize(("start", "duration"), [("5 s", "5 s"), ("10 s", "5 s")])
+def test_a_reference_that_starts_after_the_run_is_refused(start, duration):
+    with pytest.raises(StudyError, match="not before the end of the run"):
+        parse_study({"trajectory": {"amplitude": "1 mm", "frequency": "1 Hz", "start": start, "duration": duration}})
+
+
+def test_identify_refuses_a_fifo_and_empty_column_names_at_once(tmp_path):
+    import os
+
+    os.mkfifo(tmp_path / "log.csv")
+    result = runner.invoke(app, ["identify", str(tmp_path / "log.csv"), "--method", "subspace", "-o",
+                                 str(tmp_path / "out")])  # fmt: skip
+    assert result.exit_code == 2 and "not a regular file" in result.output
+    (tmp_path / "ok.csv").write_text("time_s,u_V,y_mm\n0,1,0\n0.001,2,1\n")
+    for names in ("", "u_V,,y_mm", " "):
+        result = runner.invoke(app, ["identify", str(tmp_path / "ok.csv"), "--method", "subspace", "--inputs", names])
+        assert result.exit_code == 2 and "empty column name" in result.output

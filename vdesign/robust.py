@@ -478,6 +478,7 @@ class RobustResult:
             self.notes.append(f"sensitivity: not computed: {usable} evaluated samples; {rbd_fast_reach(usable)}")
             return pd.DataFrame(records, columns=columns)
         constant: list[str] = []
+        unsure: dict[int, list[str]] = {}  # outputs without a confidence, by their count of evaluated samples
         for output in self.outputs(frame):
             y = frame[output].to_numpy(dtype=float)
             finite = np.isfinite(y)
@@ -505,11 +506,15 @@ class RobustResult:
                         self.notes.append(f"{output}: not computed: {n} samples; {rbd_fast_reach(n)}")
                         continue
                     if n < RBD_MIN_CONFIDENCE_SAMPLES:
-                        self.notes.append(f"{output}: S1_conf not computed: {n} samples; {rbd_fast_reach(n)}")
+                        unsure.setdefault(n, []).append(output)
                     for path, s1, conf in zip(spec.paths, *_rbd_fast(X[finite], y[finite], self.plan.seed),
                                               strict=True):  # fmt: skip
                         records.append({"output": output, "input": path, "method": "rbd-fast", "S1": s1,
                                         "S1_conf": conf, "ST": math.nan, "ST_conf": math.nan})  # fmt: skip
+        for n, names in unsure.items():
+            more = ", ..." if len(names) > 1 else ""
+            self.notes.append(f"sensitivity: S1_conf not computed for {len(names)} output(s) of {n} evaluated "
+                              f"samples ({names[0]}{more}): {rbd_fast_reach(n)}")  # fmt: skip
         if constant:
             self.notes.append(f"no sensitivity of what does not vary over the samples: {', '.join(constant)}")
         return pd.DataFrame(records, columns=columns)
