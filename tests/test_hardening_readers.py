@@ -301,3 +301,29 @@ def test_identify_refuses_a_fifo_and_empty_column_names_at_once(tmp_path):
     for names in ("", "u_V,,y_mm", " "):
         result = runner.invoke(app, ["identify", str(tmp_path / "ok.csv"), "--method", "subspace", "--inputs", names])
         assert result.exit_code == 2 and "empty column name" in result.output
+
+
+@pytest.mark.parametrize(("header", "cell", "key", "si"), [
+    ("pump.speed_rpm", "1500", "pump.speed", 1500 * 2 * math.pi / 60),  # 1 rpm = 2 pi / 60 rad/s
+    ("pump.tip_clearance_um", "12", "pump.tip_clearance", 12e-6),
+    ("requirements.max_pressure_bar", "20", "requirements.max_pressure", 20e5),  # 1 bar = 1e5 Pa
+    ("load.mass_g", "500", "load.mass", 0.5),
+])  # fmt: skip
+def test_cases_columns_named_as_sweep_csv_names_them_are_read_in_their_suffix_unit(tmp_path, header, cell, key, si):
+    from vdesign.design.sweep import apply_inputs, case_points
+
+    (tmp_path / "cases.csv").write_text(f"{header}\n{cell}\n")
+    base = {"pump": {"speed": "1750 rpm"}}
+    (point,) = case_points(base, tmp_path / "cases.csv")
+    assert point.inputs[0][0] == key
+    section, name = key.split(".")
+    study = parse_study(apply_inputs(base, point.inputs))
+    assert getattr(getattr(study, section), name) == pytest.approx(si)
+
+
+def test_a_cases_suffix_of_another_dimension_is_refused(tmp_path):
+    from vdesign.design.sweep import case_points
+
+    (tmp_path / "cases.csv").write_text("pump.speed_kg\n3\n")
+    with pytest.raises(ValueError, match="is not an angular speed"):
+        case_points({}, tmp_path / "cases.csv")

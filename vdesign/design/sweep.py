@@ -147,6 +147,8 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
             text, unit = text.strip(), unit.strip()
         if "." not in text:
             raise ValueError(f"{path}: column {header!r} is not a dotted study key like 'requirements.frequency [Hz]'")
+        if not unit:  # sweep.csv's own input columns: the unit as the name's suffix (requirements.bore_mm)
+            text, unit = _suffixed_key(text, f"{path}: column {header!r}")
         columns.append((header, text, unit))
     points = []
     seen: dict[str, int] = {}
@@ -160,6 +162,49 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
         inputs_t = tuple(inputs)
         points.append(Point(int(index), inputs_t, _distinct_key(base, inputs_t, seen)))
     return points
+
+
+def _is_key(path: str) -> bool:
+    """True when ``path`` names a field of the study schema (by the names a study file writes)."""
+    from pydantic import BaseModel
+
+    from vdesign.study import Study
+
+    model: Any = Study
+    for depth, part in enumerate(path.split(".")):
+        fields = {info.alias or name: info for name, info in model.model_fields.items()}
+        if part not in fields:
+            return False
+        if depth < len(path.split(".")) - 1:
+            nested = [a for a in getattr(fields[part].annotation, "__args__", (fields[part].annotation,))
+                      if isinstance(a, type) and issubclass(a, BaseModel)]  # fmt: skip
+            if not nested:
+                return False
+            model = nested[0]
+    return True
+
+
+def _suffixed_key(key: str, where: str) -> tuple[str, str]:
+    """``(key, "")`` for a study key; ``("requirements.bore", "mm")`` for ``requirements.bore_mm``, the column
+    name sweep.csv writes (the unit the name's suffix, ``_`` for ``/``); a suffix that is no unit of the key's
+    dimension is refused."""
+    from vdesign.units import UnitError, format_unit_hint, to_si
+
+    if _is_key(key) or "_" not in key.rsplit(".", 1)[-1]:
+        return key, ""
+    section, name = key.rsplit(".", 1)
+    parts = name.split("_")
+    for i in range(len(parts) - 1, 0, -1):
+        base, suffix = f"{section}.{'_'.join(parts[:i])}", "/".join(parts[i:])
+        si = _field_si_unit(base) if _is_key(base) else None
+        if si is None:
+            continue
+        try:
+            to_si(f"1 {suffix}", si)
+        except UnitError:
+            raise ValueError(f"{where}: the suffix {suffix!r} of {base} is not {format_unit_hint(si)}") from None
+        return base, suffix
+    return key, ""
 
 
 def _cell_value(cell: str, unit: str) -> Any:
