@@ -155,11 +155,13 @@ def test_a_log_name_with_newlines_and_quotes_stays_one_toml_string(tmp_path):
     for k in range(1, n):  # a first-order system y+ = 0.9 y + 0.1 u, and measurement noise
         y[k] = 0.9 * y[k - 1] + 0.1 * u[k - 1]
     name = 'a"\n[pump]\nspeed = 1\n.csv'
-    frame = pd.DataFrame({"time_s": np.arange(n) * 1e-3, "u_V": u, "y_mm": y + 1e-3 * rng.standard_normal(n)})
+    column = 'y_mm"\n[load]\nmass = 1'  # a quoted CSV header may hold newlines too
+    frame = pd.DataFrame({"time_s": np.arange(n) * 1e-3, "u_V": u, column: y + 1e-3 * rng.standard_normal(n)})
     frame.to_csv(tmp_path / name, index=False)
     result = run_identify(tmp_path / name, "subspace", order=1)
     document = tomllib.loads(result.model_toml())
-    assert "pump" not in document and set(document) >= {"A", "B", "C", "D"}
+    assert "pump" not in document and "load" not in document and set(document) >= {"A", "B", "C", "D"}
+    assert column in document["outputs"]
     assert result.ok, result.failures()
 
 

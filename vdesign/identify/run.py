@@ -173,7 +173,7 @@ class IdentifyResult:
             return self.pem.to_toml()
         assert self.subspace is not None
         s = self.subspace
-        fits = ", ".join(f"{n} {f:.2f} %" for n, f in zip(self.output_names, self.fit_pct, strict=True))
+        fits = ", ".join(f"{toml_string(n)} {f:.2f} %" for n, f in zip(self.output_names, self.fit_pct, strict=True))
         comments = [
             "# Innovations model x+ = A x + B (u - u_offset) + K e, y = C x + D (u - u_offset) + y_offset + e",
             f"# identified by vdesign identify --method subspace from {toml_string(Path(self.data_path).name)}",
