@@ -329,3 +329,13 @@ def test_a_cases_suffix_of_another_dimension_is_refused(tmp_path):
     (tmp_path / "cases.csv").write_text("pump.speed_kg\n3\n")
     with pytest.raises(ValueError, match="is not an angular speed"):
         case_points({}, tmp_path / "cases.csv")
+
+
+@pytest.mark.parametrize("blank", [0, 2])
+def test_cases_errors_name_the_files_own_line(tmp_path, blank):
+    from vdesign.design.sweep import case_points
+
+    gap = "\n" * blank
+    (tmp_path / "cases.csv").write_text(f"pump.speed [rpm],load.mass [kg]\n{gap}1500,2\n{gap}1600,\n")
+    with pytest.raises(ValueError, match=f"row {1 + 2 * (blank + 1)} has no value"):
+        case_points({}, tmp_path / "cases.csv")

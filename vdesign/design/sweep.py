@@ -132,7 +132,7 @@ def grid_points(base: dict[str, Any], axes: dict[str, Any]) -> list[Point]:
 
 def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
     """One point per row of a cases CSV whose headers are dotted keys, units in brackets: ``key [Hz]``."""
-    from vdesign.study import read_csv_frame
+    from vdesign.study import csv_line, read_csv_frame
 
     path = Path(path)
     frame = read_csv_frame(path, "cases file")  # every row as many fields as the header, named by line
@@ -157,7 +157,7 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
         for header, key, unit in columns:
             cell = str(row[header]).strip()
             if cell == "":
-                raise ValueError(f"{path}: row {int(index) + 2} has no value for {header!r}")
+                raise ValueError(f"{path}: row {csv_line(frame, int(index))} has no value for {header!r}")
             inputs.append((key, _cell_value(cell, unit)))
         inputs_t = tuple(inputs)
         points.append(Point(int(index), inputs_t, _distinct_key(base, inputs_t, seen)))
@@ -954,7 +954,10 @@ def plan_sweep(study: Any, cases: str | Path | None = None) -> SweepPlan:
     except StudyError as exc:
         if cases_path is None or chain:
             raise
-        raise StudyError(f"{cases_path}: row 2 (the first case): {exc}") from None  # the file and row to fix
+        from vdesign.study import csv_line, read_csv_frame
+
+        line = csv_line(read_csv_frame(cases_path, "cases file"), 0)  # the file's own line: blank lines count
+        raise StudyError(f"{cases_path}: row {line} (the first case): {exc}") from None  # the file and row to fix
     objectives = tuple(spec.objectives) if spec else ()
     if not chain:
         builders = [
