@@ -271,10 +271,12 @@ def _substeps(study: Any, samples: int, states: int) -> int:
     if samples * given * states / STATE_STEPS_PER_SECOND > MAX_SECONDS:
         return given
     try:
-        from vdesign.assemble import setup_from_study
+        from vdesign.assemble import plant_from_study
         from vdesign.simulate import predicted_substeps
 
-        return max(int(study.simulation.substeps), predicted_substeps(setup_from_study(study)))
+        plant, params = plant_from_study(study)  # the plant only: no controller synthesis, no reference
+        sim = study.simulation
+        return predicted_substeps(plant, params, float(sim.control_rate), given, sim.integrator)
     except (StudyError, ValueError):  # the command reports the study's own error where it runs it
         return int(study.simulation.substeps)
 

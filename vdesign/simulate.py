@@ -626,15 +626,17 @@ def rk_substeps(setup: SimulationSetup, stiffness: float) -> int:
     return max(setup.substeps, int(math.ceil(dt * stiffness / bound)))
 
 
-def predicted_substeps(setup: SimulationSetup) -> int:
-    """The RK4 sub-steps per control period :func:`simulate` will take on ``setup`` (``setup.substeps`` for the
-    variable-step integrators, whose own step count is bounded per sample), found before any loop is built."""
-    if setup.integrator != "rk" or getattr(setup.plant, "update", None) is not None:
-        return int(setup.substeps)
-    p = setup.params
-    x0 = np.asarray(setup.plant.initial_state(p), dtype=float)
-    scale = np.asarray(setup.plant.state_scale(p), dtype=float)
-    return rk_substeps(setup, _stiffness(setup.plant, p, x0, scale))
+def predicted_substeps(plant: Plant, params: Any, control_rate: float, substeps: int, integrator: str = "rk") -> int:
+    """The RK4 sub-steps per control period :func:`simulate` will take on ``plant`` (the rule of
+    :func:`rk_substeps` on the same stiffness probes), found from the plant alone before any loop is built;
+    ``substeps`` for the variable-step integrators and discrete plants, whose step count is bounded per sample."""
+    if integrator != "rk" or getattr(plant, "update", None) is not None:
+        return int(substeps)
+    x0 = np.asarray(plant.initial_state(params), dtype=float)
+    scale = np.asarray(plant.state_scale(params), dtype=float)
+    dt = 1.0 / control_rate
+    bound = float(plant.step_bound(params)) if plant.step_bound is not None else 1.0
+    return max(int(substeps), int(math.ceil(dt * _stiffness(plant, params, x0, scale) / bound)))
 
 
 # --------------------------------------------------------------------------- parametrised and compiled loop
