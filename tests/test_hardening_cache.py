@@ -108,9 +108,7 @@ def _garbage_with_forged_record(lib: Path, other: Path) -> None:
 
 
 @needs_cc
-@pytest.mark.parametrize(
-    "damage", [_truncate, _same_size_other_bytes, _record_lost, _other_structure]
-)
+@pytest.mark.parametrize("damage", [_truncate, _same_size_other_bytes, _record_lost, _other_structure])
 def test_a_damaged_library_is_rebuilt_and_the_run_matches_a_fresh_build(cache, monkeypatch, tmp_path, damage):
     # another structure (a second-order stator adds two states) built in its own cache, to copy from
     monkeypatch.setenv("VDESIGN_CACHE", str(tmp_path / "other"))

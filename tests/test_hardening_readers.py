@@ -125,8 +125,10 @@ def test_a_recorded_reference_obeys_the_sampling_rule_a_sine_obeys(tmp_path, f, 
 
     path = _sine_csv(tmp_path / "ref.csv", "s", "position_mm", 1e-3, f, 4.0)
     study = parse_study(_own_rig_csv(path, rate), name="rec")
-    sine = parse_study(_own_rig_csv(path, rate) | {"trajectory": {"type": "sine", "amplitude": "5 mm",
-                                                                  "frequency": f"{f} Hz", "duration": "4 s"}})
+    sine = parse_study(
+        _own_rig_csv(path, rate)
+        | {"trajectory": {"type": "sine", "amplitude": "5 mm", "frequency": f"{f} Hz", "duration": "4 s"}}
+    )
     for case in (study, sine):
         if refused:
             with pytest.raises(StudyError, match="control samples per period"):

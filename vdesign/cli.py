@@ -32,6 +32,8 @@ StudyArg = Annotated[Path, typer.Argument(help="Study file (TOML).", show_defaul
 ForceOpt = Annotated[
     bool, typer.Option("--force", help="Run even when the work estimate is above its limit (vdesign.budget).")
 ]
+
+
 def _out_folder(text: str) -> Path:
     """``-o/--out`` as given: an empty or blank path names no folder (it would be the working directory)."""
     if not text.strip():

@@ -350,7 +350,7 @@ def _damage(target: Path, full_key: str, need_meta: bool) -> str | None:
             return "does not match the SHA-256 recorded when it was built"
     except OSError as exc:
         return f"cannot be read ({exc.strerror})"
-    if need_meta and not any(k != RECORD for k in meta):
+    if need_meta and not any(k != RECORD for k in meta or {}):
         return "has no facts of its function"
     return None
 

@@ -174,7 +174,7 @@ def read_listed(folder: Path, runs: list[Run]) -> tuple[dict[str, bytes], list[s
 
 
 # ------------------------------------------------------------------------------------------------ tables
-class _Files(dict):  # type: ignore[type-arg]
+class _Files(dict[str, bytes]):
     """The listed files by name, with the notes of the tables the cards could not read as they expect."""
 
     def __init__(self, files: dict[str, bytes]) -> None:

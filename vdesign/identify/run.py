@@ -322,8 +322,7 @@ def _time_column(header: list[str], given: str | None) -> str:
                 continue
     if len(found) != 1:
         raise DataError(
-            f"the log needs one time column named time_<unit> (time_s, time_ms); it has "
-            f"{found if found else header}"
+            f"the log needs one time column named time_<unit> (time_s, time_ms); it has {found if found else header}"
         )
     return found[0]
 
