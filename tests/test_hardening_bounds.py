@@ -68,7 +68,7 @@ def test_robust_with_40_or_41_samples_completes_and_says_what_it_left_out(tmp_pa
     assert "S1_conf not computed" in result.output or "sensitivity: " in result.output
     import pandas as pd
 
-    frame = pd.read_csv(out / "sensitivity.csv")
+    frame = pd.read_csv(out / "robust_sensitivity.csv")
     assert frame["S1"].notna().all() and frame["S1_conf"].isna().all()
     resumed = runner.invoke(app, [*args, "--resume"])
     assert resumed.exit_code == 0, resumed.output

@@ -475,9 +475,9 @@ class RobustResult:
         return [c for c in names if c in frame]
 
     def sensitivity_frame(self) -> pd.DataFrame:
-        """``sensitivity.csv``: per ``output`` and ``input``, ``S1`` and ``ST`` (sobol) or ``S1`` (mc, lhs: RBD-FAST),
-        each with its ``*_conf`` (95 % bootstrap half-width); outputs that do not vary or miss samples are left
-        out and named in :attr:`notes`."""
+        """``robust_sensitivity.csv``: per ``output`` and ``input``, ``S1`` and ``ST`` (sobol) or ``S1`` (mc, lhs:
+        RBD-FAST), each with its ``*_conf`` (95 % bootstrap half-width; empty where the sample count gives none,
+        :func:`rbd_fast_reach`); outputs that do not vary or miss samples are left out and named in :attr:`notes`."""
         import pandas as pd
 
         frame = self.to_frame()
