@@ -32,9 +32,22 @@ StudyArg = Annotated[Path, typer.Argument(help="Study file (TOML).", show_defaul
 ForceOpt = Annotated[
     bool, typer.Option("--force", help="Run even when the work estimate is above its limit (vdesign.budget).")
 ]
+
+
+def _out_folder(text: str) -> Path:
+    """``-o/--out`` as given: an empty or blank path names no folder (it would be the working directory)."""
+    if not text.strip():
+        typer.echo(f"error: -o/--out {text!r}: an empty path names no folder (give one, e.g. -o out/run; "
+                   "-o . for the working directory)", err=True)  # fmt: skip
+        raise typer.Exit(EXIT_INPUT)
+    return Path(text)
+
+
 OutOpt = Annotated[
     Path | None,
-    typer.Option("-o", "--out", help="Output folder [default: out/<study-name>/].", show_default=False),
+    typer.Option(
+        "-o", "--out", help="Output folder [default: out/<study-name>/].", show_default=False, parser=_out_folder
+    ),
 ]
 
 PlotsOpt = Annotated[
@@ -668,6 +681,7 @@ def robust(
     executor: ExecutorOpt = None,
     resume: Annotated[bool, typer.Option("--resume", help="Skip samples already in the journal.")] = False,
     plots: PlotsOpt = True,
+    force: ForceOpt = False,
 ) -> None:
     """Sample the [uncertainty] inputs, check every sampled pump: yield, quantiles and sensitivities."""
     executor = _sweep_executor(executor, workers, scheduler)
@@ -688,6 +702,10 @@ def robust(
         study = load_study(study_file)
         if scheduler is None and executor in ("local", "dask"):
             workers = _cap_workers(workers)
+        from vdesign.robust import DEFAULT_SAMPLES
+
+        asked = samples or (study.uncertainty.samples if study.uncertainty is not None else None) or DEFAULT_SAMPLES
+        _budget(study, "robust-verify" if verify else "robust", force, points=asked, workers=workers)  # before the plan
         plan = plan_robust(study, samples, method, seed, verify)
         with open_run(out, study.name, "robust", study) as run:
             folder = run.folder
@@ -878,6 +896,7 @@ def identify(
     ] = False,
     out: OutOpt = None,
     plots: PlotsOpt = True,
+    force: ForceOpt = False,
 ) -> None:
     """Identify a plant from a rig log: model.toml (a study can use it), fit.csv, measured vs model plot."""
     if method not in ("pem", "subspace"):
@@ -890,23 +909,43 @@ def identify(
         from vdesign.study import load_study
 
         study = load_study(study_file) if study_file is not None else None
+        from vdesign.budget import check, estimate_identify
+
+        work = estimate_identify(data, method, study)
+        check(work, force)
+        if force and work.problems():
+            typer.echo(f"warning: --force: {'; '.join(work.problems())}", err=True)
         with open_run(out, data.stem, f"identify --method {method}", study) as run:
             result = run_identify(
                 data,
                 method,
                 study,
                 order=int(order) if order.isdigit() else "auto",
-                inputs=[c.strip() for c in inputs.split(",")] if inputs else None,
-                outputs=[c.strip() for c in outputs.split(",")] if outputs else None,
+                inputs=_columns_option("--inputs", inputs),
+                outputs=_columns_option("--outputs", outputs),
                 integrating=integrating,
             )
-            atomic_write_text(run.file("model.toml"), result.model_toml())
+            failures = result.failures()
+            if not failures:  # a failed fit is no model: its evidence (fit.csv, fit.png) is written, no model.toml
+                atomic_write_text(run.file("model.toml"), result.model_toml())
             write_csv(result.fit_frame(), run.file("fit.csv"))
             if plots:
                 result.plot(run.file("fit.png"))
-            _commit(run, extra={"data": str(data)})
+            _commit(run, extra={"data": str(data)} | ({"failures": list(failures)} if failures else {}))
         _table(f"identify ({method}): {data.name}", result.headline())
         typer.echo(f"wrote {run.folder}")
+        if failures:
+            raise _fail(f"the fit failed, model.toml not written: {'; '.join(failures)}", EXIT_FAILED)
+
+
+def _columns_option(flag: str, text: str | None) -> list[str] | None:
+    """A comma-separated column list as given; an empty name (``--inputs ""``, ``a,,b``) names no column."""
+    if text is None:
+        return None
+    names = [c.strip() for c in text.split(",")]
+    if not all(names):
+        raise _fail(f"{flag} {text!r}: an empty column name (give the log's columns, comma separated)")
+    return names
 
 
 @app.command()

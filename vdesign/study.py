@@ -50,6 +50,8 @@ if TYPE_CHECKING:
     from pydantic_core import ErrorDetails
 
 __all__ = [
+    "column_scale",
+    "csv_line",
     "MAX_EXTENDS",
     "MAX_NESTING",
     "Study",
@@ -450,6 +452,14 @@ class CylinderSection(_Section):
     stop_stiffness: Q("N/m", "positive") = 1.0e7  # type: ignore[valid-type]
     stop_damping: Q("N*s/m", ">=0") = 1.0e4  # type: ignore[valid-type]
 
+    @model_validator(mode="after")
+    def _rod_inside_bore(self) -> CylinderSection:
+        if self.bore is not None and self.rod >= self.bore:
+            raise ValueError(
+                f"rod: the rod ({self.rod * 1e3:g} mm) must be smaller than the bore ({self.bore * 1e3:g} mm)"
+            )
+        return self
+
 
 class LoadProfileSection(_Section):
     """``[[load.profile]]``: a load force over time or position (:mod:`vdesign.load_profile`), positive opposing
@@ -676,6 +686,11 @@ class TrajectorySection(_Section):
             raise ValueError("csv trajectory needs file and column")
         if self.type == "ramp" and not self.rise_time > 0.0:
             raise ValueError("rise_time: a ramp needs its duration (a positive rise_time)")
+        if self.duration is not None and self.type != "csv" and self.start >= self.duration:
+            raise ValueError(
+                f"start: the reference starts at {self.start:g} s, not before the end of the run (duration "
+                f"{self.duration:g} s): the run would track its offset only"
+            )
         return self
 
 
@@ -1345,10 +1360,15 @@ class Study(_Section):
         0.025
         """
         import copy
+        from collections.abc import Mapping
 
+        if changes is not None and not isinstance(changes, Mapping):
+            raise StudyError(f"with_changes: changes are a mapping of dotted keys, got {type(changes).__name__}")
         raw = copy.deepcopy(self.raw)
         items = list((changes or {}).items()) + [(k.replace("__", "."), v) for k, v in keys.items()]
         for path, value in items:
+            if not isinstance(path, str) or not all(path.split(".")):
+                raise StudyError(f"with_changes: {path!r} is not a dotted study key like 'load.mass'")
             parts = str(path).split(".")
             node = raw
             for depth, part in enumerate(parts[:-1]):
@@ -1445,8 +1465,15 @@ def parse_study(data: dict[str, Any], name: str | None = None, source: str | Non
     Raises
     ------
     StudyError
-        One line naming the dotted path of the first problem.
+        One line naming the dotted path of the first problem: also for a ``data`` that is no mapping, a key that
+        is no string, or tables nested deeper than :data:`MAX_NESTING`.
+
+    Notes
+    -----
+    The study keeps a deep copy of ``data`` (its ``raw``): a later edit of the caller's mapping changes neither
+    the study nor the studies :meth:`Study.with_changes` and sweeps derive from it.
     """
+    data = _own_copy(data)
     _check_misplaced(data)
     for key in data:
         field = Study.model_fields.get(key)
@@ -1471,16 +1498,43 @@ MAX_NESTING = 16
 MAX_EXTENDS = 32
 
 
+def _own_copy(data: Any) -> dict[str, Any]:
+    """A deep copy of a study mapping, checked to be one: a mapping, string keys, at most :data:`MAX_NESTING` deep."""
+    import copy
+    from collections.abc import Mapping
+
+    if not isinstance(data, Mapping):
+        raise StudyError(
+            f"a study is a mapping of sections laid out as a study file (a dict), got {type(data).__name__}"
+        )
+    if _depth(data) > MAX_NESTING:
+        raise StudyError(f"tables or arrays nested too deep (at most {MAX_NESTING} levels)")
+    stack: list[tuple[Any, str]] = [(data, "")]
+    while stack:  # every key a string, found without recursion (the depth is bounded above)
+        node, where = stack.pop()
+        if isinstance(node, Mapping):
+            for key, child in node.items():
+                if not isinstance(key, str):
+                    raise StudyError(f"{where or 'the study'}: key {key!r} ({type(key).__name__}) is not a name")
+                stack.append((child, f"{where}.{key}" if where else key))
+        elif isinstance(node, list | tuple):
+            stack.extend((child, f"{where}[{i}]") for i, child in enumerate(node))
+    try:
+        return {key: copy.deepcopy(value) for key, value in data.items()}
+    except (TypeError, copy.Error) as exc:  # an object that cannot be copied is no value of a study file
+        raise StudyError(f"a study value cannot be copied ({exc}): give strings, numbers, booleans, tables") from None
+
+
 def _depth(value: Any) -> int:
     """Nesting depth of tables and arrays (0 for a scalar), computed without recursion."""
     deepest, stack = 0, [(value, 0)]
     while stack:
         node, level = stack.pop()
-        if isinstance(node, dict | list):
+        if isinstance(node, dict | list | tuple) or hasattr(node, "items"):
             level += 1
             deepest = max(deepest, level)
             if level <= MAX_NESTING:
-                stack.extend((child, level) for child in (node.values() if isinstance(node, dict) else node))
+                stack.extend((child, level) for child in (node.values() if hasattr(node, "items") else node))
     return deepest
 
 
@@ -1533,7 +1587,8 @@ def read_csv_frame(source: str | Path | IO[str], what: str) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        One ``str`` column per header field (names stripped), in file order; no index column.
+        One ``str`` column per header field (names stripped), in file order; no index column. ``attrs["lines"]``
+        holds each row's line in the file (:func:`csv_line`).
 
     Raises
     ------
@@ -1566,6 +1621,7 @@ def read_csv_frame(source: str | Path | IO[str], what: str) -> pd.DataFrame:
     reader = csv.reader(io.StringIO(text, newline=""))
     header: list[str] | None = None
     rows: list[list[str]] = []
+    lines: list[int] = []  # the file line of each data row (blank lines are skipped, not counted away)
     try:
         for fields in reader:
             if not fields or all(not f.strip() for f in fields) and len(fields) <= 1:
@@ -1579,6 +1635,7 @@ def read_csv_frame(source: str | Path | IO[str], what: str) -> pd.DataFrame:
                     "(a surplus or missing comma)"
                 )
             rows.append(fields)
+            lines.append(reader.line_num)
     except csv.Error as exc:
         raise StudyError(f"{name}: not a readable CSV at line {reader.line_num} ({exc})") from None
     if header is None:
@@ -1588,7 +1645,79 @@ def read_csv_frame(source: str | Path | IO[str], what: str) -> pd.DataFrame:
             raise StudyError(f"{name}: column {i + 1} of the header has no name")
         if column in header[:i]:
             raise StudyError(f"{name}: column {column!r} appears twice in the header")
-    return pd.DataFrame(rows, columns=header, dtype=str)
+    frame = pd.DataFrame(rows, columns=header, dtype=str)
+    frame.attrs["lines"] = lines
+    return frame
+
+
+def csv_line(frame: pd.DataFrame, row: int) -> int:
+    """The file line of data row ``row`` (from 0) of a :func:`read_csv_frame` table: blank lines counted.
+
+    Examples
+    --------
+    >>> import io
+    >>> csv_line(read_csv_frame(io.StringIO("a\\n\\n1\\n\\n2\\n"), "table"), 1)
+    5
+    """
+    lines = frame.attrs.get("lines")
+    return int(lines[row]) if lines is not None and 0 <= row < len(lines) else row + 2
+
+
+def column_scale(column: str, unit: str, what: str) -> float | None:
+    """The factor to ``unit`` of a CSV column's unit suffix, or None for a name that carries no unit.
+
+    vdesign names columns ``<name>_<unit>`` with ``_`` for ``/`` inside the unit (``time_ms``, ``flow_L_min``,
+    ``speed_mm_s``): every reader of input CSVs takes the unit from the name through this one rule. The longest
+    suffix that parses as a unit of ``unit``'s dimension is the column's unit (``cyl_a_mm``: ``mm``).
+
+    Parameters
+    ----------
+    column : str
+        The column name.
+    unit : str
+        The SI unit the column is read into (``"s"``, ``"m"``, ``"N"``).
+    what : str
+        What the column is (``"time column"``), for the message.
+
+    Returns
+    -------
+    float or None
+        ``1 <suffix>`` in ``unit``; None when no suffix of the name is a unit at all (``signal``, ``x``).
+
+    Raises
+    ------
+    StudyError
+        When a suffix is a unit of another dimension and none is of the right one (``time_kg``, ``force_mm``).
+
+    Examples
+    --------
+    >>> column_scale("time_ms", "s", "time column"), round(column_scale("flow_L_min", "m^3/s", "flow") * 6e4, 12)
+    (0.001, 1.0)
+    >>> column_scale("signal", "s", "time column") is None
+    True
+    """
+    from vdesign.units import format_unit_hint, quantity
+
+    parts = column.split("_")
+    foreign = None
+    for i in range(1, len(parts)):
+        suffix = "/".join(parts[i:])
+        if not suffix or not all(parts[i:]):
+            continue
+        try:
+            quantity(f"1 {suffix}")
+        except UnitError:
+            continue  # not a unit at all
+        try:
+            return to_si(f"1 {suffix}", unit)
+        except UnitError:
+            foreign = foreign or suffix
+    if foreign is not None:
+        raise StudyError(
+            f"{what} {column!r}: its unit suffix {foreign!r} is not {format_unit_hint(unit)} (name it like "
+            f"{parts[0]}_{unit.replace('/', '_') or 'pct'})"
+        )
+    return None
 
 
 def _read_toml(path: Path) -> dict[str, Any]:

@@ -136,7 +136,7 @@ def grid_points(base: dict[str, Any], axes: dict[str, Any]) -> list[Point]:
 
 def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
     """One point per row of a cases CSV whose headers are dotted keys, units in brackets: ``key [Hz]``."""
-    from vdesign.study import read_csv_frame
+    from vdesign.study import csv_line, read_csv_frame
 
     path = Path(path)
     frame = read_csv_frame(path, "cases file")  # every row as many fields as the header, named by line
@@ -151,6 +151,8 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
             text, unit = text.strip(), unit.strip()
         if "." not in text:
             raise ValueError(f"{path}: column {header!r} is not a dotted study key like 'requirements.frequency [Hz]'")
+        if not unit:  # sweep.csv's own input columns: the unit as the name's suffix (requirements.bore_mm)
+            text, unit = _suffixed_key(text, f"{path}: column {header!r}")
         columns.append((header, text, unit))
     points = []
     seen: dict[str, int] = {}
@@ -159,11 +161,54 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
         for header, key, unit in columns:
             cell = str(row[header]).strip()
             if cell == "":
-                raise ValueError(f"{path}: row {int(index) + 2} has no value for {header!r}")
+                raise ValueError(f"{path}: row {csv_line(frame, int(index))} has no value for {header!r}")
             inputs.append((key, _cell_value(cell, unit)))
         inputs_t = tuple(inputs)
         points.append(Point(int(index), inputs_t, _distinct_key(base, inputs_t, seen)))
     return points
+
+
+def _is_key(path: str) -> bool:
+    """True when ``path`` names a field of the study schema (by the names a study file writes)."""
+    from pydantic import BaseModel
+
+    from vdesign.study import Study
+
+    model: Any = Study
+    for depth, part in enumerate(path.split(".")):
+        fields = {info.alias or name: info for name, info in model.model_fields.items()}
+        if part not in fields:
+            return False
+        if depth < len(path.split(".")) - 1:
+            nested = [a for a in getattr(fields[part].annotation, "__args__", (fields[part].annotation,))
+                      if isinstance(a, type) and issubclass(a, BaseModel)]  # fmt: skip
+            if not nested:
+                return False
+            model = nested[0]
+    return True
+
+
+def _suffixed_key(key: str, where: str) -> tuple[str, str]:
+    """``(key, "")`` for a study key; ``("requirements.bore", "mm")`` for ``requirements.bore_mm``, the column
+    name sweep.csv writes (the unit the name's suffix, ``_`` for ``/``); a suffix that is no unit of the key's
+    dimension is refused."""
+    from vdesign.units import UnitError, format_unit_hint, to_si
+
+    if _is_key(key) or "_" not in key.rsplit(".", 1)[-1]:
+        return key, ""
+    section, name = key.rsplit(".", 1)
+    parts = name.split("_")
+    for i in range(len(parts) - 1, 0, -1):
+        base, suffix = f"{section}.{'_'.join(parts[:i])}", "/".join(parts[i:])
+        si = _field_si_unit(base) if _is_key(base) else None
+        if si is None:
+            continue
+        try:
+            to_si(f"1 {suffix}", si)
+        except UnitError:
+            raise ValueError(f"{where}: the suffix {suffix!r} of {base} is not {format_unit_hint(si)}") from None
+        return base, suffix
+    return key, ""
 
 
 def _cell_value(cell: str, unit: str) -> Any:
@@ -1115,7 +1160,10 @@ def plan_sweep(study: Any, cases: str | Path | None = None) -> SweepPlan:
     except StudyError as exc:
         if cases_path is None or chain:
             raise
-        raise StudyError(f"{cases_path}: row 2 (the first case): {exc}") from None  # the file and row to fix
+        from vdesign.study import csv_line, read_csv_frame
+
+        line = csv_line(read_csv_frame(cases_path, "cases file"), 0)  # the file's own line: blank lines count
+        raise StudyError(f"{cases_path}: row {line} (the first case): {exc}") from None  # the file and row to fix
     objectives = tuple(spec.objectives) if spec else ()
     if not chain:
         builders = [
