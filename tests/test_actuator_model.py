@@ -190,31 +190,34 @@ def test_gravity_is_in_the_lifts_drive():
 # ------------------------------------------------------------------------------------- loads once, one sign
 @pytest.mark.parametrize("force", [500.0, 1500.0, -800.0])
 def test_load_force_moves_check_load_pressure_by_f_over_a(force):
-    """``[load] force`` F on the axis (double rod, area a): the peak load pressure is ``(S + F_c + |F|) / a`` with
-    ``S = a_d sqrt((k - m w^2)^2 + (b w)^2)`` the sine's peak (closed form), i.e. it moves by ``|F| / a``."""
+    """``[load] force`` F on the axis (double rod, area a): the peak load pressure is ``(S + |F|) / a`` with
+    ``S = a_d sqrt((k - m w^2)^2 + (b w)^2)`` the sine's peak (closed form), i.e. it moves by ``|F| / a``. Without
+    Coulomb friction, whose sign change at a reversal rings on the fluid spring, the sine's peak is the peak."""
 
     def load_pressure(extra: float) -> float:
         data = tomllib.loads(AXIS)
-        data["load"] |= {"preload": "0 N", "force": f"{extra} N"}
+        data["load"] |= {"preload": "0 N", "coulomb": "0 N", "force": f"{extra} N"}
         rows = {r.constraint: r for r in run_check(parse_study(data, name="f")).rows}
         return rows["load_pressure"].value * 1e5  # bar -> Pa
 
     a = math.pi / 4 * (0.032**2 - 0.018**2)
     w = 2 * math.pi * 1.0
-    sine = 0.02 * math.hypot(20e3 - 60.0 * w**2, 2000.0 * w) + 100.0
+    sine = 0.02 * math.hypot(20e3 - 60.0 * w**2, 2000.0 * w)
     assert load_pressure(0.0) == pytest.approx(sine / a, rel=1e-9)
     assert load_pressure(force) - load_pressure(0.0) == pytest.approx(abs(force) / a, rel=1e-9)
 
 
 def test_single_rod_load_pressure_takes_the_force_on_the_cap_side():
     """The lift pushes m g + the sine peak on the cap side against the charge on the annulus (closed form:
-    ``(F_0 + S + F_c - (p_c - p_amb)(a_a - a_b)) / a_a``)."""
-    rows = {r.constraint: r for r in run_check(_study("lift")).rows}
+    ``(F_0 + S - (p_c - p_amb)(a_a - a_b)) / a_a``; without Coulomb friction, so that no reversal rings)."""
+    data = tomllib.loads(LIFT)
+    data["load"]["coulomb"] = "0 N"
+    rows = {r.constraint: r for r in run_check(parse_study(data, name="lift")).rows}
     a_a, a_b = math.pi / 4 * 0.05**2, math.pi / 4 * (0.05**2 - 0.028**2)
     w = 2 * math.pi * 0.5
     sine = 0.02 * math.hypot(400.0 * w**2, 1500.0 * w)
     unequal = (5e5 - AMBIENT_PRESSURE) * (a_a - a_b)
-    expected = (400.0 * G + sine + 30.0 - unequal) / a_a
+    expected = (400.0 * G + sine - unequal) / a_a
     assert rows["load_pressure"].value * 1e5 == pytest.approx(expected, rel=1e-6)
     assert expected > 19e5  # gravity alone needs about 20 bar on the 50 mm bore
 

@@ -230,7 +230,8 @@ def test_hostile_inputs_exit_2_at_once(tmp_path, command, text, message):
 def _rig_toml(text: str) -> str:
     """The thesis rig (tests/rig.py) as TOML, leaving out the sections ``text`` already opens."""
     lines = []
-    for section, values in thesis({"requirements": {}}).items():
+    # charged to 5 bar as the shipped thesis studies are: filled at the atmosphere, the moving rig cavitates
+    for section, values in thesis({"requirements": {}, "cylinder": {"precharge": "5 bar"}}).items():
         if f"[{section}]" in text:
             continue
         lines.append(f"[{section}]")

@@ -382,7 +382,8 @@ def test_the_stepper_velocity_loop_compiles_as_one_parametrised_function(monkeyp
 
 def test_missed_steps_are_said_in_the_summary_and_warned(tmp_path):
     """A holding torque at the barrel torque S_1 of the study's swashplate: the static moment back-drives it, the
-    count is in summary.csv and the CLI warns (an expected failure of the drive, not of the run)."""
+    count is in summary.csv and the CLI warns. The run completes; the back-driven swashplate loses the velocity and
+    the chambers cavitate, so it fails its criteria (exit 1, not an error)."""
     import pandas as pd
 
     weak = tmp_path / "weak.toml"
@@ -391,6 +392,6 @@ def test_missed_steps_are_said_in_the_summary_and_warned(tmp_path):
         '[swashplate]\nholding_torque = "0.01 N*m"\n[trajectory]\nduration = "1.5 s"\n'
     )
     result = CliRunner().invoke(app, ["simulate", str(weak), "-o", str(tmp_path / "out")])
-    assert result.exit_code == 0, result.output
-    assert "stepper missed" in result.output
+    assert result.exit_code == 1, result.output
+    assert "stepper missed" in result.output and "simulation failed (cavitation" in result.output
     assert pd.read_csv(tmp_path / "out" / "summary.csv")["missed_steps"][0] > 0

@@ -1,4 +1,4 @@
-"""A duty with a ``[[load.profile]]`` force drives the design's load-pressure constraint (issue 11 item 3).
+"""A duty with a ``[[load.profile]]`` force drives the design's load-pressure constraint.
 
 The study is made up here (not the thesis rig, not ehss): a 30 kg press on a 12 mm, 1.5 Hz sine, ISO VG 46 at
 1500 rpm, a double-rod cylinder whose bore the design chooses in 16-40 mm, and an 800 N push step at 0.2 s that
@@ -139,10 +139,14 @@ def test_designed_pump_holds_the_sine_plus_the_step(designs):
     plain = designs[False].best
     plain_req = requirements_from_study(parse_study(_study(False), name="step_push"))
     assert plain.accepted
-    # without the step only the sine: the pressure the design holds is the sine's, and the bore is smaller
+    # without the step only the sine: at least the sine's quasi-static peak; at most the velocity reversal's
+    # a |k - m w^2| + F_c plus the Coulomb step's overshoot, which is at most the step 2 F_c (the dynamic load
+    # factor of a ramp is below 2, Biggs 1964); the bore is smaller
     plain_area = math.pi / 4.0 * (plain.point.bore**2 - ROD**2)
     sine_only = _sine_peak(MASS, VISCOUS, COULOMB, SPRING, AMPLITUDE, FREQUENCY) / plain_area
-    assert _load_pressure(plain_req, plain) == pytest.approx(sine_only, rel=1e-9)
+    w = 2.0 * math.pi * FREQUENCY
+    reversal_bound = (AMPLITUDE * abs(SPRING - MASS * w**2) + 3.0 * COULOMB) / plain_area
+    assert sine_only * (1 - 1e-9) <= _load_pressure(plain_req, plain) <= max(sine_only, reversal_bound) * (1 + 1e-9)
     assert bore > 1.2 * plain.point.bore
 
 

@@ -15,9 +15,11 @@ the same verdict on the same run.
     states no limit is not judged on pressure (the row says so). No tolerance beyond the limit: a rating is a
     bound, not a target.
 ``cavitation``
-    The lower chamber is below the vapour pressure plus the circuit's margin (``[circuit] margin``, by default
-    :data:`vdesign.hydraulics.circuit.GAS_RELEASE_MARGIN`: the pressure below which the dissolved air comes out)
-    for more than :data:`CAVITATION_FRACTION` of the window.
+    The lower chamber is below the vapour pressure plus the circuit's margin (``[circuit] cavitation_margin``, by
+    default :data:`vdesign.hydraulics.circuit.GAS_RELEASE_MARGIN`: the pressure below which the dissolved air comes
+    out), or below the atmosphere where that is lower, for more than :data:`CAVITATION_FRACTION` of the window. A
+    fluid stored under air is saturated at the atmosphere and releases none at or above it (Henry's law), so a
+    chamber resting at the atmosphere does not fail, whatever the margin a design keeps above it.
 ``chatter``
     The command reverses faster than the reference needs: a reversal is a sign change between successive
     command increments ``u_k - u_(k-1)`` of at least :data:`CHATTER_STEP` of the input limit; the run chatters
@@ -297,7 +299,9 @@ def judge(result: Any, max_pressure: float = math.nan, source: str = "") -> RunV
     if pressures and pa.size and vapour is not None:
         circuit = getattr(p, "circuit", None)
         margin = float(getattr(circuit, "margin", GAS_RELEASE_MARGIN)) if circuit is not None else GAS_RELEASE_MARGIN
-        floor = float(vapour) + margin
+        # fluid saturated with air at the atmosphere releases none at or above it (Henry's law): a chamber that
+        # rests at the atmosphere does not cavitate, whatever the margin above a high vapour pressure (water's)
+        floor = min(float(vapour) + margin, AMBIENT_PRESSURE)
         share = float(np.mean(np.minimum(pa, pb) < floor))
         low = float(min(np.min(pa), np.min(pb)))
         cav = Criterion(

@@ -1435,6 +1435,10 @@ def _format_error(error: ErrorDetails) -> str:
     message = message.strip() or f"invalid value {error.get('input')!r} ({kind})"
     if message.startswith("["):  # an item of a list field: "plant.A[0][1]: ..."
         return f"{dotted}{message}"
+    key, sep, rest = message.partition(": ")
+    model = _model_at(loc)
+    if sep and model is not None and key in _valid_keys(model):  # a section's check naming its key: "cylinder.rod"
+        return f"{dotted}.{key}: {rest}"
     return f"{dotted}: {message}"
 
 

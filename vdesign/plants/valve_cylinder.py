@@ -594,7 +594,12 @@ def jerk_input_gains(
     >>> p = thesis_params()
     >>> null = p.initial_pressure  # (p_s + p_t)/2
     >>> b_up, b_down = jerk_input_gains(0.0, null, null, p)
-    >>> round(float(b_up / b_down), 6)  # equal areas and volumes at mid-stroke, pressures at the null
+    >>> # equal areas and drops at the null: b_+/b_- = (c_a r + c_b)/(c_a + c_b r), r = exp((p_s - P)/B) the
+    >>> # supply's density over the chambers' (a fixed modulus), c_i ~ 1/V_i
+    >>> import math
+    >>> c_a, c_b = 1 / p.cylinder.volume_a0, 1 / p.cylinder.volume_b0
+    >>> r = math.exp((p.supply.pressure - null) / p.bulk_modulus)
+    >>> round(float(b_up / b_down) / ((c_a * r + c_b) / (c_a + c_b * r)), 9)
     1.0
     """
     ns = math_for(position, pressure_a, pressure_b)
