@@ -143,7 +143,16 @@ def test_help_imports_no_heavy_library(tmp_path):
 def test_simulate_without_plots_needs_no_pandas_matplotlib_or_scipy(tmp_path):
     study = tmp_path / "s.toml"
     study.write_text(
-        'name = "s"\n' + toml_text(thesis({"trajectory": {"duration": "0.05 s"}, "controller": {"type": "smc"}, "cylinder": {"precharge": "5 bar"}})),
+        'name = "s"\n'
+        + toml_text(
+            thesis(
+                {
+                    "trajectory": {"duration": "0.05 s"},
+                    "controller": {"type": "smc"},
+                    "cylinder": {"precharge": "5 bar"},
+                }
+            )
+        ),
         encoding="utf-8",
     )
     loaded = _modules_after(
@@ -165,7 +174,16 @@ def test_plots_flag_decides_the_png_and_the_manifest_lists_what_was_written(plot
 
     study = tmp_path / "s.toml"
     study.write_text(
-        'name = "s"\n' + toml_text(thesis({"trajectory": {"duration": "0.05 s"}, "controller": {"type": "smc"}, "cylinder": {"precharge": "5 bar"}})),
+        'name = "s"\n'
+        + toml_text(
+            thesis(
+                {
+                    "trajectory": {"duration": "0.05 s"},
+                    "controller": {"type": "smc"},
+                    "cylinder": {"precharge": "5 bar"},
+                }
+            )
+        ),
         encoding="utf-8",
     )
     flag = "--plots" if plots else "--no-plots"

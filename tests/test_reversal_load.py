@@ -23,8 +23,13 @@ from vdesign.study import parse_study
 
 def _req(mass: float, coulomb: float, amp: float, freq: float):
     data = {
-        "cylinder": {"bore": "20 mm", "rod": "10 mm", "stroke": "40 mm", "dead_volume_a": "2 cm^3",
-                     "dead_volume_b": "2 cm^3"},  # fmt: skip
+        "cylinder": {
+            "bore": "20 mm",
+            "rod": "10 mm",
+            "stroke": "40 mm",
+            "dead_volume_a": "2 cm^3",
+            "dead_volume_b": "2 cm^3",
+        },  # fmt: skip
         "fluid": {"preset": "iso-vg-32", "effective_bulk_modulus": "1.2 GPa"},
         "load": {"mass": f"{mass} kg", "viscous": "200 N*s/m", "coulomb": f"{coulomb} N"},
         "requirements": {"amplitude": f"{amp} m", "frequency": f"{freq} Hz", "max_pressure": "60 bar"},
