@@ -43,6 +43,8 @@ from typing import Any, NamedTuple
 import numpy as np
 import pytest
 
+from vdesign.design.verify import PREDICTED
+
 ACTUATORS = Path(__file__).resolve().parent / "data" / "actuators"
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 
@@ -60,19 +62,15 @@ MATRIX = {
     "pulling_load": "single-rod with the rod in tension (the annulus carries the load)",
 }
 
-# What the design predicts and the tolerance on its ratio to the simulated value, |predicted / simulated - 1|.
-# Drive torque: 10 %, the agreement a motor choice needs (a catalogue's next frame size is 1.5-2x the torque).
-# The others bound what the verification's tracking error (at most 10 % rms of the duty, its limit) and the
-# sampled duty move the simulated figure away from the design's closed forms of the exact sine.
+# What the design predicts and the tolerance on its ratio to the simulated value, |predicted / simulated - 1|: the
+# product's own (vdesign.design.verify.PREDICTED states each one and why; the drive's 10 % is the agreement a motor
+# choice needs), so that the matrix and verify.csv judge a prediction alike.
+_VERIFY_NAME = {"drive_peak_torque": "torque_peak", "drive_rms_torque": "torque_rms"}
 TOLERANCE = {
-    "load_pressure": 0.15,
-    "peak_pressure": 0.15,
-    "charge": 0.10,
-    "peak_flow": 0.10,
-    "drive_peak_torque": 0.10,
-    "drive_rms_torque": 0.10,
-    "natural_frequency": 0.15,
-}
+    q: PREDICTED[_VERIFY_NAME.get(q, q)][2]
+    for q in ("load_pressure", "peak_pressure", "charge", "peak_flow", "drive_peak_torque", "drive_rms_torque",
+              "natural_frequency")
+}  # fmt: skip
 QUANTITIES = tuple(TOLERANCE)
 # verify.csv's column of each prediction (in the units of UNITS)
 VERIFY_PREDICTION = {
@@ -325,63 +323,14 @@ def table(runs: list[ActuatorRun]) -> str:
 # ----------------------------------------------------------------------------------------------------- the tests
 # Checks that fail on this code for physics it does not have yet, each naming what is missing. They are strict:
 # the day the physics lands they pass, and the mark must go.
-_GRAVITY = "[load] force (gravity) is left out of design and check's load pressure and drive"
-_PULL = "[load] force (the cable's pull) is left out of design and check's load pressure and drive"
-_CREATED = "the pump moves volume, not mass, between chambers at different densities: a closed circuit gains fluid"
-_NO_PEAK = "the design predicts no peak chamber pressure (verify.csv has no prediction column for it)"
-_LOADED_SIDE = ("the design's natural frequency is the softer side's (the annulus) although the steady load (gravity, "
-                "preload) keeps the cap side loaded, whose stiffness the step response rings at both ways")  # fmt: skip
-_AIR_B = "the design's bulk modulus leaves out the entrained air at the circuit's own pressure"
-_SINGLE_ROD_SPIKES = ("the single-rod circuit's pilot-operated checks switch with pressure spikes the design's load "
-                      "pressure and drive leave out")  # fmt: skip
-_CHATTER = "the entrained air stiffens as the pump creates fluid (no precompression loss): the loop chatters"
-_OVERRUN = "an overrunning load takes both chambers to vapour pressure (one load model, one sign; mass conserved)"
-_POCV_RINGING = (
-    "when the squeeze releases, the pilot-operated checks switch back and forth (chambers alternate 35-49 bar, "
-    "shaft power +-1 kW); the drive also leaves the [[load.profile]] force out"
+_AIR_RINGING = (
+    "the 0.8 % air-laden oil at the design's 1.6 bar charge (f_h 12 Hz) makes the loop lag after each reversal "
+    "and overspeed 8 % to catch up: the shaft peaks 11 % over the drive of the demanded sine"
 )
-_REVERSAL = "the sine's closed-form peak load pressure misses the loop's transient at each velocity reversal (+45 %)"
-_ANNULUS_FLOW = "the predicted peak flow is the cap side's a A_a w whatever side is loaded (the pump carries A_b v)"
 
 KNOWN_MISSING: dict[tuple[str, str], str] = {
-    ("spring_eha_3hz", "outcome"): _SINGLE_ROD_SPIKES,
-    ("charged_air", "outcome"): _CHATTER,
-    ("aiding_load", "outcome"): _OVERRUN,
-    ("vertical_lift", "load_pressure"): _GRAVITY,
-    ("vertical_lift", "drive_peak_torque"): _GRAVITY,
-    ("vertical_lift", "drive_rms_torque"): _GRAVITY,
-    ("vertical_lift", "natural_frequency"): _LOADED_SIDE,
-    ("robot_knee", "charge"): _CREATED,
-    ("spring_eha_3hz", "load_pressure"): _SINGLE_ROD_SPIKES,
-    ("spring_eha_3hz", "drive_peak_torque"): _SINGLE_ROD_SPIKES,
-    ("spring_eha_3hz", "drive_rms_torque"): _SINGLE_ROD_SPIKES,
-    ("spring_eha_3hz", "natural_frequency"): _LOADED_SIDE,
-    ("charged_air", "load_pressure"): _CREATED,
-    ("charged_air", "charge"): _CREATED,
-    ("charged_air", "peak_flow"): _CREATED,
-    ("charged_air", "drive_peak_torque"): _CREATED,
-    ("charged_air", "natural_frequency"): _AIR_B,
-    ("water_press", "load_pressure"): _POCV_RINGING,
-    ("water_press", "charge"): _POCV_RINGING,
-    ("water_press", "drive_peak_torque"): _POCV_RINGING,
-    ("water_press", "drive_rms_torque"): _POCV_RINGING,
-    ("piston_lift", "load_pressure"): _GRAVITY,
-    ("piston_lift", "drive_peak_torque"): _GRAVITY,
-    ("piston_lift", "drive_rms_torque"): _GRAVITY,
-    ("piston_lift", "natural_frequency"): _LOADED_SIDE,
-    ("long_stroke_slow", "charge"): _CREATED,
-    ("small_fast", "load_pressure"): _REVERSAL,
-    ("small_fast", "charge"): _CREATED,
-    ("aiding_load", "load_pressure"): _OVERRUN,
-    ("aiding_load", "charge"): _OVERRUN,
-    ("aiding_load", "drive_peak_torque"): _OVERRUN,
-    ("aiding_load", "drive_rms_torque"): _OVERRUN,
-    ("pulling_load", "load_pressure"): _PULL,
-    ("pulling_load", "peak_flow"): _ANNULUS_FLOW,
-    ("pulling_load", "drive_peak_torque"): _PULL,
-    ("pulling_load", "drive_rms_torque"): _PULL,
-} | {(name, "peak_pressure"): _NO_PEAK for name in MATRIX}
-KNOWN_MISSING |= {(name, "verify_columns"): "verify.csv has no prediction columns" for name in MATRIX}
+    ("charged_air", "drive_peak_torque"): _AIR_RINGING,
+}
 
 
 def _case(name: str, what: str) -> Any:

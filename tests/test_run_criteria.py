@@ -181,8 +181,8 @@ def test_the_stator_short_of_its_travel_is_not_at_it() -> None:
 def test_linearised_natural_frequency_is_the_closed_form_at_the_state(
     bore: float, mass: float, modulus: float, viscous: float
 ) -> None:
-    # a closed double-rod circuit without leakage: the 4-state linearisation has eigenvalues 0, 0 and the roots of
-    # s^2 + (b/m) s + w_h^2, so |lambda| = w_h = sqrt(B a^2 / m (1/Va + 1/Vb)) at the state's volumes exactly
+    # a closed double-rod circuit without leakage: the mass on its two fluid columns, w_h = sqrt(B a^2 / m
+    # (1/Va + 1/Vb)) at the state's volumes exactly (Merritt 1967, sec. 5.2), whatever the viscous damping
     from vdesign.design.verify import linearised_natural_frequency
     from vdesign.hydraulics.stator import Stator
     from vdesign.plants.pump_cylinder import PUMP_CYLINDER, PumpCylinderParams

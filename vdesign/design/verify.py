@@ -359,9 +359,9 @@ _VERDICT_COLUMNS = (
 #:   the compression flow ``C dp/dt`` at ``f_h >= 3 f`` (a ninth of the piston's flow) and the loop's error.
 #: - ``torque_peak``, ``torque_rms`` (the drive, :func:`vdesign.drive.size_drive`): 10 %, the drive requirement
 #:   the motor is chosen by (the motor's rms is its thermal load; 10 % is one frame size of a servo catalogue).
-#: - ``natural_frequency`` (the closed form ``w_h = sqrt(B a^2 / m (1/V_a + 1/V_b))`` or its one-side form for a
-#:   charged circuit): 20 %, the closed form at mid-stroke and one modulus against the linearised plant at the
-#:   simulated state (chamber volumes at the state, the modulus at each chamber's pressure).
+#: - ``natural_frequency`` (the closed form ``w_h = sqrt(B a^2 / m (1/V_a + 1/V_b))`` on the loaded side's areas):
+#:   20 %, the closed form at mid-stroke and one modulus against the plant linearised at rest in its first state
+#:   (chamber volumes at that position, the modulus at each chamber's pressure, the load's spring).
 PREDICTED: dict[str, tuple[str, float, float]] = {
     "load_pressure": ("bar", 1e-5, 0.25),
     "peak_pressure": ("bar", 1e-5, 0.25),
@@ -713,8 +713,10 @@ def simulated_values(setup: Any, sim: Any) -> dict[str, float]:
     pressure (absolute). ``charge``: a charged circuit's low side (the median of the lower chamber pressure), a
     closed circuit's mean pressure (chambers' volume-weighted mean, averaged). ``peak_flow``: the largest pump
     flow. ``torque_peak``, ``torque_rms``: the pump shaft's largest ``|T|`` and its rms. ``natural_frequency``:
-    :func:`linearised_natural_frequency` at the simulated state of the highest piston speed (mid-stroke on a sine
-    duty, where the closed form is taken).
+    :func:`linearised_natural_frequency` of the plant at rest in the run's first state (the static equilibrium it
+    starts from, at the charge): the state the design's closed form describes (the modulus at the charge the lines
+    rest at). Over the duty the mode rings faster wherever a chamber is loaded above the charge (entrained air
+    stiffens with pressure), so the resting figure is the one the design's ``f_h >= 3 f`` rule bounds.
     """
     from vdesign.hydraulics.cylinder import chamber_volumes
 
@@ -731,8 +733,6 @@ def simulated_values(setup: Any, sim: Any) -> dict[str, float]:
         va, vb = chamber_volumes(cyl, x)
         charge = float(np.mean((pa * va + pb * vb) / (va + vb)))
     torque = np.asarray(out["shaft_torque"])[window] if "shaft_torque" in out else np.zeros(0)
-    speed = np.abs(np.asarray(out["velocity"])[window])
-    k = int(np.flatnonzero(window)[int(np.argmax(speed))]) if speed.size else 0
     return {
         "load_pressure": load,
         "peak_pressure": float(max(np.max(pa), np.max(pb))),
@@ -740,39 +740,43 @@ def simulated_values(setup: Any, sim: Any) -> dict[str, float]:
         "peak_flow": float(np.max(np.abs(np.asarray(out["pump_flow"])[window]))),
         "torque_peak": float(np.max(np.abs(torque))) if torque.size else math.nan,
         "torque_rms": float(np.sqrt(np.mean(torque**2))) if torque.size else math.nan,
-        "natural_frequency": linearised_natural_frequency(
-            setup.plant, p, sim.states[k], float(sim.offset_command[k]), float(sim.time[k])
-        ),
+        "natural_frequency": linearised_natural_frequency(setup.plant, p, sim.states[0], 0.0, float(sim.time[0])),
     }
 
 
-def linearised_natural_frequency(plant: Any, params: Any, x: np.ndarray, u: float, t: float = 0.0) -> float:
+def linearised_natural_frequency(plant: Any, params: Any, x: np.ndarray, u: Any, t: Any = 0.0) -> Any:
     """Undamped natural frequency of the plant's hydraulic mode, linearised at state ``x`` and command ``u`` [Hz].
 
-    The Jacobian of ``plant.f`` (CasADi, exact) restricted to position, velocity and the two chamber pressures
-    (the stator's states, an accumulator's gas held: the mode of the mass on the fluid columns); the mode is its
-    complex eigenvalue pair of largest modulus, ``w_n = |lambda|`` (e.g. Ogata, Modern Control Engineering,
-    sec. 5-3: a second-order pair ``-zeta w_n +- j w_n sqrt(1 - zeta^2)``). NaN when it has no complex pair
-    (an overdamped mode has no natural frequency to compare).
+    From the Jacobian ``J`` of ``plant.f`` (CasADi, exact) in position ``x``, velocity ``v`` and the chamber
+    pressures ``p_a``, ``p_b``: the stiffness per mass of the load's spring and the two fluid columns,
+    ``w_n^2 = -(J_vx + J_vpa J_pav + J_vpb J_pbv)`` (for the mass on its fluid springs ``J_vp = +-a/m`` and
+    ``J_pv = -+a B/V``: ``w_n^2 = k/m + B a^2/m (1/V_a + 1/V_b)``, Merritt 1967, sec. 5.2). Friction and leakage,
+    which damp the mode, do not enter it; NaN where the stiffness is not positive.
+
+    ``x`` one state (a float comes back) or a row of states per sample with ``u`` and ``t`` per sample (an array
+    comes back, the Jacobian evaluated on all of them at once).
 
     Independent of the design's closed form: the modulus at each chamber's pressure (entrained air), the chamber
-    volumes at the state, leakage, friction and an open check valve all enter through ``plant.f``.
+    volumes at the state and the load's spring enter through ``plant.f``.
     """
     import casadi as ca
 
     names = plant.state_names(params)
-    idx = [names.index(n) for n in ("position", "velocity", "pressure_a", "pressure_b") if n in names]
-    if len(idx) < 4:
-        return math.nan
-    z = ca.SX.sym("z", len(names))
-    ode = plant.f(t, z, u, params)
-    jac = np.array(ca.Function("plant_linearised", [z], [ca.jacobian(ode, z)])(np.asarray(x, dtype=float)))
-    sub = jac[np.ix_(idx, idx)]
-    if not np.all(np.isfinite(sub)):
-        return math.nan
-    eig = np.linalg.eigvals(sub)
-    pairs = eig[np.abs(eig.imag) > 1e-9 * np.max(np.abs(eig), initial=1.0)]
-    return float(np.max(np.abs(pairs)) / (2.0 * math.pi)) if pairs.size else math.nan
+    states = np.atleast_2d(np.asarray(x, dtype=float))
+    single = np.ndim(x) == 1
+    if not {"position", "velocity", "pressure_a", "pressure_b"} <= set(names):
+        return math.nan if single else np.full(states.shape[0], math.nan)
+    ix, iv, ia, ib = (names.index(n) for n in ("position", "velocity", "pressure_a", "pressure_b"))
+    z, us, ts = ca.SX.sym("z", len(names)), ca.SX.sym("u"), ca.SX.sym("t")
+    jac = ca.jacobian(plant.f(ts, z, us, params), z)
+    stiffness = -(jac[iv, ix] + jac[iv, ia] * jac[ia, iv] + jac[iv, ib] * jac[ib, iv])
+    n = states.shape[0]
+    u_row = np.broadcast_to(np.asarray(u, dtype=float), (n,))[None, :]
+    t_row = np.broadcast_to(np.asarray(t, dtype=float), (n,))[None, :]
+    w2 = np.asarray(ca.Function("hydraulic_stiffness", [z, us, ts], [stiffness]).map(n)(states.T, u_row, t_row))
+    w2 = w2.ravel()
+    out = np.where(np.isfinite(w2) & (w2 > 0.0), np.sqrt(np.where(w2 > 0.0, w2, 0.0)) / (2.0 * math.pi), math.nan)
+    return float(out[0]) if single else out
 
 
 def _predictions(result: DesignResult, chosen: Study, setup: Any, sim: Any) -> tuple[Prediction, ...]:
