@@ -435,7 +435,7 @@ def test_the_matrix_covers_actuators_unlike_the_thesis_rig() -> None:
         assert not rig and s.load.mass != pytest.approx(10.0), name
     g = 9.80665  # standard gravity [m/s^2] (ISO 80000-3)
     lift = studies["vertical_lift"]
-    assert lift.cylinder.type == "single-rod" and lift.load.force == pytest.approx(-lift.load.mass * g, rel=1e-5)
+    assert lift.cylinder.type == "single-rod" and lift.load.force == pytest.approx(lift.load.mass * g, rel=1e-5)
     assert lift.load.mass >= 400 and lift.cylinder.bore == pytest.approx(0.05)
     assert studies["robot_knee"].pump.speed == pytest.approx(4000 * math.pi / 30)
     spring = studies["spring_eha_3hz"]
@@ -446,16 +446,16 @@ def test_the_matrix_covers_actuators_unlike_the_thesis_rig() -> None:
     assert studies["water_press"].fluid.preset == "water" and studies["water_press"].load.profile
     piston = studies["piston_lift"]
     assert piston.design is not None and piston.design.pump == "piston"
-    assert piston.load.force == pytest.approx(-piston.load.mass * g, rel=1e-5)
+    assert piston.load.force == pytest.approx(piston.load.mass * g, rel=1e-5)
     slow = studies["long_stroke_slow"].requirements
     assert slow is not None and slow.frequency <= 0.1 and studies["long_stroke_slow"].cylinder.stroke >= 1.0
     fast = studies["small_fast"].requirements
     assert fast is not None and fast.amplitude <= 1e-3 and fast.frequency >= 10.0
-    assert studies["pulling_load"].cylinder.type == "single-rod" and studies["pulling_load"].load.force > 0
+    assert studies["pulling_load"].cylinder.type == "single-rod" and studies["pulling_load"].load.force < 0
 
 
 def test_the_aiding_force_table_is_in_phase_with_the_velocity() -> None:
-    """aiding_force.csv is F_L(t) = -1.2 kN cos(2 pi t) (its study's notes): opposing +x when negative, so it pushes
+    """aiding_force.csv is F_L(t) = -1.2 kN cos(2 pi t) (its study's notes): positive opposing +x, so it pushes
     along the velocity of x = a sin(2 pi t) at every point, and the load does work on the actuator."""
     rows = _columns(ACTUATORS / "aiding_force.csv")
     t, force = rows["time_s"], rows["force_N"]
@@ -515,21 +515,9 @@ SHIPPED: list[tuple[str, str, tuple[str, ...], str, list[Any]]] = [
     ("efficiency_thesis", "efficiency", (), "efficiency.csv", []),
     ("eha_charged", "simulate", (), "trajectory.csv", []),
     ("eha_charged", "check", (), "check.csv", []),
-    ("eha_charged", "design", (), "verify.csv", [pytest.mark.xfail(strict=True, reason=_CHATTER)]),
+    ("eha_charged", "design", (), "verify.csv", []),
     ("eha_single_rod", "simulate", (), "trajectory.csv", [_SLOW]),
-    (
-        "eha_single_rod",
-        "check",
-        (),
-        "check.csv",
-        [
-            pytest.mark.xfail(
-                strict=True,
-                reason="its [pump] was sized for 15 bar; at the 20 bar max_pressure the study gives now, the vanes "
-                "carry 100 MPa against the 90 MPa vane_stress limit",
-            )
-        ],
-    ),
+    ("eha_single_rod", "check", (), "check.csv", []),
     ("eha_single_rod", "design", (), "verify.csv", [_SLOW]),
     ("ehss_pump_velocity", "simulate", (), "trajectory.csv", [_SLOW]),
     ("ehss_valve_noload", "simulate", (), "trajectory.csv", [_SLOW]),
