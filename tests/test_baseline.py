@@ -89,7 +89,7 @@ def test_valve_baseline_has_a_real_supply_pump_by_default():
 
 @pytest.mark.parametrize(
     ("supply", "key"),
-    [({"pump_efficiency": 0.8}, "supply: pump_efficiency"), ({"losses": "lumped"}, "supply.losses")],
+    [({"pump_efficiency": 0.8}, "supply.pump_efficiency"), ({"losses": "lumped"}, "supply.losses")],
 )
 def test_supply_loss_model_bad_input(supply, key):
     with pytest.raises(StudyError, match=key):

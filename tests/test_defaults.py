@@ -68,7 +68,7 @@ def test_a_design_without_a_limit_names_it(dotted, fallback):
 
 
 def test_a_second_order_stator_needs_its_bandwidth():
-    with pytest.raises(StudyError, match=r"^stator: bandwidth: a second-order stator needs its bandwidth"):
+    with pytest.raises(StudyError, match=r"^stator.bandwidth: a second-order stator needs its bandwidth"):
         parse_study({"stator": {"model": "second-order"}})
 
 

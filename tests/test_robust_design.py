@@ -208,7 +208,7 @@ def test_cli_writes_both_designs_side_by_side(tmp_path: Path, corner_design: tup
 @pytest.mark.parametrize(
     "design, uncertainty, message",
     [
-        ({"robust": "yield"}, {"inputs": {"load.mass": {"dist": "normal", "std": "1 kg"}}}, "design: yield_target"),
+        ({"robust": "yield"}, {"inputs": {"load.mass": {"dist": "normal", "std": "1 kg"}}}, "design.yield_target"),
         ({"robust": "yield", "yield_target": 0.95}, {"inputs": {"load.mass": {"dist": "normal", "std": "1 kg"}}},
          "design.robust_samples"),
         ({"robust": "corners"}, None, "no \\[uncertainty\\] section"),
