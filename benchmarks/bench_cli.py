@@ -6,8 +6,8 @@ Each command runs ``--repeats`` times as a fresh process (``python -m vdesign ..
 and the median CPU time (user + system of the child, less sensitive to a shared machine's load) are printed
 with the target and, as peers, the bare interpreter start (``python -c pass``), the imports that bound the
 targets (numpy + casadi + pydantic, which every command needs; pandas; matplotlib with Agg, which the plots
-need) and, with ``--baseline``, the same command run from another checkout (e.g. the main branch before this
-work, ``PYTHONPATH=<baseline>``), alternating with this one so that both see the same load; the files the
+need) and, with ``--baseline``, the same command run from another checkout (``PYTHONPATH=<baseline>``,
+e.g. an older version), alternating with this one so that both see the same load; the files the
 two write are compared (every file but ``manifest.json``, which holds times and paths).
 
 "Cold" is a new process with the disk caches filled: the first run of each command (not counted) fills a
@@ -15,7 +15,7 @@ fresh ``VDESIGN_CACHE`` (compiled loop, stored GP, unit memo) and a fresh byteco
 (``PYTHONPYCACHEPREFIX``, as an installed package has its ``.pyc`` files; ``PYTHONDONTWRITEBYTECODE`` is
 dropped for the children, and nothing is written into the checkouts).
 
-Targets (issue 12): ``vdesign --help`` <= 0.2 s; ``vdesign simulate`` of the 10 s SMC study <= 0.5 s;
+Targets: ``vdesign --help`` <= 0.2 s; ``vdesign simulate`` of the 10 s SMC study <= 0.5 s;
 ``vdesign design studies/prototype_design.toml`` <= 1 s.
 """
 

@@ -1,6 +1,6 @@
 """Benchmark (run by hand): design on the prototype requirement, vane counts 3-12, plus verification.
 
-Targets (issue 12): ``vdesign design studies/prototype_design.toml`` as a whole process, cold, within 1 s; the
+Targets: ``vdesign design studies/prototype_design.toml`` as a whole process, cold, within 1 s; the
 design's share of it is the solver build and solves measured here. The peer, measured in the same run, is the
 per-count build (one IPOPT solver per vane count, ``run_design(per_count=True)``, the build before the
 shared NLP): each figure is printed with its target and as a ratio to the peer, so a shared machine still

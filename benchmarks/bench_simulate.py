@@ -14,7 +14,7 @@ measured in the same run (the machine is shared: compare the ratios):
   ``scipy.integrate.solve_ivp`` (LSODA, same tolerances) on the numpy plant per control period (timed over
   ``--baseline-duration`` and scaled to ``--duration``).
 
-Targets (issue 12): <= 10 ms, >= 1000x real time (both on CPU time: the machine is shared), >= 200x
+Targets: <= 10 ms, >= 1000x real time (both on CPU time: the machine is shared), >= 200x
 solve_ivp per period (wall times of the same run).
 """
 

@@ -1,13 +1,13 @@
 """Benchmark: a design sweep (design over vane counts 3-12 + closed-loop verification per point).
 
-Targets (issue 12): at least 1000 points a minute on 2 local workers; the Dask LocalCluster within 1.3x of the
+Targets: at least 1000 points a minute on 2 local workers; the Dask LocalCluster within 1.3x of the
 local pool; both give the same rows; the executor's cost under 5 % of the work. Each figure is printed with
 its target and the peer measured in the same run (Dask against the local pool; the executor's cost against the
 work it carries). The machine may be shared: compare the ratios, and take medians over ``--repeats``.
 
     python benchmarks/bench_sweep.py --points 40          # quick check (about a minute)
     python benchmarks/bench_sweep.py                      # 200 points
-    python benchmarks/bench_sweep.py --points 10000       # the issue's sweep, by hand (tens of minutes)
+    python benchmarks/bench_sweep.py --points 10000       # a 10 000-point sweep, by hand (tens of minutes)
 """
 
 from __future__ import annotations

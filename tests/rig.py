@@ -1,9 +1,9 @@
 """The thesis rig as explicit study values, for tests that build studies in code.
 
-The schema has no thesis defaults (issue 10 item 7): a test that exercises the thesis rig gives its values, from
-the seeds: vdvp_thesis Table I (vane pump geometry, 1750 rpm), chapter II (Bimba HL-044-DXDE 19.05 mm bore,
-101.6 mm stroke, +-0.7 mm stator travel as built, ~7 Hz stator actuator, 0-10 bar sensors), the duty of
-studies/smc_1hz.toml, Table II (slide
+The schema has no thesis defaults: a test that exercises the thesis rig gives its values, from the thesis
+(T. B. Li, *Design and control of a variable displacement vane pump for valveless hydraulic actuation*): Table I
+(vane pump geometry, 1750 rpm), chapter II (Bimba HL-044-DXDE 19.05 mm bore, 101.6 mm stroke, +-0.7 mm stator
+travel as built, ~7 Hz stator actuator, 0-10 bar sensors), the duty of studies/smc_1hz.toml, Table II (slide
 damping b_p = 400 N s/m on a 10 kg slide), Table III (SMC lambda = 19.5 rad/s, k = 2e7 mm/s^3); the design limits
 are those of ``studies/prototype_design.toml``.
 """

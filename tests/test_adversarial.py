@@ -1,4 +1,4 @@
-"""Issue 15 adversarial pass: hostile names, manifests and case files get one clear line (exit 2) or print as text.
+"""Adversarial inputs: hostile names, manifests and case files get one clear line (exit 2) or print as text.
 
 Each test draws a class of inputs: rich console markup in names from files (study name, motor name), a manifest
 run whose command field is blank, a cases CSV whose first case is unusable. The expected behaviour is the rule

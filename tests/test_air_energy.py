@@ -1,4 +1,4 @@
-"""Energy balance with entrained air (Merritt's pressure-dependent modulus): issues 10/13 ask residual < 1e-6.
+"""Energy balance with entrained air (Merritt's pressure-dependent modulus): residual < 1e-6.
 
 Expected values come from the balance identity itself (:mod:`vdesign.energy`): pointwise, the shaft power less
 every loss and storage power is ``m v a`` (Newton's law on the load, computed here from the plant's own

@@ -62,7 +62,7 @@ def test_import_loads_nothing_heavy_and_help_is_fast() -> None:
             times.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
         return min(times)
 
-    # vdesign's own share of `vdesign --help` (the interpreter's start measured apart), within the brief's 0.2 s
+    # vdesign's own share of `vdesign --help` (the interpreter's start measured apart), within its 0.2 s target
     assert best_of_three("-m", "vdesign", "--help") - best_of_three("-c", "pass") <= 0.2
 
 

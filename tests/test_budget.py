@@ -1,4 +1,4 @@
-"""Bounded work (issue 14 item 12): schema limits, the work estimate of vdesign.budget, --force, --workers."""
+"""Bounded work: schema limits, the work estimate of vdesign.budget, --force, --workers."""
 
 from __future__ import annotations
 
@@ -80,7 +80,7 @@ def test_long_names_and_control_characters_are_refused(name):
 
 
 def test_a_megabyte_name_is_refused_at_once():
-    # issue 14 item 12: a 1 MB name took 73 s and 742 MB in the plot title
+    # without the limit a 1 MB name took 73 s and 742 MB in the plot title
     t0 = time.perf_counter()
     with pytest.raises(StudyError, match=r"^name: 1048576 characters is above the limit 200 characters \(it titles"):
         parse_study({"name": "x" * 2**20})

@@ -45,7 +45,7 @@ def test_rig_bulk_modulus_fails_only_the_natural_frequency():
 
 
 def test_a_piston_pump_is_checked_against_the_piston_registry():
-    # issue 11: `vdesign check` accepts either pump; a piston pump gets its own constraints and no vane ones
+    # `vdesign check` accepts either pump; a piston pump gets its own constraints and no vane ones
     data = tomllib.loads(PROTOTYPE.read_text())
     data["pump"] = {"type": "piston", "piston_count": 9, "piston_diameter": "5 mm", "pitch_radius": "10 mm",
                     "max_angle": "0.3 rad", "leakage_coefficient": "1e-13 m^3/(s*Pa)", "speed": "1750 rpm"}  # fmt: skip

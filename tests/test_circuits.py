@@ -1,4 +1,4 @@
-"""Circuits of issue 10: valves and accumulator as components, the plant and its energy balance on every circuit,
+"""Circuits: valves and accumulator as components, the plant and its energy balance on every circuit,
 sizing on the cap side and the annulus, the charge pressure as a design output, valves that switch in a run.
 
 Expected values come from closed forms written out in the tests (area ratio, gas law, the fluid-conservation
@@ -212,7 +212,7 @@ def test_energy_balance_on_every_circuit(case):
     assert result.ok, result.message
     bal = energy_balance(result)
     assert bal.energy_in > 0.0
-    assert abs(bal.residual) < 1e-6 * bal.energy_in  # issue 10: residual below 1e-6 of the input energy
+    assert abs(bal.residual) < 1e-6 * bal.energy_in  # the balance closes: residual below 1e-6 of the input energy
     if case != "closed":
         assert bal.terms["check_valve_loss"] >= 0.0
     if "accumulator" in case or case == "single-rod-pocv":

@@ -225,7 +225,7 @@ def test_a_design_with_the_cache_filled_imports_neither_cvxpy_nor_scipy(tmp_path
 def test_a_cache_file_with_non_finite_wrong_typed_or_unreadable_arrays_is_rebuilt(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Adversarial pass (issue 15): a stored program whose arrays are all there and fit together by shape but
+    """Adversarial input: a stored program whose arrays are all there and fit together by shape but
     hold NaN / inf (a damaged disk, a hand-edited file) was used as is, so every warm start failed silently
     and the file was never rebuilt; integer, complex or text arrays, a directory named like the file and a file
     the process may not read must all cost one compile. Expected: cvxpy's own starts, for a requirement unlike

@@ -18,7 +18,7 @@ from vdesign.trajectory import Trajectory
 
 
 def test_smc_tracks_1hz_within_one_percent_on_the_nominal_model():
-    # thesis Tables II/III plant and gains, ideal stator, controller model = plant: the brief's < 1 % of amplitude
+    # thesis Tables II/III plant and gains, ideal stator, controller model = plant: the target, < 1 % of amplitude
     p = thesis_params()
     ctl = SlidingMode(lambda_=19.5, gain=2e4, model=p, dt=1e-3, boundary_layer=200.0)
     res = simulate(
@@ -143,7 +143,7 @@ def test_prefilter_inverts_the_stator_on_a_sine():
 
 def test_smc_with_the_7hz_stator_tracks_1hz():
     # studies/smc_1hz_stator.toml's plant with the controller model = plant: eq 4-11 alone (stator ignored) gave
-    # 1.6 % rms there (brief); with the stator inverted well under 1 %
+    # 1.6 % rms there; with the stator inverted well under 1 %
     p = _stator_params()
     ctl = SlidingMode(lambda_=19.5, gain=2e4, model=p, dt=1e-3, boundary_layer=1000.0)
     traj = Trajectory(amplitude=0.02, frequency=1.0, duration=3.0)

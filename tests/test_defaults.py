@@ -1,4 +1,4 @@
-"""Defaults come from the study (issue 10 item 7): required problem keys, plausible bare numbers, titles."""
+"""Defaults come from the study: required problem keys, plausible bare numbers, titles."""
 
 from __future__ import annotations
 

@@ -88,7 +88,7 @@ def test_as_built_prototype_cannot_give_5mm_at_5hz_through_its_stator(prototype)
 
 
 def test_prototype_design_verifies(prototype, prototype_result):
-    # the brief: `vdesign design studies/prototype_design.toml` verifies closed loop (SMC with the 7 Hz stator in
+    # the requirement: `vdesign design studies/prototype_design.toml` verifies closed loop (SMC with the 7 Hz stator in
     # its law) within the study's 10 % rms tracking limit, and the chosen design meets stator_flow
     from vdesign.design import run_verification
 

@@ -1,4 +1,4 @@
-"""Velocity loops, the stepper-driven swashplate and load profiles (issue 11 items 1-3, 6).
+"""Velocity loops, the stepper-driven swashplate and load profiles.
 
 Every expected value is computed here from a closed form or an independent computation, named at each test:
 the stepper's trapezoidal motion and its missed steps from the drive's stated rules (vdesign.pumps.stepper),
@@ -190,7 +190,7 @@ def test_profile_steps_and_bad_tables():
 
 # ------------------------------------------------------------------------------------ the loop under a load step
 def _loop_study(kp: float, ki: float, bore: str, load_step: float, leakage: str) -> dict:
-    """A piston-pump cylinder of our own (not the seed's rig), velocity P or PI loop, a load step at 2 s."""
+    """A piston-pump cylinder of our own (not the ehss paper's rig), velocity P or PI loop, a load step at 2 s."""
     return {
         "pump": {"type": "piston", "piston_count": 9, "piston_diameter": "8 mm", "pitch_radius": "25 mm",
                  "max_angle": "15 deg", "speed": "1500 rpm", "leakage_coefficient": leakage},

@@ -113,7 +113,7 @@ def test_balance_closes_and_efficiency_is_physical_on_every_shipped_study(path):
         pytest.skip(f"{path.stem}: {res.message}")
     bal = energy_balance(res)
     assert set(bal.terms) == set(BALANCE_TERMS)
-    assert abs(bal.residual_pct) < 1.0  # the issue's bound
+    assert abs(bal.residual_pct) < 1.0  # the bound: within 1 % of the input energy
     assert bal.energy_in > 0.0
     assert 0.0 <= bal.efficiency_pct <= 100.0
     assert 0.0 <= bal.thesis_efficiency_pct <= 100.0
@@ -188,7 +188,7 @@ def test_balance_window_starts_at_a_sample():
     assert shifted.params.torque is None  # params travel with the result
 
 
-# --- efficiency: the energy the load keeps over the energy put in (issue 10: no more than 100 % on any duty) ----
+# --- efficiency: the energy the load keeps over the energy put in (no more than 100 % on any duty) --------------
 
 
 @settings(max_examples=200, deadline=None)
@@ -254,7 +254,7 @@ def test_efficiency_of_both_loops_is_within_0_and_100_pct_on_any_duty(
 
 
 def test_inertial_duty_that_broke_the_old_efficiency_is_now_bounded():
-    # eha_single_rod at 1.5 Hz (issue 10 review: pump_efficiency_pct was 146 %): the positive rod work exceeds the
+    # eha_single_rod at 1.5 Hz (the old definition gave pump_efficiency_pct = 146 %): the positive rod work exceeds the
     # input because it counts the kinetic energy the pump takes back; the useful work is the load's dissipation,
     # which for x = A sin(w t) is pi b A^2 w per cycle (viscous) + 4 F_c A per cycle (Coulomb, tanh ~ sign), the
     # closed form, within the loop's amplitude error.

@@ -108,7 +108,7 @@ def test_bad_inputs_exit_2_naming_the_cause(tmp_path: Path, body: str, message: 
 
 
 def test_a_drawing_without_a_shaft_names_the_key(tmp_path: Path) -> None:
-    # the shaft has no default (issue 10 item 7); a drawing needs no duty, fluid or limit, only the shaft
+    # the shaft has no default; a drawing needs no duty, fluid or limit, only the shaft
     result = CliRunner().invoke(app, ["export", str(ROOT / "studies" / "prototype.toml"), "-o", str(tmp_path)])
     assert result.exit_code == 2 and "requirements.shaft_radius" in result.output, result.output
     assert "max_pressure" not in result.output and not (tmp_path / "pump.dxf").exists()

@@ -1,4 +1,4 @@
-"""Issue 14, input classes: no silent wrong value, one geometry check, sampling, strict CSV, exit 2 with the key.
+"""Input classes: no silent wrong value, one geometry check, sampling, strict CSV, exit 2 with the key.
 
 Each test draws several members of its class. Expected values come from closed forms stated in the test (the
 sign of a minus, ``R - r``, the half stroke ``stroke / 2``, the sampling rule ``f_s / f >= 20`` from the ZOH

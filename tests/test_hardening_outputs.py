@@ -1,4 +1,4 @@
-"""Issue 14 (items 6, 8-11, 13) and issue 15 (manifest): output folders, locks, manifests, workers, writers.
+"""Output folders, locks, manifests, workers, writers.
 
 Each test tries a class of inputs (hostile study names, unwritable output paths, manifests that are not ours,
 formula-like CSV text, TOML text with control characters, kills of a real sweep). Expected values come from the
@@ -467,7 +467,7 @@ def test_commands_keep_their_own_entries_and_a_rerun_replaces_only_its_own(tmp_p
     assert _run("pump", study, "-o", out).exit_code == 0
     assert _run("check", study, "-o", out).exit_code in (0, 1)
     runs = read_manifest(out)["runs"]
-    # the files each command writes (DESIGN.md, CLI contract) plus its plot
+    # the files each command writes (the CLI contract) plus its plot
     assert runs["pump"]["files"] == ["pump_curve.csv", "pump_curve.png", "pump_ripple.csv", "pump_summary.csv"]
     assert runs["check"]["files"] == ["check.csv", "check.png", "drive.csv"]  # drive.csv: the motor sizing
     first = runs["check"]["created_utc"], runs["pump"]
@@ -480,7 +480,7 @@ def test_commands_keep_their_own_entries_and_a_rerun_replaces_only_its_own(tmp_p
 
 
 def test_a_run_of_another_study_keeps_the_other_commands_files(tmp_path: Path) -> None:
-    # the stale rule: only files an earlier run of the SAME command wrote are removed (issue 15)
+    # the stale rule: only files an earlier run of the SAME command wrote are removed
     out = tmp_path / "o"
     first = _study(tmp_path)
     assert _run("pump", first, "-o", out).exit_code == 0

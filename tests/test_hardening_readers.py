@@ -272,7 +272,7 @@ def test_dxf_text_of_a_name_is_drawn_as_written(tmp_path, name):
     assert decoded.startswith(f"vdesign  {name}  vane pump")
 
 
-# ------------------------------------------------------------------- found by the adversarial pass
+# --------------------------------------------- hostile recordings, geometry, FIFOs and cases files
 @pytest.mark.parametrize("end", [0.5, 1.0, 1.9])
 def test_a_recording_shorter_than_the_run_is_refused_not_held_at_its_last_value(tmp_path, end):
     path = _sine_csv(tmp_path / "ref.csv", "s", "position_mm", 1e-3, 1.0, end)

@@ -34,7 +34,7 @@ def true_system() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def write_subspace_log(path: Path, n: int = 3000, seed: int = 3) -> Path:
     A, B, C = true_system()
-    K = np.array([[0.3, 0.0], [0.1, 0.2]])  # innovations gain: the seed's model class (eqs 1-2)
+    K = np.array([[0.3, 0.0], [0.1, 0.2]])  # innovations gain: the LQG paper's model class (eqs 1-2)
     rng = np.random.default_rng(seed)
     u = rng.standard_normal(n)
     e = 0.1 * rng.standard_normal((n, 2))

@@ -131,7 +131,7 @@ HEAVY = {"pandas", "matplotlib", "cvxpy", "control", "scipy", "casadi", "pint", 
 
 
 def test_help_imports_no_heavy_library(tmp_path):
-    """``vdesign --help`` loads typer and the command table only (DESIGN.md: these cost 0.3-1.2 s each)."""
+    """``vdesign --help`` loads typer and the command table only (each of these costs 0.3-1.2 s to import)."""
     loaded = _modules_after(
         "from typer.testing import CliRunner\nfrom vdesign.cli import app\n"
         "assert CliRunner().invoke(app, ['--help']).exit_code == 0",

@@ -1,4 +1,4 @@
-"""The code stays strict (STYLE.md point 10): ruff lint and format, and mypy on the package, in the test run."""
+"""The code stays strict: ruff lint and format, and mypy on the package, in the test run."""
 
 from __future__ import annotations
 

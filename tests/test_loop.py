@@ -1,5 +1,5 @@
 """Loop analysis: frequency responses against closed forms, loop identities, margins against a dense-grid
-computation in the test, and the seed's Figure 14 statements (disturbance attenuation at low frequency)."""
+computation in the test, and the LQG paper's Figure 14 statements (disturbance attenuation at low frequency)."""
 
 import numpy as np
 import pytest
@@ -71,8 +71,8 @@ def test_frame_and_plot(first_order, tmp_path):
 
 
 def test_seed_model_sensitivities():
-    """Seed Figure 14: S of the flow attenuates output disturbances ~100x (-40 dB) at low frequency."""
-    from test_lqg import SEED_B, SEED_C, SEED_K, SEED_WEIGHTS, _seed_a  # the seed's published model (eq 3)
+    """LQG paper Figure 14: S of the flow attenuates output disturbances ~100x (-40 dB) at low frequency."""
+    from test_lqg import SEED_B, SEED_C, SEED_K, SEED_WEIGHTS, _seed_a  # the LQG paper's published model (eq 3)
 
     d = design_lqg(_seed_a(), SEED_B, SEED_C, DT, K=SEED_K, **SEED_WEIGHTS)
     res = analyse_loop(d, output_names=("q", "p"))

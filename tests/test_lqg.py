@@ -1,8 +1,8 @@
-"""LQR with integral action, Kalman gains, the discrete LQG controller, and the LQG pump seed's example.
+"""LQR with integral action, Kalman gains, the discrete LQG controller, and the LQG paper's example.
 
 References: LQR and Kalman gains against Riccati *difference* equations iterated to convergence in the test
 (independent of scipy's DARE solver) and ``control.dlqr``; the innovations model's Kalman gain against its own
-K (closed form: P = 0); the seed's published model, weights and gains (lqg seed eqs 3, 15, 16, 21).
+K (closed form: P = 0); the LQG paper's published model, weights and gains (eqs 3, 15, 16, 21).
 """
 
 import numpy as np
@@ -17,9 +17,9 @@ from vdesign.control.lqg import (
     lqr_integral,
 )
 
-DT = 0.01  # seed: 10 ms sample time
+DT = 0.01  # LQG paper: 10 ms sample time
 
-# LQG seed eq 3 (its F, G are A, B). Its C is garbled by OCR; the text names the states
+# LQG paper eq 3 (its F, G are A, B). Its C is garbled by OCR; the text names the states
 # (x_q, x2, x3, x_p, x5, x6) and says C_q, C_p each pick one state: y_q = x1, y_p = x4.
 SEED_A = np.array(
     [
@@ -129,7 +129,7 @@ def test_innovations_model_kalman_gain_is_its_k():
     g = innovations_kalman_gain(SEED_A, SEED_C, SEED_K, 0.01 * np.eye(2))
     np.testing.assert_allclose(g.L, SEED_K, atol=1e-8)
     np.testing.assert_allclose(g.P, 0.0, atol=1e-8)
-    # the seed's published filter gain (eq 21) is its K (eq 3) to the two printed digits
+    # the paper's published filter gain (eq 21) is its K (eq 3) to the two printed digits
     np.testing.assert_allclose(g.L, SEED_L, atol=0.005 + 1e-9)
 
 
@@ -184,7 +184,7 @@ def seed_design():
 
 
 def test_seed_flow_step_14_to_17(seed_design):
-    """Seed section 5: flow reference 14 -> 17 L/min. On the model the step settles well inside 0.3 s
+    """LQG paper section 5: flow reference 14 -> 17 L/min. On the model the step settles well inside 0.3 s
     (the rig: below 100 ms), with zero steady-state error from the integral action."""
     ctl = LQGController(seed_design, u_min=-5.0, u_max=5.0, y_offset=[14.0, 80.0])
     ys, us = _closed_loop(ctl, _seed_a(), SEED_B, SEED_C, SEED_K, 400, lambda k: 14.0 if k < 100 else 17.0)

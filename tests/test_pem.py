@@ -3,7 +3,7 @@
 Truth: the thesis rig with Table II's identified values (B_k = 700 kPa, k_p = 0.085 m^2/s, b_p = 400 N s/m),
 Table III's area and volumes, 10 kg; the log is `vdesign simulate`'s trajectory frame of an open-loop
 random-frequency square wave of the stator offset (thesis chapter IV), position with seeded white noise.
-Tolerances: 3 % on the three parameters and validation FIT > 90 % (the issue's acceptance numbers).
+Tolerances: 3 % on the three parameters and validation FIT > 90 % (the acceptance numbers).
 """
 
 from __future__ import annotations

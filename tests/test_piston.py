@@ -9,8 +9,8 @@ import pytest
 from vdesign.pumps import GeometryError, PistonPump, Pump, SwashplateParameters
 from vdesign.pumps import piston as pp
 
-# illustrative pump of the seed's size class (PVQ06: about 6 L/min at 1000 rpm, ehss section 2); the seed
-# gives no geometry, so these are assumptions, not seed values
+# illustrative pump of the ehss paper's size class (PVQ06: about 6 L/min at 1000 rpm, ehss section 2); the
+# paper gives no geometry, so these are assumptions, not the paper's values
 N, A_P, R_P = 9, np.pi * 0.004**2, 0.02  # [-], [m^2] 8 mm bore, [m]
 A_MAX = np.radians(18.0)  # [rad]
 SPEED = 1000 * 2 * np.pi / 60  # [rad/s] 1000 rpm, ehss section 2

@@ -252,7 +252,7 @@ PROBE_ALL = """<script>addEventListener("load", () => { document.body.dataset.ca
 
 @pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Chromium is not installed (.ci/run installs it)")
 def test_a_new_users_design_and_check_read_as_one_sheet(tmp_path: Path) -> None:
-    # the issue's "done when" on a study of a new user (oil feed axis, not the thesis rig): design, then check
+    # the whole workflow on a study of a new user (oil feed axis, not the thesis rig): design, then check
     # the chosen pump into the same folder, report; both cards above the fold, no console message
     out = tmp_path / "out"
     _run("design", ROOT / "tests" / "data" / "feed_axis.toml", "-o", out)

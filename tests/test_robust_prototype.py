@@ -1,6 +1,6 @@
-"""The done-when of issue 13 on the thesis prototype's requirement: its robust design meets the target yield
-on samples drawn with a different seed from those it was designed on (small N here; the full 2000-sample
-figure is in the report of the robust-design branch)."""
+"""The thesis prototype's requirement: its robust design meets the target yield on samples drawn with a
+different seed from those it was designed on (small N here; the full 2000-sample figure is what
+``vdesign design studies/robust_prototype_design.toml`` reports)."""
 
 from __future__ import annotations
 

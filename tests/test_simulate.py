@@ -119,10 +119,11 @@ def _oil_smc(lam, phi):
 
 
 def test_unstable_smc_on_oil_is_diagnosed_as_cavitation_not_divergence():
-    # lambda = 500 rad/s on gas-free oil: before issue 10 the run "diverged" at -100 bar and beyond (the cavitation
-    # factor went negative below p_v). With the factor clamped at 0 the chambers cavitate instead: the diagnosis
-    # names the chamber, the time and what to change. The fixed-step RK4 steps through the 5 kPa cavitation knee
-    # (the diagnosis says so and names cvodes); CVODES keeps both chambers at or above the vapour pressure.
+    # lambda = 500 rad/s on gas-free oil: with the cavitation factor unclamped the run "diverged" at -100 bar and
+    # beyond (the factor went negative below p_v). With the factor clamped at 0 the chambers cavitate instead: the
+    # diagnosis names the chamber, the time and what to change. The fixed-step RK4 steps through the 5 kPa
+    # cavitation knee (the diagnosis says so and names cvodes); CVODES keeps both chambers at or above the vapour
+    # pressure.
     from vdesign.cavitation import diagnose
 
     res = run_study(parse_study(_oil_smc(500.0, 50.0), name="oil_unstable"))

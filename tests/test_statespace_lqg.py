@@ -1,8 +1,8 @@
 """The identified state-space plant under LQG in run_study: exact discrete stepping, integral action,
-the model.toml round trip from run_identify, the seed's flow study, and the StudyErrors.
+the model.toml round trip from run_identify, the LQG paper's flow study, and the StudyErrors.
 
 References: a hand-written loop of x+ = A x + B u with LQGController.step (the simulator must reproduce it to
-rounding); integral action gives zero steady-state error for a step (LQG seed eqs 9-12); the seed's study
+rounding); integral action gives zero steady-state error for a step (LQG paper eqs 9-12); the paper's study
 (studies/lqg_flow.toml, eq 3 with a66 = 1.899) and the gain the earlier design found, k_i = 242.
 """
 

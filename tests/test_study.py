@@ -65,7 +65,7 @@ def test_errors_name_the_dotted_path(data: dict, message: str) -> None:
 
 
 def test_problem_keys_have_no_default() -> None:
-    # issue 10 item 7: what defines the problem is the user's; the thesis values live in the thesis studies
+    # what defines the problem is the user's; the thesis values live in the thesis studies
     study = parse_study({})
     for dotted in REQUIRED:
         section, key = dotted.split(".")

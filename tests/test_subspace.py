@@ -175,7 +175,7 @@ def _pole_error(found, true) -> float:
 @pytest.mark.parametrize("order", [2, 4])
 @pytest.mark.parametrize("sigma", [0.0, 0.001, 0.01, 0.1])
 def test_auto_order_is_the_true_order_with_stable_poles(order, sigma):
-    """Issue 14 item 16: with little output noise the old rule returned n + 1 with a pole at z ~ 1 (from the
+    """With little output noise the old rule returned n + 1 with a pole at z ~ 1 (from the
     constant offset left by centring u and y separately); at sigma = 0.1 it underfit the 4th-order system."""
     A, B, C, poles = _oe_system(order)
     for seed in range(3):

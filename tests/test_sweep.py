@@ -222,7 +222,7 @@ def test_epsilon_schedule_traces_a_monotone_front(tmp_path: Path) -> None:
     assert (frame["mass_kg"].diff().dropna() <= 1e-9).all()
     front = pd.read_csv(tmp_path / "out" / "pareto.csv")
     assert 1 <= len(front) <= len(frame)
-    # both single-objective optima (solved here on their own) are on the front (issue 14 item 17: the lightest
+    # both single-objective optima (solved here on their own) are on the front (the lightest
     # design used to exceed its own energy bound by the optimizer's back-off and fall off)
     from vdesign.design import run_design
     from vdesign.study import load_study

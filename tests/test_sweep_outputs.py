@@ -221,7 +221,7 @@ def test_an_epsilon_bound_is_not_a_fixed_requirement() -> None:
 
 @pytest.mark.parametrize("bad", ["nan Hz", "=1+1", "2 parsecs", "abc", "1e999 Hz"])
 def test_a_bad_cell_of_one_failed_point_keeps_the_input_column_numeric(bad: str) -> None:
-    # issue 15: every input column numeric; one failed point's unusable value (its error_message says why) is an
+    # every input column numeric; one failed point's unusable value (its error_message says why) is an
     # empty cell of the numeric column, not a reason to write the whole column as text
     rows = [
         {"point": 0, "key": "k0", "requirements.frequency": "2 Hz", "status": "ok", "error_message": ""},

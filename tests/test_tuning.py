@@ -11,7 +11,7 @@ Sources of the expected values:
   out here from thesis eq 4-6 and the stator's second-order model). The hydraulic natural frequency is
   Merritt (1967) eq 6-45, written out below (one chamber alone for the check-valve circuits).
 - New actuators (double-rod and single-rod, from ``vdesign init --template design``): verification passes
-  under the study's 10 % tracking limit with neither gains nor charge written (issue 10, item 8).
+  under the study's 10 % tracking limit with neither gains nor charge written.
 - PI: phase margin >= 45 deg and gain margin >= 2 (Astrom & Hagglund 2006, ch. 4), computed by
   ``control.stability_margins`` on a transfer function built here from the cylinder equations (not from
   ``LinearPlant.statespace``), the hold delay as a Pade approximant.

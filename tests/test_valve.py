@@ -79,7 +79,7 @@ def test_flow_direction_for_both_spool_signs(sign):
 
 def test_open_centre_option_is_seed_eqs_23_to_28():
     valve = vl.Valve(open_centre=True)
-    x_vmax = 2.0 * valve.stroke  # seed's spool coordinate runs 0..x_vmax, centre at x_vmax/2
+    x_vmax = 2.0 * valve.stroke  # the ehss paper's spool coordinate runs 0..x_vmax, centre at x_vmax/2
     cdw = valve.flow_coefficient
     p_a, p_b = 40 * BAR, 25 * BAR
     for x in (-0.8 * valve.stroke, 0.0, 0.3 * valve.stroke):

@@ -143,7 +143,7 @@ def test_null_pressure_at_centre_is_half_supply():
 
 
 def test_steady_throttling_loss_equals_supply_minus_load_power():
-    # the issue: "valve baseline throttling loss equals supply-minus-load power" (steady state, viscous load)
+    # the valve baseline's throttling loss equals the supply-minus-load power (steady state, viscous load)
     p = params()
     for command in (0.5, -0.8):
         x = steady_state(p, command, (0.3 * np.sign(command), 40 * BAR, 30 * BAR))
@@ -170,7 +170,7 @@ def test_energy_balance_closes_with_relief_supply():
     kinetic = 0.5 * p.load.mass * (x[3, -1] ** 2 - x[3, 0] ** 2)
     out = [e[k] for k in vc.POWER_TERMS if k not in ("supply_shaft", "pump_hydraulic", "supply_hydraulic")]
     residual = e["supply_shaft"] - sum(out) - kinetic
-    assert abs(residual) < 1e-2 * e["supply_shaft"]  # brief: closes to < 1 %
+    assert abs(residual) < 1e-2 * e["supply_shaft"]  # required: closes to < 1 %
     assert abs(residual) < 1e-5 * e["supply_shaft"]  # in fact to the integrator tolerance
     valve_side = sum(e[k] for k in vc.THROTTLE_TERMS) + e["compression"] + kinetic
     valve_side += sum(e[k] for k in ("viscous", "coulomb", "spring", "end_stop_spring", "end_stop_damping", "external"))

@@ -1,4 +1,4 @@
-"""The valve-controlled baseline on single-rod cylinders (vdesign.control.valve_flow, issue 10 deliverable 5).
+"""The valve-controlled baseline on single-rod cylinders (vdesign.control.valve_flow).
 
 Expected values: the jerk gains against the plant's own pressure rates (an independent finite difference of
 ``VALVE_CYLINDER.f``); the law's mode against the hydraulic natural frequency computed here in closed form

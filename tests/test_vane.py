@@ -78,7 +78,7 @@ def test_distance_rate_matches_finite_difference():
 
 
 def test_chamber_area_rate_matches_finite_difference():
-    # dA_net/dtheta formula of the brief against central difference of the net area; 1e-6 relative
+    # dA_net/dtheta (the derivative of thesis eqs 2-3..2-6) against central difference of the net area; 1e-6 relative
     theta = np.linspace(0.1, 6.0, 20)
     h = 1e-6
     fd = (v.chamber_area(theta + h, R, r, W, X, N) - v.chamber_area(theta - h, R, r, W, X, N)) / (2 * h)
@@ -93,7 +93,8 @@ def test_vane_area_typo_fixed():
 # ---------------------------------------------------------------- displacement
 @pytest.mark.parametrize("x", [0.0002, 0.0007, 0.001, -0.0007])
 def test_thin_many_vanes_limit(x):
-    # closed-form limit 4 pi R x L (DESIGN.md); N = 2000 thin vanes, error ~ pi^2/(6 N^2); 1e-6 relative
+    # closed-form limit 4 pi R x L (the swept annulus pi L ((R + x)^2 - (R - x)^2)); N = 2000 thin vanes,
+    # error ~ pi^2/(6 N^2); 1e-6 relative
     expected = 4 * np.pi * R * x * L
     assert v.displacement(x, R, r, 0.0, L, 2000) == pytest.approx(expected, rel=1e-6)
 
@@ -132,7 +133,7 @@ def test_pump_constant_is_slope_of_flow():
 
 
 def test_pump_constant_thin_vane_limit():
-    # 4 pi R L * f (DESIGN.md limit) = 0.0997 m^2/s for Table I; N = 5000, W = 0: 1e-6 relative
+    # 4 pi R L * f (the thin-vane, many-vane limit) = 0.0997 m^2/s for Table I; N = 5000, W = 0: 1e-6 relative
     expected = 4 * np.pi * R * L * SPEED / (2 * np.pi)
     assert v.pump_constant(R, 0.0, L, 5000, SPEED) == pytest.approx(expected, rel=1e-6)
     assert expected == pytest.approx(0.0997, abs=1e-4)
@@ -395,7 +396,7 @@ def test_displacement_monotone_and_bounded(geom, s1, s2):
     x1, x2 = sorted((s1 * (R_ - r_), s2 * (R_ - r_)))
     d1 = v.displacement(x1, R_, r_, w, L_, n)
     d2 = v.displacement(x2, R_, r_, w, L_, n)
-    # monotone for x > 0 and positive; bounded by the thin-vane many-vane limit 4 pi R x L (DESIGN.md)
+    # monotone for x > 0 and positive; bounded by the thin-vane many-vane limit 4 pi R x L
     assert d1 > 0.0
     if x2 > x1 * (1 + 1e-9):
         assert d2 > d1

@@ -979,7 +979,7 @@ def lqg_design_from_study(study: Study, params: Any = None) -> Any:
     """:func:`vdesign.control.lqg.design_lqg` for the study's state-space plant and ``[controller]`` weights.
 
     ``w_i`` weights the integrated error of output ``tracked``; ``w_q`` and ``w_p`` weight outputs 0 and 1
-    (the seed's flow and pressure; further outputs get 0); the estimator is the model's ``K`` (``L = K``), the
+    (the LQG paper's flow and pressure; further outputs get 0); the estimator is the model's ``K`` (``L = K``), the
     Kalman predictor of the innovations model when ``noise_covariance`` is given, or the Kalman predictor for
     ``process_noise`` and ``measurement_noise`` when the model has no ``K``.
     """

@@ -1,4 +1,4 @@
-"""Bounded work: an estimate of what a study asks for, checked before any work starts (issue 14 item 12).
+"""Bounded work: an estimate of what a study asks for, checked before any work starts.
 
 Every command that integrates or optimises first calls :func:`estimate` and :func:`check`: a study whose
 estimate exceeds a limit below stops with exit 2 and one line naming the quantity, its estimate, the limit and
@@ -67,7 +67,7 @@ __all__ = [
 MACHINE_MEMORY = 24 * 2**30
 #: Cores of the machine: 2.
 MACHINE_CORES = 2
-#: Runs sharing the machine at once (a session and its helpers).
+#: Runs sharing the machine at once (several users or jobs on one machine).
 SHARED_BY = 8
 #: Largest trajectory arrays of one run [bytes]: 2 GiB, a run's share of the machine (24 GiB / 8 runs = 3 GiB)
 #: less 1 GiB for the interpreter, CasADi and pandas.

@@ -1,6 +1,6 @@
 """Loads that change: an external load force as a function of time or of the piston position.
 
-The ehss rig's load unit (seed sec. 2, eq 32) is a spring whose far end a ball screw moves, so the force on the rod
+The ehss rig's load unit (ehss sec. 2, eq 32) is a spring whose far end a ball screw moves, so the force on the rod
 changes with the piston position and in time, in "different load patterns". A :class:`ForceProfile` is a table of
 ``(time or position, force)`` points, linear between points, constant beyond the ends, with a jump where two points
 share an abscissa (a step). The force is the load ``F_L`` of ehss eq 31, positive **opposing** +x. Profiles enter

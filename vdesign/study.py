@@ -1,7 +1,7 @@
 """Study files: strict TOML schema with units, validated before any computation.
 
 A study is a TOML file whose sections describe the plant, pump, fluid, cylinder, load, stator actuator,
-controller, trajectory and simulation settings (see ``DESIGN.md``). Quantities are strings with units
+controller, trajectory and simulation settings (see the README's "Study files"). Quantities are strings with units
 (``"17 mm"``) or bare SI numbers; after validation every quantity is an SI float. Unknown or misplaced keys
 are errors naming the dotted path and the closest valid key.
 
@@ -193,7 +193,7 @@ def Q(  # noqa: N802 - reads as a type in annotations
 
 
 # Plausible magnitudes [SI] of a bare number (read as SI) on any machine this tool sizes, from a watch-sized
-# pump to an excavator's: outside them the number was almost surely meant in another unit (issue 10 item 7).
+# pump to an excavator's: outside them the number was almost surely meant in another unit.
 _RADIUS = (1e-4, 1.0)  # pump radii, widths, depths and travels: 0.1 mm .. 1 m
 _CLEARANCE = (1e-7, 1e-2)  # running gaps: 0.1 um .. 10 mm
 _BORE = (1e-3, 2.0)  # cylinder bore and rod: 1 mm .. 2 m
@@ -209,7 +209,7 @@ _FORCE = (1e-2, 1e8)  # forces: 10 mN .. 100 MN
 _VOLUME = (1e-10, 1.0)  # chamber and port volumes: 0.1 mm^3 .. 1 m^3
 _TIME = (1e-4, 1e6)  # durations and time constants
 
-# Hard limits, in any spelling, with their reasons (issue 14 item 12); the work estimate of
+# Hard limits, in any spelling, with their reasons; the work estimate of
 # :mod:`vdesign.budget` bounds what these allow together.
 _MAX_CONTROL_RATE = (1e6, "no digital servo loop runs faster than 1 MHz")
 _MAX_DURATION = (1e6, "11.6 days of simulated time; longer runs are not a duty cycle")
@@ -385,7 +385,7 @@ class PumpSection(_Section):
     axial_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     tip_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     side_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
-    # axial piston pump (ehss seed eqs 10-19)
+    # axial piston pump (ehss eqs 10-19)
     piston_count: Annotated[int, _most(64, "axial piston pumps have 5 to 13 pistons")] | None = None
     piston_diameter: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     pitch_radius: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
@@ -608,12 +608,12 @@ class ControllerSection(_Section):
     pump_constant: Q("m^2/s", "positive") | None = None  # type: ignore[valid-type]
     damping: Q("N*s/m", ">=0") | None = None  # type: ignore[valid-type]
     leakage_factor: Q("m^3/(s*Pa)", ">=0") | None = None  # type: ignore[valid-type]
-    # lqg (lqg seed eqs 9-20)
+    # lqg (LQG paper eqs 9-20)
     w_i: Annotated[float, Field(gt=0.0)] | None = None
     w_q: Annotated[float, Field(ge=0.0)] | None = None
     w_p: Annotated[float, Field(ge=0.0)] | None = None
     r: Annotated[float, Field(gt=0.0)] | None = None
-    # absolute input limits and tracked output, in the state-space model's units (lqg seed: valve 0..10 V)
+    # absolute input limits and tracked output, in the state-space model's units (LQG paper: valve 0..10 V)
     u_min: float | None = None
     u_max: float | None = None
     tracked: Annotated[int, Field(ge=0)] = 0
@@ -663,7 +663,7 @@ class TrajectorySection(_Section):
 
     quantity: Literal["position", "velocity"] = "position"
     type: Literal["step", "ramp", "sine", "random", "csv"] = "sine"
-    # the duty is the user's: no amplitude, frequency or duration fits every actuator (issue 10 item 7); a command
+    # the duty is the user's: no amplitude, frequency or duration fits every actuator; a command
     # that runs the reference asks for the ones its type needs (TrajectorySection.need)
     amplitude: Q("m") | None = None  # type: ignore[valid-type]
     frequency: Q("Hz", "positive", _FREQUENCY, _MAX_HZ) | None = None  # type: ignore[valid-type]
@@ -733,7 +733,7 @@ class SwashplateSection(_Section):
     [steps/s, written in Hz], ``max_acceleration`` [steps/s^2, Hz/s], ``holding_torque``. The moment (ehss eqs
     10-14, :func:`vdesign.pumps.piston.swashplate_torque`): ``inertia`` J_p, ``coulomb_torque`` T_fc, ``damping``
     B_p, ``pressure_torque_1`` K_p1, ``pressure_torque_2`` K_p2, ``barrel_torque_1`` S_1, ``barrel_torque_2`` S_2.
-    Every key is required: the seed gives none of them, and a missed-step count against an unknown moment says
+    Every key is required: the ehss paper gives none of them, and a missed-step count against an unknown moment says
     nothing.
     """
 
@@ -1125,7 +1125,7 @@ _SECTIONS: dict[str, type[_Section]] = {
 _SECTION_OF: dict[type[_Section], str] = {model: key for key, model in _SECTIONS.items()}
 
 
-#: Keys that define the problem and have no default, with why (issue 10 item 7): a command that needs one
+#: Keys that define the problem and have no default, with why: a command that needs one
 #: stops with a message naming it (:meth:`_Section.need`).
 REQUIRED: dict[str, str] = {
     "fluid.preset": "the liquid: water and oil differ tenfold in viscosity",

@@ -2,7 +2,7 @@
 
 The plant ``P(z) = C (zI - A)^-1 B + D`` (nu inputs, ny outputs) is closed by the linear part of
 :class:`vdesign.control.lqg.LQGController` (no saturation), written as ``u = Kr(z) r - Ky(z) y``. With the
-loop broken at the plant output the LQG seed's Figure 14 quantities are
+loop broken at the plant output the LQG paper's Figure 14 quantities are
 
 - output sensitivity ``S = (I + P Ky)^-1`` (output disturbance to output),
 - complementary sensitivity ``T = I - S`` (measurement noise to output),
@@ -137,7 +137,7 @@ class LoopAnalysis:
         First frequency where ``|Tr|`` of the first tracked output falls 3 dB below its low-frequency value.
     peak_sensitivity_dB : float
         Peak of ``|S|`` of the first tracked output over the grid (the SISO ``Ms``; the largest singular value
-        of the MIMO ``S`` can be far larger when an untracked output integrates, as the seed's pressure
+        of the MIMO ``S`` can be far larger when an untracked output integrates, as the LQG paper's pressure
         does).
     closed_loop_poles : ndarray
         Eigenvalues of the closed loop (plant and controller).

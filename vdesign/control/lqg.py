@@ -1,6 +1,6 @@
 """LQG control with integral action for a discrete (identified) state-space plant.
 
-Design (LQG pump seed, section 4):
+Design (the LQG paper, section 4):
 
 - LQR on the model extended by the integral of the tracking error, eqs 9-16. With ``x_ext = [I; x]``
   (eq 9, ``I`` one integrator per tracked output) the extended model is (eq 10)::
@@ -10,13 +10,13 @@ Design (LQG pump seed, section 4):
 
   with the state weight ``Q_ext = diag(w_I, C^T Q_y C)`` (eqs 7, 8, 11), ``Q_y = diag(w_q, w_p)``, input
   weight ``R``, and ``K_ext = (G^T P G + R)^-1 G^T P F`` (eq 13) with ``P`` the stabilising solution of the
-  discrete algebraic Riccati equation (eq 14; the seed's ``G^T P B`` is a typo for ``G^T P G``), solved by
-  ``scipy.linalg.solve_discrete_are``. The control is ``u = -K_ext x_ext = -K_i I - K_x x`` (eq 12); the seed
+  discrete algebraic Riccati equation (eq 14; the paper's ``G^T P B`` is a typo for ``G^T P G``), solved by
+  ``scipy.linalg.solve_discrete_are``. The control is ``u = -K_ext x_ext = -K_i I - K_x x`` (eq 12); the paper
   quotes the integral gain as ``k_i = -K_i`` (positive: it multiplies the integrated error).
 - State estimate: the steady-state Kalman *predictor* ``x_hat[k+1] = A x_hat + B u + L (y - C x_hat - D u)``.
   For an identified innovations model (eqs 1-2) the noise is ``w = K e``, ``v = e``, so the filter Riccati
-  equation has ``P = 0`` and ``L = K``; the seed's published ``L`` (eq 21) is indeed its ``K`` rounded to two
-  digits. The seed's eq 18 writes a current-estimator form with ``C G x_hat`` for ``C G u`` (typo) and its eq 20
+  equation has ``P = 0`` and ``L = K``; the paper's published ``L`` (eq 21) is indeed its ``K`` rounded to two
+  digits. The paper's eq 18 writes a current-estimator form with ``C G x_hat`` for ``C G u`` (typo) and its eq 20
   is a Lyapunov equation, not the filter Riccati equation: neither is reproduced here; the predictor is
   what the innovations model makes optimal (its filtered and predicted states coincide).
 - Implementation: :class:`LQGController` with ``reset()`` and ``step(y, r) -> u``, called once per sample,
@@ -54,7 +54,7 @@ def _m(a: ArrayLike) -> NDArray[np.float64]:
 def extended_model(
     A: ArrayLike, B: ArrayLike, C_tracked: ArrayLike, dt: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Plant extended by the integral of the tracking error (LQG seed eqs 9-10).
+    """Plant extended by the integral of the tracking error (LQG paper eqs 9-10).
 
     Parameters
     ----------
@@ -63,7 +63,7 @@ def extended_model(
     C_tracked : array_like, shape (ni, n)
         Rows of ``C`` of the tracked outputs.
     dt : float
-        Sample time [s] (forward-Euler integral, seed eq 6).
+        Sample time [s] (forward-Euler integral, LQG paper eq 6).
 
     Returns
     -------
@@ -90,7 +90,7 @@ class LQRGains:
     Attributes
     ----------
     K_x : ndarray, shape (nu, n)
-        Gains on the plant state (the seed's ``K_p``, eq 16).
+        Gains on the plant state (the LQG paper's ``K_p``, eq 16).
     K_i : ndarray, shape (nu, ni)
         Gains on the error integrals, sign as in ``u = -K_ext x_ext``.
     K_ext : ndarray, shape (nu, ni + n)
@@ -119,12 +119,12 @@ class LQRGains:
 
     @property
     def integral_gain(self) -> NDArray[np.float64]:
-        """``k_i = -K_i``: gain on the integrated error ``sum dt (r - y)``, as the seed quotes it (eq 15)."""
+        """``k_i = -K_i``: gain on the integrated error ``sum dt (r - y)``, as the LQG paper quotes it (eq 15)."""
         return -self.K_i
 
     def to_frame(self):  # -> pandas.DataFrame
         """One row per gain: ``gain`` ('k_i' | 'K_x'), ``input``, ``index`` (tracked output or state),
-        ``value`` (``k_i`` reported as the seed does, i.e. ``-K_i``)."""
+        ``value`` (``k_i`` reported as the LQG paper does, i.e. ``-K_i``)."""
         import pandas as pd
 
         rows = []
@@ -159,7 +159,7 @@ def lqr_integral(
     r: float | ArrayLike = 1e-3,
     Q_x: ArrayLike | None = None,
 ) -> LQRGains:
-    """LQR with integral action on the extended model (LQG seed eqs 4-16).
+    """LQR with integral action on the extended model (LQG paper eqs 4-16).
 
     Parameters
     ----------
@@ -168,14 +168,14 @@ def lqr_integral(
     dt : float
         Sample time [s].
     tracked : sequence of int
-        Outputs whose error is integrated (the seed: flow, output 0).
+        Outputs whose error is integrated (the LQG paper: flow, output 0).
     w_integral : float or array_like
-        Weight ``w_I`` of each error integral (seed: 500).
+        Weight ``w_I`` of each error integral (LQG paper: 500).
     output_weights : array_like, optional
-        Diagonal of ``Q_y`` (seed: ``w_q = w_p = 0.001``), giving ``Q_x = C^T Q_y C`` (eqs 7-8); zeros by
+        Diagonal of ``Q_y`` (LQG paper: ``w_q = w_p = 0.001``), giving ``Q_x = C^T Q_y C`` (eqs 7-8); zeros by
         default. Ignored when ``Q_x`` is given.
     r : float or array_like
-        Input weight, scalar or (nu, nu) matrix (seed: 0.001).
+        Input weight, scalar or (nu, nu) matrix (LQG paper: 0.001).
     Q_x : array_like, optional
         State weight (n, n), used as is.
 
@@ -444,7 +444,7 @@ class LQGController:
     design : LQGDesign
         From :func:`design_lqg`.
     u_min, u_max : float or array_like
-        Input limits (absolute) [input units]; the seed's valve command is 0..10 V.
+        Input limits (absolute) [input units]; the LQG paper's valve command is 0..10 V.
     u_offset, y_offset : float or array_like
         Operating point of the model (zero by default).
     anti_windup : bool

@@ -1,6 +1,6 @@
 """Velocity loops: the piston velocity measured as the ehss rig measures it, a PID acting on it, and its metrics.
 
-The ehss rig (seed sec. 2) has no velocity sensor: "the velocity of hydraulic cylinder detected with
+The ehss rig (ehss sec. 2) has no velocity sensor: "the velocity of hydraulic cylinder detected with
 potentiometer ... with derivative function can be estimated". :class:`VelocityPID` does the same inside the
 discrete loop: the potentiometer reading (the measured ``position``, clipped to the track's ``sensor_range`` and
 carrying the run's seeded noise, :mod:`vdesign.simulate`) is differenced over one sample, ``(x_k - x_{k-1})/dt``,
@@ -11,9 +11,9 @@ output, clipped to ``+-command_scale``, over ``command_scale`` is the fraction o
 spool opening, full swash angle). A rig's gains in volts per volt keep their numbers: ``error_scale`` is the
 velocity one volt of the differentiated sensor signal stands for, ``command_scale`` the volts of full command.
 
-The seed's PID (eq 33) prints the discrete sum ``K_i sum e(i)`` and difference ``K_D [e(k) - e(k-1)]`` without the
+The ehss PID (eq 33) prints the discrete sum ``K_i sum e(i)`` and difference ``K_D [e(k) - e(k-1)]`` without the
 sample time; its rig ran Simulink's PID block, whose gains are those of the continuous form ``P + I/s + D s``
-used here (``ki`` [1/s], ``kd`` [s]). The seed gives no unit for its velocity error nor for the command: a study
+used here (``ki`` [1/s], ``kd`` [s]). The paper gives no unit for its velocity error nor for the command: a study
 states them through ``error_scale`` and the normalised command.
 
 :func:`velocity_metrics` gives rise time (10-90 %), overshoot, steady-state and rms error of a velocity response.

@@ -8,7 +8,7 @@ warm start (:mod:`vdesign.design.warmstart`) plus a few deterministic points in 
 accepted only when IPOPT returns ``Solve_Succeeded`` *and* every constraint, re-evaluated on floats through
 the numpy path of the same functions, holds within ``[design] tolerance`` (normalised). The best accepted row
 over ``N`` is the design. The integer is handled exactly by enumeration (bonmin's outer approximation returned
-a suboptimal integer on a toy of this problem, see DESIGN.md). In a sweep, a count is solved once from the
+a suboptimal integer on a toy of this problem). In a sweep, a count is solved once from the
 nearest solved point's solution and the multistart runs only where the reduced-start rule of
 :class:`NeighbourStarts` does not certify that run. No count is skipped by a bound: the GP is
 not a relaxation of the NLP (its housing mass is the whole block, the cavity not subtracted; its natural

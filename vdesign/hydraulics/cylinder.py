@@ -220,7 +220,7 @@ def pressure_rates(
     area_b: float,
     velocity: Any,
 ) -> tuple[Any, Any]:
-    """Chamber pressure rates from continuity [Pa/s] (thesis eq 4-3; ehss seed eqs 29-30).
+    """Chamber pressure rates from continuity [Pa/s] (thesis eq 4-3; ehss eqs 29-30).
 
     Parameters
     ----------

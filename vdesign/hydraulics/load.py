@@ -29,7 +29,7 @@ __all__ = ["Load", "LoadForces", "load_forces", "actuator_force", "sine_motion"]
 
 @dataclass(frozen=True)
 class Load:
-    """Moving mass and what resists it (thesis eq 4-1; ehss seed eqs 31-32).
+    """Moving mass and what resists it (thesis eq 4-1; ehss eqs 31-32).
 
     Parameters
     ----------
@@ -42,7 +42,7 @@ class Load:
     coulomb_velocity : float
         Velocity scale of the ``tanh`` smoothing of Coulomb friction [m/s].
     spring : float
-        Spring rate ``k_mech`` [N/m] (ehss seed eq 32).
+        Spring rate ``k_mech`` [N/m] (ehss eq 32).
     preload : float
         Spring force at ``x = 0`` [N], opposing +x when positive.
     force : float

@@ -234,9 +234,9 @@ def land_openings(x_v: Any, valve: Valve) -> tuple[Any, Any, Any, Any]:
     Notes
     -----
     An underlapped land of underlap ``u`` opens ``max(+-x_v + u, 0)`` (Merritt 1967, sec. 5.2); ``u = 0`` is
-    the critically lapped valve, ``u = stroke`` the open-centre valve of ehss eqs 23-26 with the seed's spool
-    coordinate ``x_v,seed = x_v + stroke`` and ``x_vmax = 2 stroke``: P->A (eq 24) ``x_v,seed``, A->T (eq 23)
-    ``x_vmax - x_v,seed``, P->B (eq 25) ``x_vmax - x_v,seed``, B->T (eq 26) ``x_v,seed``.
+    the critically lapped valve, ``u = stroke`` the open-centre valve of ehss eqs 23-26 with the paper's spool
+    coordinate ``x_v,ehss = x_v + stroke`` and ``x_vmax = 2 stroke``: P->A (eq 24) ``x_v,ehss``, A->T (eq 23)
+    ``x_vmax - x_v,ehss``, P->B (eq 25) ``x_vmax - x_v,ehss``, B->T (eq 26) ``x_v,ehss``.
 
     Examples
     --------

@@ -3,7 +3,7 @@
 Public API (import from here; the modules are an implementation detail):
 
 - data: :class:`DataError`, :class:`LogData`, :func:`load_log`, :func:`check_io_arrays`, :func:`min_samples`
-- black box (LQG seed section 3): :func:`identify_subspace` -> :class:`SubspaceResult`
+- black box (LQG paper section 3): :func:`identify_subspace` -> :class:`SubspaceResult`
 - validation: :func:`simulate`, :func:`predict`, :func:`estimate_initial_state`, :func:`fit_percent`,
   :func:`residual_test` -> :class:`ResidualTest`
 

@@ -8,7 +8,7 @@ returned :class:`IdentifyResult` gives (``model.toml``, ``fit.csv``, a plot) and
   ``[pump] pump_constant``, ``[load] viscous``); the log's input is the stator offset and its output the
   position, by default the columns ``vdesign simulate`` writes (``offset_mm``, ``position_mm``: in mm, a
   ``_m`` column is taken in metres). See :mod:`vdesign.identify.pem`.
-- ``method="subspace"`` (black box, LQG seed section 3): every column but ``time_s`` is an input or an
+- ``method="subspace"`` (black box, LQG paper section 3): every column but ``time_s`` is an input or an
   output; by default the first column after time is the input and the others the outputs. ``model.toml``
   holds the innovations model in the columns' own units (a ``[plant] type = "statespace"`` study reads it
   with ``model = "model.toml"``). See :mod:`vdesign.identify.subspace`.

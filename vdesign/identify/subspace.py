@@ -1,11 +1,11 @@
 """Black-box subspace identification of a discrete innovations state-space model.
 
-The model is the LQG pump seed's eqs 1-2 (its ``F, G`` are ``A, B`` here)::
+The model is the LQG paper's eqs 1-2 (its ``F, G`` are ``A, B`` here)::
 
     x[k+1] = A x[k] + B u[k] + K e[k]
     y[k]   = C x[k] + D u[k] + e[k],      e white, covariance Re
 
-for any number of inputs and outputs, from open-loop data. The seed identified its pump with MATLAB's
+for any number of inputs and outputs, from open-loop data. The LQG paper identified its pump with MATLAB's
 ``n4sid``; this module is a numpy/scipy implementation of the same family of methods (Van Overschee & De Moor,
 *Subspace Identification for Linear Systems*, 1996; Verhaegen's PO-MOESP; Larimore's CVA), written here rather
 than taken from PyPI: ``nfoursid`` (the maintained candidate) has one weighting, no order selection, no
@@ -14,7 +14,7 @@ lightly tested port; neither is a dependency of vdesign.
 
 Algorithm (one SVD serves every order):
 
-1. centre and scale each signal to unit variance (the flow and pressure of the seed differ by orders of
+1. centre and scale each signal to unit variance (the LQG paper's flow and pressure differ by orders of
    magnitude; scaling keeps the weighting from favouring one output), and split off the last
    ``validation_fraction`` of the samples for validation;
 2. block Hankel matrices of past ``Wp = [Up; Yp]`` and future ``Uf, Yf`` data with ``i`` block rows each,
@@ -55,7 +55,7 @@ difference below 2 is "not worth more than a bare mention", Kass & Raftery, JASA
 ``A`` has a pole on or outside the unit circle is not a candidate unless ``integrating=True`` (a plant that
 integrates, such as position from flow): a stable plant identified with a pole at ``|z| >= 1`` is fitting
 an offset or a drift, not its dynamics. The validation FIT per order (simulation and one-step prediction) is
-reported beside the criterion, as the evidence the seed's figures 8-9 show; the *gap order* (largest ratio
+reported beside the criterion, as the evidence the LQG paper's figures 8-9 show; the *gap order* (largest ratio
 ``s_n / s_(n+1)`` of consecutive singular values) is reported too.
 """
 
@@ -434,7 +434,7 @@ def identify_subspace(
         Subspace weighting (CVA by default: scale-free singular values, the clearest gap).
     feedthrough : bool
         Estimate ``D``; ``False`` (default) fixes ``D = 0`` as for a pump whose output lags its command
-        (the seed's model has ``D = 0``).
+        (the LQG paper's model has ``D = 0``).
     validation_fraction : float
         Trailing fraction of the samples kept out of the estimation to score the orders [-]; 0 scores on the
         estimation data (then the FIT always favours higher orders: give ``order`` explicitly).

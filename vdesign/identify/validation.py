@@ -3,10 +3,10 @@
 Simulation (output error, the model driven by the input only), one-step prediction (the innovations
 predictor, which also uses past outputs), the FIT percentage, and the residual tests of Ljung, *System
 Identification: Theory for the User*, 2nd ed., section 16.6: whiteness of the residuals and independence of
-residuals and past inputs, drawn with the 99 % bounds ``+-2.58/sqrt(N)`` that the LQG pump seed uses for its
+residuals and past inputs, drawn with the 99 % bounds ``+-2.58/sqrt(N)`` that the LQG paper uses for its
 Figure 10.
 
-The model convention throughout is the innovations form of the LQG seed (eqs 1-2)::
+The model convention throughout is the innovations form of the LQG paper (eqs 1-2)::
 
     x[k+1] = A x[k] + B u[k] + K e[k]
     y[k]   = C x[k] + D u[k] + e[k]
@@ -124,7 +124,7 @@ def predict(
 
     Notes
     -----
-    ``x_hat[k+1] = A x_hat + B u + K (y - C x_hat - D u)``, ``y_hat = C x_hat + D u`` (LQG seed eqs 1-2
+    ``x_hat[k+1] = A x_hat + B u + K (y - C x_hat - D u)``, ``y_hat = C x_hat + D u`` (LQG paper eqs 1-2
     solved for ``e``).
 
     Examples
@@ -399,7 +399,7 @@ def residual_test(
     max_lag : int
         Largest lag M tested [samples].
     confidence : float
-        Confidence level of each test [-]; 0.99 gives the seed's bounds ``+-2.58/sqrt(N)``.
+        Confidence level of each test [-]; 0.99 gives the LQG paper's bounds ``+-2.58/sqrt(N)``.
     output_names, input_names : tuple of str, optional
         Names for the frame.
 

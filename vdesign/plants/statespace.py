@@ -1,6 +1,6 @@
 """Identified discrete-time state-space plant (``[plant] type = "statespace"``).
 
-The innovations model of the LQG pump seed (eqs 1-2), as :func:`vdesign.identify.identify_subspace` writes
+The innovations model of the LQG paper (eqs 1-2), as :func:`vdesign.identify.identify_subspace` writes
 it to ``model.toml``::
 
     x[k+1] = A x[k] + B (u[k] - u_offset)            (+ K e[k], the noise model, not simulated)

@@ -225,7 +225,7 @@ def leakage_paths(
     - ``vane_side``: down one face of the sealing vane's slot and up the other (two gaps in series),
       ``b = L``, ``l`` = engaged length ``slot_depth - (R - r)`` at the mean extension, ``h = side``.
 
-    The seed (thesis eq 4-4) sets this coefficient ``L_f`` to zero.
+    The thesis (eq 4-4) sets this coefficient ``L_f`` to zero.
 
     Examples
     --------

@@ -1,6 +1,6 @@
 """Swashplate axial piston pump (ehss section 3.1.2, eqs 10-19).
 
-Convention: the seed's displacement ``D_p = N A_p R_p tan(a) / pi`` (ehss eq 15) is per **radian** of
+Convention: the ehss paper's displacement ``D_p = N A_p R_p tan(a) / pi`` (eq 15) is per **radian** of
 shaft turn, so that ``Q = omega D_p`` with ``omega`` in rad/s (eq 16). The shared pump interface reports
 displacement per **revolution**, ``2 pi D_p = 2 N A_p R_p tan(a)`` (each piston strokes ``2 R_p tan a``
 once per turn). Control ``u`` is the swash angle [rad].
@@ -111,7 +111,7 @@ def piston_flow(angle: Any, N: int, A_p: Any, R_p: Any, speed: Any) -> Any:
     Examples
     --------
     >>> Q = piston_flow(np.radians(18.0), 9, np.pi * 0.004**2, 0.02, 1000 * 2 * np.pi / 60)
-    >>> round(float(Q) * 60e3, 2)  # L/min; the seed's PVQ06 gives about 6 L/min at 1000 rpm
+    >>> round(float(Q) * 60e3, 2)  # L/min; the ehss paper's PVQ06 gives about 6 L/min at 1000 rpm
     5.88
     """
     return speed * piston_displacement(angle, N, A_p, R_p)
@@ -201,7 +201,7 @@ def pump_pressure_rate(
 
 @dataclass(frozen=True)
 class SwashplateParameters:
-    """Constants of the swashplate torque model (ehss eqs 10-14). The seed gives no values.
+    """Constants of the swashplate torque model (ehss eqs 10-14). The paper gives no values.
 
     Attributes
     ----------
@@ -259,7 +259,7 @@ def swashplate_torque(angle: Any, rate: Any, accel: Any, p: Any, params: Swashpl
     -----
     ehss eq 14 (eqs 10-13 combined: friction 11, pressure 12, barrel 13). ``sgn`` is smoothed with
     ``tanh(rate / velocity_scale)`` so the expression is differentiable; stiction is neglected as in
-    the seed.
+    the paper.
 
     Examples
     --------
@@ -342,7 +342,7 @@ class PistonPump:
     chamber_volume : float, optional
         Forward chamber volume ``V_p`` for eq 19 [m^3]; 0 when not modelled.
     loss_torque : float, optional
-        Constant shaft loss torque [N m] beyond ``losses``; 0 (the seed gives no mechanical loss model).
+        Constant shaft loss torque [N m] beyond ``losses``; 0 (the ehss paper gives no mechanical loss model).
     swashplate : SwashplateParameters or None, optional
         Torque model constants for :meth:`swash_torque`.
     losses : PistonLossTorque or None, optional

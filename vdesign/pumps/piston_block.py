@@ -459,7 +459,7 @@ def piston_drag_torque(
     Notes
     -----
     The pistons' drag in their bores, which vanishes at zero swash, and the mixed friction of every contact
-    are added by :func:`piston_loss_torque` (the seed models neither: ehss eq 14 is the swashplate's torque, not
+    are added by :func:`piston_loss_torque` (the ehss paper models neither: its eq 14 is the swashplate's torque, not
     the shaft's); the churning of the case is left out.
 
     Examples

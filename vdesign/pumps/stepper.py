@@ -1,6 +1,6 @@
 """Stepper motor on a swashplate (ehss sec. 3.1.1-3.1.2): steps, rate and acceleration limits, missed steps.
 
-The ehss rig turns the swashplate of its piston pump with a stepper motor "rigidly connected" to it (seed sec. 2),
+The ehss rig turns the swashplate of its piston pump with a stepper motor "rigidly connected" to it (ehss sec. 2),
 open loop: the driver counts the pulses it sends, nobody measures the angle. :func:`stepper_update` advances such
 a drive by one control sample ``dt``:
 
@@ -17,9 +17,9 @@ a drive by one control sample ``dt``:
   an open-loop stepper does.
 
 The holding torque is the motor's torque at standstill; a stepper's pull-out torque falls with the pulse rate, so
-the missed-step count is a lower bound at high rates (the seed gives no torque-speed curve).
+the missed-step count is a lower bound at high rates (the ehss paper gives no torque-speed curve).
 
-Pressure on the swashplate: eq 14 takes the pump pressure with the suction at zero (seed eq 18), i.e. the rise
+Pressure on the swashplate: eq 14 takes the pump pressure with the suction at zero (ehss eq 18), i.e. the rise
 ``P = p_a - p_b`` across a pump delivering into line A for ``a > 0``; for ``a < 0`` the mirror image (lines
 swapped, angle, rate and acceleration negated) gives ``T_d(a, P) = -T_d^{eq 14}(-a, ..., -P)``.
 

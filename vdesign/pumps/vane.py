@@ -184,7 +184,7 @@ def chamber_area_gross(theta: Any, R: Any, r: Any, x: Any, N: int) -> Any:
     ``F(phi) = 1/2 [R^2 phi + (x^2/2) sin 2phi - x sin phi sqrt(R^2 - x^2 sin^2 phi)
     - R^2 arcsin(x sin phi / R)]``,
 
-    whose derivative is ``r_s^2 / 2``. Unlike the seed's ``A*``, ``B*`` this does not divide by ``x`` and
+    whose derivative is ``r_s^2 / 2``. Unlike the thesis's ``A*``, ``B*`` this does not divide by ``x`` and
     holds for both signs of ``x``. Valid for ``|x| <= R - r`` (rotor inside the bore).
 
     Examples
@@ -222,7 +222,7 @@ def vane_area(theta: Any, R: Any, r: Any, W: Any, x: Any, N: int) -> Any:
 
     Notes
     -----
-    Thesis eqs 2-5 and 2-6 with the seed's typo fixed (its second term lacks ``- r``):
+    Thesis eqs 2-5 and 2-6 with their typo fixed (its second term lacks ``- r``):
     ``(r_s(theta) - r) W/2 + (r_s(theta - 2pi/N) - r) W/2``. The vanes are radial rectangles of width
     ``W`` extended to the bore; tip rounding is ignored.
 
@@ -339,7 +339,7 @@ def displacement(x: Any, R: Any, r: Any, W: Any, L: Any, N: int) -> Any:
     -----
     Thesis eq 2-7 generalised to any ``N`` with ports timed to the chamber pitch:
     ``D(x) = N L [A_net(pi + pi/N) - A_net(pi/N)]``, the net area of the chamber centred at the bottom
-    (largest for ``x > 0``) minus that centred at the top. For ``N = 4`` these are the seed's 225 deg
+    (largest for ``x > 0``) minus that centred at the top. For ``N = 4`` these are the thesis's 225 deg
     and 45 deg. Thin vanes and many vanes give ``4 pi R x L``. Valid for ``|x| <= R - r``.
 
     Examples
