@@ -70,11 +70,11 @@ def test_frame_and_plot(first_order, tmp_path):
     assert path.stat().st_size > 10_000
 
 
-def test_seed_model_sensitivities():
+def test_paper_model_sensitivities():
     """LQG paper Figure 14: S of the flow attenuates output disturbances ~100x (-40 dB) at low frequency."""
-    from test_lqg import SEED_B, SEED_C, SEED_K, SEED_WEIGHTS, _seed_a  # the LQG paper's published model (eq 3)
+    from test_lqg import PAPER_B, PAPER_C, PAPER_K, PAPER_WEIGHTS, _paper_a  # the LQG paper's published model (eq 3)
 
-    d = design_lqg(_seed_a(), SEED_B, SEED_C, DT, K=SEED_K, **SEED_WEIGHTS)
+    d = design_lqg(_paper_a(), PAPER_B, PAPER_C, DT, K=PAPER_K, **PAPER_WEIGHTS)
     res = analyse_loop(d, output_names=("q", "p"))
     assert res.stable
     assert 20.0 * np.log10(abs(res.S[0, 0, 0])) < -35.0

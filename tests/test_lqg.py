@@ -21,7 +21,7 @@ DT = 0.01  # LQG paper: 10 ms sample time
 
 # LQG paper eq 3 (its F, G are A, B). Its C is garbled by OCR; the text names the states
 # (x_q, x2, x3, x_p, x5, x6) and says C_q, C_p each pick one state: y_q = x1, y_p = x4.
-SEED_A = np.array(
+PAPER_A = np.array(
     [
         [0, 1, 0, 0, 0, 0],
         [0, 0, 1, 0, 0, 0],
@@ -31,23 +31,23 @@ SEED_A = np.array(
         [0.57, -11.17, 10.83, 0.72, -1.62, 1.9],
     ]
 )
-SEED_B = np.array([[0.005], [0.161], [0], [0.209], [0.046], [0.058]])
-SEED_K = np.array([[0, 0.075], [0.082, -0.015], [0.031, 0.031], [0.423, 0.099], [-0.033, 0.259], [0.141, -0.029]])
-SEED_C = np.zeros((2, 6))
-SEED_C[0, 0] = SEED_C[1, 3] = 1.0
-SEED_L = np.array([[0, 0.07], [0.08, -0.02], [0.03, 0.03], [0.42, 0.1], [-0.03, 0.26], [0.14, -0.03]])  # eq 21
-SEED_KI = 637.7478  # eq 15
-SEED_KP = np.array([-1.27, 19.9, 28.91, -0.88, 1.77, -0.92])  # eq 16
-SEED_WEIGHTS = dict(w_integral=500.0, output_weights=[0.001, 0.001], r=0.001)  # section 4
+PAPER_B = np.array([[0.005], [0.161], [0], [0.209], [0.046], [0.058]])
+PAPER_K = np.array([[0, 0.075], [0.082, -0.015], [0.031, 0.031], [0.423, 0.099], [-0.033, 0.259], [0.141, -0.029]])
+PAPER_C = np.zeros((2, 6))
+PAPER_C[0, 0] = PAPER_C[1, 3] = 1.0
+PAPER_L = np.array([[0, 0.07], [0.08, -0.02], [0.03, 0.03], [0.42, 0.1], [-0.03, 0.26], [0.14, -0.03]])  # eq 21
+PAPER_KI = 637.7478  # eq 15
+PAPER_KP = np.array([-1.27, 19.9, 28.91, -0.88, 1.77, -0.92])  # eq 16
+PAPER_WEIGHTS = dict(w_integral=500.0, output_weights=[0.001, 0.001], r=0.001)  # section 4
 
 
-def _seed_a(a66=1.899):
+def _paper_a(a66=1.899):
     """The published A with its rounded a66 = 1.9 replaced by a value that also rounds to 1.9.
 
     As printed, row 6 sums over the pressure states to 0.72 - 1.62 + 1.9 = 1 and row 3's pressure coupling
     to 0, so the rounded A has an exact pole at z = 1 in the pressure channel (det(I - A) = 0).
     """
-    a = SEED_A.copy()
+    a = PAPER_A.copy()
     a[5, 5] = a66
     return a
 
@@ -71,12 +71,12 @@ def _random_plant(seed=0, n=4, nu=2, ny=2):
     return A, rng.standard_normal((n, nu)), rng.standard_normal((ny, n))
 
 
-def test_extended_model_is_seed_eq_10():
-    F, G = extended_model(SEED_A, SEED_B, SEED_C[[0]], DT)
+def test_extended_model_is_the_lqg_papers_eq_10():
+    F, G = extended_model(PAPER_A, PAPER_B, PAPER_C[[0]], DT)
     assert F.shape == (7, 7) and G.shape == (7, 1)
     assert F[0, 0] == 1.0 and F[0, 1] == -DT and np.all(F[1:, 0] == 0)
-    np.testing.assert_array_equal(F[1:, 1:], SEED_A)
-    np.testing.assert_array_equal(G[1:], SEED_B)
+    np.testing.assert_array_equal(F[1:, 1:], PAPER_A)
+    np.testing.assert_array_equal(G[1:], PAPER_B)
 
 
 def test_lqr_gains_equal_riccati_iteration():
@@ -125,42 +125,42 @@ def test_kalman_gain_equals_riccati_iteration():
 
 def test_innovations_model_kalman_gain_is_its_k():
     """w = K e, v = e: P = 0 solves the filter Riccati equation, so L = K and M = 0 (closed form)."""
-    assert np.max(np.abs(np.linalg.eigvals(SEED_A - SEED_K @ SEED_C))) < 1.0
-    g = innovations_kalman_gain(SEED_A, SEED_C, SEED_K, 0.01 * np.eye(2))
-    np.testing.assert_allclose(g.L, SEED_K, atol=1e-8)
+    assert np.max(np.abs(np.linalg.eigvals(PAPER_A - PAPER_K @ PAPER_C))) < 1.0
+    g = innovations_kalman_gain(PAPER_A, PAPER_C, PAPER_K, 0.01 * np.eye(2))
+    np.testing.assert_allclose(g.L, PAPER_K, atol=1e-8)
     np.testing.assert_allclose(g.P, 0.0, atol=1e-8)
     # the paper's published filter gain (eq 21) is its K (eq 3) to the two printed digits
-    np.testing.assert_allclose(g.L, SEED_L, atol=0.005 + 1e-9)
+    np.testing.assert_allclose(g.L, PAPER_L, atol=0.005 + 1e-9)
 
 
-def test_seed_rounded_model_cannot_be_designed():
+def test_paper_rounded_model_cannot_be_designed():
     """The printed (rounded) A has a pressure pole at exactly z = 1; with one input and the flow integrator
     (also z = 1) the extended model is not stabilisable, so no LQR solution exists."""
-    assert abs(np.linalg.det(np.eye(6) - SEED_A)) < 1e-12
+    assert abs(np.linalg.det(np.eye(6) - PAPER_A)) < 1e-12
     with pytest.raises(ValueError, match="not stabilisable"):
-        lqr_integral(SEED_A, SEED_B, SEED_C, DT, **SEED_WEIGHTS)
+        lqr_integral(PAPER_A, PAPER_B, PAPER_C, DT, **PAPER_WEIGHTS)
 
 
 @pytest.mark.parametrize("a66", [1.896, 1.899, 1.8999])
-def test_seed_gains_do_not_reproduce(a66):
+def test_paper_gains_do_not_reproduce(a66):
     """With the published weights and any a66 that rounds to 1.9 the integral gain is ~242, not 637.7."""
     import control
 
-    A = _seed_a(a66)
-    g = lqr_integral(A, SEED_B, SEED_C, DT, **SEED_WEIGHTS)
-    F, G = extended_model(A, SEED_B, SEED_C[[0]], DT)
+    A = _paper_a(a66)
+    g = lqr_integral(A, PAPER_B, PAPER_C, DT, **PAPER_WEIGHTS)
+    F, G = extended_model(A, PAPER_B, PAPER_C[[0]], DT)
     K_ref, _, _ = control.dlqr(F, G, g.Q_ext, g.R)  # independent solver, same problem
     np.testing.assert_allclose(g.K_ext, K_ref, rtol=1e-6)
     assert 230.0 < g.integral_gain[0, 0] < 250.0
-    assert abs(g.integral_gain[0, 0] - SEED_KI) > 300.0
-    assert np.max(np.abs(g.K_x[0] - SEED_KP)) > 10.0
+    assert abs(g.integral_gain[0, 0] - PAPER_KI) > 300.0
+    assert np.max(np.abs(g.K_x[0] - PAPER_KP)) > 10.0
 
 
-def test_seed_published_gains_destabilise_published_model():
+def test_paper_published_gains_destabilise_published_model():
     """u = -K_ext x_ext with the published k_i, K_p (either sign convention for k_i) is unstable on eq 3."""
-    F, G = extended_model(_seed_a(), SEED_B, SEED_C[[0]], DT)
-    for ki in (SEED_KI, -SEED_KI):
-        K_ext = np.r_[-ki, SEED_KP][None, :]
+    F, G = extended_model(_paper_a(), PAPER_B, PAPER_C[[0]], DT)
+    for ki in (PAPER_KI, -PAPER_KI):
+        K_ext = np.r_[-ki, PAPER_KP][None, :]
         assert np.max(np.abs(np.linalg.eigvals(F - G @ K_ext))) > 1.5
 
 
@@ -179,15 +179,15 @@ def _closed_loop(ctl, A, B, C, K, steps, reference, noise=0.0, seed=0, y0=(14.0,
 
 
 @pytest.fixture(scope="module")
-def seed_design():
-    return design_lqg(_seed_a(), SEED_B, SEED_C, DT, K=SEED_K, **SEED_WEIGHTS)
+def paper_design():
+    return design_lqg(_paper_a(), PAPER_B, PAPER_C, DT, K=PAPER_K, **PAPER_WEIGHTS)
 
 
-def test_seed_flow_step_14_to_17(seed_design):
+def test_paper_flow_step_14_to_17(paper_design):
     """LQG paper section 5: flow reference 14 -> 17 L/min. On the model the step settles well inside 0.3 s
     (the rig: below 100 ms), with zero steady-state error from the integral action."""
-    ctl = LQGController(seed_design, u_min=-5.0, u_max=5.0, y_offset=[14.0, 80.0])
-    ys, us = _closed_loop(ctl, _seed_a(), SEED_B, SEED_C, SEED_K, 400, lambda k: 14.0 if k < 100 else 17.0)
+    ctl = LQGController(paper_design, u_min=-5.0, u_max=5.0, y_offset=[14.0, 80.0])
+    ys, us = _closed_loop(ctl, _paper_a(), PAPER_B, PAPER_C, PAPER_K, 400, lambda k: 14.0 if k < 100 else 17.0)
     q = ys[:, 0]
     assert np.all(np.abs(q[:100] - 14.0) < 1e-9)
     assert np.all(np.abs(q[130:] - 17.0) < 0.15)  # within 5 % of the 3 L/min step 0.3 s after it
@@ -195,24 +195,24 @@ def test_seed_flow_step_14_to_17(seed_design):
     assert np.all(us <= 5.0) and np.all(us >= -5.0)
 
 
-def test_anti_windup_limits_overshoot(seed_design):
+def test_anti_windup_limits_overshoot(paper_design):
     """Tight limits: integrating through saturation (no anti-windup) overshoots far more."""
     ref = lambda k: 14.0 if k < 20 else 17.0  # noqa: E731
     over = {}
     for aw in (True, False):
-        ctl = LQGController(seed_design, u_min=-1.5, u_max=1.5, y_offset=[14.0, 80.0], anti_windup=aw)
-        ys, us = _closed_loop(ctl, _seed_a(), SEED_B, SEED_C, SEED_K, 300, ref)
+        ctl = LQGController(paper_design, u_min=-1.5, u_max=1.5, y_offset=[14.0, 80.0], anti_windup=aw)
+        ys, us = _closed_loop(ctl, _paper_a(), PAPER_B, PAPER_C, PAPER_K, 300, ref)
         assert np.max(np.abs(us)) <= 1.5 + 1e-12
         over[aw] = np.max(ys[:, 0]) - 17.0
     assert over[True] < 0.5 * over[False]
 
 
-def test_reset_makes_runs_repeatable(seed_design):
-    ctl = LQGController(seed_design, u_min=-5.0, u_max=5.0, y_offset=[14.0, 80.0])
+def test_reset_makes_runs_repeatable(paper_design):
+    ctl = LQGController(paper_design, u_min=-5.0, u_max=5.0, y_offset=[14.0, 80.0])
     ref = lambda k: 15.0  # noqa: E731
-    first = _closed_loop(ctl, _seed_a(), SEED_B, SEED_C, SEED_K, 50, ref, noise=0.1)
+    first = _closed_loop(ctl, _paper_a(), PAPER_B, PAPER_C, PAPER_K, 50, ref, noise=0.1)
     ctl.reset()
-    second = _closed_loop(ctl, _seed_a(), SEED_B, SEED_C, SEED_K, 50, ref, noise=0.1)
+    second = _closed_loop(ctl, _paper_a(), PAPER_B, PAPER_C, PAPER_K, 50, ref, noise=0.1)
     np.testing.assert_array_equal(first[1], second[1])
 
 

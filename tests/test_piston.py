@@ -36,7 +36,7 @@ def test_flow_is_eq_16_and_odd():
     np.testing.assert_allclose(q, -q[::-1], atol=1e-20)
 
 
-def test_size_class_of_the_seed_pump():
+def test_size_class_of_the_paper_pump():
     # ehss section 2: "about 6 L/min at 1000 rpm"; the illustrative geometry lands within 5 %
     assert pump().ideal_flow(A_MAX) * 60e3 == pytest.approx(6.0, rel=0.05)
 

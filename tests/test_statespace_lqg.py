@@ -121,7 +121,7 @@ control_rate = "100 Hz"
     assert "y1" in out.outputs
 
 
-def test_seed_flow_study_runs() -> None:
+def test_paper_flow_study_runs() -> None:
     study = load_study(STUDIES / "lqg_flow.toml")
     design = lqg_design_from_study(study)
     assert float(design.lqr.integral_gain[0, 0]) == pytest.approx(242.0, abs=0.5)  # not the published 637.7

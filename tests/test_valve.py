@@ -77,7 +77,7 @@ def test_flow_direction_for_both_spool_signs(sign):
     assert abs(float(q.q_a)) == pytest.approx(closed_form(cda, P_S - p_a), rel=1e-12)
 
 
-def test_open_centre_option_is_seed_eqs_23_to_28():
+def test_open_centre_option_is_ehss_eqs_23_to_28():
     valve = vl.Valve(open_centre=True)
     x_vmax = 2.0 * valve.stroke  # the ehss paper's spool coordinate runs 0..x_vmax, centre at x_vmax/2
     cdw = valve.flow_coefficient
