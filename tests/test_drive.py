@@ -151,6 +151,20 @@ def test_the_bundled_catalogue_checks_the_peak(tmp_path: Path) -> None:
         ("name,standstill_torque_Nm,rated_speed_rpm\nX,1,100,7\n", "row 2 has 4 cells, the header 3 columns"),
         ("name,standstill_torque_Nm,rated_speed_rpm\n", "no motors"),
         ("name,standstill_torque_Nm,peak_torque_Nm,rated_speed_rpm\nX,1,0,100\n", "row 2 peak_torque_Nm"),
+        # a misspelt column would drop its figure (the maximum speed: the rated one would become the limit)
+        (
+            "name,rated_torque_Nm,rated_speed_rpm,max_speed_RPM\nX,1,100,200\n",
+            "unknown column 'max_speed_RPM' .did you mean 'max_speed_rpm'",
+        ),
+        ("name,rated_torque_Nm,rated_speed_rpm,foo\nX,1,100,2\n", "unknown column 'foo' .columns: name,"),
+        ("name,rated_torque_Nm,rated_torque_Nm,rated_speed_rpm\nX,1,2,100\n", "'rated_torque_Nm' appears twice"),
+        # the header the file has, not the one a catalogue needs
+        ("label,rated_torque_Nm,rated_speed_rpm\nX,1,100\n", "no column 'name' .the file's columns: label,"),
+        # rows are named by the file's own line: two comment lines and a blank before the bad row
+        (
+            "# motors\nname,rated_torque_Nm,rated_speed_rpm\n# row one\n\nX,abc,100\n",
+            "row 5 rated_torque_Nm: not a number",
+        ),
     ],
 )
 def test_bad_catalogues_name_file_row_and_column(tmp_path: Path, text: str, message: str) -> None:

@@ -49,6 +49,7 @@ The bundled catalogue (Yaskawa Sigma-7 SGM7J/SGM7A, 200 V; sources in the file):
 from __future__ import annotations
 
 import csv
+import difflib
 import io
 import math
 from dataclasses import dataclass
@@ -166,6 +167,8 @@ def peak_torque_at(motor: Motor, speed: float) -> float:
 
 _COLUMNS = ("name", "standstill_torque_Nm", "rated_torque_Nm", "peak_torque_Nm", "rated_speed_rpm", "max_speed_rpm",
             "inertia_kg_cm2")  # fmt: skip
+#: Columns kept as text: the supply a row is rated at and where its figures come from.
+_TEXT_COLUMNS = ("supply", "source")
 
 
 def load_motors(path: str | Path | None = None) -> tuple[Motor, ...]:
@@ -173,7 +176,9 @@ def load_motors(path: str | Path | None = None) -> tuple[Motor, ...]:
 
     Columns: ``name``, ``rated_speed_rpm`` (required, positive), ``standstill_torque_Nm`` and ``rated_torque_Nm``
     (at least one of them, positive, in every row); ``peak_torque_Nm``, ``max_speed_rpm``, ``inertia_kg_cm2`` (may
-    be empty); ``source`` and anything else are kept as text.
+    be empty); ``supply`` and ``source`` are kept as text. Any other column is refused (a misspelt
+    ``max_speed_RPM`` would drop the maximum speed), as is a column given twice; rows are named by their line in the
+    file (comments and blank lines counted).
 
     Raises
     ------
@@ -198,17 +203,30 @@ def load_motors(path: str | Path | None = None) -> tuple[Motor, ...]:
         text = data.decode("utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise MotorError(f"{path}: cannot read the motor catalogue ({exc})") from None
-    lines = [line for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
-    reader = csv.DictReader(io.StringIO("\n".join(lines)))
+    # the file's own line numbers (comments and blank lines counted), for every message about a row
+    numbered = [(n, line) for n, line in enumerate(text.splitlines(), start=1)
+                if line.strip() and not line.lstrip().startswith("#")]  # fmt: skip
+    reader = csv.DictReader(io.StringIO("\n".join(line for _, line in numbered)))
     header = reader.fieldnames or []
+    written = ", ".join(header) if header else "none"
     for column in ("name", "rated_speed_rpm"):
         if column not in header:
-            raise MotorError(f"{path}: no column {column!r} (columns: {', '.join(_COLUMNS)}, source)")
+            raise MotorError(
+                f"{path}: no column {column!r} (the file's columns: {written}; a catalogue has "
+                f"{', '.join(_COLUMNS)}, optional {', '.join(_TEXT_COLUMNS)})"
+            )
     if "standstill_torque_Nm" not in header and "rated_torque_Nm" not in header:
         raise MotorError(f"{path}: no column 'rated_torque_Nm' or 'standstill_torque_Nm' (the continuous torque)")
+    for k, column in enumerate(header):
+        if column in header[:k]:
+            raise MotorError(f"{path}: column {column!r} appears twice in the header")
+        if column not in _COLUMNS + _TEXT_COLUMNS:
+            close = difflib.get_close_matches(column, _COLUMNS + _TEXT_COLUMNS, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else f" (columns: {', '.join(_COLUMNS + _TEXT_COLUMNS)})"
+            raise MotorError(f"{path}: unknown column {column!r}{hint}")
     motors = []
     seen: dict[str, int] = {}
-    for number, row in enumerate(reader, start=2):
+    for (number, _), row in zip(numbered[1:], reader, strict=False):
         if None in row or any(v is None for v in row.values()):
             extra = dict(row).get(None) or []  # DictReader: the cells past the header
             cells = sum(1 for k, v in row.items() if k is not None and v is not None) + len(list(extra))
