@@ -285,6 +285,7 @@ HOSTILE = [
     ({"swashplate": {"step_angle": "1 deg"}}, "swashplate"),
     ({"load": {"profile": {"time": ["2 s", "1 s"], "force": ["0 N", "1 N"]}}}, "load.profile[0]"),
     ({"load": {"profile": {"file": "nowhere.csv"}}}, "load.profile[0].file"),
+    ({"load": {"profile": {"file": "."}}}, "load.profile[0].file: a folder"),  # the study's folder, not a table
 ]
 
 

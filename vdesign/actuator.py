@@ -411,7 +411,9 @@ def load_profiles(study: Study) -> tuple[Any, ...]:
                 if not path.is_absolute() and study.source is not None:
                     path = Path(study.source).parent / path
                 if not path.is_file():
-                    raise _fail(f"{key}.file", f"no such file {str(path)!r}")
+                    what = ("a folder" if path.is_dir() else "not a regular file (a pipe or device)") \
+                        if path.exists() else "no such file"  # fmt: skip
+                    raise _fail(f"{key}.file", f"{what} {str(path)!r}, not a load profile CSV")
                 profiles.append(read_profile_csv(path))
             else:
                 points = prof.time if prof.time is not None else prof.position
