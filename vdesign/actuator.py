@@ -52,7 +52,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from vdesign.fluids import Fluid
     from vdesign.pumps import Pump
     from vdesign.pumps.vane import VaneGeometry
-    from vdesign.study import Study
+    from vdesign.study import Study, StudyError
 
 __all__ = [
     "build_fluid",
@@ -79,7 +79,8 @@ __all__ = [
 ]
 
 
-def _fail(key: str, message: str) -> Exception:
+def _fail(key: str, message: str) -> StudyError:
+    """The one-line error of a study key (the actuator model's and the plant assembly's)."""
     from vdesign.study import StudyError
 
     return StudyError(f"{key}: {message}")

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from vdesign.actuator import (
+    _fail,
     build_fluid,
     build_pump,
     bulk_modulus,
@@ -94,10 +95,6 @@ __all__ = [
     "lqg_controller_from_study",
     "lqg_loop_report",
 ]
-
-
-def _fail(key: str, message: str) -> StudyError:
-    return StudyError(f"{key}: {message}")
 
 
 def vane_pump(study: Study) -> Any:
