@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from vdesign.design.solve import InfeasibleRequirement
-from vdesign.study import Study, load_study
+from vdesign.study import Study, StudyError, load_study
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -75,6 +75,16 @@ __all__ = [
     "IdentifyOutcome",
     "InfeasibleRequirement",
 ]
+
+
+def _study(study: Any, command: str) -> Study:
+    """``study`` when it is a :class:`Study`; anything else is one :class:`StudyError` saying what to pass."""
+    if isinstance(study, Study):
+        return study
+    raise StudyError(
+        f"vd.{command}: expected a Study (vd.load_study(path) or vd.Study.from_dict(mapping)), got "
+        f"{type(study).__name__}"
+    )
 
 
 def _si(row: Any, column: str) -> float:
@@ -149,6 +159,7 @@ def pump_report(study: Study) -> PumpResult:
     PumpResult
         SI attributes; ``to_frame()`` is ``pump_summary.csv``.
     """
+    study = _study(study, "pump_report")
     from vdesign.pump_report import pump_report as _report
 
     report = _report(study)
@@ -179,6 +190,7 @@ def simulate(study: Study) -> SimulationResult:
         ``time`` [s], ``states`` [SI], ``offset_command`` [m], ``outputs`` and ``energy`` [SI, J] per control
         sample; ``summary()`` the tracking and energy numbers; ``to_frame()`` is ``trajectory.csv``.
     """
+    study = _study(study, "simulate")
     from vdesign.simulate import run_study
 
     return run_study(study)
@@ -275,6 +287,7 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
     vdesign.design.InfeasibleRequirement
         No geometry meets the requirement (the message names the most violated constraint).
     """
+    study = _study(study, "design")
     from vdesign.design import run_design, run_verification
     from vdesign.design.requirements import design_pump
     from vdesign.design.verify import best_study
@@ -361,6 +374,7 @@ def check(study: Study, motors: str | Path | None = None) -> CheckResult:
         ``rows`` (value and limit in each row's display unit, ``margin`` a fraction), ``point`` [m], ``ok``,
         ``failed``; ``to_frame()`` is ``check.csv`` (``margin_pct`` in percent).
     """
+    study = _study(study, "check")
     from vdesign.design import run_check
 
     return run_check(study, motors)
@@ -374,6 +388,7 @@ def efficiency(study: Study) -> EfficiencyResult:
     EfficiencyResult
         ``points`` (energies [J], frequency [Hz], amplitude [m]); ``to_frame()`` is ``efficiency.csv``.
     """
+    study = _study(study, "efficiency")
     from vdesign.efficiency import run_efficiency
 
     return run_efficiency(study)
@@ -395,6 +410,7 @@ def drive(study: Study, motors: str | Path | None = None) -> DriveResult:
         ``torque_rms``, ``torque_peak``, ``torque_limit`` [N m], ``power_*`` [W], ``speed`` [rad/s], ``motor``;
         ``to_frame()`` is ``drive.csv`` (written by ``vdesign check``).
     """
+    study = _study(study, "drive")
     result = check(study, motors)
     assert result.drive is not None  # run_check always sizes the drive
     return result.drive
@@ -429,6 +445,7 @@ def sweep(
         ``rows`` (one dict per point, CSV units), ``counts`` by status; ``to_frame()`` is ``sweep.csv`` and
         ``pareto_frame()`` is ``pareto.csv``.
     """
+    study = _study(study, "sweep")
     from vdesign.design.sweep import plan_sweep, run_sweep
     from vdesign.executors import make_executor
 
@@ -536,6 +553,8 @@ def identify(
     from vdesign.identify import run_identify
     from vdesign.identify.pem import PARAMETERS
 
+    if study is not None and not isinstance(study, (Study, str, Path)):
+        _study(study, "identify")
     result = run_identify(Path(data), method, study, order=order, inputs=inputs, outputs=outputs)
     parameters: dict[str, float] = {}
     if result.pem is not None:

@@ -63,6 +63,7 @@ __all__ = [
     "OutputRun",
     "OutputError",
     "OUTPUT_FILES",
+    "LIVE_FILES",
     "file_owner",
 ]
 
@@ -134,6 +135,11 @@ OUTPUT_FILES: dict[str, frozenset[str]] = {
         "report": "report.html",
     }.items()
 }
+
+
+#: The files a run writes into the output folder as it goes (:meth:`OutputRun.live`): its journal, which outlives
+#: a run that never committed (``--resume`` reads it), so it may be in the folder without a manifest entry.
+LIVE_FILES = frozenset({"sweep_journal.jsonl", "robust_journal.jsonl"})
 
 
 def file_owner(name: str) -> str | None:
@@ -724,6 +730,8 @@ class OutputRun:
 
     def live(self, name: str) -> Path:
         """The path of ``name`` in the output folder itself, written as the run goes (listed in the manifest)."""
+        if name not in LIVE_FILES:
+            raise ValueError(f"{name} is not a file a run writes as it goes (LIVE_FILES)")
         self._record(name)
         return self.folder / name
 
@@ -980,6 +988,25 @@ def settle_folder(folder: str | Path) -> list[str]:
         lock.release()
 
 
+def _refuse_unlisted(folder: Path, command: str, manifest: dict[str, Any]) -> None:
+    """Refuse, before any work, a run whose output names are taken in ``folder`` by files no run wrote.
+
+    A file the manifest lists is a vdesign result, which a run of its command may replace; a file it does not
+    list is the user's (a log, a cases or motor table, a study copied there: maybe this very run's input), which
+    no run replaces. A journal (:data:`LIVE_FILES`) is vdesign's even unlisted: it outlives an interrupted run.
+    """
+    mine = command.split()[0]
+    listed = {name for entry in manifest["runs"].values() for name in entry.get("files", [])}
+    for name in sorted(OUTPUT_FILES.get(mine, frozenset()) - LIVE_FILES - listed):
+        target = folder / name
+        if target.is_symlink() or target.exists():
+            raise OutputError(
+                f"cannot write {target}: the folder holds a {name} that no vdesign run wrote ({MANIFEST} does not "
+                f"list it; an input of this run, or your own file?) and vdesign {mine} would replace it: move it, "
+                "or give another -o"
+            )
+
+
 @contextlib.contextmanager
 def open_run(out: str | Path | None, study_name: str, command: str, study: Study | None = None) -> Iterator[OutputRun]:
     """Lock the output folder of a run (see :func:`output_dir`), stage its files, clean up however it ends.
@@ -1002,7 +1029,8 @@ def open_run(out: str | Path | None, study_name: str, command: str, study: Study
         # staging folders of killed runs (we hold the lock: no live run owns them); a commit one of them began is
         # finished or undone first, so the folder holds one whole run of each command
         run._clean_staging()
-        read_manifest(folder)  # a folder whose manifest is not ours is refused before any work
+        manifest = read_manifest(folder)  # a folder whose manifest is not ours is refused before any work
+        _refuse_unlisted(folder, command, manifest)
         try:
             run.staging.mkdir()
         except OSError as exc:
