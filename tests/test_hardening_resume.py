@@ -306,7 +306,7 @@ def test_a_trajectory_file_missing_next_to_the_study_is_not_taken_from_the_worki
     study = _study(folder)
     text = study.read_text().replace(
         '[trajectory]\ntype = "sine"\namplitude = "10 mm"\nfrequency = "2 Hz"\n',
-        '[trajectory]\ntype = "csv"\nfile = "ref.csv"\ncolumn = "position_mm"\n',
+        '[trajectory]\ntype = "csv"\nfile = "ref.csv"\ncolumn = "position_mm"\nbandwidth = "10 Hz"\n',
     )
     study.write_text(text)
     cwd = tmp_path / "cwd"

@@ -151,17 +151,33 @@ def read_profile_csv(path: str | Path) -> ForceProfile:
         except UnitError as exc:
             raise ProfileError(f"{path.name}: column {column!r}: {exc}") from None
 
+    if len(frame) == 0:
+        raise ProfileError(f"{path.name}: no rows (a load profile needs at least one point)")
     values = []
     for column, unit in ((axis_col, _CSV_AXES[axis]), (force_col, "N")):
         scale = factor(column, unit)
         parsed = []
         for row, cell in enumerate(frame[column]):
+            where = f"{path.name}: line {csv_line(frame, row)}, column {column!r}"
             try:
                 number = float(cell.strip())
             except ValueError:
-                raise ProfileError(
-                    f"{path.name}: line {csv_line(frame, row)}, column {column!r}: {cell!r} is not a number"
-                ) from None
+                raise ProfileError(f"{where}: {cell!r} is not a number") from None
+            if not math.isfinite(number):
+                raise ProfileError(f"{where}: {cell.strip()!r} is not a finite number")
+            if column == axis_col and axis == "time" and number < 0.0:
+                raise ProfileError(f"{where}: {cell.strip()!r} is before the run starts (times are 0 or later)")
             parsed.append(number * scale)
         values.append(tuple(parsed))
+    # the rules of the table (ForceProfile) on the file's lines: abscissae do not decrease, a step is two points
+    points, cells = values[0], frame[axis_col].str.strip()
+    for i in range(1, len(points)):
+        line, before = csv_line(frame, i), csv_line(frame, i - 1)
+        if points[i] < points[i - 1]:
+            shown = f"{cells.iloc[i]!r} is before {cells.iloc[i - 1]!r} on line {before}"
+            raise ProfileError(f"{path.name}: line {line}, column {axis_col!r}: {shown} (a profile's {axis} does not "
+                               "decrease)")  # fmt: skip
+        if i >= 2 and points[i] == points[i - 1] == points[i - 2]:
+            lines = f"lines {csv_line(frame, i - 2)}, {before} and {line} are all at {axis_col}"
+            raise ProfileError(f"{path.name}: {lines} {cells.iloc[i]!r} (a step takes two points)")
     return ForceProfile("time" if axis == "time" else "position", values[0], values[1])

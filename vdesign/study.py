@@ -120,16 +120,18 @@ def _quantity(unit: str, plausible: tuple[float, float] | None = None) -> Before
     return BeforeValidator(convert)
 
 
-def _positive(value: float) -> float:
-    if not value > 0.0:
-        raise ValueError(f"must be positive, got {value:g} (SI)")
-    return value
+def _signed(rule: str, unit: str) -> Any:
+    """The check of a quantity's sign (``"positive"`` or ``">=0"``); the message gives the value in ``unit``."""
 
+    def check(value: float) -> float:
+        shown = f"{value:g} {unit}" if unit else f"{value:g}"
+        if rule == "positive" and not value > 0.0:
+            raise ValueError(f"must be positive, got {shown}")
+        if rule == ">=0" and value < 0.0:
+            raise ValueError(f"must not be negative, got {shown}")
+        return value
 
-def _non_negative(value: float) -> float:
-    if value < 0.0:
-        raise ValueError(f"must not be negative, got {value:g} (SI)")
-    return value
+    return check
 
 
 def _at_most(limit: float, unit: str, reason: str) -> Any:
@@ -183,10 +185,8 @@ def Q(  # noqa: N802 - reads as a type in annotations
     from pydantic import AfterValidator
 
     checks: list[Any] = [_quantity(unit, plausible)]
-    if sign == "positive":
-        checks.append(AfterValidator(_positive))
-    elif sign == ">=0":
-        checks.append(AfterValidator(_non_negative))
+    if sign in ("positive", ">=0"):
+        checks.append(AfterValidator(_signed(sign, unit)))
     if limit is not None:
         checks.append(_at_most(limit[0], unit, limit[1]))
     return Annotated[float, *checks]
@@ -684,6 +684,15 @@ class TrajectorySection(_Section):
     def _complete(self) -> TrajectorySection:
         if self.type == "csv" and (self.file is None or self.column is None):
             raise ValueError("csv trajectory needs file and column")
+        if self.type == "csv" and "bandwidth" not in self.model_fields_set:
+            # the zero-phase filter of a recording keeps 1/(1 + (f/f_c)^4) of a component at f (a 2nd-order
+            # Butterworth run both ways): 99 % at f_c = 3.2 f, 94 % at f_c = 2 f. A corner no one chose shrinks
+            # the recording the loop tracks, so it is the study's to give.
+            raise ValueError(
+                "bandwidth: a csv reference needs it: the corner of the zero-phase low-pass its derivatives are "
+                "taken through, which smooths the recording too (it keeps 99 % of a component at a third of the "
+                'corner): give it above the recording\'s fastest component, e.g. bandwidth = "20 Hz"'
+            )
         if self.type == "ramp" and not self.rise_time > 0.0:
             raise ValueError("rise_time: a ramp needs its duration (a positive rise_time)")
         if self.duration is not None and self.type != "csv" and self.start >= self.duration:
@@ -1432,6 +1441,11 @@ def _format_error(error: ErrorDetails) -> str:
         message = message.removeprefix(prefix)
     if kind == "literal_error":
         message = f"must be one of {error.get('ctx', {}).get('expected', '')}, got {error.get('input')!r}"
+    if message.startswith("Input should be ") and isinstance(error.get("input"), (int, float, str)):
+        # pydantic's own constraint messages name the bound, not the value that broke it
+        given = repr(error["input"])
+        given = given if len(given) <= 60 else given[:60] + "..."
+        message = f"must be {message.removeprefix('Input should be ')}, got {given}"
     message = message.strip() or f"invalid value {error.get('input')!r} ({kind})"
     if message.startswith("["):  # an item of a list field: "plant.A[0][1]: ..."
         return f"{dotted}{message}"

@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -163,9 +163,7 @@ def _read_csv(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     (``position_mm``, ``velocity_mm_s``) is its unit; ``unit`` applies to a column without one and must agree
     with the suffix when it names a unit of the same dimension.
     """
-    import pandas as pd
-
-    from vdesign.study import StudyError, column_scale, read_csv_frame
+    from vdesign.study import StudyError, column_scale, csv_line, read_csv_frame
     from vdesign.units import UnitError, to_si
 
     path = Path(traj.file or "")
@@ -176,7 +174,6 @@ def _read_csv(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
         frame = read_csv_frame(path, "trajectory file")
     except StudyError as exc:
         raise TrajectoryError(f"trajectory.file: {exc}") from None
-    frame = frame.apply(lambda column: pd.to_numeric(column.str.strip(), errors="coerce"))
     for key, name in (("trajectory.column", traj.column), ("trajectory.time_column", traj.time_column)):
         if name not in frame.columns:
             raise TrajectoryError(f"{key}: no column {name!r} in {path.name} (columns: {', '.join(frame.columns)})")
@@ -205,11 +202,41 @@ def _read_csv(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
             "set unit to the column's unit or rename the column"
         )
     factor = value_scale if value_scale is not None else float(unit_scale)  # type: ignore[arg-type]
-    time = frame[traj.time_column].to_numpy(float) * time_scale
-    value = frame[traj.column].to_numpy(float) * factor
-    if time.size < 2 or not np.all(np.diff(time) > 0) or not np.all(np.isfinite(value)):
-        raise TrajectoryError(f"trajectory.file: {path.name} needs increasing times and finite values")
+    if len(frame) < 2:
+        raise TrajectoryError(f"trajectory.file: {path.name}: {len(frame)} data row(s); a recording needs at least 2")
+    time = _numbers(frame, traj.time_column, path) * time_scale
+    value = _numbers(frame, str(traj.column), path) * factor
+    steps = np.diff(time)
+    if not np.all(steps > 0):
+        k = int(np.argmin(steps > 0)) + 1  # the first row whose time does not increase
+        raise TrajectoryError(
+            f"trajectory.file: {path.name}: line {csv_line(frame, k)}, column {traj.time_column!r}: "
+            f"{frame[traj.time_column].iloc[k].strip()!r} is not after {frame[traj.time_column].iloc[k - 1].strip()!r} "
+            f"on line {csv_line(frame, k - 1)} (the times of a recording increase)"
+        )
     return time, value
+
+
+def _numbers(frame: Any, column: str, path: Path) -> np.ndarray:
+    """A text column of a recording as finite floats; the first cell that is not one is named by its file line."""
+    import pandas as pd
+
+    from vdesign.study import csv_line
+
+    cells = frame[column].str.strip()
+    values = pd.to_numeric(cells, errors="coerce").to_numpy(float)
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        row, cell = int(bad[0]), cells.iloc[int(bad[0])]
+        what = "empty"
+        if cell:
+            try:
+                float(cell)  # "nan", "inf": a number, but not a finite one
+                what = f"{cell!r} is not a finite number"
+            except ValueError:
+                what = f"{cell!r} is not a number"
+        raise TrajectoryError(f"trajectory.file: {path.name}: line {csv_line(frame, row)}, column {column!r}: {what}")
+    return values
 
 
 def _covers(traj: Trajectory, time: np.ndarray, t: np.ndarray) -> None:
