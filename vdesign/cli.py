@@ -707,6 +707,10 @@ def robust(
         asked = samples or (study.uncertainty.samples if study.uncertainty is not None else None) or DEFAULT_SAMPLES
         _budget(study, "robust-verify" if verify else "robust", force, points=asked, workers=workers)  # before the plan
         plan = plan_robust(study, samples, method, seed, verify)
+        for (
+            note
+        ) in plan.notes:  # what the plan already says (samples drawn, indices the count can give): before the work
+            typer.echo(f"note: {note}", err=True)
         with open_run(out, study.name, "robust", study) as run:
             folder = run.folder
             journal = run.live(JOURNAL)
@@ -751,7 +755,8 @@ def robust(
             typer.echo(f"warning: {path} moves no margin of vdesign check over its range (does [requirements] "
                        "override it? only --verify reads it?)", err=True)  # fmt: skip
         for note in result.notes:
-            typer.echo(f"note: {note}", err=True)
+            if note not in plan.notes:
+                typer.echo(f"note: {note}", err=True)
         _table(f"robust: {study.name}", result.headline())
         table = result.yield_frame()
         weak = table[table["yield_pct"] < 100.0]
@@ -903,6 +908,13 @@ def identify(
         raise _fail(f"--method must be pem or subspace, got {method!r}")
     if order != "auto" and not (order.isascii() and order.isdigit() and len(order) <= 9 and int(order) >= 1):
         raise _fail(f"--order must be a whole number >= 1 or auto, got {order!r}")
+    # a flag the method does not read would change nothing (and the manifest would name a study not used)
+    unread = {"pem": [("--order", order != "auto"), ("--integrating", integrating)],
+              "subspace": [("--study", study_file is not None)]}[method]  # fmt: skip
+    for flag, given in unread:
+        if given:
+            other = "subspace" if method == "pem" else "pem"
+            raise _fail(f"{flag} is read by --method {other} only: --method {method} does not use it (leave it out)")
     with _errors():
         from vdesign.identify import run_identify
         from vdesign.io import atomic_write_text, open_run, write_csv

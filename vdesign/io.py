@@ -219,6 +219,11 @@ def make_folder(path: str | Path, what: str = "output folder") -> Path:
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise OutputError(f"{what} {path} exists and is not a folder")
+    broken = next((p for p in (path, *path.parents) if p.is_symlink() and not p.exists()), None)
+    if broken is not None:  # mkdir would say "File exists" of a name that resolves to nothing
+        raise OutputError(
+            f"cannot create {what} {path}: {broken} is a link to {os.readlink(broken)}, which does not exist"
+        )
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
