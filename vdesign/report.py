@@ -483,12 +483,18 @@ def _check_card(files: dict[str, bytes], run: Run) -> str:
         if column not in frame.columns:
             _say(files, f"check.csv: no column {column} (a table of another schema): shown as –")
             frame[column] = math.nan if column != "unit" else ""
-    ok = frame["ok"].astype(str).str.lower() == "true"
-    failed = frame[~ok]
+    flags = frame["ok"].astype(str).str.strip().str.lower()
+    failed = frame[flags == "false"]
+    unread = frame[~flags.isin(["true", "false"])]
     drive = _row(files, "drive.csv")
     css = "pass" if failed.empty else "fail"
     verdict = (f"PASS: all {len(frame)} constraints met" if failed.empty
                else f"FAIL: {len(failed)} of {len(frame)} constraints not met")  # fmt: skip
+    if not unread.empty:  # a damaged or hand-edited table: no verdict is claimed from a flag that is neither
+        first = unread.iloc[0]
+        _say(files, f"check.csv: ok of {first['constraint']!r} is {str(first['ok'])!r}, neither True nor False "
+                    f"({len(unread)} row(s)): the check's verdict is not shown")  # fmt: skip
+        css, verdict = "unknown", f"NOT READ: {len(unread)} of {len(frame)} ok flags are neither True nor False"
     margins = frame.assign(margin_pct=frame["margin_pct"].map(_number))
     tight = margins.sort_values("margin_pct", na_position="last").head(4)
     rows = [(html.escape(str(r.constraint)), f"{_fmt(r.value)} {html.escape(str(r.unit))} (limit {_fmt(r.limit)}, "

@@ -1,0 +1,304 @@
+"""Edges of the command line, the readers and the API: nothing the user wrote is replaced, every message names
+its line or its value, a flag a command does not read is refused, a recorded reference states its filter.
+
+Expected values come from the files the tests write (a data row's file line is its index + 2, blank lines
+counted), from closed forms stated in the test (a 2nd-order Butterworth run forwards and backwards keeps
+``1 / (1 + (f / f_c)^4)`` of a component at ``f``), or from the input itself (bytes unchanged), never from the
+code's own output. The studies are pumps unlike the thesis rig (an oil pump of seven vanes, 32 mm bore).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import vdesign as vd
+from vdesign.cli import app
+from vdesign.io import LIVE_FILES, MANIFEST, OUTPUT_FILES, read_manifest
+from vdesign.load_profile import ProfileError, read_profile_csv
+from vdesign.study import StudyError, parse_study
+from vdesign.trajectory import Trajectory, TrajectoryError, sample
+
+runner = CliRunner()
+
+# an oil pump of seven vanes at 40 bar on a 32/16 mm cylinder, 25 kg (not the thesis rig)
+PUMP = """
+name = "edge_pump"
+[pump]
+stator_radius = "24 mm"
+rotor_radius = "22.5 mm"
+vane_width = "2.5 mm"
+depth = "20 mm"
+vane_count = 7
+max_offset = "1.0 mm"
+speed = "1450 rpm"
+rated_pressure = "40 bar"
+[fluid]
+preset = "iso-vg-46"
+[cylinder]
+type = "double-rod"
+bore = "32 mm"
+rod = "16 mm"
+stroke = "200 mm"
+[load]
+mass = "25 kg"
+viscous = "900 N*s/m"
+[stator]
+model = "ideal"
+[controller]
+type = "smc"
+lambda = "60 1/s"
+gain = "4e7 mm/s^3"
+boundary_layer = "400 m/s^2"
+[trajectory]
+type = "sine"
+amplitude = "10 mm"
+frequency = "2 Hz"
+duration = "2 s"
+[requirements]
+amplitude = "10 mm"
+frequency = "2 Hz"
+max_pressure = "40 bar"
+stator_force_limit = "600 N"
+stator_bandwidth = "12 Hz"
+stator_moving_mass = "120 g"
+shaft_radius = "8 mm"
+"""
+SWEEP = '\n[sweep]\nevaluate = "pump"\n[sweep.axes]\n"pump.depth" = ["16 mm", "20 mm"]\n'
+
+
+def _cli(*args: object) -> object:
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def _one_line(result: object, *needles: str) -> str:
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), result.output
+    assert "internal error" not in lines[0] and "Traceback" not in result.output
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+    return lines[0]
+
+
+def _study(folder: Path, extra: str = "", name: str = "study.toml") -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    path.write_text(PUMP + extra, encoding="utf-8")
+    return path
+
+
+def _log(path: Path, rows: int = 400) -> Path:
+    """A first-order plant's log (y[k+1] = 0.9 y[k] + 0.1 u[k], u a seeded +-1 sequence), 10 ms samples."""
+    rng = np.random.default_rng(7)
+    u = np.sign(rng.standard_normal(rows))
+    y = np.zeros(rows)
+    for k in range(rows - 1):
+        y[k + 1] = 0.9 * y[k] + 0.1 * u[k]
+    path.write_text("time_s,u_V,y_V\n" + "".join(f"{0.01 * k:.2f},{u[k]:g},{y[k]:.9g}\n" for k in range(rows)))
+    return path
+
+
+# ------------------------------------------------------------------ a file no run wrote is never replaced
+def _input_in_the_folder(tmp_path: Path, case: str) -> tuple[list[object], Path]:
+    """The command line of a run whose input lies in its -o folder under one of the run's output names."""
+    out = tmp_path / "out"
+    out.mkdir()
+    if case == "identify log":
+        return ["identify", _log(out / "fit.csv"), "-m", "subspace", "-o", out, "--no-plots"], out / "fit.csv"
+    study = _study(tmp_path / "s", SWEEP)
+    if case == "sweep cases":
+        (out / "sweep.csv").write_text("pump.depth\n18 mm\n")
+        return ["sweep", study, "--cases", out / "sweep.csv", "-o", out, "--executor", "serial"], out / "sweep.csv"
+    if case == "check motors":
+        (out / "drive.csv").write_text("name,rated_speed_rpm,rated_torque_Nm\nm1,3000,20\n")
+        return ["check", study, "--motors", out / "drive.csv", "-o", out, "--no-plots"], out / "drive.csv"
+    (out / "design_best.toml").write_text(PUMP)  # a study copied there, then designed from
+    return ["design", out / "design_best.toml", "-o", out, "--no-plots"], out / "design_best.toml"
+
+
+@pytest.mark.parametrize("case", ["identify log", "sweep cases", "check motors", "design study"])
+def test_an_input_under_an_output_name_is_refused_before_the_run_and_kept(tmp_path: Path, case: str) -> None:
+    args, path = _input_in_the_folder(tmp_path, case)
+    before = path.read_bytes()
+    _one_line(_cli(*args), str(path), "no vdesign run wrote", "another -o")
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in path.parent.iterdir()) == [path.name]  # no lock, no staging, no manifest left
+
+
+def test_a_file_a_run_listed_is_still_replaced_by_the_next_run(tmp_path: Path) -> None:
+    study, out = _study(tmp_path / "s"), tmp_path / "out"
+    for _ in range(2):
+        result = _cli("check", study, "-o", out, "--no-plots")
+        assert result.exit_code in (0, 1) and "error: cannot write" not in result.output, result.output
+    assert "check.csv" in read_manifest(out)["runs"]["check"]["files"]
+
+
+def test_a_journal_outlives_its_unlisted_run_and_resumes(tmp_path: Path) -> None:
+    """A sweep killed before its commit leaves only its journal, which no manifest lists: --resume takes it."""
+    study, out = _study(tmp_path / "s", SWEEP), tmp_path / "out"
+    assert _cli("sweep", study, "-o", out, "--executor", "serial").exit_code == 0
+    for name in ("sweep.csv", MANIFEST):
+        (out / name).unlink()
+    assert "sweep_journal.jsonl" in LIVE_FILES and (out / "sweep_journal.jsonl").is_file()
+    result = _cli("sweep", study, "-o", out, "--executor", "serial", "--resume")
+    assert result.exit_code == 0, result.output
+    assert read_manifest(out)["runs"]["sweep"]["resumed"] == 2  # both grid points from the journal
+
+
+def test_every_live_file_is_a_registered_output() -> None:
+    assert LIVE_FILES <= frozenset().union(*OUTPUT_FILES.values())
+
+
+# ------------------------------------------------------------------------------- API: a Study or one error
+@pytest.mark.parametrize("function", ["pump_report", "simulate", "design", "check", "efficiency", "drive", "sweep"])
+@pytest.mark.parametrize("given", [None, "studies/prototype_design.toml", {"pump": {}}, 3])
+def test_api_commands_take_a_study_or_say_what_to_pass(function: str, given: object) -> None:
+    with pytest.raises(StudyError, match=rf"^vd\.{function}: expected a Study .*got {type(given).__name__}$"):
+        getattr(vd, function)(given)
+
+
+def test_api_identify_refuses_a_study_of_another_type(tmp_path: Path) -> None:
+    with pytest.raises(StudyError, match="^vd.identify: expected a Study"):
+        vd.identify(_log(tmp_path / "log.csv"), "subspace", study=3)  # type: ignore[arg-type]
+
+
+# ------------------------------------------------------------------------ a recorded reference's lines
+def _recording(tmp_path: Path, lines: list[str]) -> Trajectory:
+    path = tmp_path / "ref.csv"
+    path.write_text("time_s,position_mm\n" + "\n".join(lines) + "\n")
+    return Trajectory(kind="csv", file=str(path), column="position_mm", duration=0.004, bandwidth=50.0)
+
+
+GOOD = [f"{k / 1000:g},{k:g}" for k in range(6)]
+
+
+@pytest.mark.parametrize(
+    ("lines", "expected"),
+    [
+        (GOOD[:3] + ["0.001,3"] + GOOD[3:], r"line 5, column 'time_s': '0.001' is not after '0.002' on line 4"),
+        (GOOD[:2] + ["0.001,3"] + GOOD[3:], r"line 4, column 'time_s': '0.001' is not after '0.001' on line 3"),
+        (GOOD[:2] + ["0.002,nan"] + GOOD[3:], r"line 4, column 'position_mm': 'nan' is not a finite number"),
+        (GOOD[:4] + ["0.004,"] + GOOD[5:], r"line 6, column 'position_mm': empty"),
+        (GOOD[:1] + ["", "0.001,abc"] + GOOD[2:], r"line 4, column 'position_mm': 'abc' is not a number"),
+        (GOOD[:1], r"ref.csv: 1 data row\(s\); a recording needs at least 2"),
+        ([], r"ref.csv: 0 data row\(s\)"),
+    ],
+)
+def test_a_recordings_bad_row_is_named_by_its_file_line(tmp_path: Path, lines: list[str], expected: str) -> None:
+    with pytest.raises(TrajectoryError, match=expected):
+        sample(_recording(tmp_path, lines), np.arange(5) / 1000.0)
+
+
+def test_a_csv_reference_states_its_filter_corner(tmp_path: Path) -> None:
+    csv = {"type": "csv", "file": "ref.csv", "column": "position_mm", "duration": "2 s"}
+    with pytest.raises(StudyError, match=r"^trajectory: bandwidth: a csv reference needs it"):
+        parse_study({"trajectory": csv})
+    assert parse_study({"trajectory": csv | {"bandwidth": "20 Hz"}}).trajectory.bandwidth == pytest.approx(20.0)
+    # why no corner is taken for it: the former 2 Hz default keeps 1/(1 + (1/2)^4) = 94.1 % of a 1 Hz recording
+    t = np.arange(0.0, 8.0, 1e-3)
+    path = tmp_path / "sine.csv"
+    path.write_text("time_s,position_mm\n" + "".join(f"{a:.3f},{5.0 * math.sin(2 * math.pi * a):.9g}\n" for a in t))
+    shrunk = sample(Trajectory(kind="csv", file=str(path), column="position_mm", duration=8.0, bandwidth=2.0), t)
+    middle = slice(2000, 6000)  # away from the filter's start and end transients
+    assert np.max(np.abs(shrunk.position[middle])) / 5e-3 == pytest.approx(1.0 / (1.0 + 0.5**4), abs=2e-3)
+
+
+# ----------------------------------------------------------------------------- a load profile's lines
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("time_s,force_N\n", r"prof.csv: no rows"),
+        ("time_s,force_N\n0,0\n\n2,5\n1,5\n", r"prof.csv: line 5, column 'time_s': '1' is before '2' on line 4"),
+        ("time_s,force_N\n0,0\n1,nan\n", r"prof.csv: line 3, column 'force_N': 'nan' is not a finite number"),
+        ("time_s,force_N\n0,0\n1,inf\n", r"prof.csv: line 3, column 'force_N': 'inf' is not a finite number"),
+        ("time_s,force_N\n-1,0\n1,10\n", r"prof.csv: line 2, column 'time_s': '-1' is before the run starts"),
+        ("time_s,force_N\n1,0\n1,5\n\n1,7\n", r"prof.csv: lines 2, 3 and 5 are all at time_s '1'"),
+        ("position_mm,force_N\n5,0\n-5,1\n", r"line 3, column 'position_mm': '-5' is before '5' on line 2"),
+    ],
+)
+def test_a_profile_files_bad_row_is_named_by_its_file_line(tmp_path: Path, text: str, expected: str) -> None:
+    path = tmp_path / "prof.csv"
+    path.write_text(text)
+    with pytest.raises(ProfileError, match=expected):
+        read_profile_csv(path)
+
+
+def test_a_profile_file_takes_what_its_inline_table_takes(tmp_path: Path) -> None:
+    path = tmp_path / "prof.csv"
+    path.write_text("time_ms,force_kN\n0,0\n500,0\n500,0.2\n2000,0.2\n")  # a 200 N step at 0.5 s
+    profile = read_profile_csv(path)
+    assert profile.points == pytest.approx((0.0, 0.5, 0.5, 2.0)) and profile.forces == pytest.approx((0, 0, 200, 200))
+    with pytest.raises(StudyError, match="must not be negative, got -1 s"):
+        parse_study({"load": {"profile": {"time": ["-1 s", "1 s"], "force": ["0 N", "1 N"]}}})
+
+
+# -------------------------------------------------------------------- messages give the value, with unit
+@pytest.mark.parametrize(
+    ("data", "expected"),
+    [
+        ({"pump": {"depth": "-16 mm"}}, r"^pump\.depth: must be positive, got -0\.016 m$"),
+        ({"fluid": {"temperature": "-300 degC"}}, r"^fluid\.temperature: must be positive, got -26\.85 K$"),
+        ({"load": {"viscous": "-5 N*s/m"}}, r"^load\.viscous: must not be negative, got -5 N\*s/m$"),
+        ({"requirements": {"min_volumetric_efficiency": "180 %"}}, r"must be less than 1, got '180 %'$"),
+        ({"simulation": {"rtol": 2.0}}, r"^simulation\.rtol: must be less than 1, got 2\.0$"),
+        ({"trajectory": {"seed": -1}}, r"^trajectory\.seed: must be greater than or equal to 0, got -1$"),
+    ],
+)
+def test_a_refused_value_is_given_back_in_the_message(data: dict, expected: str) -> None:
+    with pytest.raises(StudyError, match=expected):
+        parse_study(data)
+
+
+# --------------------------------------------------------------------- flags a command does not read
+@pytest.mark.parametrize(
+    ("flags", "expected"),
+    [
+        (["-m", "subspace", "--study", "STUDY"], "--study is read by --method pem only"),
+        (["-m", "pem", "--study", "STUDY", "--order", "2"], "--order is read by --method subspace only"),
+        (["-m", "pem", "--study", "STUDY", "--integrating"], "--integrating is read by --method subspace only"),
+    ],
+)
+def test_identify_refuses_a_flag_its_method_does_not_read(tmp_path: Path, flags: list[str], expected: str) -> None:
+    study = _study(tmp_path / "s")
+    args = [study if f == "STUDY" else f for f in flags]
+    _one_line(_cli("identify", _log(tmp_path / "log.csv"), *args, "-o", tmp_path / "o"), expected)
+    assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------------------------- output folder edges
+@pytest.mark.parametrize("below", ["", "sub/dir"])
+def test_an_output_folder_under_a_broken_link_is_named_as_one(tmp_path: Path, below: str) -> None:
+    link = tmp_path / "out"
+    link.symlink_to(tmp_path / "gone")
+    out = link / below if below else link
+    _one_line(_cli("check", _study(tmp_path / "s"), "-o", out, "--no-plots"), f"{link} is a link to", "does not exist")
+    assert not (tmp_path / "gone").exists()
+
+
+def test_a_check_table_whose_flags_are_not_read_gets_no_verdict(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "check.csv").write_text("constraint,value,limit,unit,sense,margin_pct,ok\nhub,8,7,mm,>=,14.3,T\n")
+    entry = {"command": "check", "files": ["check.csv"], "study": {"name": "s", "source": "s.toml", "sha256": "0"}}
+    (out / MANIFEST).write_text(json.dumps({"format": 2, "runs": {"check": entry}}))
+    result = _cli("report", out)
+    assert result.exit_code == 0, result.output
+    page = (out / "report.html").read_text()
+    assert "NOT READ: 1 of 1 ok flags" in page and "FAIL:" not in page and "PASS:" not in page
+
+
+def test_robust_says_what_its_plan_knows_before_the_samples_run(tmp_path: Path) -> None:
+    extra = '\n[uncertainty]\nseed = 2\n[uncertainty.inputs]\n"load.mass" = { tol = "±2 kg" }\n'
+    result = _cli("robust", _study(tmp_path / "s", extra), "-n", "3", "-o", tmp_path / "o", "--no-plots",
+                  "--executor", "serial")  # fmt: skip
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+    plan = next(i for i, line in enumerate(lines) if line.startswith("note: sensitivity: 3 samples:"))
+    first_point = next(i for i, line in enumerate(lines) if line.startswith("points "))
+    assert plan < first_point and sum(line.startswith("note: sensitivity: 3 samples:") for line in lines) == 1
