@@ -197,7 +197,7 @@ def test_a_recordings_bad_row_is_named_by_its_file_line(tmp_path: Path, lines: l
 
 def test_a_csv_reference_states_its_filter_corner(tmp_path: Path) -> None:
     csv = {"type": "csv", "file": "ref.csv", "column": "position_mm", "duration": "2 s"}
-    with pytest.raises(StudyError, match=r"^trajectory: bandwidth: a csv reference needs it"):
+    with pytest.raises(StudyError, match=r"^trajectory\.bandwidth: a csv reference needs it"):
         parse_study({"trajectory": csv})
     assert parse_study({"trajectory": csv | {"bandwidth": "20 Hz"}}).trajectory.bandwidth == pytest.approx(20.0)
     # why no corner is taken for it: the former 2 Hz default keeps 1/(1 + (1/2)^4) = 94.1 % of a 1 Hz recording

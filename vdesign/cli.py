@@ -707,15 +707,13 @@ def robust(
         asked = samples or (study.uncertainty.samples if study.uncertainty is not None else None) or DEFAULT_SAMPLES
         _budget(study, "robust-verify" if verify else "robust", force, points=asked, workers=workers)  # before the plan
         plan = plan_robust(study, samples, method, seed, verify)
-        for (
-            note
-        ) in plan.notes:  # what the plan already says (samples drawn, indices the count can give): before the work
-            typer.echo(f"note: {note}", err=True)
         with open_run(out, study.name, "robust", study) as run:
             folder = run.folder
             journal = run.live(JOURNAL)
             already = finished_samples(plan, folder, resume)
             pool = make_executor(executor, workers, scheduler)
+            for note in plan.notes:  # what the plan says (samples drawn, indices the count gives), before the work
+                typer.echo(f"note: {note}", err=True)
             try:
                 result = _run_with_progress(
                     lambda on_rows: run_robust(plan, pool, folder, resume, on_rows), total=len(plan.points),
