@@ -302,3 +302,10 @@ def test_robust_says_what_its_plan_knows_before_the_samples_run(tmp_path: Path) 
     plan = next(i for i, line in enumerate(lines) if line.startswith("note: sensitivity: 3 samples:"))
     first_point = next(i for i, line in enumerate(lines) if line.startswith("points "))
     assert plan < first_point and sum(line.startswith("note: sensitivity: 3 samples:") for line in lines) == 1
+
+
+@pytest.mark.parametrize("header", ["t,u_V,y_V", "time,u_V,y_V", "time_s,time_ms,y_V"])
+def test_a_log_without_one_time_column_is_named(tmp_path: Path, header: str) -> None:
+    path = tmp_path / "rig log.csv"
+    path.write_text(header + "\n" + "".join(f"{k},{k % 2},{k % 3}\n" for k in range(200)))
+    _one_line(_cli("identify", path, "-m", "subspace", "-o", tmp_path / "o"), f"{path}: the log needs one time column")

@@ -306,7 +306,7 @@ def _length_scale(name: str) -> float:
     return scale
 
 
-def _time_column(header: list[str], given: str | None) -> str:
+def _time_column(header: list[str], given: str | None, path: Path) -> str:
     """The log's time column: the one given, else the one column named ``time_<unit>`` with a time unit."""
     from vdesign.study import StudyError, column_scale
 
@@ -322,7 +322,8 @@ def _time_column(header: list[str], given: str | None) -> str:
                 continue
     if len(found) != 1:
         raise DataError(
-            f"the log needs one time column named time_<unit> (time_s, time_ms); it has {found if found else header}"
+            f"{path}: the log needs one time column named time_<unit> (time_s, time_ms); it has "
+            f"{found if found else header}"
         )
     return found[0]
 
@@ -395,7 +396,7 @@ def run_identify(
     path = str(data_path)
     if method not in ("pem", "subspace"):
         raise ValueError(f"unknown identification method {method!r} (pem, subspace)")
-    time_column = _time_column(_header(path), time_column)
+    time_column = _time_column(_header(path), time_column, path)
     if method == "subspace":
         return _run_subspace(path, _order(order), inputs, outputs, time_column, max_order, integrating)
     if method == "pem":
