@@ -309,3 +309,14 @@ def test_a_log_without_one_time_column_is_named(tmp_path: Path, header: str) -> 
     path = tmp_path / "rig log.csv"
     path.write_text(header + "\n" + "".join(f"{k},{k % 2},{k % 3}\n" for k in range(200)))
     _one_line(_cli("identify", path, "-m", "subspace", "-o", tmp_path / "o"), f"{path}: the log needs one time column")
+
+
+def test_a_library_warning_is_one_line_without_its_source(tmp_path: Path) -> None:
+    """A name in a script the plot font lacks: matplotlib warns per glyph; each is one line, no source line."""
+    study = tmp_path / "s.toml"
+    study.write_text(PUMP.replace('name = "edge_pump"', 'name = "泵 7"'), encoding="utf-8")
+    result = _cli("pump", study, "-o", tmp_path / "o")
+    assert result.exit_code == 0, result.output
+    warned = [line for line in result.output.splitlines() if "Glyph" in line]
+    assert warned and all(line.startswith("warning: UserWarning: Glyph ") for line in warned), result.output
+    assert "savefig" not in result.output  # the source line Python's format adds

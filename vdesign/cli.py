@@ -100,13 +100,24 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
 
 
+def _warning_line(message: Any, category: type[Warning], filename: str, lineno: int, file: Any = None,
+                  line: str | None = None) -> None:  # fmt: skip
+    """A warning as one line on stderr, a library's (matplotlib's missing glyph) as vdesign's: no source line."""
+    text = " ".join(str(message).split())
+    (file or sys.stderr).write(f"warning: {category.__name__}: {text}\n")
+
+
 @contextmanager
 def _errors() -> Iterator[None]:
     """Turn the library's input errors into one line and a non-zero exit; never a traceback."""
+    import warnings
+
     from vdesign.io import _WRITE_ERRNOS, OutputError
     from vdesign.study import StudyError
     from vdesign.units import UnitError
 
+    shown = warnings.showwarning
+    warnings.showwarning = _warning_line
     try:
         with _sigterm_as_interrupt():
             yield
@@ -133,6 +144,8 @@ def _errors() -> Iterator[None]:
             f"internal error: {type(exc).__name__}: {exc} (set VDESIGN_DEBUG=1 for the traceback)",
             EXIT_INTERNAL,
         ) from None
+    finally:
+        warnings.showwarning = shown
 
 
 def _budget(study: Any, command: str, force: bool, points: int = 1, workers: int = 1) -> None:
