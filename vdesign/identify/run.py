@@ -306,7 +306,7 @@ def _length_scale(name: str) -> float:
     return scale
 
 
-def _time_column(header: list[str], given: str | None, path: Path) -> str:
+def _time_column(header: list[str], given: str | None, path: str | Path) -> str:
     """The log's time column: the one given, else the one column named ``time_<unit>`` with a time unit."""
     from vdesign.study import StudyError, column_scale
 
