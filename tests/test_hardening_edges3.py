@@ -320,3 +320,22 @@ def test_a_library_warning_is_one_line_without_its_source(tmp_path: Path) -> Non
     warned = [line for line in result.output.splitlines() if "Glyph" in line]
     assert warned and all(line.startswith("warning: UserWarning: Glyph ") for line in warned), result.output
     assert "savefig" not in result.output  # the source line Python's format adds
+
+
+@pytest.mark.parametrize("kind", ["own page", "link"])
+def test_report_keeps_a_report_html_it_did_not_write(tmp_path: Path, kind: str) -> None:
+    study, out = _study(tmp_path / "s"), tmp_path / "out"
+    assert _cli("check", study, "-o", out, "--no-plots").exit_code in (0, 1)
+    mine = tmp_path / "notes.html"
+    mine.write_text("<html><title>my notes</title></html>")
+    page = out / "report.html"
+    if kind == "link":
+        page.symlink_to(mine)
+    else:
+        page.write_bytes(mine.read_bytes())
+    _one_line(_cli("report", out), f"cannot write {page}", "vdesign did not write")
+    assert page.read_bytes() == mine.read_bytes() and page.is_symlink() == (kind == "link")
+    page.unlink()
+    for _ in range(2):  # its own page it replaces
+        assert _cli("report", out).exit_code == 0
+    assert b"<title>vdesign report: " in page.read_bytes()

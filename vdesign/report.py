@@ -589,4 +589,19 @@ def render_report(folder: str | Path) -> Path:
         runs=_runs_html(runs),
         sections="\n".join(parts),
     )
-    return atomic_write_text(folder / "report.html", page)
+    target = folder / "report.html"
+    if target.is_symlink() or (target.is_file() and not _is_report(target)):
+        # the page is not in the manifest (it is not a run's result), so it is known by its own title
+        raise ReportError(f"cannot write {target}: a report.html vdesign did not write is there (a link, or a page "
+                          "without the title of a vdesign report): move it")  # fmt: skip
+    return atomic_write_text(target, page)
+
+
+def _is_report(path: Path) -> bool:
+    """``path`` is a page :func:`render_report` wrote: its head holds the template's title."""
+    try:
+        with path.open("rb") as handle:
+            head = handle.read(4096)
+    except OSError:
+        return False
+    return b"<title>vdesign report: " in head
