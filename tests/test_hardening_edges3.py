@@ -339,3 +339,15 @@ def test_report_keeps_a_report_html_it_did_not_write(tmp_path: Path, kind: str) 
     for _ in range(2):  # its own page it replaces
         assert _cli("report", out).exit_code == 0
     assert b"<title>vdesign report: " in page.read_bytes()
+
+
+def test_a_sweep_that_names_no_point_is_refused_unless_cases_come(tmp_path: Path) -> None:
+    study = _study(tmp_path / "s", '\n[sweep]\nevaluate = "pump"\n')
+    _one_line(_cli("sweep", study, "-o", tmp_path / "o", "--executor", "serial"), "nothing to sweep")
+    with pytest.raises(StudyError, match="nothing to sweep"):
+        vd.sweep(vd.load_study(study))
+    cases = tmp_path / "cases.csv"
+    cases.write_text("pump.depth\n18 mm\n")
+    result = _cli("sweep", study, "--cases", cases, "-o", tmp_path / "o", "--executor", "serial")
+    assert result.exit_code == 0, result.output
+    assert read_manifest(tmp_path / "o")["runs"]["sweep"]["points"] == 1  # the one row of the cases file

@@ -446,6 +446,8 @@ def sweep(
         ``pareto_frame()`` is ``pareto.csv``.
     """
     study = _study(study, "sweep")
+    if study.sweep is not None:
+        study.sweep.need_points(study.source or study.name, cases is not None)
     from vdesign.design.sweep import plan_sweep, run_sweep
     from vdesign.executors import make_executor
 

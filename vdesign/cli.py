@@ -612,6 +612,8 @@ def sweep(
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        if study.sweep is not None:
+            study.sweep.need_points(str(study_file), cases is not None)
         if study.design is not None and study.design.robust != "none":
             raise _fail(f'design.robust: vdesign sweep sizes nominal designs; set robust = "none" for a sweep, or run '
                         f'vdesign design on a point for its {study.design.robust} design')  # fmt: skip

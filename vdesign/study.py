@@ -1028,6 +1028,16 @@ class SweepSection(_Section):
                 raise ValueError(f"axes: {path!r} names no study section {section!r}{hint}")
         return self
 
+    def need_points(self, where: str, cases_given: bool) -> None:
+        """Refuse a ``[sweep]`` that names no point: no axes, no cases file and no epsilon schedule (the run
+        would evaluate the study once and call it a sweep). ``cases_given``: a cases file comes from elsewhere
+        (``--cases``)."""
+        if not self.axes and self.cases is None and self.epsilon is None and not cases_given:
+            raise StudyError(
+                f"{where}: [sweep] names no point (no axes, no cases file, no epsilon): nothing to sweep (give "
+                '[sweep.axes], cases = "file.csv" or --cases, or epsilon)'
+            )
+
 
 #: Most samples of a robust run (the work estimate bounds it as a whole; a million checks is hours of work).
 MAX_SAMPLES = 1_000_000
