@@ -100,13 +100,24 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
 
 
+def _warning_line(message: Any, category: type[Warning], filename: str, lineno: int, file: Any = None,
+                  line: str | None = None) -> None:  # fmt: skip
+    """A warning as one line on stderr, a library's (matplotlib's missing glyph) as vdesign's: no source line."""
+    text = " ".join(str(message).split())
+    (file or sys.stderr).write(f"warning: {category.__name__}: {text}\n")
+
+
 @contextmanager
 def _errors() -> Iterator[None]:
     """Turn the library's input errors into one line and a non-zero exit; never a traceback."""
+    import warnings
+
     from vdesign.io import _WRITE_ERRNOS, OutputError
     from vdesign.study import StudyError
     from vdesign.units import UnitError
 
+    shown = warnings.showwarning
+    warnings.showwarning = _warning_line
     try:
         with _sigterm_as_interrupt():
             yield
@@ -133,6 +144,8 @@ def _errors() -> Iterator[None]:
             f"internal error: {type(exc).__name__}: {exc} (set VDESIGN_DEBUG=1 for the traceback)",
             EXIT_INTERNAL,
         ) from None
+    finally:
+        warnings.showwarning = shown
 
 
 def _budget(study: Any, command: str, force: bool, points: int = 1, workers: int = 1) -> None:
@@ -599,6 +612,8 @@ def sweep(
         from vdesign.study import load_study
 
         study = load_study(study_file)
+        if study.sweep is not None:
+            study.sweep.need_points(str(study_file), cases is not None)
         if study.design is not None and study.design.robust != "none":
             raise _fail(f'design.robust: vdesign sweep sizes nominal designs; set robust = "none" for a sweep, or run '
                         f'vdesign design on a point for its {study.design.robust} design')  # fmt: skip
@@ -712,6 +727,8 @@ def robust(
             journal = run.live(JOURNAL)
             already = finished_samples(plan, folder, resume)
             pool = make_executor(executor, workers, scheduler)
+            for note in plan.notes:  # what the plan says (samples drawn, indices the count gives), before the work
+                typer.echo(f"note: {note}", err=True)
             try:
                 result = _run_with_progress(
                     lambda on_rows: run_robust(plan, pool, folder, resume, on_rows), total=len(plan.points),
@@ -751,7 +768,8 @@ def robust(
             typer.echo(f"warning: {path} moves no margin of vdesign check over its range (does [requirements] "
                        "override it? only --verify reads it?)", err=True)  # fmt: skip
         for note in result.notes:
-            typer.echo(f"note: {note}", err=True)
+            if note not in plan.notes:
+                typer.echo(f"note: {note}", err=True)
         _table(f"robust: {study.name}", result.headline())
         table = result.yield_frame()
         weak = table[table["yield_pct"] < 100.0]
@@ -903,6 +921,13 @@ def identify(
         raise _fail(f"--method must be pem or subspace, got {method!r}")
     if order != "auto" and not (order.isascii() and order.isdigit() and len(order) <= 9 and int(order) >= 1):
         raise _fail(f"--order must be a whole number >= 1 or auto, got {order!r}")
+    # a flag the method does not read would change nothing (and the manifest would name a study not used)
+    unread = {"pem": [("--order", order != "auto"), ("--integrating", integrating)],
+              "subspace": [("--study", study_file is not None)]}[method]  # fmt: skip
+    for flag, given in unread:
+        if given:
+            other = "subspace" if method == "pem" else "pem"
+            raise _fail(f"{flag} is read by --method {other} only: --method {method} does not use it (leave it out)")
     with _errors():
         from vdesign.identify import run_identify
         from vdesign.io import atomic_write_text, open_run, write_csv
