@@ -149,13 +149,24 @@ def _prototype() -> dict:
     return data
 
 
+def _pulse() -> dict:
+    """The axis with a 300 N push from 2.85 s to 3.15 s of its 4 s run (while it extends at full speed), charged to 20 bar so that its low side holds:
+    a load profile over time that the first duty period does not see."""
+    data = tomllib.loads(AXIS)
+    data["cylinder"]["precharge"] = "20 bar"
+    data["load"]["profile"] = [{"time": ["0 s", "2.85 s", "2.85 s", "3.15 s", "3.15 s", "4 s"],
+                                "force": ["0 N", "0 N", "300 N", "300 N", "0 N", "0 N"]}]  # fmt: skip
+    return data
+
+
 def _study(case: str):
-    data = {"lift": lambda: tomllib.loads(LIFT), "axis": lambda: tomllib.loads(AXIS), "prototype": _prototype}[case]()
+    data = {"lift": lambda: tomllib.loads(LIFT), "axis": lambda: tomllib.loads(AXIS), "prototype": _prototype,
+            "pulse": _pulse}[case]()  # fmt: skip
     return parse_study(data, name=case)
 
 
 # ------------------------------------------------------------------------------------------- drive = shaft
-@pytest.mark.parametrize("case,peak", [("lift", True), ("axis", True), ("prototype", False)])
+@pytest.mark.parametrize("case,peak", [("lift", True), ("axis", True), ("prototype", False), ("pulse", True)])
 def test_drive_matches_the_simulated_shaft_torque(case, peak):
     """Peak and rms of ``drive.csv`` within 10 % of the simulated shaft torque over the duty (the metrics window).
 

@@ -607,14 +607,20 @@ def duty_shaft_torques(
 
 
 def duty_samples(
-    load: Load, amplitude: float, frequency: float, samples: int, offset: float = 0.0
+    load: Load, amplitude: float, frequency: float, samples: int, offset: float = 0.0, periods: int = 1
 ) -> tuple[Any, Any, float]:
-    """Actuator force [N] and rod velocity [m/s] at the midpoints of ``samples`` steps of one duty period, and the
-    step [s]: :func:`vdesign.hydraulics.load.actuator_force` on ``x_0 + a sin(2 pi f t)``."""
+    """Actuator force [N] and rod velocity [m/s] at the midpoints of ``samples`` steps per duty period over
+    ``periods`` periods from t = 0, and the step weight [s]: :func:`vdesign.hydraulics.load.actuator_force` on
+    ``x_0 + a sin(2 pi f t)``.
+
+    The weight is the step over ``periods``, ``1 / (samples f periods)``, so that ``sum(P_k) * weight`` is the energy
+    of one period on average (the peak and rms are over every sample): with a load profile over time the duty does
+    not repeat each period (``Requirements.duty_periods``)."""
     import numpy as np
 
     from vdesign.hydraulics.load import sine_motion
 
-    t = (np.arange(samples) + 0.5) / (samples * frequency)
+    t = (np.arange(samples * periods) + 0.5) / (samples * frequency)
     x, v, a = sine_motion(amplitude, frequency, t, offset)
-    return np.asarray(actuator_force(load, x, v, a, t), dtype=float), v, 1.0 / (samples * frequency)
+    weight = 1.0 / (samples * frequency * periods)
+    return np.asarray(actuator_force(load, x, v, a, t), dtype=float), v, weight

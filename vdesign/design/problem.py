@@ -434,11 +434,12 @@ def ripple_fraction(
 
 
 def _duty_forces(req: Requirements, samples: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """Actuator force [N] and rod speed [m/s] at the midpoints of ``samples`` steps of one duty period, and the step
-    [s] (:func:`vdesign.actuator.duty_samples`: the requirement's whole load on its duty sine)."""
+    """Actuator force [N] and rod speed [m/s] at the midpoints of ``samples`` steps per duty period, and the step
+    weight [s] (:func:`vdesign.actuator.duty_samples`: the requirement's whole load on its duty sine, over
+    ``req.duty_periods`` periods when a load profile varies over time)."""
     from vdesign.actuator import duty_samples
 
-    return duty_samples(req.load(), req.amplitude, req.frequency, samples)
+    return duty_samples(req.load(), req.amplitude, req.frequency, samples, periods=req.duty_periods)
 
 
 def cycle_input_energy(point: DesignPoint, params: Params, N: Any, req: Requirements, samples: int = 32) -> Any:

@@ -194,6 +194,9 @@ class Requirements:
         (:mod:`vdesign.hydraulics.load`; gravity on a lift that extends upwards is ``m g``).
     coulomb_velocity : float
         The smoothing velocity of Coulomb friction (``[load] coulomb_velocity``) [m/s].
+    duty_periods : int
+        Periods of the duty sine the drive and the cycle energy sample (:func:`duty_periods`): 1 unless a load
+        profile varies over time.
     profiles : tuple of ForceProfile
         The ``[[load.profile]]`` tables.
     piston_area : float or None
@@ -258,6 +261,7 @@ class Requirements:
     force: float = 0.0
     coulomb_velocity: float = 1.0e-3
     profiles: tuple[Any, ...] = ()
+    duty_periods: int = 1
     piston_area: float | None = None
     pump_constant: float | None = None
     leakage_coefficient: float | None = None
@@ -540,6 +544,7 @@ def requirements_from_study(study: Study) -> Requirements:
         force=the_load.force,
         coulomb_velocity=the_load.coulomb_velocity,
         profiles=the_load.profiles,
+        duty_periods=duty_periods(study, frequency, the_load.profiles),
     )
 
 
@@ -616,6 +621,22 @@ def duty_force_extremes(load: Any, t: Any, amplitude: float, offset: float, freq
     return float(np.min(force)), float(np.max(force))
 
 
+def duty_horizon(study: Study, frequency: float, profiles: tuple[Any, ...]) -> float:
+    """Time over which the duty's load is taken [s]: the trajectory's duration, else the longer of one duty period
+    and the time profiles' last point (a profile over time is not periodic with the sine)."""
+    ends = [1.0 / frequency] + [max(p.points) for p in profiles if p.axis == "time"]
+    return float(study.trajectory.duration if study.trajectory.duration is not None else max(ends))
+
+
+def duty_periods(study: Study, frequency: float, profiles: tuple[Any, ...]) -> int:
+    """Periods of the duty sine the drive and the cycle energy sample: one when the load repeats with the sine (no
+    profile over time), else the :func:`duty_horizon` in whole periods, so that a time profile's step or pulse
+    anywhere in the run is in the drive's peak and rms as it is in the load pressure."""
+    if not any(p.axis == "time" for p in profiles):
+        return 1
+    return max(1, math.ceil(duty_horizon(study, frequency, profiles) * frequency - 1e-9))
+
+
 def _profile_pressures(
     study: Study,
     bore: float,
@@ -638,9 +659,7 @@ def _profile_pressures(
     if not profiles:
         return 0.0, 0.0, math.nan, math.nan, (math.nan, math.nan)
     rate = study.simulation.control_rate
-    # over the trajectory's duration, else one duty period or the time profiles' last point, whichever is longer
-    ends = [1.0 / frequency] + [max(p.points) for p in profiles if p.axis == "time"]
-    horizon = study.trajectory.duration if study.trajectory.duration is not None else max(ends)
+    horizon = duty_horizon(study, frequency, profiles)
     t = np.arange(max(2, int(round(horizon * rate)))) / rate
     x = offset + amplitude * np.sin(2.0 * math.pi * frequency * t)
     areas = cylinder_areas(bore, rod, study.cylinder.type == "single-rod")
