@@ -150,8 +150,8 @@ def _prototype() -> dict:
 
 
 def _pulse() -> dict:
-    """The axis with a 300 N push from 2.85 s to 3.15 s of its 4 s run (while it extends at full speed), charged to 20 bar so that its low side holds:
-    a load profile over time that the first duty period does not see."""
+    """The axis with a 300 N push from 2.85 s to 3.15 s of its 4 s run (while it extends at full speed), charged to
+    20 bar so that its low side holds: a load profile over time that the first duty period does not see."""
     data = tomllib.loads(AXIS)
     data["cylinder"]["precharge"] = "20 bar"
     data["load"]["profile"] = [{"time": ["0 s", "2.85 s", "2.85 s", "3.15 s", "3.15 s", "4 s"],

@@ -166,6 +166,22 @@ def test_single_rod_charge_by_hand():
     assert float(got) == pytest.approx(hand, rel=1e-12)
 
 
+@pytest.mark.parametrize("volume", [None, 0.5e-3])
+def test_a_stated_precharge_keeps_the_charge_above_it(volume):
+    # an accumulator holds fluid only above its precharge; by the 0.9 sizing rule (HYDAC, Parker) the least
+    # charge is precharge / 0.9 when that is above what the duty needs (here 3 bar against a duty of ~1.6 bar)
+    spec = CircuitSpec(kind="closed-charged", supply="accumulator", cracking_pressure=0.3e5,
+                       accumulator_volume=volume, accumulator_precharge=3e5)  # fmt: skip
+    got = required_charge_pressure(spec, vapour_pressure=1e3, margin=1e5, area_a=5e-4, area_b=5e-4, side_volume=5e-5,
+                                   amplitude=0.01, peak_push=200.0, peak_pull=200.0, peak_velocity=0.06,
+                                   bulk_modulus=1e9, stroke=0.1)  # fmt: skip
+    assert float(got) == pytest.approx(3e5 / 0.9, rel=1e-12)
+    free = required_charge_pressure(replace(spec, accumulator_precharge=None), vapour_pressure=1e3, margin=1e5,
+                                    area_a=5e-4, area_b=5e-4, side_volume=5e-5, amplitude=0.01, peak_push=200.0,
+                                    peak_pull=200.0, peak_velocity=0.06, bulk_modulus=1e9, stroke=0.1)  # fmt: skip
+    assert float(free) < 3e5 / 0.9  # the duty alone needs less: the precharge decides
+
+
 # ------------------------------------------------------------------------------------------------ plant
 def _short(study, seconds):
     setup = setup_from_study(study)

@@ -357,16 +357,19 @@ def required_charge_pressure(
         return base
     n = spec.polytropic_exponent
     exchange = ns.maximum(area_a - area_b, 0.0) * amplitude + compression / omega  # delivered at the extreme
+    # a stated precharge: the accumulator holds fluid only above it, and by the sizing rule its precharge is
+    # PRECHARGE_RATIO of the lowest working pressure, so the charge is at least precharge / PRECHARGE_RATIO
+    floor = spec.accumulator_precharge / PRECHARGE_RATIO if spec.accumulator_precharge is not None else 0.0
     if spec.accumulator_volume is None:
         if stroke is None:
             raise ValueError("required_charge_pressure needs the stroke for the default accumulator")
         gas = ACCUMULATOR_SWING * stroke_exchange(area_a, area_b, stroke, side_volume, bulk_modulus, dp_peak)
-        return base * ((gas + exchange) / gas) ** n
-    p_c = base
+        return ns.maximum(base * ((gas + exchange) / gas) ** n, floor)
+    p_c = ns.maximum(base, floor)
     for _ in range(iterations):
         pre = spec.accumulator_precharge if spec.accumulator_precharge is not None else PRECHARGE_RATIO * p_c
         gas = spec.accumulator_volume * (pre / p_c) ** (1.0 / n)
-        p_c = base * ((gas + exchange) / gas) ** n
+        p_c = ns.maximum(base * ((gas + exchange) / gas) ** n, floor)
     return p_c
 
 
