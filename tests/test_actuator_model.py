@@ -424,3 +424,21 @@ def test_a_piston_pumps_drive_is_the_plants_shaft_torque_model():
     tau = np.array([float(t) for t in torques])
     assert drive.torque_rms == pytest.approx(float(np.sqrt(np.mean(tau**2))), rel=1e-6)
     assert drive.torque_peak == pytest.approx(float(np.max(np.abs(tau))), rel=1e-6)
+
+
+def test_the_lifts_mode_rings_on_the_loaded_column_alone():
+    """At rest the lift's annulus is held at the charge by its pilot-operated check, open to the accumulator: the
+    plant's linearised mode is the cap column's, ``w = sqrt(B a_a^2 / (m V_a))`` (Merritt 1967, sec. 5.2, one
+    side), not the two-sided ``sqrt(B a^2/m (1/V_a + 1/V_b))`` of two closed chambers (1.3 x higher here)."""
+    from vdesign.assemble import pump_plant_from_study
+    from vdesign.design.verify import linearised_natural_frequency
+    from vdesign.plants.pump_cylinder import PUMP_CYLINDER
+
+    p = pump_plant_from_study(_study("lift"))
+    x0 = np.asarray(PUMP_CYLINDER.initial_state(p), dtype=float)
+    cyl = p.cylinder
+    v_a, v_b = cyl.volume_a0 + cyl.area_a * x0[0], cyl.volume_b0 - cyl.area_b * x0[0]
+    one_side = math.sqrt(800e6 * cyl.area_a**2 / (400.0 * v_a)) / (2 * math.pi)
+    two_sides = math.sqrt(800e6 / 400.0 * (cyl.area_a**2 / v_a + cyl.area_b**2 / v_b)) / (2 * math.pi)
+    assert two_sides > 1.2 * one_side
+    assert linearised_natural_frequency(PUMP_CYLINDER, p, x0, 0.0) == pytest.approx(one_side, rel=0.02)

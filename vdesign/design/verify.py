@@ -747,17 +747,21 @@ def simulated_values(setup: Any, sim: Any) -> dict[str, float]:
 def linearised_natural_frequency(plant: Any, params: Any, x: np.ndarray, u: Any, t: Any = 0.0) -> Any:
     """Undamped natural frequency of the plant's hydraulic mode, linearised at state ``x`` and command ``u`` [Hz].
 
-    From the Jacobian ``J`` of ``plant.f`` (CasADi, exact) in position ``x``, velocity ``v`` and the chamber
-    pressures ``p_a``, ``p_b``: the stiffness per mass of the load's spring and the two fluid columns,
-    ``w_n^2 = -(J_vx + J_vpa J_pav + J_vpb J_pbv)`` (for the mass on its fluid springs ``J_vp = +-a/m`` and
-    ``J_pv = -+a B/V``: ``w_n^2 = k/m + B a^2/m (1/V_a + 1/V_b)``, Merritt 1967, sec. 5.2). Friction and leakage,
-    which damp the mode, do not enter it; NaN where the stiffness is not positive.
+    The Jacobian ``J`` of ``plant.f`` (CasADi, exact) restricted to position, velocity and the two chamber
+    pressures (the stator's states, an accumulator's gas held: the mode of the mass on the fluid columns), with the
+    velocity's own term ``J_vv`` (viscous and Coulomb friction's slope, which only damp the mode; at rest the
+    Coulomb slope ``F_c / v_s`` would overdamp it) taken out. The mode is its complex eigenvalue pair of largest
+    modulus, ``w_n = |lambda|`` (Ogata, Modern Control Engineering, sec. 5-3: a pair
+    ``-zeta w_n +- j w_n sqrt(1 - zeta^2)``); for the mass on two closed fluid columns
+    ``w_n^2 = k/m + B a^2/m (1/V_a + 1/V_b)`` (Merritt 1967, sec. 5.2). A chamber held by an open valve (a
+    pilot-operated check to its accumulator, a make-up check) relaxes towards the supply through ``J_pp``, which
+    leaves the other chamber's column to carry the mode, as it rings in operation. NaN without a complex pair.
 
     ``x`` one state (a float comes back) or a row of states per sample with ``u`` and ``t`` per sample (an array
     comes back, the Jacobian evaluated on all of them at once).
 
     Independent of the design's closed form: the modulus at each chamber's pressure (entrained air), the chamber
-    volumes at the state and the load's spring enter through ``plant.f``.
+    volumes at the state, the load's spring, leakage and the circuit's valves enter through ``plant.f``.
     """
     import casadi as ca
 
@@ -766,16 +770,23 @@ def linearised_natural_frequency(plant: Any, params: Any, x: np.ndarray, u: Any,
     single = np.ndim(x) == 1
     if not {"position", "velocity", "pressure_a", "pressure_b"} <= set(names):
         return math.nan if single else np.full(states.shape[0], math.nan)
-    ix, iv, ia, ib = (names.index(n) for n in ("position", "velocity", "pressure_a", "pressure_b"))
+    idx = [names.index(n) for n in ("position", "velocity", "pressure_a", "pressure_b")]
     z, us, ts = ca.SX.sym("z", len(names)), ca.SX.sym("u"), ca.SX.sym("t")
-    jac = ca.jacobian(plant.f(ts, z, us, params), z)
-    stiffness = -(jac[iv, ix] + jac[iv, ia] * jac[ia, iv] + jac[iv, ib] * jac[ib, iv])
+    jac = ca.jacobian(plant.f(ts, z, us, params), z)[idx, idx]
     n = states.shape[0]
     u_row = np.broadcast_to(np.asarray(u, dtype=float), (n,))[None, :]
     t_row = np.broadcast_to(np.asarray(t, dtype=float), (n,))[None, :]
-    w2 = np.asarray(ca.Function("hydraulic_stiffness", [z, us, ts], [stiffness]).map(n)(states.T, u_row, t_row))
-    w2 = w2.ravel()
-    out = np.where(np.isfinite(w2) & (w2 > 0.0), np.sqrt(np.where(w2 > 0.0, w2, 0.0)) / (2.0 * math.pi), math.nan)
+    flat = np.asarray(ca.Function("plant_linearised", [z, us, ts], [jac]).map(n)(states.T, u_row, t_row))
+    subs = flat.reshape(4, n, 4).transpose(1, 0, 2).copy()  # one 4 x 4 block per state
+    subs[:, 1, 1] = 0.0  # friction's slope damps the mode, it does not set its frequency
+    out = np.full(n, math.nan)
+    finite = np.all(np.isfinite(subs), axis=(1, 2))
+    if np.any(finite):
+        eig = np.linalg.eigvals(subs[finite])
+        scale = np.max(np.abs(eig), axis=1, initial=1.0)[:, None]
+        modulus = np.where(np.abs(eig.imag) > 1e-9 * scale, np.abs(eig), -np.inf)
+        best = np.max(modulus, axis=1)
+        out[finite] = np.where(np.isfinite(best), best / (2.0 * math.pi), math.nan)
     return float(out[0]) if single else out
 
 
