@@ -248,6 +248,12 @@ def test_design_with_the_catalogue_respects_the_largest_motor(tmp_path: Path) ->
     assert "margin_motor_peak_pct" in held.to_frame()
     limit = vd.drive(held.best_study, cat).torque_limit
     assert limit <= peak * (1 + 1e-6) < free_limit
+    # check of that design: each motor check once, against the motor it chose (not again against the design's
+    # envelope of the catalogue's largest)
+    rows = vd.check(held.best_study, cat).rows
+    names = [r.constraint for r in rows]
+    assert len(names) == len(set(names))
+    assert {r.constraint: r.limit for r in rows}["motor_peak"] == pytest.approx(peak)
 
 
 # ------------------------------------------------------------------------------- the speed-torque curve

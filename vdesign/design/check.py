@@ -206,8 +206,16 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     catalogue = load_motors(motors) if motors is not None or not req.motors else req.motors
     drive = size_drive(point, params, N, req, catalogue)
     motor = drive.motor or max(catalogue, key=lambda m: m.continuous_torque)
-    result = constraint_table(constraint_registry(req) + motor_rows(req, motor), point, params, N)
+    result = constraint_table(_without_motor_envelope(constraint_registry(req)) + motor_rows(req, motor), point,
+                              params, N)  # fmt: skip
     return CheckResult(result.rows, result.vane_count, point, req, drive)
+
+
+def _without_motor_envelope(constraints: tuple[Any, ...]) -> tuple[Any, ...]:
+    """The registry without its ``motor_*`` constraints: with ``[design] motor = "catalogue"`` the design keeps the
+    pump within the catalogue's largest motor; `check` checks the motor it chose instead (:func:`motor_rows`), so
+    each motor check is one row."""
+    return tuple(c for c in constraints if not c.name.startswith("motor_"))
 
 
 def _with_pump_numbers(study: Study, req: Requirements) -> Requirements:
@@ -252,6 +260,6 @@ def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
     drive = piston_drive(point, N, req, pq, catalogue)
     motor = drive.motor or max(catalogue, key=lambda m: m.continuous_torque)
     checks = motor_rows(req, motor, piston_shaft(req, pq))
-    registry = tuple(c for c in piston_registry(req, pq, leakage) if not c.name.startswith("motor_"))
-    result = constraint_table(registry + checks, point, Params.of(req), N)
+    result = constraint_table(_without_motor_envelope(piston_registry(req, pq, leakage)) + checks, point,
+                              Params.of(req), N)  # fmt: skip
     return CheckResult(result.rows, N, point, req, drive)
