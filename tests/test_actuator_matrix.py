@@ -378,6 +378,8 @@ def test_design_passes_its_own_verification_or_names_the_binding_limit(matrix_ru
         # "requirement infeasible: stator_flow is 10.42 L/min, 3.22 L/min below its limit 13.64 L/min at ..."
         limit = re.search(r"infeasible: ([a-z_]+) is \S+ \S+, \S+ \S+ (above|below) its limit \S+", run.message)
         assert limit is not None, f"{name}: {run.message}"
+        if limit.group(1) == "peak_pressure":  # a charge the design chose is part of it: the line says how much
+            assert re.search(r"the charge in it is the design's, \S+ bar absolute", run.message), run.message
         return
     assert run.outcome == "pass", f"{name}: {run.message} (verify.csv: {run.verify})"
 

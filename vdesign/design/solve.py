@@ -907,9 +907,17 @@ def _describe(solver: VaneCountSolver, c: Constraint, point: DesignPoint, where:
     limit = float(c.limit_value(point, params, solver.N)) * c.factor
     gap = abs(value - limit)
     relation = "below" if c.sense == ">=" else "above"
+    cause = ""
+    if c.name == "peak_pressure" and solver.req.circuit.charge_pressure is None:
+        from vdesign.design.problem import charge_used
+
+        charge = float(charge_used(solver.req, point, params))
+        keeps = ", on pilot-operated checks one chamber loaded over the duty" if solver.req.single_rod else ""
+        cause = (f"; the charge in it is the design's, {charge * 1e-5:.4g} bar absolute (the least that keeps the low "
+                 f"side above vapour pressure{keeps}; [circuit] charge_pressure fixes it)")  # fmt: skip
     return (
         f"requirement infeasible: {c.name} is {value:.4g} {c.unit}, {gap:.3g} {c.unit} {relation} its limit "
-        f"{limit:.4g} {c.unit} {where}"
+        f"{limit:.4g} {c.unit} {where}{cause}"
     )
 
 
