@@ -501,7 +501,8 @@ def _profiles(value: Any) -> Any:
 class LoadSection(_Section):
     """``[load]``: what the rod moves; the mass defines the problem and has no default.
 
-    Friction, spring and external force are zero unless given (the run lists them as defaults used). ``profile``:
+    Friction, spring and external force are zero unless given (the run lists the frictions it took as zero under
+    "defaults used"; a load without a spring or a constant force has none, as written). ``profile``:
     load forces that change in time or with position (:class:`LoadProfileSection`), added to the rest. Every load
     force (``preload``, ``force``, the profiles) is positive when it opposes +x, the extending direction
     (:mod:`vdesign.hydraulics.load`): gravity on a lift that extends upwards is ``force = m g``.
