@@ -187,3 +187,23 @@ def test_valve_and_supply_sections_are_strict():
         parse_study({"valve": {"rated_flw": "5 L/min"}}, name="t")
     with pytest.raises(StudyError, match=r"supply\.model"):
         parse_study({"supply": {"model": "accumulator"}}, name="t")
+
+
+def test_a_piston_pumps_supply_is_the_same_pump_scaled_to_the_flow():
+    """The valve baseline of a piston study: asked for the flow the study's own pump nets at the head, the scaling
+    is 1 and the losses are that pump's (identity); asked for 8x, the factor is about 2 (displacement ~ factor^3)
+    and the drag grows, the leakage (the study's coefficient) stays."""
+    from vdesign.assemble import _piston_torque, piston_pump, supply_pump_losses
+
+    study = load_study(Path(__file__).parent.parent / "studies" / "ehss_pump_velocity.toml")
+    pump, head = piston_pump(study), 50e5
+    own = float(pump.net_flow(pump.max_control, head))
+    same = supply_pump_losses(study, own, head)
+    torque = _piston_torque(study)
+    assert same.drag == pytest.approx(torque.drag, rel=1e-8)
+    assert same.friction_slope == pytest.approx(torque.friction_slope, rel=1e-8)
+    assert same.leakage_coefficient == pytest.approx(float(pump.leakage_coefficient()), rel=1e-12)
+    eight = 8.0 * float(pump.ideal_flow(pump.max_control)) - float(pump.leakage_coefficient()) * head
+    larger = supply_pump_losses(study, eight, head)
+    assert larger.drag > 2.0 * same.drag
+    assert larger.leakage_coefficient == pytest.approx(same.leakage_coefficient, rel=1e-12)

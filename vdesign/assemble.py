@@ -369,12 +369,15 @@ def valve_plant_from_study(
 
 
 def supply_pump_losses(study: Study, flow: float, head: float) -> Any:
-    """The valve baseline's supply pump: the study's vane pump made a fixed-displacement pump for ``flow``.
+    """The valve baseline's supply pump: the study's pump made a fixed-displacement pump for ``flow``.
 
-    The pump keeps the study's cross-section, clearances, fluid and shaft speed, runs at full offset, and its
+    A vane pump keeps the study's cross-section, clearances, fluid and shaft speed, runs at full offset, and its
     depth (axial length) is set so that its net flow at ``head`` is ``flow``: displacement, tip and side
     leakage, drag and tip friction all follow the depth (:mod:`vdesign.pumps.losses`), so the valve circuit pays
     the same loss models as the displacement-controlled pump (:class:`vdesign.hydraulics.supply.SupplyPumpLosses`).
+    A piston pump keeps its count, swash angle, clearances and speed and is scaled geometrically (piston diameter
+    and pitch radius by one factor, the displacement by its cube) to that flow; its drag and friction follow from
+    the piston loss model of the scaled pump (:func:`_piston_torque`), its leakage is the study's.
 
     Parameters
     ----------
@@ -398,6 +401,8 @@ def supply_pump_losses(study: Study, flow: float, head: float) -> Any:
 
     from vdesign.hydraulics.supply import SupplyPumpLosses
 
+    if study.pump.type == "piston":
+        return _piston_supply_losses(study, flow, head)
     pump = vane_pump(study)
 
     def at(depth: float) -> Any:
@@ -416,6 +421,39 @@ def supply_pump_losses(study: Study, flow: float, head: float) -> Any:
     return SupplyPumpLosses(
         speed=torque.speed,
         leakage_coefficient=float(sized.leakage_coefficient()),
+        drag=torque.drag,
+        friction=torque.friction,
+        friction_slope=torque.friction_slope,
+    )
+
+
+def _piston_supply_losses(study: Study, flow: float, head: float) -> Any:
+    """:func:`supply_pump_losses` of a piston study: its pump scaled geometrically to deliver ``flow`` at ``head``."""
+    from scipy.optimize import brentq
+
+    from vdesign.hydraulics.supply import SupplyPumpLosses
+
+    base = piston_pump(study)
+    d = study.pump.need("piston_diameter", "the valve baseline's supply pump")
+    r = study.pump.need("pitch_radius", "the valve baseline's supply pump")
+
+    def scaled(factor: float) -> Study:
+        return study.with_changes({"pump.piston_diameter": f"{d * factor!r} m",
+                                   "pump.pitch_radius": f"{r * factor!r} m"})  # fmt: skip
+
+    def short(factor: float) -> float:
+        return float(piston_pump(scaled(factor)).net_flow(base.max_control, head)) - flow
+
+    lo, hi = 0.05, 20.0
+    if short(hi) < 0.0 or short(lo) > 0.0:
+        msg = (f"a piston pump of the study's count and swash angle cannot deliver {flow * 6e4:.3g} L/min at "
+               f"{head * 1e-5:.3g} bar (it leaks more than it pumps); give losses = 'efficiency'")  # fmt: skip
+        raise _fail("supply.losses", msg)
+    sized = scaled(brentq(short, lo, hi, xtol=1e-12, rtol=1e-12))
+    torque = _piston_torque(sized)
+    return SupplyPumpLosses(
+        speed=torque.speed,
+        leakage_coefficient=float(piston_pump(sized).leakage_coefficient()),
         drag=torque.drag,
         friction=torque.friction,
         friction_slope=torque.friction_slope,
