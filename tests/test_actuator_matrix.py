@@ -14,7 +14,7 @@ the trajectory (:func:`measure`), not read from the tool's own verification colu
 
 - load pressure: the 99th percentile of ``|p_a - p_b|`` over the metrics window (the pressure the pump works
   against; the top 1 % of samples holds valve-switching transients, which the peak pressure below covers);
-- peak pressure: the highest chamber pressure over the whole run;
+- peak pressure: the highest chamber pressure over the whole run above the atmosphere (gauge);
 - charge: the circuit's resting pressure, the mean of ``(p_a + p_b) / 2`` for a closed circuit (its inventory
   sets it), the median low-side pressure ``min(p_a, p_b)`` for one with pilot-operated checks (they join the low
   side to the accumulator both ways) and that plus the check valve's cracking pressure for a charged one (its
@@ -44,6 +44,8 @@ import numpy as np
 import pytest
 
 from vdesign.design.verify import PREDICTED
+
+AMBIENT_BAR = 1.01325  # the standard atmosphere [bar] (ISO 2533)
 
 ACTUATORS = Path(__file__).resolve().parent / "data" / "actuators"
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
@@ -222,7 +224,7 @@ def measure(best_toml: Path, trajectory: Path) -> dict[str, float]:
     torque = cols["shaft_power_W"][window] / study.pump.speed
     return {
         "load_pressure": float(np.percentile(dp, 99.0)),
-        "peak_pressure": float(max(pa.max(), pb.max())),
+        "peak_pressure": float(max(pa.max(), pb.max())) - AMBIENT_BAR,  # gauge, as the design states it
         "charge": charge,
         "peak_flow": float(np.max(np.abs(cols["flow_L_min"][window]))),
         "drive_peak_torque": float(np.max(np.abs(torque))),
@@ -471,7 +473,7 @@ def test_the_aiding_force_table_is_in_phase_with_the_velocity() -> None:
 def test_measure_on_a_trajectory_of_closed_forms(tmp_path: Path, circuit: str) -> None:
     """:func:`measure` on a trajectory written here: chambers 5 +- 2 sin(2 pi t) bar, pump flow 3 cos L/min, shaft
     torque 0.5 + 0.2 sin N m at 1500 rpm over 3 s, metrics from 1 s. Closed forms: |dp| = 4 |sin| (99th
-    percentile 4 sin(0.99 pi/2)), peak 7 bar, charge 5 bar (closed: the mean) or the low side's median
+    percentile 4 sin(0.99 pi/2)), peak 7 bar (5.98675 gauge), charge 5 bar (closed: the mean) or the low side's median
     5 - 2 sin(pi/4) plus the 0.3 bar cracking (charged), peak flow 3, torque peak 0.7, rms sqrt(0.5^2 + 0.2^2/2)."""
     study = tmp_path / "s.toml"
     extra = '\n[circuit]\ntype = "closed-charged"\ncracking_pressure = "0.3 bar"\n' if circuit != "closed" else ""
@@ -488,7 +490,7 @@ def test_measure_on_a_trajectory_of_closed_forms(tmp_path: Path, circuit: str) -
         writer.writerows(zip(*columns.values(), strict=True))
     got = measure(study, path)
     assert got["load_pressure"] == pytest.approx(4 * math.sin(0.99 * math.pi / 2), rel=1e-3)
-    assert got["peak_pressure"] == pytest.approx(7.0, rel=1e-6)
+    assert got["peak_pressure"] == pytest.approx(7.0 - 1.01325, rel=1e-6)  # gauge
     # the low side 5 - 2 |sin|: its median over whole periods is 5 - 2 sin(pi/4)
     charge = 5.0 if circuit == "closed" else 5 - 2 * math.sin(math.pi / 4) + 0.3
     assert got["charge"] == pytest.approx(charge, rel=1e-3)

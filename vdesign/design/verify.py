@@ -34,6 +34,7 @@ import numpy as np
 
 from vdesign.criteria import RunVerdict
 from vdesign.design.problem import Params, chamber_volumes, cycle_input_energy
+from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -651,7 +652,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
     What ``vdesign check`` of ``chosen`` (the study the verification runs: its rounded charge, the modulus at that
     charge) says: ``load_pressure`` and ``natural_frequency`` its constraints of those names (the design's at the
     best geometry when the check cannot run); ``charge`` ``chosen``'s charge (:func:`vdesign.actuator.known_charge`,
-    else :attr:`DesignResult.charge_pressure`); ``peak_pressure`` the charge plus the load
+    else :attr:`DesignResult.charge_pressure`); ``peak_pressure`` (gauge) the charge plus the load
     pressure on a charged circuit (the supply holds the low side), plus half of it on a closed one (its two
     chambers share the difference about a fixed mean); ``peak_flow`` the duty's ``a A 2 pi f`` on the loaded
     side's area (the ``net_flow`` constraint's demand over ``1 + flow_margin``); ``torque_peak`` and
@@ -696,7 +697,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
     drive = checked.drive if checked is not None else None
     return {
         "load_pressure": load,
-        "peak_pressure": charge + share * load,
+        "peak_pressure": charge - AMBIENT_PRESSURE + share * load,  # gauge, as check and the overpressure criterion
         "charge": charge,
         "peak_flow": flow,
         "torque_peak": drive.torque_peak if drive is not None else math.nan,
@@ -710,8 +711,9 @@ def simulated_values(setup: Any, sim: Any) -> dict[str, float]:
 
     ``load_pressure``: the largest ``|p_a - p_b|``, the pressure the pump works against (the design's load pressure
     is the loaded chamber's excess over the low side held at the charge). ``peak_pressure``: the highest chamber
-    pressure (absolute). ``charge``: a charged circuit's low side (the median of the lower chamber pressure), a
-    closed circuit's mean pressure (chambers' volume-weighted mean, averaged). ``peak_flow``: the largest pump
+    pressure above the atmosphere (gauge, as ``check``'s ``peak_pressure`` and the overpressure criterion).
+    ``charge``: a charged circuit's low side (the median of the lower chamber pressure), a closed circuit's mean
+    pressure (chambers' volume-weighted mean, averaged). ``peak_flow``: the largest pump
     flow. ``torque_peak``, ``torque_rms``: the pump shaft's largest ``|T|`` and its rms. ``natural_frequency``:
     :func:`linearised_natural_frequency` of the plant at rest in the run's first state (the static equilibrium it
     starts from, at the charge): the state the design's closed form describes (the modulus at the charge the lines
@@ -735,7 +737,7 @@ def simulated_values(setup: Any, sim: Any) -> dict[str, float]:
     torque = np.asarray(out["shaft_torque"])[window] if "shaft_torque" in out else np.zeros(0)
     return {
         "load_pressure": load,
-        "peak_pressure": float(max(np.max(pa), np.max(pb))),
+        "peak_pressure": float(max(np.max(pa), np.max(pb))) - AMBIENT_PRESSURE,
         "charge": charge,
         "peak_flow": float(np.max(np.abs(np.asarray(out["pump_flow"])[window]))),
         "torque_peak": float(np.max(np.abs(torque))) if torque.size else math.nan,
