@@ -250,6 +250,6 @@ def test_verification_runs(prototype, prototype_result):
     from vdesign.design import run_verification
 
     frame = run_verification(prototype_result, prototype).to_frame()
-    for column in ("rms_error_mm", "max_error_mm", "rms_error_pct", "peak_pressure_bar", "peak_offset_mm",
+    for column in ("rms_error_mm", "max_error_mm", "rms_error_pct", "peak_load_pressure_bar", "peak_offset_mm",
                    "efficiency_pct", "tracking_ok", "pressure_ok", "offset_ok", "pass"):  # fmt: skip
         assert column in frame.columns

@@ -177,7 +177,7 @@ def test_cli_design_verifies_with_the_profile_and_check_agrees(tmp_path: Path):
     frame = pd.read_csv(out / "design.csv")
     bore = float(frame.loc[frame["best"], "bore_mm"].iloc[0]) * 1e-3
     area = math.pi / 4.0 * (bore**2 - ROD**2)
-    assert float(verify["peak_pressure_bar"].iloc[0]) * 1e5 >= STEP / area
+    assert float(verify["peak_load_pressure_bar"].iloc[0]) * 1e5 >= STEP / area
     best = load_study(out / "design_best.toml")
     assert best.load.profile is not None and len(best.load.profile) == 1
     check = run_check(best).to_frame().set_index("constraint")

@@ -306,7 +306,7 @@ def _verification(verify: dict[str, Any] | None) -> tuple[str, str]:
         reasons.append(f"rms tracking error {_fmt(verify.get('rms_error_pct'))} % &gt; "
                        f"{_fmt(verify.get('tracking_limit_pct'))} %")  # fmt: skip
     if not bool(verify.get("pressure_ok", True)):
-        reasons.append(f"peak pressure {_fmt(verify.get('peak_pressure_bar'))} bar &gt; "
+        reasons.append(f"peak load pressure {_fmt(verify.get('peak_load_pressure_bar'))} bar &gt; "
                        f"{_fmt(verify.get('max_pressure_bar'))} bar")  # fmt: skip
     if not bool(verify.get("offset_ok", True)):
         reasons.append(f"stator travel used {_fmt(verify.get('offset_used_pct'))} % &gt; 100 %")
@@ -440,7 +440,7 @@ def _design_card(files: dict[str, bytes], run: Run) -> str:
         ("displacement", _q(_get(pump, "displacement_cm3_rev"), "cm³/rev")),
         ("max flow", _q(_get(pump, "max_flow_L_min"), "L/min")),
         ("pressure limit p<sub>max</sub>", _q(_get(verify, "max_pressure_bar"), "bar")),
-        ("peak pressure in the duty", _q(_get(verify, "peak_pressure_bar"), "bar")),
+        ("peak load pressure in the duty", _q(_get(verify, "peak_load_pressure_bar"), "bar")),
         ("peak chamber pressure (gauge)", _q(_get(verify, "peak_chamber_pressure_bar"), "bar")),
         ("stator force at p<sub>max</sub>", _q(_get(pump, "stator_force_N"), "N")),
         ("stator actuator force", _q(_get(pump, "stator_actuator_force_N"), "N")),

@@ -483,7 +483,7 @@ class VerifyResult:
             "status": self.status,
             "rms_error_pct": self.rms_error_pct,
             "tracking_limit_pct": self.tracking_limit_pct,
-            "peak_pressure_bar": self.peak_pressure * 1e-5,
+            "peak_load_pressure_bar": self.peak_pressure * 1e-5,
             "offset_used_pct": self.peak_offset / self.max_offset * 100.0,
         }
         head.update(self.items)
@@ -520,8 +520,8 @@ class VerifyResult:
         return "; ".join(reasons) or "none"
 
     def to_frame(self) -> pd.DataFrame:
-        """One row: ``rms_error_mm``, ``max_error_mm``, ``rms_error_pct``, ``peak_pressure_bar``, ``peak_offset_mm``
-        (``peak_swash_angle_deg`` for a piston pump),
+        """One row: ``rms_error_mm``, ``max_error_mm``, ``rms_error_pct``, ``peak_load_pressure_bar``,
+        ``peak_offset_mm`` (``peak_swash_angle_deg`` for a piston pump),
         ``offset_used_pct``, ``efficiency_pct``, ``cycle_efficiency_pct``, the ``*_ok`` items and ``pass``."""
         import pandas as pd
 
@@ -531,7 +531,7 @@ class VerifyResult:
             "max_error_mm": self.max_error * 1e3,
             "rms_error_pct": self.rms_error_pct,
             "tracking_limit_pct": self.tracking_limit_pct,
-            "peak_pressure_bar": self.peak_pressure * 1e-5,
+            "peak_load_pressure_bar": self.peak_pressure * 1e-5,
             "max_pressure_bar": self.max_pressure * 1e-5,
             **(
                 {"peak_swash_angle_deg": math.degrees(self.peak_offset)}
