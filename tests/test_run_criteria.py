@@ -146,7 +146,8 @@ def test_a_smooth_command_following_the_reference_does_not_chatter() -> None:
 
 
 # ------------------------------------------------------------------------------------------- saturation
-@pytest.mark.parametrize(("need", "at_share"), [(0.5, 0.2), (0.5, 0.02), (0.95, 0.4), (0.8, 0.06)])
+@pytest.mark.parametrize(("need", "at_share"), [(0.5, 0.2), (0.5, 0.02), (0.95, 0.4), (0.8, 0.06), (1.3, 0.4),
+                                                (1.02, 0.0)])  # fmt: skip
 def test_saturation_beyond_the_duty(need: float, at_share: float) -> None:
     # the duty's peak velocity asks for `need` of the travel (A v / k_p, the chambers' compression negligible at
     # a 1.5 GPa modulus and a 0.3 kg mass); the stator sits at its travel for `at_share` of the window
@@ -160,8 +161,10 @@ def test_saturation_beyond_the_duty(need: float, at_share: float) -> None:
     verdict = judge(_run(n, command=offset, offset=offset, ref_velocity=v, mass=0.3))
     sat = verdict.get("saturation")
     assert verdict.duty_offset == pytest.approx(need, rel=2e-3)
-    assert sat.value == pytest.approx(at / n)
-    expected = need >= SATURATION_HEADROOM or at / n <= SATURATION_FRACTION
+    share = float(np.mean(np.abs(offset) >= AT_TRAVEL * TRAVEL))  # the forced samples and, beyond 1, the clipped
+    assert sat.value == pytest.approx(share)
+    # the stator's own choice only between the headroom and the whole travel: beyond it the duty cannot be followed
+    expected = SATURATION_HEADROOM <= need <= 1.0 or share <= SATURATION_FRACTION
     assert sat.ok is expected
     assert ("saturation" in verdict.status) is (not expected)
 

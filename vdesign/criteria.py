@@ -30,8 +30,10 @@ the same verdict on the same run.
     The stator is at its travel (the offset within :data:`AT_TRAVEL` of it: the pump at full displacement, no
     authority left) for more than :data:`SATURATION_FRACTION` of the window although the duty does not need it:
     the offset that delivers the reference's flow (:func:`_duty_offset`: piston flow, the chambers' compression
-    and the leakage) stays below :data:`SATURATION_HEADROOM` of the travel. Judged on the pump-controlled plant
-    only (the other plants give no pump constant to compute the need from).
+    and the leakage) stays below :data:`SATURATION_HEADROOM` of the travel; or it is there because the duty needs
+    more than the whole travel (the pump cannot deliver the reference's flow at all). Between the two the duty
+    itself keeps the stator near its travel, which is the design's choice, not a failure. Judged on the
+    pump-controlled plant only (the other plants give no pump constant to compute the need from).
 
 Examples
 --------
@@ -333,12 +335,14 @@ def judge(result: Any, max_pressure: float = math.nan, source: str = "") -> RunV
     y = y[np.isfinite(y)]
     if math.isfinite(need) and y.size:
         at = float(np.mean(np.abs(y) >= AT_TRAVEL * limit))
-        needed = need >= SATURATION_HEADROOM
-        sat = Criterion(
-            "saturation", at, SATURATION_FRACTION, needed or at <= SATURATION_FRACTION,
-            f"stator at its travel in {100 * at:.3g} % of the window > {100 * SATURATION_FRACTION:g} % while the "
-            f"duty needs {100 * need:.3g} % of it (< {100 * SATURATION_HEADROOM:g} %)",
-        )  # fmt: skip
+        needed = SATURATION_HEADROOM <= need <= 1.0
+        if need > 1.0:  # the duty asks for more than the pump's full displacement: no loop can follow it
+            text = (f"stator at its travel in {100 * at:.3g} % of the window > {100 * SATURATION_FRACTION:g} %: the "
+                    f"duty needs {100 * need:.3g} % of the travel, more than the pump delivers")  # fmt: skip
+        else:
+            text = (f"stator at its travel in {100 * at:.3g} % of the window > {100 * SATURATION_FRACTION:g} % while "
+                    f"the duty needs {100 * need:.3g} % of it (< {100 * SATURATION_HEADROOM:g} %)")  # fmt: skip
+        sat = Criterion("saturation", at, SATURATION_FRACTION, needed or at <= SATURATION_FRACTION, text)
     else:
         sat = Criterion("saturation", nan, SATURATION_FRACTION, True, "no pump constant or stator: not judged")
     return RunVerdict(str(result.status), (over, cav, chatter, sat), source, need)
