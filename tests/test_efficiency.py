@@ -68,14 +68,15 @@ def test_thesis_study_states_chapter_v():
     mass=st.floats(0.01, 5000.0),
 )
 def test_sweep_defaults_come_from_the_study(duty, required, mass):
-    # the rule of vdesign.study.FREQUENCY_SPREAD: 0.25, 0.5, 1, 1.5, 2 times the duty frequency, which is
-    # [requirements] frequency when given, else [trajectory] frequency; the load is [load] mass
+    # the rule of vdesign.study.FREQUENCY_SPREAD: 0.25, 0.5, 0.75, 1 times the duty frequency (the envelope the
+    # pump is sized for), which is [requirements] frequency when given, else [trajectory] frequency; the load is
+    # [load] mass
     data = {"trajectory": {"frequency": duty}, "load": {"mass": mass}}
     if required is not None:
         data["requirements"] = {"frequency": required}
     study = parse_study(data, name="t")
     f = required if required is not None else duty
-    assert efficiency_frequencies(study) == pytest.approx([0.25 * f, 0.5 * f, f, 1.5 * f, 2.0 * f], rel=1e-12)
+    assert efficiency_frequencies(study) == pytest.approx([0.25 * f, 0.5 * f, 0.75 * f, f], rel=1e-12)
     assert efficiency_mass(study) == mass
     given_mass = parse_study({**data, "efficiency": {"mass": 2 * mass}}, name="t")
     assert efficiency_mass(given_mass) == 2 * mass  # [efficiency] mass, when written, wins
@@ -207,3 +208,36 @@ def test_a_piston_pumps_supply_is_the_same_pump_scaled_to_the_flow():
     larger = supply_pump_losses(study, eight, head)
     assert larger.drag > 2.0 * same.drag
     assert larger.leakage_coefficient == pytest.approx(same.leakage_coefficient, rel=1e-12)
+
+
+def test_a_fresh_design_runs_its_efficiency_sweep_inside_its_envelope(tmp_path):
+    """``vdesign efficiency`` of a fresh ``design_best.toml`` on its defaults runs a quarter of the duty frequency up
+    to it, where the designed pump holds every point; a frequency above the duty is run and labelled outside the
+    envelope (``in_envelope`` False), and its failures do not fail the command."""
+    import pandas as pd
+    from typer.testing import CliRunner
+
+    from vdesign.cli import app
+
+    study = tmp_path / "six.toml"  # the prototype's requirement, one vane count to keep the design short
+    prototype = (Path(__file__).parent.parent / "studies" / "prototype_design.toml").as_posix()
+    study.write_text(f'extends = "{prototype}"\n[design]\nvane_counts = [6, 6]\n')
+    runner = CliRunner()
+    designed = runner.invoke(app, ["design", str(study), "-o", str(tmp_path / "d"), "--no-plots"])
+    assert designed.exit_code == 0, designed.output
+    path = tmp_path / "d" / "design_best.toml"
+    result = runner.invoke(app, ["efficiency", str(path), "-o", str(tmp_path / "e"), "--no-plots"])
+    frame = pd.read_csv(tmp_path / "e" / "efficiency.csv")
+    duty = 5.0  # studies/prototype_design.toml: [requirements] frequency
+    assert frame["frequency_Hz"].tolist() == pytest.approx([0.25 * duty, 0.5 * duty, 0.75 * duty, duty])
+    assert frame["in_envelope"].all() and (frame["pump_status"] == "ok").all(), result.output
+    assert "valve baseline:" in result.output and frame["valve_sizing"].iloc[0].startswith("valve baseline:")
+    wide = tmp_path / "wide.toml"
+    wide.write_text(f'extends = "{path.as_posix()}"\n[efficiency]\nfrequencies = ["{0.75 * duty} Hz", '
+                    f'"{2 * duty} Hz"]\n')  # fmt: skip
+    result = runner.invoke(app, ["efficiency", str(wide), "-o", str(tmp_path / "w"), "--no-plots"])
+    frame = pd.read_csv(tmp_path / "w" / "efficiency.csv")
+    assert frame["in_envelope"].tolist() == [True, False]
+    assert frame["pump_status"].iloc[1] != "ok"  # twice the duty's flow: the pump saturates ...
+    assert result.exit_code == 0, result.output  # ... and the command does not fail on it
+    assert "note: above the duty frequency the pump was sized for, not failed: 10 Hz pump" in result.output

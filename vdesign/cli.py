@@ -442,15 +442,23 @@ def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True,
         _table(
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )
+        typer.echo(result.valve_sizing)
         _defaults(study, "pump", "load", "cylinder", "circuit", "stator", "simulation")
         typer.echo(f"wrote {run.folder}")
-        if not result.ok:
-            failed = [
+
+        def not_ok(inside: bool) -> list[str]:
+            return [
                 f"{r.frequency_Hz:g} Hz {system}: {getattr(r, f'{system}_message') or getattr(r, f'{system}_status')}"
                 for r in frame.itertuples()
                 for system in ("pump", "valve")
-                if getattr(r, f"{system}_status") != "ok"
+                if getattr(r, f"{system}_status") != "ok" and bool(r.in_envelope) is inside
             ]
+
+        outside = not_ok(False)
+        if outside:
+            typer.echo(f"note: above the duty frequency the pump was sized for, not failed: {'; '.join(outside)}")
+        if not result.ok:
+            failed = not_ok(True)
             raise _fail(f"{len(failed)} run(s) not ok: {'; '.join(failed)}", EXIT_FAILED)
 
 

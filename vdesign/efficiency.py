@@ -110,6 +110,7 @@ class EfficiencyPoint:
     pump_message: str
     valve_message: str
     drive: Any
+    in_envelope: bool = True
 
     @property
     def compared(self) -> bool:
@@ -126,7 +127,8 @@ class EfficiencyPoint:
         failed = [f"{name} loop {status} ({message})" for name, status, message in (
             ("pump", self.pump_status, self.pump_message), ("valve", self.valve_status, self.valve_message))
             if status != "ok"]  # fmt: skip
-        return "not compared: " + "; ".join(failed)
+        outside = "" if self.in_envelope else "above the duty frequency the pump was sized for; "
+        return f"not compared: {outside}" + "; ".join(failed)
 
 
 @dataclass(frozen=True)
@@ -146,11 +148,13 @@ class EfficiencyResult:
     name: str
     mass: float
     points: tuple[EfficiencyPoint, ...]
+    valve_sizing: str = ""
 
     @property
     def status(self) -> str:
-        """``"ok"`` when every run of both systems is ok, else ``"partial"``."""
-        ok = all(p.pump_status == "ok" and p.valve_status == "ok" for p in self.points)
+        """``"ok"`` when every run of both systems inside the design's envelope is ok, else ``"partial"``; a
+        frequency above the duty's is reported, not failed (the pump was not sized for it)."""
+        ok = all(p.pump_status == "ok" and p.valve_status == "ok" for p in self.points if p.in_envelope)
         return "ok" if ok else "partial"
 
     @property
@@ -193,6 +197,8 @@ class EfficiencyResult:
             row["needed_supply_bar"] = pt.drive.needed_pressure * 1e-5
             row["rated_flow_L_min"] = pt.drive.rated_flow * 6e4
             row["needed_rated_flow_L_min"] = pt.drive.needed_rated_flow * 6e4
+            row["in_envelope"] = pt.in_envelope
+            row["valve_sizing"] = self.valve_sizing
             row["pump_status"] = pt.pump_status
             row["valve_status"] = pt.valve_status
             row["pump_message"] = pt.pump_message
@@ -347,8 +353,9 @@ def run_efficiency(study: Any) -> EfficiencyResult:
     )
     from vdesign.plants.valve_cylinder import check_drive
     from vdesign.simulate import simulate
-    from vdesign.study import efficiency_frequencies, efficiency_mass
+    from vdesign.study import duty_frequency, efficiency_frequencies, efficiency_mass
 
+    duty = duty_frequency(study)
     limit_pct = 100.0 * study.design.tracking_error_limit if study.design is not None else TRACKING_LIMIT_PCT
     frequencies = efficiency_frequencies(study)
     for i, f in enumerate(frequencies):  # before any run: every frequency the rate can sample
@@ -389,6 +396,23 @@ def run_efficiency(study: Any) -> EfficiencyResult:
                 pump_message=pump_message,
                 valve_message=valve_message,
                 drive=drive,
+                in_envelope=duty is None or frequency <= duty * (1.0 + 1e-9),
             )
         )
-    return EfficiencyResult(name=study.name, mass=efficiency_mass(study), points=tuple(points))
+    return EfficiencyResult(name=study.name, mass=efficiency_mass(study), points=tuple(points),
+                            valve_sizing=_valve_sizing(study, vp))  # fmt: skip
+
+
+def _valve_sizing(study: Any, vp: Any) -> str:
+    """One line: the valve baseline's supply and valve, and whether the study states them or the sweep sized them
+    (``vdesign.assemble.valve_plant_from_study``: the most demanding duty of all frequencies sets them)."""
+    supply, valve = vp.supply, vp.valve
+    given_p = study.supply is not None and study.supply.pressure is not None
+    given_q = study.supply is not None and study.supply.pump_flow is not None
+    given_v = study.valve is not None and study.valve.size == "given"
+    how = {True: "as the study states it", False: "sized for the sweep's most demanding duty"}
+    return (
+        f"valve baseline: {supply.model} supply at {(supply.pressure - supply.tank_pressure) * 1e-5:.4g} bar "
+        f"({how[given_p]}), its pump {supply.pump_flow * 6e4:.4g} L/min ({how[given_q]}), valve rated "
+        f"{valve.rated_flow * 6e4:.4g} L/min ({how[given_v]})"
+    )

@@ -337,6 +337,10 @@ COLUMNS: dict[str, str] = {
     "valve_thesis_work_J": "valve system: thesis eq 5-3 work",
     "pump_peak_offset_mm": "pump system: largest stator offset reached in the run",
     "compared": "both loops completed and track within the tracking limit: only then are their energies compared",
+    "in_envelope": "the frequency is at or below the duty frequency the pump was sized for (else its runs are "
+    "reported, not failed)",
+    "valve_sizing": "the valve baseline's supply pressure, supply pump flow and valve rating, each stated by the "
+    "study or sized for the sweep's most demanding duty",
     "valve_over_pump_energy_pct": "valve circuit's input energy over the pump circuit's (NaN where not compared)",
     "comparison": "one line: the energy ratio, or which loop does not track and why the energies are not compared",
     "pump_<column>": "pump system: <column>",

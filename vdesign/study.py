@@ -778,7 +778,8 @@ class EfficiencySection(_Section):
     """``[efficiency]``: the frequency sweep of ``vdesign efficiency``.
 
     ``frequencies`` default to :data:`FREQUENCY_SPREAD` times the duty frequency (``[requirements] frequency``,
-    else ``[trajectory] frequency``); ``mass`` defaults to ``[load] mass``.
+    else ``[trajectory] frequency``): a quarter of it up to it; a frequency above the duty is outside the envelope
+    the pump was sized for, and its runs are reported, not failed. ``mass`` defaults to ``[load] mass``.
     """
 
     frequencies: (
@@ -1272,27 +1273,34 @@ def _precharge_used(study: Study, sections: tuple[str, ...]) -> bool:
 
 #: ``[efficiency] frequencies`` when the study gives none: these multiples of the duty frequency (one octave
 #: below to one above it, the range a duty's harmonics and a slower operating point span).
-FREQUENCY_SPREAD = (0.25, 0.5, 1.0, 1.5, 2.0)
+#: Default efficiency frequencies per duty frequency [-]: from a quarter of the duty up to it, inside the envelope
+#: the pump is sized for (at the duty's amplitude a sine above its frequency asks for more flow than it has).
+FREQUENCY_SPREAD = (0.25, 0.5, 0.75, 1.0)
+
+
+def duty_frequency(study: Study) -> float | None:
+    """The duty's frequency [Hz]: ``[requirements] frequency`` when the study states one, else ``[trajectory]
+    frequency``; None when it states neither."""
+    rq = study.requirements
+    if rq is not None and rq.frequency is not None:
+        return float(rq.frequency)
+    return None if study.trajectory.frequency is None else float(study.trajectory.frequency)
 
 
 def efficiency_frequencies(study: Study) -> tuple[float, ...]:
-    """``[efficiency] frequencies`` [Hz], or :data:`FREQUENCY_SPREAD` times the duty frequency.
-
-    The duty frequency is ``[requirements] frequency`` when the study states one, else ``[trajectory]
-    frequency``.
+    """``[efficiency] frequencies`` [Hz], or :data:`FREQUENCY_SPREAD` times the duty frequency
+    (:func:`duty_frequency`).
 
     >>> s = parse_study({"trajectory": {"frequency": "4 Hz"}})
     >>> efficiency_frequencies(s)
-    (1.0, 2.0, 4.0, 6.0, 8.0)
+    (1.0, 2.0, 3.0, 4.0)
     """
     if study.efficiency.frequencies is not None:
         return tuple(float(f) for f in study.efficiency.frequencies)
-    rq = study.requirements
-    if rq is not None and rq.frequency is not None:
-        duty = rq.frequency
-    else:
-        duty = study.trajectory.need("frequency", "vdesign efficiency (or give [efficiency] frequencies)")
-    return tuple(k * float(duty) for k in FREQUENCY_SPREAD)
+    duty = duty_frequency(study)
+    if duty is None:  # the one-line error naming the key
+        duty = float(study.trajectory.need("frequency", "vdesign efficiency (or give [efficiency] frequencies)"))
+    return tuple(k * duty for k in FREQUENCY_SPREAD)
 
 
 def efficiency_mass(study: Study) -> float:
