@@ -399,8 +399,6 @@ def supply_pump_losses(study: Study, flow: float, head: float) -> Any:
     """
     from scipy.optimize import brentq
 
-    from vdesign.hydraulics.supply import SupplyPumpLosses
-
     if study.pump.type == "piston":
         return _piston_supply_losses(study, flow, head)
     pump = vane_pump(study)
@@ -418,20 +416,12 @@ def supply_pump_losses(study: Study, flow: float, head: float) -> Any:
         raise _fail("supply.losses", msg)
     sized = at(brentq(short, lo, hi, xtol=1e-9 * pump.geometry.depth, rtol=1e-12))
     torque = pump_torque(sized)
-    return SupplyPumpLosses(
-        speed=torque.speed,
-        leakage_coefficient=float(sized.leakage_coefficient()),
-        drag=torque.drag,
-        friction=torque.friction,
-        friction_slope=torque.friction_slope,
-    )
+    return _supply_losses(torque, float(sized.leakage_coefficient()))
 
 
 def _piston_supply_losses(study: Study, flow: float, head: float) -> Any:
     """:func:`supply_pump_losses` of a piston study: its pump scaled geometrically to deliver ``flow`` at ``head``."""
     from scipy.optimize import brentq
-
-    from vdesign.hydraulics.supply import SupplyPumpLosses
 
     base = piston_pump(study)
     d = study.pump.need("piston_diameter", "the valve baseline's supply pump")
@@ -451,13 +441,16 @@ def _piston_supply_losses(study: Study, flow: float, head: float) -> Any:
         raise _fail("supply.losses", msg)
     sized = scaled(brentq(short, lo, hi, xtol=1e-12, rtol=1e-12))
     torque = _piston_torque(sized)
-    return SupplyPumpLosses(
-        speed=torque.speed,
-        leakage_coefficient=float(piston_pump(sized).leakage_coefficient()),
-        drag=torque.drag,
-        friction=torque.friction,
-        friction_slope=torque.friction_slope,
-    )
+    return _supply_losses(torque, float(piston_pump(sized).leakage_coefficient()))
+
+
+def _supply_losses(torque: PumpTorque, leakage: float) -> Any:
+    """The supply pump's :class:`vdesign.hydraulics.supply.SupplyPumpLosses` from its shaft-torque numbers and its
+    leakage coefficient [m^3/(s Pa)]."""
+    from vdesign.hydraulics.supply import SupplyPumpLosses
+
+    return SupplyPumpLosses(speed=torque.speed, leakage_coefficient=leakage, drag=torque.drag,
+                            friction=torque.friction, friction_slope=torque.friction_slope)  # fmt: skip
 
 
 def duty_cycle(study: Study, trajectory: Trajectory | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
