@@ -93,7 +93,7 @@ def csv_times(repeats: int) -> tuple[float, float, bool]:
 
     from vdesign.assemble import setup_from_study
     from vdesign.io import csv_text
-    from vdesign.simulate import simulate
+    from vdesign.simulation import simulate
     from vdesign.study import load_study
 
     study = load_study(ROOT / "studies" / "smc_1hz.toml")

@@ -28,7 +28,7 @@ STUDY = ROOT / "studies" / "prototype_design.toml"
 _PROBE = """
 import json, sys, time
 t0 = time.perf_counter()
-from vdesign.design import run_design, run_verification
+from vdesign.sizing import run_design, run_verification
 from vdesign.study import load_study
 study = load_study(sys.argv[1])
 t1 = time.perf_counter()

@@ -2,7 +2,7 @@
 
     python benchmarks/bench_simulate.py [--duration 10] [--baseline-duration 2] [--repeats 7]
 
-Prints the median wall and CPU time of ``vdesign.simulate`` over ``--repeats`` runs for each path, with peers
+Prints the median wall and CPU time of ``vdesign.simulation`` over ``--repeats`` runs for each path, with peers
 measured in the same run (the machine is shared: compare the ratios):
 
 - ``compiled``: the closed loop as generated C (:mod:`vdesign.codegen`), structure memoised in the process;
@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-import vdesign.simulate as sim
+import vdesign.simulation as sim
 from vdesign.assemble import setup_from_study
 from vdesign.control.base import Reference
 from vdesign.study import load_study
@@ -70,7 +70,7 @@ def baseline(setup, duration: float) -> tuple[float, np.ndarray]:
 
 
 def _built_in(setup) -> None:
-    """The former path: the loop with the numbers as constants (vdesign.simulate._Loop), built every run."""
+    """The former path: the loop with the numbers as constants (vdesign.simulation._Loop), built every run."""
     n = int(round(setup.trajectory.duration * setup.control_rate))
     t = np.arange(n) / setup.control_rate
     ref = sample(setup.trajectory, t)

@@ -23,8 +23,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from vdesign.design.sweep import GEOMETRY_COLUMNS, evaluate_batch, grid_points, point_groups, run_sweep
-from vdesign.executors import DaskExecutor, ProcessExecutor
+from vdesign.batch.executors import DaskExecutor, ProcessExecutor
+from vdesign.batch.sweep import GEOMETRY_COLUMNS, evaluate_batch, grid_points, point_groups, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 

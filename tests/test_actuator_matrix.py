@@ -43,7 +43,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pytest
 
-from vdesign.design.verify import PREDICTED
+from vdesign.sizing.verify import PREDICTED
 
 AMBIENT_BAR = 1.01325  # the standard atmosphere [bar] (ISO 2533)
 
@@ -65,7 +65,7 @@ MATRIX = {
 }
 
 # What the design predicts and the tolerance on its ratio to the simulated value, |predicted / simulated - 1|: the
-# product's own (vdesign.design.verify.PREDICTED states each one and why; the drive's 10 % is the agreement a motor
+# product's own (vdesign.sizing.verify.PREDICTED states each one and why; the drive's 10 % is the agreement a motor
 # choice needs), so that the matrix and verify.csv judge a prediction alike.
 _VERIFY_NAME = {"drive_peak_torque": "torque_peak", "drive_rms_torque": "torque_rms"}
 TOLERANCE = {

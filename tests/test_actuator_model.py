@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 
 from vdesign.actuator import holding_pressures, pressure_difference
-from vdesign.design.check import run_check
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 from vdesign.hydraulics.load import Load, actuator_force, load_forces
 from vdesign.load_profile import ForceProfile
+from vdesign.sizing.check import run_check
 from vdesign.study import StudyError, parse_study
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
@@ -173,7 +173,7 @@ def test_drive_matches_the_simulated_shaft_torque(case, peak):
     The prototype's peak is not compared: on its 5 Hz duty the closed loop moves the rod up to 11 % faster than the
     demanded sine (its 35 Hz hydraulic mode rings on the tracking), and the drive is that of the demanded motion;
     its rms, which sizes the motor, agrees within 2 %."""
-    from vdesign.simulate import run_study
+    from vdesign.simulation import run_study
 
     study = _study(case)
     drive = run_check(study).drive
@@ -284,7 +284,7 @@ def test_holding_pressures_closed_form():
     ],
 )
 def test_two_keys_for_one_quantity_are_refused(section, key, value, req_key, req_value):
-    from vdesign.design.requirements import requirements_from_study
+    from vdesign.sizing.requirements import requirements_from_study
 
     data = tomllib.loads(AXIS)
     data.setdefault(section, {})[key] = value
@@ -311,7 +311,7 @@ def test_check_reads_the_studys_leakage_coefficient():
 def test_check_reads_the_piston_area_and_pump_reads_the_identified_numbers():
     """``[cylinder] piston_area`` sets check's flow demand ``(1 + margin) a A 2 pi f`` (closed form), as the plant's
     area; ``[pump] pump_constant`` and ``leakage_coefficient`` set ``vdesign pump``'s flow and leakage columns."""
-    from vdesign.pump_report import pump_report
+    from vdesign.pumpsheet import pump_report
 
     data = tomllib.loads(AXIS)
     data["cylinder"]["piston_area"] = "600 mm^2"
@@ -330,8 +330,8 @@ def test_check_reads_the_piston_area_and_pump_reads_the_identified_numbers():
 def test_the_closed_form_side_forces_are_the_sampled_actuator_force(force):
     """The design's push and pull (closed form about the constant force) are the peaks of the one load function
     :func:`vdesign.hydraulics.load.actuator_force` sampled densely along the duty (an independent evaluation)."""
-    from vdesign.design.constraints import side_load_forces
-    from vdesign.design.requirements import duty_side_forces, requirements_from_study
+    from vdesign.sizing.constraints import side_load_forces
+    from vdesign.sizing.requirements import duty_side_forces, requirements_from_study
 
     data = tomllib.loads(AXIS)
     data["load"] |= {"force": f"{force} N"}
@@ -348,10 +348,10 @@ def test_the_energy_objective_is_the_drive_and_takes_casadi_symbols():
     same expression on a CasADi bore symbol evaluates to the number (the design differentiates it)."""
     import casadi as ca
 
-    from vdesign.design.check import point_from_study
-    from vdesign.design.problem import DesignPoint, Params, cycle_input_energy
-    from vdesign.design.requirements import requirements_from_study
-    from vdesign.drive import shaft_torques
+    from vdesign.sizing.check import point_from_study
+    from vdesign.sizing.drive import shaft_torques
+    from vdesign.sizing.problem import DesignPoint, Params, cycle_input_energy
+    from vdesign.sizing.requirements import requirements_from_study
 
     study = _study("lift")
     req = requirements_from_study(study)
@@ -402,7 +402,7 @@ def test_a_piston_pumps_drive_is_the_plants_shaft_torque_model():
     :func:`vdesign.actuator.duty_shaft_torques` (the two paths of one model)."""
     from vdesign.actuator import duty_samples, duty_shaft_torques, torque_loss
     from vdesign.assemble import pump_plant_from_study
-    from vdesign.drive import DUTY_SAMPLES
+    from vdesign.sizing.drive import DUTY_SAMPLES
 
     data = tomllib.loads(LIFT)
     data["pump"] = {"type": "piston", "piston_count": 9, "piston_diameter": "10 mm", "pitch_radius": "25 mm",
@@ -431,8 +431,8 @@ def test_the_lifts_mode_rings_on_the_loaded_column_alone():
     plant's linearised mode is the cap column's, ``w = sqrt(B a_a^2 / (m V_a))`` (Merritt 1967, sec. 5.2, one
     side), not the two-sided ``sqrt(B a^2/m (1/V_a + 1/V_b))`` of two closed chambers (1.3 x higher here)."""
     from vdesign.assemble import pump_plant_from_study
-    from vdesign.design.verify import linearised_natural_frequency
     from vdesign.plants.pump_cylinder import PUMP_CYLINDER
+    from vdesign.sizing.verify import linearised_natural_frequency
 
     p = pump_plant_from_study(_study("lift"))
     x0 = np.asarray(PUMP_CYLINDER.initial_state(p), dtype=float)

@@ -108,8 +108,8 @@ def test_the_weakest_constraint_is_the_one_closest_to_its_limit_not_a_pass_fail_
     """``weakest`` ranked ``geometry`` (a rule without a margin, given -inf) first at every tie, so a run in which
     every constraint passes named it the weakest. Expected: recomputed here from robust.csv: among the
     constraints of lowest yield, the one whose margin has the lowest 5th percentile (numpy's percentile)."""
-    from vdesign.executors import make_executor
-    from vdesign.robust import plan_robust, run_robust
+    from vdesign.batch.executors import make_executor
+    from vdesign.batch.robust import plan_robust, run_robust
     from vdesign.study import load_study
 
     plan = plan_robust(load_study(_robust_study(tmp_path)), 24, "lhs", 3)
@@ -144,7 +144,7 @@ def _saltelli_rows(d: int, n: int) -> int:
 def test_a_sobol_run_of_another_size_than_asked_says_so(tmp_path: Path, n: int) -> None:
     """``--method sobol --samples 5`` ran 12 samples (and 2000 ran 1536) while the table said only "samples 12":
     the size the user asked for was silently replaced. Expected: the closed form of the design's size."""
-    from vdesign.robust import plan_robust
+    from vdesign.batch.robust import plan_robust
     from vdesign.study import load_study
 
     plan = plan_robust(load_study(_robust_study(tmp_path)), n, "sobol", 1)
@@ -261,7 +261,7 @@ def test_a_motor_whose_peak_torque_is_below_its_continuous_torque_is_refused(
 ) -> None:
     """A row with peak < rated torque (columns swapped) was taken as a motor. Expected: the rule of every servo
     datasheet (the instantaneous maximum is at least the continuous torque); equal is allowed."""
-    from vdesign.drive import MotorError, load_motors
+    from vdesign.sizing.drive import MotorError, load_motors
 
     peak = rated * share
     with pytest.raises(MotorError, match=r"row 2 \(M1\) peak_torque_Nm: .* below its continuous torque"):

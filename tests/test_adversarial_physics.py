@@ -137,7 +137,7 @@ def test_a_pump_sweep_front_is_non_dominated_as_written(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("shift", [1e-16, 1e-13, 1e-10])
 def test_objectives_equal_to_nine_digits_are_ties(shift: float) -> None:
-    from vdesign.design.pareto import non_dominated
+    from vdesign.sizing.pareto import non_dominated
 
     # b is lighter than a only below the CSV's 9 significant digits and gives less flow: a dominates b
     a, b = (1.5684967, 16.7058294), (1.5684967 * (1.0 - shift), 16.4370469)
@@ -148,7 +148,7 @@ def test_objectives_equal_to_nine_digits_are_ties(shift: float) -> None:
 
 
 def test_designs_that_print_alike_are_all_kept() -> None:
-    from vdesign.design.pareto import non_dominated
+    from vdesign.sizing.pareto import non_dominated
 
     # an epsilon-constraint schedule whose neighbouring points converge to one design: mass [kg] and shaft energy
     # [J] agree to the 9 digits of the CSV (1.03377308, 1.89108897) and differ below them; by the numbers as

@@ -24,7 +24,7 @@ from vdesign.hydraulics.load import Load
 from vdesign.hydraulics.stator import Stator
 from vdesign.plants.pump_cylinder import PUMP_CYLINDER, PumpCylinderParams, chamber_modulus
 from vdesign.plants.valve_cylinder import VALVE_CYLINDER, from_pump_params
-from vdesign.simulate import simulate
+from vdesign.simulation import simulate
 from vdesign.study import StudyError, parse_study
 
 P_ATM = 101325.0  # ISO 2533 standard atmosphere [Pa]
@@ -225,8 +225,8 @@ def test_bad_air_inputs_name_their_key(fluid: dict, key: str) -> None:
 
 def test_air_runs_on_the_parametrised_code_generated_loop() -> None:
     # the loop whose numbers are inputs is built only when it matches the loop with the numbers built in
-    # (vdesign.simulate._build_structure checks both at three states): air keeps that path
-    from vdesign import simulate as sim
+    # (vdesign.simulation._build_structure checks both at three states): air keeps that path
+    import vdesign.simulation as sim
 
     setup = setup_from_study(parse_study(_rig(0.02), name="air"))
     assert setup.params.air is not None
@@ -236,7 +236,7 @@ def test_air_runs_on_the_parametrised_code_generated_loop() -> None:
 def test_rk_substeps_cover_the_stiffness_air_reaches_at_high_pressure() -> None:
     # the modulus grows ~150x from 1 atm to 100 bar with 1 % air: probing only the precharge would take too few
     # RK4 steps; the probe at stiffest_pressure bounds every |eigenvalue| the run can meet
-    from vdesign.simulate import _worst_eigenvalue
+    from vdesign.simulation import _worst_eigenvalue
 
     air = EntrainedAir(liquid_bulk_modulus=1.6e9, air_fraction=0.01, pressure_floor=1e4)
     p = _made_up_plant(air, 2e5, float(chamber_bulk_modulus(air, 2e5)))

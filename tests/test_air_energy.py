@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from vdesign.assemble import setup_from_study
 from vdesign.energy import BALANCE_TERMS, energy_balance
-from vdesign.simulate import simulate
+from vdesign.simulation import simulate
 from vdesign.study import load_study, parse_study
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
@@ -103,7 +103,7 @@ def test_without_air_the_sub_steps_keep_the_stability_rule(name):
 
     import casadi as ca
 
-    from vdesign.simulate import _stiffness, rk_substeps
+    from vdesign.simulation import _stiffness, rk_substeps
 
     setup = setup_from_study(load_study(STUDIES / name))
     plant, p = setup.plant, setup.params

@@ -29,19 +29,21 @@ def test_help_lists_the_api() -> None:
     assert set(API) <= set(dir(vd))
 
 
-def test_api_names_are_the_functions_even_after_the_submodules_load() -> None:
-    import vdesign.design.solve  # noqa: F401 - the submodules named like API functions
-    import vdesign.efficiency  # noqa: F401
-    import vdesign.identify  # noqa: F401
-    import vdesign.pump_report  # noqa: F401
-    import vdesign.simulate  # noqa: F401
+def test_api_names_are_the_api_functions_even_after_every_module_loads() -> None:
+    import inspect
 
-    for name in ("simulate", "efficiency", "identify", "pump_report", "design", "drive"):
-        assert callable(getattr(vd, name)), name
-    # the submodule stays a module (its functions, monkeypatching, `import ... as`): it is only made callable
-    import vdesign.design.sweep as sweep_module
+    import vdesign.api
+    import vdesign.comparison  # noqa: F401
+    import vdesign.pumpsheet  # noqa: F401
+    import vdesign.simulation  # noqa: F401
+    import vdesign.sizing.solve  # noqa: F401
+    import vdesign.sysid  # noqa: F401
 
-    assert vd.design.run_design is vdesign.design.solve.run_design and sweep_module.SweepResult is not None
+    for name in ("simulate", "efficiency", "identify", "pump_report", "design", "drive", "check", "sweep"):
+        function = getattr(vd, name)
+        assert inspect.isfunction(function) and function is getattr(vdesign.api, name), name
+        # help() shows the function's own signature, not a forwarder's (*args, **kwargs)
+        assert "study" in inspect.signature(function).parameters or name == "identify", name
     with pytest.raises(AttributeError):
         vd.no_such_name  # noqa: B018
 

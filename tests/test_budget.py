@@ -15,9 +15,9 @@ from rig import thesis
 from typer.testing import CliRunner
 
 from vdesign import budget
+from vdesign.batch.sweep import grid_points
 from vdesign.budget import BudgetError, cap_workers, check, count_rows, estimate, grid_size
 from vdesign.cli import app
-from vdesign.design.sweep import grid_points
 from vdesign.study import MAX_NAME_LENGTH, StudyError, parse_study
 from vdesign.units import to_si
 
@@ -130,8 +130,8 @@ def test_simulate_estimate_counts_samples_substeps_and_states(duration, rate, su
         thesis({"trajectory": {"duration": duration}, "simulation": {"control_rate": rate, "substeps": substeps}})
     )
     work = estimate(study, "simulate")
-    samples = max(1, round(duration * rate))  # one control sample per period (vdesign.simulate)
-    # at least the study's sub-steps: the simulator raises them on a stiff plant (vdesign.simulate.rk_substeps)
+    samples = max(1, round(duration * rate))  # one control sample per period (vdesign.simulation)
+    # at least the study's sub-steps: the simulator raises them on a stiff plant (vdesign.simulation.rk_substeps)
     assert work.samples == samples and work.substeps >= substeps and work.state_steps == samples * work.substeps * 4
     assert work.memory == samples * budget.RECORD_COLUMNS * 8 * budget.RECORD_COPIES
     over = work.memory > budget.MAX_MEMORY or work.seconds > budget.MAX_SECONDS
@@ -165,7 +165,7 @@ def test_efficiency_estimate_counts_the_three_loops_at_every_frequency(frequenci
     )
 )
 def test_grid_size_is_the_number_of_grid_points(axes):
-    # counted without building the grid, against the grid the sweep builds (vdesign.design.sweep.grid_points)
+    # counted without building the grid, against the grid the sweep builds (vdesign.batch.sweep.grid_points)
     assert grid_size(axes) == len(grid_points({}, axes))
 
 

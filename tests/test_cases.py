@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from vdesign.design.problem import DesignPoint, Params, constraint_registry
-from vdesign.design.requirements import requirements_from_study
+from vdesign.sizing.problem import DesignPoint, Params, constraint_registry
+from vdesign.sizing.requirements import requirements_from_study
 from vdesign.study import StudyError, parse_study
 
 TESTS = Path(__file__).resolve().parent
@@ -114,7 +114,7 @@ def test_quasi_static_charge_comes_from_the_spring_at_the_stroke_end() -> None:
     20 (6 pi)^2| = 457.9 N; at a quarter of it (0.75 Hz), 0.02 |30e3 - 20 (1.5 pi)^2| = 591.1 N, which sets the
     charge. V: 5 cm^3 dead + 0.5 cm^3 port + half the pump pi (R^2 - r^2) L + A s / 2."""
     req, _ = _constraints(_study({"spring": "30 kN/m"}))
-    from vdesign.design.problem import charge_used
+    from vdesign.sizing.problem import charge_used
 
     p_min = req.vapour_pressure + req.circuit.margin
     pump = math.pi * (POINT.R**2 - POINT.r**2) * POINT.L
@@ -132,7 +132,7 @@ def test_a_stall_held_off_centre_charges_a_closed_circuit_for_its_position() -> 
     """A closed circuit's low side falls by dp V_hi / (V_a + V_b) (vdesign.hydraulics.circuit): held at 40 mm from
     mid-stroke the loaded chamber is V + 40 mm A, not V. No spring, no friction, 1 kN held either way: dp = F / A,
     charge p_min + dp (V + (0.04 + 1e-6) A) / (2 V) (the hold spans 1 um about its position)."""
-    from vdesign.design.problem import charge_used
+    from vdesign.sizing.problem import charge_used
 
     case = {"name": "held", "kind": "stall", "force": "1 kN", "position": "40 mm"}
     req, _ = _constraints(_study({}, [case], amplitude="1 mm"))
@@ -148,7 +148,7 @@ def test_a_force_held_either_way_does_not_ask_a_single_rod_to_keep_one_chamber_l
     held both ways changes the loaded chamber by definition, so it asks only the cavitation limit. A 981 N hanging
     weight on a 40/25 mm cylinder, 30 mm at 1 Hz, and a 1.5 kN stall: with the stall held to the switching-free
     rule the charge would hold 2.5 kN of swing on (a_a - a_b) = 7.66 cm^2, over 30 bar; the duty alone needs a few."""
-    from vdesign.design.problem import charge_used
+    from vdesign.sizing.problem import charge_used
 
     data = {
         "fluid": {"preset": "iso-vg-46"},
@@ -244,7 +244,7 @@ def test_a_held_case_runs_on_the_valves_the_duty_sizes() -> None:
     exceeds, the charge is the duty's (valves sized for the crawl's own flow would drop tens of bar: the chambers'
     compression flow over a crawling piston's)."""
     hold = [{"name": "hold", "kind": "stall", "force": "10 N", "position": "10 mm"}]
-    from vdesign.design.problem import charge_used
+    from vdesign.sizing.problem import charge_used
 
     charged = {"circuit": {"type": "closed-charged", "supply": "charge-pump"}}
     with_case = parse_study(_study({}, hold).model_dump(exclude_none=True, by_alias=True) | charged)
@@ -255,7 +255,7 @@ def test_a_held_case_runs_on_the_valves_the_duty_sizes() -> None:
 
 
 def _design(path: Path, out: Path) -> Any:
-    from vdesign.design import run_design, run_verification, write_best_study
+    from vdesign.sizing import run_design, run_verification, write_best_study
     from vdesign.study import load_study
 
     study = load_study(path)
@@ -270,7 +270,7 @@ def test_spring_eha_designed_at_3_hz_tracks_slower_without_cavitation(tmp_path: 
     cavitated at 0.75 and 1.5 Hz)."""
     from vdesign.assemble import setup_from_study
     from vdesign.criteria import judge
-    from vdesign.simulate import simulate
+    from vdesign.simulation import simulate
 
     verification = _design(TESTS / "data" / "spring_eha_double.toml", tmp_path)
     assert verification.passed, verification.failure_reason()

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from vdesign.design import run_check
+from vdesign.sizing import run_check
 from vdesign.study import parse_study
 
 PROTOTYPE = Path(__file__).resolve().parent.parent / "studies" / "prototype_design.toml"

@@ -18,13 +18,13 @@ from hypothesis import strategies as st
 from rig import thesis
 
 from vdesign.assemble import setup_from_study
-from vdesign.design.problem import DesignPoint, Params, constraint_registry, required_charge
-from vdesign.design.requirements import requirements_from_study
 from vdesign.energy import energy_balance
 from vdesign.hydraulics.accumulator import Accumulator, gas_energy, gas_pressure
 from vdesign.hydraulics.check_valve import CheckValve, check_valve_flow, opening, pilot_check_flow
 from vdesign.hydraulics.circuit import GAS_RELEASE_MARGIN, CircuitSpec, required_charge_pressure
-from vdesign.simulate import simulate
+from vdesign.simulation import simulate
+from vdesign.sizing.problem import DesignPoint, Params, constraint_registry, required_charge
+from vdesign.sizing.requirements import requirements_from_study
 from vdesign.study import StudyError, load_study, parse_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
@@ -285,8 +285,8 @@ def test_design_of_a_single_rod_actuator_covers_the_cap_side_and_verifies():
     ``Q = 4 pi R x L w`` corrected for the vanes (:func:`vdesign.pumps.vane.flow`), covers the cap-side demand
     ``a A_cap 2 pi f`` extending (and so the annulus retracting), and the closed loop with the POCV circuit in the
     plant passes verification."""
-    from vdesign.design import run_design, run_verification
     from vdesign.pumps.vane import flow
+    from vdesign.sizing import run_design, run_verification
 
     study = load_study(STUDIES / "eha_single_rod.toml")
     result = run_design(study)
@@ -310,10 +310,10 @@ def test_charge_pressure_is_a_design_output_when_the_study_leaves_it_out():
     meets the charge_pressure constraint (computed by hand as in test_closed_circuit_charge_constraint_by_hand)."""
     import tomllib
 
-    from vdesign.design import run_design
-    from vdesign.design.check import run_check
-    from vdesign.design.problem import chamber_volume
-    from vdesign.design.verify import best_study_text
+    from vdesign.sizing import run_design
+    from vdesign.sizing.check import run_check
+    from vdesign.sizing.problem import chamber_volume
+    from vdesign.sizing.verify import best_study_text
     from vdesign.study import read_study_data
 
     data = read_study_data(STUDIES / "prototype_design.toml")
@@ -367,7 +367,7 @@ def test_divergence_names_the_state_nearest_its_physical_range():
     physical range before it, in units of its scale: here the gas volume, 0.02 scales above its bound of 0,
     against a position 10 mm inside a 79 mm bound and pressures far from theirs."""
     from vdesign.plants.pump_cylinder import thesis_params
-    from vdesign.simulate import _nearest_bound, physical_bounds
+    from vdesign.simulation import _nearest_bound, physical_bounds
 
     names = ("position", "velocity", "pressure_a", "pressure_b", "gas_volume")
     bounds = physical_bounds(names, thesis_params())

@@ -1,9 +1,9 @@
-"""The compiled closed loop (vdesign.codegen, vdesign.simulate): equal to the interpreted loop, cached by
+"""The compiled closed loop (vdesign.codegen, vdesign.simulation): equal to the interpreted loop, cached by
 structure, safe under concurrent builds, and an interpreted fallback with one warning without a compiler.
 
 Expected values come from independent evaluations in the tests: the interpreted CasADi function (the same
 loop evaluated by CasADi's virtual machine, ``VDESIGN_COMPILE=never``), the loop with its numbers built in
-(``vdesign.simulate._Loop``: the path every run took before the compiled one) and the plant's own numpy
+(``vdesign.simulation._Loop``: the path every run took before the compiled one) and the plant's own numpy
 formulas.
 """
 
@@ -26,7 +26,7 @@ from hypothesis import strategies as st
 from rig import thesis
 
 import vdesign.codegen as codegen
-import vdesign.simulate as sim
+import vdesign.simulation as sim
 from vdesign.assemble import setup_from_study
 from vdesign.study import parse_study
 

@@ -2,14 +2,14 @@
 
 Expected values and their sources:
 - cvxpy's own solve of the same GP (``problem.solve(gp=True, solver=cp.CLARABEL)`` on
-  :func:`vdesign.design.warmstart._build_gp`, one problem object re-solved over the vane counts, as the code
+  :func:`vdesign.sizing.warmstart._build_gp`, one problem object re-solved over the vane counts, as the code
   did before the stored cone program), for requirements drawn at random unlike the thesis rig (bore, rod,
   mass, frequency, pressure, oil, speed) and all three objectives: the starts must be *equal* (``==`` on every
   float), because IPOPT's iterations and every printed digit of ``design.csv`` follow from them;
 - the same comparison after the stored program is loaded from the cache folder in a new process state, after
   the stored file is corrupted, and with a cache folder that cannot be written;
 - cvxpy's problem data for Clarabel (``problem.get_problem_data``: ``c``, ``A``, ``b``), byte for byte, which
-  the scipy-free products of :class:`vdesign.design.warmstart._ConeProgram` must reproduce;
+  the scipy-free products of :class:`vdesign.sizing.warmstart._ConeProgram` must reproduce;
 - a fresh interpreter's ``sys.modules``: with the cache filled, a design imports neither cvxpy nor scipy.
 """
 
@@ -31,8 +31,8 @@ BASE = ROOT / "studies" / "prototype_design.toml"
 
 
 def _requirement(inputs: list[tuple[str, Any]], study: Path = BASE) -> tuple[Any, Any]:
-    from vdesign.design.requirements import requirements_from_study
-    from vdesign.design.sweep import apply_inputs
+    from vdesign.batch.sweep import apply_inputs
+    from vdesign.sizing.requirements import requirements_from_study
     from vdesign.study import DesignSection, load_study, parse_study
 
     raw = apply_inputs(load_study(study).raw, inputs)
@@ -44,7 +44,7 @@ def _cvxpy_starts(req: Any, design: Any, objective: str, counts: range) -> list[
     """The starts as cvxpy itself computes them: one parametrised problem re-solved per vane count."""
     import cvxpy as cp
 
-    from vdesign.design import warmstart as ws
+    from vdesign.sizing import warmstart as ws
 
     lo, hi = ws.bounds_mm(req, design)
     problem = v = params = None
@@ -66,7 +66,7 @@ def _cvxpy_starts(req: Any, design: Any, objective: str, counts: range) -> list[
 
 
 def _our_starts(req: Any, design: Any, objective: str, counts: range) -> list[np.ndarray | None]:
-    from vdesign.design import warmstart as ws
+    from vdesign.sizing import warmstart as ws
 
     ws._CACHE.clear()  # a new process: the structure comes from the cache folder (or is compiled)
     return [ws.geometric_start(req, N, design, objective) for N in counts]
@@ -139,7 +139,7 @@ def test_the_solver_data_are_cvxpys_byte_for_byte(
 ) -> None:
     import cvxpy as cp
 
-    from vdesign.design import warmstart as ws
+    from vdesign.sizing import warmstart as ws
 
     monkeypatch.setenv("VDESIGN_CACHE", str(tmp_path_factory.mktemp("cache")))
     req, design = _requirement([("design.objective", objective), ("requirements.rod", "6 mm")])
@@ -189,7 +189,7 @@ def test_a_corrupt_or_unwritable_cache_only_costs_a_compile(tmp_path: Path, monk
 def test_a_nonpositive_coefficient_gives_no_start_instead_of_an_error(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from vdesign.design import warmstart as ws
+    from vdesign.sizing import warmstart as ws
 
     monkeypatch.setenv("VDESIGN_CACHE", str(tmp_path))
     req, design = _requirement([])
@@ -210,7 +210,7 @@ def test_a_design_with_the_cache_filled_imports_neither_cvxpy_nor_scipy(tmp_path
     env = {**os.environ, "VDESIGN_CACHE": str(tmp_path), "PYTHONPATH": str(ROOT)}
     code = (
         "import sys\n"
-        "from vdesign.design import run_design\n"
+        "from vdesign.sizing import run_design\n"
         "from vdesign.study import load_study\n"
         f"result = run_design(load_study({str(BASE)!r}))\n"
         "assert any(row.start == 'gp' for row in result.rows)\n"
@@ -230,7 +230,7 @@ def test_a_cache_file_with_non_finite_wrong_typed_or_unreadable_arrays_is_rebuil
     and the file was never rebuilt; integer, complex or text arrays, a directory named like the file and a file
     the process may not read must all cost one compile. Expected: cvxpy's own starts, for a requirement unlike
     the thesis rig (oil feed axis, 1450 rpm)."""
-    from vdesign.design import warmstart as ws
+    from vdesign.sizing import warmstart as ws
 
     monkeypatch.setenv("VDESIGN_CACHE", str(tmp_path))
     req, design = _requirement([], ROOT / "tests" / "data" / "feed_axis.toml")

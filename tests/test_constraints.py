@@ -1,7 +1,7 @@
 """One constraint registry: the shared constraints are one set of expressions that each pump's registry places.
 
 The expected names and order of the vane registry are those of its docstring before the shared constraints
-moved to :mod:`vdesign.design.constraints` (commit 61282ef): the refactor changed where they are written, not
+moved to :mod:`vdesign.sizing.constraints` (commit 61282ef): the refactor changed where they are written, not
 what the optimizer sees (the designs themselves are compared with ``tests/data/designs_802b3e4.csv`` by
 ``tests/test_design_speed.py``).
 """
@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import pytest
 
-from vdesign.design.constraints import shared_constraints
-from vdesign.design.piston import piston_registry, piston_requirements, piston_terms
-from vdesign.design.problem import constraint_registry, vane_terms
-from vdesign.design.requirements import requirements_from_study
+from vdesign.sizing.constraints import shared_constraints
+from vdesign.sizing.piston import piston_registry, piston_requirements, piston_terms
+from vdesign.sizing.problem import constraint_registry, vane_terms
+from vdesign.sizing.requirements import requirements_from_study
 from vdesign.study import parse_study
 
 RIG = {"fluid": {"preset": "iso-vg-46"}, "cylinder": {"bore": "25 mm", "stroke": "120 mm"},

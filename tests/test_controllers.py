@@ -13,7 +13,7 @@ from vdesign.control.smc import SlidingMode
 from vdesign.control.smith import SmithPID
 from vdesign.plants.linear import LINEAR, LinearParams
 from vdesign.plants.pump_cylinder import PUMP_CYLINDER, jerk_model, model_acceleration, thesis_params
-from vdesign.simulate import SimulationSetup, simulate
+from vdesign.simulation import SimulationSetup, simulate
 from vdesign.trajectory import Trajectory
 
 

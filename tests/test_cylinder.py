@@ -144,7 +144,7 @@ def test_cavitation_keeps_pressure_above_vapour_pressure():
     # pull the piston hard with full offset against a stiff spring: chamber B is emptied, never below p_v
     from vdesign.control.base import OpenLoop
     from vdesign.hydraulics.load import Load
-    from vdesign.simulate import SimulationSetup, simulate
+    from vdesign.simulation import SimulationSetup, simulate
     from vdesign.trajectory import Trajectory
 
     p = thesis_params(load=Load(mass=10.0, viscous=400.0, spring=2e5), precharge=1.5e5)

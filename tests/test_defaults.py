@@ -55,7 +55,7 @@ def test_a_simulation_without_a_problem_key_names_it(dotted):
     ],
 )
 def test_a_design_without_a_limit_names_it(dotted, fallback):
-    from vdesign.design.requirements import requirements_from_study
+    from vdesign.sizing.requirements import requirements_from_study
 
     data = thesis({"requirements": {"amplitude": "4 mm", "frequency": "5 Hz"}})
     with pytest.raises(StudyError, match=rf"^{dotted}: required"):
@@ -214,7 +214,7 @@ def test_no_plot_title_names_the_thesis():
 def test_efficiency_plot_title_is_the_study_name(monkeypatch, tmp_path):
     import matplotlib.axes
 
-    from vdesign.efficiency import run_efficiency
+    from vdesign.comparison import run_efficiency
     from vdesign.study import load_study
 
     titles = []
@@ -231,7 +231,7 @@ def test_efficiency_plot_title_is_the_study_name(monkeypatch, tmp_path):
 def test_check_plot_title_names_the_study(monkeypatch, tmp_path):
     import matplotlib.axes
 
-    from vdesign.design import run_check
+    from vdesign.sizing import run_check
 
     titles = []
     original = matplotlib.axes.Axes.set_title
@@ -251,8 +251,8 @@ def test_shaft_rule_without_requirements_shaft_radius(rotor_mm, gap_ratio, press
     # pumps unlike Table I (12-60 mm rotors): with a pressure, the torsion minimum r = (2 T/(pi tau))^(1/3) of the
     # ideal torque D p / 2 pi (Shigley eq 3-37; tau = 0.75 x 0.18 x 630 MPa, ASME shafting code, 1045 CD); without
     # one the largest shaft the hub holds, r (1 - slot_depth_ratio) - min_hub_wall = r/2 - 1 mm
-    from vdesign.pump_report import rule_shaft_radius, vane_geometry
     from vdesign.pumps.vane import displacement
+    from vdesign.pumpsheet import rule_shaft_radius, vane_geometry
 
     r = rotor_mm * 1e-3
     R = r * (1 + gap_ratio)

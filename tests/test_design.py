@@ -17,10 +17,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from vdesign.design import InfeasibleRequirement, run_check, run_design, write_best_study
-from vdesign.design.problem import DesignPoint, Params, constraint_registry, ripple_fraction
-from vdesign.design.requirements import requirements_from_study
-from vdesign.design.solve import VaneCountSolver
+from vdesign.sizing import InfeasibleRequirement, run_check, run_design, write_best_study
+from vdesign.sizing.problem import DesignPoint, Params, constraint_registry, ripple_fraction
+from vdesign.sizing.requirements import requirements_from_study
+from vdesign.sizing.solve import VaneCountSolver
 from vdesign.study import load_study, parse_study
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -66,7 +66,7 @@ def test_table_i_meets_its_requirement(prototype):
 
 
 def test_stator_gain_matches_the_second_order_frequency_response():
-    from vdesign.design.problem import stator_gain
+    from vdesign.sizing.problem import stator_gain
 
     # |w^2 / ((j w)^2 + 2 zeta w_n j w + w_n^2)| evaluated with complex numbers; at resonance 1/(2 zeta)
     for f, fn, z in [(5.0, 7.0, 0.8), (1.0, 7.0, 0.8), (7.0, 7.0, 0.5), (20.0, 7.0, 0.3)]:
@@ -90,7 +90,7 @@ def test_as_built_prototype_cannot_give_5mm_at_5hz_through_its_stator(prototype)
 def test_prototype_design_verifies(prototype, prototype_result):
     # the requirement: `vdesign design studies/prototype_design.toml` verifies closed loop (SMC with the 7 Hz stator in
     # its law) within the study's 10 % rms tracking limit, and the chosen design meets stator_flow
-    from vdesign.design import run_verification
+    from vdesign.sizing import run_verification
 
     assert "stator_flow" in prototype_result.best.binding
     verify = run_verification(prototype_result, prototype)
@@ -207,7 +207,7 @@ def test_parameter_sensitivity_matches_finite_difference(prototype, prototype_re
     sens = {s.name: s for s in best.sensitivities}
     base = solver.solve(best.point.to_mm())
     p = np.array(req.parameter_values())
-    names = [name for name, _, _ in __import__("vdesign.design.requirements", fromlist=["PARAMETERS"]).PARAMETERS]
+    names = [name for name, _, _ in __import__("vdesign.sizing.requirements", fromlist=["PARAMETERS"]).PARAMETERS]
     k = names.index("amplitude")
     p[k] *= 1.01
     moved = solver.solve(best.point.to_mm(), p)
@@ -247,7 +247,7 @@ def test_bore_range_is_a_variable(prototype):
 
 @pytest.mark.slow
 def test_verification_runs(prototype, prototype_result):
-    from vdesign.design import run_verification
+    from vdesign.sizing import run_verification
 
     frame = run_verification(prototype_result, prototype).to_frame()
     for column in ("rms_error_mm", "max_error_mm", "rms_error_pct", "peak_load_pressure_bar", "peak_offset_mm",

@@ -9,7 +9,7 @@ Expected values and their sources:
       git archive 802b3e4 | tar -x -C /tmp/base
       PYTHONPATH=/tmp/base python tests/test_design_speed.py tests/data/designs_802b3e4.csv
 
-- the per-count NLP of :func:`vdesign.design.run_design` (``per_count=True``: ``N`` a constant, one solver per
+- the per-count NLP of :func:`vdesign.sizing.run_design` (``per_count=True``: ``N`` a constant, one solver per
   count, as before) for requirements drawn at random, unlike the thesis rig (another bore, rod, load, oil,
   speed, vane-count range);
 - the numpy path of the same constraint functions at integer ``N`` (the shared NLP's constraint function,
@@ -43,8 +43,8 @@ def design_rows(name: str, **options: Any) -> pd.DataFrame:
 
     Only public API that existed before the shared NLP, so the same function writes the reference.
     """
-    from vdesign.design import run_design
-    from vdesign.design.sweep import apply_inputs, plan_sweep
+    from vdesign.batch.sweep import apply_inputs, plan_sweep
+    from vdesign.sizing import run_design
     from vdesign.study import load_study, parse_study
 
     study = load_study(ROOT / "studies" / f"{name}.toml")
@@ -116,7 +116,7 @@ def _random_study(seed: int, counts: list[int] | None = None) -> Any:
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_shared_nlp_gives_the_per_count_designs_for_random_requirements(seed: int) -> None:
-    from vdesign.design import InfeasibleRequirement, run_design
+    from vdesign.sizing import InfeasibleRequirement, run_design
 
     study = _random_study(seed)
     try:
@@ -136,10 +136,10 @@ def test_shared_nlp_gives_the_per_count_designs_for_random_requirements(seed: in
 def test_constraints_with_a_symbolic_vane_count_equal_the_integer_formulas(N: int) -> None:
     import casadi as ca
 
-    from vdesign.design.problem import DesignPoint, Params, constraint_registry, objective_for
-    from vdesign.design.requirements import PARAMETERS, requirements_from_study
-    from vdesign.design.solve import _build_nlp, evaluate_point
-    from vdesign.design.warmstart import bounds_mm
+    from vdesign.sizing.problem import DesignPoint, Params, constraint_registry, objective_for
+    from vdesign.sizing.requirements import PARAMETERS, requirements_from_study
+    from vdesign.sizing.solve import _build_nlp, evaluate_point
+    from vdesign.sizing.warmstart import bounds_mm
 
     study = _random_study(N, counts=[2, 12])
     req = requirements_from_study(study)
@@ -163,8 +163,8 @@ def test_constraints_with_a_symbolic_vane_count_equal_the_integer_formulas(N: in
 
 
 def test_one_solver_and_one_gp_serve_every_vane_count_and_sweep_point() -> None:
-    from vdesign.design import run_design, solve, warmstart
-    from vdesign.design.sweep import apply_inputs
+    from vdesign.batch.sweep import apply_inputs
+    from vdesign.sizing import run_design, solve, warmstart
     from vdesign.study import load_study, parse_study
 
     base = load_study(ROOT / "studies" / "prototype_design.toml").raw
@@ -180,7 +180,7 @@ def test_one_solver_and_one_gp_serve_every_vane_count_and_sweep_point() -> None:
 
 # -------------------------------------------------------------------------------------------- batched sweeps
 def test_batches_hold_at_most_max_size_items_in_order() -> None:
-    from vdesign.executors import batches
+    from vdesign.batch.executors import batches
 
     for n, workers, size in [(1, 2, 4), (7, 2, 4), (100, 2, 4), (10_000, 2, 4), (9, 1, 64)]:
         work = batches(list(range(n)), workers, max_size=size)
@@ -192,8 +192,8 @@ def test_batches_hold_at_most_max_size_items_in_order() -> None:
 def test_a_design_sweep_gives_the_same_rows_serially_on_the_local_pool_and_on_dask(tmp_path: Path) -> None:
     import tomllib
 
-    from vdesign.design.sweep import grid_points, run_sweep
-    from vdesign.executors import DaskExecutor, ProcessExecutor, SerialExecutor
+    from vdesign.batch.executors import DaskExecutor, ProcessExecutor, SerialExecutor
+    from vdesign.batch.sweep import grid_points, run_sweep
 
     raw = tomllib.loads((ROOT / "studies" / "prototype_design.toml").read_text())
     raw["trajectory"]["duration"] = "0.5 s"

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 import vdesign as vd
 from vdesign.cli import app
-from vdesign.drive import CATALOGUE, Motor, MotorError, choose_motor, load_motors
+from vdesign.sizing.drive import CATALOGUE, Motor, MotorError, choose_motor, load_motors
 
 ROOT = Path(__file__).resolve().parent.parent
 RPM = 2 * math.pi / 60
@@ -59,9 +59,9 @@ def test_torque_at_the_limit_is_the_pump_models_shaft_torque(
 
 
 def test_mean_power_is_the_designs_energy_per_cycle() -> None:
-    from vdesign.design.check import point_from_study
-    from vdesign.design.problem import Params, cycle_input_energy
-    from vdesign.design.requirements import requirements_from_study
+    from vdesign.sizing.check import point_from_study
+    from vdesign.sizing.problem import Params, cycle_input_energy
+    from vdesign.sizing.requirements import requirements_from_study
 
     study = _study(22.0, 2.0, 0.8, 6, 1500.0, 20.0)
     req = requirements_from_study(study)
@@ -260,8 +260,8 @@ def test_design_with_the_catalogue_respects_the_largest_motor(tmp_path: Path) ->
 @pytest.mark.parametrize("rpm", [500.0, 3000.0, 4000.0, 5999.0, 6001.0])
 def test_the_motor_curve_is_flat_to_rated_then_constant_power_to_max(rpm: float) -> None:
     """Continuous and peak torque at the rated value to 3000 rpm, then ``T 3000 / n`` (the rated output ``T w_r``
-    held) to 6000 rpm, 0 beyond (the rule stated in vdesign.drive, written out here)."""
-    from vdesign.drive import continuous_torque_at, peak_torque_at
+    held) to 6000 rpm, 0 beyond (the rule stated in vdesign.sizing.drive, written out here)."""
+    from vdesign.sizing.drive import continuous_torque_at, peak_torque_at
 
     m = Motor("m", math.nan, 2.0, 6.0, 3000 * RPM, math.nan, "test", max_speed=6000 * RPM)
     factor = 0.0 if rpm > 6000 else min(1.0, 3000.0 / rpm)

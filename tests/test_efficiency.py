@@ -1,4 +1,4 @@
-"""Efficiency sweep, pump- against valve-controlled (vdesign.efficiency; thesis ch. V, Fig 5-3)."""
+"""Efficiency sweep, pump- against valve-controlled (vdesign.comparison; thesis ch. V, Fig 5-3)."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vdesign.assemble import setup_from_study, valve_plant_from_study
+from vdesign.comparison import run_efficiency
 from vdesign.control.valve_flow import ValveFlowSMC
-from vdesign.efficiency import run_efficiency
 from vdesign.glossary import COLUMNS
-from vdesign.simulate import run_study
+from vdesign.simulation import run_study
 from vdesign.study import StudyError, efficiency_frequencies, efficiency_mass, load_study, parse_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"

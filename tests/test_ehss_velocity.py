@@ -23,7 +23,7 @@ from vdesign.control.velocity import velocity_metrics
 from vdesign.load_profile import ForceProfile, ProfileError, profile_force
 from vdesign.pumps.piston import SwashplateParameters
 from vdesign.pumps.stepper import Stepper, stepper_update
-from vdesign.simulate import simulate
+from vdesign.simulation import simulate
 from vdesign.study import StudyError, load_study, parse_study
 from vdesign.trajectory import Trajectory, sample
 
@@ -352,7 +352,7 @@ def _design_study(profile: dict) -> dict:
 def test_design_requirements_carry_the_profiles_peak_and_rms_load_pressure():
     """A force linear in position, F = k x with k = 20 N/mm, along x = A sin(w t) over whole periods: peak
     ``k A / a_a`` (F > 0 on side A) and rms ``k A / (sqrt 2) / a`` (a double rod: a_a = a_b), closed forms."""
-    from vdesign.design.requirements import requirements_from_study
+    from vdesign.sizing.requirements import requirements_from_study
 
     k, amp = 2e4, 0.03
     profile = {"position": ["-0.1 m", "0.1 m"], "force": [f"{-k * 0.1} N", f"{k * 0.1} N"]}
@@ -363,7 +363,7 @@ def test_design_requirements_carry_the_profiles_peak_and_rms_load_pressure():
 
 
 def test_a_profile_no_pump_can_hold_is_refused_before_the_design():
-    from vdesign.design.requirements import requirements_from_study
+    from vdesign.sizing.requirements import requirements_from_study
 
     profile = {"time": ["0 s", "1 s"], "force": ["0 N", "20 kN"]}  # 20 kN on 603 mm^2: 332 bar > 60 bar
     with pytest.raises(StudyError, match=r"^load\.profile: the profiles alone need 33\d\.?\d* bar"):
@@ -374,7 +374,7 @@ def test_the_stepper_velocity_loop_compiles_as_one_parametrised_function(monkeyp
     """The velocity PID, its filter, the stepper drive and the time profile are written on CasADi symbols: the loop
     runs on the parametrised structure (vdesign.codegen), and it agrees with the loop with its numbers built in
     (the cross-method check of tests/test_codegen.py, here on the ehss pump study)."""
-    import vdesign.simulate as sim
+    import vdesign.simulation as sim
 
     monkeypatch.setenv("VDESIGN_COMPILE", "never")
     study = load_study(STUDIES / "ehss_pump_velocity.toml").with_changes(

@@ -20,7 +20,7 @@ from vdesign.hydraulics.supply import Supply
 from vdesign.hydraulics.valve import Valve
 from vdesign.plants import pump_cylinder as pc
 from vdesign.plants import valve_cylinder as vc
-from vdesign.simulate import SimulationSetup, simulate
+from vdesign.simulation import SimulationSetup, simulate
 from vdesign.study import StudyError, load_study, parse_study
 from vdesign.trajectory import Trajectory
 
@@ -219,7 +219,7 @@ def test_efficiency_is_a_share_of_the_input_for_any_balance(losses, load, stored
 
 
 def _efficiency_point(base: str, frequency_ratio: float, amplitude_ratio: float, mass_ratio: float):
-    from vdesign.efficiency import run_efficiency
+    from vdesign.comparison import run_efficiency
 
     study = load_study(STUDIES[0].parent / f"{base}.toml")
     data = dict(study.raw)

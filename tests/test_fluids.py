@@ -111,7 +111,7 @@ def test_override_wins_and_range_is_checked() -> None:
 
 def test_study_temperature_reaches_the_pump_losses() -> None:
     """Warmer oil is thinner: more gap leakage (laminar, proportional to 1/mu), lower volumetric efficiency."""
-    from vdesign.pump_report import build_fluid, pump_report
+    from vdesign.pumpsheet import build_fluid, pump_report
     from vdesign.study import StudyError, parse_study
 
     base = {
@@ -133,8 +133,8 @@ def test_design_requirements_take_the_fluid_temperature() -> None:
     """The sizing sees the same liquid as the pump report: ISO VG 46 at 80 degC is the Walther value, not 46 cSt."""
     from pathlib import Path
 
-    from vdesign.design.requirements import requirements_from_study
-    from vdesign.pump_report import build_fluid
+    from vdesign.pumpsheet import build_fluid
+    from vdesign.sizing.requirements import requirements_from_study
     from vdesign.study import load_study
 
     study = load_study(Path(__file__).parent.parent / "studies" / "eha_single_rod.toml")

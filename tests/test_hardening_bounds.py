@@ -19,8 +19,8 @@ import pytest
 from typer.testing import CliRunner
 
 from vdesign import budget
+from vdesign.batch.robust import RBD_HARMONICS, _rbd_fast, rbd_fast_reach
 from vdesign.cli import app
-from vdesign.robust import RBD_HARMONICS, _rbd_fast, rbd_fast_reach
 from vdesign.study import Study, StudyError, load_study, parse_study
 
 runner = CliRunner()
@@ -186,7 +186,7 @@ def test_a_study_owns_its_data():
     changed = study.with_changes({"trajectory.duration": "1 s"})
     assert study.cylinder.bore == changed.cylinder.bore == pytest.approx(0.025)
     assert changed.load.mass == pytest.approx(3.0)
-    from vdesign.design.sweep import apply_inputs
+    from vdesign.batch.sweep import apply_inputs
 
     assert apply_inputs(study.raw, [("load.viscous", 5.0)])["cylinder"]["bore"] == "25 mm"
 

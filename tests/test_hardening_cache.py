@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import vdesign.codegen as codegen
-import vdesign.simulate as sim
+import vdesign.simulation as sim
 from vdesign.assemble import setup_from_study
 from vdesign.study import parse_study
 

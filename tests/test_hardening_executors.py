@@ -2,7 +2,8 @@
 service that never answers in Dask's protocol, one that sends a banner read as a frame length, a closed port), a
 scheduler without workers, a cluster whose workers all leave mid-run.
 
-The bounds (:data:`vdesign.executors.SCHEDULER_ANSWER_S`, :data:`vdesign.executors.WORKER_WAIT_S`) are shortened
+The bounds (:data:`vdesign.batch.executors.SCHEDULER_ANSWER_S`,
+:data:`vdesign.batch.executors.WORKER_WAIT_S`) are shortened
 in the tests so that a run that would hang fails fast; each test asserts the run ended within the bound plus a
 generous margin for a loaded machine.
 """
@@ -19,8 +20,8 @@ import pytest
 from typer.testing import CliRunner
 
 from vdesign import executors
+from vdesign.batch.executors import DaskExecutor, ExecutorError
 from vdesign.cli import app
-from vdesign.executors import DaskExecutor, ExecutorError
 
 runner = CliRunner()
 

@@ -19,13 +19,13 @@ from rig import thesis, toml_text
 from typer.testing import CliRunner
 
 from vdesign.assemble import MIN_SAMPLES_PER_PERIOD, check_sampling, setup_from_study
+from vdesign.batch.sweep import JOURNAL, case_points, output_columns, read_journal
 from vdesign.cli import app
-from vdesign.design import run_check
-from vdesign.design.requirements import requirements_from_study
-from vdesign.design.sweep import JOURNAL, case_points, output_columns, read_journal
-from vdesign.identify.data import DataError, load_log
-from vdesign.pump_report import build_pump
+from vdesign.pumpsheet import build_pump
+from vdesign.sizing import run_check
+from vdesign.sizing.requirements import requirements_from_study
 from vdesign.study import MAX_EXTENDS, StudyError, load_study, parse_study, read_csv_frame, study_hash
+from vdesign.sysid.data import DataError, load_log
 
 runner = CliRunner()
 parse_study({"pump": {"depth": "16 mm"}})  # pint loads once, outside hypothesis's per-example deadline
@@ -441,7 +441,7 @@ def test_cases_accept_a_bom_and_number_duplicate_rows(tmp_path: Path) -> None:
 
 @given(values=st.lists(st.integers(2, 5), min_size=1, max_size=8))
 def test_repeated_grid_values_are_points_of_their_own(values: list[int]) -> None:
-    from vdesign.design.sweep import grid_points
+    from vdesign.batch.sweep import grid_points
 
     points = grid_points({}, {"pump.vane_count": values})
     assert [p.index for p in points] == list(range(len(values)))
@@ -596,7 +596,7 @@ def test_an_objective_typo_is_found_before_the_sweep(tmp_path: Path, evaluate: s
 
 def test_output_columns_are_what_a_pump_point_writes(tmp_path: Path) -> None:
     """The columns derived without evaluating equal those of an evaluated pump point (cross-check)."""
-    from vdesign.pump_report import pump_report
+    from vdesign.pumpsheet import pump_report
 
     study = parse_study(thesis({"pump": {"vane_count": 5, "stator_radius": "20 mm", "rotor_radius": "19 mm"}}))
     assert output_columns("pump", study) == tuple(pump_report(study).summary.columns)

@@ -30,8 +30,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
+from vdesign.batch.sweep import read_journal
 from vdesign.cli import app
-from vdesign.design.sweep import read_journal
 from vdesign.io import (
     LOCK,
     MANIFEST,
@@ -436,7 +436,7 @@ def test_a_second_sweep_is_refused_and_sigterm_leaves_a_resumable_journal(tmp_pa
 
 
 def test_the_dask_local_cluster_does_not_listen_on_8787() -> None:
-    from vdesign.executors import DaskExecutor
+    from vdesign.batch.executors import DaskExecutor
 
     probe = socket.socket()
     try:
@@ -661,7 +661,7 @@ def test_init_writes_the_template_and_refuses_what_is_not_a_study_file(tmp_path:
 @pytest.fixture(scope="module")
 def design_case(tmp_path_factory):
     """A design unlike the thesis rig: a 32 mm bore, 25 kg, 3 mm at 2 Hz."""
-    from vdesign.design import run_design
+    from vdesign.sizing import run_design
     from vdesign.study import load_study
 
     path = tmp_path_factory.mktemp("design") / "own_design.toml"
@@ -695,7 +695,7 @@ vane_counts = [4, 6]
     source=st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=40),
 )
 def test_design_best_toml_reads_back_any_text(design_case, notes: str, description: str, source: str) -> None:
-    from vdesign.design.verify import best_study_text
+    from vdesign.sizing.verify import best_study_text
     from vdesign.study import parse_study
 
     study, result = design_case
@@ -728,6 +728,6 @@ def test_design_writes_a_whole_folder_or_none(design_case, tmp_path: Path, monke
     def boom(*args, **kwargs):
         raise RuntimeError("verification crashed")
 
-    monkeypatch.setattr("vdesign.design.run_verification", boom)
+    monkeypatch.setattr("vdesign.sizing.run_verification", boom)
     assert _run("design", study_path, "-o", out).exit_code == 3
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before

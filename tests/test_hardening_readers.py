@@ -18,8 +18,8 @@ import pytest
 from typer.testing import CliRunner
 
 from vdesign.cli import app
-from vdesign.identify import DataError, load_log, run_identify
 from vdesign.study import StudyError, column_scale, parse_study
+from vdesign.sysid import DataError, load_log, run_identify
 from vdesign.trajectory import Trajectory, TrajectoryError, recorded_bandwidth, sample
 
 runner = CliRunner()
@@ -257,7 +257,7 @@ def test_dxf_text_of_a_name_is_drawn_as_written(tmp_path, name):
     do: the title block's name decodes to the name itself."""
     import ezdxf
 
-    from vdesign.export import write_dxf
+    from vdesign.drawing import write_dxf
     from vdesign.study import load_study
 
     root = Path(__file__).resolve().parent.parent
@@ -314,7 +314,7 @@ def test_identify_refuses_a_fifo_and_empty_column_names_at_once(tmp_path):
     ("load.mass_g", "500", "load.mass", 0.5),
 ])  # fmt: skip
 def test_cases_columns_named_as_sweep_csv_names_them_are_read_in_their_suffix_unit(tmp_path, header, cell, key, si):
-    from vdesign.design.sweep import apply_inputs, case_points
+    from vdesign.batch.sweep import apply_inputs, case_points
 
     (tmp_path / "cases.csv").write_text(f"{header}\n{cell}\n")
     base = {"pump": {"speed": "1750 rpm"}}
@@ -326,7 +326,7 @@ def test_cases_columns_named_as_sweep_csv_names_them_are_read_in_their_suffix_un
 
 
 def test_a_cases_suffix_of_another_dimension_is_refused(tmp_path):
-    from vdesign.design.sweep import case_points
+    from vdesign.batch.sweep import case_points
 
     (tmp_path / "cases.csv").write_text("pump.speed_kg\n3\n")
     with pytest.raises(ValueError, match="is not an angular speed"):
@@ -335,7 +335,7 @@ def test_a_cases_suffix_of_another_dimension_is_refused(tmp_path):
 
 @pytest.mark.parametrize("blank", [0, 2])
 def test_cases_errors_name_the_files_own_line(tmp_path, blank):
-    from vdesign.design.sweep import case_points
+    from vdesign.batch.sweep import case_points
 
     gap = "\n" * blank
     (tmp_path / "cases.csv").write_text(f"pump.speed [rpm],load.mass [kg]\n{gap}1500,2\n{gap}1600,\n")

@@ -16,12 +16,12 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from vdesign.batch.executors import SerialExecutor
+from vdesign.batch.robust import JOURNAL as ROBUST_JOURNAL
+from vdesign.batch.sweep import JOURNAL, RUN_KEY, Point, grid_points, journal_keys, read_journal, run_sweep
 from vdesign.cli import app
-from vdesign.design import sweep as sweep_module
-from vdesign.design.sweep import JOURNAL, RUN_KEY, Point, grid_points, journal_keys, read_journal, run_sweep
-from vdesign.executors import SerialExecutor
 from vdesign.io import OUTPUT_FILES, file_owner, open_run, read_manifest
-from vdesign.robust import JOURNAL as ROBUST_JOURNAL
+from vdesign.sizing import sweep as sweep_module
 
 runner = CliRunner()
 

@@ -17,8 +17,8 @@ import pandas as pd
 import pytest
 
 from vdesign.control.loop import frequency_response
-from vdesign.identify import DataError, IdentifyResult, run_identify
 from vdesign.study import StudyError
+from vdesign.sysid import DataError, IdentifyResult, run_identify
 
 DT = 0.01
 STUDIES = Path(__file__).resolve().parents[1] / "studies"

@@ -1,5 +1,5 @@
 """Four-quadrant efficiency, energy per cycle, the load-sensing valve baseline and the valve's sizing rules
-(vdesign.energy, vdesign.efficiency, vdesign.hydraulics.supply, vdesign.plants.valve_cylinder)."""
+(vdesign.energy, vdesign.comparison, vdesign.hydraulics.supply, vdesign.plants.valve_cylinder)."""
 
 from __future__ import annotations
 

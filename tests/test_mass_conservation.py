@@ -30,7 +30,7 @@ from vdesign.hydraulics.density import density_ratio, enthalpy, tangent_modulus,
 from vdesign.hydraulics.load import Load
 from vdesign.hydraulics.stator import Stator
 from vdesign.plants.pump_cylinder import PUMP_CYLINDER, PumpCylinderParams, fluid_inventory
-from vdesign.simulate import simulate
+from vdesign.simulation import simulate
 from vdesign.study import parse_study, read_study_data
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"

@@ -1,4 +1,4 @@
-"""Gray-box prediction-error identification (vdesign.identify.pem) on logs made by vdesign's own simulator.
+"""Gray-box prediction-error identification (vdesign.sysid.pem) on logs made by vdesign's own simulator.
 
 Truth: the thesis rig with Table II's identified values (B_k = 700 kPa, k_p = 0.085 m^2/s, b_p = 400 N s/m),
 Table III's area and volumes, 10 kg; the log is `vdesign simulate`'s trajectory frame of an open-loop
@@ -17,8 +17,8 @@ import pandas as pd
 import pytest
 from rig import thesis
 
-from vdesign.identify import DataError, PEMResult, identify_pem
 from vdesign.study import parse_study
+from vdesign.sysid import DataError, PEMResult, identify_pem
 
 TRUTH = {"bulk_modulus": 7.0e5, "pump_constant": 0.085, "damping": 400.0}  # thesis Table II
 NOISE_MM = 0.05  # position sensor noise, standard deviation [mm]
@@ -66,8 +66,8 @@ def rig_study(command_csv: Path, duration: float) -> dict:
 
 
 def make_pem_log(folder: Path, seed: int = 1, duration: float = 8.5) -> tuple[Path, dict]:
-    """Simulate the rig (vdesign.simulate.run_study) and write its log with noisy position; returns (csv, study)."""
-    from vdesign.simulate import run_study
+    """Simulate the rig (vdesign.simulation.run_study) and write its log with noisy position; returns (csv, study)."""
+    from vdesign.simulation import run_study
 
     t, offset = square_wave(duration, 1e-3, 0.1e-3, seed)
     command = folder / "command.csv"

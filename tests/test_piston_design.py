@@ -43,11 +43,11 @@ RIG = {
     "design": {"pump": "piston", "piston_counts": [7, 9], "speed": ["900 rpm", "2400 rpm"], "starts": 3},
 }  # fmt: skip
 
-# the documented defaults of [requirements] (vdesign.design.piston) and of PistonConstruction (its docstring)
+# the documented defaults of [requirements] (vdesign.sizing.piston) and of PistonConstruction (its docstring)
 LIMITS = {"swash": math.radians(20.0), "piston_speed": 5.0, "port_velocity": 8.0, "block_stress": 100e6,
           "ligament_ratio": 0.2, "balance": 0.95, "slipper_pressure": 10e6}  # fmt: skip
 GAPS = {"piston": 10e-6, "slipper": 15e-6, "plate": 10e-6}
-# the catalogue-envelope defaults of [requirements] (vdesign.design.piston; test_piston.py recomputes them)
+# the catalogue-envelope defaults of [requirements] (vdesign.sizing.piston; test_piston.py recomputes them)
 CATALOGUE = {"speed_size": 9.55, "slipper_speed": 10.5, "slipper_pv": 15.5e6, "side_pressure": 12e6}
 GUIDE, PORT, LAND, POCKET, FIT, DEAD = 1.5, 0.8, 0.25, 0.6, 0.9, 0.25
 PORT_VOLUME = 0.5e-6  # [requirements] port_volume default
@@ -113,7 +113,7 @@ def _independent(z: dict[str, float], N: int) -> dict[str, float]:
 
 @pytest.fixture(scope="module")
 def designed():
-    from vdesign.design import run_design
+    from vdesign.sizing import run_design
 
     study = parse_study(RIG, name="piston_test")
     return study, run_design(study)
@@ -139,8 +139,8 @@ def test_the_design_meets_every_constraint_by_the_independent_evaluation(designe
 def _moves(result, base: dict[str, float], N: int) -> tuple[int, list[dict[str, float]]]:
     """Feasible +-2 % moves of each variable alone and of each pair (feasibility by :func:`_independent`, the
     speed within its box): how many there are, and those that lower the objective."""
-    from vdesign.design.piston import PistonPoint, piston_objective
-    from vdesign.design.problem import Params
+    from vdesign.sizing.piston import PistonPoint, piston_objective
+    from vdesign.sizing.problem import Params
 
     obj = piston_objective("mass", result.requirements, result.preq)
     params = Params.of(result.requirements)
@@ -187,7 +187,7 @@ def test_the_best_count_is_the_fewest_odd_pistons_within_the_tolerance_of_the_li
 
 
 def test_the_design_verifies_in_closed_loop(designed):
-    from vdesign.design import run_verification
+    from vdesign.sizing import run_verification
 
     study, result = designed
     verification = run_verification(result, study)
@@ -196,7 +196,7 @@ def test_the_design_verifies_in_closed_loop(designed):
 
 
 def test_design_best_is_a_piston_study_that_check_accepts(designed, tmp_path):
-    from vdesign.design import run_check, write_best_study
+    from vdesign.sizing import run_check, write_best_study
     from vdesign.study import load_study
 
     study, result = designed
@@ -287,7 +287,7 @@ def test_a_pump_at_80_degrees_of_swash_fails_its_swash_limit(tmp_path):
 
 
 def test_a_stator_travel_in_metres_is_refused_for_a_piston_design():
-    from vdesign.design import run_design
+    from vdesign.sizing import run_design
 
     study = parse_study(RIG | {"stator": RIG["stator"] | {"travel": "1 mm"}})
     with pytest.raises(StudyError, match=r"^stator\.travel: "):
@@ -295,8 +295,8 @@ def test_a_stator_travel_in_metres_is_refused_for_a_piston_design():
 
 
 def test_a_requirement_no_piston_pump_meets_names_its_constraint():
-    from vdesign.design import run_design
-    from vdesign.design.solve import InfeasibleRequirement
+    from vdesign.sizing import run_design
+    from vdesign.sizing.solve import InfeasibleRequirement
 
     # the slipper's contact pressure (1 - beta) p / (2 beta ln(1/k)) is fixed by p and the balance ratio:
     # at 50 bar, beta = 0.6 and the pocket ratio 0.6 it is 0.4 x 50 bar / (1.2 ln(1/0.6)) = 3.263 MPa, above a
@@ -401,7 +401,7 @@ def test_the_pump_cylinder_plant_takes_the_piston_pump_linearised(tmp_path):
 
 
 def test_a_free_speed_is_refused_for_a_vane_design():
-    from vdesign.design import run_design
+    from vdesign.sizing import run_design
 
     # the vane pump's NLP has no speed variable: bounds on it would be ignored, so they are an error
     data = tomllib.loads((STUDIES / "prototype_design.toml").read_text())
@@ -422,7 +422,7 @@ def test_the_kinematic_ripple_is_the_one_the_pistons_deliver(N):
 
 
 def test_a_tight_ripple_limit_leaves_only_odd_piston_counts():
-    from vdesign.design import run_design
+    from vdesign.sizing import run_design
 
     # odd counts ripple pi/(2N) tan(pi/(4N)): 2.5 % at 7, 1.5 % at 9; even ones 7.8 % at 8 (closed form above)
     data = RIG | {"requirements": RIG["requirements"] | {"ripple_limit": "3 %"}}
@@ -435,9 +435,9 @@ def test_a_tight_ripple_limit_leaves_only_odd_piston_counts():
 def test_the_drive_predicts_the_simulated_shaft_torque(designed):
     # the drive's rms and peak torque over the duty (loss model at the requirement's sine) against the closed-loop
     # run of design_best.toml (the verification's duty): its shaft power over w after the first second; within 5 %
-    from vdesign.design import run_check
-    from vdesign.design.verify import best_study
-    from vdesign.simulate import run_study
+    from vdesign.simulation import run_study
+    from vdesign.sizing import run_check
+    from vdesign.sizing.verify import best_study
 
     study, result = designed
     chosen = best_study(result, study)
@@ -453,7 +453,7 @@ def test_the_drive_predicts_the_simulated_shaft_torque(designed):
 
 @pytest.fixture(scope="module")
 def free_speed():
-    from vdesign.design import run_design
+    from vdesign.sizing import run_design
 
     rig = dict(RIG, design=dict(RIG["design"], speed=["500 rpm", "30000 rpm"], piston_counts=[5, 11]))
     return run_design(parse_study(rig, name="piston_free_speed"))
@@ -486,7 +486,7 @@ def test_the_count_is_odd_and_not_the_top_of_the_range_when_the_mass_barely_fall
 def test_the_count_rule_on_any_rows(masses, tol):
     from types import SimpleNamespace
 
-    from vdesign.design.piston import choose_count
+    from vdesign.sizing.piston import choose_count
 
     rows = [SimpleNamespace(vane_count=5 + i, objective=m) for i, m in enumerate(masses)]
     chosen = choose_count(rows, tol)
@@ -497,8 +497,8 @@ def test_the_count_rule_on_any_rows(masses, tol):
 
 
 def test_a_piston_design_with_the_motor_catalogue_meets_its_motor(tmp_path):
-    from vdesign.design import run_check, run_design
-    from vdesign.design.verify import best_study
+    from vdesign.sizing import run_check, run_design
+    from vdesign.sizing.verify import best_study
 
     rig = dict(RIG, design=dict(RIG["design"], motor="catalogue"))
     study = parse_study(rig, name="piston_motor")

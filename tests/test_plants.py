@@ -12,7 +12,7 @@ import pytest
 from vdesign.control.base import OpenLoop
 from vdesign.plants.linear import LINEAR, LinearParams
 from vdesign.plants.pump_cylinder import POWER_TERMS, PUMP_CYLINDER, thesis_params
-from vdesign.simulate import SimulationSetup, simulate
+from vdesign.simulation import SimulationSetup, simulate
 from vdesign.trajectory import Trajectory
 
 

@@ -108,7 +108,7 @@ def test_the_charge_rule_raises_the_low_side_to_the_switching_free_pressure():
 def _single_rod(force: str, extra: dict | None = None):
     from rig import thesis
 
-    from vdesign.design.requirements import requirements_from_study
+    from vdesign.sizing.requirements import requirements_from_study
     from vdesign.study import parse_study
 
     data = {
@@ -132,7 +132,7 @@ def test_flow_and_stiffness_are_the_loaded_sides(force, charge, side):
     # pump carries the loaded side's a A w (the cap side's when the load changes sides), and the hydraulic spring
     # is that side's B A^2 / V, V = dead + port + half the pump + A s/2 (Merritt 1967 eq 6-45 with one side
     # compressed; the smaller of the two sides when both take turns)
-    from vdesign.design.problem import DesignPoint, Params, constraint_registry
+    from vdesign.sizing.problem import DesignPoint, Params, constraint_registry
 
     extra = None if charge is None else {"circuit": {"type": "single-rod-pocv", "charge_pressure": charge}}
     req = _single_rod(force, extra)
@@ -159,8 +159,8 @@ def test_a_charged_closed_circuit_rings_on_both_chambers():
     # eq 6-45), V = dead + port + half the pump + a s/2 on a 40/22 mm double rod, 80 kg
     from rig import thesis
 
-    from vdesign.design.problem import DesignPoint, Params, constraint_registry
-    from vdesign.design.requirements import requirements_from_study
+    from vdesign.sizing.problem import DesignPoint, Params, constraint_registry
+    from vdesign.sizing.requirements import requirements_from_study
     from vdesign.study import parse_study
 
     data = {
@@ -186,8 +186,8 @@ def test_design_best_states_the_valves_and_the_charge_it_chose():
     import tomllib
     from pathlib import Path
 
-    from vdesign.design import run_design
-    from vdesign.design.verify import best_study_text
+    from vdesign.sizing import run_design
+    from vdesign.sizing.verify import best_study_text
     from vdesign.study import load_study, parse_study
 
     study = load_study(Path(__file__).parent / "data" / "actuators" / "spring_eha_3hz.toml")

@@ -21,12 +21,12 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from vdesign.cli import app
-from vdesign.design import run_check, run_design
-from vdesign.design.constraints import peak_load_force, side_load_forces
-from vdesign.design.problem import Params, constraint_registry
-from vdesign.design.requirements import duty_side_forces, requirements_from_study
 from vdesign.hydraulics.load import Load
 from vdesign.load_profile import ForceProfile
+from vdesign.sizing import run_check, run_design
+from vdesign.sizing.constraints import peak_load_force, side_load_forces
+from vdesign.sizing.problem import Params, constraint_registry
+from vdesign.sizing.requirements import duty_side_forces, requirements_from_study
 from vdesign.study import load_study, parse_study
 
 MASS, VISCOUS, COULOMB, SPRING = 30.0, 250.0, 20.0, 0.0
@@ -206,8 +206,8 @@ def test_single_rod_pulling_step_loads_the_annulus_against_the_charge(charge_bar
     ``p_c``: the annulus B holds ``(F_sine_peak + F_step + (p_c - p_amb)(a_a - a_b)) / a_b`` (the force balance
     ``p_a a_a - p_b a_b - p_amb (a_a - a_b) = F`` with A at the charge), closed form (the profile is sampled at
     the 1 kHz control rate: rel 1e-6); the push side is far smaller."""
-    from vdesign.design.problem import DesignPoint
     from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
+    from vdesign.sizing.problem import DesignPoint
 
     data = _study()
     data["cylinder"] = {"type": "single-rod", "bore": "30 mm", "rod": "12 mm", "stroke": "150 mm"}

@@ -2,7 +2,7 @@
 
 The expected values integrate the mass on the fluid spring through the friction's ramp numerically (scipy's
 ``solve_ivp``), independent of the dynamic load factor's closed form in
-:func:`vdesign.design.constraints.reversal_load_force`.
+:func:`vdesign.sizing.constraints.reversal_load_force`.
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ import pytest
 from rig import thesis
 from scipy.integrate import solve_ivp
 
-from vdesign.design.constraints import peak_load_force, reversal_load_force
-from vdesign.design.problem import Params
-from vdesign.design.requirements import requirements_from_study
 from vdesign.hydraulics.cylinder import hydraulic_natural_frequency
+from vdesign.sizing.constraints import peak_load_force, reversal_load_force
+from vdesign.sizing.problem import Params
+from vdesign.sizing.requirements import requirements_from_study
 from vdesign.study import parse_study
 
 

@@ -26,12 +26,12 @@ import pytest
 from scipy.stats import norm
 from typer.testing import CliRunner
 
+from vdesign.batch.executors import SerialExecutor
+from vdesign.batch.robust import JOURNAL, RobustResult, plan_robust, run_robust, write_robust, yield_interval
+from vdesign.batch.sweep import read_journal
 from vdesign.cli import app
-from vdesign.design.sweep import read_journal
-from vdesign.executors import SerialExecutor
 from vdesign.glossary import describe
 from vdesign.io import read_manifest
-from vdesign.robust import JOURNAL, RobustResult, plan_robust, run_robust, write_robust, yield_interval
 from vdesign.study import load_study, parse_study
 
 runner = CliRunner()
@@ -301,7 +301,7 @@ def test_a_sample_that_cannot_be_built_fails_and_is_counted(study_file: Path, tm
 
 
 def test_an_input_the_requirement_overrides_is_named(study_file: Path, tmp_path: Path) -> None:
-    # [requirements] tip_clearance wins over [pump]'s (vdesign.design.requirements): sampling the pump's moves nothing
+    # [requirements] tip_clearance wins over [pump]'s (vdesign.sizing.requirements): sampling the pump's moves nothing
     text = study_file.read_text().replace("[requirements]\n", '[requirements]\ntip_clearance = "6 um"\n', 1)
     text += '"pump.tip_clearance" = { tol = "2 um" }\n"pump.axial_clearance" = { tol = "2 um" }\n'
     path = tmp_path / "override.toml"

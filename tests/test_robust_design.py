@@ -21,10 +21,10 @@ from scipy import optimize, stats
 from typer.testing import CliRunner
 
 from vdesign.cli import app
-from vdesign.design.check import run_check
-from vdesign.design.robust import GEOMETRY_KEYS, RobustDesign, run_robust_design
-from vdesign.design.solve import InfeasibleRequirement, run_design
 from vdesign.glossary import describe
+from vdesign.sizing.check import run_check
+from vdesign.sizing.robust import GEOMETRY_KEYS, RobustDesign, run_robust_design
+from vdesign.sizing.solve import InfeasibleRequirement, run_design
 from vdesign.study import Study, StudyError, parse_study
 from vdesign.uncertainty import corners, parse
 
@@ -261,7 +261,7 @@ def test_an_infeasible_robust_design_is_one_line_and_exit_1(tmp_path: Path) -> N
 
 def test_geometry_deviation_moves_the_candidate_not_the_study() -> None:
     # a bore tolerance shifts the optimizer's R by the sampled deviation: the scenario offset is value - nominal
-    from vdesign.design.robust import ScenarioBuilder
+    from vdesign.sizing.robust import ScenarioBuilder
 
     inputs = {"pump.stator_radius": {"tol": ["0 um", "+18 um"]}, "load.mass": {"dist": "normal", "std": "2 kg"}}
     data = _rig({}, inputs)
@@ -273,7 +273,7 @@ def test_geometry_deviation_moves_the_candidate_not_the_study() -> None:
     assert second.params.amplitude == first.params.amplitude  # mass is a requirement value, not a Params one
     heavy = {c.name: c for c in second.constraints}["load_pressure"]
     light = {c.name: c for c in first.constraints}["load_pressure"]
-    from vdesign.design.problem import DesignPoint
+    from vdesign.sizing.problem import DesignPoint
 
     point = DesignPoint(0.02, 0.018, 0.002, 0.01, 0.001, 0.032)
     assert float(heavy.value(point, second.params, 6)) > float(light.value(point, first.params, 6))
@@ -306,7 +306,7 @@ def test_same_seed_same_bytes() -> None:
     inputs = {"pump.tip_clearance": {"dist": "normal", "std": "1 um"}, "load.mass": {"dist": "uniform", "low": "36 kg",
               "high": "44 kg"}}  # fmt: skip
     data = _rig({"robust": "yield", "yield_target": 0.8, "robust_samples": 120}, inputs, method="mc", seed=9)
-    # the first solve of a fresh NLP differs from a reused one in the last bits (vdesign.design.solve, main as well):
+    # the first solve of a fresh NLP differs from a reused one in the last bits (vdesign.sizing.solve, main as well):
     # warm the solvers once, then two runs must agree byte for byte
     run_robust_design(parse_study(data, name="press"))
     first = run_robust_design(parse_study(data, name="press")).to_frame().to_csv(index=False)

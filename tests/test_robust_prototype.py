@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from vdesign.design.robust import run_robust_design
+from vdesign.sizing.robust import run_robust_design
 from vdesign.study import load_study
 
 STUDY = Path(__file__).resolve().parent.parent / "studies" / "robust_prototype.toml"

@@ -186,9 +186,9 @@ def test_linearised_natural_frequency_is_the_closed_form_at_the_state(
 ) -> None:
     # a closed double-rod circuit without leakage: the mass on its two fluid columns, w_h = sqrt(B a^2 / m
     # (1/Va + 1/Vb)) at the state's volumes exactly (Merritt 1967, sec. 5.2), whatever the viscous damping
-    from vdesign.design.verify import linearised_natural_frequency
     from vdesign.hydraulics.stator import Stator
     from vdesign.plants.pump_cylinder import PUMP_CYLINDER, PumpCylinderParams
+    from vdesign.sizing.verify import linearised_natural_frequency
 
     a = math.pi / 4 * (bore**2 - 0.025**2)
     cyl = Cylinder(a, a, 0.1, a * 0.05 + 3e-5, a * 0.05 + 1e-5)
@@ -295,7 +295,7 @@ def clamp_design(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_verify_csv_puts_each_prediction_beside_the_simulation(clamp_design: Path) -> None:
-    from vdesign.design.verify import PREDICTED
+    from vdesign.sizing.verify import PREDICTED
 
     row = pd.read_csv(clamp_design / "verify.csv").iloc[0]
     for name, (unit, _, tolerance) in PREDICTED.items():

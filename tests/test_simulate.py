@@ -10,7 +10,7 @@ from rig import thesis
 
 from vdesign.control.base import OpenLoop
 from vdesign.plants import Plant, vector
-from vdesign.simulate import SimulationSetup, plot_tracking, run_study, simulate
+from vdesign.simulation import SimulationSetup, plot_tracking, run_study, simulate
 from vdesign.study import StudyError, load_study, parse_study
 from vdesign.trajectory import Trajectory
 
@@ -153,7 +153,7 @@ def test_documented_smc_gains_track_on_oil():
 
 def test_physical_bounds_closed_form():
     from vdesign.plants.pump_cylinder import thesis_params
-    from vdesign.simulate import PRESSURE_BOUND, physical_bounds
+    from vdesign.simulation import PRESSURE_BOUND, physical_bounds
 
     p = thesis_params()
     names = ("position", "velocity", "pressure_a", "pressure_b")

@@ -134,7 +134,7 @@ def test_surface_stays_in_the_layer_and_the_error_within_the_bound() -> None:
     """A model 20 % off in B and in k_p (inside the assumed 30 %): the gain covers it, ``|s| <= phi`` through the
     run, and the peak error is within ``2 phi/lambda^2``."""
     from vdesign.assemble import setup_from_study, smc_robustness
-    from vdesign.simulate import simulate
+    from vdesign.simulation import simulate
     from vdesign.study import parse_study
 
     study = parse_study(_oil_study("8 mm"), name="oil_mismatch")
@@ -178,7 +178,7 @@ def test_simulate_reports_the_bound_and_warns_when_the_stator_caps_k(tmp_path: P
 
 
 def test_verify_row_states_the_bound_beside_the_peak_error() -> None:
-    from vdesign.design.verify import VerifyResult
+    from vdesign.sizing.verify import VerifyResult
 
     smc = SMCGains(lambda_=20.0, gain=100.0, boundary_layer=5.0, needed=400.0, authority=100.0)
 

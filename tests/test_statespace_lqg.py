@@ -17,7 +17,7 @@ from rig import thesis
 
 from vdesign.assemble import lqg_design_from_study, lqg_loop_report
 from vdesign.control.lqg import LQGController
-from vdesign.simulate import run_study
+from vdesign.simulation import run_study
 from vdesign.study import StudyError, load_study, parse_study
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
@@ -83,7 +83,7 @@ def test_study_errors() -> None:
 def test_model_toml_round_trip(tmp_path: Path) -> None:
     from test_identify_run import write_subspace_log
 
-    from vdesign.identify import run_identify
+    from vdesign.sysid import run_identify
 
     res = run_identify(write_subspace_log(tmp_path / "pump.csv", n=2000), "subspace")
     (tmp_path / "model.toml").write_text(res.model_toml())

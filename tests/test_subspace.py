@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vdesign.control.loop import frequency_response
-from vdesign.identify import DataError, SubspaceResult, identify_subspace, residual_test
+from vdesign.sysid import DataError, SubspaceResult, identify_subspace, residual_test
 
 DT = 0.01
 
@@ -155,7 +155,7 @@ def _oe_system(order: int):
 
 
 def _oe_data(A, B, C, sigma_rel: float, seed: int, n_samples: int = 2500, u_mean: float = 0.0, y_bias: float = 0.0):
-    from vdesign.identify.validation import simulate
+    from vdesign.sysid.validation import simulate
 
     rng = np.random.default_rng(seed)
     u = u_mean + rng.standard_normal((n_samples, 1))

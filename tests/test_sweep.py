@@ -15,9 +15,9 @@ import pytest
 from rig import thesis
 from typer.testing import CliRunner
 
+from vdesign.batch.executors import DaskExecutor, ProcessExecutor, SerialExecutor, batches
+from vdesign.batch.sweep import JOURNAL, case_points, grid_points, read_journal, run_sweep
 from vdesign.cli import app
-from vdesign.design.sweep import JOURNAL, case_points, grid_points, read_journal, run_sweep
-from vdesign.executors import DaskExecutor, ProcessExecutor, SerialExecutor, batches
 from vdesign.io import read_manifest
 
 runner = CliRunner()
@@ -224,7 +224,7 @@ def test_epsilon_schedule_traces_a_monotone_front(tmp_path: Path) -> None:
     assert 1 <= len(front) <= len(frame)
     # both single-objective optima (solved here on their own) are on the front (the lightest
     # design used to exceed its own energy bound by the optimizer's back-off and fall off)
-    from vdesign.design import run_design
+    from vdesign.sizing import run_design
     from vdesign.study import load_study
 
     base = load_study(study)

@@ -13,8 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
+from vdesign.batch.sweep import SweepResult, axis_label, input_columns
 from vdesign.cli import _ProgressLog, app
-from vdesign.design.sweep import SweepResult, axis_label, input_columns
 
 # conversions written out here (NIST SP 811): 1 in = 25.4 mm, 1 psi = 6894.757 Pa, 1 rpm = 1/60 Hz
 TO_MM = {"mm": 1.0, "cm": 10.0, "in": 25.4, "m": 1000.0}

@@ -4,7 +4,7 @@ of the full multistart; sweep groups make the rows independent of the executor a
 Expected values and their sources:
 - ``tests/data/designs_802b3e4.csv``: every vane count's row of the shipped design sweeps, written by the full
   multistart (GP start plus three box starts per count; see ``tests/test_design_speed.py`` for how);
-- the full multistart run in the test itself (:func:`vdesign.design.run_design` without ``neighbours``) on a
+- the full multistart run in the test itself (:func:`vdesign.sizing.run_design` without ``neighbours``) on a
   grid of requirements unlike the thesis rig (another bore, rod, oil, load, speed and vane-count range);
 - a serial sweep of the same schedule, for the local pool, Dask and a resumed run.
 
@@ -34,9 +34,9 @@ GEOMETRY_RTOL = 1e-5
 
 def _group_designs(base: dict[str, Any], points: list[Any], name: str) -> list[tuple[int, Any]]:
     """Every point's design as a sweep computes it: in its group, warm-started from the group's points before it."""
-    from vdesign.design import InfeasibleRequirement, run_design
-    from vdesign.design.solve import NeighbourStarts
-    from vdesign.design.sweep import apply_inputs, point_groups
+    from vdesign.batch.sweep import apply_inputs, point_groups
+    from vdesign.sizing import InfeasibleRequirement, run_design
+    from vdesign.sizing.solve import NeighbourStarts
     from vdesign.study import parse_study
 
     out = []
@@ -67,8 +67,8 @@ def _assert_same(rows: list[Any], ref: pd.DataFrame, objective: str) -> None:
 def test_the_reduced_start_rule_chooses_the_full_multistart_designs_of_the_shipped_sweeps(
     name: str, monkeypatch: Any
 ) -> None:
-    from vdesign.design import sweep
-    from vdesign.design.sweep import plan_sweep
+    from vdesign.batch.sweep import plan_sweep
+    from vdesign.sizing import sweep
     from vdesign.study import load_study
 
     monkeypatch.setattr(sweep, "MIN_GROUPS", 1)  # the whole sweep one group: the longest chains of the rule
@@ -101,8 +101,8 @@ def _foreign_base() -> dict[str, Any]:
 
 
 def test_the_reduced_start_rule_matches_the_full_multistart_on_a_grid_unlike_the_thesis_rig() -> None:
-    from vdesign.design import InfeasibleRequirement, run_design
-    from vdesign.design.sweep import apply_inputs, grid_points
+    from vdesign.batch.sweep import apply_inputs, grid_points
+    from vdesign.sizing import InfeasibleRequirement, run_design
     from vdesign.study import parse_study
 
     base = _foreign_base()
@@ -132,8 +132,8 @@ def test_the_reduced_start_rule_matches_the_full_multistart_on_a_grid_unlike_the
 def test_a_count_the_certificate_refuses_gets_the_full_multistart_rows_exactly() -> None:
     """A neighbour whose binding set differs from every solution's: tier 1 refuses it, and the row is the GP run
     (tier 2) or the full multistart: either way the very row the full multistart gives."""
-    from vdesign.design import run_design
-    from vdesign.design.solve import NeighbourStarts, SolvedCount
+    from vdesign.sizing import run_design
+    from vdesign.sizing.solve import NeighbourStarts, SolvedCount
     from vdesign.study import load_study
 
     study = load_study(ROOT / "studies" / "prototype_design.toml")
@@ -153,7 +153,7 @@ def test_a_count_the_certificate_refuses_gets_the_full_multistart_rows_exactly()
 
 
 def test_nearest_picks_the_closest_point_of_the_same_structure_and_count() -> None:
-    from vdesign.design.solve import NeighbourStarts, SolvedCount
+    from vdesign.sizing.solve import NeighbourStarts, SolvedCount
 
     starts = NeighbourStarts()
     empty = np.zeros(0)
@@ -167,9 +167,9 @@ def test_nearest_picks_the_closest_point_of_the_same_structure_and_count() -> No
 
 
 def test_sweep_rows_do_not_depend_on_the_executor_or_on_resume(tmp_path: Path, monkeypatch: Any) -> None:
-    from vdesign.design import sweep
-    from vdesign.design.sweep import JOURNAL, grid_points, run_sweep
-    from vdesign.executors import ProcessExecutor, SerialExecutor
+    from vdesign.batch.executors import ProcessExecutor, SerialExecutor
+    from vdesign.batch.sweep import JOURNAL, grid_points, run_sweep
+    from vdesign.sizing import sweep
 
     monkeypatch.setattr(sweep, "MIN_GROUPS", 2)  # six points in two groups of three (the cut is the parent's)
 

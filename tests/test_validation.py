@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from vdesign.identify import (
+from vdesign.sysid import (
     DataError,
     check_io_arrays,
     estimate_initial_state,

@@ -17,8 +17,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from vdesign.comparison import run_efficiency
 from vdesign.control.valve_flow import ValveFlowSMC, valve_mode
-from vdesign.efficiency import run_efficiency
 from vdesign.plants.valve_cylinder import VALVE_CYLINDER, jerk_input_gains, thesis_params
 from vdesign.study import load_study, parse_study
 
@@ -123,7 +123,7 @@ def test_underlapped_valve_tracks_like_the_critically_lapped_one(study):
     # error (measured: 5.29 against 5.01 % single-rod, 0.094 against 0.095 % charged; the law that assumed
     # critical lap gave 15.9 % and 0.18 %)
     from vdesign.assemble import setup_from_study
-    from vdesign.simulate import simulate
+    from vdesign.simulation import simulate
 
     base = load_study(STUDIES / f"{study}.toml")
     errors = []

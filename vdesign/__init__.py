@@ -25,51 +25,33 @@ SI units inside; engineering units only at the CSV/CLI edge (see :mod:`vdesign.g
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 from typing import Any
 
 __version__ = "0.1.0"
 
 # public name -> module that defines it (imported on first attribute access, PEP 562)
 _LAZY: dict[str, str] = {
-    "Study": "vdesign.api",
-    "load_study": "vdesign.api",
-    "check": "vdesign.api",
-    "sweep": "vdesign.api",
-    "response": "vdesign.api",
-    "PumpResult": "vdesign.api",
-    "DesignOutcome": "vdesign.api",
-    "IdentifyOutcome": "vdesign.api",
-    "InfeasibleRequirement": "vdesign.api",
+    name: "vdesign.api"
+    for name in (
+        "Study",
+        "load_study",
+        "pump_report",
+        "simulate",
+        "design",
+        "check",
+        "efficiency",
+        "response",
+        "drive",
+        "sweep",
+        "identify",
+        "PumpResult",
+        "DesignOutcome",
+        "IdentifyOutcome",
+        "InfeasibleRequirement",
+    )
 }
 
-# API functions named like a submodule (vdesign/simulate.py, vdesign/design/ ...): ``vd.simulate`` is the
-# submodule itself, made callable, so ``vd.simulate(study)`` runs :func:`vdesign.api.simulate` while
-# ``vdesign.simulate.run_study``, ``import vdesign.design.sweep as s`` and monkeypatching keep working.
-_SHADOWED = frozenset({"simulate", "efficiency", "identify", "pump_report", "design", "drive"})
-
-__all__ = ["__version__", *_LAZY, *sorted(_SHADOWED)]
-
-
-class _CallableModule(types.ModuleType):
-    """A submodule that is also the API function of its name (see :mod:`vdesign.api`)."""
-
-    def __call__(self, *args: Any, **kwargs: Any) -> Any:  # a pure forwarder: the API function checks its arguments
-        return getattr(importlib.import_module("vdesign.api"), self.__name__.rsplit(".", 1)[1])(*args, **kwargs)
-
-
-class _Package(types.ModuleType):
-    def __getattribute__(self, name: str) -> Any:
-        if name in _SHADOWED:
-            module = importlib.import_module(f"vdesign.{name}")
-            if type(module) is types.ModuleType:
-                module.__class__ = _CallableModule
-            return module
-        return super().__getattribute__(name)
-
-
-sys.modules[__name__].__class__ = _Package
+__all__ = ["__version__", *_LAZY]
 
 
 def __getattr__(name: str) -> Any:
@@ -82,4 +64,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY) | _SHADOWED)
+    return sorted(set(globals()) | set(_LAZY))

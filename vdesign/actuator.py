@@ -1,8 +1,8 @@
 """The physical actuator of a study, built once: cylinder, circuit, fluid at its state, pump numbers, loads, shaft.
 
 Every command that describes the actuator reads it from here: the plants (:mod:`vdesign.assemble`), the design
-requirement (:mod:`vdesign.design.requirements`), ``vdesign check`` and the drive (:mod:`vdesign.drive`), ``vdesign
-pump`` (:mod:`vdesign.pump_report`). Each quantity has one rule:
+requirement (:mod:`vdesign.sizing.requirements`), ``vdesign check`` and the drive (:mod:`vdesign.sizing.drive`),
+``vdesign pump`` (:mod:`vdesign.pumpsheet`). Each quantity has one rule:
 
 - **Fluid and pump**: :func:`build_fluid` (preset, temperature, overrides), :func:`build_pump` with the one
   geometry check of every command (:func:`vane_geometry`).

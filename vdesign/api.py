@@ -10,14 +10,14 @@ function               returns                                  ``to_frame()`` i
 =====================  =======================================  ============================================
 :func:`load_study`     :class:`~vdesign.study.Study`            --
 :func:`pump_report`    :class:`PumpResult`                      ``pump_summary.csv``
-:func:`simulate`       :class:`~vdesign.simulate.SimulationResult`  ``trajectory.csv``
+:func:`simulate`       :class:`~vdesign.simulation.SimulationResult`  ``trajectory.csv``
 :func:`design`         :class:`DesignOutcome`                   ``design.csv``
-:func:`check`          :class:`~vdesign.design.check.CheckResult`   ``check.csv``
-:func:`efficiency`     :class:`~vdesign.efficiency.EfficiencyResult`  ``efficiency.csv``
+:func:`check`          :class:`~vdesign.sizing.check.CheckResult`   ``check.csv``
+:func:`efficiency`     :class:`~vdesign.comparison.EfficiencyResult`  ``efficiency.csv``
 :func:`response`       :class:`~vdesign.freqresp.FrequencyResponse`  ``response.csv``
-:func:`sweep`          :class:`~vdesign.design.sweep.SweepResult`   ``sweep.csv`` (``pareto_frame()``: pareto.csv)
+:func:`sweep`          :class:`~vdesign.batch.sweep.SweepResult`   ``sweep.csv`` (``pareto_frame()``: pareto.csv)
 :func:`identify`       :class:`IdentifyOutcome`                 ``fit.csv``
-:func:`drive`          :class:`~vdesign.drive.DriveResult`      ``drive.csv``
+:func:`drive`          :class:`~vdesign.sizing.drive.DriveResult`      ``drive.csv``
 =====================  =======================================  ============================================
 
 Dotted study keys: ``study.with_changes({"requirements.bore": "25 mm"})`` (a mapping, since a Python keyword
@@ -43,23 +43,23 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-from vdesign.design.solve import InfeasibleRequirement
+from vdesign.sizing.solve import InfeasibleRequirement
 from vdesign.study import Study, StudyError, load_study
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-    from vdesign.design.check import CheckResult
-    from vdesign.design.robust import RobustDesign
-    from vdesign.design.solve import DesignResult
-    from vdesign.design.sweep import SweepResult
-    from vdesign.design.verify import VerifyResult
-    from vdesign.drive import DriveResult
-    from vdesign.efficiency import EfficiencyResult
+    from vdesign.batch.sweep import SweepResult
+    from vdesign.comparison import EfficiencyResult
     from vdesign.freqresp import FrequencyResponse
-    from vdesign.identify.run import IdentifyResult
-    from vdesign.pump_report import PumpReport
-    from vdesign.simulate import SimulationResult
+    from vdesign.pumpsheet import PumpReport
+    from vdesign.simulation import SimulationResult
+    from vdesign.sizing.check import CheckResult
+    from vdesign.sizing.drive import DriveResult
+    from vdesign.sizing.robust import RobustDesign
+    from vdesign.sizing.solve import DesignResult
+    from vdesign.sizing.verify import VerifyResult
+    from vdesign.sysid.run import IdentifyResult
 
 __all__ = [
     "Study",
@@ -163,7 +163,7 @@ def pump_report(study: Study) -> PumpResult:
         SI attributes; ``to_frame()`` is ``pump_summary.csv``.
     """
     study = _study(study, "pump_report")
-    from vdesign.pump_report import pump_report as _report
+    from vdesign.pumpsheet import pump_report as _report
 
     report = _report(study)
     row = report.summary.iloc[0]
@@ -194,7 +194,7 @@ def simulate(study: Study) -> SimulationResult:
         sample; ``summary()`` the tracking and energy numbers; ``to_frame()`` is ``trajectory.csv``.
     """
     study = _study(study, "simulate")
-    from vdesign.simulate import run_study
+    from vdesign.simulation import run_study
 
     return run_study(study)
 
@@ -287,19 +287,19 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
 
     Raises
     ------
-    vdesign.design.InfeasibleRequirement
+    vdesign.sizing.InfeasibleRequirement
         No geometry meets the requirement (the message names the most violated constraint).
     """
     study = _study(study, "design")
-    from vdesign.design import run_design, run_verification
-    from vdesign.design.requirements import design_pump
-    from vdesign.design.verify import best_study
+    from vdesign.sizing import run_design, run_verification
+    from vdesign.sizing.requirements import design_pump
+    from vdesign.sizing.verify import best_study
 
     if design_pump(study) == "piston":
         return _piston_outcome(study, verify)
     robust = None
     if study.design is not None and study.design.robust != "none":
-        from vdesign.design.robust import run_robust_design
+        from vdesign.sizing.robust import run_robust_design
 
         robust = run_robust_design(study)  # [design] robust: the robust design is the outcome
         result = robust.robust
@@ -329,10 +329,10 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
 
 
 def _piston_outcome(study: Study, verify: bool) -> DesignOutcome:
-    """:func:`design` of a ``[design] pump = "piston"`` study (:func:`vdesign.design.piston.run_piston_design`)."""
-    from vdesign.design import run_design, run_verification
-    from vdesign.design.piston import PistonDesignResult
-    from vdesign.design.verify import best_study
+    """:func:`design` of a ``[design] pump = "piston"`` study (:func:`vdesign.sizing.piston.run_piston_design`)."""
+    from vdesign.sizing import run_design, run_verification
+    from vdesign.sizing.piston import PistonDesignResult
+    from vdesign.sizing.verify import best_study
 
     if study.design is not None and study.design.robust != "none":
         from vdesign.study import StudyError
@@ -378,7 +378,7 @@ def check(study: Study, motors: str | Path | None = None) -> CheckResult:
         ``failed``; ``to_frame()`` is ``check.csv`` (``margin_pct`` in percent).
     """
     study = _study(study, "check")
-    from vdesign.design import run_check
+    from vdesign.sizing import run_check
 
     return run_check(study, motors)
 
@@ -392,7 +392,7 @@ def efficiency(study: Study) -> EfficiencyResult:
         ``points`` (energies [J], frequency [Hz], amplitude [m]); ``to_frame()`` is ``efficiency.csv``.
     """
     study = _study(study, "efficiency")
-    from vdesign.efficiency import run_efficiency
+    from vdesign.comparison import run_efficiency
 
     return run_efficiency(study)
 
@@ -426,7 +426,7 @@ def drive(study: Study, motors: str | Path | None = None) -> DriveResult:
     study : Study
         With a vane ``[pump]``.
     motors : path, optional
-        Motor catalogue CSV (:func:`vdesign.drive.load_motors`); the bundled one when None.
+        Motor catalogue CSV (:func:`vdesign.sizing.drive.load_motors`); the bundled one when None.
 
     Returns
     -------
@@ -472,8 +472,8 @@ def sweep(
     study = _study(study, "sweep")
     if study.sweep is not None:
         study.sweep.need_points(study.source or study.name, cases is not None)
-    from vdesign.design.sweep import plan_sweep, run_sweep
-    from vdesign.executors import make_executor
+    from vdesign.batch.executors import make_executor
+    from vdesign.batch.sweep import plan_sweep, run_sweep
 
     plan = plan_sweep(study, cases)
     pool = make_executor(executor, workers)
@@ -576,8 +576,8 @@ def identify(
     -------
     IdentifyOutcome
     """
-    from vdesign.identify import run_identify
-    from vdesign.identify.pem import PARAMETERS
+    from vdesign.sysid import run_identify
+    from vdesign.sysid.pem import PARAMETERS
 
     if study is not None and not isinstance(study, (Study, str, Path)):
         _study(study, "identify")

@@ -67,7 +67,7 @@ from vdesign.plants.linear import LINEAR, LinearParams
 from vdesign.plants.pump_cylinder import PUMP_CYLINDER, PumpCylinderParams, PumpTorque
 from vdesign.plants.valve_cylinder import VALVE_CYLINDER, ValveCylinderParams
 from vdesign.pumps.piston import PistonPump
-from vdesign.simulate import SimulationSetup
+from vdesign.simulation import SimulationSetup
 from vdesign.study import Study, StudyError
 from vdesign.trajectory import Trajectory
 
@@ -157,7 +157,7 @@ def _piston_torque(study: Study) -> PumpTorque:
     ``drag`` the viscous drag of pistons, slippers and valve plate, ``friction`` the seal (and any constant
     ``loss_torque``), ``friction_slope`` the mixed friction per pascal: the terms of
     :func:`vdesign.pumps.piston_block.piston_loss_torque` at the largest swash angle, the loss model the piston
-    design sizes with (:mod:`vdesign.design.piston`).
+    design sizes with (:mod:`vdesign.sizing.piston`).
     """
     pump = piston_pump(study)
     loss = pump.losses
@@ -194,7 +194,7 @@ def plant_from_study(study: Study) -> tuple[Plant, Any]:
 
         return STATESPACE, statespace_plant_from_study(study)
     if study.plant.type != "pump-cylinder":
-        raise _fail("plant.type", f"{study.plant.type!r} is not simulated by vdesign.simulate yet")
+        raise _fail("plant.type", f"{study.plant.type!r} is not simulated by vdesign.simulation yet")
     return PUMP_CYLINDER, pump_plant_from_study(study)
 
 
@@ -674,7 +674,7 @@ def _feedback_law(study: Study, plant: Plant, params: Any) -> Controller:
     if ctl.type == "lqg":
         return lqg_controller_from_study(study, params)
     if ctl.type not in ("pid", "smith-pid", "smc"):
-        raise _fail("controller.type", f"{ctl.type!r} is not available in vdesign.simulate")
+        raise _fail("controller.type", f"{ctl.type!r} is not available in vdesign.simulation")
     written = {k: v for k, v in ctl.model_dump(by_alias=True).items() if v is not None and k in _GAIN_KEYS}
     gains = auto_gains(study, plant, params) if tuning_used(study) == "auto" else {}
     gains |= written

@@ -12,7 +12,7 @@ the keys that set it; ``--force`` runs it anyway. The estimate counts
 - **points** of a sweep, counted from its axes before the grid is built, times the work of one point;
 - **integrator sub-steps** as the simulator will take them: the RK4 rule raises ``[simulation] substeps`` on a
   stiff plant (a 1e-9 kg load asks for 4e8 a sample), found from the plant's Jacobian before any loop is built
-  (:func:`vdesign.simulate.predicted_substeps`);
+  (:func:`vdesign.simulation.predicted_substeps`);
 - **load-profile segments**: each is a term of the plant's right-hand side, evaluated at every RK4 stage, and
   a part of the compiled loop's build;
 - **samples of** ``vdesign robust``: a check of each, with ``--verify`` a closed-loop verification of each;
@@ -116,7 +116,7 @@ SUBSPACE_COPIES = 4
 #: for 8500 samples of the thesis rig (``tests/test_pem.py``'s log, the fit's up to 100 simulations), rounded up.
 PEM_SAMPLE_SECONDS = 1e-4
 PEM_SAMPLE_BYTES = 1e3
-#: Closed-loop duration of a design's verification (:func:`vdesign.design.verify.best_study`): 5 duty cycles,
+#: Closed-loop duration of a design's verification (:func:`vdesign.sizing.verify.best_study`): 5 duty cycles,
 #: at least 1 s.
 VERIFY_CYCLES = 5.0
 
@@ -272,7 +272,7 @@ def _substeps(study: Any, samples: int, states: int) -> int:
         return given
     try:
         from vdesign.assemble import plant_from_study
-        from vdesign.simulate import predicted_substeps
+        from vdesign.simulation import predicted_substeps
 
         plant, params = plant_from_study(study)  # the plant only: no controller synthesis, no reference
         sim = study.simulation
@@ -304,7 +304,7 @@ def _segments(study: Any) -> str:
 
 def _profile_work(study: Any, samples: int, substeps: int) -> tuple[float, float]:
     """Wall time [s] and build memory [bytes] of the study's load-profile segments over ``samples``."""
-    from vdesign.simulate import COMPILE_SAMPLES
+    from vdesign.simulation import COMPILE_SAMPLES
 
     points = _profile_points(study)
     if not points:
@@ -407,10 +407,10 @@ def estimate_identify(path: str | Path, method: str, study: Any = None) -> Estim
     """The work of ``vdesign identify`` on the log ``path``, from its size (rows counted, not parsed).
 
     Subspace: the stacked Hankel matrices of ``2 i (nu + ny)`` rows (``i`` the default horizon of the largest
-    order scored, :func:`vdesign.identify.data.default_horizon`) over the samples, and their QR; pem: the
+    order scored, :func:`vdesign.sysid.data.default_horizon`) over the samples, and their QR; pem: the
     simulations of the fit over the samples. A file that cannot be read counts as empty (the reader names it).
     """
-    from vdesign.identify.data import default_horizon
+    from vdesign.sysid.data import default_horizon
 
     path = Path(path)
     rows, columns = 0, 2

@@ -2,7 +2,7 @@
 
 A chamber counts as cavitating in a sample when its absolute pressure is within :data:`CAVITATION_BAND` of the
 fluid's vapour pressure (the fluid column has broken and the cylinder no longer follows the pump).
-:func:`diagnose` reads a :class:`vdesign.simulate.SimulationResult` of the pump-controlled plant and returns a
+:func:`diagnose` reads a :class:`vdesign.simulation.SimulationResult` of the pump-controlled plant and returns a
 :class:`CavitationReport`: the share of samples over the whole run and over the metrics window, for each
 chamber its first time and total duration, and the least charge pressure for the run's own duty, computed with
 :func:`vdesign.hydraulics.circuit.required_charge_pressure` (the rule of the design constraint) from the
@@ -11,7 +11,7 @@ reference's load demand ``m x_d'' + F_load(x_d, x_d')`` (:func:`vdesign.plants.v
 Examples
 --------
 >>> from vdesign.assemble import setup_from_study
->>> from vdesign.simulate import simulate
+>>> from vdesign.simulation import simulate
 >>> from vdesign.study import parse_study
 >>> table_i = {"speed": "1750 rpm", "stator_radius": "17 mm", "rotor_radius": "16 mm", "vane_width": "3.3 mm",
 ...            "depth": "16 mm", "vane_count": 4, "max_offset": "0.7 mm"}  # the thesis pump
@@ -112,7 +112,7 @@ def diagnose(result: Any) -> CavitationReport:
     Parameters
     ----------
     result : SimulationResult
-        The run (its ``params`` set, as :func:`vdesign.simulate.simulate` does).
+        The run (its ``params`` set, as :func:`vdesign.simulation.simulate` does).
 
     Returns
     -------

@@ -314,7 +314,7 @@ def pump(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True) -> No
     """Pump characteristics: summary, flow curve versus stator offset, flow ripple."""
     with _errors():
         from vdesign.io import open_run, write_csv
-        from vdesign.pump_report import pump_report
+        from vdesign.pumpsheet import pump_report
         from vdesign.study import load_study
 
         study = load_study(study_file)
@@ -343,8 +343,8 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, f
         from vdesign.control.tuning import gain_columns, robustness_columns
         from vdesign.criteria import judge_study
         from vdesign.io import open_run, write_csv
-        from vdesign.simulate import plot_tracking
-        from vdesign.simulate import simulate as simulate_setup
+        from vdesign.simulation import plot_tracking
+        from vdesign.simulation import simulate as simulate_setup
         from vdesign.study import load_study
 
         study = load_study(study_file)
@@ -437,7 +437,7 @@ def _simulation_warnings(summary: Any, result: Any = None) -> list[str]:
 def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, force: ForceOpt = False) -> None:
     """Pump-controlled versus valve-controlled energy per frequency of [efficiency] (as thesis Fig 5-3)."""
     with _errors():
-        from vdesign.efficiency import run_efficiency
+        from vdesign.comparison import run_efficiency
         from vdesign.io import open_run, write_csv
         from vdesign.study import load_study
 
@@ -528,9 +528,9 @@ def response(
 def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, force: ForceOpt = False) -> None:
     """Size a vane (or [design] pump = "piston": piston) pump to the [requirements]: a row per count, verified."""
     with _errors():
-        from vdesign.design import run_design, run_verification, write_best_study
-        from vdesign.design.solve import InfeasibleRequirement
         from vdesign.io import open_run, write_csv
+        from vdesign.sizing import run_design, run_verification, write_best_study
+        from vdesign.sizing.solve import InfeasibleRequirement
         from vdesign.study import load_study
 
         study = load_study(study_file)
@@ -539,7 +539,7 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
         with open_run(out, study.name, "design", study) as run:
             try:
                 if study.design is not None and study.design.robust != "none":
-                    from vdesign.design.robust import run_robust_design
+                    from vdesign.sizing.robust import run_robust_design
 
                     robust = run_robust_design(study)  # [design] robust: the robust design is the result
                     result = robust.robust
@@ -595,10 +595,10 @@ MotorsOpt = Annotated[
 def _design_sheet_tables(result: Any, study: Any, run: Any) -> Any:
     """Stage ``design_pump.csv`` and ``design_drive.csv`` of the best design (its pump summary and drive); return
     the drive (None without a best design)."""
-    from vdesign.design import run_check
-    from vdesign.design.verify import best_study
     from vdesign.io import write_csv
-    from vdesign.pump_report import pump_report
+    from vdesign.pumpsheet import pump_report
+    from vdesign.sizing import run_check
+    from vdesign.sizing.verify import best_study
 
     if result.best is None or result.best.point is None:
         return None
@@ -614,8 +614,8 @@ def _design_sheet_tables(result: Any, study: Any, run: Any) -> Any:
 def check(study_file: StudyArg, out: OutOpt = None, motors: MotorsOpt = None, plots: PlotsOpt = True) -> None:
     """Check the study's [pump] against its [requirements] and size its motor: value, limit, margin, ok."""
     with _errors():
-        from vdesign.design import run_check
         from vdesign.io import open_run, write_csv
+        from vdesign.sizing import run_check
         from vdesign.study import load_study
 
         study = load_study(study_file)
@@ -674,7 +674,8 @@ def sweep(
     """Repeat the study over the [sweep] grid (or a cases CSV); write every point and the Pareto front."""
     executor = _sweep_executor(executor, workers, scheduler)
     with _errors():
-        from vdesign.design.sweep import (
+        from vdesign.batch.executors import make_executor
+        from vdesign.batch.sweep import (
             JOURNAL,
             finished_points,
             plan_sweep,
@@ -682,7 +683,6 @@ def sweep(
             stack_frame,
             write_sweep,
         )
-        from vdesign.executors import make_executor
         from vdesign.io import open_run
         from vdesign.study import load_study
 
@@ -782,9 +782,9 @@ def robust(
     if seed is not None and seed < 0:
         raise _fail(f"--seed must be a whole number >= 0, got {seed}")
     with _errors():
-        from vdesign.executors import make_executor
+        from vdesign.batch.executors import make_executor
+        from vdesign.batch.robust import CONFIDENCE, JOURNAL, finished_samples, plan_robust, run_robust, write_robust
         from vdesign.io import open_run
-        from vdesign.robust import CONFIDENCE, JOURNAL, finished_samples, plan_robust, run_robust, write_robust
         from vdesign.study import MAX_SAMPLES, load_study
 
         if samples is not None and samples > MAX_SAMPLES:
@@ -792,7 +792,7 @@ def robust(
         study = load_study(study_file)
         if scheduler is None and executor in ("local", "dask"):
             workers = _cap_workers(workers)
-        from vdesign.robust import DEFAULT_SAMPLES
+        from vdesign.batch.robust import DEFAULT_SAMPLES
 
         asked = samples or (study.uncertainty.samples if study.uncertainty is not None else None) or DEFAULT_SAMPLES
         _budget(study, "robust-verify" if verify else "robust", force, points=asked, workers=workers)  # before the plan
@@ -1004,9 +1004,9 @@ def identify(
             other = "subspace" if method == "pem" else "pem"
             raise _fail(f"{flag} is read by --method {other} only: --method {method} does not use it (leave it out)")
     with _errors():
-        from vdesign.identify import run_identify
         from vdesign.io import atomic_write_text, open_run, write_csv
         from vdesign.study import load_study
+        from vdesign.sysid import run_identify
 
         study = load_study(study_file) if study_file is not None else None
         from vdesign.budget import check, estimate_identify
@@ -1058,7 +1058,7 @@ def export(
     if fmt != "dxf":
         raise _fail(f"--format must be dxf, got {fmt!r}")
     with _errors():
-        from vdesign.export import part_geometry, write_dxf
+        from vdesign.drawing import part_geometry, write_dxf
         from vdesign.io import open_run
         from vdesign.study import load_study
 
@@ -1081,8 +1081,8 @@ def report(
 ) -> None:
     """Render a run's tables and plots into one HTML page (report.html in the folder)."""
     with _errors():
+        from vdesign.htmlreport import render_report
         from vdesign.io import settle_folder
-        from vdesign.report import render_report
 
         for note in settle_folder(outdir):  # a commit a killed run left: the page shows whole runs
             typer.echo(f"note: {note}", err=True)

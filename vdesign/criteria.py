@@ -2,7 +2,7 @@
 
 A run that integrates to its end can still describe an actuator that does not work: a chamber above its rated
 pressure, a low side that releases gas, a command that switches between its limits every sample, a stator that
-sits at its travel while the duty asks for less. :func:`judge` reads a :class:`vdesign.simulate.SimulationResult`
+sits at its travel while the duty asks for less. :func:`judge` reads a :class:`vdesign.simulation.SimulationResult`
 and returns a :class:`RunVerdict` with one :class:`Criterion` per rule below, each evaluated over the metrics
 window (``t >= metrics_start``: the start transient, from rest at full speed, is not the duty). ``vdesign
 simulate`` (``summary.csv``) and the design's verification (``verify.csv``) both judge with it, so the two give
@@ -261,7 +261,7 @@ def judge(result: Any, max_pressure: float = math.nan, source: str = "") -> RunV
     Parameters
     ----------
     result : SimulationResult
-        The run (its ``params``, ``limit`` and ``metrics_start`` set, as :func:`vdesign.simulate.simulate` does).
+        The run (its ``params``, ``limit`` and ``metrics_start`` set, as :func:`vdesign.simulation.simulate` does).
     max_pressure : float
         Chamber pressure limit [Pa, gauge]; NaN: the plant's relief if it has one, else not judged.
     source : str

@@ -44,7 +44,7 @@ energy bought, in [0, 100] % for any duty, circuit and window):
 
 By the balance below, ``E_u = W_u + losses + max(dE_stored, 0) + residual``, so with every loss term
 non-negative ``0 <= W_u / E_u <= 1`` up to the residual. The same definition serves the pump- and the
-valve-controlled circuit (:mod:`vdesign.efficiency`), so their efficiencies compare like with like.
+valve-controlled circuit (:mod:`vdesign.comparison`), so their efficiencies compare like with like.
 
 The balance (every term an integral of :func:`power_terms` over the same window, except the kinetic energy,
 taken from the states at the window's ends):
@@ -70,13 +70,14 @@ term but the kinetic energy is a quadrature in the same RK stages as the states;
 error of ``int m v a dt`` against ``m (v_1^2 - v_0^2)/2`` from the states, i.e. of the trajectory itself. It is
 kept a state difference on purpose: as a quadrature too, the balance would close by construction and stop
 measuring that error. Air makes the chamber equation nonlinear (``dB/dp Q/V`` in its Jacobian), which
-:func:`vdesign.simulate.rk_substeps` resolves with :data:`vdesign.hydraulics.air.AIR_STEP_BOUND`. "Load damping" is the
+:func:`vdesign.simulation.rk_substeps`
+resolves with :data:`vdesign.hydraulics.air.AIR_STEP_BOUND`. "Load damping" is the
 viscous term ``b_p v^2`` (thesis Table II's damping coefficient).
 
 Examples
 --------
 >>> from vdesign.assemble import setup_from_study
->>> from vdesign.simulate import simulate
+>>> from vdesign.simulation import simulate
 >>> from vdesign.study import parse_study
 >>> table_i = {"speed": "1750 rpm", "stator_radius": "17 mm", "rotor_radius": "16 mm", "vane_width": "3.3 mm",
 ...            "depth": "16 mm", "vane_count": 4, "max_offset": "0.7 mm"}  # the thesis pump
@@ -424,7 +425,7 @@ def quadrant_energies(rod_power: Any, input_energy: Any, time: Any) -> QuadrantE
 
 
 def energy_balance(result: Any, start: float | None = None) -> EnergyBalance:
-    """Input energy, work out and the balance of a :class:`vdesign.simulate.SimulationResult`.
+    """Input energy, work out and the balance of a :class:`vdesign.simulation.SimulationResult`.
 
     Parameters
     ----------
@@ -505,7 +506,7 @@ _NAN_SUMMARY = {
 
 
 def summary_numbers(result: Any, start: float | None = None) -> dict[str, float]:
-    """The energy fields of :class:`vdesign.simulate.TrackingSummary` (NaN without an energy model or run)."""
+    """The energy fields of :class:`vdesign.simulation.TrackingSummary` (NaN without an energy model or run)."""
     if not result.ok or _INPUT.get(result.plant_name) not in result.energy or result.params is None:
         return dict(_NAN_SUMMARY)
     bal = energy_balance(result, start)

@@ -13,7 +13,7 @@ cavitation, a boundary layer left). The settling time is the linear model's (fiv
 closed-loop pole), at least :data:`SETTLE_PERIODS` periods.
 
 A swept sine (chirp) was not used: the compiled loop runs some 100-300 times faster than real time
-(:mod:`vdesign.simulate`), so the 13 default frequencies of the thesis rig take 1-3 s (7 s on a stiff oil
+(:mod:`vdesign.simulation`), so the 13 default frequencies of the thesis rig take 1-3 s (7 s on a stiff oil
 circuit with air, most of it building the loop), and a stepped sine measures every frequency in steady state,
 with its distortion; a chirp's estimate carries the loop's transient at every frequency and needs a window
 against leakage, which blurs a resonance.
@@ -739,7 +739,7 @@ def measured_response(
     from dataclasses import replace
 
     from vdesign.assemble import check_sampling, setup_from_study, trajectory_from_study
-    from vdesign.simulate import simulate
+    from vdesign.simulation import simulate
     from vdesign.study import StudyError
 
     wall0 = time.perf_counter()

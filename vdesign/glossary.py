@@ -81,7 +81,7 @@ SI_FACTOR: dict[str, float] = {
     "_K": 1.0,  # kelvin (a temperature: an offset unit such as degC has no factor)
 }
 
-#: The column suffix a study quantity of each SI unit is written in (sweep inputs, ``vdesign.design.sweep``).
+#: The column suffix a study quantity of each SI unit is written in (sweep inputs, ``vdesign.batch.sweep``).
 SI_UNIT_SUFFIX: dict[str, str] = {
     "m": "_mm",
     "Hz": "_Hz",
@@ -314,7 +314,7 @@ COLUMNS: dict[str, str] = {
     "side above vapour pressure plus the margin over the duty (a design output)",
     "kinetic_energy_change_J": "change of the load's kinetic energy m v^2/2",
     "spring_energy_change_J": "change of energy stored in the load spring and the end stops",
-    # efficiency.csv (vdesign.efficiency; pump_ / valve_ prefix the pump- and valve-controlled systems)
+    # efficiency.csv (vdesign.comparison; pump_ / valve_ prefix the pump- and valve-controlled systems)
     "frequency_Hz": "frequency: of the sine the actuator tracks (efficiency.csv, response.csv), of the grid point "
     "(loop.csv)",
     # response.csv (vdesign.freqresp: stepped sine on the simulated loop, beside the linear model's)
@@ -337,7 +337,7 @@ COLUMNS: dict[str, str] = {
     "pump_saturated_pct": "pump system: share of samples with the command at its limit",
     "pump_balance_residual_J": "pump system: energy balance residual",
     "pump_balance_residual_pct": "pump system: energy balance residual, percent of the input",
-    "pump_status": "pump system: ok or the cause (see vdesign.efficiency.EfficiencyPoint)",
+    "pump_status": "pump system: ok or the cause (see vdesign.comparison.EfficiencyPoint)",
     "pump_message": "pump system: one line on the status",
     "pump_external_work_J": "pump system: work on the outside world (external force, ambient pressure)",
     "pump_leakage_loss_J": "pump system: pump internal leakage loss L_f (P_a - P_b)^2",
@@ -366,7 +366,7 @@ COLUMNS: dict[str, str] = {
     "valve_saturated_pct": "valve system: share of samples with the command at its limit",
     "valve_balance_residual_J": "valve system: energy balance residual",
     "valve_balance_residual_pct": "valve system: energy balance residual, percent of the input",
-    "valve_status": "valve system: ok or the cause (see vdesign.efficiency.EfficiencyPoint)",
+    "valve_status": "valve system: ok or the cause (see vdesign.comparison.EfficiencyPoint)",
     "valve_message": "valve system: one line on the status",
     "valve_external_work_J": "valve system: work on the outside world (external force, ambient pressure)",
     "valve_leakage_loss_J": "valve system: pump internal leakage loss L_f (P_a - P_b)^2",
@@ -432,7 +432,7 @@ COLUMNS: dict[str, str] = {
     "L_<row>_<col>_dB": "magnitude of the loop transfer broken at the plant input, input <col> to input <row>",
     "L_<row>_<col>_deg": "phase of the loop transfer broken at the plant input, input <col> to input <row>",
     # check.csv (vdesign check; a row per constraint) and sensitivity.csv (vdesign design; the best row's)
-    "constraint": "name of the design constraint (vdesign.design.problem.constraint_registry)",
+    "constraint": "name of the design constraint (vdesign.sizing.problem.constraint_registry)",
     "value": "the row's number in its unit column (check: the constraint's value; sensitivity: d objective per "
     "unit change of the limit or parameter; fit: the identified parameter)",
     "limit": "the constraint's limit, in the unit column",
@@ -450,7 +450,7 @@ COLUMNS: dict[str, str] = {
     "vane_width_mm": "vane thickness W",
     "depth_mm": "axial depth of rotor and stator L",
     "bore_mm": "cylinder bore",
-    # design.csv of a piston pump ([design] pump = "piston"; a row per piston count, vdesign.design.piston)
+    # design.csv of a piston pump ([design] pump = "piston"; a row per piston count, vdesign.sizing.piston)
     "piston_count": "number of pistons N of a swashplate piston pump",
     "piston_diameter_mm": "piston (bore) diameter d of the piston pump",
     "pitch_radius_mm": "radius R of the piston pitch circle",
@@ -533,7 +533,7 @@ COLUMNS: dict[str, str] = {
     "stiffness_target_N_mm": "dynamic-stiffness case: the stiffness the case asks for",
     "linear_bandwidth_gain": "bandwidth case: the linear model's gain at the bandwidth (vdesign.freqresp)",
     "linear_phase_lag_deg": "bandwidth case: the linear model's phase lag at phase_at (vdesign.freqresp)",
-    "<quantity>_predicted_<unit>": "the design's prediction of <quantity> (vdesign.design.verify.PREDICTED)",
+    "<quantity>_predicted_<unit>": "the design's prediction of <quantity> (vdesign.sizing.verify.PREDICTED)",
     "<quantity>_simulated_<unit>": "the verification run's value of <quantity>",
     "<quantity>_ratio": "simulated over predicted <quantity>",
     "<quantity>_tolerance_pct": "largest |ratio - 1| accepted for <quantity>",
@@ -542,7 +542,7 @@ COLUMNS: dict[str, str] = {
     "(empty when it passed)",
     "verify_<column>": "closed-loop verification of the chosen design: <column>",
     # sweep.csv / pareto.csv (vdesign sweep; a row per point) and stack.csv (stack = true)
-    # robust.csv, yield.csv, quantiles.csv, sensitivity.csv (vdesign robust; vdesign.robust)
+    # robust.csv, yield.csv, quantiles.csv, sensitivity.csv (vdesign robust; vdesign.batch.robust)
     "sample": "number of the sample in the sampling design of vdesign robust (row order of the design)",
     "pass_all": "the sampled pump meets every requirement constraint (and, with --verify, its verification)",
     "pass_<constraint>": "the sampled pump meets design constraint <constraint>",
@@ -580,7 +580,7 @@ COLUMNS: dict[str, str] = {
     "mean_shaft_torque_Nm": "mean torque the common shaft supplies: mean_shaft_power_W over the shaft speed",
     "<section>.<key>": "sweep input: the value set for key <key> of section [<section>], a number in the unit of "
     "the column's suffix (the study key and unit are in manifest.json, runs.sweep.axes); text or a list as written",
-    # drive.csv (vdesign check; vdesign.drive): what the pump asks of its motor, and the motor chosen
+    # drive.csv (vdesign check; vdesign.sizing.drive): what the pump asks of its motor, and the motor chosen
     "peak_torque_Nm": "largest |shaft torque| over one duty cycle (loss model)",
     "rms_torque_Nm": "root-mean-square shaft torque over one duty cycle: the motor's thermal load",
     "mean_torque_Nm": "mean shaft torque over one duty cycle",
@@ -593,7 +593,7 @@ COLUMNS: dict[str, str] = {
     "motor_peak_torque_Nm": "the motor's peak torque (empty when its catalogue row gives none)",
     "motor_rated_speed_rpm": "the motor's rated speed",
     "motor_max_speed_rpm": "the motor's maximum speed (the speed limit; above the rated speed the torque falls at "
-    "constant power, vdesign.drive)",
+    "constant power, vdesign.sizing.drive)",
     "motor_continuous_torque_at_speed_Nm": "the motor's continuous torque at the pump speed (its speed-torque curve)",
     "motor_peak_torque_at_speed_Nm": "the motor's peak torque at the pump speed (its speed-torque curve)",
     "motor_inertia_kg_cm2": "the motor's rotor moment of inertia",
@@ -629,7 +629,7 @@ COLUMNS: dict[str, str] = {
     "independent_<output>": "the residual of <output> is uncorrelated with every input",
 }
 
-#: The three systems of efficiency.csv (vdesign.efficiency): each has every per-system column of the valve system,
+#: The three systems of efficiency.csv (vdesign.comparison): each has every per-system column of the valve system,
 #: and the four-quadrant and per-cycle columns (vdesign.energy), under its prefix.
 _SYSTEMS = {"pump_": "pump system", "valve_": "valve system", "ls_": "load-sensing valve system"}
 _PER_SYSTEM = (

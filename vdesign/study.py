@@ -879,7 +879,7 @@ UNSUPPORTED_CASES: dict[str, str] = {
 
 class RequirementCaseSection(_Section):
     """``[[requirements.case]]``: one operating case the design must hold besides the duty (see
-    :mod:`vdesign.design.requirements`, :class:`vdesign.design.requirements.Case`).
+    :mod:`vdesign.sizing.requirements`, :class:`vdesign.sizing.requirements.Case`).
 
     ``kind`` ``"sine"`` (``amplitude``, ``frequency``, optional ``offset`` and a constant ``force`` added to the
     load), ``"stall"`` (a holding ``force``, either way, at zero velocity anywhere in the stroke or at
@@ -928,7 +928,7 @@ class RequirementsSection(_Section):
     """``[requirements]``: what the actuator must do; ``vdesign design`` sizes a vane (or piston) pump to it.
 
     Keys left out fall back to the study's ``[cylinder]``, ``[load]``, ``[pump]``, ``[stator]``, ``[trajectory]``
-    and ``[fluid]`` sections (see :mod:`vdesign.design.requirements`, which also documents every default).
+    and ``[fluid]`` sections (see :mod:`vdesign.sizing.requirements`, which also documents every default).
     """
 
     bore: Q("m", "positive", _BORE) | None = None  # type: ignore[valid-type]
@@ -968,7 +968,7 @@ class RequirementsSection(_Section):
     flow_margin: Q("", ">=0") = 0.2  # type: ignore[valid-type]
     # shaft energy per duty cycle at most this (the epsilon of a mass versus input-energy Pareto front)
     max_input_energy: Q("J", "positive") | None = None  # type: ignore[valid-type]
-    # swashplate piston pump ([design] pump = "piston"; the defaults are documented in vdesign.design.piston)
+    # swashplate piston pump ([design] pump = "piston"; the defaults are documented in vdesign.sizing.piston)
     swash_angle_limit: Q("rad", "positive", None, _SWASH_LIMIT) = math.radians(20.0)  # type: ignore[valid-type]
     piston_speed_limit: Q("m/s", "positive") = 5.0  # type: ignore[valid-type]
     port_velocity_limit: Q("m/s", "positive") = 8.0  # type: ignore[valid-type]
@@ -979,13 +979,13 @@ class RequirementsSection(_Section):
     piston_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     slipper_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     valve_plate_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
-    # n V^(1/3), slipper speed, slipper p*v, bore side pressure: the A10VSO series' envelope (vdesign.design.piston)
+    # n V^(1/3), slipper speed, slipper p*v, bore side pressure: the A10VSO series' envelope (vdesign.sizing.piston)
     speed_size_limit: Q("m/s", "positive") = 9.55  # type: ignore[valid-type]
     slipper_speed_limit: Q("m/s", "positive") = 10.5  # type: ignore[valid-type]
     slipper_pv_limit: Q("Pa*m/s", "positive") = 15.5e6  # type: ignore[valid-type]
     side_pressure_limit: Q("Pa", "positive") = 12e6  # type: ignore[valid-type]
     retainer_force: Q("N", ">=0") = 0.0  # type: ignore[valid-type]
-    # operating cases the design holds besides the duty ([[requirements.case]], vdesign.design.requirements.Case)
+    # operating cases the design holds besides the duty ([[requirements.case]], vdesign.sizing.requirements.Case)
     case: Annotated[list[RequirementCaseSection], BeforeValidator(_profiles), _most(16, "each case is a run")] = Field(
         default_factory=list
     )
@@ -1029,10 +1029,10 @@ class DesignSection(_Section):
     tracking_error_limit: Q("", "positive") = 0.1  # type: ignore[valid-type]
     starts: Annotated[int, Field(ge=0), _most(20, "starts beyond a few find the same optima")] = 3
     tolerance: Annotated[float, Field(gt=0.0, lt=0.1)] = 1e-6
-    # "catalogue": the shaft torque over the duty and at p_max must fit a motor of the catalogue (vdesign.drive)
+    # "catalogue": the shaft torque over the duty and at p_max must fit a motor of the catalogue (vdesign.sizing.drive)
     motor: Literal["none", "catalogue"] = "none"
     motors: str | None = None  # motor catalogue CSV, relative to the study file [default: the bundled one]
-    # which pump to size; None: the [pump] type (vdesign.design.piston sizes the swashplate piston pump)
+    # which pump to size; None: the [pump] type (vdesign.sizing.piston sizes the swashplate piston pump)
     pump: Literal["vane", "piston"] | None = None
     piston_counts: tuple[
         Annotated[int, Field(ge=3), _most(25, _PISTONS)], Annotated[int, Field(ge=3), _most(25, _PISTONS)]
@@ -1047,7 +1047,7 @@ class DesignSection(_Section):
     )
     # shaft speed bounds: the speed is a design variable; None keeps the requirement's speed
     speed: tuple[Q("rad/s", "positive", _SPEED), Q("rad/s", "positive", _SPEED)] | None = None  # type: ignore[valid-type]
-    # robust sizing over [uncertainty] (vdesign.design.robust): "corners" holds every constraint at its worst
+    # robust sizing over [uncertainty] (vdesign.sizing.robust): "corners" holds every constraint at its worst
     # corner of the declared ranges; "yield" meets yield_target (a fraction) on robust_samples samples
     robust: Literal["none", "corners", "yield"] = "none"
     yield_target: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None

@@ -46,7 +46,7 @@ API
 :func:`sample` (``spec, n, method, seed -> ndarray (rows, inputs)``)
     SI values, one column per input in ``spec.paths`` order. ``mc`` (numpy's PCG64 from ``seed``), ``lhs``
     (scipy.stats.qmc.LatinHypercube) or ``sobol`` (SALib's Saltelli design for Sobol indices: ``base * (d + 2)``
-    rows, ``base`` the largest power of two that fits in ``n``; its rows are what :mod:`vdesign.robust` needs to
+    rows, ``base`` the largest power of two that fits in ``n``; its rows are what :mod:`vdesign.batch.robust` needs to
     compute first and total order indices). Same arguments, same array, bit for bit.
 :func:`apply` (``study, row -> Study``)
     The study with the keys of ``row`` (a sequence in ``spec.paths`` order or a mapping path -> SI value) set,
@@ -157,7 +157,7 @@ def key_unit(path: str) -> str:
     """
     import typing
 
-    from vdesign.design.sweep import _field_si_unit
+    from vdesign.batch.sweep import _field_si_unit
     from vdesign.study import _SECTIONS
 
     if not isinstance(path, str) or path.count(".") != 1:

@@ -2,7 +2,7 @@
 
 A controller runs at a fixed sample time ``dt``. Its state (integrators, filters, delay lines) is an explicit
 vector so the same law serves an interactive loop (:meth:`Controller.step`) and the compiled closed loop in
-:mod:`vdesign.simulate` (:meth:`Controller.law` on CasADi symbols). Laws are written with
+:mod:`vdesign.simulation` (:meth:`Controller.law` on CasADi symbols). Laws are written with
 :func:`vdesign.symbolic.math_for` and branch with ``ns.where``.
 
 ``measurement`` is the plant's :func:`outputs` mapping (``position``, ``velocity``, ``acceleration``,

@@ -738,7 +738,7 @@ def smith_gains(plant: LinearPlant, phase_margin: float = PHASE_MARGIN_DEG) -> S
 class SampledPlant:
     """A plant as the discrete control loop sees it: ``x_{k+1} = A x_k + B u_k``, measurement ``y_k = C x_k``.
 
-    ``u_k`` is the command computed from ``y_k`` and held over the next period (:mod:`vdesign.simulate`), so
+    ``u_k`` is the command computed from ``y_k`` and held over the next period (:mod:`vdesign.simulation`), so
     ``C (zI - A)^-1 B`` is the loop's exact plant, hold and delay line included. Built by
     :func:`delayed_plant` (thesis eq 3-3), :func:`discrete_plant` (an identified state-space model),
     :func:`sampled_plant` (a :class:`LinearPlant`) and :func:`velocity_loop` (the velocity a loop measures).
@@ -795,7 +795,7 @@ def _zoh(a: NDArray, b: NDArray, dt: float) -> tuple[NDArray, NDArray]:
 
 def sampled_plant(a: NDArray, b: NDArray, c: NDArray, control_rate: float, delay: float = 0.0) -> SampledPlant:
     """The continuous plant ``(A, B, C)`` with an input delay, sampled exactly: zero-order hold, then a line of
-    ``round(delay nu_s)`` samples (what :mod:`vdesign.simulate` applies).
+    ``round(delay nu_s)`` samples (what :mod:`vdesign.simulation` applies).
 
     Examples
     --------

@@ -3,7 +3,7 @@
 The ehss rig (ehss sec. 2) has no velocity sensor: "the velocity of hydraulic cylinder detected with
 potentiometer ... with derivative function can be estimated". :class:`VelocityPID` does the same inside the
 discrete loop: the potentiometer reading (the measured ``position``, clipped to the track's ``sensor_range`` and
-carrying the run's seeded noise, :mod:`vdesign.simulate`) is differenced over one sample, ``(x_k - x_{k-1})/dt``,
+carrying the run's seeded noise, :mod:`vdesign.simulation`) is differenced over one sample, ``(x_k - x_{k-1})/dt``,
 and smoothed by a Butterworth low-pass of order 1 or 2 at ``cutoff`` (``scipy.signal.butter``, bilinear transform
 with pre-warping, so the -3 dB point is exactly at ``cutoff``). The PID is the one of :func:`vdesign.control.pid.
 pid_terms` (clamping anti-windup, the filtered derivative acting on the measured velocity, not on the error)

@@ -192,7 +192,7 @@ def cavitation_factor(p: Any, vapour_pressure: float, width: float, bulk_modulus
 
 
 #: Rate at which a pressure below the vapour pressure relaxes back to it [1/s] (1/ms: faster than any hydraulic
-#: mode a loop controls, slow enough for explicit integration at the sub-steps of vdesign.simulate).
+#: mode a loop controls, slow enough for explicit integration at the sub-steps of vdesign.simulation).
 VAPOUR_RELAXATION_RATE = 1.0e3
 
 

@@ -1,6 +1,6 @@
 """Identified discrete-time state-space plant (``[plant] type = "statespace"``).
 
-The innovations model of the LQG paper (eqs 1-2), as :func:`vdesign.identify.identify_subspace` writes
+The innovations model of the LQG paper (eqs 1-2), as :func:`vdesign.sysid.identify_subspace` writes
 it to ``model.toml``::
 
     x[k+1] = A x[k] + B (u[k] - u_offset)            (+ K e[k], the noise model, not simulated)
@@ -181,7 +181,7 @@ def statespace_params(
 
 
 def load_model_file(path: str | Path) -> dict[str, Any]:
-    """Read a ``model.toml`` (from :meth:`vdesign.identify.run.IdentifyResult.model_toml`) into keyword
+    """Read a ``model.toml`` (from :meth:`vdesign.sysid.run.IdentifyResult.model_toml`) into keyword
     arguments of :func:`statespace_params`.
 
     Raises

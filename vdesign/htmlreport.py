@@ -440,7 +440,7 @@ def _design_card(files: dict[str, bytes], run: Run) -> str:
         ("travel ± x<sub>max</sub>", _q(best.get("max_offset_mm"), "mm")),
         ("cylinder bore", _q(best.get("bore_mm"), "mm")),
     ]
-    if "piston_count" in best:  # a swashplate piston pump (vdesign.design.piston)
+    if "piston_count" in best:  # a swashplate piston pump (vdesign.sizing.piston)
         geometry = [
             ("d piston diameter", _q(best.get("piston_diameter_mm"), "mm")),
             ("R pitch radius", _q(best.get("pitch_radius_mm"), "mm")),

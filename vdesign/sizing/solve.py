@@ -2,9 +2,9 @@
 
 The vane count ``N`` is a parameter of the NLP (with the objective scale, the flow ripple's per-count grid and
 the requirement values, :data:`VALUE_FIELDS`): one IPOPT solver is built per problem structure, from the
-constraint registry of :mod:`vdesign.design.problem`, and re-solved for every ``N`` in ``[design]
+constraint registry of :mod:`vdesign.sizing.problem`, and re-solved for every ``N`` in ``[design]
 vane_counts`` and every sweep point in the process. Each count is started from the geometric-programming
-warm start (:mod:`vdesign.design.warmstart`) plus a few deterministic points in the box. A solution is
+warm start (:mod:`vdesign.sizing.warmstart`) plus a few deterministic points in the box. A solution is
 accepted only when IPOPT returns ``Solve_Succeeded`` *and* every constraint, re-evaluated on floats through
 the numpy path of the same functions, holds within ``[design] tolerance`` (normalised). The best accepted row
 over ``N`` is the design. The integer is handled exactly by enumeration (bonmin's outer approximation returned
@@ -48,7 +48,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdesign.design.problem import (
+from vdesign.sizing.problem import (
     RIPPLE_SAMPLES,
     VARIABLES,
     Constraint,
@@ -61,8 +61,8 @@ from vdesign.design.problem import (
     ripple_grid,
     ripple_slots,
 )
-from vdesign.design.requirements import PARAMETERS, Requirements, requirements_from_study
-from vdesign.design.warmstart import bounds_mm, box_starts, geometric_start
+from vdesign.sizing.requirements import PARAMETERS, Requirements, requirements_from_study
+from vdesign.sizing.warmstart import bounds_mm, box_starts, geometric_start
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -295,7 +295,7 @@ class DesignResult:
 
     def constraint_frame(self) -> pd.DataFrame:
         """The best row's constraints (``check.csv``'s columns, :meth:`CheckResult.to_frame`)."""
-        from vdesign.design.check import constraint_table
+        from vdesign.sizing.check import constraint_table
 
         assert self.best.point is not None
         return constraint_table(
@@ -325,8 +325,8 @@ def evaluate_point(
     return values, limits, margins
 
 
-#: Float fields of :class:`vdesign.design.requirements.Requirements` that the shared NLP takes as parameters
-#: besides :data:`vdesign.design.requirements.PARAMETERS` (an optional one only when it is set), so that a sweep
+#: Float fields of :class:`vdesign.sizing.requirements.Requirements` that the shared NLP takes as parameters
+#: besides :data:`vdesign.sizing.requirements.PARAMETERS` (an optional one only when it is set), so that a sweep
 #: over the cylinder, load, fluid, speed or limits re-solves one solver. Bounds (bore range, ``[design]``
 #: box) are IPOPT's ``lbx``/``ubx``; the construction and loss parameters stay part of the structure.
 VALUE_FIELDS: tuple[str, ...] = (
@@ -422,10 +422,10 @@ def _symbolic_values(req: Requirements, design: Any) -> tuple[str, ...]:
     """The :data:`VALUE_FIELDS` the NLP keeps symbolic; none when the duty cycle is integrated in the problem.
 
     The input-energy objective and constraint integrate the duty cycle with the requirement's numbers
-    (:func:`vdesign.design.problem.cycle_input_energy`): then every requirement value is structural.
+    (:func:`vdesign.sizing.problem.cycle_input_energy`): then every requirement value is structural.
     """
     if design.objective == "input_energy" or req.max_input_energy is not None or req.motors:
-        return ()  # req.motors: the motor constraints integrate the duty too (vdesign.drive)
+        return ()  # req.motors: the motor constraints integrate the duty too (vdesign.sizing.drive)
     return tuple(name for name in VALUE_FIELDS if getattr(req, name) is not None)
 
 
@@ -534,7 +534,7 @@ class VaneCountSolver:
     per_count : bool, optional
         Build an NLP for this count alone with ``N`` as a constant (the reference of the shared NLP).
     backoff : dict of float, optional
-        Normalised back-off per constraint name (:mod:`vdesign.design.robust`): the constraint is solved to
+        Normalised back-off per constraint name (:mod:`vdesign.sizing.robust`): the constraint is solved to
         ``g_norm <= -BACKOFF - b`` and accepted with a nominal margin of at least ``b`` (less the tolerance).
     """
 
@@ -909,7 +909,7 @@ def _describe(solver: VaneCountSolver, c: Constraint, point: DesignPoint, where:
     relation = "below" if c.sense == ">=" else "above"
     cause = ""
     if c.name == "peak_pressure" and solver.req.circuit.charge_pressure is None:
-        from vdesign.design.problem import charge_used
+        from vdesign.sizing.problem import charge_used
 
         charge = float(charge_used(solver.req, point, params))
         keeps = ", on pilot-operated checks one chamber loaded over the duty" if solver.req.single_rod else ""
@@ -931,7 +931,7 @@ def run_design(
 ) -> DesignResult:
     """Size a vane pump (or, with ``[design] pump = "piston"``, a piston pump) for the study's ``[requirements]``.
 
-    A piston design is :func:`vdesign.design.piston.run_piston_design` (it takes no ``neighbours``: every
+    A piston design is :func:`vdesign.sizing.piston.run_piston_design` (it takes no ``neighbours``: every
     piston point runs its own starts); the rest of this docstring is the vane pump's.
 
     Parameters
@@ -945,7 +945,7 @@ def run_design(
         Build one NLP per vane count with ``N`` as a constant, the build before the shared NLP (the reference
         that tests and ``benchmarks/bench_design.py`` compare the shared NLP with).
     backoff : dict of float, optional
-        Normalised back-off per constraint (:class:`VaneCountSolver`), from :mod:`vdesign.design.robust`.
+        Normalised back-off per constraint (:class:`VaneCountSolver`), from :mod:`vdesign.sizing.robust`.
     neighbours : NeighbourStarts, optional
         Solutions of nearby sweep points: each vane count is solved once from the nearest of them and keeps
         that solution when the reduced-start rule certifies it (:class:`NeighbourStarts`), else runs the
@@ -962,11 +962,11 @@ def run_design(
         When no vane count gives an accepted solution; the message names the most violated constraint,
         its value, limit and shortfall in its unit.
     """
-    from vdesign.design.requirements import design_pump
+    from vdesign.sizing.requirements import design_pump
     from vdesign.study import DesignSection
 
-    if design_pump(study) == "piston":  # [design] pump = "piston": vdesign.design.piston sizes it
-        from vdesign.design.piston import run_piston_design
+    if design_pump(study) == "piston":  # [design] pump = "piston": vdesign.sizing.piston sizes it
+        from vdesign.sizing.piston import run_piston_design
 
         return run_piston_design(study, warm_start)
     t_start = time.perf_counter()
@@ -1081,5 +1081,5 @@ def outcome_columns(result: Any, row: Any, charge_bar: float) -> dict[str, Any]:
 
 
 def _charge_bar(req: Requirements, point: DesignPoint | None) -> float:
-    """The circuit's charge pressure at ``point`` [bar] (:func:`vdesign.design.problem.charge_used`)."""
+    """The circuit's charge pressure at ``point`` [bar] (:func:`vdesign.sizing.problem.charge_used`)."""
     return math.nan if point is None else float(charge_used(req, point, Params.of(req))) * 1e-5

@@ -11,12 +11,12 @@ Public API (import from here; the modules are an implementation detail):
 - the CLI's entry (``vdesign identify``): :func:`run_identify` -> :class:`IdentifyResult`
 """
 
-from vdesign.identify.data import DataError, LogData, check_io_arrays, load_log, min_samples
-from vdesign.identify.pem import PARAMETERS as PEM_PARAMETERS
-from vdesign.identify.pem import PEMResult, identify_pem
-from vdesign.identify.run import IdentifyResult, run_identify
-from vdesign.identify.subspace import SubspaceResult, identify_subspace
-from vdesign.identify.validation import (
+from vdesign.sysid.data import DataError, LogData, check_io_arrays, load_log, min_samples
+from vdesign.sysid.pem import PARAMETERS as PEM_PARAMETERS
+from vdesign.sysid.pem import PEMResult, identify_pem
+from vdesign.sysid.run import IdentifyResult, run_identify
+from vdesign.sysid.subspace import SubspaceResult, identify_subspace
+from vdesign.sysid.validation import (
     ResidualTest,
     estimate_initial_state,
     fit_percent,

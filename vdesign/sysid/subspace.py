@@ -69,8 +69,8 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
-from vdesign.identify.data import DataError, check_io_arrays, default_horizon
-from vdesign.identify.validation import estimate_initial_state, fit_percent, predict, simulate
+from vdesign.sysid.data import DataError, check_io_arrays, default_horizon
+from vdesign.sysid.validation import estimate_initial_state, fit_percent, predict, simulate
 
 __all__ = ["SubspaceResult", "identify_subspace", "Weighting"]
 
@@ -429,7 +429,7 @@ def identify_subspace(
     max_order : int
         Orders ``1..max_order`` are estimated and scored [-]; an explicit ``order`` must not exceed it.
     horizon : int, optional
-        Hankel block rows ``i`` (past = future); :func:`~vdesign.identify.data.default_horizon` by default.
+        Hankel block rows ``i`` (past = future); :func:`~vdesign.sysid.data.default_horizon` by default.
     weighting : {"cva", "moesp", "n4sid"}
         Subspace weighting (CVA by default: scale-free singular values, the clearest gap).
     feedthrough : bool

@@ -15,7 +15,7 @@ ISO 286 tolerance classes of the study's ``[drawing]`` section:
   the lands sit at the top and bottom, where the offset moves the bore.
 
 Geometry comes from the study's ``[pump]`` (``design_best.toml`` of a design is a study) and, for the slots,
-shaft and clearances, from ``[requirements]`` as :func:`vdesign.design.requirements_from_study` resolves them
+shaft and clearances, from ``[requirements]`` as :func:`vdesign.sizing.requirements_from_study` resolves them
 (a requirements key over the ``[pump]`` clearance over the documented default), so the drawing shows the pump the
 checks evaluate; a drawing needs no duty, fluid or limit, and a missing geometry key or ``shaft_radius`` stops
 with one line naming it.
@@ -91,12 +91,12 @@ def part_geometry(study: Study) -> PartGeometry:
         For a piston pump, two vanes (lands of one pitch each leave no port), or slots that do not fit the rotor
         (wider than its circumference allows, or reaching the shaft bore).
     vdesign.study.StudyError
-        For a geometry every other command refuses (:func:`vdesign.pump_report.vane_geometry`, the one geometry
+        For a geometry every other command refuses (:func:`vdesign.pumpsheet.vane_geometry`, the one geometry
         check: vane count, rotor inside the bore, offset within ``R - r``, vanes fit and stay guided, hub).
     """
-    from vdesign.pump_report import vane_geometry
     from vdesign.pumps.losses import Clearances
     from vdesign.pumps.vane import Construction
+    from vdesign.pumpsheet import vane_geometry
     from vdesign.study import RequirementsSection
 
     if study.pump.type != "vane":

@@ -6,7 +6,7 @@ on the demanded motion: ``T_k = Q_pump,k dp_k / omega + T_loss(dp_k)`` with ``dp
 holds the whole load (mass, friction, spring with preload, constant force, profiles: :mod:`vdesign.hydraulics.load`)
 with the circuit's charge on the low side, and ``Q_pump`` the loaded chamber's flow plus the leakage the pump makes
 up (:func:`vdesign.actuator.duty_shaft_torques`). For a vane design the loss torque is drag, vane-tip friction and
-seal (:func:`vdesign.design.problem.duty_shaft_power`, the terms the design's input energy sums); for a study's
+seal (:func:`vdesign.sizing.problem.duty_shaft_power`, the terms the design's input energy sums); for a study's
 pump it is the plant's :class:`PumpTorque` of that pump (vane or piston: whatever losses the pump model provides).
 At the pressure limit the pump delivers its full flow against ``p_max``: ``T_lim = Q_ideal p_max / omega +
 T_loss(p_max)``.
@@ -29,7 +29,7 @@ intermittent duty zones flat to the rated speed, falling above it to the maximum
 this module's approximation of the drawn curves (the rated output ``T_r w_r`` the tables list), not digitised
 points.
 
-These are :class:`vdesign.design.problem.Constraint` objects, evaluated by ``vdesign check`` like every other
+These are :class:`vdesign.sizing.problem.Constraint` objects, evaluated by ``vdesign check`` like every other
 constraint and added to the design's registry with ``[design] motor = "catalogue"`` (then against the largest
 limits in the catalogue: some motor fits, and :func:`choose_motor` picks the smallest that does; a design whose
 chosen pump no single motor carries fails, :attr:`DriveResult.fits`).
@@ -58,13 +58,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdesign.design.problem import Constraint, DesignPoint, Params, duty_shaft_power
+from vdesign.sizing.problem import Constraint, DesignPoint, Params, duty_shaft_power
 from vdesign.symbolic import math_for
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-    from vdesign.design.requirements import Requirements
+    from vdesign.sizing.requirements import Requirements
 
 __all__ = [
     "Motor",
@@ -87,7 +87,7 @@ __all__ = [
 ]
 
 #: The bundled catalogue (sources in the file's comment lines).
-CATALOGUE = Path(__file__).resolve().parent / "data" / "motors.csv"
+CATALOGUE = Path(__file__).resolve().parents[1] / "data" / "motors.csv"
 RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
 DUTY_SAMPLES = 64  # midpoint steps over one duty period for the peak and rms
 #: A motor catalogue larger than this is refused before it is parsed (tens of thousands of rows).
@@ -288,7 +288,7 @@ def load_motors(path: str | Path | None = None) -> tuple[Motor, ...]:
 def shaft_torques(point: DesignPoint, params: Params, N: int, req: Requirements, samples: int = DUTY_SAMPLES) -> Any:
     """Shaft torque at the midpoints of one duty period [N m] (numbers, or CasADi expressions on symbols).
 
-    ``T_k = P_k / omega``, ``P_k`` from :func:`vdesign.design.problem.duty_shaft_power`.
+    ``T_k = P_k / omega``, ``P_k`` from :func:`vdesign.sizing.problem.duty_shaft_power`.
     """
     powers, _ = duty_shaft_power(point, params, N, req, samples)
     return [p / req.speed for p in powers]
@@ -306,8 +306,8 @@ def rms_torque(point: DesignPoint, params: Params, N: int, req: Requirements) ->
 def limit_torque(point: DesignPoint, params: Params, N: int, req: Requirements) -> Any:
     """Shaft torque at full offset against the pressure limit ``p_max`` [N m] (see the module notes)."""
     from vdesign.actuator import shaft_torque
-    from vdesign.design.problem import vane_terms
     from vdesign.pumps.losses import vane_tip_friction_torque, viscous_drag
+    from vdesign.sizing.problem import vane_terms
 
     slot = req.slot_depth_ratio * point.r
     clear = params.clearances
@@ -340,7 +340,7 @@ def motor_constraints(
 
     ``shaft``: the pump's ``(rms torque, torque at p_max, speed)`` as functions of ``(point, params, N)`` [N m, N m,
     rad/s] when it is not the vane pump of :func:`rms_torque` and :func:`limit_torque` at the requirement's speed (a
-    piston pump's, :func:`vdesign.design.piston.piston_shaft`). Motors without a peak torque leave the peak
+    piston pump's, :func:`vdesign.sizing.piston.piston_shaft`). Motors without a peak torque leave the peak
     unchecked: no ``motor_peak`` constraint when none gives one.
     """
     rms_fn, limit_fn, speed_fn = shaft if shaft is not None else (None, None, None)
@@ -373,7 +373,7 @@ def motor_constraints(
     out = [
         Constraint("motor_thermal", thermal, continuous, "N m", "<=",
                    f"rms shaft torque over the duty <= continuous torque of {name} at the pump speed (thermal, RMS "
-                   "sizing; the speed-torque curve of vdesign.drive)"),
+                   "sizing; the speed-torque curve of vdesign.sizing.drive)"),
         Constraint("motor_speed", speed, max(top_speed(m) for m in motors), "rpm", "<=",
                    f"pump speed <= maximum speed of {name}"),
     ]  # fmt: skip

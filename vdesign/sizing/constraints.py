@@ -6,12 +6,12 @@ duty frequency, load pressure within ``p_max``, volumetric efficiency, actuator 
 frequency, the circuit's charge pressure and the retracting flow of a single rod -- are built here from a
 :class:`PumpTerms`: the few things they need to know about a pump (its ideal flow at a displacement control,
 its full control, its leakage coefficient and its internal volume). Each pump's registry
-(:func:`vdesign.design.problem.constraint_registry` for the vane pump, :func:`vdesign.design.piston.piston_registry`
+(:func:`vdesign.sizing.problem.constraint_registry` for the vane pump, :func:`vdesign.sizing.piston.piston_registry`
 for the swashplate piston pump) takes these and adds its own mechanism's constraints, so the optimizer, the
 numpy re-check and ``vdesign check`` of either pump evaluate one expression of each shared requirement.
 
 A constraint's ``expr_fn(point, params, N)`` takes the pump's design point (any object with a ``bore``
-attribute), the symbolic requirement values :class:`vdesign.design.problem.Params` and the element count ``N``
+attribute), the symbolic requirement values :class:`vdesign.sizing.problem.Params` and the element count ``N``
 (vanes or pistons), each a number or a CasADi symbol.
 
 Examples
@@ -38,7 +38,7 @@ from vdesign.pumps.losses import volumetric_efficiency
 from vdesign.symbolic import math_for
 
 if TYPE_CHECKING:
-    from vdesign.design.requirements import Requirements
+    from vdesign.sizing.requirements import Requirements
 
 TWO_PI = 2.0 * np.pi
 
@@ -244,7 +244,7 @@ def side_load_forces(req: Requirements, p: Any, bore: Any = None, side_volume: A
     ``F_0`` (``[load] force`` plus the spring preload): push ``max(F_0 + S, 0) + F_c``, pull
     ``max(S - F_0, 0) + F_c`` (both ``S + F_c`` without a constant force: a sine demands both). With profiles they
     are the whole load's sampled peaks ``req.profile_push``, ``req.profile_pull``
-    (:func:`vdesign.design.requirements.duty_side_forces`, ``F_0`` included) at the study's duty, moved with the
+    (:func:`vdesign.sizing.requirements.duty_side_forces`, ``F_0`` included) at the study's duty, moved with the
     parameters ``p`` as the sine's closed form moves (``+ peak_load_force(p) - peak_load_force(nominal)``), so the
     sensitivities to the duty's amplitude and frequency stay those of the sine. ``bore`` and ``side_volume``:
     as :func:`peak_load_force` (the reversal's overshoot included).
@@ -265,7 +265,7 @@ def duty_force_range(req: Requirements, p: Any, bore: Any = None, side_volume: A
 
     Positive opposes +x (side A carries it). Without ``[[load.profile]]``, ``F_0 -+ (S + F_c)`` with ``S + F_c``
     the sine's closed form :func:`peak_load_force` about the constant load ``F_0``; with profiles the sampled
-    extremes ``req.profile_force_range`` (:func:`vdesign.design.requirements.duty_force_extremes`) widened by
+    extremes ``req.profile_force_range`` (:func:`vdesign.sizing.requirements.duty_force_extremes`) widened by
     ``F_c`` and moved with the parameters ``p`` as :func:`side_load_forces` moves the push and the pull.
     ``bore`` and ``side_volume``: as :func:`peak_load_force`.
     """
@@ -279,12 +279,12 @@ def duty_force_range(req: Requirements, p: Any, bore: Any = None, side_volume: A
 
 def operating_points(req: Requirements, p: Any) -> list[tuple[Requirements, Any]]:
     """Every operating point the circuit's one charge must serve: ``(requirement, parameters)`` of the duty at each
-    frequency of its envelope (:data:`vdesign.design.requirements.ENVELOPE`) and of each case at each of its own.
+    frequency of its envelope (:data:`vdesign.sizing.requirements.ENVELOPE`) and of each case at each of its own.
 
     ``req`` may be a case's requirement (its ``root`` is the study's) and ``p`` an operating point's parameters: the
-    points are always the study's, from its parameters (:func:`vdesign.design.requirements.base_params`).
+    points are always the study's, from its parameters (:func:`vdesign.sizing.requirements.base_params`).
     """
-    from vdesign.design.requirements import at_frequency, base_params
+    from vdesign.sizing.requirements import at_frequency, base_params
 
     root = req.root if req.root is not None else req
     base = base_params(p)
@@ -297,7 +297,7 @@ def operating_points(req: Requirements, p: Any) -> list[tuple[Requirements, Any]
 def required_charge_at(req: Requirements, bore: Any, side_volume: Any, p: Any, switching: bool = True) -> Any:
     """Least charge pressure of the circuit for the duty, its envelope and every case [Pa]: the largest
     :func:`point_charge` over :func:`operating_points` (one charge serves them all)."""
-    from vdesign.design.requirements import base_params
+    from vdesign.sizing.requirements import base_params
 
     # the valves are the duty's (sized for its piston flow, as the verified actuator's), at every operating point
     root, base = (req.root if req.root is not None else req), base_params(p)
@@ -441,7 +441,7 @@ def shared_constraints(req: Requirements, pump: PumpTerms, control: str = "x_max
         ``natural_frequency``; a pump's registry places them among its own in its order.
     """
 
-    from vdesign.design.requirements import at_frequency
+    from vdesign.sizing.requirements import at_frequency
 
     def ideal(d: Any, N: Any) -> Any:
         return pump.flow(d, pump.control(d), N)
@@ -626,7 +626,7 @@ def circuit_constraints(req: Requirements, pump: PumpTerms) -> tuple[Constraint,
 def case_constraints(
     req: Requirements, registry: Callable[[Requirements], tuple[Constraint, ...]]
 ) -> tuple[Constraint, ...]:
-    """The constraints of ``req``'s operating cases: each case's :attr:`vdesign.design.requirements.Case.checks`
+    """The constraints of ``req``'s operating cases: each case's :attr:`vdesign.sizing.requirements.Case.checks`
     from the pump's ``registry`` on the case's requirement, at the case's operating point, named
     ``<constraint>[<case>]``.
 

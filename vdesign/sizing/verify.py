@@ -36,14 +36,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vdesign.criteria import RunVerdict
-from vdesign.design.problem import Params, chamber_volumes, cycle_input_energy
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
+from vdesign.sizing.problem import Params, chamber_volumes, cycle_input_energy
 
 if TYPE_CHECKING:
     import pandas as pd
     from pydantic import BaseModel
 
-    from vdesign.design.solve import DesignResult
+    from vdesign.sizing.solve import DesignResult
     from vdesign.study import Study
 
 __all__ = ["best_study_text", "write_best_study", "run_verification", "VerifyResult", "format_quantity"]
@@ -154,7 +154,7 @@ def _best_piston_study(result: DesignResult, study: Study) -> Study:
     """:func:`best_study` of a piston design: ``[pump] type = "piston"`` with the chosen geometry and its ``C_tp``
     (ehss eq 18) as ``leakage_coefficient``; the swashplate is moved by the ``[stator]`` model, its travel the
     largest swash angle (``[stator] travel`` left out, so the plant takes ``[pump] max_angle``)."""
-    from vdesign.design.piston import PistonDesignResult
+    from vdesign.sizing.piston import PistonDesignResult
 
     assert isinstance(result, PistonDesignResult)
     best = result.best
@@ -205,7 +205,7 @@ def _with_duty(result: DesignResult, study: Study, pump: Any, stator: Any, sides
             }
         )
     # the charge pressure is a design output unless the study gave it: the least the duty needs, rounded up to
-    # 0.01 bar (vdesign.design.problem.required_charge)
+    # 0.01 bar (vdesign.sizing.problem.required_charge)
     circuit = study.circuit
     if req.circuit.charge_pressure is None:
         charge = math.ceil(result.charge_pressure / 1e3) * 1e3
@@ -355,13 +355,13 @@ _VERDICT_COLUMNS = (
 #:   The closed form takes the reference's force; the loop adds its tracking error's acceleration and the
 #:   chamber's compression swing, which at the design's natural-frequency rule (``f_h >= 3 f``) amplifies a
 #:   second-order plant's response by ``1 / (1 - (f / f_h)^2) = 1.125`` (12.5 %), the other half is the loop.
-#: - ``charge`` (the charge the circuit runs at, :func:`vdesign.design.problem.charge_used`): 25 %. The simulated
+#: - ``charge`` (the charge the circuit runs at, :func:`vdesign.sizing.problem.charge_used`): 25 %. The simulated
 #:   one is the low side's median pressure (a charged circuit: the supply holds it, less the check valve's
 #:   cracking drop, a few tenths of a bar against a charge of about 1 bar and up) or the chambers' volume-weighted
 #:   mean pressure (a closed circuit: its fluid inventory is fixed, so its mean pressure is).
 #: - ``peak_flow`` (the duty's ``a A_a 2 pi f``, the flow the design sizes the pump for before its margin): 15 %,
 #:   the compression flow ``C dp/dt`` at ``f_h >= 3 f`` (a ninth of the piston's flow) and the loop's error.
-#: - ``torque_peak``, ``torque_rms`` (the drive, :func:`vdesign.drive.size_drive`): 10 %, the drive requirement
+#: - ``torque_peak``, ``torque_rms`` (the drive, :func:`vdesign.sizing.drive.size_drive`): 10 %, the drive requirement
 #:   the motor is chosen by (the motor's rms is its thermal load; 10 % is one frame size of a servo catalogue).
 #: - ``natural_frequency`` (the closed form ``w_h = sqrt(B a^2 / m (1/V_a + 1/V_b))`` on the loaded side's areas):
 #:   20 %, the closed form at mid-stroke and one modulus against the plant linearised at rest in its first state
@@ -623,7 +623,7 @@ def run_verification(result: DesignResult, study: Study) -> VerifyResult:
     Parameters
     ----------
     result : DesignResult
-        From :func:`vdesign.design.run_design`.
+        From :func:`vdesign.sizing.run_design`.
     study : Study
         The input study (controller, simulation settings).
 
@@ -690,11 +690,11 @@ def _measure_text(column: str, value: float, target: float) -> str:
 
 def verification_cases(req: Any) -> tuple[Any, ...]:
     """The operating cases the verification simulates besides the duty, as
-    :class:`vdesign.design.requirements.Case`: the duty at the lowest frequency of its envelope
-    (:data:`vdesign.design.requirements.ENVELOPE`; ``"quasi-static"``) when the load has a spring or a force over
+    :class:`vdesign.sizing.requirements.Case`: the duty at the lowest frequency of its envelope
+    (:data:`vdesign.sizing.requirements.ENVELOPE`; ``"quasi-static"``) when the load has a spring or a force over
     position (the loads for which a slower duty can need more pressure or charge), then each
     ``[[requirements.case]]``."""
-    from vdesign.design.requirements import ENVELOPE, Case
+    from vdesign.sizing.requirements import ENVELOPE, Case
 
     out: list[Any] = []
     if req.spring > 0.0 or any(p.axis == "position" for p in req.profiles):
@@ -712,7 +712,7 @@ def case_study(chosen: Study, case: Any, req: Any, sign: float = 1.0) -> Study:
     A stall case sweeps the positions it holds at slowly, at the lowest frequency of the duty's envelope or
     slower, so that its peak velocity is at most that fraction of the duty's (``req`` is the study's requirement).
     """
-    from vdesign.design.requirements import ENVELOPE
+    from vdesign.sizing.requirements import ENVELOPE
 
     frequency, amplitude = case.frequency, case.amplitude
     load = chosen.load
@@ -767,7 +767,7 @@ def _verify_run(result: DesignResult, study: Study, chosen: Study, case: Any) ->
     force_work = _load_work(req)
     swash = result.pump == "piston"
     if swash:
-        from vdesign.design.piston import PistonDesignResult
+        from vdesign.sizing.piston import PistonDesignResult
 
         assert isinstance(result, PistonDesignResult)
         energy = result.cycle_energy()
@@ -787,9 +787,9 @@ def _verify_run(result: DesignResult, study: Study, chosen: Study, case: Any) ->
         limit_pct *= req.amplitude / case.amplitude
     try:
         from vdesign.assemble import setup_from_study, smc_robustness
-        from vdesign.simulate import simulate
+        from vdesign.simulation import simulate
     except ImportError:
-        return VerifyResult("unavailable", "vdesign.simulate is not available", nan, nan, nan, nan, nan,
+        return VerifyResult("unavailable", "vdesign.simulation is not available", nan, nan, nan, nan, nan,
                             travel, nan, cycle_eff, limit_pct, req.max_pressure, swash, **named)  # fmt: skip
     try:
         setup = setup_from_study(chosen)
@@ -895,10 +895,10 @@ def _case_measures(
 def _registry(result: DesignResult) -> Any:
     """The pump's constraint registry (a function of a requirement), as the design built it."""
     if result.pump == "piston":
-        from vdesign.design.piston import piston_registry
+        from vdesign.sizing.piston import piston_registry
 
         return lambda r: piston_registry(r, result.preq)  # type: ignore[attr-defined]
-    from vdesign.design.problem import constraint_registry
+    from vdesign.sizing.problem import constraint_registry
 
     return constraint_registry
 
@@ -906,11 +906,11 @@ def _registry(result: DesignResult) -> Any:
 def _case_predictions(result: DesignResult, chosen: Study, setup: Any, sim: Any, case: Any) -> tuple[Prediction, ...]:
     """What the design predicts of a case's run beside the run's: the case's load pressure, the circuit's charge,
     the peak pressure they make, the case's peak flow and natural frequency where the case has those constraints
-    (:func:`vdesign.design.constraints.case_constraint_set`); no drive figures (the drive is sized on the duty)."""
+    (:func:`vdesign.sizing.constraints.case_constraint_set`); no drive figures (the drive is sized on the duty)."""
     if "pressure_a" not in sim.outputs or getattr(sim.params, "cylinder", None) is None:
         return ()
     from vdesign.actuator import known_charge
-    from vdesign.design.constraints import case_constraint_set
+    from vdesign.sizing.constraints import case_constraint_set
 
     req = result.requirements
     best = result.best
@@ -956,7 +956,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
     side's area (the ``net_flow`` constraint's demand over ``1 + flow_margin``); ``torque_peak`` and
     ``torque_rms`` the check's drive (NaN when the pump has none).
     """
-    from vdesign.design.check import run_check
+    from vdesign.sizing.check import run_check
 
     req = result.requirements
     best = result.best
@@ -968,7 +968,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
         return float(c.value(best.point, params, best.vane_count)) if c is not None else math.nan
 
     from vdesign.actuator import known_charge
-    from vdesign.design.constraints import UNIT_FACTOR
+    from vdesign.sizing.constraints import UNIT_FACTOR
 
     try:
         checked = run_check(chosen)
@@ -985,7 +985,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
     charge = float(given) if given is not None else float(result.charge_pressure)
     share = 0.5 if req.circuit.kind == "closed" else 1.0
     # the net_flow constraint's demand without its margin: the loaded side's a A 2 pi f
-    # (vdesign.design.constraints.pump_flow_area)
+    # (vdesign.sizing.constraints.pump_flow_area)
     net = rows.get("net_flow")
     flow = (
         net.limit / UNIT_FACTOR[net.unit]
@@ -1101,7 +1101,7 @@ def _predictions(result: DesignResult, chosen: Study, setup: Any, sim: Any) -> t
 
 def _load_work(req: Any) -> float:
     """Work the load absorbs over one duty cycle (viscous and Coulomb; inertia and spring return theirs) [J]."""
-    from vdesign.design.problem import _duty_forces
+    from vdesign.sizing.problem import _duty_forces
 
     force, vel, dt = _duty_forces(req, 32)
     return float(np.sum(force * vel) * dt)

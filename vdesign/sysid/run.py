@@ -7,13 +7,13 @@ returned :class:`IdentifyResult` gives (``model.toml``, ``fit.csv``, a plot) and
   (geometry, mass, volumes, precharge) and the initial guesses (its ``[fluid] effective_bulk_modulus``,
   ``[pump] pump_constant``, ``[load] viscous``); the log's input is the stator offset and its output the
   position, by default the columns ``vdesign simulate`` writes (``offset_mm``, ``position_mm``: in mm, a
-  ``_m`` column is taken in metres). See :mod:`vdesign.identify.pem`.
+  ``_m`` column is taken in metres). See :mod:`vdesign.sysid.pem`.
 - ``method="subspace"`` (black box, LQG paper section 3): every column but ``time_s`` is an input or an
   output; by default the first column after time is the input and the others the outputs. ``model.toml``
   holds the innovations model in the columns' own units (a ``[plant] type = "statespace"`` study reads it
-  with ``model = "model.toml"``). See :mod:`vdesign.identify.subspace`.
+  with ``model = "model.toml"``). See :mod:`vdesign.sysid.subspace`.
 
-Bad data raise :class:`~vdesign.identify.data.DataError` with one line naming the problem.
+Bad data raise :class:`~vdesign.sysid.data.DataError` with one line naming the problem.
 
 This module is the study-facing entry of the identification layer: it reads a study through
 :mod:`vdesign.assemble` (imported when a study is given).
@@ -30,10 +30,10 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from vdesign.identify.data import DataError, LogData, load_log
-from vdesign.identify.pem import PARAMETERS, PEMResult, identify_pem
-from vdesign.identify.subspace import SubspaceResult, identify_subspace
-from vdesign.identify.validation import ResidualTest, estimate_initial_state, fit_percent, residual_test
+from vdesign.sysid.data import DataError, LogData, load_log
+from vdesign.sysid.pem import PARAMETERS, PEMResult, identify_pem
+from vdesign.sysid.subspace import SubspaceResult, identify_subspace
+from vdesign.sysid.validation import ResidualTest, estimate_initial_state, fit_percent, residual_test
 
 __all__ = ["IdentifyResult", "run_identify", "model_toml_text", "PEM_COLUMNS"]
 
@@ -365,7 +365,7 @@ def run_identify(
         pem only (required there): the rig and the initial guesses.
     order : int, str or "auto"
         subspace only: model order, or ``"auto"`` (information criterion of the validation innovations, see
-        :func:`~vdesign.identify.subspace.identify_subspace`).
+        :func:`~vdesign.sysid.subspace.identify_subspace`).
     inputs, outputs : sequence of str, optional
         Log columns. pem: one each, default ``offset_mm`` and ``position_mm``. subspace: default the first
         column after time is the input and the rest are outputs; naming one side makes the other the rest.
@@ -374,7 +374,7 @@ def run_identify(
     max_order : int
         subspace: largest order scored (raised to ``order`` when that is larger).
     parameters : sequence of str, optional
-        pem: names of :data:`vdesign.identify.pem.PARAMETERS` to fit (bulk modulus, pump constant and
+        pem: names of :data:`vdesign.sysid.pem.PARAMETERS` to fit (bulk modulus, pump constant and
         damping by default).
     integrating : bool
         subspace: the plant integrates, so orders with poles on or outside the unit circle stay candidates of

@@ -23,7 +23,7 @@ same with vdesign's own plant:
   ``cov = s^2 (J^T J)^-1`` with ``s^2 = SSR / (N - p)``, ``log theta +- 1.96 sqrt(diag cov)`` (so the
   interval is asymmetric in theta). For output-error residuals that are not white (model error, coloured
   noise) these intervals are optimistic;
-- validation: FIT [%] (:func:`vdesign.identify.validation.fit_percent`) of the simulated output on the
+- validation: FIT [%] (:func:`vdesign.sysid.validation.fit_percent`) of the simulated output on the
   validation segment.
 
 Parameters that can be fitted (names of :data:`PARAMETERS`): ``bulk_modulus`` ([fluid]
@@ -43,9 +43,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vdesign.hydraulics.stator import Stator
-from vdesign.identify.data import DataError, check_io_arrays
-from vdesign.identify.validation import fit_percent
 from vdesign.plants.pump_cylinder import PUMP_CYLINDER, PumpCylinderParams
+from vdesign.sysid.data import DataError, check_io_arrays
+from vdesign.sysid.validation import fit_percent
 
 __all__ = ["PEMParameter", "PARAMETERS", "PEMResult", "identify_pem", "THESIS_ESTIMATION", "THESIS_VALIDATION"]
 

@@ -1,7 +1,7 @@
 """Robust sizing: a pump whose constraints hold over the study's ``[uncertainty]``, not only at nominal values.
 
 ``[design] robust = "corners"`` or ``"yield"`` sizes the pump with the same NLP as ``vdesign design``
-(:func:`vdesign.design.solve.run_design`), each constraint tightened by a normalised *back-off* ``b_c``
+(:func:`vdesign.sizing.solve.run_design`), each constraint tightened by a normalised *back-off* ``b_c``
 (solved to ``g_c/limit - 1 <= -b_c``), the back-offs found by iteration from the uncertain inputs:
 
 ``corners`` (worst-case tolerance design)
@@ -57,10 +57,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdesign.design.check import CHECK_TOLERANCE
-from vdesign.design.problem import VARIABLES, Constraint, DesignPoint, Params, constraint_registry
-from vdesign.design.requirements import requirements_from_study
-from vdesign.design.solve import DesignResult, InfeasibleRequirement, run_design
+from vdesign.sizing.check import CHECK_TOLERANCE
+from vdesign.sizing.problem import VARIABLES, Constraint, DesignPoint, Params, constraint_registry
+from vdesign.sizing.requirements import requirements_from_study
+from vdesign.sizing.solve import DesignResult, InfeasibleRequirement, run_design
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -201,8 +201,8 @@ class ScenarioBuilder:
 
     def required_charge(self, row: Any, point: DesignPoint) -> float:
         """The least charge pressure the duty of ``row`` needs at ``point`` plus the row's geometry deviation [Pa]
-        (:func:`vdesign.design.problem.required_charge`, the rule of the ``charge_pressure`` constraint)."""
-        from vdesign.design.problem import required_charge
+        (:func:`vdesign.sizing.problem.required_charge`, the rule of the ``charge_pressure`` constraint)."""
+        from vdesign.sizing.problem import required_charge
 
         scenario = self(row)
         key = tuple(scenario.row[j] for j in self.other)
@@ -657,7 +657,7 @@ def _fixed_inputs(study: Study, first: RobustDesign) -> tuple[dict[str, Any], st
     the pump). The robust design is then solved again on the study with both, so its samples are the ones
     ``vdesign robust`` of its ``design_best.toml`` evaluates.
     """
-    from vdesign.design.requirements import requirements_from_study
+    from vdesign.sizing.requirements import requirements_from_study
     from vdesign.uncertainty import parse, sample
 
     changes: dict[str, Any] = {}
@@ -676,7 +676,7 @@ def _fixed_inputs(study: Study, first: RobustDesign) -> tuple[dict[str, Any], st
             method = spec.method if spec.method in ("mc", "lhs") else "lhs"
             rows = sample(spec, int(samples or 0), method, spec.seed if spec.seed is not None else 0)
         need = max(build.required_charge(row, point) for row in np.atleast_2d(rows))
-        charge = math.ceil(need / 1e3) * 1e3  # as vdesign.design.verify.best_study writes the charge
+        charge = math.ceil(need / 1e3) * 1e3  # as vdesign.sizing.verify.best_study writes the charge
         changes["circuit.charge_pressure"] = f"{charge:.9g} Pa"
         if req.circuit.kind == "closed":
             changes["cylinder.precharge"] = f"{charge:.9g} Pa"
@@ -689,7 +689,7 @@ def _fixed_inputs(study: Study, first: RobustDesign) -> tuple[dict[str, Any], st
 
 def _run_robust_design(study: Study) -> RobustDesign:
     """:func:`run_robust_design` on ``study`` as it is (no input fixed)."""
-    from vdesign.design.requirements import design_pump
+    from vdesign.sizing.requirements import design_pump
     from vdesign.study import StudyError
     from vdesign.uncertainty import parse, sample
 

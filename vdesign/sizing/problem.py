@@ -8,7 +8,7 @@ named :class:`Constraint` whose physical value and limit come from the pump and 
 ``g/limit - 1 <= 0`` (or ``1 - g/limit <= 0``). The optimizer, the numpy re-check and ``vdesign check`` all
 evaluate the same registry, on CasADi symbols or on floats.
 
-The vane count ``N`` is a parameter of the NLP, not part of its structure: :mod:`vdesign.design.solve` builds
+The vane count ``N`` is a parameter of the NLP, not part of its structure: :mod:`vdesign.sizing.solve` builds
 one solver per problem structure and re-solves it for every count and every sweep point. Every constraint's
 ``expr_fn(point, params, N)`` must therefore accept ``N`` as a CasADi symbol as well as an ``int``: write it with
 operations smooth in ``N`` (``N * W``, ``2 pi / N``; the displacement, leakage, drag and mass formulas already
@@ -26,7 +26,7 @@ input energy over one duty cycle.
 Examples
 --------
 >>> from vdesign.study import parse_study
->>> from vdesign.design.requirements import requirements_from_study
+>>> from vdesign.sizing.requirements import requirements_from_study
 >>> rig = {"fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
 ...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"}, "pump": {"speed": "1750 rpm"},
 ...        "stator": {"bandwidth": "7 Hz"}}  # the thesis rig: Table I speed, Table II load, chapter II
@@ -46,21 +46,6 @@ from typing import Any
 
 import numpy as np
 
-from vdesign.design.constraints import (
-    UNIT_FACTOR,
-    Constraint,
-    Expr,
-    PumpTerms,
-    case_constraints,
-    charge_at,
-    circuit_constraints,
-    peak_load_force,
-    required_charge_at,
-    shared_constraints,
-    side_volumes,
-    stator_gain,
-)
-from vdesign.design.requirements import PARAMETERS, Requirements
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 from vdesign.pumps.losses import (
     Clearances,
@@ -77,6 +62,21 @@ from vdesign.pumps.vane import (
     tip_speed,
     vane_extension,
 )
+from vdesign.sizing.constraints import (
+    UNIT_FACTOR,
+    Constraint,
+    Expr,
+    PumpTerms,
+    case_constraints,
+    charge_at,
+    circuit_constraints,
+    peak_load_force,
+    required_charge_at,
+    shared_constraints,
+    side_volumes,
+    stator_gain,
+)
+from vdesign.sizing.requirements import PARAMETERS, Requirements
 from vdesign.symbolic import math_for
 
 TWO_PI = 2.0 * np.pi
@@ -152,7 +152,7 @@ _PARAMETER_NAMES = tuple(name for name, _, _ in PARAMETERS)
 
 @dataclass(frozen=True)
 class Params:
-    """The requirement values the problem keeps symbolic (see :data:`vdesign.design.requirements.PARAMETERS`).
+    """The requirement values the problem keeps symbolic (see :data:`vdesign.sizing.requirements.PARAMETERS`).
 
     ``ripple`` is the per-count piece of a symbolic vane count: the lead angles and weights of
     :func:`ripple_grid` (numbers or CasADi parameters); None when ``N`` is an ``int``.
@@ -528,7 +528,7 @@ def duty_shaft_power(
 
 # ------------------------------------------------------------------------------------------------- the registry
 def vane_terms(req: Requirements) -> PumpTerms:
-    """What the shared constraints of :mod:`vdesign.design.constraints` need from the vane pump.
+    """What the shared constraints of :mod:`vdesign.sizing.constraints` need from the vane pump.
 
     Ideal flow :func:`vdesign.pumps.vane.flow` at the stator offset (thesis eq 2-7), full control ``x_max``,
     the laminar gap leakage of :func:`vdesign.pumps.losses.leakage_paths` and the chamber annulus
@@ -564,7 +564,7 @@ def vane_terms(req: Requirements) -> PumpTerms:
 def chamber_volumes(req: Requirements, d: DesignPoint) -> tuple[Any, Any]:
     """Fluid volume of sides A and B at mid-stroke: dead volume, half the swept volume, port, half the pump [m^3].
 
-    :func:`vdesign.design.constraints.side_volumes` with the vane pump's annulus :func:`pump_internal_volume`;
+    :func:`vdesign.sizing.constraints.side_volumes` with the vane pump's annulus :func:`pump_internal_volume`;
     the design's natural frequency, its charge pressure and the verification's cylinder all use it.
     """
     return side_volumes(req, d.bore, pump_internal_volume(d.R, d.r, d.L))
@@ -577,7 +577,7 @@ def chamber_volume(req: Requirements, d: DesignPoint) -> Any:
 
 
 def required_charge(req: Requirements, d: DesignPoint, p: Params) -> Any:
-    """Least charge pressure of the circuit for the duty [Pa] (:func:`vdesign.design.constraints.required_charge_at`
+    """Least charge pressure of the circuit for the duty [Pa] (:func:`vdesign.sizing.constraints.required_charge_at`
     with the vane pump's chambers)."""
     return required_charge_at(req, d.bore, chamber_volume(req, d), p)
 
@@ -599,11 +599,11 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
     -------
     tuple of Constraint
         ``net_flow``, ``stator_flow``, ``load_pressure``, ``volumetric_efficiency`` (shared,
-        :func:`vdesign.design.constraints.shared_constraints`), ``rotor_gap``, ``vane_fit``, ``vane_guide``, ``hub``,
+        :func:`vdesign.sizing.constraints.shared_constraints`), ``rotor_gap``, ``vane_fit``, ``vane_guide``, ``hub``,
         ``vane_stress``, ``ring_stress``, ``stator_force`` (the vane pump's own), ``stator_bandwidth``,
         ``natural_frequency`` (shared), ``tip_speed``, ``ripple`` (own), ``charge_pressure`` (when the study gives
         the charge; else it is the design output :func:`required_charge`) and ``net_flow_retract`` (single rod;
-        :func:`vdesign.design.constraints.circuit_constraints`), ``input_energy`` (with ``max_input_energy``) and
+        :func:`vdesign.sizing.constraints.circuit_constraints`), ``input_energy`` (with ``max_input_energy``) and
         the motor catalogue's (``[design] motor = "catalogue"``).
     """
     c = req.construction
@@ -714,7 +714,7 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
     )
     drive: tuple[Constraint, ...] = ()
     if req.motors:  # [design] motor = "catalogue": some motor of the catalogue carries the shaft torque
-        from vdesign.drive import catalogue_constraints
+        from vdesign.sizing.drive import catalogue_constraints
 
         drive = catalogue_constraints(req, req.motors)
     return base + circuit + energy + drive + case_constraints(req, constraint_registry)

@@ -1,6 +1,6 @@
 """Check a study's ``[pump]`` geometry against its ``[requirements]``, with the optimizer's own constraints.
 
-Every row is one :class:`vdesign.design.problem.Constraint` of the registry, evaluated on floats (the numpy
+Every row is one :class:`vdesign.sizing.problem.Constraint` of the registry, evaluated on floats (the numpy
 path of the same functions the optimizer differentiates): value, limit, unit, margin and whether it holds.
 
 Examples
@@ -25,13 +25,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from vdesign.design.problem import Constraint, DesignPoint, Params, constraint_registry
-from vdesign.design.requirements import Requirements, requirements_from_study
+from vdesign.sizing.problem import Constraint, DesignPoint, Params, constraint_registry
+from vdesign.sizing.requirements import Requirements, requirements_from_study
 
 if TYPE_CHECKING:
     import pandas as pd
 
-    from vdesign.drive import DriveResult
+    from vdesign.sizing.drive import DriveResult
     from vdesign.study import Study
 
 __all__ = ["CheckRow", "CheckResult", "constraint_table", "run_check", "point_from_study"]
@@ -66,7 +66,7 @@ class CheckResult:
     vane_count : int
         The vane count, or the piston count of a piston pump [-].
     point : DesignPoint or PistonPoint
-        The geometry [m] (:class:`vdesign.design.piston.PistonPoint` for a piston pump).
+        The geometry [m] (:class:`vdesign.sizing.piston.PistonPoint` for a piston pump).
     requirements : Requirements or None
         The requirement checked against.
     drive : DriveResult or None
@@ -173,7 +173,7 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     study : Study
         With ``[pump] type = "vane"``; ``[requirements]`` may be absent (defaults and fall-backs apply).
     motors : path, optional
-        A motor catalogue CSV (:func:`vdesign.drive.load_motors`); when None, ``[design] motors`` of a study with
+        A motor catalogue CSV (:func:`vdesign.sizing.drive.load_motors`); when None, ``[design] motors`` of a study with
         ``[design] motor = "catalogue"``, else the bundled catalogue. The smallest motor
         that carries the pump is checked (``motor_thermal``, ``motor_peak``, ``motor_speed``); when none does,
         the largest, which fails.
@@ -184,21 +184,21 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
         A row per constraint (``to_frame()`` gives ``constraint, value, limit, unit, sense, margin_pct, ok``).
 
     A ``[pump] type = "piston"`` study is checked against the piston pump's registry
-    (:func:`vdesign.design.piston.piston_registry`, with the study's ``leakage_coefficient``) and its drive
-    (:func:`vdesign.design.piston.piston_drive`, the same motor checks). A vane study's ``[pump] pump_constant``
+    (:func:`vdesign.sizing.piston.piston_registry`, with the study's ``leakage_coefficient``) and its drive
+    (:func:`vdesign.sizing.piston.piston_drive`, the same motor checks). A vane study's ``[pump] pump_constant``
     and ``leakage_coefficient`` replace the geometry's model values, as in the plant.
 
     Raises
     ------
     vdesign.study.StudyError
-        For a geometry that cannot exist (:func:`vdesign.pump_report.vane_geometry`, as ``vdesign pump``).
+        For a geometry that cannot exist (:func:`vdesign.pumpsheet.vane_geometry`, as ``vdesign pump``).
     """
     from vdesign.actuator import vane_geometry
 
     if study.pump.type == "piston":
         return _run_piston_check(study, motors)
     vane_geometry(study)  # the geometry check every command shares: what `pump` refuses, `check` refuses
-    from vdesign.drive import load_motors, motor_rows, size_drive
+    from vdesign.sizing.drive import load_motors, motor_rows, size_drive
 
     req = _with_pump_numbers(study, requirements_from_study(study))
     point = point_from_study(study, req)
@@ -240,14 +240,14 @@ def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
     from dataclasses import replace
 
     from vdesign.actuator import build_pump
-    from vdesign.design.piston import (
+    from vdesign.sizing.drive import load_motors, motor_rows
+    from vdesign.sizing.piston import (
         piston_drive,
         piston_point_from_study,
         piston_registry,
         piston_requirements,
         piston_shaft,
     )
-    from vdesign.drive import load_motors, motor_rows
 
     pump = build_pump(study)  # the geometry check `vdesign pump` makes: a count below 1, an angle beyond 90 deg
     leakage = float(pump.leakage_coefficient())

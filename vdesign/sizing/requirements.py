@@ -20,8 +20,8 @@ The duty's envelope: a sine duty's load pressure and the circuit's charge hold a
 (at its amplitude) as well as at it, so a spring the duty's inertia partly cancels cannot cavitate the circuit when
 the actuator runs slower. ``[[requirements.case]]`` states operating cases besides the duty (:class:`Case`:
 ``sine``, ``stall``, ``no-load-velocity``, ``bandwidth``); each adds the duty's constraints at its own operating
-point, named ``<constraint>[<case>]`` (:func:`vdesign.design.constraints.case_constraints`), and the charge is the
-largest any point needs (:func:`vdesign.design.constraints.required_charge_at`).
+point, named ``<constraint>[<case>]`` (:func:`vdesign.sizing.constraints.case_constraints`), and the charge is the
+largest any point needs (:func:`vdesign.sizing.constraints.required_charge_at`).
 
 Examples
 --------
@@ -282,7 +282,7 @@ class Requirements:
     single_rod: bool = False
     circuit: CircuitSpec = field(default_factory=CircuitSpec)
     vapour_pressure: float = 2339.0
-    motors: tuple[Any, ...] = ()  # [design] motor = "catalogue": the vdesign.drive.Motor rows some motor must fit
+    motors: tuple[Any, ...] = ()  # [design] motor = "catalogue": vdesign.sizing.drive.Motor rows some motor must fit
     profile_pressure_peak: float = 0.0
     profile_pressure_rms: float = 0.0
     profile_push: float = math.nan
@@ -424,7 +424,7 @@ class Case:
     spring, constant force and profiles (mass and friction stay), a sine of amplitude a quarter of the stroke at ``v
     / (2 pi a)``, whose peak flow is ``A v``; ``dynamic-stiffness`` the disturbance force either way
     (``hold_force``) at its frequency on a held position, and the fluid columns' stiffness (with the load's spring)
-    at least ``stiffness`` (:func:`vdesign.design.constraints.case_constraint_set`); ``bandwidth`` its small
+    at least ``stiffness`` (:func:`vdesign.sizing.constraints.case_constraint_set`); ``bandwidth`` its small
     amplitude at the bandwidth frequency, the stator at least as fast and the natural frequency the ratio above it.
     ``checks`` are the constraints it adds (:data:`CASE_CHECKS`).
     """
@@ -806,7 +806,7 @@ def duty_side_forces(load: Any, t: Any, amplitude: float, offset: float, frequen
 
     ``F(t)`` is :func:`vdesign.hydraulics.load.actuator_force` without its Coulomb term (positive: side A holds it);
     push ``= max(max_t F, 0) + F_c``, pull ``= max(max_t -F, 0) + F_c``. Coulomb friction ``F_c`` is added at its
-    full value on both sides, as the sine's closed form :func:`vdesign.design.constraints.side_load_forces` does (it
+    full value on both sides, as the sine's closed form :func:`vdesign.sizing.constraints.side_load_forces` does (it
     may act either way at a reversal), so with no profile force the push and the pull are that closed form (to the
     sampling of ``t``).
 
@@ -951,7 +951,7 @@ def _catalogue(study: Study) -> tuple[Any, ...]:
         return ()
     from pathlib import Path
 
-    from vdesign.drive import load_motors
+    from vdesign.sizing.drive import load_motors
 
     if design.motors is None:
         return load_motors()

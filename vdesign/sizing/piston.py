@@ -8,7 +8,7 @@ gives bounds). The flow is ehss eq 16 (``Q = omega N A R tan(a) / pi``), the lea
 (:func:`vdesign.pumps.piston_block.piston_leakage_coefficient`).
 
 The registry (:func:`piston_registry`) takes the constraints every pump shares from
-:mod:`vdesign.design.constraints` (net flow at ``a_max`` and at the swing the displacement actuator gives at the
+:mod:`vdesign.sizing.constraints` (net flow at ``a_max`` and at the swing the displacement actuator gives at the
 duty frequency, load pressure within ``p_max``, volumetric efficiency, actuator bandwidth, natural frequency,
 the circuit's charge and the single rod's retracting flow) and adds the piston pump's own: ``swash_angle``
 (``a_max`` within ``[requirements] swash_angle_limit``), ``piston_speed`` (mean piston speed), ``ligament``
@@ -22,7 +22,7 @@ of the piston force) and the limits of a catalogue series: ``speed_size`` (``ome
 number whose limit ``n_max V^(1/3) = const`` a catalogue series follows), ``slipper_speed`` (``omega R / cos a``),
 ``slipper_pv`` (contact pressure times sliding speed), ``slipper_lift_off`` (piston and slipper inertia at the
 dead centre against the charge's hold-down and the retainer) and ``side_pressure`` (the piston's bearing pressure
-on its bore mouth). With ``[design] motor = "catalogue"`` the motor constraints of :mod:`vdesign.drive` take the
+on its bore mouth). With ``[design] motor = "catalogue"`` the motor constraints of :mod:`vdesign.sizing.drive` take the
 piston pump's shaft torque (:func:`piston_shaft`).
 Its mass model is :func:`vdesign.pumps.piston_block.piston_pump_body` (block, pistons, slippers, plates,
 shaft and aluminium case, the port cover thickened with the pressure, times the catalogue factor of
@@ -71,28 +71,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdesign.design.constraints import (
-    Constraint,
-    PumpTerms,
-    case_constraints,
-    charge_at,
-    circuit_constraints,
-    shared_constraints,
-    side_volumes,
-)
-from vdesign.design.problem import Objective, Params, _duty_forces
-from vdesign.design.requirements import PARAMETERS, Requirements, requirements_from_study
-from vdesign.design.solve import (
-    BACKOFF,
-    BINDING_TOL,
-    IPOPT_OPTIONS,
-    DesignResult,
-    DesignRow,
-    InfeasibleRequirement,
-    Sensitivity,
-    evaluate_point,
-    outcome_columns,
-)
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 from vdesign.pumps.piston import piston_flow
 from vdesign.pumps.piston_block import (
@@ -114,6 +92,28 @@ from vdesign.pumps.piston_block import (
     slipper_radius,
     slipper_sliding_speed,
     speed_size,
+)
+from vdesign.sizing.constraints import (
+    Constraint,
+    PumpTerms,
+    case_constraints,
+    charge_at,
+    circuit_constraints,
+    shared_constraints,
+    side_volumes,
+)
+from vdesign.sizing.problem import Objective, Params, _duty_forces
+from vdesign.sizing.requirements import PARAMETERS, Requirements, requirements_from_study
+from vdesign.sizing.solve import (
+    BACKOFF,
+    BINDING_TOL,
+    IPOPT_OPTIONS,
+    DesignResult,
+    DesignRow,
+    InfeasibleRequirement,
+    Sensitivity,
+    evaluate_point,
+    outcome_columns,
 )
 
 if TYPE_CHECKING:
@@ -473,7 +473,7 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
         )
     drive: tuple[Constraint, ...] = ()
     if req.motors:
-        from vdesign.drive import catalogue_constraints
+        from vdesign.sizing.drive import catalogue_constraints
 
         drive = catalogue_constraints(req, req.motors, piston_shaft(req, pq))
     cases = case_constraints(req, lambda r: piston_registry(r, pq, leakage))
@@ -496,7 +496,7 @@ def piston_shaft_power(
     ``F_k`` (:func:`vdesign.actuator.pressure_difference`: ``F_k / A`` for equal areas, the charge ``u`` on the
     unequal areas of a single rod): the ideal flow of the loaded chamber plus ``C_tp p`` against ``p`` (ehss eqs 16,
     18) plus the loss torque
-    :func:`piston_losses` (drag, seal, friction ``~ |p|``), as :func:`vdesign.design.problem.duty_shaft_power`
+    :func:`piston_losses` (drag, seal, friction ``~ |p|``), as :func:`vdesign.sizing.problem.duty_shaft_power`
     for the vane pump. Entries are numbers or CasADi expressions.
     """
     from vdesign.actuator import pressure_difference
@@ -540,8 +540,8 @@ def piston_limit_torque(d: PistonPoint, params: Any, N: Any, req: Requirements, 
 
 def piston_shaft(req: Requirements, pq: PistonRequirements) -> tuple[Any, Any, Any]:
     """The piston pump's ``(rms torque, torque at p_max, speed)`` over the duty as functions of
-    ``(point, params, N)`` for :func:`vdesign.drive.motor_constraints` [N m, N m, rad/s]."""
-    from vdesign.drive import DUTY_SAMPLES
+    ``(point, params, N)`` for :func:`vdesign.sizing.drive.motor_constraints` [N m, N m, rad/s]."""
+    from vdesign.sizing.drive import DUTY_SAMPLES
 
     def rms(d: PistonPoint, p: Any, N: Any) -> Any:
         powers, _ = piston_shaft_power(d, p, N, req, pq, DUTY_SAMPLES)
@@ -557,8 +557,8 @@ def piston_shaft(req: Requirements, pq: PistonRequirements) -> tuple[Any, Any, A
 
 
 def piston_drive(d: PistonPoint, N: int, req: Requirements, pq: PistonRequirements, motors: Any) -> Any:
-    """The :class:`vdesign.drive.DriveResult` of the point: shaft torque over the duty, at ``p_max``, the motor."""
-    from vdesign.drive import DUTY_SAMPLES, drive_from_torques
+    """The :class:`vdesign.sizing.drive.DriveResult` of the point: shaft torque over the duty, at ``p_max``, motor."""
+    from vdesign.sizing.drive import DUTY_SAMPLES, drive_from_torques
 
     params = Params.of(req)
     powers, _ = piston_shaft_power(d, params, N, req, pq, DUTY_SAMPLES)
@@ -603,7 +603,7 @@ def piston_objective(name: str, req: Requirements, pq: PistonRequirements) -> Ob
 class PistonDesignResult(DesignResult):
     """A row per piston count (``DesignRow.vane_count`` holds the piston count), the best one, and timings.
 
-    ``piston`` holds the piston pump's own requirement; the rest is :class:`vdesign.design.solve.DesignResult`.
+    ``piston`` holds the piston pump's own requirement; the rest is :class:`vdesign.sizing.solve.DesignResult`.
     """
 
     piston: PistonRequirements | None = None
@@ -686,7 +686,7 @@ class PistonDesignResult(DesignResult):
 
     def constraint_frame(self) -> pd.DataFrame:
         """The best row's constraints (``check.csv``'s columns)."""
-        from vdesign.design.check import constraint_table
+        from vdesign.sizing.check import constraint_table
 
         assert self.best.point is not None
         return constraint_table(
@@ -1032,7 +1032,7 @@ def _infeasible(nlp: _NLP, params: Params, p0: np.ndarray, lo: np.ndarray, hi: n
 
 def piston_result(study: Study, row: DesignRow, objective: str) -> PistonDesignResult:
     """A one-row :class:`PistonDesignResult` of the study's own piston pump (``row`` holds its point), for the
-    closed-loop verification of a given pump (:func:`vdesign.design.verify.run_verification`)."""
+    closed-loop verification of a given pump (:func:`vdesign.sizing.verify.run_verification`)."""
     req = requirements_from_study(study)
     pq = piston_requirements(study)
     return PistonDesignResult((row,), row, piston_objective(objective, req, pq), req, piston_registry(req, pq), (),

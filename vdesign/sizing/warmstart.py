@@ -1,6 +1,6 @@
 """Convex warm start: a geometric program (cvxpy, ``gp=True``) that approximates the sizing problem.
 
-The NLP of :mod:`vdesign.design.problem` is not convex, but its terms are close to monomials and
+The NLP of :mod:`vdesign.sizing.problem` is not convex, but its terms are close to monomials and
 posynomials in the positive variables ``R, r, W, L, x_max, D``; the GP is convex in their logarithms, so it
 has one optimum, found without a starting point. It seeds IPOPT. Every number in it is a ``cvxpy.Parameter``
 (one coefficient per posynomial term), so it is a parametrised (DPP) problem compiled once per structure and
@@ -26,7 +26,7 @@ Approximations (the NLP corrects them all):
 Examples
 --------
 >>> from vdesign.study import parse_study
->>> from vdesign.design.requirements import requirements_from_study
+>>> from vdesign.sizing.requirements import requirements_from_study
 >>> rig = {"fluid": {"preset": "water"}, "cylinder": {"bore": "19.05 mm", "stroke": "101.6 mm"},
 ...        "load": {"mass": "10 kg", "viscous": "400 N*s/m"}, "pump": {"speed": "1750 rpm"},
 ...        "stator": {"bandwidth": "7 Hz"}}  # the thesis rig: Table I speed, Table II load, chapter II
@@ -52,8 +52,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdesign.design.problem import _duty_forces
-from vdesign.design.requirements import Requirements
+from vdesign.sizing.problem import _duty_forces
+from vdesign.sizing.requirements import Requirements
 
 if TYPE_CHECKING:
     from vdesign.study import DesignSection

@@ -12,9 +12,9 @@ An infeasible requirement raises :class:`InfeasibleRequirement` (a ``ValueError`
 constraint.
 """
 
-from vdesign.design.check import CheckResult, run_check
-from vdesign.design.solve import DesignResult, InfeasibleRequirement, run_design
-from vdesign.design.verify import VerifyResult, run_verification, write_best_study
+from vdesign.sizing.check import CheckResult, run_check
+from vdesign.sizing.solve import DesignResult, InfeasibleRequirement, run_design
+from vdesign.sizing.verify import VerifyResult, run_verification, write_best_study
 
 __all__ = [
     "run_design",

@@ -3,7 +3,7 @@
 ``vdesign robust STUDY`` samples the study's uncertain inputs (:mod:`vdesign.uncertainty`), evaluates
 ``vdesign check`` of every sampled pump (and with ``verify`` its closed-loop verification on the duty) on the
 sweep executors, with the sweep's journal and resume in a journal of its own, ``robust_journal.jsonl``
-(:func:`vdesign.design.sweep.run_sweep`: each sample is a sweep point whose key hashes the study, the sample's
+(:func:`vdesign.batch.sweep.run_sweep`: each sample is a sweep point whose key hashes the study, the sample's
 values and its number; its journal key adds the evaluator, ``check`` or ``check-verify``, and the files the study
 reads), and reduces the rows to
 
@@ -49,10 +49,10 @@ from vdesign.study import StudyError
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-    from vdesign.design.check import CheckResult
-    from vdesign.design.sweep import Point
-    from vdesign.design.verify import VerifyResult
-    from vdesign.executors import Executor
+    from vdesign.batch.executors import Executor
+    from vdesign.batch.sweep import Point
+    from vdesign.sizing.check import CheckResult
+    from vdesign.sizing.verify import VerifyResult
     from vdesign.study import Study
     from vdesign.uncertainty import UncertaintySpec
 
@@ -96,25 +96,25 @@ RBD_MIN_SAMPLES = 2 * RBD_HARMONICS + 2
 RBD_MIN_CONFIDENCE_SAMPLES = 2 * RBD_MIN_SAMPLES
 #: The journal of a robust run in its output folder (not the sweep's: a folder may hold both runs).
 JOURNAL = "robust_journal.jsonl"
-#: The drive columns a sample row carries (vdesign.drive: what the pump asks of its motor).
+#: The drive columns a sample row carries (vdesign.sizing.drive: what the pump asks of its motor).
 DRIVE_COLUMNS = ("peak_torque_Nm", "rms_torque_Nm", "mean_shaft_power_W")
 
 
 # ---------------------------------------------------------------------------------------------- one sample
 def verify_study(study: Study, check: CheckResult | None = None) -> VerifyResult:
     """Closed-loop verification of the study's own pump on its requirement's duty (as ``vdesign design`` verifies
-    its best design: :func:`vdesign.design.verify.run_verification`).
+    its best design: :func:`vdesign.sizing.verify.run_verification`).
 
     Parameters
     ----------
     study : Study
         With a vane or piston ``[pump]`` and ``[requirements]``.
     check : CheckResult, optional
-        :func:`vdesign.design.check.run_check` of ``study`` (computed when not given).
+        :func:`vdesign.sizing.check.run_check` of ``study`` (computed when not given).
     """
-    from vdesign.design import run_check, run_verification
-    from vdesign.design.problem import constraint_registry, objective_for
-    from vdesign.design.solve import DesignResult, DesignRow
+    from vdesign.sizing import run_check, run_verification
+    from vdesign.sizing.problem import constraint_registry, objective_for
+    from vdesign.sizing.solve import DesignResult, DesignRow
     from vdesign.study import DesignSection
 
     check = run_check(study) if check is None else check
@@ -123,7 +123,7 @@ def verify_study(study: Study, check: CheckResult | None = None) -> VerifyResult
     row = DesignRow(check.vane_count, check.point, math.nan, "given", "", True, "study", 0, 0.0)
     design = study.design if study.design is not None else DesignSection()
     if study.pump.type == "piston":
-        from vdesign.design.piston import piston_result
+        from vdesign.sizing.piston import piston_result
 
         return run_verification(piston_result(study, row, design.objective), study)
     result = DesignResult((row,), row, objective_for(design.objective, req), req, constraint_registry(req), (), 0, 0)
@@ -134,8 +134,8 @@ def evaluate_sample(study: Study, verify: bool = False) -> dict[str, Any]:
     """The ``robust.csv`` outputs of one sampled study: ``pass_all``, ``pass_<c>`` and ``margin_<c>_pct`` per
     constraint of ``vdesign check``, the drive's torques and power, and with ``verify`` the ``verify_*`` columns
     of the closed-loop verification (whose pass is part of ``pass_all``)."""
-    from vdesign.design import run_check
-    from vdesign.pump_report import build_pump, vane_geometry
+    from vdesign.pumpsheet import build_pump, vane_geometry
+    from vdesign.sizing import run_check
 
     try:  # a sampled pump whose parts cannot be assembled fails, it is no error of the run
         if study.pump.type == "vane":
@@ -215,7 +215,7 @@ class RobustPlan:
 
     @property
     def evaluator(self) -> str:
-        """The sweep evaluator of a sample (:data:`vdesign.design.sweep.EVALUATORS`)."""
+        """The sweep evaluator of a sample (:data:`vdesign.batch.sweep.EVALUATORS`)."""
         return "check-verify" if self.verify else "check"
 
 
@@ -228,8 +228,8 @@ def plan_robust(
     sample runs, so a study that cannot be checked stops with its own one-line error.
     """
     from vdesign import uncertainty
-    from vdesign.design.sweep import Point, _point_key
-    from vdesign.pump_report import build_pump, vane_geometry
+    from vdesign.batch.sweep import Point, _point_key
+    from vdesign.pumpsheet import build_pump, vane_geometry
 
     spec = uncertainty.parse(study)
     if study.pump.type == "vane":  # the nominal pump must exist (its own one-line error otherwise)
@@ -283,7 +283,7 @@ def _inert_inputs(study: Study, spec: UncertaintySpec) -> tuple[str, ...]:
     their nominal): a key the requirement overrides (``[requirements] tip_clearance`` over ``[pump]``'s) or one
     only the closed-loop verification reads. Said, not refused: with ``--verify`` such a key may matter."""
     from vdesign import uncertainty
-    from vdesign.design import run_check
+    from vdesign.sizing import run_check
 
     def margins(changes: dict[str, float]) -> list[float] | None:
         try:
@@ -309,8 +309,8 @@ def run_robust(
     on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
 ) -> RobustResult:
     """Evaluate every sample ``--resume`` cannot take from the journal of ``folder`` (:data:`JOURNAL`; the sweep's
-    journal rules and executors, :func:`vdesign.design.sweep.run_sweep`)."""
-    from vdesign.design.sweep import run_sweep
+    journal rules and executors, :func:`vdesign.batch.sweep.run_sweep`)."""
+    from vdesign.batch.sweep import run_sweep
 
     sweep = run_sweep(plan.base, plan.name, plan.points, executor, folder, plan.evaluator, resume, on_rows=on_rows,
                       source=plan.source, journal_name=JOURNAL)  # fmt: skip
@@ -321,7 +321,7 @@ def finished_samples(plan: RobustPlan, folder: str | Path, resume: bool) -> int:
     """How many samples ``--resume`` takes from the journal in ``folder`` (0 without it)."""
     if not resume:
         return 0
-    from vdesign.design.sweep import journal_keys, reusable_rows
+    from vdesign.batch.sweep import journal_keys, reusable_rows
 
     keys = journal_keys(plan.points, plan.base, plan.evaluator, plan.source)
     return len(reusable_rows(plan.points, Path(folder) / JOURNAL, keys))
@@ -373,7 +373,7 @@ class RobustResult:
         return self._frame.copy()
 
     def _build_frame(self) -> pd.DataFrame:
-        from vdesign.design.sweep import SweepResult
+        from vdesign.batch.sweep import SweepResult
 
         frame = SweepResult(self.rows, self.plan.spec.paths).to_frame()
         frame = frame.drop(columns=["key"]).rename(columns={"point": "sample"})
@@ -388,7 +388,7 @@ class RobustResult:
 
     def column(self, path: str) -> str:
         """The ``robust.csv`` column of input ``path`` (``pump.tip_clearance`` -> ``pump.tip_clearance_mm``)."""
-        from vdesign.design.sweep import input_columns
+        from vdesign.batch.sweep import input_columns
 
         return input_columns({path: [0.0]})[path][0]
 
@@ -402,7 +402,7 @@ class RobustResult:
         ``passed``, ``errors``, ``yield_pct`` and its ``ci_low_pct``, ``ci_high_pct`` (95 % Clopper-Pearson).
 
         ``geometry`` is whether the sampled parts can be assembled at all (the rules of
-        :func:`vdesign.pump_report.vane_geometry`: rotor clear of the ring, vanes guided in their slots...); a
+        :func:`vdesign.pumpsheet.vane_geometry`: rotor clear of the ring, vanes guided in their slots...); a
         sample that fails it has no other constraint evaluated, and each constraint's yield counts the samples
         that evaluated it (``samples``).
 

@@ -176,7 +176,7 @@ def check_io_arrays(
     >>> check_io_arrays([1.0, 2.0, float("nan")], [0.0, 1.0, 2.0])
     Traceback (most recent call last):
     ...
-    vdesign.identify.data.DataError: input 'u0' is NaN or infinite at row 2
+    vdesign.sysid.data.DataError: input 'u0' is NaN or infinite at row 2
     """
     u2 = _as_2d("u", u)
     y2 = _as_2d("y", y)

@@ -31,7 +31,7 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-    from vdesign.executors import Executor
+    from vdesign.batch.executors import Executor
 
 __all__ = [
     "Point",
@@ -244,12 +244,12 @@ def epsilon_points(base: dict[str, Any], count: int, source: str | None = None) 
     input energy (``E_lo``). The schedule bounds ``requirements.max_input_energy`` at ``count`` values from
     ``E_lo`` to ``E_hi``; each point minimises mass under it. Both ends are relaxed by the same factor
     ``(1 + BACKOFF) / (1 - BACKOFF)`` and a part per million more: the optimizer solves every normalised
-    constraint to ``E / eps - 1 <= -BACKOFF`` (:data:`vdesign.design.solve.BACKOFF`), so an anchor's own energy
+    constraint to ``E / eps - 1 <= -BACKOFF`` (:data:`vdesign.sizing.solve.BACKOFF`), so an anchor's own energy
     as the bound would be infeasible by the back-off — the lightest design would fall off its own front.
     With the relaxation both anchors are feasible at their end of the schedule and the front holds them.
     """
-    from vdesign.design import run_design
-    from vdesign.design.solve import BACKOFF
+    from vdesign.sizing import run_design
+    from vdesign.sizing.solve import BACKOFF
     from vdesign.study import parse_study
 
     if count < 2:
@@ -278,7 +278,7 @@ def epsilon_points(base: dict[str, Any], count: int, source: str | None = None) 
 
 # --------------------------------------------------------------------------------------------- evaluation
 def _evaluate_pump(study: Any) -> dict[str, Any]:
-    from vdesign.pump_report import pump_report
+    from vdesign.pumpsheet import pump_report
 
     return {k: v for k, v in pump_report(study).summary.iloc[0].items()}
 
@@ -296,13 +296,13 @@ def _geometry(row: dict[str, Any]) -> Any:
 def _evaluate_design(study: Any, warm_start: Any = None, neighbours: Any = None) -> dict[str, Any]:
     """The full pipeline on one point: design over the vane counts, then closed-loop verification.
 
-    ``neighbours`` (:class:`vdesign.design.solve.NeighbourStarts`) holds the solutions of the points solved
+    ``neighbours`` (:class:`vdesign.sizing.solve.NeighbourStarts`) holds the solutions of the points solved
     before this one in its group: a vane count is then solved from the nearest of them once, and by the full
     multistart only when the reduced-start rule does not certify that solution. A point whose requirement no
-    pump meets raises :class:`vdesign.design.InfeasibleRequirement` (status ``infeasible``); a design that
+    pump meets raises :class:`vdesign.sizing.InfeasibleRequirement` (status ``infeasible``); a design that
     fails verification is ``ok`` with ``verify_pass`` False and the reason.
     """
-    from vdesign.design import run_design, run_verification
+    from vdesign.sizing import run_design, run_verification
 
     result = run_design(study, warm_start, neighbours=neighbours)
     return _design_outputs(result, run_verification(result, study))
@@ -329,15 +329,15 @@ def _design_outputs(result: Any, verification: Any) -> dict[str, Any]:
 
 
 def _evaluate_check(study: Any) -> dict[str, Any]:
-    """A robust-run sample: ``vdesign check`` of the sampled pump (:func:`vdesign.robust.evaluate_sample`)."""
-    from vdesign.robust import evaluate_sample
+    """A robust-run sample: ``vdesign check`` of the sampled pump (:func:`vdesign.batch.robust.evaluate_sample`)."""
+    from vdesign.batch.robust import evaluate_sample
 
     return evaluate_sample(study, verify=False)
 
 
 def _evaluate_check_verify(study: Any) -> dict[str, Any]:
     """A robust-run sample with the closed-loop verification of the sampled pump (``vdesign robust --verify``)."""
-    from vdesign.robust import evaluate_sample
+    from vdesign.batch.robust import evaluate_sample
 
     return evaluate_sample(study, verify=True)
 
@@ -376,10 +376,10 @@ def output_columns(evaluator: str, study: Any) -> tuple[str, ...]:
 
         placeholder = PumpSummary(**{f.name: math.nan for f in fields(PumpSummary)})
         return tuple(str(c) for c in placeholder.to_frame().columns)
-    from vdesign.design.problem import constraint_registry, objective_for
-    from vdesign.design.requirements import design_pump, requirements_from_study
-    from vdesign.design.solve import DesignResult, DesignRow
-    from vdesign.design.verify import VerifyResult
+    from vdesign.sizing.problem import constraint_registry, objective_for
+    from vdesign.sizing.requirements import design_pump, requirements_from_study
+    from vdesign.sizing.solve import DesignResult, DesignRow
+    from vdesign.sizing.verify import VerifyResult
     from vdesign.study import DesignSection
 
     req = requirements_from_study(study)
@@ -387,7 +387,7 @@ def output_columns(evaluator: str, study: Any) -> tuple[str, ...]:
     nan = math.nan
     result: DesignResult
     if design_pump(study) == "piston":
-        from vdesign.design.piston import PistonDesignResult, piston_objective, piston_registry, piston_requirements
+        from vdesign.sizing.piston import PistonDesignResult, piston_objective, piston_registry, piston_requirements
 
         pq = piston_requirements(study)
         row = DesignRow(design.piston_counts[0], None, nan, "placeholder", "", False, "", 0, 0.0)
@@ -452,13 +452,13 @@ def check_objectives(objectives: Sequence[str], evaluator: str, studies: Iterabl
 
 
 def _infeasible_types() -> tuple[type[BaseException], ...]:
-    from vdesign.design import InfeasibleRequirement
+    from vdesign.sizing import InfeasibleRequirement
 
     return (InfeasibleRequirement,)
 
 
 def _prediction_column(column: str) -> bool:
-    """A ``verify_`` column of a design prediction beside the simulation (vdesign.design.verify.PREDICTED)."""
+    """A ``verify_`` column of a design prediction beside the simulation (vdesign.sizing.verify.PREDICTED)."""
     return any(part in column for part in ("_predicted_", "_simulated_")) or column.endswith("_ratio")
 
 
@@ -508,7 +508,7 @@ def _evaluate_point(task: tuple[Any, ...], warm_start: Any = None, neighbours: A
 #: Points per executor task at most, by evaluator. A task is a *group* of consecutive schedule points
 #: (:func:`point_groups`). A design point's first solve in its group is the full multistart (ten vane counts,
 #: about forty IPOPT solves, 0.3-0.5 s on one core); every later point starts each count from its nearest
-#: solved neighbour in the group (:class:`vdesign.design.solve.NeighbourStarts`, about ten solves, 0.1 s).
+#: solved neighbour in the group (:class:`vdesign.sizing.solve.NeighbourStarts`, about ten solves, 0.1 s).
 #: Sixteen points keep the full multistarts at one point in sixteen and the executor's cost (1-5 ms a task)
 #: far below 1 % of the work; rows still arrive every couple of seconds. A pump point takes a few milliseconds:
 #: 64 per task.
@@ -533,7 +533,7 @@ def point_groups(points: Sequence[Point], evaluator: str) -> list[list[Point]]:
     >>> [len(g) for g in point_groups([Point(i, (), str(i)) for i in range(200)], "design")][:3]
     [16, 16, 16]
     """
-    from vdesign.executors import batches
+    from vdesign.batch.executors import batches
 
     return batches(list(points), MIN_GROUPS, per_worker=1, max_size=POINTS_PER_BATCH.get(evaluator))
 
@@ -542,13 +542,13 @@ def evaluate_batch(batch: Sequence[tuple[Any, ...]]) -> list[dict[str, Any]]:
     """Evaluate a group of point tasks in this process, in order (the unit of work sent to an executor).
 
     Each design point is warm-started from the solutions of the points before it in the batch
-    (:class:`vdesign.design.solve.NeighbourStarts`), so the batch's rows depend on the batch alone. The
-    design solvers (:mod:`vdesign.design.solve`) and the warm-start GP (:mod:`vdesign.design.warmstart`) are
+    (:class:`vdesign.sizing.solve.NeighbourStarts`), so the batch's rows depend on the batch alone. The
+    design solvers (:mod:`vdesign.sizing.solve`) and the warm-start GP (:mod:`vdesign.sizing.warmstart`) are
     cached per process: a worker builds them on its first point and re-solves them for every later one.
     """
     neighbours = None
     if any(task[5] == "design" for task in batch):  # a pump sweep needs no solver module
-        from vdesign.design.solve import NeighbourStarts
+        from vdesign.sizing.solve import NeighbourStarts
 
         neighbours = NeighbourStarts()
     return [_evaluate_point(task, neighbours=neighbours) for task in batch]
@@ -865,7 +865,7 @@ class SweepResult:
         """Rows with status ok that no other ok row dominates in ``objectives`` (per :meth:`fixed_requirements`)."""
         import pandas as pd
 
-        from vdesign.design.pareto import non_dominated
+        from vdesign.sizing.pareto import non_dominated
 
         frame = self.to_frame()
         if not self.objectives or frame.empty:
@@ -914,7 +914,7 @@ def _field_si_unit(path: str) -> str | None:
 
     from pydantic import BaseModel
 
-    from vdesign.design.verify import _field_unit
+    from vdesign.sizing.verify import _field_unit
     from vdesign.study import Study
 
     model: type[BaseModel] = Study
@@ -1010,7 +1010,7 @@ def run_sweep(
     points : sequence of Point
         The schedule.
     executor : Executor
-        Where batches run (:mod:`vdesign.executors`).
+        Where batches run (:mod:`vdesign.batch.executors`).
     folder : path
         Output folder; holds the journal (``journal_name``).
     evaluator : str

@@ -80,7 +80,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from vdesign.energy import BALANCE_TERMS, EnergyBalance, energy_balance, energy_summary
-from vdesign.simulate import SimulationResult, TrackingSummary
+from vdesign.simulation import SimulationResult, TrackingSummary
 from vdesign.study import StudyError
 
 __all__ = ["EfficiencyPoint", "EfficiencyResult", "run_efficiency", "efficiency_studies", "energy_summary"]
@@ -420,7 +420,7 @@ def run_efficiency(study: Any) -> EfficiencyResult:
         valve_plant_from_study,
     )
     from vdesign.plants.valve_cylinder import check_drive
-    from vdesign.simulate import simulate
+    from vdesign.simulation import simulate
     from vdesign.study import duty_frequency, efficiency_frequencies, efficiency_mass
 
     duty = duty_frequency(study)
