@@ -368,7 +368,7 @@ def test_the_energy_objective_is_the_drive_and_takes_casadi_symbols():
 def test_defaults_used_lists_the_precharge_only_where_the_run_starts_at_it():
     """A charged circuit runs at its charge and a design computes a closed circuit's least charge: neither lists the
     1 atm precharge default; a simulation of a closed circuit without one starts at it and says so."""
-    from vdesign.study import defaults_used
+    from vdesign.actuator import defaults_used
 
     sections = ("load", "cylinder", "circuit", "stator", "simulation", "requirements")
     lift = _study("lift")  # single-rod-pocv at 5 bar

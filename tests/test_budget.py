@@ -18,7 +18,8 @@ from vdesign import budget
 from vdesign.batch.sweep import grid_points
 from vdesign.budget import BudgetError, cap_workers, check, count_rows, estimate, grid_size
 from vdesign.cli import app
-from vdesign.study import MAX_NAME_LENGTH, StudyError, parse_study
+from vdesign.schema import MAX_NAME_LENGTH
+from vdesign.study import StudyError, parse_study
 from vdesign.units import to_si
 
 runner = CliRunner()

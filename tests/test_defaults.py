@@ -13,8 +13,9 @@ from hypothesis import strategies as st
 from rig import LIMITS, thesis
 from typer.testing import CliRunner
 
+from vdesign.actuator import defaults_used
 from vdesign.cli import app
-from vdesign.study import StudyError, defaults_used, parse_study
+from vdesign.study import StudyError, parse_study
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()

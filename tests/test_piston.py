@@ -196,7 +196,7 @@ def test_the_speed_size_default_is_the_catalogue_series_fit():
     # n_max V^(1/3) over the series: the least-squares constant of log n = log C - log(V)/3 is the geometric mean
     values = [n * RPM * (v * 1e-6) ** (1 / 3) for v, (n, _) in A10VSO.items()]
     fit = float(np.exp(np.mean(np.log(values))))
-    from vdesign.study import RequirementsSection
+    from vdesign.schema import RequirementsSection
 
     assert RequirementsSection().speed_size_limit == pytest.approx(fit, rel=0.005)
     assert fit / RPM / 1e-2 == pytest.approx(9120, rel=0.005)  # in rpm cm: 9120 rpm (cm^3)^(1/3)
@@ -206,7 +206,7 @@ def test_the_speed_size_default_is_the_catalogue_series_fit():
 def test_the_slipper_defaults_admit_the_catalogue_series():
     # slipper speed w R / cos a and p v at the series' nominal speed and 280 bar, its side pressure at 350 bar,
     # written out here: the defaults are the series' largest values, rounded up by at most 5 %
-    from vdesign.study import RequirementsSection
+    from vdesign.schema import RequirementsSection
 
     rq = RequirementsSection()
     speeds, pvs, sides = [], [], []

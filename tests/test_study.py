@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from vdesign.study import REQUIRED, StudyError, load_study, parse_study, study_hash
+from vdesign.schema import REQUIRED
+from vdesign.study import StudyError, load_study, parse_study, study_hash
 from vdesign.units import UnitError, to_si
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"

@@ -59,6 +59,7 @@ __all__ = [
     "build_pump",
     "vane_geometry",
     "rule_shaft_radius",
+    "defaults_used",
     "cylinder_from_study",
     "circuit_spec",
     "charge_pressure",
@@ -129,7 +130,8 @@ def vane_geometry(study: Study) -> VaneGeometry:
         ``pump: <rule>`` for a geometry that cannot exist.
     """
     from vdesign.pumps.vane import GeometryError, VaneGeometry
-    from vdesign.study import RequirementsSection, StudyError
+    from vdesign.schema import RequirementsSection
+    from vdesign.study import StudyError
 
     p = study.pump
     rq = study.requirements if study.requirements is not None else RequirementsSection()
@@ -170,7 +172,7 @@ def rule_shaft_radius(study: Study, geometry: VaneGeometry | None = None) -> flo
     """
     from vdesign.pumps.losses import ideal_torque
     from vdesign.pumps.vane import shaft_radius_for_torque
-    from vdesign.study import RequirementsSection
+    from vdesign.schema import RequirementsSection
 
     p = study.pump
     rq = study.requirements if study.requirements is not None else RequirementsSection()
@@ -181,9 +183,60 @@ def rule_shaft_radius(study: Study, geometry: VaneGeometry | None = None) -> flo
     return float(shaft_radius_for_torque(ideal_torque(g.displacement(g.max_offset), pressure)))
 
 
+def defaults_used(study: Study, sections: tuple[str, ...]) -> list[str]:
+    """``key = value unit (rule)`` for each :data:`vdesign.schema.REPORTED_DEFAULTS` key of ``sections`` the study
+    left out.
+
+    >>> from vdesign.study import parse_study
+    >>> defaults_used(parse_study({"load": {"viscous": "400 N*s/m"}}), ("load",))
+    ['load.coulomb = 0 N (no Coulomb friction)']
+    """
+    from vdesign.schema import PISTON_ONLY_DEFAULTS, REPORTED_DEFAULTS, VANE_ONLY_DEFAULTS, StudyError
+
+    used = []
+    design = study.design
+    piston = (design.pump if design is not None and design.pump is not None else study.pump.type) == "piston"
+    other = VANE_ONLY_DEFAULTS if piston else PISTON_ONLY_DEFAULTS
+    for dotted, (unit, rule) in REPORTED_DEFAULTS.items():
+        if dotted in other:
+            continue
+        section_name, key = dotted.split(".")
+        section = getattr(study, section_name)
+        if section_name not in sections or section is None or key in section.model_fields_set:
+            continue
+        if dotted == "cylinder.precharge" and not _precharge_used(study, sections):
+            continue
+        value = getattr(section, key)
+        shown = f"{value:g} {unit}".strip() if isinstance(value, float) else str(value)
+        used.append(f"{dotted} = {shown} ({rule})")
+    rq = study.requirements
+    if "pump" in sections and study.pump.type == "vane" and (rq is None or rq.shaft_radius is None):
+        try:
+            shaft = rule_shaft_radius(study)
+        except (StudyError, ValueError):  # the command itself names what is missing
+            return used
+        pressure = study.pump.rated_pressure is not None or (rq is not None and rq.max_pressure is not None)
+        rule = (
+            "torsion minimum of a steel shaft for the rated torque, vdesign.pumps.vane.shaft_radius_for_torque"
+            if pressure
+            else "no pressure to size it on: the largest the rotor hub holds"
+        )
+        used.append(f"requirements.shaft_radius = {shaft * 1e3:.3g} mm ({rule})")
+    return used
+
+
+def _precharge_used(study: Study, sections: tuple[str, ...]) -> bool:
+    """Whether a run of ``sections`` starts its lines at ``[cylinder] precharge``: a charged circuit runs at
+    ``[circuit] charge_pressure`` (which also replaces it in a closed one), and a design (``requirements``) of a
+    closed circuit without a stated charge runs at the least charge its duty needs (a design output it reports)."""
+    if study.circuit.type != "closed" or study.circuit.charge_pressure is not None:
+        return False
+    return "requirements" not in sections
+
+
 def _geometry_key(message: str) -> str:
     """The dotted key a :class:`GeometryError` message is about (its first word names the dimension)."""
-    from vdesign.study import PumpSection, RequirementsSection
+    from vdesign.schema import PumpSection, RequirementsSection
 
     word = message.split()[0] if message.split() else ""
     if word in PumpSection.model_fields:
@@ -207,7 +260,7 @@ def build_pump(study: Study) -> Pump:
         if p.type == "piston":
             from vdesign.pumps.piston import swashplate_pump
             from vdesign.pumps.piston_block import PistonLosses
-            from vdesign.study import RequirementsSection
+            from vdesign.schema import RequirementsSection
 
             piston_count, pitch_radius, max_angle = p.piston_count, p.pitch_radius, p.max_angle
             leakage, diameter = p.leakage_coefficient, p.piston_diameter

@@ -160,7 +160,7 @@ def _budget(study: Any, command: str, force: bool, points: int = 1, workers: int
 
 def _defaults(study: Any, *sections: str) -> None:
     """One line naming the stated-rule defaults the run took because the study left the keys out."""
-    from vdesign.study import defaults_used
+    from vdesign.actuator import defaults_used
 
     used = defaults_used(study, sections)
     if used:
@@ -785,7 +785,8 @@ def robust(
         from vdesign.batch.executors import make_executor
         from vdesign.batch.robust import CONFIDENCE, JOURNAL, finished_samples, plan_robust, run_robust, write_robust
         from vdesign.io import open_run
-        from vdesign.study import MAX_SAMPLES, load_study
+        from vdesign.schema import MAX_SAMPLES
+        from vdesign.study import load_study
 
         if samples is not None and samples > MAX_SAMPLES:
             raise _fail(f"--samples {samples} is above the limit {MAX_SAMPLES} (a million checks are hours of work)")

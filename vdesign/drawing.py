@@ -97,7 +97,7 @@ def part_geometry(study: Study) -> PartGeometry:
     from vdesign.pumps.losses import Clearances
     from vdesign.pumps.vane import Construction
     from vdesign.pumpsheet import vane_geometry
-    from vdesign.study import RequirementsSection
+    from vdesign.schema import RequirementsSection
 
     if study.pump.type != "vane":
         raise ExportError(f"vdesign export draws vane pumps; [pump] type is {study.pump.type!r}")

@@ -81,20 +81,17 @@ uncertainty.inputs: pump.tip_clerance: unknown key (did you mean 'tip_clearance'
 
 from __future__ import annotations
 
-import difflib
 import itertools
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from vdesign.study import StudyError
-from vdesign.units import UnitError, quantity, registry, to_si
+from vdesign.schema import DISTRIBUTIONS, TAIL, Input, StudyError, _parse_entry, check_inputs
 
 if TYPE_CHECKING:  # pragma: no cover
-    from vdesign.study import Study
+    from vdesign.schema import Study
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -114,330 +111,8 @@ __all__ = [
 
 Method = Literal["mc", "lhs", "sobol"]
 METHODS: tuple[str, ...] = ("mc", "lhs", "sobol")
-DISTRIBUTIONS: tuple[str, ...] = ("normal", "uniform", "triangular")
-#: Probabilities a sample is drawn from are clipped to ``[TAIL, 1 - TAIL]``: a normal input stays within
-#: ``Phi^-1(1e-9) = -6.0`` std of its mean (2e-9 of its mass lies beyond), so a finite sample has finite values.
-TAIL = 1e-9
 #: Most inputs for :func:`corners` (2**12 = 4096 corner studies; beyond, sample instead).
 MAX_CORNER_INPUTS = 12
-#: Sections whose keys are not properties of a built pump or its use: they cannot be uncertain.
-_NOT_SAMPLED = ("uncertainty", "sweep", "design", "drawing")
-_KEYS: dict[str, tuple[str, ...]] = {
-    "normal": ("dist", "mean", "std"),
-    "uniform": ("dist", "low", "high"),
-    "triangular": ("dist", "low", "mode", "high"),
-}
-_INPUT_MARKERS = ("dist", "tol")
-
-
-# ---------------------------------------------------------------------------------------------- the keys
-def _file_fields(section: str) -> dict[str, Any]:
-    """The fields of a study section by the names a study file writes (``controller.lambda``, not ``lambda_``)."""
-    from vdesign.study import _SECTIONS
-
-    return {info.alias or name: info for name, info in _SECTIONS[section].model_fields.items()}
-
-
-def _attribute(path: str) -> str:
-    """The attribute of the section object that holds the file key ``path`` (its field name)."""
-    section, key = path.split(".")
-    from vdesign.study import _SECTIONS
-
-    for name, info in _SECTIONS[section].model_fields.items():
-        if (info.alias or name) == key:
-            return name
-    return key
-
-
-def key_unit(path: str) -> str:
-    """The SI unit of the numeric study key ``path`` (``""`` dimensionless), or a one-line StudyError.
-
-    >>> key_unit("pump.tip_clearance"), key_unit("fluid.temperature"), key_unit("fluid.air_fraction")
-    ('m', 'K', '')
-    """
-    import typing
-
-    from vdesign.batch.sweep import _field_si_unit
-    from vdesign.study import _SECTIONS
-
-    if not isinstance(path, str) or path.count(".") != 1:
-        raise StudyError(f"{path}: not a dotted study key like 'pump.tip_clearance' (section.key)")
-    section, key = path.split(".")
-    if section not in _SECTIONS or section in _NOT_SAMPLED:
-        names = [s for s in _SECTIONS if s not in _NOT_SAMPLED]
-        close = difflib.get_close_matches(section, names, n=1, cutoff=0.6)
-        hint = f"did you mean '{close[0]}'?" if close else f"sections are {', '.join(names)}"
-        if section == "geometry":
-            hint = "the vane pump's R, r, W, L are pump.stator_radius, pump.rotor_radius, pump.vane_width, pump.depth"
-        raise StudyError(f"{path}: names no section of a study whose keys can be uncertain ({hint})")
-    fields = _file_fields(section)
-    if key not in fields:
-        close = difflib.get_close_matches(key, list(fields), n=1, cutoff=0.6)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
-        raise StudyError(f"{path}: unknown key{hint}")
-    unit = _field_si_unit(path)
-    if unit is not None:
-        return unit
-    annotation = fields[key].annotation
-    kinds = {a for a in typing.get_args(annotation) if a is not type(None)} or {annotation}
-    kinds = {typing.get_args(a)[0] if typing.get_origin(a) is typing.Annotated else a for a in kinds}
-    if kinds == {float}:
-        return ""
-    if kinds == {int}:
-        raise StudyError(f"{path}: a whole number (a count) cannot vary continuously; sweep it instead")
-    raise StudyError(f"{path}: not a numeric key (only numbers can be uncertain)")
-
-
-def _spread(value: Any, unit: str, where: str) -> float:
-    """A spread (a difference of two values of the key) in SI: ``"5 um"``, ``"2 degC"`` (= 2 K), a bare SI number.
-
-    Offset units (degC, degF) are read as differences, not as temperatures.
-    """
-    if isinstance(value, bool) or not isinstance(value, str | int | float):
-        raise StudyError(f"{where}: expected a quantity such as '5 um', got {value!r}")
-    if isinstance(value, int | float):
-        return float(value)
-    text = value.strip()
-    for sign in ("±", "+-", "+/-"):
-        if text.startswith(sign):
-            text = text[len(sign) :]
-            break
-    try:
-        q = quantity(text)
-        ureg = registry()
-        if not isinstance(q, ureg.Quantity):
-            q = ureg.Quantity(float(q))
-        zero = ureg.Quantity(0.0, q.units)
-        difference = q - zero  # an offset unit gives a delta (2 degC - 0 degC = 2 delta_degC = 2 K)
-        target = ureg.Quantity(1.0, unit).units if unit else ureg.dimensionless
-        if difference.dimensionality != ureg.Quantity(1.0, target).dimensionality:
-            raise UnitError(f"{value!r} is not a spread in {unit or 'plain numbers'}")
-        si = float(difference.to(target).magnitude)
-    except UnitError as exc:
-        raise StudyError(f"{where}: {exc}") from None
-    if not math.isfinite(si):
-        raise StudyError(f"{where}: {value!r} is not a finite number")
-    return si
-
-
-def _value(value: Any, unit: str, where: str) -> float:
-    try:
-        return to_si(value, unit)
-    except UnitError as exc:
-        raise StudyError(f"{where}: {exc}") from None
-
-
-def _flatten(table: Mapping[str, Any], prefix: str = "", spelled: dict[str, str] | None = None) -> dict[str, Any]:
-    """``{dotted path: input table}``: nested tables are levels of the path until one holds ``dist`` or ``tol``.
-
-    One key may be written in two ways (``"pump.tip_clearance" = {...}`` beside ``[uncertainty.inputs.pump]
-    tip_clearance = {...}``): a path reached twice is refused naming both spellings, never one spread dropped.
-    """
-    spelled = {} if spelled is None else spelled
-    out: dict[str, Any] = {}
-    for key, value in table.items():
-        path = f"{prefix}.{key}" if prefix else str(key)
-        name = _quoted(str(key))
-        spelling = f"[uncertainty.inputs.{prefix}] {name}" if prefix else f"{name} in [uncertainty.inputs]"
-        if isinstance(value, Mapping) and not any(m in value for m in _INPUT_MARKERS):
-            if not value:
-                raise StudyError(f"{path}: an empty table (an input needs dist = ... or tol = ...)")
-            out.update(_flatten(value, path, spelled))
-        else:
-            if path in spelled:
-                raise StudyError(f"{path}: given twice, as {spelled[path]} and as {spelling}: give its spread once")
-            spelled[path] = spelling
-            out[path] = value
-    return out
-
-
-def _quoted(key: str) -> str:
-    """A key as TOML writes it: bare when it is a bare key, else quoted (``"pump.tip_clearance"``)."""
-    import re
-
-    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else f'"{key}"'
-
-
-def check_inputs(table: Mapping[str, Any]) -> dict[str, Any]:
-    """The ``[uncertainty] inputs`` table checked without the study: keys, forms and units; flattened.
-
-    The study schema calls this when a file is read, so a misspelt key or a spread in the wrong unit stops the
-    run before anything is sampled; :func:`parse` then resolves the nominal values. Returns ``{path: table}``.
-    """
-    if not isinstance(table, Mapping):
-        raise StudyError(f"must be a table of dotted study keys, got {type(table).__name__}")
-    flat = _flatten(table)
-    for path, entry in flat.items():
-        _parse_entry(path, entry, None)
-    return flat
-
-
-# --------------------------------------------------------------------------------------------- the inputs
-@dataclass(frozen=True)
-class Input:
-    """One uncertain study key and its distribution, SI.
-
-    Attributes
-    ----------
-    path : str
-        Dotted study key (``pump.tip_clearance``).
-    unit : str
-        SI unit of the key [-] (``"m"``, ``"K"``; ``""`` dimensionless).
-    dist : str
-        ``normal``, ``uniform`` or ``triangular``.
-    params : tuple of float
-        ``(mean, std)``, ``(low, high)`` or ``(low, mode, high)`` [SI, the key's unit].
-    nominal : float or None
-        The study's own value of the key [SI] (None when the study leaves it to a default).
-    """
-
-    path: str
-    unit: str
-    dist: str
-    params: tuple[float, ...]
-    nominal: float | None = None
-
-    def ppf(self, u: Any) -> np.ndarray:
-        """Values at probabilities ``u`` (the inverse distribution function), ``u`` clipped to [TAIL, 1 - TAIL].
-
-        >>> Input("load.mass", "kg", "uniform", (8.0, 12.0)).ppf([0.0, 0.25, 1.0]).round(6).tolist()
-        [8.0, 9.0, 12.0]
-        """
-        from scipy import stats
-
-        p = np.clip(np.asarray(u, dtype=float), TAIL, 1.0 - TAIL)
-        if self.dist == "normal":
-            mean, std = self.params
-            return np.asarray(mean + std * stats.norm.ppf(p), dtype=float)
-        if self.dist == "uniform":
-            low, high = self.params
-            return np.asarray(low + (high - low) * p, dtype=float)
-        low, mode, high = self.params
-        width = high - low
-        return np.asarray(stats.triang.ppf(p, (mode - low) / width, loc=low, scale=width), dtype=float)
-
-    @property
-    def mean(self) -> float:
-        """Mean of the distribution [SI]."""
-        if self.dist == "normal":
-            return self.params[0]
-        return float(sum(self.params) / len(self.params))  # uniform (a+b)/2, triangular (a+c+b)/3
-
-    @property
-    def std(self) -> float:
-        """Standard deviation [SI]: normal as given; uniform (b - a)/sqrt(12); triangular from its moments."""
-        if self.dist == "normal":
-            return self.params[1]
-        if self.dist == "uniform":
-            return (self.params[1] - self.params[0]) / math.sqrt(12.0)
-        a, c, b = self.params
-        return math.sqrt((a * a + b * b + c * c - a * b - a * c - b * c) / 18.0)
-
-    def span(self, sigmas: float) -> tuple[float, float]:
-        """The range a corner takes [SI]: low and high, or mean -+ ``sigmas`` std for a normal."""
-        if self.dist == "normal":
-            return self.params[0] - sigmas * self.params[1], self.params[0] + sigmas * self.params[1]
-        return self.params[0], self.params[-1]
-
-    def describe(self) -> str:
-        """``triangular(8e-06, 1e-05, 1.4e-05) m``: the distribution with its SI parameters."""
-        return f"{self.dist}({', '.join(f'{p:.6g}' for p in self.params)}) {self.unit}".rstrip()
-
-
-def _parse_entry(path: str, entry: Any, study: Study | None) -> Input:
-    """One input table as an :class:`Input`; ``study`` None checks the form only (nominal values unknown)."""
-    where = f"{path}"
-    unit = key_unit(path)
-    if not isinstance(entry, Mapping):
-        raise StudyError(f"{where}: must be a table such as {{dist = 'normal', std = '1 um'}} or {{tol = '±5 um'}}")
-    nominal = None
-    if study is not None:
-        section = getattr(study, path.split(".")[0])
-        value = getattr(section, _attribute(path)) if section is not None else None
-        nominal = float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None
-
-    def need_nominal(what: str) -> float:
-        if study is None:
-            return math.nan  # the form check: the nominal comes with the study
-        if nominal is None:
-            raise StudyError(f"{where}: {what} is about the study's value of {path}, which the study does not give")
-        return nominal
-
-    if "tol" in entry:
-        extra = sorted(set(entry) - {"tol", "dist"})
-        if extra:
-            raise StudyError(f"{where}.{extra[0]}: unknown key beside tol (a tolerance takes tol and dist)")
-        dist = entry.get("dist", "uniform")
-        if dist not in DISTRIBUTIONS:
-            raise StudyError(f"{where}.dist: must be one of {', '.join(DISTRIBUTIONS)}, got {dist!r}")
-        tol = entry["tol"]
-        if isinstance(tol, list):
-            if len(tol) != 2:
-                raise StudyError(f"{where}.tol: a band is two deviations [lower, upper], got {len(tol)} values")
-            lower, upper = (_signed(t, unit, f"{where}.tol[{i}]") for i, t in enumerate(tol))
-        else:
-            half = _spread(tol, unit, f"{where}.tol")
-            if half < 0:
-                raise StudyError(f"{where}.tol: a symmetric tolerance is a size, got {tol!r}")
-            lower, upper = -half, half
-        if not upper > lower:
-            raise StudyError(f"{where}.tol: the upper deviation must exceed the lower, got {tol!r}")
-        centre = need_nominal("a tolerance")
-        if dist == "uniform":
-            params: tuple[float, ...] = (centre + lower, centre + upper)
-        elif dist == "normal":
-            params = (centre + 0.5 * (lower + upper), (upper - lower) / 6.0)  # the band is +-3 std
-        else:
-            params = (centre + lower, centre + 0.5 * (lower + upper), centre + upper)
-        return _checked(Input(path, unit, str(dist), params, nominal), study)
-    if "dist" not in entry:
-        raise StudyError(f"{where}: give dist = 'normal' | 'uniform' | 'triangular', or tol = ...")
-    dist = entry["dist"]
-    if dist not in DISTRIBUTIONS:
-        raise StudyError(f"{where}.dist: must be one of {', '.join(DISTRIBUTIONS)}, got {dist!r}")
-    allowed = _KEYS[dist]
-    extra = sorted(set(entry) - set(allowed))
-    if extra:
-        raise StudyError(f"{where}.{extra[0]}: unknown key of a {dist} input (it takes {', '.join(allowed[1:])})")
-    missing = [k for k in allowed[1:] if k not in entry and not (dist == "normal" and k == "mean")]
-    if missing:
-        raise StudyError(f"{where}: a {dist} input needs {', '.join(missing)}")
-    if dist == "normal":
-        mean = _value(entry["mean"], unit, f"{where}.mean") if "mean" in entry else need_nominal("a normal's mean")
-        std = _spread(entry["std"], unit, f"{where}.std")
-        if not std > 0:
-            raise StudyError(f"{where}.std: must be positive, got {entry['std']!r}")
-        params = (mean, std)
-    else:
-        params = tuple(_value(entry[k], unit, f"{where}.{k}") for k in allowed[1:])
-        if not params[-1] > params[0]:
-            raise StudyError(f"{where}: high must exceed low, got {entry['low']!r} .. {entry['high']!r}")
-        if dist == "triangular" and not params[0] <= params[1] <= params[2]:
-            raise StudyError(f"{where}.mode: must lie between low and high, got {entry['mode']!r}")
-    return _checked(Input(path, unit, str(dist), params, nominal), study)
-
-
-def _signed(value: Any, unit: str, where: str) -> float:
-    """A signed deviation (``"-5 um"``, ``"+25 um"``, ``"0 um"``) as a spread."""
-    if isinstance(value, str) and value.strip().startswith("-"):
-        return -_spread(value.strip()[1:], unit, where)
-    return _spread(value.strip().lstrip("+") if isinstance(value, str) else value, unit, where)
-
-
-def _checked(item: Input, study: Study | None) -> Input:
-    """Refuse an input whose sampled extremes are not valid values of its key (as a study file would)."""
-    if study is None:
-        return item
-    for end, u in (("lowest", 0.0), ("highest", 1.0)):
-        value = float(item.ppf(u))
-        try:
-            apply(study, {item.path: value})
-        except StudyError as exc:
-            shown = f"{value:.6g} {item.unit}".strip()
-            raise StudyError(
-                f"{item.path}: the {end} value sampled, {shown}, is no valid value of the key ({exc})"
-            ) from None
-    return item
 
 
 # -------------------------------------------------------------------------------------------- the section
@@ -492,14 +167,14 @@ def parse_section(section: Mapping[str, Any], study: Study) -> UncertaintySpec:
     StudyError
         One line naming ``uncertainty.inputs.<path>`` and the cause.
     """
-    from vdesign.study import UncertaintySection
+    from vdesign.schema import UncertaintySection
 
     try:
         model = UncertaintySection.model_validate(dict(section))
     except Exception as exc:  # noqa: BLE001 - reported as the schema reports it
         from pydantic import ValidationError
 
-        from vdesign.study import _format_error
+        from vdesign.schema import _format_error
 
         if isinstance(exc, ValidationError):
             raise StudyError("uncertainty." + _format_error(exc.errors()[0])) from None

@@ -112,10 +112,10 @@ def verify_study(study: Study, check: CheckResult | None = None) -> VerifyResult
     check : CheckResult, optional
         :func:`vdesign.sizing.check.run_check` of ``study`` (computed when not given).
     """
+    from vdesign.schema import DesignSection
     from vdesign.sizing import run_check, run_verification
     from vdesign.sizing.problem import constraint_registry, objective_for
     from vdesign.sizing.solve import DesignResult, DesignRow
-    from vdesign.study import DesignSection
 
     check = run_check(study) if check is None else check
     req = check.requirements

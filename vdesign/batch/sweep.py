@@ -192,6 +192,7 @@ def _suffixed_key(key: str, where: str) -> tuple[str, str]:
     """``(key, "")`` for a study key; ``("requirements.bore", "mm")`` for ``requirements.bore_mm``, the column
     name sweep.csv writes (the unit the name's suffix, ``_`` for ``/``); a suffix that is no unit of the key's
     dimension is refused."""
+    from vdesign.schema import field_si_unit
     from vdesign.units import UnitError, format_unit_hint, to_si
 
     if _is_key(key) or "_" not in key.rsplit(".", 1)[-1]:
@@ -200,7 +201,7 @@ def _suffixed_key(key: str, where: str) -> tuple[str, str]:
     parts = name.split("_")
     for i in range(len(parts) - 1, 0, -1):
         base, suffix = f"{section}.{'_'.join(parts[:i])}", "/".join(parts[i:])
-        si = _field_si_unit(base) if _is_key(base) else None
+        si = field_si_unit(base) if _is_key(base) else None
         if si is None:
             continue
         try:
@@ -376,11 +377,11 @@ def output_columns(evaluator: str, study: Any) -> tuple[str, ...]:
 
         placeholder = PumpSummary(**{f.name: math.nan for f in fields(PumpSummary)})
         return tuple(str(c) for c in placeholder.to_frame().columns)
+    from vdesign.schema import DesignSection
     from vdesign.sizing.problem import constraint_registry, objective_for
     from vdesign.sizing.requirements import design_pump, requirements_from_study
     from vdesign.sizing.solve import DesignResult, DesignRow
     from vdesign.sizing.verify import VerifyResult
-    from vdesign.study import DesignSection
 
     req = requirements_from_study(study)
     design = study.design if study.design is not None else DesignSection()
@@ -908,41 +909,15 @@ class SweepResult:
         return out
 
 
-def _field_si_unit(path: str) -> str | None:
-    """The SI unit a dotted study key is parsed into (``""`` dimensionless), or None when it is no quantity."""
-    import typing
-
-    from pydantic import BaseModel
-
-    from vdesign.sizing.verify import _field_unit
-    from vdesign.study import Study
-
-    model: type[BaseModel] = Study
-    parts = path.split(".")
-    for depth, part in enumerate(parts):
-        fields = {info.alias or name: info for name, info in model.model_fields.items()}
-        info = fields.get(part)
-        if info is None:
-            return None
-        annotation = typing.Annotated[(info.annotation, *info.metadata)] if info.metadata else info.annotation
-        if depth == len(parts) - 1:
-            return _field_unit(annotation)
-        nested = [a for a in typing.get_args(info.annotation) or (info.annotation,) if isinstance(a, type)]
-        sections = [a for a in nested if issubclass(a, BaseModel)]
-        if not sections:
-            return None
-        model = sections[0]
-    return None
-
-
 def _input_columns(values: dict[str, list[Any]]) -> dict[str, tuple[str, list[Any], str]]:
     """``{key: (column, values, unit)}``: each sweep input as a number in its column's unit where it is one."""
     from vdesign.glossary import SI_FACTOR, SI_UNIT_SUFFIX
+    from vdesign.schema import field_si_unit
     from vdesign.units import UnitError, to_si
 
     out: dict[str, tuple[str, list[Any], str]] = {}
     for key, cells in values.items():
-        unit = _field_si_unit(key)
+        unit = field_si_unit(key)
         quantity = [c for c in cells if c is not None and not (isinstance(c, float) and math.isnan(c))]
         if unit is None or not all(isinstance(c, str | int | float) and not isinstance(c, bool) for c in quantity):
             out[key] = (key, [c if isinstance(c, str | int | float) else json.dumps(c) for c in cells], "")

@@ -119,7 +119,8 @@ from vdesign.sizing.solve import (
 if TYPE_CHECKING:
     import pandas as pd
 
-    from vdesign.study import DesignSection, Study
+    from vdesign.schema import DesignSection
+    from vdesign.study import Study
 
 __all__ = [
     "PISTON_VARIABLES",
@@ -232,7 +233,7 @@ class PistonRequirements:
 
 def piston_requirements(study: Study) -> PistonRequirements:
     """The piston keys of ``[requirements]`` (films fall back to the defaults of :data:`DEFAULT_GAPS`)."""
-    from vdesign.study import RequirementsSection
+    from vdesign.schema import RequirementsSection
 
     rq = study.requirements if study.requirements is not None else RequirementsSection()
 
@@ -834,7 +835,7 @@ def run_piston_design(study: Study, warm_start: np.ndarray | None = None) -> Pis
     vdesign.study.StudyError
         For a study key a piston design cannot use (a stator travel or rate limit, the motor catalogue).
     """
-    from vdesign.study import DesignSection
+    from vdesign.schema import DesignSection
 
     t_start = time.perf_counter()
     req = requirements_from_study(study)

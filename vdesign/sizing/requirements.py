@@ -568,7 +568,8 @@ def _one(key: str, value: Any, section: Any, other: str) -> Any:
 
 def _given(key: str, *values: Any) -> Any:
     """The first value that is not None, else a StudyError naming ``requirements.key`` and its fall-back."""
-    from vdesign.study import REQUIRED, StudyError
+    from vdesign.schema import REQUIRED
+    from vdesign.study import StudyError
 
     value = _first(*values)
     if value is None:
@@ -608,7 +609,8 @@ def requirements_from_study(study: Study) -> Requirements:
         :class:`vdesign.study.StudyError` naming the key the user wrote where one is to blame.
     """
     from vdesign.assemble import check_sampling
-    from vdesign.study import RequirementsSection, StudyError
+    from vdesign.schema import RequirementsSection
+    from vdesign.study import StudyError
 
     rq = study.requirements if study.requirements is not None else RequirementsSection()
     cyl, load, pump, stator, traj, fl = (

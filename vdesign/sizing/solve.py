@@ -67,7 +67,8 @@ from vdesign.sizing.warmstart import bounds_mm, box_starts, geometric_start
 if TYPE_CHECKING:
     import pandas as pd
 
-    from vdesign.study import DesignSection, Study
+    from vdesign.schema import DesignSection
+    from vdesign.study import Study
 
 __all__ = [
     "InfeasibleRequirement",
@@ -962,8 +963,8 @@ def run_design(
         When no vane count gives an accepted solution; the message names the most violated constraint,
         its value, limit and shortfall in its unit.
     """
+    from vdesign.schema import DesignSection
     from vdesign.sizing.requirements import design_pump
-    from vdesign.study import DesignSection
 
     if design_pump(study) == "piston":  # [design] pump = "piston": vdesign.sizing.piston sizes it
         from vdesign.sizing.piston import run_piston_design

@@ -37,6 +37,7 @@ import numpy as np
 
 from vdesign.criteria import RunVerdict
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
+from vdesign.schema import field_unit
 from vdesign.sizing.problem import Params, chamber_volumes, cycle_input_energy
 
 if TYPE_CHECKING:
@@ -71,22 +72,6 @@ def format_quantity(value: float, unit: str) -> str:
     return f'"{_quantity(value, unit)}"'
 
 
-def _field_unit(annotation: Any) -> str | None:
-    """The SI unit a study field is parsed into (from the ``Q(unit)`` validator in its annotation)."""
-    from pydantic.functional_validators import BeforeValidator
-
-    for meta in getattr(annotation, "__metadata__", ()):
-        if isinstance(meta, BeforeValidator):
-            for cell in meta.func.__closure__ or ():
-                if isinstance(cell.cell_contents, str):
-                    return cell.cell_contents
-    for arg in typing.get_args(annotation):
-        unit = _field_unit(arg)
-        if unit is not None:
-            return unit
-    return None
-
-
 def _toml_value(value: Any, unit: str | None) -> Any:
     """A study field's value as the TOML writer takes it: quantities as strings with units, SI numbers bare."""
     if isinstance(value, bool | int | str):
@@ -111,7 +96,7 @@ def _section_table(section: BaseModel) -> dict[str, Any]:
         if value is None or info.exclude or (key == "case" and not value):  # no [[requirements.case]]: none written
             continue
         annotation = typing.Annotated[(info.annotation, *info.metadata)] if info.metadata else info.annotation
-        table[info.alias or key] = _toml_value(value, _field_unit(annotation))
+        table[info.alias or key] = _toml_value(value, field_unit(annotation))
     return table
 
 
@@ -299,7 +284,7 @@ def best_study_text(result: DesignResult, study: Study) -> str:
     """
     import tomli_w
 
-    from vdesign.study import _SECTIONS
+    from vdesign.schema import _SECTIONS
 
     chosen = _profile_files_absolute(best_study(result, study), study)
     b = result.best
@@ -728,7 +713,7 @@ def case_study(chosen: Study, case: Any, req: Any, sign: float = 1.0) -> Study:
     duration = period + max(periods * period, 1.0)
     motion: dict[str, Any] = {"type": "sine", "amplitude": amplitude, "frequency": frequency}
     if case.kind == "dynamic-stiffness":  # the position held, a sine force faded in over a period pushes on it
-        from vdesign.study import LoadProfileSection
+        from vdesign.schema import LoadProfileSection
 
         t = np.arange(int(math.ceil(duration * frequency * DISTURBANCE_POINTS)) + 1) / (frequency * DISTURBANCE_POINTS)
         force = case.force * np.sin(2.0 * math.pi * frequency * t) * np.minimum(t * frequency, 1.0)

@@ -56,7 +56,7 @@ from vdesign.sizing.problem import _duty_forces
 from vdesign.sizing.requirements import Requirements
 
 if TYPE_CHECKING:
-    from vdesign.study import DesignSection
+    from vdesign.schema import DesignSection
 
 __all__ = ["geometric_start", "box_starts", "bounds_mm"]
 
