@@ -173,7 +173,7 @@ def test_drive_matches_the_simulated_shaft_torque(case, peak):
     The prototype's peak is not compared: on its 5 Hz duty the closed loop moves the rod up to 11 % faster than the
     demanded sine (its 35 Hz hydraulic mode rings on the tracking), and the drive is that of the demanded motion;
     its rms, which sizes the motor, agrees within 2 %."""
-    from vdesign.simulation import run_study
+    from vdesign.assemble import run_study
 
     study = _study(case)
     drive = run_check(study).drive
@@ -349,8 +349,7 @@ def test_the_energy_objective_is_the_drive_and_takes_casadi_symbols():
     import casadi as ca
 
     from vdesign.sizing.check import point_from_study
-    from vdesign.sizing.drive import shaft_torques
-    from vdesign.sizing.problem import DesignPoint, Params, cycle_input_energy
+    from vdesign.sizing.problem import DesignPoint, Params, cycle_input_energy, shaft_torques
     from vdesign.sizing.requirements import requirements_from_study
 
     study = _study("lift")

@@ -261,7 +261,7 @@ def test_a_motor_whose_peak_torque_is_below_its_continuous_torque_is_refused(
 ) -> None:
     """A row with peak < rated torque (columns swapped) was taken as a motor. Expected: the rule of every servo
     datasheet (the instantaneous maximum is at least the continuous torque); equal is allowed."""
-    from vdesign.sizing.drive import MotorError, load_motors
+    from vdesign.sizing.motors import MotorError, load_motors
 
     peak = rated * share
     with pytest.raises(MotorError, match=r"row 2 \(M1\) peak_torque_Nm: .* below its continuous torque"):

@@ -13,7 +13,8 @@ from typer.testing import CliRunner
 
 import vdesign as vd
 from vdesign.cli import app
-from vdesign.sizing.drive import CATALOGUE, Motor, MotorError, choose_motor, load_motors
+from vdesign.sizing.drive import choose_motor
+from vdesign.sizing.motors import CATALOGUE, Motor, MotorError, load_motors
 
 ROOT = Path(__file__).resolve().parent.parent
 RPM = 2 * math.pi / 60
@@ -261,7 +262,7 @@ def test_design_with_the_catalogue_respects_the_largest_motor(tmp_path: Path) ->
 def test_the_motor_curve_is_flat_to_rated_then_constant_power_to_max(rpm: float) -> None:
     """Continuous and peak torque at the rated value to 3000 rpm, then ``T 3000 / n`` (the rated output ``T w_r``
     held) to 6000 rpm, 0 beyond (the rule stated in vdesign.sizing.drive, written out here)."""
-    from vdesign.sizing.drive import continuous_torque_at, peak_torque_at
+    from vdesign.sizing.motors import continuous_torque_at, peak_torque_at
 
     m = Motor("m", math.nan, 2.0, 6.0, 3000 * RPM, math.nan, "test", max_speed=6000 * RPM)
     factor = 0.0 if rpm > 6000 else min(1.0, 3000.0 / rpm)

@@ -9,11 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vdesign.assemble import setup_from_study, valve_plant_from_study
+from vdesign.assemble import run_study, setup_from_study, valve_plant_from_study
 from vdesign.comparison import run_efficiency
 from vdesign.control.valve_flow import ValveFlowSMC
 from vdesign.glossary import COLUMNS
-from vdesign.simulation import run_study
 from vdesign.study import StudyError, efficiency_frequencies, efficiency_mass, load_study, parse_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"

@@ -66,8 +66,8 @@ def rig_study(command_csv: Path, duration: float) -> dict:
 
 
 def make_pem_log(folder: Path, seed: int = 1, duration: float = 8.5) -> tuple[Path, dict]:
-    """Simulate the rig (vdesign.simulation.run_study) and write its log with noisy position; returns (csv, study)."""
-    from vdesign.simulation import run_study
+    """Simulate the rig (vdesign.assemble.run_study) and write its log with noisy position; returns (csv, study)."""
+    from vdesign.assemble import run_study
 
     t, offset = square_wave(duration, 1e-3, 0.1e-3, seed)
     command = folder / "command.csv"

@@ -323,7 +323,7 @@ def _loss_written_out(dp: np.ndarray) -> np.ndarray:
 
 
 def test_the_simulated_shaft_torque_carries_the_loss_model_at_a_steady_hold():
-    from vdesign.simulation import run_study
+    from vdesign.assemble import run_study
     from vdesign.study import parse_study
 
     result = run_study(parse_study(HOLD, name="piston_hold"))

@@ -435,7 +435,7 @@ def test_a_tight_ripple_limit_leaves_only_odd_piston_counts():
 def test_the_drive_predicts_the_simulated_shaft_torque(designed):
     # the drive's rms and peak torque over the duty (loss model at the requirement's sine) against the closed-loop
     # run of design_best.toml (the verification's duty): its shaft power over w after the first second; within 5 %
-    from vdesign.simulation import run_study
+    from vdesign.assemble import run_study
     from vdesign.sizing import run_check
     from vdesign.sizing.verify import best_study
 

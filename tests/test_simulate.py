@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from rig import thesis
 
+from vdesign.assemble import run_study
 from vdesign.control.base import OpenLoop
 from vdesign.plants import Plant, vector
-from vdesign.simulation import SimulationSetup, plot_tracking, run_study, simulate
+from vdesign.simulation import SimulationSetup, plot_tracking, simulate
 from vdesign.study import StudyError, load_study, parse_study
 from vdesign.trajectory import Trajectory
 

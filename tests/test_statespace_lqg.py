@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 from rig import thesis
 
-from vdesign.assemble import lqg_design_from_study, lqg_loop_report
+from vdesign.assemble import lqg_design_from_study, lqg_loop_report, run_study
 from vdesign.control.lqg import LQGController
-from vdesign.simulation import run_study
 from vdesign.study import StudyError, load_study, parse_study
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"

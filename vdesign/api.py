@@ -194,7 +194,7 @@ def simulate(study: Study) -> SimulationResult:
         sample; ``summary()`` the tracking and energy numbers; ``to_frame()`` is ``trajectory.csv``.
     """
     study = _study(study, "simulate")
-    from vdesign.simulation import run_study
+    from vdesign.assemble import run_study
 
     return run_study(study)
 
@@ -426,7 +426,7 @@ def drive(study: Study, motors: str | Path | None = None) -> DriveResult:
     study : Study
         With a vane ``[pump]``.
     motors : path, optional
-        Motor catalogue CSV (:func:`vdesign.sizing.drive.load_motors`); the bundled one when None.
+        Motor catalogue CSV (:func:`vdesign.sizing.motors.load_motors`); the bundled one when None.
 
     Returns
     -------

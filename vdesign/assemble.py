@@ -67,12 +67,13 @@ from vdesign.plants.linear import LINEAR, LinearParams
 from vdesign.plants.pump_cylinder import PUMP_CYLINDER, PumpCylinderParams, PumpTorque
 from vdesign.plants.valve_cylinder import VALVE_CYLINDER, ValveCylinderParams
 from vdesign.pumps.piston import PistonPump
-from vdesign.simulation import SimulationSetup
+from vdesign.simulation import SimulationResult, SimulationSetup, simulate
 from vdesign.study import Study, StudyError
 from vdesign.trajectory import Trajectory
 
 __all__ = [
     "setup_from_study",
+    "run_study",
     "circuit_spec",
     "charge_pressure",
     "check_sampling",
@@ -1333,3 +1334,14 @@ def lqg_loop_report(study: Study) -> tuple[Any, Any]:
         plot_loop(analysis, path)
 
     return analysis.to_frame(), plot
+
+
+def run_study(study: Any) -> SimulationResult:
+    """Simulate a validated :class:`vdesign.study.Study` (the CLI's ``vdesign simulate``).
+
+    Raises
+    ------
+    vdesign.study.StudyError
+        When the study cannot be simulated (one line naming the key).
+    """
+    return simulate(setup_from_study(study))

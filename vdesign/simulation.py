@@ -65,7 +65,6 @@ __all__ = [
     "SimulationResult",
     "TrackingSummary",
     "simulate",
-    "run_study",
     "plot_tracking",
     "physical_bounds",
     "PRESSURE_BOUND",
@@ -1261,19 +1260,6 @@ def _stepwise(
         records.append(r)
         s = s_next
     return np.hstack([*pieces, np.array(records).T]), s, "ok", ""
-
-
-def run_study(study: Any) -> SimulationResult:
-    """Simulate a validated :class:`vdesign.study.Study` (the CLI's ``vdesign simulate``).
-
-    Raises
-    ------
-    vdesign.study.StudyError
-        When the study cannot be simulated (one line naming the key).
-    """
-    from vdesign.assemble import setup_from_study
-
-    return simulate(setup_from_study(study))
 
 
 def plot_tracking(result: SimulationResult, path: Any) -> None:

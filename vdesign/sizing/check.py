@@ -173,8 +173,8 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     study : Study
         With ``[pump] type = "vane"``; ``[requirements]`` may be absent (defaults and fall-backs apply).
     motors : path, optional
-        A motor catalogue CSV (:func:`vdesign.sizing.drive.load_motors`); when None, ``[design] motors`` of a study with
-        ``[design] motor = "catalogue"``, else the bundled catalogue. The smallest motor
+        A motor catalogue CSV (:func:`vdesign.sizing.motors.load_motors`); when None, ``[design] motors`` of a study
+        with ``[design] motor = "catalogue"``, else the bundled catalogue. The smallest motor
         that carries the pump is checked (``motor_thermal``, ``motor_peak``, ``motor_speed``); when none does,
         the largest, which fails.
 
@@ -198,7 +198,9 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     if study.pump.type == "piston":
         return _run_piston_check(study, motors)
     vane_geometry(study)  # the geometry check every command shares: what `pump` refuses, `check` refuses
-    from vdesign.sizing.drive import load_motors, motor_rows, size_drive
+    from vdesign.sizing.drive import motor_rows
+    from vdesign.sizing.motors import load_motors
+    from vdesign.sizing.problem import size_drive, vane_shaft
 
     req = _with_pump_numbers(study, requirements_from_study(study))
     point = point_from_study(study, req)
@@ -206,7 +208,8 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     catalogue = load_motors(motors) if motors is not None or not req.motors else req.motors
     drive = size_drive(point, params, N, req, catalogue)
     motor = drive.motor or max(catalogue, key=lambda m: m.continuous_torque)
-    result = constraint_table(_without_motor_envelope(constraint_registry(req)) + motor_rows(req, motor), point,
+    motor_checks = motor_rows(req, motor, vane_shaft(req))
+    result = constraint_table(_without_motor_envelope(constraint_registry(req)) + motor_checks, point,
                               params, N)  # fmt: skip
     return CheckResult(result.rows, result.vane_count, point, req, drive)
 
@@ -240,7 +243,8 @@ def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
     from dataclasses import replace
 
     from vdesign.actuator import build_pump
-    from vdesign.sizing.drive import load_motors, motor_rows
+    from vdesign.sizing.drive import motor_rows
+    from vdesign.sizing.motors import load_motors
     from vdesign.sizing.piston import (
         piston_drive,
         piston_point_from_study,

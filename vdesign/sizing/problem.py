@@ -42,7 +42,7 @@ Examples
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -76,8 +76,13 @@ from vdesign.sizing.constraints import (
     side_volumes,
     stator_gain,
 )
+from vdesign.sizing.drive import DUTY_SAMPLES
 from vdesign.sizing.requirements import PARAMETERS, Requirements
 from vdesign.symbolic import math_for
+
+if TYPE_CHECKING:  # pragma: no cover
+    from vdesign.sizing.drive import DriveResult
+    from vdesign.sizing.motors import Motor
 
 TWO_PI = 2.0 * np.pi
 
@@ -716,7 +721,7 @@ def constraint_registry(req: Requirements) -> tuple[Constraint, ...]:
     if req.motors:  # [design] motor = "catalogue": some motor of the catalogue carries the shaft torque
         from vdesign.sizing.drive import catalogue_constraints
 
-        drive = catalogue_constraints(req, req.motors)
+        drive = catalogue_constraints(req, req.motors, vane_shaft(req))
     return base + circuit + energy + drive + case_constraints(req, constraint_registry)
 
 
@@ -766,3 +771,60 @@ def objective_for(name: str, req: Requirements) -> Objective:
     if name not in table:
         raise ValueError(f"unknown objective {name!r} (objectives are {', '.join(OBJECTIVES)})")
     return table[name]
+
+
+# ------------------------------------------------------------------------------------- the drive's shaft torques
+def shaft_torques(point: DesignPoint, params: Params, N: int, req: Requirements, samples: int = DUTY_SAMPLES) -> Any:
+    """Shaft torque at the midpoints of one duty period [N m] (numbers, or CasADi expressions on symbols).
+
+    ``T_k = P_k / omega``, ``P_k`` from :func:`vdesign.sizing.problem.duty_shaft_power`.
+    """
+    powers, _ = duty_shaft_power(point, params, N, req, samples)
+    return [p / req.speed for p in powers]
+
+
+def rms_torque(point: DesignPoint, params: Params, N: int, req: Requirements) -> Any:
+    """Root-mean-square shaft torque over the duty cycle [N m] (the motor's thermal load)."""
+    torques = shaft_torques(point, params, N, req)
+    total = torques[0] ** 2
+    for t in torques[1:]:
+        total = total + t**2
+    return (total / len(torques)) ** 0.5
+
+
+def limit_torque(point: DesignPoint, params: Params, N: int, req: Requirements) -> Any:
+    """Shaft torque at full offset against the pressure limit ``p_max`` [N m] (see the module notes)."""
+    from vdesign.actuator import shaft_torque
+    from vdesign.pumps.losses import vane_tip_friction_torque, viscous_drag
+
+    slot = req.slot_depth_ratio * point.r
+    clear = params.clearances
+    p = params.max_pressure
+    drag = viscous_drag(point.R, point.r, point.W, point.L, N, req.shaft_radius, clear, req.viscosity, req.speed)
+    terms = vane_terms(req)
+    ideal = terms.flow(point, terms.control(point), N)
+    tip = vane_tip_friction_torque(p, point.R, point.r, point.W, point.L, N, slot, req.speed, req.losses)
+    # the shaft turns the ideal flow Q = D omega / (2 pi) against p: T = D p / (2 pi) = Q p / omega; leakage
+    # lowers the flow delivered, not the torque
+    return shaft_torque(ideal * p, req.speed, drag.total + req.losses.seal_torque + tip)
+
+
+def vane_shaft(req: Requirements) -> tuple[Any, Any, Any]:
+    """The vane pump's ``(rms torque, torque at p_max, speed)`` as functions of ``(point, params, N)`` [N m, N m,
+    rad/s]: :func:`rms_torque` and :func:`limit_torque` at the requirement's speed, for
+    :func:`vdesign.sizing.drive.motor_constraints`."""
+    return (
+        lambda d, p, N: rms_torque(d, p, N, req),
+        lambda d, p, N: limit_torque(d, p, N, req),
+        lambda d, p, N: req.speed,
+    )
+
+
+def size_drive(
+    point: DesignPoint, params: Params, N: int, req: Requirements, motors: tuple[Motor, ...] | None = None
+) -> DriveResult:
+    """Shaft torque and power of the vane pump ``point`` over the requirement's duty and at ``p_max``; the motor."""
+    from vdesign.sizing.drive import drive_from_torques
+
+    torques = shaft_torques(point, params, N, req)
+    return drive_from_torques(torques, float(limit_torque(point, params, N, req)), req.speed, motors)

@@ -282,7 +282,7 @@ class Requirements:
     single_rod: bool = False
     circuit: CircuitSpec = field(default_factory=CircuitSpec)
     vapour_pressure: float = 2339.0
-    motors: tuple[Any, ...] = ()  # [design] motor = "catalogue": vdesign.sizing.drive.Motor rows some motor must fit
+    motors: tuple[Any, ...] = ()  # [design] motor = "catalogue": vdesign.sizing.motors.Motor rows some motor must fit
     profile_pressure_peak: float = 0.0
     profile_pressure_rms: float = 0.0
     profile_push: float = math.nan
@@ -953,7 +953,7 @@ def _catalogue(study: Study) -> tuple[Any, ...]:
         return ()
     from pathlib import Path
 
-    from vdesign.sizing.drive import load_motors
+    from vdesign.sizing.motors import load_motors
 
     if design.motors is None:
         return load_motors()

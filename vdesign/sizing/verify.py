@@ -346,7 +346,7 @@ _VERDICT_COLUMNS = (
 #:   mean pressure (a closed circuit: its fluid inventory is fixed, so its mean pressure is).
 #: - ``peak_flow`` (the duty's ``a A_a 2 pi f``, the flow the design sizes the pump for before its margin): 15 %,
 #:   the compression flow ``C dp/dt`` at ``f_h >= 3 f`` (a ninth of the piston's flow) and the loop's error.
-#: - ``torque_peak``, ``torque_rms`` (the drive, :func:`vdesign.sizing.drive.size_drive`): 10 %, the drive requirement
+#: - ``torque_peak``, ``torque_rms`` (the drive, :func:`vdesign.sizing.problem.size_drive`): 10 %, the drive requirement
 #:   the motor is chosen by (the motor's rms is its thermal load; 10 % is one frame size of a servo catalogue).
 #: - ``natural_frequency`` (the closed form ``w_h = sqrt(B a^2 / m (1/V_a + 1/V_b))`` on the loaded side's areas):
 #:   20 %, the closed form at mid-stroke and one modulus against the plant linearised at rest in its first state
