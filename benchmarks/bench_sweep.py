@@ -23,8 +23,10 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from vdesign.batch.engine import evaluate_batch, point_groups
+from vdesign.batch.evaluators import GEOMETRY_COLUMNS
 from vdesign.batch.executors import DaskExecutor, ProcessExecutor
-from vdesign.batch.sweep import GEOMETRY_COLUMNS, evaluate_batch, grid_points, point_groups, run_sweep
+from vdesign.batch.sweep import grid_points, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -31,7 +31,7 @@ BASE = ROOT / "studies" / "prototype_design.toml"
 
 
 def _requirement(inputs: list[tuple[str, Any]], study: Path = BASE) -> tuple[Any, Any]:
-    from vdesign.batch.sweep import apply_inputs
+    from vdesign.batch.engine import apply_inputs
     from vdesign.schema import DesignSection
     from vdesign.sizing.requirements import requirements_from_study
     from vdesign.study import load_study, parse_study

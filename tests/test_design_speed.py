@@ -43,7 +43,8 @@ def design_rows(name: str, **options: Any) -> pd.DataFrame:
 
     Only public API that existed before the shared NLP, so the same function writes the reference.
     """
-    from vdesign.batch.sweep import apply_inputs, plan_sweep
+    from vdesign.batch.engine import apply_inputs
+    from vdesign.batch.sweep import plan_sweep
     from vdesign.sizing import run_design
     from vdesign.study import load_study, parse_study
 
@@ -163,7 +164,7 @@ def test_constraints_with_a_symbolic_vane_count_equal_the_integer_formulas(N: in
 
 
 def test_one_solver_and_one_gp_serve_every_vane_count_and_sweep_point() -> None:
-    from vdesign.batch.sweep import apply_inputs
+    from vdesign.batch.engine import apply_inputs
     from vdesign.sizing import run_design, solve, warmstart
     from vdesign.study import load_study, parse_study
 

@@ -186,7 +186,7 @@ def test_a_study_owns_its_data():
     changed = study.with_changes({"trajectory.duration": "1 s"})
     assert study.cylinder.bore == changed.cylinder.bore == pytest.approx(0.025)
     assert changed.load.mass == pytest.approx(3.0)
-    from vdesign.batch.sweep import apply_inputs
+    from vdesign.batch.engine import apply_inputs
 
     assert apply_inputs(study.raw, [("load.viscous", 5.0)])["cylinder"]["bore"] == "25 mm"
 

@@ -19,7 +19,9 @@ from rig import thesis, toml_text
 from typer.testing import CliRunner
 
 from vdesign.assemble import MIN_SAMPLES_PER_PERIOD, check_sampling, setup_from_study
-from vdesign.batch.sweep import JOURNAL, case_points, output_columns, read_journal
+from vdesign.batch.engine import read_journal
+from vdesign.batch.evaluators import output_columns
+from vdesign.batch.sweep import JOURNAL, case_points
 from vdesign.cli import app
 from vdesign.pumpsheet import build_pump
 from vdesign.sizing import run_check

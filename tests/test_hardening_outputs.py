@@ -30,7 +30,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from vdesign.batch.sweep import read_journal
+from vdesign.batch.engine import read_journal
 from vdesign.cli import app
 from vdesign.io import (
     LOCK,

@@ -314,7 +314,8 @@ def test_identify_refuses_a_fifo_and_empty_column_names_at_once(tmp_path):
     ("load.mass_g", "500", "load.mass", 0.5),
 ])  # fmt: skip
 def test_cases_columns_named_as_sweep_csv_names_them_are_read_in_their_suffix_unit(tmp_path, header, cell, key, si):
-    from vdesign.batch.sweep import apply_inputs, case_points
+    from vdesign.batch.engine import apply_inputs
+    from vdesign.batch.sweep import case_points
 
     (tmp_path / "cases.csv").write_text(f"{header}\n{cell}\n")
     base = {"pump": {"speed": "1750 rpm"}}

@@ -16,12 +16,13 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from vdesign.batch import engine, evaluators
+from vdesign.batch.engine import RUN_KEY, Point, journal_keys, read_journal
 from vdesign.batch.executors import SerialExecutor
 from vdesign.batch.robust import JOURNAL as ROBUST_JOURNAL
-from vdesign.batch.sweep import JOURNAL, RUN_KEY, Point, grid_points, journal_keys, read_journal, run_sweep
+from vdesign.batch.sweep import JOURNAL, grid_points, run_sweep
 from vdesign.cli import app
 from vdesign.io import OUTPUT_FILES, file_owner, open_run, read_manifest
-from vdesign.sizing import sweep as sweep_module
 
 runner = CliRunner()
 
@@ -176,7 +177,7 @@ def test_the_journal_key_tells_apart_evaluators_versions_files_and_warm_start_co
     # and a point of another group keeps its key; a check sample is independent of its neighbours
     changed = [Point(0, (("pump.depth", "9 mm"),), "other"), *points[1:]]
     design = journal_keys(changed, base, "design", source)
-    groups = sweep_module.point_groups(points, "design")
+    groups = engine.point_groups(points, "design")
     first, second = groups[0], groups[1]
     assert all(design[p.key] != keys["design"][p.key] for p in first[1:])
     assert all(design[p.key] == keys["design"][p.key] for p in second)
@@ -250,7 +251,7 @@ def test_a_point_that_failed_runs_again_on_resume(tmp_path: Path, monkeypatch) -
 
     base = dict(load_study(study).raw)
     points = grid_points(base, {"pump.depth": ["12 mm", "18 mm", "24 mm"]})
-    real = sweep_module.EVALUATORS["pump"]
+    real = evaluators.EVALUATORS["pump"]
     calls: list[float] = []
 
     def flaky(point_study):  # type: ignore[no-untyped-def]
@@ -259,7 +260,7 @@ def test_a_point_that_failed_runs_again_on_resume(tmp_path: Path, monkeypatch) -
             raise RuntimeError("a worker ran out of memory")
         return real(point_study)
 
-    monkeypatch.setitem(sweep_module.EVALUATORS, "pump", flaky)
+    monkeypatch.setitem(evaluators.EVALUATORS, "pump", flaky)
     first = run_sweep(base, "f", points, SerialExecutor(), tmp_path, "pump", source=str(study))
     assert first.counts == {"ok": 2, "error": 1}
     again = run_sweep(base, "f", points, SerialExecutor(), tmp_path, "pump", resume=True, source=str(study))

@@ -294,8 +294,8 @@ def _alive(pid: int) -> bool:
 def test_a_signal_during_a_robust_run_keeps_the_journal_and_resumes_to_the_same_bytes(
     tmp_path: Path, executor: str, sig: int
 ) -> None:
+    from vdesign.batch.engine import read_journal
     from vdesign.batch.robust import JOURNAL
-    from vdesign.batch.sweep import read_journal
 
     study = tmp_path / "tol.toml"
     study.write_text(ROBUST)

@@ -26,9 +26,9 @@ import pytest
 from scipy.stats import norm
 from typer.testing import CliRunner
 
+from vdesign.batch.engine import read_journal
 from vdesign.batch.executors import SerialExecutor
 from vdesign.batch.robust import JOURNAL, RobustResult, plan_robust, run_robust, write_robust, yield_interval
-from vdesign.batch.sweep import read_journal
 from vdesign.cli import app
 from vdesign.glossary import describe
 from vdesign.io import read_manifest

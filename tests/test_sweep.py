@@ -15,8 +15,9 @@ import pytest
 from rig import thesis
 from typer.testing import CliRunner
 
+from vdesign.batch.engine import read_journal
 from vdesign.batch.executors import DaskExecutor, ProcessExecutor, SerialExecutor, batches
-from vdesign.batch.sweep import JOURNAL, case_points, grid_points, read_journal, run_sweep
+from vdesign.batch.sweep import JOURNAL, case_points, grid_points, run_sweep
 from vdesign.cli import app
 from vdesign.io import read_manifest
 

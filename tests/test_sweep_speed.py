@@ -34,7 +34,7 @@ GEOMETRY_RTOL = 1e-5
 
 def _group_designs(base: dict[str, Any], points: list[Any], name: str) -> list[tuple[int, Any]]:
     """Every point's design as a sweep computes it: in its group, warm-started from the group's points before it."""
-    from vdesign.batch.sweep import apply_inputs, point_groups
+    from vdesign.batch.engine import apply_inputs, point_groups
     from vdesign.sizing import InfeasibleRequirement, run_design
     from vdesign.sizing.solve import NeighbourStarts
     from vdesign.study import parse_study
@@ -67,11 +67,11 @@ def _assert_same(rows: list[Any], ref: pd.DataFrame, objective: str) -> None:
 def test_the_reduced_start_rule_chooses_the_full_multistart_designs_of_the_shipped_sweeps(
     name: str, monkeypatch: Any
 ) -> None:
+    from vdesign.batch import engine
     from vdesign.batch.sweep import plan_sweep
-    from vdesign.sizing import sweep
     from vdesign.study import load_study
 
-    monkeypatch.setattr(sweep, "MIN_GROUPS", 1)  # the whole sweep one group: the longest chains of the rule
+    monkeypatch.setattr(engine, "MIN_GROUPS", 1)  # the whole sweep one group: the longest chains of the rule
 
     plan = plan_sweep(load_study(ROOT / "studies" / f"{name}.toml"))
     ref = pd.read_csv(REFERENCE, keep_default_na=False, na_values=[""])
@@ -101,7 +101,8 @@ def _foreign_base() -> dict[str, Any]:
 
 
 def test_the_reduced_start_rule_matches_the_full_multistart_on_a_grid_unlike_the_thesis_rig() -> None:
-    from vdesign.batch.sweep import apply_inputs, grid_points
+    from vdesign.batch.engine import apply_inputs
+    from vdesign.batch.sweep import grid_points
     from vdesign.sizing import InfeasibleRequirement, run_design
     from vdesign.study import parse_study
 
@@ -167,11 +168,11 @@ def test_nearest_picks_the_closest_point_of_the_same_structure_and_count() -> No
 
 
 def test_sweep_rows_do_not_depend_on_the_executor_or_on_resume(tmp_path: Path, monkeypatch: Any) -> None:
+    from vdesign.batch import engine
     from vdesign.batch.executors import ProcessExecutor, SerialExecutor
     from vdesign.batch.sweep import JOURNAL, grid_points, run_sweep
-    from vdesign.sizing import sweep
 
-    monkeypatch.setattr(sweep, "MIN_GROUPS", 2)  # six points in two groups of three (the cut is the parent's)
+    monkeypatch.setattr(engine, "MIN_GROUPS", 2)  # six points in two groups of three (the cut is the parent's)
 
     raw = tomllib.loads((ROOT / "studies" / "prototype_design.toml").read_text())
     raw["trajectory"]["duration"] = "0.3 s"
@@ -193,7 +194,7 @@ def test_sweep_rows_do_not_depend_on_the_executor_or_on_resume(tmp_path: Path, m
     journal.write_text("\n".join(lines[1:2] + lines[4:5]) + "\n")
     resumed = run_sweep(raw, "g", points, SerialExecutor(), tmp_path / "serial", "design", resume=True)
     assert resumed.skipped == 2
-    assert [len(g) for g in sweep.point_groups(points, "design")] == [3, 3]
+    assert [len(g) for g in engine.point_groups(points, "design")] == [3, 3]
     # (journaled rows come back through JSON, where a numpy integer was written as text: compare the CSV text)
     assert resumed.to_frame().to_csv() == serial.to_csv()
 

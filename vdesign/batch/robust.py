@@ -3,7 +3,7 @@
 ``vdesign robust STUDY`` samples the study's uncertain inputs (:mod:`vdesign.uncertainty`), evaluates
 ``vdesign check`` of every sampled pump (and with ``verify`` its closed-loop verification on the duty) on the
 sweep executors, with the sweep's journal and resume in a journal of its own, ``robust_journal.jsonl``
-(:func:`vdesign.batch.sweep.run_sweep`: each sample is a sweep point whose key hashes the study, the sample's
+(:func:`vdesign.batch.engine.run_points`: each sample is a point whose key hashes the study, the sample's
 values and its number; its journal key adds the evaluator, ``check`` or ``check-verify``, and the files the study
 reads), and reduces the rows to
 
@@ -49,10 +49,8 @@ from vdesign.study import StudyError
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
+    from vdesign.batch.engine import Point
     from vdesign.batch.executors import Executor
-    from vdesign.batch.sweep import Point
-    from vdesign.sizing.check import CheckResult
-    from vdesign.sizing.verify import VerifyResult
     from vdesign.study import Study
     from vdesign.uncertainty import UncertaintySpec
 
@@ -63,11 +61,9 @@ __all__ = [
     "CONFIDENCE",
     "RobustPlan",
     "RobustResult",
-    "evaluate_sample",
     "finished_samples",
     "plan_robust",
     "run_robust",
-    "verify_study",
     "write_robust",
     "yield_interval",
 ]
@@ -96,73 +92,9 @@ RBD_MIN_SAMPLES = 2 * RBD_HARMONICS + 2
 RBD_MIN_CONFIDENCE_SAMPLES = 2 * RBD_MIN_SAMPLES
 #: The journal of a robust run in its output folder (not the sweep's: a folder may hold both runs).
 JOURNAL = "robust_journal.jsonl"
+
+
 #: The drive columns a sample row carries (vdesign.sizing.drive: what the pump asks of its motor).
-DRIVE_COLUMNS = ("peak_torque_Nm", "rms_torque_Nm", "mean_shaft_power_W")
-
-
-# ---------------------------------------------------------------------------------------------- one sample
-def verify_study(study: Study, check: CheckResult | None = None) -> VerifyResult:
-    """Closed-loop verification of the study's own pump on its requirement's duty (as ``vdesign design`` verifies
-    its best design: :func:`vdesign.sizing.verify.run_verification`).
-
-    Parameters
-    ----------
-    study : Study
-        With a vane or piston ``[pump]`` and ``[requirements]``.
-    check : CheckResult, optional
-        :func:`vdesign.sizing.check.run_check` of ``study`` (computed when not given).
-    """
-    from vdesign.schema import DesignSection
-    from vdesign.sizing import run_check, run_verification
-    from vdesign.sizing.problem import constraint_registry, objective_for
-    from vdesign.sizing.solve import DesignResult, DesignRow
-
-    check = run_check(study) if check is None else check
-    req = check.requirements
-    assert req is not None  # run_check always resolves the requirement
-    row = DesignRow(check.vane_count, check.point, math.nan, "given", "", True, "study", 0, 0.0)
-    design = study.design if study.design is not None else DesignSection()
-    if study.pump.type == "piston":
-        from vdesign.sizing.piston import piston_result
-
-        return run_verification(piston_result(study, row, design.objective), study)
-    result = DesignResult((row,), row, objective_for(design.objective, req), req, constraint_registry(req), (), 0, 0)
-    return run_verification(result, study)
-
-
-def evaluate_sample(study: Study, verify: bool = False) -> dict[str, Any]:
-    """The ``robust.csv`` outputs of one sampled study: ``pass_all``, ``pass_<c>`` and ``margin_<c>_pct`` per
-    constraint of ``vdesign check``, the drive's torques and power, and with ``verify`` the ``verify_*`` columns
-    of the closed-loop verification (whose pass is part of ``pass_all``)."""
-    from vdesign.pumpsheet import build_pump, vane_geometry
-    from vdesign.sizing import run_check
-
-    try:  # a sampled pump whose parts cannot be assembled fails, it is no error of the run
-        if study.pump.type == "vane":
-            vane_geometry(study)
-        else:
-            build_pump(study)
-    except StudyError as exc:
-        return {"pass_all": False, "pass_geometry": False, "geometry_message": str(exc)}
-    check = run_check(study)
-    out: dict[str, Any] = {"pass_geometry": True, "geometry_message": ""}
-    for r in check.rows:
-        out[f"margin_{r.constraint}_pct"] = r.margin * 100.0
-        out[f"pass_{r.constraint}"] = bool(r.ok)
-    if check.drive is not None:
-        drive = check.drive.to_frame().iloc[0]
-        out.update({k: float(drive[k]) for k in DRIVE_COLUMNS})
-    passed = check.ok
-    if verify:
-        verification = verify_study(study, check)
-        for key, value in verification.to_frame().iloc[0].items():
-            out[f"verify_{key}"] = value
-        out["verify_reason"] = verification.failure_reason() if not verification.passed else ""
-        passed = passed and verification.passed
-    out["pass_all"] = bool(passed)
-    return out
-
-
 # --------------------------------------------------------------------------------------------------- plan
 @dataclass(frozen=True)
 class RobustPlan:
@@ -215,7 +147,7 @@ class RobustPlan:
 
     @property
     def evaluator(self) -> str:
-        """The sweep evaluator of a sample (:data:`vdesign.batch.sweep.EVALUATORS`)."""
+        """The sweep evaluator of a sample (:data:`vdesign.batch.evaluators.EVALUATORS`)."""
         return "check-verify" if self.verify else "check"
 
 
@@ -228,7 +160,7 @@ def plan_robust(
     sample runs, so a study that cannot be checked stops with its own one-line error.
     """
     from vdesign import uncertainty
-    from vdesign.batch.sweep import Point, _point_key
+    from vdesign.batch.engine import Point, point_key
     from vdesign.pumpsheet import build_pump, vane_geometry
 
     spec = uncertainty.parse(study)
@@ -273,7 +205,7 @@ def plan_robust(
     for index, row in enumerate(values):
         inputs = tuple((path, float(v)) for path, v in zip(spec.paths, row, strict=True))
         # the key hashes the study, the values and the sample's number (a Saltelli design repeats rows)
-        points.append(Point(index, inputs, _point_key(base, [*inputs, ("#sample", index)])))
+        points.append(Point(index, inputs, point_key(base, [*inputs, ("#sample", index)])))
     return RobustPlan(spec, base, study.name, method, int(seed), int(samples), values, tuple(points), verify,
                       tuple(defaults), inert, tuple(notes), study.source)  # fmt: skip
 
@@ -309,19 +241,19 @@ def run_robust(
     on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
 ) -> RobustResult:
     """Evaluate every sample ``--resume`` cannot take from the journal of ``folder`` (:data:`JOURNAL`; the sweep's
-    journal rules and executors, :func:`vdesign.batch.sweep.run_sweep`)."""
-    from vdesign.batch.sweep import run_sweep
+    journal rules and executors, :func:`vdesign.batch.engine.run_points`)."""
+    from vdesign.batch.engine import run_points
 
-    sweep = run_sweep(plan.base, plan.name, plan.points, executor, folder, plan.evaluator, resume, on_rows=on_rows,
-                      source=plan.source, journal_name=JOURNAL)  # fmt: skip
-    return RobustResult(plan, sweep.rows, skipped=sweep.skipped, counts=dict(sweep.counts))
+    rows, skipped, counts = run_points(plan.base, plan.name, plan.points, executor, folder, plan.evaluator, resume,
+                                       JOURNAL, on_rows=on_rows, source=plan.source)  # fmt: skip
+    return RobustResult(plan, rows, skipped=skipped, counts=dict(counts))
 
 
 def finished_samples(plan: RobustPlan, folder: str | Path, resume: bool) -> int:
     """How many samples ``--resume`` takes from the journal in ``folder`` (0 without it)."""
     if not resume:
         return 0
-    from vdesign.batch.sweep import journal_keys, reusable_rows
+    from vdesign.batch.engine import journal_keys, reusable_rows
 
     keys = journal_keys(plan.points, plan.base, plan.evaluator, plan.source)
     return len(reusable_rows(plan.points, Path(folder) / JOURNAL, keys))
@@ -350,7 +282,7 @@ class RobustResult:
     plan : RobustPlan
     rows : list of dict
         Sweep rows: ``point`` (the sample), inputs [SI], ``status``, ``error_message`` and the outputs of
-        :func:`evaluate_sample`.
+        :func:`vdesign.batch.evaluators.evaluate_sample`.
     skipped : int
         Samples taken from the journal (``--resume``).
     counts : dict

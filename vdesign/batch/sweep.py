@@ -1,26 +1,18 @@
 """Sweeps: a study repeated over a grid of dotted-key values or a table of cases, resumable and parallel.
 
-Each point is the base study with some keys replaced (``requirements.frequency = "2 Hz"``), validated like a
-study file, and evaluated by an evaluator (``design``: the full design + verification; ``pump``: the pump
-summary). Points are keyed by a hash of the base study and the point's inputs. Finished rows are journaled
-(one JSON line each, flushed and synced) as they arrive, each under a journal key of everything its row depends
-on (:func:`journal_keys`), so ``resume`` after a kill at any moment skips what finished and ends with the same
-rows, and never takes a row computed for other inputs; the final CSVs are written atomically. A point that
-raises, or returns a non-finite value, is recorded with its status and the sweep goes on (``resume`` runs it
-again). Files a study names are read relative to the study file in every point.
+The sweep's schedule is its points (:func:`grid_points` over ``[sweep] axes``, :func:`case_points` from a cases
+CSV, :func:`epsilon_points` between two objectives), each the base study with some keys replaced; the batch
+engine (:mod:`vdesign.batch.engine`) runs them on an executor, journaled and resumable, with an evaluator of
+:mod:`vdesign.batch.evaluators` (``design``: the full design + verification; ``pump``: the pump summary).
+:func:`run_sweep` gathers the rows into a :class:`SweepResult` (its Pareto front over the objectives), and
+:func:`write_sweep` writes the CSVs atomically.
 """
 
 from __future__ import annotations
 
-import copy
-import errno
-import hashlib
 import itertools
 import json
 import math
-import os
-import stat
-import traceback
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,49 +20,27 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign.batch.engine import Point, apply_inputs, distinct_key, journal_keys, point_key, reusable_rows, run_points
+from vdesign.batch.evaluators import output_columns
+
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
     from vdesign.batch.executors import Executor
 
 __all__ = [
-    "Point",
     "SweepResult",
     "grid_points",
     "case_points",
-    "apply_inputs",
+    "epsilon_points",
     "run_sweep",
-    "read_journal",
-    "EVALUATORS",
+    "plan_sweep",
+    "write_sweep",
 ]
 
 JOURNAL = "sweep_journal.jsonl"
 #: Requirement keys that bound an objective (the epsilon-constraint schedule): one front over all their values.
 OBJECTIVE_BOUNDS = ("requirements.max_input_energy",)
-
-
-@dataclass(frozen=True)
-class Point:
-    """One sweep point: its position in the schedule and the study keys it sets (raw study-file values)."""
-
-    index: int
-    inputs: tuple[tuple[str, Any], ...]
-    key: str
-
-
-def _point_key(base: dict[str, Any], inputs: Sequence[tuple[str, Any]]) -> str:
-    text = json.dumps({"base": base, "inputs": sorted(inputs, key=lambda kv: kv[0])}, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def _distinct_key(base: dict[str, Any], inputs: Sequence[tuple[str, Any]], seen: dict[str, int]) -> str:
-    """The point key of ``inputs``; a repeat of earlier inputs is a point of its own (its own number and journal
-    entry): the n-th repeat's key is salted with n, so points that are not repeats keep the key of their inputs
-    (and ``--resume`` finds them)."""
-    key = _point_key(base, inputs)
-    repeat = seen.get(key, 0)
-    seen[key] = repeat + 1
-    return key if repeat == 0 else _point_key(base, [*inputs, ("#", repeat)])
 
 
 def _axis_values(path: str, spec: Any) -> list[Any]:
@@ -130,7 +100,7 @@ def grid_points(base: dict[str, Any], axes: dict[str, Any]) -> list[Point]:
     seen: dict[str, int] = {}
     for index, combo in enumerate(itertools.product(*values)):
         inputs = tuple(zip(paths, combo, strict=True))
-        points.append(Point(index, inputs, _distinct_key(base, inputs, seen)))
+        points.append(Point(index, inputs, distinct_key(base, inputs, seen)))
     return points
 
 
@@ -164,7 +134,7 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
                 raise ValueError(f"{path}: row {csv_line(frame, int(index))} has no value for {header!r}")
             inputs.append((key, _cell_value(cell, unit)))
         inputs_t = tuple(inputs)
-        points.append(Point(int(index), inputs_t, _distinct_key(base, inputs_t, seen)))
+        points.append(Point(int(index), inputs_t, distinct_key(base, inputs_t, seen)))
     return points
 
 
@@ -222,22 +192,6 @@ def _cell_value(cell: str, unit: str) -> Any:
     return int(number) if number.is_integer() and "." not in cell and "e" not in cell.lower() else number
 
 
-def apply_inputs(base: dict[str, Any], inputs: Iterable[tuple[str, Any]]) -> dict[str, Any]:
-    """A copy of the raw study mapping with the dotted keys set (the sweep section removed)."""
-    raw = copy.deepcopy(base)
-    raw.pop("sweep", None)
-    for path, value in inputs:
-        parts = path.split(".")
-        node = raw
-        for part in parts[:-1]:
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise ValueError(f"{path}: {part} is not a table")
-            node = child
-        node[parts[-1]] = value
-    return raw
-
-
 def epsilon_points(base: dict[str, Any], count: int, source: str | None = None) -> tuple[list[Point], dict[str, float]]:
     """An epsilon-constraint schedule between the lightest and the most frugal pump (mass vs input energy).
 
@@ -273,136 +227,8 @@ def epsilon_points(base: dict[str, Any], count: int, source: str | None = None) 
     points = []
     for index, eps in enumerate(values):
         inputs = (("design.objective", "mass"), ("requirements.max_input_energy", f"{float(eps)!r} J"))
-        points.append(Point(index, inputs, _point_key(base, inputs)))
+        points.append(Point(index, inputs, point_key(base, inputs)))
     return points, {"min_mass_energy_J": e_hi, "min_energy_J": e_lo}
-
-
-# --------------------------------------------------------------------------------------------- evaluation
-def _evaluate_pump(study: Any) -> dict[str, Any]:
-    from vdesign.pumpsheet import pump_report
-
-    return {k: v for k, v in pump_report(study).summary.iloc[0].items()}
-
-
-GEOMETRY_COLUMNS = ("stator_radius_mm", "rotor_radius_mm", "vane_width_mm", "depth_mm", "max_offset_mm", "bore_mm")
-
-
-def _geometry(row: dict[str, Any]) -> Any:
-    """The best design's geometry of a finished row [mm] (a warm start for the next epsilon point), or None."""
-    if row.get("status") != "ok" or not all(c in row for c in GEOMETRY_COLUMNS):
-        return None
-    return np.array([float(row[c]) for c in GEOMETRY_COLUMNS])
-
-
-def _evaluate_design(study: Any, warm_start: Any = None, neighbours: Any = None) -> dict[str, Any]:
-    """The full pipeline on one point: design over the vane counts, then closed-loop verification.
-
-    ``neighbours`` (:class:`vdesign.sizing.solve.NeighbourStarts`) holds the solutions of the points solved
-    before this one in its group: a vane count is then solved from the nearest of them once, and by the full
-    multistart only when the reduced-start rule does not certify that solution. A point whose requirement no
-    pump meets raises :class:`vdesign.sizing.InfeasibleRequirement` (status ``infeasible``); a design that
-    fails verification is ``ok`` with ``verify_pass`` False and the reason.
-    """
-    from vdesign.sizing import run_design, run_verification
-
-    result = run_design(study, warm_start, neighbours=neighbours)
-    return _design_outputs(result, run_verification(result, study))
-
-
-def _design_outputs(result: Any, verification: Any) -> dict[str, Any]:
-    """The sweep row of a design point from its design and verification results."""
-    best = result.best
-    index = next(i for i, r in enumerate(result.rows) if r is best)  # the best row, for either pump
-    row = {k: v for k, v in result.to_frame().iloc[index].items()}
-    outputs: dict[str, Any] = {k: row[k] for k in row if k not in ("best", "accepted", "start", "iterations")}
-    outputs["design_status"] = outputs.pop("status")
-    req = result.requirements
-    outputs["duty_frequency_Hz"] = req.frequency
-    outputs["duty_amplitude_mm"] = req.amplitude * 1e3
-    outputs["max_pressure_bar"] = req.max_pressure * 1e-5
-    # the loss model's shaft energy per duty cycle over the period: the mean power the shaft must supply
-    outputs["mean_shaft_power_W"] = outputs["input_energy_J"] * req.frequency
-    outputs["shaft_speed_rpm"] = req.speed * 60.0 / (2.0 * math.pi)
-    for key, value in verification.to_frame().iloc[0].items():
-        outputs[f"verify_{key}"] = value
-    outputs["verify_reason"] = verification.failure_reason() if not verification.passed else ""
-    return outputs
-
-
-def _evaluate_check(study: Any) -> dict[str, Any]:
-    """A robust-run sample: ``vdesign check`` of the sampled pump (:func:`vdesign.batch.robust.evaluate_sample`)."""
-    from vdesign.batch.robust import evaluate_sample
-
-    return evaluate_sample(study, verify=False)
-
-
-def _evaluate_check_verify(study: Any) -> dict[str, Any]:
-    """A robust-run sample with the closed-loop verification of the sampled pump (``vdesign robust --verify``)."""
-    from vdesign.batch.robust import evaluate_sample
-
-    return evaluate_sample(study, verify=True)
-
-
-EVALUATORS: dict[str, Callable[[Any], dict[str, Any]]] = {
-    "pump": _evaluate_pump,
-    "design": _evaluate_design,
-    "check": _evaluate_check,
-    "check-verify": _evaluate_check_verify,
-}
-
-
-def output_columns(evaluator: str, study: Any) -> tuple[str, ...]:
-    """The output columns a sweep point of ``study`` produces, without solving anything.
-
-    Derived from the evaluator itself, not from a second list: the pump evaluator's row is a
-    :class:`vdesign.pumps.vane.PumpSummary` frame (built here from a placeholder summary); the design
-    evaluator's row builder (:func:`_design_outputs`) runs on a placeholder design and verification of the
-    study's requirement (its constraint registry gives the ``margin_*`` columns).
-
-    Parameters
-    ----------
-    evaluator : str
-        A key of :data:`EVALUATORS`.
-    study : Study
-        One point's validated study.
-
-    Returns
-    -------
-    tuple of str
-    """
-    if evaluator == "pump":
-        from dataclasses import fields
-
-        from vdesign.pumps.vane import PumpSummary
-
-        placeholder = PumpSummary(**{f.name: math.nan for f in fields(PumpSummary)})
-        return tuple(str(c) for c in placeholder.to_frame().columns)
-    from vdesign.schema import DesignSection
-    from vdesign.sizing.problem import constraint_registry, objective_for
-    from vdesign.sizing.requirements import design_pump, requirements_from_study
-    from vdesign.sizing.solve import DesignResult, DesignRow
-    from vdesign.sizing.verify import VerifyResult
-
-    req = requirements_from_study(study)
-    design = study.design if study.design is not None else DesignSection()
-    nan = math.nan
-    result: DesignResult
-    if design_pump(study) == "piston":
-        from vdesign.sizing.piston import PistonDesignResult, piston_objective, piston_registry, piston_requirements
-
-        pq = piston_requirements(study)
-        row = DesignRow(design.piston_counts[0], None, nan, "placeholder", "", False, "", 0, 0.0)
-        result = PistonDesignResult((row,), row, piston_objective(design.objective, req, pq), req,
-                                    piston_registry(req, pq), (), 0, 0, piston=pq)  # fmt: skip
-    else:
-        row = DesignRow(design.vane_counts[0], None, nan, "placeholder", "", False, "", 0, 0.0)
-        result = DesignResult(
-            (row,), row, objective_for(design.objective, req), req, constraint_registry(req), (), 0, 0
-        )
-    verification = VerifyResult(
-        "placeholder", "", nan, nan, nan, nan, nan, 1.0, nan, nan, nan, nan, result.pump == "piston"
-    )
-    return tuple(_design_outputs(result, verification))
 
 
 #: Points tried for the output columns of a sweep before it runs (a few may be invalid on purpose).
@@ -450,332 +276,6 @@ def check_objectives(objectives: Sequence[str], evaluator: str, studies: Iterabl
             close = difflib.get_close_matches(name, columns, n=1, cutoff=0.6)
             hint = f"did you mean {close[0]!r}?" if close else "columns: " + ", ".join(columns)
             raise StudyError(f"sweep.objectives[{i}]: {name!r} is not a column of this sweep ({hint})")
-
-
-def _infeasible_types() -> tuple[type[BaseException], ...]:
-    from vdesign.sizing import InfeasibleRequirement
-
-    return (InfeasibleRequirement,)
-
-
-def _prediction_column(column: str) -> bool:
-    """A ``verify_`` column of a design prediction beside the simulation (vdesign.sizing.verify.PREDICTED)."""
-    return any(part in column for part in ("_predicted_", "_simulated_")) or column.endswith("_ratio")
-
-
-def _evaluate_point(task: tuple[Any, ...], warm_start: Any = None, neighbours: Any = None) -> dict[str, Any]:
-    """Evaluate one point; never raises: failures become a row with a status and a message."""
-    index, key, inputs, base, name, evaluator = task[:6]
-    source = task[6] if len(task) > 6 else None  # the study file: its folder is where relative files are
-    row: dict[str, Any] = {"point": index, "key": key}
-    row.update({path: value for path, value in inputs})
-    try:
-        from vdesign.study import parse_study
-
-        study = parse_study(apply_inputs(base, inputs), name=f"{name}-{index}", source=source)
-        if evaluator == "design":
-            outputs = _evaluate_design(study, warm_start, neighbours)
-        else:
-            outputs = EVALUATORS[evaluator](study)
-        # a failed verification leaves its numbers undefined (NaN) and says why in verify_reason: that is a
-        # result; so is a quantity the design does not predict (its prediction columns NaN, judged not missed);
-        # any other non-finite output is an error of the point
-        unverified = outputs.get("verify_pass") is not None and not bool(outputs["verify_pass"])
-        bad = [
-            k
-            for k, v in outputs.items()
-            if isinstance(v, float)
-            and not math.isfinite(v)
-            and not (k.startswith("verify_") and (unverified or _prediction_column(k)))
-        ]
-        row.update(outputs)
-        if bad:
-            row.update(status="error", error_message=f"non-finite output {bad[0]}")
-        elif unverified:
-            # the optimizer's pump does not do the duty in closed loop: the requirement is not met (the design
-            # columns stay, for the engineer to see what was tried)
-            row.update(status="infeasible", error_message=f"verification failed: {outputs.get('verify_reason', '')}")
-        else:
-            row.update(status="ok", error_message="")
-    except Exception as exc:  # noqa: BLE001 - a sweep records every failure and goes on
-        status = "infeasible" if isinstance(exc, _infeasible_types()) else "error"
-        message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        if status == "error" and not isinstance(exc, ValueError):
-            message = f"{type(exc).__name__}: {message} at {traceback.extract_tb(exc.__traceback__)[-1].name}"
-        row.update(status=status, error_message=message)
-    return row
-
-
-#: Points per executor task at most, by evaluator. A task is a *group* of consecutive schedule points
-#: (:func:`point_groups`). A design point's first solve in its group is the full multistart (ten vane counts,
-#: about forty IPOPT solves, 0.3-0.5 s on one core); every later point starts each count from its nearest
-#: solved neighbour in the group (:class:`vdesign.sizing.solve.NeighbourStarts`, about ten solves, 0.1 s).
-#: Sixteen points keep the full multistarts at one point in sixteen and the executor's cost (1-5 ms a task)
-#: far below 1 % of the work; rows still arrive every couple of seconds. A pump point takes a few milliseconds:
-#: 64 per task.
-POINTS_PER_BATCH: dict[str, int] = {"design": 16, "pump": 64}
-
-#: Groups per sweep at least (when it has that many points), so that a small sweep still keeps two workers
-#: busy to the end (four groups each).
-MIN_GROUPS = 8
-
-
-def point_groups(points: Sequence[Point], evaluator: str) -> list[list[Point]]:
-    """The schedule cut into consecutive groups, each one executor task: about ``len(points) / MIN_GROUPS``
-    points, at most :data:`POINTS_PER_BATCH`.
-
-    The cut depends on the schedule alone, not on the executor or its workers, and a group's points are
-    solved in order in one process, each warm-started from the group's points before it: so a sweep gives
-    the same rows serially, on the local pool and on Dask, and ``--resume`` (which re-sends every group that
-    still has an unfinished point, whole) gives the rows of an uninterrupted run.
-
-    >>> [len(g) for g in point_groups([Point(i, (), str(i)) for i in range(40)], "design")]
-    [5, 5, 5, 5, 5, 5, 5, 5]
-    >>> [len(g) for g in point_groups([Point(i, (), str(i)) for i in range(200)], "design")][:3]
-    [16, 16, 16]
-    """
-    from vdesign.batch.executors import batches
-
-    return batches(list(points), MIN_GROUPS, per_worker=1, max_size=POINTS_PER_BATCH.get(evaluator))
-
-
-def evaluate_batch(batch: Sequence[tuple[Any, ...]]) -> list[dict[str, Any]]:
-    """Evaluate a group of point tasks in this process, in order (the unit of work sent to an executor).
-
-    Each design point is warm-started from the solutions of the points before it in the batch
-    (:class:`vdesign.sizing.solve.NeighbourStarts`), so the batch's rows depend on the batch alone. The
-    design solvers (:mod:`vdesign.sizing.solve`) and the warm-start GP (:mod:`vdesign.sizing.warmstart`) are
-    cached per process: a worker builds them on its first point and re-solves them for every later one.
-    """
-    neighbours = None
-    if any(task[5] == "design" for task in batch):  # a pump sweep needs no solver module
-        from vdesign.sizing.solve import NeighbourStarts
-
-        neighbours = NeighbourStarts()
-    return [_evaluate_point(task, neighbours=neighbours) for task in batch]
-
-
-def evaluate_chain(batch: Sequence[tuple[Any, ...]]) -> list[dict[str, Any]]:
-    """Evaluate epsilon-constraint points whose eighth task element is their warm start (or None)."""
-    return [_evaluate_point(task[:7], task[7] if len(task) > 7 else None) for task in batch]
-
-
-# ----------------------------------------------------------------------------------------------- journal
-#: The field of a journal line holding its row's journal key (:func:`journal_keys`); never part of a row.
-RUN_KEY = "run_key"
-#: The journal's layout and key rule: a row journaled under another is computed again, not reused.
-JOURNAL_FORMAT = 2
-#: Dotted study keys that name a file a point reads (relative to the study file); ``[]`` marks a list of tables.
-#: A test walks the study schema so that a new file key cannot be missed here.
-STUDY_FILE_KEYS = ("plant.model", "load.profile[].file", "trajectory.file", "design.motors")
-
-
-def _open_journal(path: Path, append: bool) -> int:
-    """Open the journal without following a link or blocking on a FIFO; refuse anything but a plain file.
-
-    A journal that is a symbolic link, a FIFO, a device, a folder or a file with other hard links would read
-    or append rows somewhere outside the output folder (or hang): one line naming it, exit 2.
-    """
-    hint = "remove it (the journal is a plain file vdesign writes in the output folder)"
-    flags = getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
-    flags |= (os.O_RDWR | os.O_APPEND | os.O_CREAT) if append else os.O_RDONLY
-    try:
-        fd = os.open(path, flags, 0o644)
-    except OSError as exc:
-        if exc.errno == errno.ELOOP:
-            raise ValueError(f"{path}: the journal is a symbolic link; {hint}") from None
-        if exc.errno in (errno.ENXIO, errno.EISDIR):
-            raise ValueError(f"{path}: the journal is not a regular file; {hint}") from None
-        raise
-    info = os.fstat(fd)
-    problem = None
-    if not stat.S_ISREG(info.st_mode):
-        problem = "is not a regular file (a FIFO, device or folder)"
-    elif info.st_nlink > 1:
-        problem = f"has {info.st_nlink - 1} other hard link(s) (rows would land in a file outside the folder)"
-    if problem is not None:
-        os.close(fd)
-        raise ValueError(f"{path}: the journal {problem}; {hint}")
-    return fd
-
-
-def read_journal(path: str | Path) -> dict[str, dict[str, Any]]:
-    """Journaled rows by point key (the last line of a key wins: a retried point's row follows its failure);
-    a line cut short by a kill is ignored.
-
-    Raises
-    ------
-    ValueError
-        The journal is not a plain file (:func:`_open_journal`), not text, or holds a line that is not a row.
-    """
-    rows: dict[str, dict[str, Any]] = {}
-    path = Path(path)
-    try:
-        path.lstat()
-    except FileNotFoundError:
-        return rows
-    hint = "remove it, or run without --resume"
-    fd = _open_journal(path, append=False)
-    with os.fdopen(fd, "rb") as handle:
-        data = handle.read()
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a text file (not a sweep journal; {hint})") from None
-    for number, line in enumerate(text.splitlines(), start=1):
-        if not line.strip():
-            continue
-        try:
-            row = json.loads(line)
-        except (json.JSONDecodeError, RecursionError):
-            continue  # a line cut short by a kill (rows are written whole, each on its own line)
-        # a complete JSON value that is not a row is no kill artefact: another file, or an edited journal
-        if not isinstance(row, dict):
-            raise ValueError(f"{path}: line {number} is not a sweep row (a JSON object expected; {hint})")
-        if not isinstance(row.get("key"), str) or row.get("status") not in ("ok", "infeasible", "error"):
-            raise ValueError(f"{path}: line {number} is not a sweep row (no key or status; {hint})")
-        rows[row["key"]] = row
-    return rows
-
-
-def _append_journal(path: Path, rows: Iterable[dict[str, Any]]) -> None:
-    text = "".join(json.dumps(row, sort_keys=True, default=str) + "\n" for row in rows)
-    fd = _open_journal(path, append=True)
-    try:
-        size = os.fstat(fd).st_size
-        # a kill mid-line leaves a fragment: start on a fresh line so the next row is intact
-        if size > 0 and os.pread(fd, 1, size - 1) != b"\n":
-            text = "\n" + text
-        data = text.encode("utf-8")
-        while data:
-            data = data[os.write(fd, data) :]
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _study_file_values(raw: dict[str, Any]) -> list[str]:
-    """The values of :data:`STUDY_FILE_KEYS` in a raw study mapping (file names as written)."""
-    found = []
-    for key in STUDY_FILE_KEYS:
-        nodes: list[Any] = [raw]
-        for part in key.split("."):
-            listed = part.endswith("[]")
-            part = part.removesuffix("[]")
-            nodes = [n.get(part) for n in nodes if isinstance(n, dict)]
-            if listed:
-                nodes = [m for n in nodes for m in (n if isinstance(n, list) else [n])]
-        found += [n for n in nodes if isinstance(n, str)]
-    return found
-
-
-def _file_digest(name: str, folder: Path, cache: dict[Path, str]) -> str:
-    """SHA-256 of the file a study names (relative to ``folder``), or why there is none (the point fails)."""
-    path = Path(name) if Path(name).is_absolute() else folder / name
-    if path not in cache:
-        try:
-            if not stat.S_ISREG(path.stat().st_mode):  # a FIFO would block the read: the point reports it
-                cache[path] = "not a regular file"
-                return cache[path]
-            digest = hashlib.sha256()
-            with path.open("rb") as handle:
-                for block in iter(lambda: handle.read(2**20), b""):
-                    digest.update(block)
-            cache[path] = digest.hexdigest()
-        except OSError as exc:
-            cache[path] = f"unreadable: {exc.strerror or type(exc).__name__}"
-    return cache[path]
-
-
-def _sets_a_file(path: str) -> bool:
-    """An input at dotted ``path`` may change a file a point reads (it is, or holds, a :data:`STUDY_FILE_KEYS`)."""
-    plain = [k.replace("[]", "") for k in STUDY_FILE_KEYS]
-    return any(path == k or k.startswith(path + ".") or path.startswith(k + ".") for k in plain)
-
-
-def journal_keys(
-    points: Sequence[Point], base: dict[str, Any], evaluator: str, source: str | None = None, chain: bool = False
-) -> dict[str, str]:
-    """The journal key of each point (by point key): everything its row depends on, hashed.
-
-    A journaled row is reused on ``--resume`` only under the same key, which covers the journal format, the
-    package versions, the evaluator (``check`` and ``check-verify`` are two), the base study, the point's inputs
-    (its point key), the content of every file the point reads (:data:`STUDY_FILE_KEYS`, by SHA-256) and, where a
-    row depends on the points solved before it, their keys: the earlier points of its group for the design
-    evaluator (warm starts, :func:`point_groups`), the point before it in an epsilon chain. The point's number
-    is not in the key: it is a label, set from the current schedule.
-
-    Parameters
-    ----------
-    points : sequence of Point
-        The schedule, in order.
-    base : dict
-        The raw study the points modify.
-    evaluator : str
-        A key of :data:`EVALUATORS`.
-    source : str, optional
-        The study file; the files the study names are relative to its folder.
-    chain : bool
-        An epsilon-constraint schedule (each point warm-started from the one before).
-
-    Returns
-    -------
-    dict of str to str
-        The journal key of each point, by point key.
-    """
-    from vdesign.io import _PACKAGES, _versions
-
-    folder = Path(source).parent if source else Path(".")
-    context = {"format": JOURNAL_FORMAT, "evaluator": evaluator, "chain": chain, "packages": _versions(_PACKAGES),
-               "base": base}  # fmt: skip
-    head = hashlib.sha256(json.dumps(context, sort_keys=True, default=str).encode()).hexdigest()
-    cache: dict[Path, str] = {}
-    base_files = json.dumps([(n, _file_digest(n, folder, cache)) for n in _study_file_values(base)])
-    sets_files = {path for p in points for path, _ in p.inputs if _sets_a_file(path)}
-
-    def own(point: Point) -> str:
-        files = base_files
-        if sets_files and any(path in sets_files for path, _ in point.inputs):
-            names = _study_file_values(apply_inputs(base, point.inputs))
-            files = json.dumps([(n, _file_digest(n, folder, cache)) for n in names])
-        return f"{head}|{point.key}|{files}"
-
-    if chain:
-        groups = [list(points)]
-    elif evaluator == "design":
-        groups = point_groups(points, evaluator)
-    else:
-        groups = [[p] for p in points]
-    keys: dict[str, str] = {}
-    for group in groups:
-        before: list[str] = []
-        for point in group:
-            # the key of the point before (it holds the keys before it): a change anywhere earlier changes this one
-            key = hashlib.sha256("|".join([own(point), *before[-1:]]).encode()).hexdigest()[:32]
-            keys[point.key] = key
-            before.append(key)
-    return keys
-
-
-def reusable_rows(points: Sequence[Point], journal: str | Path, keys: dict[str, str]) -> dict[str, dict[str, Any]]:
-    """The journaled rows ``--resume`` takes as they are: a row under its point's journal key (:func:`journal_keys`)
-    whose point did not fail (an ``error`` row is computed again); by point key.
-
-    Parameters
-    ----------
-    points : sequence of Point
-        The schedule.
-    journal : path
-        The journal file (absent: nothing to take).
-    keys : dict of str to str
-        :func:`journal_keys` of ``points``.
-    """
-    done = read_journal(journal)
-    return {
-        p.key: done[p.key]
-        for p in points
-        if p.key in done and done[p.key].get(RUN_KEY) == keys[p.key] and done[p.key].get("status") != "error"
-    }
 
 
 # ---------------------------------------------------------------------------------------------- the sweep
@@ -991,8 +491,8 @@ def run_sweep(
     evaluator : str
         ``design`` or ``pump`` (``check``, ``check-verify``: the samples of ``vdesign robust``).
     resume : bool
-        Take the rows journaled under their point's journal key (:func:`reusable_rows`); the others, failed
-        points among them, run again. Without it an existing journal is started afresh.
+        Take the rows journaled under their point's journal key (:func:`vdesign.batch.engine.reusable_rows`); the
+        others, failed points among them, run again. Without it an existing journal is started afresh.
     objectives, senses : sequence of str
         Output columns and directions (``min``/``max``) of the Pareto front.
     on_rows : callable, optional
@@ -1005,51 +505,10 @@ def run_sweep(
     journal_name : str
         The journal's file name in ``folder`` (each command its own: :data:`vdesign.io.OUTPUT_FILES`).
     """
-    if evaluator not in EVALUATORS:
-        raise ValueError(f"sweep.evaluate: must be one of {', '.join(EVALUATORS)}, got {evaluator!r}")
-    journal = Path(folder) / journal_name
-    if not resume:
-        journal.unlink(missing_ok=True)
-    keys = journal_keys(points, base, evaluator, source, chain)
-    number = {p.key: p.index for p in points}
-    # a reused row takes its number from this schedule (reordered cases keep their rows, not their old numbers)
-    finished = {k: {**r, "point": number[k]} for k, r in reusable_rows(points, journal, keys).items()}
-    todo = [p for p in points if p.key not in finished]
-    tasks: list[tuple[Any, ...]] = [(p.index, p.key, p.inputs, base, name, evaluator, source) for p in todo]
-
-    def record(rows: list[dict[str, Any]]) -> None:
-        fresh = [r for r in rows if r["key"] not in finished]
-        for r in fresh:
-            finished[r["key"]] = r
-        _append_journal(journal, [{**r, RUN_KEY: keys[r["key"]]} for r in fresh])
-        if on_rows is not None:
-            on_rows(fresh)
-
-    if chain:
-        # the schedule is sequential by nature: one point at a time, each warm-started from the row before it
-        # (journaled, so a resumed chain starts exactly where an uninterrupted one would be)
-        by_index = {p.index: p for p in points}
-        for task in tasks:
-            before = by_index.get(task[0] - 1)
-            warm = _geometry(finished.get(before.key, {})) if before is not None else None
-            for _, rows in executor.run(evaluate_chain, [[(*task, warm)]]):
-                record(rows)
-    else:
-        # whole groups (a finished point of a group that still has work is solved again for its neighbours,
-        # and its journaled row kept): the rows do not depend on what an earlier run finished
-        work = [
-            [(p.index, p.key, p.inputs, base, name, evaluator, source) for p in group]
-            for group in point_groups(points, evaluator)
-            if any(p.key not in finished for p in group)
-        ]
-        for _, rows in executor.run(evaluate_batch, work):
-            record(rows)
-    rows = [{k: v for k, v in finished[p.key].items() if k != RUN_KEY} for p in points]
-    counts: dict[str, int] = {}
-    for r in rows:
-        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    rows, skipped, counts = run_points(base, name, points, executor, folder, evaluator, resume, journal_name,
+                                       on_rows=on_rows, chain=chain, source=source)  # fmt: skip
     inputs = tuple(path for path, _ in points[0].inputs) if points else ()
-    return SweepResult(rows, inputs, tuple(objectives), tuple(senses), skipped=len(points) - len(todo), counts=counts)
+    return SweepResult(rows, inputs, tuple(objectives), tuple(senses), skipped=skipped, counts=counts)
 
 
 def stack_frame(result: SweepResult) -> pd.DataFrame:
