@@ -12,7 +12,7 @@ function               returns                                  ``to_frame()`` i
 :func:`pump_report`    :class:`PumpResult`                      ``pump_summary.csv``
 :func:`simulate`       :class:`~vdesign.simulation.SimulationResult`  ``trajectory.csv``
 :func:`design`         :class:`DesignOutcome`                   ``design.csv``
-:func:`check`          :class:`~vdesign.sizing.check.CheckResult`   ``check.csv``
+:func:`check`          :class:`~vdesign.sizing.table.CheckResult`   ``check.csv``
 :func:`efficiency`     :class:`~vdesign.comparison.EfficiencyResult`  ``efficiency.csv``
 :func:`response`       :class:`~vdesign.freqresp.FrequencyResponse`  ``response.csv``
 :func:`sweep`          :class:`~vdesign.batch.sweep.SweepResult`   ``sweep.csv`` (``pareto_frame()``: pareto.csv)
@@ -54,10 +54,10 @@ if TYPE_CHECKING:  # pragma: no cover
     from vdesign.freqresp import FrequencyResponse
     from vdesign.pumpsheet import PumpReport
     from vdesign.simulation import SimulationResult
-    from vdesign.sizing.check import CheckResult
     from vdesign.sizing.drive import DriveResult
     from vdesign.sizing.robust import RobustDesign
     from vdesign.sizing.solve import DesignResult
+    from vdesign.sizing.table import CheckResult
     from vdesign.sizing.verify import VerifyResult
     from vdesign.sysid.run import IdentifyResult
 

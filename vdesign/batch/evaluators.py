@@ -18,7 +18,7 @@ import numpy as np
 from vdesign.study import StudyError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from vdesign.sizing.check import CheckResult
+    from vdesign.sizing.table import CheckResult
     from vdesign.sizing.verify import VerifyResult
     from vdesign.study import Study
 

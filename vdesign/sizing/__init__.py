@@ -12,8 +12,9 @@ An infeasible requirement raises :class:`InfeasibleRequirement` (a ``ValueError`
 constraint.
 """
 
-from vdesign.sizing.check import CheckResult, run_check
+from vdesign.sizing.check import run_check
 from vdesign.sizing.solve import DesignResult, InfeasibleRequirement, run_design
+from vdesign.sizing.table import CheckResult
 from vdesign.sizing.verify import VerifyResult, run_verification, write_best_study
 
 __all__ = [

@@ -687,7 +687,7 @@ class PistonDesignResult(DesignResult):
 
     def constraint_frame(self) -> pd.DataFrame:
         """The best row's constraints (``check.csv``'s columns)."""
-        from vdesign.sizing.check import constraint_table
+        from vdesign.sizing.table import constraint_table
 
         assert self.best.point is not None
         return constraint_table(

@@ -57,10 +57,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdesign.sizing.check import CHECK_TOLERANCE
 from vdesign.sizing.problem import VARIABLES, Constraint, DesignPoint, Params, constraint_registry
 from vdesign.sizing.requirements import requirements_from_study
 from vdesign.sizing.solve import DesignResult, InfeasibleRequirement, run_design
+from vdesign.sizing.table import CHECK_TOLERANCE
 
 if TYPE_CHECKING:
     import pandas as pd

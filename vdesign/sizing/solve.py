@@ -296,7 +296,7 @@ class DesignResult:
 
     def constraint_frame(self) -> pd.DataFrame:
         """The best row's constraints (``check.csv``'s columns, :meth:`CheckResult.to_frame`)."""
-        from vdesign.sizing.check import constraint_table
+        from vdesign.sizing.table import constraint_table
 
         assert self.best.point is not None
         return constraint_table(
