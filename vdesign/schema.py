@@ -1856,7 +1856,7 @@ def _parse_entry(path: str, entry: Any, study: Study | None) -> Input:
         if isinstance(tol, list):
             if len(tol) != 2:
                 raise StudyError(f"{where}.tol: a band is two deviations [lower, upper], got {len(tol)} values")
-            lower, upper = (_signed(t, unit, f"{where}.tol[{i}]") for i, t in enumerate(tol))
+            lower, upper = (_deviation(t, unit, f"{where}.tol[{i}]") for i, t in enumerate(tol))
         else:
             half = _spread(tol, unit, f"{where}.tol")
             if half < 0:
@@ -1899,7 +1899,7 @@ def _parse_entry(path: str, entry: Any, study: Study | None) -> Input:
     return _checked(Input(path, unit, str(dist), params, nominal), study)
 
 
-def _signed(value: Any, unit: str, where: str) -> float:
+def _deviation(value: Any, unit: str, where: str) -> float:
     """A signed deviation (``"-5 um"``, ``"+25 um"``, ``"0 um"``) as a spread."""
     if isinstance(value, str) and value.strip().startswith("-"):
         return -_spread(value.strip()[1:], unit, where)

@@ -33,7 +33,7 @@ Examples
 >>> duty = {"amplitude": "5 mm", "frequency": "5 Hz", "max_pressure": "10 bar", "stator_force_limit": "150 N",
 ...         "stator_moving_mass": "50 g", "shaft_radius": "6 mm"}  # as studies/prototype_design.toml
 >>> req = requirements_from_study(parse_study(rig | {"requirements": duty}))
->>> from vdesign.study import DesignSection
+>>> from vdesign.schema import DesignSection
 >>> z = geometric_start(req, 4, DesignSection(), "mass")
 >>> bool(z is not None and z[4] > 0.2)
 True
