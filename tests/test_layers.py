@@ -11,7 +11,9 @@ import`` statement anywhere in a module counts, at module level, inside a functi
 TYPE_CHECKING:`` block. A type-only import counts because the layering says which module may know which: an
 annotation naming a higher layer's class couples the lower module to it as much as a call does (and with
 ``from __future__ import annotations`` it costs nothing at run time, which is why it is the easiest way to
-break the order unseen). ``importlib.import_module("vdesign.x")`` with a literal name counts too.
+break the order unseen). ``importlib.import_module("vdesign.x")`` with a literal name counts too. The package a
+module lies in, which Python imports before the module, is no edge of its own: a package's ``__init__.py`` that
+re-exports its modules would otherwise form a cycle with each of them.
 
 The cycle check is Tarjan's strongly connected components (Tarjan, "Depth-first search and linear graph
 algorithms", SIAM Journal on Computing 1(2), 146-160, 1972) on the graph of these imports: a component of more
