@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from vdesign import executors
+from vdesign.batch import executors
 from vdesign.batch.executors import DaskExecutor, ExecutorError
 from vdesign.cli import app
 
