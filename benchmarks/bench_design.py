@@ -40,7 +40,7 @@ verify = run_verification(result, study)
 t4 = time.perf_counter()
 best = result.best
 print(json.dumps({"import": t1 - t0, "design": t2 - t1, "build": result.build_time, "warm": t3 - t2,
-                  "verify": t4 - t3, "solves": len(result.solve_times), "N": best.vane_count,
+                  "verify": t4 - t3, "solves": len(result.solve_times), "N": best.count,
                   "objective": best.objective, "geometry": [float(v) for v in best.point.to_mm()],
                   "same_warm": warm.to_frame().equals(result.to_frame()), "passed": verify.passed}))
 """

@@ -172,7 +172,7 @@ def test_design_outcome_is_si_and_its_best_study_passes_check() -> None:
     best = frame[frame["best"]].iloc[0]
     assert out.stator_radius * 1e3 == pytest.approx(best["stator_radius_mm"], rel=1e-12)
     assert out.mass == pytest.approx(best["mass_kg"], rel=1e-12)
-    assert out.bore == pytest.approx(0.025) and out.vane_count == 6
+    assert out.bore == pytest.approx(0.025) and out.count == 6
     # cross-method: the check of the written best study meets every constraint, with design.csv's margins
     checked = vd.check(out.best_study)
     assert checked.ok, checked.failed

@@ -296,7 +296,7 @@ def test_design_of_a_single_rod_actuator_covers_the_cap_side_and_verifies():
     cap = math.pi / 4 * 0.04**2  # 40 mm bore, no rod on the cap side
     demand = 0.03 * cap * 2 * math.pi * 1.0  # 30 mm at 1 Hz
     p = best.point
-    q_max = float(flow(p.x_max, p.R, p.r, p.W, p.L, best.vane_count, req.speed))
+    q_max = float(flow(p.x_max, p.R, p.r, p.W, p.L, best.count, req.speed))
     assert q_max >= (1.0 + req.flow_margin) * demand
     # a sizing on the annulus (the old rule) would have fallen short by the area ratio 1.64
     assert q_max >= 1.5 * (1.0 + req.flow_margin) * 0.03 * math.pi / 4 * (0.04**2 - 0.025**2) * 2 * math.pi

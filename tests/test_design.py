@@ -127,7 +127,7 @@ def test_every_reported_optimum_meets_every_constraint(prototype, prototype_resu
         if not row.accepted:
             continue
         for c in constraint_registry(req):
-            assert float(c.normalized(row.point, params, row.vane_count)) <= 1e-6, (row.vane_count, c.name)
+            assert float(c.normalized(row.point, params, row.count)) <= 1e-6, (row.count, c.name)
     # the check command agrees on the written design
     frame = prototype_result.to_frame()
     assert frame["best"].sum() == 1
@@ -140,7 +140,7 @@ def test_perturbing_the_optimum_violates_or_worsens(prototype, prototype_result)
     best = prototype_result.best
     obj = prototype_result.objective
     z = best.point.to_mm()
-    f0 = float(obj.fn(best.point, params, best.vane_count))
+    f0 = float(obj.fn(best.point, params, best.count))
     cons = constraint_registry(req)
     lo = np.array([b[0] for b in [prototype.design.stator_radius, prototype.design.rotor_radius,
                                   prototype.design.vane_width, prototype.design.depth,
@@ -152,8 +152,8 @@ def test_perturbing_the_optimum_violates_or_worsens(prototype, prototype_result)
             if zp[i] < lo[i] - 1e-12:
                 continue  # outside the box: not a candidate
             point = DesignPoint.from_mm(zp)
-            worst = max(float(c.normalized(point, params, best.vane_count)) for c in cons)
-            f = float(obj.fn(point, params, best.vane_count))
+            worst = max(float(c.normalized(point, params, best.count)) for c in cons)
+            f = float(obj.fn(point, params, best.count))
             assert worst > 1e-9 or f >= f0 * (1 - 1e-9), (i, step, worst, f, f0)
 
 
@@ -203,7 +203,7 @@ def test_parameter_sensitivity_matches_finite_difference(prototype, prototype_re
     # d(mass)/d(amplitude) from lam_g against a re-solve with the amplitude raised by 1 %
     req = requirements_from_study(prototype)
     best = prototype_result.best
-    solver = VaneCountSolver(req, prototype.design, best.vane_count)
+    solver = VaneCountSolver(req, prototype.design, best.count)
     sens = {s.name: s for s in best.sensitivities}
     base = solver.solve(best.point.to_mm())
     p = np.array(req.parameter_values())
@@ -221,7 +221,7 @@ def test_best_study_round_trip(prototype, prototype_result, tmp_path):
     path = write_best_study(prototype_result, prototype, tmp_path / "design_best.toml")
     written = load_study(path)
     best = prototype_result.best
-    assert written.pump.vane_count == best.vane_count
+    assert written.pump.vane_count == best.count
     assert written.pump.stator_radius == pytest.approx(float(best.point.R), rel=1e-8)
     assert written.stator.travel == pytest.approx(float(best.point.x_max), rel=1e-8)
     assert written.trajectory.frequency == pytest.approx(5.0)

@@ -138,7 +138,8 @@ def test_constraints_with_a_symbolic_vane_count_equal_the_integer_formulas(N: in
 
     from vdesign.sizing.problem import DesignPoint, Params, constraint_registry, objective_for
     from vdesign.sizing.requirements import PARAMETERS, requirements_from_study
-    from vdesign.sizing.solve import _build_nlp, evaluate_point
+    from vdesign.sizing.solve import evaluate_point
+    from vdesign.sizing.vane import _build_nlp
     from vdesign.sizing.warmstart import bounds_mm
 
     study = _random_study(N, counts=[2, 12])
@@ -164,17 +165,17 @@ def test_constraints_with_a_symbolic_vane_count_equal_the_integer_formulas(N: in
 
 def test_one_solver_and_one_gp_serve_every_vane_count_and_sweep_point() -> None:
     from vdesign.batch.sweep import apply_inputs
-    from vdesign.sizing import run_design, solve, warmstart
+    from vdesign.sizing import run_design, vane, warmstart
     from vdesign.study import load_study, parse_study
 
     base = load_study(ROOT / "studies" / "prototype_design.toml").raw
-    solve._NLP_CACHE.clear()
+    vane._NLP_CACHE.clear()
     warmstart._CACHE.clear()
     for inputs in ([], [("requirements.frequency", "3 Hz"), ("requirements.bore", "25 mm")],
                    [("requirements.mass", "4 kg"), ("requirements.max_pressure", "20 bar")]):  # fmt: skip
         run_design(parse_study(apply_inputs(base, inputs), name="reuse"))
     # three requirements, ten vane counts each: one NLP and one compiled GP
-    assert len(solve._NLP_CACHE) == 1
+    assert len(vane._NLP_CACHE) == 1
     assert len(warmstart._CACHE) == 1
 
 

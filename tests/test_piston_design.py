@@ -129,7 +129,7 @@ def test_the_design_meets_every_constraint_by_the_independent_evaluation(designe
     best = result.best
     assert best.accepted and best.solver_status == "Solve_Succeeded"
     p = result.point_of(best)
-    margins = _independent({"d": p.d, "R": p.R, "a": p.a_max, "speed": p.speed}, best.vane_count)
+    margins = _independent({"d": p.d, "R": p.R, "a": p.a_max, "speed": p.speed}, best.count)
     assert min(margins.values()) >= -1e-5, margins
     # and the registry's numbers agree with the written-out ones at the optimum
     for name, margin in margins.items():
@@ -165,12 +165,12 @@ def test_no_feasible_two_percent_move_improves_the_objective(designed):
     best = result.best
     p = result.point_of(best)
     base = {"d": p.d, "R": p.R, "a": p.a_max, "speed": p.speed}
-    feasible, better = _moves(result, base, best.vane_count)
+    feasible, better = _moves(result, base, best.count)
     assert feasible >= 2 and better == []  # feasible moves exist (heavier ones), none is lighter
     # the test can fail: from a feasible point 5 % off the optimum (a wider pitch circle) a move is better
     off = dict(base, R=base["R"] * 1.05)
-    assert min(_independent(off, best.vane_count).values()) >= 0
-    assert {"R": -1.0} in _moves(result, off, best.vane_count)[1]
+    assert min(_independent(off, best.count).values()) >= 0
+    assert {"R": -1.0} in _moves(result, off, best.count)[1]
 
 
 def test_the_best_count_is_the_fewest_odd_pistons_within_the_tolerance_of_the_lightest(designed):
@@ -178,12 +178,12 @@ def test_the_best_count_is_the_fewest_odd_pistons_within_the_tolerance_of_the_li
     # the even neighbours'), then the fewest pistons whose mass is within 10 % of the lightest odd count's
     _, result = designed
     accepted = [r for r in result.rows if r.accepted]
-    assert [r.vane_count for r in result.rows] == [7, 8, 9]
-    odd = [r for r in accepted if r.vane_count % 2]
+    assert [r.count for r in result.rows] == [7, 8, 9]
+    odd = [r for r in accepted if r.count % 2]
     lightest = min(r.objective for r in odd)
-    expected = min(r.vane_count for r in odd if r.objective <= 1.1 * lightest)
-    assert result.best.vane_count == expected
-    assert result.best.vane_count % 2 == 1
+    expected = min(r.count for r in odd if r.objective <= 1.1 * lightest)
+    assert result.best.count == expected
+    assert result.best.count % 2 == 1
 
 
 def test_the_design_verifies_in_closed_loop(designed):
@@ -202,12 +202,12 @@ def test_design_best_is_a_piston_study_that_check_accepts(designed, tmp_path):
     study, result = designed
     path = write_best_study(result, study, tmp_path / "design_best.toml")
     chosen = load_study(path)
-    assert chosen.pump.type == "piston" and chosen.pump.piston_count == result.best.vane_count
+    assert chosen.pump.type == "piston" and chosen.pump.piston_count == result.best.count
     check = run_check(chosen)
     assert check.ok, check.failed
     # the leakage written is C_tp of the gaps (eq 18), read back through the strict parser
     p = result.point_of(result.best)
-    assert chosen.pump.leakage_coefficient == pytest.approx(_leak(p.d, p.R, result.best.vane_count), rel=1e-7)
+    assert chosen.pump.leakage_coefficient == pytest.approx(_leak(p.d, p.R, result.best.count), rel=1e-7)
 
 
 # ------------------------------------------------------------------------------------------------ check.csv
@@ -427,7 +427,7 @@ def test_a_tight_ripple_limit_leaves_only_odd_piston_counts():
     # odd counts ripple pi/(2N) tan(pi/(4N)): 2.5 % at 7, 1.5 % at 9; even ones 7.8 % at 8 (closed form above)
     data = RIG | {"requirements": RIG["requirements"] | {"ripple_limit": "3 %"}}
     result = run_design(parse_study(data))
-    assert {r.vane_count: r.accepted for r in result.rows} == {7: True, 8: False, 9: True}
+    assert {r.count: r.accepted for r in result.rows} == {7: True, 8: False, 9: True}
     assert result.rows[1].status == "infeasible"
 
 
@@ -488,12 +488,12 @@ def test_the_count_rule_on_any_rows(masses, tol):
 
     from vdesign.sizing.piston import choose_count
 
-    rows = [SimpleNamespace(vane_count=5 + i, objective=m) for i, m in enumerate(masses)]
+    rows = [SimpleNamespace(count=5 + i, objective=m) for i, m in enumerate(masses)]
     chosen = choose_count(rows, tol)
-    pool = [r for r in rows if r.vane_count % 2] or rows
+    pool = [r for r in rows if r.count % 2] or rows
     best = min(r.objective for r in pool)
     assert chosen in pool and chosen.objective <= best * (1 + tol)
-    assert all(r.vane_count >= chosen.vane_count for r in pool if r.objective <= best * (1 + tol))
+    assert all(r.count >= chosen.count for r in pool if r.objective <= best * (1 + tol))
 
 
 def test_a_piston_design_with_the_motor_catalogue_meets_its_motor(tmp_path):
@@ -514,7 +514,7 @@ def test_the_api_designs_a_piston_pump():
     import vdesign.api as vd
 
     outcome = vd.design(parse_study(RIG, name="piston_api"), verify=False)
-    assert outcome.pump == "piston" and outcome.vane_count in (7, 9)
+    assert outcome.pump == "piston" and outcome.count in (7, 9)
     assert math.isnan(outcome.stator_radius) and 0.0 < outcome.piston_diameter < 0.04
     assert outcome.best_study.pump.type == "piston" and outcome.mass > 0
 

@@ -123,7 +123,7 @@ def test_requirements_carry_the_whole_loads_push_and_pull():
 # ---------------------------------------------------------------------------------------------- the design
 def _load_pressure(req: Any, row: Any) -> float:
     (c,) = [c for c in constraint_registry(req) if c.name == "load_pressure"]
-    return float(c.value(row.point, Params.of(req), row.vane_count))
+    return float(c.value(row.point, Params.of(req), row.count))
 
 
 def test_designed_pump_holds_the_sine_plus_the_step(designs):
@@ -156,7 +156,7 @@ def test_every_constraint_holds_at_the_profile_design(designs):
     for row in designs[True].rows:
         if row.accepted:
             for c in constraint_registry(req):
-                assert float(c.normalized(row.point, params, row.vane_count)) <= 1e-6, (row.vane_count, c.name)
+                assert float(c.normalized(row.point, params, row.count)) <= 1e-6, (row.count, c.name)
 
 
 def test_cli_design_verifies_with_the_profile_and_check_agrees(tmp_path: Path):

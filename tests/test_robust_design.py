@@ -97,7 +97,7 @@ def _at(study: Study, design: Any, values: dict[str, float]) -> dict[str, float]
     best = design.best
     keys = ("pump.stator_radius", "pump.rotor_radius", "pump.vane_width", "pump.depth", "pump.max_offset")
     geometry = dict(zip(keys, (best.point.R, best.point.r, best.point.W, best.point.L, best.point.x_max), strict=True))
-    changes: dict[str, float] = {k: float(v) for k, v in geometry.items()} | {"pump.vane_count": best.vane_count}
+    changes: dict[str, float] = {k: float(v) for k, v in geometry.items()} | {"pump.vane_count": best.count}
     for item in parse(study).inputs:
         if item.path in GEOMETRY_KEYS:
             centre = item.nominal if item.nominal is not None else item.mean

@@ -53,7 +53,7 @@ def _group_designs(base: dict[str, Any], points: list[Any], name: str) -> list[t
 
 def _assert_same(rows: list[Any], ref: pd.DataFrame, objective: str) -> None:
     """``rows`` (DesignRow) against reference rows of the same point (one per vane count, full multistart)."""
-    assert [r.vane_count for r in rows] == ref["vane_count"].tolist()
+    assert [r.count for r in rows] == ref["vane_count"].tolist()
     assert [r.status for r in rows] == ref["status"].tolist()
     for row, (_, expect) in zip(rows, ref.iterrows(), strict=True):
         if row.point is None:
@@ -82,7 +82,7 @@ def test_the_reduced_start_rule_chooses_the_full_multistart_designs_of_the_shipp
         expect = ref[ref["point"] == index].reset_index(drop=True)
         assert result is not None, f"point {index}"
         _assert_same(list(result.rows), expect, "objective")
-        assert result.best.vane_count == int(expect.loc[expect["best"], "vane_count"].iloc[0])
+        assert result.best.count == int(expect.loc[expect["best"], "vane_count"].iloc[0])
         starts += [r.start for r in result.rows]
     # the rule is used (not every count fell back to the multistart)
     assert starts.count("nearest") >= len(starts) // 4
@@ -124,7 +124,7 @@ def test_the_reduced_start_rule_matches_the_full_multistart_on_a_grid_unlike_the
         frame = full.to_frame()
         frame["objective"] = frame[full.objective_column]
         _assert_same(list(result.rows), frame, "objective")
-        assert result.best.vane_count == full.best.vane_count
+        assert result.best.count == full.best.count
         used += sum(r.start == "nearest" for r in result.rows)
     assert used > 0
 

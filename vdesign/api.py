@@ -206,7 +206,7 @@ class DesignOutcome:
 
     Attributes
     ----------
-    vane_count : int
+    count : int
         Vanes N of the best design, or its pistons for a piston pump [-].
     stator_radius, rotor_radius, vane_width, depth, max_offset : float
         Best vane-pump geometry R, r, W, L and travel x_max [m]; NaN for a piston pump.
@@ -236,7 +236,7 @@ class DesignOutcome:
         vane pump (its speed is the requirement's).
     """
 
-    vane_count: int
+    count: int
     stator_radius: float
     rotor_radius: float
     vane_width: float
@@ -310,7 +310,7 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
     assert best.point is not None  # run_design raises when no vane count is accepted
     p = best.point
     return DesignOutcome(
-        vane_count=best.vane_count,
+        count=best.count,
         stator_radius=float(p.R),
         rotor_radius=float(p.r),
         vane_width=float(p.W),
@@ -329,7 +329,7 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
 
 
 def _piston_outcome(study: Study, verify: bool) -> DesignOutcome:
-    """:func:`design` of a ``[design] pump = "piston"`` study (:func:`vdesign.sizing.piston.run_piston_design`)."""
+    """:func:`design` of a ``[design] pump = "piston"`` study (:class:`vdesign.sizing.piston.PistonDesign`)."""
     from vdesign.sizing import run_design, run_verification
     from vdesign.sizing.piston import PistonDesignResult
     from vdesign.sizing.verify import best_study
@@ -345,7 +345,7 @@ def _piston_outcome(study: Study, verify: bool) -> DesignOutcome:
     p = result.point_of(best)
     nan = math.nan
     return DesignOutcome(
-        vane_count=best.vane_count,
+        count=best.count,
         stator_radius=nan,
         rotor_radius=nan,
         vane_width=nan,

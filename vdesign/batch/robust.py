@@ -120,7 +120,7 @@ def verify_study(study: Study, check: CheckResult | None = None) -> VerifyResult
     check = run_check(study) if check is None else check
     req = check.requirements
     assert req is not None  # run_check always resolves the requirement
-    row = DesignRow(check.vane_count, check.point, math.nan, "given", "", True, "study", 0, 0.0)
+    row = DesignRow(check.count, check.point, math.nan, "given", "", True, "study", 0, 0.0)
     design = study.design if study.design is not None else DesignSection()
     if study.pump.type == "piston":
         from vdesign.sizing.piston import piston_result

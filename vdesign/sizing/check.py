@@ -63,7 +63,7 @@ class CheckResult:
     ----------
     rows : tuple of CheckRow
         In registry order.
-    vane_count : int
+    count : int
         The vane count, or the piston count of a piston pump [-].
     point : DesignPoint or PistonPoint
         The geometry [m] (:class:`vdesign.sizing.piston.PistonPoint` for a piston pump).
@@ -75,7 +75,7 @@ class CheckResult:
     """
 
     rows: tuple[CheckRow, ...]
-    vane_count: int
+    count: int
     point: Any
     requirements: Requirements | None = None
     drive: DriveResult | None = None
@@ -107,7 +107,7 @@ class CheckResult:
         ax.set_xscale("symlog", linthresh=1.0)
         failed = len(self.failed)
         ax.set(xlabel="margin [% of limit] (failed in red)",
-               title=f"{name + ': ' if name else ''}N = {self.vane_count}: {len(names) - failed} of {len(names)} "
+               title=f"{name + ': ' if name else ''}N = {self.count}: {len(names) - failed} of {len(names)} "
                      "constraints met")  # fmt: skip
         ax.grid(alpha=0.3, axis="x")
         fig.savefig(path, dpi=110)
@@ -208,7 +208,7 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     motor = drive.motor or max(catalogue, key=lambda m: m.continuous_torque)
     result = constraint_table(_without_motor_envelope(constraint_registry(req)) + motor_rows(req, motor), point,
                               params, N)  # fmt: skip
-    return CheckResult(result.rows, result.vane_count, point, req, drive)
+    return CheckResult(result.rows, result.count, point, req, drive)
 
 
 def _without_motor_envelope(constraints: tuple[Any, ...]) -> tuple[Any, ...]:

@@ -30,9 +30,11 @@ shaft and aluminium case, the port cover thickened with the pressure, times the 
 ``PumpTorque``) are :func:`vdesign.pumps.piston_block.piston_loss_torque`. The best count is chosen by
 :func:`choose_count` (odd counts first, then the fewest pistons within ``[design] piston_count_tolerance``).
 
-One CasADi SX + IPOPT solver is built per run with ``N`` a parameter (every expression is smooth in ``N``)
-and re-solved for each count from deterministic starts in the box; a solution is accepted only when IPOPT
-returns ``Solve_Succeeded`` *and* every constraint re-evaluated on floats holds within ``[design] tolerance``.
+:class:`PistonDesign` is the piston pump's plug-in of the design loop (:func:`vdesign.sizing.solve.design_loop`):
+one CasADi SX + IPOPT solver is built per run with ``N`` a parameter (every expression is smooth in ``N``) and
+re-solved for each count from deterministic starts in the box (:class:`PistonCountSolver`); a solution is
+accepted only when IPOPT returns ``Solve_Succeeded`` *and* every constraint re-evaluated on floats holds within
+``[design] tolerance``.
 
 Defaults of the piston keys of ``[requirements]`` (assumptions a user should revisit): ``swash_angle_limit``
 20 deg (swashplate units are commonly built to 15-21 deg: the slipper hold-down and the piston side load
@@ -57,8 +59,9 @@ Examples
 ...        "stator": {"bandwidth": "15 Hz"}}  # a made-up press axis, unlike the thesis rig
 >>> duty = {"amplitude": "40 mm", "frequency": "1 Hz", "max_pressure": "80 bar", "shaft_radius": "8 mm"}
 >>> study = parse_study(rig | {"requirements": duty, "design": {"pump": "piston", "piston_counts": [7, 9]}})
->>> result = run_piston_design(study)
->>> result.best.vane_count in (7, 8, 9) and result.best.accepted
+>>> from vdesign.sizing.solve import run_design
+>>> result = run_design(study)
+>>> result.best.count in (7, 8, 9) and result.best.accepted
 True
 """
 
@@ -102,19 +105,19 @@ from vdesign.sizing.constraints import (
     shared_constraints,
     side_volumes,
 )
-from vdesign.sizing.problem import Objective, Params, _duty_forces
-from vdesign.sizing.requirements import PARAMETERS, Requirements, requirements_from_study
-from vdesign.sizing.solve import (
+from vdesign.sizing.outcome import (
     BACKOFF,
-    BINDING_TOL,
     IPOPT_OPTIONS,
     DesignResult,
     DesignRow,
     InfeasibleRequirement,
     Sensitivity,
+    _ipopt_outcome,
     evaluate_point,
     outcome_columns,
 )
+from vdesign.sizing.problem import Objective, Params, _duty_forces
+from vdesign.sizing.requirements import PARAMETERS, Requirements, requirements_from_study
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -137,7 +140,8 @@ __all__ = [
     "piston_losses",
     "piston_chamber_volumes",
     "PistonDesignResult",
-    "run_piston_design",
+    "PistonCountSolver",
+    "PistonDesign",
     "piston_point_from_study",
     "piston_result",
     "choose_count",
@@ -601,7 +605,7 @@ def piston_objective(name: str, req: Requirements, pq: PistonRequirements) -> Ob
 
 @dataclass(frozen=True)
 class PistonDesignResult(DesignResult):
-    """A row per piston count (``DesignRow.vane_count`` holds the piston count), the best one, and timings.
+    """A row per piston count (``DesignRow.count`` is the piston count), the best one, and timings.
 
     ``piston`` holds the piston pump's own requirement; the rest is :class:`vdesign.sizing.solve.DesignResult`.
     """
@@ -625,23 +629,23 @@ class PistonDesignResult(DesignResult):
 
     def leakage_coefficient(self, row: DesignRow) -> float:
         """``C_tp`` of ``row``'s geometry [m^3/(s Pa)] (ehss eq 18)."""
-        return float(_leakage(self.requirements, self.preq, self.point_of(row), row.vane_count))
+        return float(_leakage(self.requirements, self.preq, self.point_of(row), row.count))
 
     def cycle_energy(self) -> float:
         """Shaft energy of the best design over one duty cycle [J] (:func:`piston_cycle_energy`)."""
         best = self.best
-        return float(piston_cycle_energy(self.point_of(best), Params.of(self.requirements), best.vane_count,
+        return float(piston_cycle_energy(self.point_of(best), Params.of(self.requirements), best.count,
                                          self.requirements, self.preq))  # fmt: skip
 
     def chamber_volumes(self) -> tuple[float, float]:
         """Side volumes at mid-stroke of the best design [m^3]."""
         best = self.best
-        va, vb = piston_chamber_volumes(self.requirements, self.preq, self.point_of(best), best.vane_count)
+        va, vb = piston_chamber_volumes(self.requirements, self.preq, self.point_of(best), best.count)
         return float(va), float(vb)
 
     def _charge(self, row: DesignRow) -> float:
         point = self.point_of(row)
-        va, vb = piston_chamber_volumes(self.requirements, self.preq, point, row.vane_count)
+        va, vb = piston_chamber_volumes(self.requirements, self.preq, point, row.count)
         return float(charge_at(self.requirements, point.bore, 0.5 * (va + vb), Params.of(self.requirements)))
 
     def to_frame(self) -> pd.DataFrame:
@@ -650,12 +654,12 @@ class PistonDesignResult(DesignResult):
 
         records = []
         for row in self.rows:
-            rec: dict[str, Any] = {"piston_count": row.vane_count}
+            rec: dict[str, Any] = {"piston_count": row.count}
             if row.point is not None:
                 d = self.point_of(row)
                 rec.update(d.display())
                 area = np.pi * d.d**2 / 4.0
-                rec["displacement_cm3_rev"] = float(row.vane_count * area * 2.0 * d.R * np.tan(d.a_max)) * 1e6
+                rec["displacement_cm3_rev"] = float(row.count * area * 2.0 * d.R * np.tan(d.a_max)) * 1e6
                 rec["leakage_coefficient_L_min_bar"] = self.leakage_coefficient(row) * 6e4 * 1e5
             else:
                 rec.update({col: math.nan for _, col, _ in PISTON_VARIABLES})
@@ -674,7 +678,7 @@ class PistonDesignResult(DesignResult):
     def headline(self) -> dict[str, Any]:
         """The best design's few numbers for the terminal."""
         best = self.best
-        head: dict[str, Any] = {"pump": "piston", "piston_count": best.vane_count}
+        head: dict[str, Any] = {"pump": "piston", "piston_count": best.count}
         head.update(self.point_of(best).display())
         head["objective"] = self.objective.name
         head[self.objective_column] = best.objective
@@ -690,7 +694,7 @@ class PistonDesignResult(DesignResult):
 
         assert self.best.point is not None
         return constraint_table(
-            self.constraints, self.best.point, Params.of(self.requirements), self.best.vane_count
+            self.constraints, self.best.point, Params.of(self.requirements), self.best.count
         ).to_frame()
 
 
@@ -777,7 +781,7 @@ def choose_count(accepted: list[DesignRow], tolerance: float) -> DesignRow:
     Parameters
     ----------
     accepted : list of DesignRow
-        At least one row; ``vane_count`` holds the piston count, ``objective`` the value minimised.
+        At least one row; ``count`` is the piston count, ``objective`` the value minimised.
     tolerance : float
         Relative objective difference below which two counts are taken as equal [-] (``[design]
         piston_count_tolerance``, 10 %: the rms scatter of the mass model against the catalogue series,
@@ -800,174 +804,170 @@ def choose_count(accepted: list[DesignRow], tolerance: float) -> DesignRow:
     Examples
     --------
     >>> from types import SimpleNamespace as Row
-    >>> rows = [Row(vane_count=n, objective=f) for n, f in ((7, 2.9), (8, 2.7), (9, 2.56), (11, 2.44))]
-    >>> choose_count(rows, 0.1).vane_count, choose_count(rows, 0.0).vane_count
+    >>> rows = [Row(count=n, objective=f) for n, f in ((7, 2.9), (8, 2.7), (9, 2.56), (11, 2.44))]
+    >>> choose_count(rows, 0.1).count, choose_count(rows, 0.0).count
     (9, 11)
     """
-    odd = [r for r in accepted if r.vane_count % 2 == 1]
+    odd = [r for r in accepted if r.count % 2 == 1]
     pool = odd or accepted
     best = min(r.objective for r in pool)
     scale = abs(best) if best != 0.0 else 1.0
     near = [r for r in pool if r.objective - best <= tolerance * scale]
-    return min(near, key=lambda r: (r.vane_count, r.objective))
+    return min(near, key=lambda r: (r.count, r.objective))
 
 
-def run_piston_design(study: Study, warm_start: np.ndarray | None = None) -> PistonDesignResult:
-    """Size a swashplate piston pump for the study's ``[requirements]`` within its ``[design]`` box.
+class PistonCountSolver:
+    """The piston pump's NLP at one piston count (:class:`vdesign.sizing.solve.CountSolver`): the run's one
+    solver (``N`` and the objective scale are parameters) with this count's parameter values."""
+
+    #: The decision variables in the optimizer's order (:data:`PISTON_VARIABLES`).
+    names: tuple[str, ...] = tuple(name for name, _, _ in PISTON_VARIABLES)
+
+    def __init__(
+        self,
+        nlp: _NLP,
+        objective: Objective,
+        req: Requirements,
+        pq: PistonRequirements,
+        N: int,
+        p0: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        tol: float,
+    ) -> None:
+        self.nlp, self.objective, self.req, self.pq, self.N = nlp, objective, req, pq, N
+        self.lo, self.hi, self.tol = lo, hi, tol
+        self.constraints = nlp.constraints
+        self.backoff: dict[str, float] = {}
+        self.params = Params.of(req)
+        # objective scale: its value at the box centre (numbers), so IPOPT sees f of order one
+        self.f_ref = abs(float(objective.fn(PistonPoint.from_scaled(0.5 * (lo + hi)), self.params, N))) or 1.0
+        self.pv = np.concatenate([p0, [float(N), self.f_ref]])
+
+    def solve(self, z0: np.ndarray) -> dict[str, Any]:
+        """One IPOPT run from ``z0`` (optimizer units), as :meth:`vdesign.sizing.vane.VaneCountSolver.solve`."""
+        t0 = time.perf_counter()
+        sol = self.nlp.solver(x0=np.clip(z0, self.lo, self.hi), p=self.pv, lbx=self.lo, ubx=self.hi, lbg=-np.inf,
+                              ubg=-BACKOFF)  # fmt: skip
+        elapsed = time.perf_counter() - t0
+        return _ipopt_outcome(sol, self.nlp.solver.stats(), elapsed)
+
+    def accept(self, z: np.ndarray) -> tuple[bool, dict[str, float], dict[str, float], dict[str, float]]:
+        """The numpy re-check: every constraint on floats, inside the bounds, within ``[design] tolerance``."""
+        tol, lo, hi = self.tol, self.lo, self.hi
+        span = hi - lo
+        inside = bool(np.all(z >= lo - tol * (1.0 + span)) and np.all(z <= hi + tol * (1.0 + span)))
+        trial: Any = PistonPoint.from_scaled(z)
+        values, limits, margins = evaluate_point(self.constraints, trial, self.params, self.N)
+        return inside and all(m >= -tol for m in margins.values()), values, limits, margins
+
+    def point(self, z: np.ndarray) -> PistonPoint:
+        """The piston pump of the optimizer's vector ``z``."""
+        return PistonPoint.from_scaled(z)
+
+    def metrics(self, point: PistonPoint) -> tuple[float, float, float]:
+        """Mass [kg], envelope [m^3] and input energy [J] of ``point`` (:func:`piston_objective`'s functions)."""
+        req, pq, params, N = self.req, self.pq, self.params, self.N
+        mass, envelope, energy = (float(piston_objective(k, req, pq).fn(point, params, N))
+                                  for k in ("mass", "envelope", "input_energy"))  # fmt: skip
+        return mass, envelope, energy
+
+    def sensitivities(self, run: dict[str, Any], margins: dict[str, float]) -> tuple[Sensitivity, ...]:
+        """Constraint, parameter (:data:`_PISTON_PARAMETERS`) and bound sensitivities in display units."""
+        point = PistonPoint.from_scaled(run["z"])
+        return _sensitivities(self.nlp, self.objective, run, margins, point, self.params, self.N, self.f_ref, self.pv,
+                              self.lo, self.hi)  # fmt: skip
+
+
+class PistonDesign:
+    """The swashplate piston pump for the design loop (:class:`vdesign.sizing.solve.PumpDesign`).
 
     Parameters
     ----------
     study : Study
         A validated study with ``[design] pump = "piston"`` (or ``[pump] type = "piston"``).
-    warm_start : numpy.ndarray, optional
-        A point in the optimizer's units (``PistonPoint.to_scaled``) tried first for every count.
-
-    Returns
-    -------
-    PistonDesignResult
-        A row per piston count and the best design.
 
     Raises
     ------
     InfeasibleRequirement
-        When no count gives an accepted solution; the message names the most violated constraint.
+        For a constraint no geometry and no count changes (:func:`_fixed_violation`).
     vdesign.study.StudyError
-        For a study key a piston design cannot use (a stator travel or rate limit, the motor catalogue).
+        For a study key a piston design cannot use (a stator travel or rate limit).
     """
-    from vdesign.study import DesignSection
 
-    t_start = time.perf_counter()
-    req = requirements_from_study(study)
-    _check_supported(req, study)
-    pq = piston_requirements(study)
-    design = study.design if study.design is not None else DesignSection()
-    constraints = piston_registry(req, pq)
-    objective = piston_objective(design.objective, req, pq)
-    lo, hi = _bounds(req, design)
-    params = Params.of(req)
-    counts = range(design.piston_counts[0], design.piston_counts[1] + 1)
-    fixed = _fixed_violation(constraints, lo, hi, params, counts, design.tolerance)
-    if fixed is not None:
-        point = PistonPoint.from_scaled(0.5 * (lo + hi))
-        raise InfeasibleRequirement(_describe(fixed, point, params, counts[0], "for any geometry"))
-    t0 = time.perf_counter()
-    nlp = _build(constraints, objective)
-    build_time = time.perf_counter() - t0
-    p0 = np.array(req.parameter_values())
-    starts = _starts(lo, hi, design.starts)
-    if warm_start is not None:
-        starts.insert(0, ("warm", np.asarray(warm_start, dtype=float)))
-    rows: list[DesignRow] = []
-    times: list[float] = []
-    for N in counts:
-        f_ref = abs(float(objective.fn(PistonPoint.from_scaled(0.5 * (lo + hi)), params, N))) or 1.0
-        rows.append(_solve_count(nlp, objective, req, pq, N, f_ref, p0, lo, hi, starts, design.tolerance, times))
-    accepted = [r for r in rows if r.accepted]
-    if not accepted:
-        raise InfeasibleRequirement(_infeasible(nlp, params, p0, lo, hi, counts, objective))
-    best = choose_count(accepted, design.piston_count_tolerance)
-    return PistonDesignResult(
-        rows=tuple(rows),
-        best=best,
-        objective=objective,
-        requirements=req,
-        constraints=constraints,
-        solve_times=tuple(times),
-        build_time=build_time,
-        wall_time=time.perf_counter() - t_start,
-        piston=pq,
-    )
+    pump = "piston"
+    #: Every piston point runs its own starts (no :class:`vdesign.sizing.solve.NeighbourStarts`).
+    neighbours = False
 
+    def __init__(self, study: Study) -> None:
+        from vdesign.study import DesignSection
 
-def _solve_count(
-    nlp: _NLP,
-    objective: Objective,
-    req: Requirements,
-    pq: PistonRequirements,
-    N: int,
-    f_ref: float,
-    p0: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    starts: list[tuple[str, np.ndarray]],
-    tol: float,
-    times: list[float],
-) -> DesignRow:
-    pv = np.concatenate([p0, [float(N), f_ref]])
-    params = Params.of(req)
-    best: tuple[dict[str, Any], str, tuple[Any, ...]] | None = None
-    last: dict[str, Any] = {}
-    run: dict[str, Any]
-    for label, z0 in starts:
-        t0 = time.perf_counter()
-        sol = nlp.solver(x0=np.clip(z0, lo, hi), p=pv, lbx=lo, ubx=hi, lbg=-np.inf, ubg=-BACKOFF)
-        elapsed = time.perf_counter() - t0
-        times.append(elapsed)
-        stats = nlp.solver.stats()
-        run = {
-            "z": np.asarray(sol["x"]).ravel(),
-            "f": float(sol["f"]),
-            "lam_g": np.asarray(sol["lam_g"]).ravel(),
-            "lam_x": np.asarray(sol["lam_x"]).ravel(),
-            "status": str(stats.get("return_status", "unknown")),
-            "iterations": int(stats.get("iter_count", -1)),
-            "time": elapsed,
-            "label": label,
-        }
-        last = run
-        if run["status"] != "Solve_Succeeded":
-            continue
-        if best is not None and not run["f"] < best[0]["f"] - 1e-12:
-            continue
-        # the numpy re-check: every constraint on floats, inside the bounds
-        span = hi - lo
-        z = run["z"]
-        inside = bool(np.all(z >= lo - tol * (1.0 + span)) and np.all(z <= hi + tol * (1.0 + span)))
-        trial: Any = PistonPoint.from_scaled(z)
-        values, limits, margins = evaluate_point(nlp.constraints, trial, params, N)
-        if inside and all(m >= -tol for m in margins.values()):
-            best = (run, label, (values, limits, margins))
-    if best is None:
-        status = "infeasible" if last["status"] == "Infeasible_Problem_Detected" else "failed"
-        return DesignRow(N, None, math.nan, status, last["status"], False, last["label"], last["iterations"],
-                         last["time"])  # fmt: skip
-    run, label, (values, limits, margins) = best
-    point = PistonPoint.from_scaled(run["z"])
-    metrics = [float(piston_objective(k, req, pq).fn(point, params, N)) for k in ("mass", "envelope", "input_energy")]
-    return DesignRow(
-        vane_count=N,
-        point=point,  # type: ignore[arg-type]
-        objective=run["f"] * f_ref * objective.factor,
-        status="optimal",
-        solver_status=run["status"],
-        accepted=True,
-        start=label,
-        iterations=run["iterations"],
-        solve_time=run["time"],
-        values=values,
-        limits=limits,
-        margins=margins,
-        binding=_binding(nlp, run, margins, lo, hi),
-        sensitivities=_sensitivities(nlp, objective, run, margins, point, params, N, f_ref, pv, lo, hi),
-        mass=metrics[0],
-        envelope=metrics[1],
-        input_energy=metrics[2],
-    )
+        req = requirements_from_study(study)
+        _check_supported(req, study)
+        pq = piston_requirements(study)
+        design = study.design if study.design is not None else DesignSection()
+        self.req, self.pq, self.design = req, pq, design
+        self.constraints = piston_registry(req, pq)
+        self.objective = piston_objective(design.objective, req, pq)
+        self.lo, self.hi = lo, hi = _bounds(req, design)
+        self.params = params = Params.of(req)
+        self.counts = counts = range(design.piston_counts[0], design.piston_counts[1] + 1)
+        fixed = _fixed_violation(self.constraints, lo, hi, params, counts, design.tolerance)
+        if fixed is not None:
+            point = PistonPoint.from_scaled(0.5 * (lo + hi))
+            raise InfeasibleRequirement(_describe(fixed, point, params, counts[0], "for any geometry"))
+        self.p0 = np.array(req.parameter_values())
 
+    def build(self) -> list[PistonCountSolver]:
+        """The one NLP of every piston count, and a solver per count."""
+        self.nlp = _build(self.constraints, self.objective)
+        return [PistonCountSolver(self.nlp, self.objective, self.req, self.pq, N, self.p0, self.lo, self.hi,
+                                  self.design.tolerance) for N in self.counts]  # fmt: skip
 
-def _binding(
-    nlp: _NLP, run: dict[str, Any], margins: dict[str, float], lo: np.ndarray, hi: np.ndarray
-) -> tuple[str, ...]:
-    names = [c.name for c in nlp.constraints if margins[c.name] <= BINDING_TOL]
-    span = hi - lo
-    for i, (name, _, _) in enumerate(PISTON_VARIABLES):
-        if span[i] <= 0.0:
-            continue
-        if run["z"][i] <= lo[i] + BINDING_TOL * span[i]:
-            names.append(f"{name}>=min")
-        elif run["z"][i] >= hi[i] - BINDING_TOL * span[i]:
-            names.append(f"{name}<=max")
-    return tuple(names)
+    def stops(self, solver: PistonCountSolver) -> bool:
+        """Never: a constraint no geometry changes is found before the build (:func:`_fixed_violation`)."""
+        return False
+
+    def cold_start(self, N: int) -> np.ndarray | None:
+        """The first box start (the centre of the box) of every count."""
+        return _starts(self.lo, self.hi, 1)[0][1]
+
+    def starts(self, solver: PistonCountSolver, warm_start: np.ndarray | None) -> list[tuple[str, np.ndarray]]:
+        """The box starts of every count (:func:`_starts`), ``warm_start`` (optimizer units) first when given."""
+        starts = _starts(self.lo, self.hi, self.design.starts)
+        if warm_start is not None:
+            starts.insert(0, ("warm", np.asarray(warm_start, dtype=float)))
+        return starts
+
+    def infeasible(self, solvers: list[PistonCountSolver], starts: dict[int, list[tuple[str, np.ndarray]]]) -> str:
+        """The most violated constraint at the least-violating geometry over all counts (phase 1 from the centre)."""
+        return _infeasible(self.nlp, self.params, self.p0, self.lo, self.hi, self.counts, self.objective)
+
+    def choose(self, accepted: list[DesignRow]) -> DesignRow:
+        """:func:`choose_count` within ``[design] piston_count_tolerance``."""
+        return choose_count(accepted, self.design.piston_count_tolerance)
+
+    def result(
+        self,
+        rows: tuple[DesignRow, ...],
+        best: DesignRow,
+        solvers: list[PistonCountSolver],
+        times: tuple[float, ...],
+        build_time: float,
+        wall_time: float,
+    ) -> PistonDesignResult:
+        """The :class:`PistonDesignResult` of the enumeration."""
+        return PistonDesignResult(
+            rows=rows,
+            best=best,
+            objective=self.objective,
+            requirements=self.req,
+            constraints=self.constraints,
+            solve_times=times,
+            build_time=build_time,
+            wall_time=wall_time,
+            piston=self.pq,
+        )
 
 
 #: The requirement parameters a piston design is sensitive to (the vane pump's clearances are not its films).

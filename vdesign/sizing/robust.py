@@ -378,7 +378,7 @@ class RobustDesign:
             ("robust", self.robust, self.robust_corner, self.robust_check),
         ):
             best = result.best
-            rec: dict[str, Any] = {"design": label, "method": self.method, "vane_count": best.vane_count}
+            rec: dict[str, Any] = {"design": label, "method": self.method, "vane_count": best.count}
             z = best.point.to_mm() if best.point is not None else np.full(len(VARIABLES), math.nan)
             for (_, column), value in zip(VARIABLES, z, strict=True):
                 rec[column] = float(value)
@@ -500,7 +500,7 @@ def _solve(study: Study, backoff: dict[str, float], start: DesignResult, method:
 def _best(result: DesignResult) -> tuple[DesignPoint, int]:
     point = result.best.point
     assert point is not None
-    return point, result.best.vane_count
+    return point, result.best.count
 
 
 def fixed_constraints(build: ScenarioBuilder, N: int) -> tuple[str, ...]:
@@ -670,7 +670,7 @@ def _fixed_inputs(study: Study, first: RobustDesign) -> tuple[dict[str, Any], st
         design = study.design
         assert design is not None
         if first.method == "corners":
-            rows = _Corners(build, spec.corner_sigmas).all_corners(point, first.robust.best.vane_count)[0]
+            rows = _Corners(build, spec.corner_sigmas).all_corners(point, first.robust.best.count)[0]
         else:
             samples = design.robust_samples if design.robust_samples is not None else spec.samples
             method = spec.method if spec.method in ("mc", "lhs") else "lhs"

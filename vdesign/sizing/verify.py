@@ -136,7 +136,7 @@ def best_study(result: DesignResult, study: Study) -> Study:
             "rotor_radius": float(p.r),
             "vane_width": float(p.W),
             "depth": float(p.L),
-            "vane_count": best.vane_count,
+            "vane_count": best.count,
             "max_offset": float(p.x_max),
             "speed": req.speed,
             "rated_pressure": req.max_pressure,
@@ -166,7 +166,7 @@ def _best_piston_study(result: DesignResult, study: Study) -> Study:
         update={key: None for key in vane_keys}
         | {
             "type": "piston",
-            "piston_count": best.vane_count,
+            "piston_count": best.count,
             "piston_diameter": float(p.d),
             "pitch_radius": float(p.R),
             "max_angle": float(p.a_max),
@@ -306,7 +306,7 @@ def best_study_text(result: DesignResult, study: Study) -> str:
     header = [
         _comment(
             f"Written by vdesign design from {study.source or study.name}: best of {result.count_name}s "
-            f"{result.rows[0].vane_count}-{result.rows[-1].vane_count}, N = {b.vane_count}, "
+            f"{result.rows[0].count}-{result.rows[-1].count}, N = {b.count}, "
             f"{result.objective.name} = {b.objective:.6g} {result.objective.unit}"
         ),
         _comment(f"binding: {', '.join(b.binding) or 'none'}"),
@@ -773,7 +773,7 @@ def _verify_run(result: DesignResult, study: Study, chosen: Study, case: Any) ->
         energy = result.cycle_energy()
         travel = float(result.point_of(best).a_max)
     else:
-        energy = float(cycle_input_energy(best.point, Params.of(req), best.vane_count, req))
+        energy = float(cycle_input_energy(best.point, Params.of(req), best.count, req))
         travel = float(best.point.x_max)
     cycle_eff = force_work / energy if energy > 0 else math.nan
     nan = math.nan
@@ -919,11 +919,11 @@ def _case_predictions(result: DesignResult, chosen: Study, setup: Any, sim: Any,
 
     def value(name: str) -> float:
         c = own.get(name)
-        return float(c.value(best.point, params, best.vane_count)) if c is not None else math.nan
+        return float(c.value(best.point, params, best.count)) if c is not None else math.nan
 
     net = own.get("net_flow")
     flow = (
-        float(net.limit_value(best.point, params, best.vane_count)) / (1.0 + req.flow_margin)
+        float(net.limit_value(best.point, params, best.count)) / (1.0 + req.flow_margin)
         if net is not None
         else math.nan
     )
@@ -965,7 +965,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
 
     def constraint(name: str) -> float:
         c = by_name.get(name)
-        return float(c.value(best.point, params, best.vane_count)) if c is not None else math.nan
+        return float(c.value(best.point, params, best.count)) if c is not None else math.nan
 
     from vdesign.actuator import known_charge
     from vdesign.sizing.constraints import UNIT_FACTOR
@@ -990,7 +990,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
     flow = (
         net.limit / UNIT_FACTOR[net.unit]
         if net is not None
-        else float(by_name["net_flow"].limit_value(best.point, params, best.vane_count))
+        else float(by_name["net_flow"].limit_value(best.point, params, best.count))
     ) / (1.0 + req.flow_margin)
     drive = checked.drive if checked is not None else None
     return {
