@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+import vdesign.closedloop as closed
 import vdesign.simulation as sim
 from vdesign.assemble import setup_from_study
 from vdesign.control.base import Reference
@@ -70,11 +71,11 @@ def baseline(setup, duration: float) -> tuple[float, np.ndarray]:
 
 
 def _built_in(setup) -> None:
-    """The former path: the loop with the numbers as constants (vdesign.simulation._Loop), built every run."""
+    """The former path: the loop with the numbers as constants (vdesign.closedloop._Loop), built every run."""
     n = int(round(setup.trajectory.duration * setup.control_rate))
     t = np.arange(n) / setup.control_rate
     ref = sample(setup.trajectory, t)
-    loop = sim._Loop(setup, n)
+    loop = closed._Loop(setup, n)
     inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t])
     sim._run_chunks(loop, inputs, t, sim.physical_bounds(loop.names, setup.params))
 
@@ -84,8 +85,8 @@ def _median_time(fn, repeats: int, fresh: bool = False) -> tuple[float, float]:
     walls, cpus = [], []
     for _ in range(repeats):
         if fresh:
-            sim._STRUCTURES = OrderedDict()
-            sim._JACOBIANS = OrderedDict()
+            closed._STRUCTURES = OrderedDict()
+            closed._JACOBIANS = OrderedDict()
         c0 = time.process_time()
         t0 = time.perf_counter()
         fn()
@@ -110,7 +111,7 @@ def main() -> None:
     compiled = _median_time(lambda: sim.simulate(setup), args.repeats)
     first = _median_time(lambda: sim.simulate(setup), args.repeats, fresh=True)
     os.environ["VDESIGN_COMPILE"] = "never"
-    sim._STRUCTURES = OrderedDict()
+    closed._STRUCTURES = OrderedDict()
     ref_res = sim.simulate(setup)
     interpreted = _median_time(lambda: sim.simulate(setup), args.repeats)
     built_in = _median_time(lambda: _built_in(setup), max(3, args.repeats // 2))

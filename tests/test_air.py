@@ -225,18 +225,18 @@ def test_bad_air_inputs_name_their_key(fluid: dict, key: str) -> None:
 
 def test_air_runs_on_the_parametrised_code_generated_loop() -> None:
     # the loop whose numbers are inputs is built only when it matches the loop with the numbers built in
-    # (vdesign.simulation._build_structure checks both at three states): air keeps that path
-    import vdesign.simulation as sim
+    # (vdesign.closedloop._build_structure checks both at three states): air keeps that path
+    import vdesign.closedloop as closed
 
     setup = setup_from_study(parse_study(_rig(0.02), name="air"))
     assert setup.params.air is not None
-    assert sim._parametric_loop(setup, 10) is not None
+    assert closed._parametric_loop(setup, 10) is not None
 
 
 def test_rk_substeps_cover_the_stiffness_air_reaches_at_high_pressure() -> None:
     # the modulus grows ~150x from 1 atm to 100 bar with 1 % air: probing only the precharge would take too few
     # RK4 steps; the probe at stiffest_pressure bounds every |eigenvalue| the run can meet
-    from vdesign.simulation import _worst_eigenvalue
+    from vdesign.closedloop import _worst_eigenvalue
 
     air = EntrainedAir(liquid_bulk_modulus=1.6e9, air_fraction=0.01, pressure_floor=1e4)
     p = _made_up_plant(air, 2e5, float(chamber_bulk_modulus(air, 2e5)))

@@ -103,7 +103,7 @@ def test_without_air_the_sub_steps_keep_the_stability_rule(name):
 
     import casadi as ca
 
-    from vdesign.simulation import _stiffness, rk_substeps
+    from vdesign.closedloop import _stiffness, rk_substeps
 
     setup = setup_from_study(load_study(STUDIES / name))
     plant, p = setup.plant, setup.params

@@ -131,7 +131,7 @@ def test_simulate_estimate_counts_samples_substeps_and_states(duration, rate, su
     )
     work = estimate(study, "simulate")
     samples = max(1, round(duration * rate))  # one control sample per period (vdesign.simulation)
-    # at least the study's sub-steps: the simulator raises them on a stiff plant (vdesign.simulation.rk_substeps)
+    # at least the study's sub-steps: the simulator raises them on a stiff plant (vdesign.closedloop.rk_substeps)
     assert work.samples == samples and work.substeps >= substeps and work.state_steps == samples * work.substeps * 4
     assert work.memory == samples * budget.RECORD_COLUMNS * 8 * budget.RECORD_COPIES
     over = work.memory > budget.MAX_MEMORY or work.seconds > budget.MAX_SECONDS

@@ -3,7 +3,7 @@ structure, safe under concurrent builds, and an interpreted fallback with one wa
 
 Expected values come from independent evaluations in the tests: the interpreted CasADi function (the same
 loop evaluated by CasADi's virtual machine, ``VDESIGN_COMPILE=never``), the loop with its numbers built in
-(``vdesign.simulation._Loop``: the path every run took before the compiled one) and the plant's own numpy
+(``vdesign.closedloop._Loop``: the path every run took before the compiled one) and the plant's own numpy
 formulas.
 """
 
@@ -25,6 +25,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from rig import thesis
 
+import vdesign.closedloop as closed
 import vdesign.codegen as codegen
 import vdesign.simulation as sim
 from vdesign.assemble import setup_from_study
@@ -79,14 +80,14 @@ def fresh(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
     """An empty cache folder and an empty in-process structure memo; the one-warning flag reset."""
     cache = tmp_path / "cache"
     monkeypatch.setenv("VDESIGN_CACHE", str(cache))
-    monkeypatch.setattr(sim, "_STRUCTURES", OrderedDict())
+    monkeypatch.setattr(closed, "_STRUCTURES", OrderedDict())
     monkeypatch.setattr(codegen, "_warned", False)
     return cache
 
 
 def _run(data: dict, mode: str, monkeypatch: pytest.MonkeyPatch, name: str = "case") -> sim.SimulationResult:
     monkeypatch.setenv("VDESIGN_COMPILE", mode)
-    monkeypatch.setattr(sim, "_STRUCTURES", OrderedDict())
+    monkeypatch.setattr(closed, "_STRUCTURES", OrderedDict())
     return sim.simulate(setup_from_study(parse_study(data, name=name)))
 
 
@@ -133,11 +134,11 @@ def test_parametrised_loop_agrees_with_the_loop_with_numbers_built_in(case, fres
     monkeypatch.setenv("VDESIGN_COMPILE", "never")
     setup = setup_from_study(parse_study(case(), name="case"))
     new = sim.simulate(setup)
-    assert isinstance(sim._parametric_loop(setup, 10), sim._ParamLoop)
+    assert isinstance(closed._parametric_loop(setup, 10), closed._ParamLoop)
     t = new.time
     ref = sim.sample(setup.trajectory, t)
     inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t, np.zeros_like(t)])
-    old_loop = sim._Loop(setup, t.size)
+    old_loop = closed._Loop(setup, t.size)
     rec, _, status, _ = sim._run_chunks(old_loop, inputs, t)
     old = old_loop.unpack(rec)[0]
     old_loop.s0 = old_loop.s0.copy()
@@ -249,11 +250,11 @@ def test_bad_compile_mode_names_the_variable(fresh, monkeypatch):
 def test_short_runs_are_not_compiled_until_they_add_up(fresh, monkeypatch):
     """auto: a structure is built once its samples in this process reach COMPILE_SAMPLES, not before."""
     monkeypatch.setenv("VDESIGN_COMPILE", "auto")
-    monkeypatch.setattr(sim, "COMPILE_SAMPLES", 3000)
+    monkeypatch.setattr(closed, "COMPILE_SAMPLES", 3000)
     runs = [sim.simulate(setup_from_study(parse_study(_own_rig(0.5), name="s"))) for _ in range(4)]  # 1000 each
     assert [r.status for r in runs] == ["ok"] * 4
     assert len(list(fresh.glob("*.so"))) == 1
-    (structure,) = [v for v in sim._STRUCTURES.values() if v is not None]
+    (structure,) = [v for v in closed._STRUCTURES.values() if v is not None]
     assert structure.compiled is not None and structure.samples == 4000
 
 
@@ -336,7 +337,7 @@ def test_a_plant_that_needs_numbers_runs_with_them_built_in(fresh, monkeypatch):
     plant = replace(pc.PUMP_CYLINDER, f=f_numbers)
     odd = replace(setup, plant=plant)
     monkeypatch.setenv("VDESIGN_COMPILE", "never")
-    assert sim._parametric_loop(odd, 400) is None
+    assert closed._parametric_loop(odd, 400) is None
     res = sim.simulate(odd)
     assert res.status == "ok"
     plain = sim.simulate(setup)  # sqrt(m)/sqrt(m) = 1: the same plant, through the parametrised loop
@@ -369,11 +370,11 @@ def test_a_cache_hit_keyed_by_a_smaller_function_does_not_build_the_big_one(fres
 
 
 # ------------------------------------------------------------------- cache key from the structure's inputs
-def _structure(data: dict, monkeypatch: pytest.MonkeyPatch) -> sim._Structure:
+def _structure(data: dict, monkeypatch: pytest.MonkeyPatch) -> closed._Structure:
     monkeypatch.setenv("VDESIGN_COMPILE", "never")  # always built: its symbols are there to compare
-    monkeypatch.setattr(sim, "_STRUCTURES", OrderedDict())
-    loop = sim._parametric_loop(setup_from_study(parse_study(data, name="k")), 10)
-    assert isinstance(loop, sim._ParamLoop)
+    monkeypatch.setattr(closed, "_STRUCTURES", OrderedDict())
+    loop = closed._parametric_loop(setup_from_study(parse_study(data, name="k")), 10)
+    assert isinstance(loop, closed._ParamLoop)
     return loop.structure
 
 
@@ -433,7 +434,7 @@ def test_a_structure_key_hit_builds_no_symbols_and_gives_the_same_bytes(fresh, m
     def refuse(*args, **kwargs):
         raise AssertionError("the loop's symbols were built on a cache hit")
 
-    monkeypatch.setattr(sim, "_build_structure", refuse)
+    monkeypatch.setattr(closed, "_build_structure", refuse)
     second = _run(_own_rig(), "always", monkeypatch)
     assert _arrays(first).tobytes() == _arrays(second).tobytes()
     _assert_close(_arrays(second), _arrays(interpreted), 1e-12)
@@ -448,10 +449,10 @@ def test_damaged_library_facts_mean_a_rebuild_not_a_wrong_load(fresh, monkeypatc
     again = _run(_own_rig(), "always", monkeypatch)
     assert _arrays(first).tobytes() == _arrays(again).tobytes()
     facts.write_text('{"n_record": 1, "output_names": [], "power_names": []}', encoding="utf-8")
-    monkeypatch.setattr(sim, "_STRUCTURES", OrderedDict())
+    monkeypatch.setattr(closed, "_STRUCTURES", OrderedDict())
     setup = setup_from_study(parse_study(_own_rig(), name="case"))
-    skey = sim._parametric_loop(setup, 10).structure.key  # facts without a build record: rebuilt
+    skey = closed._parametric_loop(setup, 10).structure.key  # facts without a build record: rebuilt
     record = json.loads(facts.read_text(encoding="utf-8"))
     assert record["n_record"] > 1
     facts.write_text(json.dumps(record | {"n_record": 1}), encoding="utf-8")  # the library's record intact
-    assert sim._cached_structure(skey, lambda: None) is None
+    assert closed._cached_structure(skey, lambda: None) is None

@@ -374,6 +374,7 @@ def test_the_stepper_velocity_loop_compiles_as_one_parametrised_function(monkeyp
     """The velocity PID, its filter, the stepper drive and the time profile are written on CasADi symbols: the loop
     runs on the parametrised structure (vdesign.codegen), and it agrees with the loop with its numbers built in
     (the cross-method check of tests/test_codegen.py, here on the ehss pump study)."""
+    import vdesign.closedloop as closed
     import vdesign.simulation as sim
 
     monkeypatch.setenv("VDESIGN_COMPILE", "never")
@@ -381,12 +382,12 @@ def test_the_stepper_velocity_loop_compiles_as_one_parametrised_function(monkeyp
         {"trajectory.duration": "2 s", "sensor.position_noise": 0}
     )
     setup = setup_from_study(study)
-    assert isinstance(sim._parametric_loop(setup, 10), sim._ParamLoop)
+    assert isinstance(closed._parametric_loop(setup, 10), closed._ParamLoop)
     new = simulate(setup)
     t = new.time
     ref = sim.sample(setup.trajectory, t)
     inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t, np.zeros_like(t)])
-    old_loop = sim._Loop(setup, t.size)
+    old_loop = closed._Loop(setup, t.size)
     rec, _, status, _ = sim._run_chunks(old_loop, inputs, t)
     old = old_loop.unpack(rec)[0]
     assert status == new.status == "ok"

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import vdesign.closedloop as closed
 import vdesign.codegen as codegen
 import vdesign.simulation as sim
 from vdesign.assemble import setup_from_study
@@ -46,14 +47,14 @@ def cache(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
     folder = tmp_path / "cache"
     monkeypatch.setenv("VDESIGN_CACHE", str(folder))
     monkeypatch.setenv("VDESIGN_COMPILE", "always")
-    monkeypatch.setattr(sim, "_STRUCTURES", OrderedDict())
+    monkeypatch.setattr(closed, "_STRUCTURES", OrderedDict())
     monkeypatch.setattr(codegen, "_warned", False)
     return folder
 
 
 def _run(monkeypatch: pytest.MonkeyPatch, data: dict) -> tuple[np.ndarray, list[str]]:
     """A run in a fresh process state (no structure memo, the one-warning flag reset): its arrays, its warnings."""
-    monkeypatch.setattr(sim, "_STRUCTURES", OrderedDict())
+    monkeypatch.setattr(closed, "_STRUCTURES", OrderedDict())
     monkeypatch.setattr(codegen, "_warned", False)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -135,15 +136,15 @@ def test_the_loader_refuses_a_library_of_other_sizes(cache, monkeypatch):
     library of another structure under the key, its record copied with it) is not loaded for this loop."""
     _run(monkeypatch, _rig())
     setup = setup_from_study(parse_study(_rig(), name="case"))
-    monkeypatch.setattr(sim, "_STRUCTURES", OrderedDict())
-    key = sim._parametric_loop(setup, 10).structure.key
-    loop = sim._parametric_loop(setup, 10)
+    monkeypatch.setattr(closed, "_STRUCTURES", OrderedDict())
+    key = closed._parametric_loop(setup, 10).structure.key
+    loop = closed._parametric_loop(setup, 10)
     x_size, c_size = loop.s0.size, loop.values.size
-    assert sim._cached_structure(key, lambda: None, (x_size, c_size)) is not None
+    assert closed._cached_structure(key, lambda: None, (x_size, c_size)) is not None
     for sizes in ((x_size + 2, c_size), (x_size, c_size - 1)):
         monkeypatch.setattr(codegen, "_warned", False)
         with pytest.warns(codegen.CompileWarning, match="takes inputs of sizes"):
-            assert sim._cached_structure(key, lambda: None, sizes) is None
+            assert closed._cached_structure(key, lambda: None, sizes) is None
 
 
 @needs_cc

@@ -12,7 +12,7 @@ the keys that set it; ``--force`` runs it anyway. The estimate counts
 - **points** of a sweep, counted from its axes before the grid is built, times the work of one point;
 - **integrator sub-steps** as the simulator will take them: the RK4 rule raises ``[simulation] substeps`` on a
   stiff plant (a 1e-9 kg load asks for 4e8 a sample), found from the plant's Jacobian before any loop is built
-  (:func:`vdesign.simulation.predicted_substeps`);
+  (:func:`vdesign.closedloop.predicted_substeps`);
 - **load-profile segments**: each is a term of the plant's right-hand side, evaluated at every RK4 stage, and
   a part of the compiled loop's build;
 - **samples of** ``vdesign robust``: a check of each, with ``--verify`` a closed-loop verification of each;
@@ -272,7 +272,7 @@ def _substeps(study: Any, samples: int, states: int) -> int:
         return given
     try:
         from vdesign.assemble import plant_from_study
-        from vdesign.simulation import predicted_substeps
+        from vdesign.closedloop import predicted_substeps
 
         plant, params = plant_from_study(study)  # the plant only: no controller synthesis, no reference
         sim = study.simulation
@@ -304,7 +304,7 @@ def _segments(study: Any) -> str:
 
 def _profile_work(study: Any, samples: int, substeps: int) -> tuple[float, float]:
     """Wall time [s] and build memory [bytes] of the study's load-profile segments over ``samples``."""
-    from vdesign.simulation import COMPILE_SAMPLES
+    from vdesign.closedloop import COMPILE_SAMPLES
 
     points = _profile_points(study)
     if not points:

@@ -70,7 +70,7 @@ term but the kinetic energy is a quadrature in the same RK stages as the states;
 error of ``int m v a dt`` against ``m (v_1^2 - v_0^2)/2`` from the states, i.e. of the trajectory itself. It is
 kept a state difference on purpose: as a quadrature too, the balance would close by construction and stop
 measuring that error. Air makes the chamber equation nonlinear (``dB/dp Q/V`` in its Jacobian), which
-:func:`vdesign.simulation.rk_substeps`
+:func:`vdesign.closedloop.rk_substeps`
 resolves with :data:`vdesign.hydraulics.air.AIR_STEP_BOUND`. "Load damping" is the
 viscous term ``b_p v^2`` (thesis Table II's damping coefficient).
 

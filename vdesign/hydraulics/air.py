@@ -50,7 +50,7 @@ __all__ = [
 GAS_SHARE_STIFF = 0.01
 
 #: Largest ``h |lambda|_max`` of an RK4 sub-step in a plant with entrained air [-]
-#: (:func:`vdesign.simulation.rk_substeps`). ``h |lambda| <= 1`` keeps RK4 stable, not accurate: with
+#: (:func:`vdesign.closedloop.rk_substeps`). ``h |lambda| <= 1`` keeps RK4 stable, not accurate: with
 #: ``B_e(p)`` the chamber equation is nonlinear (its Jacobian carries ``dB/dp Q/V``) and the energy balance
 #: residual, which is the integration error (:mod:`vdesign.energy`), falls as ``(h |lambda|)^4``; it was 1.6e-5
 #: of the input at ``h |lambda| = 0.92`` on studies/eha_charged.toml, so 1/3 (a factor 3^4 = 81 more) keeps it

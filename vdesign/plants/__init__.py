@@ -87,14 +87,14 @@ class Plant:
         The contract functions, documented in the module docstring.
     stiffness_probes : callable or None
         ``(params, x0) -> list of states`` where the plant is stiffest beyond the generic probes of
-        :func:`vdesign.simulation._probe_states` (e.g. a valve wide open at a small metering drop); ``None``: none.
+        :func:`vdesign.closedloop._probe_states` (e.g. a valve wide open at a small metering drop); ``None``: none.
     stiffness_commands : callable or None
         ``params -> tuple of commands`` at which every probe state is also evaluated, beyond ``0`` and half the
         input limit (entrained air: the full command, whose flow the pressure-dependent modulus multiplies);
         ``None``: none.
     step_bound : callable or None
         ``params -> b``, the largest ``h |lambda|_max`` an RK4 sub-step may take
-        (:func:`vdesign.simulation.rk_substeps`); ``None``: 1 (the stability rule).
+        (:func:`vdesign.closedloop.rk_substeps`); ``None``: 1 (the stability rule).
     timed : callable or None
         ``params -> bool``: True when the plant's load changes in time (:mod:`vdesign.load_profile`); its
         ``outputs`` and ``power_terms`` then take the time as a fourth argument ``t`` [s]. ``None``: never.
