@@ -129,7 +129,9 @@ def test_the_design_meets_every_constraint_by_the_independent_evaluation(designe
     best = result.best
     assert best.accepted and best.solver_status == "Solve_Succeeded"
     p = result.point_of(best)
-    margins = _independent({"d": p.d, "R": p.R, "a": p.a_max, "speed": p.speed}, best.count)
+    margins = _independent(
+        {"d": p.piston_diameter, "R": p.pitch_radius, "a": p.max_angle, "speed": p.speed}, best.count
+    )
     assert min(margins.values()) >= -1e-5, margins
     # and the registry's numbers agree with the written-out ones at the optimum
     for name, margin in margins.items():
@@ -164,7 +166,7 @@ def test_no_feasible_two_percent_move_improves_the_objective(designed):
     _, result = designed
     best = result.best
     p = result.point_of(best)
-    base = {"d": p.d, "R": p.R, "a": p.a_max, "speed": p.speed}
+    base = {"d": p.piston_diameter, "R": p.pitch_radius, "a": p.max_angle, "speed": p.speed}
     feasible, better = _moves(result, base, best.count)
     assert feasible >= 2 and better == []  # feasible moves exist (heavier ones), none is lighter
     # the test can fail: from a feasible point 5 % off the optimum (a wider pitch circle) a move is better
@@ -207,7 +209,9 @@ def test_design_best_is_a_piston_study_that_check_accepts(designed, tmp_path):
     assert check.ok, check.failed
     # the leakage written is C_tp of the gaps (eq 18), read back through the strict parser
     p = result.point_of(result.best)
-    assert chosen.pump.leakage_coefficient == pytest.approx(_leak(p.d, p.R, result.best.count), rel=1e-7)
+    assert chosen.pump.leakage_coefficient == pytest.approx(
+        _leak(p.piston_diameter, p.pitch_radius, result.best.count), rel=1e-7
+    )
 
 
 # ------------------------------------------------------------------------------------------------ check.csv

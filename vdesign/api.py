@@ -360,9 +360,9 @@ def _piston_outcome(study: Study, verify: bool) -> DesignOutcome:
         verification=run_verification(result, study) if verify else None,
         best_study=best_study(result, study),
         pump="piston",
-        piston_diameter=float(p.d),
-        pitch_radius=float(p.R),
-        max_angle=float(p.a_max),
+        piston_diameter=float(p.piston_diameter),
+        pitch_radius=float(p.pitch_radius),
+        max_angle=float(p.max_angle),
         speed=float(p.speed),
     )
 

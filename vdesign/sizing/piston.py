@@ -169,21 +169,24 @@ DEFAULT_GAPS = {k: getattr(PistonLosses(), k) for k in _FILMS}
 class PistonPoint:
     """One candidate piston pump in SI; fields are floats or CasADi symbols.
 
+    The fields are named as the decision variables (:data:`PISTON_VARIABLES`), the ``[pump]`` keys and the
+    ``design.csv`` columns; the formulas write them ``d``, ``R`` and ``a_max``.
+
     Attributes
     ----------
-    d, R : float
-        Piston diameter, pitch radius [m].
-    a_max : float
-        Largest swash angle [rad].
+    piston_diameter, pitch_radius : float
+        Piston diameter d, pitch radius R of the bores [m].
+    max_angle : float
+        Largest swash angle a_max [rad].
     bore : float
         Cylinder bore [m].
     speed : float
         Shaft speed [rad/s].
     """
 
-    d: Any
-    R: Any
-    a_max: Any
+    piston_diameter: Any
+    pitch_radius: Any
+    max_angle: Any
     bore: Any
     speed: Any
 
@@ -194,11 +197,14 @@ class PistonPoint:
 
     def to_scaled(self) -> np.ndarray:
         """The optimizer's vector (numbers only)."""
-        return np.array([self.d, self.R, self.a_max, self.bore, self.speed], dtype=float) * _SCALE
+        return (
+            np.array([self.piston_diameter, self.pitch_radius, self.max_angle, self.bore, self.speed], dtype=float)
+            * _SCALE
+        )
 
     def display(self) -> dict[str, float]:
         """The CSV columns of :data:`PISTON_VARIABLES`."""
-        values = (self.d, self.R, self.a_max, self.bore, self.speed)
+        values = (self.piston_diameter, self.pitch_radius, self.max_angle, self.bore, self.speed)
         return {col: float(v) * f for (_, col, f), v in zip(PISTON_VARIABLES, values, strict=True)}
 
 
@@ -265,17 +271,19 @@ def piston_requirements(study: Study) -> PistonRequirements:
 
 def _leakage(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: Any) -> Any:
     if req.leakage_coefficient is not None:  # vdesign check: the study's pump states its C_tp, as the plant runs it
-        return req.leakage_coefficient + 0.0 * d.d
+        return req.leakage_coefficient + 0.0 * d.piston_diameter
     return piston_leakage_coefficient(
-        d.d, d.R, N, req.viscosity, pq.piston_clearance, pq.slipper_clearance, pq.valve_plate_clearance,
-        pq.construction,
+        d.piston_diameter, d.pitch_radius, N, req.viscosity, pq.piston_clearance, pq.slipper_clearance,
+        pq.valve_plate_clearance, pq.construction,
     )  # fmt: skip
 
 
 def piston_losses(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: Any) -> PistonLossTorque:
     """Shaft loss torque of the point at its largest swash angle and speed
     (:func:`vdesign.pumps.piston_block.piston_loss_torque`, the terms the plant's ``PumpTorque`` carries)."""
-    return piston_loss_torque(d.d, d.R, N, d.a_max, d.speed, req.viscosity, pq.losses, pq.construction)
+    return piston_loss_torque(
+        d.piston_diameter, d.pitch_radius, N, d.max_angle, d.speed, req.viscosity, pq.losses, pq.construction
+    )
 
 
 def piston_terms(req: Requirements, pq: PistonRequirements, leakage: float | None = None) -> PumpTerms:
@@ -286,20 +294,22 @@ def piston_terms(req: Requirements, pq: PistonRequirements, leakage: float | Non
     c = pq.construction
 
     def leak(d: PistonPoint, p: Any, N: Any) -> Any:
-        return leakage + 0.0 * d.d if leakage is not None else _leakage(req, pq, d, N)
+        return leakage + 0.0 * d.piston_diameter if leakage is not None else _leakage(req, pq, d, N)
 
     return PumpTerms(
-        flow=lambda d, a, N: piston_flow(a, N, np.pi * d.d**2 / 4.0, d.R, d.speed),
-        control=lambda d: d.a_max,
+        flow=lambda d, a, N: piston_flow(a, N, np.pi * d.piston_diameter**2 / 4.0, d.pitch_radius, d.speed),
+        control=lambda d: d.max_angle,
         leakage=leak,
-        internal_volume=lambda d, N: piston_internal_volume(d.d, d.R, N, d.a_max, c),
+        internal_volume=lambda d, N: piston_internal_volume(d.piston_diameter, d.pitch_radius, N, d.max_angle, c),
         flow_source="ehss eq 16",
     )
 
 
 def piston_chamber_volumes(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: int) -> tuple[Any, Any]:
     """Side volumes at mid-stroke with the piston pump's internal volume (``constraints.side_volumes``) [m^3]."""
-    return side_volumes(req, d.bore, piston_internal_volume(d.d, d.R, N, d.a_max, pq.construction))
+    return side_volumes(
+        req, d.bore, piston_internal_volume(d.piston_diameter, d.pitch_radius, N, d.max_angle, pq.construction)
+    )
 
 
 def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | None = None) -> tuple[Constraint, ...]:
@@ -325,30 +335,32 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
     beta = pq.slipper_balance
 
     def wall(d: PistonPoint, p: Any) -> Any:
-        return block_wall(d.d, p.max_pressure, pq.min_ligament_ratio, pq.block_stress_limit)
+        return block_wall(d.piston_diameter, p.max_pressure, pq.min_ligament_ratio, pq.block_stress_limit)
 
     def port_velocity(d: PistonPoint, p: Any, N: Any) -> Any:
-        return terms.flow(d, d.a_max, N) / kidney_area(d.d, d.R, c.port_ratio)
+        return terms.flow(d, d.max_angle, N) / kidney_area(d.piston_diameter, d.pitch_radius, c.port_ratio)
 
     def slipper_room(d: PistonPoint, p: Any, N: Any) -> Any:
-        return c.slipper_fit * (bore_ligament(d.d, d.R, N) + d.d)  # the fit fraction of the pitch chord
+        return c.slipper_fit * (
+            bore_ligament(d.piston_diameter, d.pitch_radius, N) + d.piston_diameter
+        )  # the fit fraction of the pitch chord
 
     def displacement(d: PistonPoint, N: Any) -> Any:
-        return N * np.pi * d.d**2 / 4.0 * piston_stroke_of(d)
+        return N * np.pi * d.piston_diameter**2 / 4.0 * piston_stroke_of(d)
 
     def slipper_pv(d: PistonPoint, p: Any, N: Any) -> Any:
-        contact = slipper_contact_pressure(p.max_pressure, d.d, d.a_max, beta, c.pocket_ratio)
-        return contact * slipper_sliding_speed(d.R, d.a_max, d.speed)
+        contact = slipper_contact_pressure(p.max_pressure, d.piston_diameter, d.max_angle, beta, c.pocket_ratio)
+        return contact * slipper_sliding_speed(d.pitch_radius, d.max_angle, d.speed)
 
     def hold_down(d: PistonPoint, p: Any, N: Any) -> Any:
         va, vb = piston_chamber_volumes(req, pq, d, N)
         charge = charge_at(req, d.bore, 0.5 * (va + vb), p)
-        return (charge - AMBIENT_PRESSURE) * np.pi * d.d**2 / 4.0 + pq.retainer_force
+        return (charge - AMBIENT_PRESSURE) * np.pi * d.piston_diameter**2 / 4.0 + pq.retainer_force
 
     own = (
         Constraint(
             "swash_angle",
-            lambda d, p, N: d.a_max,
+            lambda d, p, N: d.max_angle,
             pq.swash_angle_limit,
             "deg",
             "<=",
@@ -356,7 +368,7 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
         ),
         Constraint(
             "piston_speed",
-            lambda d, p, N: mean_piston_speed(d.R, d.a_max, d.speed),
+            lambda d, p, N: mean_piston_speed(d.pitch_radius, d.max_angle, d.speed),
             pq.piston_speed_limit,
             "m/s",
             "<=",
@@ -364,7 +376,7 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
         ),
         Constraint(
             "ligament",
-            lambda d, p, N: bore_ligament(d.d, d.R, N),
+            lambda d, p, N: bore_ligament(d.piston_diameter, d.pitch_radius, N),
             lambda d, p, N: wall(d, p),
             "mm",
             ">=",
@@ -372,7 +384,7 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
         ),
         Constraint(
             "hub",
-            lambda d, p, N: d.R - 0.5 * d.d - req.shaft_radius,
+            lambda d, p, N: d.pitch_radius - 0.5 * d.piston_diameter - req.shaft_radius,
             lambda d, p, N: wall(d, p),
             "mm",
             ">=",
@@ -388,7 +400,7 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
         ),
         Constraint(
             "slipper_fit",
-            lambda d, p, N: 2.0 * slipper_radius(d.d, d.a_max, beta, c.pocket_ratio),
+            lambda d, p, N: 2.0 * slipper_radius(d.piston_diameter, d.max_angle, beta, c.pocket_ratio),
             slipper_room,
             "mm",
             "<=",
@@ -397,7 +409,7 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
         ),
         Constraint(
             "ripple",
-            lambda d, p, N: kinematic_ripple(N) + 0.0 * d.d,
+            lambda d, p, N: kinematic_ripple(N) + 0.0 * d.piston_diameter,
             req.ripple_limit,
             "%",
             "<=",
@@ -405,7 +417,9 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
         ),
         Constraint(
             "slipper_pressure",
-            lambda d, p, N: slipper_contact_pressure(p.max_pressure, d.d, d.a_max, beta, c.pocket_ratio),
+            lambda d, p, N: slipper_contact_pressure(
+                p.max_pressure, d.piston_diameter, d.max_angle, beta, c.pocket_ratio
+            ),
             pq.slipper_pressure_limit,
             "MPa",
             "<=",
@@ -422,7 +436,7 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
         ),
         Constraint(
             "slipper_speed",
-            lambda d, p, N: slipper_sliding_speed(d.R, d.a_max, d.speed),
+            lambda d, p, N: slipper_sliding_speed(d.pitch_radius, d.max_angle, d.speed),
             pq.slipper_speed_limit,
             "m/s",
             "<=",
@@ -438,7 +452,7 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
         ),
         Constraint(
             "slipper_lift_off",
-            lambda d, p, N: slipper_lift_off_force(d.d, d.R, d.a_max, d.speed, c, beta),
+            lambda d, p, N: slipper_lift_off_force(d.piston_diameter, d.pitch_radius, d.max_angle, d.speed, c, beta),
             hold_down,
             "N",
             "<=",
@@ -447,7 +461,7 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
         ),
         Constraint(
             "side_pressure",
-            lambda d, p, N: piston_side_pressure(p.max_pressure, d.d, d.R, d.a_max, c),
+            lambda d, p, N: piston_side_pressure(p.max_pressure, d.piston_diameter, d.pitch_radius, d.max_angle, c),
             pq.side_pressure_limit,
             "MPa",
             "<=",
@@ -488,7 +502,7 @@ def piston_stroke_of(d: PistonPoint) -> Any:
     """Stroke ``2 R tan(a_max)`` of the point [m] (:func:`vdesign.pumps.piston_block.piston_stroke`)."""
     from vdesign.pumps.piston_block import piston_stroke
 
-    return piston_stroke(d.R, d.a_max)
+    return piston_stroke(d.pitch_radius, d.max_angle)
 
 
 def piston_shaft_power(
@@ -538,7 +552,7 @@ def piston_cycle_energy(
 
 def piston_limit_torque(d: PistonPoint, params: Any, N: Any, req: Requirements, pq: PistonRequirements) -> Any:
     """Shaft torque at full swash against ``p_max``: ``D p_max / (2 pi) + T_loss(p_max)`` [N m]."""
-    displacement = N * np.pi * d.d**2 / 4.0 * piston_stroke_of(d)
+    displacement = N * np.pi * d.piston_diameter**2 / 4.0 * piston_stroke_of(d)
     return displacement * params.max_pressure / TWO_PI + piston_losses(req, pq, d, N).total(params.max_pressure)
 
 
@@ -571,9 +585,17 @@ def piston_drive(d: PistonPoint, N: int, req: Requirements, pq: PistonRequiremen
 
 
 def _body(d: PistonPoint, p: Any, N: Any, req: Requirements, pq: PistonRequirements) -> Any:
-    wall = block_wall(d.d, p.max_pressure, pq.min_ligament_ratio, pq.block_stress_limit)
+    wall = block_wall(d.piston_diameter, p.max_pressure, pq.min_ligament_ratio, pq.block_stress_limit)
     return piston_pump_body(
-        d.d, d.R, N, d.a_max, p.max_pressure, req.shaft_radius, wall, pq.construction, pq.slipper_balance
+        d.piston_diameter,
+        d.pitch_radius,
+        N,
+        d.max_angle,
+        p.max_pressure,
+        req.shaft_radius,
+        wall,
+        pq.construction,
+        pq.slipper_balance,
     )
 
 
@@ -658,8 +680,8 @@ class PistonDesignResult(DesignResult):
             if row.point is not None:
                 d = self.point_of(row)
                 rec.update(d.display())
-                area = np.pi * d.d**2 / 4.0
-                rec["displacement_cm3_rev"] = float(row.count * area * 2.0 * d.R * np.tan(d.a_max)) * 1e6
+                area = np.pi * d.piston_diameter**2 / 4.0
+                rec["displacement_cm3_rev"] = float(row.count * area * 2.0 * d.pitch_radius * np.tan(d.max_angle)) * 1e6
                 rec["leakage_coefficient_L_min_bar"] = self.leakage_coefficient(row) * 6e4 * 1e5
             else:
                 rec.update({col: math.nan for _, col, _ in PISTON_VARIABLES})

@@ -167,9 +167,9 @@ def _best_piston_study(result: DesignResult, study: Study) -> Study:
         | {
             "type": "piston",
             "piston_count": best.count,
-            "piston_diameter": float(p.d),
-            "pitch_radius": float(p.R),
-            "max_angle": float(p.a_max),
+            "piston_diameter": float(p.piston_diameter),
+            "pitch_radius": float(p.pitch_radius),
+            "max_angle": float(p.max_angle),
             "leakage_coefficient": result.leakage_coefficient(best),
             "speed": float(p.speed),
             "rated_pressure": req.max_pressure,
@@ -771,7 +771,7 @@ def _verify_run(result: DesignResult, study: Study, chosen: Study, case: Any) ->
 
         assert isinstance(result, PistonDesignResult)
         energy = result.cycle_energy()
-        travel = float(result.point_of(best).a_max)
+        travel = float(result.point_of(best).max_angle)
     else:
         energy = float(cycle_input_energy(best.point, Params.of(req), best.count, req))
         travel = float(best.point.x_max)
