@@ -22,6 +22,8 @@ from vdesign.sizing.requirements import Requirements
 if TYPE_CHECKING:
     import pandas as pd
 
+    from vdesign.study import Study
+
 __all__ = [
     "IPOPT_OPTIONS",
     "WARM_OPTIONS",
@@ -242,6 +244,36 @@ class DesignResult:
         fig.savefig(path, dpi=110)
         plt.close(fig)
         return Path(path)
+
+    def best_pump(self, study: Study) -> tuple[Any, Any, tuple[float, float]]:
+        """The best design as ``study``'s ``[pump]`` and ``[stator]`` tables and its chamber volumes at mid-stroke
+        [m^3] (:func:`vdesign.sizing.verify.best_study`): the vane geometry with the requirement's speed, rated
+        pressure and clearances; the stator's travel is the largest offset."""
+        from vdesign.sizing.problem import chamber_volumes
+
+        best = self.best
+        assert best.point is not None
+        req = self.requirements
+        p = best.point
+        pump = study.pump.model_copy(
+            update={
+                "type": "vane",
+                "stator_radius": float(p.R),
+                "rotor_radius": float(p.r),
+                "vane_width": float(p.W),
+                "depth": float(p.L),
+                "vane_count": best.count,
+                "max_offset": float(p.x_max),
+                "speed": req.speed,
+                "rated_pressure": req.max_pressure,
+                "axial_clearance": req.clearances.axial,
+                "tip_clearance": req.clearances.tip,
+                "side_clearance": req.clearances.side,
+            }
+        )
+        stator = study.stator.model_copy(update={"travel": float(p.x_max)})
+        side_a, side_b = chamber_volumes(req, p)
+        return pump, stator, (float(side_a), float(side_b))
 
     def sensitivity_frame(self) -> pd.DataFrame:
         """The best row's sensitivities: ``name``, ``kind``, ``value``, ``unit``."""

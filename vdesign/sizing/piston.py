@@ -710,6 +710,32 @@ class PistonDesignResult(DesignResult):
         head["wall_time_s"] = self.wall_time
         return head
 
+    def best_pump(self, study: Study) -> tuple[Any, Any, tuple[float, float]]:
+        """The best design as ``study``'s ``[pump]`` and ``[stator]`` tables and its chamber volumes [m^3]:
+        ``[pump] type = "piston"`` with the chosen geometry and its ``C_tp`` (ehss eq 18) as
+        ``leakage_coefficient``; the swashplate is moved by the ``[stator]`` model, its travel the largest swash
+        angle (``[stator] travel`` left out, so the plant takes ``[pump] max_angle``)."""
+        best = self.best
+        p = self.point_of(best)
+        req = self.requirements
+        vane_keys = ("stator_radius", "rotor_radius", "vane_width", "depth", "vane_count", "max_offset",
+                     "axial_clearance", "tip_clearance", "side_clearance", "pump_constant")  # fmt: skip
+        pump = study.pump.model_copy(
+            update={key: None for key in vane_keys}
+            | {
+                "type": "piston",
+                "piston_count": best.count,
+                "piston_diameter": float(p.piston_diameter),
+                "pitch_radius": float(p.pitch_radius),
+                "max_angle": float(p.max_angle),
+                "leakage_coefficient": self.leakage_coefficient(best),
+                "speed": float(p.speed),
+                "rated_pressure": req.max_pressure,
+            }
+        )
+        stator = study.stator.model_copy(update={"travel": None})
+        return pump, stator, self.chamber_volumes()
+
     def constraint_frame(self) -> pd.DataFrame:
         """The best row's constraints (``check.csv``'s columns)."""
         from vdesign.sizing.check import constraint_table

@@ -37,7 +37,7 @@ import numpy as np
 
 from vdesign.criteria import RunVerdict
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
-from vdesign.sizing.problem import Params, chamber_volumes, cycle_input_energy
+from vdesign.sizing.problem import Params, cycle_input_energy
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -121,62 +121,15 @@ def _comment(text: str) -> str:
 
 
 def best_study(result: DesignResult, study: Study) -> Study:
-    """The input study with the best design in ``[pump]``, its travel in ``[stator]``, the duty in ``[trajectory]``."""
-    best = result.best
-    if best.point is None:
+    """The input study with the best design in ``[pump]``, its travel in ``[stator]``, the duty in ``[trajectory]``.
+
+    The ``[pump]`` and ``[stator]`` tables are the pump type's (:meth:`DesignResult.best_pump`,
+    :meth:`vdesign.sizing.piston.PistonDesignResult.best_pump`).
+    """
+    if result.best.point is None:
         raise ValueError("the design result has no accepted geometry")
-    if result.pump == "piston":
-        return _best_piston_study(result, study)
-    req = result.requirements
-    p = best.point
-    pump = study.pump.model_copy(
-        update={
-            "type": "vane",
-            "stator_radius": float(p.R),
-            "rotor_radius": float(p.r),
-            "vane_width": float(p.W),
-            "depth": float(p.L),
-            "vane_count": best.count,
-            "max_offset": float(p.x_max),
-            "speed": req.speed,
-            "rated_pressure": req.max_pressure,
-            "axial_clearance": req.clearances.axial,
-            "tip_clearance": req.clearances.tip,
-            "side_clearance": req.clearances.side,
-        }
-    )
-    stator = study.stator.model_copy(update={"travel": float(p.x_max)})
-    side_a, side_b = chamber_volumes(req, p)
-    return _with_duty(result, study, pump, stator, (float(side_a), float(side_b)))
-
-
-def _best_piston_study(result: DesignResult, study: Study) -> Study:
-    """:func:`best_study` of a piston design: ``[pump] type = "piston"`` with the chosen geometry and its ``C_tp``
-    (ehss eq 18) as ``leakage_coefficient``; the swashplate is moved by the ``[stator]`` model, its travel the
-    largest swash angle (``[stator] travel`` left out, so the plant takes ``[pump] max_angle``)."""
-    from vdesign.sizing.piston import PistonDesignResult
-
-    assert isinstance(result, PistonDesignResult)
-    best = result.best
-    p = result.point_of(best)
-    req = result.requirements
-    vane_keys = ("stator_radius", "rotor_radius", "vane_width", "depth", "vane_count", "max_offset",
-                 "axial_clearance", "tip_clearance", "side_clearance", "pump_constant")  # fmt: skip
-    pump = study.pump.model_copy(
-        update={key: None for key in vane_keys}
-        | {
-            "type": "piston",
-            "piston_count": best.count,
-            "piston_diameter": float(p.piston_diameter),
-            "pitch_radius": float(p.pitch_radius),
-            "max_angle": float(p.max_angle),
-            "leakage_coefficient": result.leakage_coefficient(best),
-            "speed": float(p.speed),
-            "rated_pressure": req.max_pressure,
-        }
-    )
-    stator = study.stator.model_copy(update={"travel": None})
-    return _with_duty(result, study, pump, stator, result.chamber_volumes())
+    pump, stator, sides = result.best_pump(study)
+    return _with_duty(result, study, pump, stator, sides)
 
 
 def _with_duty(result: DesignResult, study: Study, pump: Any, stator: Any, sides: tuple[float, float]) -> Study:
