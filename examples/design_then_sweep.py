@@ -37,7 +37,7 @@ def main(out: Path) -> vd.DesignOutcome:
     study = vd.Study.from_dict(STUDY, name="slide25")
     designed = vd.design(study)
     print(
-        f"N = {designed.vane_count}, R = {designed.stator_radius * 1e3:.2f} mm, "
+        f"N = {designed.count}, R = {designed.stator_radius * 1e3:.2f} mm, "
         f"r = {designed.rotor_radius * 1e3:.2f} mm, mass {designed.mass:.3f} kg, verified: {designed.passed}"
     )
     out.mkdir(parents=True, exist_ok=True)
@@ -47,7 +47,7 @@ def main(out: Path) -> vd.DesignOutcome:
         designed.best_study.with_changes(
             {
                 "sweep.axes": {"requirements.frequency": ["2 Hz", "4 Hz"]},
-                "design.vane_counts": [designed.vane_count] * 2,
+                "design.vane_counts": [designed.count] * 2,
             }
         )
     )

@@ -43,7 +43,7 @@ def main(out: Path) -> vd.DesignOutcome:
     designed.to_frame().to_csv(out / "design.csv", index=False)
     check = designed.verification
     reason = "" if designed.passed else f" ({check.failure_reason() if check is not None else 'not run'})"
-    print(f"redesigned: N = {designed.vane_count}, mass {designed.mass:.3f} kg, verified: {designed.passed}{reason}")
+    print(f"redesigned: N = {designed.count}, mass {designed.mass:.3f} kg, verified: {designed.passed}{reason}")
     return designed
 
 

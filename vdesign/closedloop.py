@@ -33,15 +33,12 @@ import math
 import os
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from vdesign.control.base import Controller, Reference
 from vdesign.plants import Plant
-
-if TYPE_CHECKING:
-    from vdesign.simulation import SimulationSetup
 
 __all__ = [
     "CHUNK",
@@ -53,7 +50,37 @@ __all__ = [
     "rk_substeps",
     "predicted_substeps",
     "build_loop",
+    "LoopSetup",
 ]
+
+
+class LoopSetup(Protocol):
+    """What the loop is built from, read only (:class:`vdesign.simulation.SimulationSetup` gives it)."""
+
+    @property
+    def plant(self) -> Plant: ...
+
+    @property
+    def params(self) -> Any: ...
+
+    @property
+    def controller(self) -> Controller: ...
+
+    @property
+    def control_rate(self) -> float: ...
+
+    @property
+    def integrator(self) -> str: ...
+
+    @property
+    def rtol(self) -> float: ...
+
+    @property
+    def atol(self) -> float: ...
+
+    @property
+    def substeps(self) -> int: ...
+
 
 #: Samples per compiled call: mapaccum's build time grows faster than linearly with its length (10000: 0.22 s,
 #: 100: 1 ms, measured), the run time per sample does not, and chunks let a diverging run stop early.
@@ -228,7 +255,7 @@ class _Records:
 class _Loop(_Records):
     """The closed loop of one setup, its numbers built into the CasADi function (every integrator)."""
 
-    def __init__(self, setup: SimulationSetup, n_samples: int) -> None:
+    def __init__(self, setup: LoopSetup, n_samples: int) -> None:
         import casadi as ca
 
         plant, p, ctl = setup.plant, setup.params, setup.controller
@@ -319,7 +346,7 @@ class _Loop(_Records):
         return np.array(s_next).reshape(-1), np.array(r).reshape(-1)
 
 
-def rk_substeps(setup: SimulationSetup, stiffness: float) -> int:
+def rk_substeps(setup: LoopSetup, stiffness: float) -> int:
     """RK4 sub-steps per control period: ``setup.substeps``, raised so that ``h |lambda|_max <= b``.
 
     ``b`` is the plant's ``step_bound`` (:class:`vdesign.plants.Plant`), 1 without one (RK4's stability rule).
@@ -496,7 +523,7 @@ def _compile_mode() -> str:
 class _ParamLoop(_Records):
     """The closed loop of one setup on a shared :class:`_Structure`: the setup's numbers go in as ``c``."""
 
-    def __init__(self, setup: SimulationSetup, structure: _Structure, values: np.ndarray, n_samples: int) -> None:
+    def __init__(self, setup: LoopSetup, structure: _Structure, values: np.ndarray, n_samples: int) -> None:
         plant, p, ctl = setup.plant, setup.params, setup.controller
         self.names = plant.state_names(p)
         self.scale = np.asarray(plant.state_scale(p), dtype=float)
@@ -573,7 +600,7 @@ class _Buffers:
         return self.s_all[m - 1].copy(), self.rec[:m].T.copy()
 
 
-def _parametric_loop(setup: SimulationSetup, n_samples: int) -> _ParamLoop | None:
+def _parametric_loop(setup: LoopSetup, n_samples: int) -> _ParamLoop | None:
     """The setup's loop on a memoised parametrised structure, or ``None`` where that does not apply.
 
     Applies to the RK integrator without an input delay or a discrete plant: the loop is then one ``SX``
@@ -644,7 +671,7 @@ def _remember(memo: OrderedDict[Any, Any], key: Any, value: Any) -> None:
 
 
 def _build_structure(
-    setup: SimulationSetup,
+    setup: LoopSetup,
     p_s: Any,
     ctl_s: Any,
     scale_s: tuple[Any, ...],
@@ -713,7 +740,7 @@ def _build_structure(
     return structure
 
 
-def build_loop(setup: SimulationSetup, n_samples: int) -> _Loop | _ParamLoop:
+def build_loop(setup: LoopSetup, n_samples: int) -> _Loop | _ParamLoop:
     """The closed loop of ``setup`` for a run of ``n_samples``: on a shared parametrised structure
     (:func:`_parametric_loop`) where that applies, else with its numbers built in (:class:`_Loop`)."""
     return _parametric_loop(setup, n_samples) or _Loop(setup, n_samples)
