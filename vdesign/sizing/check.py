@@ -96,7 +96,7 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     motor_checks = motor_rows(req, motor, vane_shaft(req))
     result = constraint_table(_without_motor_envelope(constraint_registry(req)) + motor_checks, point,
                               params, N)  # fmt: skip
-    return CheckResult(result.rows, result.vane_count, point, req, drive)
+    return CheckResult(result.rows, result.count, point, req, drive)
 
 
 def _without_motor_envelope(constraints: tuple[Any, ...]) -> tuple[Any, ...]:

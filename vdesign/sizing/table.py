@@ -48,7 +48,7 @@ class CheckResult:
     ----------
     rows : tuple of CheckRow
         In registry order.
-    vane_count : int
+    count : int
         The vane count, or the piston count of a piston pump [-].
     point : DesignPoint or PistonPoint
         The geometry [m] (:class:`vdesign.sizing.piston.PistonPoint` for a piston pump).
@@ -60,7 +60,7 @@ class CheckResult:
     """
 
     rows: tuple[CheckRow, ...]
-    vane_count: int
+    count: int
     point: Any
     requirements: Requirements | None = None
     drive: DriveResult | None = None
@@ -92,7 +92,7 @@ class CheckResult:
         ax.set_xscale("symlog", linthresh=1.0)
         failed = len(self.failed)
         ax.set(xlabel="margin [% of limit] (failed in red)",
-               title=f"{name + ': ' if name else ''}N = {self.vane_count}: {len(names) - failed} of {len(names)} "
+               title=f"{name + ': ' if name else ''}N = {self.count}: {len(names) - failed} of {len(names)} "
                      "constraints met")  # fmt: skip
         ax.grid(alpha=0.3, axis="x")
         fig.savefig(path, dpi=110)

@@ -38,7 +38,7 @@ import numpy as np
 from vdesign.criteria import RunVerdict
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 from vdesign.schema import field_unit
-from vdesign.sizing.problem import Params, chamber_volumes, cycle_input_energy
+from vdesign.sizing.problem import Params, cycle_input_energy
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -106,62 +106,15 @@ def _comment(text: str) -> str:
 
 
 def best_study(result: DesignResult, study: Study) -> Study:
-    """The input study with the best design in ``[pump]``, its travel in ``[stator]``, the duty in ``[trajectory]``."""
-    best = result.best
-    if best.point is None:
+    """The input study with the best design in ``[pump]``, its travel in ``[stator]``, the duty in ``[trajectory]``.
+
+    The ``[pump]`` and ``[stator]`` tables are the pump type's (:meth:`DesignResult.best_pump`,
+    :meth:`vdesign.sizing.piston.PistonDesignResult.best_pump`).
+    """
+    if result.best.point is None:
         raise ValueError("the design result has no accepted geometry")
-    if result.pump == "piston":
-        return _best_piston_study(result, study)
-    req = result.requirements
-    p = best.point
-    pump = study.pump.model_copy(
-        update={
-            "type": "vane",
-            "stator_radius": float(p.R),
-            "rotor_radius": float(p.r),
-            "vane_width": float(p.W),
-            "depth": float(p.L),
-            "vane_count": best.vane_count,
-            "max_offset": float(p.x_max),
-            "speed": req.speed,
-            "rated_pressure": req.max_pressure,
-            "axial_clearance": req.clearances.axial,
-            "tip_clearance": req.clearances.tip,
-            "side_clearance": req.clearances.side,
-        }
-    )
-    stator = study.stator.model_copy(update={"travel": float(p.x_max)})
-    side_a, side_b = chamber_volumes(req, p)
-    return _with_duty(result, study, pump, stator, (float(side_a), float(side_b)))
-
-
-def _best_piston_study(result: DesignResult, study: Study) -> Study:
-    """:func:`best_study` of a piston design: ``[pump] type = "piston"`` with the chosen geometry and its ``C_tp``
-    (ehss eq 18) as ``leakage_coefficient``; the swashplate is moved by the ``[stator]`` model, its travel the
-    largest swash angle (``[stator] travel`` left out, so the plant takes ``[pump] max_angle``)."""
-    from vdesign.sizing.piston import PistonDesignResult
-
-    assert isinstance(result, PistonDesignResult)
-    best = result.best
-    p = result.point_of(best)
-    req = result.requirements
-    vane_keys = ("stator_radius", "rotor_radius", "vane_width", "depth", "vane_count", "max_offset",
-                 "axial_clearance", "tip_clearance", "side_clearance", "pump_constant")  # fmt: skip
-    pump = study.pump.model_copy(
-        update={key: None for key in vane_keys}
-        | {
-            "type": "piston",
-            "piston_count": best.vane_count,
-            "piston_diameter": float(p.d),
-            "pitch_radius": float(p.R),
-            "max_angle": float(p.a_max),
-            "leakage_coefficient": result.leakage_coefficient(best),
-            "speed": float(p.speed),
-            "rated_pressure": req.max_pressure,
-        }
-    )
-    stator = study.stator.model_copy(update={"travel": None})
-    return _with_duty(result, study, pump, stator, result.chamber_volumes())
+    pump, stator, sides = result.best_pump(study)
+    return _with_duty(result, study, pump, stator, sides)
 
 
 def _with_duty(result: DesignResult, study: Study, pump: Any, stator: Any, sides: tuple[float, float]) -> Study:
@@ -291,7 +244,7 @@ def best_study_text(result: DesignResult, study: Study) -> str:
     header = [
         _comment(
             f"Written by vdesign design from {study.source or study.name}: best of {result.count_name}s "
-            f"{result.rows[0].vane_count}-{result.rows[-1].vane_count}, N = {b.vane_count}, "
+            f"{result.rows[0].count}-{result.rows[-1].count}, N = {b.count}, "
             f"{result.objective.name} = {b.objective:.6g} {result.objective.unit}"
         ),
         _comment(f"binding: {', '.join(b.binding) or 'none'}"),
@@ -756,9 +709,9 @@ def _verify_run(result: DesignResult, study: Study, chosen: Study, case: Any) ->
 
         assert isinstance(result, PistonDesignResult)
         energy = result.cycle_energy()
-        travel = float(result.point_of(best).a_max)
+        travel = float(result.point_of(best).max_angle)
     else:
-        energy = float(cycle_input_energy(best.point, Params.of(req), best.vane_count, req))
+        energy = float(cycle_input_energy(best.point, Params.of(req), best.count, req))
         travel = float(best.point.x_max)
     cycle_eff = force_work / energy if energy > 0 else math.nan
     nan = math.nan
@@ -904,11 +857,11 @@ def _case_predictions(result: DesignResult, chosen: Study, setup: Any, sim: Any,
 
     def value(name: str) -> float:
         c = own.get(name)
-        return float(c.value(best.point, params, best.vane_count)) if c is not None else math.nan
+        return float(c.value(best.point, params, best.count)) if c is not None else math.nan
 
     net = own.get("net_flow")
     flow = (
-        float(net.limit_value(best.point, params, best.vane_count)) / (1.0 + req.flow_margin)
+        float(net.limit_value(best.point, params, best.count)) / (1.0 + req.flow_margin)
         if net is not None
         else math.nan
     )
@@ -950,7 +903,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
 
     def constraint(name: str) -> float:
         c = by_name.get(name)
-        return float(c.value(best.point, params, best.vane_count)) if c is not None else math.nan
+        return float(c.value(best.point, params, best.count)) if c is not None else math.nan
 
     from vdesign.actuator import known_charge
     from vdesign.sizing.constraints import UNIT_FACTOR
@@ -975,7 +928,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
     flow = (
         net.limit / UNIT_FACTOR[net.unit]
         if net is not None
-        else float(by_name["net_flow"].limit_value(best.point, params, best.vane_count))
+        else float(by_name["net_flow"].limit_value(best.point, params, best.count))
     ) / (1.0 + req.flow_margin)
     drive = checked.drive if checked is not None else None
     return {
