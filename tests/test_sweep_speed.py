@@ -68,7 +68,7 @@ def test_the_reduced_start_rule_chooses_the_full_multistart_designs_of_the_shipp
     name: str, monkeypatch: Any
 ) -> None:
     from vdesign.batch.sweep import plan_sweep
-    from vdesign.sizing import sweep
+    from vdesign.batch import sweep
     from vdesign.study import load_study
 
     monkeypatch.setattr(sweep, "MIN_GROUPS", 1)  # the whole sweep one group: the longest chains of the rule
@@ -169,7 +169,7 @@ def test_nearest_picks_the_closest_point_of_the_same_structure_and_count() -> No
 def test_sweep_rows_do_not_depend_on_the_executor_or_on_resume(tmp_path: Path, monkeypatch: Any) -> None:
     from vdesign.batch.executors import ProcessExecutor, SerialExecutor
     from vdesign.batch.sweep import JOURNAL, grid_points, run_sweep
-    from vdesign.sizing import sweep
+    from vdesign.batch import sweep
 
     monkeypatch.setattr(sweep, "MIN_GROUPS", 2)  # six points in two groups of three (the cut is the parent's)
 
