@@ -1,4 +1,4 @@
-"""Adversarial inputs: hostile names, manifests and case files get one clear line (exit 2) or print as text.
+"""Inputs that come back by name: hostile names, manifests and case files get one clear line (exit 2) or print as text.
 
 Each test draws a class of inputs: rich console markup in names from files (study name, motor name), a manifest
 run whose command field is blank, a cases CSV whose first case is unusable. The expected behaviour is the rule
@@ -82,7 +82,7 @@ def test_an_unusable_first_case_names_the_file_and_row(tmp_path: Path, cell: str
     assert len(lines) == 1 and lines[0].startswith(f"error: {cases}: row 2 (the first case): ") and why in lines[0]
 
 
-# ------------------------------------------------------------------ vdesign robust / [uncertainty] (adversarial)
+# ------------------------------------------------------------------ vdesign robust / [uncertainty]
 # A new user's spreads on the oil feed axis (not the thesis rig): ring bore tolerance, tip clearance, oil
 # temperature, load mass. Each test states where its expected value comes from.
 UNCERTAIN = """
@@ -207,7 +207,7 @@ def test_a_temperature_range_in_degf_is_read_as_temperatures_and_a_degf_toleranc
     assert item.params == pytest.approx((323.15 - 50.0 / 9.0, 323.15 + 50.0 / 9.0), abs=1e-9)
 
 
-# ------------------------------------------------------------------------------ piston pumps (adversarial)
+# ------------------------------------------------------------------------------ piston pumps
 PISTON = ROOT / "studies" / "piston_pump.toml"
 
 
@@ -244,7 +244,7 @@ def test_piston_bores_that_overlap_on_the_pitch_circle_are_refused(
         assert result.exit_code == 0, result.output
 
 
-# ------------------------------------------------------------------------- motor catalogue rows (adversarial)
+# ------------------------------------------------------------------------- motor catalogue rows
 HEADER = "name,rated_torque_Nm,peak_torque_Nm,rated_speed_rpm,max_speed_rpm\n"
 
 
