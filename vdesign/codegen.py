@@ -399,6 +399,29 @@ def library_meta(library: Path) -> dict[str, Any] | None:
     return data if isinstance(data, dict) else None
 
 
+def _run_compiler(args: list[str]) -> subprocess.CompletedProcess:
+    """``args`` in a process group of their own; on :data:`BUILD_TIMEOUT` the whole group is killed.
+
+    ``cc`` runs its stages (``cc1``, ``as``, ``ld``) as child processes: killing ``cc`` alone on a time-out, as
+    :func:`subprocess.run` does, left ``cc1`` compiling on.
+    """
+    import signal
+
+    with subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    ) as proc:
+        try:
+            out, err = proc.communicate(timeout=BUILD_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except OSError:
+                pass
+            proc.communicate()
+            raise
+        return subprocess.CompletedProcess(args, proc.returncode, out, err)
+
+
 def _build(
     source: str,
     command: list[str],
@@ -422,13 +445,7 @@ def _build(
         lib = work / target.name
         src.write_text(source, encoding="utf-8")
         try:
-            proc = subprocess.run(
-                [*command, *FLAGS, str(src), "-o", str(lib)],
-                capture_output=True,
-                text=True,
-                timeout=BUILD_TIMEOUT,
-                check=False,
-            )
+            proc = _run_compiler([*command, *FLAGS, str(src), "-o", str(lib)])
         except (OSError, subprocess.TimeoutExpired) as exc:
             return f"{command[0]}: {exc}"
         if proc.returncode != 0 or not lib.is_file():
