@@ -115,8 +115,10 @@ def test_a_feather_load_is_refused_before_any_work(tmp_path):
 
 
 @pytest.mark.parametrize(("rows", "duration"), [(10_000, "10 s"), (1_000_000, "2 s")])
-def test_load_profile_rows_count_in_the_estimate(tmp_path, rows, duration):
+def test_load_profile_rows_count_in_the_estimate(tmp_path, monkeypatch, rows, duration):
     import tomli_w
+
+    monkeypatch.setenv("VDESIGN_COMPILE", "auto")  # the default a user runs with: the build's memory counts
 
     t = np.linspace(0.0, 2.0, rows)
     with open(tmp_path / "prof.csv", "w") as handle:

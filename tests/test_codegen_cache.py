@@ -2,7 +2,7 @@
 
 Every damage of the class (a truncated library, other bytes of the same size, a library of another structure
 copied under the key, a build record lost, bytes that do not load) must give the run the same numbers as a
-fresh build, bit for bit (the reference is the run on an empty cache, computed in the test), with one warning,
+fresh build, bit for bit (the reference is the run on an empty cache, made once in this module), with one warning,
 and leave a library in the cache that passes the checks. The case is a rig unlike the thesis one (oil, 32/18 mm
 cylinder, 45 kg, 2 kHz control).
 """
@@ -107,20 +107,33 @@ def _garbage_with_forged_record(lib: Path, other: Path) -> None:
     lib.with_suffix(".json").write_text(json.dumps(facts))
 
 
+@pytest.fixture(scope="module")
+def built(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """Built once for every damage: the rig's library from an empty cache with that run's arrays (the fresh
+    build every damaged library must give back), and another structure's library (a second-order stator adds
+    two states) in a cache of its own, to copy from."""
+    folder = tmp_path_factory.mktemp("built")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("VDESIGN_COMPILE", "always")
+        mp.setenv("VDESIGN_CACHE", str(folder / "other"))
+        other = _rig()
+        other["stator"] = {"model": "second-order", "bandwidth": "40 Hz", "travel": "1.2 mm"}
+        _run(mp, other)
+        mp.setenv("VDESIGN_CACHE", str(folder / "fresh"))
+        fresh, warned = _run(mp, _rig())
+    return {"other": _library(folder / "other"), "lib": _library(folder / "fresh"), "fresh": fresh, "warned": warned}
+
+
 @needs_cc
 @pytest.mark.parametrize("damage", [_truncate, _same_size_other_bytes, _record_lost, _other_structure])
-def test_a_damaged_library_is_rebuilt_and_the_run_matches_a_fresh_build(cache, monkeypatch, tmp_path, damage):
-    # another structure (a second-order stator adds two states) built in its own cache, to copy from
-    monkeypatch.setenv("VDESIGN_CACHE", str(tmp_path / "other"))
-    other = _rig()
-    other["stator"] = {"model": "second-order", "bandwidth": "40 Hz", "travel": "1.2 mm"}
-    _run(monkeypatch, other)
-    other_lib = _library(tmp_path / "other")
-    monkeypatch.setenv("VDESIGN_CACHE", str(cache))
-    fresh, warned = _run(monkeypatch, _rig())
-    assert not warned
-    lib = _library(cache)
-    damage(lib, other_lib)
+def test_a_damaged_library_is_rebuilt_and_the_run_matches_a_fresh_build(built, cache, monkeypatch, damage):
+    assert not built["warned"]
+    fresh = built["fresh"]
+    cache.mkdir()
+    lib = cache / built["lib"].name  # the fresh build's library and record, as the fresh run left them
+    shutil.copyfile(built["lib"], lib)
+    shutil.copyfile(built["lib"].with_suffix(".json"), lib.with_suffix(".json"))
+    damage(lib, built["other"])
     again, warned = _run(monkeypatch, _rig())
     assert again.tobytes() == fresh.tobytes()
     assert len(warned) == 1 and str(lib) in warned[0], warned
