@@ -1,16 +1,14 @@
-"""Edges of the command line, the readers and the API: nothing the user wrote is replaced, every message names
-its line or its value, a flag a command does not read is refused, a recorded reference states its filter.
+"""Edges of the command line and the API: nothing the user wrote is replaced, every message names its value, a flag
+a command does not read is refused, an API command takes a Study or says what to pass.
 
-Expected values come from the files the tests write (a data row's file line is its index + 2, blank lines
-counted), from closed forms stated in the test (a 2nd-order Butterworth run forwards and backwards keeps
-``1 / (1 + (f / f_c)^4)`` of a component at ``f``), or from the input itself (bytes unchanged), never from the
-code's own output. The studies are pumps unlike the thesis rig (an oil pump of seven vanes, 32 mm bore).
+Expected values come from the files the tests write, from the rule the test states, or from the input itself
+(bytes unchanged), never from the code's own output. The studies are pumps unlike the thesis rig (an oil pump of
+seven vanes, 32 mm bore).
 """
 
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -20,9 +18,7 @@ from typer.testing import CliRunner
 import vdesign as vd
 from vdesign.cli import app
 from vdesign.io import LIVE_FILES, MANIFEST, OUTPUT_FILES, read_manifest
-from vdesign.load_profile import ProfileError, read_profile_csv
-from vdesign.study import StudyError, parse_study
-from vdesign.trajectory import Trajectory, TrajectoryError, sample
+from vdesign.study import StudyError
 
 runner = CliRunner()
 
@@ -166,94 +162,6 @@ def test_api_commands_take_a_study_or_say_what_to_pass(function: str, given: obj
 def test_api_identify_refuses_a_study_of_another_type(tmp_path: Path) -> None:
     with pytest.raises(StudyError, match="^vd.identify: expected a Study"):
         vd.identify(_log(tmp_path / "log.csv"), "subspace", study=3)  # type: ignore[arg-type]
-
-
-# ------------------------------------------------------------------------ a recorded reference's lines
-def _recording(tmp_path: Path, lines: list[str]) -> Trajectory:
-    path = tmp_path / "ref.csv"
-    path.write_text("time_s,position_mm\n" + "\n".join(lines) + "\n")
-    return Trajectory(kind="csv", file=str(path), column="position_mm", duration=0.004, bandwidth=50.0)
-
-
-GOOD = [f"{k / 1000:g},{k:g}" for k in range(6)]
-
-
-@pytest.mark.parametrize(
-    ("lines", "expected"),
-    [
-        (GOOD[:3] + ["0.001,3"] + GOOD[3:], r"line 5, column 'time_s': '0.001' is not after '0.002' on line 4"),
-        (GOOD[:2] + ["0.001,3"] + GOOD[3:], r"line 4, column 'time_s': '0.001' is not after '0.001' on line 3"),
-        (GOOD[:2] + ["0.002,nan"] + GOOD[3:], r"line 4, column 'position_mm': 'nan' is not a finite number"),
-        (GOOD[:4] + ["0.004,"] + GOOD[5:], r"line 6, column 'position_mm': empty"),
-        (GOOD[:1] + ["", "0.001,abc"] + GOOD[2:], r"line 4, column 'position_mm': 'abc' is not a number"),
-        (GOOD[:1], r"ref.csv: 1 data row\(s\); a recording needs at least 2"),
-        ([], r"ref.csv: 0 data row\(s\)"),
-    ],
-)
-def test_a_recordings_bad_row_is_named_by_its_file_line(tmp_path: Path, lines: list[str], expected: str) -> None:
-    with pytest.raises(TrajectoryError, match=expected):
-        sample(_recording(tmp_path, lines), np.arange(5) / 1000.0)
-
-
-def test_a_csv_reference_states_its_filter_corner(tmp_path: Path) -> None:
-    csv = {"type": "csv", "file": "ref.csv", "column": "position_mm", "duration": "2 s"}
-    with pytest.raises(StudyError, match=r"^trajectory\.bandwidth: a csv reference needs it"):
-        parse_study({"trajectory": csv})
-    assert parse_study({"trajectory": csv | {"bandwidth": "20 Hz"}}).trajectory.bandwidth == pytest.approx(20.0)
-    # why no corner is taken for it: a 2 Hz corner keeps (1 + (1/2)^2 (2^(1/4) - 1))^-2 = 91.2 % of a 1 Hz
-    # recording (the gain of (a/(s + a))^4 with -3 dB at 2 Hz, closed form)
-    t = np.arange(0.0, 8.0, 1e-3)
-    path = tmp_path / "sine.csv"
-    path.write_text("time_s,position_mm\n" + "".join(f"{a:.3f},{5.0 * math.sin(2 * math.pi * a):.9g}\n" for a in t))
-    shrunk = sample(Trajectory(kind="csv", file=str(path), column="position_mm", duration=8.0, bandwidth=2.0), t)
-    middle = slice(2000, 6000)  # away from the filter's start and end transients
-    assert np.max(np.abs(shrunk.position[middle])) / 5e-3 == pytest.approx((1.0 + 0.25 * (2**0.25 - 1)) ** -2, abs=2e-3)
-
-
-# ----------------------------------------------------------------------------- a load profile's lines
-@pytest.mark.parametrize(
-    ("text", "expected"),
-    [
-        ("time_s,force_N\n", r"prof.csv: no rows"),
-        ("time_s,force_N\n0,0\n\n2,5\n1,5\n", r"prof.csv: line 5, column 'time_s': '1' is before '2' on line 4"),
-        ("time_s,force_N\n0,0\n1,nan\n", r"prof.csv: line 3, column 'force_N': 'nan' is not a finite number"),
-        ("time_s,force_N\n0,0\n1,inf\n", r"prof.csv: line 3, column 'force_N': 'inf' is not a finite number"),
-        ("time_s,force_N\n-1,0\n1,10\n", r"prof.csv: line 2, column 'time_s': '-1' is before the run starts"),
-        ("time_s,force_N\n1,0\n1,5\n\n1,7\n", r"prof.csv: lines 2, 3 and 5 are all at time_s '1'"),
-        ("position_mm,force_N\n5,0\n-5,1\n", r"line 3, column 'position_mm': '-5' is before '5' on line 2"),
-    ],
-)
-def test_a_profile_files_bad_row_is_named_by_its_file_line(tmp_path: Path, text: str, expected: str) -> None:
-    path = tmp_path / "prof.csv"
-    path.write_text(text)
-    with pytest.raises(ProfileError, match=expected):
-        read_profile_csv(path)
-
-
-def test_a_profile_file_takes_what_its_inline_table_takes(tmp_path: Path) -> None:
-    path = tmp_path / "prof.csv"
-    path.write_text("time_ms,force_kN\n0,0\n500,0\n500,0.2\n2000,0.2\n")  # a 200 N step at 0.5 s
-    profile = read_profile_csv(path)
-    assert profile.points == pytest.approx((0.0, 0.5, 0.5, 2.0)) and profile.forces == pytest.approx((0, 0, 200, 200))
-    with pytest.raises(StudyError, match="must not be negative, got -1 s"):
-        parse_study({"load": {"profile": {"time": ["-1 s", "1 s"], "force": ["0 N", "1 N"]}}})
-
-
-# -------------------------------------------------------------------- messages give the value, with unit
-@pytest.mark.parametrize(
-    ("data", "expected"),
-    [
-        ({"pump": {"depth": "-16 mm"}}, r"^pump\.depth: must be positive, got -0\.016 m$"),
-        ({"fluid": {"temperature": "-300 degC"}}, r"^fluid\.temperature: must be positive, got -26\.85 K$"),
-        ({"load": {"viscous": "-5 N*s/m"}}, r"^load\.viscous: must not be negative, got -5 N\*s/m$"),
-        ({"requirements": {"min_volumetric_efficiency": "180 %"}}, r"must be less than 1, got '180 %'$"),
-        ({"simulation": {"rtol": 2.0}}, r"^simulation\.rtol: must be less than 1, got 2\.0$"),
-        ({"trajectory": {"seed": -1}}, r"^trajectory\.seed: must be greater than or equal to 0, got -1$"),
-    ],
-)
-def test_a_refused_value_is_given_back_in_the_message(data: dict, expected: str) -> None:
-    with pytest.raises(StudyError, match=expected):
-        parse_study(data)
 
 
 # --------------------------------------------------------------------- flags a command does not read

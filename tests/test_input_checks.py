@@ -54,7 +54,7 @@ def _write_study(path: Path, text: str) -> Path:
     return path
 
 
-# ------------------------------------------------------------------------------------- 1. signs never dropped
+# -------------------------------------------------------------------------------------------------- signs never dropped
 SIGNED_KEYS = ["load.force", "load.preload", "trajectory.offset", "cylinder.initial_position", "valve.underlap"]
 SIGNED_UNITS = {"load.force": ("kN", 1e3), "load.preload": ("N", 1.0)}
 
@@ -101,7 +101,7 @@ def test_a_percentage_is_a_fraction(pct: float) -> None:
     assert parse_study({"fluid": {"air_fraction": f"{pct!r} %"}}).fluid.air_fraction == pytest.approx(pct / 100.0)
 
 
-# --------------------------------------------------------------------------- 14/15. strict ints, no booleans
+# --------------------------------------------------------------------------------------------- strict ints, no booleans
 INT_KEYS = [
     ("pump", "vane_count"),
     ("simulation", "seed"),
@@ -211,7 +211,7 @@ def test_a_chain_within_the_limit_is_followed(tmp_path: Path) -> None:
     assert load_study(tmp_path / f"s{MAX_EXTENDS - 2}.toml").load.mass == 80.0
 
 
-# ------------------------------------------------------------------------------------ 2. one geometry check
+# --------------------------------------------------------------------------------------------------- one geometry check
 def _geometry_study(**pump: object) -> dict:
     return thesis({"pump": pump, "requirements": {"amplitude": "5 mm", "frequency": "2 Hz"}})
 
@@ -283,7 +283,7 @@ def test_sweep_pump_points_use_the_same_check(tmp_path: Path) -> None:
     assert "pump.vane_count: vane_count must be at least 2, got 0" in text
 
 
-# --------------------------------------------------------------------------------------------- 3. sampling
+# ------------------------------------------------------------------------------------------------------------- sampling
 @given(rate=st.floats(10.0, 1e5), ratio=st.floats(0.5, 100.0))
 def test_sampling_rule_is_twenty_samples_per_period(rate: float, ratio: float) -> None:
     """Refused exactly when f_s / f < 20 (ZOH lag 180 f / f_s > 9 deg), from the closed form, not the code."""
@@ -332,7 +332,7 @@ def test_efficiency_and_design_duties_are_sampled_before_any_work(tmp_path: Path
     assert time.perf_counter() - start < 30.0
 
 
-# -------------------------------------------------------------------------------------- 5. duty vs stroke
+# ------------------------------------------------------------------------------------------------------- duty vs stroke
 @given(stroke=st.floats(20.0, 500.0), over=st.floats(1.0, 3.0))
 def test_a_duty_beyond_half_the_stroke_is_a_requirement_error(stroke: float, over: float) -> None:
     amplitude = stroke / 2.0 * over  # closed form: the centred sine reaches +-amplitude
@@ -387,7 +387,7 @@ def test_rod_not_below_bore_names_the_key_written(data: dict, key: str) -> None:
         requirements_from_study(parse_study(thesis(data)))
 
 
-# -------------------------------------------------------------------------------------- 4. strict CSV reader
+# ---------------------------------------------------------------------------------------------------- strict CSV reader
 @settings(max_examples=60)
 @given(
     columns=st.integers(1, 6),
@@ -492,7 +492,7 @@ def test_identify_logs_accept_a_bom_and_refuse_folders_and_binaries(tmp_path: Pa
         assert code == 2 and text in _one_error_line(out)
 
 
-# ---------------------------------------------------------------------------- 13. read paths of resume/report
+# ------------------------------------------------------------------------------------------ read paths of resume/report
 @pytest.mark.parametrize(
     ("line", "message"),
     [
@@ -543,7 +543,7 @@ def test_report_skips_folders_named_like_tables(tmp_path: Path) -> None:
     assert "x.csv" not in (tmp_path / "report.html").read_text()
 
 
-# ------------------------------------------------------------------------------------ 14/15. flags, objectives
+# ---------------------------------------------------------------------------------------------------- flags, objectives
 @given(port=st.integers(65536, 10**7) | st.integers(-(10**6), 0))
 @settings(max_examples=15, deadline=None)
 def test_scheduler_ports_out_of_range_are_refused_at_once(port: int) -> None:
@@ -614,3 +614,20 @@ def test_a_model_file_that_is_not_toml_text(tmp_path: Path, content: bytes) -> N
     )
     code, out = _cli("simulate", str(study), "-o", str(tmp_path / "o"))
     assert code == 2 and _one_error_line(out).startswith("error: plant.model: model.toml: ")
+
+
+# -------------------------------------------------------------------- messages give the value, with unit
+@pytest.mark.parametrize(
+    ("data", "expected"),
+    [
+        ({"pump": {"depth": "-16 mm"}}, r"^pump\.depth: must be positive, got -0\.016 m$"),
+        ({"fluid": {"temperature": "-300 degC"}}, r"^fluid\.temperature: must be positive, got -26\.85 K$"),
+        ({"load": {"viscous": "-5 N*s/m"}}, r"^load\.viscous: must not be negative, got -5 N\*s/m$"),
+        ({"requirements": {"min_volumetric_efficiency": "180 %"}}, r"must be less than 1, got '180 %'$"),
+        ({"simulation": {"rtol": 2.0}}, r"^simulation\.rtol: must be less than 1, got 2\.0$"),
+        ({"trajectory": {"seed": -1}}, r"^trajectory\.seed: must be greater than or equal to 0, got -1$"),
+    ],
+)
+def test_a_refused_value_is_given_back_in_the_message(data: dict, expected: str) -> None:
+    with pytest.raises(StudyError, match=expected):
+        parse_study(data)

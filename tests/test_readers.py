@@ -1,8 +1,11 @@
 """Readers of input CSVs and of run tables: units from column names, the sampling rule of a recorded reference,
-identification that refuses data and fits that are no model, tables of another schema, escaped text.
+identification that refuses data and fits that are no model, tables of another schema, escaped text, a recording's
+or a load profile's bad row named by its file line, a recorded reference's filter corner.
 
 Expected values: closed forms (a sine and its samples, unit factors from their definitions: 1 in = 25.4 mm,
-1 min = 60 s), the FIT's definition (0 % is the output's mean), the DXF Reference's control codes.
+1 min = 60 s; a 2nd-order Butterworth run forwards and backwards keeps ``1 / (1 + (f / f_c)^4)`` of a component
+at ``f``), the FIT's definition (0 % is the output's mean), the DXF Reference's control codes, and the files the
+tests write (a data row's file line is its index + 2, blank lines counted).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import pytest
 from typer.testing import CliRunner
 
 from vdesign.cli import app
+from vdesign.load_profile import ProfileError, read_profile_csv
 from vdesign.study import StudyError, column_scale, parse_study
 from vdesign.sysid import DataError, load_log, run_identify
 from vdesign.trajectory import Trajectory, TrajectoryError, recorded_bandwidth, sample
@@ -341,3 +345,74 @@ def test_cases_errors_name_the_files_own_line(tmp_path, blank):
     (tmp_path / "cases.csv").write_text(f"pump.speed [rpm],load.mass [kg]\n{gap}1500,2\n{gap}1600,\n")
     with pytest.raises(ValueError, match=f"row {1 + 2 * (blank + 1)} has no value"):
         case_points({}, tmp_path / "cases.csv")
+
+
+# ------------------------------------------------------------------------ a recorded reference's lines
+def _recording(tmp_path: Path, lines: list[str]) -> Trajectory:
+    path = tmp_path / "ref.csv"
+    path.write_text("time_s,position_mm\n" + "\n".join(lines) + "\n")
+    return Trajectory(kind="csv", file=str(path), column="position_mm", duration=0.004, bandwidth=50.0)
+
+
+GOOD = [f"{k / 1000:g},{k:g}" for k in range(6)]
+
+
+@pytest.mark.parametrize(
+    ("lines", "expected"),
+    [
+        (GOOD[:3] + ["0.001,3"] + GOOD[3:], r"line 5, column 'time_s': '0.001' is not after '0.002' on line 4"),
+        (GOOD[:2] + ["0.001,3"] + GOOD[3:], r"line 4, column 'time_s': '0.001' is not after '0.001' on line 3"),
+        (GOOD[:2] + ["0.002,nan"] + GOOD[3:], r"line 4, column 'position_mm': 'nan' is not a finite number"),
+        (GOOD[:4] + ["0.004,"] + GOOD[5:], r"line 6, column 'position_mm': empty"),
+        (GOOD[:1] + ["", "0.001,abc"] + GOOD[2:], r"line 4, column 'position_mm': 'abc' is not a number"),
+        (GOOD[:1], r"ref.csv: 1 data row\(s\); a recording needs at least 2"),
+        ([], r"ref.csv: 0 data row\(s\)"),
+    ],
+)
+def test_a_recordings_bad_row_is_named_by_its_file_line(tmp_path: Path, lines: list[str], expected: str) -> None:
+    with pytest.raises(TrajectoryError, match=expected):
+        sample(_recording(tmp_path, lines), np.arange(5) / 1000.0)
+
+
+def test_a_csv_reference_states_its_filter_corner(tmp_path: Path) -> None:
+    csv = {"type": "csv", "file": "ref.csv", "column": "position_mm", "duration": "2 s"}
+    with pytest.raises(StudyError, match=r"^trajectory\.bandwidth: a csv reference needs it"):
+        parse_study({"trajectory": csv})
+    assert parse_study({"trajectory": csv | {"bandwidth": "20 Hz"}}).trajectory.bandwidth == pytest.approx(20.0)
+    # why no corner is taken for it: a 2 Hz corner keeps (1 + (1/2)^2 (2^(1/4) - 1))^-2 = 91.2 % of a 1 Hz
+    # recording (the gain of (a/(s + a))^4 with -3 dB at 2 Hz, closed form)
+    t = np.arange(0.0, 8.0, 1e-3)
+    path = tmp_path / "sine.csv"
+    path.write_text("time_s,position_mm\n" + "".join(f"{a:.3f},{5.0 * math.sin(2 * math.pi * a):.9g}\n" for a in t))
+    shrunk = sample(Trajectory(kind="csv", file=str(path), column="position_mm", duration=8.0, bandwidth=2.0), t)
+    middle = slice(2000, 6000)  # away from the filter's start and end transients
+    assert np.max(np.abs(shrunk.position[middle])) / 5e-3 == pytest.approx((1.0 + 0.25 * (2**0.25 - 1)) ** -2, abs=2e-3)
+
+
+# ----------------------------------------------------------------------------- a load profile's lines
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("time_s,force_N\n", r"prof.csv: no rows"),
+        ("time_s,force_N\n0,0\n\n2,5\n1,5\n", r"prof.csv: line 5, column 'time_s': '1' is before '2' on line 4"),
+        ("time_s,force_N\n0,0\n1,nan\n", r"prof.csv: line 3, column 'force_N': 'nan' is not a finite number"),
+        ("time_s,force_N\n0,0\n1,inf\n", r"prof.csv: line 3, column 'force_N': 'inf' is not a finite number"),
+        ("time_s,force_N\n-1,0\n1,10\n", r"prof.csv: line 2, column 'time_s': '-1' is before the run starts"),
+        ("time_s,force_N\n1,0\n1,5\n\n1,7\n", r"prof.csv: lines 2, 3 and 5 are all at time_s '1'"),
+        ("position_mm,force_N\n5,0\n-5,1\n", r"line 3, column 'position_mm': '-5' is before '5' on line 2"),
+    ],
+)
+def test_a_profile_files_bad_row_is_named_by_its_file_line(tmp_path: Path, text: str, expected: str) -> None:
+    path = tmp_path / "prof.csv"
+    path.write_text(text)
+    with pytest.raises(ProfileError, match=expected):
+        read_profile_csv(path)
+
+
+def test_a_profile_file_takes_what_its_inline_table_takes(tmp_path: Path) -> None:
+    path = tmp_path / "prof.csv"
+    path.write_text("time_ms,force_kN\n0,0\n500,0\n500,0.2\n2000,0.2\n")  # a 200 N step at 0.5 s
+    profile = read_profile_csv(path)
+    assert profile.points == pytest.approx((0.0, 0.5, 0.5, 2.0)) and profile.forces == pytest.approx((0, 0, 200, 200))
+    with pytest.raises(StudyError, match="must not be negative, got -1 s"):
+        parse_study({"load": {"profile": {"time": ["-1 s", "1 s"], "force": ["0 N", "1 N"]}}})
