@@ -266,7 +266,7 @@ class _ConeProgram:
     step (``ParamConeProg.apply_parameters``, ``ConicSolver.apply``, ``CLARABEL.solve_via_data`` with one
     solver per structure updated in place as cvxpy's solver cache does, ``exp`` of the log-variables), so the
     start is the one ``problem.solve(gp=True, solver=cp.CLARABEL)`` gives, bit for bit
-    (``tests/test_warmstart.py`` compares them).
+    (``tests/test_cold_start.py`` compares them).
     """
 
     _ARRAYS = ("q_data", "q_indices", "q_indptr", "q_shape", "a_data", "a_indices", "a_indptr", "a_shape",
