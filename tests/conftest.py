@@ -26,6 +26,8 @@ def pytest_collection_modifyitems(config, items):
     twice. ``--dist loadgroup`` (the README's test command) keeps each ``xdist_group`` on one worker; tests without
     such a fixture are spread one by one.
     """
+    if not config.pluginmanager.hasplugin("xdist"):  # without xdist (-p no:xdist) the marker is not registered
+        return
     for item in items:
         info = getattr(item, "_fixtureinfo", None)
         if info is None:
