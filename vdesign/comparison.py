@@ -79,6 +79,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any
 
+from vdesign import glossary
 from vdesign.energy import BALANCE_TERMS, EnergyBalance, energy_balance, energy_summary
 from vdesign.simulation import SimulationResult, TrackingSummary
 from vdesign.study import StudyError
@@ -205,7 +206,7 @@ class EfficiencyResult:
 
         rows = []
         for pt in self.points:
-            row: dict[str, Any] = {"frequency_Hz": pt.frequency, "amplitude_mm": pt.amplitude * 1e3}
+            row: dict[str, Any] = {"frequency_Hz": pt.frequency, "amplitude_mm": glossary.to_unit(pt.amplitude, "_mm")}
             row["pump_efficiency_pct"] = _get(pt.pump, "efficiency_pct")
             row["valve_efficiency_pct"] = _get(pt.valve, "efficiency_pct")
             row["ls_efficiency_pct"] = _get(pt.ls, "efficiency_pct")

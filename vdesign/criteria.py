@@ -51,6 +51,7 @@ from typing import Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.hydraulics.circuit import GAS_RELEASE_MARGIN
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 
@@ -158,15 +159,15 @@ class RunVerdict:
         ``at_travel_pct`` (the stator offset), ``at_travel_limit_pct``, ``duty_offset_pct``, ``reason``."""
         p, c, r, s = (self.get(n) for n in ("overpressure", "cavitation", "chatter", "saturation"))
         return {
-            "peak_chamber_pressure_bar": p.value * 1e-5,
-            "pressure_limit_bar": p.limit * 1e-5,
-            "low_pressure_pct": c.value * 100.0,
-            "low_pressure_limit_pct": c.limit * 100.0,
+            "peak_chamber_pressure_bar": glossary.to_unit(p.value, "_bar"),
+            "pressure_limit_bar": glossary.to_unit(p.limit, "_bar"),
+            "low_pressure_pct": glossary.to_unit(c.value, "_pct"),
+            "low_pressure_limit_pct": glossary.to_unit(c.limit, "_pct"),
             "command_reversals_Hz": r.value,
             "reversal_limit_Hz": r.limit,
-            "at_travel_pct": s.value * 100.0,
-            "at_travel_limit_pct": s.limit * 100.0,
-            "duty_offset_pct": self.duty_offset * 100.0,
+            "at_travel_pct": glossary.to_unit(s.value, "_pct"),
+            "at_travel_limit_pct": glossary.to_unit(s.limit, "_pct"),
+            "duty_offset_pct": glossary.to_unit(self.duty_offset, "_pct"),
             "reason": self.reason,
         }
 

@@ -2,7 +2,9 @@
 
 Column names carry their unit as a suffix in engineering units a spreadsheet reader uses directly
 (``_mm``, ``_bar``, ``_L_min``, ``_cm3_rev``, ``_W``, ``_J``, ``_Hz``, ``_rpm``, ``_pct``, ``_s``, ``_N``, ``_Nm``...).
-Inside vdesign everything is SI; :data:`SI_FACTOR` converts an SI value to its column's unit at the IO edge.
+Inside vdesign everything is SI; :data:`SI_FACTOR` converts an SI value to its column's unit at the IO edge, and
+it is the package's one table of unit factors: a table row, a constraint's display unit (:data:`UNIT_TEXT`), a
+plot label (:func:`unit_label`) and a state-space model's column suffix (:func:`column_suffix`) all go through it.
 Columns that are not quantities (``status``, ``constraint``, ``message``, flags) carry no suffix.
 
 :data:`COLUMNS` names every column once. Families of columns built from other names (a constraint, an energy
@@ -35,8 +37,23 @@ from __future__ import annotations
 
 import math
 import re
+from typing import Any
 
-__all__ = ["SI_FACTOR", "SI_UNIT_SUFFIX", "unit_of", "to_column_unit", "COLUMNS", "describe"]
+__all__ = [
+    "SI_FACTOR",
+    "SI_UNIT_SUFFIX",
+    "UNIT_TEXT",
+    "unit_of",
+    "to_column_unit",
+    "to_columns",
+    "factor",
+    "to_unit",
+    "column_suffix",
+    "unit_text",
+    "unit_label",
+    "COLUMNS",
+    "describe",
+]
 
 # multiply an SI value by this factor to express it in the column's unit (unit_of tries the longest suffix first)
 SI_FACTOR: dict[str, float] = {
@@ -53,6 +70,7 @@ SI_FACTOR: dict[str, float] = {
     "_mm_s": 1e3,
     "_mm2": 1e6,
     "_mm": 1e3,
+    "_um": 1e6,  # m -> micrometre (a running clearance)
     "_bar": 1e-5,
     "_kPa": 1e-3,
     "_W": 1.0,
@@ -79,6 +97,37 @@ SI_FACTOR: dict[str, float] = {
     "_cm3_bar": 1e6 * 1e5,  # m^3/Pa -> cm^3/bar (compliance)
     "_kg_cm2": 1e4,  # kg m^2 -> kg cm^2 (moment of inertia, as motor datasheets give it)
     "_K": 1.0,  # kelvin (a temperature: an offset unit such as degC has no factor)
+    "_MPa": 1e-6,  # Pa -> MPa (a design limit: the piston pump's slipper pressure)
+    "_MPa_m_s": 1e-6,  # Pa m/s -> MPa m/s (a pressure-velocity product: the slipper's pv limit)
+}
+
+#: Units as a table or a message writes them in text (a constraint's or an objective's unit in check.csv,
+#: design.csv, an infeasibility message), by the column suffix whose factor they share; ``""``: the SI unit itself
+#: (or no unit), factor 1. :func:`unit_label` reads it backwards for plot labels.
+UNIT_TEXT: dict[str, str] = {
+    "L/min": "_L_min",
+    "bar": "_bar",
+    "MPa": "_MPa",
+    "MPa m/s": "_MPa_m_s",
+    "mm": "_mm",
+    "um": "_um",
+    "%": "_pct",
+    "N": "_N",
+    "N m": "_Nm",
+    "Hz": "_Hz",
+    "m/s": "_m_s",
+    "g": "_g",
+    "cm^3": "_cm3",
+    "mm^2": "_mm2",
+    "cm^3/rev": "_cm3_rev",
+    "m^2/s": "_m2_s",
+    "J": "_J",
+    "rpm": "_rpm",
+    "deg": "_deg",
+    "mm/s^3": "_mm_s3",
+    "mm/s^2": "_mm_s2",
+    "N/m": "",
+    "-": "",
 }
 
 #: The column suffix a study quantity of each SI unit is written in (sweep inputs, ``vdesign.batch.sweep``).
@@ -727,7 +776,7 @@ def unit_of(column: str) -> str:
 _SUFFIXES = tuple(sorted(SI_FACTOR, key=len, reverse=True))
 
 
-def to_column_unit(value: float, column: str) -> float:
+def to_column_unit(value: Any, column: str) -> Any:
     """Express an SI ``value`` in the unit of ``column``.
 
     >>> round(to_column_unit(math.pi, "angle_deg"), 9)
@@ -735,3 +784,76 @@ def to_column_unit(value: float, column: str) -> float:
     """
     suffix = unit_of(column)
     return value * SI_FACTOR[suffix] if suffix else value
+
+
+def to_columns(row: dict[str, Any]) -> dict[str, Any]:
+    """A row (or a table of arrays) of SI values, each expressed in the unit of its column name.
+
+    >>> to_columns({"offset_mm": 0.0007, "pressure_a_bar": 2e5, "status": "ok"})
+    {'offset_mm': 0.7, 'pressure_a_bar': 2.0, 'status': 'ok'}
+    """
+    return {column: to_column_unit(value, column) for column, value in row.items()}
+
+
+def factor(unit: str) -> float:
+    """Factor from SI to ``unit``: a column suffix (``"_bar"``, ``""`` for none) or a unit in text (``"bar"``,
+    ``"L/min"``, ``"N m"``, a key of :data:`UNIT_TEXT`).
+
+    >>> factor("_bar"), factor("bar"), factor("N m"), factor("-")
+    (1e-05, 1e-05, 1.0, 1.0)
+
+    Raises
+    ------
+    KeyError
+        ``unit`` is neither a suffix of :data:`SI_FACTOR` nor a text of :data:`UNIT_TEXT`.
+    """
+    suffix = unit if not unit or unit.startswith("_") else UNIT_TEXT.get(unit)
+    if suffix is None or (suffix and suffix not in SI_FACTOR):
+        raise KeyError(f"{unit}: not a unit of the glossary (vdesign.glossary.SI_FACTOR, UNIT_TEXT)")
+    return SI_FACTOR[suffix] if suffix else 1.0
+
+
+def to_unit(value: Any, unit: str) -> Any:
+    """Express an SI ``value`` in ``unit`` (a column suffix or a unit in text, :func:`factor`).
+
+    >>> to_unit(1.0e-4, "L/min"), to_unit(0.5, "%")
+    (6.0, 50.0)
+    """
+    return value * factor(unit)
+
+
+def column_suffix(unit: str) -> str:
+    """The column suffix of a unit as a study writes it (a state-space model's ``output_unit``): the glossary's
+    (:data:`UNIT_TEXT`), else the text with ``/``, ``*`` and spaces as ``_``; ``"_model"`` for no unit. Columns
+    of a model's own unit hold its values unconverted.
+
+    >>> column_suffix("L/min"), column_suffix("N m"), column_suffix("V"), column_suffix("")
+    ('_L_min', '_Nm', '_V', '_model')
+    """
+    text = unit.strip()
+    if UNIT_TEXT.get(text):
+        return UNIT_TEXT[text]
+    text = text.replace("/", "_").replace("^", "").replace("*", "_").replace(" ", "_")
+    return f"_{text}" if text else "_model"
+
+
+def unit_text(suffix: str) -> str:
+    """The unit of a column suffix in text: its :data:`UNIT_TEXT`, else the suffix with ``/`` for ``_`` (how a
+    column name spells a unit, ``flow_L_min``; also how an input CSV's column is read, ``time_ms``).
+
+    >>> unit_text("_pct"), unit_text("_cm3"), unit_text("_L_min"), unit_text("_kg"), unit_text("_mm_s")
+    ('%', 'cm^3', 'L/min', 'kg', 'mm/s')
+    """
+    return _SUFFIX_TEXT.get(suffix, suffix[1:].replace("_", "/"))
+
+
+def unit_label(suffix: str) -> str:
+    """The unit of a column suffix as a plot label writes it: :func:`unit_text` with superscript powers.
+
+    >>> unit_label("_pct"), unit_label("_cm3"), unit_label("_m2_s"), unit_label("_L_min"), unit_label("_kg")
+    ('%', 'cm³', 'm²/s', 'L/min', 'kg')
+    """
+    return unit_text(suffix).replace("^2", "²").replace("^3", "³")
+
+
+_SUFFIX_TEXT = {suffix: text for text, suffix in UNIT_TEXT.items() if suffix}

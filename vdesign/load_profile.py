@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from vdesign.glossary import unit_text
 from vdesign.symbolic import math_for
 
 __all__ = ["ForceProfile", "profile_force", "read_profile_csv", "ProfileError"]
@@ -145,7 +146,7 @@ def read_profile_csv(path: str | Path) -> ForceProfile:
     axis = axis_col.split("_", 1)[0]
 
     def factor(column: str, unit: str) -> float:
-        suffix = column.split("_", 1)[1].replace("_", "/")
+        suffix = unit_text("_" + column.split("_", 1)[1])
         try:
             return to_si(f"1 {suffix}", unit)
         except UnitError as exc:

@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.control.base import Controller, OpenLoop, Reference
 from vdesign.plants import Plant
 from vdesign.trajectory import ReferenceSamples, Trajectory, as_given, sample
@@ -259,9 +260,10 @@ class SimulationResult:
         """``steps.csv``: a row per step of :meth:`steps`, levels and errors in the loop's units (``_mm``,
         ``_mm_s``, a state-space model's output unit); ``{}`` when the reference has no step."""
         if self.plant_name == "statespace":
-            suffix, scale = _unit_suffix(getattr(self.params, "output_unit", "")), 1.0
+            suffix, scale = glossary.column_suffix(getattr(self.params, "output_unit", "")), 1.0
         else:
-            suffix, scale = ("_mm_s" if self.quantity == "velocity" else "_mm"), 1e3
+            suffix = "_mm_s" if self.quantity == "velocity" else "_mm"
+            scale = glossary.factor(suffix)
         rows = [{"step": k + 1} | m.to_row(suffix, scale) for k, m in enumerate(self.steps())]
         return {key: [row[key] for row in rows] for key in rows[0]} if rows else {}
 
@@ -278,7 +280,7 @@ class SimulationResult:
         rms = float(np.sqrt(np.mean(err**2))) if err.size else float("nan")
         peak = float(np.max(np.abs(err))) if err.size else float("nan")
         cmd = self.offset_command[np.isfinite(self.offset_command)]
-        sat = float(np.mean(np.abs(cmd) >= self.limit * (1 - 1e-9)) * 100.0) if cmd.size else 0.0
+        sat = float(glossary.to_unit(np.mean(np.abs(cmd) >= self.limit * (1 - 1e-9)), "_pct")) if cmd.size else 0.0
         # samples with a chamber within 0.1 bar of the vapour pressure (the fluid column has broken and the
         # cylinder does not follow the pump), in the metrics window and over the whole run (vdesign.cavitation)
         from vdesign.cavitation import diagnose
@@ -286,8 +288,8 @@ class SimulationResult:
 
         cav = diagnose(self)
         # a state-space plant's output is in its own units (no metres to turn into millimetres)
-        scale = 1.0 if self.plant_name == "statespace" else 1e3
-        peak_scale = 180.0 / np.pi if self.control == "swash_angle" else scale
+        scale = 1.0 if self.plant_name == "statespace" else glossary.factor("_mm")
+        peak_scale = glossary.factor("_deg") if self.control == "swash_angle" else scale
         extra: dict[str, float] = {}
         steps = self.steps()
         if self.quantity == "velocity":
@@ -310,15 +312,15 @@ class SimulationResult:
             status=self.status,
             rms_error_mm=rms * scale,
             max_error_mm=peak * scale,
-            rms_error_pct=rms / self.amplitude * 100.0 if self.amplitude > 0 else float("nan"),
+            rms_error_pct=glossary.to_unit(rms / self.amplitude, "_pct") if self.amplitude > 0 else float("nan"),
             max_offset_mm=float(np.max(np.abs(self.outputs["offset"]))) * peak_scale if self.time.size else 0.0,
             saturated_pct=sat,
             samples=int(self.time.size),
             wall_time_s=self.wall_time,
             cavitation_pct=cav.window_pct,
             cavitation_run_pct=cav.run_pct,
-            output_suffix=_unit_suffix(getattr(self.params, "output_unit", "")) if scale == 1.0 else "_mm",
-            input_suffix=_unit_suffix(getattr(self.params, "input_unit", "")) if scale == 1.0 else "_mm",
+            output_suffix=glossary.column_suffix(getattr(self.params, "output_unit", "")) if scale == 1.0 else "_mm",
+            input_suffix=glossary.column_suffix(getattr(self.params, "input_unit", "")) if scale == 1.0 else "_mm",
             extra=extra,
             control=self.control,
         )
@@ -326,11 +328,10 @@ class SimulationResult:
     def _control_columns(self) -> dict[str, np.ndarray]:
         """The displacement input, actual and commanded: ``offset_mm`` or a piston pump's ``swash_angle_deg``."""
         if self.control == "swash_angle":
-            return {
-                "swash_angle_deg": np.degrees(self.outputs["offset"]),
-                "swash_angle_command_deg": np.degrees(self.offset_command),
-            }
-        return {"offset_mm": self.outputs["offset"] * 1e3, "offset_command_mm": self.offset_command * 1e3}
+            return glossary.to_columns(
+                {"swash_angle_deg": self.outputs["offset"], "swash_angle_command_deg": self.offset_command}
+            )
+        return glossary.to_columns({"offset_mm": self.outputs["offset"], "offset_command_mm": self.offset_command})
 
     def to_frame(self) -> Any:
         """A pandas DataFrame of :meth:`columns`."""
@@ -346,8 +347,8 @@ class SimulationResult:
         """
         out = self.outputs
         if self.plant_name == "statespace":
-            y_unit = _unit_suffix(getattr(self.params, "output_unit", ""))
-            u_unit = _unit_suffix(getattr(self.params, "input_unit", ""))
+            y_unit = glossary.column_suffix(getattr(self.params, "output_unit", ""))
+            u_unit = glossary.column_suffix(getattr(self.params, "input_unit", ""))
             names = getattr(self.params, "output_names", ())
             cols: dict[str, Any] = {
                 "time_s": self.time,
@@ -360,26 +361,25 @@ class SimulationResult:
             for i in range(sum(1 for k in out if k[1:].isdigit() and k.startswith("y"))):
                 cols[f"y{i}_{names[i]}" if i < len(names) else f"y{i}"] = out[f"y{i}"]
             return cols
-        cols = {
+        si = {  # SI values, in the unit of each column name below (vdesign.glossary.to_columns)
             "time_s": self.time,
-            "reference_mm": self.reference.position * 1e3,
-            "position_mm": out["position"] * 1e3,
-            "error_mm": self.error * 1e3,
-            "velocity_mm_s": out["velocity"] * 1e3,
-            **self._control_columns(),
-            "pressure_a_bar": out["pressure_a"] * 1e-5,
-            "pressure_b_bar": out["pressure_b"] * 1e-5,
-            "flow_L_min": out["pump_flow"] * 6e4,
+            "reference_mm": self.reference.position,
+            "position_mm": out["position"],
+            "error_mm": self.error,
+            "velocity_mm_s": out["velocity"],
         }
+        cols = glossary.to_columns(si) | self._control_columns()
+        si = {"pressure_a_bar": out["pressure_a"], "pressure_b_bar": out["pressure_b"], "flow_L_min": out["pump_flow"]}
         if "valve_flow_a" in out:  # a charged circuit (vdesign.hydraulics.circuit): check-valve flows, supply
-            cols["valve_flow_a_L_min"] = out["valve_flow_a"] * 6e4
-            cols["valve_flow_b_L_min"] = out["valve_flow_b"] * 6e4
-            cols["supply_pressure_bar"] = out["supply_pressure"] * 1e-5
+            si["valve_flow_a_L_min"] = out["valve_flow_a"]
+            si["valve_flow_b_L_min"] = out["valve_flow_b"]
+            si["supply_pressure_bar"] = out["supply_pressure"]
         if self.quantity == "velocity":
-            cols["velocity_reference_mm_s"] = self.reference.velocity * 1e3
-            cols["velocity_error_mm_s"] = (out["velocity"] - self.reference.velocity) * 1e3
-        for column, index, factor in self.controller_columns:  # measured velocity, swash angle, missed steps
-            cols[column] = self.controller_states[:, index] * factor
+            si["velocity_reference_mm_s"] = self.reference.velocity
+            si["velocity_error_mm_s"] = out["velocity"] - self.reference.velocity
+        cols |= glossary.to_columns(si)
+        for column, index, scale in self.controller_columns:  # measured velocity, swash angle, missed steps
+            cols[column] = self.controller_states[:, index] * scale
         if "load_force" in out:
             cols["load_force_N"] = out["load_force"]
         if "kinetic_energy" in out:
@@ -390,16 +390,6 @@ class SimulationResult:
         for name in self.energy:
             cols[f"energy_{name}_J"] = self.cumulative_energy(name)
         return cols
-
-
-def _unit_suffix(unit: str) -> str:
-    """A column suffix for a unit as a study writes it: ``"L/min"`` -> ``"_L_min"``, ``""`` -> ``"_model"``.
-
-    >>> _unit_suffix("L/min"), _unit_suffix("V"), _unit_suffix("")
-    ('_L_min', '_V', '_model')
-    """
-    text = unit.strip().replace("/", "_").replace("^", "").replace("*", "_").replace(" ", "_")
-    return f"_{text}" if text else "_model"
 
 
 # -------------------------------------------------------------------------------------------- building
@@ -1285,8 +1275,8 @@ def plot_tracking(result: SimulationResult, path: Any) -> None:
         y_unit = getattr(result.params, "output_unit", "") or "model units"
         u_unit = getattr(result.params, "input_unit", "") or "model units"
         ys, us = (
-            _unit_suffix(getattr(result.params, "output_unit", "")),
-            _unit_suffix(getattr(result.params, "input_unit", "")),
+            glossary.column_suffix(getattr(result.params, "output_unit", "")),
+            glossary.column_suffix(getattr(result.params, "input_unit", "")),
         )
         columns = (f"reference{ys}", f"output{ys}", f"error{ys}", f"command{us}", f"input{us}")
         labels = (f"output [{y_unit}]", f"error [{y_unit}]", f"input [{u_unit}]", "output", "input")

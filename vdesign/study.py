@@ -1825,6 +1825,7 @@ def column_scale(column: str, unit: str, what: str) -> float | None:
     >>> column_scale("signal", "s", "time column") is None
     True
     """
+    from vdesign.glossary import column_suffix
     from vdesign.units import format_unit_hint, quantity
 
     parts = column.split("_")
@@ -1844,7 +1845,7 @@ def column_scale(column: str, unit: str, what: str) -> float | None:
     if foreign is not None:
         raise StudyError(
             f"{what} {column!r}: its unit suffix {foreign!r} is not {format_unit_hint(unit)} (name it like "
-            f"{parts[0]}_{unit.replace('/', '_') or 'pct'})"
+            f"{parts[0]}{column_suffix(unit) if unit else '_pct'})"
         )
     return None
 

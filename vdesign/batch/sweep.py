@@ -959,7 +959,7 @@ def _input_columns(values: dict[str, list[Any]]) -> dict[str, tuple[str, list[An
             continue
         if unit == "":
             percent = any(isinstance(c, str) and c.strip().endswith("%") for c in quantity)
-            suffix, factor, shown = ("_pct", 100.0, "%") if percent else ("", 1.0, "")
+            suffix, factor, shown = ("_pct", SI_FACTOR["_pct"], "%") if percent else ("", 1.0, "")
         else:
             suffix = SI_UNIT_SUFFIX.get(unit, "")
             factor, shown = (SI_FACTOR[suffix], suffix[1:]) if suffix else (1.0, unit)
@@ -1228,22 +1228,19 @@ def _group_label(groups: list[str], name: Any) -> str:
     return ", ".join(parts)
 
 
-_UNIT_LABEL = {"_pct": "%", "_Nm": "N m", "_cm3": "cm³", "_mm2": "mm²", "_cm3_rev": "cm³/rev", "_m2_s": "m²/s"}
-
-
 def axis_label(column: str) -> str:
     """A plot label from a glossary column: ``mass_kg`` -> ``mass [kg]``, ``max_flow_L_min`` -> ``max flow [L/min]``.
 
     >>> axis_label("mass_kg"), axis_label("max_flow_L_min"), axis_label("requirements.bore_mm"), axis_label("ok")
     ('mass [kg]', 'max flow [L/min]', 'requirements.bore [mm]', 'ok')
     """
-    from vdesign.glossary import unit_of
+    from vdesign.glossary import unit_label, unit_of
 
     suffix = unit_of(column)
     if not suffix:
         return column
     name = column[: -len(suffix)]
-    unit = _UNIT_LABEL.get(suffix, suffix[1:].replace("_", "/"))
+    unit = unit_label(suffix)
     return f"{name if '.' in name else name.replace('_', ' ')} [{unit}]"
 
 

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.control.base import Controller, Reference, state_vector
 from vdesign.pumps.piston import SwashplateParameters
 from vdesign.pumps.stepper import Stepper, stepper_update
@@ -68,7 +69,10 @@ class StepperDriven(Controller):
     def columns(self) -> tuple[tuple[str, int, float], ...]:
         """Recorded states: the inner controller's, then the rotor angle [deg] and the missed steps."""
         k = self.inner.n_states
-        own = (("swash_angle_deg", k + 2, float(np.degrees(self.stepper.step_angle))), ("missed_steps", k + 3, 1.0))
+        own = (
+            ("swash_angle_deg", k + 2, glossary.to_unit(self.stepper.step_angle, "_deg")),
+            ("missed_steps", k + 3, 1.0),
+        )
         return tuple(getattr(self.inner, "columns", ())) + own
 
     @property

@@ -101,6 +101,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from vdesign import glossary
 from vdesign.hydraulics.cylinder import hydraulic_natural_frequency
 
 __all__ = [
@@ -1084,7 +1085,7 @@ def robustness_columns(gains: SMCGains | None, max_error: float) -> dict[str, An
         "smc_gain_needed_m_s3": float(gains.needed),
         "smc_jerk_authority_m_s3": float(gains.authority),
         "smc_robust": gains.robust,
-        "smc_precision_bound_mm": bound * 1e3,
+        "smc_precision_bound_mm": glossary.to_unit(bound, "_mm"),
         "smc_within_bound": bool(max_error <= bound),
     }
 

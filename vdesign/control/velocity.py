@@ -38,6 +38,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.control.base import Controller, Reference, state_vector
 from vdesign.control.pid import pid_terms
 from vdesign.symbolic import math_for
@@ -154,7 +155,7 @@ class VelocityPID(Controller):
     #: Controller states recorded as ``trajectory.csv`` columns: (column, state index, factor to the column unit).
     @property
     def columns(self) -> tuple[tuple[str, int, float], ...]:
-        return (("velocity_measured_mm_s", 6 + self.order, 1e3),)
+        return (("velocity_measured_mm_s", 6 + self.order, glossary.factor("_mm_s")),)
 
     @property
     def n_states(self) -> int:
@@ -204,8 +205,8 @@ class VelocityMetrics:
             "velocity_rise_time_s": self.rise_time,
             "velocity_overshoot_pct": self.overshoot_pct,
             "velocity_settling_time_s": self.settling_time,
-            "velocity_steady_state_error_mm_s": self.steady_state_error * 1e3,
-            "velocity_rms_error_mm_s": self.rms_error * 1e3,
+            "velocity_steady_state_error_mm_s": glossary.to_unit(self.steady_state_error, "_mm_s"),
+            "velocity_rms_error_mm_s": glossary.to_unit(self.rms_error, "_mm_s"),
         }
 
 

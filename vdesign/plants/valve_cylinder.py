@@ -39,6 +39,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.fluids import preset
 from vdesign.hydraulics.air import EntrainedAir
 from vdesign.hydraulics.cylinder import (
@@ -689,12 +690,12 @@ class DriveCheck:
             [
                 {
                     "drive_status": self.status,
-                    "needed_supply_bar": self.needed_pressure * 1e-5,
-                    "supply_bar": self.available_pressure * 1e-5,
-                    "needed_flow_L_min": self.needed_flow * 6e4,
-                    "valve_flow_L_min": self.available_flow * 6e4,
-                    "needed_rated_flow_L_min": self.needed_rated_flow * 6e4,
-                    "rated_flow_L_min": self.rated_flow * 6e4,
+                    "needed_supply_bar": glossary.to_unit(self.needed_pressure, "_bar"),
+                    "supply_bar": glossary.to_unit(self.available_pressure, "_bar"),
+                    "needed_flow_L_min": glossary.to_unit(self.needed_flow, "_L_min"),
+                    "valve_flow_L_min": glossary.to_unit(self.available_flow, "_L_min"),
+                    "needed_rated_flow_L_min": glossary.to_unit(self.needed_rated_flow, "_L_min"),
+                    "rated_flow_L_min": glossary.to_unit(self.rated_flow, "_L_min"),
                     "drive_message": self.message,
                 }
             ]

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.pumps.losses import ideal_torque, mechanical_efficiency, volumetric_efficiency
 from vdesign.pumps.piston_block import (
     PistonConstruction,
@@ -489,7 +490,7 @@ class PistonPump:
         u = self.max_angle * symmetric_grid(n)
         q = self.ideal_flow(u)
         net = q - self.leakage * rated_pressure * np.sign(u)
-        return pd.DataFrame({"swash_angle_deg": np.degrees(u), "flow_L_min": q * 60e3, "net_flow_L_min": net * 60e3})
+        return pd.DataFrame(glossary.to_columns({"swash_angle_deg": u, "flow_L_min": q, "net_flow_L_min": net}))
 
 
 def swashplate_pump(

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.pumps.losses import (
     Clearances,
     DragBreakdown,
@@ -502,7 +503,7 @@ class RippleResult:
         """One row per angle: ``angle_deg``, ``flow_L_min``."""
         import pandas as pd
 
-        return pd.DataFrame({"angle_deg": np.degrees(self.angles), "flow_L_min": self.flow * 60e3})
+        return pd.DataFrame(glossary.to_columns({"angle_deg": self.angles, "flow_L_min": self.flow}))
 
 
 def symmetric_grid(n: int) -> np.ndarray:
@@ -1188,22 +1189,22 @@ class PumpSummary:
         import pandas as pd
 
         row = {
-            "displacement_cm3_rev": self.displacement * 1e6,
+            "displacement_cm3_rev": glossary.to_unit(self.displacement, "_cm3_rev"),
             "pump_constant_m2_s": self.pump_constant,
-            "max_flow_L_min": self.max_flow * 60e3,
-            "leakage_L_min_bar": self.leakage_coefficient * 60e3 * 1e5,
-            "volumetric_efficiency_pct": self.volumetric_efficiency * 100.0,
-            "mechanical_efficiency_pct": self.mechanical_efficiency * 100.0,
+            "max_flow_L_min": glossary.to_unit(self.max_flow, "_L_min"),
+            "leakage_L_min_bar": glossary.to_unit(self.leakage_coefficient, "_L_min_bar"),
+            "volumetric_efficiency_pct": glossary.to_unit(self.volumetric_efficiency, "_pct"),
+            "mechanical_efficiency_pct": glossary.to_unit(self.mechanical_efficiency, "_pct"),
             "shaft_torque_Nm": self.shaft_torque,
             "ripple_pct": self.ripple,
             "ripple_frequency_Hz": self.ripple_frequency,
-            "vane_extension_mm": self.vane_extension * 1e3,
+            "vane_extension_mm": glossary.to_unit(self.vane_extension, "_mm"),
             "tip_speed_m_s": self.tip_speed,
             "stator_force_N": self.stator_force,
             "stator_actuator_force_N": self.stator_actuator_force,
-            "width_mm": self.width * 1e3,
-            "height_mm": self.height * 1e3,
-            "length_mm": self.length * 1e3,
+            "width_mm": glossary.to_unit(self.width, "_mm"),
+            "height_mm": glossary.to_unit(self.height, "_mm"),
+            "length_mm": glossary.to_unit(self.length, "_mm"),
             "mass_kg": self.mass,
         }
         return pd.DataFrame([row])
@@ -1394,4 +1395,4 @@ class VanePump:
         u = self.max_control * symmetric_grid(n)
         q = self.ideal_flow(u)
         net = q - self.leakage_coefficient() * rated_pressure * np.sign(u)
-        return pd.DataFrame({"offset_mm": u * 1e3, "flow_L_min": q * 60e3, "net_flow_L_min": net * 60e3})
+        return pd.DataFrame(glossary.to_columns({"offset_mm": u, "flow_L_min": q, "net_flow_L_min": net}))

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from vdesign import glossary
 from vdesign.sizing.problem import Constraint, DesignPoint, Params, constraint_registry
 from vdesign.sizing.requirements import Requirements, requirements_from_study
 
@@ -127,7 +128,7 @@ class CheckResult:
                     "limit": r.limit,
                     "unit": r.unit,
                     "sense": r.sense,
-                    "margin_pct": r.margin * 100.0,
+                    "margin_pct": glossary.to_unit(r.margin, "_pct"),
                     "ok": r.ok,
                 }
                 for r in self.rows

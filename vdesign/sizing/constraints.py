@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.hydraulics.circuit import required_charge_pressure
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE, hydraulic_natural_frequency
 from vdesign.pumps.losses import volumetric_efficiency
@@ -46,7 +47,6 @@ __all__ = [
     "Constraint",
     "Expr",
     "PumpTerms",
-    "UNIT_FACTOR",
     "side_volumes",
     "peak_load_force",
     "reversal_load_force",
@@ -61,27 +61,6 @@ __all__ = [
     "shared_constraints",
     "circuit_constraints",
 ]
-
-#: Display units of constraints and objectives: factor from SI.
-UNIT_FACTOR: dict[str, float] = {
-    "L/min": 6e4,
-    "bar": 1e-5,
-    "mm": 1e3,
-    "%": 100.0,
-    "N": 1.0,
-    "Hz": 1.0,
-    "m/s": 1.0,
-    "MPa": 1e-6,
-    "MPa m/s": 1e-6,
-    "g": 1e3,
-    "cm^3": 1e6,
-    "J": 1.0,
-    "N m": 1.0,
-    "N/m": 1.0,
-    "rpm": 60.0 / TWO_PI,
-    "deg": 180.0 / np.pi,
-    "-": 1.0,
-}
 
 #: ``expr(point, params, N)``; ``N`` is an ``int`` or a CasADi symbol.
 Expr = Callable[[Any, Any, Any], Any]
@@ -100,7 +79,7 @@ class Constraint:
     limit : callable or float
         The bound [SI], a constant or ``limit(point, params, N)``; positive.
     unit : str
-        Display unit (a key of :data:`UNIT_FACTOR`).
+        Display unit (a key of :data:`vdesign.glossary.UNIT_TEXT`).
     sense : {"<=", ">="}
         ``value <= limit`` or ``value >= limit``.
     description : str
@@ -129,8 +108,8 @@ class Constraint:
 
     @property
     def factor(self) -> float:
-        """Factor from SI to :attr:`unit`."""
-        return UNIT_FACTOR[self.unit]
+        """Factor from SI to :attr:`unit` (:func:`vdesign.glossary.factor`)."""
+        return glossary.factor(self.unit)
 
 
 @dataclass(frozen=True)

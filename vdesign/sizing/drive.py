@@ -58,6 +58,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.sizing.problem import Constraint, DesignPoint, Params, duty_shaft_power
 from vdesign.symbolic import math_for
 
@@ -460,7 +461,7 @@ class DriveResult:
             "motor_max_speed_rpm": m.max_speed / RPM if m else math.nan,
             "motor_continuous_torque_at_speed_Nm": continuous_torque_at(m, self.speed) if m else math.nan,
             "motor_peak_torque_at_speed_Nm": peak_torque_at(m, self.speed) if m else math.nan,
-            "motor_inertia_kg_cm2": m.inertia * 1e4 if m else math.nan,
+            "motor_inertia_kg_cm2": glossary.to_unit(m.inertia, "_kg_cm2") if m else math.nan,
             "motor_peak_checked": self.peak_checked,
             "motor_source": m.source if m else "",
             "motor_message": self.reason,

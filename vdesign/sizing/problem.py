@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 from vdesign.pumps.losses import (
     Clearances,
@@ -63,7 +64,6 @@ from vdesign.pumps.vane import (
     vane_extension,
 )
 from vdesign.sizing.constraints import (
-    UNIT_FACTOR,
     Constraint,
     Expr,
     PumpTerms,
@@ -98,7 +98,6 @@ __all__ = [
     "cycle_input_energy",
     "duty_shaft_power",
     "stator_gain",
-    "UNIT_FACTOR",
     "chamber_volume",
     "chamber_volumes",
     "peak_load_force",
@@ -732,8 +731,8 @@ class Objective:
 
     @property
     def factor(self) -> float:
-        """Factor from SI to :attr:`unit`."""
-        return UNIT_FACTOR[self.unit]
+        """Factor from SI to :attr:`unit` (:func:`vdesign.glossary.factor`)."""
+        return glossary.factor(self.unit)
 
 
 OBJECTIVES = ("mass", "envelope", "input_energy")

@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.hydraulics.circuit import CircuitSpec
 from vdesign.pumps.losses import Clearances, LossParameters
 from vdesign.pumps.vane import Construction
@@ -65,14 +66,17 @@ __all__ = [
 
 #: Requirement parameters the design problem keeps symbolic, so the optimum's sensitivity to each is exact:
 #: (field of :class:`Requirements`, display unit, factor SI -> display unit).
-PARAMETERS: tuple[tuple[str, str, float], ...] = (
-    ("max_pressure", "bar", 1e-5),
-    ("bandwidth", "Hz", 1.0),
-    ("frequency", "Hz", 1.0),
-    ("amplitude", "mm", 1e3),
-    ("axial_clearance", "um", 1e6),
-    ("tip_clearance", "um", 1e6),
-    ("side_clearance", "um", 1e6),
+PARAMETERS: tuple[tuple[str, str, float], ...] = tuple(
+    (name, unit, glossary.factor(unit))
+    for name, unit in (
+        ("max_pressure", "bar"),
+        ("bandwidth", "Hz"),
+        ("frequency", "Hz"),
+        ("amplitude", "mm"),
+        ("axial_clearance", "um"),
+        ("tip_clearance", "um"),
+        ("side_clearance", "um"),
+    )
 )
 
 

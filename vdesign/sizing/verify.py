@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.criteria import RunVerdict
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 from vdesign.sizing.problem import Params, chamber_volumes, cycle_input_energy
@@ -48,22 +49,17 @@ if TYPE_CHECKING:
 
 __all__ = ["best_study_text", "write_best_study", "run_verification", "VerifyResult", "format_quantity"]
 
-# SI unit of a study field -> (unit written to the file, factor from SI)
-_PRETTY: dict[str, tuple[str, float]] = {
-    "m": ("mm", 1e3),
-    "Pa": ("bar", 1e-5),
-    "rad/s": ("rpm", 60.0 / (2.0 * math.pi)),
-    "m^3": ("cm^3", 1e6),
-    "m^2": ("mm^2", 1e6),
-    "m/s^3": ("mm/s^3", 1e3),
-    "m/s^2": ("mm/s^2", 1e3),
-}
+#: SI units of study fields written in the unit of their glossary column suffix (vdesign.glossary.SI_UNIT_SUFFIX);
+#: the others are written in SI
+_PRETTY = ("m", "Pa", "rad/s", "m^3", "m^2", "m/s^3", "m/s^2")
 
 
 def _quantity(value: float, unit: str) -> str:
     """The study-file text of an SI value of a field whose SI unit is ``unit`` (9 significant digits)."""
-    shown, factor = _PRETTY.get(unit, (unit, 1.0))
-    return f"{value * factor:.9g} {shown}"
+    if unit not in _PRETTY:
+        return f"{value * 1.0:.9g} {unit}"
+    suffix = glossary.SI_UNIT_SUFFIX[unit]
+    return f"{glossary.to_unit(value, suffix):.9g} {glossary.unit_text(suffix)}"
 
 
 def format_quantity(value: float, unit: str) -> str:
@@ -367,13 +363,16 @@ _VERDICT_COLUMNS = (
 #:   20 %, the closed form at mid-stroke and one modulus against the plant linearised at rest in its first state
 #:   (chamber volumes at that position, the modulus at each chamber's pressure, the load's spring).
 PREDICTED: dict[str, tuple[str, float, float]] = {
-    "load_pressure": ("bar", 1e-5, 0.25),
-    "peak_pressure": ("bar", 1e-5, 0.25),
-    "charge": ("bar", 1e-5, 0.25),
-    "peak_flow": ("L_min", 6e4, 0.15),
-    "torque_peak": ("Nm", 1.0, 0.10),
-    "torque_rms": ("Nm", 1.0, 0.10),
-    "natural_frequency": ("Hz", 1.0, 0.20),
+    name: (unit, glossary.factor(f"_{unit}"), tolerance)
+    for name, unit, tolerance in (
+        ("load_pressure", "bar", 0.25),
+        ("peak_pressure", "bar", 0.25),
+        ("charge", "bar", 0.25),
+        ("peak_flow", "L_min", 0.15),
+        ("torque_peak", "Nm", 0.10),
+        ("torque_rms", "Nm", 0.10),
+        ("natural_frequency", "Hz", 0.20),
+    )
 }
 
 
@@ -415,7 +414,7 @@ class Prediction:
     def text(self) -> str:
         """``name predicted P, simulated S unit (ratio R, tolerance T %)``."""
         unit, factor, _ = PREDICTED[self.name]
-        shown = unit.replace("_", "/")
+        shown = glossary.unit_text(f"_{unit}")
         return (
             f"{self.name} predicted {self.predicted * factor:.4g} {shown}, simulated {self.simulated * factor:.4g} "
             f"(ratio {self.ratio:.3g}, tolerance {100 * self.tolerance:g} %)"
@@ -503,8 +502,8 @@ class VerifyResult:
             "status": self.status,
             "rms_error_pct": self.rms_error_pct,
             "tracking_limit_pct": self.tracking_limit_pct,
-            "peak_load_pressure_bar": self.peak_pressure * 1e-5,
-            "offset_used_pct": self.peak_offset / self.max_offset * 100.0,
+            "peak_load_pressure_bar": glossary.to_unit(self.peak_pressure, "_bar"),
+            "offset_used_pct": glossary.to_unit(self.peak_offset / self.max_offset, "_pct"),
         }
         head.update(self.items)
         if self.cases:
@@ -570,20 +569,20 @@ class VerifyResult:
 
         row: dict[str, Any] = {
             "status": self.verdict.status if self.verdict is not None else self.status,
-            "rms_error_mm": self.rms_error * 1e3,
-            "max_error_mm": self.max_error * 1e3,
+            "rms_error_mm": glossary.to_unit(self.rms_error, "_mm"),
+            "max_error_mm": glossary.to_unit(self.max_error, "_mm"),
             "rms_error_pct": self.rms_error_pct,
             "tracking_limit_pct": self.tracking_limit_pct,
-            "peak_load_pressure_bar": self.peak_pressure * 1e-5,
-            "max_pressure_bar": self.max_pressure * 1e-5,
+            "peak_load_pressure_bar": glossary.to_unit(self.peak_pressure, "_bar"),
+            "max_pressure_bar": glossary.to_unit(self.max_pressure, "_bar"),
             **(
-                {"peak_swash_angle_deg": math.degrees(self.peak_offset)}
+                {"peak_swash_angle_deg": glossary.to_unit(self.peak_offset, "_deg")}
                 if self.swash
                 else {"peak_offset_mm": self.peak_offset * 1e3}
             ),
-            "offset_used_pct": self.peak_offset / self.max_offset * 100.0,
-            "efficiency_pct": self.efficiency * 100.0,
-            "cycle_efficiency_pct": self.cycle_efficiency * 100.0,
+            "offset_used_pct": glossary.to_unit(self.peak_offset / self.max_offset, "_pct"),
+            "efficiency_pct": glossary.to_unit(self.efficiency, "_pct"),
+            "cycle_efficiency_pct": glossary.to_unit(self.cycle_efficiency, "_pct"),
         }
         verdict = self.verdict.to_row() if self.verdict is not None else dict.fromkeys(_VERDICT_COLUMNS, math.nan)
         row.update({k: v for k, v in verdict.items() if k != "reason"})
@@ -968,7 +967,6 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
         return float(c.value(best.point, params, best.vane_count)) if c is not None else math.nan
 
     from vdesign.actuator import known_charge
-    from vdesign.sizing.constraints import UNIT_FACTOR
 
     try:
         checked = run_check(chosen)
@@ -978,7 +976,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
 
     def of_chosen(name: str) -> float:  # the check of the study the verification runs, else the design's
         row = rows.get(name)
-        return row.value / UNIT_FACTOR[row.unit] if row is not None else constraint(name)
+        return row.value / glossary.factor(row.unit) if row is not None else constraint(name)
 
     load = of_chosen("load_pressure")
     given = known_charge(chosen)
@@ -988,7 +986,7 @@ def predicted_values(result: DesignResult, chosen: Study) -> dict[str, float]:
     # (vdesign.sizing.constraints.pump_flow_area)
     net = rows.get("net_flow")
     flow = (
-        net.limit / UNIT_FACTOR[net.unit]
+        net.limit / glossary.factor(net.unit)
         if net is not None
         else float(by_name["net_flow"].limit_value(best.point, params, best.vane_count))
     ) / (1.0 + req.flow_margin)

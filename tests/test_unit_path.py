@@ -1,0 +1,153 @@
+"""One unit path: vdesign.glossary holds the package's only table of unit factors and its only unit-suffix spelling.
+
+The scan reads every module of the package (ast) but the glossary and flags
+
+- a *unit table*: a dict literal with two or more keys that are unit spellings (a column suffix of
+  ``SI_FACTOR``, a unit text of ``UNIT_TEXT``, an SI unit of ``SI_UNIT_SUFFIX``) whose values hold a number or a
+  unit spelling (a factor or a label), such as ``{"bar": 1e-5, "mm": 1e3}`` or ``{"_pct": "%", "_Nm": "N m"}``;
+- a *unit row*: a tuple literal holding a unit spelling, or a column name with a unit suffix, beside a number
+  equal to that unit's factor from SI (other than 1), such as ``("amplitude", "mm", 1e3)`` or
+  ``("bore", "bore_mm", 1e3)``; numbers are literal arithmetic, ``pi`` included;
+- a *suffix spelling*: ``.replace("/", "_")`` or ``.replace("_", "/")``, which turns a unit into a column suffix or
+  back (:func:`vdesign.glossary.column_suffix`, :func:`vdesign.glossary.unit_text` do).
+
+Each rule is checked against a planted example, so a scan that finds nothing is a scan that works.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from pathlib import Path
+
+import pytest
+
+from vdesign.glossary import SI_FACTOR, SI_UNIT_SUFFIX, UNIT_TEXT, unit_of
+
+PACKAGE = Path(__file__).resolve().parent.parent / "vdesign"
+UNITS = (set(SI_FACTOR) | set(UNIT_TEXT) | set(SI_UNIT_SUFFIX)) - {""}
+
+#: Tables the scan knows are left, by (module, name they are assigned to), with why: the piston design loop's
+#: decision variables (column, factor), whose names change with the design points' geometry vocabulary.
+LEFT = {("vdesign/sizing/piston.py", "PISTON_VARIABLES")}
+
+_NAMES = {"pi": math.pi, "TWO_PI": 2.0 * math.pi}
+
+
+def _number(node: ast.AST) -> float | None:
+    """The value of literal arithmetic (``1e3``, ``-1e-5``, ``180.0 / np.pi``, ``60.0 / TWO_PI``), else None."""
+    if isinstance(node, ast.Constant) and isinstance(node.value, int | float) and not isinstance(node.value, bool):
+        return float(node.value)
+    if isinstance(node, ast.Name | ast.Attribute):
+        return _NAMES.get(node.id if isinstance(node, ast.Name) else node.attr)
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        value = _number(node.operand)
+        return None if value is None else -value
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mult | ast.Div):
+        left, right = _number(node.left), _number(node.right)
+        if left is None or right is None or (isinstance(node.op, ast.Div) and right == 0.0):
+            return None
+        return left * right if isinstance(node.op, ast.Mult) else left / right
+    return None
+
+
+def _text(node: ast.AST) -> str | None:
+    return node.value if isinstance(node, ast.Constant) and isinstance(node.value, str) else None
+
+
+def _factor_of(text: str) -> float | None:
+    """The glossary factor a string names: a unit spelling, or a column name by its suffix (None: neither)."""
+    if text in SI_FACTOR:
+        return SI_FACTOR[text]
+    if text in UNIT_TEXT:
+        return SI_FACTOR.get(UNIT_TEXT[text], 1.0)
+    suffix = unit_of(text)
+    return SI_FACTOR[suffix] if suffix and suffix != text else None
+
+
+def findings(tree: ast.AST) -> list[tuple[int, str, str]]:
+    """``(line, rule, text)`` of each unit table, unit row and suffix spelling in ``tree``."""
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            keys = [k for k in (_text(k) for k in node.keys if k is not None) if k in UNITS]
+            valued = any(_number(v) is not None or _text(v) in UNITS for v in node.values) or any(
+                isinstance(v, ast.Tuple) and any(_number(e) is not None for e in v.elts) for v in node.values
+            )
+            if len(keys) >= 2 and valued:
+                out.append((node.lineno, "unit table", ast.unparse(node)[:80]))
+        elif isinstance(node, ast.Tuple):
+            numbers = {_number(e) for e in node.elts} - {None, 1.0}
+            factors = {_factor_of(t) for t in (_text(e) for e in node.elts) if t is not None} - {None}
+            if numbers & factors:
+                out.append((node.lineno, "unit row", ast.unparse(node)[:80]))
+        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "replace":
+            if len(node.args) == 2 and sorted(_text(a) or "" for a in node.args) == ["/", "_"]:
+                out.append((node.lineno, "suffix spelling", ast.unparse(node)[:80]))
+    return out
+
+
+def _owner(tree: ast.Module) -> dict[int, str]:
+    """The name each line's top-level assignment binds (for :data:`LEFT`)."""
+    owner = {}
+    for stmt in tree.body:
+        targets = (
+            stmt.targets if isinstance(stmt, ast.Assign) else [stmt.target] if isinstance(stmt, ast.AnnAssign) else []
+        )
+        names = [t.id for t in targets if isinstance(t, ast.Name)]
+        for line in range(stmt.lineno, (stmt.end_lineno or stmt.lineno) + 1):
+            if names:
+                owner[line] = names[0]
+    return owner
+
+
+@pytest.mark.parametrize(
+    ("source", "rule"),
+    [
+        ('UNIT = {"bar": 1e-5, "mm": 1e3}', "unit table"),
+        ('LABEL = {"_pct": "%", "_Nm": "N m"}', "unit table"),
+        ('PRETTY = {"m": ("mm", 1e3), "Pa": ("bar", 1e-5)}', "unit table"),
+        ('P = (("amplitude", "mm", 1e3),)', "unit row"),
+        ('V = (("bore", "bore_mm", 1e3), ("angle", "angle_deg", 180.0 / np.pi))', "unit row"),
+        ('def f(u):\n    return "_" + u.replace("/", "_")', "suffix spelling"),
+        ('def g(s):\n    return s[1:].replace("_", "/")', "suffix spelling"),
+    ],
+)
+def test_the_scan_finds_a_planted_table(source: str, rule: str) -> None:
+    assert rule in {r for _, r, _ in findings(ast.parse(source))}
+
+
+@pytest.mark.parametrize(
+    "source",
+    [
+        'MEANT = {"Pa": ("bar", "MPa"), "m": ("mm", "um")}',  # spellings a bare number was meant in: no factor
+        'NAMES = {"m": "a length", "Pa": "a pressure"}',  # names of dimensions, for messages
+        'ROW = {"time_s": t, "offset_mm": x}',  # columns of SI values, converted by glossary.to_columns
+        'P = (("amplitude", "mm", glossary.factor("mm")),)',
+        'C = ("rms_error_mm", 2, 3.5)',
+    ],
+)
+def test_the_scan_passes_glossary_use(source: str) -> None:
+    assert findings(ast.parse(source)) == []
+
+
+def test_no_unit_table_or_suffix_spelling_outside_the_glossary() -> None:
+    found = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path.name == "glossary.py" and path.parent == PACKAGE:
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        owner = _owner(tree)
+        module = path.relative_to(PACKAGE.parent).as_posix()
+        for line, rule, text in findings(tree):
+            if (module, owner.get(line, "")) not in LEFT:
+                found.append(f"{module}:{line}: {rule}: {text}")
+    assert not found, "unit factors or suffixes outside vdesign.glossary:\n" + "\n".join(found)
+
+
+def test_the_left_tables_still_exist() -> None:
+    """An entry of LEFT that is gone must leave LEFT too (the list cannot hide a new table under an old name)."""
+    for module, name in LEFT:
+        tree = ast.parse((PACKAGE.parent / module).read_text(encoding="utf-8"))
+        owner = _owner(tree)
+        assert any(owner.get(line) == name for line, _, _ in findings(tree)), (module, name)
