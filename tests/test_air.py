@@ -139,7 +139,8 @@ def test_natural_frequency_drops_with_air_as_merritt_says(precharge: float, frac
 
 
 def test_chamber_rates_take_each_chambers_own_pressure() -> None:
-    # dp/dt = B_e(p)/V (Q - a v) in each chamber, pump and valve plants (thesis eq 4-3, ehss eqs 29-30)
+    # dp/dt = B_e(p)/V (Q - a v) in each chamber, pump and valve plants (thesis eq 4-3; velocity-control paper,
+    # eqs 29-30)
     air = EntrainedAir(liquid_bulk_modulus=1.6e9, air_fraction=0.01, pressure_floor=1e4)
     p = _made_up_plant(air, 3e5, float(chamber_bulk_modulus(air, 3e5)))
     x = np.array([0.02, 0.05, 4e6, 2e5])

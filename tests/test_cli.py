@@ -118,7 +118,7 @@ def test_pump_on_the_piston_study(tmp_path: Path) -> None:
     result = runner.invoke(app, ["pump", str(ROOT / "studies" / "piston_pump.toml"), "-o", str(out)])
     assert result.exit_code == 0, result.output
     summary = pd.read_csv(out / "pump_summary.csv")
-    # ehss eq 15 per revolution: 2 N A_p R_p tan(a), computed here from the study's numbers
+    # velocity-control paper eq 15 per revolution: 2 N A_p R_p tan(a), computed here from the study's numbers
     import math
 
     expected = 2 * 7 * math.pi * 0.010**2 / 4 * 0.020 * math.tan(math.radians(17)) * 1e6

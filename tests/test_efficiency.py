@@ -196,7 +196,7 @@ def test_a_piston_pumps_supply_is_the_same_pump_scaled_to_the_flow():
     and the drag grows, the leakage (the study's coefficient) stays."""
     from vdesign.assemble import _piston_torque, piston_pump, supply_pump_losses
 
-    study = load_study(Path(__file__).parent.parent / "studies" / "ehss_pump_velocity.toml")
+    study = load_study(Path(__file__).parent.parent / "studies" / "velocity_pump.toml")
     pump, head = piston_pump(study), 50e5
     own = float(pump.net_flow(pump.max_control, head))
     same = supply_pump_losses(study, own, head)

@@ -195,7 +195,7 @@ def test_bad_input_is_one_clear_line() -> None:
     with pytest.raises(StudyError, match="open-loop"):
         measured_response(proto.with_changes({"controller.type": "open-loop"}), frequencies=[1.0])
     with pytest.raises(StudyError, match="position loop"):
-        measured_response(load_study(STUDIES / "ehss_pump_velocity.toml"), frequencies=[1.0])
+        measured_response(load_study(STUDIES / "velocity_pump.toml"), frequencies=[1.0])
 
 
 def test_cli_writes_the_response_and_refuses_bad_flags(tmp_path: Path) -> None:

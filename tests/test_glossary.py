@@ -6,15 +6,17 @@ tests then read the header of every CSV written.
 
 from __future__ import annotations
 
+import functools
 import re
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
 from vdesign.cli import app
-from vdesign.glossary import COLUMNS, SI_FACTOR, describe, to_column_unit, unit_of
+from vdesign.glossary import COLUMNS, SI_FACTOR, UNIT_TEXT, describe, factor, to_column_unit, to_unit, unit_of
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 SIMULATED = (
@@ -23,10 +25,10 @@ SIMULATED = (
     "lqg_flow",
     "pid_linear_1hz",
     "eha_single_rod",
-    "ehss_pump_velocity",
+    "velocity_pump",
     "smith_linear_1hz_auto",
 )  # eha: circuit
-# columns; ehss_pump_velocity: velocity-loop, stepper and load-profile columns; smith_linear_1hz_auto: the
+# columns; velocity_pump: velocity-loop, stepper and load-profile columns; smith_linear_1hz_auto: the
 # margins of an auto-tuned loop
 PUMPED = ("prototype", "smc_1hz")  # lqg_flow and pid_linear_1hz: state-space and linear plants, no pump
 
@@ -156,3 +158,96 @@ def test_longest_suffix_wins() -> None:
     assert unit_of("velocity_mm_s") == "_mm_s" and unit_of("tip_speed_m_s") == "_m_s"
     assert unit_of("leakage_L_min_bar") == "_L_min_bar" and unit_of("displacement_cm3_rev") == "_cm3_rev"
     assert to_column_unit(2.5e-6, "total_envelope_cm3") == pytest.approx(2.5)
+
+
+# each column suffix as (the SI unit vdesign holds, the unit the column is in), spelled for pint from the unit
+# definitions (1 bar = 1e5 Pa, 1 L = 1e-3 m^3, 1 rpm = 2 pi rad/min, ...); None: not a scale of an SI value
+# (a level already in dB, a model's own unit), whose factor is 1
+PINT_UNITS: dict[str, tuple[str, str] | None] = {
+    "_cm3_rev": ("m^3/turn", "cm^3/turn"),
+    "_L_min_bar": ("m^3/(s*Pa)", "L/(min*bar)"),
+    "_L_min": ("m^3/s", "L/min"),
+    "_m2_s": ("m^2/s", "m^2/s"),
+    "_rad_s": ("rad/s", "rad/s"),
+    "_1_s2": ("1/s^2", "1/s^2"),
+    "_1_s": ("1/s", "1/s"),
+    "_m_s3": ("m/s^3", "m/s^3"),
+    "_m_s2": ("m/s^2", "m/s^2"),
+    "_m_s": ("m/s", "m/s"),
+    "_mm_s": ("m/s", "mm/s"),
+    "_mm2": ("m^2", "mm^2"),
+    "_mm": ("m", "mm"),
+    "_um": ("m", "micrometer"),
+    "_bar": ("Pa", "bar"),
+    "_kPa": ("Pa", "kPa"),
+    "_MPa": ("Pa", "MPa"),
+    "_MPa_m_s": ("Pa*m/s", "MPa*m/s"),
+    "_W": ("W", "W"),
+    "_J": ("J", "J"),
+    "_Hz": ("Hz", "Hz"),
+    "_rpm": ("rad/s", "revolution/minute"),
+    "_pct": ("dimensionless", "percent"),
+    "_s": ("s", "s"),
+    "_N": ("N", "N"),
+    "_Nm": ("N*m", "N*m"),
+    "_cm3": ("m^3", "cm^3"),
+    "_kg": ("kg", "kg"),
+    "_g": ("kg", "g"),
+    "_deg": ("rad", "degree"),
+    "_dB": None,
+    "_V": ("V", "V"),
+    "_model": None,
+    "_N_s_m": ("N*s/m", "N*s/m"),
+    "_N_mm": ("N/m", "N/mm"),
+    "_mm_s3": ("m/s^3", "mm/s^3"),
+    "_mm_s2": ("m/s^2", "mm/s^2"),
+    "_Pa_s": ("Pa*s", "Pa*s"),
+    "_kg_m3": ("kg/m^3", "kg/m^3"),
+    "_cm3_bar": ("m^3/Pa", "cm^3/bar"),
+    "_kg_cm2": ("kg*m^2", "kg*cm^2"),
+    "_K": ("K", "K"),
+}
+
+
+@functools.cache
+def _registry() -> Any:
+    import pint
+
+    return pint.UnitRegistry()
+
+
+def _pint_factor(suffix: str) -> float:
+    units = PINT_UNITS[suffix]
+    if units is None:
+        return 1.0
+    si, unit = units
+    return float(_registry().Quantity(1.0, si).to(unit).magnitude)
+
+
+def test_every_written_column_converts_a_known_si_value_as_pint_does(written: dict[str, list[str]]) -> None:
+    """Each column the commands write: in the glossary, and its suffix's factor turns 1 SI unit into what pint
+    makes of it in the column's unit (a suffix without a PINT_UNITS line fails: the test names each unit)."""
+    suffixes = {unit_of(c) for columns in written.values() for c in columns} - {""}
+    missing = sorted(s for s in suffixes if s not in PINT_UNITS)
+    assert not missing, f"column suffixes without a unit definition in this test: {missing}"
+    for suffix in sorted(suffixes):
+        assert to_column_unit(1.0, f"x{suffix}") == pytest.approx(_pint_factor(suffix), rel=1e-12), suffix
+
+
+def test_every_unit_of_the_glossary_is_defined_as_pint_defines_it() -> None:
+    """SI_FACTOR whole (columns the fixture's runs do not write included), and every unit text of UNIT_TEXT by
+    pint's reading of the text itself."""
+    registry = _registry()
+    assert set(SI_FACTOR) == set(PINT_UNITS)
+    for suffix in SI_FACTOR:
+        assert factor(suffix) == pytest.approx(_pint_factor(suffix), rel=1e-12), suffix
+    for text, suffix in UNIT_TEXT.items():
+        spelled = {"%": "percent", "-": "dimensionless", "N m": "N*m", "MPa m/s": "MPa*m/s", "um": "micrometer",
+                   "cm^3/rev": "cm^3/turn"}  # fmt: skip
+        pint_text = spelled.get(text, text)
+        if suffix:  # 1 SI unit of the suffix's quantity, in the unit pint reads the text as
+            expected = registry.Quantity(1.0, PINT_UNITS[suffix][0]).to(pint_text).magnitude
+        else:  # the SI unit itself: 1 in SI base units
+            expected = 1.0 / registry.Quantity(1.0, pint_text).to_base_units().magnitude
+        assert to_unit(1.0, text) == pytest.approx(expected, rel=1e-12), text
+        assert suffix == "" or factor(suffix) == factor(text), text

@@ -131,7 +131,7 @@ def test_volumetric_efficiency_trends():
     p = pump()
     # no pressure, no leakage loss: exactly 1
     assert float(p.volumetric_efficiency(X, 0.0)) == 1.0
-    # net/ideal at rated pressure (definition, ehss eq 19 at steady state); 1e-12 relative
+    # net/ideal at rated pressure (definition, velocity-control paper eq 19 at steady state); 1e-12 relative
     dp = 1e6
     assert float(p.volumetric_efficiency(X, dp)) == pytest.approx(float(p.net_flow(X, dp) / p.ideal_flow(X)), rel=1e-12)
     # falls with pressure, rises with speed and with offset

@@ -275,9 +275,9 @@ def test_auto_refusals_are_one_line_and_exit_2(tmp_path: Path, edit: str, messag
 
 def test_auto_on_a_stepper_driven_swashplate_is_refused(tmp_path: Path) -> None:
     study = tmp_path / "stepper.toml"
-    text = (STUDIES / "ehss_pump_velocity.toml").read_text()
+    text = (STUDIES / "velocity_pump.toml").read_text()
     text = text.replace('tuning = "given"\nkp = 70\nki = "70 1/s"\nkd = "5 s"\n', 'tuning = "auto"\n')
-    study.write_text(text.replace('name = "ehss_pump_velocity"', 'name = "stepper"'))
+    study.write_text(text.replace('name = "velocity_pump"', 'name = "stepper"'))
     result = _invoke("simulate", study, "-o", tmp_path / "out", "--no-plots")
     assert result.exit_code == 2 and "stepper-driven swashplate" in result.output
 

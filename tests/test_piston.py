@@ -1,4 +1,4 @@
-"""Swashplate axial piston pump (vdesign.pumps.piston, ehss eqs 10-19)."""
+"""Swashplate axial piston pump (vdesign.pumps.piston, velocity-control paper eqs 10-19)."""
 
 from __future__ import annotations
 
@@ -9,11 +9,11 @@ import pytest
 from vdesign.pumps import GeometryError, PistonPump, Pump, SwashplateParameters
 from vdesign.pumps import piston as pp
 
-# illustrative pump of the ehss paper's size class (PVQ06: about 6 L/min at 1000 rpm, ehss section 2); the
-# paper gives no geometry, so these are assumptions, not the paper's values
+# illustrative pump of the velocity-control paper's size class (PVQ06: about 6 L/min at 1000 rpm, velocity-control paper
+# section 2); the paper gives no geometry, so these are assumptions, not the paper's values
 N, A_P, R_P = 9, np.pi * 0.004**2, 0.02  # [-], [m^2] 8 mm bore, [m]
 A_MAX = np.radians(18.0)  # [rad]
-SPEED = 1000 * 2 * np.pi / 60  # [rad/s] 1000 rpm, ehss section 2
+SPEED = 1000 * 2 * np.pi / 60  # [rad/s] 1000 rpm, velocity-control paper section 2
 C_TP = 1e-12  # [m^3/(s Pa)] assumed
 
 
@@ -22,14 +22,14 @@ def pump(**kw) -> PistonPump:
 
 
 def test_displacement_per_revolution_is_kinematic_stroke():
-    # each piston strokes 2 R_p tan(a) per revolution: D_rev = 2 N A_p R_p tan(a) = 2 pi x ehss eq 15
+    # each piston strokes 2 R_p tan(a) per revolution: D_rev = 2 N A_p R_p tan(a) = 2 pi x velocity-control paper eq 15
     expected = N * A_P * 2 * R_P * np.tan(A_MAX)
     assert pump().displacement(A_MAX) == pytest.approx(expected, rel=1e-14)
     assert pp.piston_displacement(A_MAX, N, A_P, R_P) * 2 * np.pi == pytest.approx(expected, rel=1e-14)
 
 
 def test_flow_is_eq_16_and_odd():
-    # ehss eq 16: Q = omega D_p; odd in the swash angle; 1e-14 relative
+    # velocity-control paper eq 16: Q = omega D_p; odd in the swash angle; 1e-14 relative
     a = np.linspace(-A_MAX, A_MAX, 9)
     q = pump().ideal_flow(a)
     np.testing.assert_allclose(q, SPEED * N * A_P * R_P * np.tan(a) / np.pi, rtol=1e-14)
@@ -37,7 +37,7 @@ def test_flow_is_eq_16_and_odd():
 
 
 def test_size_class_of_the_paper_pump():
-    # ehss section 2: "about 6 L/min at 1000 rpm"; the illustrative geometry lands within 5 %
+    # velocity-control paper section 2: "about 6 L/min at 1000 rpm"; the illustrative geometry lands within 5 %
     assert pump().ideal_flow(A_MAX) * 60e3 == pytest.approx(6.0, rel=0.05)
 
 
@@ -49,7 +49,7 @@ def test_pump_constant_is_slope():
 
 
 def test_leakage_and_net_flow():
-    # ehss eq 18 and eq 19 at steady state; 1e-14 relative
+    # velocity-control paper eq 18 and eq 19 at steady state; 1e-14 relative
     p = pump()
     assert pp.piston_leakage(2e7, C_TP) == pytest.approx(2e-5, rel=1e-14)
     assert p.net_flow(A_MAX, 1e7) == pytest.approx(p.ideal_flow(A_MAX) - C_TP * 1e7, rel=1e-14)
@@ -73,7 +73,7 @@ def test_pressure_dynamics_eq_19():
 def test_swashplate_torque_eq_14():
     prm = SwashplateParameters(2e-3, 0.2, 0.05, 1e-7, 3e-7, 0.1, 0.4)
     a, rate, acc, pres = 0.2, 0.5, 3.0, 5e6
-    # ehss eq 14 with sign(rate) = +1 (rate >> velocity scale): 1e-9 relative
+    # velocity-control paper eq 14 with sign(rate) = +1 (rate >> velocity scale): 1e-9 relative
     expected = 2e-3 * acc + 0.1 + 0.4 * a + 0.2 + 0.05 * rate + 3e-7 * pres * a - 1e-7 * pres
     assert pp.swashplate_torque(a, rate, acc, pres, prm) == pytest.approx(expected, rel=1e-9)
     expected_neg = 2e-3 * acc + 0.1 + 0.4 * a - 0.2 - 0.05 * rate + 3e-7 * pres * a - 1e-7 * pres
@@ -95,7 +95,7 @@ def test_ripple_matches_textbook_amplitude_and_fft(n_pistons):
     n = n_pistons
     theory = np.pi / (2 * n) * np.tan(np.pi / (4 * n)) if n % 2 else np.pi / n * np.tan(np.pi / (2 * n))
     assert res.amplitude_pct == pytest.approx(100 * theory, rel=5e-3)
-    # mean = ehss eq 16; the waveform has kinks, so the rectangle rule is O(h^2): 1e-6 relative
+    # mean = velocity-control paper eq 16; the waveform has kinks, so the rectangle rule is O(h^2): 1e-6 relative
     assert res.mean == pytest.approx(pp.piston_flow(A_MAX, n, A_P, R_P, SPEED), rel=1e-6)
     # FFT peak at N f (even) or 2 N f (odd)
     k = int(np.argmax(np.abs(np.fft.rfft(res.flow - res.mean))))
@@ -283,8 +283,9 @@ def test_the_bore_friction_is_the_integral_of_its_power():
     assert float(loss.bore_drag) == pytest.approx(n * drag_power / (2 * np.pi) / w, rel=1e-9)
 
 
-# a pump-controlled press axis of our own (not the thesis rig, not the ehss rig): a 50/28 mm double-rod cylinder
-# holding 6 kN against its end, 9 pistons of 8 mm on a 21 mm pitch radius at 1500 rpm, oil at 0.03 Pa s
+# a pump-controlled press axis of our own (not the thesis rig, not the velocity-control paper's rig): a 50/28 mm
+# double-rod cylinder holding 6 kN against its end, 9 pistons of 8 mm on a 21 mm pitch radius at 1500 rpm, oil at 0.03
+# Pa s
 HOLD = {
     "pump": {"type": "piston", "piston_count": 9, "piston_diameter": "8 mm", "pitch_radius": "21 mm",
              "max_angle": "16 deg", "speed": "1500 rpm", "leakage_coefficient": "2e-13 m^3/(s*Pa)"},

@@ -1,7 +1,7 @@
 """Sizing a swashplate piston pump (``[design] pump = "piston"``): optimality, ``vdesign check``, hostile inputs.
 
-Expected values come from closed forms written out in this file (ehss eqs 15, 16 and 18, the laminar gap
-flows, the hydrostatic pad, the pitch-circle chord, the second-order lag), never from the registry itself: the
+Expected values come from closed forms written out in this file (velocity-control paper eqs 15, 16 and 18, the laminar
+gap flows, the hydrostatic pad, the pitch-circle chord, the second-order lag), never from the registry itself: the
 optimality test's feasibility check is an independent numpy evaluation of every constraint.
 """
 
@@ -24,8 +24,8 @@ from vdesign.study import StudyError, parse_study
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 runner = CliRunner()
 
-# a made-up actuator, unlike the thesis rig (water, 19 mm, 10 kg, 5 Hz) and the ehss rig: oil, a 40/20 mm
-# double-rod cylinder moving 120 kg +-50 mm at 0.8 Hz; the shaft speed is free between 900 and 2400 rpm
+# a made-up actuator, unlike the thesis rig (water, 19 mm, 10 kg, 5 Hz) and the velocity-control paper's rig: oil, a
+# 40/20 mm double-rod cylinder moving 120 kg +-50 mm at 0.8 Hz; the shaft speed is free between 900 and 2400 rpm
 MU = 0.04  # Pa s: the study's [fluid] viscosity override (an ISO VG 46 oil near 40 degC)
 BULK = 1.0e9
 RIG = {
@@ -69,7 +69,7 @@ def _independent(z: dict[str, float], N: int) -> dict[str, float]:
     p_max, amp, f = 50e5, 0.05, 0.8
     area_cyl = math.pi / 4 * (0.040**2 - 0.020**2)
     A = math.pi * d**2 / 4
-    q = lambda angle: w * N * A * R * math.tan(angle) / math.pi  # noqa: E731 - ehss eq 16
+    q = lambda angle: w * N * A * R * math.tan(angle) / math.pi  # noqa: E731 - velocity-control paper eq 16
     leak = _leak(d, R, N)
     demand = (1 + FLOW_MARGIN) * amp * area_cyl * 2 * math.pi * f
     ratio = f / 10.0
@@ -232,7 +232,7 @@ def test_check_csv_of_a_piston_pump_holds_the_closed_forms(tmp_path):
     assert result.exit_code in (0, 1), result.output
     table = pd.read_csv(out / "check.csv").set_index("constraint")
     N, d, R, a, w, C = 9, 0.012, 0.028, math.radians(16.0), 1500 * math.pi / 30, 5e-13
-    q = w * N * math.pi * d**2 / 4 * R * math.tan(a) / math.pi  # ehss eq 16
+    q = w * N * math.pi * d**2 / 4 * R * math.tan(a) / math.pi  # velocity-control paper eq 16
     assert table.loc["net_flow", "value"] == pytest.approx((q - C * 50e5) * 6e4, rel=1e-8)  # eq 18 at p_max
     assert table.loc["swash_angle", "value"] == pytest.approx(16.0, rel=1e-12)
     assert table.loc["piston_speed", "value"] == pytest.approx(2 * 2 * R * math.tan(a) * w / (2 * math.pi))
@@ -384,7 +384,7 @@ def test_a_sweep_of_piston_designs_runs(tmp_path):
     sweep = pd.read_csv(out / "sweep.csv")
     assert list(sweep["status"]) == ["ok", "ok"]
     assert (sweep["piston_count"] == 7).all() and sweep["verify_pass"].all()
-    # the slower duty needs less flow: a smaller displacement (ehss eq 15)
+    # the slower duty needs less flow: a smaller displacement (velocity-control paper eq 15)
     assert sweep["displacement_cm3_rev"].iloc[0] < sweep["displacement_cm3_rev"].iloc[1]
 
 
@@ -394,7 +394,8 @@ def test_the_pump_cylinder_plant_takes_the_piston_pump_linearised(tmp_path):
 
     params = pump_plant_from_study(load_study(_check_study(tmp_path, PUMP)))
     N, d, R, w = 9, 0.012, 0.028, 1500 * math.pi / 30
-    # dQ/da at a = 0 of ehss eq 16, omega N A R / pi; the leakage coefficient C_tp of eq 18 as the study gives it
+    # dQ/da at a = 0 of velocity-control paper eq 16, omega N A R / pi; the leakage coefficient C_tp of eq 18 as the
+    # study gives it
     assert params.pump_constant == pytest.approx(w * N * math.pi * d**2 / 4 * R / math.pi, rel=1e-12)
     assert params.leakage_coefficient == pytest.approx(5e-13, rel=1e-12)
     assert params.stator.travel == pytest.approx(math.radians(16.0), rel=1e-12)  # the swash angle is the travel

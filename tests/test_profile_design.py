@@ -1,8 +1,8 @@
 """A duty with a ``[[load.profile]]`` force drives the design's load-pressure constraint.
 
-The study is made up here (not the thesis rig, not ehss): a 30 kg press on a 12 mm, 1.5 Hz sine, ISO VG 46 at
-1500 rpm, a double-rod cylinder whose bore the design chooses in 16-40 mm, and an 800 N push step at 0.2 s that
-holds for the rest of the 3 s duty. Expected values are closed forms computed in the tests: the sine's peak force
+The study is made up here (not the thesis rig, not the velocity-control paper's): a 30 kg press on a 12 mm, 1.5 Hz sine,
+ISO VG 46 at 1500 rpm, a double-rod cylinder whose bore the design chooses in 16-40 mm, and an 800 N push step at 0.2 s
+that holds for the rest of the 3 s duty. Expected values are closed forms computed in the tests: the sine's peak force
 ``a sqrt((k - m w^2)^2 + (b w)^2) + F_c`` plus the step, over the annulus ``pi/4 (D^2 - d^2)``.
 """
 

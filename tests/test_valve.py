@@ -1,4 +1,4 @@
-"""4-way proportional valve and pressure supply (vdesign.hydraulics.valve, .supply; ehss eqs 20-28)."""
+"""4-way proportional valve and supply (vdesign.hydraulics.valve, .supply; velocity-control paper eqs 20-28)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ BAR = 1e5
 
 
 def closed_form(cda: float, dp: float, rho: float = RHO) -> float:
-    """Turbulent orifice law, ehss eqs 23-26 (Merritt 1967, eq 3-3), computed independently."""
+    """Turbulent orifice law, velocity-control paper eqs 23-26 (Merritt 1967, eq 3-3), computed independently."""
     return cda * np.sqrt(2.0 * abs(dp) / rho) * np.sign(dp)
 
 
@@ -77,9 +77,9 @@ def test_flow_direction_for_both_spool_signs(sign):
     assert abs(float(q.q_a)) == pytest.approx(closed_form(cda, P_S - p_a), rel=1e-12)
 
 
-def test_open_centre_option_is_ehss_eqs_23_to_28():
+def test_open_centre_option_is_the_velocity_control_papers_eqs_23_to_28():
     valve = vl.Valve(open_centre=True)
-    x_vmax = 2.0 * valve.stroke  # the ehss paper's spool coordinate runs 0..x_vmax, centre at x_vmax/2
+    x_vmax = 2.0 * valve.stroke  # the velocity-control paper's spool coordinate runs 0..x_vmax, centre at x_vmax/2
     cdw = valve.flow_coefficient
     p_a, p_b = 40 * BAR, 25 * BAR
     for x in (-0.8 * valve.stroke, 0.0, 0.3 * valve.stroke):

@@ -1,4 +1,5 @@
-"""Valve-controlled cylinder plant and its drive diagnostics (vdesign.plants.valve_cylinder; ehss sec. 3)."""
+"""Valve-controlled cylinder plant and its drive diagnostics (vdesign.plants.valve_cylinder; velocity-control paper
+sec. 3)."""
 
 from __future__ import annotations
 

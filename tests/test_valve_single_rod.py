@@ -34,7 +34,8 @@ STUDIES = Path(__file__).resolve().parent.parent / "studies"
     u=st.sampled_from([0.3, -0.3, 1.0, -1.0]),
 )
 def test_jerk_gains_match_the_plant_pressure_rates(ratio, pa_frac, pb_frac, position, u):
-    # b u = (a_a dP_a/dt - a_b dP_b/dt)|_u - (same)|_0, over m: the jerk the command adds (ehss eqs 29-31)
+    # b u = (a_a dP_a/dt - a_b dP_b/dt)|_u - (same)|_0, over m: the jerk the command adds (velocity-control paper eqs
+    # 29-31)
     base = thesis_params()
     cyl = base.cylinder
     cylinder = replace(cyl, area_b=ratio * cyl.area_a)

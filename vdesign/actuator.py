@@ -444,7 +444,8 @@ def load_from_study(study: Study) -> Load:
 # --------------------------------------------------------------------------------------------------- pump
 def pump_numbers(study: Study) -> tuple[float, float, float]:
     """``(k_p, L_f, travel)`` of the study's pump: ``[pump] pump_constant`` and ``leakage_coefficient`` when given,
-    else the pump model's (vane: thesis eq 2-7 and the gap leakage; piston: ehss eqs 16, 18), and its full control.
+    else the pump model's (vane: thesis eq 2-7 and the gap leakage; piston: velocity-control paper eqs 16, 18), and its
+    full control.
     """
     pump = build_pump(study)
     k_override = getattr(study.pump, "pump_constant", None)

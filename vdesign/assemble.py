@@ -944,7 +944,7 @@ def auto_gains(study: Study, plant: Plant, params: Any) -> dict[str, float]:
 def _no_stepper(study: Study) -> None:
     """Auto tuning's linear plants have no model of a stepper-driven swashplate: refuse it, naming the cause.
 
-    Measured on ``studies/ehss_pump_velocity.toml`` with its gains left out: the rule's PI (47.7 deg, gain
+    Measured on ``studies/velocity_pump.toml`` with its gains left out: the rule's PI (47.7 deg, gain
     margin 2.6 on the linear loop) tracks with 1.3 mm/s rms without the stepper, and cavitates through the
     stepper's step-rate and acceleration limits with it (97 mm/s rms).
     """

@@ -427,8 +427,9 @@ def _simulation_warnings(summary: Any, result: Any = None) -> list[str]:
     missed = getattr(summary, "extra", {}).get("missed_steps", 0.0)
     if missed > 0.0:
         warnings.append(
-            f"the swashplate stepper missed {missed:.0f} steps (the moment of ehss eqs 10-14 exceeded its holding "
-            "torque): its angle is not the driver's count ([swashplate] holding_torque, max_acceleration)"
+            f"the swashplate stepper missed {missed:.0f} steps (the swashplate moment, velocity-control paper eqs "
+            "10-14, exceeded its holding torque): its angle is not the driver's count ([swashplate] holding_torque, "
+            "max_acceleration)"
         )
     return warnings
 

@@ -224,7 +224,8 @@ COLUMNS: dict[str, str] = {
     "error_scale_m_s": "velocity error one unit of a velocity PID's error stands for ([controller] error_scale)",
     "command_scale": "velocity PID output that is the full actuator command ([controller] command_scale)",
     "missed_steps": "steps the swashplate stepper lost to a moment above its holding torque (count)",
-    "load_force_N": "external load force from the study's load profiles, opposing +x (ehss eq 31 F_L)",
+    "load_force_N": "external load force from the study's load profiles, opposing +x (F_L of velocity-control paper "
+    "eq 31)",
     "offset_command_mm": "stator offset commanded by the controller",
     "pressure_a_bar": "absolute pressure in chamber A",
     "pressure_b_bar": "absolute pressure in chamber B",
@@ -505,7 +506,8 @@ COLUMNS: dict[str, str] = {
     "pitch_radius_mm": "radius R of the piston pitch circle",
     "max_angle_deg": "largest swash angle a_max of the piston pump",
     "speed_rpm": "shaft speed of the designed pump (a design variable when [design] speed gives bounds)",
-    "leakage_coefficient_L_min_bar": "total leakage coefficient C_tp of ehss eq 18 from the laminar gaps",
+    "leakage_coefficient_L_min_bar": "total leakage coefficient C_tp of velocity-control paper eq 18 from the "
+    "laminar gaps",
     "peak_swash_angle_deg": "largest |swash angle| in the metrics window (piston pump)",
     "objective": "name of the design objective: mass, envelope or input_energy ([design] objective)",
     "objective_g": "the design objective mass, in grams (the unit of its sensitivities)",

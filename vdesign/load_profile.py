@@ -1,11 +1,11 @@
 """Loads that change: an external load force as a function of time or of the piston position.
 
-The ehss rig's load unit (ehss sec. 2, eq 32) is a spring whose far end a ball screw moves, so the force on the rod
-changes with the piston position and in time, in "different load patterns". A :class:`ForceProfile` is a table of
-``(time or position, force)`` points, linear between points, constant beyond the ends, with a jump where two points
-share an abscissa (a step). The force is the load ``F_L`` of ehss eq 31, positive **opposing** +x. Profiles enter
-:func:`vdesign.hydraulics.load.load_forces` (every plant's load), so the simulator, the valve baseline and the
-design requirements see the same force.
+The velocity-control paper's rig's load unit (velocity-control paper sec. 2, eq 32) is a spring whose far end a ball
+screw moves, so the force on the rod changes with the piston position and in time, in "different load patterns". A
+:class:`ForceProfile` is a table of ``(time or position, force)`` points, linear between points, constant beyond the
+ends, with a jump where two points share an abscissa (a step). The force is the load ``F_L`` of velocity-control paper
+eq 31, positive **opposing** +x. Profiles enter :func:`vdesign.hydraulics.load.load_forces` (every plant's load), so the
+simulator, the valve baseline and the design requirements see the same force.
 
 :func:`profile_force` is written with :func:`vdesign.symbolic.math_for`: it evaluates on numbers and on CasADi
 symbols, and the table's numbers can be inputs of the compiled loop (:mod:`vdesign.codegen`).
@@ -45,7 +45,7 @@ class ForceProfile:
     points : tuple of float
         Abscissae, non-decreasing; two equal ones make a jump (a step) [s or m].
     forces : tuple of float
-        Load force at each point, positive opposing +x (ehss eq 31 ``F_L``) [N].
+        Load force at each point, positive opposing +x (velocity-control paper eq 31 ``F_L``) [N].
     jumps : tuple of bool
         Filled from ``points``: True for a segment of zero length (computed, not given).
     """

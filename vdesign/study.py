@@ -385,7 +385,7 @@ class PumpSection(_Section):
     axial_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     tip_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
     side_clearance: Q("m", "positive", _CLEARANCE) | None = None  # type: ignore[valid-type]
-    # axial piston pump (ehss eqs 10-19)
+    # axial piston pump (velocity-control paper eqs 10-19)
     piston_count: Annotated[int, _most(64, "axial piston pumps have 5 to 13 pistons")] | None = None
     piston_diameter: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
     pitch_radius: Q("m", "positive", _RADIUS) | None = None  # type: ignore[valid-type]
@@ -463,7 +463,7 @@ class CylinderSection(_Section):
 
 class LoadProfileSection(_Section):
     """``[[load.profile]]``: a load force over time or position (:mod:`vdesign.load_profile`), positive opposing
-    +x (ehss eq 31 ``F_L``); linear between points, a step where two points share an abscissa.
+    +x (velocity-control paper eq 31 ``F_L``); linear between points, a step where two points share an abscissa.
 
     Give ``time`` or ``position`` with ``force`` (lists of quantities, one force per point), or ``file``: a CSV of
     ``time_<unit>`` or ``position_<unit>`` and ``force_<unit>`` (relative to the study file).
@@ -738,7 +738,8 @@ class SimulationSection(_Section):
 
 
 class SensorSection(_Section):
-    """``[sensor]``: how the loop measures the piston (ehss sec. 2: a potentiometer; velocity by differentiation).
+    """``[sensor]``: how the loop measures the piston (velocity-control paper sec. 2: a potentiometer; velocity by
+    differentiation).
 
     A velocity loop differences the position over one sample and smooths it by a Butterworth low-pass of
     ``velocity_filter`` order at ``velocity_cutoff`` (:mod:`vdesign.control.velocity`): both are required for one,
@@ -756,12 +757,12 @@ class SensorSection(_Section):
 class SwashplateSection(_Section):
     """``[swashplate]``: the stepper motor that sets a piston pump's swash angle and the moment it works against.
 
-    The motor (ehss sec. 3.1.1, :mod:`vdesign.pumps.stepper`): ``step_angle`` per (micro)step, ``max_step_rate``
-    [steps/s, written in Hz], ``max_acceleration`` [steps/s^2, Hz/s], ``holding_torque``. The moment (ehss eqs
-    10-14, :func:`vdesign.pumps.piston.swashplate_torque`): ``inertia`` J_p, ``coulomb_torque`` T_fc, ``damping``
-    B_p, ``pressure_torque_1`` K_p1, ``pressure_torque_2`` K_p2, ``barrel_torque_1`` S_1, ``barrel_torque_2`` S_2.
-    Every key is required: the ehss paper gives none of them, and a missed-step count against an unknown moment says
-    nothing.
+    The motor (velocity-control paper sec. 3.1.1, :mod:`vdesign.pumps.stepper`): ``step_angle`` per (micro)step,
+    ``max_step_rate`` [steps/s, written in Hz], ``max_acceleration`` [steps/s^2, Hz/s], ``holding_torque``. The moment
+    (velocity-control paper eqs 10-14, :func:`vdesign.pumps.piston.swashplate_torque`): ``inertia`` J_p,
+    ``coulomb_torque`` T_fc, ``damping`` B_p, ``pressure_torque_1`` K_p1, ``pressure_torque_2`` K_p2,
+    ``barrel_torque_1`` S_1, ``barrel_torque_2`` S_2. Every key is required: the velocity-control paper gives none of
+    them, and a missed-step count against an unknown moment says nothing.
     """
 
     actuator: Literal["stepper"] = "stepper"
@@ -810,7 +811,7 @@ class EfficiencySection(_Section):
 
 
 class ValveSection(_Section):
-    """``[valve]``: the 4-way proportional valve of the valve-controlled baseline (ehss sec. 3.2).
+    """``[valve]``: the 4-way proportional valve of the valve-controlled baseline (velocity-control paper sec. 3.2).
 
     ``size = "auto"`` (default) rates the valve for the duty with
     :func:`vdesign.plants.valve_cylinder.size_baseline` (so the baseline is not a straw man); ``"given"``

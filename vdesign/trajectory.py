@@ -14,10 +14,10 @@ delayed (by ``0.277/bandwidth`` at low frequency), never a reference that moves 
 reference's derivatives are the same filter's states (exact derivatives of the signal the loop tracks, no
 differencing); its step response is monotonic, so a recorded step is not overshot by the reference.
 
-``quantity = "velocity"`` makes the signal a *velocity* reference [m/s] (ehss sec. 5: constant-velocity steps):
-the samples' ``velocity`` is the signal, ``acceleration`` and ``jerk`` its first two derivatives, and
-``position`` its integral from ``origin`` (trapezoidal, on a grid of at most 1 ms, interpolated at ``t``; for
-csv the filter's own integral state, exact, from the first sample).
+``quantity = "velocity"`` makes the signal a *velocity* reference [m/s] (velocity-control paper sec. 5:
+constant-velocity steps): the samples' ``velocity`` is the signal, ``acceleration`` and ``jerk`` its first two
+derivatives, and ``position`` its integral from ``origin`` (trapezoidal, on a grid of at most 1 ms, interpolated at
+``t``; for csv the filter's own integral state, exact, from the first sample).
 
 Examples
 --------

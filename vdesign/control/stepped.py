@@ -1,4 +1,4 @@
-"""A stepper-driven swashplate between any controller and a piston pump (ehss sec. 3.1).
+"""A stepper-driven swashplate between any controller and a piston pump (velocity-control paper sec. 3.1).
 
 :class:`StepperDriven` wraps a controller whose command is the piston pump's input, the swash angle [rad] (as
 :func:`vdesign.assemble.plant_from_study` builds a piston pump into :mod:`vdesign.plants.pump_cylinder`). Each
@@ -46,7 +46,7 @@ class StepperDriven(Controller):
     stepper : Stepper
         The motor.
     swash : SwashplateParameters or None
-        Moment constants of ehss eqs 10-14 (None: no moment, no missed steps).
+        Moment constants of velocity-control paper eqs 10-14 (None: no moment, no missed steps).
     max_angle : float
         Swash stop [rad].
     """

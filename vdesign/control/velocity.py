@@ -1,9 +1,9 @@
-"""Velocity loops: the piston velocity measured as the ehss rig measures it, a PID acting on it, and its metrics.
+"""Velocity loops: the piston velocity measured as the velocity-control paper's rig measures it, a PID on it, metrics.
 
-The ehss rig (ehss sec. 2) has no velocity sensor: "the velocity of hydraulic cylinder detected with
-potentiometer ... with derivative function can be estimated". :class:`VelocityPID` does the same inside the
-discrete loop: the potentiometer reading (the measured ``position``, clipped to the track's ``sensor_range`` and
-carrying the run's seeded noise, :mod:`vdesign.simulation`) is differenced over one sample, ``(x_k - x_{k-1})/dt``,
+The velocity-control paper's rig (its sec. 2) has no velocity sensor: "the velocity of hydraulic
+cylinder detected with potentiometer ... with derivative function can be estimated". :class:`VelocityPID` does the same
+inside the discrete loop: the potentiometer reading (the measured ``position``, clipped to the track's ``sensor_range``
+and carrying the run's seeded noise, :mod:`vdesign.simulation`) is differenced over one sample, ``(x_k - x_{k-1})/dt``,
 and smoothed by a Butterworth low-pass of order 1 or 2 at ``cutoff`` (``scipy.signal.butter``, bilinear transform
 with pre-warping, so the -3 dB point is exactly at ``cutoff``). The PID is the one of :func:`vdesign.control.pid.
 pid_terms` (clamping anti-windup, the filtered derivative acting on the measured velocity, not on the error)
@@ -12,9 +12,9 @@ on the velocity error normalised by ``error_scale``; its output, clipped to ``+-
 gains in volts per volt keep their numbers: ``error_scale`` is the velocity one volt of the differentiated sensor
 signal stands for, ``command_scale`` the volts of full command.
 
-The ehss PID (eq 33) prints the discrete sum ``K_i sum e(i)`` and difference ``K_D [e(k) - e(k-1)]`` without the
-sample time; its rig ran Simulink's PID block, whose gains are those of the continuous form ``P + I/s + D s``
-used here (``ki`` [1/s], ``kd`` [s]). The paper gives no unit for its velocity error nor for the command: a study
+The velocity-control paper's PID (eq 33) prints the discrete sum ``K_i sum e(i)`` and difference ``K_D [e(k) - e(k-1)]``
+without the sample time; its rig ran Simulink's PID block, whose gains are those of the continuous form ``P + I/s + D
+s`` used here (``ki`` [1/s], ``kd`` [s]). The paper gives no unit for its velocity error nor for the command: a study
 states them through ``error_scale`` and the normalised command.
 
 :func:`velocity_metrics` gives the worst step's rise time (10-90 %), overshoot and settling time

@@ -21,7 +21,7 @@ Full records, with DOIs where they exist: ``docs/references.md``.
 .. [1] T. B. Li, *Design and Control of a Variable Displacement Vane Pump for Valveless Hydraulic Actuation*, PhD
    dissertation, Vanderbilt University, 2008 ("the thesis"): chamber volumes and continuity (eqs 4-3, 4-5), the
    piston force (eq 4-1), the rig (Tables II, III).
-.. [2] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title ("ehss"): chamber continuity and
+.. [2] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title: chamber continuity and
    piston (eqs 29-31).
 .. [3] H. E. Merritt, *Hydraulic Control Systems*, Wiley, 1967: cavitation (sec. 2.6), the hydraulic natural
    frequency (eq 6-45).
@@ -235,7 +235,7 @@ def pressure_rates(
     area_b: float,
     velocity: Any,
 ) -> tuple[Any, Any]:
-    """Chamber pressure rates from continuity [Pa/s] (thesis eq 4-3; ehss eqs 29-30).
+    """Chamber pressure rates from continuity [Pa/s] (thesis eq 4-3; velocity-control paper eqs 29-30).
 
     Parameters
     ----------
@@ -342,8 +342,8 @@ def piston_force(cyl: Cylinder, pa: Any, pb: Any) -> Any:
     Returns
     -------
     array_like
-        ``p_a a_a - p_b a_b - p_atm (a_a - a_b)`` [N]: the left side of thesis eq 4-1 and ehss eq 31; the
-        ambient term is the atmosphere on the rod side of a single-rod cylinder (zero for a double rod).
+        ``p_a a_a - p_b a_b - p_atm (a_a - a_b)`` [N]: the left side of thesis eq 4-1 and velocity-control paper eq 31;
+        the ambient term is the atmosphere on the rod side of a single-rod cylinder (zero for a double rod).
 
     Examples
     --------

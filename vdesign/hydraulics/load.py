@@ -22,7 +22,7 @@ Full records, with DOIs where they exist: ``docs/references.md``.
 .. [1] T. B. Li, *Design and Control of a Variable Displacement Vane Pump for Valveless Hydraulic Actuation*, PhD
    dissertation, Vanderbilt University, 2008 ("the thesis"): the piston's equation of motion (eq 4-1) and the rig's
    load (Table II).
-.. [2] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title ("ehss"): the load and its
+.. [2] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title: the load and its
    spring (eqs 31-32).
 """
 
@@ -39,7 +39,7 @@ __all__ = ["Load", "LoadForces", "load_forces", "actuator_force", "sine_motion"]
 
 @dataclass(frozen=True)
 class Load:
-    """Moving mass and what resists it (thesis eq 4-1; ehss eqs 31-32).
+    """Moving mass and what resists it (thesis eq 4-1; velocity-control paper eqs 31-32).
 
     Parameters
     ----------
@@ -52,7 +52,7 @@ class Load:
     coulomb_velocity : float
         Velocity scale of the ``tanh`` smoothing of Coulomb friction [m/s].
     spring : float
-        Spring rate ``k_mech`` [N/m] (ehss eq 32).
+        Spring rate ``k_mech`` [N/m] (velocity-control paper eq 32).
     preload : float
         Spring force at ``x = 0`` [N], opposing +x when positive.
     force : float
@@ -138,8 +138,8 @@ def actuator_force(load: Load, x: Any, v: Any, a: Any, t: Any = None) -> Any:
     Returns
     -------
     F : array_like
-        ``m a + F_load(x, v, t)`` (thesis eq 4-1, ehss eq 31), the net hydraulic force ``p_a a_a - p_b a_b -
-        p_amb (a_a - a_b)`` the chambers must give; positive: side A holds it.
+        ``m a + F_load(x, v, t)`` (thesis eq 4-1, velocity-control paper eq 31), the net hydraulic force ``p_a a_a - p_b
+        a_b - p_amb (a_a - a_b)`` the chambers must give; positive: side A holds it.
 
     Examples
     --------

@@ -47,7 +47,7 @@ Full records, with DOIs where they exist: ``docs/references.md``.
 .. [2] T. B. Li, *Design and Control of a Variable Displacement Vane Pump for Valveless Hydraulic Actuation*, PhD
    dissertation, Vanderbilt University, 2008 ("the thesis"): the shaft power (eq 5-1), the valve circuit (Fig 1-1),
    continuity (eq 4-3).
-.. [3] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title ("ehss"): the supply-side form
+.. [3] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title: the supply-side form
    of the pump pressure (eq 19).
 .. [4] ISO 2533, *Standard Atmosphere*: the vented reservoir.
 """
@@ -341,8 +341,8 @@ def supply_pressure_rate(p_s: Any, q_valve: Any, supply: Supply, bulk_modulus: A
 
     Notes
     -----
-    Continuity for a fixed volume (the supply-side form of ehss eq 19 and thesis eq 4-3), each flow at the
-    supply's density: ``(V_s / B) dp_s/dt = (rho_t/rho_s) Q_pump(p_s) - Q_relief(p_s) - Q_valve``.
+    Continuity for a fixed volume (the supply-side form of velocity-control paper eq 19 and thesis eq 4-3), each flow at
+    the supply's density: ``(V_s / B) dp_s/dt = (rho_t/rho_s) Q_pump(p_s) - Q_relief(p_s) - Q_valve``.
     """
     q_in = inlet_ratio * pump_delivery(p_s, supply) - relief_flow(p_s, supply) - q_valve
     return bulk_modulus / supply.volume * q_in

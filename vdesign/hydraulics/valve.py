@@ -3,10 +3,10 @@
 The valve is the baseline that pump (displacement) control is compared against: it meters flow from a
 constant-pressure supply by throttling, and every metering edge dissipates ``Q * dp``.
 
-Sign conventions (ehss Fig. 4): for a positive spool position ``x_v > 0`` the edges P->A and B->T open
+Sign conventions (velocity-control paper Fig. 4): for a positive spool position ``x_v > 0`` the edges P->A and B->T open
 (the piston extends); for ``x_v < 0`` the edges P->B and A->T open. Every edge flow is signed positive in its
 nominal direction (P->A, A->T, P->B, B->T); a reversed drop gives a negative flow. ``Q_A`` and ``Q_B`` are the
-net flows *into* chambers A and B (ehss eqs 27-28).
+net flows *into* chambers A and B (velocity-control paper eqs 27-28).
 
 Every function here is written with :func:`vdesign.symbolic.math_for`, so it evaluates on floats, numpy
 arrays and CasADi ``SX``/``MX`` alike.
@@ -24,7 +24,7 @@ References
 ----------
 Full records, with DOIs where they exist: ``docs/references.md``.
 
-.. [1] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title ("ehss"): the spool (eqs 20-22),
+.. [1] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title: the spool (eqs 20-22),
    the metering edges (eqs 23-28), the sign conventions (Fig. 4).
 .. [2] H. E. Merritt, *Hydraulic Control Systems*, Wiley, 1967: the orifice law (eq 3-3), valve lap (sec. 5.2), the
    throttling loss (sec. 5.5).
@@ -62,7 +62,7 @@ RATED_DROP_PER_LAND = 35e5
 
 @dataclass(frozen=True)
 class Valve:
-    """A 4-way proportional spool valve (ehss sec. 3.2).
+    """A 4-way proportional spool valve (velocity-control paper sec. 3.2).
 
     Parameters
     ----------
@@ -89,17 +89,17 @@ class Valve:
         Equivalent opening always present on every land [m], a simple model of radial-clearance leakage of a
         closed land (0 by default).
     natural_frequency : float
-        Spool natural frequency ``w_n`` [rad/s] (ehss eq 21). Default ``2*pi*50``: with ``damping`` 0.7
-        the 10-90 % rise time is about 6.8 ms, like the 6.5 ms 0-100 % response time of a Moog D661.
+        Spool natural frequency ``w_n`` [rad/s] (velocity-control paper eq 21). Default ``2*pi*50``: with ``damping``
+        0.7 the 10-90 % rise time is about 6.8 ms, like the 6.5 ms 0-100 % response time of a Moog D661.
     damping : float
-        Spool damping ratio ``zeta`` [-] (ehss eq 21); default 0.7.
+        Spool damping ratio ``zeta`` [-] (velocity-control paper eq 21); default 0.7.
     transition_pressure : float
         Pressure drop below which an edge flow follows the laminar (smoothed) law [Pa]; see
         :func:`orifice_flow`. Default 0.1 bar, below 0.2 % of the rated drop.
     open_centre : bool
-        When True the valve is the open-centre valve of ehss eqs 23-26: the underlap equals the stroke, so at
-        centre every land is half open and full stroke opens a metering land to ``x_vmax = 2 * stroke`` while
-        closing its opposite. ``underlap`` is then ignored.
+        When True the valve is the open-centre valve of velocity-control paper eqs 23-26: the underlap equals the
+        stroke, so at centre every land is half open and full stroke opens a metering land to ``x_vmax = 2 * stroke``
+        while closing its opposite. ``underlap`` is then ignored.
     """
 
     rated_flow: float = 10.0 / 60e3
@@ -133,7 +133,8 @@ class Valve:
 
     @property
     def max_opening(self) -> float:
-        """Opening of a metering land at full command [m] (``x_vmax`` of ehss eqs 23-26 when open-centre)."""
+        """Opening of a metering land at full command [m] (``x_vmax`` of velocity-control paper eqs 23-26 when
+        open-centre)."""
         return self.stroke + self.lap + self.leakage_opening
 
     @property
@@ -168,8 +169,8 @@ def flow_coefficient_from_rating(
 
     Notes
     -----
-    From the turbulent orifice law (ehss eq 24 at full opening): ``Q_n = C_d w x_max sqrt(2 dp_n / rho)``, so
-    ``C_d w = Q_n / (x_max sqrt(2 dp_n / rho))``.
+    From the turbulent orifice law (velocity-control paper eq 24 at full opening): ``Q_n = C_d w x_max sqrt(2 dp_n /
+    rho)``, so ``C_d w = Q_n / (x_max sqrt(2 dp_n / rho))``.
 
     Examples
     --------
@@ -200,7 +201,7 @@ def orifice_flow(effective_area: Any, dp: Any, density: float, transition_pressu
 
     Notes
     -----
-    Turbulent sharp-edged orifice (ehss eqs 23-26; Merritt, Hydraulic Control Systems, 1967, eq 3-3):
+    Turbulent sharp-edged orifice (velocity-control paper eqs 23-26; Merritt, Hydraulic Control Systems, 1967, eq 3-3):
     ``Q = C_d A sqrt(2 |dp| / rho) sign(dp)``. Its slope is infinite at ``dp = 0``, which stalls Newton
     iterations and makes the linearisation of a closed centre meaningless, so for ``|dp| < p_tr`` it is
     replaced by ``Q = C_d A sqrt(2 / rho) * dp (5 - (dp/p_tr)^2) / (4 sqrt(p_tr))``, the odd cubic that meets the
@@ -245,9 +246,9 @@ def land_openings(x_v: Any, valve: Valve) -> tuple[Any, Any, Any, Any]:
     Notes
     -----
     An underlapped land of underlap ``u`` opens ``max(+-x_v + u, 0)`` (Merritt 1967, sec. 5.2); ``u = 0`` is
-    the critically lapped valve, ``u = stroke`` the open-centre valve of ehss eqs 23-26 with the paper's spool
-    coordinate ``x_v,ehss = x_v + stroke`` and ``x_vmax = 2 stroke``: P->A (eq 24) ``x_v,ehss``, A->T (eq 23)
-    ``x_vmax - x_v,ehss``, P->B (eq 25) ``x_vmax - x_v,ehss``, B->T (eq 26) ``x_v,ehss``.
+    the critically lapped valve, ``u = stroke`` the open-centre valve of velocity-control paper eqs 23-26 with the
+    paper's spool coordinate ``x_v,paper = x_v + stroke`` and ``x_vmax = 2 stroke``: P->A (eq 24) ``x_v,paper``, A->T
+    (eq 23) ``x_vmax - x_v,paper``, P->B (eq 25) ``x_vmax - x_v,paper``, B->T (eq 26) ``x_v,paper``.
 
     Examples
     --------
@@ -269,17 +270,17 @@ class ValveFlows(NamedTuple):
     """Flows through a 4-way valve [m^3/s]; edge flows signed in their nominal direction."""
 
     q_pa: Any
-    """P -> A (ehss eq 24)."""
+    """P -> A (velocity-control paper eq 24)."""
     q_at: Any
-    """A -> T (ehss eq 23)."""
+    """A -> T (velocity-control paper eq 23)."""
     q_pb: Any
-    """P -> B (ehss eq 25)."""
+    """P -> B (velocity-control paper eq 25)."""
     q_bt: Any
-    """B -> T (ehss eq 26)."""
+    """B -> T (velocity-control paper eq 26)."""
     q_a: Any
-    """Net flow into chamber A, ``q_pa - q_at`` (ehss eq 27)."""
+    """Net flow into chamber A, ``q_pa - q_at`` (velocity-control paper eq 27)."""
     q_b: Any
-    """Net flow into chamber B, ``q_pb - q_bt`` (ehss eq 28)."""
+    """Net flow into chamber B, ``q_pb - q_bt`` (velocity-control paper eq 28)."""
     q_supply: Any
     """Drawn from the supply port P, ``q_pa + q_pb``."""
     q_return: Any
@@ -287,7 +288,7 @@ class ValveFlows(NamedTuple):
 
 
 def valve_flows(x_v: Any, p_s: Any, p_t: Any, p_a: Any, p_b: Any, valve: Valve, density: float) -> ValveFlows:
-    """Flows through the four metering lands of a 4-way valve (ehss eqs 23-28).
+    """Flows through the four metering lands of a 4-way valve (velocity-control paper eqs 23-28).
 
     Parameters
     ----------
@@ -376,7 +377,7 @@ def throttling_power(flows: ValveFlows, p_s: Any, p_t: Any, p_a: Any, p_b: Any) 
 
 
 def spool_acceleration(x_v: Any, v_v: Any, command: Any, valve: Valve) -> Any:
-    """Spool acceleration of the second-order spool model (ehss eqs 20-22).
+    """Spool acceleration of the second-order spool model (velocity-control paper eqs 20-22).
 
     Parameters
     ----------
@@ -396,8 +397,8 @@ def spool_acceleration(x_v: Any, v_v: Any, command: Any, valve: Valve) -> Any:
 
     Notes
     -----
-    ehss eq 21: ``x_v'' + 2 zeta w_n x_v' + w_n^2 x_v = w_n^2 k_v u`` with the valve gain ``k_v = stroke`` per
-    unit command, so full command holds the spool at its stroke limit; the transfer function is eq 22. The
+    velocity-control paper eq 21: ``x_v'' + 2 zeta w_n x_v' + w_n^2 x_v = w_n^2 k_v u`` with the valve gain ``k_v =
+    stroke`` per unit command, so full command holds the spool at its stroke limit; the transfer function is eq 22. The
     stroke limit itself is applied where the spool meters flow (:func:`land_openings` clips ``x_v``), which
     covers the few per cent of overshoot at ``zeta = 0.7``.
 

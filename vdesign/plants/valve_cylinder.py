@@ -1,4 +1,4 @@
-"""Valve-controlled cylinder: the throttling baseline that pump control is measured against (ehss sec. 3).
+"""Valve-controlled cylinder: the throttling baseline pump control is measured against (velocity-control paper sec. 3).
 
 A 4-way proportional valve (:mod:`vdesign.hydraulics.valve`) fed by a constant-pressure supply
 (:mod:`vdesign.hydraulics.supply`) meters flow into the same cylinder and load as the pump plant
@@ -10,13 +10,13 @@ full command holds the spool at its stroke.
 
 Model:
 
-- spool: ``x_v'' + 2 zeta w_n x_v' + w_n^2 x_v = w_n^2 k_v u`` (ehss eqs 20-22);
-- valve: the four metering edges with the signed orifice law (ehss eqs 23-28, generalised);
-- chambers: ``dP/dt = g(P) B/V (Q - dV/dt)`` (ehss eqs 29-30 = thesis eq 4-3) with the cavitation factor,
-  by :func:`vdesign.hydraulics.cylinder.pressure_rates`; each edge passes mass at its upstream density and
+- spool: ``x_v'' + 2 zeta w_n x_v' + w_n^2 x_v = w_n^2 k_v u`` (velocity-control paper eqs 20-22);
+- valve: the four metering edges with the signed orifice law (velocity-control paper eqs 23-28, generalised);
+- chambers: ``dP/dt = g(P) B/V (Q - dV/dt)`` (velocity-control paper eqs 29-30 = thesis eq 4-3) with the cavitation
+  factor, by :func:`vdesign.hydraulics.cylinder.pressure_rates`; each edge passes mass at its upstream density and
   ``Q`` is the flow in at the chamber's density (:mod:`vdesign.hydraulics.density`, as the pump plant);
-- piston: ``m dv/dt = P_a a_a - P_b a_b - p_amb (a_a - a_b) - F_load + F_stop`` (ehss eq 31, thesis eq 4-1;
-  load of :func:`vdesign.hydraulics.load.load_forces`, spring = ehss eq 32);
+- piston: ``m dv/dt = P_a a_a - P_b a_b - p_amb (a_a - a_b) - F_load + F_stop`` (velocity-control paper eq 31, thesis eq
+  4-1; load of :func:`vdesign.hydraulics.load.load_forces`, spring = velocity-control paper eq 32);
 - supply (``"relief"``): ``(V_s/B) dp_s/dt = (rho_t/rho_s) Q_pump - Q_relief - Q_P`` (the pump fills at the
   tank's density).
 
@@ -300,7 +300,8 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams, t: Any = None) -> dict[str, A
     loads = load_forces(p.load, pos, vel, t)
     f_stop, stop_spring, stop_damping = end_stop_force(cyl, pos, vel)
     f_amb = AMBIENT_PRESSURE * (cyl.area_a - cyl.area_b)
-    acc = (piston_force(cyl, pa, pb) - loads.total + f_stop) / p.load.mass  # ehss eq 31, thesis eq 4-1
+    # velocity-control paper eq 31, thesis eq 4-1
+    acc = (piston_force(cyl, pa, pb) - loads.total + f_stop) / p.load.mass
     if p.has_supply_state:
         gs = cavitation_factor(ps, p.vapour_pressure, p.cavitation_width, p.bulk_modulus)
         dps = supply_pressure_rate(ps, q_valve, supply, gs * _modulus(p, ps), rt / rs)
@@ -338,7 +339,7 @@ def _terms(x: Any, u: Any, p: ValveCylinderParams, t: Any = None) -> dict[str, A
 
 
 def f(t: Any, x: Any, u: Any, p: ValveCylinderParams) -> Any:
-    """State derivative of the valve-controlled cylinder (module docstring; ehss eqs 20-32)."""
+    """State derivative of the valve-controlled cylinder (module docstring; velocity-control paper eqs 20-32)."""
     tm = _terms(x, u, p, t)
     rates = [x[1], tm["spool_acc"], x[3], tm["acc"], tm["dpa"], tm["dpb"]]
     if p.has_supply_state:
@@ -444,7 +445,7 @@ def _stiffness_probes(p: ValveCylinderParams, x0: np.ndarray) -> list[np.ndarray
 
     The orifice's pressure-flow slope ``dQ/dp`` is largest in the transition near a vanishing drop, so a wide-open
     valve whose chamber nears the supply (meter-in) or the tank (meter-out) is the plant's stiffest state,
-    ``B/V dQ/dp`` (ehss eqs 24-30); with the spool closed, as at the start, it is not seen at all.
+    ``B/V dQ/dp`` (velocity-control paper eqs 24-30); with the spool closed, as at the start, it is not seen at all.
     """
     ps, pt = p.supply.pressure, p.supply.tank_pressure
     drop = 0.5 * p.valve.transition_pressure
@@ -536,9 +537,9 @@ def command_for_flow(
     -----
     Inverts the meter-in edge of a critically lapped valve: for ``Q_a > 0`` P->A,
     ``Q_a = C_d w x_max u sqrt(2 (p_s - P_a)/rho)``; for ``Q_a < 0`` P->B with ``Q_b = -Q_a a_b/a_a``,
-    ``Q_b = -C_d w x_max u sqrt(2 (p_s - P_b)/rho)`` (ehss eqs 24-25 at ``x_v = stroke u``). A controller that
-    computes a chamber flow, as the pump plant's controllers do (``Q = k_p y``), drives the valve through
-    this, which cancels the valve's pressure-dependent flow gain. The drop is floored at the orifice
+    ``Q_b = -C_d w x_max u sqrt(2 (p_s - P_b)/rho)`` (velocity-control paper eqs 24-25 at ``x_v = stroke u``). A
+    controller that computes a chamber flow, as the pump plant's controllers do (``Q = k_p y``), drives the valve
+    through this, which cancels the valve's pressure-dependent flow gain. The drop is floored at the orifice
     transition pressure.
 
     Examples
@@ -582,11 +583,11 @@ def jerk_input_gains(
 
     Notes
     -----
-    Differentiating the force balance (ehss eq 31) and substituting the chamber continuity (ehss eqs 29-30),
-    ``m x''' = c_a Q_a + c_b Q_bo - (a_a c_a + a_b c_b) v - (friction slope) x'' - k v`` with
-    ``c_i = a_i B/V_i``, ``Q_a`` the flow into A and ``Q_bo`` the flow out of B. Both metering edges of a
-    critically lapped valve open with the command (ehss eqs 24-26 at ``x_v = stroke u``, spool dynamics left
-    out): ``u > 0`` meters P->A and B->T, ``Q_a = u K sqrt(2 (p_s - P_a)/rho)``,
+    Differentiating the force balance (velocity-control paper eq 31) and substituting the chamber continuity
+    (velocity-control paper eqs 29-30), ``m x''' = c_a Q_a + c_b Q_bo - (a_a c_a + a_b c_b) v - (friction slope) x'' - k
+    v`` with ``c_i = a_i B/V_i``, ``Q_a`` the flow into A and ``Q_bo`` the flow out of B. Both metering edges of a
+    critically lapped valve open with the command (velocity-control paper eqs 24-26 at ``x_v = stroke u``, spool
+    dynamics left out): ``u > 0`` meters P->A and B->T, ``Q_a = u K sqrt(2 (p_s - P_a)/rho)``,
     ``Q_bo = u K sqrt(2 (P_b - p_t)/rho)`` with ``K = C_d w x_max``; ``u < 0`` meters P->B and A->T, with
     ``P_a - p_t`` and ``p_s - P_b``. Hence
 
@@ -703,7 +704,7 @@ class DriveCheck:
 
 
 def load_demand(load: Load, position: Any, velocity: Any, acceleration: Any, time: Any = None) -> Any:
-    """Force the actuator must exert on the load along a trajectory [N] (ehss eq 31 / thesis eq 4-1).
+    """Force the actuator must exert on the load along a trajectory [N] (velocity-control paper eq 31 / thesis eq 4-1).
 
     Parameters
     ----------
@@ -797,8 +798,8 @@ def check_drive(
 
     Notes
     -----
-    Steady flow through a critically lapped valve at full command (ehss eqs 23-28 with the full opening
-    ``x_max``), extending (``v > 0``: P->A and B->T metering, areas ``a_d = a_a``, ``a_e = a_b``; retracting
+    Steady flow through a critically lapped valve at full command (velocity-control paper eqs 23-28 with the full
+    opening ``x_max``), extending (``v > 0``: P->A and B->T metering, areas ``a_d = a_a``, ``a_e = a_b``; retracting
     swaps them): the edges drop ``rho/2 (a_d v/K)^2`` and ``rho/2 (a_e v/K)^2`` with ``K = C_d w x_max``, so the
     force balance ``F = (p_s - p_t) a_d - rho v^2 (a_d^3 + a_e^3)/(2 K^2)`` (gauge pressures; the plant's
     ambient push on a single rod cancels the tank pressure's when the tank is vented) gives

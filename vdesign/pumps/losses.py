@@ -16,7 +16,7 @@ Full records, with DOIs where they exist: ``docs/references.md``.
 .. [1] T. B. Li, *Design and Control of a Variable Displacement Vane Pump for Valveless Hydraulic Actuation*, PhD
    dissertation, Vanderbilt University, 2008 ("the thesis"): the pump's leakage factor (eq 4-4), push rods (Fig
    2-7), the shaft power (ch. V).
-.. [2] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title ("ehss"): the pump's net flow
+.. [2] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title: the pump's net flow
    (eq 19).
 .. [3] F. M. White, *Viscous Fluid Flow*, 3rd ed., McGraw-Hill, 2006: plane Poiseuille (eq 3-42) and Couette (eq
    3-36) flow.
@@ -443,7 +443,7 @@ def volumetric_efficiency(ideal_flow: Any, leakage_coefficient: Any, dp: Any) ->
 
     Notes
     -----
-    ``Q_net = Q_i - C dp`` (ehss eq 19 at steady state, thesis eq 4-4 with ``L_f = C``). Defined for
+    ``Q_net = Q_i - C dp`` (velocity-control paper eq 19 at steady state, thesis eq 4-4 with ``L_f = C``). Defined for
     pumping, with the pressure magnitude opposing delivery.
 
     Examples

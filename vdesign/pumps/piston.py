@@ -1,6 +1,6 @@
-"""Swashplate axial piston pump (ehss section 3.1.2, eqs 10-19).
+"""Swashplate axial piston pump (velocity-control paper section 3.1.2, eqs 10-19).
 
-Convention: the ehss paper's displacement ``D_p = N A_p R_p tan(a) / pi`` (eq 15) is per **radian** of
+Convention: the velocity-control paper's displacement ``D_p = N A_p R_p tan(a) / pi`` (eq 15) is per **radian** of
 shaft turn, so that ``Q = omega D_p`` with ``omega`` in rad/s (eq 16). The shared pump interface reports
 displacement per **revolution**, ``2 pi D_p = 2 N A_p R_p tan(a)`` (each piston strokes ``2 R_p tan a``
 once per turn). Control ``u`` is the swash angle [rad].
@@ -9,7 +9,7 @@ References
 ----------
 Full records, with DOIs where they exist: ``docs/references.md``.
 
-.. [1] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title ("ehss"): displacement, flow,
+.. [1] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title: displacement, flow,
    leakage and pressure (eqs 15-19), the swashplate moment (eqs 10-14).
 """
 
@@ -79,7 +79,7 @@ def piston_displacement(angle: Any, N: int, A_p: Any, R_p: Any) -> Any:
 
     Notes
     -----
-    ehss eq 15. Valid for ``|a| < pi/2`` (in practice below about 20 deg).
+    velocity-control paper eq 15. Valid for ``|a| < pi/2`` (in practice below about 20 deg).
 
     Examples
     --------
@@ -114,12 +114,12 @@ def piston_flow(angle: Any, N: int, A_p: Any, R_p: Any, speed: Any) -> Any:
 
     Notes
     -----
-    ehss eq 16.
+    velocity-control paper eq 16.
 
     Examples
     --------
     >>> Q = piston_flow(np.radians(18.0), 9, np.pi * 0.004**2, 0.02, 1000 * 2 * np.pi / 60)
-    >>> round(float(Q) * 60e3, 2)  # L/min; the ehss paper's PVQ06 gives about 6 L/min at 1000 rpm
+    >>> round(float(Q) * 60e3, 2)  # L/min; the velocity-control paper's PVQ06 gives about 6 L/min at 1000 rpm
     5.88
     """
     return speed * piston_displacement(angle, N, A_p, R_p)
@@ -142,7 +142,7 @@ def piston_leakage(p: Any, C_tp: Any) -> Any:
 
     Notes
     -----
-    ehss eq 18, suction pressure taken as zero.
+    velocity-control paper eq 18, suction pressure taken as zero.
 
     Examples
     --------
@@ -196,7 +196,7 @@ def pump_pressure_rate(
 
     Notes
     -----
-    ehss eq 17 with eqs 16 and 18 substituted (eq 19).
+    velocity-control paper eq 17 with eqs 16 and 18 substituted (eq 19).
 
     Examples
     --------
@@ -209,7 +209,7 @@ def pump_pressure_rate(
 
 @dataclass(frozen=True)
 class SwashplateParameters:
-    """Constants of the swashplate torque model (ehss eqs 10-14). The paper gives no values.
+    """Constants of the swashplate torque model (velocity-control paper eqs 10-14). The paper gives no values.
 
     Attributes
     ----------
@@ -265,7 +265,7 @@ def swashplate_torque(angle: Any, rate: Any, accel: Any, p: Any, params: Swashpl
 
     Notes
     -----
-    ehss eq 14 (eqs 10-13 combined: friction 11, pressure 12, barrel 13). ``sgn`` is smoothed with
+    velocity-control paper eq 14 (eqs 10-13 combined: friction 11, pressure 12, barrel 13). ``sgn`` is smoothed with
     ``tanh(rate / velocity_scale)`` so the expression is differentiable; stiction is neglected as in
     the paper.
 
@@ -314,7 +314,7 @@ def piston_flow_ripple(angle: float, N: int, A_p: float, R_p: float, speed: floa
     Notes
     -----
     Piston ``j`` at shaft angle ``phi_j`` moves at ``omega R_p tan(a) sin(phi_j)`` and delivers while that
-    is positive; the mean ``omega N A_p R_p tan(a) / pi`` is ehss eq 16. Compressibility ignored.
+    is positive; the mean ``omega N A_p R_p tan(a) / pi`` is velocity-control paper eq 16. Compressibility ignored.
 
     Examples
     --------
@@ -346,12 +346,12 @@ class PistonPump:
     speed : float
         Shaft speed [rad/s].
     leakage : float
-        ``C_tp`` of ehss eq 18 [m^3/(s Pa)].
+        ``C_tp`` of velocity-control paper eq 18 [m^3/(s Pa)].
     chamber_volume : float, optional
         Forward chamber volume ``V_p`` for eq 19 [m^3]; 0 when not modelled.
     loss_torque : float, optional
-        Constant shaft loss torque [N m] beyond ``losses``; 0 (the ehss paper gives no mechanical loss model).
-    swashplate : SwashplateParameters or None, optional
+        Constant shaft loss torque [N m] beyond ``losses``; 0 (the velocity-control paper gives no mechanical loss
+    model). swashplate : SwashplateParameters or None, optional
         Torque model constants for :meth:`swash_torque`.
     losses : PistonLossTorque or None, optional
         Drag and friction of the pistons, slippers and valve plate
@@ -416,27 +416,29 @@ class PistonPump:
         return self.max_angle
 
     def displacement(self, u: Any) -> Any:
-        """Displacement per revolution at swash angle ``u`` [rad] -> [m^3/rev] (``2 pi`` x ehss eq 15)."""
+        """Displacement per revolution at swash angle ``u`` [rad] -> [m^3/rev] (``2 pi`` x velocity-control paper eq
+        15)."""
         return TWO_PI * piston_displacement(u, self.piston_count, self.piston_area, self.pitch_radius)
 
     def pump_constant(self) -> float:
-        """``dQ/da`` at zero angle, ``omega N A_p R_p / pi`` [m^3/s per rad] (derivative of ehss eq 16)."""
+        """``dQ/da`` at zero angle, ``omega N A_p R_p / pi`` [m^3/s per rad] (derivative of velocity-control paper eq
+        16)."""
         return float(self.speed * self.piston_count * self.piston_area * self.pitch_radius / np.pi)
 
     def ideal_flow(self, u: Any) -> Any:
-        """ehss eq 16 [m^3/s]."""
+        """velocity-control paper eq 16 [m^3/s]."""
         return piston_flow(u, self.piston_count, self.piston_area, self.pitch_radius, self.speed)
 
     def leakage_coefficient(self) -> float:
-        """``C_tp`` [m^3/(s Pa)] (ehss eq 18)."""
+        """``C_tp`` [m^3/(s Pa)] (velocity-control paper eq 18)."""
         return float(self.leakage)
 
     def net_flow(self, u: Any, dp: Any) -> Any:
-        """``Q_i - C_tp dp`` [m^3/s] (ehss eq 19 at steady state)."""
+        """``Q_i - C_tp dp`` [m^3/s] (velocity-control paper eq 19 at steady state)."""
         return self.ideal_flow(u) - piston_leakage(dp, self.leakage)
 
     def pressure_rate(self, p: Any, Q_out: Any, u: Any, bulk_modulus: Any) -> Any:
-        """ehss eq 19 with this pump's constants [Pa/s]; needs ``chamber_volume > 0``."""
+        """velocity-control paper eq 19 with this pump's constants [Pa/s]; needs ``chamber_volume > 0``."""
         if self.chamber_volume <= 0.0:
             raise GeometryError("chamber_volume must be positive to evaluate the pressure dynamics")
         return pump_pressure_rate(
@@ -453,7 +455,7 @@ class PistonPump:
         )
 
     def swash_torque(self, u: Any, rate: Any, accel: Any, p: Any) -> Any:
-        """ehss eq 14 [N m]; needs ``swashplate`` parameters."""
+        """velocity-control paper eq 14 [N m]; needs ``swashplate`` parameters."""
         if self.swashplate is None:
             raise GeometryError("swashplate parameters are required for the swash torque model")
         return swashplate_torque(u, rate, accel, p, self.swashplate)
@@ -521,7 +523,7 @@ def swashplate_pump(
     speed : float
         Shaft speed [rad/s].
     leakage : float
-        ``C_tp`` of ehss eq 18 [m^3/(s Pa)].
+        ``C_tp`` of velocity-control paper eq 18 [m^3/(s Pa)].
     viscosity : float
         Fluid viscosity [Pa s].
     losses : PistonLosses

@@ -1,10 +1,10 @@
 """Cylinder block, slippers and valve plate of a swashplate axial piston pump: geometry, leakage, drag, mass.
 
-The sizing relations the optimizer needs beyond the flow model of :mod:`vdesign.pumps.piston` (ehss eqs 15-19):
-the piston stroke and mean speed, the ligament between neighbouring bores on the pitch circle, the kidney
+The sizing relations the optimizer needs beyond the flow model of :mod:`vdesign.pumps.piston` (velocity-control paper
+eqs 15-19): the piston stroke and mean speed, the ligament between neighbouring bores on the pitch circle, the kidney
 port area of the valve plate, the hydrostatically balanced slipper, the total leakage coefficient ``C_tp``
-of ehss eq 18 built from the laminar gaps (pistons in their bores, slippers on the swashplate, the valve
-plate's sealing lands), the viscous drag torque of the same gaps, and a solid model of the pump for its
+of velocity-control paper eq 18 built from the laminar gaps (pistons in their bores, slippers on the swashplate, the
+valve plate's sealing lands), the viscous drag torque of the same gaps, and a solid model of the pump for its
 mass and envelope. Every function takes numbers or CasADi symbols (:mod:`vdesign.symbolic`); the piston
 count ``N`` may be a symbol too (the expressions are smooth in it).
 
@@ -25,7 +25,7 @@ References
 ----------
 Full records, with DOIs where they exist: ``docs/references.md``.
 
-.. [1] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title ("ehss"): the flow model (eqs
+.. [1] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title: the flow model (eqs
    15-19).
 .. [2] J. Ivantysyn and M. Ivantysynova, *Hydrostatic Pumps and Motors*, Akadémiai Kiadó, 2001: piston and slipper
    kinematics (ch. 2), running gaps (ch. 5).
@@ -153,7 +153,7 @@ def piston_stroke(R: Any, angle: Any) -> Any:
     Returns
     -------
     s : array_like
-        [m]; ``N A s`` is the displacement per revolution, ``2 pi`` times ehss eq 15.
+        [m]; ``N A s`` is the displacement per revolution, ``2 pi`` times velocity-control paper eq 15.
 
     Examples
     --------
@@ -376,7 +376,7 @@ def piston_leakage_coefficient(
     plate_gap: Any,
     c: PistonConstruction,
 ) -> Any:
-    """Total leakage coefficient ``C_tp`` of ehss eq 18 from the laminar gaps [m^3/(s Pa)].
+    """Total leakage coefficient ``C_tp`` of velocity-control paper eq 18 from the laminar gaps [m^3/(s Pa)].
 
     Parameters
     ----------
@@ -405,11 +405,11 @@ def piston_leakage_coefficient(
 
     Notes
     -----
-    ehss eq 18 gives the form ``Q_lp = C_tp p_p`` and no value; here ``C_tp`` is the sum of the laminar gap
-    flows (plane Poiseuille flow, ``Q = b h^3 dp / (12 mu l)``, as :func:`vdesign.pumps.losses.gap_leakage`):
-    on average ``N/2`` pistons face the pressure kidney, each leaking along its concentric annular gap of
-    circumference ``pi d`` over the guide length ``l_g = guide_ratio d`` (an eccentric piston leaks up to
-    2.5 times more) and radially out of its slipper's land (radial Poiseuille flow across an annulus,
+    velocity-control paper eq 18 gives the form ``Q_lp = C_tp p_p`` and no value; here ``C_tp`` is the sum of the
+    laminar gap flows (plane Poiseuille flow, ``Q = b h^3 dp / (12 mu l)``, as
+    :func:`vdesign.pumps.losses.gap_leakage`): on average ``N/2`` pistons face the pressure kidney, each leaking along
+    its concentric annular gap of circumference ``pi d`` over the guide length ``l_g = guide_ratio d`` (an eccentric
+    piston leaks up to 2.5 times more) and radially out of its slipper's land (radial Poiseuille flow across an annulus,
     ``pi h^3 / (6 mu ln(r_o/r_i))``); the valve plate leaks over its inner and outer sealing lands of width
     ``b = land_ratio d`` along the kidney arc ``pi R - w``. Valid for laminar gaps (gap Reynolds number
     well below 1000) and gaps small against the parts.
@@ -473,8 +473,8 @@ def piston_drag_torque(
     Notes
     -----
     The pistons' drag in their bores, which vanishes at zero swash, and the mixed friction of every contact
-    are added by :func:`piston_loss_torque` (the ehss paper models neither: its eq 14 is the swashplate's torque, not
-    the shaft's); the churning of the case is left out.
+    are added by :func:`piston_loss_torque` (the velocity-control paper models neither: its eq 14 is the swashplate's
+    torque, not the shaft's); the churning of the case is left out.
 
     Examples
     --------
@@ -624,7 +624,7 @@ def piston_loss_torque(
     Notes
     -----
     Each piston moves in its bore at ``v = omega R tan(a) sin(phi)`` (Ivantysyn and Ivantysynova, *Hydrostatic
-    Pumps and Motors*, 2001, ch. 2; the stroke of ehss eq 15).
+    Pumps and Motors*, 2001, ch. 2; the stroke of velocity-control paper eq 15).
 
     - Bore drag: Couette shear ``mu v pi d l_g / h_p`` over the guide ``l_g``; averaged over a turn
       (``<v^2> = (omega R tan a)^2 / 2``) its power over ``omega`` is ``N mu pi d l_g omega R^2 tan^2(a) / (2 h_p)``.

@@ -1,8 +1,8 @@
-"""Stepper motor on a swashplate (ehss sec. 3.1.1-3.1.2): steps, rate and acceleration limits, missed steps.
+"""Stepper motor on a swashplate (velocity-control paper sec. 3.1.1-3.1.2): steps, rate, acceleration, missed steps.
 
-The ehss rig turns the swashplate of its piston pump with a stepper motor "rigidly connected" to it (ehss sec. 2),
-open loop: the driver counts the pulses it sends, nobody measures the angle. :func:`stepper_update` advances such
-a drive by one control sample ``dt``:
+The velocity-control paper's rig turns the swashplate of its piston pump with a stepper motor "rigidly connected" to it
+(velocity-control paper sec. 2), open loop: the driver counts the pulses it sends, nobody measures the angle.
+:func:`stepper_update` advances such a drive by one control sample ``dt``:
 
 - the target angle is quantised to whole steps, ``n_t = round(a_t / step)``, and to the swash stops
   ``+-floor(a_max / step)``;
@@ -10,17 +10,17 @@ a drive by one control sample ``dt``:
   changing by at most ``alpha_max dt`` per sample, braking in time (``|r| <= sqrt(2 alpha_max |n_t - n_c|)``) and
   never passing the target within a sample;
 - the rotor follows the pulses (whole steps, ``round(n_c)``) unless the torque the swashplate demands, ``T_d`` of
-  ehss eq 14 at the new rate and acceleration (:func:`vdesign.pumps.piston.swashplate_torque`), exceeds the
-  holding torque: then that sample's pulses are **missed** (the rotor stays), and when even the static moment
-  (eq 14 at rest) exceeds it the swashplate is back-driven by ``max(1, round(r_max dt))`` steps in the direction of
-  the moment. Missed and back-driven steps are counted; the driver does not know (its count goes on), which is what
+  velocity-control paper eq 14 at the new rate and acceleration (:func:`vdesign.pumps.piston.swashplate_torque`),
+  exceeds the holding torque: then that sample's pulses are **missed** (the rotor stays), and when even the static
+  moment (eq 14 at rest) exceeds it the swashplate is back-driven by ``max(1, round(r_max dt))`` steps in the direction
+  of the moment. Missed and back-driven steps are counted; the driver does not know (its count goes on), which is what
   an open-loop stepper does.
 
 The holding torque is the motor's torque at standstill; a stepper's pull-out torque falls with the pulse rate, so
-the missed-step count is a lower bound at high rates (the ehss paper gives no torque-speed curve).
+the missed-step count is a lower bound at high rates (the velocity-control paper gives no torque-speed curve).
 
-Pressure on the swashplate: eq 14 takes the pump pressure with the suction at zero (ehss eq 18), i.e. the rise
-``P = p_a - p_b`` across a pump delivering into line A for ``a > 0``; for ``a < 0`` the mirror image (lines
+Pressure on the swashplate: eq 14 takes the pump pressure with the suction at zero (velocity-control paper eq 18), i.e.
+the rise ``P = p_a - p_b`` across a pump delivering into line A for ``a > 0``; for ``a < 0`` the mirror image (lines
 swapped, angle, rate and acceleration negated) gives ``T_d(a, P) = -T_d^{eq 14}(-a, ..., -P)``.
 
 Examples
@@ -35,7 +35,7 @@ References
 ----------
 Full records, with DOIs where they exist: ``docs/references.md``.
 
-.. [1] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title ("ehss"): the stepper-driven
+.. [1] *The Velocity Control of the Electro-Hydraulic Servo System*, cited by title: the stepper-driven
    swashplate (secs. 2, 3.1.1-3.1.2) and its moment (eq 14).
 """
 
@@ -97,7 +97,8 @@ def quantised_angle(stepper: Stepper, angle: Any, max_angle: Any) -> Any:
 
 
 def swash_moment(angle: Any, rate: Any, accel: Any, dp: Any, swash: SwashplateParameters) -> Any:
-    """Torque the stepper must apply to the swashplate [N m]: ehss eq 14, mirrored for negative angles.
+    """Torque the stepper must apply to the swashplate [N m]: velocity-control paper eq 14, mirrored for negative
+    angles.
 
     Parameters
     ----------

@@ -237,7 +237,7 @@ def _with_pump_numbers(study: Study, req: Requirements) -> Requirements:
 
 
 def _run_piston_check(study: Study, motors: str | Path | None) -> CheckResult:
-    """Every requirement constraint for the study's swashplate piston pump (ehss eqs 15-18)."""
+    """Every requirement constraint for the study's swashplate piston pump (velocity-control paper eqs 15-18)."""
     from dataclasses import replace
 
     from vdesign.actuator import build_pump

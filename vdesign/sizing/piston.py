@@ -3,8 +3,8 @@
 Decision variables (per piston count ``N``, which is enumerated over ``[design] piston_counts`` as the vane
 count is): piston diameter ``d``, pitch radius ``R``, largest swash angle ``a_max``, the cylinder bore (fixed
 unless ``[requirements] bore_range``) and the shaft speed (fixed at the requirement's unless ``[design] speed``
-gives bounds). The flow is ehss eq 16 (``Q = omega N A R tan(a) / pi``), the leakage ehss eq 18
-(``Q_l = C_tp p``) with ``C_tp`` built from the laminar gaps of the geometry
+gives bounds). The flow is velocity-control paper eq 16 (``Q = omega N A R tan(a) / pi``), the leakage velocity-control
+paper eq 18 (``Q_l = C_tp p``) with ``C_tp`` built from the laminar gaps of the geometry
 (:func:`vdesign.pumps.piston_block.piston_leakage_coefficient`).
 
 The registry (:func:`piston_registry`) takes the constraints every pump shares from
@@ -275,10 +275,10 @@ def piston_losses(req: Requirements, pq: PistonRequirements, d: PistonPoint, N: 
 
 
 def piston_terms(req: Requirements, pq: PistonRequirements, leakage: float | None = None) -> PumpTerms:
-    """What the shared constraints need from the piston pump: ehss eq 16 at the swash angle, full control
-    ``a_max``, ``C_tp`` of ehss eq 18 (the gaps' :func:`~vdesign.pumps.piston_block.piston_leakage_coefficient`,
-    or ``leakage`` when a study states its pump's coefficient) and
-    :func:`~vdesign.pumps.piston_block.piston_internal_volume`."""
+    """What the shared constraints need from the piston pump: velocity-control paper eq 16 at the swash angle, full
+    control ``a_max``, ``C_tp`` of velocity-control paper eq 18 (the gaps'
+    :func:`~vdesign.pumps.piston_block.piston_leakage_coefficient`, or ``leakage`` when a study states its pump's
+    coefficient) and :func:`~vdesign.pumps.piston_block.piston_internal_volume`."""
     c = pq.construction
 
     def leak(d: PistonPoint, p: Any, N: Any) -> Any:
@@ -289,7 +289,7 @@ def piston_terms(req: Requirements, pq: PistonRequirements, leakage: float | Non
         control=lambda d: d.a_max,
         leakage=leak,
         internal_volume=lambda d, N: piston_internal_volume(d.d, d.R, N, d.a_max, c),
-        flow_source="ehss eq 16",
+        flow_source="velocity-control paper eq 16",
     )
 
 
@@ -356,7 +356,7 @@ def piston_registry(req: Requirements, pq: PistonRequirements, leakage: float | 
             pq.piston_speed_limit,
             "m/s",
             "<=",
-            "mean piston speed 2 R tan(a_max) omega / pi (stroke ehss eq 15)",
+            "mean piston speed 2 R tan(a_max) omega / pi (stroke velocity-control paper eq 15)",
         ),
         Constraint(
             "ligament",
@@ -494,8 +494,8 @@ def piston_shaft_power(
 
     ``P_k = (F_k - u) v_k + C_tp p_k^2 + omega T_loss(p_k)`` with ``p_k`` the pressure difference that holds
     ``F_k`` (:func:`vdesign.actuator.pressure_difference`: ``F_k / A`` for equal areas, the charge ``u`` on the
-    unequal areas of a single rod): the ideal flow of the loaded chamber plus ``C_tp p`` against ``p`` (ehss eqs 16,
-    18) plus the loss torque
+    unequal areas of a single rod): the ideal flow of the loaded chamber plus ``C_tp p`` against ``p`` (velocity-control
+    paper eqs 16, 18) plus the loss torque
     :func:`piston_losses` (drag, seal, friction ``~ |p|``), as :func:`vdesign.sizing.problem.duty_shaft_power`
     for the vane pump. Entries are numbers or CasADi expressions.
     """
@@ -624,7 +624,7 @@ class PistonDesignResult(DesignResult):
         return self.piston
 
     def leakage_coefficient(self, row: DesignRow) -> float:
-        """``C_tp`` of ``row``'s geometry [m^3/(s Pa)] (ehss eq 18)."""
+        """``C_tp`` of ``row``'s geometry [m^3/(s Pa)] (velocity-control paper eq 18)."""
         return float(_leakage(self.requirements, self.preq, self.point_of(row), row.vane_count))
 
     def cycle_energy(self) -> float:

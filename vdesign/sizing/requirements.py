@@ -789,8 +789,8 @@ def requirements_from_study(study: Study) -> Requirements:
 def profile_load_pressure(profiles: tuple[Any, ...], areas: tuple[float, float], t: Any, x: Any) -> tuple[float, float]:
     """Peak and rms pressure [Pa] the load profiles need along a duty ``x(t)`` [m] at ``t`` [s].
 
-    A profile force ``F`` (opposing +x, ehss eq 31) is held by side A when positive, ``F / a_a``, and by side B when
-    negative, ``-F / a_b`` (:func:`vdesign.load_profile.profile_force`).
+    A profile force ``F`` (opposing +x, velocity-control paper eq 31) is held by side A when positive, ``F / a_a``, and
+    by side B when negative, ``-F / a_b`` (:func:`vdesign.load_profile.profile_force`).
 
     >>> from vdesign.load_profile import ForceProfile
     >>> prof = ForceProfile("time", (0.0, 1.0), (0.0, 1000.0))

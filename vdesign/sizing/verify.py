@@ -148,8 +148,8 @@ def best_study(result: DesignResult, study: Study) -> Study:
 
 def _best_piston_study(result: DesignResult, study: Study) -> Study:
     """:func:`best_study` of a piston design: ``[pump] type = "piston"`` with the chosen geometry and its ``C_tp``
-    (ehss eq 18) as ``leakage_coefficient``; the swashplate is moved by the ``[stator]`` model, its travel the
-    largest swash angle (``[stator] travel`` left out, so the plant takes ``[pump] max_angle``)."""
+    (velocity-control paper eq 18) as ``leakage_coefficient``; the swashplate is moved by the ``[stator]`` model, its
+    travel the largest swash angle (``[stator] travel`` left out, so the plant takes ``[pump] max_angle``)."""
     from vdesign.sizing.piston import PistonDesignResult
 
     assert isinstance(result, PistonDesignResult)
