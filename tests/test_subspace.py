@@ -217,7 +217,7 @@ def test_integrating_plant_needs_the_flag():
 def test_order_and_poles_no_worse_than_nfoursid(order):
     """Peer: nfoursid (PO-MOESP, Verhaegen & Verdult 2007) on the same estimation samples. Its order is read
     off the largest gap of its singular values (what its plot_eigenvalues shows a user); ours must be at least
-    as close to the truth. At the true order our pole error is within 25 % of nfoursid's, median over seeds
+    as close to the truth. At the true order our pole error is within 25 % of nfoursid's, median over random seeds
     (measured medians 1.04-1.09x at sigma 0.01-0.1: the two methods differ in weighting and horizon)."""
     import pandas as pd
 

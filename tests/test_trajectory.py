@@ -1,4 +1,4 @@
-"""Reference trajectories: analytic derivatives against numerical differentiation, seeding, csv."""
+"""Reference trajectories: analytic derivatives against numerical differentiation, random seeding, csv."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 The NLP of :mod:`vdesign.sizing.problem` is not convex, but its terms are close to monomials and
 posynomials in the positive variables ``R, r, W, L, x_max, D``; the GP is convex in their logarithms, so it
-has one optimum, found without a starting point. It seeds IPOPT. Every number in it is a ``cvxpy.Parameter``
+has one optimum, found without a starting point. It is IPOPT's start. Every number in it is a ``cvxpy.Parameter``
 (one coefficient per posynomial term), so it is a parametrised (DPP) problem compiled once per structure and
 re-solved for every vane count and sweep point in a few milliseconds. The compiled cone program is stored in
 the cache folder (:class:`_ConeProgram`) and solved with Clarabel directly, so a process that finds it there
