@@ -62,6 +62,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vdesign import glossary
+
 __all__ = [
     "FrequencyResponse",
     "LinearLoop",
@@ -538,7 +540,7 @@ class FrequencyResponse:
         return pd.DataFrame(
             {
                 "frequency_Hz": self.frequencies,
-                "amplitude_mm": np.full(self.frequencies.size, self.amplitude * 1e3),
+                "amplitude_mm": np.full(self.frequencies.size, glossary.to_unit(self.amplitude, "_mm")),
                 "gain_dB": self.gain_db,
                 "phase_deg": self.phase_deg,
                 "linear_gain_dB": self.linear_gain_db,

@@ -57,6 +57,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.sizing.check import CHECK_TOLERANCE
 from vdesign.sizing.problem import VARIABLES, Constraint, DesignPoint, Params, constraint_registry
 from vdesign.sizing.requirements import requirements_from_study
@@ -384,21 +385,22 @@ class RobustDesign:
                 rec[column] = float(value)
             rec["mass_kg"] = best.mass
             rec[result.objective_column] = best.objective
-            rec["yield_pct"] = 100.0 * check.value if check else math.nan
-            rec["yield_low_pct"] = 100.0 * check.low if check else math.nan
-            rec["yield_high_pct"] = 100.0 * check.high if check else math.nan
-            rec["target_yield_pct"] = 100.0 * self.target if self.target is not None else math.nan
+            rec["yield_pct"] = glossary.to_unit(check.value, "_pct") if check else math.nan
+            rec["yield_low_pct"] = glossary.to_unit(check.low, "_pct") if check else math.nan
+            rec["yield_high_pct"] = glossary.to_unit(check.high, "_pct") if check else math.nan
+            rec["target_yield_pct"] = glossary.to_unit(self.target, "_pct") if self.target is not None else math.nan
             rec["check_samples"] = check.samples if check else 0
             rec["check_seed"] = check.seed if check else -1
             for c in result.constraints:
-                rec[f"margin_{c.name}_pct"] = best.margins.get(c.name, math.nan) * 100.0
+                rec[f"margin_{c.name}_pct"] = glossary.to_unit(best.margins.get(c.name, math.nan), "_pct")
             for name, value in corner.items():
-                rec[f"corner_margin_{name}_pct"] = -value * 100.0
+                rec[f"corner_margin_{name}_pct"] = glossary.to_unit(-value, "_pct")
             if check:
                 for name, value in check.per_constraint.items():
-                    rec[f"yield_{name}_pct"] = value * 100.0
+                    rec[f"yield_{name}_pct"] = glossary.to_unit(value, "_pct")
             for c in result.constraints:
-                rec[f"backoff_{c.name}_pct"] = (self.backoff.get(c.name, 0.0) if label == "robust" else 0.0) * 100.0
+                backoff = self.backoff.get(c.name, 0.0) if label == "robust" else 0.0
+                rec[f"backoff_{c.name}_pct"] = glossary.to_unit(backoff, "_pct")
             records.append(rec)
         return pd.DataFrame.from_records(records)
 

@@ -578,7 +578,7 @@ class VerifyResult:
             **(
                 {"peak_swash_angle_deg": glossary.to_unit(self.peak_offset, "_deg")}
                 if self.swash
-                else {"peak_offset_mm": self.peak_offset * 1e3}
+                else {"peak_offset_mm": glossary.to_unit(self.peak_offset, "_mm")}
             ),
             "offset_used_pct": glossary.to_unit(self.peak_offset / self.max_offset, "_pct"),
             "efficiency_pct": glossary.to_unit(self.efficiency, "_pct"),
@@ -592,7 +592,7 @@ class VerifyResult:
             row[f"{name}_predicted_{unit}"] = pred.predicted * factor
             row[f"{name}_simulated_{unit}"] = pred.simulated * factor
             row[f"{name}_ratio"] = pred.ratio
-            row[f"{name}_tolerance_pct"] = pred.tolerance * 100.0
+            row[f"{name}_tolerance_pct"] = glossary.to_unit(pred.tolerance, "_pct")
             row[f"{name}_ok"] = pred.ok
         row.update(robustness_columns(self.smc, self.max_error))
         row.update(self.items)
@@ -850,7 +850,8 @@ def _case_measures(
         v = np.abs(np.asarray(sim.outputs["velocity"])[window]) if sim.ok else np.zeros(0)
         limit = study.design.tracking_error_limit if study.design is not None else 0.1
         peak = float(np.max(v)) if v.size else math.nan
-        return (("velocity_peak_mm_s", peak * 1e3, case.velocity * (1.0 - limit) * 1e3),)
+        target = case.velocity * (1.0 - limit)
+        return (("velocity_peak_mm_s", glossary.to_unit(peak, "_mm_s"), glossary.to_unit(target, "_mm_s")),)
     if case.kind == "dynamic-stiffness":
         from vdesign.freqresp import fit_fundamental
 
@@ -860,7 +861,7 @@ def _case_measures(
             window = t >= sim.metrics_start
             x, _ = fit_fundamental(t[window], np.asarray(sim.outputs["position"])[window], case.frequency)
             stiffness = case.force / abs(x) if abs(x) > 0.0 else math.inf
-        return (("stiffness_N_mm", stiffness * 1e-3, case.stiffness * 1e-3),)
+        return (("stiffness_N_mm", glossary.to_unit(stiffness, "_N_mm"), glossary.to_unit(case.stiffness, "_N_mm")),)
     if case.kind != "bandwidth":
         return ()
     from vdesign.freqresp import measured_response
@@ -886,7 +887,7 @@ def _case_measures(
     ]  # fmt: skip
     if case.phase_at is not None:
         lag = -at(response.phase_deg if response else (), case.phase_at)
-        out.append(("phase_lag_deg", lag, math.degrees(case.phase_lag)))
+        out.append(("phase_lag_deg", lag, glossary.to_unit(case.phase_lag, "_deg")))
         out.append(("linear_phase_lag_deg", -at(response.linear_phase_deg if response else (), case.phase_at), nan))
     return tuple(out)
 
