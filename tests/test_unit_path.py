@@ -9,7 +9,11 @@ The scan reads every module of the package (ast) but the glossary and flags
   equal to that unit's factor from SI (other than 1), such as ``("amplitude", "mm", 1e3)`` or
   ``("bore", "bore_mm", 1e3)``; numbers are literal arithmetic, ``pi`` included;
 - a *suffix spelling*: ``.replace("/", "_")`` or ``.replace("_", "/")``, which turns a unit into a column suffix or
-  back (:func:`vdesign.glossary.column_suffix`, :func:`vdesign.glossary.unit_text` do).
+  back (:func:`vdesign.glossary.column_suffix`, :func:`vdesign.glossary.unit_text` do);
+- a *hand conversion*: a dict entry or an item assignment whose key is a column name with a unit suffix (a string
+  or an f-string ending in it) and whose value multiplies by that suffix's factor (``"offset_mm": x * 1e3``,
+  ``row["supply_bar"] = p * 1e-5``, ``f"margin_{name}_pct": m * 100.0``, ``np.degrees`` for ``_deg``), where
+  :func:`vdesign.glossary.to_columns` or :func:`vdesign.glossary.to_unit` convert.
 
 Each rule is checked against a planted example, so a scan that finds nothing is a scan that works.
 """
@@ -27,9 +31,16 @@ from vdesign.glossary import SI_FACTOR, SI_UNIT_SUFFIX, UNIT_TEXT, unit_of
 PACKAGE = Path(__file__).resolve().parent.parent / "vdesign"
 UNITS = (set(SI_FACTOR) | set(UNIT_TEXT) | set(SI_UNIT_SUFFIX)) - {""}
 
-#: Tables the scan knows are left, by (module, name they are assigned to), with why: the piston design loop's
-#: decision variables (column, factor), whose names change with the design points' geometry vocabulary.
-LEFT = {("vdesign/sizing/piston.py", "PISTON_VARIABLES")}
+#: What the scan knows is left, by (module, top-level name the line is in), with why: the design loops (their
+#: decision variables and design.csv rows, whose names change with the design points' geometry vocabulary), the
+#: command line's export geometry table and the sweep's design columns, in modules being rewritten beside this.
+LEFT = {
+    ("vdesign/sizing/piston.py", "PISTON_VARIABLES"),
+    ("vdesign/sizing/piston.py", "PistonDesignResult"),
+    ("vdesign/sizing/solve.py", "outcome_columns"),
+    ("vdesign/cli.py", "export"),
+    ("vdesign/batch/sweep.py", "_design_outputs"),
+}
 
 _NAMES = {"pi": math.pi, "TWO_PI": 2.0 * math.pi}
 
@@ -65,10 +76,47 @@ def _factor_of(text: str) -> float | None:
     return SI_FACTOR[suffix] if suffix and suffix != text else None
 
 
+def _key_factor(key: ast.AST | None) -> float | None:
+    """The factor of the unit suffix a key ends in (a string or an f-string), when it is not 1."""
+    if isinstance(key, ast.JoinedStr) and key.values:
+        key = key.values[-1]
+    text = _text(key) if key is not None else None
+    suffix = unit_of(text) if text else ""
+    return SI_FACTOR[suffix] if suffix and SI_FACTOR[suffix] != 1.0 else None
+
+
+def _multiplies_by(value: ast.AST, factor: float) -> bool:
+    """``value`` is ``x * factor``, ``factor * x``, ``x / (1/factor)`` (within an ``if``-expression, ``np.full``,
+    ``float``), or ``degrees(x)`` for the degree's factor."""
+    close = lambda n: n is not None and abs(n - factor) <= 1e-12 * abs(factor)  # noqa: E731
+    if isinstance(value, ast.IfExp):
+        return _multiplies_by(value.body, factor) or _multiplies_by(value.orelse, factor)
+    if isinstance(value, ast.Call):
+        name = value.func.attr if isinstance(value.func, ast.Attribute) else getattr(value.func, "id", "")
+        if name == "degrees":
+            return close(SI_FACTOR["_deg"])
+        return name in ("full", "float", "array", "asarray") and any(_multiplies_by(a, factor) for a in value.args)
+    if isinstance(value, ast.BinOp) and isinstance(value.op, ast.Mult):
+        return close(_number(value.right)) or close(_number(value.left)) or _multiplies_by(value.left, factor)
+    if isinstance(value, ast.BinOp) and isinstance(value.op, ast.Div):
+        right = _number(value.right)
+        return (right is not None and right != 0.0 and close(1.0 / right)) or _multiplies_by(value.left, factor)
+    return False
+
+
 def findings(tree: ast.AST) -> list[tuple[int, str, str]]:
-    """``(line, rule, text)`` of each unit table, unit row and suffix spelling in ``tree``."""
+    """``(line, rule, text)`` of each unit table, unit row, suffix spelling and hand conversion in ``tree``."""
     out = []
     for node in ast.walk(tree):
+        entries = []
+        if isinstance(node, ast.Dict):
+            entries = list(zip(node.keys, node.values, strict=True))
+        elif isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Subscript):
+            entries = [(node.targets[0].slice, node.value)]
+        for key, value in entries:
+            factor = _key_factor(key)
+            if factor is not None and _multiplies_by(value, factor):
+                out.append((node.lineno, "hand conversion", ast.unparse(value)[:80]))
         if isinstance(node, ast.Dict):
             keys = [k for k in (_text(k) for k in node.keys if k is not None) if k in UNITS]
             valued = any(_number(v) is not None or _text(v) in UNITS for v in node.values) or any(
@@ -88,9 +136,13 @@ def findings(tree: ast.AST) -> list[tuple[int, str, str]]:
 
 
 def _owner(tree: ast.Module) -> dict[int, str]:
-    """The name each line's top-level assignment binds (for :data:`LEFT`)."""
+    """The top-level name each line is in: an assignment's target, a function's or a class's (for :data:`LEFT`)."""
     owner = {}
     for stmt in tree.body:
+        if isinstance(stmt, ast.FunctionDef | ast.ClassDef):
+            for line in range(stmt.lineno, (stmt.end_lineno or stmt.lineno) + 1):
+                owner[line] = stmt.name
+            continue
         targets = (
             stmt.targets if isinstance(stmt, ast.Assign) else [stmt.target] if isinstance(stmt, ast.AnnAssign) else []
         )
@@ -111,6 +163,11 @@ def _owner(tree: ast.Module) -> dict[int, str]:
         ('V = (("bore", "bore_mm", 1e3), ("angle", "angle_deg", 180.0 / np.pi))', "unit row"),
         ('def f(u):\n    return "_" + u.replace("/", "_")', "suffix spelling"),
         ('def g(s):\n    return s[1:].replace("_", "/")', "suffix spelling"),
+        ('row = {"offset_mm": x * 1e3, "time_s": t}', "hand conversion"),
+        ('row["supply_bar"] = p * 1e-5', "hand conversion"),
+        ('rec[f"margin_{c}_pct"] = m * 100.0 if ok else nan', "hand conversion"),
+        ('f = {"angle_deg": np.degrees(a)}', "hand conversion"),
+        ('f = {"amplitude_mm": np.full(n, a * 1e3)}', "hand conversion"),
     ],
 )
 def test_the_scan_finds_a_planted_table(source: str, rule: str) -> None:
@@ -125,6 +182,8 @@ def test_the_scan_finds_a_planted_table(source: str, rule: str) -> None:
         'ROW = {"time_s": t, "offset_mm": x}',  # columns of SI values, converted by glossary.to_columns
         'P = (("amplitude", "mm", glossary.factor("mm")),)',
         'C = ("rms_error_mm", 2, 3.5)',
+        'row = {"offset_mm": glossary.to_unit(x, "_mm"), "ripple_pct": r}',  # converted, or already in percent
+        'row["rms_error_mm"] = summary.rms_error_mm * 2.0',
     ],
 )
 def test_the_scan_passes_glossary_use(source: str) -> None:

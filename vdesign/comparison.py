@@ -234,7 +234,7 @@ class EfficiencyResult:
             # energies are compared only where both loops track within the limit
             ratio = pt.valve.energy_in / pt.pump.energy_in if pt.compared and pt.pump and pt.valve else math.nan
             row["compared"] = pt.compared
-            row["valve_over_pump_energy_pct"] = 100.0 * ratio
+            row["valve_over_pump_energy_pct"] = glossary.to_unit(ratio, "_pct")
             row["comparison"] = pt.comparison
             row["pump_rms_error_pct"] = pt.pump_tracking.rms_error_pct
             row["valve_rms_error_pct"] = pt.valve_tracking.rms_error_pct
@@ -244,12 +244,16 @@ class EfficiencyResult:
             row["ls_rms_error_pct"] = pt.ls_tracking.rms_error_pct if pt.ls_tracking is not None else math.nan
             row["ls_saturated_pct"] = pt.ls_tracking.saturated_pct if pt.ls_tracking is not None else math.nan
             row["ls_compared"] = pt.ls_compared
-            row["ls_margin_bar"] = self.ls_margin * 1e-5
-            row["ls_max_supply_bar"] = self.ls_max_pressure * 1e-5
-            row["supply_bar"] = pt.drive.available_pressure * 1e-5
-            row["needed_supply_bar"] = pt.drive.needed_pressure * 1e-5
-            row["rated_flow_L_min"] = pt.drive.rated_flow * 6e4
-            row["needed_rated_flow_L_min"] = pt.drive.needed_rated_flow * 6e4
+            row |= glossary.to_columns(
+                {
+                    "ls_margin_bar": self.ls_margin,
+                    "ls_max_supply_bar": self.ls_max_pressure,
+                    "supply_bar": pt.drive.available_pressure,
+                    "needed_supply_bar": pt.drive.needed_pressure,
+                    "rated_flow_L_min": pt.drive.rated_flow,
+                    "needed_rated_flow_L_min": pt.drive.needed_rated_flow,
+                }
+            )
             row["in_envelope"] = pt.in_envelope
             row["valve_sizing"] = self.valve_sizing
             row["pump_status"] = pt.pump_status

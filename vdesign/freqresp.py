@@ -545,7 +545,7 @@ class FrequencyResponse:
                 "phase_deg": self.phase_deg,
                 "linear_gain_dB": self.linear_gain_db,
                 "linear_phase_deg": self.linear_phase_deg,
-                "linear_command_pct": 100.0 * self.linear_command,
+                "linear_command_pct": glossary.to_unit(self.linear_command, "_pct"),
                 "distortion_pct": [100.0 * p.distortion for p in self.points],
                 "saturated_pct": [100.0 * p.saturated for p in self.points],
                 "status": [p.status for p in self.points],

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from vdesign import glossary
 from vdesign.actuator import build_fluid, build_pump, rule_shaft_radius, vane_geometry
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -119,11 +120,12 @@ def _identified(study: Study, pump: Any, rated: float, summary: Any, curve: Any)
     summary, curve = summary.copy(), curve.copy()
     ideal = k_p * travel
     summary["pump_constant_m2_s"] = k_p
-    summary["max_flow_L_min"] = ideal * 6e4
-    summary["displacement_cm3_rev"] = 2.0 * np.pi * ideal / pump.speed * 1e6
-    summary["leakage_L_min_bar"] = l_f * 6e4 * 1e5
-    summary["volumetric_efficiency_pct"] = max(ideal - l_f * rated, 0.0) / ideal * 100.0
+    summary["max_flow_L_min"] = glossary.to_unit(ideal, "_L_min")
+    summary["displacement_cm3_rev"] = glossary.to_unit(2.0 * np.pi * ideal / pump.speed, "_cm3_rev")
+    summary["leakage_L_min_bar"] = glossary.to_unit(l_f, "_L_min_bar")
+    summary["volumetric_efficiency_pct"] = glossary.to_unit(max(ideal - l_f * rated, 0.0) / ideal, "_pct")
     offset = curve["offset_mm"].to_numpy() * 1e-3
-    curve["flow_L_min"] = k_p * offset * 6e4
-    curve["net_flow_L_min"] = (k_p * offset - l_f * rated * np.sign(offset)) * 6e4  # as VanePump.curve
+    curve["flow_L_min"] = glossary.to_unit(k_p * offset, "_L_min")
+    net = k_p * offset - l_f * rated * np.sign(offset)  # as VanePump.curve
+    curve["net_flow_L_min"] = glossary.to_unit(net, "_L_min")
     return summary, curve

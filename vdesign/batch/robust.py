@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.study import StudyError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -147,7 +148,7 @@ def evaluate_sample(study: Study, verify: bool = False) -> dict[str, Any]:
     check = run_check(study)
     out: dict[str, Any] = {"pass_geometry": True, "geometry_message": ""}
     for r in check.rows:
-        out[f"margin_{r.constraint}_pct"] = r.margin * 100.0
+        out[f"margin_{r.constraint}_pct"] = glossary.to_unit(r.margin, "_pct")
         out[f"pass_{r.constraint}"] = bool(r.ok)
     if check.drive is not None:
         drive = check.drive.to_frame().iloc[0]
@@ -434,10 +435,10 @@ class RobustResult:
                 "samples": n,
                 "passed": k,
                 "errors": errors,
-                "yield_pct": 100.0 * k / n if n else math.nan,
-                "ci_low_pct": 100.0 * low,
-                "ci_high_pct": 100.0 * high,
-                "confidence_pct": 100.0 * CONFIDENCE,
+                "yield_pct": glossary.to_unit(k, "_pct") / n if n else math.nan,
+                "ci_low_pct": glossary.to_unit(low, "_pct"),
+                "ci_high_pct": glossary.to_unit(high, "_pct"),
+                "confidence_pct": glossary.to_unit(CONFIDENCE, "_pct"),
             })  # fmt: skip
         return pd.DataFrame(records)
 

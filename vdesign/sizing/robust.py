@@ -409,11 +409,11 @@ class RobustDesign:
         head: dict[str, Any] = {"method": self.method, "nominal mass_kg": self.nominal.best.mass}
         head["robust mass_kg"] = self.robust.best.mass
         if self.robust_check is not None and self.nominal_check is not None:
-            head["nominal yield_pct"] = 100.0 * self.nominal_check.value
-            head["robust yield_pct"] = 100.0 * self.robust_check.value
+            head["nominal yield_pct"] = glossary.to_unit(self.nominal_check.value, "_pct")
+            head["robust yield_pct"] = glossary.to_unit(self.robust_check.value, "_pct")
             head["check samples (seed)"] = f"{self.robust_check.samples} ({self.robust_check.seed})"
         if self.target is not None:
-            head["target_yield_pct"] = 100.0 * self.target
+            head["target_yield_pct"] = glossary.to_unit(self.target, "_pct")
         head["worst corners met"] = self.robust_corner_ok
         head["monotone"] = (
             "all" if all(self.monotone.values()) else ", ".join(k for k, v in self.monotone.items() if not v)

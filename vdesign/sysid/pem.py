@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vdesign import glossary
 from vdesign.hydraulics.stator import Stator
 from vdesign.plants.pump_cylinder import PUMP_CYLINDER, PumpCylinderParams
 from vdesign.sysid.data import DataError, check_io_arrays
@@ -234,7 +235,7 @@ class PEMResult:
                     "std": self.std[i] / s,
                     "ci95_low": self.ci_low[i] / s,
                     "ci95_high": self.ci_high[i] / s,
-                    "rel_std_pct": 100.0 * self.std[i] / self.values[i],
+                    "rel_std_pct": glossary.to_unit(self.std[i], "_pct") / self.values[i],
                 }
             )
         return pd.DataFrame(rows)
