@@ -825,17 +825,15 @@ def to_unit(value: Any, unit: str) -> Any:
 
 
 def column_suffix(unit: str) -> str:
-    """The column suffix of a unit as a study writes it (a state-space model's ``output_unit``): the glossary's
-    (:data:`UNIT_TEXT`), else the text with ``/``, ``*`` and spaces as ``_``; ``"_model"`` for no unit. Columns
-    of a model's own unit hold its values unconverted.
+    """The column suffix of a unit as a study writes it (a state-space model's ``output_unit``): the text with
+    ``/``, ``*`` and spaces as ``_`` and powers without ``^``; ``"_model"`` for no unit. Columns of a model's own
+    unit hold its values unconverted. (Not :data:`UNIT_TEXT`: a model in ``%`` would write ``rms_error_pct``, the
+    name of the error relative to the reference.)
 
-    >>> column_suffix("L/min"), column_suffix("N m"), column_suffix("V"), column_suffix("")
-    ('_L_min', '_Nm', '_V', '_model')
+    >>> column_suffix("L/min"), column_suffix("m^3/s"), column_suffix("V"), column_suffix("")
+    ('_L_min', '_m3_s', '_V', '_model')
     """
-    text = unit.strip()
-    if UNIT_TEXT.get(text):
-        return UNIT_TEXT[text]
-    text = text.replace("/", "_").replace("^", "").replace("*", "_").replace(" ", "_")
+    text = unit.strip().replace("/", "_").replace("^", "").replace("*", "_").replace(" ", "_")
     return f"_{text}" if text else "_model"
 
 
