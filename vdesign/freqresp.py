@@ -62,6 +62,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vdesign import glossary
+
 __all__ = [
     "FrequencyResponse",
     "LinearLoop",
@@ -538,12 +540,12 @@ class FrequencyResponse:
         return pd.DataFrame(
             {
                 "frequency_Hz": self.frequencies,
-                "amplitude_mm": np.full(self.frequencies.size, self.amplitude * 1e3),
+                "amplitude_mm": np.full(self.frequencies.size, glossary.to_unit(self.amplitude, "_mm")),
                 "gain_dB": self.gain_db,
                 "phase_deg": self.phase_deg,
                 "linear_gain_dB": self.linear_gain_db,
                 "linear_phase_deg": self.linear_phase_deg,
-                "linear_command_pct": 100.0 * self.linear_command,
+                "linear_command_pct": glossary.to_unit(self.linear_command, "_pct"),
                 "distortion_pct": [100.0 * p.distortion for p in self.points],
                 "saturated_pct": [100.0 * p.saturated for p in self.points],
                 "status": [p.status for p in self.points],

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.study import StudyError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -208,7 +209,7 @@ def evaluate_sample(study: Study, verify: bool = False) -> dict[str, Any]:
     check = run_check(study)
     out: dict[str, Any] = {"pass_geometry": True, "geometry_message": ""}
     for r in check.rows:
-        out[f"margin_{r.constraint}_pct"] = r.margin * 100.0
+        out[f"margin_{r.constraint}_pct"] = glossary.to_unit(r.margin, "_pct")
         out[f"pass_{r.constraint}"] = bool(r.ok)
     if check.drive is not None:
         drive = check.drive.to_frame().iloc[0]

@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.study import StudyError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -366,10 +367,10 @@ class RobustResult:
                 "samples": n,
                 "passed": k,
                 "errors": errors,
-                "yield_pct": 100.0 * k / n if n else math.nan,
-                "ci_low_pct": 100.0 * low,
-                "ci_high_pct": 100.0 * high,
-                "confidence_pct": 100.0 * CONFIDENCE,
+                "yield_pct": glossary.to_unit(k, "_pct") / n if n else math.nan,
+                "ci_low_pct": glossary.to_unit(low, "_pct"),
+                "ci_high_pct": glossary.to_unit(high, "_pct"),
+                "confidence_pct": glossary.to_unit(CONFIDENCE, "_pct"),
             })  # fmt: skip
         return pd.DataFrame(records)
 

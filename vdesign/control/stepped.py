@@ -1,4 +1,4 @@
-"""A stepper-driven swashplate between any controller and a piston pump (ehss sec. 3.1).
+"""A stepper-driven swashplate between any controller and a piston pump (velocity-control paper sec. 3.1).
 
 :class:`StepperDriven` wraps a controller whose command is the piston pump's input, the swash angle [rad] (as
 :func:`vdesign.assemble.plant_from_study` builds a piston pump into :mod:`vdesign.plants.pump_cylinder`). Each
@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.control.base import Controller, Reference, state_vector
 from vdesign.pumps.piston import SwashplateParameters
 from vdesign.pumps.stepper import Stepper, stepper_update
@@ -45,7 +46,7 @@ class StepperDriven(Controller):
     stepper : Stepper
         The motor.
     swash : SwashplateParameters or None
-        Moment constants of ehss eqs 10-14 (None: no moment, no missed steps).
+        Moment constants of velocity-control paper eqs 10-14 (None: no moment, no missed steps).
     max_angle : float
         Swash stop [rad].
     """
@@ -68,7 +69,10 @@ class StepperDriven(Controller):
     def columns(self) -> tuple[tuple[str, int, float], ...]:
         """Recorded states: the inner controller's, then the rotor angle [deg] and the missed steps."""
         k = self.inner.n_states
-        own = (("swash_angle_deg", k + 2, float(np.degrees(self.stepper.step_angle))), ("missed_steps", k + 3, 1.0))
+        own = (
+            ("swash_angle_deg", k + 2, glossary.to_unit(self.stepper.step_angle, "_deg")),
+            ("missed_steps", k + 3, 1.0),
+        )
         return tuple(getattr(self.inner, "columns", ())) + own
 
     @property

@@ -1,9 +1,9 @@
-"""Velocity loops: the piston velocity measured as the ehss rig measures it, a PID acting on it, and its metrics.
+"""Velocity loops: the piston velocity measured as the velocity-control paper's rig measures it, a PID on it, metrics.
 
-The ehss rig (ehss sec. 2) has no velocity sensor: "the velocity of hydraulic cylinder detected with
-potentiometer ... with derivative function can be estimated". :class:`VelocityPID` does the same inside the
-discrete loop: the potentiometer reading (the measured ``position``, clipped to the track's ``sensor_range`` and
-carrying the run's seeded noise, :mod:`vdesign.simulation`) is differenced over one sample, ``(x_k - x_{k-1})/dt``,
+The velocity-control paper's rig (its sec. 2) has no velocity sensor: "the velocity of hydraulic
+cylinder detected with potentiometer ... with derivative function can be estimated". :class:`VelocityPID` does the same
+inside the discrete loop: the potentiometer reading (the measured ``position``, clipped to the track's ``sensor_range``
+and carrying the run's seeded noise, :mod:`vdesign.simulation`) is differenced over one sample, ``(x_k - x_{k-1})/dt``,
 and smoothed by a Butterworth low-pass of order 1 or 2 at ``cutoff`` (``scipy.signal.butter``, bilinear transform
 with pre-warping, so the -3 dB point is exactly at ``cutoff``). The PID is the one of :func:`vdesign.control.pid.
 pid_terms` (clamping anti-windup, the filtered derivative acting on the measured velocity, not on the error)
@@ -12,9 +12,9 @@ on the velocity error normalised by ``error_scale``; its output, clipped to ``+-
 gains in volts per volt keep their numbers: ``error_scale`` is the velocity one volt of the differentiated sensor
 signal stands for, ``command_scale`` the volts of full command.
 
-The ehss PID (eq 33) prints the discrete sum ``K_i sum e(i)`` and difference ``K_D [e(k) - e(k-1)]`` without the
-sample time; its rig ran Simulink's PID block, whose gains are those of the continuous form ``P + I/s + D s``
-used here (``ki`` [1/s], ``kd`` [s]). The paper gives no unit for its velocity error nor for the command: a study
+The velocity-control paper's PID (eq 33) prints the discrete sum ``K_i sum e(i)`` and difference ``K_D [e(k) - e(k-1)]``
+without the sample time; its rig ran Simulink's PID block, whose gains are those of the continuous form ``P + I/s + D
+s`` used here (``ki`` [1/s], ``kd`` [s]). The paper gives no unit for its velocity error nor for the command: a study
 states them through ``error_scale`` and the normalised command.
 
 :func:`velocity_metrics` gives the worst step's rise time (10-90 %), overshoot and settling time
@@ -38,6 +38,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.control.base import Controller, Reference, state_vector
 from vdesign.control.pid import pid_terms
 from vdesign.symbolic import math_for
@@ -154,7 +155,7 @@ class VelocityPID(Controller):
     #: Controller states recorded as ``trajectory.csv`` columns: (column, state index, factor to the column unit).
     @property
     def columns(self) -> tuple[tuple[str, int, float], ...]:
-        return (("velocity_measured_mm_s", 6 + self.order, 1e3),)
+        return (("velocity_measured_mm_s", 6 + self.order, glossary.factor("_mm_s")),)
 
     @property
     def n_states(self) -> int:
@@ -204,8 +205,8 @@ class VelocityMetrics:
             "velocity_rise_time_s": self.rise_time,
             "velocity_overshoot_pct": self.overshoot_pct,
             "velocity_settling_time_s": self.settling_time,
-            "velocity_steady_state_error_mm_s": self.steady_state_error * 1e3,
-            "velocity_rms_error_mm_s": self.rms_error * 1e3,
+            "velocity_steady_state_error_mm_s": glossary.to_unit(self.steady_state_error, "_mm_s"),
+            "velocity_rms_error_mm_s": glossary.to_unit(self.rms_error, "_mm_s"),
         }
 
 

@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.hydraulics.circuit import CircuitSpec
 from vdesign.pumps.losses import Clearances, LossParameters
 from vdesign.pumps.vane import Construction
@@ -65,14 +66,17 @@ __all__ = [
 
 #: Requirement parameters the design problem keeps symbolic, so the optimum's sensitivity to each is exact:
 #: (field of :class:`Requirements`, display unit, factor SI -> display unit).
-PARAMETERS: tuple[tuple[str, str, float], ...] = (
-    ("max_pressure", "bar", 1e-5),
-    ("bandwidth", "Hz", 1.0),
-    ("frequency", "Hz", 1.0),
-    ("amplitude", "mm", 1e3),
-    ("axial_clearance", "um", 1e6),
-    ("tip_clearance", "um", 1e6),
-    ("side_clearance", "um", 1e6),
+PARAMETERS: tuple[tuple[str, str, float], ...] = tuple(
+    (name, unit, glossary.factor(unit))
+    for name, unit in (
+        ("max_pressure", "bar"),
+        ("bandwidth", "Hz"),
+        ("frequency", "Hz"),
+        ("amplitude", "mm"),
+        ("axial_clearance", "um"),
+        ("tip_clearance", "um"),
+        ("side_clearance", "um"),
+    )
 )
 
 
@@ -787,8 +791,8 @@ def requirements_from_study(study: Study) -> Requirements:
 def profile_load_pressure(profiles: tuple[Any, ...], areas: tuple[float, float], t: Any, x: Any) -> tuple[float, float]:
     """Peak and rms pressure [Pa] the load profiles need along a duty ``x(t)`` [m] at ``t`` [s].
 
-    A profile force ``F`` (opposing +x, ehss eq 31) is held by side A when positive, ``F / a_a``, and by side B when
-    negative, ``-F / a_b`` (:func:`vdesign.load_profile.profile_force`).
+    A profile force ``F`` (opposing +x, velocity-control paper eq 31) is held by side A when positive, ``F / a_a``, and
+    by side B when negative, ``-F / a_b`` (:func:`vdesign.load_profile.profile_force`).
 
     >>> from vdesign.load_profile import ForceProfile
     >>> prof = ForceProfile("time", (0.0, 1.0), (0.0, 1000.0))

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from vdesign import glossary
+
 if TYPE_CHECKING:
     import pandas as pd
 
@@ -112,7 +114,7 @@ class CheckResult:
                     "limit": r.limit,
                     "unit": r.unit,
                     "sense": r.sense,
-                    "margin_pct": r.margin * 100.0,
+                    "margin_pct": glossary.to_unit(r.margin, "_pct"),
                     "ok": r.ok,
                 }
                 for r in self.rows
