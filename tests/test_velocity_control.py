@@ -190,7 +190,8 @@ def test_profile_steps_and_bad_tables():
 
 # ------------------------------------------------------------------------------------ the loop under a load step
 def _loop_study(kp: float, ki: float, bore: str, load_step: float, leakage: str) -> dict:
-    """A piston-pump cylinder of our own (not the ehss paper's rig), velocity P or PI loop, a load step at 2 s."""
+    """A piston-pump cylinder of our own (not the velocity-control paper's rig), velocity P or PI loop, a load step at 2
+    s."""
     return {
         "pump": {"type": "piston", "piston_count": 9, "piston_diameter": "8 mm", "pitch_radius": "25 mm",
                  "max_angle": "15 deg", "speed": "1500 rpm", "leakage_coefficient": leakage},
@@ -261,8 +262,8 @@ def test_noise_is_seeded_and_changes_the_measurement_only():
 
 
 # ----------------------------------------------------------------------------------------- studies and hostile
-@pytest.mark.parametrize("name", ["ehss_pump_velocity", "ehss_valve_velocity", "ehss_valve_noload"])
-def test_the_ehss_studies_run_and_print_velocity_metrics(name, tmp_path):
+@pytest.mark.parametrize("name", ["velocity_pump", "velocity_valve", "velocity_valve_noload"])
+def test_the_velocity_control_studies_run_and_print_velocity_metrics(name, tmp_path):
     short = tmp_path / f"{name}.toml"
     short.write_text(f'extends = "{(STUDIES / f"{name}.toml").as_posix()}"\n[trajectory]\nduration = "2.5 s"\n')
     result = CliRunner().invoke(app, ["simulate", str(short), "-o", str(tmp_path / "out")])
@@ -272,7 +273,7 @@ def test_the_ehss_studies_run_and_print_velocity_metrics(name, tmp_path):
 
     summary = pd.read_csv(tmp_path / "out" / "summary.csv")
     assert summary["status"][0] == "ok"
-    assert ("missed_steps" in summary.columns) == (name == "ehss_pump_velocity")
+    assert ("missed_steps" in summary.columns) == (name == "velocity_pump")
 
 
 HOSTILE = [
@@ -373,21 +374,20 @@ def test_a_profile_no_pump_can_hold_is_refused_before_the_design():
 def test_the_stepper_velocity_loop_compiles_as_one_parametrised_function(monkeypatch):
     """The velocity PID, its filter, the stepper drive and the time profile are written on CasADi symbols: the loop
     runs on the parametrised structure (vdesign.codegen), and it agrees with the loop with its numbers built in
-    (the cross-method check of tests/test_codegen.py, here on the ehss pump study)."""
-    import vdesign.closedloop as closed
+    (the cross-method check of tests/test_codegen.py, here on the velocity-control pump study)."""
     import vdesign.simulation as sim
 
     monkeypatch.setenv("VDESIGN_COMPILE", "never")
-    study = load_study(STUDIES / "ehss_pump_velocity.toml").with_changes(
+    study = load_study(STUDIES / "velocity_pump.toml").with_changes(
         {"trajectory.duration": "2 s", "sensor.position_noise": 0}
     )
     setup = setup_from_study(study)
-    assert isinstance(closed._parametric_loop(setup, 10), closed._ParamLoop)
+    assert isinstance(sim._parametric_loop(setup, 10), sim._ParamLoop)
     new = simulate(setup)
     t = new.time
     ref = sim.sample(setup.trajectory, t)
     inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t, np.zeros_like(t)])
-    old_loop = closed._Loop(setup, t.size)
+    old_loop = sim._Loop(setup, t.size)
     rec, _, status, _ = sim._run_chunks(old_loop, inputs, t)
     old = old_loop.unpack(rec)[0]
     assert status == new.status == "ok"
@@ -403,7 +403,7 @@ def test_missed_steps_are_said_in_the_summary_and_warned(tmp_path):
 
     weak = tmp_path / "weak.toml"
     weak.write_text(
-        f'extends = "{(STUDIES / "ehss_pump_velocity.toml").as_posix()}"\n'
+        f'extends = "{(STUDIES / "velocity_pump.toml").as_posix()}"\n'
         '[swashplate]\nholding_torque = "0.01 N*m"\n[trajectory]\nduration = "1.5 s"\n'
     )
     result = CliRunner().invoke(app, ["simulate", str(weak), "-o", str(tmp_path / "out")])
