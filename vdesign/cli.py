@@ -535,7 +535,7 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
 
         study = load_study(study_file)
         _budget(study, "design", force)
-        robust = None
+        robust = codesign = None
         with open_run(out, study.name, "design", study) as run:
             try:
                 if study.design is not None and study.design.robust != "none":
@@ -545,6 +545,11 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
                     result = robust.robust
                     # the study it solved: the charge and the motor catalogue check applies, fixed
                     study = robust.study if robust.study is not None else study
+                elif study.design is not None and study.design.method == "codesign":
+                    from vdesign.sizing.codesign import run_codesign
+
+                    codesign = run_codesign(study)  # [design] method = "codesign": the co-designed pump is the result
+                    result, study = codesign.result, codesign.study
                 else:
                     result = run_design(study)
             except InfeasibleRequirement as exc:
@@ -554,6 +559,8 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
             write_csv(result.to_frame(), run.file("design.csv"))
             if robust is not None:
                 write_csv(robust.to_frame(), run.file("robust_design.csv"))
+            if codesign is not None:
+                write_csv(codesign.to_frame(), run.file("codesign.csv"))
             write_csv(result.sensitivity_frame(), run.file("sensitivity.csv"))
             verification = run_verification(result, study)
             write_csv(verification.to_frame(), run.file("verify.csv"))
@@ -568,6 +575,8 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
             _table(f"robust design ({robust.method}) against the nominal one", robust.headline())
             if robust.fixed:
                 typer.echo(f"robust design: {robust.fixed}")
+        if codesign is not None:
+            _table("co-design against the sequential design", codesign.headline())
         _table("verification", verification.headline())
         typer.echo(verification.predictions_summary())
         if verification.smc is not None:
@@ -579,6 +588,8 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
         typer.echo(f"wrote {run.folder}")
         if best is None or not verification.passed:
             raise _fail(f"the chosen design failed verification: {verification.failure_reason()}", EXIT_FAILED)
+        if codesign is not None and not codesign.accepted:
+            raise _fail(f"the co-design was not certified: {codesign.reason()}", EXIT_FAILED)
         if robust is not None and not robust.passed:
             raise _fail(f"the robust design ({robust.method}) falls short: {robust.shortfall()}", EXIT_FAILED)
         if drive is not None and study.design is not None and study.design.motor == "catalogue" and not drive.fits:

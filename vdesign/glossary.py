@@ -472,7 +472,14 @@ COLUMNS: dict[str, str] = {
     "margin_<constraint>_pct": "margin of design constraint <constraint>: its normalised slack (value versus "
     "limit, relative to the limit) in percent, >= 0 when met",
     # robust_design.csv (vdesign design with [design] robust: the nominal and the robust design, a row each)
-    "design": "which design the row is: nominal (no uncertainty) or robust ([design] robust)",
+    "design": "which design the row is: nominal (no uncertainty) or robust ([design] robust); in codesign.csv "
+    "sequential (run_design) or codesign ([design] method = \"codesign\")",
+    # codesign.csv (vdesign design with [design] method = "codesign": the sequential and the co-designed pump)
+    "loop_<column>": "the co-design's in-problem closed loop over the verification's window "
+    "(vdesign.sizing.codesign): <column>",
+    "lowest_pressure_bar": "lowest chamber pressure (absolute) in the metrics window",
+    "multipliers": "the co-design's binding constraints with their largest IPOPT multiplier (objective fraction "
+    "per normalised unit), name=value, space-separated",
     "yield_low_pct": "lower end of the two-sided 95 % Clopper-Pearson interval of yield_pct",
     "yield_high_pct": "upper end of the two-sided 95 % Clopper-Pearson interval of yield_pct",
     "target_yield_pct": "the study's [design] yield_target (blank for corners)",

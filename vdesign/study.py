@@ -1050,6 +1050,9 @@ class DesignSection(_Section):
     # robust sizing over [uncertainty] (vdesign.sizing.robust): "corners" holds every constraint at its worst
     # corner of the declared ranges; "yield" meets yield_target (a fraction) on robust_samples samples
     robust: Literal["none", "corners", "yield"] = "none"
+    # "codesign": the vane geometry and the SMC gains chosen together with the closed-loop duty in the problem,
+    # from the sequential design (vdesign.sizing.codesign)
+    method: Literal["sequential", "codesign"] = "sequential"
     yield_target: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
     # samples of the yield design (default [uncertainty] samples); the check re-samples as many with seed + 1
     robust_samples: Annotated[int, Field(ge=10), _most(100_000, "each sample is a requirement and a check")] | None = (
@@ -1071,6 +1074,13 @@ class DesignSection(_Section):
             raise ValueError('yield_target: needed with robust = "yield" (the fraction of pumps that must pass)')
         if self.robust != "yield" and self.yield_target is not None:
             raise ValueError('yield_target: only with robust = "yield"')
+        if self.method == "codesign":
+            if self.robust != "none":
+                raise ValueError('method: "codesign" does not combine with robust sizing (robust = "none")')
+            if self.pump == "piston":
+                raise ValueError('method: "codesign" sizes a vane pump, not pump = "piston"')
+            if self.objective != "mass":
+                raise ValueError('method: "codesign" minimises the mass (objective = "mass")')
         return self
 
 
