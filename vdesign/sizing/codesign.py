@@ -69,12 +69,10 @@ __all__ = [
 #: frequency ratio are proxies of the tracking and pressure the loop now computes.
 PROXIES = ("net_flow", "stator_flow", "natural_frequency")
 
-#: Samples per shooting interval.
-INTERVAL = 40
 #: Most ``(k/phi) dt`` of the boundary layer (:mod:`vdesign.control.smc`: stable well below 1).
 BOUNDARY_RATE = 0.4
 #: Gain factors the co-design may move the sequential gains by, down and up.
-GAIN_RANGE = 10.0
+GAIN_RANGE = 3.0
 #: Relative agreement of the in-problem loop's rms error with the verification's. Both run the same samples of
 #: the same loop function; they differ by the geometry's rounding to 9 digits in ``design_best.toml`` and by the
 #: RK4 sub-steps the simulator picks for the co-designed plant's stiffness (the in-problem loop keeps the
@@ -83,19 +81,25 @@ RMS_AGREEMENT = 0.02
 #: Relative agreement of the in-problem peak pressure difference with the verification's.
 PEAK_AGREEMENT = 0.02
 
-#: IPOPT options of the co-design: limited-memory Hessian (the loop's second derivatives are not worth their cost).
+#: IPOPT options of each trust-region step (the sequential design's tolerances, exact Hessian: the loop enters
+#: the step linearised).
 IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.print_level": 0,
     "print_time": False,
     "ipopt.sb": "yes",
-    "ipopt.max_iter": 200,
-    "ipopt.tol": 1e-6,
-    "ipopt.constr_viol_tol": 1e-8,
-    "ipopt.acceptable_tol": 1e-4,
-    "ipopt.acceptable_iter": 5,
-    "ipopt.acceptable_constr_viol_tol": 1e-8,
-    "ipopt.hessian_approximation": "limited-memory",
+    "ipopt.max_iter": 300,
+    "ipopt.tol": 1e-9,
+    "ipopt.constr_viol_tol": 1e-9,
 }
+#: IPOPT statuses whose step is tried on the loop.
+_SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: Trust radius of the first step, its largest and smallest (a relative change of every variable).
+TRUST_RADIUS = 0.05
+MAX_RADIUS = 0.4
+MIN_RADIUS = 1e-3
+#: Most trust-region steps, and the relative mass gain below which an accepted step ends the loop.
+TRUST_STEPS = 30
+STEP_TOLERANCE = 1e-5
 
 _GAINS = ("lambda", "gain", "boundary_layer")
 
@@ -171,7 +175,7 @@ class LoopProblem:
         self.dt = 1.0 / self.rate
         # the verification's run: the duty faded in, then its window (vdesign.sizing.verify.best_study)
         n = max(1, int(round(setup.trajectory.duration * self.rate)))
-        self.n_samples = int(math.ceil(n / INTERVAL) * INTERVAL)
+        self.n_samples = n
         t_all = np.arange(self.n_samples) / self.rate
         self.window = np.nonzero((t_all >= setup.metrics_start) & (np.arange(self.n_samples) < n))[0]
         build_loop, parametrise, n_inputs = _loop_machinery()
@@ -185,8 +189,8 @@ class LoopProblem:
         self.n_record = int(loop.n_record)
         self.n_plant = len(loop.names)
         names = loop.names
-        self.row = {name: names.index(name) for name in ("position", "pressure_a", "pressure_b", "offset")}
-        self.cmd_row = self.n_plant
+        self._rows = {name: names.index(name) for name in ("position", "pressure_a", "pressure_b", "offset")}
+        self._rows["command"] = self.n_plant  # the record: plant states, then the command
         # which lifted numbers the geometry and the gains set
         p, scale = setup.params, tuple(float(v) for v in setup.plant.state_scale(setup.params))
         (p_s, ctl_s, _, _), _, values, _ = parametrise((p, ctl, scale, self.dt), ca.SX)
@@ -328,6 +332,11 @@ class LoopProblem:
         """The :data:`ROWS` of a roll's records (numbers)."""
         return {name: rec[self.row[name]] for name in self.ROWS}
 
+    @property
+    def row(self) -> dict[str, int]:
+        """Record rows of :data:`ROWS` (the plant's states, then the command)."""
+        return self._rows
+
     def loop_constraints(self, rows: dict[str, Any], x_max: Any) -> dict[str, Any]:
         """The loop's constraints, normalised (feasible ``<= 0``), from the horizon's :data:`ROWS` (a ``1 x n``
         CasADi row or a numpy vector each): ``tracking`` (one), and per sample of the window ``chamber_a``,
@@ -340,16 +349,16 @@ class LoopProblem:
         if isinstance(rows["position"], np.ndarray):
             pa, pb, y = rows["pressure_a"][a:b], rows["pressure_b"][a:b], rows["offset"][a:b]
             e = rows["position"][a:b] - self.reference[a:b]
-            mean_sq: Any = np.mean(e * e)
+            rms: Any = np.sqrt(np.mean(e * e))
         else:
             import casadi as ca
 
             pa, pb, y = rows["pressure_a"][:, a:b], rows["pressure_b"][:, a:b], rows["offset"][:, a:b]
             e = rows["position"][:, a:b] - ca.DM(self.reference[a:b]).T
-            mean_sq = ca.sum2(e * e) / (b - a)
+            rms = ca.sqrt(ca.sum2(e * e) / (b - a))
         pmax = req.max_pressure
         return {
-            "tracking": mean_sq / allowed**2 - 1.0,
+            "tracking": rms / allowed - 1.0,
             "chamber_a": (pa - self.ambient) / pmax - 1.0,
             "chamber_b": (pb - self.ambient) / pmax - 1.0,
             "pressure_difference": (pa - pb) / pmax - 1.0,
@@ -531,92 +540,100 @@ class CodesignResult:
         return ""
 
 
-def _build_nlp(lp: LoopProblem) -> dict[str, Any]:
-    """The co-design NLP of ``lp``: variables, bounds, constraints (named blocks) and the start."""
+def loop_constraint_function(lp: LoopProblem) -> Any:
+    """``x = (z [mm], g) -> (the loop's constraints, their Jacobian)``: the loop rolled over the horizon in one
+    CasADi function (single shooting), the constraints of :meth:`LoopProblem.loop_constraints` stacked family by
+    family, the Jacobian by CasADi's algorithmic differentiation through every sample."""
     import casadi as ca
 
-    from vdesign.sizing.warmstart import bounds_mm
-
-    design = lp.study.design
-    assert design is not None
-    lo_mm, hi_mm = bounds_mm(lp.req, design)
-    n_int = lp.n_samples // INTERVAL
-    ns = lp.s0.size
-    rec0, s_all0 = lp.roll(lp.z0, np.ones(3))
-    node_scale = np.maximum(np.max(np.abs(np.hstack([lp.s0[:, None], s_all0])), axis=1), 1e-12)
-    z = ca.MX.sym("z", 5)
-    g = ca.MX.sym("g", 3)
-    lifted = ca.MX.sym("nodes", ns + 1, n_int - 1)
-    nodes = lifted[:ns, :]
-    # the window's squared tracking error summed along the horizon, a state of the shooting nodes (Mayer form:
-    # each interval's rows depend on its own node only, which keeps the constraint Jacobian's colouring small)
-    sums = lifted[ns, :]
-    allowed_sq = (lp.limit_pct / 100.0 * lp.amplitude) ** 2 * lp.window.size
-    mask = np.zeros((1, lp.n_samples))
-    mask[0, lp.window] = 1.0 / allowed_sq
-    # one shooting interval: INTERVAL samples of the simulator's loop, its numbers from the design inside
     zs, gs = ca.SX.sym("z", 5), ca.SX.sym("g", 3)
     numbers = ca.Function("codesign_numbers", [zs, gs], [lp.values_of(zs, gs)])
-    interval = lp.step.mapaccum("codesign_interval", INTERVAL)
-    s_in, q_in = ca.MX.sym("s", ns), ca.MX.sym("q")
-    inp_in = ca.MX.sym("inp", lp.inputs.shape[0], INTERVAL)
-    w_in = ca.MX.sym("w", 1, INTERVAL)
-    z_in, g_in = ca.MX.sym("z", 5), ca.MX.sym("g", 3)
-    s_out, rec_out = interval(s_in, inp_in, ca.repmat(numbers(z_in, g_in), 1, INTERVAL))
-    picked = ca.vertcat(*[rec_out[lp.row[name], :] for name in lp.ROWS])
-    error = rec_out[lp.row["position"], :] - inp_in[0, :]  # the reference position is the loop's first input
-    q_out = q_in + ca.sum2(w_in * error * error)
-    block = ca.Function("codesign_block", [s_in, q_in, inp_in, w_in, z_in, g_in], [s_out[:, -1], q_out, picked])
-    many = block.map(n_int, [False, False, False, False, True, True], [False, False, False])
-    scale_dm = ca.DM(node_scale)
-    starts = ca.horzcat(ca.DM(lp.s0), nodes * ca.repmat(scale_dm, 1, n_int - 1))
-    sum_starts = ca.horzcat(ca.DM(0.0), sums)
-    ends, sum_ends, rec = many(starts, sum_starts, ca.DM(lp.inputs), ca.DM(mask), z, g)
-    continuity = ca.vertcat((ends[:, :-1] - starts[:, 1:]) / ca.repmat(scale_dm, 1, n_int - 1), sum_ends[:, :-1] - sums)
-    loop_g = lp.loop_constraints({name: rec[i, :] for i, name in enumerate(lp.ROWS)}, z[4] * 1e-3)
-    loop_g["tracking"] = sum_ends[0, -1] - 1.0
-    registry = lp.registry()
-    point = lp.point(z)
-    reg_g = [cst.normalized(point, lp.params, lp.N) for cst in registry]
-    keep = [i for i, gi in enumerate(reg_g) if ca.depends_on(gi, ca.vertcat(z, g))]
-    boundary = lp.gains0["gain"] * g[1] / (lp.gains0["boundary_layer"] * g[2]) * lp.dt / BOUNDARY_RATE - 1.0
-    blocks = [("continuity", ca.vec(continuity))]
-    blocks += [(name, ca.vec(value)) for name, value in loop_g.items()]
-    blocks += [(registry[i].name, reg_g[i]) for i in keep]
-    blocks.append(("boundary_layer", boundary))
-    mass0 = float(lp.mass(lp.z0))
-    f = lp.mass(z) / mass0
-    x = ca.vertcat(z, g, ca.vec(lifted))
-    gvec = ca.vertcat(*[b for _, b in blocks])
-    sizes = [int(b.numel()) for _, b in blocks]
-    nodes0 = (s_all0[:, INTERVAL - 1 :: INTERVAL][:, : n_int - 1]) / node_scale[:, None]
-    err0 = np.cumsum(mask[0] * (rec0[lp.row["position"]] - lp.reference) ** 2)
-    nodes0 = np.vstack([nodes0, err0[INTERVAL - 1 :: INTERVAL][None, : n_int - 1]])
-    x0 = np.concatenate([lp.z0, np.ones(3), nodes0.ravel(order="F")])
-    lbx = np.concatenate([lo_mm[:5], np.full(3, 1.0 / GAIN_RANGE), np.full(nodes0.size, -np.inf)])
-    ubx = np.concatenate([hi_mm[:5], np.full(3, GAIN_RANGE), np.full(nodes0.size, np.inf)])
-    n_cont = sizes[0]
-    lbg = np.concatenate([np.zeros(n_cont), np.full(sum(sizes) - n_cont, -np.inf)])
-    ubg = np.zeros(sum(sizes))
-    return {
-        "x": x, "f": f, "g": gvec, "x0": x0, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg,
-        "blocks": [(name, size) for (name, _), size in zip(blocks, sizes, strict=True)],
-        "registry": registry, "keep": keep, "mass0": mass0,
-    }  # fmt: skip
+    x = ca.MX.sym("x", 8)
+    acc = lp.step.mapaccum("codesign_roll", lp.n_samples)
+    _, rec = acc(ca.DM(lp.s0), ca.DM(lp.inputs), ca.repmat(numbers(x[:5], x[5:]), 1, lp.n_samples))
+    rows = {name: rec[lp.row[name], :] for name in lp.ROWS}
+    families = lp.loop_constraints(rows, x[4] * 1e-3)
+    g = ca.vertcat(*[ca.vec(v) for v in families.values()])
+    sizes = [int(v.numel()) for v in families.values()]
+    return ca.Function("codesign_loop", [x], [g, ca.jacobian(g, x)]), list(zip(families, sizes, strict=True))
 
 
-def _solve(lp: LoopProblem) -> dict[str, Any]:
+def _subproblem(lp: LoopProblem, n_loop: int) -> tuple[Any, list[tuple[str, int]]]:
+    """IPOPT's subproblem of one trust-region step: the mass over the geometry and the gain factors, the sequential
+    registry (but :data:`PROXIES`) and the boundary-layer rate exactly, the loop's constraints linearised at the
+    current design (parameters ``value``, ``jacobian``, ``x_k``), every variable within ``radius`` of ``x_k``
+    (relative)."""
     import casadi as ca
 
-    nlp = _build_nlp(lp)
-    solver = ca.nlpsol("codesign", "ipopt", {"x": nlp["x"], "f": nlp["f"], "g": nlp["g"]}, IPOPT_OPTIONS)
+    x = ca.SX.sym("x", 8)
+    xk = ca.SX.sym("xk", 8)
+    value = ca.SX.sym("value", n_loop)
+    jac = ca.SX.sym("jac", n_loop, 8)
+    radius = ca.SX.sym("radius")
+    z, gf = x[:5], x[5:]
+    point = lp.point(z)
+    registry = lp.registry()
+    blocks: list[tuple[str, Any]] = [("loop", value + ca.mtimes(jac, x - xk))]
+    for cst in registry:
+        gi = cst.normalized(point, lp.params, lp.N)
+        if ca.depends_on(gi, x):
+            blocks.append((cst.name, gi))
+    gains = lp.gains(gf)
+    blocks.append(("boundary_layer", gains["gain"] / gains["boundary_layer"] * lp.dt / BOUNDARY_RATE - 1.0))
+    step = (x - xk) / ca.fabs(xk)
+    blocks.append(("trust_up", step - radius))
+    blocks.append(("trust_down", -step - radius))
+    g = ca.vertcat(*[b for _, b in blocks])
+    f = lp.mass(z) / float(lp.mass(lp.z0))
+    p = ca.vertcat(xk, value, ca.vec(jac), radius)
+    solver = ca.nlpsol("codesign_step", "ipopt", {"x": x, "p": p, "f": f, "g": g}, IPOPT_OPTIONS)
+    return solver, [(name, int(b.numel())) for name, b in blocks]
+
+
+def _solve(lp: LoopProblem, tol: float) -> dict[str, Any]:
+    """The trust-region loop (module docstring): from the sequential design, each step an IPOPT solve of
+    :func:`_subproblem`, accepted when the loop rolled at the new design meets every constraint (the numpy
+    re-check) and the mass does not grow; the radius doubles on an accepted step and halves on a rejected one."""
+    loop, families = loop_constraint_function(lp)
+    n_loop = sum(size for _, size in families)
+    solver, blocks = _subproblem(lp, n_loop)
+    lo, hi = _bounds(lp)
+    lbx = np.concatenate([lo, np.full(3, 1.0 / GAIN_RANGE)])
+    ubx = np.concatenate([hi, np.full(3, GAIN_RANGE)])
+    x = np.concatenate([lp.z0, np.ones(3)])
     t0 = time.perf_counter()
-    sol = solver(x0=nlp["x0"], lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"])
-    stats = solver.stats()
-    elapsed = time.perf_counter() - t0
-    x = np.array(sol["x"]).ravel()
-    lam = np.array(sol["lam_g"]).ravel()
-    return {"x": x, "lam_g": lam, "stats": stats, "time": elapsed, "nlp": nlp}
+    value, jac = (np.array(v) for v in loop(x))
+    mass = float(lp.mass(x[:5]))
+    radius = TRUST_RADIUS
+    history: list[dict[str, Any]] = []
+    last: dict[str, Any] = {"status": "not run", "lam_g": np.zeros(0), "iterations": 0}
+    for _ in range(TRUST_STEPS):
+        p = np.concatenate([x, value.ravel(), jac.ravel(order="F"), [radius]])
+        sol = solver(x0=x, p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
+        stats = solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        trial = np.clip(np.array(sol["x"]).ravel(), lbx, ubx)
+        trial_value = np.array(loop(trial)[0]).ravel() if status in _SOLVED else None
+        trial_mass = float(lp.mass(trial[:5]))
+        ok = trial_value is not None and float(np.max(trial_value)) <= tol and trial_mass <= mass * (1.0 + 1e-12)
+        history.append({"radius": radius, "status": status, "mass": trial_mass, "accepted": ok,
+                        "worst": float(np.max(trial_value)) if trial_value is not None else math.nan})  # fmt: skip
+        if ok:
+            gain = (mass - trial_mass) / mass
+            x, mass = trial, trial_mass
+            last = {"status": status, "lam_g": np.array(sol["lam_g"]).ravel(), "iterations": int(stats["iter_count"])}
+            value, jac = (np.array(v) for v in loop(x))
+            if gain < STEP_TOLERANCE:
+                break
+            radius = min(2.0 * radius, MAX_RADIUS)
+        else:
+            radius *= 0.5
+            if radius < MIN_RADIUS:
+                break
+    if last["status"] == "not run":  # no step accepted: the sequential design stands, its subproblem's status
+        last["status"] = history[-1]["status"] if history else "not run"
+    return {"x": x, "lam_g": last["lam_g"], "status": last["status"], "iterations": len(history),
+            "time": time.perf_counter() - t0, "blocks": blocks, "families": families, "history": history}  # fmt: skip
 
 
 def _certify(lp: LoopProblem, z: np.ndarray, g: np.ndarray, tol: float) -> tuple[LoopMetrics, dict[str, float], float]:
@@ -657,10 +674,10 @@ def run_codesign(study: Study, sequential: DesignResult | None = None, *, verify
     design = study.design
     assert design is not None
     tol = float(design.tolerance)
-    run = _solve(lp)
+    run = _solve(lp, tol)
     x = run["x"]
     z, g = x[:5], x[5:8]
-    status = str(run["stats"].get("return_status", "unknown"))
+    status = str(run["status"])
     loop, worst, violation = _certify(lp, z, g, tol)
     seq_loop = lp.metrics(lp.z0, np.ones(3))
     accepted = status == "Solve_Succeeded" and violation <= tol
@@ -668,16 +685,23 @@ def run_codesign(study: Study, sequential: DesignResult | None = None, *, verify
     binding: list[str] = []
     multipliers: dict[str, float] = {}
     k = 0
-    for name, size in run["nlp"]["blocks"]:
-        lam = run["lam_g"][k : k + size]
+    named: list[tuple[str, np.ndarray]] = []
+    for name, size in run["blocks"]:
+        lam = run["lam_g"][k : k + size] if run["lam_g"].size else np.zeros(size)
         k += size
-        if name == "continuity":
-            continue
-        if worst.get(name, -1.0) >= -BINDING_TOL:
-            binding.append(name)
+        if name == "loop":  # the linearised loop constraints, family by family
+            j = 0
+            for family, n in run["families"]:
+                named.append((family, lam[j : j + n]))
+                j += n
+        elif not name.startswith("trust"):
+            named.append((name, lam))
+    for name, lam in named:  # at its limit, or active in the last accepted step (a multiplier)
         peak = float(np.max(np.abs(lam))) if lam.size else 0.0
         if peak > 1e-8:
             multipliers[name] = peak
+        if worst.get(name, -1.0) >= -BINDING_TOL or peak > 1e-8:
+            binding.append(name)
     lo_mm, hi_mm = _bounds(lp)
     for i, (name, _) in enumerate(_VARIABLE_NAMES):
         if z[i] <= lo_mm[i] * (1 + 1e-6):
@@ -696,7 +720,7 @@ def run_codesign(study: Study, sequential: DesignResult | None = None, *, verify
         solver_status=status,
         accepted=accepted,
         start="sequential",
-        iterations=int(run["stats"].get("iter_count", 0)),
+        iterations=int(run["iterations"]),
         solve_time=run["time"],
         margins=margins,
         binding=tuple(binding),
