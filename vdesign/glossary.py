@@ -473,7 +473,7 @@ COLUMNS: dict[str, str] = {
     "limit, relative to the limit) in percent, >= 0 when met",
     # robust_design.csv (vdesign design with [design] robust: the nominal and the robust design, a row each)
     "design": "which design the row is: nominal (no uncertainty) or robust ([design] robust); in codesign.csv "
-    "sequential (run_design) or codesign ([design] method = \"codesign\")",
+    "sequential (run_design) or codesign ([design] method codesign)",
     # codesign.csv (vdesign design with [design] method = "codesign": the sequential and the co-designed pump)
     "loop_<column>": "the co-design's in-problem closed loop over the verification's window "
     "(vdesign.sizing.codesign): <column>",

@@ -20,22 +20,41 @@ period, then at least five periods and 1 s), the metrics over the verification's
 the end of the fade-in). One period after the fade-in is not enough: the prototype's loop beats at about a
 seventh of the duty frequency (its integral and the stator), and its rms error over the first period after the
 fade-in (0.98 %) is 23 % below that over the verification's five (1.28 %), so neither a periodicity condition nor
-a one-period window describes what the verification measures. Multiple shooting: the horizon is cut
-into intervals of :data:`INTERVAL` samples, the loop state at each interval's start (plant, controller, held
-command; scaled) is a variable, continuity an equality. Constraints from the loop, at every sample of the window:
-the peak chamber pressure above the atmosphere and the pressure difference at most ``[requirements]
-max_pressure`` (the verification's ``overpressure`` and ``pressure_ok``), the lower chamber at least the vapour
-pressure plus the circuit's cavitation margin (at most the atmosphere, :func:`vdesign.criteria.judge`), the stator
-short of its travel (:data:`vdesign.criteria.AT_TRAVEL`: the loop keeps authority); over the window the rms
-tracking error at most ``[design] tracking_error_limit`` of the amplitude. The sequential registry's constraints
-stay except the proxies the loop replaces (:data:`PROXIES`); the boundary layer keeps ``(k/phi) dt`` at most
-:data:`BOUNDARY_RATE` (the discrete law's stability, :mod:`vdesign.control.smc`). The objective is the pump mass.
+a one-period window describes what the verification measures.
 
-Certification as the sequential design's: IPOPT's status, every constraint evaluated again on numbers (the loop
-rolled sample by sample with the same function, the registry on floats) within ``[design] tolerance``, then the
-ordinary verification (:func:`vdesign.sizing.verify.run_verification`) of the co-designed study. The in-problem
-loop and the verification agree on the rms error within :data:`RMS_AGREEMENT` and on the peak pressure
-difference within :data:`PEAK_AGREEMENT` (relative); the verification's own pass decides.
+Constraints from the loop, at every sample of the window: the peak chamber pressure above the atmosphere and the
+pressure difference at most ``[requirements] max_pressure`` (the verification's ``overpressure`` and
+``pressure_ok``), the lower chamber at least the vapour pressure plus the circuit's cavitation margin (at most the
+atmosphere, :func:`vdesign.criteria.judge`), the stator short of its travel (:data:`vdesign.criteria.AT_TRAVEL`:
+the loop keeps authority); over the window the rms tracking error at most ``[design] tracking_error_limit`` of the
+amplitude. The sequential registry's constraints stay except the proxies the loop replaces (:data:`PROXIES`); the
+boundary layer keeps ``(k/phi) dt`` at most :data:`BOUNDARY_RATE` (the discrete law's stability,
+:mod:`vdesign.control.smc`). The objective is the pump mass.
+
+Solution: a trust-region loop of IPOPT steps (sequential linear programming in the loop's constraints). The loop
+is rolled over the horizon in one CasADi function (single shooting: the closed loop is stable, the duty short)
+and its constraints and their exact Jacobian with respect to the eight variables come from CasADi's algorithmic
+differentiation through every sample (:func:`loop_constraint_function`, checked against central differences in
+the tests). Each step is one IPOPT solve (exact Hessian) of the mass under the registry's constraints, exactly,
+and the loop's, linearised at the current design, within a relative trust radius of it (:func:`_subproblem`); the
+step is accepted when the loop rolled at the new design meets every constraint within ``[design] tolerance``
+and the mass has not grown, and the radius grows, else it shrinks. Every accepted design is feasible on the true
+loop, so the result is never heavier than the sequential design it starts from. The full-space alternatives
+were measured on the prototype and dropped: multiple shooting over 40-sample intervals with IPOPT's
+limited-memory Hessian (298 variables, 8303 constraints, 0.8 s a Jacobian) jittered at a constraint violation of
+0.08 after 100 iterations; single shooting in one IPOPT problem with the limited-memory Hessian entered the
+restoration phase after 49 iterations, and with the exact Hessian took minutes an iteration. The loop switches
+(the command held at the travel, the integral frozen while it winds, ``sat(s/phi)``), which a quasi-Newton
+Hessian of the whole problem does not survive; the trust region's acceptance on the true loop does.
+
+Certification as the sequential design's: the status of IPOPT's last accepted step, every constraint evaluated
+again on numbers (the loop rolled with the same function, the registry on floats) within ``[design] tolerance``,
+then the ordinary verification (:func:`vdesign.sizing.verify.run_verification`) of the co-designed study. The
+in-problem loop and the verification agree on the rms error within :data:`RMS_AGREEMENT` and on the peak
+pressure difference within :data:`PEAK_AGREEMENT` (relative); the verification's own pass decides. What it does
+not yet do: the piston pump, the energy objective, the stator force and motor torque over the loop (the
+registry's stator force stays), the operating cases of ``[[requirements.case]]`` inside the problem (the
+verification still runs them), a free bore or shaft speed (both held at the sequential design's).
 """
 
 from __future__ import annotations
