@@ -125,7 +125,7 @@ OUTPUT_FILES: dict[str, frozenset[str]] = {
         "simulate": "trajectory.csv summary.csv steps.csv tracking.png loop.csv bode.png",
         "efficiency": "efficiency.csv efficiency.png",
         "response": "response.csv response.png",
-        "design": "design_best.toml design.csv robust_design.csv sensitivity.csv verify.csv design.png "
+        "design": "design_best.toml design.csv robust_design.csv codesign.csv sensitivity.csv verify.csv design.png "
         "design_pump.csv design_drive.csv",
         "check": "check.csv check.png drive.csv",
         "sweep": "sweep_journal.jsonl sweep.csv pareto.csv pareto.png stack.csv",

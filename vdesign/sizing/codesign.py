@@ -68,7 +68,7 @@ from typing import Any
 
 import numpy as np
 
-from vdesign.sizing.problem import DesignPoint, Params, objective_for, vane_terms
+from vdesign.sizing.problem import DesignPoint, Params, cycle_input_energy, objective_for, vane_terms
 from vdesign.sizing.requirements import Requirements, requirements_from_study
 from vdesign.sizing.solve import BINDING_TOL, DesignResult, DesignRow, run_design
 from vdesign.study import Study, StudyError
@@ -116,7 +116,10 @@ _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 TRUST_RADIUS = 0.05
 MAX_RADIUS = 0.4
 MIN_RADIUS = 1e-3
-#: Most trust-region steps, and the relative mass gain below which an accepted step ends the loop.
+#: Weight of the elastic slack of the linearised loop constraints (and of the loop's violation in the merit the
+#: steps are accepted by), against the mass over the sequential design's.
+PENALTY = 100.0
+#: Most trust-region steps, and the relative gain of the merit below which an accepted step ends the loop.
 TRUST_STEPS = 30
 STEP_TOLERANCE = 1e-5
 
@@ -487,6 +490,7 @@ class CodesignResult:
                 rec[column] = float(value)
             si = {
                 "mass_kg": best.mass,
+                "input_energy_J": best.input_energy,
                 "lambda_rad_s": gains["lambda"],
                 "smc_gain_m_s3": gains["gain"],
                 "boundary_layer_m_s2": gains["boundary_layer"],
@@ -585,6 +589,7 @@ def _subproblem(lp: LoopProblem, n_loop: int) -> tuple[Any, list[tuple[str, int]
     import casadi as ca
 
     x = ca.SX.sym("x", 8)
+    slack = ca.SX.sym("slack")  # elastic: how far the linearised loop may stay violated, at PENALTY per unit
     xk = ca.SX.sym("xk", 8)
     value = ca.SX.sym("value", n_loop)
     jac = ca.SX.sym("jac", n_loop, 8)
@@ -592,7 +597,7 @@ def _subproblem(lp: LoopProblem, n_loop: int) -> tuple[Any, list[tuple[str, int]
     z, gf = x[:5], x[5:]
     point = lp.point(z)
     registry = lp.registry()
-    blocks: list[tuple[str, Any]] = [("loop", value + ca.mtimes(jac, x - xk))]
+    blocks: list[tuple[str, Any]] = [("loop", value + ca.mtimes(jac, x - xk) - slack)]
     for cst in registry:
         gi = cst.normalized(point, lp.params, lp.N)
         if ca.depends_on(gi, x):
@@ -603,9 +608,10 @@ def _subproblem(lp: LoopProblem, n_loop: int) -> tuple[Any, list[tuple[str, int]
     blocks.append(("trust_up", step - radius))
     blocks.append(("trust_down", -step - radius))
     g = ca.vertcat(*[b for _, b in blocks])
-    f = lp.mass(z) / float(lp.mass(lp.z0))
+    f = lp.mass(z) / float(lp.mass(lp.z0)) + PENALTY * slack
     p = ca.vertcat(xk, value, ca.vec(jac), radius)
-    solver = ca.nlpsol("codesign_step", "ipopt", {"x": x, "p": p, "f": f, "g": g}, IPOPT_OPTIONS)
+    nlp = {"x": ca.vertcat(x, slack), "p": p, "f": f, "g": g}
+    solver = ca.nlpsol("codesign_step", "ipopt", nlp, IPOPT_OPTIONS)
     return solver, [(name, int(b.numel())) for name, b in blocks]
 
 
@@ -623,23 +629,32 @@ def _solve(lp: LoopProblem, tol: float) -> dict[str, Any]:
     t0 = time.perf_counter()
     value, jac = (np.array(v) for v in loop(x))
     mass = float(lp.mass(x[:5]))
+    mass0 = mass
     radius = TRUST_RADIUS
+
+    def merit(m: float, worst: float) -> float:  # the subproblem's objective on the true loop
+        return m / mass0 + PENALTY * max(worst - tol, 0.0)
+
+    current = merit(mass, float(np.max(value)))
     history: list[dict[str, Any]] = []
     last: dict[str, Any] = {"status": "not run", "lam_g": np.zeros(0), "iterations": 0}
     for _ in range(TRUST_STEPS):
         p = np.concatenate([x, value.ravel(), jac.ravel(order="F"), [radius]])
-        sol = solver(x0=x, p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
+        start = np.append(x, max(float(np.max(value)), 0.0))
+        sol = solver(x0=start, p=p, lbx=np.append(lbx, 0.0), ubx=np.append(ubx, np.inf), lbg=-np.inf, ubg=0.0)
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
-        trial = np.clip(np.array(sol["x"]).ravel(), lbx, ubx)
+        trial = np.clip(np.array(sol["x"]).ravel()[:8], lbx, ubx)
         trial_value = np.array(loop(trial)[0]).ravel() if status in _SOLVED else None
         trial_mass = float(lp.mass(trial[:5]))
-        ok = trial_value is not None and float(np.max(trial_value)) <= tol and trial_mass <= mass * (1.0 + 1e-12)
-        history.append({"radius": radius, "status": status, "mass": trial_mass, "accepted": ok,
-                        "worst": float(np.max(trial_value)) if trial_value is not None else math.nan})  # fmt: skip
+        worst = float(np.max(trial_value)) if trial_value is not None else math.inf
+        trial_merit = merit(trial_mass, worst) if math.isfinite(worst) else math.inf
+        # a feasible design stays feasible and does not grow; an infeasible one gets less violated
+        ok = trial_merit <= current * (1.0 + 1e-12) and (worst <= tol or current > merit(mass, -1.0) + 1e-12)
+        history.append({"radius": radius, "status": status, "mass": trial_mass, "accepted": ok, "worst": worst})
         if ok:
-            gain = (mass - trial_mass) / mass
-            x, mass = trial, trial_mass
+            gain = (current - trial_merit) / current
+            x, mass, current = trial, trial_mass, trial_merit
             last = {"status": status, "lam_g": np.array(sol["lam_g"]).ravel(), "iterations": int(stats["iter_count"])}
             value, jac = (np.array(v) for v in loop(x))
             if gain < STEP_TOLERANCE:
@@ -744,6 +759,8 @@ def run_codesign(study: Study, sequential: DesignResult | None = None, *, verify
         margins=margins,
         binding=tuple(binding),
         mass=mass,
+        envelope=float(objective_for("envelope", lp.req).fn(point, lp.params, lp.N)),
+        input_energy=float(cycle_input_energy(point, lp.params, lp.N, lp.req)),
     )
     gains = {key: float(v) for key, v in lp.gains(g).items()}
     cd_study = _with_gains(lp.base_study, gains)
