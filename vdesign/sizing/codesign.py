@@ -116,6 +116,8 @@ _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 TRUST_RADIUS = 0.05
 MAX_RADIUS = 0.4
 MIN_RADIUS = 1e-3
+#: Samples per chunk of a per-sample loop constraint in a trust-region step (its worst sample stands for it).
+CHUNK = 20
 #: Weight of the elastic slack of the linearised loop constraints (and of the loop's violation in the merit the
 #: steps are accepted by), against the mass over the sequential design's.
 PENALTY = 100.0
@@ -510,7 +512,8 @@ class CodesignResult:
             rec["accepted"] = self.accepted if own else best.accepted
             rec["binding"] = ";".join(best.binding)
             rec["multipliers"] = " ".join(f"{k}={v:.4g}" for k, v in self.multipliers.items()) if own else ""
-            for name, margin in best.margins.items():
+            margins = best.margins if own else best.margins | self.extra.get("sequential_loop_margins", {})
+            for name, margin in margins.items():
                 rec[f"margin_{name}_pct"] = to_column_unit(margin, "margin_pct")
             rows.append(rec)
         return pd.DataFrame.from_records(rows)
@@ -564,9 +567,10 @@ class CodesignResult:
 
 
 def loop_constraint_function(lp: LoopProblem) -> Any:
-    """``x = (z [mm], g) -> (the loop's constraints, their Jacobian)``: the loop rolled over the horizon in one
-    CasADi function (single shooting), the constraints of :meth:`LoopProblem.loop_constraints` stacked family by
-    family, the Jacobian by CasADi's algorithmic differentiation through every sample."""
+    """``x = (z [mm], g) -> the loop's constraints`` and ``x -> (the constraints, their Jacobian)``: the loop
+    rolled over the horizon in one CasADi function (single shooting), the constraints of
+    :meth:`LoopProblem.loop_constraints` stacked family by family (their names and sizes the third item), the
+    Jacobian by CasADi's algorithmic differentiation through every sample."""
     import casadi as ca
 
     zs, gs = ca.SX.sym("z", 5), ca.SX.sym("g", 3)
@@ -578,7 +582,8 @@ def loop_constraint_function(lp: LoopProblem) -> Any:
     families = lp.loop_constraints(rows, x[4] * 1e-3)
     g = ca.vertcat(*[ca.vec(v) for v in families.values()])
     sizes = [int(v.numel()) for v in families.values()]
-    return ca.Function("codesign_loop", [x], [g, ca.jacobian(g, x)]), list(zip(families, sizes, strict=True))
+    named = list(zip(families, sizes, strict=True))
+    return ca.Function("codesign_loop", [x], [g]), ca.Function("codesign_loop_jac", [x], [g, ca.jacobian(g, x)]), named
 
 
 def _subproblem(lp: LoopProblem, n_loop: int) -> tuple[Any, list[tuple[str, int]]]:
@@ -619,15 +624,29 @@ def _solve(lp: LoopProblem, tol: float) -> dict[str, Any]:
     """The trust-region loop (module docstring): from the sequential design, each step an IPOPT solve of
     :func:`_subproblem`, accepted when the loop rolled at the new design meets every constraint (the numpy
     re-check) and the mass does not grow; the radius doubles on an accepted step and halves on a rejected one."""
-    loop, families = loop_constraint_function(lp)
-    n_loop = sum(size for _, size in families)
-    solver, blocks = _subproblem(lp, n_loop)
+    loop, loop_jac, families = loop_constraint_function(lp)
+    # each family's samples in chunks of CHUNK: a step takes the worst sample of every chunk (its value and its
+    # gradient), which keeps the subproblem small; the acceptance checks every sample
+    chunks: list[np.ndarray] = []
+    first = 0
+    for _, size in families:
+        chunks.extend(np.arange(b, min(b + CHUNK, first + size)) for b in range(first, first + size, CHUNK))
+        first += size
+    reduced = [(name, int(math.ceil(size / CHUNK))) for name, size in families]
+
+    def linearised(xx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        full, jacobian = (np.array(v) for v in loop_jac(xx))
+        full = full.ravel()
+        rows = np.array([c[int(np.argmax(full[c]))] for c in chunks])
+        return full[rows], jacobian[rows, :]
+
+    solver, blocks = _subproblem(lp, len(chunks))
     lo, hi = _bounds(lp)
     lbx = np.concatenate([lo, np.full(3, 1.0 / GAIN_RANGE)])
     ubx = np.concatenate([hi, np.full(3, GAIN_RANGE)])
     x = np.concatenate([lp.z0, np.ones(3)])
     t0 = time.perf_counter()
-    value, jac = (np.array(v) for v in loop(x))
+    value, jac = linearised(x)
     mass = float(lp.mass(x[:5]))
     mass0 = mass
     radius = TRUST_RADIUS
@@ -645,7 +664,7 @@ def _solve(lp: LoopProblem, tol: float) -> dict[str, Any]:
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         trial = np.clip(np.array(sol["x"]).ravel()[:8], lbx, ubx)
-        trial_value = np.array(loop(trial)[0]).ravel() if status in _SOLVED else None
+        trial_value = np.array(loop(trial)).ravel() if status in _SOLVED else None
         trial_mass = float(lp.mass(trial[:5]))
         worst = float(np.max(trial_value)) if trial_value is not None else math.inf
         trial_merit = merit(trial_mass, worst) if math.isfinite(worst) else math.inf
@@ -656,7 +675,7 @@ def _solve(lp: LoopProblem, tol: float) -> dict[str, Any]:
             gain = (current - trial_merit) / current
             x, mass, current = trial, trial_mass, trial_merit
             last = {"status": status, "lam_g": np.array(sol["lam_g"]).ravel(), "iterations": int(stats["iter_count"])}
-            value, jac = (np.array(v) for v in loop(x))
+            value, jac = linearised(x)
             if gain < STEP_TOLERANCE:
                 break
             radius = min(2.0 * radius, MAX_RADIUS)
@@ -667,7 +686,7 @@ def _solve(lp: LoopProblem, tol: float) -> dict[str, Any]:
     if last["status"] == "not run":  # no step accepted: the sequential design stands, its subproblem's status
         last["status"] = history[-1]["status"] if history else "not run"
     return {"x": x, "lam_g": last["lam_g"], "status": last["status"], "iterations": len(history),
-            "time": time.perf_counter() - t0, "blocks": blocks, "families": families, "history": history}  # fmt: skip
+            "time": time.perf_counter() - t0, "blocks": blocks, "families": reduced, "history": history}  # fmt: skip
 
 
 def _certify(lp: LoopProblem, z: np.ndarray, g: np.ndarray, tol: float) -> tuple[LoopMetrics, dict[str, float], float]:
@@ -713,7 +732,7 @@ def run_codesign(study: Study, sequential: DesignResult | None = None, *, verify
     z, g = x[:5], x[5:8]
     status = str(run["status"])
     loop, worst, violation = _certify(lp, z, g, tol)
-    seq_loop = lp.metrics(lp.z0, np.ones(3))
+    seq_loop, seq_worst, _ = _certify(lp, lp.z0, np.ones(3), tol)
     accepted = status == "Solve_Succeeded" and violation <= tol
     # binding constraints and their multipliers, per family (the loop's constraints are one per sample)
     binding: list[str] = []
@@ -788,6 +807,11 @@ def run_codesign(study: Study, sequential: DesignResult | None = None, *, verify
         wall_time=time.perf_counter() - t_start,
         verification=verification,
         sequential_verification=seq_verification,
+        extra={
+            "sequential_loop_margins": {
+                f"loop_{name}": -value for name, value in seq_worst.items() if name not in seq.best.margins
+            }
+        },  # fmt: skip
     )
 
 
