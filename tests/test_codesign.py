@@ -87,7 +87,6 @@ def test_rms_gradient_matches_central_differences(problem, index, what):
     assert grad[index] == pytest.approx(fd, rel=2e-3), what
 
 
-@pytest.mark.slow
 def test_prototype_codesign_is_certified_verified_and_not_heavier(prototype, sequential):
     result = run_codesign(prototype, sequential)
     assert result.accepted, result.reason()
