@@ -304,8 +304,9 @@ class LoopProblem:
         return np.array(c, dtype=float)
 
     # ------------------------------------------------------------------ the loop rolled
-    def roll(self, z: np.ndarray, g: np.ndarray) -> np.ndarray:
-        """Records of the loop over the horizon for geometry ``z`` [mm] and gain factors ``g`` (numbers)."""
+    def roll(self, z: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Records and loop states of the loop over the horizon for geometry ``z`` [mm] and gain factors ``g``
+        (numbers)."""
         import casadi as ca
 
         c = self.values_of(np.asarray(z, dtype=float), np.asarray(g, dtype=float))
