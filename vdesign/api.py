@@ -304,6 +304,11 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
         robust = run_robust_design(study)  # [design] robust: the robust design is the outcome
         result = robust.robust
         study = robust.study if robust.study is not None else study  # with the charge and motor it fixed
+    elif study.design is not None and study.design.method == "codesign":
+        from vdesign.sizing.codesign import run_codesign
+
+        codesign = run_codesign(study, verify=False)  # the co-designed pump and gains are the outcome
+        result, study = codesign.result, codesign.study
     else:
         result = run_design(study)
     best = result.best
