@@ -308,6 +308,10 @@ def design(study: Study, verify: bool = True) -> DesignOutcome:
         from vdesign.sizing.codesign import run_codesign
 
         codesign = run_codesign(study, verify=False)  # the co-designed pump and gains are the outcome
+        if not codesign.accepted:
+            from vdesign.sizing.solve import InfeasibleRequirement
+
+            raise InfeasibleRequirement(f"the co-design was not certified: {codesign.reason()}")
         result, study = codesign.result, codesign.study
     else:
         result = run_design(study)
