@@ -70,7 +70,7 @@ import numpy as np
 
 from vdesign.sizing.problem import DesignPoint, Params, cycle_input_energy, objective_for, vane_terms
 from vdesign.sizing.requirements import Requirements, requirements_from_study
-from vdesign.sizing.solve import BINDING_TOL, DesignResult, DesignRow, run_design
+from vdesign.sizing.solve import BACKOFF, BINDING_TOL, DesignResult, DesignRow, run_design
 from vdesign.study import Study, StudyError
 
 __all__ = [
@@ -661,7 +661,8 @@ def _solve(lp: LoopProblem, tol: float) -> dict[str, Any]:
     for _ in range(TRUST_STEPS):
         p = np.concatenate([x, value.ravel(), jac.ravel(order="F"), [radius]])
         start = np.append(x, max(float(np.max(value)), 0.0))
-        sol = solver(x0=start, p=p, lbx=np.append(lbx, 0.0), ubx=np.append(ubx, np.inf), lbg=-np.inf, ubg=0.0)
+        # the sequential design's back-off: design_best.toml's 9 digits keep a binding constraint met
+        sol = solver(x0=start, p=p, lbx=np.append(lbx, 0.0), ubx=np.append(ubx, np.inf), lbg=-np.inf, ubg=-BACKOFF)
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         trial = np.clip(np.array(sol["x"]).ravel()[:8], lbx, ubx)
