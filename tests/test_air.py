@@ -231,7 +231,7 @@ def test_air_runs_on_the_parametrised_code_generated_loop() -> None:
 
     setup = setup_from_study(parse_study(_rig(0.02), name="air"))
     assert setup.params.air is not None
-    assert closed._parametric_loop(setup, 10) is not None
+    assert closed.parametric_loop(setup, 10) is not None
 
 
 def test_rk_substeps_cover_the_stiffness_air_reaches_at_high_pressure() -> None:

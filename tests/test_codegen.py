@@ -134,7 +134,7 @@ def test_parametrised_loop_agrees_with_the_loop_with_numbers_built_in(case, fres
     monkeypatch.setenv("VDESIGN_COMPILE", "never")
     setup = setup_from_study(parse_study(case(), name="case"))
     new = sim.simulate(setup)
-    assert isinstance(closed._parametric_loop(setup, 10), closed._ParamLoop)
+    assert isinstance(closed.parametric_loop(setup, 10), closed._ParamLoop)
     t = new.time
     ref = sim.sample(setup.trajectory, t)
     inputs = np.vstack([ref.position, ref.velocity, ref.acceleration, ref.jerk, t, np.zeros_like(t)])
@@ -337,7 +337,7 @@ def test_a_plant_that_needs_numbers_runs_with_them_built_in(fresh, monkeypatch):
     plant = replace(pc.PUMP_CYLINDER, f=f_numbers)
     odd = replace(setup, plant=plant)
     monkeypatch.setenv("VDESIGN_COMPILE", "never")
-    assert closed._parametric_loop(odd, 400) is None
+    assert closed.parametric_loop(odd, 400) is None
     res = sim.simulate(odd)
     assert res.status == "ok"
     plain = sim.simulate(setup)  # sqrt(m)/sqrt(m) = 1: the same plant, through the parametrised loop
@@ -373,7 +373,7 @@ def test_a_cache_hit_keyed_by_a_smaller_function_does_not_build_the_big_one(fres
 def _structure(data: dict, monkeypatch: pytest.MonkeyPatch) -> closed._Structure:
     monkeypatch.setenv("VDESIGN_COMPILE", "never")  # always built: its symbols are there to compare
     monkeypatch.setattr(closed, "_STRUCTURES", OrderedDict())
-    loop = closed._parametric_loop(setup_from_study(parse_study(data, name="k")), 10)
+    loop = closed.parametric_loop(setup_from_study(parse_study(data, name="k")), 10)
     assert isinstance(loop, closed._ParamLoop)
     return loop.structure
 
@@ -451,7 +451,7 @@ def test_damaged_library_facts_mean_a_rebuild_not_a_wrong_load(fresh, monkeypatc
     facts.write_text('{"n_record": 1, "output_names": [], "power_names": []}', encoding="utf-8")
     monkeypatch.setattr(closed, "_STRUCTURES", OrderedDict())
     setup = setup_from_study(parse_study(_own_rig(), name="case"))
-    skey = closed._parametric_loop(setup, 10).structure.key  # facts without a build record: rebuilt
+    skey = closed.parametric_loop(setup, 10).structure.key  # facts without a build record: rebuilt
     record = json.loads(facts.read_text(encoding="utf-8"))
     assert record["n_record"] > 1
     facts.write_text(json.dumps(record | {"n_record": 1}), encoding="utf-8")  # the library's record intact

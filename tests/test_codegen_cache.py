@@ -150,8 +150,8 @@ def test_the_loader_refuses_a_library_of_other_sizes(cache, monkeypatch):
     _run(monkeypatch, _rig())
     setup = setup_from_study(parse_study(_rig(), name="case"))
     monkeypatch.setattr(closed, "_STRUCTURES", OrderedDict())
-    key = closed._parametric_loop(setup, 10).structure.key
-    loop = closed._parametric_loop(setup, 10)
+    key = closed.parametric_loop(setup, 10).structure.key
+    loop = closed.parametric_loop(setup, 10)
     x_size, c_size = loop.s0.size, loop.values.size
     assert closed._cached_structure(key, lambda: None, (x_size, c_size)) is not None
     for sizes in ((x_size + 2, c_size), (x_size, c_size - 1)):

@@ -9,7 +9,7 @@ plant's fastest mode (``"rk"``, :func:`rk_substeps`). ``mapaccum`` runs a block 
 evaluates on numbers. :class:`_Loop` is that loop with the setup's numbers built in.
 
 With the RK integrator (no input delay, no discrete plant) the loop's numbers are inputs, not constants
-(:func:`_parametric_loop`): :func:`vdesign.codegen.parametrise` turns every float of the plant parameters, the
+(:func:`parametric_loop`): :func:`vdesign.codegen.parametrise` turns every float of the plant parameters, the
 controller, the state scale and the sample time into a symbol, so one function (:class:`_Structure`) serves every
 study of the same *structure* (plant and controller types, flags, zeros, sub-step count). That function is built
 once per process, checked once against the loop with the numbers built in (:func:`_build_structure`), and
@@ -21,7 +21,7 @@ cache miss once it has run :data:`COMPILE_SAMPLES` samples in the process (``VDE
 loop (numbers as constants, which CasADi folds: ``(2 x) 3 -> 6 x``) results differ by rounding only (smc_1hz:
 34 of 120 000 ``trajectory.csv`` cells in the 9th significant digit, and the near-zero end-stop spring energy).
 
-:func:`vdesign.simulation.simulate` drives it: :func:`build_loop` (``_parametric_loop(setup, n) or _Loop(setup,
+:func:`vdesign.simulation.simulate` drives it: :func:`build_loop` (``parametric_loop(setup, n) or _Loop(setup,
 n)``), then
 ``run_block`` per chunk of samples (``run_step`` sample by sample where a block fails). :mod:`vdesign.codegen`
 below holds the C compile cache; this module, which knows plants and controllers, sits in the simulation layer.
@@ -600,7 +600,7 @@ class _Buffers:
         return self.s_all[m - 1].copy(), self.rec[:m].T.copy()
 
 
-def _parametric_loop(setup: LoopSetup, n_samples: int) -> _ParamLoop | None:
+def parametric_loop(setup: LoopSetup, n_samples: int) -> _ParamLoop | None:
     """The setup's loop on a memoised parametrised structure, or ``None`` where that does not apply.
 
     Applies to the RK integrator without an input delay or a discrete plant: the loop is then one ``SX``
@@ -742,5 +742,5 @@ def _build_structure(
 
 def build_loop(setup: LoopSetup, n_samples: int) -> _Loop | _ParamLoop:
     """The closed loop of ``setup`` for a run of ``n_samples``: on a shared parametrised structure
-    (:func:`_parametric_loop`) where that applies, else with its numbers built in (:class:`_Loop`)."""
-    return _parametric_loop(setup, n_samples) or _Loop(setup, n_samples)
+    (:func:`parametric_loop`) where that applies, else with its numbers built in (:class:`_Loop`)."""
+    return parametric_loop(setup, n_samples) or _Loop(setup, n_samples)
