@@ -180,7 +180,7 @@ class LoopProblem:
         self.sequential = sequential
         best = sequential.best
         assert best.point is not None
-        self.N = best.vane_count
+        self.N = best.count
         self.bore = float(best.point.bore)
         # the study the verification runs: the sequential pump, its gains written, its charge fixed
         self.base_study = _fixed_charge(study, sequential)
@@ -488,7 +488,7 @@ class CodesignResult:
         for label, res, gains, loop, ver in runs:
             best = res.best
             assert best.point is not None
-            rec: dict[str, Any] = {"design": label, "vane_count": best.vane_count}
+            rec: dict[str, Any] = {"design": label, "vane_count": best.count}
             for (_, column), value in zip(VARIABLES, best.point.to_mm(), strict=True):
                 rec[column] = float(value)
             si = {
@@ -768,7 +768,7 @@ def run_codesign(study: Study, sequential: DesignResult | None = None, *, verify
     margins |= {f"loop_{name}": -value for name, value in worst.items() if name not in margins}
     mass = float(lp.mass(z))
     row = DesignRow(
-        vane_count=lp.N,
+        count=lp.N,
         point=point,
         objective=mass * 1e3,
         status="optimal" if accepted else "rejected",
