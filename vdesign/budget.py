@@ -47,6 +47,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from vdesign.errors import VdesignError
+
 __all__ = [
     "BudgetError",
     "Estimate",
@@ -121,7 +123,7 @@ PEM_SAMPLE_BYTES = 1e3
 VERIFY_CYCLES = 5.0
 
 
-class BudgetError(ValueError):
+class BudgetError(VdesignError):
     """A study that asks for more work than a limit of this module; one line, ``--force`` lifts it."""
 
 

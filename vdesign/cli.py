@@ -109,12 +109,16 @@ def _warning_line(message: Any, category: type[Warning], filename: str, lineno: 
 
 @contextmanager
 def _errors() -> Iterator[None]:
-    """Turn the library's input errors into one line and a non-zero exit; never a traceback."""
+    """Turn the library's errors into one line and an exit status; never a traceback.
+
+    A :class:`~vdesign.errors.VdesignError` (bad input, an infeasible requirement, an unusable output folder) is
+    exit 2 with its message; anything else is a bug: exit 3 naming the exception's type, the traceback only with
+    ``VDESIGN_DEBUG=1``.
+    """
     import warnings
 
-    from vdesign.io import _WRITE_ERRNOS, OutputError
-    from vdesign.study import StudyError
-    from vdesign.units import UnitError
+    from vdesign.errors import VdesignError
+    from vdesign.io import _WRITE_ERRNOS
 
     shown = warnings.showwarning
     warnings.showwarning = _warning_line
@@ -123,12 +127,10 @@ def _errors() -> Iterator[None]:
             yield
     except typer.Exit:
         raise
-    except (StudyError, UnitError, OutputError) as exc:
+    except VdesignError as exc:  # StudyError, UnitError, GeometryError, OutputError, ... (vdesign.errors)
         raise _fail(str(exc)) from None
     except UnicodeDecodeError as exc:  # a reader that has no file name to give: still one line, no codec dump
         raise _fail(f"an input file is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except ValueError as exc:  # GeometryError, DataError and other validated input problems
-        raise _fail(str(exc)) from None
     except Terminated:
         raise _fail("terminated (SIGTERM)", 128 + signal.SIGTERM) from None
     except KeyboardInterrupt:
@@ -140,8 +142,11 @@ def _errors() -> Iterator[None]:
     except Exception as exc:  # noqa: BLE001 - the contract: one line, no traceback
         if os.environ.get("VDESIGN_DEBUG"):
             raise
+        text = " ".join(str(exc).split())  # one line, whatever the exception's message holds
+        text = text if len(text) <= 300 else text[:300] + " ..."
         raise _fail(
-            f"internal error: {type(exc).__name__}: {exc} (set VDESIGN_DEBUG=1 for the traceback)",
+            f"internal error (a bug in vdesign): {type(exc).__name__}: {text} (set VDESIGN_DEBUG=1 for the "
+            "traceback)",
             EXIT_INTERNAL,
         ) from None
     finally:

@@ -35,6 +35,8 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from vdesign.errors import VdesignWarning
+
 __all__ = [
     "CompileWarning",
     "cache_dir",
@@ -57,7 +59,7 @@ _compiler_id: dict[tuple[str, ...], str] = {}
 _package_hash: str | None = None
 
 
-class CompileWarning(UserWarning):
+class CompileWarning(VdesignWarning):
     """The compiled path is unavailable: no C compiler, or the build failed (the run continues interpreted)."""
 
 

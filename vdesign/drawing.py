@@ -28,6 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from vdesign.errors import VdesignError
+
 if TYPE_CHECKING:  # pragma: no cover
     from vdesign.study import Study
 
@@ -36,7 +38,7 @@ __all__ = ["PartGeometry", "part_geometry", "write_dxf", "dxf_text", "LAYERS", "
 LAYERS = ("STATOR", "ROTOR", "VANE", "PORT_PLATE", "DIMENSIONS", "TEXT")
 
 
-class ExportError(ValueError):
+class ExportError(VdesignError):
     """The study's pump cannot be drawn (not a vane pump, or a geometry with no room for its slots)."""
 
 

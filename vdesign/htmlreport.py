@@ -27,6 +27,7 @@ from pathlib import Path
 from string import Template
 from typing import Any
 
+from vdesign.errors import VdesignError
 from vdesign.io import OutputError, atomic_write_text
 from vdesign.io import read_manifest as read_manifest_entries
 
@@ -56,7 +57,7 @@ ORDER = (
 )
 
 
-class ReportError(ValueError):
+class ReportError(VdesignError):
     """The folder holds nothing to report, or its manifest cannot be read."""
 
 

@@ -43,6 +43,8 @@ from importlib import metadata
 from pathlib import Path, PurePosixPath
 from typing import TYPE_CHECKING, Any
 
+from vdesign.errors import VdesignError
+
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
@@ -152,8 +154,12 @@ def file_owner(name: str) -> str | None:
     return next((command for command, names in OUTPUT_FILES.items() if name in names), None)
 
 
-class OutputError(OSError):
-    """The output folder cannot be created, locked or written (one line naming the path and the cause)."""
+class OutputError(VdesignError, OSError):
+    """The output folder cannot be created, locked or written (one line naming the path and the cause).
+
+    Bad input (the folder the user named), so a :class:`~vdesign.errors.VdesignError`; an :class:`OSError` too, so
+    code that catches file-system errors still catches it.
+    """
 
 
 def _short(text: str, limit: int = 60) -> str:

@@ -24,12 +24,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from vdesign.errors import VdesignError
 from vdesign.symbolic import math_for
 
 __all__ = ["ForceProfile", "profile_force", "read_profile_csv", "ProfileError"]
 
 
-class ProfileError(ValueError):
+class ProfileError(VdesignError):
     """A load profile that cannot be built (the message names the cause)."""
 
 

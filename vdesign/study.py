@@ -43,6 +43,7 @@ from pydantic import (
     model_validator,
 )
 
+from vdesign.errors import VdesignError
 from vdesign.units import UnitError, digit_count, to_si
 
 if TYPE_CHECKING:
@@ -65,7 +66,7 @@ __all__ = [
 ]
 
 
-class StudyError(ValueError):
+class StudyError(VdesignError):
     """A study file that cannot be used; the message is one line naming the key and the cause."""
 
 

@@ -42,6 +42,8 @@ from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
+from vdesign.errors import VdesignError
+
 __all__ = [
     "Trajectory",
     "ReferenceSamples",
@@ -54,7 +56,7 @@ __all__ = [
 ]
 
 
-class TrajectoryError(ValueError):
+class TrajectoryError(VdesignError):
     """A trajectory that cannot be built (missing file or column, bad values)."""
 
 

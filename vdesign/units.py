@@ -49,6 +49,8 @@ import unicodedata
 from functools import lru_cache
 from typing import Any
 
+from vdesign.errors import VdesignError
+
 __all__ = ["UnitError", "MAX_LENGTH", "digit_count", "to_si", "registry", "format_unit_hint", "normalise", "quantity"]
 
 #: Longest quantity string accepted [characters]; the longest unit this project writes (``"m^3/(s*Pa)"`` with a
@@ -56,7 +58,7 @@ __all__ = ["UnitError", "MAX_LENGTH", "digit_count", "to_si", "registry", "forma
 MAX_LENGTH = 200
 
 
-class UnitError(ValueError):
+class UnitError(VdesignError):
     """A quantity that cannot be parsed, or whose dimension is not the one expected."""
 
 

@@ -31,6 +31,8 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from vdesign.errors import VdesignError
+
 __all__ = [
     "Executor",
     "ExecutorError",
@@ -58,7 +60,7 @@ WORKER_WAIT_S = 60.0
 WORKER_POLL_S = 1.0
 
 
-class ExecutorError(ValueError):
+class ExecutorError(VdesignError):
     """The executor cannot run the work (no Dask scheduler at the address, no workers): one line, exit 2."""
 
 

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign.errors import VdesignError
 from vdesign.pumps.losses import (
     Clearances,
     DragBreakdown,
@@ -82,7 +83,7 @@ __all__ = [
 TWO_PI = 2.0 * np.pi
 
 
-class GeometryError(ValueError):
+class GeometryError(VdesignError):
     """A pump geometry that cannot be built; the message names the cause in one line."""
 
 

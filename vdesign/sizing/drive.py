@@ -58,6 +58,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign.errors import VdesignError
 from vdesign.sizing.problem import Constraint, DesignPoint, Params, duty_shaft_power
 from vdesign.symbolic import math_for
 
@@ -94,7 +95,7 @@ DUTY_SAMPLES = 64  # midpoint steps over one duty period for the peak and rms
 MAX_CATALOGUE_BYTES = 4 * 2**20
 
 
-class MotorError(ValueError):
+class MotorError(VdesignError):
     """A motor catalogue that cannot be used (the message names the file, row and column)."""
 
 

@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign.errors import VdesignError
 from vdesign.sizing.problem import (
     RIPPLE_SAMPLES,
     VARIABLES,
@@ -117,7 +118,7 @@ BACKOFF = 1e-6
 BINDING_TOL = 1e-4
 
 
-class InfeasibleRequirement(ValueError):
+class InfeasibleRequirement(VdesignError):
     """No geometry in the box meets the requirement; the message names the most violated constraint."""
 
 

@@ -20,10 +20,12 @@ from typing import IO
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vdesign.errors import VdesignError
+
 __all__ = ["DataError", "LogData", "load_log", "check_io_arrays", "min_samples", "default_horizon"]
 
 
-class DataError(ValueError):
+class DataError(VdesignError):
     """Identification data that cannot be used, with a one-line message naming the problem."""
 
 
