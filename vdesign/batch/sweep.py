@@ -28,6 +28,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign.errors import VdesignError
+
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
@@ -77,18 +79,18 @@ def _axis_values(path: str, spec: Any) -> list[Any]:
     """An axis as a list: values as given, or ``{start, stop, count[, scale]}`` with units on start/stop."""
     if isinstance(spec, list):
         if not spec:
-            raise ValueError(f"sweep.axes.{path}: needs at least one value")
+            raise VdesignError(f"sweep.axes.{path}: needs at least one value")
         return spec
     if isinstance(spec, dict):
         unknown = set(spec) - {"start", "stop", "count", "scale"}
         if unknown:
-            raise ValueError(f"sweep.axes.{path}.{sorted(unknown)[0]}: unknown key (start, stop, count, scale)")
+            raise VdesignError(f"sweep.axes.{path}.{sorted(unknown)[0]}: unknown key (start, stop, count, scale)")
         if not {"start", "stop", "count"} <= set(spec):
-            raise ValueError(f"sweep.axes.{path}: a range needs start, stop and count")
+            raise VdesignError(f"sweep.axes.{path}: a range needs start, stop and count")
         count = spec["count"]
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
             shown = str(count).lower() if isinstance(count, bool) else repr(count)
-            raise ValueError(f"sweep.axes.{path}.count: must be a whole number >= 1, got {shown}")
+            raise VdesignError(f"sweep.axes.{path}.count: must be a whole number >= 1, got {shown}")
         from vdesign.units import UnitError, quantity, registry
 
         ureg = registry()
@@ -111,12 +113,12 @@ def _axis_values(path: str, spec: Any) -> list[Any]:
         scale = spec.get("scale", "linear")
         if scale == "log":
             if start.magnitude <= 0 or stop_m <= 0:
-                raise ValueError(f"sweep.axes.{path}: a log range needs positive start and stop")
+                raise VdesignError(f"sweep.axes.{path}: a log range needs positive start and stop")
             mags = np.geomspace(start.magnitude, stop_m, count)
         elif scale == "linear":
             mags = np.linspace(start.magnitude, stop_m, count)
         else:
-            raise ValueError(f"sweep.axes.{path}.scale: must be 'linear' or 'log', got {scale!r}")
+            raise VdesignError(f"sweep.axes.{path}.scale: must be 'linear' or 'log', got {scale!r}")
         unit = format(start.units, "~")
         return [f"{m:.12g} {unit}" if unit else float(m) for m in mags]
     return [spec]
@@ -141,7 +143,7 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
     path = Path(path)
     frame = read_csv_frame(path, "cases file")  # every row as many fields as the header, named by line
     if frame.empty:
-        raise ValueError(f"{path}: no cases (the file has a header but no rows)")
+        raise VdesignError(f"{path}: no cases (the file has a header but no rows)")
     columns = []
     for header in frame.columns:
         text = str(header).strip()
@@ -150,7 +152,9 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
             text, unit = text[:-1].split("[", 1)
             text, unit = text.strip(), unit.strip()
         if "." not in text:
-            raise ValueError(f"{path}: column {header!r} is not a dotted study key like 'requirements.frequency [Hz]'")
+            raise VdesignError(
+                f"{path}: column {header!r} is not a dotted study key like 'requirements.frequency [Hz]'"
+            )
         if not unit:  # sweep.csv's own input columns: the unit as the name's suffix (requirements.bore_mm)
             text, unit = _suffixed_key(text, f"{path}: column {header!r}")
         columns.append((header, text, unit))
@@ -161,7 +165,7 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
         for header, key, unit in columns:
             cell = str(row[header]).strip()
             if cell == "":
-                raise ValueError(f"{path}: row {csv_line(frame, int(index))} has no value for {header!r}")
+                raise VdesignError(f"{path}: row {csv_line(frame, int(index))} has no value for {header!r}")
             inputs.append((key, _cell_value(cell, unit)))
         inputs_t = tuple(inputs)
         points.append(Point(int(index), inputs_t, _distinct_key(base, inputs_t, seen)))
@@ -206,7 +210,7 @@ def _suffixed_key(key: str, where: str) -> tuple[str, str]:
         try:
             to_si(f"1 {suffix}", si)
         except UnitError:
-            raise ValueError(f"{where}: the suffix {suffix!r} of {base} is not {format_unit_hint(si)}") from None
+            raise VdesignError(f"{where}: the suffix {suffix!r} of {base} is not {format_unit_hint(si)}") from None
         return base, suffix
     return key, ""
 
@@ -231,7 +235,7 @@ def apply_inputs(base: dict[str, Any], inputs: Iterable[tuple[str, Any]]) -> dic
         for part in parts[:-1]:
             child = node.setdefault(part, {})
             if not isinstance(child, dict):
-                raise ValueError(f"{path}: {part} is not a table")
+                raise VdesignError(f"{path}: {part} is not a table")
             node = child
         node[parts[-1]] = value
     return raw
@@ -253,7 +257,7 @@ def epsilon_points(base: dict[str, Any], count: int, source: str | None = None) 
     from vdesign.study import parse_study
 
     if count < 2:
-        raise ValueError(f"sweep.epsilon.count: needs at least 2 points, got {count}")
+        raise VdesignError(f"sweep.epsilon.count: needs at least 2 points, got {count}")
     raw = apply_inputs(base, [])
     # the anchors read the study's files where the study is (``source``), as every point does
     lightest = run_design(
@@ -265,7 +269,7 @@ def epsilon_points(base: dict[str, Any], count: int, source: str | None = None) 
     relax = (1.0 + BACKOFF) / (1.0 - BACKOFF) * (1.0 + 1e-6)
     e_hi, e_lo = float(lightest.best.input_energy) * relax, float(frugal.best.input_energy) * relax
     if not e_lo < e_hi:
-        raise ValueError(
+        raise VdesignError(
             f"sweep.epsilon: the lightest pump already uses the least energy ({e_hi:.6g} J per cycle): no front"
         )
     values = np.linspace(e_lo, e_hi, count)
@@ -582,9 +586,9 @@ def _open_journal(path: Path, append: bool) -> int:
         fd = os.open(path, flags, 0o644)
     except OSError as exc:
         if exc.errno == errno.ELOOP:
-            raise ValueError(f"{path}: the journal is a symbolic link; {hint}") from None
+            raise VdesignError(f"{path}: the journal is a symbolic link; {hint}") from None
         if exc.errno in (errno.ENXIO, errno.EISDIR):
-            raise ValueError(f"{path}: the journal is not a regular file; {hint}") from None
+            raise VdesignError(f"{path}: the journal is not a regular file; {hint}") from None
         raise
     info = os.fstat(fd)
     problem = None
@@ -594,7 +598,7 @@ def _open_journal(path: Path, append: bool) -> int:
         problem = f"has {info.st_nlink - 1} other hard link(s) (rows would land in a file outside the folder)"
     if problem is not None:
         os.close(fd)
-        raise ValueError(f"{path}: the journal {problem}; {hint}")
+        raise VdesignError(f"{path}: the journal {problem}; {hint}")
     return fd
 
 
@@ -604,7 +608,7 @@ def read_journal(path: str | Path) -> dict[str, dict[str, Any]]:
 
     Raises
     ------
-    ValueError
+    VdesignError
         The journal is not a plain file (:func:`_open_journal`), not text, or holds a line that is not a row.
     """
     rows: dict[str, dict[str, Any]] = {}
@@ -620,7 +624,7 @@ def read_journal(path: str | Path) -> dict[str, dict[str, Any]]:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a text file (not a sweep journal; {hint})") from None
+        raise VdesignError(f"{path}: not a text file (not a sweep journal; {hint})") from None
     for number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
@@ -630,9 +634,9 @@ def read_journal(path: str | Path) -> dict[str, dict[str, Any]]:
             continue  # a line cut short by a kill (rows are written whole, each on its own line)
         # a complete JSON value that is not a row is no kill artefact: another file, or an edited journal
         if not isinstance(row, dict):
-            raise ValueError(f"{path}: line {number} is not a sweep row (a JSON object expected; {hint})")
+            raise VdesignError(f"{path}: line {number} is not a sweep row (a JSON object expected; {hint})")
         if not isinstance(row.get("key"), str) or row.get("status") not in ("ok", "infeasible", "error"):
-            raise ValueError(f"{path}: line {number} is not a sweep row (no key or status; {hint})")
+            raise VdesignError(f"{path}: line {number} is not a sweep row (no key or status; {hint})")
         rows[row["key"]] = row
     return rows
 
@@ -875,7 +879,7 @@ class SweepResult:
         if missing:
             if ok.empty:  # no point succeeded, so no row holds the outputs: the front is empty, not an error
                 return frame.iloc[0:0].reindex(columns=[*frame.columns, *missing])
-            raise ValueError(f"sweep.objectives: {missing[0]!r} is not an output column of this sweep")
+            raise VdesignError(f"sweep.objectives: {missing[0]!r} is not an output column of this sweep")
         groups = self.fixed_requirements(frame)
         parts = [ok] if not groups else [g for _, g in ok.groupby(groups, sort=True, dropna=False)]
         fronts = [g[non_dominated(g[list(self.objectives)].to_numpy(dtype=float), self.senses or None)] for g in parts]
@@ -1031,7 +1035,7 @@ def run_sweep(
         The journal's file name in ``folder`` (each command its own: :data:`vdesign.io.OUTPUT_FILES`).
     """
     if evaluator not in EVALUATORS:
-        raise ValueError(f"sweep.evaluate: must be one of {', '.join(EVALUATORS)}, got {evaluator!r}")
+        raise VdesignError(f"sweep.evaluate: must be one of {', '.join(EVALUATORS)}, got {evaluator!r}")
     journal = Path(folder) / journal_name
     if not resume:
         journal.unlink(missing_ok=True)
@@ -1090,7 +1094,7 @@ def stack_frame(result: SweepResult) -> pd.DataFrame:
     verified = ok["verify_pass"].astype(bool).sum() if "verify_pass" in ok else 0
     speeds = set(ok["shaft_speed_rpm"].round(6)) if "shaft_speed_rpm" in ok else set()
     if len(speeds) > 1:
-        raise ValueError(f"the pumps of a stack share one shaft, but the cases run at {sorted(speeds)} rpm")
+        raise VdesignError(f"the pumps of a stack share one shaft, but the cases run at {sorted(speeds)} rpm")
     speed_rpm = speeds.pop() if speeds else math.nan
     power = float(ok["mean_shaft_power_W"].sum()) if "mean_shaft_power_W" in ok else math.nan
     row = {
