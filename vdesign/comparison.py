@@ -79,7 +79,9 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any
 
+from vdesign.display import Displayed
 from vdesign.energy import BALANCE_TERMS, EnergyBalance, energy_balance, energy_summary
+from vdesign.errors import VdesignWarning
 from vdesign.simulation import SimulationResult, TrackingSummary
 from vdesign.study import StudyError
 
@@ -162,8 +164,8 @@ class EfficiencyPoint:
         return f"not compared: {outside}" + "; ".join(failed)
 
 
-@dataclass(frozen=True)
-class EfficiencyResult:
+@dataclass(frozen=True, repr=False)
+class EfficiencyResult(Displayed):
     """The efficiency sweep of a study (:func:`run_efficiency`).
 
     Attributes
@@ -178,6 +180,10 @@ class EfficiencyResult:
         One line: how the valve baselines were sized.
     ls_margin, ls_max_pressure : float
         The load-sensing supply's margin and its compensator's pressure above tank [Pa].
+    warnings : tuple of VdesignWarning
+        The run's diagnostics (:mod:`vdesign.diagnostics`), as the CLI prints them after ``warning:``.
+    defaults_used : tuple of str
+        The stated-rule defaults the run took (``key = value unit (rule)``).
     """
 
     name: str
@@ -186,6 +192,12 @@ class EfficiencyResult:
     valve_sizing: str = ""
     ls_margin: float = math.nan
     ls_max_pressure: float = math.nan
+
+    warnings: tuple[VdesignWarning, ...] = ()
+    defaults_used: tuple[str, ...] = ()
+
+    def _display_items(self) -> dict[str, Any]:
+        return {"study": self.name, "mass_kg": self.mass, "frequencies": len(self.points), "ok": self.ok}
 
     @property
     def status(self) -> str:

@@ -62,6 +62,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vdesign.display import Displayed
+from vdesign.errors import VdesignWarning
+
 __all__ = [
     "FrequencyResponse",
     "LinearLoop",
@@ -434,8 +437,8 @@ class ResponsePoint:
     message: str
 
 
-@dataclass(frozen=True)
-class FrequencyResponse:
+@dataclass(frozen=True, repr=False)
+class FrequencyResponse(Displayed):
     """Measured closed-loop frequency response of a study and its linear model's (:func:`measured_response`).
 
     Attributes
@@ -466,6 +469,10 @@ class FrequencyResponse:
         Time the measurement took [s].
     linear : LinearLoop or None
         The linear model itself (for a finer curve than the grid).
+    warnings : tuple of VdesignWarning
+        The run's diagnostics (:mod:`vdesign.diagnostics`), as the CLI prints them after ``warning:``.
+    defaults_used : tuple of str
+        The stated-rule defaults the run took (``key = value unit (rule)``).
     """
 
     name: str
@@ -484,6 +491,18 @@ class FrequencyResponse:
     crossover: float = math.nan
     wall_time: float = 0.0
     linear: LinearLoop | None = None
+
+    warnings: tuple[VdesignWarning, ...] = ()
+    defaults_used: tuple[str, ...] = ()
+
+    def _display_items(self) -> dict[str, Any]:
+        return {
+            "study": self.name,
+            "frequencies": len(self.frequencies),
+            "bandwidth_Hz": self.bandwidth,
+            "amplitude_mm": self.amplitude * 1e3,
+            "phase_margin_deg": self.phase_margin,
+        }
 
     @property
     def bandwidth(self) -> float:

@@ -53,6 +53,8 @@ from typing import Any
 import numpy as np
 
 from vdesign.control.base import Controller, OpenLoop, Reference
+from vdesign.display import Displayed
+from vdesign.errors import VdesignWarning
 from vdesign.plants import Plant
 from vdesign.trajectory import ReferenceSamples, Trajectory, as_given, sample
 
@@ -170,8 +172,8 @@ class TrackingSummary:
         return pd.DataFrame([self.to_row()])
 
 
-@dataclass(frozen=True)
-class SimulationResult:
+@dataclass(frozen=True, repr=False)
+class SimulationResult(Displayed):
     """One run, one entry per control sample ``t_k = k / control_rate``.
 
     Attributes
@@ -200,6 +202,10 @@ class SimulationResult:
     reference_given : numpy.ndarray
         The reference as the study gives it, in the loop's quantity (a csv recording before its filter,
         :func:`vdesign.trajectory.as_given`): what :meth:`steps` finds the steps in. Empty for an open-loop run.
+    warnings : tuple of VdesignWarning
+        The run's diagnostics (:mod:`vdesign.diagnostics`), as the CLI prints them after ``warning:``.
+    defaults_used : tuple of str
+        The stated-rule defaults the run took (``key = value unit (rule)``).
     """
 
     status: str
@@ -224,6 +230,17 @@ class SimulationResult:
     quantity: str = "position"
     control: str = "offset"
     reference_given: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    warnings: tuple[VdesignWarning, ...] = ()
+    defaults_used: tuple[str, ...] = ()
+
+    def _display_items(self) -> dict[str, Any]:
+        return {
+            "plant": self.plant_name or self.name,
+            "status": self.status,
+            "samples": len(self.time),
+            "duration_s": float(self.time[-1]) if len(self.time) else 0.0,
+        }
 
     @property
     def ok(self) -> bool:

@@ -44,6 +44,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign.display import Displayed
+from vdesign.errors import VdesignWarning
 from vdesign.study import StudyError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -341,8 +343,8 @@ def yield_interval(passed: int, n: int, confidence: float = CONFIDENCE) -> tuple
     return float(ci.low), float(ci.high)
 
 
-@dataclass
-class RobustResult:
+@dataclass(repr=False)
+class RobustResult(Displayed):
     """Every sample's row (sorted by sample) and the reductions written by ``vdesign robust``.
 
     Attributes
@@ -357,6 +359,10 @@ class RobustResult:
         Samples by status (``ok``, ``infeasible``: the verification failed, ``error``).
     notes : list of str
         What the sensitivity analysis left out, and why.
+    warnings : tuple of VdesignWarning
+        The run's diagnostics (:mod:`vdesign.diagnostics`), as the CLI prints them after ``warning:``.
+    defaults_used : tuple of str
+        The stated-rule defaults the run took (``key = value unit (rule)``).
     """
 
     plan: RobustPlan
@@ -365,6 +371,12 @@ class RobustResult:
     counts: dict[str, int] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     _frame: pd.DataFrame | None = field(default=None, repr=False, compare=False)
+
+    warnings: tuple[VdesignWarning, ...] = ()
+    defaults_used: tuple[str, ...] = ()
+
+    def _display_items(self) -> dict[str, Any]:
+        return {"method": self.plan.method, "samples": len(self.rows), **self.counts}
 
     def to_frame(self) -> pd.DataFrame:
         """``robust.csv``: sample, status, error_message, the inputs in column units, pass, pass_*, the outputs."""

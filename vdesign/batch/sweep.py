@@ -28,7 +28,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdesign.errors import VdesignError
+from vdesign.display import Displayed
+from vdesign.errors import VdesignError, VdesignWarning
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -782,8 +783,8 @@ def reusable_rows(points: Sequence[Point], journal: str | Path, keys: dict[str, 
 
 
 # ---------------------------------------------------------------------------------------------- the sweep
-@dataclass
-class SweepResult:
+@dataclass(repr=False)
+class SweepResult(Displayed):
     """All rows of a sweep (sorted by point) and the non-dominated subset for the chosen objectives.
 
     Attributes
@@ -800,6 +801,10 @@ class SweepResult:
         Points taken from the journal (``--resume``).
     counts : dict of str to int
         Points by status (``ok``, ``infeasible``, ``error``).
+    warnings : tuple of VdesignWarning
+        The run's diagnostics (:mod:`vdesign.diagnostics`), as the CLI prints them after ``warning:``.
+    defaults_used : tuple of str
+        The stated-rule defaults the run took (``key = value unit (rule)``).
     """
 
     rows: list[dict[str, Any]]
@@ -808,6 +813,12 @@ class SweepResult:
     senses: tuple[str, ...] = ()
     skipped: int = 0
     counts: dict[str, int] = field(default_factory=dict)
+
+    warnings: tuple[VdesignWarning, ...] = ()
+    defaults_used: tuple[str, ...] = ()
+
+    def _display_items(self) -> dict[str, Any]:
+        return {"points": len(self.rows), **self.counts, "objectives": self.objectives}
 
     def to_frame(self) -> pd.DataFrame:
         """``sweep.csv``: point, key, the inputs (numbers in the unit their column names), status, the outputs.

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from vdesign.display import Displayed
+from vdesign.errors import VdesignWarning
 from vdesign.sizing.problem import Constraint, DesignPoint, Params, constraint_registry
 from vdesign.sizing.requirements import Requirements, requirements_from_study
 
@@ -55,8 +57,8 @@ class CheckRow:
     description: str
 
 
-@dataclass(frozen=True)
-class CheckResult:
+@dataclass(frozen=True, repr=False)
+class CheckResult(Displayed):
     """The constraint table of one geometry.
 
     Attributes
@@ -72,6 +74,10 @@ class CheckResult:
     drive : DriveResult or None
         Shaft torque and power over the duty and at ``p_max`` [N m, W], and the motor chosen
         (``drive.to_frame()`` is ``drive.csv``).
+    warnings : tuple of VdesignWarning
+        The run's diagnostics (:mod:`vdesign.diagnostics`), as the CLI prints them after ``warning:``.
+    defaults_used : tuple of str
+        The stated-rule defaults the run took (``key = value unit (rule)``).
     """
 
     rows: tuple[CheckRow, ...]
@@ -79,6 +85,18 @@ class CheckResult:
     point: Any
     requirements: Requirements | None = None
     drive: DriveResult | None = None
+
+    warnings: tuple[VdesignWarning, ...] = ()
+    defaults_used: tuple[str, ...] = ()
+
+    def _display_items(self) -> dict[str, Any]:
+        return {
+            "count": self.vane_count,
+            "constraints": len(self.rows),
+            "ok": self.ok,
+            "failed": self.failed,
+            "motor": getattr(getattr(self.drive, "motor", None), "name", None),
+        }
 
     @property
     def ok(self) -> bool:

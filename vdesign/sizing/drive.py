@@ -58,7 +58,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdesign.errors import VdesignError
+from vdesign.display import Displayed
+from vdesign.errors import VdesignError, VdesignWarning
 from vdesign.sizing.problem import Constraint, DesignPoint, Params, duty_shaft_power
 from vdesign.symbolic import math_for
 
@@ -398,8 +399,8 @@ def motor_rows(req: Requirements, motor: Motor, shaft: tuple[Any, Any, Any] | No
     return motor_constraints(req, (motor,), motor.name, shaft)
 
 
-@dataclass(frozen=True)
-class DriveResult:
+@dataclass(frozen=True, repr=False)
+class DriveResult(Displayed):
     """What the pump asks of its motor over the duty and at the pressure limit, and the motor chosen.
 
     Attributes
@@ -418,6 +419,10 @@ class DriveResult:
         Why no motor fits (empty when one does).
     peak_checked : bool
         The chosen motor's catalogue row gives a peak torque (else the peak is not checked: say so).
+    warnings : tuple of VdesignWarning
+        The run's diagnostics (:mod:`vdesign.diagnostics`), as the CLI prints them after ``warning:``.
+    defaults_used : tuple of str
+        The stated-rule defaults the run took (``key = value unit (rule)``).
     """
 
     @property
@@ -438,6 +443,17 @@ class DriveResult:
     motor: Motor | None
     reason: str
     peak_checked: bool
+    warnings: tuple[VdesignWarning, ...] = ()
+    defaults_used: tuple[str, ...] = ()
+
+    def _display_items(self) -> dict[str, Any]:
+        return {
+            "motor": self.motor.name if self.motor is not None else None,
+            "torque_rms_Nm": self.torque_rms,
+            "torque_peak_Nm": self.torque_peak,
+            "power_mean_W": self.power_mean,
+            "fits": self.fits,
+        }
 
     def to_frame(self) -> pd.DataFrame:
         """``drive.csv``: one row, engineering units."""
