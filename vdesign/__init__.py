@@ -6,16 +6,22 @@ Python API (``import vdesign as vd``; each name is loaded on first use, so ``vde
     study = study.with_changes({"requirements.bore": "25 mm"})   # or requirements__bore="25 mm"
     vd.pump_report(study)   -> PumpResult          .to_frame(): pump_summary.csv
     vd.simulate(study)      -> SimulationResult    .to_frame(): trajectory.csv
-    vd.design(study)        -> DesignOutcome       .to_frame(): design.csv; .best_study, .verification
-    vd.check(study)         -> CheckResult         .to_frame(): check.csv
+    vd.design(study, verify=True) -> DesignOutcome .to_frame(): design.csv; .best_study, .verification
+    vd.check(study, motors=None)  -> CheckResult   .to_frame(): check.csv
     vd.efficiency(study)    -> EfficiencyResult    .to_frame(): efficiency.csv
-    vd.response(study)      -> FrequencyResponse   .to_frame(): response.csv (stepped sine, linear model)
-    vd.sweep(study)         -> SweepResult         .to_frame(): sweep.csv; .pareto_frame(): pareto.csv
-    vd.identify(log, ...)   -> IdentifyOutcome     .to_frame(): fit.csv; .apply(study)
-    vd.drive(study)         -> DriveResult         .to_frame(): drive.csv (shaft torque, power, motor)
+    vd.response(study, frequencies=None, amplitude=None) -> FrequencyResponse  .to_frame(): response.csv
+    vd.sweep(study, cases=None, workers=1, executor="serial") -> SweepResult   .pareto_frame(): pareto.csv
+    vd.robust(study, samples=None, method=None, seed=None, verify=False) -> RobustResult  .yield_frame()
+    vd.identify(log, method="pem", study=None) -> IdentifyOutcome  .to_frame(): fit.csv; .apply(study)
+    vd.drive(study, motors=None)  -> DriveResult   .to_frame(): drive.csv (shaft torque, power, motor)
+    vd.export(study, "pump.dxf")  -> ExportOutcome the outline drawing (DXF, mm)
+    vd.report("out/run")          -> ReportOutcome report.html of a run folder
 
-Result attributes are SI; ``to_frame()`` gives the CSV's columns in engineering units (:mod:`vdesign.glossary`).
-See :mod:`vdesign.api` for the signatures and the fields with their units.
+Options after the study are keyword-only. Result attributes are SI; ``to_frame()`` gives the CSV's columns in
+engineering units (:mod:`vdesign.glossary`); every result has a short ``repr``, ``.warnings`` (diagnostics,
+:class:`vdesign.errors.VdesignWarning`) and ``.defaults_used``. Bad input raises
+:class:`vdesign.errors.VdesignError` (a ``ValueError``). See :mod:`vdesign.api` for the signatures and the
+fields with their units.
 
 Layers (each calls only those above it in this list): physics (``pumps``, ``fluids``, ``hydraulics``),
 plants, control, identification, simulation and energy, design, studies and IO, CLI.
@@ -44,12 +50,17 @@ _LAZY: dict[str, str] = {
         "drive",
         "sweep",
         "identify",
+        "robust",
+        "export",
+        "report",
         "PumpResult",
         "DesignOutcome",
         "IdentifyOutcome",
+        "ExportOutcome",
+        "ReportOutcome",
         "InfeasibleRequirement",
     )
-}
+} | {"VdesignError": "vdesign.errors", "VdesignWarning": "vdesign.errors"}
 
 __all__ = ["__version__", *_LAZY]
 

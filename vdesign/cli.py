@@ -14,6 +14,7 @@ import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -145,8 +146,7 @@ def _errors() -> Iterator[None]:
         text = " ".join(str(exc).split())  # one line, whatever the exception's message holds
         text = text if len(text) <= 300 else text[:300] + " ..."
         raise _fail(
-            f"internal error (a bug in vdesign): {type(exc).__name__}: {text} (set VDESIGN_DEBUG=1 for the "
-            "traceback)",
+            f"internal error (a bug in vdesign): {type(exc).__name__}: {text} (set VDESIGN_DEBUG=1 for the traceback)",
             EXIT_INTERNAL,
         ) from None
     finally:
@@ -163,13 +163,25 @@ def _budget(study: Any, command: str, force: bool, points: int = 1, workers: int
         typer.echo(f"warning: --force: {'; '.join(work.problems())}", err=True)
 
 
-def _defaults(study: Any, *sections: str) -> None:
+def _defaults(study: Any, command: str) -> None:
     """One line naming the stated-rule defaults the run took because the study left the keys out."""
-    from vdesign.study import defaults_used
+    from vdesign.diagnostics import defaults_for
 
-    used = defaults_used(study, sections)
+    used = defaults_for(study, command)
     if used:
         typer.echo(f"defaults used: {'; '.join(used)}")
+
+
+def _print_defaults(result: Any) -> None:
+    """The ``defaults used:`` line of a result's ``defaults_used`` (none: no line)."""
+    if result.defaults_used:
+        typer.echo(f"defaults used: {'; '.join(result.defaults_used)}")
+
+
+def _print_warnings(found: Any) -> None:
+    """A ``warning:`` line on stderr per diagnostic (a result's ``warnings``, or a tuple of them)."""
+    for warning in getattr(found, "warnings", found):
+        typer.echo(f"warning: {warning}", err=True)
 
 
 def _table(title: str, rows: dict[str, Any] | list[dict[str, Any]]) -> None:
@@ -347,6 +359,7 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, f
         from vdesign.assemble import setup_from_study, smc_robustness, tuning_used
         from vdesign.control.tuning import gain_columns, robustness_columns
         from vdesign.criteria import judge_study
+        from vdesign.diagnostics import defaults_for, simulation_warnings
         from vdesign.io import open_run, write_csv
         from vdesign.simulation import plot_tracking
         from vdesign.simulation import simulate as simulate_setup
@@ -391,8 +404,10 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, f
                 seed=study.trajectory.seed,
                 extra={"wall_time_s": summary.wall_time_s},
             )
+        result = replace(result, warnings=simulation_warnings(result, summary, smc),
+                         defaults_used=defaults_for(study, "simulate"))  # fmt: skip
         _table(f"simulate: {study.name}", {k: v for k, v in row.items() if k != "reason"})
-        _defaults(study, "pump", "load", "cylinder", "circuit", "stator", "simulation")
+        _print_defaults(result)
         typer.echo(f"wrote {run.folder}")
         if smc is not None and result.ok:
             bound = smc.precision_bound * 1e3
@@ -400,42 +415,11 @@ def simulate(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, f
             robust = "guaranteed" if smc.robust else "not guaranteed"
             typer.echo(f"SMC precision bound 2 phi/lambda^2 = {bound:.3g} mm, peak error {summary.max_error_mm:.3g} mm "
                        f"({within}); robustness {robust}")  # fmt: skip
-        for warning in _simulation_warnings(summary, result):
-            typer.echo(f"warning: {warning}", err=True)
-        if smc is not None and not smc.robust:
-            typer.echo(f"warning: {smc.warning()}", err=True)
+        _print_warnings(result)
         if not result.ok:
             raise _fail(f"simulation {result.status}: {result.message}", EXIT_FAILED)
         if not verdict.ok:
             raise _fail(f"simulation failed ({verdict.status}): {verdict.reason}", EXIT_FAILED)
-
-
-def _simulation_warnings(summary: Any, result: Any = None) -> list[str]:
-    """What a completed run's numbers say the user should look at (the run itself is ok)."""
-    warnings = []
-    if result is not None and result.ok:
-        from vdesign.cavitation import diagnose
-
-        note = diagnose(result).message()  # which chamber, when, how long, the charge to set (vdesign.cavitation)
-        if note:
-            warnings.append(f"the cylinder does not follow the pump: {note}")
-    elif summary.cavitation_pct > 1.0:
-        warnings.append(
-            f"a chamber is at the vapour pressure in {summary.cavitation_pct:.3g} % of samples: the cylinder does "
-            "not follow the pump (raise [circuit] charge_pressure)"
-        )
-    if summary.saturated_pct > 50.0:
-        warnings.append(
-            f"the stator command is saturated in {summary.saturated_pct:.3g} % of samples: the duty needs more "
-            "flow than the pump gives (larger pump, smaller amplitude or frequency)"
-        )
-    missed = getattr(summary, "extra", {}).get("missed_steps", 0.0)
-    if missed > 0.0:
-        warnings.append(
-            f"the swashplate stepper missed {missed:.0f} steps (the moment of ehss eqs 10-14 exceeded its holding "
-            "torque): its angle is not the driver's count ([swashplate] holding_torque, max_acceleration)"
-        )
-    return warnings
 
 
 @app.command()
@@ -462,7 +446,7 @@ def efficiency(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True,
             f"efficiency: {study.name} ({result.mass:g} kg)", [{c: r[c] for c in columns} for _, r in frame.iterrows()]
         )
         typer.echo(result.valve_sizing)
-        _defaults(study, "pump", "load", "cylinder", "circuit", "stator", "simulation")
+        _defaults(study, "efficiency")
         typer.echo(f"wrote {run.folder}")
 
         def not_ok(inside: bool) -> list[str]:
@@ -533,6 +517,8 @@ def response(
 def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, force: ForceOpt = False) -> None:
     """Size a vane (or [design] pump = "piston": piston) pump to the [requirements]: a row per count, verified."""
     with _errors():
+        from vdesign.diagnostics import design_warnings
+        from vdesign.errors import RobustnessWarning
         from vdesign.io import open_run, write_csv
         from vdesign.sizing import run_design, run_verification, write_best_study
         from vdesign.sizing.solve import InfeasibleRequirement
@@ -575,12 +561,11 @@ def design(study_file: StudyArg, out: OutOpt = None, plots: PlotsOpt = True, for
                 typer.echo(f"robust design: {robust.fixed}")
         _table("verification", verification.headline())
         typer.echo(verification.predictions_summary())
-        if verification.smc is not None:
-            if verification.smc_summary():
-                typer.echo(verification.smc_summary())
-            if not verification.smc.robust:
-                typer.echo(f"warning: {verification.smc.warning()}", err=True)
-        _defaults(study, "load", "cylinder", "circuit", "stator", "simulation", "requirements")
+        if verification.smc is not None and verification.smc_summary():
+            typer.echo(verification.smc_summary())
+        # the failures among the warnings end the command below (exit 1): printed here, the SMC guarantee only
+        _print_warnings(w for w in design_warnings(verification) if isinstance(w, RobustnessWarning))
+        _defaults(study, "design")
         typer.echo(f"wrote {run.folder}")
         if best is None or not verification.passed:
             raise _fail(f"the chosen design failed verification: {verification.failure_reason()}", EXIT_FAILED)
@@ -619,6 +604,7 @@ def _design_sheet_tables(result: Any, study: Any, run: Any) -> Any:
 def check(study_file: StudyArg, out: OutOpt = None, motors: MotorsOpt = None, plots: PlotsOpt = True) -> None:
     """Check the study's [pump] against its [requirements] and size its motor: value, limit, margin, ok."""
     with _errors():
+        from vdesign.diagnostics import drive_warnings
         from vdesign.io import open_run, write_csv
         from vdesign.sizing import run_check
         from vdesign.study import load_study
@@ -653,10 +639,8 @@ def check(study_file: StudyArg, out: OutOpt = None, motors: MotorsOpt = None, pl
             keys = ("motor", "shaft_speed_rpm", "rms_torque_Nm", "peak_torque_Nm", "limit_torque_Nm",
                     "mean_shaft_power_W", "limit_power_W")  # fmt: skip
             _table("drive", {k: row[k] or "none fits" if k == "motor" else row[k] for k in keys})
-            if d.motor is not None and not d.peak_checked:
-                typer.echo(f"warning: the catalogue gives no peak torque for {d.motor.name}: the torque at p_max "
-                           f"({d.torque_limit:.3g} N m) is not checked against it", err=True)  # fmt: skip
-        _defaults(study, "requirements")
+            _print_warnings(drive_warnings(d))
+        _defaults(study, "check")
         typer.echo(f"wrote {run.folder}")
         if not result.ok:
             names = ", ".join(result.failed)
@@ -688,6 +672,7 @@ def sweep(
             stack_frame,
             write_sweep,
         )
+        from vdesign.diagnostics import sweep_warnings
         from vdesign.io import open_run
         from vdesign.study import load_study
 
@@ -743,8 +728,7 @@ def sweep(
             _table("stack on one shaft", stack_frame(result).iloc[0].to_dict())
         _table(f"sweep: {study.name}", {"points": len(plan.points), **result.counts, "resumed": result.skipped})
         typer.echo(f"wrote {folder}")
-        for note in result.conflict_free() if plan.objectives else []:
-            typer.echo(f"warning: the objectives do not conflict ({note}): the front is one design", err=True)
+        _print_warnings(sweep_warnings(result, plan.objectives))
         if result.counts.get("ok", 0) == 0:
             raise _fail("no point of the sweep succeeded (see error_message in sweep.csv)", EXIT_FAILED)
 
@@ -780,20 +764,22 @@ def robust(
 ) -> None:
     """Sample the [uncertainty] inputs, check every sampled pump: yield, quantiles and sensitivities."""
     executor = _sweep_executor(executor, workers, scheduler)
-    if method is not None and method not in ("mc", "lhs", "sobol"):
-        raise _fail(f"--method must be mc, lhs or sobol, got {method!r}")
-    if samples is not None and samples < 1:
-        raise _fail(f"--samples must be at least 1, got {samples}")
-    if seed is not None and seed < 0:
-        raise _fail(f"--seed must be a whole number >= 0, got {seed}")
     with _errors():
         from vdesign.batch.executors import make_executor
-        from vdesign.batch.robust import CONFIDENCE, JOURNAL, finished_samples, plan_robust, run_robust, write_robust
+        from vdesign.batch.robust import (
+            CONFIDENCE,
+            JOURNAL,
+            check_options,
+            finished_samples,
+            plan_robust,
+            run_robust,
+            write_robust,
+        )
+        from vdesign.diagnostics import robust_warnings
         from vdesign.io import open_run
-        from vdesign.study import MAX_SAMPLES, load_study
+        from vdesign.study import load_study
 
-        if samples is not None and samples > MAX_SAMPLES:
-            raise _fail(f"--samples {samples} is above the limit {MAX_SAMPLES} (a million checks are hours of work)")
+        check_options(samples, method, seed)
         study = load_study(study_file)
         if scheduler is None and executor in ("local", "dask"):
             workers = _cap_workers(workers)
@@ -842,11 +828,9 @@ def robust(
                 "resumed": result.skipped,
             }
             _commit(run, seed=plan.seed, extra=extra)
-        if plan.defaults:
-            typer.echo(f"defaults used: {'; '.join(plan.defaults)}")
-        for path in plan.inert:
-            typer.echo(f"warning: {path} moves no margin of vdesign check over its range (does [requirements] "
-                       "override it? only --verify reads it?)", err=True)  # fmt: skip
+        result.warnings, result.defaults_used = robust_warnings(plan), tuple(plan.defaults)
+        _print_defaults(result)
+        _print_warnings(result)
         for note in result.notes:
             if note not in plan.notes:
                 typer.echo(f"note: {note}", err=True)

@@ -347,11 +347,11 @@ def _probe_scheduler(address: str) -> None:
 def make_executor(kind: str, workers: int, scheduler: str | None = None) -> Executor:
     """``serial``, ``local`` (process pool) or ``dask`` (``scheduler`` address, else a LocalCluster)."""
     if workers < 1:
-        raise ValueError(f"--workers must be at least 1, got {workers}")
+        raise ExecutorError(f"--workers must be at least 1, got {workers}")
     if scheduler is not None or kind == "dask":
         return DaskExecutor(scheduler, workers)
     if kind == "local" and workers > 1:
         return ProcessExecutor(workers)
     if kind in ("local", "serial"):
         return SerialExecutor()
-    raise ValueError(f"unknown executor {kind!r} (serial, local or dask)")
+    raise ExecutorError(f"unknown executor {kind!r} (serial, local or dask)")

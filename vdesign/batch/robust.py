@@ -64,6 +64,7 @@ __all__ = [
     "DEFAULT_SEED",
     "CONFIDENCE",
     "RobustPlan",
+    "check_options",
     "RobustResult",
     "evaluate_sample",
     "finished_samples",
@@ -221,6 +222,35 @@ class RobustPlan:
         return "check-verify" if self.verify else "check"
 
 
+def check_options(samples: int | None, method: str | None, seed: int | None) -> None:
+    """The options of a robust run checked before any work (``vdesign robust`` and :func:`vdesign.robust`).
+
+    Parameters
+    ----------
+    samples : int or None
+        Samples asked [-]: at least 1, at most :data:`vdesign.study.MAX_SAMPLES`.
+    method : str or None
+        ``"mc"``, ``"lhs"`` or ``"sobol"``.
+    seed : int or None
+        A whole number >= 0 [-].
+
+    Raises
+    ------
+    StudyError
+        One line naming the option and the value.
+    """
+    from vdesign.study import MAX_SAMPLES
+
+    if method is not None and method not in ("mc", "lhs", "sobol"):
+        raise StudyError(f"--method must be mc, lhs or sobol, got {method!r}")
+    if samples is not None and samples < 1:
+        raise StudyError(f"--samples must be at least 1, got {samples}")
+    if seed is not None and seed < 0:
+        raise StudyError(f"--seed must be a whole number >= 0, got {seed}")
+    if samples is not None and samples > MAX_SAMPLES:
+        raise StudyError(f"--samples {samples} is above the limit {MAX_SAMPLES} (a million checks are hours of work)")
+
+
 def plan_robust(
     study: Study, samples: int | None = None, method: str | None = None, seed: int | None = None, verify: bool = False
 ) -> RobustPlan:
@@ -255,7 +285,7 @@ def plan_robust(
         seed = DEFAULT_SEED
         defaults.append(f"seed = {DEFAULT_SEED}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"--seed: must be a whole number >= 0, got {seed!r}")
+        raise StudyError(f"--seed: must be a whole number >= 0, got {seed!r}")
     values = uncertainty.sample(spec, int(samples), method, int(seed))
     inert = _inert_inputs(study, spec)
     notes = []
