@@ -631,7 +631,7 @@ def sweep(
     cases : path, optional
         CSV of cases, dotted keys as headers (``requirements.bore [mm]``).
     workers : int
-        Parallel workers (``executor="local"`` or ``"dask"``).
+        Parallel workers [-] (``executor="local"`` or ``"dask"``).
     executor : {"serial", "local", "dask"}
         Where points run.
     scheduler : str, optional
@@ -699,8 +699,10 @@ def robust(
     scheduler: str | None = None,
     folder: str | Path | None = None,
 ) -> RobustResult:
-    """Sample the ``[uncertainty]`` inputs and check every sampled pump: yield, quantiles, sensitivities
-    (``vdesign robust``).
+    """Sample the ``[uncertainty]`` inputs, check every sampled pump: yield, quantiles, sensitivities.
+
+    The library run of ``vdesign robust`` (:func:`vdesign.batch.robust.plan_robust`, then
+    :func:`~vdesign.batch.robust.run_robust`).
 
     Parameters
     ----------
@@ -715,7 +717,7 @@ def robust(
     verify : bool
         Also run the closed-loop verification of every sample (slow).
     workers : int
-        Parallel workers (``executor="local"`` or ``"dask"``).
+        Parallel workers [-] (``executor="local"`` or ``"dask"``).
     executor : {"serial", "local", "dask"}
         Where samples run.
     scheduler : str, optional
@@ -854,7 +856,7 @@ def identify(
     study : Study, optional
         pem: the rig study.
     order : int or "auto"
-        subspace: the model order.
+        subspace: the model order [-].
     inputs, outputs : list of str, optional
         Log columns (default: the method's).
     integrating : bool

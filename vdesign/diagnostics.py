@@ -134,8 +134,10 @@ def drive_warnings(drive: Any) -> tuple[VdesignWarning, ...]:
 
 def design_warnings(verification: Any, robust: Any = None, drive: Any = None,
                     motor_required: bool = False) -> tuple[VdesignWarning, ...]:  # fmt: skip
-    """The SMC guarantee of the verified design, a verification that did not pass, a robust design short of its
-    target and a design without a motor.
+    """Warnings of a sized design: its SMC guarantee, its verification, its robust target and its motor.
+
+    In that order: an SMC whose robustness is not guaranteed, a verification that did not pass, a robust
+    design short of its target, a motor whose peak torque is not checked, a design no catalogue motor drives.
 
     Parameters
     ----------

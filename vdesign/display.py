@@ -45,11 +45,13 @@ class Displayed:
         return items
 
     def __repr__(self) -> str:
+        """``Name(key=value, ...)`` of the headline items, at most :data:`MAX_REPR` characters."""
         body = ", ".join(f"{k}={short_value(v)}" for k, v in self._items().items())
         text = f"{type(self).__name__}({body})"
         return text if len(text) <= MAX_REPR else text[: MAX_REPR - 4] + "...)"
 
     def _repr_html_(self) -> str:
+        """The headline items as a two-column HTML table, the warnings as a list under it."""
         rows = "".join(
             f"<tr><th style='text-align:left'>{html.escape(str(k))}</th><td>{html.escape(short_value(v))}</td></tr>"
             for k, v in self._items().items()
