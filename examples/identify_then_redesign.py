@@ -25,7 +25,7 @@ def main(out: Path) -> vd.DesignOutcome:
     log = out / "rig_log.csv"
     vd.simulate(rig).to_frame().to_csv(log, index=False)
 
-    found = vd.identify(log, "pem", guesses)
+    found = vd.identify(log, method="pem", study=guesses)
     found.to_frame().to_csv(out / "fit.csv", index=False)
     for key, value in found.parameters.items():
         print(f"{key} = {value:.4g} (SI)")

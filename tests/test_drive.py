@@ -246,11 +246,11 @@ def test_design_with_the_catalogue_respects_the_largest_motor(tmp_path: Path) ->
     cat.write_text(f"name,standstill_torque_Nm,peak_torque_Nm,rated_speed_rpm\nbig,{peak!r},{peak!r},3000\n")
     held = vd.design(base.with_changes({"design.motor": "catalogue", "design.motors": str(cat)}), verify=False)
     assert "margin_motor_peak_pct" in held.to_frame()
-    limit = vd.drive(held.best_study, cat).torque_limit
+    limit = vd.drive(held.best_study, motors=cat).torque_limit
     assert limit <= peak * (1 + 1e-6) < free_limit
     # check of that design: each motor check once, against the motor it chose (not again against the design's
     # envelope of the catalogue's largest)
-    rows = vd.check(held.best_study, cat).rows
+    rows = vd.check(held.best_study, motors=cat).rows
     names = [r.constraint for r in rows]
     assert len(names) == len(set(names))
     assert {r.constraint: r.limit for r in rows}["motor_peak"] == pytest.approx(peak)

@@ -165,7 +165,7 @@ def test_api_commands_take_a_study_or_say_what_to_pass(function: str, given: obj
 
 def test_api_identify_refuses_a_study_of_another_type(tmp_path: Path) -> None:
     with pytest.raises(StudyError, match="^vd.identify: expected a Study"):
-        vd.identify(_log(tmp_path / "log.csv"), "subspace", study=3)  # type: ignore[arg-type]
+        vd.identify(_log(tmp_path / "log.csv"), method="subspace", study=3)  # type: ignore[arg-type]
 
 
 # ------------------------------------------------------------------------ a recorded reference's lines
