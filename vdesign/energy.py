@@ -110,6 +110,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from vdesign.errors import VdesignError
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 
 __all__ = [
@@ -447,7 +448,7 @@ def energy_balance(result: Any, start: float | None = None) -> EnergyBalance:
     name = result.plant_name
     key = _INPUT.get(name)
     if key is None or key not in result.energy or result.params is None:
-        raise ValueError(f"no energy model for the {name or 'unnamed'!r} plant (it needs a shaft power term)")
+        raise VdesignError(f"no energy model for the {name or 'unnamed'!r} plant (it needs a shaft power term)")
     t = result.time
     k0 = int(np.searchsorted(t, start - 1e-12)) if start is not None else 0
     k0 = min(max(k0, 0), max(t.size - 1, 0))

@@ -63,7 +63,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vdesign.display import Displayed
-from vdesign.errors import VdesignWarning
+from vdesign.errors import VdesignError, VdesignWarning
 
 __all__ = [
     "FrequencyResponse",
@@ -149,7 +149,7 @@ def _phase_at(frequencies: NDArray[np.float64], phase_deg: NDArray[np.float64], 
     f, p = f[ok], p[ok]
     if f.size == 0 or not (f[0] * (1 - 1e-9) <= frequency <= f[-1] * (1 + 1e-9)):
         span = f"{f[0]:g} to {f[-1]:g} Hz" if f.size else "no frequency"
-        raise ValueError(f"{frequency:g} Hz is outside the measured grid ({span}): measure it (frequencies=...)")
+        raise VdesignError(f"{frequency:g} Hz is outside the measured grid ({span}): measure it (frequencies=...)")
     return float(np.interp(math.log10(frequency), np.log10(f), p))
 
 
@@ -271,7 +271,7 @@ def _plant_model(study: Any, plant: Any, params: Any) -> tuple[NDArray, NDArray,
         text = f"eq 3-3 plant {params.gain:g}/(s(s+{params.pole:g})) e^(-{params.delay:g} s)"
         return a, b, cm, dm, float(params.delay), text
     if not isinstance(params, PumpCylinderParams):
-        raise ValueError(f"no linear model of the {plant.name} plant here (pump-cylinder and linear plants)")
+        raise VdesignError(f"no linear model of the {plant.name} plant here (pump-cylinder and linear plants)")
     from vdesign.assemble import linear_plant_from_study
 
     # the plant as built: the controller's model values ([controller] pump_constant, ...) are not the plant's
@@ -337,11 +337,11 @@ def linear_loop(study: Any) -> LinearLoop:
     from vdesign.hydraulics.load import Load
 
     if study.trajectory.quantity != "position":
-        raise ValueError('the frequency response is of a position loop ([trajectory] quantity = "position")')
+        raise VdesignError('the frequency response is of a position loop ([trajectory] quantity = "position")')
     if study.swashplate is not None:
-        raise ValueError("no linear model of a stepper-driven swashplate (its steps are not a linear law)")
+        raise VdesignError("no linear model of a stepper-driven swashplate (its steps are not a linear law)")
     if study.controller.type not in (*LINEAR_LAWS, "smc"):
-        raise ValueError(f"no linear model of the {study.controller.type} controller here (pid, smith-pid, smc)")
+        raise VdesignError(f"no linear model of the {study.controller.type} controller here (pid, smith-pid, smc)")
     plant, params = plant_from_study(study)
     if isinstance(getattr(params, "load", None), Load) and params.load.coulomb != 0.0:
         # Coulomb friction is a relay: no small-signal gain; the smoothed law's slope at rest is F_c/v_c, which

@@ -54,7 +54,7 @@ import numpy as np
 
 from vdesign.control.base import Controller, OpenLoop, Reference
 from vdesign.display import Displayed
-from vdesign.errors import VdesignWarning
+from vdesign.errors import VdesignError, VdesignWarning
 from vdesign.plants import Plant
 from vdesign.trajectory import ReferenceSamples, Trajectory, as_given, sample
 
@@ -831,7 +831,7 @@ _JACOBIANS: OrderedDict[Any, Any] = OrderedDict()  # (z, u, c) -> d(dz/dt)/dz of
 def _compile_mode() -> str:
     mode = os.environ.get("VDESIGN_COMPILE", "auto").strip().lower() or "auto"
     if mode not in ("auto", "always", "never"):
-        raise ValueError(f"VDESIGN_COMPILE must be auto, always or never, got {mode!r}")
+        raise VdesignError(f"VDESIGN_COMPILE must be auto, always or never, got {mode!r}")
     return mode
 
 

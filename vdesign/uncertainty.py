@@ -553,9 +553,9 @@ def unit_sample(d: int, n: int, method: str = "lhs", seed: int = 0) -> np.ndarra
     ndarray, shape (rows, d)
     """
     if method not in METHODS:
-        raise ValueError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
+        raise StudyError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-        raise ValueError(f"--samples: must be a whole number >= 1, got {n!r}")
+        raise StudyError(f"--samples: must be a whole number >= 1, got {n!r}")
     if method == "mc":
         return np.random.default_rng(seed).random((int(n), d))
     if method == "lhs":
@@ -640,7 +640,7 @@ def corners(spec: UncertaintySpec, sigmas: float | None = None) -> list[tuple[fl
         Std either side of a normal input's mean; default ``spec.corner_sigmas`` (the section's, 3).
     """
     if len(spec.inputs) > MAX_CORNER_INPUTS:
-        raise ValueError(
+        raise StudyError(
             f"corners of {len(spec.inputs)} inputs are {2 ** len(spec.inputs)} studies; at most "
             f"{MAX_CORNER_INPUTS} inputs (sample the rest)"
         )

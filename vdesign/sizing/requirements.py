@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign.errors import VdesignError
 from vdesign.hydraulics.circuit import CircuitSpec
 from vdesign.pumps.losses import Clearances, LossParameters
 from vdesign.pumps.vane import Construction
@@ -671,7 +672,7 @@ def requirements_from_study(study: Study) -> Requirements:
     # a bandwidth case asks the stator (its force and its speed) for its bandwidth too
     bandwidth = max([bandwidth] + [float(c.bandwidth or 0.0) for c in rq.case if c.kind == "bandwidth"])
     if bandwidth < frequency:
-        raise ValueError(f"requirements.bandwidth ({bandwidth:g} Hz) is below the duty frequency ({frequency:g} Hz)")
+        raise VdesignError(f"requirements.bandwidth ({bandwidth:g} Hz) is below the duty frequency ({frequency:g} Hz)")
     from vdesign.actuator import build_fluid
 
     fluid = build_fluid(study)  # the one study -> liquid rule: preset, temperature, overrides

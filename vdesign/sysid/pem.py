@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vdesign.errors import VdesignError
 from vdesign.hydraulics.stator import Stator
 from vdesign.plants.pump_cylinder import PUMP_CYLINDER, PumpCylinderParams
 from vdesign.sysid.data import DataError, check_io_arrays
@@ -420,9 +421,9 @@ def identify_pem(
     names = tuple(parameters)
     unknown = [n for n in names if n not in PARAMETERS]
     if unknown or not names:
-        raise ValueError(f"unknown PEM parameter(s) {unknown}; choose from {sorted(PARAMETERS)}")
+        raise VdesignError(f"unknown PEM parameter(s) {unknown}; choose from {sorted(PARAMETERS)}")
     if len(set(names)) != len(names):
-        raise ValueError(f"a PEM parameter is named twice in {list(names)}")
+        raise VdesignError(f"a PEM parameter is named twice in {list(names)}")
     t = np.asarray(time, dtype=float).ravel()
     u2, y2 = check_io_arrays(offset, position, input_names=[input_name], output_names=[output_name])
     if t.size != u2.shape[0]:

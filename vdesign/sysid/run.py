@@ -30,6 +30,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from vdesign.errors import VdesignError
 from vdesign.sysid.data import DataError, LogData, load_log
 from vdesign.sysid.pem import PARAMETERS, PEMResult, identify_pem
 from vdesign.sysid.subspace import SubspaceResult, identify_subspace
@@ -333,10 +334,10 @@ def _order(order: int | str) -> int | Literal["auto"]:
         if order == "auto":
             return "auto"
         if not order.isdigit():
-            raise ValueError(f"order must be a positive integer or 'auto', got {order!r}")
+            raise VdesignError(f"order must be a positive integer or 'auto', got {order!r}")
         order = int(order)
     if int(order) < 1:
-        raise ValueError(f"order must be a positive integer or 'auto', got {order!r}")
+        raise VdesignError(f"order must be a positive integer or 'auto', got {order!r}")
     return int(order)
 
 
@@ -395,13 +396,13 @@ def run_identify(
     """
     path = str(data_path)
     if method not in ("pem", "subspace"):
-        raise ValueError(f"unknown identification method {method!r} (pem, subspace)")
+        raise VdesignError(f"unknown identification method {method!r} (pem, subspace)")
     time_column = _time_column(_header(path), time_column, path)
     if method == "subspace":
         return _run_subspace(path, _order(order), inputs, outputs, time_column, max_order, integrating)
     if method == "pem":
         return _run_pem(path, study, inputs, outputs, time_column, parameters)
-    raise ValueError(f"unknown identification method {method!r} (pem, subspace)")
+    raise VdesignError(f"unknown identification method {method!r} (pem, subspace)")
 
 
 def _run_subspace(

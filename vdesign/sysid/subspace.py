@@ -69,6 +69,7 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
+from vdesign.errors import VdesignError
 from vdesign.sysid.data import DataError, check_io_arrays, default_horizon
 from vdesign.sysid.validation import estimate_initial_state, fit_percent, predict, simulate
 
@@ -467,20 +468,20 @@ def identify_subspace(
     (1, 0.9)
     """
     if weighting not in ("cva", "moesp", "n4sid"):
-        raise ValueError(f"weighting must be 'cva', 'moesp' or 'n4sid', got {weighting!r}")
+        raise VdesignError(f"weighting must be 'cva', 'moesp' or 'n4sid', got {weighting!r}")
     if not 0.0 <= validation_fraction < 0.9:
-        raise ValueError(f"validation_fraction must be in [0, 0.9), got {validation_fraction}")
+        raise VdesignError(f"validation_fraction must be in [0, 0.9), got {validation_fraction}")
     if order != "auto":
         if not isinstance(order, int | np.integer) or order < 1:
-            raise ValueError(f"order must be a positive integer or 'auto', got {order!r}")
+            raise VdesignError(f"order must be a positive integer or 'auto', got {order!r}")
         max_order = max(max_order, int(order))
     if not dt > 0:
-        raise ValueError(f"sample time must be positive, got {dt}")
+        raise DataError(f"sample time must be positive, got {dt}")
     u2, y2 = check_io_arrays(u, y, input_names=input_names, output_names=output_names)
     nu, ny = u2.shape[1], y2.shape[1]
     i = default_horizon(max_order, ny) if horizon is None else int(horizon)
     if i * ny <= max_order:
-        raise ValueError(f"horizon {i} with {ny} output(s) gives only {i * ny} rows for order {max_order}")
+        raise DataError(f"horizon {i} with {ny} output(s) gives only {i * ny} rows for order {max_order}")
     n_total = u2.shape[0]
     n_val = int(round(validation_fraction * n_total))
     n_est = n_total - n_val
