@@ -38,7 +38,10 @@ class Displayed:
         return {}
 
     def _items(self) -> dict[str, Any]:
-        items = dict(self._display_items())
+        try:
+            items = dict(self._display_items())
+        except Exception as exc:  # noqa: BLE001 - a repr never raises: a result without its numbers says why
+            items = {"unavailable": f"{type(exc).__name__}: {exc}"}
         warnings = getattr(self, "warnings", None)
         if warnings is not None:
             items["warnings"] = len(warnings)

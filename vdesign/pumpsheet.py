@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from vdesign.actuator import build_fluid, build_pump, rule_shaft_radius, vane_geometry
+from vdesign.display import Displayed
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -21,8 +22,8 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["PumpReport", "build_fluid", "build_pump", "pump_report", "rule_shaft_radius", "vane_geometry"]
 
 
-@dataclass(frozen=True)
-class PumpReport:
+@dataclass(frozen=True, repr=False)
+class PumpReport(Displayed):
     """The tables of ``vdesign pump`` (engineering-unit columns) and the rated pressure they refer to."""
 
     summary: pd.DataFrame
@@ -30,6 +31,9 @@ class PumpReport:
     ripple: pd.DataFrame
     rated_pressure: float
     name: str
+
+    def _display_items(self) -> dict[str, Any]:
+        return self.headline()  # the numbers the CLI prints: repr stays one line, not the arrays and tables
 
     def headline(self) -> dict[str, Any]:
         """The few numbers printed on the terminal."""

@@ -599,7 +599,7 @@ def piston_objective(name: str, req: Requirements, pq: PistonRequirements) -> Ob
     return table[name]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class PistonDesignResult(DesignResult):
     """A row per piston count (``DesignRow.vane_count`` holds the piston count), the best one, and timings.
 

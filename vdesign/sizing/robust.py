@@ -57,6 +57,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign.display import Displayed
 from vdesign.sizing.check import CHECK_TOLERANCE
 from vdesign.sizing.problem import VARIABLES, Constraint, DesignPoint, Params, constraint_registry
 from vdesign.sizing.requirements import requirements_from_study
@@ -278,8 +279,8 @@ def estimate_yield(
     return YieldEstimate(passed, n, low, high, per, seed, method)
 
 
-@dataclass(frozen=True)
-class RobustDesign:
+@dataclass(frozen=True, repr=False)
+class RobustDesign(Displayed):
     """The nominal and the robust design of one requirement, side by side.
 
     Attributes
@@ -401,6 +402,9 @@ class RobustDesign:
                 rec[f"backoff_{c.name}_pct"] = (self.backoff.get(c.name, 0.0) if label == "robust" else 0.0) * 100.0
             records.append(rec)
         return pd.DataFrame.from_records(records)
+
+    def _display_items(self) -> dict[str, Any]:
+        return self.headline()  # the numbers the CLI prints: repr stays one line, not the arrays and tables
 
     def headline(self) -> dict[str, Any]:
         """The few numbers for the terminal: masses, yields and the back-offs that bind."""

@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign.display import Displayed
 from vdesign.errors import VdesignError
 from vdesign.sizing.problem import (
     RIPPLE_SAMPLES,
@@ -167,8 +168,8 @@ class DesignRow:
     input_energy: float = math.nan
 
 
-@dataclass(frozen=True)
-class DesignResult:
+@dataclass(frozen=True, repr=False)
+class DesignResult(Displayed):
     """A row per vane count, the best one, and how long it took.
 
     Attributes
@@ -232,6 +233,9 @@ class DesignResult:
     def solver_options(self) -> dict[str, Any]:
         """The IPOPT options every solve used (for the run manifest)."""
         return dict(IPOPT_OPTIONS)
+
+    def _display_items(self) -> dict[str, Any]:
+        return self.headline()  # the numbers the CLI prints: repr stays one line, not the arrays and tables
 
     def headline(self) -> dict[str, Any]:
         """The best design's few numbers for the terminal."""

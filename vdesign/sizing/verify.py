@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vdesign.criteria import RunVerdict
+from vdesign.display import Displayed
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 from vdesign.sizing.problem import Params, chamber_volumes, cycle_input_energy
 
@@ -422,8 +423,8 @@ class Prediction:
         )
 
 
-@dataclass(frozen=True)
-class VerifyResult:
+@dataclass(frozen=True, repr=False)
+class VerifyResult(Displayed):
     """Closed-loop check of the best design on its duty cycle (SI fields; ``to_frame`` in engineering units)."""
 
     status: str
@@ -496,6 +497,9 @@ class VerifyResult:
         """The names of the runs that failed, the duty's (``"duty"``) and the operating cases'."""
         own = () if all(self.items.values()) else (self.case,)
         return own + tuple(c.case for c in self.cases if not c.passed)
+
+    def _display_items(self) -> dict[str, Any]:
+        return self.headline()  # the numbers the CLI prints: repr stays one line, not the arrays and tables
 
     def headline(self) -> dict[str, Any]:
         """Verification numbers and verdicts for the terminal."""

@@ -30,6 +30,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from vdesign.display import Displayed
 from vdesign.errors import VdesignError
 from vdesign.sysid.data import DataError, LogData, load_log
 from vdesign.sysid.pem import PARAMETERS, PEMResult, identify_pem
@@ -104,8 +105,8 @@ def model_toml_text(model: dict[str, Any], comments: Sequence[str] = ()) -> str:
     return "\n".join(lines) + "\n"
 
 
-@dataclass(frozen=True)
-class IdentifyResult:
+@dataclass(frozen=True, repr=False)
+class IdentifyResult(Displayed):
     """What ``vdesign identify`` reports: the model, its validation and the data it came from.
 
     Attributes
@@ -222,6 +223,9 @@ class IdentifyResult:
                 row.update(tests)
             rows.append(row)
         return pd.concat([pd.DataFrame(rows), p.to_frame()], ignore_index=True)
+
+    def _display_items(self) -> dict[str, Any]:
+        return self.headline()  # the numbers the CLI prints: repr stays one line, not the arrays and tables
 
     def headline(self) -> dict[str, Any]:
         """A few numbers for the CLI's table (plain floats, ints, strings and bools)."""
