@@ -180,3 +180,23 @@ def test_design_outcome_is_si_and_its_best_study_passes_check() -> None:
     assert {"motor_thermal", "motor_speed"} <= set(margins.index)  # check adds the drive motor's checks
     for name, pct in margins.drop(["motor_thermal", "motor_peak", "motor_speed"], errors="ignore").items():
         assert pct == pytest.approx(best[f"margin_{name}_pct"], abs=1e-4), name
+    # a notebook shows one line and a table: the numbers the CLI prints, never the arrays (limit MAX_REPR = 2000)
+    text = repr(out)
+    assert text.startswith("DesignOutcome(pump=vane N=6, bore_mm=25,") and "verification=not run" in text
+    assert len(text) < 2000 and len(repr(out.result)) < 2000 and len(repr(checked)) < 2000
+    assert out._repr_html_().startswith("<table><caption>DesignOutcome</caption>")
+    assert out.warnings == () and all(" = " in d for d in out.defaults_used)  # "key = value unit (rule)"
+
+
+def test_results_show_their_headline_and_carry_the_defaults_the_cli_prints() -> None:
+    from vdesign.study import defaults_used
+
+    pump = {"stator_radius": "20 mm", "rotor_radius": "18 mm", "vane_width": "1.5 mm", "depth": "12 mm",
+            "vane_count": 6, "max_offset": "0.8 mm", "speed": "1500 rpm", "rated_pressure": "20 bar"}  # fmt: skip
+    study = vd.Study.from_dict({"fluid": {"preset": "iso-vg-32"}, "pump": pump}, name="mine")
+    result = vd.pump_report(study)
+    # the study leaves [pump] keys with stated rules out: the same list vdesign pump prints as "defaults used"
+    assert result.defaults_used == tuple(defaults_used(study, ("pump",)))
+    # the SI attribute [m^3/rev] shown in the CSV's cm^3/rev (1 cm^3 = 1e-6 m^3), to four significant digits
+    assert repr(result).startswith(f"PumpResult(displacement_cm3_rev={result.displacement * 1e6:.4g}, ")
+    assert len(repr(result)) < 200 and "DataFrame" not in repr(result)
