@@ -110,10 +110,13 @@ def _study(study: Any, command: str) -> Study:
     )
 
 
-def _issued(result: Any, found: tuple[VdesignWarning, ...] = (), defaults: tuple[str, ...] = ()) -> Any:
-    """``result`` carrying its diagnostics and defaults; each warning is also issued (:func:`warnings.warn`)."""
+def _issued(
+    result: Any, found: tuple[VdesignWarning, ...] = (), defaults: tuple[str, ...] = (), stacklevel: int = 3
+) -> Any:
+    """``result`` carrying its diagnostics and defaults; each warning is also issued (:func:`warnings.warn`, at the
+    line of the caller of the API function)."""
     for warning in found:
-        _warnings.warn(warning, stacklevel=3)
+        _warnings.warn(warning, stacklevel=stacklevel)
     if not found and not defaults:
         return result
     return replace(result, warnings=tuple(found), defaults_used=tuple(defaults))
@@ -434,7 +437,7 @@ def _design_issued(outcome: DesignOutcome, study: Study) -> DesignOutcome:
     from vdesign.diagnostics import defaults_for, design_warnings
 
     found = design_warnings(outcome.verification, outcome.robust)
-    return _issued(outcome, found, defaults_for(study, "design"))
+    return _issued(outcome, found, defaults_for(study, "design"), stacklevel=4)
 
 
 def _piston_outcome(study: Study, verify: bool) -> DesignOutcome:
