@@ -113,8 +113,10 @@ def _study(study: Any, command: str) -> Study:
 def _issued(
     result: Any, found: tuple[VdesignWarning, ...] = (), defaults: tuple[str, ...] = (), stacklevel: int = 3
 ) -> Any:
-    """``result`` carrying its diagnostics and defaults; each warning is also issued (:func:`warnings.warn`, at the
-    line of the caller of the API function)."""
+    """``result`` carrying its diagnostics and defaults; each warning is also issued (:func:`warnings.warn`).
+
+    ``stacklevel`` points the warning at the line that called the API function.
+    """
     for warning in found:
         _warnings.warn(warning, stacklevel=stacklevel)
     if not found and not defaults:
@@ -624,6 +626,7 @@ def sweep(
     executor: Executor = "serial",
     scheduler: str | None = None,
     folder: str | Path | None = None,
+    resume: bool = False,
 ) -> SweepResult:
     """Repeat the study over its ``[sweep]`` grid, epsilon schedule or a cases CSV (``vdesign sweep``).
 
@@ -641,6 +644,8 @@ def sweep(
         Dask scheduler address (``tcp://host:port``); with it the points run on that cluster.
     folder : path, optional
         Where the resumable journal is kept; a temporary folder (removed afterwards) when None.
+    resume : bool
+        Take the points already in ``folder``'s journal instead of running them again (``--resume``).
 
     Returns
     -------
@@ -677,7 +682,7 @@ def sweep(
                 pool,
                 where,
                 plan.evaluator,
-                False,
+                resume and folder is not None,
                 plan.objectives,
                 plan.senses,
                 None,
@@ -701,6 +706,7 @@ def robust(
     executor: Executor = "serial",
     scheduler: str | None = None,
     folder: str | Path | None = None,
+    resume: bool = False,
 ) -> RobustResult:
     """Sample the ``[uncertainty]`` inputs, check every sampled pump: yield, quantiles, sensitivities.
 
@@ -727,6 +733,8 @@ def robust(
         Dask scheduler address (``tcp://host:port``).
     folder : path, optional
         Where the resumable journal is kept; a temporary folder (removed afterwards) when None.
+    resume : bool
+        Take the samples already in ``folder``'s journal instead of checking them again (``--resume``).
 
     Returns
     -------
@@ -756,7 +764,7 @@ def robust(
         with tempfile.TemporaryDirectory(prefix="vdesign-robust-") as tmp:
             where = Path(folder) if folder is not None else Path(tmp)
             where.mkdir(parents=True, exist_ok=True)
-            result = run_robust(plan, pool, where)
+            result = run_robust(plan, pool, where, resume and folder is not None)
     finally:
         pool.close()
     return _issued(result, robust_warnings(plan), tuple(plan.defaults))
