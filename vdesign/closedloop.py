@@ -38,6 +38,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from vdesign.control.base import Controller, Reference
+from vdesign.errors import VdesignError
 from vdesign.plants import Plant
 
 __all__ = [
@@ -516,7 +517,7 @@ _JACOBIANS: OrderedDict[Any, Any] = OrderedDict()  # (z, u, c) -> d(dz/dt)/dz of
 def _compile_mode() -> str:
     mode = os.environ.get("VDESIGN_COMPILE", "auto").strip().lower() or "auto"
     if mode not in ("auto", "always", "never"):
-        raise ValueError(f"VDESIGN_COMPILE must be auto, always or never, got {mode!r}")
+        raise VdesignError(f"VDESIGN_COMPILE must be auto, always or never, got {mode!r}")
     return mode
 
 

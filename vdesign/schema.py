@@ -43,6 +43,7 @@ from pydantic import (
     model_validator,
 )
 
+from vdesign.errors import VdesignError
 from vdesign.units import UnitError, digit_count, quantity, registry, to_si
 
 if TYPE_CHECKING:
@@ -50,7 +51,7 @@ if TYPE_CHECKING:
     from pydantic_core import ErrorDetails
 
 
-class StudyError(ValueError):
+class StudyError(VdesignError):
     """A study file that cannot be used; the message is one line naming the key and the cause."""
 
 

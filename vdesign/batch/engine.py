@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from vdesign.batch.evaluators import EVALUATORS, evaluate_design, row_geometry
+from vdesign.errors import VdesignError
 
 if TYPE_CHECKING:  # pragma: no cover
     from vdesign.batch.executors import Executor
@@ -83,7 +84,7 @@ def apply_inputs(base: dict[str, Any], inputs: Iterable[tuple[str, Any]]) -> dic
         for part in parts[:-1]:
             child = node.setdefault(part, {})
             if not isinstance(child, dict):
-                raise ValueError(f"{path}: {part} is not a table")
+                raise VdesignError(f"{path}: {part} is not a table")
             node = child
         node[parts[-1]] = value
     return raw
@@ -221,9 +222,9 @@ def _open_journal(path: Path, append: bool) -> int:
         fd = os.open(path, flags, 0o644)
     except OSError as exc:
         if exc.errno == errno.ELOOP:
-            raise ValueError(f"{path}: the journal is a symbolic link; {hint}") from None
+            raise VdesignError(f"{path}: the journal is a symbolic link; {hint}") from None
         if exc.errno in (errno.ENXIO, errno.EISDIR):
-            raise ValueError(f"{path}: the journal is not a regular file; {hint}") from None
+            raise VdesignError(f"{path}: the journal is not a regular file; {hint}") from None
         raise
     info = os.fstat(fd)
     problem = None
@@ -233,7 +234,7 @@ def _open_journal(path: Path, append: bool) -> int:
         problem = f"has {info.st_nlink - 1} other hard link(s) (rows would land in a file outside the folder)"
     if problem is not None:
         os.close(fd)
-        raise ValueError(f"{path}: the journal {problem}; {hint}")
+        raise VdesignError(f"{path}: the journal {problem}; {hint}")
     return fd
 
 
@@ -243,7 +244,7 @@ def read_journal(path: str | Path) -> dict[str, dict[str, Any]]:
 
     Raises
     ------
-    ValueError
+    VdesignError
         The journal is not a plain file (:func:`_open_journal`), not text, or holds a line that is not a row.
     """
     rows: dict[str, dict[str, Any]] = {}
@@ -259,7 +260,7 @@ def read_journal(path: str | Path) -> dict[str, dict[str, Any]]:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a text file (not a sweep journal; {hint})") from None
+        raise VdesignError(f"{path}: not a text file (not a sweep journal; {hint})") from None
     for number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
@@ -269,9 +270,9 @@ def read_journal(path: str | Path) -> dict[str, dict[str, Any]]:
             continue  # a line cut short by a kill (rows are written whole, each on its own line)
         # a complete JSON value that is not a row is no kill artefact: another file, or an edited journal
         if not isinstance(row, dict):
-            raise ValueError(f"{path}: line {number} is not a sweep row (a JSON object expected; {hint})")
+            raise VdesignError(f"{path}: line {number} is not a sweep row (a JSON object expected; {hint})")
         if not isinstance(row.get("key"), str) or row.get("status") not in ("ok", "infeasible", "error"):
-            raise ValueError(f"{path}: line {number} is not a sweep row (no key or status; {hint})")
+            raise VdesignError(f"{path}: line {number} is not a sweep row (no key or status; {hint})")
         rows[row["key"]] = row
     return rows
 
@@ -460,7 +461,7 @@ def run_points(
         every point as in the study itself.
     """
     if evaluator not in EVALUATORS:
-        raise ValueError(f"sweep.evaluate: must be one of {', '.join(EVALUATORS)}, got {evaluator!r}")
+        raise VdesignError(f"sweep.evaluate: must be one of {', '.join(EVALUATORS)}, got {evaluator!r}")
     journal = Path(folder) / journal_name
     if not resume:
         journal.unlink(missing_ok=True)

@@ -45,6 +45,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vdesign import glossary
+from vdesign.display import Displayed
+from vdesign.errors import VdesignWarning
 from vdesign.study import StudyError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -61,6 +63,7 @@ __all__ = [
     "DEFAULT_SEED",
     "CONFIDENCE",
     "RobustPlan",
+    "check_options",
     "RobustResult",
     "finished_samples",
     "plan_robust",
@@ -152,6 +155,35 @@ class RobustPlan:
         return "check-verify" if self.verify else "check"
 
 
+def check_options(samples: int | None, method: str | None, seed: int | None) -> None:
+    """The options of a robust run checked before any work (``vdesign robust`` and :func:`vdesign.robust`).
+
+    Parameters
+    ----------
+    samples : int or None
+        Samples asked [-]: at least 1, at most :data:`vdesign.schema.MAX_SAMPLES`.
+    method : str or None
+        ``"mc"``, ``"lhs"`` or ``"sobol"``.
+    seed : int or None
+        A whole number >= 0 [-].
+
+    Raises
+    ------
+    StudyError
+        One line naming the option and the value.
+    """
+    from vdesign.schema import MAX_SAMPLES
+
+    if method is not None and method not in ("mc", "lhs", "sobol"):
+        raise StudyError(f"--method must be mc, lhs or sobol, got {method!r}")
+    if samples is not None and samples < 1:
+        raise StudyError(f"--samples must be at least 1, got {samples}")
+    if seed is not None and seed < 0:
+        raise StudyError(f"--seed must be a whole number >= 0, got {seed}")
+    if samples is not None and samples > MAX_SAMPLES:
+        raise StudyError(f"--samples {samples} is above the limit {MAX_SAMPLES} (a million checks are hours of work)")
+
+
 def plan_robust(
     study: Study, samples: int | None = None, method: str | None = None, seed: int | None = None, verify: bool = False
 ) -> RobustPlan:
@@ -186,7 +218,7 @@ def plan_robust(
         seed = DEFAULT_SEED
         defaults.append(f"seed = {DEFAULT_SEED}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"--seed: must be a whole number >= 0, got {seed!r}")
+        raise StudyError(f"--seed: must be a whole number >= 0, got {seed!r}")
     values = uncertainty.sample(spec, int(samples), method, int(seed))
     inert = _inert_inputs(study, spec)
     notes = []
@@ -274,8 +306,8 @@ def yield_interval(passed: int, n: int, confidence: float = CONFIDENCE) -> tuple
     return float(ci.low), float(ci.high)
 
 
-@dataclass
-class RobustResult:
+@dataclass(repr=False)
+class RobustResult(Displayed):
     """Every sample's row (sorted by sample) and the reductions written by ``vdesign robust``.
 
     Attributes
@@ -290,6 +322,10 @@ class RobustResult:
         Samples by status (``ok``, ``infeasible``: the verification failed, ``error``).
     notes : list of str
         What the sensitivity analysis left out, and why.
+    warnings : tuple of VdesignWarning
+        The run's diagnostics (:mod:`vdesign.diagnostics`), as the CLI prints them after ``warning:``.
+    defaults_used : tuple of str
+        The stated-rule defaults the run took (``key = value unit (rule)``).
     """
 
     plan: RobustPlan
@@ -298,6 +334,12 @@ class RobustResult:
     counts: dict[str, int] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     _frame: pd.DataFrame | None = field(default=None, repr=False, compare=False)
+
+    warnings: tuple[VdesignWarning, ...] = ()
+    defaults_used: tuple[str, ...] = ()
+
+    def _display_items(self) -> dict[str, Any]:
+        return {"method": self.plan.method, "samples": len(self.rows), **self.counts}
 
     def to_frame(self) -> pd.DataFrame:
         """``robust.csv``: sample, status, error_message, the inputs in column units, pass, pass_*, the outputs."""

@@ -22,6 +22,8 @@ import numpy as np
 
 from vdesign.batch.engine import Point, apply_inputs, distinct_key, journal_keys, point_key, reusable_rows, run_points
 from vdesign.batch.evaluators import output_columns
+from vdesign.display import Displayed
+from vdesign.errors import VdesignError, VdesignWarning
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -47,18 +49,18 @@ def _axis_values(path: str, spec: Any) -> list[Any]:
     """An axis as a list: values as given, or ``{start, stop, count[, scale]}`` with units on start/stop."""
     if isinstance(spec, list):
         if not spec:
-            raise ValueError(f"sweep.axes.{path}: needs at least one value")
+            raise VdesignError(f"sweep.axes.{path}: needs at least one value")
         return spec
     if isinstance(spec, dict):
         unknown = set(spec) - {"start", "stop", "count", "scale"}
         if unknown:
-            raise ValueError(f"sweep.axes.{path}.{sorted(unknown)[0]}: unknown key (start, stop, count, scale)")
+            raise VdesignError(f"sweep.axes.{path}.{sorted(unknown)[0]}: unknown key (start, stop, count, scale)")
         if not {"start", "stop", "count"} <= set(spec):
-            raise ValueError(f"sweep.axes.{path}: a range needs start, stop and count")
+            raise VdesignError(f"sweep.axes.{path}: a range needs start, stop and count")
         count = spec["count"]
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
             shown = str(count).lower() if isinstance(count, bool) else repr(count)
-            raise ValueError(f"sweep.axes.{path}.count: must be a whole number >= 1, got {shown}")
+            raise VdesignError(f"sweep.axes.{path}.count: must be a whole number >= 1, got {shown}")
         from vdesign.units import UnitError, quantity, registry
 
         ureg = registry()
@@ -81,12 +83,12 @@ def _axis_values(path: str, spec: Any) -> list[Any]:
         scale = spec.get("scale", "linear")
         if scale == "log":
             if start.magnitude <= 0 or stop_m <= 0:
-                raise ValueError(f"sweep.axes.{path}: a log range needs positive start and stop")
+                raise VdesignError(f"sweep.axes.{path}: a log range needs positive start and stop")
             mags = np.geomspace(start.magnitude, stop_m, count)
         elif scale == "linear":
             mags = np.linspace(start.magnitude, stop_m, count)
         else:
-            raise ValueError(f"sweep.axes.{path}.scale: must be 'linear' or 'log', got {scale!r}")
+            raise VdesignError(f"sweep.axes.{path}.scale: must be 'linear' or 'log', got {scale!r}")
         unit = format(start.units, "~")
         return [f"{m:.12g} {unit}" if unit else float(m) for m in mags]
     return [spec]
@@ -111,7 +113,7 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
     path = Path(path)
     frame = read_csv_frame(path, "cases file")  # every row as many fields as the header, named by line
     if frame.empty:
-        raise ValueError(f"{path}: no cases (the file has a header but no rows)")
+        raise VdesignError(f"{path}: no cases (the file has a header but no rows)")
     columns = []
     for header in frame.columns:
         text = str(header).strip()
@@ -120,7 +122,9 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
             text, unit = text[:-1].split("[", 1)
             text, unit = text.strip(), unit.strip()
         if "." not in text:
-            raise ValueError(f"{path}: column {header!r} is not a dotted study key like 'requirements.frequency [Hz]'")
+            raise VdesignError(
+                f"{path}: column {header!r} is not a dotted study key like 'requirements.frequency [Hz]'"
+            )
         if not unit:  # sweep.csv's own input columns: the unit as the name's suffix (requirements.bore_mm)
             text, unit = _suffixed_key(text, f"{path}: column {header!r}")
         columns.append((header, text, unit))
@@ -131,7 +135,7 @@ def case_points(base: dict[str, Any], path: str | Path) -> list[Point]:
         for header, key, unit in columns:
             cell = str(row[header]).strip()
             if cell == "":
-                raise ValueError(f"{path}: row {csv_line(frame, int(index))} has no value for {header!r}")
+                raise VdesignError(f"{path}: row {csv_line(frame, int(index))} has no value for {header!r}")
             inputs.append((key, _cell_value(cell, unit)))
         inputs_t = tuple(inputs)
         points.append(Point(int(index), inputs_t, distinct_key(base, inputs_t, seen)))
@@ -177,7 +181,7 @@ def _suffixed_key(key: str, where: str) -> tuple[str, str]:
         try:
             to_si(f"1 {suffix}", si)
         except UnitError:
-            raise ValueError(f"{where}: the suffix {suffix!r} of {base} is not {format_unit_hint(si)}") from None
+            raise VdesignError(f"{where}: the suffix {suffix!r} of {base} is not {format_unit_hint(si)}") from None
         return base, suffix
     return key, ""
 
@@ -208,7 +212,7 @@ def epsilon_points(base: dict[str, Any], count: int, source: str | None = None) 
     from vdesign.study import parse_study
 
     if count < 2:
-        raise ValueError(f"sweep.epsilon.count: needs at least 2 points, got {count}")
+        raise VdesignError(f"sweep.epsilon.count: needs at least 2 points, got {count}")
     raw = apply_inputs(base, [])
     # the anchors read the study's files where the study is (``source``), as every point does
     lightest = run_design(
@@ -220,7 +224,7 @@ def epsilon_points(base: dict[str, Any], count: int, source: str | None = None) 
     relax = (1.0 + BACKOFF) / (1.0 - BACKOFF) * (1.0 + 1e-6)
     e_hi, e_lo = float(lightest.best.input_energy) * relax, float(frugal.best.input_energy) * relax
     if not e_lo < e_hi:
-        raise ValueError(
+        raise VdesignError(
             f"sweep.epsilon: the lightest pump already uses the least energy ({e_hi:.6g} J per cycle): no front"
         )
     values = np.linspace(e_lo, e_hi, count)
@@ -279,8 +283,8 @@ def check_objectives(objectives: Sequence[str], evaluator: str, studies: Iterabl
 
 
 # ---------------------------------------------------------------------------------------------- the sweep
-@dataclass
-class SweepResult:
+@dataclass(repr=False)
+class SweepResult(Displayed):
     """All rows of a sweep (sorted by point) and the non-dominated subset for the chosen objectives.
 
     Attributes
@@ -297,6 +301,10 @@ class SweepResult:
         Points taken from the journal (``--resume``).
     counts : dict of str to int
         Points by status (``ok``, ``infeasible``, ``error``).
+    warnings : tuple of VdesignWarning
+        The run's diagnostics (:mod:`vdesign.diagnostics`), as the CLI prints them after ``warning:``.
+    defaults_used : tuple of str
+        The stated-rule defaults the run took (``key = value unit (rule)``).
     """
 
     rows: list[dict[str, Any]]
@@ -305,6 +313,12 @@ class SweepResult:
     senses: tuple[str, ...] = ()
     skipped: int = 0
     counts: dict[str, int] = field(default_factory=dict)
+
+    warnings: tuple[VdesignWarning, ...] = ()
+    defaults_used: tuple[str, ...] = ()
+
+    def _display_items(self) -> dict[str, Any]:
+        return {"points": len(self.rows), **self.counts, "objectives": self.objectives}
 
     def to_frame(self) -> pd.DataFrame:
         """``sweep.csv``: point, key, the inputs (numbers in the unit their column names), status, the outputs.
@@ -376,7 +390,7 @@ class SweepResult:
         if missing:
             if ok.empty:  # no point succeeded, so no row holds the outputs: the front is empty, not an error
                 return frame.iloc[0:0].reindex(columns=[*frame.columns, *missing])
-            raise ValueError(f"sweep.objectives: {missing[0]!r} is not an output column of this sweep")
+            raise VdesignError(f"sweep.objectives: {missing[0]!r} is not an output column of this sweep")
         groups = self.fixed_requirements(frame)
         parts = [ok] if not groups else [g for _, g in ok.groupby(groups, sort=True, dropna=False)]
         fronts = [g[non_dominated(g[list(self.objectives)].to_numpy(dtype=float), self.senses or None)] for g in parts]
@@ -524,7 +538,7 @@ def stack_frame(result: SweepResult) -> pd.DataFrame:
     verified = ok["verify_pass"].astype(bool).sum() if "verify_pass" in ok else 0
     speeds = set(ok["shaft_speed_rpm"].round(6)) if "shaft_speed_rpm" in ok else set()
     if len(speeds) > 1:
-        raise ValueError(f"the pumps of a stack share one shaft, but the cases run at {sorted(speeds)} rpm")
+        raise VdesignError(f"the pumps of a stack share one shaft, but the cases run at {sorted(speeds)} rpm")
     speed_rpm = speeds.pop() if speeds else math.nan
     power = float(ok["mean_shaft_power_W"].sum()) if "mean_shaft_power_W" in ok else math.nan
     row = {

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from vdesign.errors import VdesignError
 from vdesign.symbolic import math_for
 
 __all__ = [
@@ -49,7 +50,7 @@ RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
 MAX_CATALOGUE_BYTES = 4 * 2**20
 
 
-class MotorError(ValueError):
+class MotorError(VdesignError):
     """A motor catalogue that cannot be used (the message names the file, row and column)."""
 
 

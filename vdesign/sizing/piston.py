@@ -626,7 +626,7 @@ def piston_objective(name: str, req: Requirements, pq: PistonRequirements) -> Ob
     return table[name]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class PistonDesignResult(DesignResult):
     """A row per piston count (``DesignRow.count`` is the piston count), the best one, and timings.
 

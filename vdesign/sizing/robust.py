@@ -58,6 +58,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vdesign import glossary
+from vdesign.display import Displayed
 from vdesign.sizing.problem import VARIABLES, Constraint, DesignPoint, Params, constraint_registry
 from vdesign.sizing.requirements import requirements_from_study
 from vdesign.sizing.solve import DesignResult, InfeasibleRequirement, run_design
@@ -279,8 +280,8 @@ def estimate_yield(
     return YieldEstimate(passed, n, low, high, per, seed, method)
 
 
-@dataclass(frozen=True)
-class RobustDesign:
+@dataclass(frozen=True, repr=False)
+class RobustDesign(Displayed):
     """The nominal and the robust design of one requirement, side by side.
 
     Attributes
@@ -403,6 +404,9 @@ class RobustDesign:
                 rec[f"backoff_{c.name}_pct"] = glossary.to_unit(backoff, "_pct")
             records.append(rec)
         return pd.DataFrame.from_records(records)
+
+    def _display_items(self) -> dict[str, Any]:
+        return self.headline()  # the numbers the CLI prints: repr stays one line, not the arrays and tables
 
     def headline(self) -> dict[str, Any]:
         """The few numbers for the terminal: masses, yields and the back-offs that bind."""

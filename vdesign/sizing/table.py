@@ -12,6 +12,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from vdesign import glossary
+from vdesign.display import Displayed
+from vdesign.errors import VdesignWarning
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -42,8 +44,8 @@ class CheckRow:
     description: str
 
 
-@dataclass(frozen=True)
-class CheckResult:
+@dataclass(frozen=True, repr=False)
+class CheckResult(Displayed):
     """The constraint table of one geometry.
 
     Attributes
@@ -59,6 +61,10 @@ class CheckResult:
     drive : DriveResult or None
         Shaft torque and power over the duty and at ``p_max`` [N m, W], and the motor chosen
         (``drive.to_frame()`` is ``drive.csv``).
+    warnings : tuple of VdesignWarning
+        The run's diagnostics (:mod:`vdesign.diagnostics`), as the CLI prints them after ``warning:``.
+    defaults_used : tuple of str
+        The stated-rule defaults the run took (``key = value unit (rule)``).
     """
 
     rows: tuple[CheckRow, ...]
@@ -66,6 +72,18 @@ class CheckResult:
     point: Any
     requirements: Requirements | None = None
     drive: DriveResult | None = None
+
+    warnings: tuple[VdesignWarning, ...] = ()
+    defaults_used: tuple[str, ...] = ()
+
+    def _display_items(self) -> dict[str, Any]:
+        return {
+            "count": self.count,
+            "constraints": len(self.rows),
+            "ok": self.ok,
+            "failed": self.failed,
+            "motor": getattr(getattr(self.drive, "motor", None), "name", None),
+        }
 
     @property
     def ok(self) -> bool:

@@ -30,6 +30,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from vdesign.display import Displayed
+from vdesign.errors import VdesignError
 from vdesign.sysid.data import DataError, LogData, load_log
 from vdesign.sysid.pem import PARAMETERS, PEMResult, identify_pem
 from vdesign.sysid.subspace import SubspaceResult, identify_subspace
@@ -103,8 +105,8 @@ def model_toml_text(model: dict[str, Any], comments: Sequence[str] = ()) -> str:
     return "\n".join(lines) + "\n"
 
 
-@dataclass(frozen=True)
-class IdentifyResult:
+@dataclass(frozen=True, repr=False)
+class IdentifyResult(Displayed):
     """What ``vdesign identify`` reports: the model, its validation and the data it came from.
 
     Attributes
@@ -222,6 +224,9 @@ class IdentifyResult:
             rows.append(row)
         return pd.concat([pd.DataFrame(rows), p.to_frame()], ignore_index=True)
 
+    def _display_items(self) -> dict[str, Any]:
+        return self.headline()  # the numbers the CLI prints: repr stays one line, not the arrays and tables
+
     def headline(self) -> dict[str, Any]:
         """A few numbers for the CLI's table (plain floats, ints, strings and bools)."""
         out: dict[str, Any] = {"method": self.method, "samples": self.log.n_samples, "sample_time_s": self.log.dt}
@@ -333,10 +338,10 @@ def _order(order: int | str) -> int | Literal["auto"]:
         if order == "auto":
             return "auto"
         if not order.isdigit():
-            raise ValueError(f"order must be a positive integer or 'auto', got {order!r}")
+            raise VdesignError(f"order must be a positive integer or 'auto', got {order!r}")
         order = int(order)
     if int(order) < 1:
-        raise ValueError(f"order must be a positive integer or 'auto', got {order!r}")
+        raise VdesignError(f"order must be a positive integer or 'auto', got {order!r}")
     return int(order)
 
 
@@ -395,13 +400,13 @@ def run_identify(
     """
     path = str(data_path)
     if method not in ("pem", "subspace"):
-        raise ValueError(f"unknown identification method {method!r} (pem, subspace)")
+        raise VdesignError(f"unknown identification method {method!r} (pem, subspace)")
     time_column = _time_column(_header(path), time_column, path)
     if method == "subspace":
         return _run_subspace(path, _order(order), inputs, outputs, time_column, max_order, integrating)
     if method == "pem":
         return _run_pem(path, study, inputs, outputs, time_column, parameters)
-    raise ValueError(f"unknown identification method {method!r} (pem, subspace)")
+    raise VdesignError(f"unknown identification method {method!r} (pem, subspace)")
 
 
 def _run_subspace(
