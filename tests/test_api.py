@@ -189,7 +189,7 @@ def test_design_outcome_is_si_and_its_best_study_passes_check() -> None:
 
 
 def test_results_show_their_headline_and_carry_the_defaults_the_cli_prints() -> None:
-    from vdesign.study import defaults_used
+    from vdesign.actuator import defaults_used
 
     pump = {"stator_radius": "20 mm", "rotor_radius": "18 mm", "vane_width": "1.5 mm", "depth": "12 mm",
             "vane_count": 6, "max_offset": "0.8 mm", "speed": "1500 rpm", "rated_pressure": "20 bar"}  # fmt: skip

@@ -60,7 +60,7 @@ def defaults_for(study: Any, command: str) -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        One entry per default, in the order of :data:`vdesign.study.REPORTED_DEFAULTS`.
+        One entry per default, in the order of :data:`vdesign.schema.REPORTED_DEFAULTS`.
     """
     from vdesign.actuator import defaults_used
 
@@ -106,8 +106,9 @@ def simulation_warnings(result: Any, summary: Any = None, smc: Any = None) -> tu
     missed = getattr(summary, "extra", {}).get("missed_steps", 0.0)
     if missed > 0.0:
         found.append(MissedStepsWarning(
-            f"the swashplate stepper missed {missed:.0f} steps (the moment of ehss eqs 10-14 exceeded its holding "
-            "torque): its angle is not the driver's count ([swashplate] holding_torque, max_acceleration)"
+            f"the swashplate stepper missed {missed:.0f} steps (the swashplate moment, velocity-control paper eqs "
+            "10-14, exceeded its holding torque): its angle is not the driver's count ([swashplate] holding_torque, "
+            "max_acceleration)"
         ))  # fmt: skip
     if smc is not None and not smc.robust:
         found.append(RobustnessWarning(smc.warning()))
