@@ -31,16 +31,9 @@ from vdesign.glossary import SI_FACTOR, SI_UNIT_SUFFIX, UNIT_TEXT, unit_of
 PACKAGE = Path(__file__).resolve().parent.parent / "vdesign"
 UNITS = (set(SI_FACTOR) | set(UNIT_TEXT) | set(SI_UNIT_SUFFIX)) - {""}
 
-#: What the scan knows is left, by (module, top-level name the line is in), with why: the design loops (their
-#: decision variables and design.csv rows, whose names change with the design points' geometry vocabulary), the
-#: command line's export geometry table and the sweep's design columns, in modules being rewritten beside this.
-LEFT = {
-    ("vdesign/sizing/piston.py", "PISTON_VARIABLES"),
-    ("vdesign/sizing/piston.py", "PistonDesignResult"),
-    ("vdesign/sizing/solve.py", "outcome_columns"),
-    ("vdesign/cli.py", "export"),
-    ("vdesign/batch/sweep.py", "_design_outputs"),
-}
+#: What the scan knows is left, by (module, top-level name the line is in), with why (none left: every table
+#: converts through the glossary).
+LEFT: set[tuple[str, str]] = set()
 
 _NAMES = {"pi": math.pi, "TWO_PI": 2.0 * math.pi}
 

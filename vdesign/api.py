@@ -52,6 +52,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
+from vdesign import glossary
 from vdesign.display import Displayed
 from vdesign.errors import VdesignError, VdesignWarning
 from vdesign.sizing.solve import InfeasibleRequirement
@@ -186,9 +187,9 @@ class PumpResult(Displayed):
 
     def _display_items(self) -> dict[str, Any]:
         return {
-            "displacement_cm3_rev": self.displacement * 1e6,
-            "max_flow_L_min": self.max_flow * 6e4,
-            "rated_pressure_bar": self.rated_pressure * 1e-5,
+            "displacement_cm3_rev": glossary.to_unit(self.displacement, "_cm3_rev"),
+            "max_flow_L_min": glossary.to_unit(self.max_flow, "_L_min"),
+            "rated_pressure_bar": glossary.to_unit(self.rated_pressure, "_bar"),
             "mass_kg": self.mass,
         }
 
@@ -346,7 +347,7 @@ class DesignOutcome(Displayed):
         verification = "not run" if self.verification is None else "passed" if self.passed else "failed"
         return {
             "pump": f"{self.pump} N={self.count}",
-            "bore_mm": self.bore * 1e3,
+            "bore_mm": glossary.to_unit(self.bore, "_mm"),
             "mass_kg": self.mass,
             "input_energy_J": self.input_energy,
             "binding": self.binding,
@@ -945,8 +946,8 @@ class ExportOutcome(Displayed):
         g = self.geometry
         return {
             "path": str(self.path),
-            "stator_radius_mm": g.R * 1e3,
-            "rotor_radius_mm": g.r * 1e3,
+            "stator_radius_mm": glossary.to_unit(g.R, "_mm"),
+            "rotor_radius_mm": glossary.to_unit(g.r, "_mm"),
             "vane_count": g.N,
         }
 

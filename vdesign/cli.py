@@ -1058,6 +1058,7 @@ def export(
     if fmt != "dxf":
         raise _fail(f"--format must be dxf, got {fmt!r}")
     with _errors():
+        from vdesign import glossary
         from vdesign.drawing import part_geometry, write_dxf
         from vdesign.io import open_run
         from vdesign.study import load_study
@@ -1068,8 +1069,10 @@ def export(
             write_dxf(study, run.file("pump.dxf"))
             _commit(run, extra={"format": fmt})
         _table(f"export: {study.name}", {
-            "stator_radius_mm": geometry.R * 1e3, "rotor_radius_mm": geometry.r * 1e3,
-            "slot_width_mm": geometry.slot_width * 1e3, "slot_depth_mm": geometry.slot_depth * 1e3,
+            "stator_radius_mm": glossary.to_unit(geometry.R, "_mm"),
+            "rotor_radius_mm": glossary.to_unit(geometry.r, "_mm"),
+            "slot_width_mm": glossary.to_unit(geometry.slot_width, "_mm"),
+            "slot_depth_mm": glossary.to_unit(geometry.slot_depth, "_mm"),
             "vane_count": geometry.N,
         })  # fmt: skip
         typer.echo(f"wrote {run.folder / 'pump.dxf'}")

@@ -501,7 +501,7 @@ class FrequencyResponse(Displayed):
             "study": self.name,
             "frequencies": len(self.frequencies),
             "bandwidth_Hz": self.bandwidth,
-            "amplitude_mm": self.amplitude * 1e3,
+            "amplitude_mm": glossary.to_unit(self.amplitude, "_mm"),
             "phase_margin_deg": self.phase_margin,
         }
 

@@ -75,8 +75,8 @@ def _design_outputs(result: Any, verification: Any) -> dict[str, Any]:
     outputs["design_status"] = outputs.pop("status")
     req = result.requirements
     outputs["duty_frequency_Hz"] = req.frequency
-    outputs["duty_amplitude_mm"] = req.amplitude * 1e3
-    outputs["max_pressure_bar"] = req.max_pressure * 1e-5
+    outputs["duty_amplitude_mm"] = glossary.to_unit(req.amplitude, "_mm")
+    outputs["max_pressure_bar"] = glossary.to_unit(req.max_pressure, "_bar")
     # the loss model's shaft energy per duty cycle over the period: the mean power the shaft must supply
     outputs["mean_shaft_power_W"] = outputs["input_energy_J"] * req.frequency
     outputs["shaft_speed_rpm"] = req.speed * 60.0 / (2.0 * math.pi)

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.display import Displayed
 from vdesign.errors import VdesignError
 from vdesign.sizing.problem import VARIABLES, Constraint, DesignPoint, Objective, Params, charge_used
@@ -378,7 +379,7 @@ def outcome_columns(result: Any, row: Any, charge_bar: float) -> dict[str, Any]:
         "objective": result.objective.name,
         result.objective_column: row.objective,
         "mass_kg": row.mass,
-        "envelope_cm3": row.envelope * 1e6,
+        "envelope_cm3": glossary.to_unit(row.envelope, "_cm3"),
         "input_energy_J": row.input_energy,
         "charge_pressure_bar": charge_bar,
         "status": row.status,
@@ -389,7 +390,7 @@ def outcome_columns(result: Any, row: Any, charge_bar: float) -> dict[str, Any]:
         "iterations": row.iterations,
     }
     for c in result.constraints:
-        rec[f"margin_{c.name}_pct"] = row.margins.get(c.name, math.nan) * 100.0
+        rec[f"margin_{c.name}_pct"] = glossary.to_unit(row.margins.get(c.name, math.nan), "_pct")
     return rec
 
 

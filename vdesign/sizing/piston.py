@@ -74,6 +74,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vdesign import glossary
 from vdesign.hydraulics.cylinder import AMBIENT_PRESSURE
 from vdesign.pumps.piston import piston_flow
 from vdesign.pumps.piston_block import (
@@ -152,11 +153,11 @@ TWO_PI = 2.0 * np.pi
 
 #: Decision variables in the optimizer's order: (name, CSV column, factor SI -> CSV unit).
 PISTON_VARIABLES: tuple[tuple[str, str, float], ...] = (
-    ("piston_diameter", "piston_diameter_mm", 1e3),
-    ("pitch_radius", "pitch_radius_mm", 1e3),
-    ("max_angle", "max_angle_deg", 180.0 / np.pi),
-    ("bore", "bore_mm", 1e3),
-    ("speed", "speed_rpm", 60.0 / TWO_PI),
+    ("piston_diameter", "piston_diameter_mm", glossary.factor("_mm")),
+    ("pitch_radius", "pitch_radius_mm", glossary.factor("_mm")),
+    ("max_angle", "max_angle_deg", glossary.factor("_deg")),
+    ("bore", "bore_mm", glossary.factor("_mm")),
+    ("speed", "speed_rpm", glossary.factor("_rpm")),
 )
 #: The optimizer's units (factor from SI): mm, mm, deg, mm, hundreds of rpm, so every variable is of order 10.
 _SCALE = np.array([1e3, 1e3, 180.0 / np.pi, 1e3, 60.0 / TWO_PI / 100.0])
@@ -682,8 +683,10 @@ class PistonDesignResult(DesignResult):
                 d = self.point_of(row)
                 rec.update(d.display())
                 area = np.pi * d.piston_diameter**2 / 4.0
-                rec["displacement_cm3_rev"] = float(row.count * area * 2.0 * d.pitch_radius * np.tan(d.max_angle)) * 1e6
-                rec["leakage_coefficient_L_min_bar"] = self.leakage_coefficient(row) * 6e4 * 1e5
+                rec["displacement_cm3_rev"] = glossary.to_unit(
+                    float(row.count * area * 2.0 * d.pitch_radius * np.tan(d.max_angle)), "_cm3_rev"
+                )
+                rec["leakage_coefficient_L_min_bar"] = glossary.to_unit(self.leakage_coefficient(row), "_L_min_bar")
             else:
                 rec.update({col: math.nan for _, col, _ in PISTON_VARIABLES})
                 rec["displacement_cm3_rev"] = math.nan
