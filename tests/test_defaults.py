@@ -252,8 +252,8 @@ def test_shaft_rule_without_requirements_shaft_radius(rotor_mm, gap_ratio, press
     # pumps unlike Table I (12-60 mm rotors): with a pressure, the torsion minimum r = (2 T/(pi tau))^(1/3) of the
     # ideal torque D p / 2 pi (Shigley eq 3-37; tau = 0.75 x 0.18 x 630 MPa, ASME shafting code, 1045 CD); without
     # one the largest shaft the hub holds, r (1 - slot_depth_ratio) - min_hub_wall = r/2 - 1 mm
+    from vdesign.actuator import rule_shaft_radius, vane_geometry
     from vdesign.pumps.vane import displacement
-    from vdesign.pumpsheet import rule_shaft_radius, vane_geometry
 
     r = rotor_mm * 1e-3
     R = r * (1 + gap_ratio)

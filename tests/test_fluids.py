@@ -111,7 +111,8 @@ def test_override_wins_and_range_is_checked() -> None:
 
 def test_study_temperature_reaches_the_pump_losses() -> None:
     """Warmer oil is thinner: more gap leakage (laminar, proportional to 1/mu), lower volumetric efficiency."""
-    from vdesign.pumpsheet import build_fluid, pump_report
+    from vdesign.actuator import build_fluid
+    from vdesign.pumpsheet import pump_report
     from vdesign.study import StudyError, parse_study
 
     base = {
@@ -133,7 +134,7 @@ def test_design_requirements_take_the_fluid_temperature() -> None:
     """The sizing sees the same liquid as the pump report: ISO VG 46 at 80 degC is the Walther value, not 46 cSt."""
     from pathlib import Path
 
-    from vdesign.pumpsheet import build_fluid
+    from vdesign.actuator import build_fluid
     from vdesign.sizing.requirements import requirements_from_study
     from vdesign.study import load_study
 

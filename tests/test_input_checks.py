@@ -18,12 +18,12 @@ from hypothesis import strategies as st
 from rig import thesis, toml_text
 from typer.testing import CliRunner
 
+from vdesign.actuator import build_pump
 from vdesign.assemble import MIN_SAMPLES_PER_PERIOD, check_sampling, setup_from_study
 from vdesign.batch.engine import read_journal
 from vdesign.batch.evaluators import output_columns
 from vdesign.batch.sweep import JOURNAL, case_points
 from vdesign.cli import app
-from vdesign.pumpsheet import build_pump
 from vdesign.sizing import run_check
 from vdesign.sizing.requirements import requirements_from_study
 from vdesign.study import MAX_EXTENDS, StudyError, load_study, parse_study, read_csv_frame, study_hash

@@ -93,12 +93,12 @@ def part_geometry(study: Study) -> PartGeometry:
         For a piston pump, two vanes (lands of one pitch each leave no port), or slots that do not fit the rotor
         (wider than its circumference allows, or reaching the shaft bore).
     vdesign.study.StudyError
-        For a geometry every other command refuses (:func:`vdesign.pumpsheet.vane_geometry`, the one geometry
+        For a geometry every other command refuses (:func:`vdesign.actuator.vane_geometry`, the one geometry
         check: vane count, rotor inside the bore, offset within ``R - r``, vanes fit and stay guided, hub).
     """
+    from vdesign.actuator import vane_geometry
     from vdesign.pumps.losses import Clearances
     from vdesign.pumps.vane import Construction
-    from vdesign.pumpsheet import vane_geometry
     from vdesign.schema import RequirementsSection
 
     if study.pump.type != "vane":

@@ -1,8 +1,8 @@
 """``vdesign pump``: build the study's pump and tabulate its characteristics (summary, flow curve, ripple).
 
 The pump object comes from :func:`vdesign.actuator.build_pump`, the one place a study's ``[pump]`` and ``[fluid]``
-become a :class:`vdesign.pumps.vane.VanePump` or :class:`vdesign.pumps.piston.PistonPump` (re-exported here with
-:func:`build_fluid`, :func:`vane_geometry` and :func:`rule_shaft_radius`).
+become a :class:`vdesign.pumps.vane.VanePump` or :class:`vdesign.pumps.piston.PistonPump`; this module only
+tabulates it.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from vdesign import glossary
-from vdesign.actuator import build_fluid, build_pump, rule_shaft_radius, vane_geometry
+from vdesign.actuator import build_pump
 from vdesign.display import Displayed
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -20,7 +20,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from vdesign.study import Study
 
-__all__ = ["PumpReport", "build_fluid", "build_pump", "pump_report", "rule_shaft_radius", "vane_geometry"]
+__all__ = ["PumpReport", "pump_report"]
 
 
 @dataclass(frozen=True, repr=False)

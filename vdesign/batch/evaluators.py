@@ -196,7 +196,7 @@ def evaluate_sample(study: Study, verify: bool = False) -> dict[str, Any]:
     """The ``robust.csv`` outputs of one sampled study: ``pass_all``, ``pass_<c>`` and ``margin_<c>_pct`` per
     constraint of ``vdesign check``, the drive's torques and power, and with ``verify`` the ``verify_*`` columns
     of the closed-loop verification (whose pass is part of ``pass_all``)."""
-    from vdesign.pumpsheet import build_pump, vane_geometry
+    from vdesign.actuator import build_pump, vane_geometry
     from vdesign.sizing import run_check
 
     try:  # a sampled pump whose parts cannot be assembled fails, it is no error of the run

@@ -193,8 +193,8 @@ def plan_robust(
     sample runs, so a study that cannot be checked stops with its own one-line error.
     """
     from vdesign import uncertainty
+    from vdesign.actuator import build_pump, vane_geometry
     from vdesign.batch.engine import Point, point_key
-    from vdesign.pumpsheet import build_pump, vane_geometry
 
     spec = uncertainty.parse(study)
     if study.pump.type == "vane":  # the nominal pump must exist (its own one-line error otherwise)
@@ -377,7 +377,7 @@ class RobustResult(Displayed):
         ``passed``, ``errors``, ``yield_pct`` and its ``ci_low_pct``, ``ci_high_pct`` (95 % Clopper-Pearson).
 
         ``geometry`` is whether the sampled parts can be assembled at all (the rules of
-        :func:`vdesign.pumpsheet.vane_geometry`: rotor clear of the ring, vanes guided in their slots...); a
+        :func:`vdesign.actuator.vane_geometry`: rotor clear of the ring, vanes guided in their slots...); a
         sample that fails it has no other constraint evaluated, and each constraint's yield counts the samples
         that evaluated it (``samples``).
 

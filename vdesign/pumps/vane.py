@@ -1032,7 +1032,7 @@ class VaneGeometry:
         Largest stator offset ``|x|`` [m]; at most ``R - r``.
     shaft_radius : float
         Drive shaft radius [m]: the study's ``[requirements] shaft_radius``, or the torsion rule
-        :func:`shaft_radius_for_torque` at the rated torque (:func:`vdesign.pumpsheet.vane_geometry`).
+        :func:`shaft_radius_for_torque` at the rated torque (:func:`vdesign.actuator.vane_geometry`).
     slot_depth_ratio : float, optional
         Slot depth (= vane length) over rotor radius [-]; 0.5 leaves a hub around the shaft.
     max_slot_fraction : float, optional

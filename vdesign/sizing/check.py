@@ -76,7 +76,7 @@ def run_check(study: Study, motors: str | Path | None = None) -> CheckResult:
     Raises
     ------
     vdesign.study.StudyError
-        For a geometry that cannot exist (:func:`vdesign.pumpsheet.vane_geometry`, as ``vdesign pump``).
+        For a geometry that cannot exist (:func:`vdesign.actuator.vane_geometry`, as ``vdesign pump``).
     """
     from vdesign.actuator import vane_geometry
 
