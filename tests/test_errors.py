@@ -124,3 +124,36 @@ def test_api_options_are_keyword_only_and_bad_ones_are_family_errors() -> None:
         vd.export(study, "x.svg", fmt="svg")  # type: ignore[arg-type]
     with pytest.raises(VdesignError, match="expected a Study"):
         vd.simulate({"pump": {}})  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("samples", 2.5), ("samples", "10"), ("seed", 1.5), ("samples", True)],
+)
+def test_a_robust_count_that_is_no_whole_number_is_refused(option: str, value: object) -> None:
+    # a count of samples or a seed is a whole number: 2.5 samples is not 2 of them (the CLI's typer option refuses it)
+    import vdesign as vd
+
+    with pytest.raises(VdesignError, match=f"--{option} must be a whole number"):
+        vd.robust(vd.load_study(STUDY), **{option: value})
+
+
+def test_frequencies_and_amplitude_that_are_no_numbers_are_refused() -> None:
+    import vdesign as vd
+
+    study = vd.load_study(str(ROOT / "studies" / "pid_1hz.toml"))
+    with pytest.raises(VdesignError, match="frequencies: must be numbers in Hz"):
+        vd.response(study, frequencies="abc")
+    with pytest.raises(VdesignError, match="amplitude: must be a length in m"):
+        vd.response(study, amplitude="1 mm")
+
+
+def test_a_plant_whose_equations_are_not_finite_is_bad_input_exit_2(tmp_path: Path) -> None:
+    # a 1 Pa bulk modulus: the Jacobian of the pressure rates at the initial state (the simulator's stiffness probe)
+    # is not finite -- a study value outside its physical range, not a bug of the package
+    study = tmp_path / "soft.toml"
+    study.write_text(f'extends = "{Path(STUDY).as_posix()}"\n[fluid]\neffective_bulk_modulus = "1 Pa"\n', "utf-8")
+    result = runner.invoke(app, ["simulate", str(study), "-o", str(tmp_path / "out"), "--no-plots"])
+    assert result.exit_code == 2, result.output
+    assert "not finite at its initial state" in result.output and "internal error" not in result.output
+    assert len(result.output.strip().splitlines()) == 1

@@ -11,7 +11,9 @@ import`` statement anywhere in a module counts, at module level, inside a functi
 TYPE_CHECKING:`` block. A type-only import counts because the layering says which module may know which: an
 annotation naming a higher layer's class couples the lower module to it as much as a call does (and with
 ``from __future__ import annotations`` it costs nothing at run time, which is why it is the easiest way to
-break the order unseen). ``importlib.import_module("vdesign.x")`` with a literal name counts too. The package a
+break the order unseen). A module named in a string counts too (``importlib.import_module("vdesign.x")``,
+however the function is named, a lazy-import table, ``sys.modules["vdesign.x"]``); a name computed at run time is
+not seen. The package a
 module lies in, which Python imports before the module, is no edge of its own: a package's ``__init__.py`` that
 re-exports its modules would otherwise form a cycle with each of them.
 
@@ -112,12 +114,15 @@ def imports(module: str) -> list[tuple[str, int]]:
                 origin = node.module or ""
             # "from vdesign.sizing import solve" imports the module solve; "from vdesign.study import Study" the study
             names = [f"{origin}.{a.name}" if f"{origin}.{a.name}" in MODULES else origin for a in node.names]
-        elif isinstance(node, ast.Call):
-            func = node.func
-            called = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
-            first = node.args[0] if node.args else None
-            if called in ("import_module", "__import__") and isinstance(first, ast.Constant):
-                names = [str(first.value)]
+        elif (
+            isinstance(node, ast.Constant)
+            and isinstance(node.value, str)
+            and "." in node.value
+            and node.value in MODULES
+        ):
+            # a module named in a string: importlib.import_module("vdesign.x"), __import__, a lazy-import table
+            # ({"PID": "vdesign.control.pid"}), sys.modules["vdesign.x"]
+            names = [node.value]
         for name in names:
             if name == "vdesign" or name.startswith("vdesign."):
                 target = _target(name)
@@ -223,6 +228,9 @@ def test_tarjan_finds_the_cycles_of_a_small_graph() -> None:
         ("def f():\n    import vdesign.hydraulics.load as m\n", "vdesign.hydraulics.load"),  # inside a function
         ("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from vdesign.api import design\n", "vdesign.api"),
         ("import importlib\nimportlib.import_module('vdesign.cli')\n", "vdesign.cli"),
+        ("from importlib import import_module as load\nload('vdesign.cli')\n", "vdesign.cli"),  # aliased
+        ("_LAZY = {'design': 'vdesign.api'}\n", "vdesign.api"),  # a lazy-import table
+        ("import sys\nsys.modules['vdesign.cli']\n", "vdesign.cli"),
     ],
 )
 def test_an_import_is_found_wherever_it_is_written(source: str, expected: str, monkeypatch, tmp_path) -> None:

@@ -12,7 +12,7 @@ Python API (``import vdesign as vd``; each name is loaded on first use, so ``vde
     vd.response(study, frequencies=None, amplitude=None) -> FrequencyResponse  .to_frame(): response.csv
     vd.sweep(study, cases=None, workers=1, executor="serial") -> SweepResult   .pareto_frame(): pareto.csv
     vd.robust(study, samples=None, method=None, seed=None, verify=False) -> RobustResult  .yield_frame()
-    vd.identify(log, method="pem", study=None) -> IdentifyOutcome  .to_frame(): fit.csv; .apply(study)
+    vd.identify(data, method="pem", study=None) -> IdentifyOutcome  .to_frame(): fit.csv; .apply(study)
     vd.drive(study, motors=None)  -> DriveResult   .to_frame(): drive.csv (shaft torque, power, motor)
     vd.export(study, "pump.dxf")  -> ExportOutcome the outline drawing (DXF, mm)
     vd.report("out/run")          -> ReportOutcome report.html of a run folder
@@ -23,8 +23,10 @@ engineering units (:mod:`vdesign.glossary`); every result has a short ``repr``, 
 :class:`vdesign.errors.VdesignError` (a ``ValueError``). See :mod:`vdesign.api` for the signatures and the
 fields with their units.
 
-Layers (each calls only those above it in this list): physics (``pumps``, ``fluids``, ``hydraulics``),
-plants, control, identification, simulation and energy, design, studies and IO, CLI.
+Layers (each imports only those before it; ``docs/architecture.md``, guarded by ``tests/test_layers.py``):
+foundation (units, schema and study readers, glossary, IO), physics (``pumps``, ``fluids``, ``hydraulics``),
+actuator model, plants, control, simulation and energy (with ``sysid``), design (``sizing``), batch runs
+(``batch``), API, CLI.
 SI units inside; engineering units only at the CSV/CLI edge (see :mod:`vdesign.glossary`).
 """
 

@@ -546,7 +546,7 @@ def efficiency(study: Study) -> EfficiencyResult:
 
     Examples
     --------
-    >>> vd.efficiency(vd.load_study("studies/efficiency_prototype.toml")).to_frame()  # doctest: +SKIP
+    >>> vd.efficiency(vd.load_study("studies/efficiency_thesis.toml")).to_frame()  # doctest: +SKIP
     """
     study = _study(study, "efficiency")
     from vdesign.comparison import run_efficiency
@@ -668,7 +668,7 @@ def sweep(
 
     Examples
     --------
-    >>> vd.sweep(vd.load_study("studies/sweep_vane_count.toml")).counts  # doctest: +SKIP
+    >>> vd.sweep(vd.load_study("studies/sweep_bore.toml")).counts  # doctest: +SKIP
     """
     study = _study(study, "sweep")
     if study.sweep is not None:
@@ -753,7 +753,7 @@ def robust(
     Raises
     ------
     VdesignError
-        A bad option (``samples`` below 1 or above :data:`vdesign.study.MAX_SAMPLES`, an unknown method, a
+        A bad option (``samples`` below 1 or above :data:`vdesign.schema.MAX_SAMPLES`, an unknown method, a
         negative seed) or a study whose nominal pump cannot be checked.
 
     Examples
@@ -976,7 +976,7 @@ def export(study: Study, path: str | Path, *, fmt: Literal["dxf"] = "dxf") -> Ex
 
     Examples
     --------
-    >>> vd.export(vd.load_study("studies/prototype.toml"), "pump.dxf").geometry.N  # doctest: +SKIP
+    >>> vd.export(vd.load_study("out/prototype_design/design_best.toml"), "pump.dxf").geometry.N  # doctest: +SKIP
     """
     study = _study(study, "export")
     if fmt != "dxf":

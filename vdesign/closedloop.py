@@ -159,7 +159,15 @@ def _worst_eigenvalue(jac: Any, plant: Plant, params: Any, x0: np.ndarray, scale
     worst = 0.0
     for xp in _probe_states(plant, params, x0):
         for uu in commands:
-            eig = np.linalg.eigvals(np.array(jac(xp / scale, uu)))
+            jacobian = np.array(jac(xp / scale, uu))
+            if not np.all(np.isfinite(jacobian)):
+                names = plant.state_names(params)
+                rows = sorted({names[i] for i in np.nonzero(~np.isfinite(jacobian))[0]})
+                raise VdesignError(
+                    f"the plant's equations are not finite at its initial state (the rate of {', '.join(rows)}): a "
+                    "study value is outside its physical range (a bulk modulus, volume, area or mass near zero)"
+                )
+            eig = np.linalg.eigvals(jacobian)
             worst = max(worst, float(np.max(np.abs(eig))))
     return worst
 

@@ -48,7 +48,7 @@ CAVITATION_LIMIT_PCT = 1.0
 
 
 def defaults_for(study: Any, command: str) -> tuple[str, ...]:
-    """``key = value unit (rule)`` for each reported default ``command`` took (:func:`vdesign.study.defaults_used`).
+    """``key = value unit (rule)`` for each reported default ``command`` took (:func:`vdesign.actuator.defaults_used`).
 
     Parameters
     ----------

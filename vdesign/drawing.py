@@ -15,10 +15,10 @@ ISO 286 tolerance classes of the study's ``[drawing]`` section:
   the lands sit at the top and bottom, where the offset moves the bore.
 
 Geometry comes from the study's ``[pump]`` (``design_best.toml`` of a design is a study) and, for the slots,
-shaft and clearances, from ``[requirements]`` as :func:`vdesign.sizing.requirements_from_study` resolves them
-(a requirements key over the ``[pump]`` clearance over the documented default), so the drawing shows the pump the
-checks evaluate; a drawing needs no duty, fluid or limit, and a missing geometry key or ``shaft_radius`` stops
-with one line naming it.
+shaft and clearances, from ``[requirements]`` as :func:`vdesign.sizing.requirements.requirements_from_study`
+resolves them (a requirements key over the ``[pump]`` clearance over the documented default), so the drawing
+shows the pump the checks evaluate; a drawing needs no duty, fluid or limit, and a missing geometry key or
+``shaft_radius`` stops with one line naming it.
 """
 
 from __future__ import annotations

@@ -782,7 +782,10 @@ def measured_response(
     if amplitude is None:
         amp, rule = default_amplitude(study)
     else:
-        amp, rule = float(amplitude), "as given"
+        try:
+            amp, rule = float(amplitude), "as given"
+        except (TypeError, ValueError):
+            raise StudyError(f"amplitude: must be a length in m, got {amplitude!r}") from None
         if not (math.isfinite(amp) and amp > 0.0):
             raise StudyError(f"amplitude: must be a positive length, got {amplitude!r} m")
     half = _half_stroke(study)
@@ -792,7 +795,10 @@ def measured_response(
     if frequencies is None:
         freqs = default_frequencies(study, lin)
     else:
-        freqs = np.sort(np.atleast_1d(np.asarray(frequencies, dtype=float)))
+        try:
+            freqs = np.sort(np.atleast_1d(np.asarray(frequencies, dtype=float)))
+        except (TypeError, ValueError):
+            raise StudyError(f"frequencies: must be numbers in Hz, got {frequencies!r}") from None
         if freqs.size == 0 or not np.all(np.isfinite(freqs) & (freqs > 0.0)):
             got = ", ".join(f"{f:g} Hz" for f in freqs) or "none"
             raise StudyError(f"frequencies: each must be a positive frequency, got {got}")

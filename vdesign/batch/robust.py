@@ -172,8 +172,13 @@ def check_options(samples: int | None, method: str | None, seed: int | None) -> 
     StudyError
         One line naming the option and the value.
     """
+    from numbers import Integral
+
     from vdesign.schema import MAX_SAMPLES
 
+    for option, value in (("samples", samples), ("seed", seed)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, Integral)):
+            raise StudyError(f"--{option} must be a whole number, got {value!r}")
     if method is not None and method not in ("mc", "lhs", "sobol"):
         raise StudyError(f"--method must be mc, lhs or sobol, got {method!r}")
     if samples is not None and samples < 1:
